@@ -1,0 +1,240 @@
+"""Every v1 message on the bus (DESIGN.md's key table), as frozen keyword-only msgspec Structs.
+
+Constraints live in the types (``Annotated[..., Meta(...)]``) so that decoding is validation:
+a payload that decodes is trusted inside the service. A new field always gets a default; a
+changed meaning gets a new type and a new key version.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+import msgspec
+from msgspec import Meta
+
+from common.grounding import GroundingSet, Scope
+from common.scenes import ObjectId, Scene, Side
+from common.spec import Assumption, Conjunct, Name, Spec
+from common.strategy import Controller, CounterStrategy
+
+SessionId = Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
+RunId = Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
+Text = Annotated[str, Meta(max_length=10_000)]
+ShortText = Annotated[str, Meta(max_length=2_000)]
+Seconds = Annotated[float, Meta(ge=0.0, le=1e7)]
+TimeLimit = Annotated[float, Meta(gt=0.0, le=3_600.0)]
+Wav = Annotated[bytes, Meta(max_length=20_000_000)]
+Verdict = Literal["realizable", "unrealizable", "unsatisfiable"]
+Valuation = Annotated[dict[Name, bool], Meta(max_length=4_096)]
+
+MAX_FRAME_PIXELS = 1920 * 1080
+
+
+class ErrorReply(msgspec.Struct, frozen=True, kw_only=True):
+    """What a queryable sends with ``reply_err``: a code and a one-line reason."""
+
+    code: Literal["bad_request", "not_implemented", "unavailable", "timeout", "too_large",
+                  "refused", "internal"]
+    message: ShortText
+    service: Annotated[str, Meta(max_length=64)] = ""
+
+
+# --- dialog ----------------------------------------------------------------------------------
+
+class Utterance(msgspec.Struct, frozen=True, kw_only=True):
+    """What the user said in a session: text, or a WAV recording to transcribe."""
+
+    session_id: SessionId
+    text: Text | None = None
+    audio_wav: Wav | None = None
+    # The scene to start the session in (built-in name); only read with the first utterance.
+    scene: Annotated[str, Meta(max_length=256)] | None = None
+    execute: bool = True
+
+
+class PromptRecord(msgspec.Struct, frozen=True, kw_only=True):
+    """One yes/no question of a session and how it was answered."""
+
+    text: ShortText
+    assumption: Assumption
+    answer: Literal["yes", "no", "pending"] = "pending"
+
+
+class TranscriptLine(msgspec.Struct, frozen=True, kw_only=True):
+    speaker: Literal["user", "robot"]
+    text: Text
+
+
+class SessionResult(msgspec.Struct, frozen=True, kw_only=True):
+    """The outcome of a whole session, as ``specrepair session --json`` prints it."""
+
+    session_id: SessionId
+    transcript: list[TranscriptLine] = []
+    prompts: list[PromptRecord] = []
+    verdict: Verdict | None = None
+    spec: Annotated[str, Meta(max_length=2_000_000)] = ""
+    executed: bool = False
+    task_complete: bool = False
+    final_world: Scene | None = None
+
+
+class Say(msgspec.Struct, frozen=True, kw_only=True):
+    """What the robot says: a prompt (a yes/no question), info, an error, or done."""
+
+    session_id: SessionId
+    kind: Literal["prompt", "info", "error", "done"]
+    text: Text
+    seq: Annotated[int, Meta(ge=0)] = 0
+    wav: Wav | None = None
+    assumption: Assumption | None = None
+    result: SessionResult | None = None
+
+
+# --- grounder --------------------------------------------------------------------------------
+
+class GroundRequest(msgspec.Struct, frozen=True, kw_only=True):
+    """An instruction and the world to ground it in."""
+
+    text: Text
+    world: Scene
+
+
+class GroundReply(msgspec.Struct, frozen=True, kw_only=True):
+    """The Grounding Set and the GR(1) spec it makes; ``problems`` says what was not understood."""
+
+    task: Literal["sorting", "stacking"]
+    scopes: list[Scope] = []
+    formulas: list[Conjunct] = []
+    spec: Spec = Spec()
+    spec_text: Annotated[str, Meta(max_length=2_000_000)] = ""
+    grounding: GroundingSet = GroundingSet()
+    # For every grounded object, the user's own words for it ("the blue block").
+    references: dict[ObjectId, ShortText] = {}
+    problems: list[ShortText] = []
+
+
+# --- synth -----------------------------------------------------------------------------------
+
+class SynthRequest(msgspec.Struct, frozen=True, kw_only=True):
+    """A spec to check; with ``init_state`` the env's perceived initial state is added first."""
+
+    spec: Spec
+    init_state: Valuation | None = None
+    want_strategy: bool = True
+    want_counterstrategy: bool = False
+    mine: bool = True
+    # Assumption formulas the user already refused: never proposed again.
+    rejected: Annotated[list[Annotated[str, Meta(max_length=10_000)]], Meta(max_length=256)] = []
+    time_limit_s: TimeLimit = 60.0
+
+
+class SynthReply(msgspec.Struct, frozen=True, kw_only=True):
+    """Verdict, controller or counter-strategy, ranked candidate assumptions, and a core."""
+
+    verdict: Verdict
+    seconds: Seconds
+    controller: Controller | None = None
+    counterstrategy: CounterStrategy | None = None
+    candidates: list[Assumption] = []
+    # Unsatisfiable: a minimal unsatisfiable core of sys conjuncts; unrealizable: a minimal
+    # unrealizable core of sys guarantees. Each keeps its provenance tag.
+    core: list[Conjunct] = []
+
+
+# --- perception ------------------------------------------------------------------------------
+
+class WorldQuery(msgspec.Struct, frozen=True, kw_only=True):
+    """Ask perception for its current world (no fields yet; a new one would get a default)."""
+
+
+class WorldState(msgspec.Struct, frozen=True, kw_only=True):
+    """The world as perception sees it, with the sensor valuation of DESIGN.md's vocabulary."""
+
+    world: Scene
+    sensors: Valuation
+    sim_time: Seconds = 0.0
+    frame_seq: Annotated[int, Meta(ge=0)] = 0
+    # Objects kept with their last pose while the camera cannot see them.
+    unobserved: list[ObjectId] = []
+    frames_rejected: Annotated[int, Meta(ge=0)] = 0
+
+
+# --- robot -----------------------------------------------------------------------------------
+
+class RgbdFrame(msgspec.Struct, frozen=True, kw_only=True):
+    """One camera frame: RGB (uint8, row-major HxWx3), depth (float32 metres, HxW), pinhole
+    intrinsics, and the camera-to-base extrinsics as a row-major 4x4 matrix."""
+
+    seq: Annotated[int, Meta(ge=0)]
+    sim_time: Seconds
+    width: Annotated[int, Meta(ge=1, le=1920)]
+    height: Annotated[int, Meta(ge=1, le=1080)]
+    rgb: Annotated[bytes, Meta(max_length=MAX_FRAME_PIXELS * 3)]
+    depth: Annotated[bytes, Meta(max_length=MAX_FRAME_PIXELS * 4)]
+    fx: Annotated[float, Meta(gt=0.0)]
+    fy: Annotated[float, Meta(gt=0.0)]
+    cx: float
+    cy: float
+    extrinsics: Annotated[list[float], Meta(min_length=16, max_length=16)]
+
+    def __post_init__(self) -> None:
+        pixels = self.width * self.height
+        if len(self.rgb) != pixels * 3:
+            raise ValueError(f"rgb has {len(self.rgb)} bytes, {self.width}x{self.height}x3 "
+                             f"needs {pixels * 3}")
+        if len(self.depth) != pixels * 4:
+            raise ValueError(f"depth has {len(self.depth)} bytes, {self.width}x{self.height} "
+                             f"float32 needs {pixels * 4}")
+
+
+class ActionBinding(msgspec.Struct, frozen=True, kw_only=True):
+    """Which primitive an action proposition runs, with which arm, on which object."""
+
+    proposition: Name
+    primitive: Literal["pickup", "drop", "stack"]
+    gripper: Side
+    object: ObjectId
+
+
+class ExecuteRequest(msgspec.Struct, frozen=True, kw_only=True):
+    """Run a controller; ``promises`` are the accepted assumptions the simulated person keeps."""
+
+    run_id: RunId
+    controller: Controller
+    bindings: Annotated[list[ActionBinding], Meta(max_length=256)]
+    promises: Annotated[list[Assumption], Meta(max_length=64)] = []
+    time_limit_s: TimeLimit = 300.0
+    record: bool = False
+    out_dir: Annotated[str, Meta(max_length=1_024)] | None = None
+
+
+class ExecuteReply(msgspec.Struct, frozen=True, kw_only=True):
+    accepted: bool
+    run_id: RunId
+    reason: ShortText = ""
+
+
+class RobotStatus(msgspec.Struct, frozen=True, kw_only=True):
+    """Execution progress, published every controller step and at the end."""
+
+    run_id: RunId
+    state: Literal["running", "done", "failed", "violated", "timeout"]
+    sim_time: Seconds
+    controller_state: Annotated[int, Meta(ge=-1)] = -1
+    actions_on: list[Name] = []
+    goals_met: Annotated[int, Meta(ge=0)] = 0
+    message: ShortText = ""
+    final_world: Scene | None = None
+
+
+class SceneRequest(msgspec.Struct, frozen=True, kw_only=True):
+    """Load a scene (by built-in name or inline), or reset the current one to its start."""
+
+    op: Literal["load", "reset"]
+    name: Annotated[str, Meta(max_length=256)] | None = None
+    scene: Scene | None = None
+
+
+class SceneReply(msgspec.Struct, frozen=True, kw_only=True):
+    scene: Scene
+    sim_time: Seconds = 0.0

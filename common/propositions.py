@@ -1,0 +1,81 @@
+"""The sensor proposition vocabulary of DESIGN.md, computed from a scene.
+
+- ``observed_<o>``: object ``<o>`` is on the table within reach (a cube in a bin is not);
+- ``understack_<o>``: something rests on ``<o>``;
+- ``left_bin_clear`` / ``right_bin_clear``: that bin's lid is open.
+
+``<o>`` is ``cube_<color>`` when the scene has one cube of that color, the object's id otherwise.
+"""
+
+from __future__ import annotations
+
+from common.scenes import Scene
+
+
+def object_token(scene: Scene, object_id: str) -> str:
+    """The name an object goes by in propositions: ``cube_red`` if it is the only red cube."""
+    obj = scene.get(object_id)
+    if obj.type != "cube":
+        return obj.id
+    same_color = [c for c in scene.cubes if c.color == obj.color]
+    return f"cube_{obj.color}" if len(same_color) == 1 else obj.id
+
+
+def token_to_object(scene: Scene, token: str) -> str:
+    """The object id behind a proposition token; KeyError if the scene has no such object."""
+    for obj in scene.objects:
+        if object_token(scene, obj.id) == token:
+            return obj.id
+    raise KeyError(f"no object named {token!r} in scene {scene.name!r}")
+
+
+def observed(token: str) -> str:
+    return f"observed_{token}"
+
+
+def understack(token: str) -> str:
+    return f"understack_{token}"
+
+
+def bin_clear(side: str) -> str:
+    return f"{side}_bin_clear"
+
+
+def sensor_names(scene: Scene) -> list[str]:
+    """Every sensor proposition of the scene's task, in a stable order."""
+    names: list[str] = []
+    for cube in scene.cubes:
+        token = object_token(scene, cube.id)
+        names.append(observed(token))
+        if scene.task == "stacking":
+            names.append(understack(token))
+    if scene.task == "sorting":
+        names += [bin_clear("left"), bin_clear("right")]
+    return names
+
+
+def sensor_valuation(scene: Scene, *, unobserved: frozenset[str] = frozenset()) -> dict[str, bool]:
+    """The truth of every sensor proposition in ``scene``.
+
+    ``unobserved`` holds cube ids that the camera cannot see now (occluded): they are kept in
+    the world but are not observed.
+    """
+    values: dict[str, bool] = {}
+    for cube in scene.cubes:
+        token = object_token(scene, cube.id)
+        on_table = scene.table_position(cube.id) is not None
+        values[observed(token)] = on_table and cube.id not in unobserved
+        if scene.task == "stacking":
+            values[understack(token)] = scene.resting_on(cube.id) is not None
+    if scene.task == "sorting":
+        for side in ("left", "right"):
+            bin_ = scene.bin_on_side(side)
+            values[bin_clear(side)] = bin_ is not None and not bin_.lid
+    return values
+
+
+def initial_state_formula(valuation: dict[str, bool]) -> str:
+    """The env initial-state conjunct (slugs infix) for a sensor valuation, as in paper step 2."""
+    if not valuation:
+        return "TRUE"
+    return " & ".join(name if value else f"!{name}" for name, value in sorted(valuation.items()))
