@@ -1,0 +1,97 @@
+"""A typed client of the bus: requests to queryables, subscriptions, liveliness.
+
+Used by the command line, the dialog's adapter, benchmarks and tests. Every request has a
+timeout; an error reply becomes ``RemoteError`` carrying the typed ``ErrorReply``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import zenoh
+
+from common import config as bus_config
+from common.codec import ERROR_CODEC, DecodeError, reply_codec, request_codec, sample_codec
+from common.keys import ALIVE_ALL, PREFIX
+from common.messages import ErrorReply
+
+
+class BusError(Exception):
+    """A request that got no usable answer."""
+
+
+class NoReply(BusError):
+    """Nobody answered within the timeout (the service is down or busy)."""
+
+
+class RemoteError(BusError):
+    """The service answered with ``reply_err``."""
+
+    def __init__(self, key: str, error: ErrorReply):
+        super().__init__(f"{error.service or key}: {error.code}: {error.message}")
+        self.key, self.error = key, error
+
+
+class BusClient:
+    """A client session; use it as a context manager."""
+
+    def __init__(self, zconfig: zenoh.Config | None = None, *,
+                 connect: Sequence[str] | None = None):
+        self._config = zconfig if zconfig is not None else bus_config.client_config(connect)
+        self._stack = contextlib.ExitStack()
+        self.session: zenoh.Session | None = None
+
+    def __enter__(self) -> "BusClient":
+        self.session = self._stack.enter_context(zenoh.open(self._config))
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stack.close()
+        self.session = None
+
+    def request(self, key: str, message: Any, *, timeout: float = 10.0) -> Any:
+        """Send ``message`` to the queryable on ``key`` and return its decoded reply."""
+        codec = request_codec(key)
+        replies = self.session.get(key, payload=codec.encode(message), encoding=codec.encoding,
+                                   timeout=timeout)
+        for reply in replies:
+            if reply.ok is not None:
+                return reply_codec(key).decode(reply.ok.payload.to_bytes())
+            try:
+                error = ERROR_CODEC.decode(reply.err.payload.to_bytes())
+            except DecodeError:
+                error = ErrorReply(code="internal", message=reply.err.payload.to_string()[:2000])
+            raise RemoteError(key, error)
+        raise NoReply(f"no reply on {key} within {timeout:g} s (is the service running?)")
+
+    def subscribe(self, key: str, callback: Callable[[Any], None],
+                  on_bad: Callable[[DecodeError], None] | None = None) -> zenoh.Subscriber:
+        """Call ``callback(message)`` for every valid sample on ``key``; the caller owns the
+        returned subscriber (undeclare it, or use it in a ``with``). Keep callbacks short."""
+        codec = sample_codec(key)
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            try:
+                message = codec.decode(sample.payload.to_bytes())
+            except DecodeError as exc:
+                if on_bad is not None:
+                    on_bad(exc)
+                return
+            callback(message)
+        return self.session.declare_subscriber(key, on_sample)
+
+    def publisher(self, key: str) -> Callable[[Any], None]:
+        """A function that publishes typed messages on ``key``, declared in this session."""
+        codec = sample_codec(key)
+        publisher = self._stack.enter_context(
+            self.session.declare_publisher(key, encoding=codec.encoding))
+        return lambda message: publisher.put(codec.encode(message), encoding=codec.encoding)
+
+    def alive(self, *, timeout: float = 2.0) -> list[str]:
+        """The services whose liveliness tokens are declared now, sorted."""
+        names = {str(reply.ok.key_expr).removeprefix(f"{PREFIX}/alive/")
+                 for reply in self.session.liveliness().get(ALIVE_ALL, timeout=timeout)
+                 if reply.ok is not None}
+        return sorted(names)

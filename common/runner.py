@@ -1,0 +1,332 @@
+"""The small service runner every specrepair service is built on.
+
+A service states its interface in one place — the queryables it answers, the keys it subscribes
+to, the keys it publishes, its background loops — and ``Service.run`` does the rest: it opens
+the Zenoh session, declares the liveliness token ``specrepair/alive/<service>``, declares
+everything inside one ExitStack, and serves until SIGTERM or SIGINT.
+
+Zenoh callbacks only put the query or sample on a queue; a worker thread per key decodes it with
+the key's codec, calls the handler, and replies. Bad input gets ``reply_err`` with a typed
+``ErrorReply`` on queryables; on subscribed keys it is counted and logged at most once a second.
+A handler's crash is an ``internal`` error reply, never the end of the service.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import logging
+import queue
+import signal
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import zenoh
+
+from common import config as bus_config
+from common.codec import ERROR_CODEC, Codec, DecodeError, reply_codec, request_codec, sample_codec
+from common.keys import alive_key, contract
+from common.messages import ErrorReply
+
+log = logging.getLogger(__name__)
+
+_STOP = object()
+Handler = Callable[[Any], Any]
+
+
+class ServiceError(Exception):
+    """Raised by a handler to answer with ``reply_err``: a code of ``ErrorReply`` and a reason."""
+
+    def __init__(self, code: str, message: str):
+        super().__init__(message)
+        self.code, self.message = code, message
+
+
+class BadInputCounter:
+    """Counts bad samples on one key and logs them at most once per ``interval`` seconds."""
+
+    def __init__(self, key: str, interval: float = 1.0, clock: Callable[[], float] = time.monotonic):
+        self.key, self.interval, self.clock = key, interval, clock
+        self.total = 0
+        self._unlogged = 0
+        self._last_log = float("-inf")
+
+    def add(self, reason: str) -> None:
+        self.total += 1
+        self._unlogged += 1
+        now = self.clock()
+        if now - self._last_log >= self.interval:
+            log.warning("dropped %d bad sample(s) on %s (%d in all); last: %s",
+                        self._unlogged, self.key, self.total, reason)
+            self._unlogged, self._last_log = 0, now
+
+
+class Publisher:
+    """Publishes typed messages on one key once the service is running."""
+
+    def __init__(self, key: str):
+        self.key = key
+        self.codec: Codec = sample_codec(key)
+        self._publisher: zenoh.Publisher | None = None
+
+    def __call__(self, message: Any) -> None:
+        if self._publisher is None:
+            raise RuntimeError(f"publisher of {self.key} used before the service runs")
+        self._publisher.put(self.codec.encode(message), encoding=self.codec.encoding)
+
+    @property
+    def has_subscribers(self) -> bool:
+        return self._publisher is not None and self._publisher.matching_status.matching
+
+
+class _Queryable:
+    def __init__(self, service: str, key: str, handler: Handler, workers: int):
+        self.service, self.key, self.handler, self.workers = service, key, handler, workers
+        self.requests = request_codec(key)
+        self.replies = reply_codec(key)
+        self.queue: queue.SimpleQueue = queue.SimpleQueue()
+        self.answered = 0
+        self.rejected = 0
+
+    def serve(self) -> None:
+        while (query := self.queue.get()) is not _STOP:
+            with query:  # dropping the query at once sends the querier its final reply
+                self._answer(query)
+
+    def _answer(self, query: zenoh.Query) -> None:
+        try:
+            payload = query.payload
+            request = self.requests.decode(payload.to_bytes() if payload is not None else b"{}")
+            reply = self.handler(request)
+            query.reply(query.key_expr, self.replies.encode(reply), encoding=self.replies.encoding)
+            self.answered += 1
+            return
+        except DecodeError as exc:
+            error = ErrorReply(code="bad_request", message=str(exc), service=self.service)
+        except ServiceError as exc:
+            error = ErrorReply(code=exc.code, message=exc.message, service=self.service)
+        except Exception as exc:  # a handler's bug must not take the service down
+            log.exception("handler of %s failed", self.key)
+            error = ErrorReply(code="internal", message=f"{type(exc).__name__}: {exc}"[:2000],
+                               service=self.service)
+        self.rejected += 1
+        query.reply_err(ERROR_CODEC.encode(error), encoding=ERROR_CODEC.encoding)
+
+
+class _Subscription:
+    def __init__(self, key: str, handler: Handler, latest_only: bool):
+        self.key, self.handler, self.latest_only = key, handler, latest_only
+        self.codec = sample_codec(key)
+        self.bad = BadInputCounter(key)
+        self.received = 0
+        self._queue: queue.Queue = queue.Queue(maxsize=1 if latest_only else 1024)
+
+    def offer(self, sample: zenoh.Sample) -> None:
+        """Zenoh's callback: hand the payload to the worker, dropping the oldest when full."""
+        payload = sample.payload.to_bytes()
+        while True:
+            try:
+                self._queue.put_nowait(payload)
+                return
+            except queue.Full:
+                with contextlib.suppress(queue.Empty):
+                    self._queue.get_nowait()
+
+    def stop(self) -> None:
+        while True:
+            try:
+                self._queue.put_nowait(_STOP)
+                return
+            except queue.Full:
+                with contextlib.suppress(queue.Empty):
+                    self._queue.get_nowait()
+
+    def serve(self) -> None:
+        while (payload := self._queue.get()) is not _STOP:
+            try:
+                message = self.codec.decode(payload)
+            except DecodeError as exc:
+                self.bad.add(exc.reason)
+                continue
+            self.received += 1
+            try:
+                self.handler(message)
+            except Exception:
+                log.exception("subscriber of %s failed", self.key)
+
+
+class Service:
+    """One service's interface and its run loop."""
+
+    def __init__(self, name: str, *, description: str = ""):
+        alive_key(name)  # validates the name
+        self.name, self.description = name, description
+        self._queryables: list[_Queryable] = []
+        self._subscriptions: list[_Subscription] = []
+        self._publishers: list[Publisher] = []
+        self._background: list[Callable[[threading.Event], None]] = []
+        self._on_start: list[Callable[[zenoh.Session], None]] = []
+        self.session: zenoh.Session | None = None
+        self.stopping = threading.Event()
+        self.ready = threading.Event()
+
+    # --- the interface --------------------------------------------------------------------
+
+    def queryable(self, key: str, *, workers: int = 1) -> Callable[[Handler], Handler]:
+        """Answer queries on ``key`` with the decorated ``handler(request) -> reply``."""
+        if contract(key).request is None:
+            raise ValueError(f"{key} is not a query key")
+
+        def register(handler: Handler) -> Handler:
+            self._queryables.append(_Queryable(self.name, key, handler, workers))
+            return handler
+        return register
+
+    def subscriber(self, key: str, *, latest_only: bool = False) -> Callable[[Handler], Handler]:
+        """Call the decorated ``handler(message)`` for every sample (or only the latest)."""
+        def register(handler: Handler) -> Handler:
+            self._subscriptions.append(_Subscription(key, handler, latest_only))
+            return handler
+        return register
+
+    def publisher(self, key: str) -> Publisher:
+        """A callable that publishes messages of ``key``'s type once the service runs."""
+        publisher = Publisher(key)
+        self._publishers.append(publisher)
+        return publisher
+
+    def background(self, loop: Callable[[threading.Event], None]) -> Callable:
+        """Run ``loop(stop_event)`` in its own thread while the service runs."""
+        self._background.append(loop)
+        return loop
+
+    def on_start(self, hook: Callable[[zenoh.Session], None]) -> Callable:
+        """Call ``hook(session)`` once everything is declared, before serving."""
+        self._on_start.append(hook)
+        return hook
+
+    def bad_input_counts(self) -> dict[str, int]:
+        """Bad samples dropped per subscribed key, and bad requests per queryable."""
+        counts = {s.key: s.bad.total for s in self._subscriptions}
+        counts.update({q.key: q.rejected for q in self._queryables})
+        return counts
+
+    # --- running ---------------------------------------------------------------------------
+
+    def run(self, argv: Sequence[str] | None = None) -> int:
+        """Parse settings, open the session, serve until SIGTERM/SIGINT; the process's main."""
+        parser = argparse.ArgumentParser(prog=f"python -m services.{self.name}",
+                                         description=self.description or None)
+        parser.add_argument("--connect", action="append", metavar="ENDPOINT",
+                            help=f"Zenoh endpoint of the router (default {bus_config.DEFAULT_ENDPOINT}"
+                                 f", or ${bus_config.CONNECT_ENV}, or ${bus_config.CONFIG_ENV})")
+        parser.add_argument("--log-level", default="INFO",
+                            choices=["DEBUG", "INFO", "WARNING", "ERROR"])
+        args = parser.parse_args(argv)
+        configure_logging(args.log_level)
+        try:
+            zconfig = bus_config.client_config(args.connect)
+        except bus_config.BusConfigError as exc:
+            parser.exit(2, f"{parser.prog}: {exc}\n")
+        for signum in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(signum, lambda *_: self.stopping.set())
+        try:
+            self.serve(zconfig)
+        except zenoh.ZError as exc:
+            log.error("cannot open the bus: %s", exc)
+            return 1
+        return 0
+
+    def serve(self, zconfig: zenoh.Config) -> None:
+        """Declare everything and serve until ``stopping`` is set (callable from tests)."""
+        with contextlib.ExitStack() as stack:
+            session = stack.enter_context(_open_with_retry(zconfig, self.stopping))
+            if session is None:
+                return
+            self.session = session
+            threads = stack.enter_context(_Threads(self.stopping))
+            for q in self._queryables:
+                stack.enter_context(session.declare_queryable(q.key, q.queue.put))
+                for _ in range(q.workers):
+                    threads.start(q.serve, f"{self.name}:{q.key}", stop=lambda q=q: q.queue.put(_STOP))
+            for s in self._subscriptions:
+                stack.enter_context(session.declare_subscriber(s.key, s.offer))
+                threads.start(s.serve, f"{self.name}:{s.key}", stop=s.stop)
+            for p in self._publishers:
+                p._publisher = stack.enter_context(
+                    session.declare_publisher(p.key, encoding=p.codec.encoding))
+            stack.callback(self._forget_publishers)
+            for hook in self._on_start:
+                hook(session)
+            for loop in self._background:
+                threads.start(lambda loop=loop: loop(self.stopping), f"{self.name}:{loop.__name__}")
+            stack.enter_context(session.liveliness().declare_token(alive_key(self.name)))
+            log.info("%s is up: %d queryable(s), %d subscription(s), %d publisher(s)", self.name,
+                     len(self._queryables), len(self._subscriptions), len(self._publishers))
+            self.ready.set()
+            self.stopping.wait()
+            log.info("%s is stopping", self.name)
+        self.session = None
+
+    def stop(self) -> None:
+        self.stopping.set()
+
+    def _forget_publishers(self) -> None:
+        for p in self._publishers:
+            p._publisher = None
+
+
+class _Threads:
+    """Worker threads that are told to stop and joined when the service shuts down."""
+
+    def __init__(self, stopping: threading.Event):
+        self.stopping = stopping
+        self._threads: list[tuple[threading.Thread, Callable[[], None] | None]] = []
+
+    def start(self, target: Callable[[], None], name: str,
+              stop: Callable[[], None] | None = None) -> None:
+        thread = threading.Thread(target=target, name=name, daemon=True)
+        thread.start()
+        self._threads.append((thread, stop))
+
+    def __enter__(self) -> "_Threads":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stopping.set()
+        for _, stop in self._threads:
+            if stop is not None:
+                stop()
+        for thread, _ in self._threads:
+            thread.join(timeout=5.0)
+            if thread.is_alive():
+                log.warning("thread %s did not stop within 5 s", thread.name)
+
+
+@contextlib.contextmanager
+def _open_with_retry(zconfig: zenoh.Config, stopping: threading.Event,
+                     patience_s: float = 30.0):
+    """Open a session, retrying while the router is not up yet (services may start first)."""
+    deadline = time.monotonic() + patience_s
+    while True:
+        try:
+            session = zenoh.open(zconfig)
+            break
+        except zenoh.ZError as exc:
+            if stopping.is_set():
+                yield None
+                return
+            if time.monotonic() > deadline:
+                raise
+            log.info("router not reachable yet (%s); retrying", exc)
+            stopping.wait(0.5)
+    with session:
+        yield session
+
+
+def configure_logging(level: str = "INFO") -> None:
+    """One line per record on stderr, with time, level and logger."""
+    logging.basicConfig(level=getattr(logging, level),
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")

@@ -1,0 +1,278 @@
+"""The local stack: a Zenoh router and one process per service, started, watched and stopped.
+
+``specrepair up`` records what it started in ``<state>/run/stack.json`` — each process's pid, its
+command line and its start time as the kernel reports it — so that ``specrepair down`` stops
+exactly those processes and nothing that happens to reuse a pid later.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import msgspec
+
+from common.client import BusClient
+from common.config import DEFAULT_ENDPOINT, CONNECT_ENV, client_config
+from common.keys import SERVICES
+
+log = logging.getLogger(__name__)
+
+HOME_ENV = "SPECREPAIR_HOME"
+
+
+class StackError(RuntimeError):
+    """The stack cannot be started or stopped; the message says why."""
+
+
+class ProcessRecord(msgspec.Struct, frozen=True, kw_only=True):
+    name: str
+    pid: int
+    argv: list[str]
+    start_ticks: int
+    log: str
+
+
+class StackRecord(msgspec.Struct, frozen=True, kw_only=True):
+    endpoint: str
+    started_at: float
+    processes: list[ProcessRecord]
+
+
+def state_dir() -> Path:
+    """Where the stack keeps its record and logs: ``$SPECREPAIR_HOME`` or the XDG state dir."""
+    if os.environ.get(HOME_ENV):
+        return Path(os.environ[HOME_ENV])
+    base = os.environ.get("XDG_STATE_HOME") or str(Path.home() / ".local" / "state")
+    return Path(base) / "specrepair"
+
+
+def record_path() -> Path:
+    return state_dir() / "run" / "stack.json"
+
+
+def log_dir() -> Path:
+    return state_dir() / "logs"
+
+
+def _start_ticks(pid: int) -> int | None:
+    """The process's start time in clock ticks since boot (field 22 of /proc/<pid>/stat)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    # The command name may contain spaces and parentheses: split after the last ')'.
+    fields = stat[stat.rindex(")") + 2:].split()
+    return int(fields[19])
+
+
+def is_running(record: ProcessRecord) -> bool:
+    """True if the recorded process still runs (same pid and same start time)."""
+    ticks = _start_ticks(record.pid)
+    if ticks is None or ticks != record.start_ticks:
+        return False
+    with contextlib.suppress(OSError):
+        state = Path(f"/proc/{record.pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        if state == "Z":
+            return False
+    return True
+
+
+def read_record() -> StackRecord | None:
+    path = record_path()
+    if not path.is_file():
+        return None
+    try:
+        return msgspec.json.decode(path.read_bytes(), type=StackRecord)
+    except (msgspec.DecodeError, msgspec.ValidationError) as exc:
+        raise StackError(f"{path} is not a stack record ({exc}); remove it by hand") from None
+
+
+def _write_record(record: StackRecord) -> None:
+    path = record_path()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_bytes(msgspec.json.encode(record))
+    tmp.replace(path)
+
+
+def endpoint_port(endpoint: str) -> tuple[str, int]:
+    """Host and port of a ``tcp/HOST:PORT`` endpoint."""
+    proto, _, address = endpoint.partition("/")
+    host, _, port = address.rpartition(":")
+    if proto != "tcp" or not host or not port.isdigit():
+        raise StackError(f"the local stack needs a tcp/HOST:PORT endpoint, not {endpoint!r}")
+    return host.strip("[]"), int(port)
+
+
+def port_open(endpoint: str) -> bool:
+    host, port = endpoint_port(endpoint)
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as sock:
+        sock.settimeout(0.2)
+        return sock.connect_ex((host, port)) == 0
+
+
+def wait_until(condition: Callable[[], bool], deadline_s: float, what: str,
+               check_failed: Callable[[], None] = lambda: None) -> None:
+    """Poll ``condition`` until it holds; StackError naming ``what`` past the deadline."""
+    deadline = time.monotonic() + deadline_s
+    delay = 0.02
+    while not condition():
+        check_failed()
+        if time.monotonic() > deadline:
+            raise StackError(f"timed out after {deadline_s:g} s waiting for {what}")
+        time.sleep(delay)
+        delay = min(delay * 1.5, 0.25)
+
+
+def _tail(path: str, lines: int = 8) -> str:
+    with contextlib.suppress(OSError):
+        return "\n".join(Path(path).read_text(errors="replace").splitlines()[-lines:])
+    return ""
+
+
+class Stack:
+    """Starts the router and the services as processes and stops them again."""
+
+    def __init__(self, endpoint: str = DEFAULT_ENDPOINT, services: Sequence[str] = SERVICES):
+        unknown = sorted(set(services) - set(SERVICES))
+        if unknown:
+            raise StackError(f"unknown service(s) {', '.join(unknown)}; known: {', '.join(SERVICES)}")
+        endpoint_port(endpoint)
+        self.endpoint, self.services = endpoint, list(services)
+        self.processes: list[tuple[ProcessRecord, subprocess.Popen]] = []
+
+    def start(self, *, timeout_s: float = 60.0, progress: Callable[[str], None] = print) -> None:
+        """Start everything and wait until every service's liveliness token is up."""
+        existing = read_record()
+        if existing is not None and any(is_running(p) for p in existing.processes):
+            raise StackError(f"a stack is already running on {existing.endpoint} "
+                             f"(record {record_path()}); run 'specrepair down' first")
+        if port_open(self.endpoint):
+            raise StackError(f"{self.endpoint} is already in use by another program")
+        log_dir().mkdir(parents=True, exist_ok=True)
+        try:
+            self._spawn("router", [sys.executable, "-m", "services.cli", "router",
+                                   "--listen", self.endpoint])
+            wait_until(lambda: port_open(self.endpoint), timeout_s,
+                       f"the router on {self.endpoint}", self._check_children)
+            progress(f"router listening on {self.endpoint}")
+            for name in self.services:
+                self._spawn(name, [sys.executable, "-m", f"services.{name}"])
+            self._save()
+            self._wait_alive(timeout_s, progress)
+        except BaseException:
+            self.stop()
+            raise
+
+    def _spawn(self, name: str, argv: list[str]) -> None:
+        log_path = log_dir() / f"{name}.log"
+        env = dict(os.environ, **{CONNECT_ENV: self.endpoint})
+        with open(log_path, "ab") as log_file:
+            # A session of its own, so that Ctrl-C at the terminal reaches only `up`, which then
+            # stops the services before the router.
+            proc = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log_file,
+                                    stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        ticks = _start_ticks(proc.pid) or 0
+        record = ProcessRecord(name=name, pid=proc.pid, argv=argv, start_ticks=ticks,
+                               log=str(log_path))
+        self.processes.append((record, proc))
+        self._save()
+
+    def _save(self) -> None:
+        _write_record(StackRecord(endpoint=self.endpoint, started_at=time.time(),
+                                  processes=[r for r, _ in self.processes]))
+
+    def _check_children(self) -> None:
+        for record, proc in self.processes:
+            if proc.poll() is not None:
+                raise StackError(f"{record.name} exited with status {proc.returncode}; "
+                                 f"last lines of {record.log}:\n{_tail(record.log)}")
+
+    def _wait_alive(self, timeout_s: float, progress: Callable[[str], None]) -> None:
+        with BusClient(client_config([self.endpoint])) as client:
+            missing = set(self.services)
+
+            def all_alive() -> bool:
+                alive = set(client.alive(timeout=0.5))
+                for name in sorted(missing & alive):
+                    progress(f"{name} is alive")
+                missing.difference_update(alive)
+                return not missing
+            wait_until(all_alive, timeout_s, f"services {', '.join(sorted(missing))} to come alive",
+                       self._check_children)
+
+    def watch(self, stop_requested: Callable[[], bool],
+              progress: Callable[[str], None] = print) -> None:
+        """Until ``stop_requested()``: report any process that exits (the rest keep running)."""
+        reported: set[str] = set()
+        while not stop_requested():
+            for record, proc in self.processes:
+                if proc.poll() is not None and record.name not in reported:
+                    reported.add(record.name)
+                    progress(f"{record.name} exited with status {proc.returncode}; "
+                             f"see {record.log}")
+            time.sleep(0.2)
+
+    def stop(self) -> list[str]:
+        """Stop what this object started, services first and the router last."""
+        stopped = stop_processes([r for r, _ in self.processes])
+        for _, proc in self.processes:
+            with contextlib.suppress(Exception):
+                proc.wait(timeout=0.1)
+        with contextlib.suppress(FileNotFoundError):
+            record_path().unlink()
+        return stopped
+
+
+def stop_processes(records: Sequence[ProcessRecord], grace_s: float = 8.0) -> list[str]:
+    """SIGTERM the recorded processes that still run (router last), SIGKILL what outlives
+    ``grace_s``; the names of those that were running."""
+    ordered = sorted(records, key=lambda r: r.name == "router")
+    services = [r for r in ordered if r.name != "router" and is_running(r)]
+    routers = [r for r in ordered if r.name == "router" and is_running(r)]
+    for group in (services, routers):
+        for record in group:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(record.pid, signal.SIGTERM)
+        deadline = time.monotonic() + grace_s
+        while any(is_running(r) for r in group) and time.monotonic() < deadline:
+            _reap()
+            time.sleep(0.05)
+        for record in group:
+            if is_running(record):
+                log.warning("%s (pid %d) ignored SIGTERM; killing it", record.name, record.pid)
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(record.pid, signal.SIGKILL)
+    _reap()
+    return [r.name for r in (*services, *routers)]
+
+
+def _reap() -> None:
+    """Collect exited children of this process, so they do not linger as zombies."""
+    with contextlib.suppress(ChildProcessError):
+        while os.waitpid(-1, os.WNOHANG)[0]:
+            pass
+
+
+def down() -> list[str]:
+    """Stop the stack recorded by ``up``; the names of the processes that were stopped."""
+    record = read_record()
+    if record is None:
+        return []
+    stopped = stop_processes(record.processes)
+    record_path().unlink(missing_ok=True)
+    return stopped
+
+
+def record_summary(record: StackRecord) -> str:
+    return json.dumps({p.name: p.pid for p in record.processes})

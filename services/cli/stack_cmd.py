@@ -1,0 +1,124 @@
+"""``specrepair router``, ``up``, ``down`` and ``status``: the local stack without Docker."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+
+import zenoh
+
+from common.client import BusClient
+from common.config import DEFAULT_ENDPOINT, BusConfigError, client_config, router_config
+from common.keys import SERVICES
+from services.cli import stack
+from services.cli.errors import CommandError
+from services.cli.output import add_bus_arguments, print_json
+
+log = logging.getLogger(__name__)
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    router = subparsers.add_parser("router", help="run a Zenoh router (the stack's hub)")
+    router.add_argument("--listen", action="append", metavar="ENDPOINT",
+                        help=f"endpoint to listen on (default {DEFAULT_ENDPOINT})")
+    router.set_defaults(func=run_router)
+
+    up = subparsers.add_parser("up", help="start the router and every service as processes")
+    up.add_argument("--detach", action="store_true", help="return once everything is alive")
+    up.add_argument("--listen", default=DEFAULT_ENDPOINT, metavar="ENDPOINT",
+                    help=f"the router's endpoint (default {DEFAULT_ENDPOINT})")
+    up.add_argument("--services", default=",".join(SERVICES),
+                    help="comma-separated services to start (default: all five)")
+    up.add_argument("--timeout", type=float, default=60.0,
+                    help="seconds to wait for everything to come alive (default 60)")
+    up.set_defaults(func=run_up)
+
+    down = subparsers.add_parser("down", help="stop what 'specrepair up' started")
+    down.add_argument("--json", action="store_true")
+    down.set_defaults(func=run_down)
+
+    status = subparsers.add_parser("status", help="which services are alive")
+    status.add_argument("--json", action="store_true")
+    add_bus_arguments(status)
+    status.set_defaults(func=run_status)
+
+
+def _stop_on_signals() -> threading.Event:
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    return stop
+
+
+def run_router(args: argparse.Namespace) -> int:
+    try:
+        zconfig = router_config(args.listen or [DEFAULT_ENDPOINT])
+    except BusConfigError as exc:
+        raise CommandError(str(exc)) from None
+    stop = _stop_on_signals()
+    try:
+        with zenoh.open(zconfig) as session:
+            print(f"router {session.zid()} listening on {', '.join(args.listen or [DEFAULT_ENDPOINT])}",
+                  file=sys.stderr, flush=True)
+            stop.wait()
+    except zenoh.ZError as exc:
+        raise CommandError(f"cannot start the router: {exc}", status=1) from None
+    return 0
+
+
+def _progress(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def run_up(args: argparse.Namespace) -> int:
+    services = [s.strip() for s in args.services.split(",") if s.strip()]
+    try:
+        local = stack.Stack(args.listen, services)
+        stop = _stop_on_signals()
+        local.start(timeout_s=args.timeout, progress=_progress)
+    except stack.StackError as exc:
+        raise CommandError(str(exc), status=1) from None
+    _progress(f"stack up on {args.listen}: {', '.join(services)}; logs in {stack.log_dir()}")
+    if args.detach:
+        _progress("stop it with 'specrepair down'")
+        return 0
+    _progress("Ctrl-C stops it")
+    local.watch(stop.is_set, progress=_progress)
+    stopped = local.stop()
+    _progress(f"stopped {', '.join(stopped) or 'nothing'}")
+    return 0
+
+
+def run_down(args: argparse.Namespace) -> int:
+    try:
+        stopped = stack.down()
+    except stack.StackError as exc:
+        raise CommandError(str(exc), status=1) from None
+    if args.json:
+        print_json({"stopped": stopped})
+    else:
+        _progress(f"stopped {', '.join(stopped)}" if stopped else "no stack was running")
+    return 0
+
+
+def run_status(args: argparse.Namespace) -> int:
+    try:
+        zconfig = client_config(args.connect)
+    except BusConfigError as exc:
+        raise CommandError(str(exc)) from None
+    try:
+        with BusClient(zconfig) as client:
+            alive = client.alive()
+    except zenoh.ZError as exc:
+        reason = str(exc).split(" at /", 1)[0].strip()
+        _progress(f"the router is not reachable ({reason}); nothing is alive")
+        alive = []
+    if args.json:
+        print_json({"alive": alive})
+    else:
+        for name in SERVICES:
+            print(f"{name:<11} {'alive' if name in alive else 'down'}")
+    return 0
