@@ -1,0 +1,60 @@
+"""Shared fixtures: a Zenoh router on a free loopback port, and sessions with scouting off."""
+
+from __future__ import annotations
+
+import socket
+import threading
+from collections.abc import Iterator
+
+import pytest
+import zenoh
+
+from common.client import BusClient
+from common.config import client_config, router_config
+from common.runner import Service
+from tests.waiting import wait_for
+
+
+def free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+@pytest.fixture
+def router() -> Iterator[str]:
+    """A router session listening on a free port; yields its endpoint."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    with zenoh.open(router_config([endpoint])):
+        yield endpoint
+
+
+@pytest.fixture
+def client(router: str) -> Iterator[BusClient]:
+    with BusClient(client_config([router])) as bus:
+        yield bus
+
+
+class RunningService:
+    """A Service served in a thread of the test process, stopped at the end."""
+
+    def __init__(self, service: Service, endpoint: str):
+        self.service = service
+        self.thread = threading.Thread(target=service.serve, args=(client_config([endpoint]),),
+                                       daemon=True)
+
+    def __enter__(self) -> Service:
+        self.thread.start()
+        wait_for(self.service.ready.is_set, what=f"{self.service.name} to be ready")
+        return self.service
+
+    def __exit__(self, *exc: object) -> None:
+        self.service.stop()
+        self.thread.join(timeout=10)
+        assert not self.thread.is_alive(), f"{self.service.name} did not stop"
+
+
+@pytest.fixture
+def serve(router: str):
+    """``with serve(service):`` runs a Service on the test router."""
+    return lambda service: RunningService(service, router)

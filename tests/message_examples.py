@@ -1,0 +1,101 @@
+"""One realistic example of every message type on the bus, for contract tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from common import messages as m
+from common.grounding import ActionSymbol, GroundingSet, ObjectSymbol, Scope, ScopeSymbol, SensorSymbol, Span
+from common.scenes import load_scene
+from common.spec import Assumption, Conjunct, Spec, Variable
+from common.strategy import Controller, CounterStrategy, StrategyState
+
+WORLD = load_scene("sorting-02")
+
+SPEC = Spec(
+    name="pick up blue",
+    inputs=[Variable(name="observed_cube_blue", role="sensor")],
+    outputs=[Variable(name="pickup_right", role="action"),
+             Variable(name="right_gripper", role="memory")],
+    conjuncts=[
+        Conjunct(section="sys_trans", formula="(!observed_cube_blue' | right_gripper) -> !pickup_right'",
+                 source="Pick up the blue cube with your right hand"),
+        Conjunct(section="sys_liveness", formula="pickup_right", source="Pick up the blue cube"),
+    ])
+
+ASSUMPTION = Assumption(formula="observed_cube_blue", literals={"observed_cube_blue": True},
+                        blocked_goal="Pick up the blue cube")
+
+STATES = [
+    StrategyState(id=0, inputs={"observed_cube_blue": True},
+                  outputs={"pickup_right": False, "right_gripper": False}, goal=0, successors=[1]),
+    StrategyState(id=1, inputs={"observed_cube_blue": True},
+                  outputs={"pickup_right": True, "right_gripper": False}, goal=0, successors=[1]),
+]
+CONTROLLER = Controller(inputs=["observed_cube_blue"], outputs=["pickup_right", "right_gripper"],
+                        states=STATES, initial=[0], goals=1)
+COUNTER = CounterStrategy(inputs=["observed_cube_blue"], outputs=["pickup_right", "right_gripper"],
+                          states=[StrategyState(id=0, inputs={"observed_cube_blue": False},
+                                                outputs={"pickup_right": False, "right_gripper": False},
+                                                blocked_goal=0, successors=[0])],
+                          initial=[0])
+
+SCOPE = Scope(action="pickup", gripper="right", object="cube_blue_1")
+GROUNDING = GroundingSet(
+    objects=[ObjectSymbol(id="cube_blue_1", type="cube", color="blue",
+                          span=Span(start=3, end=5, words="blue cube"))],
+    scopes=[ScopeSymbol(scope=SCOPE,
+                        action=ActionSymbol(type="pickup", proposition="pickup_right",
+                                            gripper="right", objects=["cube_blue_1"]),
+                        sensors=[SensorSymbol(type="observed", proposition="observed_cube_blue",
+                                              objects=["cube_blue_1"])])])
+
+
+def _frame() -> m.RgbdFrame:
+    width, height = 8, 6
+    rgb = np.zeros((height, width, 3), np.uint8).tobytes()
+    depth = np.full((height, width), 1.2, np.float32).tobytes()
+    return m.RgbdFrame(seq=3, sim_time=0.4, width=width, height=height, rgb=rgb, depth=depth,
+                       fx=500.0, fy=500.0, cx=4.0, cy=3.0,
+                       extrinsics=[1.0, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 1.5, 0, 0, 0, 1])
+
+
+RESULT = m.SessionResult(
+    session_id="s-1",
+    transcript=[m.TranscriptLine(speaker="user", text="pick up the blue cube"),
+                m.TranscriptLine(speaker="robot", text="Will the blue cube remain within reach?")],
+    prompts=[m.PromptRecord(text="Will the blue cube remain within reach?", assumption=ASSUMPTION,
+                            answer="yes")],
+    verdict="realizable", spec="[INPUT]\nobserved_cube_blue\n", executed=True, task_complete=True,
+    final_world=WORLD)
+
+EXAMPLES: dict[type, object] = {
+    m.ErrorReply: m.ErrorReply(code="bad_request", message="bad GroundRequest: missing text",
+                               service="grounder"),
+    m.Utterance: m.Utterance(session_id="s-1", text="Pick up the blue cube", scene="sorting-02"),
+    m.Say: m.Say(session_id="s-1", kind="prompt", text="Will the blue cube remain within reach?",
+                 seq=2, wav=b"RIFF....WAVE", assumption=ASSUMPTION),
+    m.SessionResult: RESULT,
+    m.GroundRequest: m.GroundRequest(text="Pick up the blue cube with your right hand", world=WORLD),
+    m.GroundReply: m.GroundReply(task="sorting", scopes=[SCOPE], formulas=SPEC.conjuncts, spec=SPEC,
+                                 spec_text="[INPUT]\nobserved_cube_blue\n", grounding=GROUNDING,
+                                 references={"cube_blue_1": "the blue cube"}),
+    m.SynthRequest: m.SynthRequest(spec=SPEC, init_state={"observed_cube_blue": True},
+                                   rejected=["observed_cube_red"]),
+    m.SynthReply: m.SynthReply(verdict="unrealizable", seconds=0.01, counterstrategy=COUNTER,
+                               candidates=[ASSUMPTION], core=SPEC.conjuncts[1:]),
+    m.WorldQuery: m.WorldQuery(),
+    m.WorldState: m.WorldState(world=WORLD, sensors={"observed_cube_blue": True}, sim_time=1.5,
+                               frame_seq=7),
+    m.RgbdFrame: _frame(),
+    m.ExecuteRequest: m.ExecuteRequest(
+        run_id="run-1", controller=CONTROLLER,
+        bindings=[m.ActionBinding(proposition="pickup_right", primitive="pickup", gripper="right",
+                                  object="cube_blue_1")],
+        promises=[ASSUMPTION]),
+    m.ExecuteReply: m.ExecuteReply(accepted=True, run_id="run-1"),
+    m.RobotStatus: m.RobotStatus(run_id="run-1", state="running", sim_time=2.0, controller_state=1,
+                                 actions_on=["pickup_right"]),
+    m.SceneRequest: m.SceneRequest(op="load", name="sorting-02"),
+    m.SceneReply: m.SceneReply(scene=WORLD),
+}

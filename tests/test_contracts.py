@@ -1,0 +1,107 @@
+"""Contract tests for every message type of every v1 key: round trip, schema snapshot, garbage."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import msgspec
+import pytest
+
+from common import messages
+from common.codec import Codec, DecodeError, reply_codec, request_codec, sample_codec
+from common.keys import CONTRACTS, SERVICES, alive_key, contract, key
+from tests.message_examples import EXAMPLES
+
+SNAPSHOT = Path(__file__).parent / "snapshots" / "message_schemas.json"
+MESSAGE_TYPES = sorted({t for c in CONTRACTS.values() for t in c.types} | {messages.ErrorReply},
+                       key=lambda t: t.__name__)
+CODECS = [(c.key, role, getattr(c, role)) for c in CONTRACTS.values()
+          for role in ("publish", "request", "reply") if getattr(c, role) is not None]
+CODEC_OF = {"publish": sample_codec, "request": request_codec, "reply": reply_codec}
+
+GARBAGE = [b"", b"\x00\xff\xfe", b"null", b"[]", b"{}", b'{"session_id": 5}', b"\x81\xa1a\x01",
+           b"{" * 50_000, b'"' + b"x" * 100 + b'"', "ünïcödé ✓".encode(), bytes(range(256))]
+
+
+def test_every_key_has_the_design_shape():
+    for k, c in CONTRACTS.items():
+        prefix, service, version, noun = k.split("/")
+        assert (prefix, version) == ("specrepair", "v1")
+        assert service in SERVICES and c.owner == service
+        assert key(service, noun) == k
+    assert alive_key("synth") == "specrepair/alive/synth"
+    with pytest.raises(KeyError, match="not a specrepair v1 key"):
+        contract("specrepair/synth/v1/nope")
+    with pytest.raises(ValueError, match="unknown service"):
+        key("planner", "plan")
+
+
+@pytest.mark.parametrize("message_type", MESSAGE_TYPES, ids=lambda t: t.__name__)
+def test_every_message_is_frozen_and_keyword_only(message_type):
+    example = EXAMPLES[message_type]
+    assert message_type.__struct_config__.frozen
+    with pytest.raises(TypeError):
+        message_type(*[getattr(example, f) for f in message_type.__struct_fields__][:1] or [None])
+    if message_type.__struct_fields__:
+        with pytest.raises(AttributeError):
+            setattr(example, message_type.__struct_fields__[0], None)
+
+
+@pytest.mark.parametrize("key_name,role,message_type", CODECS,
+                         ids=[f"{k.split('/')[1]}.{k.split('/')[-1]}.{r}" for k, r, _ in CODECS])
+def test_round_trip(key_name, role, message_type):
+    codec: Codec = CODEC_OF[role](key_name)
+    example = EXAMPLES[message_type]
+    assert codec.decode(codec.encode(example)) == example
+    assert str(codec.encoding).endswith(message_type.__name__)
+
+
+@pytest.mark.parametrize("key_name,role,message_type", CODECS,
+                         ids=[f"{k.split('/')[1]}.{k.split('/')[-1]}.{r}" for k, r, _ in CODECS])
+def test_garbage_is_a_one_line_decode_error(key_name, role, message_type):
+    codec = CODEC_OF[role](key_name)
+    valid = codec.encode(EXAMPLES[message_type])
+    for payload in [*GARBAGE, valid[: len(valid) // 2], valid + b"\x00"]:
+        if message_type is messages.WorldQuery and payload in (b"{}", b'{"session_id": 5}'):
+            continue  # any JSON object is a valid WorldQuery: unknown fields are ignored
+        with pytest.raises(DecodeError) as error:
+            codec.decode(payload)
+        reason = str(error.value)
+        assert "\n" not in reason and message_type.__name__ in reason and len(reason) < 500
+
+
+def test_wrong_type_is_refused_on_encode():
+    with pytest.raises(TypeError, match="carries SynthRequest"):
+        request_codec("specrepair/synth/v1/synthesize").encode(EXAMPLES[messages.GroundRequest])
+
+
+def test_constraints_are_enforced_at_the_boundary():
+    codec = sample_codec("specrepair/dialog/v1/utterance")
+    too_long = msgspec.msgpack.encode({"session_id": "s", "text": "x" * 10_001})
+    with pytest.raises(DecodeError, match="length <= 10000"):
+        codec.decode(too_long)
+    bad_id = msgspec.msgpack.encode({"session_id": "a b/c"})
+    with pytest.raises(DecodeError, match="session_id"):
+        codec.decode(bad_id)
+    frame = EXAMPLES[messages.RgbdFrame]
+    fields = msgspec.structs.asdict(frame)
+    short = msgspec.msgpack.encode({**fields, "rgb": b"\x00" * 3})
+    with pytest.raises(DecodeError, match="rgb has 3 bytes"):
+        sample_codec("specrepair/robot/v1/rgbd").decode(short)
+
+
+def _schemas() -> dict:
+    return {t.__name__: msgspec.json.schema(t) for t in MESSAGE_TYPES}
+
+
+def test_schema_snapshot():
+    """Any change to a message's shape shows in review as a change of this snapshot."""
+    current = _schemas()
+    if os.environ.get("SPECREPAIR_UPDATE_SNAPSHOTS"):
+        SNAPSHOT.write_text(json.dumps(current, indent=1, sort_keys=True) + "\n")
+    committed = json.loads(SNAPSHOT.read_text())
+    assert current == committed, (
+        "message schemas changed; review, then run "
+        "SPECREPAIR_UPDATE_SNAPSHOTS=1 pytest tests/test_contracts.py -k snapshot")

@@ -1,0 +1,119 @@
+"""Scenes: every built-in scene obeys the format's rules; every rule gets a clear error."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from common.propositions import initial_state_formula, object_token, sensor_names, sensor_valuation
+from common.scenes import (TABLE_X, TABLE_Y, Scene, SceneError, SceneObject, builtin_scene_names,
+                           decode_scene, encode_scene, load_scene)
+
+NAMES = builtin_scene_names()
+
+
+def test_sixteen_builtin_scenes_as_in_the_paper():
+    assert len(NAMES) == 16
+    tasks = [load_scene(n).task for n in NAMES]
+    assert tasks.count("sorting") == 8 and tasks.count("stacking") == 8
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_builtin_scene_invariants(name):
+    scene = load_scene(name)
+    assert scene.name == name
+    assert decode_scene(encode_scene(scene)) == scene
+    for cube in scene.cubes:
+        x, y = scene.table_position(cube.id)
+        assert TABLE_X[0] <= x <= TABLE_X[1] and TABLE_Y[0] <= y <= TABLE_Y[1]
+    valuation = sensor_valuation(scene)
+    assert list(valuation) == sensor_names(scene)
+    assert all(valuation[f"observed_{object_token(scene, c.id)}"] for c in scene.cubes)
+    if scene.task == "sorting":
+        assert 1 <= len(scene.cubes) <= 4
+        assert {c.color for c in scene.cubes} <= {"red", "blue"}
+        assert valuation["left_bin_clear"] == (not scene.bin_on_side("left").lid)
+    else:
+        assert 2 <= len(scene.cubes) <= 4 and not scene.bins
+        for cube in scene.cubes:
+            token = object_token(scene, cube.id)
+            assert valuation[f"understack_{token}"] == (scene.resting_on(cube.id) is not None)
+
+
+def test_the_evaluation_covers_the_papers_variations():
+    scenes = [load_scene(n) for n in NAMES]
+    sorting = [s for s in scenes if s.task == "sorting"]
+    stacking = [s for s in scenes if s.task == "stacking"]
+    assert {len(s.cubes) for s in sorting} == {1, 2, 3, 4}
+    assert any(not any(b.lid for b in s.bins) for s in sorting)
+    assert any(sum(bool(b.lid) for b in s.bins) == 1 for s in sorting)
+    assert any(all(b.lid for b in s.bins) for s in sorting)
+    lid_events = {e.do for s in sorting for e in s.events}
+    assert {"open_lid", "close_lid"} <= lid_events
+    assert {len(s.cubes) for s in stacking} == {2, 3, 4}
+    assert any(max(s.stack_height(c.id) for c in s.cubes) == 1 for s in stacking)
+    assert any(max(s.stack_height(c.id) for c in s.cubes) == 2 for s in stacking)
+    assert any(e.do == "place_on" for s in stacking for e in s.events)
+
+
+def test_proposition_names_follow_the_design():
+    scene = load_scene("sorting-03")  # one red cube, two blue ones
+    assert object_token(scene, "cube_red_1") == "cube_red"
+    assert object_token(scene, "cube_blue_2") == "cube_blue_2"
+    assert "observed_cube_red" in sensor_names(scene)
+    assert "observed_cube_blue_1" in sensor_names(scene)
+    stacked = load_scene("stacking-03")  # blue on red
+    values = sensor_valuation(stacked)
+    assert values["understack_cube_red"] and not values["understack_cube_blue"]
+    assert sensor_valuation(stacked, unobserved=frozenset({"cube_green_1"}))["observed_cube_green"] is False
+    assert initial_state_formula({"b": False, "a": True}) == "a & !b"
+
+
+def _scene(objects, task="sorting", events=()):
+    bins = [{"id": "bin_left", "type": "bin", "side": "left", "position": [0.45, 0.55]},
+            {"id": "bin_right", "type": "bin", "side": "right", "position": [0.45, -0.55]}]
+    return json.dumps({"name": "t", "task": task, "objects": objects + (bins if task == "sorting" else []),
+                       "events": list(events)})
+
+
+RED = {"id": "cube_red_1", "type": "cube", "color": "red", "position": [0.6, 0.1]}
+BLUE = {"id": "cube_blue_1", "type": "cube", "color": "blue", "position": [0.6, -0.1]}
+
+
+@pytest.mark.parametrize("text,reason", [
+    (_scene([RED, dict(RED)]), "duplicate object id 'cube_red_1'"),
+    (_scene([RED, {**BLUE, "position": None, "on": "cube_nope"}]), "'on' names unknown object 'cube_nope'"),
+    (_scene([RED, {**BLUE, "position": None, "in": "cube_red_1"}]), "'in' must name a bin"),
+    (_scene([RED, {**BLUE, "on": "cube_red_1"}]), "exactly one of 'position', 'on', 'in'"),
+    (_scene([{**RED, "position": [2.5, 0.0]}]), "off the table"),
+    (_scene([{**RED, "position": None, "on": "cube_blue_1"}, {**BLUE, "position": None, "on": "cube_red_1"}]),
+     "stack cycle"),
+    (_scene([RED, {**BLUE, "position": [0.61, 0.11]}]), "overlap"),
+    (_scene([{**RED, "color": "green"}]), "not green"),
+    (_scene([RED], task="stacking").replace('"objects": [', '"objects": [{"id": "bin_left", "type": "bin", "side": "left", "position": [0.45, 0.55]}, '),
+     "a stacking scene has no bins"),
+    (_scene([RED], events=[{"at": 1.0, "do": "open_lid", "target": "cube_red_1"}]), "is not a bin"),
+    (_scene([RED], events=[{"at": 1.0, "do": "place_on", "target": "cube_red_1"}]), "'onto' must name"),
+    (_scene([RED], events=[{"at": -1.0, "do": "open_lid", "target": "bin_left"}]), ">= 0.0"),
+    ('{"name": "t", "task": "juggling", "objects": []}', "juggling"),
+    ("not json", "not valid scene JSON"),
+])
+def test_bad_scenes_get_one_line_reasons(text, reason):
+    with pytest.raises(SceneError) as error:
+        decode_scene(text.replace(', "position": null', ""), origin="t.json")
+    assert reason in str(error.value) and "\n" not in str(error.value)
+
+
+def test_constructing_a_scene_validates_it_too():
+    with pytest.raises(SceneError, match="a cube needs a color"):
+        Scene(name="x", task="stacking",
+              objects=[SceneObject(id="c", type="cube", position=(0.6, 0.0))])
+
+
+def test_load_scene_by_path_and_unknown_name(tmp_path):
+    path = tmp_path / "mine.json"
+    path.write_text(_scene([RED, BLUE]))
+    assert load_scene(str(path)).get("cube_blue_1").color == "blue"
+    with pytest.raises(SceneError, match="no built-in scene or scene file 'nope'"):
+        load_scene("nope")
