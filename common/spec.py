@@ -37,11 +37,18 @@ class Variable(msgspec.Struct, frozen=True, kw_only=True):
 
 
 class Conjunct(msgspec.Struct, frozen=True, kw_only=True):
-    """One conjunct of one section, with its provenance tag."""
+    """One conjunct of one section, with its provenance tag.
+
+    ``formula`` is one line of slugs' structured format: infix, or (as slugs' own compiler
+    accepts) a line already in slugs' prefix notation. A liveness may be written with or without
+    its ``[]<>``, a safety with or without its ``[]``. ``line`` is the line of the file it was
+    read from, 0 when it was not read from a file.
+    """
 
     section: Section
     formula: Formula
     source: Provenance = ""
+    line: Annotated[int, Meta(ge=0)] = 0
 
 
 class Spec(msgspec.Struct, frozen=True, kw_only=True):
@@ -59,6 +66,17 @@ class Spec(msgspec.Struct, frozen=True, kw_only=True):
     def with_conjuncts(self, extra: list[Conjunct]) -> "Spec":
         """A copy of this spec with ``extra`` appended."""
         return msgspec.structs.replace(self, conjuncts=[*self.conjuncts, *extra])
+
+
+class SpecError(ValueError):
+    """A specification that cannot be read or encoded: names the line (0 if none) and the reason."""
+
+    def __init__(self, reason: str, line: int = 0, source: str = ""):
+        self.reason = reason
+        self.line = line
+        self.source = source
+        where = f"line {line}: " if line else (f"{source}: " if source else "")
+        super().__init__(f"{where}{reason}")
 
 
 class Assumption(msgspec.Struct, frozen=True, kw_only=True):
