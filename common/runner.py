@@ -5,8 +5,9 @@ to, the keys it publishes, its background loops — and ``Service.run`` does the
 the Zenoh session, declares the liveliness token ``specrepair/alive/<service>``, declares
 everything inside one ExitStack, and serves until SIGTERM or SIGINT.
 
-Zenoh callbacks only put the query or sample on a queue; a worker thread per key decodes it with
-the key's codec, calls the handler, and replies. Bad input gets ``reply_err`` with a typed
+Queries and samples arrive on Zenoh's own channels (filled by Zenoh without taking the GIL); a
+worker thread per key takes them from the channel, decodes them with the key's codec, calls the
+handler, and replies. Undeclaring closes the channel, which ends the worker. Bad input gets ``reply_err`` with a typed
 ``ErrorReply`` on queryables; on subscribed keys it is counted and logged at most once a second.
 A handler's crash is an ``internal`` error reply, never the end of the service.
 """
@@ -16,7 +17,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import logging
-import queue
 import signal
 import threading
 import time
@@ -32,7 +32,6 @@ from common.messages import ErrorReply
 
 log = logging.getLogger(__name__)
 
-_STOP = object()
 Handler = Callable[[Any], Any]
 
 
@@ -82,16 +81,18 @@ class Publisher:
 
 
 class _Queryable:
-    def __init__(self, service: str, key: str, handler: Handler, workers: int):
-        self.service, self.key, self.handler, self.workers = service, key, handler, workers
+    def __init__(self, service: str, key: str, handler: Handler, capacity: int):
+        self.service, self.key, self.handler, self.capacity = service, key, handler, capacity
         self.requests = request_codec(key)
         self.replies = reply_codec(key)
-        self.queue: queue.SimpleQueue = queue.SimpleQueue()
         self.answered = 0
         self.rejected = 0
 
-    def serve(self) -> None:
-        while (query := self.queue.get()) is not _STOP:
+    def declare(self, session: zenoh.Session) -> zenoh.Queryable:
+        return session.declare_queryable(self.key, zenoh.handlers.FifoChannel(self.capacity))
+
+    def serve(self, channel: zenoh.handlers.Handler) -> None:
+        for query in _until_closed(channel):
             with query:  # dropping the query at once sends the querier its final reply
                 self._answer(query)
 
@@ -115,38 +116,31 @@ class _Queryable:
         query.reply_err(ERROR_CODEC.encode(error), encoding=ERROR_CODEC.encoding)
 
 
+def _until_closed(channel: zenoh.handlers.Handler):
+    """The items of a Zenoh channel until its entity is undeclared."""
+    while True:
+        try:
+            yield channel.recv()
+        except zenoh.ZError:  # "channel is empty and closed"
+            return
+
+
 class _Subscription:
     def __init__(self, key: str, handler: Handler, latest_only: bool):
         self.key, self.handler, self.latest_only = key, handler, latest_only
         self.codec = sample_codec(key)
         self.bad = BadInputCounter(key)
         self.received = 0
-        self._queue: queue.Queue = queue.Queue(maxsize=1 if latest_only else 1024)
 
-    def offer(self, sample: zenoh.Sample) -> None:
-        """Zenoh's callback: hand the payload to the worker, dropping the oldest when full."""
-        payload = sample.payload.to_bytes()
-        while True:
-            try:
-                self._queue.put_nowait(payload)
-                return
-            except queue.Full:
-                with contextlib.suppress(queue.Empty):
-                    self._queue.get_nowait()
+    def declare(self, session: zenoh.Session) -> zenoh.Subscriber:
+        # A ring of one keeps only the newest sample (camera frames); otherwise a bounded FIFO.
+        channel = zenoh.handlers.RingChannel(1) if self.latest_only else zenoh.handlers.FifoChannel(1024)
+        return session.declare_subscriber(self.key, channel)
 
-    def stop(self) -> None:
-        while True:
+    def serve(self, channel: zenoh.handlers.Handler) -> None:
+        for sample in _until_closed(channel):
             try:
-                self._queue.put_nowait(_STOP)
-                return
-            except queue.Full:
-                with contextlib.suppress(queue.Empty):
-                    self._queue.get_nowait()
-
-    def serve(self) -> None:
-        while (payload := self._queue.get()) is not _STOP:
-            try:
-                message = self.codec.decode(payload)
+                message = self.codec.decode(sample.payload.to_bytes())
             except DecodeError as exc:
                 self.bad.add(exc.reason)
                 continue
@@ -174,13 +168,14 @@ class Service:
 
     # --- the interface --------------------------------------------------------------------
 
-    def queryable(self, key: str, *, workers: int = 1) -> Callable[[Handler], Handler]:
-        """Answer queries on ``key`` with the decorated ``handler(request) -> reply``."""
+    def queryable(self, key: str, *, capacity: int = 256) -> Callable[[Handler], Handler]:
+        """Answer queries on ``key`` with the decorated ``handler(request) -> reply``, one at
+        a time in arrival order (up to ``capacity`` wait; Zenoh holds back the rest)."""
         if contract(key).request is None:
             raise ValueError(f"{key} is not a query key")
 
         def register(handler: Handler) -> Handler:
-            self._queryables.append(_Queryable(self.name, key, handler, workers))
+            self._queryables.append(_Queryable(self.name, key, handler, capacity))
             return handler
         return register
 
@@ -247,13 +242,12 @@ class Service:
                 return
             self.session = session
             threads = stack.enter_context(_Threads(self.stopping))
-            for q in self._queryables:
-                stack.enter_context(session.declare_queryable(q.key, q.queue.put))
-                for _ in range(q.workers):
-                    threads.start(q.serve, f"{self.name}:{q.key}", stop=lambda q=q: q.queue.put(_STOP))
-            for s in self._subscriptions:
-                stack.enter_context(session.declare_subscriber(s.key, s.offer))
-                threads.start(s.serve, f"{self.name}:{s.key}", stop=s.stop)
+            # Entities are undeclared before the worker threads are joined (ExitStack order),
+            # which closes their channels and so ends the workers.
+            for entity in (*self._queryables, *self._subscriptions):
+                declared = stack.enter_context(entity.declare(session))
+                threads.start(lambda e=entity, d=declared: e.serve(d.handler),
+                              f"{self.name}:{entity.key}")
             for p in self._publishers:
                 p._publisher = stack.enter_context(
                     session.declare_publisher(p.key, encoding=p.codec.encoding))
@@ -279,27 +273,23 @@ class Service:
 
 
 class _Threads:
-    """Worker threads that are told to stop and joined when the service shuts down."""
+    """Worker threads, joined when the service shuts down."""
 
     def __init__(self, stopping: threading.Event):
         self.stopping = stopping
-        self._threads: list[tuple[threading.Thread, Callable[[], None] | None]] = []
+        self._threads: list[threading.Thread] = []
 
-    def start(self, target: Callable[[], None], name: str,
-              stop: Callable[[], None] | None = None) -> None:
+    def start(self, target: Callable[[], None], name: str) -> None:
         thread = threading.Thread(target=target, name=name, daemon=True)
         thread.start()
-        self._threads.append((thread, stop))
+        self._threads.append(thread)
 
     def __enter__(self) -> "_Threads":
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.stopping.set()
-        for _, stop in self._threads:
-            if stop is not None:
-                stop()
-        for thread, _ in self._threads:
+        for thread in self._threads:
             thread.join(timeout=5.0)
             if thread.is_alive():
                 log.warning("thread %s did not stop within 5 s", thread.name)

@@ -1,0 +1,104 @@
+"""``specrepair bench bus``: what the service runner adds to a raw Zenoh round trip.
+
+On one router, in one run: a raw queryable that answers a query with a fixed payload from its
+Zenoh callback, and the project's ``Service`` answering a ground-sized request through its worker
+thread, codec and ``reply``. The client sends the same ground-sized payload to both, alternating
+in rounds so that drift of the machine hits both alike, and reports medians and the ratio.
+"""
+
+from __future__ import annotations
+
+import statistics
+import threading
+import time
+from collections.abc import Callable
+
+import zenoh
+
+from common import keys, messages as m
+from common.client import BusClient
+from common.codec import reply_codec, request_codec
+from common.config import client_config, router_config
+from common.runner import Service
+from common.scenes import load_scene
+from services.cli.stack import wait_until
+
+RAW_KEY = "specrepair/bench/raw"
+GOAL_RATIO = 1.20
+
+
+def _free_endpoint() -> str:
+    import socket
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{sock.getsockname()[1]}"
+
+
+def _ground_sized() -> tuple[m.GroundRequest, m.GroundReply]:
+    world = load_scene("sorting-04")
+    request = m.GroundRequest(text="Pick up the remaining red cube and drop it in the left bin, "
+                                   "then put the blue block in the box on your right.", world=world)
+    return request, m.GroundReply(task="sorting", problems=[request.text])
+
+
+def _time_calls(call: Callable[[], None], count: int) -> list[float]:
+    samples = []
+    for _ in range(count):
+        start = time.perf_counter()
+        call()
+        samples.append(time.perf_counter() - start)
+    return samples
+
+
+def run_bench(rounds: int = 20, per_round: int = 100, out: Callable[[str], None] = print) -> dict:
+    """Median round trips (ms) of raw Zenoh and of the runner, and their ratio."""
+    request, reply = _ground_sized()
+    payload = request_codec(keys.GROUND).encode(request)
+    reply_bytes = reply_codec(keys.GROUND).encode(reply)
+    endpoint = _free_endpoint()
+
+    service = Service("grounder")
+
+    @service.queryable(keys.GROUND)
+    def ground(_: m.GroundRequest) -> m.GroundReply:
+        return reply
+
+    def raw_answer(query: zenoh.Query) -> None:
+        with query:
+            query.reply(query.key_expr, reply_bytes)
+
+    with zenoh.open(router_config([endpoint])), \
+            zenoh.open(client_config([endpoint])) as raw_session, \
+            raw_session.declare_queryable(RAW_KEY, raw_answer):
+        server = threading.Thread(target=service.serve, args=(client_config([endpoint]),),
+                                  daemon=True)
+        server.start()
+        try:
+            wait_until(service.ready.is_set, 20, "the benchmark service")
+            with BusClient(client_config([endpoint])) as client:
+                def raw() -> None:
+                    replies = list(client.session.get(RAW_KEY, payload=payload, timeout=5))
+                    assert replies and replies[0].ok is not None
+
+                def runner() -> None:
+                    client.request(keys.GROUND, request, timeout=5)
+
+                for call in (raw, runner):  # warm up connections and code paths
+                    _time_calls(call, 50)
+                raw_samples, runner_samples = [], []
+                for index in range(rounds):
+                    raw_samples += _time_calls(raw, per_round)
+                    runner_samples += _time_calls(runner, per_round)
+                    out(f"  round {index + 1}/{rounds}: raw {statistics.median(raw_samples) * 1e3:.3f} ms, "
+                        f"runner {statistics.median(runner_samples) * 1e3:.3f} ms")
+        finally:
+            service.stop()
+            server.join(timeout=10)
+    raw_ms = statistics.median(raw_samples) * 1e3
+    runner_ms = statistics.median(runner_samples) * 1e3
+    result = {"payload_bytes": len(payload), "raw_median_ms": round(raw_ms, 4),
+              "runner_median_ms": round(runner_ms, 4), "ratio": round(runner_ms / raw_ms, 3),
+              "goal_ratio": GOAL_RATIO, "samples": len(raw_samples)}
+    out(f"bus: raw get {raw_ms:.3f} ms, runner {runner_ms:.3f} ms, ratio {result['ratio']:.2f} "
+        f"(goal <= {GOAL_RATIO}), {len(payload)}-byte request")
+    return result

@@ -1,0 +1,58 @@
+"""``specrepair bench [NAME ...]``: the performance benchmarks, each a ratio against its
+reference measured in the same run."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from services.cli.errors import CommandError
+from services.cli.output import print_json
+
+# name -> (module with run_bench, what it measures)
+BENCHMARKS = {
+    "bus": ("services.cli.bench_bus", "service runner vs raw Zenoh get, same router"),
+    "synth": ("services.synth.bench", "GR(1) solve time vs omega, and vs slugs' recorded time"),
+    "ground": ("services.grounder.bench", "grounding time per sentence, training time"),
+    "sim": ("services.robot.bench", "simulated time over wall time while executing"),
+    "perceive": ("services.perception.bench", "milliseconds per 640x480 frame"),
+    "session": ("services.dialog.bench", "instruction to first question, answer to next step"),
+}
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "bench", help="performance benchmarks",
+        description="Benchmarks: " + "; ".join(f"{k}: {v[1]}" for k, v in BENCHMARKS.items()))
+    parser.add_argument("names", nargs="*", metavar="NAME",
+                        help=f"benchmarks to run (default all): {', '.join(BENCHMARKS)}")
+    parser.add_argument("--json", action="store_true", help="one JSON document of all results")
+    parser.set_defaults(func=run)
+
+
+def _progress(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def run(args: argparse.Namespace) -> int:
+    names = args.names or list(BENCHMARKS)
+    unknown = [n for n in names if n not in BENCHMARKS]
+    if unknown:
+        raise CommandError(f"unknown benchmark {', '.join(unknown)}; known: {', '.join(BENCHMARKS)}")
+    results: dict[str, object] = {}
+    for name in names:
+        module_name, what = BENCHMARKS[name]
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name != module_name:
+                raise
+            results[name] = {"available": False, "reason": f"{module_name} does not exist yet"}
+            _progress(f"{name}: not available yet ({module_name} does not exist)")
+            continue
+        _progress(f"== bench {name}: {what}")
+        results[name] = module.run_bench(out=_progress)
+    if args.json:
+        print_json(results)
+    return 0
