@@ -24,11 +24,9 @@ import msgspec
 from common.client import BusClient
 from common.config import DEFAULT_ENDPOINT, CONNECT_ENV, client_config
 from common.keys import SERVICES
+from common.paths import state_dir
 
 log = logging.getLogger(__name__)
-
-HOME_ENV = "SPECREPAIR_HOME"
-
 
 class StackError(RuntimeError):
     """The stack cannot be started or stopped; the message says why."""
@@ -46,14 +44,6 @@ class StackRecord(msgspec.Struct, frozen=True, kw_only=True):
     endpoint: str
     started_at: float
     processes: list[ProcessRecord]
-
-
-def state_dir() -> Path:
-    """Where the stack keeps its record and logs: ``$SPECREPAIR_HOME`` or the XDG state dir."""
-    if os.environ.get(HOME_ENV):
-        return Path(os.environ[HOME_ENV])
-    base = os.environ.get("XDG_STATE_HOME") or str(Path.home() / ".local" / "state")
-    return Path(base) / "specrepair"
 
 
 def record_path() -> Path:
