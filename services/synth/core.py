@@ -1,0 +1,125 @@
+"""The synth service's one entry point: a spec in, a verdict and what goes with it out.
+
+``synthesize`` answers one request (the service adapter and ``specrepair synth`` call it);
+``repair`` runs the paper's loop greedily for ``specrepair synth --repair``: accept the first
+ranked candidate, re-synthesize, mine again, until realizable or nothing is left to propose.
+Both are pure: no bus, no files. Errors are typed (``services.synth.errors``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Mapping
+
+import dd.cudd as cudd
+
+from common.spec import Spec, SpecError
+from common.strategy import MAX_STATES
+from common.synthesis import SynthOutcome, Verdict
+from services.synth import cores, gr1
+from services.synth.bdd_game import MAX_BITS, Game, encode
+from services.synth.counterstrategy import extract_counterstrategy
+from services.synth.deadline import Deadline
+from services.synth.mining import mine_assumptions
+from services.synth.strategy import extract_controller
+
+__all__ = ["synthesize", "repair", "verdict_of", "MAX_STATES", "MAX_BITS"]
+
+
+def synthesize(spec: Spec, *, init_state: Mapping[str, bool] | None = None,
+               want_strategy: bool = False, want_counterstrategy: bool = False,
+               mine: bool = False, rejected: Collection[str] = (), want_core: bool = True,
+               time_limit_s: float = 60.0, max_states: int = MAX_STATES,
+               max_bits: int = MAX_BITS) -> SynthOutcome:
+    """Decide ``spec`` (with the env initial state ``init_state`` added, if given).
+
+    Realizable: the controller if ``want_strategy``. Unrealizable: the counter-strategy if
+    ``want_counterstrategy``, mined candidates if ``mine`` (never one in ``rejected``), and a
+    minimal unrealizable core if ``want_core``. Unsatisfiable: a minimal unsatisfiable core.
+    Raises SpecError, SpecTooLarge, SolveTimeout or StrategyTooLarge.
+    """
+    deadline = Deadline(time_limit_s)
+    game = _game(spec, init_state, max_bits)
+    return _decide(game, deadline, want_strategy=want_strategy,
+                   want_counterstrategy=want_counterstrategy, mine=mine,
+                   rejected=set(rejected), want_core=want_core, max_states=max_states)
+
+
+def verdict_of(spec: Spec, *, time_limit_s: float = 60.0, max_bits: int = MAX_BITS) -> Verdict:
+    """Only the verdict, with the early exit of the outer fixpoint (the benchmark's measure)."""
+    return synthesize(spec, want_core=False, time_limit_s=time_limit_s,
+                      max_bits=max_bits).verdict
+
+
+def repair(spec: Spec, *, init_state: Mapping[str, bool] | None = None,
+           rejected: Collection[str] = (), want_strategy: bool = False,
+           time_limit_s: float = 60.0, max_states: int = MAX_STATES,
+           max_bits: int = MAX_BITS) -> SynthOutcome:
+    """Accept every first-ranked candidate in turn until realizable or none is left.
+
+    The outcome's ``verdict`` and ``core`` are those of ``spec`` itself; ``assumptions`` are the
+    accepted ones in order and ``repaired_verdict`` the verdict with all of them added.
+    """
+    deadline = Deadline(time_limit_s)
+    refused = set(rejected)
+    first = _decide(_game(spec, init_state, max_bits), deadline, want_strategy=want_strategy,
+                    want_counterstrategy=False, mine=True, rejected=refused, want_core=True,
+                    max_states=max_states)
+    accepted = []
+    current = first
+    while current.verdict == "unrealizable" and current.candidates:
+        choice = current.candidates[0]
+        accepted.append(choice)
+        refused.add(choice.formula)
+        repaired = spec.with_conjuncts([a.conjunct() for a in accepted])
+        current = _decide(_game(repaired, init_state, max_bits), deadline,
+                          want_strategy=want_strategy, want_counterstrategy=False, mine=True,
+                          rejected=refused, want_core=False, max_states=max_states)
+    return SynthOutcome(
+        verdict=first.verdict, seconds=deadline.elapsed(), core=first.core,
+        core_minimal=first.core_minimal, controller=current.controller,
+        candidates=current.candidates, assumptions=accepted, repaired_verdict=current.verdict)
+
+
+def _game(spec: Spec, init_state: Mapping[str, bool] | None, max_bits: int) -> Game:
+    game = encode(spec, max_bits=max_bits)
+    if init_state:
+        game = game.with_env_init(initial_state(game, init_state))
+    return game
+
+
+def initial_state(game: Game, valuation: Mapping[str, bool]) -> cudd.Function:
+    """The env initial-state formula of a perceived valuation of (Boolean) inputs."""
+    u = game.bdd.true
+    for name, value in valuation.items():
+        if name not in game.inputs:
+            kind = "an output" if name in game.outputs else "unknown"
+            raise SpecError(f"initial state names {name!r}, which is {kind}, not an input")
+        if not isinstance(value, bool):
+            raise SpecError(f"initial state gives {name!r} the non-Boolean value {value!r}")
+        u &= game.bdd.var(name) if value else ~game.bdd.var(name)
+    return u
+
+
+def _decide(game: Game, deadline: Deadline, *, want_strategy: bool, want_counterstrategy: bool,
+            mine: bool, rejected: set[str], want_core: bool, max_states: int) -> SynthOutcome:
+    full = want_strategy or want_counterstrategy or mine
+    solution = gr1.solve(game, deadline, stop_if_losing=not full)
+    if solution.realizable:
+        controller = (extract_controller(game, solution, deadline, max_states=max_states)
+                      if want_strategy else None)
+        return SynthOutcome(verdict="realizable", seconds=deadline.elapsed(),
+                            controller=controller)
+    if not gr1.satisfiable(game, deadline):
+        core, minimal = (cores.unsatisfiable_core(game, deadline) if want_core else ([], True))
+        return SynthOutcome(verdict="unsatisfiable", seconds=deadline.elapsed(), core=core,
+                            core_minimal=minimal)
+    counter = None
+    candidates = []
+    if want_counterstrategy or mine:
+        counter = extract_counterstrategy(game, deadline, max_states=max_states)
+    if mine:
+        candidates = mine_assumptions(game, counter, solution.Z, deadline, rejected=rejected)
+    core, minimal = (cores.unrealizable_core(game, deadline) if want_core else ([], True))
+    return SynthOutcome(verdict="unrealizable", seconds=deadline.elapsed(),
+                        counterstrategy=counter if want_counterstrategy else None,
+                        candidates=candidates, core=core, core_minimal=minimal)

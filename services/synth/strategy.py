@@ -1,0 +1,118 @@
+"""Extraction of an explicit controller (a Mealy machine with the goal counter in its states).
+
+From the layers of the last outer iteration (``gr1.Solution.layers``): in a state working
+towards goal ``j``, of rank ``r`` (first layer whose ``Y`` holds it) and first ``i`` whose ``X``
+holds it, the system answers each allowed env move with, in this order of preference, a
+transition that meets goal ``j`` into ``Z`` (the counter then moves to ``j + 1``), one into the
+layer below, or one that stays in that ``X`` while assumption ``i`` fails. Taking the first such
+``i`` makes the index non-increasing within a rank, which is what makes the strategy winning
+(Bloem et al., JCSS 2012, section 5).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import dd.cudd as cudd
+
+from common.strategy import MAX_STATES, Controller, StrategyState
+from services.synth.bdd_game import Game
+from services.synth.errors import StrategyTooLarge, SynthError
+from services.synth.gr1 import Solution
+from services.synth.deadline import Deadline
+
+Valuation = dict[str, bool]
+
+
+def holds(game: Game, u: cudd.Function, valuation: Valuation) -> bool:
+    """Whether the state predicate ``u`` is true at a full valuation."""
+    return game.bdd.let(valuation, u) == game.bdd.true
+
+
+def primed(valuation: Valuation) -> Valuation:
+    return {name + "'": value for name, value in valuation.items()}
+
+
+def unprimed(valuation: Valuation) -> Valuation:
+    return {name[:-1]: value for name, value in valuation.items()}
+
+
+def env_initial_inputs(game: Game, allowed: cudd.Function) -> list[Valuation]:
+    """Every assignment of the inputs within ``allowed`` (a predicate over unprimed inputs)."""
+    return [dict(a) for a in game.bdd.pick_iter(allowed, care_vars=set(game.inputs))]
+
+
+def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
+                       max_states: int = MAX_STATES) -> Controller:
+    """The explicit controller from every env initial state; ``StrategyTooLarge`` past the bound."""
+    if not (solution.complete and solution.realizable):
+        raise SynthError("a controller exists only for a realizable spec")
+    bdd = game.bdd
+    Z_next = game.prime(solution.Z)
+    n_goals = len(game.sys_liveness)
+    option_cache: dict[tuple[int, int, int], list[tuple[cudd.Function, bool]]] = {}
+
+    def options(j: int, r: int, i: int) -> list[tuple[cudd.Function, bool]]:
+        """Transition sets in order of preference, each with 'meets goal j'."""
+        key = (j, r, i)
+        if key not in option_cache:
+            layers = solution.layers[j]
+            found = [(game.sys_liveness[j] & Z_next, True)]
+            if r > 0:
+                found.append((game.prime(layers[r - 1].Y), False))
+            found.append((~game.env_liveness[i] & game.prime(layers[r].X[i]), False))
+            option_cache[key] = [(game.sys_trans & u, meets) for u, meets in found]
+        return option_cache[key]
+
+    ids: dict[tuple[tuple[bool, ...], int], int] = {}
+    states: list[dict] = []
+    queue: deque[int] = deque()
+    names = game.inputs + game.outputs
+
+    def state_id(valuation: Valuation, goal: int) -> int:
+        key = (tuple(valuation[n] for n in names), goal)
+        if key not in ids:
+            if len(states) >= max_states:
+                raise StrategyTooLarge("controller", max_states)
+            ids[key] = len(states)
+            states.append({"valuation": valuation, "goal": goal, "successors": []})
+            queue.append(ids[key])
+        return ids[key]
+
+    initial = []
+    good_start = game.sys_init & solution.Z
+    for inputs in env_initial_inputs(game, game.env_init):
+        choice = bdd.let(inputs, good_start)
+        outputs = bdd.pick(choice, care_vars=set(game.outputs))
+        if outputs is None:
+            raise SynthError("internal: an env initial state has no winning system start")
+        initial.append(state_id({**inputs, **outputs}, 0))
+
+    while queue:
+        deadline.check("controller extraction")
+        sid = queue.popleft()
+        state = states[sid]
+        valuation, j = state["valuation"], state["goal"]
+        layers = solution.layers[j]
+        r = next(k for k, layer in enumerate(layers) if holds(game, layer.Y, valuation))
+        i = next(k for k, X in enumerate(layers[r].X) if holds(game, X, valuation))
+        here = [(bdd.let(valuation, u), meets) for u, meets in options(j, r, i)]
+        moves = bdd.let(valuation, game.env_trans)
+        for env_move in bdd.pick_iter(moves, care_vars=set(game.inputs_next)):
+            for u, meets in here:
+                answer = bdd.let(env_move, u)
+                if answer != bdd.false:
+                    break
+            else:
+                raise SynthError("internal: the strategy has no answer to an env move")
+            sys_move = bdd.pick(answer, care_vars=set(game.outputs_next))
+            successor = unprimed({**env_move, **sys_move})
+            goal = (j + 1) % n_goals if meets else j
+            state["successors"].append(state_id(successor, goal))
+
+    return Controller(
+        inputs=list(game.inputs), outputs=list(game.outputs), initial=initial, goals=n_goals,
+        states=[StrategyState(id=k, inputs={n: s["valuation"][n] for n in game.inputs},
+                              outputs={n: s["valuation"][n] for n in game.outputs},
+                              goal=s["goal"], successors=s["successors"])
+                for k, s in enumerate(states)])
