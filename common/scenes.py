@@ -123,6 +123,10 @@ def _fail(scene: Scene, what: str) -> None:
     raise SceneError(f"scene {scene.name!r}: {what}")
 
 
+def _object_fail(scene: Scene, object_id: str, what: str) -> None:
+    _fail(scene, f"object {object_id!r}: {what}")
+
+
 def _validate(scene: Scene) -> None:
     ids = [o.id for o in scene.objects]
     seen: set[str] = set()
@@ -140,41 +144,40 @@ def _validate(scene: Scene) -> None:
 
 
 def _validate_object(scene: Scene, obj: SceneObject, by_id: dict[str, SceneObject]) -> None:
-    where = f"object {obj.id!r}"
     if obj.type == "cube":
         if obj.color is None:
-            _fail(scene, f"{where}: a cube needs a color")
+            _object_fail(scene, obj.id, "a cube needs a color")
         if obj.side is not None or obj.lid is not None:
-            _fail(scene, f"{where}: 'side' and 'lid' are for bins, not cubes")
-        placements = [k for k, v in (("position", obj.position), ("on", obj.on), ("in", obj.in_))
-                      if v is not None]
-        if len(placements) != 1:
-            _fail(scene, f"{where}: a cube needs exactly one of 'position', 'on', 'in', "
+            _object_fail(scene, obj.id, "'side' and 'lid' are for bins, not cubes")
+        if (obj.position is not None) + (obj.on is not None) + (obj.in_ is not None) != 1:
+            placements = [k for k, v in (("position", obj.position), ("on", obj.on),
+                                         ("in", obj.in_)) if v is not None]
+            _object_fail(scene, obj.id, f"a cube needs exactly one of 'position', 'on', 'in', "
                          f"got {placements or 'none'}")
         if obj.on is not None:
             other = by_id.get(obj.on)
             if other is None:
-                _fail(scene, f"{where}: 'on' names unknown object {obj.on!r}")
+                _object_fail(scene, obj.id, f"'on' names unknown object {obj.on!r}")
             if other.type != "cube":
-                _fail(scene, f"{where}: 'on' must name a cube, {obj.on!r} is a {other.type}")
+                _object_fail(scene, obj.id, f"'on' must name a cube, {obj.on!r} is a {other.type}")
         if obj.in_ is not None:
             other = by_id.get(obj.in_)
             if other is None:
-                _fail(scene, f"{where}: 'in' names unknown object {obj.in_!r}")
+                _object_fail(scene, obj.id, f"'in' names unknown object {obj.in_!r}")
             if other.type != "bin":
-                _fail(scene, f"{where}: 'in' must name a bin, {obj.in_!r} is a {other.type}")
+                _object_fail(scene, obj.id, f"'in' must name a bin, {obj.in_!r} is a {other.type}")
     else:
         if obj.position is None:
-            _fail(scene, f"{where}: a bin needs a 'position'")
+            _object_fail(scene, obj.id, "a bin needs a 'position'")
         if obj.side is None:
-            _fail(scene, f"{where}: a bin needs a 'side' (left or right)")
+            _object_fail(scene, obj.id, "a bin needs a 'side' (left or right)")
         if obj.on is not None or obj.in_ is not None or obj.color is not None:
-            _fail(scene, f"{where}: a bin has no 'on', 'in' or 'color'")
+            _object_fail(scene, obj.id, "a bin has no 'on', 'in' or 'color'")
     if obj.position is not None:
         x, y = obj.position
         if not (math.isfinite(x) and math.isfinite(y)
                 and TABLE_X[0] <= x <= TABLE_X[1] and TABLE_Y[0] <= y <= TABLE_Y[1]):
-            _fail(scene, f"{where}: position {list(obj.position)} is off the table "
+            _object_fail(scene, obj.id, f"position {list(obj.position)} is off the table "
                          f"(x in {list(TABLE_X)}, y in {list(TABLE_Y)})")
 
 
@@ -195,18 +198,18 @@ def _validate_stacks(scene: Scene, by_id: dict[str, SceneObject]) -> None:
 
 
 def _validate_layout(scene: Scene) -> None:
-    placed = [o for o in scene.objects if o.position is not None]
-    for i, a in enumerate(placed):
-        for b in placed[i + 1:]:
-            dx, dy = abs(a.position[0] - b.position[0]), abs(a.position[1] - b.position[1])
+    placed = [(o, o.position[0], o.position[1]) for o in scene.objects if o.position is not None]
+    min_gap_sq = MIN_CUBE_GAP * MIN_CUBE_GAP
+    for i, (a, ax, ay) in enumerate(placed):
+        for b, bx, by in placed[i + 1:]:
+            dx, dy = abs(ax - bx), abs(ay - by)
             if a.type == "cube" and b.type == "cube":
-                if math.hypot(dx, dy) < MIN_CUBE_GAP:
+                if dx * dx + dy * dy < min_gap_sq:
                     _fail(scene, f"cubes {a.id!r} and {b.id!r} overlap "
                                  f"({math.hypot(dx, dy):.3f} m apart)")
             else:
-                half_x = (BIN_SIZE[0] + (BIN_SIZE[0] if a.type == b.type else CUBE_SIZE)) / 2
-                half_y = (BIN_SIZE[1] + (BIN_SIZE[1] if a.type == b.type else CUBE_SIZE)) / 2
-                if dx < half_x and dy < half_y:
+                other_x, other_y = (BIN_SIZE if a.type == b.type else (CUBE_SIZE, CUBE_SIZE))
+                if dx < (BIN_SIZE[0] + other_x) / 2 and dy < (BIN_SIZE[1] + other_y) / 2:
                     _fail(scene, f"{a.type} {a.id!r} and {b.type} {b.id!r} overlap")
 
 
