@@ -154,18 +154,15 @@ def _validate_object(scene: Scene, obj: SceneObject, by_id: dict[str, SceneObjec
                                          ("in", obj.in_)) if v is not None]
             _object_fail(scene, obj.id, f"a cube needs exactly one of 'position', 'on', 'in', "
                          f"got {placements or 'none'}")
-        if obj.on is not None:
-            other = by_id.get(obj.on)
+        for field, target, wanted in (("on", obj.on, "cube"), ("in", obj.in_, "bin")):
+            if target is None:
+                continue
+            other = by_id.get(target)
             if other is None:
-                _object_fail(scene, obj.id, f"'on' names unknown object {obj.on!r}")
-            if other.type != "cube":
-                _object_fail(scene, obj.id, f"'on' must name a cube, {obj.on!r} is a {other.type}")
-        if obj.in_ is not None:
-            other = by_id.get(obj.in_)
-            if other is None:
-                _object_fail(scene, obj.id, f"'in' names unknown object {obj.in_!r}")
-            if other.type != "bin":
-                _object_fail(scene, obj.id, f"'in' must name a bin, {obj.in_!r} is a {other.type}")
+                _object_fail(scene, obj.id, f"'{field}' names unknown object {target!r}")
+            if other.type != wanted:
+                _object_fail(scene, obj.id,
+                             f"'{field}' must name a {wanted}, {target!r} is a {other.type}")
     else:
         if obj.position is None:
             _object_fail(scene, obj.id, "a bin needs a 'position'")
