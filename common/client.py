@@ -53,18 +53,7 @@ class BusClient:
 
     def request(self, key: str, message: Any, *, timeout: float = 10.0) -> Any:
         """Send ``message`` to the queryable on ``key`` and return its decoded reply."""
-        codec = request_codec(key)
-        replies = self.session.get(key, payload=codec.encode(message), encoding=codec.encoding,
-                                   timeout=timeout)
-        for reply in replies:
-            if reply.ok is not None:
-                return reply_codec(key).decode(reply.ok.payload.to_bytes())
-            try:
-                error = ERROR_CODEC.decode(reply.err.payload.to_bytes())
-            except DecodeError:
-                error = ErrorReply(code="internal", message=reply.err.payload.to_string()[:2000])
-            raise RemoteError(key, error)
-        raise NoReply(f"no reply on {key} within {timeout:g} s (is the service running?)")
+        return request_on(self.session, key, message, timeout=timeout)
 
     def subscribe(self, key: str, callback: Callable[[Any], None],
                   on_bad: Callable[[DecodeError], None] | None = None) -> zenoh.Subscriber:
@@ -95,3 +84,20 @@ class BusClient:
                  for reply in self.session.liveliness().get(ALIVE_ALL, timeout=timeout)
                  if reply.ok is not None}
         return sorted(names)
+
+
+def request_on(session: zenoh.Session, key: str, message: Any, *, timeout: float = 10.0) -> Any:
+    """Send ``message`` to the queryable on ``key`` over an open ``session`` (a service's own)
+    and return its decoded reply; RemoteError on ``reply_err``, NoReply past ``timeout``."""
+    codec = request_codec(key)
+    replies = session.get(key, payload=codec.encode(message), encoding=codec.encoding,
+                          timeout=timeout)
+    for reply in replies:
+        if reply.ok is not None:
+            return reply_codec(key).decode(reply.ok.payload.to_bytes())
+        try:
+            error = ERROR_CODEC.decode(reply.err.payload.to_bytes())
+        except DecodeError:
+            error = ErrorReply(code="internal", message=reply.err.payload.to_string()[:2000])
+        raise RemoteError(key, error)
+    raise NoReply(f"no reply on {key} within {timeout:g} s (is the service running?)")

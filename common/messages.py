@@ -50,6 +50,10 @@ class Utterance(msgspec.Struct, frozen=True, kw_only=True):
     # The scene to start the session in (built-in name); only read with the first utterance.
     scene: Annotated[str, Meta(max_length=256)] | None = None
     execute: bool = True
+    # Only read with the first utterance: ask the robot to record the execution (video and final
+    # PNG) into ``out_dir``, a directory on the robot's machine.
+    record: bool = False
+    out_dir: Annotated[str, Meta(max_length=1_024)] | None = None
 
 
 class PromptRecord(msgspec.Struct, frozen=True, kw_only=True):
@@ -76,6 +80,8 @@ class SessionResult(msgspec.Struct, frozen=True, kw_only=True):
     executed: bool = False
     task_complete: bool = False
     final_world: Scene | None = None
+    # The controller that was (or would have been) executed, for ``session --out``.
+    controller: Controller | None = None
 
 
 class Say(msgspec.Struct, frozen=True, kw_only=True):
