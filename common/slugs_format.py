@@ -127,7 +127,23 @@ def parse_prefix(text: str, *, line: int = 0) -> Node:
             stack.append(_variable_node(value, (), line))
     if len(stack) != 1:
         raise SpecError(f"prefix formula leaves {len(stack)} formulas instead of one", line)
+    _check_recalls(stack[0], 0, line)
     return stack[0]
+
+
+def _check_recalls(node: Node, stored: int, line: int) -> None:
+    """Every ``? i`` recalls an element of its buffer stored before it."""
+    work = [(node, stored)]
+    while work:
+        n, available = work.pop()
+        if n[0] == "ref" and n[1] >= available:
+            raise SpecError(f"'? {n[1]}' recalls a memory element not stored yet", line)
+        if n[0] == "mem":
+            work.extend((part, k) for k, part in enumerate(n[1]))
+        elif n[0] == "not":
+            work.append((n[1], available))
+        elif n[0] in ("and", "or", "xor"):
+            work.extend(((n[1], available), (n[2], available)))
 
 
 def _variable_node(token: str, int_names: Collection[str], line: int) -> Node:

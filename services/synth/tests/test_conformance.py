@@ -1,0 +1,55 @@
+"""Every peer spec (../shared/peer-specs) gets slugs' verdict.
+
+slugs does not tell unsatisfiable from unrealizable, so both count as "unrealizable" here. The
+specs slugs needs 30 s or more for are left to ``specrepair bench synth``.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from common.slugs_format import read_spec
+from services.synth.core import synthesize
+
+REPO = Path(__file__).resolve().parents[3]
+PEER = REPO.parent / "shared" / "peer-specs"
+SLOW_S = 30.0
+
+
+def peer_rows() -> list[dict]:
+    table = PEER / "verdicts.tsv"
+    if not table.is_file():
+        return []
+    with table.open() as handle:
+        return list(csv.DictReader(handle, delimiter="\t"))
+
+
+ROWS = peer_rows()
+
+
+@pytest.mark.skipif(not ROWS, reason=f"no peer specs at {PEER}")
+@pytest.mark.parametrize("row", ROWS, ids=[r["file"] for r in ROWS])
+def test_verdict_equals_slugs(row):
+    if float(row["slugs_seconds"]) >= SLOW_S:
+        pytest.skip(f"slugs needs {row['slugs_seconds']} s; run in `specrepair bench synth`")
+    spec = read_spec(PEER / row["file"])
+    verdict = synthesize(spec, want_core=False, time_limit_s=120).verdict
+    ours = "unrealizable" if verdict == "unsatisfiable" else verdict
+    assert ours == row["slugs_verdict"]
+
+
+@pytest.mark.skipif(not ROWS, reason=f"no peer specs at {PEER}")
+def test_bit_counts_match_slugs_translation():
+    from services.synth.bdd_game import encode
+    for row in ROWS:
+        if row["format"] != "structuredslugs":
+            continue
+        game = encode(read_spec(PEER / row["file"]), max_bits=10_000) if int(
+            row["input_bits"]) + int(row["output_bits"]) < 40 else None
+        if game is None:
+            continue
+        assert (len(game.inputs), len(game.outputs)) == (
+            int(row["input_bits"]), int(row["output_bits"])), row["file"]
