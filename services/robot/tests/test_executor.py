@@ -1,0 +1,138 @@
+"""Whole executions from hand-written controllers, violations, refusals and the time limit."""
+
+from __future__ import annotations
+
+import itertools
+
+import msgspec
+import pytest
+
+from common.messages import ActionBinding, ExecuteRequest
+from common.scenes import SceneEvent, load_scene
+from common.spec import Assumption
+from common.strategy import Controller, StrategyState
+from services.robot.events import Environment
+from services.robot.executor import ExecutionRefused, Executor, true_sensors
+from services.robot.simulation import Simulation
+from services.robot.world_model import World
+
+OBS, CLEAR = "observed_cube_blue", "right_bin_clear"
+
+
+def one_cube_sort(clear_values=(False, True)) -> Controller:
+    """pickup_right when the blue cube is seen, drop_right once the right bin is clear.
+
+    Phases: idle (goal 0) -> pick (goal 0, pickup_right) -> hold (goal 1, right_gripper)
+    -> drop (goal 1, drop_right) -> idle. ``clear_values`` are the bin states the controller
+    assumes possible; leaving one out makes an assumption the environment can break.
+    """
+    phases = ("idle", "pick", "hold", "drop")
+    outputs = {"idle": (False, False, False), "pick": (True, False, False),
+               "hold": (False, False, True), "drop": (False, True, True)}
+    goal = {"idle": 0, "pick": 0, "hold": 1, "drop": 1}
+    valuations = list(itertools.product((False, True), clear_values))
+    ids = {(p, v): i for i, (p, v) in enumerate(itertools.product(phases, valuations))}
+
+    def next_phase(phase, obs, clear):
+        if phase == "idle":
+            return "pick" if obs else "idle"
+        if phase == "pick":
+            return "hold"
+        if phase == "hold":
+            return "drop" if clear else "hold"
+        return "idle"
+
+    states = []
+    for (phase, (obs, clear)), sid in ids.items():
+        succ = [ids[(next_phase(phase, o, c), (o, c))] for o, c in valuations]
+        pick, drop, grip = outputs[phase]
+        states.append(StrategyState(
+            id=sid, inputs={OBS: obs, CLEAR: clear},
+            outputs={"pickup_right": pick, "drop_right": drop, "right_gripper": grip},
+            goal=goal[phase], successors=succ))
+    initial = [ids[("idle", v)] for v in valuations]
+    return Controller(inputs=[OBS, CLEAR], outputs=["pickup_right", "drop_right", "right_gripper"],
+                      states=states, initial=initial, goals=2)
+
+
+BINDINGS = [ActionBinding(proposition="pickup_right", primitive="pickup", gripper="right",
+                          object="cube_blue_1"),
+            ActionBinding(proposition="drop_right", primitive="drop", gripper="right",
+                          object="bin_right")]
+
+
+def _run(scene, controller, bindings=BINDINGS, promises=(), time_limit=120.0):
+    sim = Simulation(World(scene))
+    env = Environment(scene, sim.world)
+    env.set_promises(list(promises))
+    sim.add_hook("environment", 0.01, env)
+    request = ExecuteRequest(run_id="test", controller=controller, bindings=bindings,
+                             promises=list(promises), time_limit_s=time_limit)
+    executor = Executor(sim, scene, request, lambda: true_sensors(sim, scene))
+    list(executor.run())
+    return executor.history, sim, env
+
+
+def test_a_one_cube_sort_runs_to_done():
+    statuses, sim, _ = _run(load_scene("sorting-01"), one_cube_sort())
+    final = statuses[-1]
+    assert final.state == "done", final.message
+    assert final.goals_met == 2
+    assert final.final_world.get("cube_blue_1").in_ == "bin_right"
+    assert any("pickup_right" in s.message for s in statuses)
+
+
+def test_the_controller_waits_for_a_lid_the_person_opens():
+    scene = load_scene("sorting-01")
+    scene = msgspec.structs.replace(scene, objects=[
+        msgspec.structs.replace(o, lid=True) if o.id == "bin_right" else o
+        for o in scene.objects])
+    promise = Assumption(formula="[]<>(right_bin_clear)", literals={CLEAR: True})
+    statuses, sim, env = _run(scene, one_cube_sort(), promises=[promise])
+    assert statuses[-1].state == "done", statuses[-1].message
+    assert any("opens bin_right" in line for line in env.log_lines)
+
+
+def test_an_environment_outside_the_assumptions_is_reported():
+    scene = load_scene("sorting-01")
+    scene = msgspec.structs.replace(scene, events=[
+        SceneEvent(at=0.5, do="close_lid", target="bin_right")])
+    statuses, _, _ = _run(scene, one_cube_sort(clear_values=(True,)))
+    final = statuses[-1]
+    assert final.state == "violated"
+    assert final.message.startswith("assumption violated:")
+    assert "right_bin_clear=false" in final.message
+
+
+def test_the_time_limit_ends_a_run():
+    scene = load_scene("sorting-01")
+    scene = msgspec.structs.replace(scene, objects=[
+        msgspec.structs.replace(o, lid=True) if o.id == "bin_right" else o
+        for o in scene.objects])
+    statuses, sim, _ = _run(scene, one_cube_sort(), time_limit=15.0)
+    assert statuses[-1].state == "timeout"
+    assert 15.0 <= sim.time < 30.0
+
+
+@pytest.mark.parametrize("bindings, reason", [
+    ([ActionBinding(proposition="pickup_left", primitive="pickup", gripper="left",
+                    object="cube_blue_1")], "no action 'pickup_left'"),
+    ([ActionBinding(proposition="pickup_right", primitive="pickup", gripper="right",
+                    object="cube_red_9")], "unknown object 'cube_red_9'"),
+    ([ActionBinding(proposition="drop_right", primitive="drop", gripper="right",
+                    object="cube_blue_1")], "'cube_blue_1' is not a bin"),
+])
+def test_bad_bindings_are_refused_with_the_reason(bindings, reason):
+    scene = load_scene("sorting-01")
+    sim = Simulation(World(scene))
+    request = ExecuteRequest(run_id="bad", controller=one_cube_sort(), bindings=bindings)
+    with pytest.raises(ExecutionRefused, match=reason):
+        Executor(sim, scene, request, lambda: {})
+
+
+def test_a_controller_reading_unknown_sensors_is_refused():
+    scene = load_scene("sorting-01")
+    controller = msgspec.structs.replace(one_cube_sort(), inputs=[OBS, CLEAR, "observed_cube_green"])
+    request = ExecuteRequest(run_id="bad", controller=controller, bindings=BINDINGS)
+    with pytest.raises(ExecutionRefused, match="observed_cube_green"):
+        Executor(Simulation(World(scene)), scene, request, lambda: {})
