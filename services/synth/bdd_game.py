@@ -24,6 +24,7 @@ from services.synth.errors import SpecTooLarge
 
 MAX_BITS = 512  # Boolean variables (unprimed) after bit-blasting.
 _RECURSION = 100_000  # prefix formulas of the AMBA benchmarks nest a few thousand deep
+sys.setrecursionlimit(max(sys.getrecursionlimit(), _RECURSION))
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,6 @@ class Game:
 
 def encode(spec: Spec, *, max_bits: int = MAX_BITS, bdd: cudd.BDD | None = None) -> Game:
     """Compile ``spec`` into a game; raises ``SpecError`` or ``SpecTooLarge``."""
-    sys.setrecursionlimit(max(sys.getrecursionlimit(), _RECURSION))
     bdd = bdd if bdd is not None else cudd.BDD()
     bdd.configure(reordering=True)
     bits: dict[str, list[str]] = {}
