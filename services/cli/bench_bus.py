@@ -2,13 +2,16 @@
 
 On one router, in one run: a raw queryable that answers a query with a fixed payload from its
 Zenoh callback, and the project's ``Service`` answering a ground-sized request through its worker
-thread, codec and ``reply``. The client sends the same ground-sized payload to both, alternating
+thread, codec and ``reply``. Both serve from one server process of their own, as a deployed
+service would, so that the client's work does not compete with theirs for the GIL. The client sends the same ground-sized payload to both, alternating
 in rounds so that drift of the machine hits both alike, and reports medians and the ratio.
 """
 
 from __future__ import annotations
 
 import statistics
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -41,22 +44,22 @@ def _ground_sized() -> tuple[m.GroundRequest, m.GroundReply]:
     return request, m.GroundReply(task="sorting", problems=[request.text])
 
 
-def _time_calls(call: Callable[[], None], count: int) -> list[float]:
-    samples = []
+def _time_pairs(first: Callable[[], None], second: Callable[[], None],
+                count: int) -> tuple[list[float], list[float]]:
+    """Round trips of ``first`` and ``second``, called alternately ``count`` times each."""
+    times_first, times_second = [], []
     for _ in range(count):
-        start = time.perf_counter()
-        call()
-        samples.append(time.perf_counter() - start)
-    return samples
+        for call, samples in ((first, times_first), (second, times_second)):
+            start = time.perf_counter()
+            call()
+            samples.append(time.perf_counter() - start)
+    return times_first, times_second
 
 
-def run_bench(rounds: int = 20, per_round: int = 100, out: Callable[[str], None] = print) -> dict:
-    """Median round trips (ms) of raw Zenoh and of the runner, and their ratio."""
+def serve(endpoint: str) -> None:
+    """The server side: the raw queryable and the runner's service, until stdin closes."""
     request, reply = _ground_sized()
-    payload = request_codec(keys.GROUND).encode(request)
     reply_bytes = reply_codec(keys.GROUND).encode(reply)
-    endpoint = _free_endpoint()
-
     service = Service("grounder")
 
     @service.queryable(keys.GROUND)
@@ -67,33 +70,51 @@ def run_bench(rounds: int = 20, per_round: int = 100, out: Callable[[str], None]
         with query:
             query.reply(query.key_expr, reply_bytes)
 
-    with zenoh.open(router_config([endpoint])), \
-            zenoh.open(client_config([endpoint])) as raw_session, \
+    with zenoh.open(client_config([endpoint])) as raw_session, \
             raw_session.declare_queryable(RAW_KEY, raw_answer):
         server = threading.Thread(target=service.serve, args=(client_config([endpoint]),),
                                   daemon=True)
         server.start()
+        sys.stdin.read()  # the benchmark closes our stdin when it is done
+        service.stop()
+        server.join(timeout=10)
+
+
+def run_bench(rounds: int = 10, per_round: int = 200, warmup_s: float = 1.0,
+              out: Callable[[str], None] = print) -> dict:
+    """Median round trips (ms) of raw Zenoh and of the runner, and their ratio."""
+    request, _ = _ground_sized()
+    payload = request_codec(keys.GROUND).encode(request)
+    endpoint = _free_endpoint()
+    with zenoh.open(router_config([endpoint])), \
+            subprocess.Popen([sys.executable, "-m", "services.cli.bench_bus", endpoint],
+                             stdin=subprocess.PIPE) as server, \
+            BusClient(client_config([endpoint])) as client:
         try:
-            wait_until(service.ready.is_set, 20, "the benchmark service")
-            with BusClient(client_config([endpoint])) as client:
-                def raw() -> None:
-                    replies = list(client.session.get(RAW_KEY, payload=payload, timeout=5))
-                    assert replies and replies[0].ok is not None
+            wait_until(lambda: "grounder" in client.alive(timeout=0.5), 30,
+                       "the benchmark's server process")
 
-                def runner() -> None:
-                    client.request(keys.GROUND, request, timeout=5)
+            def raw() -> None:
+                replies = list(client.session.get(RAW_KEY, payload=payload, timeout=5))
+                if not replies or replies[0].ok is None:
+                    raise RuntimeError("the raw queryable did not answer")
 
-                for call in (raw, runner):  # warm up connections and code paths
-                    _time_calls(call, 50)
-                raw_samples, runner_samples = [], []
-                for index in range(rounds):
-                    raw_samples += _time_calls(raw, per_round)
-                    runner_samples += _time_calls(runner, per_round)
-                    out(f"  round {index + 1}/{rounds}: raw {statistics.median(raw_samples) * 1e3:.3f} ms, "
-                        f"runner {statistics.median(runner_samples) * 1e3:.3f} ms")
+            def runner() -> None:
+                client.request(keys.GROUND, request, timeout=5)
+
+            warmup_end = time.monotonic() + warmup_s
+            while time.monotonic() < warmup_end:
+                _time_pairs(raw, runner, 20)
+            raw_samples, runner_samples = [], []
+            for index in range(rounds):
+                raw_round, runner_round = _time_pairs(raw, runner, per_round)
+                raw_samples += raw_round
+                runner_samples += runner_round
+                out(f"  round {index + 1}/{rounds}: raw {statistics.median(raw_round) * 1e3:.3f} ms, "
+                    f"runner {statistics.median(runner_round) * 1e3:.3f} ms")
         finally:
-            service.stop()
-            server.join(timeout=10)
+            server.stdin.close()
+            server.wait(timeout=20)
     raw_ms = statistics.median(raw_samples) * 1e3
     runner_ms = statistics.median(runner_samples) * 1e3
     result = {"payload_bytes": len(payload), "raw_median_ms": round(raw_ms, 4),
@@ -102,3 +123,7 @@ def run_bench(rounds: int = 20, per_round: int = 100, out: Callable[[str], None]
     out(f"bus: raw get {raw_ms:.3f} ms, runner {runner_ms:.3f} ms, ratio {result['ratio']:.2f} "
         f"(goal <= {GOAL_RATIO}), {len(payload)}-byte request")
     return result
+
+
+if __name__ == "__main__":
+    serve(sys.argv[1])
