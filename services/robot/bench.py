@@ -1,0 +1,117 @@
+"""``specrepair bench sim``: simulated time over wall time while executing a sorting task.
+
+The task: sorting-02 (a red and a blue cube), run by a hand-written controller (blue into the
+right bin, red into the left), with the overhead camera rendering 640x480 RGB-D frames at 5 Hz
+of simulated time as the service does. Sensors come from the simulator here (no perception
+service runs in the benchmark). Goal: at least 2x real time on 2 cores, and the whole two-cube
+sort within 60 s of wall time.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable
+
+from common.messages import ActionBinding, ExecuteRequest
+from common.scenes import load_scene
+from common.strategy import Controller, StrategyState
+from services.robot.camera_hook import CameraHook
+from services.robot.events import Environment
+from services.robot.executor import Executor, true_sensors
+from services.robot.simulation import Simulation
+from services.robot.world_model import World
+
+CAMERA_HZ = 5.0
+TARGET_RATIO = 2.0
+WALL_LIMIT = 60.0
+
+
+def sequence_controller(inputs: list[str], steps: list[tuple[str, str | None]]) -> Controller:
+    """A controller that turns on each action of ``steps`` in turn, then idles.
+
+    ``steps`` are (action, sensor that must be true before it turns on, or None). Each action
+    is its own goal; the controller waits in a "between" phase after each action, whatever the
+    sensors say, so that every valuation of ``inputs`` is allowed everywhere.
+    """
+    outputs = [a for a, _ in steps]
+    valuations = list(itertools.product((False, True), repeat=len(inputs)))
+    n = len(steps)
+    # Phase 2k: waiting to run step k; phase 2k+1: step k on.
+    phases = range(2 * n)
+    ids = {(p, v): i for i, (p, v) in enumerate(itertools.product(phases, valuations))}
+
+    def nxt(phase: int, values: tuple[bool, ...]) -> int:
+        if phase % 2 == 1:
+            return (phase + 1) % (2 * n)
+        guard = steps[phase // 2][1]
+        if guard is None or values[inputs.index(guard)]:
+            return phase + 1
+        return phase
+
+    states = []
+    for (phase, values), sid in ids.items():
+        on = {a: (phase % 2 == 1 and phase // 2 == k) for k, (a, _) in enumerate(steps)}
+        states.append(StrategyState(
+            id=sid, inputs=dict(zip(inputs, values)), outputs=on, goal=phase // 2,
+            successors=[ids[(nxt(phase, values), v)] for v in valuations]))
+    return Controller(inputs=inputs, outputs=outputs, states=states,
+                      initial=[ids[(0, v)] for v in valuations], goals=n)
+
+
+def two_cube_sort() -> tuple[Controller, list[ActionBinding]]:
+    controller = sequence_controller(
+        ["observed_cube_blue", "observed_cube_red", "right_bin_clear", "left_bin_clear"],
+        [("pickup_right", "observed_cube_blue"), ("drop_right", "right_bin_clear"),
+         ("pickup_left", "observed_cube_red"), ("drop_left", "left_bin_clear")])
+    bindings = [
+        ActionBinding(proposition="pickup_right", primitive="pickup", gripper="right",
+                      object="cube_blue_1"),
+        ActionBinding(proposition="drop_right", primitive="drop", gripper="right",
+                      object="bin_right"),
+        ActionBinding(proposition="pickup_left", primitive="pickup", gripper="left",
+                      object="cube_red_1"),
+        ActionBinding(proposition="drop_left", primitive="drop", gripper="left",
+                      object="bin_left")]
+    return controller, bindings
+
+
+def run_sort(camera_hz: float = CAMERA_HZ) -> dict:
+    """Execute the two-cube sort once; timings and outcome."""
+    scene = load_scene("sorting-02")
+    sim = Simulation(World(scene))
+    env = Environment(scene, sim.world)
+    sim.add_hook("environment", 0.01, env)
+    camera = CameraHook(sim)
+    frames = []
+    camera.add_consumer("bench", camera_hz, lambda f: frames.append(f.seq))
+    controller, bindings = two_cube_sort()
+    request = ExecuteRequest(run_id="bench", controller=controller, bindings=bindings)
+    executor = Executor(sim, scene, request, lambda: true_sensors(sim, scene))
+    wall = time.perf_counter()
+    for _ in executor.run():
+        pass
+    wall = time.perf_counter() - wall
+    camera.close()
+    final = executor.outcome
+    return {"state": final.state, "message": final.message, "sim_seconds": round(sim.time, 2),
+            "wall_seconds": round(wall, 2), "frames": len(frames),
+            "ratio": round(sim.time / wall, 2) if wall > 0 else None,
+            "sorted": final.final_world is not None and all(
+                c.in_ is not None for c in final.final_world.cubes)}
+
+
+def run_bench(out: Callable[[str], None] = print) -> dict:
+    result = run_sort()
+    result["target_ratio"] = TARGET_RATIO
+    result["wall_limit_seconds"] = WALL_LIMIT
+    result["meets_target"] = bool(result["state"] == "done" and result["ratio"] >= TARGET_RATIO
+                                  and result["wall_seconds"] <= WALL_LIMIT)
+    out(f"sim: {result['sim_seconds']} s simulated in {result['wall_seconds']} s wall "
+        f"= {result['ratio']}x real time (target {TARGET_RATIO}x), {result['frames']} frames "
+        f"at {CAMERA_HZ:g} Hz, run {result['state']}")
+    return result
+
+
+if __name__ == "__main__":
+    run_bench()

@@ -1,0 +1,74 @@
+"""The camera as a simulation hook: renders at the rates its consumers ask for.
+
+One renderer serves every consumer (the bus publisher at the camera rate, the video recorder at
+its own): a frame is rendered only when some consumer is due, and each consumer gets it when its
+own period has passed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from common.messages import RgbdFrame
+from services.robot.camera import CameraRenderer, frame_arrays
+from services.robot.simulation import Simulation
+from services.robot.world_model import World
+
+
+@dataclass
+class _Consumer:
+    period: float
+    fn: Callable[[RgbdFrame], None]
+    next_due: float
+
+
+class CameraHook:
+    """Renders the overhead camera for its consumers; install with ``attach``."""
+
+    def __init__(self, sim: Simulation) -> None:
+        self.sim = sim
+        self.renderer = CameraRenderer(sim.world.model)
+        self.seq = 0
+        self._consumers: dict[str, _Consumer] = {}
+        self._hook = None
+        self.last_frame: RgbdFrame | None = None
+
+    def add_consumer(self, name: str, rate_hz: float, fn: Callable[[RgbdFrame], None]) -> None:
+        if not rate_hz > 0:
+            raise ValueError(f"camera rate must be positive, got {rate_hz}")
+        self._consumers[name] = _Consumer(1.0 / rate_hz, fn, self.sim.time)
+        self._reinstall()
+
+    def remove_consumer(self, name: str) -> None:
+        self._consumers.pop(name, None)
+        self._reinstall()
+
+    def _reinstall(self) -> None:
+        if self._hook is not None:
+            self.sim.remove_hook(self._hook)
+            self._hook = None
+        if self._consumers:
+            period = min(c.period for c in self._consumers.values())
+            self._hook = self.sim.add_hook("camera", period, self._tick)
+
+    def _tick(self, world: World) -> None:
+        now = world.time
+        due = [c for c in self._consumers.values() if now + 1e-9 >= c.next_due]
+        if not due:
+            return
+        frame = self.renderer.frame(world.data, self.seq)
+        self.seq += 1
+        self.last_frame = frame
+        for consumer in due:
+            consumer.next_due = max(consumer.next_due + consumer.period, now)
+            consumer.fn(frame)
+
+    def close(self) -> None:
+        if self._hook is not None:
+            self.sim.remove_hook(self._hook)
+        self.renderer.close()
+
+
+def rgb_of(frame: RgbdFrame):
+    return frame_arrays(frame)[0]
