@@ -1,31 +1,124 @@
-"""The perception service on the bus — a placeholder until issue 6 lands.
+"""The perception service on the bus: camera frames in, the world out.
 
-Its queryables decode every request (bad input gets ``bad_request``) and answer a valid one
-with a typed ``not_implemented`` error; its subscriptions count and drop bad samples."""
+Interface (DESIGN.md's key table):
+
+- subscribes ``specrepair/robot/v1/rgbd`` (``RgbdFrame``), newest frame only;
+- publishes ``specrepair/perception/v1/world`` (``WorldState``) when the world or the sensor
+  valuation changes, and at least every ``KEEPALIVE_S`` seconds;
+- answers ``specrepair/perception/v1/world`` queries (``WorldQuery``) with the latest
+  ``WorldState``, or ``unavailable`` before the first usable frame.
+
+Settings: ``SPECREPAIR_PERCEPTION_SCENE`` (default unset) names a scene (built-in or a path)
+known beforehand: its bins' places and its cubes' ids (see ``services.perception.tracking``).
+Bad frames are counted in ``WorldState.frames_rejected``, logged at most once a second, and the
+service goes on with the next frame.
+"""
 
 from __future__ import annotations
 
 import logging
+import os
+import threading
+import time
+from collections.abc import Callable
+
+import msgspec
 
 from common import keys
-from common.runner import Service, ServiceError
+from common.messages import RgbdFrame, WorldQuery, WorldState
+from common.runner import BadInputCounter, Service, ServiceError
+from common.scenes import Scene, load_scene
+from services.perception.core import FrameError, Perceiver
 
 log = logging.getLogger(__name__)
 
-service = Service("perception", description="specrepair perception (placeholder)")
-
-NOT_YET = "the perception service is not implemented yet (issue 6)"
-
-
-@service.queryable(keys.WORLD)
-def on_world(request: object) -> object:
-    raise ServiceError("not_implemented", NOT_YET)
+KEEPALIVE_S = 1.0
+SCENE_ENV = "SPECREPAIR_PERCEPTION_SCENE"
 
 
-@service.subscriber(keys.RGBD)
-def on_rgbd(message: object) -> None:
-    log.debug("ignoring a valid %s: %s", type(message).__name__, NOT_YET)
+class WorldFeed:
+    """What the service does with frames, without the bus: perceive, decide what to publish,
+    keep the latest state for queries. Thread-safe (frames, queries and the keep-alive loop
+    come from different threads)."""
+
+    def __init__(self, perceiver: Perceiver, publish: Callable[[WorldState], None],
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.perceiver, self.publish, self.clock = perceiver, publish, clock
+        self.bad_frames = BadInputCounter(keys.RGBD)
+        self._lock = threading.Lock()
+        self._latest: WorldState | None = None
+        self._published: WorldState | None = None
+        self._published_at = float("-inf")
+
+    def on_frame(self, frame: RgbdFrame) -> None:
+        """Perceive one frame and publish the world if it changed."""
+        with self._lock:
+            try:
+                state = self.perceiver.perceive(frame)
+            except FrameError as exc:
+                self.bad_frames.add(str(exc))
+                if self._latest is not None:
+                    self._latest = msgspec.structs.replace(
+                        self._latest, frames_rejected=self.perceiver.frames_rejected)
+                return
+            self._latest = state
+            if self._changed(state):
+                self._publish(state)
+
+    def keepalive(self) -> None:
+        """Publish the latest world again if nothing was published for ``KEEPALIVE_S``."""
+        with self._lock:
+            if self._latest is not None and self.clock() - self._published_at >= KEEPALIVE_S:
+                self._publish(self._latest)
+
+    def latest(self) -> WorldState:
+        """The latest world; ServiceError ``unavailable`` before the first usable frame."""
+        with self._lock:
+            if self._latest is None:
+                rejected = self.perceiver.frames_rejected
+                raise ServiceError("unavailable", "no camera frame yet" if not rejected else
+                                   f"no usable camera frame yet ({rejected} rejected; last: "
+                                   f"{self.perceiver.last_rejection})")
+            return self._latest
+
+    def _changed(self, state: WorldState) -> bool:
+        last = self._published
+        return (last is None or last.world != state.world or last.sensors != state.sensors
+                or last.unobserved != state.unobserved)
+
+    def _publish(self, state: WorldState) -> None:
+        self.publish(state)
+        self._published, self._published_at = state, self.clock()
+
+
+def _prior_from_settings(environ: dict[str, str] | None = None) -> Scene | None:
+    name = (environ if environ is not None else os.environ).get(SCENE_ENV)
+    return load_scene(name) if name else None
+
+
+def build_service(perceiver: Perceiver | None = None) -> tuple[Service, WorldFeed]:
+    """The perception Service and the feed behind it."""
+    service = Service("perception", description="specrepair perception: RGB-D frames to the "
+                                                "world and its sensor propositions")
+    publish_world = service.publisher(keys.WORLD)
+    feed = WorldFeed(perceiver or Perceiver(_prior_from_settings()), publish_world)
+
+    @service.subscriber(keys.RGBD, latest_only=True)
+    def on_frame(frame: RgbdFrame) -> None:
+        feed.on_frame(frame)
+
+    @service.queryable(keys.WORLD)
+    def on_query(request: WorldQuery) -> WorldState:
+        return feed.latest()
+
+    @service.background
+    def keepalive(stopping: threading.Event) -> None:
+        while not stopping.wait(KEEPALIVE_S / 4):
+            feed.keepalive()
+
+    return service, feed
 
 
 def main(argv: list[str] | None = None) -> int:
+    service, _ = build_service()
     return service.run(argv)
