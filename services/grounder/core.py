@@ -1,0 +1,222 @@
+"""The grounder's one entry point: an instruction and a world to a Grounding Set and a GR(1) spec.
+
+``ground(text, world)`` parses the text (grammar + CYK), grounds every phrase with the DCG model
+(bottom-up, beam N=4, discourse across sentences), turns the clauses' scopes into ordered steps
+with arms, and the steps into the task's formula templates. It never raises on what a user may
+type: what it could not understand is said in ``problems`` ("I don't see a yellow cube", "I don't
+know the word 'zorp'"), and the work is bounded (10,000 characters, 400 words, 40 words a
+sentence).
+"""
+
+from __future__ import annotations
+
+import logging
+
+from common.grounding import (ActionSymbol, GroundingSet, ObjectSymbol, RegionSymbol, Scope,
+                              ScopeSymbol, SensorSymbol, Span)
+from common.messages import GroundReply
+from common.propositions import bin_clear, object_token, observed, understack
+from common.scenes import Scene
+from services.grounder.cyk import Node
+from services.grounder.discourse import DiscourseState
+from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS
+from services.grounder.model import DCGModel, Walker, default_model
+from services.grounder.parsing import maximal, parse_text
+from services.grounder.plan import Clause, Step, build_steps, clause_hand, clause_scopes
+from services.grounder.references import referring_expressions
+from services.grounder.symbols import World
+from services.grounder.tagger import MAX_CHARS
+from services.grounder.templates import build_spec, write_spec
+
+log = logging.getLogger(__name__)
+
+_PRONOUNS = {"it", "them", "that", "this", "one"}
+_KNOWN_COLORS = {"red", "green", "blue"}
+
+
+class Analysis:
+    """Everything ``ground`` worked out, for the reply and for evaluation."""
+
+    def __init__(self):
+        self.clauses: list[Clause] = []
+        self.steps: list[Step] = []
+        self.mentions: list[tuple[str, list[str], Node]] = []   # object, words, NP node
+        self.regions: list[tuple[str, str, Node]] = []
+        self.problems: list[str] = []
+        self.trees: list[Node] = []
+
+
+def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
+    """Parse and ground ``text`` in ``scene``; the steps and what went wrong."""
+    model = model or default_model()
+    world = World(scene)
+    result = Analysis()
+    if len(text) > MAX_CHARS:
+        result.problems.append(f"the instruction is {len(text)} characters long; I read only "
+                               f"the first {MAX_CHARS}")
+        text = text[:MAX_CHARS]
+    parsed = parse_text(text)
+    result.trees = parsed.trees
+    content = [t for t in parsed.tokens if t.how != "punctuation"]
+    if not content:
+        result.problems.append("I did not get any instruction: there are no words in it")
+        return result
+    unknown = list(dict.fromkeys(t.text for t in content if t.how == "unknown"))
+    if len(unknown) == len(content):
+        result.problems.append("I could not understand the instruction: I know none of its "
+                               "words")
+        return result
+    for word in unknown[:10]:
+        result.problems.append(f"I don't know the word {word!r}")
+    if len(unknown) > 10:
+        result.problems.append(f"... and {len(unknown) - 10} more words I don't know")
+
+    state = DiscourseState()
+    walker = Walker(model, world)
+    flagged: set[tuple[int, int]] = set()
+    for tree in parsed.trees:
+        flagged |= _absent_objects(tree, world, result.problems)
+
+        def on_clause(node: Node, best, grounded) -> None:
+            symbols_of = (lambda n: grounded.best(n).symbols)
+            scopes = clause_scopes(best.symbols, best.order)
+            if any(node.start <= s and e <= node.end for s, e in flagged):
+                return
+            hand = clause_hand(node, symbols_of)
+            words = " ".join(leaf.token.text for leaf in node.leaves())
+            result.clauses.append(Clause(scopes, hand, words, (node.start, node.end)))
+            state.act(scopes)
+
+        grounded = model.ground_tree(tree, world, state, on_clause=on_clause, walker=walker)
+        parents = {id(c): n for n in tree.walk() for c in n.children}
+        for node in tree.walk():
+            if node.is_leaf:
+                continue
+            best = grounded.best(node)
+            if maximal(node, parents, "NP"):
+                words = [leaf.token.word for leaf in node.leaves()]
+                for symbol in best.symbols:
+                    if symbol[0] == "obj":
+                        result.mentions.append((symbol[1], words, node))
+            if node.label == "PP":
+                for symbol in best.symbols:
+                    if symbol[0] == "region":
+                        result.regions.append((symbol[1], symbol[2], node))
+    result.steps = build_steps(result.clauses, world)
+    if not result.steps and not any(p.startswith("I don't see") for p in result.problems):
+        result.problems.append("I could not find anything to pick up, drop or stack in the "
+                               "instruction")
+    return result
+
+
+def _absent_objects(tree: Node, world: World, problems: list[str]) -> set[tuple[int, int]]:
+    """Noun phrases that ask for a kind of object the table does not have; reported and
+    returned as spans so that the clauses that use them are not acted on."""
+    flagged: set[tuple[int, int]] = set()
+    parents = {id(c): n for n in tree.walk() for c in n.children}
+    for node in tree.walk():
+        if node.is_leaf or not maximal(node, parents, "NP"):
+            continue
+        words = [leaf.token.word for leaf in node.leaves()]
+        if any(w in _PRONOUNS for w in words) and len(words) == 1:
+            continue
+        colors = [w for w in words if w in COLOR_WORDS]
+        cube_noun = any(w in CUBE_NOUNS for w in words)
+        bin_noun = any(w in BIN_NOUNS for w in words)
+        wanted_type = "cube" if cube_noun else "bin" if bin_noun else None
+        missing = None
+        if colors:
+            color = colors[0]
+            if color not in _KNOWN_COLORS or not any(world.color_of(c) == color
+                                                     for c in world.cubes):
+                missing = f"a {color} {next((w for w in words if w in CUBE_NOUNS), 'cube')}"
+        if missing is None and wanted_type == "bin" and not world.bins:
+            missing = f"a {next(w for w in words if w in BIN_NOUNS)}"
+        if missing is None and wanted_type == "cube" and not world.cubes:
+            missing = f"a {next(w for w in words if w in CUBE_NOUNS)}"
+        if missing is not None:
+            problems.append(f"I don't see {missing} (you said {' '.join(words)!r})")
+            flagged.add((node.start, node.end))
+    return flagged
+
+
+def ground(text: str, world: Scene, model: DCGModel | None = None) -> GroundReply:
+    """Ground an instruction in a world: scopes, formulas, spec, Grounding Set, references."""
+    try:
+        result = analyze(text, world, model)
+    except Exception as exc:  # the reply must say what failed, never crash the caller
+        log.exception("grounding failed")
+        return GroundReply(task=world.task, problems=[f"internal error while grounding: {exc}"])
+    w = World(world)
+    scopes = [Scope(action=s.action, gripper=s.arm, object=s.object) for s in result.steps]
+    spec = build_spec(result.steps, world, name=f"{world.name}: {' '.join(text.split())[:200]}") \
+        if result.steps else None
+    formulas = [c for c in spec.conjuncts if c.section != "sys_init"] if spec else []
+    mention_pairs = [(o, words) for o, words, _ in result.mentions]
+    references = referring_expressions(w, mention_pairs)
+    for step in result.steps:
+        for object_id in (step.object, step.carried):
+            if object_id is not None and object_id not in references:
+                references.update(referring_expressions(w, [(object_id, [])]))
+    grounding = _grounding_set(result, w, world, spec)
+    problems = list(dict.fromkeys(result.problems))
+    return GroundReply(task=world.task, scopes=scopes, formulas=formulas,
+                       spec=spec if spec is not None else GroundReply(task=world.task).spec,
+                       spec_text=write_spec(spec) if spec is not None else "",
+                       grounding=grounding, references=references, problems=problems[:50])
+
+
+def _span(node: Node) -> Span:
+    words = " ".join(leaf.token.text for leaf in node.leaves())
+    return Span(start=node.start, end=node.end, words=words[:1000])
+
+
+def _grounding_set(result: Analysis, world: World, scene: Scene, spec) -> GroundingSet:
+    objects = []
+    for object_id, _, node in result.mentions:
+        relations = sorted({r for r in _relations_under(node)})
+        color = world.color_of(object_id)
+        objects.append(ObjectSymbol(id=object_id, type=world.type_of(object_id), color=color,
+                                    relations=relations, span=_span(node)))
+    regions = [RegionSymbol(region=r, object=o, span=_span(n)) for r, o, n in result.regions]
+    action_names = {}
+    if spec is not None:
+        action_names = {v.name for v in spec.outputs if v.role == "action"}
+    scope_symbols = []
+    names = _step_names(result.steps, scene)
+    for step, name in zip(result.steps, names):
+        sensors = _sensors(step, scene)
+        objects_of_action = [step.object] + ([step.carried] if step.carried else [])
+        scope_symbols.append(ScopeSymbol(
+            scope=Scope(action=step.action, gripper=step.arm, object=step.object),
+            action=ActionSymbol(type=step.action, proposition=name if name in action_names
+                                else f"{step.action}_{step.arm}", gripper=step.arm,
+                                objects=objects_of_action),
+            sensors=sensors,
+            span=Span(start=step.span[0], end=step.span[1], words=step.phrase[:1000])))
+    return GroundingSet(objects=objects, regions=regions, scopes=scope_symbols)
+
+
+def _step_names(steps: list[Step], scene: Scene) -> list[str]:
+    from services.grounder.templates import _Names
+    names = _Names(steps, scene)
+    return [names.action(s) for s in steps]
+
+
+def _sensors(step: Step, scene: Scene) -> list[SensorSymbol]:
+    if step.action == "drop":
+        side = scene.get(step.object).side
+        return [SensorSymbol(type="bin_clear", proposition=bin_clear(side),
+                             objects=[step.object])]
+    token = object_token(scene, step.object)
+    out = [SensorSymbol(type="observed", proposition=observed(token), objects=[step.object])]
+    if scene.task == "stacking":
+        out.append(SensorSymbol(type="understack", proposition=understack(token),
+                                objects=[step.object]))
+    return out
+
+
+def _relations_under(node: Node) -> list[str]:
+    from services.grounder.corpus import RELATION_WORDS
+    return [RELATION_WORDS[leaf.token.canonical] for leaf in node.leaves()
+            if leaf.token.canonical in RELATION_WORDS]

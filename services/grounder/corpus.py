@@ -1,0 +1,490 @@
+"""The annotated instruction corpus: its source format, its annotation, loading and checking.
+
+The corpus is written by hand in ``data/corpus_source.txt`` (format in ``data/README.md``): each
+instruction names its scene, marks every noun phrase that refers to an object with the object's
+id, and lists the instruction's scopes (action, arm, object) in order. ``build`` parses every
+instruction with the grammar and annotates every phrase of its tree with its symbols, by the
+annotation conventions below, into ``data/corpus.jsonl``; it refuses an instruction whose
+annotation does not play out to the scopes written for it, so a slip in the source (a wrong id, a
+wrong arm, a mention that is not a phrase) is found when the corpus is built, and the test suite
+checks every annotation against its scene again.
+
+Run ``python -m services.grounder.corpus`` to rebuild ``corpus.jsonl`` after editing the source.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import msgspec
+
+from common.scenes import Scene, load_scene
+from services.grounder.cyk import Node
+from services.grounder.discourse import DiscourseState
+from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS
+from services.grounder.model import GROUNDED_LABELS, Example
+from services.grounder.parsing import maximal, parse_text
+from services.grounder.plan import Clause, build_steps, clause_hand, clause_scopes
+from services.grounder.symbols import COLORS, World
+
+DATA = "data"
+SOURCE_FILE = "corpus_source.txt"
+CORPUS_FILE = "corpus.jsonl"
+
+# ---- annotation conventions ------------------------------------------------------------------
+
+RELATION_WORDS = {
+    "left": "left", "right": "right", "leftmost": "leftmost", "rightmost": "rightmost",
+    "innermost": "innermost", "inner": "innermost", "centermost": "innermost",
+    "middlemost": "innermost", "middle": "center", "center": "center", "central": "center",
+    "outermost": "outermost", "outer": "outermost", "top": "top", "topmost": "top",
+    "upper": "top", "uppermost": "top", "highest": "top", "bottom": "bottom", "lowest": "bottom",
+    "bottommost": "bottom", "lower": "bottom", "closest": "front", "nearest": "front",
+    "near": "front", "close": "front", "front": "front", "furthest": "back", "farthest": "back",
+    "far": "back", "back": "back"}
+HAND_NOUNS = {"hand", "arm", "gripper", "claw"}
+REGION_OF_PREPOSITION = {
+    "in": "into", "into": "into", "inside": "into", "within": "into", "to": "into",
+    "toward": "into", "on": "on", "onto": "on", "upon": "on", "atop": "on", "above": "on",
+    "over": "on", "with": "with", "using": "with", "from": "from", "off": "from", "at": "at",
+    "near": "at", "beside": "at", "by": "at", "next": "at"}
+PICK_VERBS = {"pick", "take", "grab", "lift", "get", "grasp", "fetch", "collect", "hold", "seize",
+              "retrieve", "raise", "remove", "choose", "select", "snatch", "clutch"}
+WAIT_VERBS = {"wait", "let", "stop", "keep", "open", "close"}
+
+
+def _direct_words(node: Node) -> list[str]:
+    return [c.token.canonical for c in node.children if c.is_leaf]
+
+
+def _relations(words: list[str]) -> list[str]:
+    return list(dict.fromkeys(RELATION_WORDS[w] for w in words if w in RELATION_WORDS))
+
+
+def annotate_tree(root: Node, mentions: dict[tuple[int, int], list[str]], world: World,
+                  gold: dict[tuple[str, int, int], frozenset]) -> None:
+    """Add the gold symbols of every phrase of one sentence tree to ``gold``."""
+    parents = {id(c): n for n in root.walk() for c in n.children}
+
+    def referent(node: Node) -> list[str]:
+        """The objects of the innermost mention that contains ``node``."""
+        best = None
+        for (start, end), ids in mentions.items():
+            if start <= node.start and node.end <= end:
+                if best is None or end - start < best[1] - best[0]:
+                    best = (start, end, ids)
+        return best[2] if best else []
+
+    for node in root.walk():
+        if node.is_leaf or node.label not in GROUNDED_LABELS:
+            continue
+        symbols: set = set()
+        words = _direct_words(node)
+        kids = [c for c in node.children if not c.is_leaf]
+        kid_symbols = [gold.get((c.label, c.start, c.end), frozenset()) for c in kids]
+        if node.label == "NX":
+            refs = referent(node)
+            types = {world.type_of(o) for o in refs}
+            for w in words:
+                if w in CUBE_NOUNS or w in BIN_NOUNS or w == "box" or w in HAND_NOUNS:
+                    if types:
+                        symbols |= {("type", t) for t in types}
+                    elif w in HAND_NOUNS:
+                        symbols.add(("type", "gripper"))
+                    elif w in BIN_NOUNS:
+                        symbols.add(("type", "bin"))
+                    else:
+                        symbols.add(("type", "cube"))
+                if w in COLOR_WORDS and w in COLORS:
+                    symbols.add(("color", w))
+            symbols |= {("rel", r) for r in _relations(words)}
+        elif node.label == "NP":
+            span = (node.start, node.end)
+            if span in mentions:
+                symbols |= {("obj", o) for o in mentions[span]}
+            elif any(c.label == "NP" for c in kids) and any(c.tag == "CC" or c.tag == ","
+                                                           for c in node.children):
+                for s in kid_symbols:
+                    symbols |= {x for x in s if x[0] == "obj"}
+        elif node.label in ("NP-LOC",):
+            symbols |= {("rel", r) for r in _relations(words)}
+        elif node.label == "PP-LOC":
+            for s in kid_symbols:
+                symbols |= {x for x in s if x[0] == "rel"}
+        elif node.label == "ADJP":
+            inner = {x[1] for s in kid_symbols for x in s if x[0] == "rel"}
+            if "center" in inner and any(w in ("closest", "nearest", "close") for w in words):
+                symbols.add(("rel", "closest_to_middle"))
+            else:
+                symbols |= {("rel", r) for r in _relations(words)}
+        elif node.label == "PP":
+            preps = [c.token.canonical for c in node.children if c.is_leaf and c.tag in
+                     ("IN", "TO", "RB")]
+            region = None
+            if "top" in words and "of" in words:
+                region = "on"
+            else:
+                region = next((REGION_OF_PREPOSITION[p] for p in preps
+                               if p in REGION_OF_PREPOSITION), None)
+            if region is not None:
+                for c, s in zip(kids, kid_symbols):
+                    if c.label == "NP":
+                        symbols |= {("region", region, x[1]) for x in s if x[0] == "obj"}
+        elif node.label == "VP":
+            symbols |= _vp_scopes(node, kids, kid_symbols, world)
+            symbols |= {("action", s[1]) for s in symbols if s[0] == "scope"}
+        if symbols:
+            gold[(node.label, node.start, node.end)] = frozenset(symbols)
+    del parents
+
+
+def _vp_scopes(node: Node, kids: list[Node], kid_symbols: list[frozenset],
+               world: World) -> set:
+    verbs = [c.token.canonical for c in node.children if c.is_leaf and c.tag == "VB"]
+    verb = verbs[0] if verbs else None
+    scopes: set = set()
+    carried: list[str] = []
+    for c, s in zip(kids, kid_symbols):
+        if c.label == "VP":
+            if verb in WAIT_VERBS:
+                continue
+            scopes |= {x for x in s if x[0] == "scope"}
+            carried += [x[2] for x in s if x[0] == "scope" and x[1] == "pickup"]
+        if c.label == "NP":
+            carried += [x[1] for x in s if x[0] == "obj" and world.type_of(x[1]) == "cube"]
+    if verb in WAIT_VERBS:
+        return set()
+    destinations: list[str] = []
+    for c, s in zip(kids, kid_symbols):
+        if c.label == "PP":
+            for x in s:
+                if x[0] != "region" or world.type_of(x[2]) == "gripper":
+                    continue
+                if x[1] == "into" or (x[1] in ("on", "at") and verb not in PICK_VERBS):
+                    destinations.append(x[2])
+        elif c.label == "PP-LOC" and verb not in PICK_VERBS and world.task == "sorting":
+            for x in s:
+                if x[0] == "rel" and x[1] in ("left", "right"):
+                    destinations.append(world.scene.bin_on_side(x[1]).id)
+    if verb is not None or destinations:
+        scopes |= {("scope", "pickup", c) for c in carried}
+    for d in destinations:
+        if d in carried:
+            continue
+        scopes.add(("scope", "drop" if world.type_of(d) == "bin" else "stack", d))
+    return scopes
+
+
+# ---- the source format -----------------------------------------------------------------------
+
+_MENTION = re.compile(r"\[([^\]|]+)\]\(([a-z0-9_+]+)\)")
+
+
+@dataclass
+class SourceEntry:
+    id: str
+    scene: str
+    text: str                       # the instruction as typed (brackets removed)
+    mentions: list[tuple[int, int, list[str]]]   # token spans and their objects
+    scopes: list[tuple[str, str, str]]           # (action, arm, object) as written
+    line: int = 0
+
+
+def parse_source(text: str) -> list[SourceEntry]:
+    """The entries of a corpus source file (see data/README.md)."""
+    from services.grounder.tagger import tokenize
+    entries: list[SourceEntry] = []
+    header: tuple[str, str, int] | None = None
+    pending: SourceEntry | None = None
+    for number, raw in enumerate(text.splitlines(), 1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        if line.startswith("@"):
+            scene, _, ident = line[1:].partition("|")
+            header = (scene.strip(), ident.strip(), number)
+            pending = None
+            continue
+        if line.startswith("="):
+            if pending is None:
+                raise ValueError(f"line {number}: scopes without an instruction")
+            scopes = []
+            for item in line[1:].split(";"):
+                if item.strip():
+                    action, arm, obj = item.split()
+                    scopes.append((action, arm, obj))
+            pending.scopes = scopes
+            entries.append(pending)
+            pending, header = None, None
+            continue
+        if header is None:
+            raise ValueError(f"line {number}: instruction without an '@ scene | id' header")
+        clean_parts: list[str] = []
+        mentions: list[tuple[int, int, list[str]]] = []
+        count = 0 if pending is None else len(tokenize(pending.text))
+        position = 0
+        for match in _MENTION.finditer(line):
+            before = line[position:match.start()]
+            clean_parts.append(before)
+            count += len(tokenize(before))
+            words = match.group(1)
+            n = len(tokenize(words))
+            mentions.append((count, count + n, match.group(2).split("+")))
+            count += n
+            clean_parts.append(words)
+            position = match.end()
+        clean_parts.append(line[position:])
+        clean = "".join(clean_parts)
+        if pending is None:
+            pending = SourceEntry(header[1], header[0], clean, mentions, [], header[2])
+        else:
+            pending.text += " " + clean
+            pending.mentions += mentions
+    return entries
+
+
+# ---- the built corpus ------------------------------------------------------------------------
+
+class NodeAnnotation(msgspec.Struct, frozen=True):
+    label: str
+    start: int
+    end: int
+    symbols: list[list[str]]
+
+
+class Mention(msgspec.Struct, frozen=True):
+    start: int
+    end: int
+    objects: list[str]
+    words: str
+
+
+class CorpusEntry(msgspec.Struct, frozen=True, kw_only=True):
+    """One annotated instruction of ``corpus.jsonl``."""
+
+    id: str
+    scene: str
+    task: str
+    text: str
+    parse: list[str]
+    mentions: list[Mention]
+    scopes: list[list[str]]
+    nodes: list[NodeAnnotation]
+
+
+@dataclass
+class Annotation:
+    entry: CorpusEntry
+    problems: list[str] = field(default_factory=list)
+
+
+def gold_clauses(trees: list[Node], gold: dict, world: World) -> list[Clause]:
+    """The clauses of the annotated trees (maximal VPs), with their ordered scopes and hand."""
+    clauses: list[Clause] = []
+    for root in trees:
+        parents = {id(c): n for n in root.walk() for c in n.children}
+        orders: dict[int, tuple] = {}
+        for node in root.walk():
+            if node.is_leaf:
+                continue
+            symbols = gold.get((node.label, node.start, node.end), frozenset())
+            order: list[str] = []
+            for child in node.children:
+                for o in orders.get(id(child), ()):
+                    if o not in order:
+                        order.append(o)
+            for s in sorted(symbols):
+                if s[0] in ("obj", "region", "scope") and s[-1] not in order:
+                    order.append(s[-1])
+            orders[id(node)] = tuple(order)
+            if maximal(node, parents, "VP"):
+                hand = clause_hand(node, lambda n: gold.get((n.label, n.start, n.end), ()))
+                words = " ".join(leaf.token.text for leaf in node.leaves())
+                clauses.append(Clause(clause_scopes(symbols, orders[id(node)]), hand, words,
+                                      (node.start, node.end)))
+    return clauses
+
+
+def annotate(source: SourceEntry) -> Annotation:
+    """Parse and annotate one source entry; ``problems`` lists what does not check out."""
+    scene = load_scene(source.scene)
+    world = World(scene)
+    parsed = parse_text(source.text)
+    problems: list[str] = []
+    mentions = {(s, e): ids for s, e, ids in source.mentions}
+    words = [t.text for t in parsed.tokens]
+    for (s, e), ids in mentions.items():
+        for o in ids:
+            if o not in world.ids:
+                problems.append(f"mention {' '.join(words[s:e])!r}: no object {o!r} in {scene.name}")
+    nodes = {(n.start, n.end) for tree in parsed.trees for n in tree.walk()
+             if not n.is_leaf and n.label == "NP"}
+    for (s, e) in mentions:
+        if (s, e) not in nodes:
+            problems.append(f"mention {' '.join(words[s:e])!r} [{s},{e}) is not a noun phrase "
+                            f"of the parse")
+    gold: dict[tuple[str, int, int], frozenset] = {}
+    if not problems:
+        for tree in parsed.trees:
+            annotate_tree(tree, mentions, world, gold)
+        steps = build_steps(gold_clauses(parsed.trees, gold, world), world)
+        derived = [(s.action, s.arm, s.object) for s in steps]
+        if derived != [tuple(x) for x in source.scopes]:
+            problems.append(f"scopes written {source.scopes} but the annotation plays out to "
+                            f"{derived}")
+    entry = CorpusEntry(
+        id=source.id, scene=source.scene, task=scene.task, text=source.text,
+        parse=parsed.bracketed(),
+        mentions=[Mention(s, e, ids, " ".join(words[s:e])) for s, e, ids in source.mentions],
+        scopes=[list(x) for x in source.scopes],
+        nodes=[NodeAnnotation(label, s, e, sorted([list(x) for x in symbols]))
+               for (label, s, e), symbols in sorted(gold.items(), key=lambda kv: kv[0][1:])])
+    return Annotation(entry, problems)
+
+
+def data_path(name: str) -> Path:
+    return Path(str(resources.files("services.grounder") / DATA / name))
+
+
+def build(source_path: Path | None = None, out_path: Path | None = None) -> list[Annotation]:
+    """Annotate the whole source; write corpus.jsonl if every entry checks out."""
+    source_path = source_path or data_path(SOURCE_FILE)
+    out_path = out_path or data_path(CORPUS_FILE)
+    annotations = [annotate(e) for e in parse_source(source_path.read_text())]
+    ids = [a.entry.id for a in annotations]
+    duplicates = {i for i in ids if ids.count(i) > 1}
+    for a in annotations:
+        if a.entry.id in duplicates:
+            a.problems.append(f"duplicate id {a.entry.id}")
+    if not any(a.problems for a in annotations):
+        encoder = msgspec.json.Encoder()
+        out_path.write_bytes(b"".join(encoder.encode(a.entry) + b"\n" for a in annotations))
+    return annotations
+
+
+_entry_decoder = msgspec.json.Decoder(CorpusEntry)
+
+
+def load_corpus(path: Path | None = None) -> list[CorpusEntry]:
+    path = path or data_path(CORPUS_FILE)
+    return [_entry_decoder.decode(line) for line in path.read_bytes().splitlines() if line.strip()]
+
+
+def gold_of(entry: CorpusEntry) -> dict[tuple[str, int, int], frozenset]:
+    return {(n.label, n.start, n.end): frozenset(tuple(s) for s in n.symbols)
+            for n in entry.nodes}
+
+
+def _gold_on_clause(state: DiscourseState, node: Node, symbols: frozenset) -> None:
+    state.act([(s[1], s[2]) for s in symbols if s[0] == "scope"])
+
+
+def training_examples(entries: list[CorpusEntry],
+                      scenes: dict[str, Scene] | None = None) -> list[Example]:
+    """The entries as training examples (each re-parsed; the gold symbols from the file)."""
+    scenes = scenes if scenes is not None else {}
+    examples = []
+    for entry in entries:
+        scene = scenes.get(entry.scene) or load_scene(entry.scene)
+        scenes[entry.scene] = scene
+        parsed = parse_text(entry.text)
+        examples.append(Example(parsed.trees, gold_of(entry), World(scene), _gold_on_clause))
+    return examples
+
+
+def check_entry(entry: CorpusEntry) -> list[str]:
+    """Everything that should hold of one annotation in its scene; [] when it all does."""
+    problems: list[str] = []
+    scene = load_scene(entry.scene)
+    world = World(scene)
+    if entry.task != scene.task:
+        problems.append(f"task {entry.task} but scene {scene.name} is {scene.task}")
+    parsed = parse_text(entry.text)
+    if parsed.bracketed() != entry.parse:
+        problems.append("the grammar now parses the text differently from the stored parse "
+                        "(rebuild the corpus)")
+    for m in entry.mentions:
+        for o in m.objects:
+            if o not in world.ids:
+                problems.append(f"{m.words!r}: no object {o} in {scene.name}")
+                continue
+            if o not in world.objects:
+                continue
+            obj = world.objects[o]
+            words = m.words.split()
+            colors = [w for w in words if w in COLOR_WORDS]
+            if colors and obj.color not in colors:
+                problems.append(f"{m.words!r} names {colors} but {o} is {obj.color}")
+            if any(w in CUBE_NOUNS or w.rstrip("s") in CUBE_NOUNS for w in words) \
+                    and obj.type != "cube":
+                problems.append(f"{m.words!r} names a cube but {o} is a {obj.type}")
+            if any(w in BIN_NOUNS or w.rstrip("s") in BIN_NOUNS for w in words) \
+                    and obj.type != "bin":
+                problems.append(f"{m.words!r} names a bin but {o} is a {obj.type}")
+    gold = gold_of(entry)
+    for (label, s, e), symbols in gold.items():
+        for symbol in symbols:
+            if symbol[0] in ("obj", "region", "scope") and symbol[-1] not in world.ids:
+                problems.append(f"{label} [{s},{e}): {symbol} names no object of {scene.name}")
+            if symbol[0] == "scope":
+                otype = world.type_of(symbol[2])
+                want = {"pickup": "cube", "drop": "bin", "stack": "cube"}[symbol[1]]
+                if otype != want:
+                    problems.append(f"{label} [{s},{e}): {symbol[1]} of a {otype}")
+                if symbol[1] == "drop" and scene.task != "sorting":
+                    problems.append("a drop into a bin in a stacking scene")
+    # Relations written in a mention must hold of its object in the scene's geometry.
+    for tree in parsed.trees:
+        for node in tree.walk():
+            if node.is_leaf or node.label != "NP":
+                continue
+            symbols = gold.get(("NP", node.start, node.end), frozenset())
+            objs = [s[1] for s in symbols if s[0] == "obj"]
+            if len(objs) != 1:
+                continue
+            obj = objs[0]
+            from services.grounder.symbols import holds
+            for child in node.children:
+                for sym in gold.get((child.label, child.start, child.end), frozenset()):
+                    if sym[0] != "rel":
+                        continue
+                    otype = world.type_of(obj)
+                    color = world.color_of(obj)
+                    pool = [i for i in world.ids if world.type_of(i) == otype
+                            and (color is None or not any(
+                                s[0] == "color" for s in gold.get((child.label, child.start,
+                                                                   child.end), ()))
+                                 or world.color_of(i) == color)]
+                    rel = sym[1]
+                    ok = holds(world, rel, obj, pool) or (
+                        rel in ("left", "right")
+                        and holds(world, "leftmost" if rel == "left" else "rightmost", obj,
+                                  pool))
+                    if not ok:
+                        problems.append(f"{' '.join(node.words())!r}: {rel} does not hold of "
+                                        f"{obj} in {scene.name}")
+    steps = build_steps(gold_clauses(parsed.trees, gold, world), world)
+    derived = [[s.action, s.arm, s.object] for s in steps]
+    if derived != entry.scopes:
+        problems.append(f"scopes {entry.scopes} but the annotation plays out to {derived}")
+    return problems
+
+
+def main(argv: list[str] | None = None) -> int:
+    annotations = build()
+    bad = [a for a in annotations if a.problems]
+    for a in bad:
+        for p in a.problems:
+            print(f"{a.entry.id} ({a.entry.scene}): {p}\n    {a.entry.text}\n    "
+                  f"{' '.join(a.entry.parse)}", file=sys.stderr)
+    print(f"{len(annotations)} instructions, {len(bad)} with problems"
+          + ("" if bad else f"; wrote {data_path(CORPUS_FILE)}"))
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,207 @@
+"""Features of the DCG factors: (phrase, candidate symbol, children's groundings, world).
+
+Every feature is a conjunction of a descriptor of the candidate symbol ("scope=drop|bin") with a
+piece of evidence: a word or tag of the phrase ("v=put", "p=into"), a relation between the
+candidate and the children's groundings ("cobj=same", "ccolor=mismatch"), a spatial relation
+computed from the world's geometry ("rel=leftmost|True"), or the discourse state ("d=other|m=True").
+The model learns one weight per conjunction; nothing here says what a word means.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from services.grounder.discourse import DISCOURSE_WORDS, DiscourseState
+from services.grounder.symbols import Symbol, World, holds
+
+PROPERTY_KINDS = ("type", "color", "rel")
+# Phrases whose groundings carry their children's properties up (see ``visible``).
+CARRYING_LABELS = ("NP", "NP-LOC", "PP-LOC", "ADJP")
+
+
+@dataclass
+class NodeView:
+    """What the features of one phrase read: its label, its own words, its children."""
+
+    label: str
+    words: list[str]          # canonical words of the phrase's own leaves (not its children's)
+    tags: list[str]           # Penn Treebank tags of those leaves
+    subtree_words: list[str]  # canonical words of every leaf under the phrase
+    children: list[tuple[str, frozenset]]  # (label, visible symbols) of child phrases
+
+
+def lexical_evidence(view: NodeView, task: str) -> list[str]:
+    """Candidate-independent evidence of a phrase: its label, words, verb, prepositions."""
+    out = [f"L={view.label}"]
+    for word, tag in zip(view.words, view.tags):
+        out.append(f"w={word}")
+        out.append(f"w={word}|{task}")
+        if tag == "VB":
+            out.append(f"v={word}")
+        elif tag in ("IN", "TO"):
+            out.append(f"p={word}")
+        elif tag == "RP":
+            out.append(f"prt={word}")
+    if view.tags and view.tags[0] == "PRP":
+        out.append("pron")
+    for label, symbols in view.children:
+        out.append(f"C={label}")
+        for symbol in symbols:
+            if symbol[0] == "rel":
+                out.append(f"crel={symbol[1]}")
+            elif symbol[0] == "region" and symbol[1] == "with":
+                out.append("chand")
+    if "top" in view.words and "of" in view.words:
+        out.append("p=on_top_of")
+    return out
+
+
+class Children:
+    """The children's groundings, split by kind, for the relational features."""
+
+    def __init__(self, view: NodeView):
+        self.types: set[str] = set()
+        self.colors: set[str] = set()
+        self.rels: list[str] = []
+        self.objs: set[str] = set()
+        self.np_objs: set[str] = set()
+        self.regions: list[tuple[str, str]] = []
+        self.loc_rels: list[str] = []
+        self.scopes: set[tuple[str, str]] = set()
+        for label, symbols in view.children:
+            for symbol in symbols:
+                kind = symbol[0]
+                if kind == "type":
+                    self.types.add(symbol[1])
+                elif kind == "color":
+                    self.colors.add(symbol[1])
+                elif kind == "rel":
+                    self.rels.append(symbol[1])
+                    if label == "PP-LOC":
+                        self.loc_rels.append(symbol[1])
+                elif kind == "obj":
+                    self.objs.add(symbol[1])
+                    if label == "NP":
+                        self.np_objs.add(symbol[1])
+                elif kind == "region":
+                    self.regions.append((symbol[1], symbol[2]))
+                elif kind == "scope":
+                    self.scopes.add((symbol[1], symbol[2]))
+        self.discourse_words = [w for w in view.subtree_words if w in DISCOURSE_WORDS]
+        self.plural = any(w in ("them", "both", "all", "those", "these", "each")
+                          for w in view.subtree_words)
+
+
+def _object_evidence(world: World, object_id: str, kids: Children,
+                     state: DiscourseState) -> list[str]:
+    """Evidence that an object is what the children's properties and the discourse describe."""
+    out: list[str] = []
+    otype = world.type_of(object_id)
+    color = world.color_of(object_id)
+    if kids.types:
+        out.append("ctype=match" if otype in kids.types else "ctype=mismatch")
+    else:
+        out.append("ctype=none")
+    if kids.colors:
+        out.append("ccolor=match" if color in kids.colors else "ccolor=mismatch")
+    else:
+        out.append("ccolor=none")
+    pool = [i for i in world.ids if world.type_of(i) == otype
+            and (not kids.colors or world.color_of(i) in kids.colors)]
+    for relation in kids.rels:
+        out.append(f"rel={relation}|{holds(world, relation, object_id, pool)}")
+        if relation in ("left", "right"):
+            most = "leftmost" if relation == "left" else "rightmost"
+            out.append(f"relx={relation}|{holds(world, most, object_id, pool)}")
+    consistent = ((not kids.types or otype in kids.types)
+                  and (not kids.colors or color in kids.colors))
+    out.append(f"consistent={consistent}|n={min(len(pool), 3)}")
+    if kids.objs:
+        out.append("cobj=same" if object_id in kids.objs else "cobj=other")
+    for region, other in kids.regions:
+        if region == "on":
+            out.append(f"creg=on|{world.rests_on(object_id) == other}")
+    if otype == "cube":
+        mentioned = object_id in state.mentioned
+        recent = state.recent_cube(set(world.cubes)) == object_id
+        held = object_id in state.held
+        picked = object_id in state.picked
+        words = kids.discourse_words or ["none"]
+        for word in words:
+            out.append(f"d={word}|m={mentioned}")
+            out.append(f"d={word}|r={recent}")
+            out.append(f"d={word}|h={held}")
+            out.append(f"d={word}|p={picked}")
+        if kids.plural:
+            out.append(f"plural|consistent={consistent}")
+    return out
+
+
+def _scope_evidence(world: World, action: str, object_id: str, kids: Children,
+                    verbs: list[str], state: DiscourseState) -> list[str]:
+    out: list[str] = []
+    in_np = object_id in kids.np_objs
+    out.append(f"o_np={in_np}")
+    for verb in verbs or ["none"]:
+        out.append(f"v={verb}|o_np={in_np}")
+    found_region = False
+    for region, other in kids.regions:
+        if other == object_id:
+            found_region = True
+            out.append(f"o_reg={region}")
+            for verb in verbs or ["none"]:
+                out.append(f"v={verb}|o_reg={region}")
+    if not found_region:
+        out.append("o_reg=none")
+    for relation in kids.loc_rels:
+        pool = world.of_type(world.type_of(object_id))
+        out.append(f"o_locrel={relation}|{holds(world, relation, object_id, pool)}")
+    if kids.scopes:
+        out.append(f"cscope={(action, object_id) in kids.scopes}")
+        for verb in verbs or ["none"]:
+            out.append(f"v={verb}|cscope={(action, object_id) in kids.scopes}")
+    out.append(f"held={object_id in state.held}")
+    return out
+
+
+def candidate_features(world: World, symbol: Symbol, lexical: list[str], kids: Children,
+                       verbs: list[str], state: DiscourseState) -> list[str]:
+    """All features of one factor: every symbol descriptor crossed with every piece of evidence."""
+    kind = symbol[0]
+    if kind in PROPERTY_KINDS:
+        descriptors = [f"{kind}={symbol[1]}"]
+        relational = []
+        if kind == "rel" and symbol[1] in kids.rels:
+            relational.append("crel_same")
+        if kind == "type" and symbol[1] in kids.types:
+            relational.append("ctype_same")
+        if kind == "color" and symbol[1] in kids.colors:
+            relational.append("ccolor_same")
+    elif kind == "obj":
+        otype = world.type_of(symbol[1])
+        descriptors = ["obj", f"obj|{otype}"]
+        relational = _object_evidence(world, symbol[1], kids, state)
+    elif kind == "region":
+        otype = world.type_of(symbol[2])
+        descriptors = [f"region={symbol[1]}", f"region={symbol[1]}|{otype}"]
+        relational = _object_evidence(world, symbol[2], kids, state)
+    elif kind == "action":
+        descriptors = [f"action={symbol[1]}"]
+        relational = []
+    else:  # scope
+        otype = world.type_of(symbol[2])
+        descriptors = [f"scope={symbol[1]}", f"scope={symbol[1]}|{otype}"]
+        relational = _scope_evidence(world, symbol[1], symbol[2], kids, verbs, state)
+    evidence = lexical + relational
+    out = [f"{d}^{e}" for d in descriptors for e in evidence]
+    out.extend(f"{d}^bias" for d in descriptors)
+    return out
+
+
+def visible(label: str, symbols: frozenset, children: list[tuple[str, frozenset]]) -> frozenset:
+    """What a phrase's parent sees of it: its symbols, plus, for a noun phrase or a spatial
+    phrase, the properties (type, color, relations) its own children expressed."""
+    if label not in CARRYING_LABELS:
+        return symbols
+    carried = {s for _, syms in children for s in syms if s[0] in PROPERTY_KINDS}
+    return symbols | frozenset(carried)

@@ -1,0 +1,109 @@
+"""The lexicon of the production grammar: every known word with its Penn Treebank tags.
+
+The lexicon is part of the grammar (as in the paper's production grammar and in h2sl): a word is
+a terminal, and each entry ``word -> TAG`` is a lexical production. A tag may carry a subtype
+after a dash that only the grammar reads (``VB-PUT`` for verbs that move a thing somewhere,
+``NN-LOC`` for spatial nouns such as "left" or "middle", ``NN-HAND`` for hands and arms); its
+Penn Treebank tag is the part before the dash.
+
+Each word also has a canonical form (``cubes`` -> ``cube``) that the features read, so that a
+plural or a British spelling shares the weights of the base word. ``SEMANTIC`` gives the classes
+that the grounder's validation reads (colors, object nouns) to say "I don't see a yellow cube";
+the DCG model itself learns word meanings from the corpus and never reads ``SEMANTIC``.
+"""
+
+from __future__ import annotations
+
+# word: tags, preferred first. Canonical forms are given as "word=canonical".
+_ENTRIES = """
+VB: pick take grab lift get grasp fetch collect hold seize retrieve raise remove choose select
+    snatch clutch wait sort go start begin use let try make keep do finish stop open close
+    opens=open
+VB-PUT: put place drop set move stack deposit throw toss insert transfer release lay position
+    bring carry dump pile load rest stick plop slide shift return sit leave
+VB: picking=pick taking=take grabbing=grab lifting=lift picked=pick took=take grabbed=grab
+VB-PUT: putting=put placing=place dropping=drop moving=move stacking=stack placed=place
+    dropped=drop moved=move
+RP: up down
+DT: the a an this that these those each every both all another any some
+PRP: it them you i me one=one
+PRP$: your my its their our
+JJ: red blue green yellow orange purple black white pink gray grey=gray brown violet
+    left right other remaining same first second last next middle center centre=center central
+    inner outer top bottom upper lower empty near far closer=close close single only lone
+    small big large little new final
+JJS: leftmost rightmost innermost outermost closest nearest furthest farthest topmost uppermost
+    highest lowest bottommost centermost centremost=centermost middlemost
+NN: cube block box bin basket container bucket tray crate brick square piece object thing one
+    table stack pile tower robot lid lids=lid
+NN-LOC: left right middle center centre=center side end edge front back top bottom
+NN-HAND: hand arm gripper claw
+NNS: cubes=cube blocks=block boxes=box bins=bin baskets=basket containers=container
+    buckets=bucket bricks=brick squares=square pieces=piece objects=object things=thing
+    ones=one hands=hand arms=arm grippers=gripper
+IN: in into inside on onto upon atop above over with using from of at near beside by under
+    off onto=onto within toward towards=toward next for
+TO: to
+CC: and or but plus
+RB: then please also now next finally first afterwards after again carefully gently too just
+    simply kindly back lastly secondly thirdly later subsequently once immediately quickly
+    slowly there here together over
+UH: please ok okay hey hi hello thanks thank yes sure
+MD: can could would will should must may
+CD: one two three four 1 2 3 4
+VBZ: is are
+WDT: that which
+"""
+
+
+def _parse(entries: str) -> tuple[dict[str, list[str]], dict[str, str]]:
+    tags: dict[str, list[str]] = {}
+    canonical: dict[str, str] = {}
+    tag = ""
+    for line in entries.strip().splitlines():
+        if ":" in line.split()[0]:
+            tag, _, rest = line.partition(":")
+            tag = tag.strip()
+        else:
+            rest = line
+        for item in rest.split():
+            word, _, canon = item.partition("=")
+            tags.setdefault(word, [])
+            if tag not in tags[word]:
+                tags[word].append(tag)
+            canonical.setdefault(word, canon or word)
+    return tags, canonical
+
+
+LEXICON, CANONICAL = _parse(_ENTRIES)
+
+# Words a punctuation token stands for in the grammar.
+PUNCTUATION = {",": ",", ".": ".", ";": ".", "!": ".", "?": ".", ":": ",", "-": ","}
+
+# Closed-class words are never targets of the spelling fallback: a misspelt "teh" may become
+# "the", but an unknown word is never silently turned into "a" or "it".
+MIN_CORRECTABLE = 3
+
+# Semantic classes read only by validation (what the user asked for that is not on the table).
+COLOR_WORDS = {"red", "blue", "green", "yellow", "orange", "purple", "black", "white", "pink",
+               "gray", "brown", "violet"}
+CUBE_NOUNS = {"cube", "block", "brick", "square", "piece"}
+BIN_NOUNS = {"bin", "basket", "container", "bucket", "tray", "crate"}
+AMBIGUOUS_NOUNS = {"box", "object", "thing", "one"}
+
+# Contractions and two-word spellings people type, rewritten before tagging.
+REWRITES = {"pickup": ["pick", "up"], "cannot": ["can", "not"], "don't": ["do", "not"],
+            "it's": ["it"], "thats": ["that"], "lefthand": ["left", "hand"],
+            "righthand": ["right", "hand"], "left-hand": ["left", "hand"],
+            "right-hand": ["right", "hand"], "ontop": ["on", "top"], "onto": ["onto"],
+            "u": ["you"], "ur": ["your"], "pls": ["please"], "plz": ["please"],
+            "thx": ["thanks"], "&": ["and"], "+": ["and"]}
+
+
+def base_tag(tag: str) -> str:
+    """The Penn Treebank tag of a grammar tag (``VB-PUT`` -> ``VB``)."""
+    return tag.split("-", 1)[0] if tag not in ("-LRB-", "-RRB-") else tag
+
+
+def is_known(word: str) -> bool:
+    return word in LEXICON or word in PUNCTUATION

@@ -1,0 +1,138 @@
+"""From the clauses' scopes to the instruction's steps, in order, each with its arm.
+
+A clause (a whole verb phrase) grounds a set of scopes: "put the blue cube in the right bin" means
+pickup(blue cube) and drop(right bin). Here they become steps in instruction order: the cubes a
+clause picks, in the order its words name them, each followed by the clause's drop or stack if it
+has one ("put the red cubes in the left bin": pick, drop, pick, drop). A pickup of a cube the
+robot already holds is not repeated ("take the red cube ... put the red cube on the green cube").
+A drop with no cube of its own ("then drop it") carries the cube picked last.
+
+The arm (DESIGN.md): a hand the clause names ("with your left hand") is used. Otherwise a drop
+uses the arm on the bin's side, and a pickup uses the arm of the drop or stack that follows it for
+the same cube. A stack with no hand named uses the right arm (the paper's "Take the red cube"
+picks with the right gripper), and so does a pickup that nothing follows. A cube is released by
+the arm that holds it, and if the preferred arm is busy holding another cube, the other arm picks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from services.grounder.symbols import World
+
+DEFAULT_ARM = "right"
+
+
+@dataclass
+class Clause:
+    """What one verb phrase grounded: its scopes (pickups in mention order first)."""
+
+    scopes: list[tuple[str, str]]
+    hand: str | None = None
+    phrase: str = ""
+    span: tuple[int, int] = (0, 0)
+
+
+@dataclass
+class Step:
+    action: str               # pickup | drop | stack
+    object: str               # pickup: the cube; drop: the bin; stack: the cube stacked onto
+    carried: str | None = None  # drop and stack: the cube released
+    hand: str | None = None   # the hand the words named, if any
+    arm: str = DEFAULT_ARM
+    phrase: str = ""
+    span: tuple[int, int] = (0, 0)
+    notes: list[str] = field(default_factory=list)
+
+
+def build_steps(clauses: list[Clause], world: World) -> list[Step]:
+    """The instruction's steps in order, with arms assigned (see the module docstring)."""
+    steps: list[Step] = []
+    held: list[str] = []
+    for clause in clauses:
+        picks = [o for a, o in clause.scopes if a == "pickup"]
+        releases = [(a, o) for a, o in clause.scopes if a in ("drop", "stack")]
+
+        def pickup(cube: str) -> None:
+            if cube in held:
+                return
+            held.append(cube)
+            steps.append(Step("pickup", cube, hand=clause.hand, phrase=clause.phrase,
+                              span=clause.span))
+
+        if not releases:
+            for cube in picks:
+                pickup(cube)
+            continue
+        if len(releases) == 1:
+            pairs = [(cube, releases[0]) for cube in picks] or [(None, releases[0])]
+        else:
+            pairs = [(picks[i] if i < len(picks) else None, rel)
+                     for i, rel in enumerate(releases)]
+            pairs += [(cube, releases[-1]) for cube in picks[len(releases):]]
+        for cube, (action, target) in pairs:
+            if cube is None:
+                cube = held[-1] if held else None
+            if cube is not None:
+                pickup(cube)
+                held.remove(cube)
+            steps.append(Step(action, target, carried=cube, hand=clause.hand,
+                              phrase=clause.phrase, span=clause.span))
+    assign_arms(steps, world)
+    return steps
+
+
+def _release_preference(step: Step, world: World) -> str:
+    if step.hand is not None:
+        return step.hand
+    if step.action == "drop":
+        side = world.side_of(step.object)
+        return side if side in ("left", "right") else DEFAULT_ARM
+    return DEFAULT_ARM
+
+
+def assign_arms(steps: list[Step], world: World) -> None:
+    """Give every step its arm, in place, following the rule of the module docstring."""
+    holding: dict[str, str] = {}   # arm -> cube
+    arm_of: dict[str, str] = {}    # cube -> arm
+    for i, step in enumerate(steps):
+        if step.action == "pickup":
+            if step.hand is not None:
+                preferred = step.hand
+            else:
+                following = next((s for s in steps[i + 1:] if s.action != "pickup"
+                                  and s.carried == step.object), None)
+                preferred = (_release_preference(following, world) if following is not None
+                             else DEFAULT_ARM)
+            other = "left" if preferred == "right" else "right"
+            if preferred in holding and other not in holding:
+                step.notes.append(f"the {preferred} hand is busy; using the {other} hand")
+                preferred = other
+            step.arm = preferred
+            holding[preferred] = step.object
+            arm_of[step.object] = preferred
+        else:
+            if step.carried is not None and step.carried in arm_of:
+                step.arm = arm_of.pop(step.carried)
+                holding.pop(step.arm, None)
+            else:
+                step.arm = _release_preference(step, world)
+
+
+def clause_scopes(symbols: frozenset, order: tuple) -> list[tuple[str, str]]:
+    """A clause's scopes as an ordered list: its pickups as its words name them, then releases."""
+    position = {o: i for i, o in enumerate(order)}
+    scopes = [(s[1], s[2]) for s in symbols if s[0] == "scope"]
+    return sorted(scopes, key=lambda s: (s[0] != "pickup", position.get(s[1], len(position)),
+                                         s[1]))
+
+
+def clause_hand(vp, symbols_of) -> str | None:
+    """The hand a clause names: a "with/using" region on a hand anywhere under the verb phrase."""
+    for node in vp.walk():
+        if node.is_leaf or node.label != "PP":
+            continue
+        for symbol in symbols_of(node):
+            if symbol[0] == "region" and symbol[1] == "with" and symbol[2].startswith("gripper_"):
+                return symbol[2].split("_", 1)[1]
+    return None

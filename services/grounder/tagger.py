@@ -1,0 +1,165 @@
+"""Tokens and tags: split what people type into sentences and words, and tag every word.
+
+Known words take their tags from the lexicon. An unknown word is tagged by a fallback, never
+dropped: first the closest lexicon word by spelling (Damerau-Levenshtein distance 1, or 2 for
+words of seven letters or more; "bleu" -> "blue", "cubr" -> "cube"), then its suffix ("-est" is a
+superlative, "-ly" an adverb, "-s" a plural noun), and otherwise ``FW`` (foreign word) with the
+word kept and reported as not understood.
+"""
+
+from __future__ import annotations
+
+import re
+import unicodedata
+from dataclasses import dataclass, field
+
+from services.grounder.lexicon import (CANONICAL, LEXICON, MIN_CORRECTABLE, PUNCTUATION,
+                                       REWRITES)
+
+MAX_CHARS = 10_000
+MAX_SENTENCE_TOKENS = 40
+MAX_TOKENS = 400
+
+_TOKEN = re.compile(r"[a-z0-9]+(?:['’\-][a-z0-9]+)*|[.,;:!?&+]|[^\sa-z0-9]")
+
+
+@dataclass
+class Token:
+    """One word of the instruction: the surface form, the word the grammar reads, its tags."""
+
+    index: int          # position in the whole instruction
+    text: str           # as typed, lowercased
+    word: str           # the lexicon word it was read as ("bleu" -> "blue")
+    canonical: str      # the form features read ("cubes" -> "cube")
+    tags: list[str] = field(default_factory=list)
+    how: str = "lexicon"   # lexicon | spelling | suffix | unknown | punctuation
+
+
+def normalize(text: str) -> str:
+    """Lowercase, with accents and typographic quotes folded to ASCII where they have a form."""
+    text = unicodedata.normalize("NFKC", text).lower()
+    text = text.replace("’", "'").replace("‘", "'").replace("“", '"').replace("”", '"')
+    return text
+
+
+def tokenize(text: str) -> list[str]:
+    """Word and punctuation tokens of a normalized text; any other symbol is its own token."""
+    raw = _TOKEN.findall(normalize(text[:MAX_CHARS]))
+    out: list[str] = []
+    for token in raw:
+        if token in REWRITES:
+            out.extend(REWRITES[token])
+        elif token.endswith("'s") and len(token) > 2:
+            out.append(token[:-2])
+        elif token in ('"', "'", "(", ")", "[", "]", "*", "_", "~", "`"):
+            continue  # quoting and emphasis carry no words
+        else:
+            out.append(token)
+        if len(out) >= MAX_TOKENS:
+            break
+    return out[:MAX_TOKENS]
+
+
+def _distance(a: str, b: str, limit: int) -> int:
+    """Damerau-Levenshtein (optimal string alignment) distance, cut off above ``limit``."""
+    if abs(len(a) - len(b)) > limit:
+        return limit + 1
+    previous2: list[int] = []
+    previous = list(range(len(b) + 1))
+    for i, ca in enumerate(a, 1):
+        current = [i] + [0] * len(b)
+        for j, cb in enumerate(b, 1):
+            cost = 0 if ca == cb else 1
+            current[j] = min(previous[j] + 1, current[j - 1] + 1, previous[j - 1] + cost)
+            if i > 1 and j > 1 and ca == b[j - 2] and a[i - 2] == cb:
+                current[j] = min(current[j], previous2[j - 2] + 1)
+        if min(current) > limit:
+            return limit + 1
+        previous2, previous = previous, current
+    return previous[-1]
+
+
+_CORRECTABLE = sorted(w for w in LEXICON if len(w) >= MIN_CORRECTABLE and w.isalpha())
+_SPELLING_CACHE: dict[str, str | None] = {}
+
+
+def spelling_match(word: str) -> str | None:
+    """The lexicon word closest in spelling to an unknown ``word``, or None if none is close."""
+    if word in _SPELLING_CACHE:
+        return _SPELLING_CACHE[word]
+    match = None
+    if word.isascii() and word.isalpha() and len(word) >= MIN_CORRECTABLE:
+        limit = 2 if len(word) >= 7 else 1
+        best = limit + 1
+        for candidate in _CORRECTABLE:
+            d = _distance(word, candidate, limit)
+            # Ties go to the longer candidate (more letters in common), then alphabetical.
+            if d < best or (d == best and match is not None and len(candidate) > len(match)):
+                best, match = d, candidate
+        if best > limit:
+            match = None
+    if len(_SPELLING_CACHE) < 10_000:
+        _SPELLING_CACHE[word] = match
+    return match
+
+
+def _suffix_tags(word: str) -> list[str] | None:
+    if not (word.isascii() and word.isalpha()) or len(word) < 4:
+        return None
+    if word.endswith("est") or word.endswith("most"):
+        return ["JJS"]
+    if word.endswith("ly"):
+        return ["RB"]
+    if word.endswith("s") and not word.endswith("ss"):
+        stem = spelling_match(word[:-1]) or (word[:-1] if word[:-1] in LEXICON else None)
+        if stem is not None and any(t.startswith("NN") for t in LEXICON[stem]):
+            return ["NNS"]
+    return None
+
+
+def tag(words: list[str], offset: int = 0) -> list[Token]:
+    """Tag a list of tokens; every token comes back, known or not."""
+    tokens: list[Token] = []
+    for i, text in enumerate(words):
+        index = offset + i
+        if text in PUNCTUATION:
+            tokens.append(Token(index, text, text, text, [PUNCTUATION[text]], "punctuation"))
+        elif text in LEXICON:
+            tokens.append(Token(index, text, text, CANONICAL[text], list(LEXICON[text])))
+        elif text.isdigit():
+            tokens.append(Token(index, text, text, text, ["CD"], "suffix"))
+        elif (match := spelling_match(text)) is not None:
+            tokens.append(Token(index, text, match, CANONICAL[match], list(LEXICON[match]),
+                                "spelling"))
+        elif (tags := _suffix_tags(text)) is not None:
+            canonical = text
+            if tags == ["NNS"]:
+                stem = spelling_match(text[:-1]) or text[:-1]
+                canonical = CANONICAL.get(stem, stem)
+            tokens.append(Token(index, text, text, canonical, tags, "suffix"))
+        else:
+            tokens.append(Token(index, text, text, text, ["FW"], "unknown"))
+    return tokens
+
+
+def split_sentences(tokens: list[Token]) -> list[list[Token]]:
+    """Sentences at final punctuation, and long sentences cut further at "and"/"then"/commas."""
+    sentences: list[list[Token]] = []
+    current: list[Token] = []
+    for token in tokens:
+        current.append(token)
+        if token.tags == ["."]:
+            sentences.append(current)
+            current = []
+    if current:
+        sentences.append(current)
+    out: list[list[Token]] = []
+    for sentence in sentences:
+        while len(sentence) > MAX_SENTENCE_TOKENS:
+            cut = max((i for i, t in enumerate(sentence[:MAX_SENTENCE_TOKENS])
+                       if t.word in ("and", "then", ",") and i > 0), default=MAX_SENTENCE_TOKENS)
+            out.append(sentence[:cut])
+            sentence = sentence[cut:]
+        if any(t.tags != ["."] and t.tags != [","] for t in sentence):
+            out.append(sentence)
+    return out
