@@ -35,6 +35,10 @@ class ExecutionRefused(ValueError):
     """A request that cannot be run; the message is the reason."""
 
 
+class SensorsUnavailable(RuntimeError):
+    """``read_sensors`` could not get a valuation (perception silent); the run fails with it."""
+
+
 def known_sensors(scene: Scene) -> set[str]:
     """Every sensor proposition the scene can have, counting cubes that its events add."""
     names = set(sensor_names(scene))
@@ -190,6 +194,8 @@ class Executor:
             return self._step()
         except _Stop as stop:
             return self._finish(stop.state, stop.message)
+        except SensorsUnavailable as exc:
+            return self._finish("failed", str(exc))
 
     def _step(self) -> RobotStatus:
         if self.sim.time - self.started >= self.request.time_limit_s:

@@ -1,35 +1,78 @@
-"""The robot service on the bus — a placeholder until issue 5 lands.
+"""The robot service on the bus: a thin adapter over ``RobotCore``.
 
-Its queryables decode every request (bad input gets ``bad_request``) and answer a valid one
-with a typed ``not_implemented`` error; its subscriptions count and drop bad samples."""
+Interface
+  queryable  specrepair/robot/v1/scene     SceneRequest -> SceneReply (load or reset a scene)
+  queryable  specrepair/robot/v1/execute   ExecuteRequest -> ExecuteReply (accepted or refused
+                                           with the reason; the run goes on in the background)
+  subscribes specrepair/perception/v1/world  WorldState (latest only): the controller's sensors
+  publishes  specrepair/robot/v1/rgbd      RgbdFrame at the camera rate (of simulated time)
+  publishes  specrepair/robot/v1/status    RobotStatus at every controller step and at the end
+Settings (environment variables)
+  SPECREPAIR_ROBOT_SCENE           scene at start (default sorting-01)
+  SPECREPAIR_ROBOT_CAMERA_HZ       camera frames per simulated second (default 5)
+  SPECREPAIR_ROBOT_SENSOR_TIMEOUT  wall seconds to wait for perception per step (default 10)
+  MUJOCO_GL                        egl (default) or osmesa
+"""
 
 from __future__ import annotations
 
 import logging
+import os
 
 from common import keys
+from common.messages import ExecuteReply, ExecuteRequest, SceneReply, SceneRequest, WorldState
 from common.runner import Service, ServiceError
+from services.robot.core import DEFAULT_CAMERA_HZ, DEFAULT_SCENE, DEFAULT_SENSOR_TIMEOUT, \
+    Refused, RobotCore
 
 log = logging.getLogger(__name__)
 
-service = Service("robot", description="specrepair robot (placeholder)")
+service = Service("robot", description="specrepair robot: MuJoCo Baxter, primitives, execution")
+publish_frame = service.publisher(keys.RGBD)
+publish_status = service.publisher(keys.STATUS)
+_core: RobotCore | None = None
 
-NOT_YET = "the robot service is not implemented yet (issue 5)"
+
+def _get_core() -> RobotCore:
+    global _core
+    if _core is None:
+        _core = RobotCore(
+            scene=os.environ.get("SPECREPAIR_ROBOT_SCENE", DEFAULT_SCENE),
+            camera_hz=float(os.environ.get("SPECREPAIR_ROBOT_CAMERA_HZ", DEFAULT_CAMERA_HZ)),
+            sensor_timeout=float(os.environ.get("SPECREPAIR_ROBOT_SENSOR_TIMEOUT",
+                                                DEFAULT_SENSOR_TIMEOUT)),
+            publish_frame=publish_frame, publish_status=publish_status)
+    return _core
 
 
-@service.queryable(keys.EXECUTE)
-def on_execute(request: object) -> object:
-    raise ServiceError("not_implemented", NOT_YET)
+def _wait_ready() -> RobotCore:
+    core = _get_core()
+    if not core.ready.wait(timeout=30.0):
+        raise ServiceError("unavailable", "the simulation is still starting")
+    return core
 
 
 @service.queryable(keys.SCENE)
-def on_scene(request: object) -> object:
-    raise ServiceError("not_implemented", NOT_YET)
+def on_scene(request: SceneRequest) -> SceneReply:
+    try:
+        return _wait_ready().request_scene(request)
+    except Refused as exc:
+        raise ServiceError("refused", str(exc)) from None
 
 
-@service.subscriber(keys.WORLD)
-def on_world(message: object) -> None:
-    log.debug("ignoring a valid %s: %s", type(message).__name__, NOT_YET)
+@service.queryable(keys.EXECUTE)
+def on_execute(request: ExecuteRequest) -> ExecuteReply:
+    return _wait_ready().request_execute(request)
+
+
+@service.subscriber(keys.WORLD, latest_only=True)
+def on_world(state: WorldState) -> None:
+    _get_core().on_world(state)
+
+
+@service.background
+def simulate(stop) -> None:
+    _get_core().loop(stop)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,210 @@
+"""The robot service's logic without the bus: one simulation thread, commands, runs.
+
+``RobotCore.loop`` owns the simulation (and the camera's GL context) in one thread. Requests
+from the bus (load a scene, execute a controller) are handed to it through a queue and answered
+through futures; WorldStates from perception are kept as the latest, for the controller's
+sensors. While no run is active the simulation advances in real time, with the camera publishing
+and the scene's events firing; during a run the executor drives it as fast as it goes.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future
+from pathlib import Path
+
+from common.messages import ExecuteReply, ExecuteRequest, RgbdFrame, RobotStatus, SceneReply, \
+    SceneRequest, WorldState
+from common.scenes import Scene, SceneError, load_scene
+from services.robot.camera_hook import CameraHook, rgb_of
+from services.robot.events import Environment
+from services.robot.executor import ExecutionRefused, Executor, SensorsUnavailable
+from services.robot.recording import VIDEO_FPS, Recorder
+from services.robot.simulation import Simulation
+from services.robot.world_model import World, settle
+
+log = logging.getLogger(__name__)
+
+DEFAULT_SCENE = "sorting-01"
+DEFAULT_CAMERA_HZ = 5.0
+DEFAULT_SENSOR_TIMEOUT = 10.0   # wall seconds to wait for perception to see the latest frame
+IDLE_TICK = 0.05                # sim seconds per idle iteration, paced to real time
+REQUEST_TIMEOUT = 60.0
+
+
+class Refused(Exception):
+    """A request the core refuses; the message is the reason."""
+
+
+class RobotCore:
+    """The simulation and its runs; bus-free, driven by ``loop`` in one thread."""
+
+    def __init__(self, *, scene: str = DEFAULT_SCENE, camera_hz: float = DEFAULT_CAMERA_HZ,
+                 sensor_timeout: float = DEFAULT_SENSOR_TIMEOUT,
+                 publish_frame: Callable[[RgbdFrame], None] = lambda f: None,
+                 publish_status: Callable[[RobotStatus], None] = lambda s: None,
+                 pace: bool = True) -> None:
+        if not camera_hz > 0:
+            raise ValueError(f"camera rate must be positive, got {camera_hz}")
+        self.initial_scene = load_scene(scene)
+        self.camera_hz = camera_hz
+        self.sensor_timeout = sensor_timeout
+        self.publish_frame = publish_frame
+        self.publish_status = publish_status
+        self.pace = pace
+        self._commands: queue.Queue = queue.Queue()
+        self._world_lock = threading.Condition()
+        self._latest_world: WorldState | None = None
+        self.scene: Scene | None = None
+        self.sim: Simulation | None = None
+        self.env: Environment | None = None
+        self.camera: CameraHook | None = None
+        self.executor: Executor | None = None
+        self._recorder: Recorder | None = None
+        self.ready = threading.Event()
+
+    # --- called from bus threads ----------------------------------------------------------
+
+    def on_world(self, state: WorldState) -> None:
+        with self._world_lock:
+            self._latest_world = state
+            self._world_lock.notify_all()
+
+    def request_scene(self, request: SceneRequest) -> SceneReply:
+        return self._submit("scene", request)
+
+    def request_execute(self, request: ExecuteRequest) -> ExecuteReply:
+        return self._submit("execute", request)
+
+    def _submit(self, kind: str, payload):
+        future: Future = Future()
+        self._commands.put((kind, payload, future))
+        return future.result(timeout=REQUEST_TIMEOUT)
+
+    # --- the simulation thread ------------------------------------------------------------
+
+    def loop(self, stop: threading.Event) -> None:
+        """Run the simulation until ``stop`` is set."""
+        self._load(self.initial_scene)
+        self.ready.set()
+        try:
+            while not stop.is_set():
+                self._drain_commands()
+                if self.executor is not None and not self.executor.finished:
+                    self.executor.step()
+                    if self.executor.finished:
+                        self._end_run()
+                    continue
+                started = time.monotonic()
+                self.sim.advance(IDLE_TICK)
+                if self.pace:
+                    stop.wait(max(0.0, IDLE_TICK - (time.monotonic() - started)))
+        finally:
+            if self.executor is not None and not self.executor.finished:
+                self.executor._finish("failed", "the robot service stopped")
+                self._end_run()
+            if self.camera is not None:
+                self.camera.close()
+
+    def _drain_commands(self) -> None:
+        while True:
+            try:
+                kind, payload, future = self._commands.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                if kind == "scene":
+                    future.set_result(self._on_scene(payload))
+                else:
+                    future.set_result(self._on_execute(payload))
+            except Exception as exc:  # noqa: BLE001 - handed to the requester
+                future.set_exception(exc)
+
+    def _load(self, scene: Scene) -> None:
+        if self.camera is not None:
+            self.camera.close()
+        self.scene = scene
+        self.sim = Simulation(World(scene))
+        settle(self.sim.world)
+        self.env = Environment(scene, self.sim.world)
+        self.sim.add_hook("environment", 0.01, self.env)
+        self.camera = CameraHook(self.sim)
+        self.camera.add_consumer("bus", self.camera_hz, self.publish_frame)
+        log.info("scene %s loaded", scene.name)
+
+    def _busy(self) -> bool:
+        return self.executor is not None and not self.executor.finished
+
+    def _on_scene(self, request: SceneRequest) -> SceneReply:
+        if self._busy():
+            raise Refused(f"run {self.executor.request.run_id!r} is executing")
+        if request.op == "reset":
+            scene = self.scene
+        elif request.scene is not None:
+            scene = request.scene
+        elif request.name is not None:
+            try:
+                scene = load_scene(request.name)
+            except SceneError as exc:
+                raise Refused(str(exc)) from None
+        else:
+            raise Refused("op 'load' needs 'name' or 'scene'")
+        self._load(scene)
+        return SceneReply(scene=scene, sim_time=self.sim.time)
+
+    def _on_execute(self, request: ExecuteRequest) -> ExecuteReply:
+        if self._busy():
+            return ExecuteReply(accepted=False, run_id=request.run_id,
+                                reason=f"run {self.executor.request.run_id!r} is executing")
+        try:
+            executor = Executor(self.sim, self.scene, request, self._perceived_sensors,
+                                on_status=self.publish_status)
+        except ExecutionRefused as exc:
+            return ExecuteReply(accepted=False, run_id=request.run_id, reason=str(exc))
+        if request.record:
+            if not request.out_dir:
+                return ExecuteReply(accepted=False, run_id=request.run_id,
+                                    reason="record needs out_dir")
+            try:
+                self._recorder = Recorder(Path(request.out_dir), request.run_id,
+                                          self.camera.renderer.width, self.camera.renderer.height)
+            except OSError as exc:
+                return ExecuteReply(accepted=False, run_id=request.run_id, reason=str(exc))
+            self.camera.add_consumer("video", VIDEO_FPS,
+                                     lambda f: self._recorder.add(rgb_of(f)))
+        self.env.set_promises(list(request.promises))
+        self.executor = executor
+        log.info("run %s accepted", request.run_id)
+        return ExecuteReply(accepted=True, run_id=request.run_id)
+
+    def _end_run(self) -> None:
+        if self._recorder is not None:
+            self.camera.remove_consumer("video")
+            self._recorder.close()
+            self._recorder = None
+        log.info("run %s ended: %s %s", self.executor.request.run_id,
+                 self.executor.outcome.state, self.executor.outcome.message)
+
+    def _perceived_sensors(self) -> dict[str, bool]:
+        """Perception's latest valuation, once it has seen the last frame published.
+
+        Perception may publish only on change, so after ``sensor_timeout`` the latest state is
+        used as it is; with no WorldState at all the run cannot go on.
+        """
+        needed = max(0, self.camera.seq - 1)
+        deadline = time.monotonic() + self.sensor_timeout
+        with self._world_lock:
+            while (self._latest_world is None or self._latest_world.frame_seq < needed):
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    break
+                self._world_lock.wait(remaining)
+            state = self._latest_world
+        if state is None:
+            raise SensorsUnavailable(f"no WorldState from perception within "
+                                     f"{self.sensor_timeout:g} s (is perception running?)")
+        return dict(state.sensors)

@@ -1,0 +1,79 @@
+"""The service's core without the bus: scene loading, a whole run on perceived sensors, refusals."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+from common.messages import ExecuteRequest, SceneRequest, WorldState
+from services.robot.core import Refused, RobotCore
+from services.robot.executor import true_sensors
+from services.robot.tests.test_executor import BINDINGS, one_cube_sort
+
+
+def _wait(condition, timeout=60.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+@pytest.fixture
+def core():
+    statuses, frames = [], []
+    holder = {}
+
+    def fake_perception(frame):
+        # Stands in for the perception service: answers each published frame with a
+        # WorldState (computed here from the simulator, as perception would from the image).
+        frames.append(frame.seq)
+        c = holder["core"]
+        c.on_world(WorldState(world=c.sim.world.final_world(),
+                              sensors=true_sensors(c.sim, c.scene), frame_seq=frame.seq,
+                              sim_time=frame.sim_time))
+
+    c = RobotCore(scene="sorting-01", publish_frame=fake_perception,
+                  publish_status=statuses.append, sensor_timeout=2.0)
+    holder["core"] = c
+    stop = threading.Event()
+    thread = threading.Thread(target=c.loop, args=(stop,), daemon=True)
+    thread.start()
+    assert c.ready.wait(30)
+    yield c, statuses, frames
+    stop.set()
+    thread.join(10)
+
+
+def test_frames_are_published_while_idle(core):
+    _, _, frames = core
+    assert _wait(lambda: len(frames) >= 3, 5.0)
+
+
+def test_a_run_on_perceived_sensors_completes(core, tmp_path):
+    c, statuses, _ = core
+    reply = c.request_execute(ExecuteRequest(run_id="r1", controller=one_cube_sort(),
+                                             bindings=BINDINGS, record=True,
+                                             out_dir=str(tmp_path)))
+    assert reply.accepted, reply.reason
+    assert _wait(lambda: statuses and statuses[-1].state != "running")
+    assert statuses[-1].state == "done", statuses[-1].message
+    assert statuses[-1].final_world.get("cube_blue_1").in_ == "bin_right"
+    assert (tmp_path / "r1.mp4").stat().st_size > 0 and (tmp_path / "r1.png").exists()
+
+
+def test_bad_requests_are_refused_and_the_core_stays_up(core):
+    c, _, frames = core
+    reply = c.request_execute(ExecuteRequest(run_id="bad", controller=one_cube_sort(),
+                                             bindings=[]))
+    assert reply.accepted  # no bindings is allowed: nothing runs, goals are tracked
+    assert _wait(lambda: c.executor.finished, 60)
+    with pytest.raises(Refused, match="no built-in scene"):
+        c.request_scene(SceneRequest(op="load", name="sorting-99"))
+    reply = c.request_scene(SceneRequest(op="load", name="stacking-03"))
+    assert reply.scene.name == "stacking-03"
+    count = len(frames)
+    assert _wait(lambda: len(frames) > count, 5.0)
