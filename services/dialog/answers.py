@@ -1,0 +1,75 @@
+"""Yes/no answers in the ways people say them.
+
+``classify`` reads one reply to a yes/no question and says ``yes``, ``no`` or ``unclear``. A
+negated phrase wins over the affirmative word inside it ("of course not", "I will not"); hedges
+("maybe", "I don't know", "not sure") and replies that say both are unclear; so is anything that
+is not an answer at all (a new instruction, noise).
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Literal
+
+Answer = Literal["yes", "no", "unclear"]
+
+# Whole phrases, longest first where one contains another. Matched on word boundaries in the
+# normalized reply (lower case, apostrophes dropped: "won't" -> "wont").
+HEDGES = (
+    "i dont know", "dont know", "i do not know", "not sure", "im not sure", "no idea",
+    "not certain", "maybe", "perhaps", "possibly", "probably", "might", "i guess", "who knows",
+    "depends", "it depends", "unsure", "hard to say", "sometimes",
+)
+NO_PHRASES = (
+    "of course not", "certainly not", "definitely not", "absolutely not", "surely not",
+    "sure not", "not at all", "no way", "it will not", "it wont", "they will not", "they wont",
+    "i will not", "i wont", "we will not", "we wont", "it does not", "it doesnt", "i do not",
+    "i dont", "do not", "dont", "it cannot", "it cant", "i cannot", "i cant", "will not", "wont",
+    "never", "nope", "nah", "no", "negative", "not really", "wrong", "incorrect", "false",
+    "please dont", "not",
+)
+YES_PHRASES = (
+    "of course", "yes please", "yes", "yeah", "yea", "yep", "yup", "ya", "sure", "surely",
+    "certainly", "definitely", "absolutely", "it will", "they will", "i will", "we will",
+    "it does", "i do", "ok", "okay", "alright", "all right", "correct", "right", "affirmative",
+    "go ahead", "sounds good", "thats right", "true", "indeed", "fine", "it should", "it can",
+    "i can", "please do", "why not", "i think so", "i believe so", "i hope so",
+)
+# Words that may come with an answer without changing it ("yes, it will, thanks").
+FILLERS = frozenset(
+    "a and er erm hmm i im it ill its please robot sir so the thanks thank then think um uh "
+    "well will you yes no that is be".split())
+MAX_ANSWER_WORDS = 8
+
+
+def normalize(text: str) -> str:
+    """Lower case, apostrophes dropped, everything but letters and digits made a space."""
+    text = text.lower().replace("’", "'").replace("'", "")
+    return " ".join(re.sub(r"[^a-z0-9]+", " ", text).split())
+
+
+def _pattern(phrases: tuple[str, ...]) -> re.Pattern[str]:
+    ordered = sorted(phrases, key=len, reverse=True)
+    return re.compile(r"\b(?:" + "|".join(re.escape(p) for p in ordered) + r")\b")
+
+
+_HEDGE = _pattern(HEDGES)
+_NO = _pattern(NO_PHRASES)
+_YES = _pattern(YES_PHRASES)
+
+
+def classify(text: str) -> Answer:
+    """``yes``, ``no`` or ``unclear`` for one reply to a yes/no question."""
+    words = normalize(text)
+    if not words or len(words.split()) > MAX_ANSWER_WORDS or _HEDGE.search(words):
+        return "unclear"
+    said_no = bool(_NO.search(words))
+    rest = _NO.sub(" ", words)
+    said_yes = bool(_YES.search(rest))
+    if said_no == said_yes:  # both, or neither
+        return "unclear"
+    # The reply must be an answer and not, say, an instruction that happens to contain "right".
+    leftover = [w for w in _YES.sub(" ", rest).split() if w not in FILLERS]
+    if len(leftover) > 2:
+        return "unclear"
+    return "no" if said_no else "yes"

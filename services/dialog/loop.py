@@ -1,0 +1,556 @@
+"""The interaction loop of DESIGN.md (paper, Fig. 1) as a pure state machine.
+
+A ``Session`` takes events — what the user said, a service's reply, an error reply, a request
+that got no answer, the robot's status — and returns the actions that follow: ``Call`` (a
+request to send, after an optional delay), ``Speak`` (what the robot says), ``Watch`` (follow
+the robot's status of a run until a deadline) and ``Record`` (what to write to the session
+store). It has no threads, no bus and no files; the adapter (``service.py``) carries the actions
+out and feeds the outcomes back.
+
+The loop, for an instruction (and a scene, on the first utterance):
+
+1. load the scene in the robot (SceneRequest) if one is given; read the world from perception;
+2. ground the instruction against that world;
+3. synthesize. Realizable: execute. Unsatisfiable: explain from the core's provenance, end.
+   Unrealizable: synthesize again with the perceived sensor valuation as the env's initial
+   state (paper, step 2); realizable now: execute without asking;
+4. still unrealizable: ask about the first ranked candidate assumption. "Yes" adds it and
+   re-synthesizes; "no" refuses it (it is never proposed again) and asks about the next one,
+   re-synthesizing for fresh candidates when the list is used up; until realizable, or nothing
+   is left to propose: then say that the task cannot be guaranteed, and why;
+5. execute: ExecuteRequest with the controller, the bindings of the grounding's action symbols
+   and the accepted assumptions as promises; follow RobotStatus to its end; say what happened;
+   end with a ``done`` Speak carrying the SessionResult.
+
+A service that does not answer is retried with a growing delay, after saying once "I can't reach
+the planner, trying again"; when it answers the session goes on where it was.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+import msgspec
+
+from common import keys
+from common.messages import (ActionBinding, ErrorReply, ExecuteReply, ExecuteRequest,
+                             GroundReply, GroundRequest, PromptRecord, RobotStatus, SceneReply,
+                             SceneRequest, SessionResult, SynthReply, SynthRequest,
+                             TranscriptLine, WorldQuery, WorldState)
+from common.propositions import initial_state_formula
+from common.scenes import Scene
+from common.slugs_format import write_structuredslugs
+from common.spec import Assumption, Conjunct, Spec
+from common.strategy import Controller
+from services.dialog import answers, prompts
+
+log = logging.getLogger(__name__)
+
+ServiceName = Literal["robot", "perception", "grounder", "synth"]
+SayKind = Literal["prompt", "info", "error", "done"]
+State = Literal["new", "loading_scene", "perceiving", "grounding", "synthesizing", "asking",
+                "starting_execution", "executing", "done"]
+Stage = Literal["plain", "init", "repair"]
+
+INIT_STATE_SOURCE = "perceived initial state"
+TERMINAL = ("done", "failed", "violated", "timeout")
+
+
+# --- actions ---------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Call:
+    """Send ``request`` on ``key`` (after ``delay_s``); answer with ``on_reply``/``on_error``,
+    or ``on_no_reply`` when nothing came within ``timeout_s``."""
+
+    id: int
+    service: ServiceName
+    key: str
+    request: Any
+    timeout_s: float
+    delay_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class Speak:
+    """Say ``text`` (the adapter adds the WAV and the sequence number)."""
+
+    kind: SayKind
+    text: str
+    assumption: Assumption | None = None
+    result: SessionResult | None = None
+
+
+@dataclass(frozen=True)
+class Watch:
+    """Route RobotStatus of ``run_id`` to ``on_status``; ``on_watch_timeout`` past the limit."""
+
+    run_id: str
+    timeout_s: float
+
+
+@dataclass(frozen=True)
+class Record:
+    """Something to write to the session store now.
+
+    Kinds: ``started`` {instruction, scene}; ``line`` {speaker, text}; ``spec`` {text, reason};
+    ``verdict`` {verdict, stage, seconds}; ``assumption`` {formula, literals, question,
+    answer}; ``controller`` {controller}; ``state`` {state}; ``result`` {result}.
+    """
+
+    kind: Literal["started", "line", "spec", "verdict", "assumption", "controller", "state",
+                  "result"]
+    data: dict = field(default_factory=dict)
+
+
+Action = Call | Speak | Watch | Record
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Time limits of every call (seconds) and the retry policy."""
+
+    scene_s: float = 30.0
+    world_s: float = 5.0
+    ground_s: float = 30.0
+    synth_s: float = 60.0            # SynthRequest.time_limit_s; the call waits 10 s longer
+    execute_s: float = 30.0          # for the ExecuteReply
+    run_s: float = 300.0             # ExecuteRequest.time_limit_s; the watch waits 30 s longer
+    retry_first_s: float = 0.25
+    retry_max_s: float = 4.0
+    outage_s: float = 300.0          # give up on a service that stays unreachable this long
+    world_polls: int = 20            # times to re-read a world that is not the loaded scene yet
+    world_poll_s: float = 0.1
+    max_questions: int = 32
+
+
+@dataclass
+class _Outage:
+    service: ServiceName
+    since: float
+    attempts: int = 0
+
+
+# --- the session -----------------------------------------------------------------------------
+
+class Session:
+    """One interaction: from an instruction to a controller executed (or a reason why not)."""
+
+    def __init__(self, session_id: str, *, limits: Limits = Limits(),
+                 clock: Callable[[], float] = time.monotonic):
+        self.id = session_id
+        self.limits = limits
+        self.clock = clock
+        self.state: State = "new"
+        self.scene_name: str | None = None
+        self.execute = True
+        self.record_video = False
+        self.out_dir: str | None = None
+        self.instruction = ""
+        self.transcript: list[TranscriptLine] = []
+        self.prompts: list[PromptRecord] = []
+        self.loaded_scene: Scene | None = None
+        self.world: WorldState | None = None
+        self.grounded: GroundReply | None = None
+        self.spec: Spec | None = None
+        self.init_state: dict[str, bool] | None = None
+        self.verdict: str | None = None
+        self.controller: Controller | None = None
+        self.accepted: list[Assumption] = []
+        self.refused: list[Assumption] = []
+        self.candidates: list[Assumption] = []
+        self.last_core: list[Conjunct] = []
+        self.question: tuple[Assumption, str] | None = None
+        self.unclear = 0
+        self.run_id: str | None = None
+        self.runs = 0
+        self.early_status: RobotStatus | None = None
+        self.executed = False
+        self.task_complete = False
+        self.final_world: Scene | None = None
+        self.result: SessionResult | None = None
+        self.pending: Call | None = None
+        self._stage: Stage = "plain"
+        self._world_polls = 0
+        self._outage: _Outage | None = None
+        self._ids = itertools.count(1)
+
+    # --- events ------------------------------------------------------------------------
+
+    @property
+    def done(self) -> bool:
+        return self.state == "done"
+
+    def on_utterance(self, text: str | None, *, scene: str | None = None, execute: bool = True,
+                     record: bool = False, out_dir: str | None = None) -> list[Action]:
+        """What the user said; ``scene`` and the execution options count only when the
+        utterance starts the session."""
+        text = " ".join((text or "").split())
+        if not text:
+            return self._info(prompts.nothing_heard())
+        actions = self._line("user", text)
+        if self.state == "new":
+            if answers.classify(text) != "unclear":
+                return actions + self._info(prompts.NOT_STARTED)
+            return actions + self._start(text, scene, execute, record, out_dir)
+        if self.state == "asking":
+            return actions + self._on_answer(text)
+        if self.state == "done":
+            return actions + self._info(prompts.SESSION_OVER)
+        if self.state in ("starting_execution", "executing"):
+            return actions + self._info(prompts.EXECUTING)
+        if answers.classify(text) != "unclear":
+            return actions + self._info(prompts.NO_QUESTION_PENDING)
+        return actions + self._info(prompts.BUSY)
+
+    def on_reply(self, call_id: int, reply: Any) -> list[Action]:
+        """The answer to a call (stale ones are ignored)."""
+        call = self._take(call_id)
+        if call is None:
+            return []
+        actions = self._back(call.service)
+        handler = {keys.SCENE: self._on_scene, keys.WORLD: self._on_world,
+                   keys.GROUND: self._on_ground, keys.SYNTHESIZE: self._on_synth,
+                   keys.EXECUTE: self._on_execute}[call.key]
+        return actions + handler(reply)
+
+    def on_error(self, call_id: int, error: ErrorReply) -> list[Action]:
+        """A typed error reply to a call."""
+        call = self._take(call_id)
+        if call is None:
+            return []
+        if error.code == "unavailable":
+            return self._retry(call)
+        actions = self._back(call.service)
+        if error.code == "not_implemented":
+            return actions + self._finish(prompts.not_implemented(call.service), kind="error")
+        if call.key == keys.GROUND and error.code in ("bad_request", "refused"):
+            return actions + self._not_understood([error.message])
+        if call.key == keys.SCENE:
+            return actions + self._finish(prompts.sentence(
+                f"I can't load the scene {self.scene_name}: {prompts.tidy(error.message)}"),
+                kind="error")
+        if call.key == keys.EXECUTE and error.code == "refused":
+            return actions + self._finish(prompts.cannot_execute(error.message), kind="error")
+        if call.key == keys.SYNTHESIZE and error.code == "timeout":
+            return actions + self._finish(prompts.sentence(
+                f"The planner ran out of time: {prompts.tidy(error.message)}"), kind="error")
+        return actions + self._finish(prompts.service_failed(call.service, error.message),
+                                      kind="error")
+
+    def on_no_reply(self, call_id: int) -> list[Action]:
+        """Nobody answered the call within its time limit: the service is down or stuck."""
+        call = self._take(call_id)
+        if call is None:
+            return []
+        return self._retry(call)
+
+    def on_status(self, status: RobotStatus) -> list[Action]:
+        """Execution progress of this session's run."""
+        if status.run_id != self.run_id or self.state not in ("starting_execution", "executing"):
+            return []
+        if status.final_world is not None:
+            self.final_world = status.final_world
+        if status.state not in TERMINAL:
+            return []
+        if self.state == "starting_execution":
+            self.early_status = status  # the status overtook the ExecuteReply
+            return []
+        return self._on_run_end(status)
+
+    def on_watch_timeout(self, run_id: str) -> list[Action]:
+        if run_id != self.run_id or self.state != "executing":
+            return []
+        return self._finish(prompts.sentence(
+            "I lost track of the robot: it sent no end of the run in time"), kind="error")
+
+    # --- steps -------------------------------------------------------------------------
+
+    def _start(self, text: str, scene: str | None, execute: bool, record: bool,
+               out_dir: str | None) -> list[Action]:
+        self.instruction = text
+        if self.scene_name is None:
+            self.scene_name, self.execute = scene, execute
+            self.record_video, self.out_dir = record, out_dir
+        actions: list[Action] = [Record("started", {"instruction": text, "scene": scene})]
+        if scene is not None and self.loaded_scene is None:
+            return actions + self._set_state("loading_scene") + self._call(
+                "robot", keys.SCENE, SceneRequest(op="load", name=scene), self.limits.scene_s)
+        return actions + self._perceive()
+
+    def _on_scene(self, reply: SceneReply) -> list[Action]:
+        self.loaded_scene = reply.scene
+        return self._perceive()
+
+    def _perceive(self) -> list[Action]:
+        self._world_polls = 0
+        return self._set_state("perceiving") + self._world_call()
+
+    def _world_call(self, delay: float = 0.0) -> list[Action]:
+        return self._call("perception", keys.WORLD, WorldQuery(), self.limits.world_s, delay)
+
+    def _on_world(self, reply: WorldState) -> list[Action]:
+        loaded = self.loaded_scene
+        if loaded is not None and not _shows(reply.world, loaded) \
+                and self._world_polls < self.limits.world_polls:
+            # Perception has not seen a frame of the scene just loaded yet.
+            self._world_polls += 1
+            return self._world_call(self.limits.world_poll_s)
+        self.world = reply
+        return self._set_state("grounding") + self._call(
+            "grounder", keys.GROUND, GroundRequest(text=self.instruction, world=reply.world),
+            self.limits.ground_s)
+
+    def _on_ground(self, reply: GroundReply) -> list[Action]:
+        if not reply.scopes or not reply.spec.conjuncts:
+            return self._not_understood(reply.problems)
+        self.grounded = reply
+        self.spec = reply.spec
+        inputs = {v.name for v in reply.spec.inputs}
+        sensors = self.world.sensors if self.world is not None else {}
+        self.init_state = {k: v for k, v in sensors.items() if k in inputs} or None
+        return [self._spec_record("grounded")] + self._synthesize("plain")
+
+    def _synthesize(self, stage: Stage) -> list[Action]:
+        self._stage = stage
+        request = SynthRequest(
+            spec=self.spec, init_state=self.init_state if stage != "plain" else None,
+            want_strategy=True, mine=stage != "plain", rejected=[a.formula for a in self.refused],
+            time_limit_s=self.limits.synth_s)
+        return self._set_state("synthesizing") + self._call(
+            "synth", keys.SYNTHESIZE, request, self.limits.synth_s + 10.0)
+
+    def _on_synth(self, reply: SynthReply) -> list[Action]:
+        stage = self._stage
+        self.verdict = reply.verdict
+        actions: list[Action] = [Record("verdict", {"verdict": reply.verdict, "stage": stage,
+                                                    "seconds": reply.seconds})]
+        if reply.verdict == "realizable":
+            if reply.controller is None:
+                return actions + self._finish(prompts.service_failed(
+                    "synth", "it found the task realizable but sent no controller"), kind="error")
+            self.controller = reply.controller
+            actions.append(Record("controller", {"controller": msgspec.to_builtins(
+                reply.controller)}))
+            return actions + self._execute()
+        if reply.verdict == "unsatisfiable":
+            return actions + self._finish(
+                prompts.explain_unsatisfiable(reply.core, self.instruction), kind="error")
+        if stage == "plain":
+            if self.init_state:
+                actions.append(self._spec_record("initial state added"))
+            return actions + self._synthesize("init")
+        self.last_core = list(reply.core) or self.last_core
+        known = {a.formula for a in (*self.accepted, *self.refused)}
+        self.candidates = [c for c in reply.candidates if c.formula not in known]
+        return actions + self._ask_next()
+
+    def _ask_next(self) -> list[Action]:
+        if not self.candidates or len(self.prompts) >= self.limits.max_questions:
+            return self._refuse()
+        candidate = self.candidates.pop(0)
+        text = prompts.question(candidate, self._scene(), self._references())
+        self.question, self.unclear = (candidate, text), 0
+        self.prompts.append(PromptRecord(text=text, assumption=candidate))
+        return (self._set_state("asking")
+                + [self._assumption_record(candidate, text, "pending")]
+                + self._say("prompt", text, assumption=candidate))
+
+    def _on_answer(self, text: str) -> list[Action]:
+        candidate, asked = self.question
+        answer = answers.classify(text)
+        actions: list[Action] = []
+        if answer == "unclear":
+            if self.unclear == 0:
+                self.unclear = 1
+                return self._say("prompt", prompts.ask_again(asked), assumption=candidate)
+            actions += self._info(prompts.TAKEN_AS_NO)
+            answer = "no"
+        self.question = None
+        self.prompts[-1] = replace_prompt(self.prompts[-1], answer)
+        actions.append(self._assumption_record(candidate, asked, answer))
+        if answer == "yes":
+            self.accepted.append(candidate)
+            self.spec = self.spec.with_conjuncts([candidate.conjunct()])
+            return actions + [self._spec_record(f"assumption accepted: {candidate.formula}")] \
+                + self._synthesize("repair")
+        self.refused.append(candidate)
+        if self.candidates:
+            return actions + self._ask_next()
+        return actions + self._synthesize("repair")  # fresh candidates, without the refused
+
+    def _refuse(self) -> list[Action]:
+        scene, references = self._scene(), self._references()
+        statements = [prompts.statement(a, scene, references) for a in self.refused]
+        goal = prompts.goal_words(self.refused, self.last_core, self.instruction)
+        return self._finish(prompts.refusal(self.refused, statements, goal))
+
+    def _execute(self) -> list[Action]:
+        if not self.execute:
+            return self._finish(prompts.guaranteed_not_executed())
+        self.runs += 1
+        self.run_id = f"{self.id}-{self.runs}"[-64:]
+        self.early_status = None
+        request = ExecuteRequest(
+            run_id=self.run_id, controller=self.controller,
+            bindings=bindings(self.grounded, self.controller), promises=list(self.accepted),
+            time_limit_s=self.limits.run_s, record=self.record_video, out_dir=self.out_dir)
+        return (self._info(prompts.starting(self.instruction))
+                + self._set_state("starting_execution")
+                + self._call("robot", keys.EXECUTE, request, self.limits.execute_s))
+
+    def _on_execute(self, reply: ExecuteReply) -> list[Action]:
+        if not reply.accepted:
+            return self._finish(prompts.cannot_execute(reply.reason), kind="error")
+        self.executed = True
+        actions = self._set_state("executing") + [Watch(self.run_id, self.limits.run_s + 30.0)]
+        if self.early_status is not None:
+            return actions + self._on_run_end(self.early_status)
+        return actions
+
+    def _on_run_end(self, status: RobotStatus) -> list[Action]:
+        if status.final_world is not None:
+            self.final_world = status.final_world
+        if status.state == "done":
+            self.task_complete = True
+            return self._finish(prompts.FINISHED)
+        return self._finish(prompts.failed(status.state, status.message), kind="error")
+
+    def _not_understood(self, problems: list[str]) -> list[Action]:
+        self.instruction = ""
+        return self._set_state("new") + self._info(prompts.not_understood(problems))
+
+    def _finish(self, text: str, *, kind: SayKind = "done") -> list[Action]:
+        """End the session: the last sentence, then ``done`` with the whole result."""
+        actions: list[Action] = []
+        if kind != "done":
+            actions += self._say(kind, text)
+            text = "The session is over."
+        actions += self._line("robot", text)
+        self.result = SessionResult(
+            session_id=self.id, transcript=list(self.transcript), prompts=list(self.prompts),
+            verdict=self.verdict, spec=self.final_spec_text(), executed=self.executed,
+            task_complete=self.task_complete, final_world=self.final_world,
+            controller=self.controller)
+        self.pending = None
+        return (actions + self._set_state("done") + [Record("result", {"result": self.result})]
+                + [Speak("done", text, result=self.result)])
+
+    # --- calls and outages -------------------------------------------------------------
+
+    def _call(self, service: ServiceName, key: str, request: Any, timeout_s: float,
+              delay_s: float = 0.0) -> list[Action]:
+        self.pending = Call(next(self._ids), service, key, request, timeout_s, delay_s)
+        return [self.pending]
+
+    def _take(self, call_id: int) -> Call | None:
+        call = self.pending
+        if call is None or call.id != call_id or self.done:
+            return None
+        self.pending = None
+        return call
+
+    def _retry(self, call: Call) -> list[Action]:
+        now = self.clock()
+        actions: list[Action] = []
+        if self._outage is None or self._outage.service != call.service:
+            self._outage = _Outage(call.service, now)
+            actions += self._say("error", prompts.cant_reach(call.service))
+        outage = self._outage
+        if now - outage.since > self.limits.outage_s:
+            return actions + self._finish(prompts.gave_up(call.service), kind="error")
+        delay = min(self.limits.retry_first_s * 2 ** min(outage.attempts, 16), self.limits.retry_max_s)
+        outage.attempts += 1
+        self.pending = replace(call, id=next(self._ids), delay_s=delay)
+        return actions + [self.pending]
+
+    def _back(self, service: ServiceName) -> list[Action]:
+        if self._outage is None or self._outage.service != service:
+            return []
+        self._outage = None
+        return self._info(prompts.reached_again(service))
+
+    # --- helpers -----------------------------------------------------------------------
+
+    def _say(self, kind: SayKind, text: str, *, assumption: Assumption | None = None
+             ) -> list[Action]:
+        return self._line("robot", text) + [Speak(kind, text, assumption=assumption)]
+
+    def _info(self, text: str) -> list[Action]:
+        return self._say("info", text)
+
+    def _line(self, speaker: Literal["user", "robot"], text: str) -> list[Action]:
+        self.transcript.append(TranscriptLine(speaker=speaker, text=text))
+        return [Record("line", {"speaker": speaker, "text": text})]
+
+    def _set_state(self, state: State) -> list[Action]:
+        if state == self.state:
+            return []
+        self.state = state
+        return [Record("state", {"state": state})]
+
+    def _scene(self) -> Scene | None:
+        return self.world.world if self.world is not None else self.loaded_scene
+
+    def _references(self) -> dict[str, str]:
+        return dict(self.grounded.references) if self.grounded is not None else {}
+
+    def _spec_record(self, reason: str) -> Record:
+        return Record("spec", {"text": self.final_spec_text(), "reason": reason})
+
+    def _assumption_record(self, a: Assumption, text: str, answer: str) -> Record:
+        return Record("assumption", {"formula": a.formula, "literals": dict(a.literals),
+                                     "question": text, "answer": answer})
+
+    def final_spec(self) -> Spec | None:
+        """The spec as it stands, with the perceived initial state once it has been used."""
+        if self.spec is None:
+            return None
+        if self.init_state and self._stage != "plain":
+            return self.spec.with_conjuncts([Conjunct(
+                section="env_init", formula=initial_state_formula(self.init_state),
+                source=INIT_STATE_SOURCE)])
+        return self.spec
+
+    def final_spec_text(self) -> str:
+        spec = self.final_spec()
+        return write_structuredslugs(spec) if spec is not None else ""
+
+
+def replace_prompt(prompt: PromptRecord, answer: str) -> PromptRecord:
+    return msgspec.structs.replace(prompt, answer=answer)
+
+
+def _shows(world: Scene, scene: Scene) -> bool:
+    """Does perception's ``world`` look like the freshly loaded ``scene`` (same name, or the
+    same task and objects)?"""
+    if world.name == scene.name:
+        return True
+    return world.task == scene.task and {o.id for o in world.objects} == {o.id for o in scene.objects}
+
+
+def bindings(grounded: GroundReply | None, controller: Controller | None) -> list[ActionBinding]:
+    """Each action symbol of the grounding scopes as the primitive the robot runs: its
+    proposition, primitive, arm and object. Memory propositions are not action symbols and stay
+    unbound; a proposition the controller does not drive is left out."""
+    if grounded is None:
+        return []
+    outputs = set(controller.outputs) if controller is not None else None
+    found: list[ActionBinding] = []
+    seen: set[tuple[str, str]] = set()
+    for symbol in grounded.grounding.scopes:
+        action = symbol.action
+        target = symbol.scope.object or (action.objects[0] if action.objects else "")
+        if not target or (outputs is not None and action.proposition not in outputs):
+            continue
+        if (action.proposition, target) in seen:
+            continue
+        seen.add((action.proposition, target))
+        found.append(ActionBinding(proposition=action.proposition, primitive=action.type,
+                                   gripper=action.gripper, object=target))
+    return found

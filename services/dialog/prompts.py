@@ -1,0 +1,368 @@
+"""What the robot says: questions about assumptions, explanations of conflicts, and the
+sentences of a session (starting, done, failed, refused, a service out of reach).
+
+Questions follow the paper's section "Conveying assumptions through natural language": one
+template per sensor type, filled with the user's own words for the object the sensor is about
+(the grounder's ``references``), and one question for a whole conjunction:
+
+- ``observed_<o>``: "Will the blue block remain within reach?"
+- ``understack_<o>`` negated: "will you remove the block on top of the red cube?"
+- ``<side>_bin_clear``: "Will the lid of the right bin be open?"
+
+Explanations of an unsatisfiable instruction name the phrases that conflict, taken from the
+provenance tags of synth's core: "I can't drop it in the right bin: you asked me to hold it in my
+left hand."
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+from common.propositions import token_to_object
+from common.scenes import Scene, SceneError
+from common.spec import Assumption, Conjunct
+
+# The words a user uses for the robot's services when one cannot be reached.
+SERVICE_NAMES = {"synth": "planner", "grounder": "grounder", "robot": "robot",
+                 "perception": "camera"}
+
+_DETERMINERS = {"the", "this", "that", "these", "those", "my", "your", "its", "his", "her",
+                "their", "our", "each", "both", "every"}
+_INDEFINITE = {"a": "the", "an": "the", "any": "the", "some": "the", "another": "the other"}
+_PRONOUNS = {"it", "them", "one", "this", "that", "they", "these", "those", "ones"}
+# Second person in the user's mouth is first person in the robot's.
+_PERSON = {"your": "my", "yours": "mine", "yourself": "myself", "you": "me", "my": "your",
+           "me": "you", "mine": "yours", "myself": "yourself", "i": "you", "im": "you're",
+           "i'm": "you're", "we": "you", "our": "your", "us": "you"}
+_LEADING = {"and", "then", "please", "also", "now", "first", "finally", "next", "afterwards",
+            "lastly", "so", "just", "okay", "ok", "robot", "baxter"}
+_REQUEST_OPENERS = ("i want you to", "i would like you to", "i'd like you to", "can you",
+                    "could you", "would you", "will you", "you should", "you must", "you need to",
+                    "i need you to", "go ahead and", "try to")
+
+
+# ---------------------------------------------------------------------------------------------
+# Words for things
+# ---------------------------------------------------------------------------------------------
+
+def to_robot_person(phrase: str) -> str:
+    """The user's phrase as the robot says it back: "your left hand" -> "my left hand"."""
+    def swap(match: re.Match[str]) -> str:
+        word = match.group(0)
+        swapped = _PERSON.get(word.lower(), word)
+        return swapped.capitalize() if word[0].isupper() and word.lower() != "i" else swapped
+    return re.sub(r"[A-Za-z']+", swap, phrase)
+
+
+def tidy(phrase: str) -> str:
+    """One line, no surrounding quotes or closing punctuation."""
+    phrase = " ".join(phrase.split())
+    while len(phrase) >= 2 and phrase[0] in "\"'“‘" and phrase[-1] in "\"'”’":
+        phrase = phrase[1:-1].strip()
+    return phrase.rstrip(".,;:!?").strip()
+
+
+def object_phrase(object_id: str, world: Scene | None, references: Mapping[str, str]) -> str:
+    """How the robot names an object: the user's own words when it has them ("the blue
+    block"), made definite; otherwise its color and type ("the blue cube", "the left bin")."""
+    words = tidy(references.get(object_id, ""))
+    if words and words.lower() not in _PRONOUNS:
+        first, _, rest = words.partition(" ")
+        if first.lower() in _INDEFINITE and rest:
+            words = f"{_INDEFINITE[first.lower()]} {rest}"
+        elif first.lower() not in _DETERMINERS and not first.isdigit():
+            words = f"the {words}"
+        return to_robot_person(words)
+    return default_phrase(object_id, world)
+
+
+def default_phrase(object_id: str, world: Scene | None) -> str:
+    """The plain description of an object of ``world`` (or of its id when it is not there)."""
+    obj = None
+    if world is not None:
+        try:
+            obj = world.get(object_id)
+        except SceneError:
+            obj = None
+    if obj is None:
+        named = re.match(r"^cube_(red|green|blue)(?:_\d+)?$", object_id)
+        if named:
+            return f"the {named.group(1)} cube"
+        side = re.match(r"^bin_(left|right)$", object_id)
+        return f"the {side.group(1)} bin" if side else "the " + object_id.replace("_", " ")
+    if obj.type == "bin":
+        return f"the {obj.side} bin" if obj.side else "the bin"
+    return f"the {obj.color} cube" if obj.color else "the cube"
+
+
+# ---------------------------------------------------------------------------------------------
+# Questions about assumptions
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Clause:
+    """One sensor literal in words: as a question and as a statement ("X remains within
+    reach"), ordered by sensor type as in the paper's example."""
+
+    order: int
+    question: str
+    statement: str
+
+
+_SENSOR = re.compile(r"^(?:(?P<kind>observed|understack)_(?P<token>.+)|(?P<side>left|right)_bin_clear)$")
+
+
+def _object_of_token(token: str, world: Scene | None) -> str:
+    if world is not None:
+        try:
+            return token_to_object(world, token)
+        except KeyError:
+            pass
+    return token
+
+
+def clause(name: str, value: bool, world: Scene | None, references: Mapping[str, str]) -> Clause:
+    """The words for one literal of an assumption."""
+    match = _SENSOR.match(name)
+    if match is None:
+        words = name.replace("_", " ")
+        return Clause(9, f"will {words} be {'true' if value else 'false'}",
+                      f"{words} is {'true' if value else 'false'}")
+    if match.group("side"):
+        side = match.group("side")
+        bin_ = world.bin_on_side(side) if world is not None else None
+        thing = (object_phrase(bin_.id, world, references) if bin_ is not None
+                 else f"the {side} bin")
+        state = "open" if value else "closed"
+        return Clause(2, f"will the lid of {thing} be {state}", f"the lid of {thing} is {state}")
+    thing = object_phrase(_object_of_token(match.group("token"), world), world, references)
+    if match.group("kind") == "observed":
+        if value:
+            return Clause(0, f"will {thing} remain within reach", f"{thing} remains within reach")
+        return Clause(0, f"will {thing} be taken out of reach", f"{thing} is taken out of reach")
+    if value:
+        return Clause(1, f"will you put a block on top of {thing}",
+                      f"you put a block on top of {thing}")
+    return Clause(1, f"will you remove the block on top of {thing}",
+                  f"you remove the block on top of {thing}")
+
+
+def clauses(assumption: Assumption, world: Scene | None,
+            references: Mapping[str, str]) -> list[Clause]:
+    """The literals of an assumption in words, in the paper's order (reach, stacks, lids)."""
+    found = [clause(name, value, world, references) for name, value in assumption.literals.items()]
+    return sorted(found, key=lambda c: c.order)
+
+
+def question(assumption: Assumption, world: Scene | None, references: Mapping[str, str]) -> str:
+    """One yes/no question for the whole conjunction: "Will the red cube remain within reach
+    and will you remove the block on top of the red cube?"."""
+    parts = [c.question for c in clauses(assumption, world, references)]
+    return sentence(" and ".join(parts), "?")
+
+
+def statement(assumption: Assumption, world: Scene | None, references: Mapping[str, str]) -> str:
+    """The assumption as a statement, without closing punctuation."""
+    return " and ".join(c.statement for c in clauses(assumption, world, references))
+
+
+def ask_again(text: str) -> str:
+    return f"Sorry, I need a yes or a no. {text}"
+
+
+TAKEN_AS_NO = "I'll take that as a no."
+
+
+# ---------------------------------------------------------------------------------------------
+# Phrases of the instruction, from provenance tags
+# ---------------------------------------------------------------------------------------------
+
+def _normal(text: str) -> str:
+    return " ".join(re.sub(r"[^a-z0-9']+", " ", text.lower()).split())
+
+
+def instruction_phrase(source: str, instruction: str) -> str | None:
+    """The user's phrase a provenance tag points at, if the tag quotes (or is) words of the
+    instruction; None for the robot's own rules ("one right-arm action at a time")."""
+    quoted = re.findall(r"[\"“]([^\"”]+)[\"”]", source)
+    target = _normal(instruction)
+    for candidate in [*quoted, source]:
+        words = _normal(candidate)
+        if words and f" {words} " in f" {target} ":
+            return tidy(candidate)
+    return None
+
+
+def as_action(phrase: str) -> str:
+    """An instruction phrase as something the robot does: leading connectives and polite
+    openers dropped, persons swapped ("Then put it in your right bin" -> "put it in my right
+    bin")."""
+    words = tidy(phrase)
+    changed = True
+    while changed and words:
+        changed = False
+        first, _, rest = words.partition(" ")
+        if first.lower().strip(",") in _LEADING and rest:
+            words, changed = rest.strip(" ,"), True
+        for opener in _REQUEST_OPENERS:
+            if words.lower().startswith(opener + " "):
+                words, changed = words[len(opener) + 1:], True
+    if words and not words.startswith("I "):
+        words = words[0].lower() + words[1:]
+    return to_robot_person(words)
+
+
+def _position(phrase: str, instruction: str) -> int:
+    at = _normal(instruction).find(_normal(phrase))
+    return at if at >= 0 else len(instruction)
+
+
+def explain_unsatisfiable(core: Sequence[Conjunct], instruction: str) -> str:
+    """Why no environment lets the robot do what it was asked, naming the phrases that
+    conflict: "I can't drop it in the right bin: you asked me to hold it in my left hand."."""
+    phrases: list[tuple[str, bool]] = []  # (phrase, is a goal)
+    rules: list[str] = []
+    for conjunct in core:
+        phrase = instruction_phrase(conjunct.source, instruction)
+        if phrase is None:
+            if conjunct.source and not conjunct.source.startswith("assumption:"):
+                rules.append(tidy(conjunct.source))
+            continue
+        if all(_normal(phrase) != _normal(p) for p, _ in phrases):
+            phrases.append((phrase, conjunct.section == "sys_liveness"))
+    phrases.sort(key=lambda p: _position(p[0], instruction))
+    if not phrases:
+        if rules:
+            return sentence(f"I can't do that: it conflicts with {_join(_unique(rules))}")
+        return "I can't do that: what you asked for contradicts itself."
+    goals = [p for p, goal in phrases if goal]
+    blocked = goals[-1] if goals else phrases[-1][0]
+    others = [p for p, _ in phrases if p != blocked]
+    if others:
+        asked = _join([as_action(p) for p in others], "and to")
+        return sentence(f"I can't {as_action(blocked)}: you asked me to {asked}")
+    if rules:
+        return sentence(f"I can't {as_action(blocked)}: it conflicts with {_join(_unique(rules))}")
+    return sentence(f"I can't {as_action(blocked)} in any situation")
+
+
+def goal_words(assumptions: Sequence[Assumption], core: Sequence[Conjunct],
+               instruction: str) -> str | None:
+    """The user's phrase for the goal that the environment can keep the robot from: from the
+    refused candidates' ``blocked_goal``, else from an unrealizable core."""
+    for source in [a.blocked_goal for a in assumptions] + [c.source for c in core
+                                                           if c.section == "sys_liveness"]:
+        phrase = instruction_phrase(source, instruction) if source else None
+        if phrase:
+            return as_action(phrase)
+    return None
+
+
+def refusal(refused: Sequence[Assumption], statements: Sequence[str], goal: str | None) -> str:
+    """What the robot says when it cannot guarantee the task because every assumption it could
+    propose was refused (or there was none to propose)."""
+    what = f"that I can {goal}" if goal else "the task"
+    if not statements:
+        return sentence(f"I can't guarantee {what}, and I found nothing to ask you that would "
+                        f"make it possible, so I won't start")
+    needs = _join(list(statements), "or")
+    return sentence(f"I can't guarantee {what} unless {needs}, and you said that won't "
+                    f"happen, so I won't start")
+
+
+# ---------------------------------------------------------------------------------------------
+# The session's sentences
+# ---------------------------------------------------------------------------------------------
+
+def starting(instruction: str) -> str:
+    """"Okay, I'll pick up the blue cube, then drop it in my right bin."."""
+    parts = [as_action(p) for p in re.split(r"[.;!?]+", instruction) if tidy(p)]
+    if not parts:
+        return "Okay, I'm starting."
+    return sentence("Okay, I'll " + ", then ".join(parts))
+
+
+def guaranteed_not_executed() -> str:
+    return "I have a plan that guarantees the task. I won't run it, as you asked."
+
+
+FINISHED = "Done: the task is complete."
+
+
+def finished_incomplete(message: str) -> str:
+    return sentence("I stopped, but the task is not complete" + (f": {message}" if message else ""))
+
+
+def failed(state: str, message: str) -> str:
+    """What the robot says when an execution ends badly (``state`` from RobotStatus)."""
+    detail = f": {tidy(message)}" if message.strip() else ""
+    if state == "violated":
+        return sentence("I had to stop: something happened that we assumed would not" + detail)
+    if state == "timeout":
+        return sentence("I ran out of time before the task was done" + detail)
+    return sentence("I couldn't finish the task" + detail)
+
+
+def cannot_execute(reason: str) -> str:
+    return sentence("The robot refused to run the plan" + (f": {tidy(reason)}" if reason else ""))
+
+
+def cant_reach(service: str) -> str:
+    return f"I can't reach the {SERVICE_NAMES.get(service, service)}, trying again."
+
+
+def reached_again(service: str) -> str:
+    return f"The {SERVICE_NAMES.get(service, service)} is back; continuing."
+
+
+def gave_up(service: str) -> str:
+    return (f"I still can't reach the {SERVICE_NAMES.get(service, service)}, so I'm stopping "
+            f"this session.")
+
+
+def service_failed(service: str, message: str) -> str:
+    return sentence(f"The {SERVICE_NAMES.get(service, service)} failed: {tidy(message)}")
+
+
+def not_implemented(service: str) -> str:
+    return f"The {SERVICE_NAMES.get(service, service)} is not implemented yet, so I can't go on."
+
+
+def not_understood(problems: Sequence[str]) -> str:
+    detail = f" ({'; '.join(tidy(p) for p in problems)})" if problems else ""
+    return f"Sorry, I didn't understand that{detail}. Please tell me again what to do."
+
+
+def nothing_heard() -> str:
+    return "Sorry, I didn't catch that. Please say it again."
+
+
+NO_QUESTION_PENDING = "I haven't asked you anything yet; I'm still working on your instruction."
+NOT_STARTED = "There is no question to answer yet: tell me what to do first."
+SESSION_OVER = "This session is over. Start a new session for a new task."
+BUSY = "I'm still working on your instruction; please wait."
+EXECUTING = "I'm carrying out the task now; please wait until I'm done."
+
+
+# ---------------------------------------------------------------------------------------------
+
+def sentence(text: str, end: str = ".") -> str:
+    """Capitalized, with one closing mark."""
+    text = text.strip()
+    if not text:
+        return text
+    text = text[0].upper() + text[1:]
+    return text if text[-1] in ".?!" else text + end
+
+
+def _join(items: Sequence[str], word: str = "and") -> str:
+    items = list(items)
+    if len(items) <= 1:
+        return "".join(items)
+    return ", ".join(items[:-1]) + f" {word} " + items[-1]
+
+
+def _unique(items: Sequence[str]) -> list[str]:
+    return list(dict.fromkeys(items))

@@ -1,0 +1,29 @@
+"""Yes and no in the ways people say them; everything else is unclear."""
+
+import pytest
+
+from services.dialog.answers import classify
+
+YES = ["yes", "Yes.", "yeah", "Yeah!", "yep", "sure", "Sure thing", "it will", "It will.",
+       "of course", "Of course!", "yes it will", "yes, please", "ok", "okay", "absolutely",
+       "uh, yes", "I think so", "correct", "yes it will stay there"]
+NO = ["no", "No.", "nope", "nah", "it won't", "It will not.", "I will not", "I won't",
+      "of course not", "no way", "never", "no, it will not", "definitely not", "not really"]
+UNCLEAR = ["", "   ", "maybe", "I don't know", "not sure", "yes and no", "hmm",
+           "pick up the red cube", "put it in the right bin", "what is a block", "perhaps",
+           "it might", "blue", "no yes"]
+
+
+@pytest.mark.parametrize("text", YES)
+def test_yes(text):
+    assert classify(text) == "yes"
+
+
+@pytest.mark.parametrize("text", NO)
+def test_no(text):
+    assert classify(text) == "no"
+
+
+@pytest.mark.parametrize("text", UNCLEAR)
+def test_unclear(text):
+    assert classify(text) == "unclear"

@@ -1,0 +1,288 @@
+"""The interaction loop with fake services: the paper's two cases, an unsatisfiable
+instruction, refusing everything, unclear answers, a service that is down, and bad input."""
+
+from __future__ import annotations
+
+import pytest
+
+from common import keys
+from common.messages import ErrorReply, GroundReply, RobotStatus, SynthRequest
+from common.scenes import load_scene
+from common.spec import Assumption, Conjunct
+from services.dialog.loop import Call, Limits, Session, Speak
+from services.dialog.tests.fakes import (FakeStack, FakeSynth, grounding, paper_spec, records,
+                                         says, scope)
+
+BLUE = Assumption(formula="observed_cube_blue", literals={"observed_cube_blue": True},
+                  blocked_goal='"Pick up the blue block with your right hand" (formula 2)')
+RED_CLEAR = Assumption(formula="observed_cube_red & !understack_cube_red",
+                       literals={"observed_cube_red": True, "understack_cube_red": False})
+RED_SEEN = Assumption(formula="observed_cube_red", literals={"observed_cube_red": True},
+                      blocked_goal='"Take the red cube" (formula 4)')
+RED_FREE = Assumption(formula="!understack_cube_red", literals={"understack_cube_red": False},
+                      blocked_goal='"Take the red cube" (formula 4)')
+
+
+def sorting_case(**synth) -> tuple[Session, FakeStack]:
+    spec = paper_spec("sort_pickup_blue")
+    reply = grounding("sorting", spec, {"cube_blue_1": "the blue block"},
+                      [scope("pickup", "right", "cube_blue_1", "pickup_right")])
+    fake = FakeSynth(ranked=[BLUE], repairs=[{BLUE.formula}], **synth)
+    return Session("s1"), FakeStack(load_scene("sorting-01"), reply, fake)
+
+
+def stacking_case(ranked=(RED_CLEAR,), repairs=({RED_CLEAR.formula},)) -> tuple[Session, FakeStack]:
+    spec = paper_spec("stack_take_red")
+    reply = grounding("stacking", spec, {"cube_red_1": "red cube"},
+                      [scope("pickup", "right", "cube_red_1", "pickup_right")])
+    fake = FakeSynth(ranked=list(ranked), repairs=[set(r) for r in repairs])
+    return Session("s2"), FakeStack(load_scene("stacking-03"), reply, fake)
+
+
+def test_paper_sorting_case_asks_one_question_in_the_users_words_and_executes():
+    session, stack = sorting_case()
+    out = stack.run(session, session.on_utterance(
+        "Pick up the blue block with your right hand", scene="sorting-01"))
+    assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+    assert session.state == "asking"
+    # The first synthesis is the plain spec, the second adds the perceived initial state.
+    plain, init = stack.synth.requests
+    assert plain.init_state is None and init.init_state == {
+        "observed_cube_blue": True, "left_bin_clear": True, "right_bin_clear": True}
+    assert init.mine
+    out = stack.run(session, session.on_utterance("yeah"))
+    assert session.done
+    result = session.result
+    assert result.verdict == "realizable" and result.executed and result.task_complete
+    assert [(p.text, p.answer) for p in result.prompts] == [
+        ("Will the blue block remain within reach?", "yes")]
+    assert "[ENV_LIVENESS]" in result.spec and "observed_cube_blue" in result.spec
+    assert "# source: perceived initial state" in result.spec
+    (execute,) = stack.executed
+    assert execute.promises == [BLUE]
+    assert [(b.proposition, b.primitive, b.gripper, b.object) for b in execute.bindings] == [
+        ("pickup_right", "pickup", "right", "cube_blue_1")]
+    assert says(out)[-1] == "Done: the task is complete."
+    assert [line.speaker for line in result.transcript] == [
+        "user", "robot", "user", "robot", "robot"]
+    assert isinstance(out[-1], Speak) and out[-1].kind == "done" and out[-1].result == result
+
+
+def test_paper_stacking_case_asks_about_the_conjunction_in_one_question():
+    session, stack = stacking_case()
+    out = stack.run(session, session.on_utterance("Take the red cube", scene="stacking-03"))
+    assert says(out, "prompt") == [
+        "Will the red cube remain within reach and will you remove the block on top of the "
+        "red cube?"]
+    stack.run(session, session.on_utterance("of course"))
+    assert session.result.task_complete
+    assert stack.executed[0].promises == [RED_CLEAR]
+
+
+def test_no_moves_to_the_next_candidate_and_refused_formulas_are_never_proposed_again():
+    session, stack = stacking_case(ranked=(RED_SEEN, RED_FREE, RED_CLEAR),
+                                   repairs=({RED_CLEAR.formula},))
+    stack.run(session, session.on_utterance("Take the red cube"))
+    out = stack.run(session, session.on_utterance("nope"))
+    assert says(out, "prompt") == ["Will you remove the block on top of the red cube?"]
+    out = stack.run(session, session.on_utterance("it won't"))
+    assert says(out, "prompt") == [
+        "Will the red cube remain within reach and will you remove the block on top of the "
+        "red cube?"]
+    assert stack.synth.requests[-1].rejected == []  # the list of candidates was not used up
+    stack.run(session, session.on_utterance("sure"))
+    assert [p.answer for p in session.result.prompts] == ["no", "no", "yes"]
+    assert session.result.task_complete
+
+
+def test_realizable_with_the_initial_state_executes_without_asking():
+    session, stack = sorting_case(realizable_with_init=True)
+    out = stack.run(session, session.on_utterance("Pick up the blue block with your right hand"))
+    assert says(out, "prompt") == [] and session.result.task_complete
+    assert session.result.prompts == []
+    assert says(out)[0] == "Okay, I'll pick up the blue block with my right hand."
+
+
+def test_unsatisfiable_instruction_is_explained_with_the_phrases_that_conflict():
+    text = "Pick up the blue cube with your left hand, hold it in your left hand and drop it in the right bin"
+    core = [Conjunct(section="sys_trans", formula="left_gripper -> !drop_right'",
+                     source='"hold it in your left hand" (memory)'),
+            Conjunct(section="sys_liveness", formula="drop_right",
+                     source='"drop it in the right bin" (goal)'),
+            Conjunct(section="sys_trans", formula="!(drop_right' & !right_gripper)",
+                     source="drop_right only with a full right gripper")]
+    session, stack = sorting_case(unsat_core=core)
+    out = stack.run(session, session.on_utterance(text))
+    assert says(out, "error") == [
+        "I can't drop it in the right bin: you asked me to hold it in my left hand."]
+    assert session.done and session.result.verdict == "unsatisfiable"
+    assert not session.result.executed and stack.executed == []
+
+
+def test_no_to_every_question_ends_in_a_clear_refusal():
+    session, stack = stacking_case(ranked=(RED_SEEN, RED_FREE), repairs=())
+    stack.run(session, session.on_utterance("Take the red cube"))
+    stack.run(session, session.on_utterance("no"))
+    out = stack.run(session, session.on_utterance("I will not"))
+    # The list was used up: synth was asked again for fresh candidates, without the refused.
+    last: SynthRequest = stack.synth.requests[-1]
+    assert sorted(last.rejected) == sorted([RED_SEEN.formula, RED_FREE.formula])
+    assert session.done and not session.result.executed
+    assert says(out, "done") == [
+        "I can't guarantee that I can take the red cube unless the red cube remains within "
+        "reach or you remove the block on top of the red cube, and you said that won't happen, "
+        "so I won't start."]
+    assert session.result.verdict == "unrealizable"
+
+
+def test_an_unclear_answer_is_asked_again_once_then_taken_as_no():
+    session, stack = sorting_case()
+    stack.run(session, session.on_utterance("Pick up the blue block with your right hand"))
+    out = stack.run(session, session.on_utterance("hmm, maybe"))
+    assert says(out, "prompt") == [
+        "Sorry, I need a yes or a no. Will the blue block remain within reach?"]
+    assert session.state == "asking"
+    out = stack.run(session, session.on_utterance("what is a block"))
+    assert "I'll take that as a no." in says(out)
+    assert [p.answer for p in session.result.prompts] == ["no"]
+    assert session.done and not session.result.executed
+
+
+def test_a_service_that_is_down_is_announced_once_retried_with_backoff_and_resumed():
+    now = [0.0]
+    session, stack = sorting_case()
+    session.clock = lambda: now[0]
+    first = session.on_utterance("Pick up the blue block with your right hand")
+    # Answer scene/world/ground normally, then let synth be down for three attempts.
+    out, queue = [], list(first)
+    failures = 3
+    delays = []
+    while queue:
+        action = queue.pop(0)
+        out.append(action)
+        if isinstance(action, Call):
+            if action.service == "synth" and failures:
+                failures -= 1
+                delays.append(action.delay_s)
+                now[0] += action.timeout_s
+                queue.extend(session.on_no_reply(action.id))
+            else:
+                queue.extend(stack.answer(session, action))
+    assert says(out, "error") == ["I can't reach the planner, trying again."]
+    assert "The planner is back; continuing." in says(out, "info")
+    assert delays[0] == 0.0 and delays[1] < delays[2]  # backoff grows
+    assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+
+
+def test_a_service_down_for_too_long_ends_the_session_with_a_reason():
+    now = [0.0]
+    session, stack = sorting_case()
+    session.limits = Limits(outage_s=10.0)
+    session.clock = lambda: now[0]
+    out, queue = [], list(session.on_utterance("Pick up the blue block with your right hand"))
+    while queue:
+        action = queue.pop(0)
+        out.append(action)
+        if isinstance(action, Call):
+            if action.service == "grounder":
+                now[0] += 4.0
+                queue.extend(session.on_no_reply(action.id))
+            else:
+                queue.extend(stack.answer(session, action))
+    assert says(out, "error") == ["I can't reach the grounder, trying again.",
+                                  "I still can't reach the grounder, so I'm stopping this session."]
+    assert session.done
+
+
+def test_stale_and_unknown_replies_are_ignored():
+    session, stack = sorting_case()
+    (call,) = [a for a in session.on_utterance("Pick up the blue block") if isinstance(a, Call)]
+    assert session.on_reply(call.id + 100, object()) == []
+    assert session.on_no_reply(call.id + 100) == []
+    assert session.on_status(RobotStatus(run_id="other", state="done", sim_time=1.0)) == []
+
+
+def test_bad_input_gets_a_clear_reply_and_changes_nothing():
+    session, stack = sorting_case()
+    assert says(session.on_utterance("yes")) == [
+        "There is no question to answer yet: tell me what to do first."]
+    assert session.state == "new"
+    assert says(session.on_utterance("   ")) == ["Sorry, I didn't catch that. Please say it again."]
+    actions = session.on_utterance("Pick up the blue block with your right hand")
+    assert says(session.on_utterance("no")) == [
+        "I haven't asked you anything yet; I'm still working on your instruction."]
+    stack.run(session, actions)
+    stack.run(session, session.on_utterance("yes"))
+    assert says(session.on_utterance("yes")) == [
+        "This session is over. Start a new session for a new task."]
+
+
+def test_garbage_that_the_grounder_cannot_ground_asks_for_the_instruction_again():
+    session, stack = sorting_case()
+    good = stack.ground
+    stack.ground = lambda text: (good if "blue" in text else GroundReply(
+        task="sorting", problems=["no verb in 'qwx zzv'"]))
+    out = stack.run(session, session.on_utterance("qwx zzv"))
+    assert says(out) == ["Sorry, I didn't understand that (no verb in 'qwx zzv'). "
+                         "Please tell me again what to do."]
+    assert session.state == "new"
+    out = stack.run(session, session.on_utterance("Pick up the blue block with your right hand"))
+    assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+
+
+def test_a_grounder_refusal_is_not_understood_and_not_implemented_ends_the_session():
+    session, stack = sorting_case()
+    stack.ground = lambda text: ErrorReply(code="refused", message="I don't see a yellow cube")
+    out = stack.run(session, session.on_utterance("pick up the yellow cube"))
+    assert "I don't see a yellow cube" in says(out)[0] and session.state == "new"
+    stack.ground = lambda text: ErrorReply(code="not_implemented", message="later")
+    out = stack.run(session, session.on_utterance("pick up the blue cube"))
+    assert says(out, "error") == ["The grounder is not implemented yet, so I can't go on."]
+    assert session.done
+
+
+def test_a_failed_run_is_reported_with_the_robots_reason():
+    session, stack = sorting_case(realizable_with_init=True)
+    stack.run_end = "violated"
+    out = stack.run(session, session.on_utterance("Pick up the blue block with your right hand"))
+    assert says(out, "error") == [
+        "I had to stop: something happened that we assumed would not: the lid stayed closed."]
+    assert session.result.executed and not session.result.task_complete
+
+
+def test_no_execute_stops_at_the_controller():
+    session, stack = sorting_case(realizable_with_init=True)
+    out = stack.run(session, session.on_utterance(
+        "Pick up the blue block with your right hand", execute=False))
+    assert stack.executed == [] and session.result.controller is not None
+    assert says(out, "done") == [
+        "I have a plan that guarantees the task. I won't run it, as you asked."]
+
+
+def test_a_status_that_overtakes_the_execute_reply_is_not_lost():
+    session, stack = sorting_case(realizable_with_init=True)
+    pending = []
+    queue = list(session.on_utterance("Pick up the blue block with your right hand"))
+    while queue:
+        action = queue.pop(0)
+        if isinstance(action, Call) and action.key == keys.EXECUTE:
+            pending.append(action)
+        elif isinstance(action, Call):
+            queue.extend(stack.answer(session, action))
+    (execute,) = pending
+    assert session.on_status(RobotStatus(run_id=execute.request.run_id, state="done",
+                                         sim_time=3.0)) == []
+    out = stack.run(session, stack.answer(session, execute))
+    assert session.result.task_complete and says(out, "done") == ["Done: the task is complete."]
+
+
+def test_everything_is_recorded_as_it_happens():
+    session, stack = sorting_case()
+    out = stack.run(session, session.on_utterance("Pick up the blue block with your right hand"))
+    out += stack.run(session, session.on_utterance("yes"))
+    assert [r["reason"] for r in records(out, "spec")] == [
+        "grounded", "initial state added", "assumption accepted: observed_cube_blue"]
+    assert [r["answer"] for r in records(out, "assumption")] == ["pending", "yes"]
+    assert len(records(out, "controller")) == 1 and len(records(out, "result")) == 1
+    assert [r["text"] for r in records(out, "line")] == [
+        line.text for line in session.result.transcript]

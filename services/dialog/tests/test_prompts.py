@@ -1,0 +1,88 @@
+"""Questions per sensor type in the user's words, explanations from cores, the session's
+sentences."""
+
+from common.scenes import load_scene
+from common.spec import Assumption, Conjunct
+from services.dialog import prompts
+
+SORTING = load_scene("sorting-02")
+STACKING = load_scene("stacking-03")
+
+
+def ask(literals, world, references=None):
+    formula = " & ".join(n if v else f"!{n}" for n, v in literals.items())
+    return prompts.question(Assumption(formula=formula, literals=literals), world,
+                            references or {})
+
+
+def test_the_papers_two_questions_with_the_users_words():
+    assert ask({"observed_cube_blue": True}, SORTING, {"cube_blue_1": "the blue block"}) == \
+        "Will the blue block remain within reach?"
+    # One question for the conjunction, reach first as in the paper, whatever the order given.
+    assert ask({"understack_cube_red": False, "observed_cube_red": True}, STACKING,
+               {"cube_red_1": "red cube"}) == (
+        "Will the red cube remain within reach and will you remove the block on top of the "
+        "red cube?")
+
+
+def test_references_are_made_definite_and_said_from_the_robots_side():
+    assert ask({"observed_cube_red": True}, SORTING, {"cube_red_1": "a red cube"}) == \
+        "Will the red cube remain within reach?"
+    assert ask({"right_bin_clear": True}, SORTING, {"bin_right": "the box on your right"}) == \
+        "Will the lid of the box on my right be open?"
+    # A pronoun is no name: the robot describes the object itself.
+    assert ask({"observed_cube_blue": True}, SORTING, {"cube_blue_1": "it"}) == \
+        "Will the blue cube remain within reach?"
+
+
+def test_a_template_for_every_sensor_type_and_polarity():
+    assert ask({"left_bin_clear": True}, SORTING) == "Will the lid of the left bin be open?"
+    assert ask({"left_bin_clear": False}, SORTING) == "Will the lid of the left bin be closed?"
+    assert ask({"observed_cube_red": False}, SORTING) == \
+        "Will the red cube be taken out of reach?"
+    assert ask({"understack_cube_green": True}, STACKING) == \
+        "Will you put a block on top of the green cube?"
+    assert ask({"observed_cube_blue_2": True}, None) == "Will the blue cube remain within reach?"
+
+
+def test_unsatisfiable_explanation_names_the_conflicting_phrases():
+    text = "Pick up the blue cube and hold it in your left hand. Then drop it in the right bin."
+    core = [Conjunct(section="sys_liveness", formula="drop_right",
+                     source='"drop it in the right bin" (goal)'),
+            Conjunct(section="sys_trans", formula="left_gripper -> !drop_right'",
+                     source="hold it in your left hand"),
+            Conjunct(section="sys_trans", formula="x", source="one arm action at a time")]
+    assert prompts.explain_unsatisfiable(core, text) == \
+        "I can't drop it in the right bin: you asked me to hold it in my left hand."
+
+
+def test_unsatisfiable_explanation_without_user_phrases_still_says_why():
+    core = [Conjunct(section="sys_trans", formula="x", source="never pick up")]
+    assert prompts.explain_unsatisfiable(core, "do it") == \
+        "I can't do that: it conflicts with never pick up."
+    assert prompts.explain_unsatisfiable([], "do it") == \
+        "I can't do that: what you asked for contradicts itself."
+
+
+def test_refusal_names_the_goal_and_what_it_would_need():
+    blue = Assumption(formula="observed_cube_blue", literals={"observed_cube_blue": True},
+                      blocked_goal='"pick up the blue cube" (formula 2)')
+    goal = prompts.goal_words([blue], [], "Please pick up the blue cube")
+    assert prompts.refusal([blue], [prompts.statement(blue, SORTING, {})], goal) == (
+        "I can't guarantee that I can pick up the blue cube unless the blue cube remains "
+        "within reach, and you said that won't happen, so I won't start.")
+    assert prompts.refusal([], [], None) == ("I can't guarantee the task, and I found nothing "
+                                             "to ask you that would make it possible, so I "
+                                             "won't start.")
+
+
+def test_session_sentences():
+    assert prompts.starting("Pick up the blue cube and drop it in your right bin.") == \
+        "Okay, I'll pick up the blue cube and drop it in my right bin."
+    assert prompts.starting("Take the red cube. Then put it on the green cube") == \
+        "Okay, I'll take the red cube, then put it on the green cube."
+    assert prompts.cant_reach("synth") == "I can't reach the planner, trying again."
+    assert prompts.cant_reach("perception") == "I can't reach the camera, trying again."
+    assert prompts.failed("failed", "the grasp slipped") == \
+        "I couldn't finish the task: the grasp slipped."
+    assert prompts.failed("timeout", "") == "I ran out of time before the task was done."
