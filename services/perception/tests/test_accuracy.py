@@ -13,7 +13,7 @@ from services.perception.core import perceive
 from services.perception.tests.conftest import random_scene
 
 POSITION_TOLERANCE = 0.01   # m, issue 6
-RANDOM_SEEDS = range(12)
+RANDOM_SEEDS = range(24)
 
 
 def _scenes() -> list[Scene]:

@@ -65,10 +65,12 @@ def test_on_the_bus(serve, client, rendered):  # noqa: F811
             client.request(keys.WORLD, WorldQuery())
         client.subscribe(keys.WORLD, worlds.append)
         put = client.publisher(keys.RGBD)
-        put(_nan_frame(rendered(scene)))
-        wait_for(lambda: feed.perceiver.frames_rejected == 1, what="the bad frame")
-        put(rendered(scene))
-        state = wait_for(lambda: worlds and worlds[-1], what="a published world")
-        assert state.sensors["understack_cube_red"] is True and state.frames_rejected == 1
+        bad = _nan_frame(rendered(scene))
+        # Re-sent until the route to the service's subscriber is up (declarations propagate
+        # through the router asynchronously).
+        wait_for(lambda: put(bad) or feed.perceiver.frames_rejected >= 1, what="the bad frame")
+        wait_for(lambda: put(rendered(scene)) or worlds, what="a published world")
+        state = worlds[-1]
+        assert state.sensors["understack_cube_red"] is True and state.frames_rejected >= 1
         reply = client.request(keys.WORLD, WorldQuery())
         assert reply.world == state.world
