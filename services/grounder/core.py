@@ -102,6 +102,9 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
                 for symbol in best.symbols:
                     if symbol[0] == "region":
                         result.regions.append((symbol[1], symbol[2], node))
+    if flagged:
+        # Something the instruction needs is not on the table: say so, and do none of it.
+        result.clauses = []
     result.steps = build_steps(result.clauses, world)
     if not result.steps and not any(p.startswith("I don't see") for p in result.problems):
         result.problems.append("I could not find anything to pick up, drop or stack in the "

@@ -29,7 +29,7 @@ from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS
 from services.grounder.model import GROUNDED_LABELS, Example
 from services.grounder.parsing import maximal, parse_text
 from services.grounder.plan import Clause, build_steps, clause_hand, clause_scopes
-from services.grounder.symbols import COLORS, World
+from services.grounder.symbols import COLORS, World, holds
 
 DATA = "data"
 SOURCE_FILE = "corpus_source.txt"
@@ -45,7 +45,7 @@ RELATION_WORDS = {
     "upper": "top", "uppermost": "top", "highest": "top", "bottom": "bottom", "lowest": "bottom",
     "bottommost": "bottom", "lower": "bottom", "closest": "front", "nearest": "front",
     "near": "front", "close": "front", "front": "front", "furthest": "back", "farthest": "back",
-    "far": "back", "back": "back"}
+    "back": "back"}
 HAND_NOUNS = {"hand", "arm", "gripper", "claw"}
 REGION_OF_PREPOSITION = {
     "in": "into", "into": "into", "inside": "into", "within": "into", "to": "into",
@@ -447,26 +447,23 @@ def check_entry(entry: CorpusEntry) -> list[str]:
             if len(objs) != 1:
                 continue
             obj = objs[0]
-            from services.grounder.symbols import holds
-            for child in node.children:
-                for sym in gold.get((child.label, child.start, child.end), frozenset()):
-                    if sym[0] != "rel":
-                        continue
-                    otype = world.type_of(obj)
-                    color = world.color_of(obj)
-                    pool = [i for i in world.ids if world.type_of(i) == otype
-                            and (color is None or not any(
-                                s[0] == "color" for s in gold.get((child.label, child.start,
-                                                                   child.end), ()))
-                                 or world.color_of(i) == color)]
-                    rel = sym[1]
-                    ok = holds(world, rel, obj, pool) or (
-                        rel in ("left", "right")
-                        and holds(world, "leftmost" if rel == "left" else "rightmost", obj,
-                                  pool))
-                    if not ok:
-                        problems.append(f"{' '.join(node.words())!r}: {rel} does not hold of "
-                                        f"{obj} in {scene.name}")
+            otype = world.type_of(obj)
+            color = world.color_of(obj)
+            child_symbols = [s for child in node.children
+                             for s in gold.get((child.label, child.start, child.end), frozenset())]
+            named_color = any(w in COLOR_WORDS for w in node.words())
+            pool = [i for i in world.ids if world.type_of(i) == otype
+                    and (not named_color or world.color_of(i) == color)]
+            for sym in child_symbols:
+                if sym[0] != "rel":
+                    continue
+                rel = sym[1]
+                ok = holds(world, rel, obj, pool) or (
+                    rel in ("left", "right")
+                    and holds(world, "leftmost" if rel == "left" else "rightmost", obj, pool))
+                if not ok:
+                    problems.append(f"{' '.join(node.words())!r}: {rel} does not hold of "
+                                    f"{obj} in {scene.name}")
     steps = build_steps(gold_clauses(parsed.trees, gold, world), world)
     derived = [[s.action, s.arm, s.object] for s in steps]
     if derived != entry.scopes:

@@ -193,6 +193,8 @@ class DCGModel:
             symbols, features = walker.factor_features(node, children, state)
             probs = [_sigmoid(self.score(f)) for f in features]
             chosen = frozenset(s for s, p in zip(symbols, probs) if p > 0.5)
+            if node.label == "NP" and not any(s[0] == "obj" for s in chosen):
+                chosen = _most_likely_object(chosen, symbols, probs)
             confidence = [math.log(max(p, 1 - p, 1e-12)) for p in probs]
             total = combo_logp + sum(confidence)
             order = clause_order(node, chosen, list(combo))
@@ -242,6 +244,18 @@ class DCGModel:
     @classmethod
     def load(cls, path: str | Path) -> "DCGModel":
         return cls.from_bytes(Path(path).read_bytes())
+
+
+# A noun phrase names something: when no object passes 0.5, the most likely one is taken if its
+# probability reaches this floor ("the front red cube" with "front" never seen in training).
+NP_OBJECT_FLOOR = 0.1
+
+
+def _most_likely_object(chosen: frozenset, symbols: list[Symbol], probs: list[float]) -> frozenset:
+    best = max(((p, s) for s, p in zip(symbols, probs) if s[0] == "obj"), default=None)
+    if best is not None and best[0] >= NP_OBJECT_FLOOR:
+        return chosen | {best[1]}
+    return chosen
 
 
 def _sigmoid(x: float) -> float:

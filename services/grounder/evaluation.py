@@ -1,0 +1,130 @@
+"""Evaluation of the grounding model on the corpus, as in the paper's evaluation section.
+
+An instruction is *fully correct* when its grounded steps — action, arm and object, in order —
+are exactly the annotated scopes. Two protocols:
+
+- the paper's: train on all the instructions of a task (or of both, "joint") and test on the same
+  instructions (the paper: stacking 19/21, sorting 28/39, joint 42/60);
+- the honest one: k-fold cross-validation, every instruction scored by a model that never saw it.
+"""
+
+from __future__ import annotations
+
+import random
+import time
+from dataclasses import dataclass
+
+from common.scenes import load_scene
+from services.grounder.core import analyze
+from services.grounder.corpus import CorpusEntry, load_corpus, training_examples
+from services.grounder.model import DCGModel, train
+
+PAPER = {"stacking": (19, 21), "sorting": (28, 39), "joint": (42, 60)}
+
+
+@dataclass
+class Score:
+    correct: int
+    total: int
+    wrong: list[str]
+
+    @property
+    def ratio(self) -> float:
+        return self.correct / self.total if self.total else 0.0
+
+
+def score(model: DCGModel, entries: list[CorpusEntry]) -> Score:
+    scenes: dict = {}
+    correct, wrong = 0, []
+    for entry in entries:
+        scene = scenes.setdefault(entry.scene, load_scene(entry.scene))
+        steps = analyze(entry.text, scene, model).steps
+        if [[s.action, s.arm, s.object] for s in steps] == entry.scopes:
+            correct += 1
+        else:
+            wrong.append(entry.id)
+    return Score(correct, len(entries), wrong)
+
+
+def folds(entries: list[CorpusEntry], k: int, seed: int = 0) -> list[list[CorpusEntry]]:
+    """``k`` folds, each task spread evenly over them (a fixed shuffle, ``seed``)."""
+    rng = random.Random(seed)
+    out: list[list[CorpusEntry]] = [[] for _ in range(k)]
+    for task in ("sorting", "stacking"):
+        chosen = [e for e in entries if e.task == task]
+        rng.shuffle(chosen)
+        for i, entry in enumerate(chosen):
+            out[i % k].append(entry)
+    return out
+
+
+def cross_validate(entries: list[CorpusEntry], k: int = 5, seed: int = 0,
+                   train_on: str = "joint") -> dict[str, Score]:
+    """k-fold scores per task; ``train_on`` joint trains one model on both tasks per fold."""
+    results = {"sorting": Score(0, 0, []), "stacking": Score(0, 0, [])}
+    for i, test in enumerate(folds(entries, k, seed)):
+        test_ids = {e.id for e in test}
+        rest = [e for e in entries if e.id not in test_ids]
+        for task in ("sorting", "stacking"):
+            pool = rest if train_on == "joint" else [e for e in rest if e.task == task]
+            model = train(training_examples(pool))
+            s = score(model, [e for e in test if e.task == task])
+            r = results[task]
+            results[task] = Score(r.correct + s.correct, r.total + s.total, r.wrong + s.wrong)
+            if train_on == "joint":
+                other = "stacking" if task == "sorting" else "sorting"
+                s2 = score(model, [e for e in test if e.task == other])
+                r2 = results[other]
+                results[other] = Score(r2.correct + s2.correct, r2.total + s2.total,
+                                       r2.wrong + s2.wrong)
+                break
+    return results
+
+
+def evaluate(k: int = 5, seed: int = 0) -> dict:
+    """The whole table: paper protocol and k-fold CV, separate and joint models."""
+    started = time.perf_counter()
+    entries = load_corpus()
+    by_task = {t: [e for e in entries if e.task == t] for t in ("sorting", "stacking")}
+    table: dict = {"instructions": {t: len(v) for t, v in by_task.items()}, "k": k, "rows": {}}
+    joint_model = train(training_examples(entries))
+    for task, chosen in by_task.items():
+        separate = score(train(training_examples(chosen)), chosen)
+        joint = score(joint_model, chosen)
+        table["rows"][task] = {"train_test_all_separate": separate, "train_test_all_joint": joint}
+    table["rows"]["joint"] = {"train_test_all_joint": score(joint_model, entries)}
+    cv_joint = cross_validate(entries, k, seed, "joint")
+    cv_separate = cross_validate(entries, k, seed, "separate")
+    for task in ("sorting", "stacking"):
+        table["rows"][task]["cv_joint"] = cv_joint[task]
+        table["rows"][task]["cv_separate"] = cv_separate[task]
+    total = Score(sum(s.correct for s in cv_joint.values()), sum(s.total for s in cv_joint.values()),
+                  [w for s in cv_joint.values() for w in s.wrong])
+    table["rows"]["joint"]["cv_joint"] = total
+    table["seconds"] = round(time.perf_counter() - started, 2)
+    return table
+
+
+def format_table(table: dict) -> str:
+    """The paper's table with this corpus's numbers beside the paper's."""
+    def cell(s: Score | None) -> str:
+        return f"{s.correct}/{s.total} ({100 * s.ratio:.0f}%)" if s else "-"
+
+    k = table["k"]
+    lines = [f"Grounding: instructions fully correct (steps: action, arm, object, in order)",
+             f"{'task':<9} {'paper (train=test)':<19} {'train=test, separate':<21} "
+             f"{'train=test, joint':<18} {f'{k}-fold CV, separate':<19} {f'{k}-fold CV, joint':<18}"]
+    for task in ("stacking", "sorting", "joint"):
+        row = table["rows"][task]
+        c, n = PAPER[task]
+        lines.append(f"{task:<9} {f'{c}/{n} ({100 * c / n:.0f}%)':<19} "
+                     f"{cell(row.get('train_test_all_separate')):<21} "
+                     f"{cell(row.get('train_test_all_joint')):<18} "
+                     f"{cell(row.get('cv_separate')):<19} {cell(row.get('cv_joint')):<18}")
+    lines.append("paper: separate models scored on their own training data (stacking, sorting) "
+                 "and the joint model on all 60 (joint).")
+    wrong = table["rows"]["joint"]["cv_joint"].wrong
+    if wrong:
+        lines.append(f"wrong under CV (joint): {', '.join(sorted(wrong))}")
+    lines.append(f"({table['seconds']} s)")
+    return "\n".join(lines)

@@ -1,0 +1,20 @@
+import pytest
+
+from common.scenes import load_scene
+from services.grounder.model import default_model
+
+
+@pytest.fixture(scope="session")
+def model():
+    return default_model()
+
+
+@pytest.fixture(scope="session")
+def scenes():
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            cache[name] = load_scene(name)
+        return cache[name]
+    return get

@@ -1,0 +1,69 @@
+"""The corpus: its size, every annotation checked against its scene, every spec satisfiable."""
+
+import pytest
+
+from common.scenes import load_scene
+from services.grounder.corpus import check_entry, load_corpus
+from services.grounder.plan import Step
+from services.grounder.symbols import World
+from services.grounder.templates import build_spec
+from services.grounder.tests.satcheck import satisfiable
+
+CORPUS = load_corpus()
+
+
+def test_at_least_the_papers_size():
+    tasks = [e.task for e in CORPUS]
+    assert tasks.count("sorting") >= 39 and tasks.count("stacking") >= 21
+    assert len({e.scene for e in CORPUS}) == 16
+
+
+@pytest.mark.parametrize("entry", CORPUS, ids=[e.id for e in CORPUS])
+def test_annotation_checks_against_its_scene(entry):
+    assert check_entry(entry) == []
+
+
+def _gold_steps(entry):
+    steps, held = [], {}
+    for action, arm, obj in entry.scopes:
+        if action == "pickup":
+            held[arm] = obj
+            steps.append(Step("pickup", obj, arm=arm, phrase=entry.text))
+        else:
+            steps.append(Step(action, obj, carried=held.pop(arm, None), arm=arm,
+                              phrase=entry.text))
+    return steps
+
+
+@pytest.mark.parametrize("entry", CORPUS, ids=[e.id for e in CORPUS])
+def test_gold_spec_is_satisfiable(entry):
+    scene = load_scene(entry.scene)
+    assert satisfiable(build_spec(_gold_steps(entry), scene))
+
+
+def test_grounded_specs_are_satisfiable(model):
+    from services.grounder.core import ground
+    grounded = 0
+    for entry in CORPUS[::3]:
+        reply = ground(entry.text, load_scene(entry.scene), model)
+        if [[x.action, x.gripper, x.object] for x in reply.scopes] == entry.scopes:
+            grounded += 1
+            assert satisfiable(reply.spec), entry.id
+    assert grounded >= 0.8 * len(CORPUS[::3])
+
+
+def test_a_drop_without_a_pickup_is_unsatisfiable(scenes):
+    scene = scenes("sorting-02")
+    spec = build_spec([Step("drop", "bin_right", arm="right", phrase="drop into the right bin")],
+                      scene)
+    assert not satisfiable(spec)
+
+
+def test_satcheck_on_a_hand_worked_spec():
+    from common.spec import Conjunct, Spec, Variable
+    x, y = Variable(name="x", role="sensor"), Variable(name="y", role="action")
+    base = [Conjunct(section="sys_trans", formula="y' <-> x'")]
+    ok = Spec(inputs=[x], outputs=[y], conjuncts=base + [
+        Conjunct(section="sys_liveness", formula="y")])
+    bad = ok.with_conjuncts([Conjunct(section="env_trans", formula="!x'")])
+    assert satisfiable(ok) and not satisfiable(bad)

@@ -1,0 +1,36 @@
+"""The DCG model: it learns, it is a file, evaluation stays above a floor."""
+
+import time
+
+from services.grounder.corpus import load_corpus, training_examples
+from services.grounder.evaluation import cross_validate, score
+from services.grounder.model import DCGModel, default_model, packaged_model_path, train
+
+
+def test_packaged_model_exists_and_loads():
+    assert packaged_model_path().is_file()
+    model = DCGModel.load(packaged_model_path())
+    assert model.weights and model.allowed and model.beam == 4
+
+
+def test_training_is_fast_and_learns():
+    entries = load_corpus()
+    started = time.perf_counter()
+    model = train(training_examples(entries))
+    assert time.perf_counter() - started < 60
+    assert score(model, entries).ratio >= 0.85
+    assert score(DCGModel(allowed=model.allowed), entries).ratio < 0.2   # untrained: nothing
+
+
+def test_model_round_trips_through_bytes():
+    model = default_model()
+    again = DCGModel.from_bytes(model.to_bytes())
+    assert again.weights == {k: round(v, 5) for k, v in model.weights.items()
+                             if abs(v) >= 1e-4} or again.weights == model.weights
+
+
+def test_cross_validation_floor():
+    results = cross_validate(load_corpus(), k=5)
+    correct = sum(r.correct for r in results.values())
+    total = sum(r.total for r in results.values())
+    assert correct / total >= 0.7
