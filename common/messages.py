@@ -163,6 +163,8 @@ class WorldState(msgspec.Struct, frozen=True, kw_only=True):
     # Objects kept with their last pose while the camera cannot see them.
     unobserved: list[ObjectId] = []
     frames_rejected: Annotated[int, Meta(ge=0)] = 0
+    # The robot's scene epoch of the frame this world was seen in (SceneReply.epoch).
+    scene_epoch: Annotated[int, Meta(ge=0)] = 0
 
 
 # --- robot -----------------------------------------------------------------------------------
@@ -182,6 +184,8 @@ class RgbdFrame(msgspec.Struct, frozen=True, kw_only=True):
     cx: float
     cy: float
     extrinsics: Annotated[list[float], Meta(min_length=16, max_length=16)]
+    # Which load or reset of the robot's scene this frame shows (SceneReply.epoch).
+    scene_epoch: Annotated[int, Meta(ge=0)] = 0
 
     def __post_init__(self) -> None:
         pixels = self.width * self.height
@@ -234,13 +238,18 @@ class RobotStatus(msgspec.Struct, frozen=True, kw_only=True):
 
 
 class SceneRequest(msgspec.Struct, frozen=True, kw_only=True):
-    """Load a scene (by built-in name or inline), or reset the current one to its start."""
+    """Load a scene (by built-in name or inline), reset the current one to its start, or get
+    the scene that is loaded now without changing anything."""
 
-    op: Literal["load", "reset"]
+    op: Literal["load", "reset", "get"]
     name: Annotated[str, Meta(max_length=256)] | None = None
     scene: Scene | None = None
 
 
 class SceneReply(msgspec.Struct, frozen=True, kw_only=True):
+    """The scene as it was loaded (its start, not the world now) and its epoch."""
+
     scene: Scene
     sim_time: Seconds = 0.0
+    # Counts loads and resets; every camera frame and world state carries the epoch it shows.
+    epoch: Annotated[int, Meta(ge=0)] = 0

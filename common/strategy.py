@@ -33,6 +33,9 @@ class StrategyState(msgspec.Struct, frozen=True, kw_only=True):
     goal: Annotated[int, Meta(ge=0)] = 0
     # For a counter-strategy: the system goal the environment keeps from being reached.
     blocked_goal: Annotated[int, Meta(ge=-1)] = -1
+    # For a controller: the system goal that the move into this state meets (-1: none). With a
+    # single goal the counter never changes, so this, not the counter, tells when it is met.
+    meets_goal: Annotated[int, Meta(ge=-1)] = -1
     successors: Annotated[list[StateId], Meta(max_length=MAX_STATES)] = []
 
 
