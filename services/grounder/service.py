@@ -1,26 +1,34 @@
-"""The grounder service on the bus — a placeholder until issue 4 lands.
+"""The grounder service on the bus: ``specrepair/grounder/v1/ground``.
 
-Its queryables decode every request (bad input gets ``bad_request``) and answer a valid one
-with a typed ``not_implemented`` error; its subscriptions count and drop bad samples."""
+Interface: queryable ``keys.GROUND`` — ``GroundRequest`` (instruction text and world) in,
+``GroundReply`` (scopes, formulas, spec, Grounding Set, referring expressions, problems) out. An
+instruction it cannot understand is not an error: the reply says what it could not understand in
+``problems``. Settings: none beyond the runner's (bus endpoint, log level); the model is the one
+packaged with the service (``data/model.json.gz``), loaded once at start.
+"""
 
 from __future__ import annotations
 
 import logging
 
 from common import keys
+from common.messages import GroundReply, GroundRequest
 from common.runner import Service, ServiceError
+from services.grounder.core import ground
+from services.grounder.model import default_model
 
 log = logging.getLogger(__name__)
 
-service = Service("grounder", description="specrepair grounder (placeholder)")
-
-NOT_YET = "the grounder service is not implemented yet (issue 4)"
+service = Service("grounder", description="specrepair grounder: instruction -> GR(1) spec")
 
 
 @service.queryable(keys.GROUND)
-def on_ground(request: object) -> object:
-    raise ServiceError("not_implemented", NOT_YET)
+def on_ground(request: GroundRequest) -> GroundReply:
+    if not request.text.strip():
+        raise ServiceError("bad_request", "empty instruction text")
+    return ground(request.text, request.world, default_model())
 
 
 def main(argv: list[str] | None = None) -> int:
+    default_model()  # load (or train) before the first query, not during it
     return service.run(argv)

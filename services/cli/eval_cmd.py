@@ -1,0 +1,33 @@
+"""``specrepair eval grounding``: the paper's grounding table on the project's corpus."""
+
+from __future__ import annotations
+
+import argparse
+
+from services.cli.errors import CommandError
+from services.cli.output import print_json
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("eval", help="evaluations (grounding)")
+    parser.add_argument("what", choices=["grounding"], help="what to evaluate")
+    parser.add_argument("--folds", type=int, default=5, help="k of k-fold CV (default 5)")
+    parser.add_argument("--seed", type=int, default=0, help="shuffle seed of the folds")
+    parser.add_argument("--json", action="store_true")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from services.grounder.evaluation import PAPER, evaluate, format_table
+    if args.folds < 2:
+        raise CommandError("--folds must be at least 2")
+    table = evaluate(k=args.folds, seed=args.seed)
+    if args.json:
+        rows = {task: {name: {"correct": s.correct, "total": s.total, "wrong": s.wrong}
+                       for name, s in row.items()} for task, row in table["rows"].items()}
+        print_json({"instructions": table["instructions"], "k": table["k"], "rows": rows,
+                    "paper": {t: {"correct": c, "total": n} for t, (c, n) in PAPER.items()},
+                    "seconds": table["seconds"]})
+    else:
+        print(format_table(table))
+    return 0

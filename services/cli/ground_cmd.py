@@ -1,0 +1,109 @@
+"""``specrepair ground``: ground an instruction in a scene, without a running stack."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import msgspec
+
+from common.scenes import SceneError, load_scene
+from services.cli.errors import CommandError
+from services.cli.output import print_json
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "ground", help="ground an instruction to a GR(1) spec",
+        description="Ground TEXT in --scene S, or every line of --batch F.jsonl "
+                    '({"scene": PATH, "text": TEXT} per line).')
+    parser.add_argument("text", nargs="*", metavar="TEXT", help="the instruction")
+    parser.add_argument("--scene", metavar="S", help="built-in scene name or scene file path")
+    parser.add_argument("--batch", metavar="F.jsonl", help="ground every line of this file")
+    parser.add_argument("--json", action="store_true", help="print JSON (one line per batch item)")
+    parser.add_argument("--model", metavar="FILE", help="a model file (default: the packaged one)")
+    parser.set_defaults(func=run)
+
+
+def result_document(reply) -> dict:
+    """DESIGN.md's JSON: task, scopes, formulas, spec (structured slugs), plus what else we know."""
+    return {"task": reply.task,
+            "scopes": [msgspec.to_builtins(s) for s in reply.scopes],
+            "formulas": [msgspec.to_builtins(c) for c in reply.formulas],
+            "spec": reply.spec_text,
+            "references": dict(reply.references),
+            "problems": list(reply.problems),
+            "grounding": msgspec.to_builtins(reply.grounding)}
+
+
+def _model(args):
+    if not args.model:
+        return None
+    from services.grounder.model import DCGModel
+    try:
+        return DCGModel.load(args.model)
+    except (OSError, ValueError) as exc:
+        raise CommandError(f"cannot load model {args.model}: {exc}") from None
+
+
+def _print_human(reply, out=sys.stdout) -> None:
+    for scope in reply.scopes:
+        print(f"{scope.action:<7} {scope.gripper:<6} {scope.object}", file=out)
+    for problem in reply.problems:
+        print(f"! {problem}", file=out)
+    if reply.spec_text:
+        print(file=out)
+        print(reply.spec_text, file=out)
+
+
+def run(args: argparse.Namespace) -> int:
+    from services.grounder.core import ground
+    model = _model(args)
+    if args.batch:
+        if args.text or args.scene:
+            raise CommandError("--batch takes no TEXT and no --scene (each line names its scene)")
+        try:
+            lines = open(args.batch, encoding="utf-8").read().splitlines()
+        except OSError as exc:
+            raise CommandError(f"cannot read {args.batch}: {exc.strerror}") from None
+        scenes = {}
+        items = []
+        for number, line in enumerate(lines, 1):
+            if not line.strip():
+                continue
+            try:
+                item = msgspec.json.decode(line)
+                scene_name, text = item["scene"], item["text"]
+                if not isinstance(scene_name, str) or not isinstance(text, str):
+                    raise TypeError
+                if scene_name not in scenes:
+                    scenes[scene_name] = load_scene(scene_name)
+            except SceneError as exc:
+                raise CommandError(f"{args.batch}:{number}: {exc}") from None
+            except (msgspec.DecodeError, KeyError, TypeError):
+                raise CommandError(f'{args.batch}:{number}: not a {{"scene": ..., "text": ...}} '
+                                   f"JSON line") from None
+            items.append((scenes[scene_name], text))
+        for scene, text in items:
+            reply = ground(text, scene, model)
+            if args.json:
+                print_json(result_document(reply))
+            else:
+                print(f"# {scene.name}: {text}")
+                _print_human(reply)
+        return 0
+    if not args.scene:
+        raise CommandError("--scene S is required (or --batch F.jsonl)")
+    text = " ".join(args.text)
+    if not text.strip():
+        raise CommandError("no instruction TEXT given")
+    try:
+        scene = load_scene(args.scene)
+    except SceneError as exc:
+        raise CommandError(str(exc)) from None
+    reply = ground(text, scene, model)
+    if args.json:
+        print_json(result_document(reply))
+    else:
+        _print_human(reply)
+    return 0
