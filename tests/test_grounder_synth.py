@@ -1,0 +1,51 @@
+"""The grounder's specs tell the paper's story when the synth decides them: unrealizable as
+grounded (the environment may hide a cube forever), realizable once the assumptions the paper
+names are added, and the mined assumptions are those."""
+
+import pytest
+
+from common.scenes import load_scene
+from common.spec import Conjunct
+from services.grounder.core import ground
+from services.synth.core import repair, verdict_of
+
+
+def _with(spec, *formulas):
+    return spec.with_conjuncts([Conjunct(section="env_liveness", formula=f, source="test")
+                                for f in formulas])
+
+
+def test_sorting_pickup_needs_the_cube_to_come_back():
+    reply = ground("Pick up the blue cube with your right hand", load_scene("sorting-02"))
+    assert verdict_of(reply.spec) == "unrealizable"
+    assert verdict_of(_with(reply.spec, "observed_cube_blue")) == "realizable"
+
+
+def test_stacking_take_needs_observed_and_not_understack():
+    reply = ground("Take the red cube", load_scene("stacking-03"))
+    assert verdict_of(reply.spec) == "unrealizable"
+    assert verdict_of(_with(reply.spec, "observed_cube_red", "!understack_cube_red")) \
+        == "unrealizable"
+    assert verdict_of(_with(reply.spec, "observed_cube_red & !understack_cube_red")) \
+        == "realizable"
+
+
+@pytest.mark.parametrize("scene,text,assumptions", [
+    ("sorting-05", "Pick up the blue cube and put it in the right bin.",
+     ["observed_cube_blue", "right_bin_clear"]),
+    ("stacking-01", "Put the red cube on the green cube.",
+     ["observed_cube_red & !understack_cube_red",
+      "observed_cube_green & !understack_cube_green"]),
+])
+def test_two_step_instructions(scene, text, assumptions):
+    reply = ground(text, load_scene(scene))
+    assert verdict_of(reply.spec) == "unrealizable"
+    assert verdict_of(_with(reply.spec, *assumptions)) == "realizable"
+
+
+def test_mining_finds_the_papers_assumption():
+    reply = ground("Take the red cube", load_scene("stacking-03"))
+    outcome = repair(reply.spec)
+    formulas = [a.formula for a in getattr(outcome, "assumptions", [])]
+    literals = [a.literals for a in getattr(outcome, "assumptions", [])]
+    assert {"observed_cube_red": True, "understack_cube_red": False} in literals, formulas
