@@ -15,7 +15,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description="Re-annotate the corpus source, train the DCG model on all of it, and write "
                     "the model file (default: the packaged one, services/grounder/data/).")
     parser.add_argument("--out", metavar="FILE", help="where to write the model")
-    parser.add_argument("--l2", type=float, default=None, help="L2 penalty (default 0.5)")
+    parser.add_argument("--l2", type=float, default=None, help="L2 penalty (default 0.1)")
     parser.add_argument("--no-rebuild", action="store_true",
                         help="train on corpus.jsonl as it is, without re-annotating the source")
     parser.add_argument("--json", action="store_true")
