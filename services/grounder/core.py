@@ -181,7 +181,10 @@ def _grounding_set(result: Analysis, world: World, scene: Scene, spec) -> Ground
         color = world.color_of(object_id)
         objects.append(ObjectSymbol(id=object_id, type=world.type_of(object_id), color=color,
                                     relations=relations, span=_span(node)))
-    regions = [RegionSymbol(region=r, object=o, span=_span(n)) for r, o, n in result.regions]
+    # The hand a phrase names ("with your left hand") is in the scopes' grippers; common's
+    # RegionType has no "with", so hand regions stay inside the grounder.
+    regions = [RegionSymbol(region=r, object=o, span=_span(n)) for r, o, n in result.regions
+               if r != "with"]
     action_names = {}
     if spec is not None:
         action_names = {v.name for v in spec.outputs if v.role == "action"}

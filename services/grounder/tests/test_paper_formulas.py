@@ -44,3 +44,13 @@ def test_several_objects_get_object_specific_actions(model, scenes):
     names = {v.name for v in reply.spec.outputs if v.role == "action"}
     assert names == {"pickup_right_cube_blue", "drop_right_cube_blue", "pickup_left_cube_red",
                      "drop_left_cube_red"}
+
+
+def test_reply_decodes_as_the_bus_contract(model, scenes):
+    import msgspec
+
+    from common.messages import GroundReply
+    reply = ground("Pick up the blue cube with your right hand and drop it in the right bin",
+                   scenes("sorting-02"), model)
+    again = msgspec.json.decode(msgspec.json.encode(reply), type=GroundReply)
+    assert again.scopes == reply.scopes and again.spec == reply.spec
