@@ -20,7 +20,7 @@ SpatialRelation = Literal["center", "left", "right", "above", "leftmost", "right
                           "outermost", "closest_to_middle", "top", "bottom", "front", "back"]
 ActionType = Literal["pickup", "drop", "stack"]
 SensorType = Literal["observed", "understack", "bin_clear"]
-RegionType = Literal["into", "on", "from", "at", "with"]  # "with": the hand ("with your left hand")
+RegionType = Literal["into", "on", "from", "at"]
 
 
 class Span(msgspec.Struct, frozen=True, kw_only=True):
