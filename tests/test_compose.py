@@ -1,0 +1,45 @@
+"""compose.yaml is valid and keeps to the design: one container per service, one image, the
+official Zenoh router, and only the router's port published, on 127.0.0.1."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from common.keys import SERVICES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _compose_binary() -> str:
+    local = Path(sys.executable).parent / "docker-compose"
+    return str(local) if local.exists() else shutil.which("docker-compose")
+
+
+def test_compose_config_is_valid_and_as_designed():
+    result = subprocess.run([_compose_binary(), "-f", str(ROOT / "compose.yaml"), "config",
+                             "--format", "json"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    config = json.loads(result.stdout)
+    services = config["services"]
+    assert set(services) == {*SERVICES, "router"}
+    assert services["router"]["image"].startswith("eclipse/zenoh:")
+    images = {services[name]["image"] for name in SERVICES}
+    assert len(images) == 1
+    for name in SERVICES:
+        service = services[name]
+        assert service["command"] == ["python", "-m", f"services.{name}"]
+        assert service["environment"]["SPECREPAIR_ZENOH_CONNECT"] == "tcp/router:7447"
+        assert service["build"]["dockerfile"] == "Dockerfile"
+        assert not service.get("ports")
+    ports = services["router"]["ports"]
+    assert [(p["host_ip"], p["target"]) for p in ports] == [("127.0.0.1", 7447)]
+
+
+def test_dockerfile_installs_what_ci_installs():
+    dockerfile = (ROOT / "Dockerfile").read_text()
+    assert ".ci/apt-packages.txt" in dockerfile and "pip install" in dockerfile
+    assert "apt-packages.txt" in (ROOT / "scripts" / "setup").read_text()
