@@ -2,7 +2,7 @@
 
 The task: sorting-02 (a red and a blue cube), run by a hand-written controller (blue into the
 right bin, red into the left), with the overhead camera rendering 640x480 RGB-D frames at 5 Hz
-of simulated time as the service does. Sensors come from the simulator here (no perception
+of simulated time as the service does. Sensors and targets come from the simulator here (no perception
 service runs in the benchmark). Goal: at least 2x real time on 2 cores, and the whole two-cube
 sort within 60 s of wall time.
 """
@@ -18,7 +18,7 @@ from common.scenes import load_scene
 from common.strategy import Controller, StrategyState
 from services.robot.camera_hook import CameraHook
 from services.robot.events import Environment
-from services.robot.executor import Executor, true_sensors
+from services.robot.executor import Executor, true_world_state
 from services.robot.simulation import Simulation
 from services.robot.world_model import World
 
@@ -87,7 +87,7 @@ def run_sort(camera_hz: float = CAMERA_HZ) -> dict:
     camera.add_consumer("bench", camera_hz, lambda f: frames.append(f.seq))
     controller, bindings = two_cube_sort()
     request = ExecuteRequest(run_id="bench", controller=controller, bindings=bindings)
-    executor = Executor(sim, scene, request, lambda: true_sensors(sim, scene))
+    executor = Executor(sim, scene, request, lambda: true_world_state(sim, scene))
     wall = time.perf_counter()
     for _ in executor.run():
         pass

@@ -99,14 +99,15 @@ class CameraRenderer:
         r.disable_depth_rendering()
         return rgb, depth
 
-    def frame(self, data: mujoco.MjData, seq: int) -> RgbdFrame:
-        """The current state as an RgbdFrame message."""
+    def frame(self, data: mujoco.MjData, seq: int, scene_epoch: int = 0) -> RgbdFrame:
+        """The current state as an RgbdFrame message, stamped with the scene epoch it shows."""
         rgb, depth = self.render(data)
         fx, fy, cx, cy = intrinsics(self.width, self.height)
         return RgbdFrame(seq=seq, sim_time=float(data.time), width=self.width,
                          height=self.height, rgb=rgb.tobytes(), depth=depth.tobytes(),
                          fx=fx, fy=fy, cx=cx, cy=cy,
-                         extrinsics=extrinsics(self.model, data).flatten().tolist())
+                         extrinsics=extrinsics(self.model, data).flatten().tolist(),
+                         scene_epoch=scene_epoch)
 
     def close(self) -> None:
         self._renderer.close()

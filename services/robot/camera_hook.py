@@ -26,8 +26,9 @@ class _Consumer:
 class CameraHook:
     """Renders the overhead camera for its consumers; install with ``attach``."""
 
-    def __init__(self, sim: Simulation) -> None:
+    def __init__(self, sim: Simulation, epoch: int = 0) -> None:
         self.sim = sim
+        self.epoch = epoch   # the scene epoch every frame is stamped with
         self.renderer = CameraRenderer(sim.world.model)
         self.seq = 0
         self._consumers: dict[str, _Consumer] = {}
@@ -57,7 +58,7 @@ class CameraHook:
         due = [c for c in self._consumers.values() if now + 1e-9 >= c.next_due]
         if not due:
             return
-        frame = self.renderer.frame(world.data, self.seq)
+        frame = self.renderer.frame(world.data, self.seq, self.epoch)
         self.seq += 1
         self.last_frame = frame
         for consumer in due:

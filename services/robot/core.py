@@ -1,9 +1,13 @@
 """The robot service's logic without the bus: one simulation thread, commands, runs.
 
 ``RobotCore.loop`` owns the simulation (and the camera's GL context) in one thread. Requests
-from the bus (load a scene, execute a controller) are handed to it through a queue and answered
-through futures; WorldStates from perception are kept as the latest, for the controller's
-sensors. While no run is active the simulation advances in real time, with the camera publishing
+from the bus (load, reset or get the scene, execute a controller) are handed to it through a
+queue and answered through futures; WorldStates from perception are kept as the latest, for
+the controller's sensors and the primitives' targets.
+
+Scene epochs: every load and reset counts one up (``epoch``, in ``SceneReply``); every camera
+frame carries the epoch it shows, perception copies it into its WorldStates, and a run only uses
+WorldStates of the epoch it runs in, so that a world seen before a reload never drives the arm. While no run is active the simulation advances in real time, with the camera publishing
 and the scene's events firing; during a run the executor drives it as fast as it goes.
 """
 
@@ -59,6 +63,8 @@ class RobotCore:
         self._commands: queue.Queue = queue.Queue()
         self._world_lock = threading.Condition()
         self._latest_world: WorldState | None = None
+        self._scene_lock = threading.Lock()   # scene, sim and epoch change together
+        self.epoch = 0
         self.scene: Scene | None = None
         self.sim: Simulation | None = None
         self.env: Environment | None = None
@@ -75,6 +81,13 @@ class RobotCore:
             self._world_lock.notify_all()
 
     def request_scene(self, request: SceneRequest) -> SceneReply:
+        if request.op == "get":
+            # Answered here, not by the simulation thread, which may be inside a run step
+            # waiting for perception, which may be asking exactly this.
+            with self._scene_lock:
+                if self.scene is None:
+                    raise Refused("no scene is loaded yet")
+                return SceneReply(scene=self.scene, sim_time=self.sim.time, epoch=self.epoch)
         return self._submit("scene", request)
 
     def request_execute(self, request: ExecuteRequest) -> ExecuteReply:
@@ -127,14 +140,16 @@ class RobotCore:
     def _load(self, scene: Scene) -> None:
         if self.camera is not None:
             self.camera.close()
-        self.scene = scene
-        self.sim = Simulation(World(scene))
-        settle(self.sim.world)
+        sim = Simulation(World(scene))
+        settle(sim.world)
+        with self._scene_lock:
+            self.scene, self.sim = scene, sim
+            self.epoch += 1
         self.env = Environment(scene, self.sim.world)
         self.sim.add_hook("environment", 0.01, self.env)
-        self.camera = CameraHook(self.sim)
+        self.camera = CameraHook(self.sim, epoch=self.epoch)
         self.camera.add_consumer("bus", self.camera_hz, self.publish_frame)
-        log.info("scene %s loaded", scene.name)
+        log.info("scene %s loaded (epoch %d)", scene.name, self.epoch)
 
     def _busy(self) -> bool:
         return self.executor is not None and not self.executor.finished
@@ -154,15 +169,17 @@ class RobotCore:
         else:
             raise Refused("op 'load' needs 'name' or 'scene'")
         self._load(scene)
-        return SceneReply(scene=scene, sim_time=self.sim.time)
+        return SceneReply(scene=scene, sim_time=self.sim.time, epoch=self.epoch)
 
     def _on_execute(self, request: ExecuteRequest) -> ExecuteReply:
         if self._busy():
             return ExecuteReply(accepted=False, run_id=request.run_id,
                                 reason=f"run {self.executor.request.run_id!r} is executing")
         try:
-            executor = Executor(self.sim, self.scene, request, self._perceived_sensors,
-                                on_status=self.publish_status)
+            seen = self._current_world()
+            executor = Executor(self.sim, self.scene, request, self._perceived_world,
+                                on_status=self.publish_status, epoch=self.epoch,
+                                plan_world=seen.world if seen is not None else None)
         except ExecutionRefused as exc:
             return ExecuteReply(accepted=False, run_id=request.run_id, reason=str(exc))
         if request.record:
@@ -189,22 +206,37 @@ class RobotCore:
         log.info("run %s ended: %s %s", self.executor.request.run_id,
                  self.executor.outcome.state, self.executor.outcome.message)
 
-    def _perceived_sensors(self) -> dict[str, bool]:
-        """Perception's latest valuation, once it has seen the last frame published.
+    def _current_world(self) -> WorldState | None:
+        """Perception's latest WorldState if it shows the scene epoch loaded now."""
+        with self._world_lock:
+            state = self._latest_world
+        return state if state is not None and state.scene_epoch == self.epoch else None
 
-        Perception may publish only on change, so after ``sensor_timeout`` the latest state is
-        used as it is; with no WorldState at all the run cannot go on.
+    def _perceived_world(self) -> WorldState:
+        """Perception's latest WorldState of this scene epoch, once it has seen the last frame
+        published.
+
+        Perception may publish only on change, so after ``sensor_timeout`` the latest state of
+        this epoch is used as it is; with none (perception silent, or still on an earlier scene
+        load) the run cannot go on.
         """
         needed = max(0, self.camera.seq - 1)
+        epoch = self.epoch
         deadline = time.monotonic() + self.sensor_timeout
+
+        def current(state: WorldState | None) -> bool:
+            return state is not None and state.scene_epoch == epoch
+
         with self._world_lock:
-            while (self._latest_world is None or self._latest_world.frame_seq < needed):
+            while not (current(self._latest_world) and self._latest_world.frame_seq >= needed):
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     break
                 self._world_lock.wait(remaining)
             state = self._latest_world
-        if state is None:
-            raise SensorsUnavailable(f"no WorldState from perception within "
-                                     f"{self.sensor_timeout:g} s (is perception running?)")
-        return dict(state.sensors)
+        if not current(state):
+            seen = "none" if state is None else f"only of epoch {state.scene_epoch}"
+            raise SensorsUnavailable(f"no WorldState of scene epoch {epoch} from perception "
+                                     f"within {self.sensor_timeout:g} s ({seen}; is perception "
+                                     f"running?)")
+        return state

@@ -1,15 +1,21 @@
 """Controller execution: the synthesized Mealy machine driving the primitives, one step at a time.
 
-Each ``step``: read the sensor valuation (in the service, the latest WorldState from perception;
-never the simulator), move the controller to the successor whose inputs match it (none: the
-environment broke the controller's assumptions, and the run ends "violated"), run the
-primitives of the action propositions that turn on (false before, true now), and report a
-``RobotStatus``. A run is done after one full cycle of the goal counter, or at its time limit.
+Each ``step``: read perception's latest WorldState of the current scene epoch (``read_world``;
+never the simulator), move the controller to the successor whose inputs match its sensor
+valuation (none: the environment broke the controller's assumptions, and the run ends
+"violated"), run the primitives of the action propositions that turn on (false before, true
+now) and report a ``RobotStatus``. A primitive aims at the object's pose in that same perceived
+world (``perceived_target``): an object perception does not see fails the primitive with the
+reason, and what a release achieved (the cube in the bin, on the cube below) is confirmed on
+the next WorldState. A run is done when every system goal was met once, or ends at its time
+limit.
 
-The goal counter: a state's ``goal`` is the system goal the controller is working towards; when
-the controller leaves a state of goal ``g`` for one of another goal, goal ``g`` was met. The run
-is done when every goal index was met once. With a single goal the counter never moves, so
-there the goal counts as met once every bound action has run.
+When a goal is met: a controller state's ``meets_goal`` names the system goal that the move into
+it meets, so goal g is met when the controller moves into a state with ``meets_goal == g`` (the
+initial state is entered by no move and meets nothing). Controllers that carry no ``meets_goal``
+(all -1) fall back to the goal counter: leaving a state of goal ``g`` for one of another goal
+meets ``g``; and since a single goal's counter never moves, such a controller's one goal counts
+as met once every bound action has run.
 """
 
 from __future__ import annotations
@@ -19,12 +25,14 @@ from collections.abc import Callable
 
 import msgspec
 
-from common.messages import ActionBinding, ExecuteRequest, RobotStatus
+from common.messages import ActionBinding, ExecuteRequest, RobotStatus, WorldState
 from common.propositions import object_token, sensor_names
 from common.scenes import Scene, SceneError
 from common.strategy import Controller, StrategyState
 from services.robot import primitives
+from services.robot.primitives import Target, cube_centre
 from services.robot.simulation import Simulation
+from services.robot.world_model import TABLE_TOP_Z
 
 log = logging.getLogger(__name__)
 
@@ -36,7 +44,43 @@ class ExecutionRefused(ValueError):
 
 
 class SensorsUnavailable(RuntimeError):
-    """``read_sensors`` could not get a valuation (perception silent); the run fails with it."""
+    """``read_world`` could not get a WorldState of the current scene epoch (perception silent
+    or still on an earlier scene); the run fails with it."""
+
+
+class TargetUnavailable(ValueError):
+    """The perceived world gives no pose to aim a primitive at; the message says why."""
+
+
+def event_cube_ids(scene: Scene) -> set[str]:
+    """The ids of the cubes that the scene's events add later."""
+    return {e.target for e in scene.events if e.do == "add_cube"}
+
+
+def perceived_target(world: Scene, unobserved: list[str], primitive: str,
+                     object_id: str) -> Target:
+    """The pose to aim ``primitive`` at ``object_id``, from a perceived world; TargetUnavailable
+    with the reason when the world does not place it where the primitive can act on it."""
+    if primitive == "drop":
+        bin_ = next((b for b in world.bins if b.id == object_id), None)
+        if bin_ is None:
+            raise TargetUnavailable(f"perception sees no bin {object_id!r}")
+        if bin_.lid:
+            raise TargetUnavailable(f"perception sees the lid of {object_id} closed")
+        return Target(object_id, (bin_.position[0], bin_.position[1], TABLE_TOP_Z))
+    cube = next((c for c in world.cubes if c.id == object_id), None)
+    if cube is None:
+        raise TargetUnavailable(f"perception does not see {object_id} on the table")
+    if object_id in unobserved:
+        raise TargetUnavailable(f"{object_id} is not observed now (perception keeps it at "
+                                f"its last pose, hidden or held)")
+    if world.base_of(object_id).in_ is not None:
+        raise TargetUnavailable(f"perception sees {object_id} in {world.base_of(object_id).in_}")
+    above = world.resting_on(object_id)
+    if above is not None:
+        raise TargetUnavailable(f"perception sees {above.id} resting on {object_id}")
+    x, y = world.table_position(object_id)
+    return Target(object_id, cube_centre(x, y, world.stack_height(object_id)))
 
 
 def known_sensors(scene: Scene) -> set[str]:
@@ -52,8 +96,10 @@ def known_sensors(scene: Scene) -> set[str]:
     return names
 
 
-def validate_request(request: ExecuteRequest, scene: Scene, sim: Simulation) -> None:
-    """ExecutionRefused with the reason if the request cannot be run in this scene."""
+def validate_request(request: ExecuteRequest, scene: Scene, sim: Simulation,
+                     world: Scene | None = None) -> None:
+    """ExecutionRefused with the reason if the request cannot be run in this scene; reach is
+    judged on ``world`` (the latest perceived world; by default the scene as loaded)."""
     controller = request.controller
     if not controller.states:
         raise ExecutionRefused("the controller has no states")
@@ -83,7 +129,7 @@ def validate_request(request: ExecuteRequest, scene: Scene, sim: Simulation) -> 
                                f"{', '.join(sorted(sensors))})")
     seen: set[str] = set()
     for binding in request.bindings:
-        _validate_binding(binding, controller, scene, sim, seen)
+        _validate_binding(binding, controller, scene, sim, world or scene, seen)
     for promise in request.promises:
         unknown = sorted(set(promise.literals) - sensors)
         if unknown:
@@ -92,7 +138,7 @@ def validate_request(request: ExecuteRequest, scene: Scene, sim: Simulation) -> 
 
 
 def _validate_binding(binding: ActionBinding, controller: Controller, scene: Scene,
-                      sim: Simulation, seen: set[str]) -> None:
+                      sim: Simulation, world: Scene, seen: set[str]) -> None:
     where = f"binding of {binding.proposition!r}"
     if binding.proposition not in controller.outputs:
         raise ExecutionRefused(f"{where}: the controller has no action {binding.proposition!r} "
@@ -100,14 +146,40 @@ def _validate_binding(binding: ActionBinding, controller: Controller, scene: Sce
     if binding.proposition in seen:
         raise ExecutionRefused(f"{where}: bound twice")
     seen.add(binding.proposition)
-    known = {o.id for o in scene.objects} | set(sim.world.cube_ids)
-    if binding.object not in known:
+    bins = {b.id for b in scene.bins}
+    cubes = {c.id for c in scene.cubes} | event_cube_ids(scene)
+    if binding.object not in bins | cubes:
         raise ExecutionRefused(f"{where}: unknown object {binding.object!r} "
-                               f"(scene objects: {', '.join(sorted(known))})")
-    reason = primitives.check_reachable(sim, binding.gripper, binding.primitive, binding.object)
+                               f"(scene objects: {', '.join(sorted(bins | cubes))})")
+    wanted = bins if binding.primitive == "drop" else cubes
+    if binding.object not in wanted:
+        kind = "bin" if binding.primitive == "drop" else "cube"
+        raise ExecutionRefused(f"{where}: {binding.object!r} is not a {kind} of this scene")
+    if binding.gripper not in ("left", "right"):
+        raise ExecutionRefused(f"{where}: no {binding.gripper!r} arm (arms: left, right)")
+    try:
+        target = _planning_target(world, binding)
+    except TargetUnavailable:
+        return  # not placed now (added later, or covered): judged when it is to be done
+    reason = primitives.check_reachable(sim, binding.gripper, binding.primitive, target)
     if reason is not None:
         raise ExecutionRefused(f"{where}: {binding.primitive} {binding.object} with the "
                                f"{binding.gripper} arm: {reason}")
+
+
+def _planning_target(world: Scene, binding: ActionBinding) -> Target:
+    """Where the binding's object is in ``world``, whatever its lid or what rests on it."""
+    if binding.primitive == "drop":
+        bin_ = next((b for b in world.bins if b.id == binding.object), None)
+        if bin_ is None:
+            raise TargetUnavailable(binding.object)
+        return Target(bin_.id, (bin_.position[0], bin_.position[1], TABLE_TOP_Z))
+    if not any(c.id == binding.object for c in world.cubes):
+        raise TargetUnavailable(binding.object)
+    place = world.table_position(binding.object)
+    if place is None:
+        raise TargetUnavailable(binding.object)
+    return Target(binding.object, cube_centre(*place, world.stack_height(binding.object)))
 
 
 def _matches(state: StrategyState, sensors: dict[str, bool], inputs: list[str]) -> list[str]:
@@ -116,32 +188,49 @@ def _matches(state: StrategyState, sensors: dict[str, bool], inputs: list[str]) 
 
 
 class Executor:
-    """Runs one ExecuteRequest on a Simulation; ``step()`` until ``finished``."""
+    """Runs one ExecuteRequest on a Simulation; ``step()`` until ``finished``.
+
+    ``read_world`` returns perception's latest WorldState; only one whose ``scene_epoch`` is
+    ``epoch`` (the scene load the simulation is in) is used. ``plan_world`` is what the request
+    is checked against before it starts (the latest perceived world, or the scene as loaded).
+    """
 
     def __init__(self, sim: Simulation, scene: Scene, request: ExecuteRequest,
-                 read_sensors: Callable[[], dict[str, bool]],
-                 on_status: Callable[[RobotStatus], None] | None = None) -> None:
-        validate_request(request, scene, sim)
+                 read_world: Callable[[], WorldState],
+                 on_status: Callable[[RobotStatus], None] | None = None, *,
+                 epoch: int = 0, plan_world: Scene | None = None) -> None:
+        validate_request(request, scene, sim, plan_world)
         self.on_status = on_status
         self.sim = sim
         self.scene = scene
         self.request = request
-        self.read_sensors = read_sensors
+        self.read_world = read_world
+        self.epoch = epoch
         self.controller = request.controller
         self._states = {s.id: s for s in self.controller.states}
         self._bindings: dict[str, ActionBinding] = {b.proposition: b for b in request.bindings}
+        # Controllers from before meets_goal carry -1 everywhere: the goal counter decides.
+        self.marks_goals = any(s.meets_goal >= 0 for s in self.controller.states)
         self.state: StrategyState | None = None
         self.started = sim.time
         self.goals_met: set[int] = set()
         self.actions_run: set[str] = set()
+        self.held: dict[str, str] = {}     # arm -> the cube its last pickup took
         self.finished = False
         self.outcome: RobotStatus | None = None
         self.history: list[RobotStatus] = []
 
     # --- helpers --------------------------------------------------------------------------
 
-    def _sensors(self) -> dict[str, bool]:
-        values = self.read_sensors()
+    def _world(self) -> WorldState:
+        state = self.read_world()
+        if state.scene_epoch != self.epoch:
+            raise SensorsUnavailable(f"perception's world is of scene epoch {state.scene_epoch}"
+                                     f", the robot's scene is epoch {self.epoch}")
+        return state
+
+    def _sensors(self, state: WorldState) -> dict[str, bool]:
+        values = state.sensors
         missing = [n for n in self.controller.inputs if n not in values]
         if missing:
             raise _Stop("failed", f"perception gives no value for {', '.join(missing)}")
@@ -201,7 +290,8 @@ class Executor:
         if self.sim.time - self.started >= self.request.time_limit_s:
             raise _Stop("timeout", f"time limit of {self.request.time_limit_s:g} s reached with "
                                    f"{len(self.goals_met)} of {self.controller.goals} goals met")
-        sensors = self._sensors()
+        perceived = self._world()
+        sensors = self._sensors(perceived)
         previous = self.state
         if previous is None:
             candidates = [self._states[i] for i in self.controller.initial]
@@ -213,8 +303,7 @@ class Executor:
         if not matching:
             raise _Stop("violated", self._violation(sensors, candidates, where))
         nxt = matching[0]
-        if previous is not None and nxt.goal != previous.goal:
-            self.goals_met.add(previous.goal)
+        self._note_goals(previous, nxt)
         self.state = nxt
         turned_on = [n for n in self.controller.outputs
                      if nxt.outputs.get(n, False)
@@ -224,26 +313,72 @@ class Executor:
             binding = self._bindings.get(name)
             if binding is None:
                 continue  # a memory proposition, or an action with no primitive
-            self._status("running", f"{name}: {binding.primitive} {binding.object}",
-                         actions=self._actions_on())
-            result = primitives.PRIMITIVES[binding.primitive](self.sim, binding.gripper,
-                                                              binding.object)
+            if ran_any:
+                perceived = self._world()   # the world the previous primitive left
+            self._run_primitive(name, binding, perceived)
             ran_any = True
-            if not result.ok:
-                raise _Stop("failed", f"{name} ({binding.primitive} {binding.object} with the "
-                                      f"{binding.gripper} arm) failed: {result.reason}")
-            self.actions_run.add(name)
         if not ran_any:
             self.sim.advance(IDLE_STEP)
         if self._all_goals_met():
             return self._finish("done", f"every goal met ({self.controller.goals})")
         return self._status("running")
 
+    def _run_primitive(self, name: str, binding: ActionBinding, perceived: WorldState) -> None:
+        """Aim ``binding``'s primitive at its object's perceived pose, run it, and confirm on
+        a fresh WorldState what a release achieved; _Stop("failed") with the reason if not."""
+        what = f"{name} ({binding.primitive} {binding.object} with the {binding.gripper} arm)"
+        try:
+            target = perceived_target(perceived.world, perceived.unobserved, binding.primitive,
+                                      binding.object)
+        except TargetUnavailable as exc:
+            raise _Stop("failed", f"{what} cannot start: {exc}") from None
+        self._status("running", f"{name}: {binding.primitive} {binding.object}",
+                     actions=self._actions_on())
+        result = primitives.PRIMITIVES[binding.primitive](self.sim, binding.gripper, target)
+        if not result.ok:
+            raise _Stop("failed", f"{what} failed: {result.reason}")
+        self.actions_run.add(name)
+        if binding.primitive == "pickup":
+            self.held[binding.gripper] = binding.object
+            return
+        cube_id = self.held.pop(binding.gripper, None)
+        if cube_id is not None:
+            self._confirm(what, binding, cube_id)
+
+    def _confirm(self, what: str, binding: ActionBinding, cube_id: str) -> None:
+        """The perceived world after a release shows ``cube_id`` where ``binding`` put it."""
+        world = self._world().world
+        cube = next((c for c in world.cubes if c.id == cube_id), None)
+        if binding.primitive == "drop":
+            ok = cube is not None and cube.in_ == binding.object
+            goal = f"in {binding.object}"
+        else:
+            ok = cube is not None and cube.on == binding.object
+            goal = f"on {binding.object}"
+        if ok:
+            return
+        if cube is None:
+            seen = "does not see it"
+        elif cube.position is not None:
+            seen = f"sees it at ({cube.position[0]:.3f}, {cube.position[1]:.3f})"
+        else:
+            seen = f"sees it {'on ' + cube.on if cube.on else 'in ' + str(cube.in_)}"
+        raise _Stop("failed", f"{what}: after the release perception {seen}, not {goal}")
+
+    def _note_goals(self, previous: StrategyState | None, nxt: StrategyState) -> None:
+        if previous is None:
+            return   # entering the initial state is no move
+        if self.marks_goals:
+            if nxt.meets_goal >= 0:
+                self.goals_met.add(nxt.meets_goal)
+        elif nxt.goal != previous.goal:
+            self.goals_met.add(previous.goal)
+
     def _all_goals_met(self) -> bool:
         goals = self.controller.goals
         if goals == 0:
             return True
-        if goals == 1:
+        if goals == 1 and not self.marks_goals:
             bound = set(self._bindings)
             return bool(bound) and bound <= self.actions_run
         return len(self.goals_met) >= goals
@@ -285,6 +420,23 @@ def true_sensors(sim: Simulation, scene: Scene) -> dict[str, bool]:
             bin_id = world.bin_on_side(side)
             values[f"{side}_bin_clear"] = bin_id is not None and not world.lid_closed(bin_id)
     return values
+
+
+def true_world_state(sim: Simulation, scene: Scene, *, frame_seq: int = 0,
+                     epoch: int = 0) -> WorldState:
+    """A WorldState made from the simulator's ground truth, as a perfect perception would see it.
+
+    For tests and benchmarks only; the service reads perception's WorldStates.
+    """
+    world = sim.world
+    held = {world.held_cube(s) for s in ("left", "right")} - {None}
+    final = world.final_world()
+    # A held cube is out of the scene format's places, or kept where it was: leave it out.
+    objects = [o for o in final.objects if o.id not in held or o.type == "bin"]
+    kept = Scene(name=final.name, task=final.task,
+                 objects=[o for o in objects if o.on is None or o.on not in held])
+    return WorldState(world=kept, sensors=true_sensors(sim, scene), sim_time=sim.time,
+                      frame_seq=frame_seq, scene_epoch=epoch)
 
 
 def decode_controller(data: bytes) -> Controller:

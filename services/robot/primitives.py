@@ -5,9 +5,13 @@ physics only (fingers squeeze the cube, friction holds it; nothing is welded or 
 checks its outcome (contacts on both pads and the finger gap for a grasp, where the cube came to
 rest for a release) and returns a ``PrimitiveResult``; a failure says what went wrong.
 
-Target poses are the objects' poses in the simulator: they stand in for the visual servoing on
-the final approach that the paper's robot used. The controller's sensor propositions, which
-decide *whether* a primitive runs, come from perception, never from here.
+A primitive aims at a ``Target``: the object's pose as perception saw it (the executor builds it
+from the latest WorldState). The simulator's ground truth never steers the arm: the only
+correction on the final approach is what the gripper itself senses, its pads' contacts and the
+finger gap, and closing the fingers centres a cube that is off by up to half the opening. What
+a release achieved (the cube in the bin, on the cube below) is for perception to confirm; the
+executor checks it on the next WorldState. ``true_target`` gives the simulator's pose instead,
+for tests and benchmarks only.
 """
 
 from __future__ import annotations
@@ -34,8 +38,40 @@ STACK_GAP = 0.004             # held cube's bottom above the target's top when r
 GAP_TOLERANCE = (-0.006, 0.004)   # finger gap minus cube size that counts as a grasp
 FAST, SLOW = 0.6, 0.3         # fractions of the URDF velocity limits
 SETTLE_TIMEOUT = 0.6          # s to let the arm come to rest at a way-point
-REST_SPEED = 0.01             # m/s below which a released cube is at rest
+RELEASE_SETTLE = 0.6          # s after a release before the arm leaves (a cube falls 10 cm in 0.15 s)
 NEUTRAL_Q = np.array([baxter.NEUTRAL[j] for j in baxter.JOINTS])
+
+
+@dataclass(frozen=True)
+class Target:
+    """Where a primitive aims: ``id`` of the object, ``position`` the cube's centre (or the bin's
+    centre on the table top) in the base frame, ``yaw`` about the vertical."""
+
+    id: str
+    position: tuple[float, float, float]
+    yaw: float = 0.0
+
+    @property
+    def point(self) -> np.ndarray:
+        return np.asarray(self.position, dtype=float)
+
+
+def cube_centre(x: float, y: float, level: int) -> tuple[float, float, float]:
+    """The centre of a cube standing at (x, y) with ``level`` cubes under it."""
+    return (float(x), float(y), TABLE_TOP_Z + CUBE_SIZE / 2 + level * CUBE_SIZE)
+
+
+def true_target(sim: Simulation, object_id: str) -> Target:
+    """The simulator's own pose of a cube or bin: for tests and benchmarks only, never for a run
+    on perceived sensors."""
+    world = sim.world
+    if object_id in world.bin_ids:
+        bx, by = world.bin_position(object_id)
+        return Target(object_id, (bx, by, TABLE_TOP_Z))
+    if not world.has_cube(object_id):
+        raise KeyError(f"no cube or bin {object_id!r}")
+    return Target(object_id, tuple(float(v) for v in world.cube_position(object_id)),
+                  world.cube_yaw(object_id))
 
 
 @dataclass(frozen=True)
@@ -134,31 +170,22 @@ def _open(sim: Simulation, side: str, rate: float = 0.2) -> None:
     sim.advance_until(lambda: sim.world.finger_gap(side) > 2 * baxter.FINGER_OPEN - 0.004, 1.0)
 
 
-def _wait_at_rest(sim: Simulation, cube_id: str, timeout: float = 1.5) -> None:
-    sim.advance(0.1)
-    sim.advance_until(lambda: sim.world.cube_speed(cube_id) < REST_SPEED, timeout)
 
 
 # --- the primitives ----------------------------------------------------------------------
 
-def pickup(sim: Simulation, side: str, cube_id: str) -> PrimitiveResult:
-    """Approach the cube from above, descend, close, lift, check the grasp, carry it back."""
+def pickup(sim: Simulation, side: str, target: Target) -> PrimitiveResult:
+    """Approach the target cube from above, descend, close, lift, check the grasp, carry it
+    back. The grasp is checked by the gripper alone: both pads on the cube, the gap a cube's."""
+    cube_id = target.id
+
     def body() -> None:
-        world = sim.world
-        if not world.has_cube(cube_id) or cube_id in world.parked:
-            raise _Failed(f"there is no cube {cube_id!r} on the table")
         held = holding(sim, side)
         if held is not None:
             raise _Failed(f"the {side} gripper already holds {held}")
-        above = world.cube_under(cube_id)
-        if above is not None:
-            raise _Failed(f"{above} rests on {cube_id}")
-        if world.cube_in_bin(cube_id) is not None:
-            raise _Failed(f"{cube_id} lies in {world.cube_in_bin(cube_id)}")
-        centre = world.cube_position(cube_id)
-        start_z = centre[2]
+        centre = target.point
         pre = centre + np.array([0, 0, APPROACH_HEIGHT])
-        solution, yaw = _solve(sim, side, pre, _yaw_candidates(world.cube_yaw(cube_id)),
+        solution, yaw = _solve(sim, side, pre, _yaw_candidates(target.yaw),
                                what=f"the approach to {cube_id}")
         q_grasp = _solve_at(sim, side, centre, yaw, solution.q, f"{cube_id}")
         _open(sim, side)
@@ -166,75 +193,62 @@ def pickup(sim: Simulation, side: str, cube_id: str) -> PrimitiveResult:
         _move(sim, side, q_grasp, SLOW)
         sim.command_gripper(side, 0.0, rate=baxter.FINGER_VELOCITY)
         sim.advance(2 * baxter.FINGER_OPEN / baxter.FINGER_VELOCITY * 0.5 + 0.3)
-        cube, gap = _grasp_state(sim, side)
-        if cube != cube_id:
-            raise _Failed(f"closing on {cube_id} the pads touch {cube or 'nothing'} "
-                          f"(finger gap {gap * 100:.1f} cm)")
+        # The gripper senses that its pads touch a cube, not which one: the cube it closed on
+        # is the one perception placed there.
+        grasped, gap = _grasp_state(sim, side)
+        if grasped is None:
+            _open(sim, side)
+            raise _Failed(f"closing on {cube_id} at {np.round(centre, 3).tolist()} the pads "
+                          f"touch nothing (finger gap {gap * 100:.1f} cm)")
         q_lift = _solve_at(sim, side, centre + np.array([0, 0, LIFT_HEIGHT]), yaw, q_grasp,
                            "the lift")
         _move(sim, side, q_lift, SLOW)
-        if holding(sim, side) != cube_id:
+        if holding(sim, side) != grasped:
             _, gap = _grasp_state(sim, side)
             raise _Failed(f"{cube_id} slipped out while lifting (finger gap {gap * 100:.1f} cm)")
-        if world.cube_position(cube_id)[2] < start_z + LIFT_HEIGHT * 0.7:
-            raise _Failed(f"{cube_id} did not come up with the gripper")
         _move(sim, side, NEUTRAL_Q, FAST)
-        if holding(sim, side) != cube_id:
+        if holding(sim, side) != grasped:
             raise _Failed(f"{cube_id} fell out of the {side} gripper on the way back")
 
     return _run("pickup", side, cube_id, sim, body)
 
 
-def drop(sim: Simulation, side: str, bin_id: str) -> PrimitiveResult:
-    """Carry the held cube over the bin, release it, check it lies in the bin, come back."""
+def drop(sim: Simulation, side: str, target: Target) -> PrimitiveResult:
+    """Carry the held cube over the target bin, release it, come back. Whether it landed in
+    the bin is perception's to see."""
+    bin_id = target.id
+
     def body() -> None:
-        world = sim.world
-        if bin_id not in world.bin_ids:
-            raise _Failed(f"there is no bin {bin_id!r} (bins: {', '.join(world.bin_ids)})")
         cube_id = holding(sim, side)
         if cube_id is None:
             raise _Failed(f"the {side} gripper holds no cube")
-        if world.lid_closed(bin_id):
-            raise _Failed(f"the lid of {bin_id} is closed")
-        bx, by = world.bin_position(bin_id)
-        over = np.array([bx, by, TABLE_TOP_Z + BIN_WALL_HEIGHT + DROP_CLEARANCE])
+        bx, by, bz = target.position
+        over = np.array([bx, by, bz + BIN_WALL_HEIGHT + DROP_CLEARANCE])
         solution, _ = _solve(sim, side, over, _yaw_candidates(0.0), what=f"the drop over {bin_id}")
         _move(sim, side, solution.q, FAST)
-        if world.lid_closed(bin_id):
-            raise _Failed(f"the lid of {bin_id} closed before the release")
         _open(sim, side)
-        _wait_at_rest(sim, cube_id)
-        if world.held_cube(side) == cube_id:
+        sim.advance(RELEASE_SETTLE)
+        if holding(sim, side) == cube_id:
             raise _Failed(f"{cube_id} stuck to the {side} gripper")
-        landed = world.cube_in_bin(cube_id)
-        if landed != bin_id:
-            raise _Failed(f"{cube_id} landed at {np.round(world.cube_position(cube_id), 3)} "
-                          f"instead of in {bin_id}")
         _move(sim, side, NEUTRAL_Q, FAST)
 
     return _run("drop", side, bin_id, sim, body)
 
 
-def stack(sim: Simulation, side: str, target_id: str) -> PrimitiveResult:
-    """Put the held cube on ``target_id``, aligned with it, release, check it stands still."""
+def stack(sim: Simulation, side: str, target: Target) -> PrimitiveResult:
+    """Put the held cube on the target cube, aligned with it, release, retreat. Whether it
+    stands on the target is perception's to see."""
+    target_id = target.id
+
     def body() -> None:
-        world = sim.world
-        if not world.has_cube(target_id) or target_id in world.parked:
-            raise _Failed(f"there is no cube {target_id!r} on the table")
         cube_id = holding(sim, side)
         if cube_id is None:
             raise _Failed(f"the {side} gripper holds no cube")
         if cube_id == target_id:
             raise _Failed(f"cannot stack {cube_id} on itself")
-        above = world.cube_under(target_id)
-        if above is not None:
-            raise _Failed(f"{above} already rests on {target_id}")
-        if world.cube_in_bin(target_id) is not None:
-            raise _Failed(f"{target_id} lies in a bin")
-        top = world.cube_position(target_id)
-        place = top + np.array([0, 0, CUBE_SIZE + STACK_GAP])
+        place = target.point + np.array([0, 0, CUBE_SIZE + STACK_GAP])
         pre = place + np.array([0, 0, APPROACH_HEIGHT])
-        solution, yaw = _solve(sim, side, pre, _yaw_candidates(world.cube_yaw(target_id)),
+        solution, yaw = _solve(sim, side, pre, _yaw_candidates(target.yaw),
                                what=f"the approach over {target_id}")
         q_place = _solve_at(sim, side, place, yaw, solution.q, f"the place on {target_id}")
         _move(sim, side, solution.q, FAST)
@@ -243,18 +257,9 @@ def stack(sim: Simulation, side: str, target_id: str) -> PrimitiveResult:
         _open(sim, side, rate=0.05)
         q_up = _solve_at(sim, side, pre, yaw, q_place, "the retreat")
         _move(sim, side, q_up, SLOW)
-        _wait_at_rest(sim, cube_id)
-        if world.cube_resting_on(cube_id) != target_id:
-            raise _Failed(f"{cube_id} came to rest at "
-                          f"{np.round(world.cube_position(cube_id), 3).tolist()}, "
-                          f"not on {target_id}")
-        offset = np.linalg.norm(world.cube_position(cube_id)[:2] - world.cube_position(target_id)[:2])
-        if offset > 0.012:
-            raise _Failed(f"{cube_id} sits {offset * 100:.1f} cm off the centre of {target_id}")
-        before = world.cube_position(cube_id)
-        sim.advance(0.5)
-        if np.linalg.norm(world.cube_position(cube_id) - before) > 0.002:
-            raise _Failed(f"{cube_id} on {target_id} is not stable")
+        if holding(sim, side) == cube_id:
+            raise _Failed(f"{cube_id} stuck to the {side} gripper")
+        sim.advance(RELEASE_SETTLE)
         _move(sim, side, NEUTRAL_Q, FAST)
 
     return _run("stack", side, target_id, sim, body)
@@ -268,29 +273,22 @@ def retreat(sim: Simulation, side: str) -> PrimitiveResult:
 PRIMITIVES = {"pickup": pickup, "drop": drop, "stack": stack}
 
 
-def check_reachable(sim: Simulation, side: str, primitive: str, object_id: str) -> str | None:
-    """Why ``primitive`` on ``object_id`` with ``side``'s arm cannot be done from here, or None."""
-    world = sim.world
+def check_reachable(sim: Simulation, side: str, primitive: str, target: Target) -> str | None:
+    """Why ``primitive`` at ``target`` with ``side``'s arm cannot be done from here, or None."""
     try:
         _side_ok(side)
         if primitive == "drop":
-            if object_id not in world.bin_ids:
-                return f"{object_id!r} is not a bin of this scene"
-            bx, by = world.bin_position(object_id)
-            _solve(sim, side, np.array([bx, by, TABLE_TOP_Z + BIN_WALL_HEIGHT + DROP_CLEARANCE]),
-                   _yaw_candidates(0.0), what=f"the drop over {object_id}")
+            bx, by, bz = target.position
+            _solve(sim, side, np.array([bx, by, bz + BIN_WALL_HEIGHT + DROP_CLEARANCE]),
+                   _yaw_candidates(0.0), seed=NEUTRAL_Q, what=f"the drop over {target.id}")
         elif primitive in ("pickup", "stack"):
-            if not world.has_cube(object_id):
-                return f"{object_id!r} is not a cube of this scene"
-            if object_id in world.parked:
-                return None  # arrives later (an event adds it): judged when it is there
-            centre = world.cube_position(object_id)
+            centre = target.point
             if primitive == "stack":
                 centre = centre + np.array([0, 0, CUBE_SIZE + STACK_GAP])
             solution, yaw = _solve(sim, side, centre + np.array([0, 0, APPROACH_HEIGHT]),
-                                   _yaw_candidates(world.cube_yaw(object_id)),
-                                   seed=NEUTRAL_Q, what=f"the approach to {object_id}")
-            _solve_at(sim, side, centre, yaw, solution.q, object_id)
+                                   _yaw_candidates(target.yaw),
+                                   seed=NEUTRAL_Q, what=f"the approach to {target.id}")
+            _solve_at(sim, side, centre, yaw, solution.q, target.id)
         else:
             return f"unknown primitive {primitive!r}"
     except _Failed as exc:

@@ -1,11 +1,14 @@
 """The robot service on the bus: a thin adapter over ``RobotCore``.
 
 Interface
-  queryable  specrepair/robot/v1/scene     SceneRequest -> SceneReply (load or reset a scene)
+  queryable  specrepair/robot/v1/scene     SceneRequest -> SceneReply (load or reset a scene, or
+                                           get the one loaded now; with its epoch)
   queryable  specrepair/robot/v1/execute   ExecuteRequest -> ExecuteReply (accepted or refused
                                            with the reason; the run goes on in the background)
   subscribes specrepair/perception/v1/world  WorldState (latest only): the controller's sensors
-  publishes  specrepair/robot/v1/rgbd      RgbdFrame at the camera rate (of simulated time)
+                                           and the primitives' targets (current epoch only)
+  publishes  specrepair/robot/v1/rgbd      RgbdFrame at the camera rate (of simulated time),
+                                           stamped with the scene epoch
   publishes  specrepair/robot/v1/status    RobotStatus at every controller step and at the end
 Settings (environment variables)
   SPECREPAIR_ROBOT_SCENE           scene at start (default sorting-01)

@@ -9,7 +9,7 @@ import pytest
 
 from common.messages import ExecuteRequest, SceneRequest, WorldState
 from services.robot.core import Refused, RobotCore
-from services.robot.executor import true_sensors
+from services.robot.executor import true_world_state
 from services.robot.tests.test_executor import BINDINGS, one_cube_sort
 
 
@@ -30,11 +30,10 @@ def core():
     def fake_perception(frame):
         # Stands in for the perception service: answers each published frame with a
         # WorldState (computed here from the simulator, as perception would from the image).
-        frames.append(frame.seq)
+        frames.append((frame.seq, frame.scene_epoch))
         c = holder["core"]
-        c.on_world(WorldState(world=c.sim.world.final_world(),
-                              sensors=true_sensors(c.sim, c.scene), frame_seq=frame.seq,
-                              sim_time=frame.sim_time))
+        c.on_world(true_world_state(c.sim, c.scene, frame_seq=frame.seq,
+                                    epoch=frame.scene_epoch))
 
     c = RobotCore(scene="sorting-01", publish_frame=fake_perception,
                   publish_status=statuses.append, sensor_timeout=2.0)
@@ -77,3 +76,19 @@ def test_bad_requests_are_refused_and_the_core_stays_up(core):
     assert reply.scene.name == "stacking-03"
     count = len(frames)
     assert _wait(lambda: len(frames) > count, 5.0)
+
+
+def test_get_answers_the_loaded_scene_and_every_load_and_reset_counts(core):
+    c, _, frames = core
+    first = c.request_scene(SceneRequest(op="get"))
+    assert first.scene.name == "sorting-01" and first.epoch == 1
+    assert _wait(lambda: frames and frames[-1][1] == 1, 5.0)
+    assert c.request_scene(SceneRequest(op="get")).epoch == 1       # get changes nothing
+    assert c.request_scene(SceneRequest(op="reset")).epoch == 2
+    loaded = c.request_scene(SceneRequest(op="load", name="stacking-03"))
+    assert loaded.epoch == 3 and loaded.scene.name == "stacking-03"
+    got = c.request_scene(SceneRequest(op="get"))
+    assert got.epoch == 3 and got.scene == loaded.scene
+    count = len(frames)
+    assert _wait(lambda: len(frames) > count + 1, 5.0)
+    assert all(epoch == 3 for _, epoch in frames[count + 1:])

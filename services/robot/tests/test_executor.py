@@ -12,7 +12,7 @@ from common.scenes import SceneEvent, load_scene
 from common.spec import Assumption
 from common.strategy import Controller, StrategyState
 from services.robot.events import Environment
-from services.robot.executor import ExecutionRefused, Executor, true_sensors
+from services.robot.executor import ExecutionRefused, Executor, true_world_state
 from services.robot.simulation import Simulation
 from services.robot.world_model import World
 
@@ -68,7 +68,7 @@ def _run(scene, controller, bindings=BINDINGS, promises=(), time_limit=120.0):
     sim.add_hook("environment", 0.01, env)
     request = ExecuteRequest(run_id="test", controller=controller, bindings=bindings,
                              promises=list(promises), time_limit_s=time_limit)
-    executor = Executor(sim, scene, request, lambda: true_sensors(sim, scene))
+    executor = Executor(sim, scene, request, lambda: true_world_state(sim, scene))
     list(executor.run())
     return executor.history, sim, env
 
@@ -136,3 +136,92 @@ def test_a_controller_reading_unknown_sensors_is_refused():
     request = ExecuteRequest(run_id="bad", controller=controller, bindings=BINDINGS)
     with pytest.raises(ExecutionRefused, match="observed_cube_green"):
         Executor(Simulation(World(scene)), scene, request, lambda: {})
+
+
+def single_goal_sort(clear_values=(False, True)) -> Controller:
+    """``one_cube_sort`` as synth makes it for one goal: one goal counter throughout, and the
+    move back to idle after the drop marked as meeting goal 0."""
+    two = one_cube_sort(clear_values)
+    after_drop = {sid for s in two.states if s.outputs["drop_right"] for sid in s.successors}
+    states = [msgspec.structs.replace(s, goal=0, meets_goal=0 if s.id in after_drop else -1)
+              for s in two.states]
+    return msgspec.structs.replace(two, states=states, goals=1)
+
+
+def test_a_single_goal_is_met_by_the_move_that_meets_it():
+    statuses, _, _ = _run(load_scene("sorting-01"), single_goal_sort())
+    final = statuses[-1]
+    assert final.state == "done", final.message
+    assert final.goals_met == 1
+    assert final.final_world.get("cube_blue_1").in_ == "bin_right"
+    # done on the step after the drop (the move into the marked idle state), not before
+    drop_step = max(i for i, s in enumerate(statuses) if "drop_right:" in s.message)
+    assert all(s.goals_met == 0 for s in statuses[:drop_step + 1])
+
+
+def test_the_initial_state_meets_no_goal():
+    """Idle states marked too: entering the first one is no move, so the run still sorts."""
+    controller = single_goal_sort()
+    idle = {s.id for s in controller.states if not any(s.outputs.values())}
+    controller = msgspec.structs.replace(controller, states=[
+        msgspec.structs.replace(s, meets_goal=0) if s.id in idle else s
+        for s in controller.states])
+    statuses, _, _ = _run(load_scene("sorting-01"), controller)
+    assert statuses[-1].state == "done", statuses[-1].message
+    assert statuses[-1].final_world.get("cube_blue_1").in_ == "bin_right"
+
+
+def test_with_meets_goal_having_run_every_action_is_not_enough():
+    """The one marked state is never entered: every bound action runs, the goal is not met."""
+    controller = single_goal_sort()
+    states = [msgspec.structs.replace(s, meets_goal=-1) for s in controller.states]
+    lone = msgspec.structs.replace(states[0], id=len(states), meets_goal=0)
+    controller = msgspec.structs.replace(controller, states=[*states, lone])
+    statuses, _, _ = _run(load_scene("sorting-01"), controller, time_limit=20.0)
+    assert statuses[-1].state == "timeout", statuses[-1].message
+    assert statuses[-1].goals_met == 0
+    assert statuses[-1].final_world.get("cube_blue_1").in_ == "bin_right"
+
+
+def test_a_world_of_another_scene_epoch_is_not_used():
+    scene = load_scene("sorting-01")
+    sim = Simulation(World(scene))
+    request = ExecuteRequest(run_id="epoch", controller=one_cube_sort(), bindings=BINDINGS)
+    executor = Executor(sim, scene, request, lambda: true_world_state(sim, scene, epoch=3),
+                        epoch=4)
+    final = list(executor.run())[-1]
+    assert final.state == "failed" and "epoch 3" in final.message and "epoch 4" in final.message
+    assert executor.actions_run == set() and executor.state is None
+
+
+def test_a_cube_perception_does_not_see_fails_the_pickup_with_the_reason():
+    """The sensors say the cube is there, but the world perception reports has it hidden."""
+    scene = load_scene("sorting-01")
+    sim = Simulation(World(scene))
+
+    def hidden_cube():
+        state = true_world_state(sim, scene)
+        return msgspec.structs.replace(state, unobserved=["cube_blue_1"])
+
+    request = ExecuteRequest(run_id="hidden", controller=one_cube_sort(), bindings=BINDINGS)
+    final = list(Executor(sim, scene, request, hidden_cube).run())[-1]
+    assert final.state == "failed"
+    assert "pickup_right" in final.message and "cube_blue_1 is not observed" in final.message
+
+
+def test_the_arm_aims_at_the_perceived_pose_not_the_true_one():
+    """Perception places the cube 12 cm from where it is: the gripper closes on nothing."""
+    scene = load_scene("sorting-01")
+    sim = Simulation(World(scene))
+
+    def misplaced():
+        state = true_world_state(sim, scene)
+        objects = [msgspec.structs.replace(o, position=(o.position[0], o.position[1] + 0.12))
+                   if o.id == "cube_blue_1" and o.position is not None else o
+                   for o in state.world.objects]
+        return msgspec.structs.replace(state, world=msgspec.structs.replace(
+            state.world, objects=objects))
+
+    request = ExecuteRequest(run_id="off", controller=one_cube_sort(), bindings=BINDINGS)
+    final = list(Executor(sim, scene, request, misplaced).run())[-1]
+    assert final.state == "failed" and "the pads touch nothing" in final.message

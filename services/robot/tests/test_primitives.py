@@ -1,4 +1,8 @@
-"""Each primitive from the positions of every built-in scene, and the refusals of each."""
+"""Each primitive from the positions of every built-in scene, and the refusals of each.
+
+The primitives aim at ``Target``s; here those are the simulator's poses (``true_target``), the
+executor's come from perception. Outcomes are checked here on the simulator's ground truth.
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,8 @@ import pytest
 
 from common.scenes import Scene, SceneObject, builtin_scene_names, load_scene
 from services.robot import primitives
+from services.robot.executor import TargetUnavailable, perceived_target
+from services.robot.primitives import true_target
 from services.robot.simulation import Simulation
 from services.robot.world_model import World
 
@@ -31,17 +37,15 @@ def test_pickup_then_place_from_every_clear_cube(name):
         sim = _sim(scene)
         world = sim.world
         side = _arm_for(world.cube_position(cube_id)[1])
-        result = primitives.pickup(sim, side, cube_id)
+        result = primitives.pickup(sim, side, true_target(sim, cube_id))
         assert result.ok, result
         assert primitives.holding(sim, side) == cube_id
         if scene.task == "sorting":
             bin_id = world.bin_on_side(side)
             if world.lid_closed(bin_id):
-                refused = primitives.drop(sim, side, bin_id)
-                assert not refused.ok and "lid" in refused.reason
                 world.command_lid(bin_id, closed=False)
                 sim.advance(1.5)
-            result = primitives.drop(sim, side, bin_id)
+            result = primitives.drop(sim, side, true_target(sim, bin_id))
             assert result.ok, result
             assert world.final_world().get(cube_id).in_ == bin_id
         else:
@@ -49,47 +53,78 @@ def test_pickup_then_place_from_every_clear_cube(name):
             targets = [c for c in world.cube_ids if c != cube_id and c not in world.parked
                        and world.cube_under(c) is None]
             target = targets[0]
-            result = primitives.stack(sim, side, target)
+            result = primitives.stack(sim, side, true_target(sim, target))
             assert result.ok, result
             assert world.final_world().get(cube_id).on == target
         assert primitives.retreat(sim, side).ok
 
 
 @pytest.mark.parametrize("name", [n for n in builtin_scene_names() if n.startswith("stacking")])
-def test_pickup_of_a_cube_under_a_stack_is_refused(name):
+def test_a_target_under_a_stack_is_refused(name):
+    """In the perceived world (here the scene itself), a covered cube is no target."""
     scene = load_scene(name)
-    under = [c.id for c in scene.cubes if scene.resting_on(c.id) is not None]
-    for cube_id in under:
-        sim = _sim(scene)
-        result = primitives.pickup(sim, "left", cube_id)
-        assert not result.ok and "rests on" in result.reason
-        assert sim.time == 0.0  # refused before moving
+    for cube in scene.cubes:
+        above = scene.resting_on(cube.id)
+        if above is None:
+            continue
+        for primitive in ("pickup", "stack"):
+            with pytest.raises(TargetUnavailable, match=f"{above.id} resting on {cube.id}"):
+                perceived_target(scene, [], primitive, cube.id)
 
 
-def test_stack_on_a_covered_cube_is_refused():
-    sim = _sim(load_scene("stacking-04"))   # blue on green, red clear
-    assert primitives.pickup(sim, "left", "cube_red_1").ok
-    result = primitives.stack(sim, "left", "cube_green_1")
-    assert not result.ok and "cube_blue_1 already rests on cube_green_1" in result.reason
+def test_targets_come_from_the_perceived_world():
+    scene = load_scene("stacking-04")    # blue on green, red clear
+    top = perceived_target(scene, [], "pickup", "cube_blue_1")
+    base = scene.table_position("cube_green_1")
+    assert top.position[:2] == base
+    assert top.position[2] == pytest.approx(primitives.cube_centre(*base, 1)[2])
+    with pytest.raises(TargetUnavailable, match="not observed"):
+        perceived_target(scene, ["cube_red_1"], "pickup", "cube_red_1")
+    with pytest.raises(TargetUnavailable, match="does not see cube_green_7"):
+        perceived_target(scene, [], "pickup", "cube_green_7")
+    sorting = load_scene("sorting-05")   # the right lid is closed
+    with pytest.raises(TargetUnavailable, match="lid of bin_right closed"):
+        perceived_target(sorting, [], "drop", "bin_right")
+    with pytest.raises(TargetUnavailable, match="no bin 'bin_middle'"):
+        perceived_target(sorting, [], "drop", "bin_middle")
+
+
+def test_a_target_that_is_not_there_closes_on_nothing():
+    """The arm goes where it is told; the gripper finds nothing between its pads."""
+    scene = load_scene("sorting-01")
+    sim = _sim(scene)
+    x, y, z = true_target(sim, "cube_blue_1").position
+    result = primitives.pickup(sim, "right", primitives.Target("cube_blue_1", (x, y + 0.12, z)))
+    assert not result.ok and "the pads touch nothing" in result.reason
+
+
+def test_a_pickup_a_few_cm_off_still_grasps():
+    """Closing the fingers centres a cube that perception placed a little off."""
+    scene = load_scene("sorting-01")
+    sim = _sim(scene)
+    x, y, z = true_target(sim, "cube_blue_1").position
+    result = primitives.pickup(sim, "right", primitives.Target("cube_blue_1", (x + 0.008, y + 0.015, z)))
+    assert result.ok, result
+    assert primitives.holding(sim, "right") == "cube_blue_1"
 
 
 def test_drop_without_a_cube_is_refused():
-    result = primitives.drop(_sim(load_scene("sorting-01")), "right", "bin_right")
+    sim = _sim(load_scene("sorting-01"))
+    result = primitives.drop(sim, "right", true_target(sim, "bin_right"))
     assert not result.ok and "holds no cube" in result.reason
 
 
-def test_unknown_objects_are_refused():
+def test_an_unknown_arm_is_refused():
     sim = _sim(load_scene("sorting-01"))
-    assert "no cube 'cube_green_7'" in primitives.pickup(sim, "left", "cube_green_7").reason
-    assert "no bin 'bin_middle'" in primitives.drop(sim, "left", "bin_middle").reason
-    assert "no 'middle' arm" in primitives.pickup(sim, "middle", "cube_blue_1").reason
+    assert "no 'middle' arm" in primitives.pickup(sim, "middle", true_target(sim, "cube_blue_1")).reason
 
 
 def test_an_unreachable_target_is_reported():
     scene = Scene(name="far", task="stacking", objects=[
         SceneObject(id="cube_red_1", type="cube", color="red", position=(0.98, -0.78))])
     sim = _sim(scene)
-    reason = primitives.check_reachable(sim, "left", "pickup", "cube_red_1")
+    target = true_target(sim, "cube_red_1")
+    reason = primitives.check_reachable(sim, "left", "pickup", target)
     assert reason is not None and "out of reach of the left arm" in reason
-    result = primitives.pickup(sim, "left", "cube_red_1")
+    result = primitives.pickup(sim, "left", target)
     assert not result.ok and "out of reach" in result.reason
