@@ -104,12 +104,19 @@ def annotate_tree(root: Node, mentions: dict[tuple[int, int], list[str]], world:
             symbols |= {("rel", r) for r in _relations(words)}
         elif node.label == "NP":
             span = (node.start, node.end)
+            parent = parents.get(id(node))
             if span in mentions:
                 symbols |= {("obj", o) for o in mentions[span]}
             elif any(c.label == "NP" for c in kids) and any(c.tag == "CC" or c.tag == ","
                                                            for c in node.children):
                 for s in kid_symbols:
                     symbols |= {x for x in s if x[0] == "obj"}
+            elif parent is not None and parent.label == "NP" and not any(
+                    c.is_leaf and c.tag in ("CC", ",") for c in parent.children):
+                # The head of a modified noun phrase ("the red cube" in "the red cube closest
+                # to you") denotes every object its own words fit; the modifier narrows it.
+                described = set().union(*kid_symbols) if kid_symbols else set()
+                symbols |= {("obj", o) for o in described_objects(world, described)}
         elif node.label in ("NP-LOC",):
             symbols |= {("rel", r) for r in _relations(words)}
         elif node.label == "PP-LOC":
@@ -139,7 +146,25 @@ def annotate_tree(root: Node, mentions: dict[tuple[int, int], list[str]], world:
             symbols |= {("action", s[1]) for s in symbols if s[0] == "scope"}
         if symbols:
             gold[(node.label, node.start, node.end)] = frozenset(symbols)
-    del parents
+
+
+def described_objects(world: World, properties: set) -> list[str]:
+    """The objects of the world that a description's type, color and relations fit."""
+    types = {s[1] for s in properties if s[0] == "type"}
+    colors = {s[1] for s in properties if s[0] == "color"}
+    relations = [s[1] for s in properties if s[0] == "rel"]
+    if not types:
+        types = {"cube"} if colors else {"cube", "bin"}
+    pool = [o for o in world.ids if world.type_of(o) in types
+            and (not colors or world.color_of(o) in colors)]
+    fitting = []
+    for o in pool:
+        if all(holds(world, r, o, pool) or (
+                r in ("left", "right")
+                and holds(world, "leftmost" if r == "left" else "rightmost", o, pool))
+               for r in relations):
+            fitting.append(o)
+    return fitting
 
 
 def _vp_scopes(node: Node, kids: list[Node], kid_symbols: list[frozenset],

@@ -12,9 +12,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from services.grounder.discourse import DISCOURSE_WORDS, DiscourseState
+from services.grounder.lexicon import WORD_CLASS
 from services.grounder.symbols import Symbol, World, holds
 
 PROPERTY_KINDS = ("type", "color", "rel")
+# Relations of an object's place computed from the scene's geometry for the class features.
+GEOMETRIC_RELATIONS = ("left", "right", "center", "leftmost", "rightmost", "innermost",
+                       "outermost", "front", "back", "top", "bottom", "above")
+# The lexicon's classes of words about places (``lexicon.WORD_CLASS``).
+SPATIAL_CLASSES = frozenset({"NEAR", "FAR", "MID", "OUT", "TOP", "BOTTOM", "LEFT", "RIGHT"})
 # Phrases whose groundings carry their children's properties up (see ``visible``).
 CARRYING_LABELS = ("NP", "NP-LOC", "PP-LOC", "ADJP")
 
@@ -28,14 +34,27 @@ class NodeView:
     tags: list[str]           # Penn Treebank tags of those leaves
     subtree_words: list[str]  # canonical words of every leaf under the phrase
     children: list[tuple[str, frozenset]]  # (label, visible symbols) of child phrases
+    grammar_tags: list[str] = ()   # the grammar's tags of the own leaves (``VB-PUT``, ``NN-LOC``)
+    subtree_tags: list[str] = ()   # Penn Treebank tags of every leaf under the phrase
+    context: str = ""              # where the phrase sits: its parent's label, and for a noun
+    #                                phrase inside one whether it is a conjunct or is modified
 
 
 def lexical_evidence(view: NodeView, task: str) -> list[str]:
     """Candidate-independent evidence of a phrase: its label, words, verb, prepositions."""
     out = [f"L={view.label}"]
-    for word, tag in zip(view.words, view.tags):
+    if view.context:
+        out.append(f"P={view.context}")
+    for word, tag, gtag in zip(view.words, view.tags, view.grammar_tags or view.tags):
         out.append(f"w={word}")
         out.append(f"w={word}|{task}")
+        word_class = WORD_CLASS.get(word)
+        if word_class is not None:
+            # the lexicon's class shares weights among near-synonyms ("nearest", "closest")
+            out.append(f"k={word_class}")
+            out.append(f"k={word_class}|{gtag}")
+        if gtag != tag:
+            out.append(f"g={gtag}")
         if tag == "VB":
             out.append(f"v={word}")
         elif tag in ("IN", "TO"):
@@ -68,9 +87,14 @@ class Children:
         self.regions: list[tuple[str, str]] = []
         self.loc_rels: list[str] = []
         self.scopes: set[tuple[str, str]] = set()
+        # a coordination ("the red cube and the blue cube") means every conjunct's objects
+        self.coordinated = (sum(1 for label, _ in view.children if label == "NP") > 1
+                            and any(t in ("CC", ",") for t in view.tags))
         for label, symbols in view.children:
             for symbol in symbols:
                 kind = symbol[0]
+                if self.coordinated and label == "NP" and kind in PROPERTY_KINDS:
+                    continue   # each conjunct has resolved its own description
                 if kind == "type":
                     self.types.add(symbol[1])
                 elif kind == "color":
@@ -88,8 +112,12 @@ class Children:
                 elif kind == "scope":
                     self.scopes.add((symbol[1], symbol[2]))
         self.discourse_words = [w for w in view.subtree_words if w in DISCOURSE_WORDS]
-        self.plural = any(w in ("them", "both", "all", "those", "these", "each")
-                          for w in view.subtree_words)
+        self.plural = (any(w in ("them", "both", "all", "those", "these", "each")
+                           for w in view.subtree_words)
+                       or "NNS" in view.subtree_tags)
+        # the words of the phrase's own noun phrase and their classes, for geometry features
+        self.word_classes = sorted({WORD_CLASS[w] for w in view.subtree_words
+                                    if w in WORD_CLASS})
 
 
 def _object_evidence(world: World, object_id: str, kids: Children,
@@ -113,11 +141,21 @@ def _object_evidence(world: World, object_id: str, kids: Children,
         if relation in ("left", "right"):
             most = "leftmost" if relation == "left" else "rightmost"
             out.append(f"relx={relation}|{holds(world, most, object_id, pool)}")
+    # Geometry read straight from the words' lexical classes: which relations hold of the
+    # object among those of its kind and color, crossed with each class in the phrase. The
+    # model learns which class goes with which relation ("NEAR" with front).
+    if kids.word_classes and world.position(object_id) is not None:
+        true_relations = [r for r in GEOMETRIC_RELATIONS if holds(world, r, object_id, pool)]
+        for word_class in kids.word_classes:
+            if word_class in SPATIAL_CLASSES:
+                for relation in true_relations:
+                    out.append(f"wk={word_class}|{relation}")
     consistent = ((not kids.types or otype in kids.types)
                   and (not kids.colors or color in kids.colors))
     out.append(f"consistent={consistent}|n={min(len(pool), 3)}")
     if kids.objs:
         out.append("cobj=same" if object_id in kids.objs else "cobj=other")
+        out.append(f"cobj={object_id in kids.objs}|coord={kids.coordinated}")
     for region, other in kids.regions:
         if region == "on":
             out.append(f"creg=on|{world.rests_on(object_id) == other}")
@@ -132,8 +170,18 @@ def _object_evidence(world: World, object_id: str, kids: Children,
             out.append(f"d={word}|r={recent}")
             out.append(f"d={word}|h={held}")
             out.append(f"d={word}|p={picked}")
+        for word_class in {WORD_CLASS[w] for w in kids.discourse_words if w in WORD_CLASS}:
+            out.append(f"dk={word_class}|m={mentioned}")
+            out.append(f"dk={word_class}|r={recent}")
+            out.append(f"dk={word_class}|h={held}")
+            out.append(f"dk={word_class}|p={picked}")
         if kids.plural:
             out.append(f"plural|consistent={consistent}")
+            out.append(f"plural|consistent={consistent}|n={min(len(pool), 3)}")
+            out.append(f"plural|h={held}")
+            out.append(f"plural|m={mentioned}")
+        else:
+            out.append(f"singular|consistent={consistent}")
     return out
 
 
@@ -142,8 +190,11 @@ def _scope_evidence(world: World, action: str, object_id: str, kids: Children,
     out: list[str] = []
     in_np = object_id in kids.np_objs
     out.append(f"o_np={in_np}")
+    verb_classes = [WORD_CLASS.get(v, "none") for v in verbs] or ["none"]
     for verb in verbs or ["none"]:
         out.append(f"v={verb}|o_np={in_np}")
+    for verb_class in verb_classes:
+        out.append(f"vk={verb_class}|o_np={in_np}")
     found_region = False
     for region, other in kids.regions:
         if other == object_id:
@@ -151,6 +202,8 @@ def _scope_evidence(world: World, action: str, object_id: str, kids: Children,
             out.append(f"o_reg={region}")
             for verb in verbs or ["none"]:
                 out.append(f"v={verb}|o_reg={region}")
+            for verb_class in verb_classes:
+                out.append(f"vk={verb_class}|o_reg={region}")
     if not found_region:
         out.append("o_reg=none")
     for relation in kids.loc_rels:
@@ -160,6 +213,8 @@ def _scope_evidence(world: World, action: str, object_id: str, kids: Children,
         out.append(f"cscope={(action, object_id) in kids.scopes}")
         for verb in verbs or ["none"]:
             out.append(f"v={verb}|cscope={(action, object_id) in kids.scopes}")
+        for verb_class in verb_classes:
+            out.append(f"vk={verb_class}|cscope={(action, object_id) in kids.scopes}")
     out.append(f"held={object_id in state.held}")
     return out
 

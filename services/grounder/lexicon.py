@@ -77,6 +77,53 @@ def _parse(entries: str) -> tuple[dict[str, list[str]], dict[str, str]]:
 
 LEXICON, CANONICAL = _parse(_ENTRIES)
 
+# Word classes of the lexicon: near-synonyms that share feature weights (as a thesaurus
+# would group them). A class says only which words behave alike; what a class means (that the
+# NEAR words pick the object closest to the robot, that PICK verbs ground pickups) is learned by
+# the model from the corpus, exactly like a word's own weights. A word may be in no class.
+_CLASSES = """
+PICK: pick take grab lift get grasp fetch collect hold seize retrieve raise remove choose select
+    snatch clutch
+PUT: put place drop set move stack deposit throw toss insert transfer release lay position bring
+    carry dump pile load rest stick plop slide shift return sit leave
+WAIT: wait let stop keep open close
+CUBE: cube block brick square piece
+BIN: bin basket container bucket tray crate
+THING: box object thing one
+HAND: hand arm gripper claw
+NEAR: closest nearest near close front closer
+FAR: furthest farthest far back
+MID: middle center central centermost middlemost innermost inner
+OUT: outermost outer
+TOP: top topmost upper uppermost highest
+BOTTOM: bottom bottommost lowest lower
+LEFT: left leftmost
+RIGHT: right rightmost
+OTHER: other remaining rest another second last final next
+ALL: both all each every these those them
+INTO: in into inside within to toward
+ONTO: on onto upon atop above over
+WITH: with using
+"""
+
+
+def _parse_classes(entries: str) -> dict[str, str]:
+    classes: dict[str, str] = {}
+    name = ""
+    for line in entries.strip().splitlines():
+        if ":" in line.split()[0]:
+            name, _, rest = line.partition(":")
+            name = name.strip()
+        else:
+            rest = line
+        for word in rest.split():
+            classes.setdefault(word, name)
+    return classes
+
+
+WORD_CLASS = _parse_classes(_CLASSES)
+
+
 # Words a punctuation token stands for in the grammar.
 PUNCTUATION = {",": ",", ".": ".", ";": ".", "!": ".", "?": ".", ":": ",", "-": ","}
 

@@ -70,13 +70,30 @@ class Grounded:
         return beam[0] if beam else EMPTY
 
 
-def node_view(node: Node, children: list[tuple[str, frozenset]]) -> NodeView:
+def node_view(node: Node, children: list[tuple[str, frozenset]],
+              parent: Node | None = None) -> NodeView:
     leaves = [c for c in node.children if c.is_leaf]
+    every = node.leaves()
     return NodeView(label=node.label,
                     words=[leaf.token.canonical for leaf in leaves],
                     tags=[leaf.tag for leaf in leaves],
-                    subtree_words=[leaf.token.canonical for leaf in node.leaves()],
-                    children=children)
+                    subtree_words=[leaf.token.canonical for leaf in every],
+                    children=children,
+                    grammar_tags=[leaf.label for leaf in leaves],
+                    subtree_tags=[leaf.tag for leaf in every],
+                    context=phrase_context(node, parent))
+
+
+def phrase_context(node: Node, parent: Node | None) -> str:
+    """Where a phrase sits in the tree: its parent's label; a noun phrase inside a noun phrase is
+    a conjunct ("the red cube and the blue cube") or the head a modifier narrows ("the red cube
+    closest to you")."""
+    if parent is None:
+        return "top"
+    if node.label == "NP" and parent.label == "NP":
+        coordinated = any(c.is_leaf and c.tag in ("CC", ",") for c in parent.children)
+        return "NP-conj" if coordinated else "NP-head"
+    return parent.label
 
 
 def head_verbs(node: Node) -> list[str]:
@@ -121,8 +138,9 @@ class Walker:
         return self._candidates[label]
 
     def factor_features(self, node: Node, children: list[tuple[str, frozenset]],
-                        state: DiscourseState) -> tuple[list[Symbol], list[list[str]]]:
-        view = node_view(node, children)
+                        state: DiscourseState, parent: Node | None = None
+                        ) -> tuple[list[Symbol], list[list[str]]]:
+        view = node_view(node, children, parent)
         lexical = lexical_evidence(view, self.world.task)
         kids = Children(view)
         verbs = head_verbs(node)
@@ -173,9 +191,9 @@ class DCGModel:
                 order = clause_order(node, frozenset(), [b[0] for b in child_beams])
                 grounded.beams[id(node)] = [Solution(frozenset(), merged, 0.0, order)]
                 continue
-            beam = self._ground_node(node, child_nodes, child_beams, walker, state)
-            grounded.beams[id(node)] = beam
             parent = parents.get(id(node))
+            beam = self._ground_node(node, child_nodes, child_beams, walker, state, parent)
+            grounded.beams[id(node)] = beam
             best = beam[0]
             if node.label == "NP" and (parent is None or parent.label != "NP"):
                 state.mention([o for o in best.order
@@ -186,11 +204,11 @@ class DCGModel:
 
     def _ground_node(self, node: Node, child_nodes: list[Node],
                      child_beams: list[list[Solution]], walker: Walker,
-                     state: DiscourseState) -> list[Solution]:
+                     state: DiscourseState, parent: Node | None = None) -> list[Solution]:
         solutions: list[Solution] = []
         for combo_logp, combo in _best_combinations(child_beams, self.beam):
             children = [(c.label, s.visible) for c, s in zip(child_nodes, combo)]
-            symbols, features = walker.factor_features(node, children, state)
+            symbols, features = walker.factor_features(node, children, state, parent)
             probs = [_sigmoid(self.score(f)) for f in features]
             chosen = frozenset(s for s, p in zip(symbols, probs) if p > 0.5)
             if node.label == "NP" and not any(s[0] == "obj" for s in chosen):
@@ -332,7 +350,8 @@ def gold_factors(model: DCGModel, example: Example):
                 gold_visible[id(node)] = frozenset().union(*[v for _, v in children]) \
                     if children else frozenset()
                 continue
-            candidates, features = walker.factor_features(node, children, state)
+            candidates, features = walker.factor_features(node, children, state,
+                                                          parents.get(id(node)))
             for symbol, feats in zip(candidates, features):
                 yield feats, symbol in symbols
             gold_visible[id(node)] = visible(node.label, symbols, children)

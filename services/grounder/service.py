@@ -19,14 +19,21 @@ from services.grounder.model import default_model
 
 log = logging.getLogger(__name__)
 
-service = Service("grounder", description="specrepair grounder: instruction -> GR(1) spec")
+def make_service() -> Service:
+    """The grounder's Service with its one queryable (a fresh one each call, e.g. for tests)."""
+    grounder = Service("grounder", description="specrepair grounder: instruction -> GR(1) spec")
+
+    @grounder.queryable(keys.GROUND)
+    def on_ground(request: GroundRequest) -> GroundReply:
+        if not request.text.strip():
+            raise ServiceError("bad_request", "empty instruction text: say what to pick up, "
+                                              "drop or stack")
+        return ground(request.text, request.world, default_model())
+
+    return grounder
 
 
-@service.queryable(keys.GROUND)
-def on_ground(request: GroundRequest) -> GroundReply:
-    if not request.text.strip():
-        raise ServiceError("bad_request", "empty instruction text")
-    return ground(request.text, request.world, default_model())
+service = make_service()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,62 @@
+"""The grounder service over a real Zenoh peer: the reply on the bus is ``core.ground``'s, bad
+requests get typed errors, and the service keeps answering after them."""
+
+from __future__ import annotations
+
+import msgspec
+import pytest
+
+from common import keys
+from common.client import RemoteError
+from common.messages import ErrorReply, GroundReply, GroundRequest
+from common.scenes import load_scene
+from services.grounder.core import ground
+from services.grounder.service import make_service
+
+TEXT = "Pick up the blue cube and drop it in the right bin."
+
+
+def _raw_error(client, payload: bytes) -> ErrorReply:
+    replies = list(client.session.get(keys.GROUND, payload=payload, timeout=10))
+    assert len(replies) == 1 and replies[0].err is not None
+    return msgspec.json.decode(replies[0].err.payload.to_bytes(), type=ErrorReply)
+
+
+def test_reply_is_core_ground(serve, client):
+    scene = load_scene("sorting-02")
+    with serve(make_service()):
+        reply = client.request(keys.GROUND, GroundRequest(text=TEXT, world=scene), timeout=20)
+        assert isinstance(reply, GroundReply)
+        assert reply == ground(TEXT, scene)
+        assert [(s.action, s.gripper, s.object) for s in reply.scopes] == [
+            ("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]
+        # A stacking scene, and an instruction with a mistake in it: the problem comes back in
+        # the reply, not as an error.
+        stacking = load_scene("stacking-03")
+        text = "Take the red cube"
+        assert client.request(keys.GROUND, GroundRequest(text=text, world=stacking)) == \
+            ground(text, stacking)
+        mistaken = client.request(keys.GROUND, GroundRequest(
+            text="Put the yellow cube in the left bin", world=scene))
+        assert mistaken.scopes == [] and any("yellow" in p for p in mistaken.problems)
+
+
+def test_garbage_and_empty_text_get_errors_and_the_service_keeps_answering(serve, client):
+    scene = load_scene("sorting-02")
+    service = make_service()
+    with serve(service):
+        for payload in (b"", b"junk", b"\xff\xfe", b"{}", b'{"text": 3}',
+                        b'{"text": "pick up the cube", "world": {"name": "x"}}'):
+            error = _raw_error(client, payload)
+            assert error.code == "bad_request" and error.service == "grounder", error
+        for text in ("", "   \n\t "):
+            with pytest.raises(RemoteError) as raised:
+                client.request(keys.GROUND, GroundRequest(text=text, world=scene))
+            assert raised.value.error.code == "bad_request"
+            assert "empty instruction" in raised.value.error.message
+        assert service.bad_input_counts()[keys.GROUND] == 8
+        # Text it cannot understand is an answer with problems, not an error.
+        nonsense = client.request(keys.GROUND, GroundRequest(text="zorp blick", world=scene))
+        assert nonsense.scopes == [] and nonsense.problems
+        reply = client.request(keys.GROUND, GroundRequest(text=TEXT, world=scene))
+        assert reply == ground(TEXT, scene)
