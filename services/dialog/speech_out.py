@@ -1,0 +1,179 @@
+"""Speech out: text to a WAV with pyttsx3 and Debian's espeak-ng.
+
+pyttsx3 2.99's espeak driver has two habits that this module works around:
+
+- it ``print``s "Audio saved to ..." on stdout after every saved file, which would corrupt a
+  command's JSON output: every pyttsx3 call runs with file descriptor 1 (and ``sys.stdout``)
+  pointed at /dev/null;
+- it keeps the last ``save_to_file`` target, so a later ``say()`` on the same engine writes over
+  that file: this module never calls ``say()``, and every utterance goes to a fresh file in a
+  private temporary directory, read back and removed at once.
+
+espeak can be initialised only once per process, so one engine serves every call, one at a
+time, in its own thread; a call that takes longer than its time limit is cancelled and raises
+SpeechError.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import os
+import queue
+import sys
+import tempfile
+import threading
+import wave
+from collections.abc import Iterator
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+DEFAULT_RATE = 170      # words per minute; espeak's default of 175-200 is hard to follow
+DEFAULT_TIME_LIMIT_S = 20.0
+# American English: the voice that pocketsphinx's US English model (speech in) hears best.
+DEFAULT_VOICE = "en-us"
+_stdout_lock = threading.Lock()
+
+
+class SpeechError(RuntimeError):
+    """Text could not be turned into speech; the message says why."""
+
+
+@contextlib.contextmanager
+def silenced_stdout() -> Iterator[None]:
+    """File descriptor 1 and ``sys.stdout`` point at /dev/null for the duration."""
+    with _stdout_lock:
+        with contextlib.suppress(Exception):
+            sys.stdout.flush()
+        saved = os.dup(1)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, 1)
+            with contextlib.redirect_stdout(io.StringIO()):
+                yield
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+            os.close(devnull)
+
+
+class Speaker:
+    """Turns text into WAV bytes (16-bit mono PCM, espeak's 22 050 Hz)."""
+
+    def __init__(self, *, rate: int = DEFAULT_RATE, voice: str | None = DEFAULT_VOICE,
+                 time_limit_s: float = DEFAULT_TIME_LIMIT_S):
+        self.rate, self.voice, self.time_limit_s = rate, voice, time_limit_s
+        self._jobs: queue.Queue = queue.Queue()
+        self._thread: threading.Thread | None = None
+        self._engine = None
+        self._dir = Path(tempfile.mkdtemp(prefix="specrepair-tts-"))
+        self._count = 0
+        self._start_lock = threading.Lock()
+
+    def wav(self, text: str, *, time_limit_s: float | None = None) -> bytes:
+        """The WAV of ``text``; SpeechError if it is empty, espeak fails or it takes too long."""
+        text = " ".join(text.split())
+        if not text:
+            raise SpeechError("nothing to say: the text is empty")
+        self._ensure_thread()
+        done: queue.Queue = queue.Queue(maxsize=1)
+        self._jobs.put((text, done))
+        limit = time_limit_s or self.time_limit_s
+        try:
+            ok, value = done.get(timeout=limit)
+        except queue.Empty:
+            self._cancel()
+            raise SpeechError(f"speech synthesis took longer than {limit:g} s") from None
+        if not ok:
+            raise SpeechError(value)
+        return value
+
+    def save(self, text: str, path: str | Path) -> Path:
+        """Write the WAV of ``text`` to ``path``."""
+        path = Path(path)
+        path.write_bytes(self.wav(text))
+        return path
+
+    # --- the engine thread -------------------------------------------------------------
+
+    def _ensure_thread(self) -> None:
+        with self._start_lock:
+            if self._thread is None or not self._thread.is_alive():
+                self._thread = threading.Thread(target=self._serve, name="tts", daemon=True)
+                self._thread.start()
+
+    def _serve(self) -> None:
+        while True:
+            text, done = self._jobs.get()
+            try:
+                done.put((True, self._synthesize(text)))
+            except Exception as exc:  # reported to the caller, never the end of the thread
+                log.warning("speech synthesis failed: %s", exc)
+                done.put((False, f"speech synthesis failed: {exc}"))
+
+    def _synthesize(self, text: str) -> bytes:
+        self._count += 1
+        path = self._dir / f"say-{self._count}.wav"
+        with silenced_stdout():
+            engine = self._open()
+            engine.save_to_file(text, str(path))
+            engine.runAndWait()
+            driver = getattr(getattr(engine, "proxy", None), "_driver", None)
+            if driver is not None and hasattr(driver, "_save_file"):
+                driver._save_file = None  # so that nothing later can write over our file
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise SpeechError(f"espeak wrote no audio ({exc})") from None
+        finally:
+            path.unlink(missing_ok=True)
+        _check_wav(data)
+        return data
+
+    def _open(self):
+        if self._engine is None:
+            import pyttsx3  # imported late: loading espeak costs time and prints nothing useful
+            try:
+                engine = pyttsx3.init("espeak")
+            except Exception as exc:
+                raise SpeechError(f"cannot start espeak-ng through pyttsx3: {exc}") from None
+            engine.setProperty("rate", self.rate)
+            if self.voice:
+                engine.setProperty("voice", self.voice)
+            self._engine = engine
+        return self._engine
+
+    def _cancel(self) -> None:
+        with contextlib.suppress(Exception):
+            if self._engine is not None:
+                self._engine.stop()
+
+
+def _check_wav(data: bytes) -> None:
+    try:
+        with wave.open(io.BytesIO(data)) as w:
+            frames = w.getnframes()
+    except (wave.Error, EOFError) as exc:
+        raise SpeechError(f"espeak wrote a broken WAV ({exc})") from None
+    if frames == 0:
+        raise SpeechError("espeak wrote an empty WAV")
+
+
+_default: Speaker | None = None
+_default_lock = threading.Lock()
+
+
+def speaker() -> Speaker:
+    """The process's one speaker (espeak allows one engine per process)."""
+    global _default
+    with _default_lock:
+        if _default is None:
+            _default = Speaker()
+        return _default
+
+
+def synthesize(text: str, *, time_limit_s: float | None = None) -> bytes:
+    """The WAV bytes of ``text`` from the process's speaker."""
+    return speaker().wav(text, time_limit_s=time_limit_s)
