@@ -1,4 +1,4 @@
-"""``specrepair perceive`` and ``specrepair bench perceive``."""
+"""``specrepair perceive`` and ``specrepair bench perceive`` (both render with the robot's camera)."""
 
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ def test_perceive_summary_and_bad_scene(capsys):
 
 
 def test_bench_reports_ratios():
-    from services.perception.bench import run_bench
+    from services.cli.bench_perceive import run_bench
 
     result = run_bench(rounds=1, out=lambda line: None)
     assert result["frames"] == 6 and result["median_ms"] > 0

@@ -13,6 +13,7 @@ from common.scenes import CUBE_SIZE, Scene, SceneObject, load_scene
 from services.perception.core import Perceiver
 from services.perception.frames import frame_arrays_checked
 from services.perception.geometry import CameraModel
+from tests.test_perception_accuracy import rendered  # noqa: F401  (fixture: robot-rendered frames)
 
 ARM_HEIGHT = 0.30     # m above the table: an arm passing over
 

@@ -16,7 +16,7 @@ BENCHMARKS = {
     "synth": ("services.synth.bench", "GR(1) solve time vs omega, and vs slugs' recorded time"),
     "ground": ("services.grounder.bench", "grounding time per sentence, training time"),
     "sim": ("services.robot.bench", "simulated time over wall time while executing"),
-    "perceive": ("services.perception.bench", "milliseconds per 640x480 frame"),
+    "perceive": ("services.cli.bench_perceive", "milliseconds per 640x480 frame"),
     "session": ("services.dialog.bench", "instruction to first question, answer to next step"),
 }
 

@@ -7,6 +7,9 @@ with a stream (validation, plane fit, segmentation, tracking, world, sensors). T
 the cheapest pass any colour segmenter makes over such a frame — one ``cv2.cvtColor`` to HSV
 and one ``cv2.inRange`` — so the ratio says how many such passes perception costs, which
 carries across machines better than milliseconds do.
+
+It lives in the command line, not beside perception, because it renders with the robot's camera
+and a service never imports another one.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ def run_bench(rounds: int = 30, out: Callable[[str], None] = print) -> dict:
     """Median and p95 ms per frame of perception and of the reference pass, and the ratios."""
     from services.perception.core import Perceiver
     from services.perception.frames import frame_arrays_checked
-    from services.robot.camera import scene_frame
+    from services.robot.camera import scene_frame   # heavy (MuJoCo): only when the bench runs
 
     out(f"rendering {len(SCENES)} scenes once ...")
     scenes = [load_scene(name) for name in SCENES]

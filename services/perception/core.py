@@ -39,6 +39,7 @@ class Perceiver:
         self.lids: dict[str, bool] = {b.id: bool(b.lid) for b in (prior.bins if prior else [])}
         self.tracker = tracking.Tracker.seeded(prior if seed_cubes else None)
         self.cameras = CameraCache()
+        self.prior = prior
         self.frames_rejected = 0
         self.last_rejection = ""
         self.latest: WorldState | None = None
@@ -75,7 +76,7 @@ class Perceiver:
                             if not t.observed and t.id in present)
         return WorldState(world=world, sensors=sensors(world, unobserved),
                           sim_time=frame.sim_time, frame_seq=frame.seq, unobserved=unobserved,
-                          frames_rejected=self.frames_rejected)
+                          frames_rejected=self.frames_rejected, scene_epoch=frame.scene_epoch)
 
     def _learn_bins(self, detected: list[segmentation.BinDetection]) -> None:
         found = world_mod.bins_from_detections(detected)

@@ -6,10 +6,16 @@ Interface (DESIGN.md's key table):
 - publishes ``specrepair/perception/v1/world`` (``WorldState``) when the world or the sensor
   valuation changes, and at least every ``KEEPALIVE_S`` seconds;
 - answers ``specrepair/perception/v1/world`` queries (``WorldQuery``) with the latest
-  ``WorldState``, or ``unavailable`` before the first usable frame.
+  ``WorldState``, or ``unavailable`` before the first usable frame;
+- asks ``specrepair/robot/v1/scene`` (``SceneRequest`` op ``get``, ``SCENE_TIMEOUT_S``) for the
+  robot's scene whenever a frame shows a scene epoch it has not seen, and starts over with that
+  scene as its prior (names and bin places only; the frames still decide), so that its ids are
+  the robot's. Every WorldState carries the epoch of its frame. If the robot does not answer,
+  perception starts over with the prior it had, and says so once.
 
 Settings: ``SPECREPAIR_PERCEPTION_SCENE`` (default unset) names a scene (built-in or a path)
-known beforehand: its bins' places and its cubes' ids (see ``services.perception.tracking``).
+known beforehand: its bins' places and its cubes' ids (see ``services.perception.tracking``),
+used until the robot names its own.
 Bad frames are counted in ``WorldState.frames_rejected``, logged at most once a second, and the
 service goes on with the next frame.
 """
@@ -25,7 +31,8 @@ from collections.abc import Callable
 import msgspec
 
 from common import keys
-from common.messages import RgbdFrame, WorldQuery, WorldState
+from common.client import request_on
+from common.messages import RgbdFrame, SceneReply, SceneRequest, WorldQuery, WorldState
 from common.runner import BadInputCounter, Service, ServiceError
 from common.scenes import Scene, load_scene
 from services.perception.core import FrameError, Perceiver
@@ -33,7 +40,10 @@ from services.perception.core import FrameError, Perceiver
 log = logging.getLogger(__name__)
 
 KEEPALIVE_S = 1.0
+SCENE_TIMEOUT_S = 5.0
 SCENE_ENV = "SPECREPAIR_PERCEPTION_SCENE"
+
+SceneSource = Callable[[], SceneReply]
 
 
 class WorldFeed:
@@ -42,16 +52,25 @@ class WorldFeed:
     come from different threads)."""
 
     def __init__(self, perceiver: Perceiver, publish: Callable[[WorldState], None],
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, *,
+                 scene_source: SceneSource | None = None) -> None:
+        """``scene_source()`` asks the robot for its scene (raises when it does not answer);
+        without one, a new scene epoch starts over with the prior the feed has."""
         self.perceiver, self.publish, self.clock = perceiver, publish, clock
+        self.scene_source = scene_source
         self.bad_frames = BadInputCounter(keys.RGBD)
         self._lock = threading.Lock()
         self._latest: WorldState | None = None
         self._published: WorldState | None = None
         self._published_at = float("-inf")
+        self.epoch: int | None = None         # the scene epoch of the frames seen last
+        self._robot_silent = False            # said once that the robot did not answer
 
     def on_frame(self, frame: RgbdFrame) -> None:
-        """Perceive one frame and publish the world if it changed."""
+        """Perceive one frame and publish the world if it changed; a frame of a new scene
+        epoch first starts perception over on the robot's scene."""
+        if frame.scene_epoch != self.epoch:
+            self._new_epoch(frame.scene_epoch)
         with self._lock:
             try:
                 state = self.perceiver.perceive(frame)
@@ -64,6 +83,37 @@ class WorldFeed:
             self._latest = state
             if self._changed(state):
                 self._publish(state)
+
+    def _new_epoch(self, epoch: int) -> None:
+        """Start over with the robot's scene (or the prior so far) for frames of ``epoch``."""
+        prior = self.perceiver.prior
+        if self.scene_source is not None:
+            try:
+                reply = self.scene_source()
+            except Exception as exc:  # noqa: BLE001 - any failure to ask means: no answer
+                if not self._robot_silent:
+                    log.warning("the robot did not say which scene epoch %d is (%s); going on "
+                                "with the prior %s", epoch, exc,
+                                prior.name if prior is not None else "none")
+                    self._robot_silent = True
+            else:
+                if self._robot_silent:
+                    log.info("the robot answers again")
+                    self._robot_silent = False
+                prior = reply.scene
+                if reply.epoch != epoch:
+                    log.info("frames show scene epoch %d, the robot is at %d now", epoch,
+                             reply.epoch)
+        elif self.epoch is None:
+            self.epoch = epoch        # the first frames: the prior given is all there is
+            return
+        rejected = self.perceiver.frames_rejected
+        perceiver = Perceiver(prior)
+        perceiver.frames_rejected = rejected
+        with self._lock:
+            self.perceiver, self.epoch = perceiver, epoch
+        log.info("scene epoch %d: perceiving with the prior %s", epoch,
+                 prior.name if prior is not None else "none")
 
     def keepalive(self) -> None:
         """Publish the latest world again if nothing was published for ``KEEPALIVE_S``."""
@@ -83,7 +133,8 @@ class WorldFeed:
 
     def _changed(self, state: WorldState) -> bool:
         last = self._published
-        return (last is None or last.world != state.world or last.sensors != state.sensors
+        return (last is None or last.scene_epoch != state.scene_epoch
+                or last.world != state.world or last.sensors != state.sensors
                 or last.unobserved != state.unobserved)
 
     def _publish(self, state: WorldState) -> None:
@@ -101,7 +152,15 @@ def build_service(perceiver: Perceiver | None = None) -> tuple[Service, WorldFee
     service = Service("perception", description="specrepair perception: RGB-D frames to the "
                                                 "world and its sensor propositions")
     publish_world = service.publisher(keys.WORLD)
-    feed = WorldFeed(perceiver or Perceiver(_prior_from_settings()), publish_world)
+
+    def robot_scene() -> SceneReply:
+        if service.session is None:
+            raise RuntimeError("the service is not running")
+        return request_on(service.session, keys.SCENE, SceneRequest(op="get"),
+                          timeout=SCENE_TIMEOUT_S)
+
+    feed = WorldFeed(perceiver or Perceiver(_prior_from_settings()), publish_world,
+                     scene_source=robot_scene)
 
     @service.subscriber(keys.RGBD, latest_only=True)
     def on_frame(frame: RgbdFrame) -> None:

@@ -45,8 +45,8 @@ def _bad_frames(frame):
 
 
 @pytest.fixture(scope="module")
-def frame(rendered):
-    return rendered(load_scene("sorting-05"))
+def frame(synthetic):
+    return synthetic(load_scene("sorting-05"))
 
 
 @pytest.mark.parametrize("case", ["nan depth", "inf depth", "negative depth", "constant depth",
