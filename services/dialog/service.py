@@ -1,26 +1,336 @@
-"""The dialog service on the bus — a placeholder until issue 7 lands.
+"""The dialog service on the bus: the adapter that carries out the loop's actions.
 
-Its queryables decode every request (bad input gets ``bad_request``) and answer a valid one
-with a typed ``not_implemented`` error; its subscriptions count and drop bad samples."""
+Interface (DESIGN.md's key table):
+
+- subscribes ``specrepair/dialog/v1/utterance`` (Utterance) and ``specrepair/robot/v1/status``
+  (RobotStatus, routed to the session whose run it is);
+- publishes ``specrepair/dialog/v1/say`` (Say: text, the WAV of it, and at the end the
+  SessionResult);
+- requests ``specrepair/robot/v1/scene``, ``specrepair/perception/v1/world``,
+  ``specrepair/grounder/v1/ground``, ``specrepair/synth/v1/synthesize`` and
+  ``specrepair/robot/v1/execute``, each with a time limit, on the service's own Zenoh session.
+
+Settings (environment): ``SPECREPAIR_DIALOG_SPEECH`` (default 1; 0 sends text without WAV),
+``SPECREPAIR_DIALOG_STORE`` (the SQLite file; default ``<state dir>/sessions.sqlite``),
+``VOSK_MODEL`` (speech in with Vosk instead of pocketsphinx).
+
+Threads: the runner's subscriber threads only queue events; one worker thread owns every
+``Session`` and runs their events in order; requests run in a small pool and come back as
+events; a speaker thread turns each Say's text into speech and publishes it, in order.
+"""
 
 from __future__ import annotations
 
+import concurrent.futures
+import heapq
+import itertools
 import logging
+import os
+import queue
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable
+from typing import Any
+
+import zenoh
 
 from common import keys
-from common.runner import Service, ServiceError
+from common.client import NoReply, RemoteError, request_on
+from common.messages import ErrorReply, ExecuteRequest, RobotStatus, Say, Utterance
+from common.runner import Service
+from services.dialog import prompts
+from services.dialog.loop import Action, Call, Limits, Record, Session, Speak, Watch
+from services.dialog.store import SessionStore, StoreError
 
 log = logging.getLogger(__name__)
 
-service = Service("dialog", description="specrepair dialog (placeholder)")
+SPEECH_ENV = "SPECREPAIR_DIALOG_SPEECH"
+STORE_ENV = "SPECREPAIR_DIALOG_STORE"
+MAX_SESSIONS = 1_000
+REQUEST_WORKERS = 8
 
-NOT_YET = "the dialog service is not implemented yet (issue 7)"
+Request = Callable[[str, Any, float], Any]
 
 
-@service.subscriber(keys.UTTERANCE)
-def on_utterance(message: object) -> None:
-    log.debug("ignoring a valid %s: %s", type(message).__name__, NOT_YET)
+class Dialog:
+    """Every session of the service and the machinery that drives them; no Zenoh inside
+    (``request`` and ``publish`` are given), so tests and the bench can run it directly."""
+
+    def __init__(self, request: Request | None, publish: Callable[[Say], None], *,
+                 store: SessionStore | None = None,
+                 speak: Callable[[str], bytes] | None = None,
+                 transcribe: Callable[[bytes], str] | None = None,
+                 limits: Limits = Limits(), clock: Callable[[], float] = time.monotonic):
+        self.request, self.publish, self.store = request, publish, store
+        self.speak, self.transcribe = speak, transcribe
+        self.limits, self.clock = limits, clock
+        self.sessions: OrderedDict[str, Session] = OrderedDict()
+        self._events: queue.Queue = queue.Queue()
+        self._timers: list[tuple[float, int, tuple]] = []
+        self._timer_ids = itertools.count()
+        self._runs: dict[str, str] = {}      # run id -> session id
+        self._seq: dict[str, itertools.count] = {}
+        self._pool = concurrent.futures.ThreadPoolExecutor(REQUEST_WORKERS,
+                                                           thread_name_prefix="dialog-call")
+        self._says: queue.Queue = queue.Queue()
+        self._speaker: threading.Thread | None = None
+
+    # --- events in (any thread) -------------------------------------------------------
+
+    def utterance(self, message: Utterance) -> None:
+        self._events.put(("utterance", message))
+
+    def status(self, message: RobotStatus) -> None:
+        self._events.put(("status", message))
+
+    # --- the worker ---------------------------------------------------------------------
+
+    def run(self, stop: threading.Event) -> None:
+        """Handle events until ``stop`` is set."""
+        while not stop.is_set():
+            self.step(timeout=0.1)
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        if self._speaker is not None:
+            self._says.put(None)
+
+    def step(self, timeout: float = 0.1) -> None:
+        """Handle the events and timers that are due (waiting at most ``timeout``)."""
+        now = self.clock()
+        while self._timers and self._timers[0][0] <= now:
+            _, _, event = heapq.heappop(self._timers)
+            self._handle(event)
+        wait = timeout
+        if self._timers:
+            wait = max(0.0, min(timeout, self._timers[0][0] - now))
+        try:
+            event = self._events.get(timeout=wait)
+        except queue.Empty:
+            return
+        self._handle(event)
+        while True:  # drain what else is there without waiting
+            try:
+                event = self._events.get_nowait()
+            except queue.Empty:
+                return
+            self._handle(event)
+
+    def _handle(self, event: tuple) -> None:
+        try:
+            kind = event[0]
+            if kind == "utterance":
+                self._on_utterance(event[1])
+            elif kind == "heard":
+                self._on_heard(event[1], event[2])
+            elif kind == "status":
+                session = self.sessions.get(self._runs.get(event[1].run_id, ""))
+                if session is not None:
+                    self._apply(session, session.on_status(event[1]))
+            elif kind == "send":
+                self._send(event[1], event[2])
+            else:
+                session = self.sessions.get(event[1])
+                if session is None:
+                    return
+                if kind == "reply":
+                    self._apply(session, session.on_reply(event[2], event[3]))
+                elif kind == "error":
+                    self._apply(session, session.on_error(event[2], event[3]))
+                elif kind == "no_reply":
+                    self._apply(session, session.on_no_reply(event[2]))
+                elif kind == "watch_timeout":
+                    self._apply(session, session.on_watch_timeout(event[2]))
+        except Exception:  # one session's bug must not stop the others
+            log.exception("dialog event %s failed", event[0])
+
+    def _on_utterance(self, message: Utterance) -> None:
+        if message.text is None and message.audio_wav is not None:
+            if self.transcribe is None:
+                self._reply(message.session_id, "error",
+                            "I can't listen here: speech recognition is not available.")
+                return
+            self._pool.submit(self._transcribe, message)
+            return
+        self._on_heard(message, message.text or "")
+
+    def _transcribe(self, message: Utterance) -> None:
+        try:
+            text = self.transcribe(message.audio_wav)
+        except Exception as exc:
+            log.warning("could not transcribe the audio of %s: %s", message.session_id, exc)
+            text = ""
+        self._events.put(("heard", message, text))
+
+    def _on_heard(self, message: Utterance, text: str) -> None:
+        session = self.sessions.get(message.session_id)
+        if session is None:
+            if self.store is not None and self._stored(message.session_id):
+                self._reply(message.session_id, "error", prompts.sentence(
+                    f"Session {message.session_id} is over or was lost when the dialog "
+                    f"restarted; start a new session"))
+                return
+            session = self._new_session(message.session_id)
+        self._apply(session, session.on_utterance(
+            text, scene=message.scene, execute=message.execute, record=message.record,
+            out_dir=message.out_dir))
+
+    def _stored(self, session_id: str) -> bool:
+        try:
+            return self.store.session(session_id) is not None
+        except Exception:
+            return False
+
+    def _new_session(self, session_id: str) -> Session:
+        session = Session(session_id, limits=self.limits, clock=self.clock)
+        self.sessions[session_id] = session
+        while len(self.sessions) > MAX_SESSIONS:
+            oldest = next((k for k, s in self.sessions.items() if s.done), None)
+            if oldest is None:
+                break
+            del self.sessions[oldest]
+        return session
+
+    # --- actions out --------------------------------------------------------------------
+
+    def _apply(self, session: Session, actions: list[Action]) -> None:
+        for action in actions:
+            if isinstance(action, Record):
+                self._record(session.id, action)
+            elif isinstance(action, Speak):
+                self._say(session.id, action)
+            elif isinstance(action, Call):
+                if isinstance(action.request, ExecuteRequest):
+                    self._runs[action.request.run_id] = session.id
+                if action.delay_s > 0:
+                    self._later(action.delay_s, ("send", session.id, action))
+                else:
+                    self._send(session.id, action)
+            elif isinstance(action, Watch):
+                self._runs[action.run_id] = session.id
+                self._later(action.timeout_s, ("watch_timeout", session.id, action.run_id))
+
+    def _later(self, delay: float, event: tuple) -> None:
+        heapq.heappush(self._timers, (self.clock() + delay, next(self._timer_ids), event))
+
+    def _send(self, session_id: str, call: Call) -> None:
+        self._pool.submit(self._do_call, session_id, call)
+
+    def _do_call(self, session_id: str, call: Call) -> None:
+        try:
+            if self.request is None:
+                raise NoReply("the dialog is not connected to the bus yet")
+            reply = self.request(call.key, call.request, call.timeout_s)
+        except NoReply:
+            self._events.put(("no_reply", session_id, call.id))
+        except RemoteError as exc:
+            self._events.put(("error", session_id, call.id, exc.error))
+        except Exception as exc:  # a reply that does not decode, a closed session
+            log.warning("request on %s failed: %s", call.key, exc)
+            self._events.put(("error", session_id, call.id, ErrorReply(
+                code="internal", message=f"{type(exc).__name__}: {exc}"[:2000],
+                service=call.service)))
+        else:
+            self._events.put(("reply", session_id, call.id, reply))
+
+    def _record(self, session_id: str, record: Record) -> None:
+        if self.store is None:
+            return
+        try:
+            self.store.write(session_id, record.kind, record.data)
+        except Exception:
+            log.exception("could not store a %s record of session %s", record.kind, session_id)
+
+    def _say(self, session_id: str, speak: Speak) -> None:
+        seq = next(self._seq.setdefault(session_id, itertools.count()))
+        if self._speaker is None or not self._speaker.is_alive():
+            self._speaker = threading.Thread(target=self._speak_loop, name="dialog-speaker",
+                                             daemon=True)
+            self._speaker.start()
+        self._says.put(Say(session_id=session_id, kind=speak.kind, text=speak.text, seq=seq,
+                           assumption=speak.assumption, result=speak.result))
+
+    def _reply(self, session_id: str, kind: str, text: str) -> None:
+        """Answer outside any session (bad input)."""
+        self._say(session_id, Speak(kind, text))
+
+    def _speak_loop(self) -> None:
+        while True:
+            say = self._says.get()
+            if say is None:
+                return
+            wav = None
+            if self.speak is not None:
+                try:
+                    wav = self.speak(say.text)
+                except Exception as exc:
+                    log.warning("no speech for %r: %s", say.text[:60], exc)
+            try:
+                self.publish(say if wav is None else _with_wav(say, wav))
+            except Exception:
+                log.exception("could not publish a say of %s", say.session_id)
+
+
+def _with_wav(say: Say, wav: bytes) -> Say:
+    import msgspec
+    return msgspec.structs.replace(say, wav=wav)
+
+
+# --- the service -------------------------------------------------------------------------------
+
+def _speech_enabled() -> bool:
+    return os.environ.get(SPEECH_ENV, "1").strip().lower() not in ("0", "false", "no", "off")
+
+
+def _open_store() -> SessionStore | None:
+    try:
+        return SessionStore(os.environ.get(STORE_ENV) or None)
+    except StoreError as exc:
+        log.error("%s; sessions will not be stored", exc)
+        return None
+
+
+def _speak(text: str) -> bytes:
+    from services.dialog.speech_out import synthesize
+    return synthesize(text)
+
+
+def _transcribe(wav: bytes) -> str:
+    from services.dialog.speech_in import recognizer
+    return recognizer().transcribe(wav)
+
+
+def build(*, speech: bool | None = None, store: SessionStore | None = None,
+          limits: Limits = Limits()) -> tuple[Service, Dialog]:
+    """The dialog Service and its Dialog; ``store`` None opens the default store at start."""
+    service = Service("dialog", description="specrepair dialog: the interaction loop, prompts, "
+                                            "speech in and out")
+    publish_say = service.publisher(keys.SAY)
+    speaking = _speech_enabled() if speech is None else speech
+    dialog = Dialog(None, publish_say, store=store, speak=_speak if speaking else None,
+                    transcribe=_transcribe, limits=limits)
+
+    @service.subscriber(keys.UTTERANCE)
+    def on_utterance(message: Utterance) -> None:
+        dialog.utterance(message)
+
+    @service.subscriber(keys.STATUS)
+    def on_status(message: RobotStatus) -> None:
+        dialog.status(message)
+
+    @service.on_start
+    def started(session: zenoh.Session) -> None:
+        if dialog.store is None:
+            dialog.store = _open_store()
+        dialog.request = lambda key, message, timeout: request_on(session, key, message,
+                                                                  timeout=timeout)
+
+    @service.background
+    def worker(stop: threading.Event) -> None:
+        dialog.run(stop)
+
+    return service, dialog
 
 
 def main(argv: list[str] | None = None) -> int:
+    service, _ = build()
     return service.run(argv)

@@ -1,0 +1,156 @@
+"""The dialog adapter on a real Zenoh router, with fake grounder, synth, perception and robot
+services: a whole session, a planner that goes away mid-session and comes back, bad input."""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Iterator
+
+import pytest
+import zenoh
+
+from common import keys
+from common.client import BusClient
+from common.config import client_config, router_config
+from common.messages import (ExecuteReply, RobotStatus, Say, SceneReply, Utterance, WorldState)
+from common.propositions import sensor_valuation
+from common.runner import Service
+from common.scenes import load_scene
+from services.dialog.loop import Limits
+from services.dialog.service import build
+from services.dialog.store import SessionStore
+from services.dialog.tests.test_loop import sorting_case
+from tests.conftest import RunningService, free_port
+from tests.waiting import wait_for
+
+
+@pytest.fixture
+def endpoint() -> Iterator[str]:
+    address = f"tcp/127.0.0.1:{free_port()}"
+    with zenoh.open(router_config([address])):
+        yield address
+
+
+def fake_services(stack) -> dict[str, Service]:
+    """Grounder, synth, perception and robot answering from the loop test's fakes."""
+    grounder, synth = Service("grounder"), Service("synth")
+    perception, robot = Service("perception"), Service("robot")
+    grounder.queryable(keys.GROUND)(lambda request: stack.ground)
+    synth.queryable(keys.SYNTHESIZE)(stack.synth)
+    perception.queryable(keys.WORLD)(lambda request: WorldState(
+        world=stack.scene, sensors=sensor_valuation(stack.scene)))
+    robot.queryable(keys.SCENE)(lambda request: SceneReply(scene=load_scene(request.name)))
+    status = robot.publisher(keys.STATUS)
+
+    def execute(request):
+        def finish():
+            status(RobotStatus(run_id=request.run_id, state="running", sim_time=0.5))
+            status(RobotStatus(run_id=request.run_id, state="done", sim_time=9.0,
+                               final_world=stack.scene))
+        threading.Timer(0.05, finish).start()
+        return ExecuteReply(accepted=True, run_id=request.run_id)
+    robot.queryable(keys.EXECUTE)(execute)
+    return {"grounder": grounder, "synth": synth, "perception": perception, "robot": robot}
+
+
+class Listener:
+    """Says of one session, in order."""
+
+    def __init__(self, client: BusClient, session_id: str):
+        self.session_id = session_id
+        self.says: queue.Queue[Say] = queue.Queue()
+        self.subscriber = client.subscribe(keys.SAY, self._on_say)
+        self.send = client.publisher(keys.UTTERANCE)
+
+    def _on_say(self, say: Say) -> None:
+        if say.session_id == self.session_id:
+            self.says.put(say)
+
+    def next(self, kind: str | None = None, timeout: float = 20.0) -> Say:
+        while True:
+            say = self.says.get(timeout=timeout)
+            if kind is None or say.kind == kind:
+                return say
+
+    def utter(self, text: str, **options) -> None:
+        self.send(Utterance(session_id=self.session_id, text=text, **options))
+
+
+def wait_subscribed(client: BusClient) -> None:
+    probe = client.session.declare_publisher(keys.UTTERANCE)
+    wait_for(lambda: probe.matching_status.matching, what="the dialog's subscription")
+    probe.undeclare()
+
+
+def test_a_whole_session_over_the_bus_is_spoken_shown_and_stored(endpoint, tmp_path):
+    _, stack = sorting_case()
+    store = SessionStore(tmp_path / "sessions.sqlite")
+    dialog_service, _ = build(speech=True, store=store)
+    services = fake_services(stack)
+    with RunningService(dialog_service, endpoint), \
+            RunningService(services["grounder"], endpoint), \
+            RunningService(services["synth"], endpoint), \
+            RunningService(services["perception"], endpoint), \
+            RunningService(services["robot"], endpoint), \
+            BusClient(client_config([endpoint])) as client:
+        wait_subscribed(client)
+        listener = Listener(client, "bus-1")
+        listener.utter("Pick up the blue block with your right hand", scene="sorting-01")
+        prompt = listener.next("prompt")
+        assert prompt.text == "Will the blue block remain within reach?"
+        assert prompt.wav is not None and prompt.wav[:4] == b"RIFF"
+        assert prompt.assumption.formula == "observed_cube_blue"
+        listener.utter("yes")
+        done = listener.next("done")
+        assert done.result.task_complete and done.result.executed
+        assert done.result.final_world.name == "sorting-01"
+    stored = store.session("bus-1")
+    assert stored["state"] == "done" and stored["task_complete"]
+    assert [a["answer"] for a in stored["assumptions"]] == ["pending", "yes"]
+
+
+def test_a_planner_that_goes_away_is_announced_and_the_session_resumes(endpoint, tmp_path):
+    _, stack = sorting_case()
+    dialog_service, _ = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"),
+                              limits=Limits(retry_first_s=0.1, retry_max_s=0.3))
+    services = fake_services(stack)
+    synth = RunningService(services["synth"], endpoint)
+    with RunningService(dialog_service, endpoint), \
+            RunningService(services["grounder"], endpoint), \
+            RunningService(services["perception"], endpoint), \
+            RunningService(services["robot"], endpoint), \
+            BusClient(client_config([endpoint])) as client:
+        wait_subscribed(client)
+        listener = Listener(client, "bus-2")
+        with synth:
+            listener.utter("Pick up the blue block with your right hand")
+            assert listener.next("prompt").text == "Will the blue block remain within reach?"
+        listener.utter("yes")  # the planner is gone now
+        assert listener.next().text == "I can't reach the planner, trying again."
+        again = fake_services(stack)["synth"]
+        with RunningService(again, endpoint):
+            assert listener.next().text == "The planner is back; continuing."
+            done = listener.next("done")
+        assert done.result.task_complete
+        assert [p.answer for p in done.result.prompts] == ["yes"]
+
+
+def test_bad_input_gets_clear_replies_and_the_service_keeps_going(endpoint, tmp_path):
+    store = SessionStore(tmp_path / "s.sqlite")
+    store.write("old-1", "started", {"instruction": "take the red cube", "scene": None})
+    dialog_service, dialog = build(speech=False, store=store)
+    with RunningService(dialog_service, endpoint), BusClient(client_config([endpoint])) as client:
+        wait_subscribed(client)
+        listener = Listener(client, "bus-3")
+        listener.utter("yes")
+        assert listener.next().text == ("There is no question to answer yet: tell me what to do "
+                                        "first.")
+        old = Listener(client, "old-1")
+        old.utter("no")
+        assert "over or was lost" in old.next("error").text
+        client.session.put(keys.UTTERANCE, b"\x00garbage")
+        silent = Listener(client, "bus-4")
+        silent.send(Utterance(session_id="bus-4", audio_wav=b"RIFF not a wav"))
+        assert silent.next().text == "Sorry, I didn't catch that. Please say it again."
+        assert dialog_service.bad_input_counts()[keys.UTTERANCE] == 1
