@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 
 from common.messages import RgbdFrame, WorldState
+from common.propositions import sensor_names
 from common.scenes import Scene
 from services.perception import segmentation, tracking, world as world_mod
 from services.perception.frames import FrameError, frame_arrays_checked
@@ -40,6 +41,10 @@ class Perceiver:
         self.tracker = tracking.Tracker.seeded(prior if seed_cubes else None)
         self.cameras = CameraCache()
         self.prior = prior
+        # Every sensor proposition this camera has had a value for (and the prior's): one whose
+        # object is no longer in the world stays, false, so that a cube carried away or gone
+        # reads "not observed" rather than "unknown".
+        self.sensor_names: set[str] = set(sensor_names(prior)) if prior is not None else set()
         self.frames_rejected = 0
         self.last_rejection = ""
         self.latest: WorldState | None = None
@@ -74,7 +79,10 @@ class Perceiver:
         present = {o.id for o in world.objects}
         unobserved = sorted(t.id for t in self.tracker.tracks
                             if not t.observed and t.id in present)
-        return WorldState(world=world, sensors=sensors(world, unobserved),
+        values = sensors(world, unobserved)
+        self.sensor_names |= set(values)
+        values |= {name: False for name in self.sensor_names - set(values)}
+        return WorldState(world=world, sensors=dict(sorted(values.items())),
                           sim_time=frame.sim_time, frame_seq=frame.seq, unobserved=unobserved,
                           frames_rejected=self.frames_rejected, scene_epoch=frame.scene_epoch)
 
