@@ -176,6 +176,8 @@ class Session:
         self.result: SessionResult | None = None
         self.pending: Call | None = None
         self._stage: Stage = "plain"
+        self._scene_request: SceneRequest | None = None
+        self._configured = False
         self._world_polls = 0
         self._outage: _Outage | None = None
         self._ids = itertools.count(1)
@@ -186,10 +188,11 @@ class Session:
     def done(self) -> bool:
         return self.state == "done"
 
-    def on_utterance(self, text: str | None, *, scene: str | None = None, execute: bool = True,
-                     record: bool = False, out_dir: str | None = None) -> list[Action]:
-        """What the user said; ``scene`` and the execution options count only when the
-        utterance starts the session."""
+    def on_utterance(self, text: str | None, *, scene: str | Scene | None = None,
+                     execute: bool = True, record: bool = False, out_dir: str | None = None
+                     ) -> list[Action]:
+        """What the user said; ``scene`` (a built-in name or a whole scene) and the execution
+        options count only when the utterance starts the session."""
         text = " ".join((text or "").split())
         if not text:
             return self._info(prompts.nothing_heard())
@@ -271,16 +274,21 @@ class Session:
 
     # --- steps -------------------------------------------------------------------------
 
-    def _start(self, text: str, scene: str | None, execute: bool, record: bool,
+    def _start(self, text: str, scene: str | Scene | None, execute: bool, record: bool,
                out_dir: str | None) -> list[Action]:
         self.instruction = text
-        if self.scene_name is None:
-            self.scene_name, self.execute = scene, execute
-            self.record_video, self.out_dir = record, out_dir
-        actions: list[Action] = [Record("started", {"instruction": text, "scene": scene})]
-        if scene is not None and self.loaded_scene is None:
+        if not self._configured:  # the session's first instruction sets its options
+            self._configured = True
+            self.scene_name = scene.name if isinstance(scene, Scene) else scene
+            self.execute, self.record_video, self.out_dir = execute, record, out_dir
+            self._scene_request = (
+                SceneRequest(op="load", scene=scene) if isinstance(scene, Scene)
+                else SceneRequest(op="load", name=scene) if scene is not None else None)
+        actions: list[Action] = [Record("started", {"instruction": text,
+                                                    "scene": self.scene_name})]
+        if self._scene_request is not None and self.loaded_scene is None:
             return actions + self._set_state("loading_scene") + self._call(
-                "robot", keys.SCENE, SceneRequest(op="load", name=scene), self.limits.scene_s)
+                "robot", keys.SCENE, self._scene_request, self.limits.scene_s)
         return actions + self._perceive()
 
     def _on_scene(self, reply: SceneReply) -> list[Action]:

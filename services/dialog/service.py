@@ -171,7 +171,8 @@ class Dialog:
                 return
             session = self._new_session(message.session_id)
         self._apply(session, session.on_utterance(
-            text, scene=message.scene, execute=message.execute, record=message.record,
+            text, scene=message.world or message.scene, execute=message.execute,
+            record=message.record,
             out_dir=message.out_dir))
 
     def _stored(self, session_id: str) -> bool:

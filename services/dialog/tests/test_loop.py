@@ -286,3 +286,13 @@ def test_everything_is_recorded_as_it_happens():
     assert len(records(out, "controller")) == 1 and len(records(out, "result")) == 1
     assert [r["text"] for r in records(out, "line")] == [
         line.text for line in session.result.transcript]
+
+
+def test_a_scene_given_inline_is_loaded_as_it_is_and_only_with_the_first_instruction():
+    session, stack = sorting_case()
+    scene = load_scene("sorting-01")
+    assert says(session.on_utterance("yes", scene="stacking-01")) == [
+        "There is no question to answer yet: tell me what to do first."]
+    (call,) = [a for a in session.on_utterance("Pick up the blue block", scene=scene)
+               if isinstance(a, Call)]
+    assert call.key == keys.SCENE and call.request.scene == scene and call.request.name is None
