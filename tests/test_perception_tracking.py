@@ -118,7 +118,7 @@ def test_a_cube_moved_far_keeps_its_id_and_a_removed_one_ends(rendered):
     gone = moved(scene, "gone", cube_blue_1=None)
     state = perceiver.perceive(msgspec.structs.replace(rendered(gone), seq=2))
     assert [c.id for c in state.world.cubes] == ["cube_red_1"]
-    assert "observed_cube_blue" not in state.sensors
+    assert state.sensors["observed_cube_blue"] is False   # gone: not observed, not unknown
 
 
 def test_a_new_cube_gets_the_next_free_id(rendered):
