@@ -173,7 +173,7 @@ def pcm16k(wav_bytes: bytes) -> bytes:
             rate, channels, width = w.getframerate(), w.getnchannels(), w.getsampwidth()
             frames = w.readframes(w.getnframes())
     except (wave.Error, EOFError) as exc:
-        raise RecognitionError(f"not a PCM WAV file: {exc}") from None
+        raise RecognitionError(f"not a PCM WAV file ({exc or type(exc).__name__})") from None
     dtype = {1: np.uint8, 2: np.int16, 4: np.int32}.get(width)
     if dtype is None:
         raise RecognitionError(f"unsupported sample width {width * 8} bits")

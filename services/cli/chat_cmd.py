@@ -1,0 +1,190 @@
+"""``specrepair chat``: talk to the dialog service by text or speech.
+
+Shows (and, when there is a sound output device, plays) what the robot says; instructions and
+answers are typed, or spoken: ``--wav F`` sends a recording as the first instruction, ``--mic``
+records each utterance from the microphone (press Enter, speak, it stops after
+``--seconds``). After a session ends a new one starts with the next instruction; an empty
+line, "quit" or end of input stops.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import queue
+import sys
+import threading
+import time
+import wave
+from pathlib import Path
+
+from common.messages import Say
+from common.scenes import builtin_scene_names
+from services.cli.errors import CommandError
+from services.cli.output import add_bus_arguments, scene_argument
+from services.cli.session_cmd import bus
+from services.dialog.client import DialogClient, DialogUnavailable, new_session_id
+
+RECORD_RATE = 16_000
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser("chat", help="talk to the robot by text or speech")
+    parser.add_argument("--scene", metavar="S", help="a built-in scene's name or a scene file")
+    source = parser.add_mutually_exclusive_group()
+    source.add_argument("--mic", action="store_true", help="speak instructions and answers")
+    source.add_argument("--wav", metavar="F", help="a recording of the first instruction")
+    parser.add_argument("--seconds", type=float, default=5.0,
+                        help="how long each --mic recording lasts (default 5)")
+    parser.add_argument("--local", action="store_true",
+                        help="start a local stack for the duration")
+    parser.add_argument("--quiet", action="store_true", help="show the robot's words only")
+    add_bus_arguments(parser)
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    scene = scene_argument(args.scene) if args.scene else None
+    first_audio = _read_wav(args.wav) if args.wav else None
+    if args.mic:
+        _check_microphone()
+    player = None if args.quiet else Player.if_available()
+    with bus(args) as client:
+        chat = Chat(client, scene, args.scene, player, args)
+        try:
+            chat.run(first_audio)
+        except DialogUnavailable as exc:
+            raise CommandError(str(exc), status=1) from None
+    return 0
+
+
+class Chat:
+    def __init__(self, client, scene, scene_arg, player, args):
+        self.client, self.scene, self.scene_arg = client, scene, scene_arg
+        self.player, self.args = player, args
+
+    def run(self, first_audio: bytes | None) -> None:
+        audio = first_audio
+        while True:
+            with DialogClient(self.client, new_session_id("chat")) as dialog:
+                dialog.wait_for_dialog(timeout=30.0 if self.args.local else 10.0)
+                text = None
+                if audio is None and self.args.mic:
+                    print("you> (press Enter, then speak; end of input stops) ", end="",
+                          flush=True)
+                    if not sys.stdin.readline():
+                        return
+                    audio = record(self.args.seconds)
+                elif audio is None:
+                    text = self._input("you> ")
+                    if text is None:
+                        return
+                by_name = self.scene_arg in builtin_scene_names() if self.scene_arg else False
+                dialog.utter(text, audio_wav=audio,
+                             scene=self.scene_arg if by_name else None,
+                             world=self.scene if self.scene is not None and not by_name else None)
+                audio = None
+                if not self._converse(dialog):
+                    return
+
+    def _converse(self, dialog: DialogClient) -> bool:
+        """Until the session is done: False if the user stopped."""
+        while True:
+            try:
+                say: Say = dialog.next_say(timeout=900.0)
+            except queue.Empty:
+                print("(the robot has been silent for 15 minutes; stopping)", file=sys.stderr)
+                return False
+            print(f"robot: {say.text}", flush=True)
+            if self.player is not None and say.wav:
+                self.player.play(say.wav)
+            if say.kind == "done":
+                return True
+            if say.kind == "prompt" or (say.kind == "info" and "tell me again" in say.text):
+                if self.args.mic:
+                    dialog.utter(audio_wav=record(self.args.seconds))
+                    continue
+                text = self._input("you> ")
+                if text is None:
+                    return False
+                dialog.utter(text)
+
+    def _input(self, prompt: str) -> str | None:
+        print(prompt, end="", flush=True)
+        line = sys.stdin.readline()
+        if not line or line.strip().lower() in ("", "quit", "exit", "bye"):
+            return None
+        return line.strip()
+
+
+def _read_wav(path: str) -> bytes:
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise CommandError(f"cannot read {path}: {exc.strerror or exc}") from None
+    try:
+        with wave.open(io.BytesIO(data)):
+            pass
+    except (wave.Error, EOFError) as exc:
+        raise CommandError(f"{path} is not a PCM WAV file ({exc})") from None
+    return data
+
+
+def _check_microphone() -> None:
+    try:
+        import sounddevice
+        sounddevice.query_devices(kind="input")
+    except Exception as exc:
+        raise CommandError(f"--mic needs a sound input device: {exc}", status=1) from None
+
+
+def record(seconds: float) -> bytes:
+    """``seconds`` of 16 kHz mono speech from the default microphone, as WAV bytes."""
+    import sounddevice
+
+    print("(listening...)", file=sys.stderr, flush=True)
+    samples = sounddevice.rec(int(seconds * RECORD_RATE), samplerate=RECORD_RATE, channels=1,
+                              dtype="int16")
+    sounddevice.wait()
+    buffer = io.BytesIO()
+    with wave.open(buffer, "wb") as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(RECORD_RATE)
+        w.writeframes(samples.tobytes())
+    return buffer.getvalue()
+
+
+class Player:
+    """Plays WAVs on the default output device, one after the other, without blocking."""
+
+    def __init__(self):
+        self._queue: queue.Queue[bytes] = queue.Queue()
+        threading.Thread(target=self._loop, name="chat-player", daemon=True).start()
+
+    @classmethod
+    def if_available(cls) -> "Player | None":
+        try:
+            import sounddevice
+            sounddevice.query_devices(kind="output")
+        except Exception:
+            return None
+        return cls()
+
+    def play(self, wav: bytes) -> None:
+        self._queue.put(wav)
+
+    def _loop(self) -> None:
+        import numpy as np
+        import sounddevice
+
+        while True:
+            data = self._queue.get()
+            try:
+                with wave.open(io.BytesIO(data)) as w:
+                    rate = w.getframerate()
+                    samples = np.frombuffer(w.readframes(w.getnframes()), dtype=np.int16)
+                sounddevice.play(samples, rate)
+                sounddevice.wait()
+            except Exception:
+                time.sleep(0.1)  # no sound this time; the text was shown

@@ -1,0 +1,182 @@
+"""``specrepair session``: one whole interaction with the running dialog service (or a local
+stack started for the duration), answered from the command line or at the terminal."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import queue
+import sys
+import time
+from pathlib import Path
+from typing import Iterator
+
+import msgspec
+import zenoh
+
+from common.client import BusClient
+from common.config import BusConfigError, client_config
+from common.messages import Say, SessionResult
+from common.scenes import builtin_scene_names
+from services.cli.errors import CommandError
+from services.cli.output import add_bus_arguments, print_json, scene_argument
+from services.dialog.client import DialogClient, DialogUnavailable
+
+DEFAULT_TIMEOUT_S = 900.0
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "session", help="one whole interaction: instruction, questions, execution",
+        description="Send an instruction to the dialog service, answer its questions "
+                    "(--answer yes|no answers them all, ask asks you), and print the outcome.")
+    parser.add_argument("--scene", required=True, metavar="S",
+                        help="a built-in scene's name or a scene file's path")
+    parser.add_argument("--instruction", required=True, metavar="TEXT")
+    parser.add_argument("--answer", choices=["yes", "no", "ask"], default="ask",
+                        help="how to answer every question (default: ask at the terminal)")
+    parser.add_argument("--local", action="store_true",
+                        help="start a local stack for the duration of the session")
+    parser.add_argument("--no-execute", action="store_true",
+                        help="stop at the controller; do not run it on the robot")
+    parser.add_argument("--out", metavar="DIR", help="write transcript.json, "
+                        "spec.structuredslugs, controller.json, the video and the final PNG")
+    parser.add_argument("--timeout", type=float, default=DEFAULT_TIMEOUT_S,
+                        help=f"seconds to wait for the whole session (default {DEFAULT_TIMEOUT_S:g})")
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON document")
+    add_bus_arguments(parser)
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    scene = scene_argument(args.scene)
+    if not args.instruction.strip():
+        raise CommandError("--instruction is empty")
+    out_dir = _out_dir(args.out) if args.out else None
+    with bus(args) as client, DialogClient(client) as dialog:
+        try:
+            dialog.wait_for_dialog(timeout=10.0 if not args.local else 30.0)
+        except DialogUnavailable as exc:
+            raise CommandError(str(exc), status=1) from None
+        by_name = args.scene in builtin_scene_names()
+        dialog.utter(args.instruction, scene=args.scene if by_name else None,
+                     world=None if by_name else scene, execute=not args.no_execute,
+                     record=out_dir is not None, out_dir=str(out_dir) if out_dir else None)
+        show = (lambda line: print(line, file=sys.stderr)) if args.json else print
+        show(f"you: {args.instruction}")
+        result = converse(dialog, args.answer, args.timeout, show)
+    if out_dir is not None:
+        write_outputs(result, out_dir, show)
+    if args.json:
+        print_json(session_document(result))
+    return 0
+
+
+@contextlib.contextmanager
+def bus(args: argparse.Namespace) -> Iterator[BusClient]:
+    """A client of the running stack, or of a local stack started for the duration."""
+    if not args.local:
+        try:
+            config = client_config(args.connect)
+        except BusConfigError as exc:
+            raise CommandError(str(exc)) from None
+        try:
+            client = BusClient(config).__enter__()
+        except zenoh.ZError as exc:
+            raise CommandError(f"cannot reach the bus ({exc}); is the stack up?",
+                               status=1) from None
+        try:
+            yield client
+        finally:
+            client.__exit__(None, None, None)
+        return
+    from services.cli.stack import Stack, StackError
+
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    local = Stack(endpoint)
+    try:
+        local.start(progress=lambda line: print(line, file=sys.stderr, flush=True))
+    except StackError as exc:
+        raise CommandError(f"cannot start a local stack: {exc}", status=1) from None
+    try:
+        with BusClient(client_config([endpoint])) as client:
+            yield client
+    finally:
+        local.stop()
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def converse(dialog: DialogClient, answer: str, timeout: float, show) -> SessionResult:
+    """Answer the robot's questions until it says ``done``; the session's result."""
+    deadline = time.monotonic() + timeout
+    while True:
+        remaining = deadline - time.monotonic()
+        try:
+            say: Say = dialog.next_say(timeout=max(0.1, remaining))
+        except queue.Empty:
+            raise CommandError(f"the session did not end within {timeout:g} s", status=1) from None
+        show(f"robot: {say.text}")
+        if say.kind == "done":
+            if say.result is None:
+                raise CommandError("the dialog ended the session without a result", status=1)
+            return say.result
+        if say.kind == "prompt":
+            reply = answer if answer != "ask" else _ask(say.text)
+            show(f"you: {reply}")
+            dialog.utter(reply)
+
+
+def _ask(question: str) -> str:
+    print(f"{question} [yes/no] ", end="", file=sys.stderr, flush=True)
+    line = sys.stdin.readline()
+    if not line:
+        raise CommandError("no answer on standard input (use --answer yes|no)", status=1)
+    return line.strip() or "unclear"
+
+
+def session_document(result: SessionResult) -> dict:
+    """DESIGN.md's JSON of ``specrepair session``."""
+    return {
+        "session_id": result.session_id,
+        "transcript": msgspec.to_builtins(result.transcript),
+        "prompts": msgspec.to_builtins(result.prompts),
+        "verdict": result.verdict,
+        "spec": result.spec,
+        "executed": result.executed,
+        "task_complete": result.task_complete,
+        "final_world": msgspec.to_builtins(result.final_world) if result.final_world else None,
+    }
+
+
+def _out_dir(path: str) -> Path:
+    out = Path(path).resolve()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CommandError(f"cannot create --out {path}: {exc}") from None
+    return out
+
+
+def write_outputs(result: SessionResult, out: Path, show) -> list[Path]:
+    """transcript.json, spec.structuredslugs and controller.json; the robot writes the video
+    and the final PNG there itself."""
+    written = [out / "transcript.json", out / "spec.structuredslugs"]
+    written[0].write_text(json.dumps(session_document(result), indent=1) + "\n")
+    written[1].write_text(result.spec)
+    if result.controller is not None:
+        path = out / "controller.json"
+        path.write_bytes(msgspec.json.format(msgspec.json.encode(result.controller)) + b"\n")
+        written.append(path)
+    media = sorted(p.name for p in out.iterdir() if p.suffix in (".mp4", ".png", ".gif"))
+    if result.executed and not media:
+        show(f"note: the robot wrote no video or PNG into {out}")
+    show(f"wrote {', '.join(p.name for p in written + [out / m for m in media])} in {out}")
+    return written

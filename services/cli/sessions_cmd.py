@@ -1,0 +1,67 @@
+"""``specrepair sessions [ID]``: the sessions in the dialog's store, or everything about one."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from services.cli.errors import CommandError
+from services.cli.output import print_json
+from services.dialog.store import SessionStore, StoreError, default_path
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "sessions", help="list the stored dialog sessions (or show one)",
+        description=f"Sessions in the dialog's SQLite store (default {default_path()}).")
+    parser.add_argument("id", nargs="?", metavar="ID", help="show this session in full")
+    parser.add_argument("--store", metavar="FILE", help="another session store file")
+    parser.add_argument("--json", action="store_true")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    path = args.store or default_path()
+    if args.store and not args.store.endswith((".sqlite", ".db")):
+        raise CommandError(f"--store {args.store} is not a .sqlite file")
+    if not Path(path).exists():
+        if args.id:
+            raise CommandError(f"no session {args.id!r}: there is no session store {path}")
+        if args.json:
+            print_json({"store": str(path), "sessions": []})
+        else:
+            print(f"no sessions in {path}")
+        return 0
+    try:
+        with SessionStore(path) as store:
+            if args.id:
+                found = store.session(args.id)
+                if found is None:
+                    raise CommandError(f"no session {args.id!r} in {path}")
+                _show(found, args.json)
+                return 0
+            listed = store.sessions()
+    except StoreError as exc:
+        raise CommandError(str(exc), status=1) from None
+    if args.json:
+        print_json({"store": str(path), "sessions": listed})
+        return 0
+    if not listed:
+        print(f"no sessions in {path}")
+    for s in listed:
+        when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(s["started_at"]))
+        outcome = ("complete" if s["task_complete"] else "executed" if s["executed"]
+                   else s["verdict"] or s["state"])
+        print(f"{s['id']}  {when}  {s['scene'] or '-':12}  {outcome:13}  {s['instruction']}")
+    return 0
+
+
+def _show(session: dict, as_json: bool) -> None:
+    if as_json:
+        print_json(session)
+        return
+    print(f"session {session['id']}: {session['state']}, verdict {session['verdict']}, "
+          f"executed {session['executed']}, task complete {session['task_complete']}")
+    for line in session["transcript"]:
+        print(f"  {line['speaker']}: {line['text']}")

@@ -1,0 +1,70 @@
+"""The user's side of a dialog session on the bus: send utterances, receive what the robot
+says, in order, until the session is done. Used by ``specrepair chat``, ``specrepair session``,
+the end-to-end tests and the bench."""
+
+from __future__ import annotations
+
+import queue
+import time
+import uuid
+from typing import Any
+
+from common import keys
+from common.client import BusClient
+from common.messages import Say, Utterance
+
+
+class DialogUnavailable(RuntimeError):
+    """No dialog service is listening on the bus."""
+
+
+def new_session_id(prefix: str = "cli") -> str:
+    return f"{prefix}-{uuid.uuid4().hex[:12]}"
+
+
+class DialogClient:
+    """One session's conversation over an open BusClient."""
+
+    def __init__(self, client: BusClient, session_id: str | None = None):
+        self.client = client
+        self.session_id = session_id or new_session_id()
+        self.says: queue.Queue[Say] = queue.Queue()
+        self._subscriber = client.subscribe(keys.SAY, self._on_say)
+        self._codec_publisher = client.session.declare_publisher(keys.UTTERANCE)
+        self._send = client.publisher(keys.UTTERANCE)
+
+    def _on_say(self, say: Say) -> None:
+        if say.session_id == self.session_id:
+            self.says.put(say)
+
+    def close(self) -> None:
+        for entity in (self._subscriber, self._codec_publisher):
+            try:
+                entity.undeclare()
+            except Exception:
+                pass
+
+    def __enter__(self) -> "DialogClient":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def wait_for_dialog(self, timeout: float = 10.0) -> None:
+        """Until the dialog service subscribes to utterances; DialogUnavailable past timeout."""
+        deadline = time.monotonic() + timeout
+        while not self._codec_publisher.matching_status.matching:
+            if time.monotonic() > deadline:
+                raise DialogUnavailable(
+                    "no dialog service is listening (start the stack with 'specrepair up', "
+                    "or pass --local)")
+            time.sleep(0.02)
+
+    def utter(self, text: str | None = None, *, audio_wav: bytes | None = None,
+              **options: Any) -> None:
+        self._send(Utterance(session_id=self.session_id, text=text, audio_wav=audio_wav,
+                             **options))
+
+    def next_say(self, timeout: float) -> Say:
+        """The next thing the robot says in this session; queue.Empty past ``timeout``."""
+        return self.says.get(timeout=timeout)
