@@ -178,6 +178,7 @@ class Session:
         self._stage: Stage = "plain"
         self._scene_request: SceneRequest | None = None
         self._configured = False
+        self._scene_epoch = 0
         self._world_polls = 0
         self._outage: _Outage | None = None
         self._ids = itertools.count(1)
@@ -293,6 +294,7 @@ class Session:
 
     def _on_scene(self, reply: SceneReply) -> list[Action]:
         self.loaded_scene = reply.scene
+        self._scene_epoch = reply.epoch
         return self._perceive()
 
     def _perceive(self) -> list[Action]:
@@ -304,7 +306,7 @@ class Session:
 
     def _on_world(self, reply: WorldState) -> list[Action]:
         loaded = self.loaded_scene
-        if loaded is not None and not _shows(reply.world, loaded) \
+        if loaded is not None and not _shows(reply, loaded, self._scene_epoch) \
                 and self._world_polls < self.limits.world_polls:
             # Perception has not seen a frame of the scene just loaded yet.
             self._world_polls += 1
@@ -534,9 +536,13 @@ def replace_prompt(prompt: PromptRecord, answer: str) -> PromptRecord:
     return msgspec.structs.replace(prompt, answer=answer)
 
 
-def _shows(world: Scene, scene: Scene) -> bool:
-    """Does perception's ``world`` look like the freshly loaded ``scene`` (same name, or the
-    same task and objects)?"""
+def _shows(state: WorldState, scene: Scene, epoch: int) -> bool:
+    """Does perception's world show the freshly loaded ``scene``: a frame of its scene epoch or
+    a later one (or, from a robot that counts no epochs, the same name, or the same task and
+    objects)?"""
+    if epoch > 0:
+        return state.scene_epoch >= epoch
+    world = state.world
     if world.name == scene.name:
         return True
     return world.task == scene.task and {o.id for o in world.objects} == {o.id for o in scene.objects}

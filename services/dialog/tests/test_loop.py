@@ -296,3 +296,25 @@ def test_a_scene_given_inline_is_loaded_as_it_is_and_only_with_the_first_instruc
     (call,) = [a for a in session.on_utterance("Pick up the blue block", scene=scene)
                if isinstance(a, Call)]
     assert call.key == keys.SCENE and call.request.scene == scene and call.request.name is None
+
+
+def test_the_world_is_read_again_until_perception_shows_the_loaded_scene_epoch():
+    from common.messages import SceneReply, WorldState
+    from common.propositions import sensor_valuation
+    session, stack = sorting_case()
+    scene = load_scene("sorting-01")
+    (load,) = [a for a in session.on_utterance("Pick up the blue block", scene="sorting-01")
+               if isinstance(a, Call)]
+    (world,) = [a for a in session.on_reply(load.id, SceneReply(scene=scene, epoch=3))
+                if isinstance(a, Call)]
+    stale = WorldState(world=scene, sensors=sensor_valuation(scene), scene_epoch=2)
+    (again,) = [a for a in session.on_reply(world.id, stale) if isinstance(a, Call)]
+    assert again.key == keys.WORLD and again.delay_s > 0
+    fresh = msgspec_replace(stale, scene_epoch=3)
+    (ground,) = [a for a in session.on_reply(again.id, fresh) if isinstance(a, Call)]
+    assert ground.key == keys.GROUND
+
+
+def msgspec_replace(struct, **changes):
+    import msgspec
+    return msgspec.structs.replace(struct, **changes)
