@@ -98,7 +98,7 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
                 for symbol in best.symbols:
                     if symbol[0] == "obj":
                         result.mentions.append((symbol[1], words, node))
-            if node.label == "PP":
+            if node.label in ("PP", "PP-MNR"):
                 for symbol in best.symbols:
                     if symbol[0] == "region":
                         result.regions.append((symbol[1], symbol[2], node))
@@ -132,7 +132,8 @@ def _absent_objects(tree: Node, world: World, problems: list[str]) -> set[tuple[
             color = colors[0]
             if color not in _KNOWN_COLORS or not any(world.color_of(c) == color
                                                      for c in world.cubes):
-                missing = f"a {color} {next((w for w in words if w in CUBE_NOUNS), 'cube')}"
+                noun = next((w for w in words if w in CUBE_NOUNS), "cube")
+                missing = f"{'an' if color[0] in 'aeiou' else 'a'} {color} {noun}"
         if missing is None and wanted_type == "bin" and not world.bins:
             missing = f"a {next(w for w in words if w in BIN_NOUNS)}"
         if missing is None and wanted_type == "cube" and not world.cubes:

@@ -128,7 +128,7 @@ def annotate_tree(root: Node, mentions: dict[tuple[int, int], list[str]], world:
                 symbols.add(("rel", "closest_to_middle"))
             else:
                 symbols |= {("rel", r) for r in _relations(words)}
-        elif node.label == "PP":
+        elif node.label in ("PP", "PP-MNR"):
             preps = [c.token.canonical for c in node.children if c.is_leaf and c.tag in
                      ("IN", "TO", "RB")]
             region = None
@@ -206,7 +206,7 @@ def _vp_scopes(node: Node, kids: list[Node], kid_symbols: list[frozenset],
 
 # ---- the source format -----------------------------------------------------------------------
 
-_MENTION = re.compile(r"\[([^\]|]+)\]\(([a-z0-9_+]+)\)")
+_MENTION_END = re.compile(r"\]\(([a-z0-9_+]+)\)")
 
 
 @dataclass
@@ -217,14 +217,55 @@ class SourceEntry:
     mentions: list[tuple[int, int, list[str]]]   # token spans and their objects
     scopes: list[tuple[str, str, str]]           # (action, arm, object) as written
     line: int = 0
+    problems: list[str] = field(default_factory=list)   # a mistake: what the robot must say
+
+
+def _strip_mentions(line: str, count: int, number: int
+                    ) -> tuple[str, list[tuple[int, int, list[str]]], int]:
+    """The line without its ``[words](id)`` marks, the marks' token spans (nested marks
+    allowed: ``[the cube on [the red one](cube_red_1)](cube_blue_1)``), and the token count."""
+    from services.grounder.tagger import tokenize
+    clean: list[str] = []
+    mentions: list[tuple[int, int, list[str]]] = []
+    opened: list[int] = []
+    buffer, i = "", 0
+
+    def flush() -> int:
+        nonlocal buffer
+        clean.append(buffer)
+        n = len(tokenize(buffer))
+        buffer = ""
+        return n
+
+    while i < len(line):
+        char = line[i]
+        if char == "[":
+            count += flush()
+            opened.append(count)
+            i += 1
+            continue
+        if char == "]" and opened:
+            match = _MENTION_END.match(line, i)
+            if match is None:
+                raise ValueError(f"line {number}: ']' without '(object_id)' after it")
+            count += flush()
+            mentions.append((opened.pop(), count, match.group(1).split("+")))
+            i = match.end()
+            continue
+        buffer += char
+        i += 1
+    count += flush()
+    if opened:
+        raise ValueError(f"line {number}: a '[' is never closed")
+    return "".join(clean), mentions, count
 
 
 def parse_source(text: str) -> list[SourceEntry]:
     """The entries of a corpus source file (see data/README.md)."""
-    from services.grounder.tagger import tokenize
     entries: list[SourceEntry] = []
     header: tuple[str, str, int] | None = None
     pending: SourceEntry | None = None
+    problems: list[str] = []
     for number, raw in enumerate(text.splitlines(), 1):
         line = raw.strip()
         if not line or line.startswith("#"):
@@ -232,7 +273,10 @@ def parse_source(text: str) -> list[SourceEntry]:
         if line.startswith("@"):
             scene, _, ident = line[1:].partition("|")
             header = (scene.strip(), ident.strip(), number)
-            pending = None
+            pending, problems = None, []
+            continue
+        if line.startswith("!"):
+            problems.append(line[1:].strip())
             continue
         if line.startswith("="):
             if pending is None:
@@ -243,33 +287,25 @@ def parse_source(text: str) -> list[SourceEntry]:
                     action, arm, obj = item.split()
                     scopes.append((action, arm, obj))
             pending.scopes = scopes
+            pending.problems = problems
             entries.append(pending)
-            pending, header = None, None
+            pending, header, problems = None, None, []
             continue
         if header is None:
             raise ValueError(f"line {number}: instruction without an '@ scene | id' header")
-        clean_parts: list[str] = []
-        mentions: list[tuple[int, int, list[str]]] = []
-        count = 0 if pending is None else len(tokenize(pending.text))
-        position = 0
-        for match in _MENTION.finditer(line):
-            before = line[position:match.start()]
-            clean_parts.append(before)
-            count += len(tokenize(before))
-            words = match.group(1)
-            n = len(tokenize(words))
-            mentions.append((count, count + n, match.group(2).split("+")))
-            count += n
-            clean_parts.append(words)
-            position = match.end()
-        clean_parts.append(line[position:])
-        clean = "".join(clean_parts)
+        start = 0 if pending is None else _token_count(pending.text)
+        clean, mentions, _ = _strip_mentions(line, start, number)
         if pending is None:
             pending = SourceEntry(header[1], header[0], clean, mentions, [], header[2])
         else:
             pending.text += " " + clean
             pending.mentions += mentions
     return entries
+
+
+def _token_count(text: str) -> int:
+    from services.grounder.tagger import tokenize
+    return len(tokenize(text))
 
 
 # ---- the built corpus ------------------------------------------------------------------------
@@ -299,6 +335,8 @@ class CorpusEntry(msgspec.Struct, frozen=True, kw_only=True):
     mentions: list[Mention]
     scopes: list[list[str]]
     nodes: list[NodeAnnotation]
+    # A mistake (a color the scene does not have...): what the robot must say, and no steps.
+    problems: list[str] = []
 
 
 @dataclass
@@ -353,7 +391,15 @@ def annotate(source: SourceEntry) -> Annotation:
             problems.append(f"mention {' '.join(words[s:e])!r} [{s},{e}) is not a noun phrase "
                             f"of the parse")
     gold: dict[tuple[str, int, int], frozenset] = {}
-    if not problems:
+    if source.problems and source.scopes:
+        problems.append("a mistake ('!' lines) grounds to no steps: its '=' line must be empty")
+    if not problems and source.problems:
+        from services.grounder.core import analyze   # the mistake must be said, not acted on
+        said = analyze(source.text, scene).problems
+        for expected in source.problems:
+            if not any(expected in p for p in said):
+                problems.append(f"expected the problem {expected!r}; the grounder says {said}")
+    elif not problems:
         for tree in parsed.trees:
             annotate_tree(tree, mentions, world, gold)
         steps = build_steps(gold_clauses(parsed.trees, gold, world), world)
@@ -367,7 +413,8 @@ def annotate(source: SourceEntry) -> Annotation:
         mentions=[Mention(s, e, ids, " ".join(words[s:e])) for s, e, ids in source.mentions],
         scopes=[list(x) for x in source.scopes],
         nodes=[NodeAnnotation(label, s, e, sorted([list(x) for x in symbols]))
-               for (label, s, e), symbols in sorted(gold.items(), key=lambda kv: kv[0][1:])])
+               for (label, s, e), symbols in sorted(gold.items(), key=lambda kv: kv[0][1:])],
+        problems=list(source.problems))
     return Annotation(entry, problems)
 
 
@@ -414,6 +461,8 @@ def training_examples(entries: list[CorpusEntry],
     scenes = scenes if scenes is not None else {}
     examples = []
     for entry in entries:
+        if entry.problems:
+            continue   # a mistake has no groundings to learn: the validation says what is wrong
         scene = scenes.get(entry.scene) or load_scene(entry.scene)
         scenes[entry.scene] = scene
         parsed = parse_text(entry.text)
@@ -440,7 +489,12 @@ def check_entry(entry: CorpusEntry) -> list[str]:
             if o not in world.objects:
                 continue
             obj = world.objects[o]
-            words = m.words.split()
+            # the mention's own words: a nested mention ("the cube on top of [the blue one]")
+            # describes its own object
+            inner = [n for n in entry.mentions if n is not m and m.start <= n.start
+                     and n.end <= m.end]
+            words = [t.word for t in parsed.tokens[m.start:m.end]
+                     if not any(n.start <= t.index < n.end for n in inner)]
             colors = [w for w in words if w in COLOR_WORDS]
             if colors and obj.color not in colors:
                 problems.append(f"{m.words!r} names {colors} but {o} is {obj.color}")

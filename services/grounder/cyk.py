@@ -17,7 +17,7 @@ from services.grounder.tagger import Token
 # Lexical cost of a word's second, third... tag: the lexicon lists the usual tag first.
 _TAG_RANK_COST = 0.2
 _FRAGMENT_WORD_COST = 4.0
-_FRAGMENT_LABELS = ("S", "VP", "NP", "PP", "PP-LOC", "NP-LOC", "ADJP")
+_FRAGMENT_LABELS = ("S", "VP", "NP", "PP", "PP-MNR", "PP-LOC", "NP-LOC", "ADJP")
 
 
 @dataclass

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 from common.scenes import load_scene
 from services.grounder.core import analyze
 from services.grounder.corpus import CorpusEntry, load_corpus, training_examples
-from services.grounder.model import DCGModel, train
+from services.grounder.model import DEFAULT_L2, DCGModel, train
+from services.grounder.tagger import tag, tokenize
 
 PAPER = {"stacking": (19, 21), "sorting": (28, 39), "joint": (42, 60)}
 
@@ -38,23 +39,62 @@ def score(model: DCGModel, entries: list[CorpusEntry]) -> Score:
     correct, wrong = 0, []
     for entry in entries:
         scene = scenes.setdefault(entry.scene, load_scene(entry.scene))
-        steps = analyze(entry.text, scene, model).steps
-        if [[s.action, s.arm, s.object] for s in steps] == entry.scopes:
+        result = analyze(entry.text, scene, model)
+        said = all(any(expected in p for p in result.problems) for expected in entry.problems)
+        if [[s.action, s.arm, s.object] for s in result.steps] == entry.scopes and said:
             correct += 1
         else:
             wrong.append(entry.id)
     return Score(correct, len(entries), wrong)
 
 
+# Two instructions whose word bigrams overlap this much (Jaccard) are near-duplicates: the same
+# sentence with a different color or hand, or typed again with a typo. They go to the same fold.
+NEAR_DUPLICATE = 0.6
+
+
+def _bigrams(entry: CorpusEntry) -> set:
+    words = ["<s>"] + [t.canonical.lower() for t in tag(tokenize(entry.text))
+                       if t.how != "punctuation"] + ["</s>"]
+    return set(zip(words, words[1:]))
+
+
+def near_duplicate_groups(entries: list[CorpusEntry]) -> list[list[CorpusEntry]]:
+    """The entries grouped so that near-duplicates (``NEAR_DUPLICATE``), transitively, share
+    a group; in corpus order."""
+    grams = [_bigrams(e) for e in entries]
+    parent = list(range(len(entries)))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i in range(len(entries)):
+        for j in range(i + 1, len(entries)):
+            union = len(grams[i] | grams[j])
+            if union and len(grams[i] & grams[j]) / union >= NEAR_DUPLICATE:
+                parent[find(j)] = find(i)
+    groups: dict[int, list[CorpusEntry]] = {}
+    for i, entry in enumerate(entries):
+        groups.setdefault(find(i), []).append(entry)
+    return list(groups.values())
+
+
 def folds(entries: list[CorpusEntry], k: int, seed: int = 0) -> list[list[CorpusEntry]]:
-    """``k`` folds, each task spread evenly over them (a fixed shuffle, ``seed``)."""
+    """``k`` folds by instruction, never splitting a group of near-duplicates (so no test
+    instruction has a near-copy in training); groups are shuffled (``seed``) and dealt, largest
+    first, to the fold with the fewest instructions of the group's task."""
     rng = random.Random(seed)
+    groups = near_duplicate_groups(entries)
+    rng.shuffle(groups)
+    groups.sort(key=len, reverse=True)
     out: list[list[CorpusEntry]] = [[] for _ in range(k)]
-    for task in ("sorting", "stacking"):
-        chosen = [e for e in entries if e.task == task]
-        rng.shuffle(chosen)
-        for i, entry in enumerate(chosen):
-            out[i % k].append(entry)
+    for group in groups:
+        task = group[0].task
+        target = min(range(k), key=lambda i: (sum(e.task == task for e in out[i]), len(out[i])))
+        out[target].extend(group)
     return out
 
 
@@ -101,6 +141,11 @@ def evaluate(k: int = 5, seed: int = 0) -> dict:
     total = Score(sum(s.correct for s in cv_joint.values()), sum(s.total for s in cv_joint.values()),
                   [w for s in cv_joint.values() for w in s.wrong])
     table["rows"]["joint"]["cv_joint"] = total
+    mistakes = {e.id for e in entries if e.problems}
+    table["mistakes"] = Score(len(mistakes - set(total.wrong)), len(mistakes),
+                              sorted(mistakes & set(total.wrong)))
+    table["groups"] = len(near_duplicate_groups(entries))
+    table["seed"] = seed
     table["seconds"] = round(time.perf_counter() - started, 2)
     return table
 
@@ -123,6 +168,14 @@ def format_table(table: dict) -> str:
                      f"{cell(row.get('cv_separate')):<19} {cell(row.get('cv_joint')):<18}")
     lines.append("paper: separate models scored on their own training data (stacking, sorting) "
                  "and the joint model on all 60 (joint).")
+    mistakes = table.get("mistakes")
+    if mistakes is not None and mistakes.total:
+        lines.append(f"mistakes (a color or a bin the scene does not have; the robot must say so "
+                     f"and do nothing): {cell(mistakes)} under CV, counted in the rows above")
+    lines.append(f"CV folds: by instruction, near-duplicates (word-bigram Jaccard >= "
+                 f"{NEAR_DUPLICATE}, transitively: {table.get('groups')} groups) kept in one "
+                 f"fold, seed {table.get('seed')}; every model trained only on its training "
+                 f"folds, with the fixed L2 = {DEFAULT_L2} (no tuning on test folds).")
     wrong = table["rows"]["joint"]["cv_joint"].wrong
     if wrong:
         lines.append(f"wrong under CV (joint): {', '.join(sorted(wrong))}")

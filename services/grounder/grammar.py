@@ -4,7 +4,9 @@ The lexical productions are the lexicon (``lexicon.py``); the phrase productions
 rule has a cost, and the parser returns the cheapest tree: the costs encode the attachment
 preferences that English speakers share in this domain — a verb of putting wants a destination
 ("put the cube *in the bin*"), a spatial phrase modifies the noun before it ("the box *on your
-right*"), a "with" phrase names the hand and attaches to the verb.
+right*"), so does a prepositional phrase after the object of a verb that does not put ("take the
+cube *on top of the red one*"), and a "with" phrase (``PP-MNR``, the manner: "*with your left
+hand*") names the hand and attaches to the verb.
 
 Labels starting with ``@`` are the grammar's own (binarization, hidden helpers); they are spliced
 out of the trees the parser returns, so every visible node is a Penn Treebank phrase: ``S``,
@@ -26,6 +28,7 @@ S -> S @CONJ S                                                   0
 S -> INTJ S | S INTJ | ADVP S                                    0.1
 S -> S ADVP                                                      0.3
 S -> S , S                                                       0.4
+S -> S S                                                         1.5
 S -> @CONJ S                                                     0.3
 @CONJ -> CC | CC RB | , CC | , RB | , CC RB | CC , | CC RB , | , RB , 0
 @CONJ -> RB | RB ,                                               0.5
@@ -40,6 +43,7 @@ VP -> VB-PUT NP | VB-PUT PRT NP | VB-PUT NP PRT                  1.2
 VP -> VB-PUT                                                     1.5
 @PPD -> PP | PP-LOC                                              0
 VP -> VP PP                                                      0.8
+VP -> VP PP-MNR                                                  0.3
 VP -> VP PP-LOC                                                  1.5
 VP -> VP ADVP                                                    0.3
 VP -> ADVP VP | INTJ VP                                          0.1
@@ -56,7 +60,7 @@ NP -> PRP                                                        0
 NP -> DT                                                         1.0
 NP -> NP PP-LOC                                                  0.5
 NP -> NP ADJP                                                    0.5
-NP -> NP PP                                                      1.0
+NP -> NP PP                                                      0.7
 NP -> NP CC NP | NP , NP | NP , CC NP                            0.3
 NP -> NP WDT VBZ PP-LOC | NP WDT VBZ PP                          0.5
 @NB -> NN | NNS | NN-HAND | NN-LOC                               0
@@ -66,6 +70,7 @@ NP-LOC -> NN-LOC | DT NN-LOC | PRP$ NN-LOC | DT JJ NN-LOC | PRP$ JJ NN-LOC | DT 
 PP -> IN NP | TO NP                                              0
 PP -> IN IN NP | IN TO NP | IN NN-LOC IN NP                      0
 PP -> RB IN NP                                                   0.3
+PP-MNR -> IN-WITH NP                                             0
 PP-LOC -> IN NP-LOC | TO NP-LOC | IN TO NP-LOC                   0
 ADJP -> JJS PP-LOC | JJS PP | JJ PP-LOC | JJ PP | JJS           0.2
 """
@@ -81,7 +86,7 @@ NP -> @X NP | NP @X                                              3
 
 # Every preterminal a junk word may stand for.
 JUNK_TAGS = ("NN", "NNS", "JJ", "JJS", "RB", "DT", "IN", "TO", "CC", "UH", "MD", "CD", "PRP",
-             "PRP$", "RP", "VB", "VB-PUT", "NN-LOC", "NN-HAND", "VBZ", "WDT", "FW", ",", ".")
+             "PRP$", "RP", "VB", "VB-PUT", "NN-LOC", "NN-HAND", "VBZ", "WDT", "FW", ",", ".", "IN-WITH")
 
 
 @dataclass(frozen=True)

@@ -41,9 +41,10 @@ NN-HAND: hand arm gripper claw
 NNS: cubes=cube blocks=block boxes=box bins=bin baskets=basket containers=container
     buckets=bucket bricks=brick squares=square pieces=piece objects=object things=thing
     ones=one hands=hand arms=arm grippers=gripper
-IN: in into inside on onto upon atop above over with using from of at near beside by under
+IN: in into inside on onto upon atop above over from of at near beside by under
     off onto=onto within toward towards=toward next for
 TO: to
+IN-WITH: with using
 CC: and or but plus
 RB: then please also now next finally first afterwards after again carefully gently too just
     simply kindly back lastly secondly thirdly later subsequently once immediately quickly

@@ -41,7 +41,7 @@ from services.grounder.symbols import Symbol, World, signature, symbol_space
 log = logging.getLogger(__name__)
 
 BEAM = 4
-GROUNDED_LABELS = ("NX", "NP", "NP-LOC", "PP", "PP-LOC", "ADJP", "VP")
+GROUNDED_LABELS = ("NX", "NP", "NP-LOC", "PP", "PP-MNR", "PP-LOC", "ADJP", "VP")
 DEFAULT_L2 = 0.1  # chosen by 5-fold CV on the corpus (0.01-2.0 tried; 0.1 best among the stable)
 MODEL_FILE = "model.json.gz"
 

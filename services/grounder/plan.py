@@ -130,7 +130,7 @@ def clause_scopes(symbols: frozenset, order: tuple) -> list[tuple[str, str]]:
 def clause_hand(vp, symbols_of) -> str | None:
     """The hand a clause names: a "with/using" region on a hand anywhere under the verb phrase."""
     for node in vp.walk():
-        if node.is_leaf or node.label != "PP":
+        if node.is_leaf or node.label not in ("PP", "PP-MNR"):
             continue
         for symbol in symbols_of(node):
             if symbol[0] == "region" and symbol[1] == "with" and symbol[2].startswith("gripper_"):

@@ -15,7 +15,29 @@ CORPUS = load_corpus()
 def test_at_least_the_papers_size():
     tasks = [e.task for e in CORPUS]
     assert tasks.count("sorting") >= 39 and tasks.count("stacking") >= 21
-    assert len({e.scene for e in CORPUS}) == 16
+    assert len(CORPUS) >= 200
+    from common.scenes import builtin_scene_names
+    assert {e.scene for e in CORPUS} == set(builtin_scene_names())
+
+
+MISTAKES = [e for e in CORPUS if e.problems]
+
+
+def test_the_corpus_has_mistakes_and_nested_references():
+    assert len(MISTAKES) >= 5 and all(e.scopes == [] for e in MISTAKES)
+    nested = [e for e in CORPUS if any(
+        m is not n and m.start <= n.start and n.end <= m.end and (m.start, m.end) != (n.start, n.end)
+        for m in e.mentions for n in e.mentions)]
+    assert len(nested) >= 8
+
+
+@pytest.mark.parametrize("entry", MISTAKES, ids=[e.id for e in MISTAKES])
+def test_a_mistake_is_said_and_not_acted_on(model, entry):
+    from services.grounder.core import ground
+    reply = ground(entry.text, load_scene(entry.scene), model)
+    assert reply.scopes == [] and not reply.spec.conjuncts
+    for expected in entry.problems:
+        assert any(expected in p for p in reply.problems), reply.problems
 
 
 @pytest.mark.parametrize("entry", CORPUS, ids=[e.id for e in CORPUS])
@@ -35,7 +57,8 @@ def _gold_steps(entry):
     return steps
 
 
-@pytest.mark.parametrize("entry", CORPUS, ids=[e.id for e in CORPUS])
+@pytest.mark.parametrize("entry", [e for e in CORPUS if e.scopes],
+                         ids=[e.id for e in CORPUS if e.scopes])
 def test_gold_spec_is_satisfiable(entry):
     scene = load_scene(entry.scene)
     assert satisfiable(build_spec(_gold_steps(entry), scene))

@@ -18,7 +18,7 @@ def test_training_is_fast_and_learns():
     started = time.perf_counter()
     model = train(training_examples(entries))
     assert time.perf_counter() - started < 60
-    assert score(model, entries).ratio >= 0.85
+    assert score(model, entries).ratio >= 0.95
     assert score(DCGModel(allowed=model.allowed), entries).ratio < 0.2   # untrained: nothing
 
 
@@ -30,7 +30,23 @@ def test_model_round_trips_through_bytes():
 
 
 def test_cross_validation_floor():
+    """Issue 4's goal: at least 90% of instructions fully correct under 5-fold CV, joint model."""
     results = cross_validate(load_corpus(), k=5)
     correct = sum(r.correct for r in results.values())
     total = sum(r.total for r in results.values())
-    assert correct / total >= 0.7
+    assert correct / total >= 0.9
+
+
+def test_folds_keep_near_duplicates_together_and_cover_everything():
+    from services.grounder.evaluation import _bigrams, NEAR_DUPLICATE, folds
+    entries = load_corpus()
+    split = folds(entries, 5)
+    assert sorted(e.id for f in split for e in f) == sorted(e.id for e in entries)
+    assert max(len(f) for f in split) - min(len(f) for f in split) <= 0.25 * len(entries) / 5
+    fold_of = {e.id: i for i, f in enumerate(split) for e in f}
+    grams = {e.id: _bigrams(e) for e in entries}
+    for i, a in enumerate(entries):
+        for b in entries[i + 1:]:
+            union = grams[a.id] | grams[b.id]
+            if len(grams[a.id] & grams[b.id]) / len(union) >= NEAR_DUPLICATE:
+                assert fold_of[a.id] == fold_of[b.id], (a.text, b.text)
