@@ -126,7 +126,7 @@ class Limits:
     outage_s: float = 300.0          # give up on a service that stays unreachable this long
     world_polls: int = 20            # times to re-read a world that is not the loaded scene yet
     world_poll_s: float = 0.1
-    max_questions: int = 32
+    max_questions: int = 10
 
 
 @dataclass
@@ -357,7 +357,8 @@ class Session:
             return actions + self._synthesize("init")
         self.last_core = list(reply.core) or self.last_core
         known = {a.formula for a in (*self.accepted, *self.refused)}
-        self.candidates = [c for c in reply.candidates if c.formula not in known]
+        self.candidates = [c for c in reply.candidates
+                           if c.formula not in known and not self._implies_refused(c)]
         return actions + self._ask_next()
 
     def _ask_next(self) -> list[Action]:
@@ -370,6 +371,12 @@ class Session:
         return (self._set_state("asking")
                 + [self._assumption_record(candidate, text, "pending")]
                 + self._say("prompt", text, assumption=candidate))
+
+    def _implies_refused(self, candidate: Assumption) -> bool:
+        """Whether ``candidate`` asks for more than one the user refused: []<>(a & b) implies
+        []<>a, so after "no" to the weaker one the stronger one cannot hold either."""
+        literals = candidate.literals.items()
+        return any(r.literals.items() <= literals for r in self.refused)
 
     def _on_answer(self, text: str) -> list[Action]:
         candidate, asked = self.question
@@ -390,6 +397,7 @@ class Session:
             return actions + [self._spec_record(f"assumption accepted: {candidate.formula}")] \
                 + self._synthesize("repair")
         self.refused.append(candidate)
+        self.candidates = [c for c in self.candidates if not self._implies_refused(c)]
         if self.candidates:
             return actions + self._ask_next()
         return actions + self._synthesize("repair")  # fresh candidates, without the refused

@@ -267,9 +267,11 @@ def refusal(refused: Sequence[Assumption], statements: Sequence[str], goal: str 
     if not statements:
         return sentence(f"I can't guarantee {what}, and I found nothing to ask you that would "
                         f"make it possible, so I won't start")
-    needs = _join(list(statements), "or")
-    return sentence(f"I can't guarantee {what} unless {needs}, and you said that won't "
-                    f"happen, so I won't start")
+    others = len(statements) - 1
+    also = (f" (nor would the other thing I asked about)" if others == 1 else
+            f" (nor would the {others} other things I asked about)" if others > 1 else "")
+    return sentence(f"I can't guarantee {what} unless {statements[0]}, and you said that "
+                    f"won't happen{also}, so I won't start")
 
 
 # ---------------------------------------------------------------------------------------------

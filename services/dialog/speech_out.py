@@ -24,6 +24,7 @@ import queue
 import sys
 import tempfile
 import threading
+import time
 import wave
 from collections.abc import Iterator
 from pathlib import Path
@@ -120,9 +121,13 @@ class Speaker:
             engine = self._open()
             engine.save_to_file(text, str(path))
             engine.runAndWait()
+            # espeak calls back from its own thread, and the driver's loop can end before the
+            # file is written: wait for the end of the utterance before reading the file.
             driver = getattr(getattr(engine, "proxy", None), "_driver", None)
-            if driver is not None and hasattr(driver, "_save_file"):
-                driver._save_file = None  # so that nothing later can write over our file
+            deadline = time.monotonic() + self.time_limit_s
+            while time.monotonic() < deadline and (
+                    getattr(driver, "_speaking", False) or not _complete(path)):
+                time.sleep(0.005)
         try:
             data = path.read_bytes()
         except OSError as exc:
@@ -135,6 +140,12 @@ class Speaker:
     def _open(self):
         if self._engine is None:
             import pyttsx3  # imported late: loading espeak costs time and prints nothing useful
+            from pyttsx3.drivers import espeak as espeak_driver
+
+            # The driver prints "Audio saved to ..." from espeak's callback thread, which may
+            # run after our fd-level redirect has ended: its module-level print goes to the log.
+            espeak_driver.print = lambda *args, **kwargs: log.debug(
+                "pyttsx3: %s", " ".join(map(str, args)))
             try:
                 engine = pyttsx3.init("espeak")
             except Exception as exc:
@@ -149,6 +160,15 @@ class Speaker:
         with contextlib.suppress(Exception):
             if self._engine is not None:
                 self._engine.stop()
+
+
+def _complete(path: Path) -> bool:
+    """Whether ``path`` holds a whole WAV (the driver writes it in one go on the last event)."""
+    try:
+        with wave.open(str(path)) as w:
+            return w.getnframes() > 0
+    except (OSError, wave.Error, EOFError):
+        return False
 
 
 def _check_wav(data: bytes) -> None:

@@ -79,16 +79,17 @@ def test_paper_stacking_case_asks_about_the_conjunction_in_one_question():
     assert stack.executed[0].promises == [RED_CLEAR]
 
 
+GREEN_SEEN = Assumption(formula="observed_cube_green", literals={"observed_cube_green": True})
+
+
 def test_no_moves_to_the_next_candidate_and_refused_formulas_are_never_proposed_again():
-    session, stack = stacking_case(ranked=(RED_SEEN, RED_FREE, RED_CLEAR),
-                                   repairs=({RED_CLEAR.formula},))
+    session, stack = stacking_case(ranked=(RED_SEEN, RED_FREE, GREEN_SEEN),
+                                   repairs=({GREEN_SEEN.formula},))
     stack.run(session, session.on_utterance("Take the red cube"))
     out = stack.run(session, session.on_utterance("nope"))
     assert says(out, "prompt") == ["Will you remove the block on top of the red cube?"]
     out = stack.run(session, session.on_utterance("it won't"))
-    assert says(out, "prompt") == [
-        "Will the red cube remain within reach and will you remove the block on top of the "
-        "red cube?"]
+    assert says(out, "prompt") == ["Will the green cube remain within reach?"]
     assert stack.synth.requests[-1].rejected == []  # the list of candidates was not used up
     stack.run(session, session.on_utterance("sure"))
     assert [p.answer for p in session.result.prompts] == ["no", "no", "yes"]
@@ -130,8 +131,8 @@ def test_no_to_every_question_ends_in_a_clear_refusal():
     assert session.done and not session.result.executed
     assert says(out, "done") == [
         "I can't guarantee that I can take the red cube unless the red cube remains within "
-        "reach or you remove the block on top of the red cube, and you said that won't happen, "
-        "so I won't start."]
+        "reach, and you said that won't happen (nor would the other thing I asked about), so I "
+        "won't start."]
     assert session.result.verdict == "unrealizable"
 
 
@@ -318,3 +319,15 @@ def test_the_world_is_read_again_until_perception_shows_the_loaded_scene_epoch()
 def msgspec_replace(struct, **changes):
     import msgspec
     return msgspec.structs.replace(struct, **changes)
+
+
+def test_after_no_a_stronger_candidate_that_implies_the_refused_one_is_not_asked():
+    # []<>(seen & free) implies []<>seen: once "seen" is refused the conjunction cannot hold.
+    session, stack = stacking_case(ranked=(RED_SEEN, RED_CLEAR, RED_FREE), repairs=())
+    out = stack.run(session, session.on_utterance("Take the red cube"))
+    assert says(out, "prompt") == ["Will the red cube remain within reach?"]
+    out = stack.run(session, session.on_utterance("no"))
+    assert says(out, "prompt") == ["Will you remove the block on top of the red cube?"]
+    stack.run(session, session.on_utterance("no"))
+    assert [p.assumption.formula for p in session.result.prompts] == [
+        RED_SEEN.formula, RED_FREE.formula]

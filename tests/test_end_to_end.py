@@ -1,0 +1,188 @@
+"""End to end over the whole stack (`specrepair up --detach` on a free port): the paper's two
+cases with their questions, an unsatisfiable instruction explained, "no" to everything, bad
+input, a planner killed mid-session and restarted; and, behind ``slow``, sortings and a stacking
+carried out in simulation.
+
+Every test is skipped, naming the service, while a service still answers "not implemented yet".
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import msgspec
+import pytest
+
+from common import keys
+from common.client import BusClient, NoReply, RemoteError
+from common.config import client_config
+from common.messages import GroundRequest, SceneRequest, SynthRequest, WorldQuery
+from common.scenes import load_scene
+from common.spec import Conjunct, Spec, Variable
+from services.cli.stack import StackRecord, is_running
+from services.dialog.client import DialogClient
+from tests.conftest import free_port
+from tests.waiting import wait_for
+
+PAPER_SORTING = "Pick up the blue cube with your right hand"
+PAPER_STACKING = "Take the red cube"
+
+
+def specrepair(*args: str, env: dict, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "services.cli", *args], env=env, text=True,
+                          capture_output=True, timeout=timeout)
+
+
+PROBES = {
+    "grounder": (keys.GROUND, lambda: GroundRequest(text="pick up the blue cube",
+                                                    world=load_scene("sorting-01"))),
+    "synth": (keys.SYNTHESIZE, lambda: SynthRequest(spec=Spec(
+        inputs=[Variable(name="x", role="sensor")], outputs=[Variable(name="y", role="action")],
+        conjuncts=[Conjunct(section="sys_liveness", formula="y")]))),
+    "perception": (keys.WORLD, WorldQuery),
+    "robot": (keys.SCENE, lambda: SceneRequest(op="get")),
+}
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    home = tmp_path_factory.mktemp("specrepair-e2e")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    env = dict(os.environ, SPECREPAIR_HOME=str(home), SPECREPAIR_DIALOG_SPEECH="0")
+    env.pop("SPECREPAIR_ZENOH_CONNECT", None)
+    up = specrepair("up", "--detach", "--listen", endpoint, "--timeout", "120", env=env,
+                    timeout=200)
+    assert up.returncode == 0, up.stderr
+    try:
+        with BusClient(client_config([endpoint])) as client:
+            missing = []
+            for name, (key, example) in PROBES.items():
+                try:
+                    client.request(key, example(), timeout=60)
+                except RemoteError as exc:
+                    if exc.error.code == "not_implemented":
+                        missing.append(name)
+                except NoReply:
+                    missing.append(f"{name} (no reply)")
+        yield {"endpoint": endpoint, "env": env, "home": home, "missing": missing}
+    finally:
+        specrepair("down", env=env)
+
+
+@pytest.fixture
+def real(stack):
+    if stack["missing"]:
+        pytest.skip(f"not implemented yet: {', '.join(stack['missing'])}")
+    return stack
+
+
+def session(stack, scene: str, instruction: str, *extra: str) -> dict:
+    run = specrepair("session", "--scene", scene, "--instruction", instruction, "--json",
+                     "--connect", stack["endpoint"], *extra, env=stack["env"], timeout=900)
+    assert run.returncode == 0, run.stderr
+    return json.loads(run.stdout)
+
+
+def robot_lines(result: dict) -> list[str]:
+    return [line["text"] for line in result["transcript"] if line["speaker"] == "robot"]
+
+
+def test_paper_sorting_case_asks_whether_the_blue_cube_remains_within_reach(real):
+    result = session(real, "sorting-01", PAPER_SORTING, "--answer", "yes", "--no-execute")
+    assert [p["text"] for p in result["prompts"]][:1] == [
+        "Will the blue cube remain within reach?"]
+    assert result["prompts"][0]["assumption"]["literals"] == {"observed_cube_blue": True}
+    assert result["verdict"] == "realizable" and not result["executed"]
+    assert "[ENV_LIVENESS]" in result["spec"]
+
+
+def test_paper_stacking_case_asks_about_reach_and_the_block_on_top_in_one_question(real):
+    result = session(real, "stacking-03", PAPER_STACKING, "--answer", "yes", "--no-execute")
+    assert result["prompts"], robot_lines(result)
+    assert result["prompts"][0]["text"] == (
+        "Will the red cube remain within reach and will you remove the block on top of the "
+        "red cube?")
+    assert result["verdict"] == "realizable"
+
+
+def test_no_to_every_question_ends_in_a_clear_refusal(real):
+    result = session(real, "sorting-01", PAPER_SORTING, "--answer", "no")
+    assert result["prompts"] and all(p["answer"] == "no" for p in result["prompts"])
+    assert not result["executed"] and result["verdict"] == "unrealizable"
+    assert robot_lines(result)[-1].startswith("I can't guarantee")
+
+
+def test_an_unsatisfiable_instruction_is_explained_with_its_phrases(real):
+    text = "Pick up the blue cube with your left hand and drop it in the right bin with your right hand"
+    result = session(real, "sorting-01", text, "--answer", "yes")
+    assert result["verdict"] == "unsatisfiable", robot_lines(result)
+    explanation = robot_lines(result)[-2]
+    assert explanation.startswith("I can't ") and "right bin" in explanation, explanation
+    assert not result["executed"]
+
+
+def test_garbage_and_an_unknown_session_get_clear_replies(real):
+    with BusClient(client_config([real["endpoint"]])) as client, DialogClient(client) as dialog:
+        dialog.wait_for_dialog()
+        dialog.utter("zxq blorp vvv")
+        assert "didn't understand" in dialog.next_say(timeout=120).text
+        dialog.utter("yes")
+        assert dialog.next_say(timeout=30).text.startswith("There is no question")
+
+
+def test_a_planner_killed_mid_session_is_announced_and_the_session_resumes(real):
+    record = msgspec.json.decode((real["home"] / "run" / "stack.json").read_bytes(),
+                                 type=StackRecord)
+    (synth,) = [p for p in record.processes if p.name == "synth"]
+    env = dict(real["env"], SPECREPAIR_ZENOH_CONNECT=real["endpoint"])
+    with BusClient(client_config([real["endpoint"]])) as client, DialogClient(client) as dialog:
+        dialog.wait_for_dialog()
+        dialog.utter(PAPER_SORTING, scene="sorting-01", execute=False)
+        while (say := dialog.next_say(timeout=300)).kind != "prompt":
+            assert say.kind != "done", say.text
+        os.kill(synth.pid, signal.SIGTERM)
+        wait_for(lambda: not is_running(synth), timeout=30, what="synth to stop")
+        dialog.utter("yes")
+        assert dialog.next_say(timeout=120).text == "I can't reach the planner, trying again."
+        log = open(Path(real["home"]) / "synth-restarted.log", "wb")
+        restarted = subprocess.Popen([sys.executable, "-m", "services.synth"], env=env,
+                                     stdout=log, stderr=subprocess.STDOUT)
+        try:
+            lines = []
+            while (say := dialog.next_say(timeout=300)).kind != "done":
+                lines.append(say.text)
+            assert "The planner is back; continuing." in lines
+            assert say.result.verdict == "realizable"
+        finally:
+            restarted.terminate()
+            restarted.wait(timeout=30)
+            log.close()
+
+
+@pytest.mark.slow
+def test_sorting_two_cubes_is_carried_out_in_simulation(real, tmp_path):
+    result = session(real, "sorting-02",
+                     "Put the blue cube in the right bin and put the red cube in the left bin",
+                     "--answer", "yes", "--out", str(tmp_path))
+    assert result["executed"] and result["task_complete"], robot_lines(result)
+    final = {o["id"]: o for o in result["final_world"]["objects"]}
+    assert final["cube_blue_1"].get("in") == "bin_right"
+    assert final["cube_red_1"].get("in") == "bin_left"
+    for name in ("transcript.json", "spec.structuredslugs", "controller.json"):
+        assert (tmp_path / name).stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_the_person_takes_the_block_off_after_yes_and_the_stack_is_built(real):
+    result = session(real, "stacking-03", "Take the red cube and put it on the green cube",
+                     "--answer", "yes")
+    assert result["prompts"] and result["prompts"][0]["answer"] == "yes"
+    assert result["executed"] and result["task_complete"], robot_lines(result)
+    final = {o["id"]: o for o in result["final_world"]["objects"]}
+    assert final["cube_red_1"].get("on") == "cube_green_1"
+    assert final.get("cube_blue_1", {}).get("on") != "cube_red_1"
