@@ -118,12 +118,13 @@ def test_no_to_every_question_ends_in_a_clear_refusal(real):
 
 
 def test_an_unsatisfiable_instruction_is_explained_with_its_phrases(real):
-    text = "Pick up the blue cube with your left hand and drop it in the right bin with your right hand"
-    result = session(real, "sorting-01", text, "--answer", "yes")
+    # A drop with no pickup before it is unsatisfiable, as in the paper.
+    result = session(real, "sorting-01", "Drop it in the right bin", "--answer", "yes")
     assert result["verdict"] == "unsatisfiable", robot_lines(result)
-    explanation = robot_lines(result)[-2]
-    assert explanation.startswith("I can't ") and "right bin" in explanation, explanation
-    assert not result["executed"]
+    assert robot_lines(result)[-2] == (
+        "I can't drop it in the right bin: you didn't ask me to pick anything up with my right "
+        "hand first.")
+    assert not result["executed"] and not result["prompts"]
 
 
 def test_garbage_and_an_unknown_session_get_clear_replies(real):

@@ -183,6 +183,9 @@ def _normal(text: str) -> str:
     return " ".join(re.sub(r"[^a-z0-9']+", " ", text.lower()).split())
 
 
+_UNSET_MEMORY = re.compile(r"memory (left|right)_gripper: set on nothing")
+
+
 def instruction_phrase(source: str, instruction: str) -> str | None:
     """The user's phrase a provenance tag points at, if the tag quotes (or is) words of the
     instruction; None for the robot's own rules ("one right-arm action at a time")."""
@@ -224,7 +227,13 @@ def explain_unsatisfiable(core: Sequence[Conjunct], instruction: str) -> str:
     conflict: "I can't drop it in the right bin: you asked me to hold it in my left hand."."""
     phrases: list[tuple[str, bool]] = []  # (phrase, is a goal)
     rules: list[str] = []
+    empty_hands: list[str] = []
     for conjunct in core:
+        # The grounder tags a gripper memory that no pickup ever sets "set on nothing": the
+        # paper's "drop action without a corresponding pickup".
+        unset = _UNSET_MEMORY.search(conjunct.source)
+        if unset:
+            empty_hands.append(unset.group(1))
         phrase = instruction_phrase(conjunct.source, instruction)
         if phrase is None:
             if conjunct.source and not conjunct.source.startswith("assumption:"):
@@ -240,6 +249,10 @@ def explain_unsatisfiable(core: Sequence[Conjunct], instruction: str) -> str:
     goals = [p for p, goal in phrases if goal]
     blocked = goals[-1] if goals else phrases[-1][0]
     others = [p for p, _ in phrases if p != blocked]
+    if empty_hands and not others:
+        hands = _join([f"my {side} hand" for side in _unique(empty_hands)], "or")
+        return sentence(f"I can't {as_action(blocked)}: you didn't ask me to pick anything up "
+                        f"with {hands} first")
     if others:
         asked = _join([as_action(p) for p in others], "and to")
         return sentence(f"I can't {as_action(blocked)}: you asked me to {asked}")

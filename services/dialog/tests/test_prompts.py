@@ -86,3 +86,14 @@ def test_session_sentences():
     assert prompts.failed("failed", "the grasp slipped") == \
         "I couldn't finish the task: the grasp slipped."
     assert prompts.failed("timeout", "") == "I ran out of time before the task was done."
+
+
+def test_a_drop_without_a_pickup_is_explained_as_the_paper_describes():
+    core = [Conjunct(section="sys_liveness", formula="drop_right",
+                     source='"drop it in the right bin"'),
+            Conjunct(section="sys_trans", formula="right_gripper' <-> right_gripper & !drop_right'",
+                     source='memory right_gripper: set on nothing, reset on drop_right; '
+                            '"drop it in the right bin"')]
+    assert prompts.explain_unsatisfiable(core, "Drop it in the right bin.") == (
+        "I can't drop it in the right bin: you didn't ask me to pick anything up with my right "
+        "hand first.")

@@ -1,0 +1,127 @@
+"""``specrepair bench session``: how long the robot takes to answer, over the whole stack, in
+milliseconds with speech excluded (the dialog runs with SPECREPAIR_DIALOG_SPEECH=0):
+
+- from the instruction to the first question (perceive, ground, synthesize twice, mine);
+- from the answer to what comes next (re-synthesize; here the controller, as ``done`` with
+  execution off).
+
+The paper's sorting case on ``sorting-01`` ("Pick up the blue cube with your right hand"),
+scene loaded once beforehand. Goals: 300 ms and 150 ms; the ratio is measured / goal.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import queue
+import socket
+import statistics
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+
+from common.client import BusClient
+from common.config import client_config
+from services.dialog.client import DialogClient, new_session_id
+
+GOAL_FIRST_QUESTION_MS = 300.0
+GOAL_NEXT_STEP_MS = 150.0
+SCENE = "sorting-01"
+INSTRUCTION = "Pick up the blue cube with your right hand"
+ROUNDS = 7
+
+
+class BenchUnavailable(RuntimeError):
+    pass
+
+
+def run_bench(out: Callable[[str], None] = print, *, endpoint: str | None = None,
+              rounds: int = ROUNDS) -> dict:
+    """Measure both latencies on a local stack (or the stack at ``endpoint``)."""
+    try:
+        with _stack(endpoint, out) as address, BusClient(client_config([address])) as client:
+            _session(client, scene=SCENE, timeout=120.0)  # loads the scene, warms every cache
+            first, after = [], []
+            for _ in range(rounds):
+                ask_ms, next_ms = _session(client, scene=None, timeout=60.0)
+                first.append(ask_ms)
+                after.append(next_ms)
+    except BenchUnavailable as exc:
+        out(f"session: not available ({exc})")
+        return {"available": False, "reason": str(exc)}
+    result = {
+        "available": True, "rounds": rounds, "scene": SCENE, "instruction": INSTRUCTION,
+        "first_question_ms": round(statistics.median(first), 1),
+        "first_question_max_ms": round(max(first), 1),
+        "first_question_goal_ms": GOAL_FIRST_QUESTION_MS,
+        "first_question_ratio": round(statistics.median(first) / GOAL_FIRST_QUESTION_MS, 3),
+        "next_step_ms": round(statistics.median(after), 1),
+        "next_step_max_ms": round(max(after), 1),
+        "next_step_goal_ms": GOAL_NEXT_STEP_MS,
+        "next_step_ratio": round(statistics.median(after) / GOAL_NEXT_STEP_MS, 3),
+    }
+    out(f"instruction -> first question: {result['first_question_ms']} ms median "
+        f"(goal {GOAL_FIRST_QUESTION_MS:g}, ratio {result['first_question_ratio']})")
+    out(f"answer -> controller: {result['next_step_ms']} ms median "
+        f"(goal {GOAL_NEXT_STEP_MS:g}, ratio {result['next_step_ratio']})")
+    return result
+
+
+def _session(client: BusClient, *, scene: str | None, timeout: float) -> tuple[float, float]:
+    """One session: milliseconds to the first question, and from "yes" to the end."""
+    with DialogClient(client, new_session_id("bench")) as dialog:
+        dialog.wait_for_dialog(timeout=30.0)
+        start = time.perf_counter()
+        dialog.utter(INSTRUCTION, scene=scene, execute=False)
+        say = _until(dialog, ("prompt", "done"), timeout)
+        if say.kind != "prompt":
+            raise BenchUnavailable(f"the session asked nothing: {say.text}")
+        asked = time.perf_counter()
+        dialog.utter("yes")
+        answered = time.perf_counter()
+        say = _until(dialog, ("prompt", "done"), timeout)
+        finished = time.perf_counter()
+        return (asked - start) * 1000.0, (finished - answered) * 1000.0
+
+
+def _until(dialog: DialogClient, kinds: tuple[str, ...], timeout: float):
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            say = dialog.next_say(timeout=max(0.01, deadline - time.monotonic()))
+        except queue.Empty:
+            raise BenchUnavailable(f"no answer from the dialog within {timeout:g} s") from None
+        if say.kind == "error" and "not implemented" in say.text:
+            raise BenchUnavailable(say.text)
+        if say.kind in kinds:
+            return say
+
+
+@contextlib.contextmanager
+def _stack(endpoint: str | None, out: Callable[[str], None]) -> Iterator[str]:
+    if endpoint is not None:
+        yield endpoint
+        return
+    from services.cli.stack import Stack, StackError
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    address = f"tcp/127.0.0.1:{port}"
+    saved = {k: os.environ.get(k) for k in ("SPECREPAIR_HOME", "SPECREPAIR_DIALOG_SPEECH")}
+    with tempfile.TemporaryDirectory(prefix="specrepair-bench-") as home:
+        os.environ.update(SPECREPAIR_HOME=home, SPECREPAIR_DIALOG_SPEECH="0")
+        local = Stack(address)
+        try:
+            try:
+                local.start(progress=lambda line: None)
+            except StackError as exc:
+                raise BenchUnavailable(f"cannot start a local stack: {exc}") from None
+            yield address
+        finally:
+            local.stop()
+            for key, value in saved.items():
+                if value is None:
+                    os.environ.pop(key, None)
+                else:
+                    os.environ[key] = value
