@@ -20,8 +20,16 @@ from services.synth.errors import SolveTimeout
 
 
 def unsatisfiable_core(game: Game, deadline: Deadline) -> tuple[list[Conjunct], bool]:
-    """A minimal set of system conjuncts that no cooperating environment lets hold together."""
-    return _minimise(game, lambda g: not gr1.satisfiable(g, deadline), deadline)
+    """A minimal set of system conjuncts that keeps the verdict unsatisfiable.
+
+    That is: still unrealizable, and no cooperating environment lets them hold together. (Fewer
+    guarantees may turn the spec realizable while still unsatisfiable in the cooperative sense,
+    when the system can win by making the environment break an assumption.)
+    """
+    def still_unsatisfiable(g: Game) -> bool:
+        return (not gr1.solve(g, deadline, stop_if_losing=True).realizable
+                and not gr1.satisfiable(g, deadline))
+    return _minimise(game, still_unsatisfiable, deadline)
 
 
 def unrealizable_core(game: Game, deadline: Deadline) -> tuple[list[Conjunct], bool]:
