@@ -18,7 +18,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from services.grounder.evaluation import PAPER, evaluate, format_table
+    from services.grounder.evaluation import NEAR_DUPLICATE, PAPER, evaluate, format_table
     if args.folds < 2:
         raise CommandError("--folds must be at least 2")
     table = evaluate(k=args.folds, seed=args.seed)
@@ -27,6 +27,12 @@ def run(args: argparse.Namespace) -> int:
                        for name, s in row.items()} for task, row in table["rows"].items()}
         print_json({"instructions": table["instructions"], "k": table["k"], "rows": rows,
                     "paper": {t: {"correct": c, "total": n} for t, (c, n) in PAPER.items()},
+                    "mistakes": {"correct": table["mistakes"].correct,
+                                 "total": table["mistakes"].total,
+                                 "wrong": table["mistakes"].wrong},
+                    "folds": {"by": "instruction; near-duplicates (word-bigram Jaccard >= "
+                                    f"{NEAR_DUPLICATE}, transitively) in one fold",
+                              "groups": table["groups"], "seed": table["seed"]},
                     "seconds": table["seconds"]})
     else:
         print(format_table(table))

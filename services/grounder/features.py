@@ -120,6 +120,15 @@ class Children:
                                     if w in WORD_CLASS})
 
 
+def _true_relations(world: World, object_id: str, pool: list[str]) -> list[str]:
+    """The geometric relations that hold of an object among ``pool`` (cached on the world)."""
+    cache = world.__dict__.setdefault("_relation_cache", {})
+    key = (object_id, tuple(pool))
+    if key not in cache:
+        cache[key] = [r for r in GEOMETRIC_RELATIONS if holds(world, r, object_id, pool)]
+    return cache[key]
+
+
 def _object_evidence(world: World, object_id: str, kids: Children,
                      state: DiscourseState) -> list[str]:
     """Evidence that an object is what the children's properties and the discourse describe."""
@@ -145,7 +154,7 @@ def _object_evidence(world: World, object_id: str, kids: Children,
     # object among those of its kind and color, crossed with each class in the phrase. The
     # model learns which class goes with which relation ("NEAR" with front).
     if kids.word_classes and world.position(object_id) is not None:
-        true_relations = [r for r in GEOMETRIC_RELATIONS if holds(world, r, object_id, pool)]
+        true_relations = _true_relations(world, object_id, pool)
         for word_class in kids.word_classes:
             if word_class in SPATIAL_CLASSES:
                 for relation in true_relations:

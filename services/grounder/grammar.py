@@ -6,7 +6,8 @@ preferences that English speakers share in this domain — a verb of putting wan
 ("put the cube *in the bin*"), a spatial phrase modifies the noun before it ("the box *on your
 right*"), so does a prepositional phrase after the object of a verb that does not put ("take the
 cube *on top of the red one*"), and a "with" phrase (``PP-MNR``, the manner: "*with your left
-hand*") names the hand and attaches to the verb.
+hand*") names the hand and attaches to the verb. Two clauses with nothing between them are
+still two clauses, at a cost (the run-ons people type: "pick up red cube put it in left bin").
 
 Labels starting with ``@`` are the grammar's own (binarization, hidden helpers); they are spliced
 out of the trees the parser returns, so every visible node is a Penn Treebank phrase: ``S``,

@@ -42,7 +42,10 @@ log = logging.getLogger(__name__)
 
 BEAM = 4
 GROUNDED_LABELS = ("NX", "NP", "NP-LOC", "PP", "PP-MNR", "PP-LOC", "ADJP", "VP")
-DEFAULT_L2 = 0.1  # chosen by 5-fold CV on the corpus (0.01-2.0 tried; 0.1 best among the stable)
+# Chosen once by 5-fold CV on the first (130-instruction) corpus, 0.01-2.0 tried; that choice was
+# not nested, so it saw those folds. It has been kept fixed since: nothing is tuned on the folds
+# of the present evaluation.
+DEFAULT_L2 = 0.1
 MODEL_FILE = "model.json.gz"
 
 
