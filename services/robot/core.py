@@ -178,7 +178,7 @@ class RobotCore:
         try:
             seen = self._current_world()
             executor = Executor(self.sim, self.scene, request, self._perceived_world,
-                                on_status=self.publish_status, epoch=self.epoch,
+                                on_status=self._on_run_status, epoch=self.epoch,
                                 plan_world=seen.world if seen is not None else None)
         except ExecutionRefused as exc:
             return ExecuteReply(accepted=False, run_id=request.run_id, reason=str(exc))
@@ -198,11 +198,20 @@ class RobotCore:
         log.info("run %s accepted", request.run_id)
         return ExecuteReply(accepted=True, run_id=request.run_id)
 
-    def _end_run(self) -> None:
+    def _on_run_status(self, status: RobotStatus) -> None:
+        # The recording is complete before anyone hears that the run ended.
+        if status.state != "running":
+            self._close_recording()
+        self.publish_status(status)
+
+    def _close_recording(self) -> None:
         if self._recorder is not None:
             self.camera.remove_consumer("video")
             self._recorder.close()
             self._recorder = None
+
+    def _end_run(self) -> None:
+        self._close_recording()
         log.info("run %s ended: %s %s", self.executor.request.run_id,
                  self.executor.outcome.state, self.executor.outcome.message)
 
