@@ -119,6 +119,8 @@ def mine_assumptions(game: Game, counter: CounterStrategy, Z: cudd.Function, dea
                      max_checks: int = MAX_CHECKS) -> list[Assumption]:
     """Candidate env liveness assumptions that defeat ``counter``, ranked (see module doc)."""
     sensors = [v.name for v in game.spec.inputs if v.kind == "bool"]
+    if any(v.role == "sensor" for v in game.spec.inputs):  # a robot spec: only real sensors
+        sensors = [v.name for v in game.spec.inputs if v.kind == "bool" and v.role == "sensor"]
     on_cycles = [counter.states[k] for k in cycle_states(counter)]
     if not sensors or not on_cycles:
         return []  # the env wins by a safety violation in finitely many steps: no liveness helps
