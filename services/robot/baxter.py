@@ -108,10 +108,17 @@ GRASP_OFFSET = HAND_OFFSET + GRIPPER_BASE_LENGTH + FINGER_LENGTH - 0.017
 # The arms' "neutral" pose that Rethink's SDK untucks to (baxter_interface), here for both.
 NEUTRAL = {"s0": 0.0, "s1": -0.55, "e0": 0.0, "e1": 0.75, "w0": 0.0, "w1": 1.26, "w2": 0.0}
 
-# Collision groups: world objects (table, bins, lids, cubes) are group 1 and touch each other;
-# the grippers are group 2 and touch only world objects; the rest of the robot is visual only.
+# Collision bits (MuJoCo: two geoms touch when contype of one meets conaffinity of the other).
+# World objects (table, bins, lids, cubes) have bit 1 and touch each other; the grippers have
+# bit 2 and touch world objects; fixtures (table, floor, bins, lids) also take bit 4, which the
+# arm links carry, so links hit fixtures but pass through cubes (only the grippers handle cubes);
+# the left links carry bit 8 and take 16, the right ones the reverse, so the two arms touch
+# each other but an arm never touches itself. Torso, head and pedestal are visual only.
 WORLD_CONTYPE, WORLD_CONAFFINITY = 1, 1
+FIXTURE_CONAFFINITY = 1 | 4
 GRIPPER_CONTYPE, GRIPPER_CONAFFINITY = 2, 1
+LINK_BIT = 4
+ARM_BIT = {"left": 8, "right": 16}
 
 ROBOT_RGBA = (0.55, 0.08, 0.08, 1.0)   # Baxter's red
 DARK_RGBA = (0.15, 0.15, 0.15, 1.0)
@@ -154,10 +161,18 @@ def rpy_to_quat(roll: float, pitch: float, yaw: float) -> list[float]:
             cr * cp * sy - sr * sp * cy]
 
 
-def _capsule(body: mujoco.MjsBody, name: str, start, end, radius: float, rgba) -> None:
+def link_collision_bits(side: str) -> tuple[int, int]:
+    """(contype, conaffinity) of ``side``'s arm links: fixtures and the other arm's links."""
+    other = "right" if side == "left" else "left"
+    return LINK_BIT | ARM_BIT[side], ARM_BIT[other]
+
+
+def _capsule(body: mujoco.MjsBody, name: str, start, end, radius: float, rgba,
+             side: str) -> None:
+    contype, conaffinity = link_collision_bits(side)
     body.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_CAPSULE, fromto=[*start, *end],
-                  size=[radius, 0, 0], rgba=list(rgba), contype=0, conaffinity=0,
-                  group=1, mass=0)
+                  size=[radius, 0, 0], rgba=list(rgba), contype=contype,
+                  conaffinity=conaffinity, group=1, mass=0)
 
 
 def _set_inertia(body: mujoco.MjsBody, joint: str) -> None:
@@ -243,19 +258,19 @@ def _add_link_visuals(side: str, bodies: list[mujoco.MjsBody]) -> None:
     """Capsules along each link, from its joint to where the next joint sits."""
     s0, s1, e0, e1, w0, w1, w2 = bodies
     red, dark = ROBOT_RGBA, DARK_RGBA
-    _capsule(s0, f"{side}_s0_visual", (0, 0, 0.02), (0, 0, 0.25), 0.07, red)
-    _capsule(s0, f"{side}_s0_to_s1", (0, 0, 0.27035), (0.069, 0, 0.27035), 0.06, red)
-    _capsule(s1, f"{side}_s1_visual", (0, 0, -0.06), (0, 0, 0.06), 0.065, dark)
-    _capsule(s1, f"{side}_s1_to_e0", (0.0, 0, 0), (0.09, 0, 0), 0.06, red)
-    _capsule(e0, f"{side}_e0_visual", (0, 0, -0.02), (0, 0, 0.25), 0.06, red)
-    _capsule(e0, f"{side}_e0_to_e1", (0, 0, 0.26242), (0.069, 0, 0.26242), 0.055, red)
-    _capsule(e1, f"{side}_e1_visual", (0, 0, -0.05), (0, 0, 0.05), 0.058, dark)
-    _capsule(e1, f"{side}_e1_to_w0", (0.0, 0, 0), (0.09, 0, 0), 0.055, red)
-    _capsule(w0, f"{side}_w0_visual", (0, 0, -0.02), (0, 0, 0.26), 0.05, red)
-    _capsule(w0, f"{side}_w0_to_w1", (0, 0, 0.2707), (0.01, 0, 0.2707), 0.045, red)
-    _capsule(w1, f"{side}_w1_visual", (0, 0, -0.045), (0, 0, 0.045), 0.048, dark)
-    _capsule(w1, f"{side}_w1_to_w2", (0.0, 0, 0), (0.10, 0, 0), 0.045, red)
-    _capsule(w2, f"{side}_w2_visual", (0, 0, 0.0), (0, 0, HAND_OFFSET - 0.02), 0.04, dark)
+    _capsule(s0, f"{side}_s0_visual", (0, 0, 0.02), (0, 0, 0.25), 0.07, red, side)
+    _capsule(s0, f"{side}_s0_to_s1", (0, 0, 0.27035), (0.069, 0, 0.27035), 0.06, red, side)
+    _capsule(s1, f"{side}_s1_visual", (0, 0, -0.06), (0, 0, 0.06), 0.065, dark, side)
+    _capsule(s1, f"{side}_s1_to_e0", (0.0, 0, 0), (0.09, 0, 0), 0.06, red, side)
+    _capsule(e0, f"{side}_e0_visual", (0, 0, -0.02), (0, 0, 0.25), 0.06, red, side)
+    _capsule(e0, f"{side}_e0_to_e1", (0, 0, 0.26242), (0.069, 0, 0.26242), 0.055, red, side)
+    _capsule(e1, f"{side}_e1_visual", (0, 0, -0.05), (0, 0, 0.05), 0.058, dark, side)
+    _capsule(e1, f"{side}_e1_to_w0", (0.0, 0, 0), (0.09, 0, 0), 0.055, red, side)
+    _capsule(w0, f"{side}_w0_visual", (0, 0, -0.02), (0, 0, 0.26), 0.05, red, side)
+    _capsule(w0, f"{side}_w0_to_w1", (0, 0, 0.2707), (0.01, 0, 0.2707), 0.045, red, side)
+    _capsule(w1, f"{side}_w1_visual", (0, 0, -0.045), (0, 0, 0.045), 0.048, dark, side)
+    _capsule(w1, f"{side}_w1_to_w2", (0.0, 0, 0), (0.10, 0, 0), 0.045, red, side)
+    _capsule(w2, f"{side}_w2_visual", (0, 0, 0.0), (0, 0, HAND_OFFSET - 0.02), 0.04, dark, side)
 
 
 def _add_gripper(spec: mujoco.MjSpec, wrist: mujoco.MjsBody, side: str) -> None:

@@ -107,10 +107,18 @@ def _run(name: str, side: str, target: str, sim: Simulation, body) -> PrimitiveR
 # --- motion helpers ----------------------------------------------------------------------
 
 def _move(sim: Simulation, side: str, q: np.ndarray, speed: float) -> None:
+    """Follow a joint trajectory to ``q`` and settle; _Failed if an arm link strikes the table,
+    a bin or the other arm on the way (the arm is stopped where it is)."""
     trajectory = plan_move(sim.arm_setpoint(side), q, speed_fraction=speed)
     sim.move_arm(side, trajectory)
-    sim.advance_until(lambda: not sim.arm_busy(side), trajectory.duration + 1.0)
     world = sim.world
+    sim.advance_until(lambda: not sim.arm_busy(side) or bool(world.link_contacts()),
+                      trajectory.duration + 1.0)
+    struck = world.link_contacts()
+    if struck:
+        sim.stop_arm(side)
+        link, other = struck[0]
+        raise _Failed(f"the {side} arm's {link} struck {other}")
     sim.advance_until(lambda: float(np.max(np.abs(world.arm_qpos(side) - q))) < 0.01
                       and float(np.max(np.abs(world.arm_qvel(side)))) < 0.05, SETTLE_TIMEOUT)
 

@@ -88,6 +88,12 @@ class Simulation:
         """Start following ``trajectory`` with ``side``'s arm now."""
         self._arm_motion[side] = _ArmMotion(trajectory=trajectory, started=self.world.time)
 
+    def stop_arm(self, side: str) -> None:
+        """Abandon ``side``'s trajectory and hold the arm where it is now."""
+        self._arm_motion.pop(side, None)
+        self._held[side] = self.world.arm_qpos(side)
+        self.world.command_arm(side, self._held[side])
+
     def arm_busy(self, side: str) -> bool:
         return side in self._arm_motion
 

@@ -131,7 +131,7 @@ def build_spec(scene: Scene) -> mujoco.MjSpec:
     world.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE,
                    pos=[0, 0, -baxter.PEDESTAL_HEIGHT], size=[4, 4, 0.1],
                    rgba=[0.3, 0.32, 0.35, 1], contype=baxter.WORLD_CONTYPE,
-                   conaffinity=baxter.WORLD_CONAFFINITY)
+                   conaffinity=baxter.FIXTURE_CONAFFINITY)
     baxter.add_baxter(spec)
     _add_table(world)
     for bin_ in scene.bins:
@@ -151,7 +151,7 @@ def _add_table(world: mujoco.MjsBody) -> None:
                    pos=[0, 0, -TABLE_THICKNESS / 2],
                    size=[(x1 - x0) / 2, (y1 - y0) / 2, TABLE_THICKNESS / 2],
                    rgba=list(TABLE_RGBA), contype=baxter.WORLD_CONTYPE,
-                   conaffinity=baxter.WORLD_CONAFFINITY)
+                   conaffinity=baxter.FIXTURE_CONAFFINITY)
     leg_height = TABLE_TOP_Z + baxter.PEDESTAL_HEIGHT - TABLE_THICKNESS
     for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
         table.add_geom(name=f"table_leg_{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
@@ -169,7 +169,7 @@ def _add_bin(spec: mujoco.MjSpec, world: mujoco.MjsBody, bin_: SceneObject) -> N
     def wall(name: str, pos, size) -> None:
         body.add_geom(name=f"{bin_.id}_{name}", type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos,
                       size=size, rgba=list(BIN_RGBA), contype=baxter.WORLD_CONTYPE,
-                      conaffinity=baxter.WORLD_CONAFFINITY)
+                      conaffinity=baxter.FIXTURE_CONAFFINITY)
 
     wall("floor", [0, 0, BIN_WALL / 2], [half_x, half_y, BIN_WALL / 2])
     wall_z = BIN_WALL_HEIGHT / 2
@@ -189,7 +189,7 @@ def _add_bin(spec: mujoco.MjSpec, world: mujoco.MjsBody, bin_: SceneObject) -> N
                  pos=[-panel_half_x, 0, LID_THICKNESS / 2],
                  size=[panel_half_x, half_y + 0.005, LID_THICKNESS / 2],
                  rgba=list(LID_RGBA), mass=LID_MASS, contype=baxter.WORLD_CONTYPE,
-                 conaffinity=baxter.WORLD_CONAFFINITY)
+                 conaffinity=baxter.FIXTURE_CONAFFINITY)
     lid.add_geom(name=f"{bin_.id}_lid_handle", type=mujoco.mjtGeom.mjGEOM_BOX,
                  pos=[-2 * panel_half_x + 0.02, 0, LID_THICKNESS + 0.008],
                  size=[0.01, 0.04, 0.008], rgba=[0.2, 0.2, 0.22, 1], mass=0.02,
@@ -248,6 +248,9 @@ class World:
         self._grasp_site = {s: self.model.site(baxter.grasp_site_name(s)).id
                             for s in baxter.SIDES}
         self._lid_qpos = {b: self.model.joint(lid_joint_name(b)).qposadr[0] for b in self.bin_ids}
+        link_bits = {s: baxter.ARM_BIT[s] | baxter.LINK_BIT for s in baxter.SIDES}
+        self._link_side = {g: s for g in range(self.model.ngeom) for s in baxter.SIDES
+                           if self.model.geom_contype[g] == link_bits[s]}
         self._lid_act = {b: self.model.actuator(lid_actuator_name(b)).id for b in self.bin_ids}
         self.reset()
 
@@ -464,6 +467,17 @@ class World:
         a, b = (self.cubes_touching_geom(g) for g in self._pad_geom[side])
         both = sorted(a & b)
         return both[0] if both else None
+
+    def link_contacts(self) -> list[tuple[str, str]]:
+        """(arm link geom, what it touches) for every contact of an arm link now: a fixture
+        (table, bin, lid, floor) or the other arm's link. Grippers are not links."""
+        found = []
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            for link, other in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                if link in self._link_side and (other not in self._link_side or link < other):
+                    found.append((self.model.geom(link).name, self.model.geom(other).name))
+        return found
 
     # --- the world read back --------------------------------------------------------------
 

@@ -128,3 +128,48 @@ def test_an_unreachable_target_is_reported():
     assert reason is not None and "out of reach of the left arm" in reason
     result = primitives.pickup(sim, "left", target)
     assert not result.ok and "out of reach" in result.reason
+
+
+def _pose(**joints: float):
+    from services.robot import baxter
+
+    q = primitives.NEUTRAL_Q.copy()
+    for name, value in joints.items():
+        q[list(baxter.JOINTS).index(name)] = value
+    return q
+
+
+@pytest.mark.parametrize("name, struck", [("stacking-01", "table_top"),
+                                          ("sorting-01", "bin_right_lid_panel")])
+def test_an_arm_link_that_strikes_a_fixture_stops_the_move(name, struck):
+    """Shoulder down and wrist folded up: the wrist link, not the gripper, meets the table
+    (or the open lid standing beside the right bin)."""
+    sim = _sim(load_scene(name))
+    assert sim.world.link_contacts() == []
+    with pytest.raises(primitives._Failed, match=f"right arm's right_w[12]_visual struck {struck}"):
+        primitives._move(sim, "right", _pose(s1=1.04, e1=0.0, w1=-1.5), primitives.FAST)
+    assert not sim.arm_busy("right")
+
+
+def test_the_arms_striking_each_other_is_reported():
+    sim = _sim(load_scene("stacking-01"))
+    primitives._move(sim, "left", _pose(s0=-1.2), primitives.FAST)    # across to the right
+    with pytest.raises(primitives._Failed, match="right arm's left_.* struck right_"):
+        primitives._move(sim, "right", _pose(s0=1.2), primitives.FAST)
+
+
+def test_arm_links_pass_through_cubes_and_only_grippers_touch_them():
+    from services.robot import baxter
+
+    model = _sim(load_scene("stacking-01")).world.model
+    cube = model.geom("cube_red_1_geom").id
+
+    def touch(a: int, b: int) -> bool:
+        return bool(model.geom_contype[a] & model.geom_conaffinity[b]
+                    or model.geom_contype[b] & model.geom_conaffinity[a])
+
+    links = [g for g in range(model.ngeom) if model.geom(g).name.startswith("right_w")
+             and model.geom(g).name.endswith("_visual")]
+    assert links and not any(touch(g, cube) for g in links)
+    assert touch(model.geom(baxter.pad_geom_name("right", "a")).id, cube)
+    assert all(touch(g, model.geom("table_top").id) for g in links)
