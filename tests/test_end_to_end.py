@@ -119,7 +119,8 @@ def test_no_to_every_question_ends_in_a_clear_refusal(real):
 
 def test_an_unsatisfiable_instruction_is_explained_with_its_phrases(real):
     # A drop with no pickup before it is unsatisfiable, as in the paper.
-    result = session(real, "sorting-01", "Drop it in the right bin", "--answer", "yes")
+    result = session(real, "sorting-02", "Drop it in the right bin", "--answer", "yes",
+                     "--no-execute")
     assert result["verdict"] == "unsatisfiable", robot_lines(result)
     assert robot_lines(result)[-2] == (
         "I can't drop it in the right bin: you didn't ask me to pick anything up with my right "
