@@ -69,11 +69,17 @@ class Publisher:
         self.key = key
         self.codec: Codec = sample_codec(key)
         self._publisher: zenoh.Publisher | None = None
+        self._closed = False
 
     def __call__(self, message: Any) -> None:
-        if self._publisher is None:
+        publisher = self._publisher
+        if publisher is None:
+            if self._closed:  # a straggling thread during shutdown: nobody is listening anyway
+                log.debug("dropped a %s on %s: the service has stopped",
+                          type(message).__name__, self.key)
+                return
             raise RuntimeError(f"publisher of {self.key} used before the service runs")
-        self._publisher.put(self.codec.encode(message), encoding=self.codec.encoding)
+        publisher.put(self.codec.encode(message), encoding=self.codec.encoding)
 
     @property
     def has_subscribers(self) -> bool:
@@ -241,21 +247,23 @@ class Service:
             if session is None:
                 return
             self.session = session
-            threads = stack.enter_context(_Threads(self.stopping))
-            # Entities are undeclared before the worker threads are joined (ExitStack order),
-            # which closes their channels and so ends the workers.
-            for entity in (*self._queryables, *self._subscriptions):
-                declared = stack.enter_context(entity.declare(session))
-                threads.start(lambda e=entity, d=declared: e.serve(d.handler),
-                              f"{self.name}:{entity.key}")
+            # Exit runs in reverse: the token goes, background loops are joined, entities are
+            # undeclared (closing their channels, which ends their workers) and the workers
+            # joined, and only then are the publishers, which all of them may use, undeclared.
             for p in self._publishers:
                 p._publisher = stack.enter_context(
                     session.declare_publisher(p.key, encoding=p.codec.encoding))
             stack.callback(self._forget_publishers)
+            workers = stack.enter_context(_Threads(self.stopping))
+            for entity in (*self._queryables, *self._subscriptions):
+                declared = stack.enter_context(entity.declare(session))
+                workers.start(lambda e=entity, d=declared: e.serve(d.handler),
+                              f"{self.name}:{entity.key}")
             for hook in self._on_start:
                 hook(session)
+            loops = stack.enter_context(_Threads(self.stopping))
             for loop in self._background:
-                threads.start(lambda loop=loop: loop(self.stopping), f"{self.name}:{loop.__name__}")
+                loops.start(lambda loop=loop: loop(self.stopping), f"{self.name}:{loop.__name__}")
             stack.enter_context(session.liveliness().declare_token(alive_key(self.name)))
             log.info("%s is up: %d queryable(s), %d subscription(s), %d publisher(s)", self.name,
                      len(self._queryables), len(self._subscriptions), len(self._publishers))
@@ -269,7 +277,7 @@ class Service:
 
     def _forget_publishers(self) -> None:
         for p in self._publishers:
-            p._publisher = None
+            p._publisher, p._closed = None, True
 
 
 class _Threads:
