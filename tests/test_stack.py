@@ -1,0 +1,110 @@
+"""The local stack as a user runs it: `specrepair up --detach`, junk on every key, `down`."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from common import keys
+from common.client import BusClient, RemoteError
+from common.codec import request_codec
+from common.config import client_config
+from common.keys import CONTRACTS, SERVICES
+from services.cli.stack import ProcessRecord, StackRecord, is_running
+from tests.conftest import free_port
+from tests.message_examples import EXAMPLES
+from tests.waiting import wait_for
+
+import msgspec
+
+JUNK = [b"", b"\x00", b"null", b"[1,2]", b"{\"x\": 1", b"\xff" * 64, "€".encode(), b"{}" * 10]
+
+
+def specrepair(*args: str, env: dict, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "services.cli", *args], env=env, text=True,
+                          capture_output=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    home = tmp_path_factory.mktemp("specrepair-home")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    env = dict(os.environ, SPECREPAIR_HOME=str(home))
+    env.pop("SPECREPAIR_ZENOH_CONNECT", None)
+    up = specrepair("up", "--detach", "--listen", endpoint, "--timeout", "90", env=env, timeout=150)
+    assert up.returncode == 0, up.stderr
+    record = msgspec.json.decode((home / "run" / "stack.json").read_bytes(), type=StackRecord)
+    yield endpoint, env, record, up
+    specrepair("down", env=env)
+
+
+def test_up_brings_all_five_alive_and_says_where_logs_are(stack):
+    endpoint, env, record, up = stack
+    assert f"logs in {env['SPECREPAIR_HOME']}/logs" in up.stderr
+    assert sorted(p.name for p in record.processes) == sorted([*SERVICES, "router"])
+    status = specrepair("status", "--json", "--connect", endpoint, env=env)
+    assert status.returncode == 0
+    assert json.loads(status.stdout) == {"alive": sorted(SERVICES)}
+    assert all(Path(p.log).is_file() for p in record.processes)
+
+
+def test_a_second_up_is_refused(stack):
+    endpoint, env, _, _ = stack
+    again = specrepair("up", "--detach", "--listen", endpoint, env=env)
+    assert again.returncode != 0 and "already running" in again.stderr
+
+
+def test_junk_on_every_key_leaves_every_service_answering(stack):
+    endpoint, *_ = stack
+    queries = [c.key for c in CONTRACTS.values() if c.request is not None]
+    streams = [c.key for c in CONTRACTS.values() if c.publish is not None]
+    with BusClient(client_config([endpoint])) as client:
+        for key in queries:
+            for i in range(40):
+                payload = JUNK[i % len(JUNK)] + bytes([i])
+                replies = list(client.session.get(key, payload=payload, timeout=10))
+                assert len(replies) == 1 and replies[0].err is not None, key
+                assert b"bad_request" in replies[0].err.payload.to_bytes()
+        for key in streams:
+            for i in range(200):
+                client.session.put(key, JUNK[i % len(JUNK)] + bytes([i % 256]))
+        assert client.alive() == sorted(SERVICES)
+        for key in queries:
+            request = EXAMPLES[CONTRACTS[key].request]
+            try:
+                client.request(key, request, timeout=30)
+            except RemoteError as exc:  # a typed answer, e.g. "refused" or "not implemented yet"
+                assert exc.error.code != "bad_request", (key, exc)
+
+
+def test_down_stops_every_process_it_started(stack):
+    endpoint, env, record, _ = stack
+    down = specrepair("down", "--json", env=env)
+    assert down.returncode == 0
+    assert sorted(json.loads(down.stdout)["stopped"]) == sorted([*SERVICES, "router"])
+    wait_for(lambda: not any(is_running(p) for p in record.processes), what="every process to exit")
+    assert not (Path(env["SPECREPAIR_HOME"]) / "run" / "stack.json").exists()
+    status = specrepair("status", "--json", "--connect", endpoint, env=env)
+    assert json.loads(status.stdout) == {"alive": []}
+    assert json.loads(specrepair("down", "--json", env=env).stdout) == {"stopped": []}
+
+
+def test_down_never_kills_a_process_that_reused_a_pid(tmp_path):
+    sleeper = subprocess.Popen(["sleep", "30"])
+    try:
+        stale = ProcessRecord(name="synth", pid=sleeper.pid, argv=["python"], start_ticks=1, log="")
+        home = tmp_path / "run"
+        home.mkdir()
+        (home / "stack.json").write_bytes(msgspec.json.encode(
+            StackRecord(endpoint="tcp/127.0.0.1:1", started_at=0.0, processes=[stale])))
+        env = dict(os.environ, SPECREPAIR_HOME=str(tmp_path))
+        assert json.loads(specrepair("down", "--json", env=env).stdout) == {"stopped": []}
+        assert sleeper.poll() is None
+    finally:
+        sleeper.kill()
+        sleeper.wait()
