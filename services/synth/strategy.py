@@ -4,7 +4,9 @@ From the layers of the last outer iteration (``gr1.Solution.layers``): in a stat
 towards goal ``j``, of rank ``r`` (first layer whose ``Y`` holds it) and first ``i`` whose ``X``
 holds it, the system answers each allowed env move with, in this order of preference, a
 transition that meets goal ``j`` into ``Z`` (the counter then moves to ``j + 1``), one into the
-layer below, or one that stays in that ``X`` while assumption ``i`` fails. Taking the first such
+layer below, or one that stays in that ``X`` while assumption ``i`` fails. Before the layer below
+comes a move into a state of ``Z`` that itself meets goal ``j`` (when the goal names no next
+values): from there the goal is met on the next move. Taking the first such
 ``i`` makes the index non-increasing within a rank, which is what makes the strategy winning
 (Bloem et al., JCSS 2012, section 5).
 """
@@ -58,24 +60,34 @@ def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
         if key not in option_cache:
             layers = solution.layers[j]
             found = [(game.sys_liveness[j] & Z_next, True)]
+            goal = game.sys_liveness[j]
+            if not (bdd.support(goal) & set(game.inputs_next + game.outputs_next)):
+                # Into a state of Z that meets goal j (met by the move after): progress beyond
+                # any layer, so preferred to waiting in X while an assumption fails, which is
+                # winning too but leaves, say, a held cube in the gripper for as long as the
+                # environment does not show it (it cannot while held).
+                found.append((game.prime(goal) & Z_next, False))
             if r > 0:
                 found.append((game.prime(layers[r - 1].Y), False))
             found.append((~game.env_liveness[i] & game.prime(layers[r].X[i]), False))
             option_cache[key] = [(game.sys_trans & u, meets) for u, meets in found]
         return option_cache[key]
 
-    ids: dict[tuple[tuple[bool, ...], int], int] = {}
+    # A state is its valuation, its goal counter, and the goal its entering move met (-1 for
+    # none): with one goal the counter never changes, so only the last tells the executor that
+    # the goal was reached.
+    ids: dict[tuple[tuple[bool, ...], int, int], int] = {}
     states: list[dict] = []
     queue: deque[int] = deque()
     names = game.inputs + game.outputs
 
-    def state_id(valuation: Valuation, goal: int) -> int:
-        key = (tuple(valuation[n] for n in names), goal)
+    def state_id(valuation: Valuation, goal: int, met: int = -1) -> int:
+        key = (tuple(valuation[n] for n in names), goal, met)
         if key not in ids:
             if len(states) >= max_states:
                 raise StrategyTooLarge("controller", max_states)
             ids[key] = len(states)
-            states.append({"valuation": valuation, "goal": goal, "successors": []})
+            states.append({"valuation": valuation, "goal": goal, "met": met, "successors": []})
             queue.append(ids[key])
         return ids[key]
 
@@ -108,11 +120,11 @@ def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
             sys_move = bdd.pick(answer, care_vars=set(game.outputs_next))
             successor = unprimed({**env_move, **sys_move})
             goal = (j + 1) % n_goals if meets else j
-            state["successors"].append(state_id(successor, goal))
+            state["successors"].append(state_id(successor, goal, j if meets else -1))
 
     return Controller(
         inputs=list(game.inputs), outputs=list(game.outputs), initial=initial, goals=n_goals,
         states=[StrategyState(id=k, inputs={n: s["valuation"][n] for n in game.inputs},
                               outputs={n: s["valuation"][n] for n in game.outputs},
-                              goal=s["goal"], successors=s["successors"])
+                              goal=s["goal"], meets_goal=s["met"], successors=s["successors"])
                 for k, s in enumerate(states)])

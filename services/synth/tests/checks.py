@@ -46,6 +46,12 @@ def check_controller(spec: Spec, controller: Controller) -> None:
             f" {sorted(game.env_moves[here])}")
         for t in nexts:
             assert game.all_hold("sys_trans", here, t), f"state {state.id} breaks sys safety"
+        for k in state.successors:
+            met = controller.states[k].meets_goal
+            assert -1 <= met < len(game.sys_live), f"state {k} meets unknown goal {met}"
+            if met >= 0:
+                assert game.holds(game.sys_live[met], here, value[k]), (
+                    f"the move {state.id} -> {k} is said to meet goal {met} but does not")
         edges[state.id] = list(state.successors)
     reachable = _reachable_ids(controller.initial, edges)
     for j, goal in enumerate(game.sys_live):

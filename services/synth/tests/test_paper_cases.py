@@ -32,6 +32,16 @@ def test_pick_up_the_blue_cube_needs_the_blue_cube_in_reach():
     assert [a.formula for a in repaired.assumptions] == ["observed_cube_blue"]
     assert repaired.repaired_verdict == "realizable"
     check_controller(with_liveness(spec, "observed_cube_blue"), repaired.controller)
+    # One goal: the counter never moves, so the robot learns that the pickup happened from the
+    # moves into states that meet goal 0. The goal `pickup_right` is unprimed, so it holds at
+    # the state such a move leaves.
+    states = repaired.controller.states
+    meeting_moves = [(s, states[k]) for s in states for k in s.successors
+                     if states[k].meets_goal == 0]
+    assert meeting_moves and all(s.outputs["pickup_right"] for s, _ in meeting_moves)
+    assert all(t.meets_goal == -1 for s, t in ((s, states[k]) for s in states
+                                               for k in s.successors)
+               if not s.outputs["pickup_right"])
 
 
 def test_take_the_red_cube_needs_the_conjunction():
