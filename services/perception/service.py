@@ -3,8 +3,10 @@
 Interface (DESIGN.md's key table):
 
 - subscribes ``specrepair/robot/v1/rgbd`` (``RgbdFrame``), newest frame only;
-- publishes ``specrepair/perception/v1/world`` (``WorldState``) when the world or the sensor
-  valuation changes, and at least every ``KEEPALIVE_S`` seconds;
+- publishes ``specrepair/perception/v1/world`` (``WorldState``) for every frame it processes
+  (so that the robot, which waits for the world of the last frame it published, never waits
+  for a keep-alive when nothing changed), and again every ``KEEPALIVE_S`` seconds while no
+  frame comes;
 - answers ``specrepair/perception/v1/world`` queries (``WorldQuery``) with the latest
   ``WorldState``, or ``unavailable`` before the first usable frame;
 - asks ``specrepair/robot/v1/scene`` (``SceneRequest`` op ``get``, ``SCENE_TIMEOUT_S``) for the
@@ -61,14 +63,13 @@ class WorldFeed:
         self.bad_frames = BadInputCounter(keys.RGBD)
         self._lock = threading.Lock()
         self._latest: WorldState | None = None
-        self._published: WorldState | None = None
         self._published_at = float("-inf")
         self.epoch: int | None = None         # the scene epoch of the frames seen last
         self._robot_silent = False            # said once that the robot did not answer
 
     def on_frame(self, frame: RgbdFrame) -> None:
-        """Perceive one frame and publish the world if it changed; a frame of a new scene
-        epoch first starts perception over on the robot's scene."""
+        """Perceive one frame and publish its world; a frame of a new scene epoch first
+        starts perception over on the robot's scene."""
         if frame.scene_epoch != self.epoch:
             self._new_epoch(frame.scene_epoch)
         with self._lock:
@@ -81,8 +82,7 @@ class WorldFeed:
                         self._latest, frames_rejected=self.perceiver.frames_rejected)
                 return
             self._latest = state
-            if self._changed(state):
-                self._publish(state)
+            self._publish(state)
 
     def _new_epoch(self, epoch: int) -> None:
         """Start over with the robot's scene (or the prior so far) for frames of ``epoch``."""
@@ -131,15 +131,9 @@ class WorldFeed:
                                    f"{self.perceiver.last_rejection})")
             return self._latest
 
-    def _changed(self, state: WorldState) -> bool:
-        last = self._published
-        return (last is None or last.scene_epoch != state.scene_epoch
-                or last.world != state.world or last.sensors != state.sensors
-                or last.unobserved != state.unobserved)
-
     def _publish(self, state: WorldState) -> None:
         self.publish(state)
-        self._published, self._published_at = state, self.clock()
+        self._published_at = self.clock()
 
 
 def _prior_from_settings(environ: dict[str, str] | None = None) -> Scene | None:

@@ -21,6 +21,7 @@ class _Consumer:
     period: float
     fn: Callable[[RgbdFrame], None]
     next_due: float
+    last_seq: int = -1
 
 
 class CameraHook:
@@ -63,7 +64,14 @@ class CameraHook:
         self.last_frame = frame
         for consumer in due:
             consumer.next_due = max(consumer.next_due + consumer.period, now)
+            consumer.last_seq = frame.seq
             consumer.fn(frame)
+
+    def last_seq(self, name: str) -> int:
+        """The seq of the last frame handed to consumer ``name`` (-1: none yet). Frames are
+        numbered across consumers, so a consumer at a lower rate does not see every seq."""
+        consumer = self._consumers.get(name)
+        return consumer.last_seq if consumer is not None else -1
 
     def close(self) -> None:
         if self._hook is not None:

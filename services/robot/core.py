@@ -222,14 +222,15 @@ class RobotCore:
         return state if state is not None and state.scene_epoch == self.epoch else None
 
     def _perceived_world(self) -> WorldState:
-        """Perception's latest WorldState of this scene epoch, once it has seen the last frame
-        published.
+        """Perception's latest WorldState of this scene epoch, once it shows the last frame
+        published on the bus (perception publishes the world of every frame it processes).
 
-        Perception may publish only on change, so after ``sensor_timeout`` the latest state of
-        this epoch is used as it is; with none (perception silent, or still on an earlier scene
-        load) the run cannot go on.
+        Only frames handed to the bus count: the video recorder's frames share the numbering
+        but perception never sees them. After ``sensor_timeout`` (perception slow or dropping
+        frames) the latest state of this epoch is used as it is; with none (perception silent,
+        or still on an earlier scene load) the run cannot go on.
         """
-        needed = max(0, self.camera.seq - 1)
+        needed = max(0, self.camera.last_seq("bus"))
         epoch = self.epoch
         deadline = time.monotonic() + self.sensor_timeout
 
