@@ -5,7 +5,9 @@ How ids are assigned and matched (one frame's cube detections against the tracks
 1. **Near match.** Every (track, detection) pair of the same colour — a hidden cube under a
    stack whose colour the camera cannot see matches any colour — costs its distance on the
    table plus ``LEVEL_COST`` per stack level of difference; pairs under ``GATE`` are taken
-   greedily, cheapest first.
+   greedily, seen detections first, then cheapest first (a cube just lifted off its place,
+   whose height reads as a stack over nothing, keeps its id instead of lending it to the
+   inferred cube under it).
 2. **Moved cube.** A detection still unmatched takes the nearest unmatched track of its colour
    whose last place the camera now sees empty (the cube was moved, not hidden): picked up and
    put elsewhere, it keeps its id.
@@ -13,9 +15,15 @@ How ids are assigned and matched (one frame's cube detections against the tracks
    when its last place is hidden (something stands above where its top was, or only a fragment
    of its colour shows there), out of view, or inside a bin whose lid is closed; otherwise the
    camera sees its place empty and the track ends.
-4. **New cube.** A detection still unmatched starts a track named ``cube_<color>_<n>``, the
+4. **Carried cube.** A detection still unmatched that rests on nothing (``level`` -1: held in a
+   gripper, or falling) takes the nearest unmatched track of its colour, vacated or not: it is
+   a cube already known being carried, never a new one. With none, it is ignored.
+5. **New cube.** A detection still unmatched starts a track named ``cube_<color>_<n>``, the
    scene's naming, with the smallest ``n`` no track of that colour uses; new detections are
    numbered nearest the robot first (smallest x), then from the robot's left (largest y).
+   Cubes added this way rest on the table or a stack; an inferred cube under a stack whose
+   colour no side face shows starts no track when the tracker was seeded (the scene's cubes
+   are known: such a "stack" is a cube held in the air over nothing).
 
 Seeding: ``Tracker(prior=scene)`` starts with one track per cube of a known scene (the scene the
 robot loaded), so that ids match the scene's. A seeded track is only a name and a colour until a
@@ -70,6 +78,7 @@ class Tracker:
     """The tracks of one camera; ``update`` folds in one frame's detections."""
 
     tracks: list[Track] = field(default_factory=list)
+    seeded_from_prior: bool = False
 
     @classmethod
     def seeded(cls, prior: Scene | None) -> "Tracker":
@@ -77,6 +86,7 @@ class Tracker:
         tracker = cls()
         if prior is None:
             return tracker
+        tracker.seeded_from_prior = True
         for cube in prior.cubes:
             base = prior.base_of(cube.id)
             x, y = base.position if base.position is not None else prior.get(base.in_).position
@@ -97,6 +107,7 @@ class Tracker:
         unmatched_tracks = [t for t in self.tracks if id(t) not in {id(v) for v in matched.values()}]
         vacated = {id(t): self._vacated(t, seg, camera) for t in unmatched_tracks}
         self._moved_matches(detections, matched, unmatched_tracks, vacated)
+        self._carried_matches(detections, matched, unmatched_tracks)
         taken = {id(t) for t in matched.values()}
         for index, track in matched.items():
             self._apply(track, detections[index], seq, bin_of)
@@ -112,7 +123,8 @@ class Tracker:
             else:
                 log.debug("track %s ends: its place is seen empty", track.id)
         self.tracks = kept
-        new = [i for i in range(len(detections)) if i not in matched]
+        new = [i for i in range(len(detections)) if i not in matched and self._may_start(
+            detections[i])]
         new.sort(key=lambda i: (round(detections[i].x, 3), -round(detections[i].y, 3),
                                 detections[i].level))
         for index in new:
@@ -135,15 +147,36 @@ class Tracker:
                 level_gap = abs(max(d.level, 0) - max(t.level, 0))
                 cost = math.hypot(d.x - t.x, d.y - t.y) + LEVEL_COST * level_gap
                 if cost < GATE:
-                    pairs.append((cost, i, t))
-        pairs.sort(key=lambda p: p[0])
+                    pairs.append((not d.visible, cost, i, t))
+        pairs.sort(key=lambda p: (p[0], p[1]))
         matched: dict[int, Track] = {}
         used: set[int] = set()
-        for _, i, t in pairs:
+        for _, _, i, t in pairs:
             if i not in matched and id(t) not in used:
                 matched[i] = t
                 used.add(id(t))
         return matched
+
+    def _carried_matches(self, detections: list[CubeDetection], matched: dict[int, Track],
+                         candidates: list[Track]) -> None:
+        """Give each unmatched detection in the air the nearest unmatched track of its colour."""
+        used = {id(t) for t in matched.values()}
+        for i, d in enumerate(detections):
+            if i in matched or d.level >= 0 or d.color is None:
+                continue
+            free = [t for t in candidates if t.color == d.color and id(t) not in used]
+            if free:
+                track = min(free, key=lambda t: math.hypot(d.x - t.x, d.y - t.y))
+                matched[i] = track
+                used.add(id(track))
+
+    def _may_start(self, detection: CubeDetection) -> bool:
+        """Whether an unmatched detection is evidence of a cube not known yet."""
+        if detection.level < 0:
+            return False   # in the air: a known cube carried (rule 4), or nothing to name
+        if not detection.visible and detection.color is None and self.seeded_from_prior:
+            return False
+        return True
 
     def _moved_matches(self, detections: list[CubeDetection], matched: dict[int, Track],
                        candidates: list[Track], vacated: dict[int, bool]) -> None:
