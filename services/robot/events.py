@@ -5,8 +5,13 @@ Both are hooks of the simulation clock. A scripted event (``open_lid``, ``close_
 the promises the user accepted in the dialog: for each literal of an accepted assumption
 ``[]<>(l1 & ...)`` that is false in the world for ``delay`` seconds, the person acts to make it
 true — opens a lid (``<side>_bin_clear``), takes the cube off a stack (``understack_<o>`` false),
-puts a removed cube back (``observed_<o>``). Literals that would need the person to *undo* the
-task (a lid closed, a cube taken away) are not acted on; they are logged.
+puts a removed cube back (``observed_<o>``) where it stood, or on free table space when it stood
+on another cube (so that keeping one promise never undoes another, "remove the block on top").
+Literals that would need the person to *undo* the task (a lid closed, a cube taken away) are not
+acted on, and neither is taking off a cube the robot itself put there (the cube red on the green
+one after "put it on the green cube" is the task, not a block to remove). Each literal has its
+own clock: two accepted assumptions that name one proposition with opposite values (after
+"yes" to every question) do not reset each other's wait.
 
 Lids move through their servos. Cubes the person moves are carried kinematically along a short
 arc (the person's hand is not simulated): this is the environment's move, never the robot's.
@@ -30,6 +35,7 @@ PERSON_DELAY = 3.0     # s a promise may stay unkept before the person acts
 CARRY_SECONDS = 1.5    # s the person takes to carry a cube
 CARRY_LIFT = 0.15      # m the carried cube is lifted at mid-way
 HOOK_PERIOD = 0.01     # s, as often as the servos are updated
+FREE_RADIUS = 0.12     # m from any other cube, bin or gripper for a place to count as free
 
 
 @dataclass
@@ -55,11 +61,12 @@ class Environment:
     def __post_init__(self) -> None:
         self._pending: list[SceneEvent] = sorted(self.scene.events, key=lambda e: e.at)
         self._carries: dict[str, _Carry] = {}
-        self._unkept_since: dict[str, float] = {}
+        self._unkept_since: dict[tuple[str, bool], float] = {}
         self._home: dict[str, np.ndarray] = {c: self.world.cube_position(c)
                                              for c in self.world.cube_ids}
         self._parked_count = len(self.world.parked)
         self._started = self.world.time
+        self._robots_work: set[str] = set()   # cubes the robot's grippers have held
 
     def set_promises(self, promises: list[Assumption]) -> None:
         """Keep these accepted assumptions from now on (replacing earlier ones)."""
@@ -75,6 +82,10 @@ class Environment:
         now = world.time - self._started
         while self._pending and self._pending[0].at <= now + 1e-9:
             self._fire(self._pending.pop(0))
+        for side in ("left", "right"):
+            held = world.held_cube(side)
+            if held is not None:
+                self._robots_work.add(held)
         self._keep_promises(world.time)
         self._carry(world.time)
 
@@ -147,14 +158,15 @@ class Environment:
     def _keep_promises(self, now: float) -> None:
         for assumption in self.promises:
             for name, value in assumption.literals.items():
+                literal = (name, bool(value))
                 action = self._unkept(name, value)
                 if action is None:
-                    self._unkept_since.pop(name, None)
+                    self._unkept_since.pop(literal, None)
                     continue
-                since = self._unkept_since.setdefault(name, now)
+                since = self._unkept_since.setdefault(literal, now)
                 if now - since >= self.delay:
                     action()
-                    self._unkept_since.pop(name, None)
+                    self._unkept_since.pop(literal, None)
 
     def _object(self, token: str) -> str | None:
         try:
@@ -178,6 +190,8 @@ class Environment:
             top = cube_id
             while world.cube_under(top) is not None:
                 top = world.cube_under(top)
+            if top in self._robots_work:
+                return None
             return lambda: self._remove(top, why=f"promise {name}=false")
         if name.startswith("observed_") and value:
             cube_id = self._object(name.removeprefix("observed_"))
@@ -186,6 +200,34 @@ class Environment:
             home = self._home[cube_id]
             if home[0] < 0:  # never was on the table
                 return None
-            return lambda: (self._start_carry(cube_id, home, arrives=True),
-                            self._note(f"promise {name}: the person puts {cube_id} back"))
+            return lambda: self._put_back(cube_id, home, why=f"promise {name}")
         return None
+
+    def _put_back(self, cube_id: str, home: np.ndarray, why: str) -> None:
+        """Carry a parked cube back onto the table: to its home if that was on the table top
+        and is free, else to the free table place nearest its home."""
+        on_table = abs(home[2] - (TABLE_TOP_Z + CUBE_SIZE / 2)) < CUBE_SIZE / 2
+        spot = home[:2] if on_table and self._free(home[:2], cube_id) else \
+            self._free_spot(home[:2], cube_id)
+        if spot is None:
+            self._note(f"{why}: no free place on the table for {cube_id}, left off it")
+            return
+        end = np.array([spot[0], spot[1], TABLE_TOP_Z + CUBE_SIZE / 2])
+        self._start_carry(cube_id, end, arrives=True)
+        self._note(f"{why}: the person puts {cube_id} back at ({end[0]:.2f}, {end[1]:.2f})")
+
+    def _free(self, xy: np.ndarray, cube_id: str) -> bool:
+        """No other cube, bin or gripper within ``FREE_RADIUS`` of ``xy`` on the table."""
+        world = self.world
+        others = [world.cube_position(c)[:2] for c in world.cube_ids
+                  if c != cube_id and c not in world.parked]
+        others += [np.asarray(world.bin_position(b)) for b in world.bin_ids]
+        others += [world.grasp_position(side)[:2] for side in ("left", "right")]
+        return all(np.hypot(*(xy - q)) >= FREE_RADIUS for q in others)
+
+    def _free_spot(self, near: np.ndarray, cube_id: str) -> np.ndarray | None:
+        """The free place of the table grid nearest ``near``, or None."""
+        spots = [np.array([x, y]) for x in np.arange(0.50, 0.76, 0.05)
+                 for y in np.arange(-0.30, 0.31, 0.05)]
+        spots = [p for p in spots if self._free(p, cube_id)]
+        return min(spots, key=lambda p: float(np.hypot(*(p - near)))) if spots else None
