@@ -28,7 +28,7 @@ from services.robot.camera_hook import CameraHook, rgb_of
 from services.robot.events import Environment
 from services.robot.executor import ExecutionRefused, Executor, SensorsUnavailable
 from services.robot.recording import VIDEO_FPS, Recorder
-from services.robot.simulation import Simulation
+from services.robot.simulation import Simulation, SimulationStopped
 from services.robot.world_model import World, settle
 
 log = logging.getLogger(__name__)
@@ -38,6 +38,7 @@ DEFAULT_CAMERA_HZ = 5.0
 DEFAULT_SENSOR_TIMEOUT = 10.0   # wall seconds to wait for perception to see the latest frame
 IDLE_TICK = 0.05                # sim seconds per idle iteration, paced to real time
 REQUEST_TIMEOUT = 60.0
+STOP_POLL = 0.1                 # wall seconds between looks at the stop event while waiting
 
 
 class Refused(Exception):
@@ -72,6 +73,7 @@ class RobotCore:
         self.executor: Executor | None = None
         self._recorder: Recorder | None = None
         self.ready = threading.Event()
+        self._stop = threading.Event()   # the loop's stop event, also the simulation's
 
     # --- called from bus threads ----------------------------------------------------------
 
@@ -101,14 +103,19 @@ class RobotCore:
     # --- the simulation thread ------------------------------------------------------------
 
     def loop(self, stop: threading.Event) -> None:
-        """Run the simulation until ``stop`` is set."""
+        """Run the simulation until ``stop`` is set; a run step in progress (a primitive, a
+        wait for perception) ends within a control tick of it."""
+        self._stop = stop
         self._load(self.initial_scene)
         self.ready.set()
         try:
             while not stop.is_set():
                 self._drain_commands()
                 if self.executor is not None and not self.executor.finished:
-                    self.executor.step()
+                    try:
+                        self.executor.step()
+                    except SimulationStopped:
+                        break
                     if self.executor.finished:
                         self._end_run()
                     continue
@@ -140,7 +147,7 @@ class RobotCore:
     def _load(self, scene: Scene) -> None:
         if self.camera is not None:
             self.camera.close()
-        sim = Simulation(World(scene))
+        sim = Simulation(World(scene), stop=self._stop)
         settle(sim.world)
         with self._scene_lock:
             self.scene, self.sim = scene, sim
@@ -242,7 +249,9 @@ class RobotCore:
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     break
-                self._world_lock.wait(remaining)
+                self._world_lock.wait(min(remaining, STOP_POLL))
+                if self._stop.is_set():
+                    raise SimulationStopped("stopped while waiting for perception")
             state = self._latest_world
         if not current(state):
             seen = "none" if state is None else f"only of epoch {state.scene_epoch}"

@@ -4,12 +4,17 @@ Time advances only through ``Simulation.advance``: in control ticks of ``CONTROL
 of which runs the active controls (arm trajectories, gripper ramps), steps the physics and then
 calls the periodic hooks (camera frames, scripted events, the simulated person, recording) whose
 time has come. Hooks see the world; they never advance time themselves.
+
+``stop``, when set, is checked at every tick: once it is set, advancing raises
+``SimulationStopped``, so that a primitive or a trajectory many seconds long ends at once when
+the service is stopped.
 """
 
 from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,6 +27,10 @@ from services.robot.world_model import World
 log = logging.getLogger(__name__)
 
 CONTROL_PERIOD = 0.01   # s: servo set-points are updated at 100 Hz
+
+
+class SimulationStopped(RuntimeError):
+    """Time was asked to advance after the simulation's ``stop`` event was set."""
 
 
 @dataclass
@@ -52,6 +61,7 @@ class Simulation:
 
     world: World
     hooks: list[Hook] = field(default_factory=list)
+    stop: threading.Event | None = None
 
     def __post_init__(self) -> None:
         self.ik = ArmIk.for_world(self.world)
@@ -118,6 +128,7 @@ class Simulation:
         """Run controls, physics and hooks for ``seconds`` of simulated time."""
         end = self.world.time + seconds - 1e-9
         while self.world.time < end:
+            self._check_stop()
             self._tick()
 
     def advance_until(self, done: Callable[[], bool], timeout: float) -> bool:
@@ -126,8 +137,13 @@ class Simulation:
         while self.world.time < end:
             if done():
                 return True
+            self._check_stop()
             self._tick()
         return done()
+
+    def _check_stop(self) -> None:
+        if self.stop is not None and self.stop.is_set():
+            raise SimulationStopped(f"the simulation was stopped at {self.world.time:.2f} s")
 
     def _tick(self) -> None:
         now = self.world.time
