@@ -7,7 +7,7 @@ import pytest
 from common.scenes import load_scene
 from common.spec import Conjunct
 from services.grounder.core import ground
-from services.synth.core import repair, verdict_of
+from services.synth.core import repair, synthesize, verdict_of
 
 
 def _with(spec, *formulas):
@@ -49,3 +49,32 @@ def test_mining_finds_the_papers_assumption():
     formulas = [a.formula for a in getattr(outcome, "assumptions", [])]
     literals = [a.literals for a in getattr(outcome, "assumptions", [])]
     assert {"observed_cube_red": True, "understack_cube_red": False} in literals, formulas
+
+
+@pytest.mark.parametrize("scene,text,assumption,release,clear", [
+    ("sorting-02", "Pick up the blue cube and drop it in the right bin",
+     "observed_cube_blue & right_bin_clear", "drop_right", ["right_bin_clear"]),
+    ("stacking-03", "Take the red cube and put it on the green cube",
+     "observed_cube_green & !understack_cube_green & observed_cube_red & !understack_cube_red",
+     "stack_right", ["observed_cube_green", "!understack_cube_green"]),
+])
+def test_a_held_cube_is_released_as_soon_as_the_release_is_allowed(scene, text, assumption,
+                                                                    release, clear):
+    # The assumption names the held cube, which the camera cannot see while it is held: a
+    # controller that waited in its goal's X for the assumption to fail "legally" would never
+    # let go. Every move with the target clear while holding must release.
+    reply = ground(text, load_scene(scene))
+    outcome = synthesize(_with(reply.spec, assumption), want_strategy=True)
+    controller = outcome.controller
+    states = {s.id: s for s in controller.states}
+
+    def allowed(state):
+        return all(state.inputs[c.lstrip("!")] == (not c.startswith("!")) for c in clear)
+
+    holding = [s for s in controller.states if s.outputs["right_gripper"]]
+    assert holding
+    for state in holding:
+        for k in state.successors:
+            successor = states[k]
+            if allowed(successor):
+                assert successor.outputs[release], (state, successor)

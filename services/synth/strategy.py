@@ -6,7 +6,8 @@ holds it, the system answers each allowed env move with, in this order of prefer
 transition that meets goal ``j`` into ``Z`` (the counter then moves to ``j + 1``), one into the
 layer below, or one that stays in that ``X`` while assumption ``i`` fails. Before the layer below
 comes a move into a state of ``Z`` that itself meets goal ``j`` (when the goal names no next
-values): from there the goal is met on the next move. Taking the first such
+values): from there the goal is met on the next move; and a move that meets goal ``j`` goes,
+when it can, into a state that meets goal ``j + 1``. Taking the first such
 ``i`` makes the index non-increasing within a rank, which is what makes the strategy winning
 (Bloem et al., JCSS 2012, section 5).
 """
@@ -59,9 +60,16 @@ def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
         key = (j, r, i)
         if key not in option_cache:
             layers = solution.layers[j]
-            found = [(game.sys_liveness[j] & Z_next, True)]
             goal = game.sys_liveness[j]
-            if not (bdd.support(goal) & set(game.inputs_next + game.outputs_next)):
+            following = game.sys_liveness[(j + 1) % n_goals]
+            found = []
+            primed_names = set(game.inputs_next + game.outputs_next)
+            if not (bdd.support(following) & primed_names):
+                # Meeting goal j into a state that meets goal j + 1 as well (the pickup's
+                # move straight into the drop), so that no step is spent idle in between.
+                found.append((goal & game.prime(following) & Z_next, True))
+            found.append((goal & Z_next, True))
+            if not (bdd.support(goal) & primed_names):
                 # Into a state of Z that meets goal j (met by the move after): progress beyond
                 # any layer, so preferred to waiting in X while an assumption fails, which is
                 # winning too but leaves, say, a held cube in the gripper for as long as the
