@@ -123,6 +123,8 @@ class RobotCore:
                 self.sim.advance(IDLE_TICK)
                 if self.pace:
                     stop.wait(max(0.0, IDLE_TICK - (time.monotonic() - started)))
+        except SimulationStopped:
+            pass   # stop was set inside an advance; the run (if any) is ended below
         finally:
             if self.executor is not None and not self.executor.finished:
                 self.executor._finish("failed", "the robot service stopped")

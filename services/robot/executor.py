@@ -8,7 +8,8 @@ now) and report a ``RobotStatus``. A primitive aims at the object's pose in that
 world (``perceived_target``): an object perception does not see fails the primitive with the
 reason, and what a release achieved (the cube in the bin, on the cube below) is confirmed on
 the next WorldState. A run is done when every system goal was met once, or ends at its time
-limit.
+limit; the step whose move meets the last goal ends it, without running the actions that the
+state it moves into turns on (they start the controller's next round).
 
 When a goal is met: a controller state's ``meets_goal`` names the system goal that the move into
 it meets, so goal g is met when the controller moves into a state with ``meets_goal == g`` (the
@@ -305,6 +306,10 @@ class Executor:
         nxt = matching[0]
         self._note_goals(previous, nxt)
         self.state = nxt
+        if previous is not None and self._all_goals_met():
+            # The move into nxt met the last goal: the task is done, and nxt's actions are
+            # the controller's next round (a GR(1) goal is met again and again), not run.
+            return self._finish("done", f"every goal met ({self.controller.goals})")
         turned_on = [n for n in self.controller.outputs
                      if nxt.outputs.get(n, False)
                      and (previous is None or not previous.outputs.get(n, False))]

@@ -92,3 +92,55 @@ def test_get_answers_the_loaded_scene_and_every_load_and_reset_counts(core):
     count = len(frames)
     assert _wait(lambda: len(frames) > count + 1, 5.0)
     assert all(epoch == 3 for _, epoch in frames[count + 1:])
+
+
+def _started_core():
+    statuses = []
+    holder = {}
+
+    def fake_perception(frame):
+        c = holder["core"]
+        c.on_world(true_world_state(c.sim, c.scene, frame_seq=frame.seq,
+                                    epoch=frame.scene_epoch))
+
+    c = RobotCore(scene="sorting-01", publish_frame=fake_perception,
+                  publish_status=statuses.append, sensor_timeout=5.0)
+    holder["core"] = c
+    stop = threading.Event()
+    thread = threading.Thread(target=c.loop, args=(stop,), daemon=True)
+    thread.start()
+    assert c.ready.wait(30)
+    return c, statuses, stop, thread
+
+
+def test_a_recorded_run_never_waits_for_frames_perception_does_not_get(tmp_path):
+    # The video's frames share the camera's numbering but never reach perception: a step
+    # waits only for the world of the last frame published on the bus.
+    c, statuses, stop, thread = _started_core()
+    try:
+        started = time.monotonic()
+        reply = c.request_execute(ExecuteRequest(run_id="r-fast", controller=one_cube_sort(),
+                                                 bindings=BINDINGS, record=True,
+                                                 out_dir=str(tmp_path)))
+        assert reply.accepted, reply.reason
+        assert _wait(lambda: statuses and statuses[-1].state != "running", 120.0)
+        assert statuses[-1].state == "done", statuses[-1].message
+        # Far less than one sensor timeout (5 s) per step.
+        steps = sum(1 for s in statuses if s.run_id == "r-fast")
+        assert time.monotonic() - started < 5.0 * steps / 2
+    finally:
+        stop.set()
+        thread.join(10)
+
+
+def test_stopping_ends_a_run_inside_a_primitive_at_once(tmp_path):
+    c, statuses, stop, thread = _started_core()
+    reply = c.request_execute(ExecuteRequest(run_id="r-stop", controller=one_cube_sort(),
+                                             bindings=BINDINGS))
+    assert reply.accepted, reply.reason
+    assert _wait(lambda: any(s.message.startswith("pickup") for s in statuses), 60.0)
+    stopped = time.monotonic()
+    stop.set()
+    thread.join(5)
+    assert not thread.is_alive() and time.monotonic() - stopped < 1.0
+    assert statuses[-1].state == "failed" and "stopped" in statuses[-1].message
