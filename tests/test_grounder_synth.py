@@ -33,6 +33,9 @@ def test_stacking_take_needs_observed_and_not_understack():
 @pytest.mark.parametrize("scene,text,assumptions", [
     ("sorting-05", "Pick up the blue cube and put it in the right bin.",
      ["observed_cube_blue", "right_bin_clear"]),
+    # a gapped second conjunct (its verb left out): two pickups and two drops
+    ("sorting-02", "Put the red cube in the left bin and the blue cube in the right bin",
+     ["observed_cube_red", "observed_cube_blue", "left_bin_clear", "right_bin_clear"]),
     ("stacking-01", "Put the red cube on the green cube.",
      ["observed_cube_red & !understack_cube_red",
       "observed_cube_green & !understack_cube_green"]),

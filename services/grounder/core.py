@@ -19,14 +19,14 @@ from common.propositions import bin_clear, object_token, observed, understack
 from common.scenes import Scene
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
-from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS
+from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, WORD_CLASS
 from services.grounder.model import DCGModel, Walker, default_model
 from services.grounder.parsing import maximal, parse_text
 from services.grounder.plan import Clause, Step, build_steps, clause_hand, clause_scopes
 from services.grounder.references import referring_expressions
 from services.grounder.symbols import World
 from services.grounder.tagger import MAX_CHARS
-from services.grounder.templates import build_spec, write_spec
+from services.grounder.templates import build_spec, foreign_propositions, write_spec
 
 log = logging.getLogger(__name__)
 
@@ -82,6 +82,11 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
             scopes = clause_scopes(best.symbols, best.order)
             if any(node.start <= s and e <= node.end for s, e in flagged):
                 return
+            missing = _action_the_task_lacks(node, symbols_of, world)
+            if missing is not None:
+                result.problems.append(missing)
+                flagged.add((node.start, node.end))
+                return
             hand = clause_hand(node, symbols_of)
             words = " ".join(leaf.token.text for leaf in node.leaves())
             result.clauses.append(Clause(scopes, hand, words, (node.start, node.end)))
@@ -106,10 +111,45 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
         # Something the instruction needs is not on the table: say so, and do none of it.
         result.clauses = []
     result.steps = build_steps(result.clauses, world)
-    if not result.steps and not any(p.startswith("I don't see") for p in result.problems):
+    if not result.steps and not any(p.startswith(("I don't see", "I can't"))
+                                    for p in result.problems):
         result.problems.append("I could not find anything to pick up, drop or stack in the "
                                "instruction")
     return result
+
+
+# What the user asked for that the task has no action for (DESIGN.md: sorting drops cubes into
+# bins, stacking stacks them on cubes), by the kind of thing a clause puts a cube in or on.
+_NO_ACTION = {
+    ("sorting", "cube"): "I can't stack cubes in the sorting task: there are only bins to drop "
+                         "them in",
+    ("stacking", "bin"): "I can't drop cubes into bins in the stacking task: there are only "
+                         "cubes to stack them on",
+}
+_DESTINATION_REGIONS = ("into", "on", "at")
+
+
+def _action_the_task_lacks(clause: Node, symbols_of, world: World) -> str | None:
+    """The problem of a clause that puts a cube somewhere the task has no action for ("put the
+    red cube on the blue cube" in sorting), or None. The destinations are the grounded regions
+    of the clause's own prepositional phrases (not those inside its noun phrases); a clause
+    whose verb picks ("take the cube on the blue one") has none."""
+    verbs = [leaf.token.canonical for leaf in clause.verb_leaves()]
+    if verbs and WORD_CLASS.get(verbs[0]) in ("PICK", "WAIT"):
+        return None
+    agenda = [clause]
+    while agenda:
+        node = agenda.pop()
+        for child in node.children:
+            if child.label == "VP":
+                agenda.append(child)
+            elif child.label == "PP":
+                for symbol in symbols_of(child):
+                    if symbol[0] == "region" and symbol[1] in _DESTINATION_REGIONS:
+                        problem = _NO_ACTION.get((world.task, world.type_of(symbol[2])))
+                        if problem is not None:
+                            return problem
+    return None
 
 
 def _absent_objects(tree: Node, world: World, problems: list[str]) -> set[tuple[int, int]]:
@@ -155,6 +195,12 @@ def ground(text: str, world: Scene, model: DCGModel | None = None) -> GroundRepl
     scopes = [Scope(action=s.action, gripper=s.arm, object=s.object) for s in result.steps]
     spec = build_spec(result.steps, world, name=f"{world.name}: {' '.join(text.split())[:200]}") \
         if result.steps else None
+    if spec is not None and (foreign := foreign_propositions(spec, world)):
+        # Never send a spec over variables the scene's sensors do not define.
+        log.error("spec names propositions that are not sensors of %s: %s", world.name, foreign)
+        result.problems.append(f"internal error: the spec names propositions that are not "
+                               f"sensors of the scene: {', '.join(foreign)}")
+        result.steps, spec = [], None
     formulas = [c for c in spec.conjuncts if c.section != "sys_init"] if spec else []
     mention_pairs = [(o, words) for o, words, _ in result.mentions]
     references = referring_expressions(w, mention_pairs)

@@ -29,7 +29,7 @@ from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS
 from services.grounder.model import GROUNDED_LABELS, Example
 from services.grounder.parsing import maximal, parse_text
 from services.grounder.plan import Clause, build_steps, clause_hand, clause_scopes
-from services.grounder.symbols import COLORS, World, holds
+from services.grounder.symbols import COLORS, TASK_ACTIONS, World, holds
 
 DATA = "data"
 SOURCE_FILE = "corpus_source.txt"
@@ -169,7 +169,10 @@ def described_objects(world: World, properties: set) -> list[str]:
 
 def _vp_scopes(node: Node, kids: list[Node], kid_symbols: list[frozenset],
                world: World) -> set:
-    verbs = [c.token.canonical for c in node.children if c.is_leaf and c.tag == "VB"]
+    if node.antecedent is not None:   # a gapped clause: the verb of the clause before it
+        verbs = [leaf.token.canonical for leaf in node.verb_leaves()]
+    else:
+        verbs = [c.token.canonical for c in node.children if c.is_leaf and c.tag == "VB"]
     verb = verbs[0] if verbs else None
     scopes: set = set()
     carried: list[str] = []
@@ -514,8 +517,9 @@ def check_entry(entry: CorpusEntry) -> list[str]:
                 want = {"pickup": "cube", "drop": "bin", "stack": "cube"}[symbol[1]]
                 if otype != want:
                     problems.append(f"{label} [{s},{e}): {symbol[1]} of a {otype}")
-                if symbol[1] == "drop" and scene.task != "sorting":
-                    problems.append("a drop into a bin in a stacking scene")
+                if symbol[1] not in TASK_ACTIONS[scene.task]:
+                    problems.append(f"{label} [{s},{e}): a {symbol[1]} in the {scene.task} "
+                                    f"task, which has only {TASK_ACTIONS[scene.task]}")
     # Relations written in a mention must hold of its object in the scene's geometry.
     for tree in parsed.trees:
         for node in tree.walk():

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from services.grounder.grammar import GRAMMAR, ROBUST_GRAMMAR, Grammar
+from services.grounder.grammar import (GAPPED_LABELS, GRAMMAR, ROBUST_GRAMMAR, VISIBLE_LABEL,
+                                       Grammar)
 from services.grounder.lexicon import base_tag
 from services.grounder.tagger import Token
 
@@ -29,6 +30,9 @@ class Node:
     end: int
     children: list["Node"] = field(default_factory=list)
     token: Token | None = None
+    # A gapped clause ("and the blue cube in the right bin"): the clause whose verb it shares.
+    antecedent: "Node | None" = field(default=None, repr=False, compare=False)
+    gapped: bool = False
 
     @property
     def is_leaf(self) -> bool:
@@ -38,6 +42,19 @@ class Node:
     def tag(self) -> str:
         """The Penn Treebank label of this node (the grammar's subtype stripped)."""
         return base_tag(self.label) if self.is_leaf else self.label
+
+    def verb_leaves(self) -> list["Node"]:
+        """The verbs of a clause: its own, those of the verb phrase inside it, or for a gapped
+        clause those of its antecedent."""
+        if self.antecedent is not None:
+            return self.antecedent.verb_leaves()
+        own = [c for c in self.children if c.is_leaf and c.tag == "VB"]
+        if own:
+            return own
+        for child in self.children:
+            if child.label == "VP" and (inner := child.verb_leaves()):
+                return inner
+        return []
 
     def leaves(self) -> list["Node"]:
         if self.is_leaf:
@@ -123,7 +140,22 @@ def _build(chart: list[list[Cell]], tokens: list[Token], i: int, j: int, label: 
         nodes = _build(chart, tokens, i, k, b) + _build(chart, tokens, k, j, c)
     if label.startswith("@") or back[0] == "lex":
         return nodes
-    return [Node(label, tokens[i].index, tokens[j - 1].index + 1, nodes)]
+    return [Node(VISIBLE_LABEL.get(label, label), tokens[i].index, tokens[j - 1].index + 1, nodes,
+                 gapped=label in GAPPED_LABELS)]
+
+
+def link_gaps(root: Node) -> None:
+    """Give every gapped clause its antecedent: the nearest whole verb phrase before it that
+    has a verb of its own ("put" in "put the red cube in the left bin and the blue one in the
+    right")."""
+    parents = {id(c): n for n in root.walk() for c in n.children}
+    clauses = sorted((n for n in root.walk() if n.label == "VP"
+                      and parents.get(id(n), Node("", 0, 0)).label != "VP"),
+                     key=lambda n: n.start)
+    for k, clause in enumerate(clauses):
+        if clause.gapped:
+            clause.antecedent = next((c for c in reversed(clauses[:k])
+                                      if not c.gapped and c.verb_leaves()), None)
 
 
 def parse(tokens: list[Token]) -> tuple[Node, float]:
@@ -132,7 +164,9 @@ def parse(tokens: list[Token]) -> tuple[Node, float]:
         chart = _chart(tokens, grammar)
         if "ROOT" in chart[0][len(tokens)]:
             cost = chart[0][len(tokens)]["ROOT"][0]
-            return _build(chart, tokens, 0, len(tokens), "ROOT")[0], cost
+            root = _build(chart, tokens, 0, len(tokens), "ROOT")[0]
+            link_gaps(root)
+            return root, cost
     return _fragment(chart, tokens)
 
 

@@ -8,6 +8,10 @@ right*"), so does a prepositional phrase after the object of a verb that does no
 cube *on top of the red one*"), and a "with" phrase (``PP-MNR``, the manner: "*with your left
 hand*") names the hand and attaches to the verb. Two clauses with nothing between them are
 still two clauses, at a cost (the run-ons people type: "pick up red cube put it in left bin").
+A second conjunct may leave its verb out ("put the red cube in the left bin *and the blue cube in
+the right bin*": elliptical coordination, gapping): ``VP-GAP`` is such a verbless clause, a noun
+phrase and a destination, allowed only after a conjunction; it comes out of the parser as a
+``VP`` that shares the verb of the clause before it (``cyk.Node.antecedent``).
 
 Labels starting with ``@`` are the grammar's own (binarization, hidden helpers); they are spliced
 out of the trees the parser returns, so every visible node is a Penn Treebank phrase: ``S``,
@@ -31,6 +35,9 @@ S -> S ADVP                                                      0.3
 S -> S , S                                                       0.4
 S -> S S                                                         1.5
 S -> @CONJ S                                                     0.3
+S -> S @CONJ VP-GAP                                              0
+S -> S , VP-GAP                                                  0.2
+VP-GAP -> NP @PPD                                                0.5
 @CONJ -> CC | CC RB | , CC | , RB | , CC RB | CC , | CC RB , | , RB , 0
 @CONJ -> RB | RB ,                                               0.5
 INTJ -> UH | UH , | UH UH | UH UH , | UH PRP | UH PRP ,           0
@@ -88,6 +95,12 @@ NP -> @X NP | NP @X                                              3
 # Every preterminal a junk word may stand for.
 JUNK_TAGS = ("NN", "NNS", "JJ", "JJS", "RB", "DT", "IN", "TO", "CC", "UH", "MD", "CD", "PRP",
              "PRP$", "RP", "VB", "VB-PUT", "NN-LOC", "NN-HAND", "VBZ", "WDT", "FW", ",", ".", "IN-WITH")
+
+
+# Labels the grammar distinguishes that the trees show as their Penn Treebank phrase.
+VISIBLE_LABEL = {"VP-GAP": "VP"}
+# Of those, the verbless clauses that take their verb from the clause before them.
+GAPPED_LABELS = frozenset({"VP-GAP"})
 
 
 @dataclass(frozen=True)

@@ -76,6 +76,9 @@ class Grounded:
 def node_view(node: Node, children: list[tuple[str, frozenset]],
               parent: Node | None = None) -> NodeView:
     leaves = [c for c in node.children if c.is_leaf]
+    if node.antecedent is not None:
+        # a gapped clause reads the verb it shares as its own ("[put] the blue cube in ...")
+        leaves = node.verb_leaves() + leaves
     every = node.leaves()
     return NodeView(label=node.label,
                     words=[leaf.token.canonical for leaf in leaves],
@@ -100,6 +103,8 @@ def phrase_context(node: Node, parent: Node | None) -> str:
 
 
 def head_verbs(node: Node) -> list[str]:
+    if node.antecedent is not None:
+        return [leaf.token.canonical for leaf in node.verb_leaves()]
     return [c.token.canonical for c in node.children if c.is_leaf and c.tag == "VB"]
 
 

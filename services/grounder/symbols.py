@@ -32,6 +32,9 @@ RELATIONS = ("left", "right", "center", "above", "leftmost", "rightmost", "inner
              "outermost", "closest_to_middle", "top", "bottom", "front", "back")
 REGIONS = ("into", "on", "with", "from", "at")
 ACTIONS = ("pickup", "drop", "stack")
+# The actions each task has (DESIGN.md): sorting drops cubes into bins, stacking puts them on
+# cubes. The symbol space of a world offers only its task's, so the model cannot choose another.
+TASK_ACTIONS = {"sorting": ("pickup", "drop"), "stacking": ("pickup", "stack")}
 GRIPPERS = ("gripper_left", "gripper_right")
 KINDS = ("type", "color", "rel", "obj", "region", "action", "scope")
 
@@ -145,12 +148,20 @@ def property_symbol_space() -> list[Symbol]:
             + [("rel", r) for r in RELATIONS])
 
 
+def task_actions(world: World) -> tuple[str, ...]:
+    """The actions of the world's task."""
+    if world.task not in TASK_ACTIONS:
+        raise ValueError(f"unknown task {world.task!r} (known: {sorted(TASK_ACTIONS)})")
+    return TASK_ACTIONS[world.task]
+
+
 def symbol_space(world: World) -> list[Symbol]:
-    """Every symbol the model can express in this world."""
+    """Every symbol the model can express in this world (actions: only its task's)."""
+    actions = task_actions(world)
     return (property_symbol_space() + object_symbol_space(world)
             + [("region", r, i) for r in REGIONS for i in world.ids]
-            + [("action", a) for a in ACTIONS]
-            + [("scope", a, i) for a in ACTIONS for i in world.ids])
+            + [("action", a) for a in actions]
+            + [("scope", a, i) for a in actions for i in world.ids])
 
 
 def signature(world: World, symbol: Symbol) -> tuple:

@@ -17,6 +17,7 @@ it came from in its ``source``.
 
 from __future__ import annotations
 
+import re
 from collections import OrderedDict
 
 from common.propositions import bin_clear, object_token, observed, sensor_names, understack
@@ -176,6 +177,23 @@ def build_spec(steps: list[Step], scene: Scene, name: str = "") -> Spec:
             for v in outputs]
     inputs = [Variable(name=s, role="sensor") for s in sensor_names(scene)]
     return Spec(inputs=inputs, outputs=outputs, conjuncts=init + conjuncts, name=name)
+
+
+_IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+_CONSTANTS = {"TRUE", "FALSE"}
+
+
+def foreign_propositions(spec: Spec, scene: Scene) -> list[str]:
+    """The propositions of ``spec`` that are neither a sensor of ``scene``
+    (``common.propositions.sensor_names``) nor one of the spec's own outputs; [] when none."""
+    sensors = set(sensor_names(scene))
+    outputs = {v.name for v in spec.outputs}
+    foreign = [v.name for v in spec.inputs if v.name not in sensors]
+    for conjunct in spec.conjuncts:
+        for name in _IDENTIFIER.findall(conjunct.formula):
+            if name not in sensors and name not in outputs and name not in _CONSTANTS:
+                foreign.append(name)
+    return list(dict.fromkeys(foreign))
 
 
 def write_spec(spec: Spec) -> str:
