@@ -6,7 +6,9 @@ template per sensor type, filled with the user's own words for the object the se
 (the grounder's ``references``), and one question for a whole conjunction:
 
 - ``observed_<o>``: "Will the blue block remain within reach?"
-- ``understack_<o>`` negated: "will you remove the block on top of the red cube?"
+- ``understack_<o>`` negated: "will you remove the block on top of the red cube?", or, when
+  nothing is on it now, "will the green cube stay clear?" ("Will the green cube remain within
+  reach and stay clear?" with its ``observed_<o>``)
 - ``<side>_bin_clear``: "Will the lid of the right bin be open?"
 
 Explanations of an unsatisfiable instruction name the phrases that conflict, taken from the
@@ -109,6 +111,12 @@ class Clause:
     order: int
     question: str
     statement: str
+    # For a clause about an object that the one before it is about too: the object and the verb
+    # phrases alone, so that "will the green cube remain within reach and stay clear" needs no
+    # second "will the green cube".
+    subject: str = ""
+    verb: str = ""
+    verb_s: str = ""
 
 
 _SENSOR = re.compile(r"^(?:(?P<kind>observed|understack)_(?P<token>.+)|(?P<side>left|right)_bin_clear)$")
@@ -140,11 +148,18 @@ def clause(name: str, value: bool, world: Scene | None, references: Mapping[str,
     thing = object_phrase(_object_of_token(match.group("token"), world), world, references)
     if match.group("kind") == "observed":
         if value:
-            return Clause(0, f"will {thing} remain within reach", f"{thing} remains within reach")
+            return Clause(0, f"will {thing} remain within reach", f"{thing} remains within reach",
+                          thing, "remain within reach", "remains within reach")
         return Clause(0, f"will {thing} be taken out of reach", f"{thing} is taken out of reach")
     if value:
         return Clause(1, f"will you put a block on top of {thing}",
                       f"you put a block on top of {thing}")
+    object_id = _object_of_token(match.group("token"), world)
+    if world is not None and any(o.id == object_id for o in world.objects) \
+            and world.resting_on(object_id) is None:
+        # Nothing is on it now: there is no block to remove, only the cube to keep free.
+        return Clause(1, f"will {thing} stay clear", f"{thing} stays clear",
+                      thing, "stay clear", "stays clear")
     return Clause(1, f"will you remove the block on top of {thing}",
                   f"you remove the block on top of {thing}")
 
@@ -159,13 +174,25 @@ def clauses(assumption: Assumption, world: Scene | None,
 def question(assumption: Assumption, world: Scene | None, references: Mapping[str, str]) -> str:
     """One yes/no question for the whole conjunction: "Will the red cube remain within reach
     and will you remove the block on top of the red cube?"."""
-    parts = [c.question for c in clauses(assumption, world, references)]
-    return sentence(" and ".join(parts), "?")
+    return sentence(_joined(clauses(assumption, world, references), question=True), "?")
 
 
 def statement(assumption: Assumption, world: Scene | None, references: Mapping[str, str]) -> str:
     """The assumption as a statement, without closing punctuation."""
-    return " and ".join(c.statement for c in clauses(assumption, world, references))
+    return _joined(clauses(assumption, world, references), question=False)
+
+
+def _joined(found: Sequence[Clause], *, question: bool) -> str:
+    """The clauses joined by "and", a clause about the same object as the one before it by its
+    verb phrase alone."""
+    parts: list[str] = []
+    for k, c in enumerate(found):
+        before = found[k - 1] if k else None
+        if before is not None and c.subject and c.subject == before.subject and before.verb:
+            parts.append(c.verb if question else c.verb_s)
+        else:
+            parts.append(c.question if question else c.statement)
+    return " and ".join(parts)
 
 
 def ask_again(text: str) -> str:

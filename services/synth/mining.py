@@ -4,16 +4,25 @@ In the spirit of Alur, Moarref and Topcu, "Counter-strategy guided refinement of
 logic specifications" (FMCAD 2013), simplified as Boteanu et al. (2017) use it:
 
 1. The cycles of the counter-strategy (its non-trivial strongly connected components) are where
-   the environment keeps the system from a goal forever while meeting its own assumptions.
-2. A conjunction of sensor literals that no state of those cycles satisfies defeats that
-   counter-strategy once ``[]<>`` of it is assumed: every play of it then breaks the new
-   assumption. Conjunctions are tried with fewer literals first and over the sensors that guard
-   the blocked goal (those its system safety conjuncts read) first.
-3. Each candidate is checked by re-synthesis: does it make the spec realizable, or at least
-   enlarge the system's winning region? When some candidates make progress only those are kept.
-   A candidate is dropped when a weaker one (a subset of its literals) does at least as well.
-4. They are returned ranked: repairing ones first, then enlarging ones, then the rest, weakest
-   first within each group.
+   the environment keeps the system from a goal forever while meeting its own assumptions; the
+   goals they block are the ones to repair.
+2. Literals come from the system safety, not from names: a sensor literal *enables* a goal when
+   setting the sensor so lets the goal be met under strictly more values of the other sensors
+   (``enabling_literals``). ``!understack_cube_red`` enables a pickup of the red cube,
+   ``understack_cube_red`` never does, and the blue cube's sensors do not touch it. Candidates
+   are conjunctions of up to 3 enabling literals (of any goal, at least one of a blocked goal),
+   fewer literals first; only when none of those makes progress, those of any goal, and then any
+   sensor literals that no state on a cycle satisfies (Alur et al.'s test, for specs whose goals
+   the sensors do not guard).
+3. Each candidate is checked by re-synthesis and kept only if it makes progress: it makes the
+   spec realizable, or enlarges the system's winning region ``Z``, or enlarges the states from
+   which the system can force a blocked goal once (the ``Y`` of that goal with ``Z`` true). The
+   last measure matters when ``Z`` is empty and stays so until several assumptions are in (a
+   pickup then a stack: the pickup's assumption leaves the stack blocked). A candidate that does
+   not change any of them is never offered, and one is dropped when a weaker one (a subset of
+   its literals) does at least as well.
+4. They are returned ranked: repairing ones first, then enlarging ones, then those that help a
+   blocked goal, weakest first within each group.
 """
 
 from __future__ import annotations
@@ -37,9 +46,14 @@ MAX_CHECKS = 256
 @dataclass(frozen=True)
 class Candidate:
     literals: tuple[tuple[str, bool], ...]
-    repairs: bool
-    enlarges: bool
-    guard_literals: int
+    repairs: bool       # the spec becomes realizable
+    enlarges: bool      # the system's winning region Z grows
+    helps_goal: bool    # the states that can force a blocked goal once grow
+    guard_literals: int = 0
+
+    @property
+    def progress(self) -> tuple[bool, bool, bool]:
+        return (self.repairs, self.enlarges, self.helps_goal)
 
     @property
     def formula(self) -> str:
@@ -114,6 +128,43 @@ def guard_sensors(game: Game, goals: set[int], sensors: list[str]) -> list[str]:
     return [s for s in sensors if s in guards]
 
 
+def enabling_literals(game: Game, goals: set[int], sensors: list[str]) -> list[tuple[str, bool]]:
+    """Sensor literals that help the system meet one of ``goals``, read from its safety.
+
+    For goal ``j`` the projection ``E`` of ``sys_trans & G_j`` (next copy) onto the next sensor
+    values says under which sensor values the goal can be met at all. ``s`` (or ``!s``) enables
+    it when setting ``s`` so allows strictly more than the opposite value: the guard
+    ``!observed_cube_red' | understack_cube_red' -> !pickup_right'`` makes ``observed_cube_red``
+    and ``!understack_cube_red`` enabling, and ``understack_cube_red`` never. A sensor that the
+    goal's safety does not read gives no literal.
+    """
+    bdd = game.bdd
+    sensor_bits = {name + "'" for name in sensors}
+    found: list[tuple[str, bool]] = []
+    for j in sorted(goals):
+        if not 0 <= j < len(game.sys_liveness):
+            continue
+        goal = game.sys_liveness[j]
+        if not any(name.endswith("'") for name in bdd.support(goal)):
+            goal = game.prime(goal)  # a state goal: met by the state the move leads into
+        moves = game.sys_trans & goal
+        others = [name for name in bdd.support(moves) if name not in sensor_bits]
+        enabled = bdd.exist(others, moves)
+        for name in sensors:
+            on = bdd.let({name + "'": True}, enabled)
+            off = bdd.let({name + "'": False}, enabled)
+            if on == off:
+                continue
+            # on == off was ruled out, so "less implies more" means strictly more; a sensor that
+            # is neither (it helps in some valuations, hinders in others) gives both literals.
+            only_on = (on & ~off) != bdd.false
+            only_off = (off & ~on) != bdd.false
+            for literal, allowed in (((name, True), only_on), ((name, False), only_off)):
+                if allowed and literal not in found:
+                    found.append(literal)
+    return found
+
+
 def mine_assumptions(game: Game, counter: CounterStrategy, Z: cudd.Function, deadline: Deadline,
                      *, rejected: set[str] = frozenset(), max_literals: int = MAX_LITERALS,
                      max_checks: int = MAX_CHECKS) -> list[Assumption]:
@@ -127,30 +178,53 @@ def mine_assumptions(game: Game, counter: CounterStrategy, Z: cudd.Function, dea
     valuations = {tuple(s.inputs[name] for name in sensors) for s in on_cycles}
     blocked = {s.blocked_goal for s in on_cycles}
     guards = guard_sensors(game, blocked, sensors)
-    order = guards + [s for s in sensors if s not in guards]
     position = {name: k for k, name in enumerate(sensors)}
-    checked: list[Candidate] = []
-    for size in range(1, min(max_literals, len(order)) + 1):
-        for names in itertools.combinations(order, size):
-            for values in itertools.product((True, False), repeat=size):
-                literals = tuple(sorted(zip(names, values), key=lambda nv: position[nv[0]]))
-                if not _never_on_cycles(literals, valuations, position):
+    reach = {j: _reach_once(game, j, deadline) for j in sorted(blocked)
+             if 0 <= j < len(game.sys_liveness)}
+    for_blocked = enabling_literals(game, blocked, sensors)
+    for_any_goal = enabling_literals(game, set(range(len(game.sys_liveness))), sensors)
+    # Tiers, each tried only when the one before offers nothing that makes progress: conjunctions
+    # of literals that enable some goal with at least one that enables a blocked goal (so that
+    # "the blue cube in reach and the right bin open" can repair a pickup-and-drop in one
+    # question), those of any goal's enabling literals, then any sensor literals that no state
+    # on a cycle of the counter-strategy satisfies.
+    tiers = [(for_blocked + [l for l in for_any_goal if l not in for_blocked], set(for_blocked),
+              False),
+             (for_any_goal, set(), False),
+             ([(name, value) for name in guards + [s for s in sensors if s not in guards]
+               for value in (True, False)], set(), True)]
+    tried: set[str] = set()
+    checks = 0
+    kept: list[Candidate] = []
+    for pool, needed, on_cycles_only in tiers:
+        checked: list[Candidate] = []
+        for size in range(1, min(max_literals, len({n for n, _ in pool})) + 1):
+            for chosen in itertools.combinations(pool, size):
+                if len({name for name, _ in chosen}) < size:
+                    continue  # a sensor and its negation
+                literals = tuple(sorted(chosen, key=lambda nv: position[nv[0]]))
+                formula = Candidate(literals, False, False, False).formula
+                if formula in tried or formula in rejected:
+                    continue
+                if needed and not needed & set(literals):
+                    continue
+                if on_cycles_only and not _never_on_cycles(literals, valuations, position):
                     continue
                 if any(c.repairs and set(c.literals) < set(literals) for c in checked):
                     continue  # a weaker candidate already repairs the spec
-                formula = Candidate(literals, False, False, 0).formula
-                if formula in rejected:
-                    continue
-                if len(checked) >= max_checks or deadline.expired():
+                if checks >= max_checks or deadline.expired():
                     break
-                checked.append(_resynthesize(game, literals, Z, guards, deadline))
-    progress = [c for c in checked if c.repairs or c.enlarges]
-    kept = progress or checked
+                tried.add(formula)
+                checks += 1
+                checked.append(_resynthesize(game, literals, Z, reach, guards, deadline))
+        kept = [c for c in checked if c.repairs or c.enlarges or c.helps_goal]
+        if kept:
+            break
+    # A candidate that does no more than a weaker one asks the user for more than is needed.
     kept = [c for c in kept if not any(
-        set(d.literals) < set(c.literals) and (d.repairs, d.enlarges) >= (c.repairs, c.enlarges)
-        for d in kept)]
-    kept.sort(key=lambda c: (not c.repairs, not c.enlarges, len(c.literals), -c.guard_literals,
-                             c.formula))
+        set(d.literals) < set(c.literals) and d.progress >= c.progress for d in kept)]
+    kept.sort(key=lambda c: (not c.repairs, not c.enlarges, not c.helps_goal, len(c.literals),
+                             -c.guard_literals, c.formula))
     goal_tags = [_goal_tag(game, j) for j in sorted(blocked)]
     return [Assumption(formula=c.formula, literals=dict(c.literals),
                        blocked_goal="; ".join(goal_tags)) for c in kept]
@@ -161,15 +235,23 @@ def _never_on_cycles(literals, valuations, position) -> bool:
                    for v in valuations)
 
 
-def _resynthesize(game: Game, literals, Z: cudd.Function, guards: list[str],
-                  deadline: Deadline) -> Candidate:
+def _reach_once(game: Game, j: int, deadline: Deadline) -> cudd.Function:
+    """States from which the system can force one visit of goal ``j`` (or an env violation)."""
+    return gr1.reach_goal(game, j, game.bdd.true, deadline, {})[0]
+
+
+def _resynthesize(game: Game, literals, Z: cudd.Function, reach: dict[int, cudd.Function],
+                  guards: list[str], deadline: Deadline) -> Candidate:
     bdd = game.bdd
     assumption = bdd.true
     for name, value in literals:
         assumption &= bdd.var(name) if value else ~bdd.var(name)
-    solution = gr1.solve(game.with_assumptions([assumption]), deadline)
+    assumed = game.with_assumptions([assumption])
+    solution = gr1.solve(assumed, deadline)
     return Candidate(literals=literals, repairs=solution.realizable,
                      enlarges=solution.Z != Z,
+                     helps_goal=any(_reach_once(assumed, j, deadline) != before
+                                    for j, before in reach.items()),
                      guard_literals=sum(1 for name, _ in literals if name in guards))
 
 

@@ -97,3 +97,16 @@ def test_a_drop_without_a_pickup_is_explained_as_the_paper_describes():
     assert prompts.explain_unsatisfiable(core, "Drop it in the right bin.") == (
         "I can't drop it in the right bin: you didn't ask me to pick anything up with my right "
         "hand first.")
+
+
+def test_a_cube_with_nothing_on_it_is_asked_to_stay_clear_in_one_clause():
+    # stacking-03: the blue cube is on the red one, the green one is clear.
+    assert ask({"observed_cube_green": True, "understack_cube_green": False}, STACKING) == \
+        "Will the green cube remain within reach and stay clear?"
+    assert ask({"understack_cube_green": False}, STACKING) == "Will the green cube stay clear?"
+    literals = {"observed_cube_green": True, "understack_cube_green": False}
+    assert prompts.statement(Assumption(formula="g", literals=literals), STACKING, {}) == \
+        "the green cube remains within reach and stays clear"
+    # without a world there is no telling whether something is on it: the paper's words
+    assert ask({"understack_cube_green": False}, None) == \
+        "Will you remove the block on top of the green cube?"
