@@ -30,13 +30,7 @@ def frame_arrays_checked(frame: RgbdFrame) -> tuple[np.ndarray, np.ndarray, np.n
     if width < MIN_SIDE or height < MIN_SIDE:
         raise FrameError(f"frame {frame.seq}: {width}x{height} is smaller than "
                          f"{MIN_SIDE}x{MIN_SIDE}")
-    pixels = width * height
-    if len(frame.rgb) != pixels * 3:
-        raise FrameError(f"frame {frame.seq}: rgb has {len(frame.rgb)} bytes, "
-                         f"{width}x{height}x3 needs {pixels * 3}")
-    if len(frame.depth) != pixels * 4:
-        raise FrameError(f"frame {frame.seq}: depth has {len(frame.depth)} bytes, "
-                         f"{width}x{height} float32 needs {pixels * 4}")
+    # Buffer sizes match width and height: RgbdFrame checks that whenever one is made or decoded.
     for name in ("fx", "fy", "cx", "cy"):
         value = getattr(frame, name)
         if not math.isfinite(value):

@@ -6,6 +6,8 @@ import msgspec
 import numpy as np
 import pytest
 
+from common import keys
+from common.codec import DecodeError, sample_codec
 from common.scenes import load_scene
 from services.perception.core import Perceiver
 from services.perception.frames import FrameError, frame_arrays_checked
@@ -68,16 +70,11 @@ def test_rejections_are_counted_and_the_next_frame_is_used(frame):
     assert after.world == good.world and after.frame_seq == 9
 
 
-def test_wrong_byte_counts_are_a_frame_error(frame):
-    # RgbdFrame checks sizes when built; a frame built around that check still fails here.
-    with pytest.raises(FrameError, match="depth has"):
-        _check_sizes_only(frame, depth=frame.depth[:-4])
-
-
-def _check_sizes_only(frame, **fields):
-    class Shim:
-        pass
-    shim = Shim()
-    for name in ("seq", "width", "height", "rgb", "depth", "fx", "fy", "cx", "cy", "extrinsics"):
-        setattr(shim, name, fields.get(name, getattr(frame, name)))
-    return frame_arrays_checked(shim)
+def test_wrong_byte_counts_never_reach_perception(frame):
+    # The boundary is the message type: a frame whose buffers do not match its size cannot be
+    # built or decoded, so frame_arrays_checked never sees one.
+    with pytest.raises(ValueError, match="depth has"):
+        msgspec.structs.replace(frame, depth=frame.depth[:-4])
+    with pytest.raises(DecodeError, match="depth has"):
+        sample_codec(keys.RGBD).decode(msgspec.msgpack.encode(
+            {**msgspec.structs.asdict(frame), "depth": frame.depth[:-4]}))
