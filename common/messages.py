@@ -218,8 +218,6 @@ class ExecuteRequest(msgspec.Struct, frozen=True, kw_only=True):
     time_limit_s: TimeLimit = 300.0
     record: bool = False
     out_dir: Annotated[str, Meta(max_length=1_024)] | None = None
-    # A scene given inline (a scene file's content) instead of by name; first utterance only.
-    world: Scene | None = None
 
 
 class ExecuteReply(msgspec.Struct, frozen=True, kw_only=True):
