@@ -26,6 +26,10 @@ class NoReply(BusError):
     """Nobody answered within the timeout (the service is down or busy)."""
 
 
+class Unreachable(BusError):
+    """The session could not be opened: no router answers at the configured endpoints."""
+
+
 class RemoteError(BusError):
     """The service answered with ``reply_err``."""
 
@@ -44,7 +48,11 @@ class BusClient:
         self.session: zenoh.Session | None = None
 
     def __enter__(self) -> "BusClient":
-        self.session = self._stack.enter_context(zenoh.open(self._config))
+        try:
+            self.session = self._stack.enter_context(zenoh.open(self._config))
+        except zenoh.ZError as exc:
+            # Zenoh's message ends with the Rust source location; keep the reason only.
+            raise Unreachable(str(exc).split(" at /", 1)[0].strip()) from None
         return self
 
     def __exit__(self, *exc: object) -> None:

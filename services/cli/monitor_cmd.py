@@ -19,7 +19,7 @@ from typing import Any
 import msgspec
 import zenoh
 
-from common.client import BusClient
+from common.client import BusClient, Unreachable
 from common.codec import DecodeError, sample_codec
 from common.config import BusConfigError, client_config
 from common.keys import ALIVE_ALL, CONTRACTS, PREFIX
@@ -103,8 +103,8 @@ def run(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as resources:
         try:
             client = resources.enter_context(BusClient(zconfig))
-        except zenoh.ZError as exc:
-            raise CommandError(f"cannot reach the router: {str(exc).split(' at /')[0]}", 1) from None
+        except Unreachable as exc:
+            raise CommandError(f"cannot reach the router: {exc}", 1) from None
         resources.enter_context(client.session.declare_subscriber(args.keyexpr, on_sample))
         resources.enter_context(client.session.liveliness().declare_subscriber(
             ALIVE_ALL, on_sample, history=True))

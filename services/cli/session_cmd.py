@@ -13,9 +13,8 @@ from pathlib import Path
 from typing import Iterator
 
 import msgspec
-import zenoh
 
-from common.client import BusClient
+from common.client import BusClient, Unreachable
 from common.config import BusConfigError, client_config
 from common.messages import Say, SessionResult
 from common.scenes import builtin_scene_names
@@ -82,14 +81,11 @@ def bus(args: argparse.Namespace) -> Iterator[BusClient]:
         except BusConfigError as exc:
             raise CommandError(str(exc)) from None
         try:
-            client = BusClient(config).__enter__()
-        except zenoh.ZError as exc:
+            with BusClient(config) as client:
+                yield client
+        except Unreachable as exc:
             raise CommandError(f"cannot reach the bus ({exc}); is the stack up?",
                                status=1) from None
-        try:
-            yield client
-        finally:
-            client.__exit__(None, None, None)
         return
     from services.cli.stack import Stack, StackError
 

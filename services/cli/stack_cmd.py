@@ -10,7 +10,7 @@ import threading
 
 import zenoh
 
-from common.client import BusClient
+from common.client import BusClient, Unreachable
 from common.config import DEFAULT_ENDPOINT, BusConfigError, client_config, router_config
 from common.keys import SERVICES
 from services.cli import stack
@@ -112,9 +112,8 @@ def run_status(args: argparse.Namespace) -> int:
     try:
         with BusClient(zconfig) as client:
             alive = client.alive()
-    except zenoh.ZError as exc:
-        reason = str(exc).split(" at /", 1)[0].strip()
-        _progress(f"the router is not reachable ({reason}); nothing is alive")
+    except Unreachable as exc:
+        _progress(f"the router is not reachable ({exc}); nothing is alive")
         alive = []
     if args.json:
         print_json({"alive": alive})
