@@ -10,9 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from common import keys
 from common.client import BusClient, RemoteError
-from common.codec import request_codec
 from common.config import client_config
 from common.keys import CONTRACTS, SERVICES
 from services.cli.stack import ProcessRecord, StackRecord, is_running

@@ -308,7 +308,7 @@ def refusal(refused: Sequence[Assumption], statements: Sequence[str], goal: str 
         return sentence(f"I can't guarantee {what}, and I found nothing to ask you that would "
                         f"make it possible, so I won't start")
     others = len(statements) - 1
-    also = (f" (nor would the other thing I asked about)" if others == 1 else
+    also = (" (nor would the other thing I asked about)" if others == 1 else
             f" (nor would the {others} other things I asked about)" if others > 1 else "")
     return sentence(f"I can't guarantee {what} unless {statements[0]}, and you said that "
                     f"won't happen{also}, so I won't start")

@@ -156,7 +156,7 @@ def format_table(table: dict) -> str:
         return f"{s.correct}/{s.total} ({100 * s.ratio:.0f}%)" if s else "-"
 
     k = table["k"]
-    lines = [f"Grounding: instructions fully correct (steps: action, arm, object, in order)",
+    lines = ["Grounding: instructions fully correct (steps: action, arm, object, in order)",
              f"{'task':<9} {'paper (train=test)':<19} {'train=test, separate':<21} "
              f"{'train=test, joint':<18} {f'{k}-fold CV, separate':<19} {f'{k}-fold CV, joint':<18}"]
     for task in ("stacking", "sorting", "joint"):

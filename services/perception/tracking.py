@@ -41,7 +41,7 @@ import numpy as np
 
 from common.scenes import CUBE_SIZE, Scene
 from services.perception.geometry import CameraModel
-from services.perception.segmentation import CubeDetection, Fragment, Segmentation
+from services.perception.segmentation import CubeDetection, Segmentation
 
 log = logging.getLogger(__name__)
 

@@ -3,7 +3,6 @@ instruction, refusing everything, unclear answers, a service that is down, and b
 
 from __future__ import annotations
 
-import pytest
 
 from common import keys
 from common.messages import ErrorReply, GroundReply, RobotStatus, SynthRequest

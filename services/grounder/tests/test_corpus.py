@@ -5,7 +5,6 @@ import pytest
 from common.scenes import load_scene
 from services.grounder.corpus import check_entry, load_corpus
 from services.grounder.plan import Step
-from services.grounder.symbols import World
 from services.grounder.templates import build_spec
 from services.grounder.tests.satcheck import satisfiable
 

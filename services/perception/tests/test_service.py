@@ -17,7 +17,6 @@ from common.scenes import Scene, SceneObject, load_scene
 from services.perception.core import Perceiver
 from services.perception.frames import frame_arrays_checked
 from services.perception.service import KEEPALIVE_S, WorldFeed, build_service
-from services.perception.tests.synthetic import frame_of
 from tests.conftest import client, router, serve  # noqa: F401  (bus fixtures)
 from tests.waiting import wait_for
 

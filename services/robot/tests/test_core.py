@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from common.messages import ExecuteRequest, SceneRequest, WorldState
+from common.messages import ExecuteRequest, SceneRequest
 from services.robot.core import Refused, RobotCore
 from services.robot.executor import true_world_state
 from services.robot.tests.test_executor import BINDINGS, one_cube_sort
