@@ -9,6 +9,7 @@ every path that turns bytes into a ``Scene`` — a file, a bus message — gets 
 from __future__ import annotations
 
 import math
+import re
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
@@ -16,7 +17,16 @@ from typing import Annotated, Literal
 import msgspec
 from msgspec import Meta
 
-ObjectId = Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[a-z][a-z0-9_]*$")]
+ID_PATTERN = "^[a-z][a-z0-9_]*$"
+# An object id anywhere on the bus; decoding checks the pattern.
+ObjectId = Annotated[str, Meta(min_length=1, max_length=64, pattern=ID_PATTERN)]
+# An object id inside a scene: the schema states the same pattern, but ``Scene`` checks all its
+# ids in one regex call rather than msgspec calling ``re`` once per id (a scene is on every
+# ground request). Objects are only ever validated as part of a scene.
+_SceneId = Annotated[str, Meta(min_length=1, max_length=64,
+                               extra_json_schema={"pattern": ID_PATTERN})]
+_ID = re.compile(ID_PATTERN.strip("^$"))
+_ID_LIST = re.compile(rf"{_ID.pattern}( {_ID.pattern})*")
 Color = Literal["red", "green", "blue"]
 Side = Literal["left", "right"]
 Task = Literal["sorting", "stacking"]
@@ -43,12 +53,12 @@ class SceneError(ValueError):
 class SceneObject(msgspec.Struct, frozen=True, kw_only=True, omit_defaults=True):
     """A cube or a bin. A cube has exactly one of ``position``, ``on`` (a cube) or ``in`` (a bin)."""
 
-    id: ObjectId
+    id: _SceneId
     type: Literal["cube", "bin"]
     color: Color | None = None
     position: tuple[Coordinate, Coordinate] | None = None
-    on: ObjectId | None = None
-    in_: ObjectId | None = msgspec.field(default=None, name="in")
+    on: _SceneId | None = None
+    in_: _SceneId | None = msgspec.field(default=None, name="in")
     side: Side | None = None
     lid: bool | None = None  # True: the lid is closed
 
@@ -58,8 +68,8 @@ class SceneEvent(msgspec.Struct, frozen=True, kw_only=True, omit_defaults=True):
 
     at: Annotated[float, Meta(ge=0.0, le=MAX_EVENT_TIME)]
     do: EventKind
-    target: ObjectId
-    onto: ObjectId | None = None          # place_on: the cube that ``target`` is put on
+    target: _SceneId
+    onto: _SceneId | None = None          # place_on: the cube that ``target`` is put on
     cube: SceneObject | None = None       # add_cube: the cube that appears (its id is ``target``)
 
 
@@ -127,101 +137,149 @@ def _object_fail(scene: Scene, object_id: str, what: str) -> None:
     _fail(scene, f"object {object_id!r}: {what}")
 
 
+# A scene rides on every ground request, so this is on the grounder's hot path: one pass over
+# the objects with plain comparisons, and the ``_explain_*`` functions, reached only when a check
+# fails, work out which rule broke and say so. The usual, valid case builds no strings.
+
 def _validate(scene: Scene) -> None:
-    ids = [o.id for o in scene.objects]
-    seen: set[str] = set()
-    for object_id in ids:
-        if object_id in seen:
-            _fail(scene, f"duplicate object id {object_id!r}")
-        seen.add(object_id)
-    by_id = {o.id: o for o in scene.objects}
+    colors = _TASK_COLORS[scene.task]
+    by_id: dict[str, SceneObject] = {}
+    ids: list[str] = []                # every id the scene names, checked in one regex call
+    table: list[SceneObject] = []      # cubes standing on the table
+    bins: list[SceneObject] = []
+    on: list[SceneObject] = []         # cubes resting on a cube
+    in_: list[SceneObject] = []        # cubes in a bin
     for obj in scene.objects:
-        _validate_object(scene, obj, by_id)
-    _validate_stacks(scene, by_id)
-    _validate_layout(scene)
-    _validate_task(scene)
-    _validate_events(scene, by_id)
-
-
-def _validate_object(scene: Scene, obj: SceneObject, by_id: dict[str, SceneObject]) -> None:
-    if obj.type == "cube":
-        if obj.color is None:
-            _object_fail(scene, obj.id, "a cube needs a color")
-        if obj.side is not None or obj.lid is not None:
-            _object_fail(scene, obj.id, "'side' and 'lid' are for bins, not cubes")
-        if (obj.position is not None) + (obj.on is not None) + (obj.in_ is not None) != 1:
-            placements = [k for k, v in (("position", obj.position), ("on", obj.on),
-                                         ("in", obj.in_)) if v is not None]
-            _object_fail(scene, obj.id, f"a cube needs exactly one of 'position', 'on', 'in', "
-                         f"got {placements or 'none'}")
-        for field, target, wanted in (("on", obj.on, "cube"), ("in", obj.in_, "bin")):
-            if target is None:
-                continue
-            other = by_id.get(target)
-            if other is None:
-                _object_fail(scene, obj.id, f"'{field}' names unknown object {target!r}")
-            if other.type != wanted:
-                _object_fail(scene, obj.id,
-                             f"'{field}' must name a {wanted}, {target!r} is a {other.type}")
-    else:
-        if obj.position is None:
-            _object_fail(scene, obj.id, "a bin needs a 'position'")
-        if obj.side is None:
-            _object_fail(scene, obj.id, "a bin needs a 'side' (left or right)")
-        if obj.on is not None or obj.in_ is not None or obj.color is not None:
-            _object_fail(scene, obj.id, "a bin has no 'on', 'in' or 'color'")
-    if obj.position is not None:
-        x, y = obj.position
-        if not (math.isfinite(x) and math.isfinite(y)
-                and TABLE_X[0] <= x <= TABLE_X[1] and TABLE_Y[0] <= y <= TABLE_Y[1]):
-            _object_fail(scene, obj.id, f"position {list(obj.position)} is off the table "
-                         f"(x in {list(TABLE_X)}, y in {list(TABLE_Y)})")
-
-
-def _validate_stacks(scene: Scene, by_id: dict[str, SceneObject]) -> None:
-    under: dict[str, str] = {}
-    for obj in scene.objects:
-        if obj.on is not None:
-            if obj.on in under:
-                _fail(scene, f"cubes {under[obj.on]!r} and {obj.id!r} both rest on {obj.on!r}")
-            under[obj.on] = obj.id
-    for obj in scene.objects:
-        chain, cube = [obj.id], obj
-        while cube.on is not None:
-            if cube.on in chain:
-                _fail(scene, f"stack cycle {' -> '.join([*chain, cube.on])}")
-            chain.append(cube.on)
-            cube = by_id[cube.on]
-
-
-def _validate_layout(scene: Scene) -> None:
-    placed = [(o, o.position[0], o.position[1]) for o in scene.objects if o.position is not None]
-    min_gap_sq = MIN_CUBE_GAP * MIN_CUBE_GAP
-    for i, (a, ax, ay) in enumerate(placed):
-        for b, bx, by in placed[i + 1:]:
-            dx, dy = abs(ax - bx), abs(ay - by)
-            if a.type == "cube" and b.type == "cube":
-                if dx * dx + dy * dy < min_gap_sq:
-                    _fail(scene, f"cubes {a.id!r} and {b.id!r} overlap "
-                                 f"({math.hypot(dx, dy):.3f} m apart)")
-            else:
-                other_x, other_y = (BIN_SIZE if a.type == b.type else (CUBE_SIZE, CUBE_SIZE))
-                if dx < (BIN_SIZE[0] + other_x) / 2 and dy < (BIN_SIZE[1] + other_y) / 2:
-                    _fail(scene, f"{a.type} {a.id!r} and {b.type} {b.id!r} overlap")
-
-
-def _validate_task(scene: Scene) -> None:
-    colors = {"sorting": ("red", "blue"), "stacking": ("red", "green", "blue")}[scene.task]
-    for cube in scene.cubes:
-        if cube.color not in colors:
-            _fail(scene, f"object {cube.id!r}: a {scene.task} scene has {'/'.join(colors)} "
-                         f"cubes, not {cube.color}")
+        if obj.id in by_id:
+            _fail(scene, f"duplicate object id {obj.id!r}")
+        by_id[obj.id] = obj
+        ids.append(obj.id)
+        position = obj.position
+        if position is not None and not (TABLE_X[0] <= position[0] <= TABLE_X[1]
+                                         and TABLE_Y[0] <= position[1] <= TABLE_Y[1]):
+            _object_fail(scene, obj.id, f"position {list(position)} is off the table "
+                         f"(x in {list(TABLE_X)}, y in {list(TABLE_Y)})")  # NaN lands here too
+        if obj.type == "bin":
+            if (position is None or obj.side is None or obj.on is not None
+                    or obj.in_ is not None or obj.color is not None):
+                _explain_bin(scene, obj)
+            bins.append(obj)
+        elif (obj.color not in colors or obj.side is not None or obj.lid is not None
+              or (position is None) + (obj.on is None) + (obj.in_ is None) != 2):
+            _explain_cube(scene, obj, colors)
+        elif position is not None:
+            table.append(obj)
+        elif obj.on is not None:
+            on.append(obj)
+            ids.append(obj.on)
+        else:
+            in_.append(obj)
+            ids.append(obj.in_)
+    if scene.events:
+        ids += _event_ids(scene.events)
+    joined = " ".join(ids)  # the count catches an id with a space of its own
+    if _ID_LIST.fullmatch(joined) is None or joined.count(" ") != len(ids) - 1:
+        bad = next(i for i in ids if _ID.fullmatch(i) is None)
+        _fail(scene, f"object id {bad!r} must match {ID_PATTERN} "
+                     "(lower-case letters, digits and '_', starting with a letter)")
+    for cube in on:
+        _check_reference(scene, cube, "on", cube.on, "cube", by_id)
+    for cube in in_:
+        _check_reference(scene, cube, "in", cube.in_, "bin", by_id)
+    if on:
+        _validate_stacks(scene, on, by_id)
+    _validate_layout(scene, table, bins)
     if scene.task == "sorting":
-        sides = sorted(b.side for b in scene.bins)
-        if sides != ["left", "right"]:
-            _fail(scene, f"a sorting scene needs one left and one right bin, got {sides}")
-    elif scene.bins:
+        if len(bins) != 2 or bins[0].side == bins[1].side:
+            _fail(scene, f"a sorting scene needs one left and one right bin, "
+                         f"got {sorted(b.side for b in bins)}")
+    elif bins:
         _fail(scene, "a stacking scene has no bins")
+    if scene.events:
+        _validate_events(scene, by_id)
+
+
+_TASK_COLORS = {"sorting": ("red", "blue"), "stacking": ("red", "green", "blue")}
+
+
+def _explain_bin(scene: Scene, bin_: SceneObject) -> None:
+    if bin_.position is None:
+        _object_fail(scene, bin_.id, "a bin needs a 'position'")
+    if bin_.side is None:
+        _object_fail(scene, bin_.id, "a bin needs a 'side' (left or right)")
+    _object_fail(scene, bin_.id, "a bin has no 'on', 'in' or 'color'")
+
+
+def _explain_cube(scene: Scene, cube: SceneObject, colors: tuple[str, ...]) -> None:
+    if cube.color is None:
+        _object_fail(scene, cube.id, "a cube needs a color")
+    if cube.side is not None or cube.lid is not None:
+        _object_fail(scene, cube.id, "'side' and 'lid' are for bins, not cubes")
+    if cube.color not in colors:
+        _object_fail(scene, cube.id, f"a {scene.task} scene has {'/'.join(colors)} cubes, "
+                     f"not {cube.color}")
+    placements = [k for k, v in (("position", cube.position), ("on", cube.on), ("in", cube.in_))
+                  if v is not None]
+    _object_fail(scene, cube.id, f"a cube needs exactly one of 'position', 'on', 'in', "
+                 f"got {placements or 'none'}")
+
+
+def _event_ids(events: list[SceneEvent]) -> list[str]:
+    ids = []
+    for event in events:
+        ids.append(event.target)
+        if event.onto is not None:
+            ids.append(event.onto)
+        if event.cube is not None:
+            ids.extend(i for i in (event.cube.id, event.cube.on, event.cube.in_) if i is not None)
+    return ids
+
+
+def _check_reference(scene: Scene, cube: SceneObject, field: str, target: str, wanted: str,
+                     by_id: dict[str, SceneObject]) -> None:
+    other = by_id.get(target)
+    if other is None:
+        _object_fail(scene, cube.id, f"'{field}' names unknown object {target!r}")
+    if other.type != wanted:
+        _object_fail(scene, cube.id, f"'{field}' must name a {wanted}, {target!r} is a {other.type}")
+
+
+def _validate_stacks(scene: Scene, on: list[SceneObject], by_id: dict[str, SceneObject]) -> None:
+    """No two cubes rest on one, and following ``on`` from any cube reaches the table."""
+    under: dict[str, str] = {}
+    for cube in on:
+        if cube.on in under:
+            _fail(scene, f"cubes {under[cube.on]!r} and {cube.id!r} both rest on {cube.on!r}")
+        under[cube.on] = cube.id
+    for cube in on:
+        chain, below = [cube.id], cube
+        while below.on is not None:
+            if below.on in chain:
+                _fail(scene, f"stack cycle {' -> '.join([*chain, below.on])}")
+            chain.append(below.on)
+            below = by_id[below.on]
+
+
+_BIN_REACH = ((BIN_SIZE[0] + CUBE_SIZE) / 2, (BIN_SIZE[1] + CUBE_SIZE) / 2)
+
+
+def _validate_layout(scene: Scene, table: list[SceneObject], bins: list[SceneObject]) -> None:
+    """Cubes on the table stand apart, and no bin overlaps a cube or another bin."""
+    for i, a in enumerate(table):
+        for b in table[i + 1:]:
+            if math.dist(a.position, b.position) < MIN_CUBE_GAP:
+                _fail(scene, f"cubes {a.id!r} and {b.id!r} overlap "
+                             f"({math.dist(a.position, b.position):.3f} m apart)")
+    reach_x, reach_y = _BIN_REACH
+    for i, bin_ in enumerate(bins):
+        bx, by = bin_.position
+        for cube in table:
+            if abs(bx - cube.position[0]) < reach_x and abs(by - cube.position[1]) < reach_y:
+                _fail(scene, f"bin {bin_.id!r} and cube {cube.id!r} overlap")
+        for other in bins[i + 1:]:
+            if (abs(bx - other.position[0]) < BIN_SIZE[0]
+                    and abs(by - other.position[1]) < BIN_SIZE[1]):
+                _fail(scene, f"bin {bin_.id!r} and bin {other.id!r} overlap")
 
 
 def _validate_events(scene: Scene, by_id: dict[str, SceneObject]) -> None:

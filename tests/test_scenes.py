@@ -97,6 +97,11 @@ BLUE = {"id": "cube_blue_1", "type": "cube", "color": "blue", "position": [0.6, 
     (_scene([RED], events=[{"at": 1.0, "do": "place_on", "target": "cube_red_1"}]), "'onto' must name"),
     (_scene([RED], events=[{"at": -1.0, "do": "open_lid", "target": "bin_left"}]), ">= 0.0"),
     ('{"name": "t", "task": "juggling", "objects": []}', "juggling"),
+    (_scene([{**RED, "id": "Cube_red"}]), "object id 'Cube_red' must match"),
+    (_scene([RED, {**BLUE, "position": None, "on": "9lives"}]), "object id '9lives' must match"),
+    (_scene([RED], events=[{"at": 1.0, "do": "remove_cube", "target": "cube red"}]),
+     "object id 'cube red' must match"),
+    (_scene([RED, {**BLUE, "position": [0.45, 0.55]}]), "bin 'bin_left' and cube 'cube_blue_1' overlap"),
     ("not json", "not valid scene JSON"),
 ])
 def test_bad_scenes_get_one_line_reasons(text, reason):
@@ -109,6 +114,9 @@ def test_constructing_a_scene_validates_it_too():
     with pytest.raises(SceneError, match="a cube needs a color"):
         Scene(name="x", task="stacking",
               objects=[SceneObject(id="c", type="cube", position=(0.6, 0.0))])
+    with pytest.raises(SceneError, match="object id 'c-1' must match"):
+        Scene(name="x", task="stacking",
+              objects=[SceneObject(id="c-1", type="cube", color="red", position=(0.6, 0.0))])
 
 
 def test_load_scene_by_path_and_unknown_name(tmp_path):
