@@ -2,8 +2,10 @@
 
 The same format describes a built-in scene, a scene file, the world perception reports and the
 final world of an execution. Decoding checks types; ``Scene.__post_init__`` checks what types
-cannot (unique ids, references, stacks without cycles, positions on the table, objects apart), so
-every path that turns bytes into a ``Scene`` — a file, a bus message — gets the same checks.
+cannot (unique ids, references, stacks without cycles, positions on the table), so every path that
+turns bytes into a ``Scene`` — a file, a bus message — gets the same checks. A scene to set up (a
+file, a built-in, one the robot loads) must also have its objects apart (``check_layout``); a world
+as observed may have cubes touching.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ class SceneError(ValueError):
     """A scene that breaks a rule of the format; the message names the scene and the object."""
 
 
-class SceneObject(msgspec.Struct, frozen=True, kw_only=True, omit_defaults=True):
+class SceneObject(msgspec.Struct, frozen=True, kw_only=True, omit_defaults=True, gc=False):
     """A cube or a bin. A cube has exactly one of ``position``, ``on`` (a cube) or ``in`` (a bin)."""
 
     id: _SceneId
@@ -63,7 +65,7 @@ class SceneObject(msgspec.Struct, frozen=True, kw_only=True, omit_defaults=True)
     lid: bool | None = None  # True: the lid is closed
 
 
-class SceneEvent(msgspec.Struct, frozen=True, kw_only=True, omit_defaults=True):
+class SceneEvent(msgspec.Struct, frozen=True, kw_only=True, omit_defaults=True, gc=False):
     """An environment move at a sim time: a lid, a cube added or removed, a cube put on another."""
 
     at: Annotated[float, Meta(ge=0.0, le=MAX_EVENT_TIME)]
@@ -145,7 +147,6 @@ def _validate(scene: Scene) -> None:
     colors = _TASK_COLORS[scene.task]
     by_id: dict[str, SceneObject] = {}
     ids: list[str] = []                # every id the scene names, checked in one regex call
-    table: list[SceneObject] = []      # cubes standing on the table
     bins: list[SceneObject] = []
     on: list[SceneObject] = []         # cubes resting on a cube
     in_: list[SceneObject] = []        # cubes in a bin
@@ -167,12 +168,10 @@ def _validate(scene: Scene) -> None:
         elif (obj.color not in colors or obj.side is not None or obj.lid is not None
               or (position is None) + (obj.on is None) + (obj.in_ is None) != 2):
             _explain_cube(scene, obj, colors)
-        elif position is not None:
-            table.append(obj)
-        elif obj.on is not None:
+        elif obj.on is not None:  # a cube has exactly one placement from here on
             on.append(obj)
             ids.append(obj.on)
-        else:
+        elif obj.in_ is not None:
             in_.append(obj)
             ids.append(obj.in_)
     if scene.events:
@@ -188,7 +187,6 @@ def _validate(scene: Scene) -> None:
         _check_reference(scene, cube, "in", cube.in_, "bin", by_id)
     if on:
         _validate_stacks(scene, on, by_id)
-    _validate_layout(scene, table, bins)
     if scene.task == "sorting":
         if len(bins) != 2 or bins[0].side == bins[1].side:
             _fail(scene, f"a sorting scene needs one left and one right bin, "
@@ -263,8 +261,16 @@ def _validate_stacks(scene: Scene, on: list[SceneObject], by_id: dict[str, Scene
 _BIN_REACH = ((BIN_SIZE[0] + CUBE_SIZE) / 2, (BIN_SIZE[1] + CUBE_SIZE) / 2)
 
 
-def _validate_layout(scene: Scene, table: list[SceneObject], bins: list[SceneObject]) -> None:
-    """Cubes on the table stand apart, and no bin overlaps a cube or another bin."""
+def check_layout(scene: Scene) -> None:
+    """SceneError unless the objects stand apart: table cubes at least ``MIN_CUBE_GAP`` between
+    centres, and no bin overlapping a cube or another bin.
+
+    A scene to set up (a scene file, a built-in, a scene the robot is asked to load) must pass;
+    a world as observed (perception's, ``final_world``) may have cubes touching, so this is not
+    part of ``Scene``'s own validation.
+    """
+    table = [c for c in scene.objects if c.type == "cube" and c.position is not None]
+    bins = scene.bins
     for i, a in enumerate(table):
         for b in table[i + 1:]:
             if math.dist(a.position, b.position) < MIN_CUBE_GAP:
@@ -314,13 +320,19 @@ _BUILTIN = "scene_files"
 
 
 def decode_scene(data: bytes | str, *, origin: str = "scene") -> Scene:
-    """Decode and validate scene JSON; SceneError with a one-line reason on any problem."""
+    """Decode and validate a scene to set up (a file's JSON), layout included; SceneError with a
+    one-line reason on any problem."""
     try:
-        return _scene_decoder.decode(data)
+        scene = _scene_decoder.decode(data)
     except msgspec.ValidationError as exc:
         raise SceneError(f"{origin}: {exc}") from None
     except msgspec.DecodeError as exc:
         raise SceneError(f"{origin}: not valid scene JSON ({exc})") from None
+    try:
+        check_layout(scene)
+    except SceneError as exc:
+        raise SceneError(f"{origin}: {exc}") from None
+    return scene
 
 
 def encode_scene(scene: Scene) -> bytes:

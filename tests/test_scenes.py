@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import json
 
+import msgspec
 import pytest
 
 from common.propositions import initial_state_formula, object_token, sensor_names, sensor_valuation
 from common.scenes import (TABLE_X, TABLE_Y, Scene, SceneError, SceneObject, builtin_scene_names,
-                           decode_scene, encode_scene, load_scene)
+                           check_layout, decode_scene, encode_scene, load_scene)
 
 NAMES = builtin_scene_names()
 
@@ -117,6 +118,17 @@ def test_constructing_a_scene_validates_it_too():
     with pytest.raises(SceneError, match="object id 'c-1' must match"):
         Scene(name="x", task="stacking",
               objects=[SceneObject(id="c-1", type="cube", color="red", position=(0.6, 0.0))])
+
+
+def test_an_observed_world_may_have_cubes_touching_but_a_scene_to_set_up_may_not():
+    # Perception and final_world report what is there: a cube dropped against another.
+    touching = [{**RED, "position": [0.6, 0.1]}, {**BLUE, "position": [0.6, 0.145]}]
+    world = msgspec.json.decode(_scene(touching), type=Scene)
+    assert len(world.cubes) == 2
+    with pytest.raises(SceneError, match="cubes 'cube_red_1' and 'cube_blue_1' overlap"):
+        check_layout(world)
+    with pytest.raises(SceneError, match="t.json: .*overlap"):
+        decode_scene(_scene(touching), origin="t.json")
 
 
 def test_load_scene_by_path_and_unknown_name(tmp_path):

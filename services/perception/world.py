@@ -8,9 +8,11 @@ sides; their lids come from the frame.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 
-from common.scenes import BIN_SIZE, TABLE_X, TABLE_Y, Scene, SceneError, SceneObject
+from common.scenes import (BIN_SIZE, MIN_CUBE_GAP, TABLE_X, TABLE_Y, Scene, SceneError,
+                           SceneObject)
 from services.perception.segmentation import BinDetection
 from services.perception.tracking import Track
 
@@ -92,11 +94,21 @@ def bin_objects(bins: list[KnownBin], lids: dict[str, bool]) -> list[SceneObject
                         lid=lids.get(b.id, False)) for b in bins]
 
 
+def without_stale(tracks: list[Track]) -> list[Track]:
+    """The tracks less the unobserved ones on the table where an observed cube stands now: a
+    cube seen where one was last seen is that place's cube, not a second one."""
+    seen = [(t.x, t.y) for t in tracks if t.observed and t.in_ is None and t.on is None]
+    return [t for t in tracks
+            if t.observed or t.in_ is not None or t.on is not None
+            or all(math.dist((t.x, t.y), place) >= MIN_CUBE_GAP for place in seen)]
+
+
 def build_world(name: str, task: str, tracks: list[Track], bins: list[KnownBin],
                 lids: dict[str, bool]) -> Scene:
-    """The world as a validated Scene. When kept (unobserved) cubes make it invalid — a cube
-    now seen where one was last seen — they are left out; WorldError if it is still invalid."""
+    """The world as a validated Scene. Kept (unobserved) cubes are left out where an observed
+    cube stands now, or when they make the world invalid; WorldError if it is still invalid."""
     bin_list = bin_objects(bins, lids)
+    tracks = without_stale(tracks)
     try:
         return Scene(name=name, task=task, objects=cube_objects(tracks) + bin_list)
     except SceneError as first:

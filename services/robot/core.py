@@ -23,7 +23,7 @@ from pathlib import Path
 
 from common.messages import ExecuteReply, ExecuteRequest, RgbdFrame, RobotStatus, SceneReply, \
     SceneRequest, WorldState
-from common.scenes import Scene, SceneError, load_scene
+from common.scenes import Scene, SceneError, check_layout, load_scene
 from services.robot.camera_hook import CameraHook, rgb_of
 from services.robot.events import Environment
 from services.robot.executor import ExecutionRefused, Executor, SensorsUnavailable
@@ -170,6 +170,10 @@ class RobotCore:
             scene = self.scene
         elif request.scene is not None:
             scene = request.scene
+            try:
+                check_layout(scene)  # a scene to set up has its objects apart
+            except SceneError as exc:
+                raise Refused(str(exc)) from None
         elif request.name is not None:
             try:
                 scene = load_scene(request.name)

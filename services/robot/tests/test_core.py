@@ -8,6 +8,7 @@ import time
 import pytest
 
 from common.messages import ExecuteRequest, SceneRequest
+from common.scenes import Scene, SceneObject
 from services.robot.core import Refused, RobotCore
 from services.robot.executor import true_world_state
 from services.robot.tests.test_executor import BINDINGS, one_cube_sort
@@ -72,6 +73,11 @@ def test_bad_requests_are_refused_and_the_core_stays_up(core):
     assert _wait(lambda: c.executor.finished, 60)
     with pytest.raises(Refused, match="no built-in scene"):
         c.request_scene(SceneRequest(op="load", name="sorting-99"))
+    touching = Scene(name="touching", task="stacking", objects=[  # as perception may see it
+        SceneObject(id="cube_red_1", type="cube", color="red", position=(0.62, 0.12)),
+        SceneObject(id="cube_green_1", type="cube", color="green", position=(0.62, 0.16))])
+    with pytest.raises(Refused, match="overlap"):  # a valid world, not one to set up
+        c.request_scene(SceneRequest(op="load", scene=touching))
     reply = c.request_scene(SceneRequest(op="load", name="stacking-03"))
     assert reply.scene.name == "stacking-03"
     count = len(frames)
