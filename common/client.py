@@ -101,8 +101,9 @@ def request_on(session: zenoh.Session, key: str, message: Any, *, timeout: float
     replies = session.get(key, payload=codec.encode(message), encoding=codec.encoding,
                           timeout=timeout)
     for reply in replies:
-        if reply.ok is not None:
-            return reply_codec(key).decode(reply.ok.payload.to_bytes())
+        sample = reply.ok  # each read of ``ok`` wraps the sample anew
+        if sample is not None:
+            return reply_codec(key).decode(sample.payload.to_bytes())
         try:
             error = ERROR_CODEC.decode(reply.err.payload.to_bytes())
         except DecodeError:

@@ -105,13 +105,15 @@ def run_bench(rounds: int = 10, per_round: int = 200, warmup_s: float = 1.0,
             warmup_end = time.monotonic() + warmup_s
             while time.monotonic() < warmup_end:
                 _time_pairs(raw, runner, 20)
-            raw_samples, runner_samples = [], []
+            raw_samples, runner_samples, round_ratios = [], [], []
             for index in range(rounds):
                 raw_round, runner_round = _time_pairs(raw, runner, per_round)
                 raw_samples += raw_round
                 runner_samples += runner_round
-                out(f"  round {index + 1}/{rounds}: raw {statistics.median(raw_round) * 1e3:.3f} ms, "
-                    f"runner {statistics.median(runner_round) * 1e3:.3f} ms")
+                raw_median, runner_median = statistics.median(raw_round), statistics.median(runner_round)
+                round_ratios.append(runner_median / raw_median)
+                out(f"  round {index + 1}/{rounds}: raw {raw_median * 1e3:.3f} ms, "
+                    f"runner {runner_median * 1e3:.3f} ms ({round_ratios[-1]:.2f}x)")
         finally:
             server.stdin.close()
             server.wait(timeout=20)
@@ -119,9 +121,11 @@ def run_bench(rounds: int = 10, per_round: int = 200, warmup_s: float = 1.0,
     runner_ms = statistics.median(runner_samples) * 1e3
     result = {"payload_bytes": len(payload), "raw_median_ms": round(raw_ms, 4),
               "runner_median_ms": round(runner_ms, 4), "ratio": round(runner_ms / raw_ms, 3),
+              "round_ratios": [min(round_ratios), max(round_ratios)],
               "goal_ratio": GOAL_RATIO, "samples": len(raw_samples)}
     out(f"bus: raw get {raw_ms:.3f} ms, runner {runner_ms:.3f} ms, ratio {result['ratio']:.2f} "
-        f"(goal <= {GOAL_RATIO}), {len(payload)}-byte request")
+        f"(rounds {min(round_ratios):.2f}-{max(round_ratios):.2f}; goal <= {GOAL_RATIO}), "
+        f"{len(payload)}-byte request")
     return result
 
 
