@@ -62,6 +62,12 @@ def run_session(scene_name: str, instruction: str, reply: str = "yes") -> Sessio
     ("sorting-02", "Pick up the blue cube and drop it in the right bin",
      [{"observed_cube_blue": True, "right_bin_clear": True}],
      ["Will the blue cube remain within reach and will the lid of the right bin be open?"]),
+    # Two phrases, two questions: each cube with its own bin, not the rest lumped together.
+    ("sorting-02", "Put the red cube in the left bin and the blue cube in the right bin",
+     [{"observed_cube_red": True, "left_bin_clear": True},
+      {"observed_cube_blue": True, "right_bin_clear": True}],
+     ["Will the red cube remain within reach and will the lid of the left bin be open?",
+      "Will the blue cube remain within reach and will the lid of the right bin be open?"]),
 ])
 def test_yes_to_every_question_asks_one_per_missing_assumption(scene, instruction, asked,
                                                                 questions):

@@ -21,7 +21,9 @@ logic specifications" (FMCAD 2013), simplified as Boteanu et al. (2017) use it:
    pickup then a stack: the pickup's assumption leaves the stack blocked). A candidate that does
    not change any of them is never offered, and one is dropped when a weaker one (a subset of
    its literals) does at least as well.
-4. They are returned ranked: repairing ones first, then enlarging ones, then those that help a
+4. They are returned ranked: repairing ones first, then enlarging ones, then those that help
+   every goal of the blocked goal's phrase (the pickup and the drop of "put the red cube in the
+   left bin", so that a two-cube sort asks about each cube with its bin), then those that help a
    blocked goal, weakest first within each group.
 """
 
@@ -50,10 +52,14 @@ class Candidate:
     enlarges: bool      # the system's winning region Z grows
     helps_goal: bool    # the states that can force a blocked goal once grow
     guard_literals: int = 0
+    # The states that can force a goal once grow for every goal of the blocked goals' phrases
+    # ("put the red cube in the left bin": its pickup and its drop), so one question covers
+    # what that phrase needs.
+    completes_phrase: bool = False
 
     @property
-    def progress(self) -> tuple[bool, bool, bool]:
-        return (self.repairs, self.enlarges, self.helps_goal)
+    def progress(self) -> tuple[bool, bool, bool, bool]:
+        return (self.repairs, self.enlarges, self.completes_phrase, self.helps_goal)
 
     @property
     def formula(self) -> str:
@@ -181,6 +187,9 @@ def mine_assumptions(game: Game, counter: CounterStrategy, Z: cudd.Function, dea
     position = {name: k for k, name in enumerate(sensors)}
     reach = {j: _reach_once(game, j, deadline) for j in sorted(blocked)
              if 0 <= j < len(game.sys_liveness)}
+    phrase = _phrase_goals(game, set(reach))
+    phrase_reach = {j: reach[j] if j in reach else _reach_once(game, j, deadline)
+                    for j in phrase}
     for_blocked = enabling_literals(game, blocked, sensors)
     for_any_goal = enabling_literals(game, set(range(len(game.sys_liveness))), sensors)
     # Tiers, each tried only when the one before offers nothing that makes progress: conjunctions
@@ -216,15 +225,16 @@ def mine_assumptions(game: Game, counter: CounterStrategy, Z: cudd.Function, dea
                     break
                 tried.add(formula)
                 checks += 1
-                checked.append(_resynthesize(game, literals, Z, reach, guards, deadline))
+                checked.append(_resynthesize(game, literals, Z, reach, phrase_reach, guards,
+                                             deadline))
         kept = [c for c in checked if c.repairs or c.enlarges or c.helps_goal]
         if kept:
             break
     # A candidate that does no more than a weaker one asks the user for more than is needed.
     kept = [c for c in kept if not any(
         set(d.literals) < set(c.literals) and d.progress >= c.progress for d in kept)]
-    kept.sort(key=lambda c: (not c.repairs, not c.enlarges, not c.helps_goal, len(c.literals),
-                             -c.guard_literals, c.formula))
+    kept.sort(key=lambda c: (not c.repairs, not c.enlarges, not c.completes_phrase,
+                             not c.helps_goal, len(c.literals), -c.guard_literals, c.formula))
     goal_tags = [_goal_tag(game, j) for j in sorted(blocked)]
     return [Assumption(formula=c.formula, literals=dict(c.literals),
                        blocked_goal="; ".join(goal_tags)) for c in kept]
@@ -240,19 +250,29 @@ def _reach_once(game: Game, j: int, deadline: Deadline) -> cudd.Function:
     return gr1.reach_goal(game, j, game.bdd.true, deadline, {})[0]
 
 
+def _phrase_goals(game: Game, goals: set[int]) -> set[int]:
+    """The goals that come from the same phrases as ``goals`` (when there are more of them)."""
+    sources = {_goal_tag(game, j) for j in goals}
+    same = {j for j in range(len(game.sys_liveness)) if _goal_tag(game, j) in sources}
+    return same if same > goals else set()
+
+
 def _resynthesize(game: Game, literals, Z: cudd.Function, reach: dict[int, cudd.Function],
-                  guards: list[str], deadline: Deadline) -> Candidate:
+                  phrase_reach: dict[int, cudd.Function], guards: list[str],
+                  deadline: Deadline) -> Candidate:
     bdd = game.bdd
     assumption = bdd.true
     for name, value in literals:
         assumption &= bdd.var(name) if value else ~bdd.var(name)
     assumed = game.with_assumptions([assumption])
     solution = gr1.solve(assumed, deadline)
+    after = {j: _reach_once(assumed, j, deadline) for j in {*reach, *phrase_reach}}
     return Candidate(literals=literals, repairs=solution.realizable,
                      enlarges=solution.Z != Z,
-                     helps_goal=any(_reach_once(assumed, j, deadline) != before
-                                    for j, before in reach.items()),
-                     guard_literals=sum(1 for name, _ in literals if name in guards))
+                     helps_goal=any(after[j] != before for j, before in reach.items()),
+                     guard_literals=sum(1 for name, _ in literals if name in guards),
+                     completes_phrase=bool(phrase_reach) and all(
+                         after[j] != before for j, before in phrase_reach.items()))
 
 
 def _goal_tag(game: Game, j: int) -> str:
