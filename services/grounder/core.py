@@ -107,12 +107,14 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
                 for symbol in best.symbols:
                     if symbol[0] == "region":
                         result.regions.append((symbol[1], symbol[2], node))
-    if flagged:
-        # Something the instruction needs is not on the table: say so, and do none of it.
+    contradictions = _contradicted_sides(result.mentions, world)
+    if flagged or contradictions:
+        # Something the instruction needs is not on the table, or not where the user says: say
+        # so, and do none of it.
+        result.problems += contradictions
         result.clauses = []
     result.steps = build_steps(result.clauses, world)
-    if not result.steps and not any(p.startswith(("I don't see", "I can't"))
-                                    for p in result.problems):
+    if not result.steps and not flagged and not contradictions:
         result.problems.append("I could not find anything to pick up, drop or stack in the "
                                "instruction")
     return result
@@ -182,6 +184,38 @@ def _absent_objects(tree: Node, world: World, problems: list[str]) -> set[tuple[
             problems.append(f"I don't see {missing} (you said {' '.join(words)!r})")
             flagged.add((node.start, node.end))
     return flagged
+
+
+def _contradicted_sides(mentions: list[tuple[str, list[str], Node]], world: World) -> list[str]:
+    """Noun phrases whose side word is false of the object they must mean.
+
+    "The red cube on your right" when the only red cube is on the robot's left, and "the middle
+    bin" when the bins stand at the sides. Only a phrase about one object is judged (none with a
+    second noun or a hand in it), a cube only when it is the one cube of its kind, so that
+    "right" cannot be comparing candidates; "rightmost" always compares, and is never judged.
+    """
+    problems = []
+    for object_id, _, node in mentions:
+        words = [leaf.token.canonical for leaf in node.leaves()]
+        nouns = [w for w in words if w in CUBE_NOUNS or w in BIN_NOUNS]
+        if len(nouns) != 1 or any(WORD_CLASS.get(w) == "HAND" for w in words):
+            continue
+        said = " ".join(leaf.token.word for leaf in node.leaves())
+        if world.type_of(object_id) == "bin":
+            middle = next((w for w in words if WORD_CLASS.get(w) == "MID"), None)
+            if middle is not None:
+                problems.append(f"I don't see a {middle} {nouns[0]} (you said {said!r}): the "
+                                f"bins are on my left and my right")
+            continue
+        side = next((w for w in words if w in ("left", "right")), None)
+        color = next((w for w in words if w in COLOR_WORDS), None)
+        kind = [c for c in world.cubes if color is None or world.color_of(c) == color]
+        actual = world.side_of(object_id)
+        if side is None or kind != [object_id] or actual not in ("left", "right") or actual == side:
+            continue
+        what = f"{color} {nouns[0]}" if color else nouns[0]
+        problems.append(f"The {what} is on my {actual}, not my {side} (you said {said!r})")
+    return problems
 
 
 def ground(text: str, world: Scene, model: DCGModel | None = None) -> GroundReply:

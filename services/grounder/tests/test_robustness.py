@@ -56,6 +56,33 @@ def test_objects_not_on_the_table(model, scenes):
     assert any("I don't see a bin" in p for p in reply.problems)
 
 
+def test_a_side_that_is_wrong_is_said_and_nothing_is_done(model, scenes):
+    # sorting-02: the one red cube is on the robot's left, the one blue cube on its right.
+    reply = ground("Pick up the red cube on your right", scenes("sorting-02"), model)
+    assert reply.problems == ["The red cube is on my left, not my right "
+                              "(you said 'the red cube on your right')"]
+    assert reply.scopes == []
+    reply = ground("Pick up the blue cube on the left and drop it in the right bin",
+                   scenes("sorting-02"), model)
+    assert reply.problems[0].startswith("The blue cube is on my right, not my left")
+    assert reply.scopes == []
+    reply = ground("Put the red cube in the middle bin", scenes("sorting-02"), model)
+    assert reply.problems == ["I don't see a middle bin (you said 'the middle bin'): the bins "
+                              "are on my left and my right"]
+
+
+@pytest.mark.parametrize("text", [
+    "Pick up the red cube on the left",                 # right, and said
+    "Pick up the rightmost red cube",                   # a superlative compares: never judged
+    "Pick up the red cube with your right hand",        # the side is the hand's
+    "Pick up the cube on the right",                    # two cubes: "right" picks one of them
+    "Put the blue cube in the bin on your right",
+])
+def test_a_side_that_is_right_or_compares_is_not_judged(model, scenes, text):
+    reply = ground(text, scenes("sorting-02"), model)
+    assert reply.problems == [] and reply.scopes
+
+
 def test_ten_thousand_characters_is_bounded(model, scenes):
     text = "Pick up the blue cube and drop it in the right bin. " * 200
     started = time.perf_counter()
