@@ -56,6 +56,9 @@ class Utterance(msgspec.Struct, frozen=True, kw_only=True):
     out_dir: Annotated[str, Meta(max_length=1_024)] | None = None
     # A scene given inline (a scene file's content) instead of by name; first utterance only.
     world: Scene | None = None
+    # First utterance only: when the instruction is not understood, ask for another (a chat)
+    # rather than end the session with the reasons in ``SessionResult.problems`` (one command).
+    ask_again: bool = True
 
 
 class PromptRecord(msgspec.Struct, frozen=True, kw_only=True):
@@ -84,6 +87,8 @@ class SessionResult(msgspec.Struct, frozen=True, kw_only=True):
     final_world: Scene | None = None
     # The controller that was (or would have been) executed, for ``session --out``.
     controller: Controller | None = None
+    # Why the instruction was not understood, when the session ended for that.
+    problems: Annotated[list[ShortText], Meta(max_length=50)] = []
 
 
 class Say(msgspec.Struct, frozen=True, kw_only=True):

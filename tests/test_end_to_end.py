@@ -128,6 +128,18 @@ def test_an_unsatisfiable_instruction_is_explained_with_its_phrases(real):
     assert not result["executed"] and not result["prompts"]
 
 
+def test_an_instruction_it_cannot_understand_ends_the_session_with_status_2(real):
+    run = specrepair("session", "--scene", "sorting-02", "--instruction", "Pick up the green cube",
+                     "--json", "--connect", real["endpoint"], env=real["env"], timeout=120)
+    assert run.returncode == 2, run.stderr
+    result = json.loads(run.stdout)
+    assert result["problems"] == ["I don't see a green cube (you said 'the green cube')"]
+    assert result["verdict"] is None and not result["executed"] and not result["prompts"]
+    assert run.stderr.strip().splitlines()[-1] == (
+        "specrepair session: the instruction was not understood: I don't see a green cube "
+        "(you said 'the green cube')")
+
+
 def test_garbage_and_an_unknown_session_get_clear_replies(real):
     with BusClient(client_config([real["endpoint"]])) as client, DialogClient(client) as dialog:
         dialog.wait_for_dialog()

@@ -61,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
         by_name = args.scene in builtin_scene_names()
         dialog.utter(args.instruction, scene=args.scene if by_name else None,
                      world=None if by_name else scene, execute=not args.no_execute,
-                     record=out_dir is not None, out_dir=str(out_dir) if out_dir else None)
+                     record=out_dir is not None, out_dir=str(out_dir) if out_dir else None,
+                     ask_again=False)
         show = (lambda line: print(line, file=sys.stderr)) if args.json else print
         show(f"you: {args.instruction}")
         result = converse(dialog, args.answer, args.timeout, show)
@@ -69,6 +70,21 @@ def run(args: argparse.Namespace) -> int:
         write_outputs(result, out_dir, show)
     if args.json:
         print_json(session_document(result))
+    return exit_status(result)
+
+
+def exit_status(result: SessionResult) -> int:
+    """0 when the robot decided on the instruction (whatever the verdict), 2 when it did not
+    understand it (bad input, the reasons on stderr), 1 when the session failed otherwise."""
+    if result.problems:
+        print(f"specrepair session: the instruction was not understood: "
+              f"{'; '.join(' '.join(p.split()) for p in result.problems)}", file=sys.stderr)
+        return 2
+    if result.verdict is None:
+        last = next((t.text for t in reversed(result.transcript) if t.speaker == "robot"
+                     and t.text != "The session is over."), "no reason given")
+        print(f"specrepair session: the session failed: {last}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -149,6 +165,7 @@ def session_document(result: SessionResult) -> dict:
         "executed": result.executed,
         "task_complete": result.task_complete,
         "final_world": msgspec.to_builtins(result.final_world) if result.final_world else None,
+        "problems": list(result.problems),
     }
 
 

@@ -150,6 +150,8 @@ class Session:
         self.scene_name: str | None = None
         self.execute = True
         self.record_video = False
+        self.ask_again = True
+        self.problems: list[str] = []
         self.out_dir: str | None = None
         self.instruction = ""
         self.transcript: list[TranscriptLine] = []
@@ -190,10 +192,10 @@ class Session:
         return self.state == "done"
 
     def on_utterance(self, text: str | None, *, scene: str | Scene | None = None,
-                     execute: bool = True, record: bool = False, out_dir: str | None = None
-                     ) -> list[Action]:
-        """What the user said; ``scene`` (a built-in name or a whole scene) and the execution
-        options count only when the utterance starts the session."""
+                     execute: bool = True, record: bool = False, out_dir: str | None = None,
+                     ask_again: bool = True) -> list[Action]:
+        """What the user said; ``scene`` (a built-in name or a whole scene), the execution
+        options and ``ask_again`` count only when the utterance starts the session."""
         text = " ".join((text or "").split())
         if not text:
             return self._info(prompts.nothing_heard())
@@ -201,7 +203,7 @@ class Session:
         if self.state == "new":
             if answers.classify(text) != "unclear":
                 return actions + self._info(prompts.NOT_STARTED)
-            return actions + self._start(text, scene, execute, record, out_dir)
+            return actions + self._start(text, scene, execute, record, out_dir, ask_again)
         if self.state == "asking":
             return actions + self._on_answer(text)
         if self.state == "done":
@@ -276,12 +278,13 @@ class Session:
     # --- steps -------------------------------------------------------------------------
 
     def _start(self, text: str, scene: str | Scene | None, execute: bool, record: bool,
-               out_dir: str | None) -> list[Action]:
+               out_dir: str | None, ask_again: bool = True) -> list[Action]:
         self.instruction = text
         if not self._configured:  # the session's first instruction sets its options
             self._configured = True
             self.scene_name = scene.name if isinstance(scene, Scene) else scene
             self.execute, self.record_video, self.out_dir = execute, record, out_dir
+            self.ask_again = ask_again
             self._scene_request = (
                 SceneRequest(op="load", scene=scene) if isinstance(scene, Scene)
                 else SceneRequest(op="load", name=scene) if scene is not None else None)
@@ -440,6 +443,9 @@ class Session:
         return self._finish(prompts.failed(status.state, status.message), kind="error")
 
     def _not_understood(self, problems: list[str]) -> list[Action]:
+        if not self.ask_again:  # one instruction only: the session ends, saying why
+            self.problems = [p[:2000] for p in problems[:50]]
+            return self._finish(prompts.not_understood(problems, ask_again=False), kind="error")
         self.instruction = ""
         return self._set_state("new") + self._info(prompts.not_understood(problems))
 
@@ -454,7 +460,7 @@ class Session:
             session_id=self.id, transcript=list(self.transcript), prompts=list(self.prompts),
             verdict=self.verdict, spec=self.final_spec_text(), executed=self.executed,
             task_complete=self.task_complete, final_world=self.final_world,
-            controller=self.controller)
+            controller=self.controller, problems=list(self.problems))
         self.pending = None
         return (actions + self._set_state("done") + [Record("result", {"result": self.result})]
                 + [Speak("done", text, result=self.result)])

@@ -372,9 +372,10 @@ def not_implemented(service: str) -> str:
     return f"The {SERVICE_NAMES.get(service, service)} is not implemented yet, so I can't go on."
 
 
-def not_understood(problems: Sequence[str]) -> str:
+def not_understood(problems: Sequence[str], *, ask_again: bool = True) -> str:
     detail = f" ({'; '.join(tidy(p) for p in problems)})" if problems else ""
-    return f"Sorry, I didn't understand that{detail}. Please tell me again what to do."
+    again = " Please tell me again what to do." if ask_again else ""
+    return f"Sorry, I didn't understand that{detail}.{again}"
 
 
 def nothing_heard() -> str:

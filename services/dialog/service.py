@@ -172,8 +172,7 @@ class Dialog:
             session = self._new_session(message.session_id)
         self._apply(session, session.on_utterance(
             text, scene=message.world or message.scene, execute=message.execute,
-            record=message.record,
-            out_dir=message.out_dir))
+            record=message.record, out_dir=message.out_dir, ask_again=message.ask_again))
 
     def _stored(self, session_id: str) -> bool:
         try:

@@ -230,6 +230,17 @@ def test_garbage_that_the_grounder_cannot_ground_asks_for_the_instruction_again(
     assert says(out, "prompt") == ["Will the blue block remain within reach?"]
 
 
+def test_with_one_instruction_only_a_misunderstood_one_ends_the_session_saying_why():
+    session, stack = sorting_case()
+    stack.ground = lambda text: GroundReply(task="sorting", problems=[
+        "I don't see a green cube (you said 'the green cube')"])
+    out = stack.run(session, session.on_utterance("Pick up the green cube", ask_again=False))
+    assert says(out, "error") == ["Sorry, I didn't understand that (I don't see a green cube "
+                                  "(you said 'the green cube'))."]
+    assert session.done and session.result.verdict is None
+    assert session.result.problems == ["I don't see a green cube (you said 'the green cube')"]
+
+
 def test_a_grounder_refusal_is_not_understood_and_not_implemented_ends_the_session():
     session, stack = sorting_case()
     stack.ground = lambda text: ErrorReply(code="refused", message="I don't see a yellow cube")
