@@ -124,6 +124,9 @@ class Limits:
     retry_first_s: float = 0.25
     retry_max_s: float = 4.0
     outage_s: float = 300.0          # give up on a service that stays unreachable this long
+    # A service that answers "not ready yet" (perception before its first frame of a scene) is
+    # retried this long before the user hears of it; one that does not answer at all, at once.
+    not_ready_s: float = 2.0
     world_polls: int = 20            # times to re-read a world that is not the loaded scene yet
     world_poll_s: float = 0.1
     max_questions: int = 10
@@ -134,6 +137,7 @@ class _Outage:
     service: ServiceName
     since: float
     attempts: int = 0
+    announced: bool = False
 
 
 # --- the session -----------------------------------------------------------------------------
@@ -231,7 +235,7 @@ class Session:
         if call is None:
             return []
         if error.code == "unavailable":
-            return self._retry(call)
+            return self._retry(call, answered=True)
         actions = self._back(call.service)
         if error.code == "not_implemented":
             return actions + self._finish(prompts.not_implemented(call.service), kind="error")
@@ -479,13 +483,16 @@ class Session:
         self.pending = None
         return call
 
-    def _retry(self, call: Call) -> list[Action]:
+    def _retry(self, call: Call, *, answered: bool = False) -> list[Action]:
+        """Call again with backoff; ``answered``: the service replied that it is not ready."""
         now = self.clock()
         actions: list[Action] = []
         if self._outage is None or self._outage.service != call.service:
             self._outage = _Outage(call.service, now)
-            actions += self._say("error", prompts.cant_reach(call.service))
         outage = self._outage
+        if not outage.announced and (not answered or now - outage.since >= self.limits.not_ready_s):
+            outage.announced = True
+            actions += self._say("error", prompts.cant_reach(call.service))
         if now - outage.since > self.limits.outage_s:
             return actions + self._finish(prompts.gave_up(call.service), kind="error")
         delay = min(self.limits.retry_first_s * 2 ** min(outage.attempts, 16), self.limits.retry_max_s)
@@ -496,8 +503,8 @@ class Session:
     def _back(self, service: ServiceName) -> list[Action]:
         if self._outage is None or self._outage.service != service:
             return []
-        self._outage = None
-        return self._info(prompts.reached_again(service))
+        announced, self._outage = self._outage.announced, None
+        return self._info(prompts.reached_again(service)) if announced else []
 
     # --- helpers -----------------------------------------------------------------------
 

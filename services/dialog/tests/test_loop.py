@@ -174,6 +174,38 @@ def test_a_service_that_is_down_is_announced_once_retried_with_backoff_and_resum
     assert says(out, "prompt") == ["Will the blue block remain within reach?"]
 
 
+def _perception_not_ready_for(seconds: float) -> list:
+    """A session whose perception answers "no frame yet" until ``seconds`` have passed."""
+    now = [0.0]
+    session, stack = sorting_case()
+    session.clock = lambda: now[0]
+    out, queue = [], list(session.on_utterance("Pick up the blue block with your right hand"))
+    while queue:
+        action = queue.pop(0)
+        out.append(action)
+        if isinstance(action, Call):
+            now[0] += action.delay_s
+            if action.service == "perception" and now[0] < seconds:
+                queue.extend(session.on_error(action.id, ErrorReply(
+                    code="unavailable", message="no camera frame yet", service="perception")))
+            else:
+                queue.extend(stack.answer(session, action))
+    return out
+
+
+def test_a_service_not_ready_for_a_moment_is_waited_for_without_a_word():
+    out = _perception_not_ready_for(1.0)
+    assert says(out, "error") == [] and "The camera is back; continuing." not in says(out, "info")
+    assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+
+
+def test_a_service_not_ready_for_longer_is_announced_and_its_return_too():
+    out = _perception_not_ready_for(6.0)
+    assert says(out, "error") == ["I can't reach the camera, trying again."]
+    assert "The camera is back; continuing." in says(out, "info")
+    assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+
+
 def test_a_service_down_for_too_long_ends_the_session_with_a_reason():
     now = [0.0]
     session, stack = sorting_case()
