@@ -96,7 +96,38 @@ def default_phrase(object_id: str, world: Scene | None) -> str:
         return f"the {side.group(1)} bin" if side else "the " + object_id.replace("_", " ")
     if obj.type == "bin":
         return f"the {obj.side} bin" if obj.side else "the bin"
-    return f"the {obj.color} cube" if obj.color else "the cube"
+    plain = f"the {obj.color} cube" if obj.color else "the cube"
+    same = [c for c in world.cubes if c.color == obj.color]
+    if len(same) < 2:
+        return plain
+    # One of several of its colour: say where it is, or, when another is there too, which of
+    # them it is from left to right.
+    where = _where(world, obj)
+    if sum(1 for c in same if _where(world, c) == where) == 1:
+        return f"{plain} {where}"
+    ys = sorted((world.table_position(c.id)[1], c.id) for c in same
+                if world.table_position(c.id) is not None)
+    if ys and ys[-1][1] == obj.id:
+        return f"the leftmost {obj.color} cube"
+    if ys and ys[0][1] == obj.id:
+        return f"the rightmost {obj.color} cube"
+    return f"{plain} {where}"
+
+
+# Beyond this distance from the midline (metres) a cube is on a side, as the grounder reads it.
+_CENTER_BAND = 0.06
+
+
+def _where(world: Scene, cube) -> str:
+    """Where a cube is, in the words the grounder reads: on a cube, in a bin, or on the table
+    on the robot's left, right or in the middle."""
+    if cube.on is not None:
+        return f"on {default_phrase(cube.on, world)}"
+    if cube.in_ is not None:
+        return f"in {default_phrase(cube.in_, world)}"
+    y = world.table_position(cube.id)[1]
+    return "on the left" if y > _CENTER_BAND else "on the right" if y < -_CENTER_BAND \
+        else "in the middle"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -183,15 +214,28 @@ def statement(assumption: Assumption, world: Scene | None, references: Mapping[s
 
 
 def _joined(found: Sequence[Clause], *, question: bool) -> str:
-    """The clauses joined by "and", a clause about the same object as the one before it by its
-    verb phrase alone."""
+    """The clauses joined by "and": clauses with one verb phrase about several objects share it
+    ("will the red cube and the blue cube remain within reach"), and a clause about the same
+    object as the single one before it is said by its verb phrase alone ("... and stay clear")."""
     parts: list[str] = []
-    for k, c in enumerate(found):
+    k, grouped = 0, False
+    while k < len(found):
+        c = found[k]
+        group = [c]
+        while (c.verb and k + len(group) < len(found) and found[k + len(group)].verb == c.verb
+               and found[k + len(group)].subject not in {g.subject for g in group}):
+            group.append(found[k + len(group)])
         before = found[k - 1] if k else None
-        if before is not None and c.subject and c.subject == before.subject and before.verb:
+        if len(group) > 1:
+            subjects = _join([g.subject for g in group])
+            parts.append(f"will {subjects} {c.verb}" if question else f"{subjects} {c.verb}")
+        elif (before is not None and not grouped and c.subject and c.subject == before.subject
+              and before.verb):
             parts.append(c.verb if question else c.verb_s)
         else:
             parts.append(c.question if question else c.statement)
+        grouped = len(group) > 1
+        k += len(group)
     return " and ".join(parts)
 
 

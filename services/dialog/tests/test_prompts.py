@@ -110,3 +110,20 @@ def test_a_cube_with_nothing_on_it_is_asked_to_stay_clear_in_one_clause():
     # without a world there is no telling whether something is on it: the paper's words
     assert ask({"understack_cube_green": False}, None) == \
         "Will you remove the block on top of the green cube?"
+
+
+def test_several_objects_with_one_verb_phrase_share_it():
+    sorting_4 = load_scene("sorting-04")
+    literals = {"observed_cube_red_1": True, "observed_cube_red_2": True, "left_bin_clear": True}
+    # Two red cubes, so each is said with where it is, as the grounder would read it back.
+    assert ask(literals, sorting_4) == ("Will the red cube on the left and the red cube in the "
+                                        "middle remain within reach and will the lid of the left "
+                                        "bin be open?")
+    assert prompts.statement(Assumption(formula="r", literals=literals), sorting_4, {}) == (
+        "the red cube on the left and the red cube in the middle remain within reach and the lid "
+        "of the left bin is open")
+    # a shared verb phrase is not followed by another about one of its objects alone
+    both = {"observed_cube_red": True, "observed_cube_green": True,
+            "understack_cube_green": False}
+    assert ask(both, STACKING) == ("Will the red cube and the green cube remain within reach "
+                                   "and will the green cube stay clear?")
