@@ -148,26 +148,40 @@ def test_an_unclear_answer_is_asked_again_once_then_taken_as_no():
     assert session.done and not session.result.executed
 
 
-def test_a_service_that_is_down_is_announced_once_retried_with_backoff_and_resumed():
-    now = [0.0]
-    session, stack = sorting_case()
-    session.clock = lambda: now[0]
-    first = session.on_utterance("Pick up the blue block with your right hand")
-    # Answer scene/world/ground normally, then let synth be down for three attempts.
+def run_with_faults(session: Session, stack: FakeStack, first: list, fault) -> list:
+    """Every action of a session whose calls are answered by ``stack``, except those that
+    ``fault(call)`` answers itself (it returns the session's reaction, or None)."""
     out, queue = [], list(first)
-    failures = 3
-    delays = []
     while queue:
         action = queue.pop(0)
         out.append(action)
         if isinstance(action, Call):
-            if action.service == "synth" and failures:
-                failures -= 1
-                delays.append(action.delay_s)
-                now[0] += action.timeout_s
-                queue.extend(session.on_no_reply(action.id))
-            else:
-                queue.extend(stack.answer(session, action))
+            reaction = fault(action)
+            queue.extend(stack.answer(session, action) if reaction is None else reaction)
+    return out
+
+
+def clocked_sorting_case() -> tuple[Session, FakeStack, list[float]]:
+    now = [0.0]
+    session, stack = sorting_case()
+    session.clock = lambda: now[0]
+    return session, stack, now
+
+
+def test_a_service_that_is_down_is_announced_once_retried_with_backoff_and_resumed():
+    session, stack, now = clocked_sorting_case()
+    delays = []
+
+    def synth_down_three_times(call):
+        if call.service != "synth" or len(delays) == 3:
+            return None
+        delays.append(call.delay_s)
+        now[0] += call.timeout_s
+        return session.on_no_reply(call.id)
+
+    out = run_with_faults(session, stack,
+                          session.on_utterance("Pick up the blue block with your right hand"),
+                          synth_down_three_times)
     assert says(out, "error") == ["I can't reach the planner, trying again."]
     assert "The planner is back; continuing." in says(out, "info")
     assert delays[0] == 0.0 and delays[1] < delays[2]  # backoff grows
@@ -176,21 +190,19 @@ def test_a_service_that_is_down_is_announced_once_retried_with_backoff_and_resum
 
 def _perception_not_ready_for(seconds: float) -> list:
     """A session whose perception answers "no frame yet" until ``seconds`` have passed."""
-    now = [0.0]
-    session, stack = sorting_case()
-    session.clock = lambda: now[0]
-    out, queue = [], list(session.on_utterance("Pick up the blue block with your right hand"))
-    while queue:
-        action = queue.pop(0)
-        out.append(action)
-        if isinstance(action, Call):
-            now[0] += action.delay_s
-            if action.service == "perception" and now[0] < seconds:
-                queue.extend(session.on_error(action.id, ErrorReply(
-                    code="unavailable", message="no camera frame yet", service="perception")))
-            else:
-                queue.extend(stack.answer(session, action))
-    return out
+    session, stack, now = clocked_sorting_case()
+
+    def not_ready(call):
+        now[0] += call.delay_s
+        if call.service != "perception" or now[0] >= seconds:
+            return None
+        return session.on_error(call.id, ErrorReply(code="unavailable",
+                                                    message="no camera frame yet",
+                                                    service="perception"))
+
+    return run_with_faults(session, stack,
+                           session.on_utterance("Pick up the blue block with your right hand"),
+                           not_ready)
 
 
 def test_a_service_not_ready_for_a_moment_is_waited_for_without_a_word():
@@ -207,20 +219,18 @@ def test_a_service_not_ready_for_longer_is_announced_and_its_return_too():
 
 
 def test_a_service_down_for_too_long_ends_the_session_with_a_reason():
-    now = [0.0]
-    session, stack = sorting_case()
+    session, stack, now = clocked_sorting_case()
     session.limits = Limits(outage_s=10.0)
-    session.clock = lambda: now[0]
-    out, queue = [], list(session.on_utterance("Pick up the blue block with your right hand"))
-    while queue:
-        action = queue.pop(0)
-        out.append(action)
-        if isinstance(action, Call):
-            if action.service == "grounder":
-                now[0] += 4.0
-                queue.extend(session.on_no_reply(action.id))
-            else:
-                queue.extend(stack.answer(session, action))
+
+    def grounder_down(call):
+        if call.service != "grounder":
+            return None
+        now[0] += 4.0
+        return session.on_no_reply(call.id)
+
+    out = run_with_faults(session, stack,
+                          session.on_utterance("Pick up the blue block with your right hand"),
+                          grounder_down)
     assert says(out, "error") == ["I can't reach the grounder, trying again.",
                                   "I still can't reach the grounder, so I'm stopping this session."]
     assert session.done
