@@ -177,7 +177,7 @@ def _validate(scene: Scene) -> None:
     if scene.events:
         ids += _event_ids(scene.events)
     joined = " ".join(ids)  # the count catches an id with a space of its own
-    if _ID_LIST.fullmatch(joined) is None or joined.count(" ") != len(ids) - 1:
+    if ids and (_ID_LIST.fullmatch(joined) is None or joined.count(" ") != len(ids) - 1):
         bad = next(i for i in ids if _ID.fullmatch(i) is None)
         _fail(scene, f"object id {bad!r} must match {ID_PATTERN} "
                      "(lower-case letters, digits and '_', starting with a letter)")

@@ -6,6 +6,8 @@ import json
 
 import msgspec
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from common.propositions import initial_state_formula, object_token, sensor_names, sensor_valuation
 from common.scenes import (TABLE_X, TABLE_Y, Scene, SceneError, SceneObject, builtin_scene_names,
@@ -120,6 +122,11 @@ def test_constructing_a_scene_validates_it_too():
               objects=[SceneObject(id="c-1", type="cube", color="red", position=(0.6, 0.0))])
 
 
+def test_an_empty_stacking_table_is_a_scene():
+    # what perception reports once every cube is gone
+    assert decode_scene('{"name": "t", "task": "stacking", "objects": []}').objects == []
+
+
 def test_an_observed_world_may_have_cubes_touching_but_a_scene_to_set_up_may_not():
     # Perception and final_world report what is there: a cube dropped against another.
     touching = [{**RED, "position": [0.6, 0.1]}, {**BLUE, "position": [0.6, 0.145]}]
@@ -137,3 +144,32 @@ def test_load_scene_by_path_and_unknown_name(tmp_path):
     assert load_scene(str(path)).get("cube_blue_1").color == "blue"
     with pytest.raises(SceneError, match="no built-in scene or scene file 'nope'"):
         load_scene("nope")
+
+
+_IDS = st.sampled_from(["cube_red_1", "cube_blue_1", "cube_green_1", "bin_left", "bin_right",
+                        "Cube", "9x", "a b", "", "x" * 70, "cube_red_1 "])
+_OBJECT = st.fixed_dictionaries({"id": _IDS, "type": st.sampled_from(["cube", "bin", "ball"])},
+                                 optional={
+    "color": st.sampled_from(["red", "green", "blue", "pink", None]),
+    "position": st.one_of(st.none(), st.tuples(st.floats(allow_nan=True), st.floats(-1, 1))),
+    "on": _IDS, "in": _IDS, "side": st.sampled_from(["left", "right", "up"]),
+    "lid": st.booleans()})
+_EVENT = st.fixed_dictionaries({"at": st.floats(-1, 10), "do": st.sampled_from(
+    ["open_lid", "close_lid", "add_cube", "remove_cube", "place_on", "explode"]),
+    "target": _IDS}, optional={"onto": _IDS, "cube": _OBJECT})
+
+
+@settings(max_examples=300, deadline=None)
+@given(task=st.sampled_from(["sorting", "stacking"]), objects=st.lists(_OBJECT, max_size=6),
+       events=st.lists(_EVENT, max_size=3))
+def test_any_scene_json_decodes_or_gets_a_scene_error(task, objects, events):
+    text = json.dumps({"name": "h", "task": task, "objects": objects, "events": events})
+    try:
+        scene = decode_scene(text)
+    except SceneError as error:
+        assert "\n" not in str(error)
+    else:  # what decodes keeps the rules a consumer relies on
+        ids = [o.id for o in scene.objects]
+        assert len(ids) == len(set(ids))
+        assert all(scene.get(c.on).type == "cube" for c in scene.cubes if c.on)
+        assert all(scene.get(c.in_).type == "bin" for c in scene.cubes if c.in_)
