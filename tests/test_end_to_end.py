@@ -144,7 +144,9 @@ def test_garbage_and_an_unknown_session_get_clear_replies(real):
     with BusClient(client_config([real["endpoint"]])) as client, DialogClient(client) as dialog:
         dialog.wait_for_dialog()
         dialog.utter("zxq blorp vvv")
-        assert "didn't understand" in dialog.next_say(timeout=120).text
+        assert dialog.next_say(timeout=120).text == ("Sorry. I could not understand the instruction: "
+                                                      "I know none of its words. Please tell me "
+                                                      "again what to do.")
         dialog.utter("yes")
         assert dialog.next_say(timeout=30).text.startswith("There is no question")
 

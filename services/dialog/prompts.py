@@ -417,9 +417,11 @@ def not_implemented(service: str) -> str:
 
 
 def not_understood(problems: Sequence[str], *, ask_again: bool = True) -> str:
-    detail = f" ({'; '.join(tidy(p) for p in problems)})" if problems else ""
-    again = " Please tell me again what to do." if ask_again else ""
-    return f"Sorry, I didn't understand that{detail}.{again}"
+    """What went wrong with an instruction, in the grounder's sentences ("I don't see a green
+    cube", "The red cube is on my left, not my right"), or that it was not understood."""
+    said = [sentence(p[:1].upper() + p[1:]) for p in (tidy(p) for p in problems) if p]
+    text = " ".join(["Sorry.", *said] if said else ["Sorry, I didn't understand that."])
+    return f"{text} Please tell me again what to do." if ask_again else text
 
 
 def nothing_heard() -> str:

@@ -265,7 +265,7 @@ def test_garbage_that_the_grounder_cannot_ground_asks_for_the_instruction_again(
     stack.ground = lambda text: (good if "blue" in text else GroundReply(
         task="sorting", problems=["no verb in 'qwx zzv'"]))
     out = stack.run(session, session.on_utterance("qwx zzv"))
-    assert says(out) == ["Sorry, I didn't understand that (no verb in 'qwx zzv'). "
+    assert says(out) == ["Sorry. No verb in 'qwx zzv'. "
                          "Please tell me again what to do."]
     assert session.state == "new"
     out = stack.run(session, session.on_utterance("Pick up the blue block with your right hand"))
@@ -277,8 +277,7 @@ def test_with_one_instruction_only_a_misunderstood_one_ends_the_session_saying_w
     stack.ground = lambda text: GroundReply(task="sorting", problems=[
         "I don't see a green cube (you said 'the green cube')"])
     out = stack.run(session, session.on_utterance("Pick up the green cube", ask_again=False))
-    assert says(out, "error") == ["Sorry, I didn't understand that (I don't see a green cube "
-                                  "(you said 'the green cube'))."]
+    assert says(out, "error") == ["Sorry. I don't see a green cube (you said 'the green cube')."]
     assert session.done and session.result.verdict is None
     assert session.result.problems == ["I don't see a green cube (you said 'the green cube')"]
 
