@@ -83,6 +83,8 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
             if any(node.start <= s and e <= node.end for s, e in flagged):
                 return
             missing = _action_the_task_lacks(node, symbols_of, world)
+            if missing is None and not any(action == "pickup" for action, _ in scopes):
+                missing = _pick_of_nothing(node)
             if missing is not None:
                 result.problems.append(missing)
                 flagged.add((node.start, node.end))
@@ -152,6 +154,19 @@ def _action_the_task_lacks(clause: Node, symbols_of, world: World) -> str | None
                         if problem is not None:
                             return problem
     return None
+
+
+def _pick_of_nothing(clause: Node) -> str | None:
+    """The problem of a clause whose verb picks up but that grounds to no pickup: its cube is
+    none on the table ("take the top cube" with no cube on another), or None."""
+    verbs = [leaf.token.canonical for leaf in clause.verb_leaves()]
+    if not verbs or WORD_CLASS.get(verbs[0]) != "PICK" or clause.antecedent is not None:
+        return None
+    phrase = next((n for n in clause.walk() if not n.is_leaf and n.label == "NP"), None)
+    if phrase is None:
+        return None
+    words = " ".join(leaf.token.word for leaf in phrase.leaves())
+    return f"I can't tell which cube you mean by {words!r}"
 
 
 def _absent_objects(tree: Node, world: World, problems: list[str]) -> set[tuple[int, int]]:

@@ -71,6 +71,16 @@ def test_a_side_that_is_wrong_is_said_and_nothing_is_done(model, scenes):
                               "are on my left and my right"]
 
 
+def test_a_pickup_of_no_cube_on_the_table_is_said_not_dropped(model, scenes):
+    # stacking-07 starts with no cube on another (one is put on the red cube later)
+    reply = ground("Take the top cube and put it on the red cube", scenes("stacking-07"), model)
+    assert reply.problems == ["I can't tell which cube you mean by 'the top cube'"]
+    assert reply.scopes == []
+    reply = ground("Take the top cube and put it on the red cube", scenes("stacking-03"), model)
+    assert [(s.action, s.object) for s in reply.scopes] == [("pickup", "cube_blue_1"),
+                                                            ("stack", "cube_red_1")]
+
+
 @pytest.mark.parametrize("text", [
     "Pick up the red cube on the left",                 # right, and said
     "Pick up the rightmost red cube",                   # a superlative compares: never judged
