@@ -235,7 +235,8 @@ class RobotStatus(msgspec.Struct, frozen=True, kw_only=True):
     """Execution progress, published every controller step and at the end."""
 
     run_id: RunId
-    state: Literal["running", "done", "failed", "violated", "timeout"]
+    # ``stale_plan``: the run did not start, the world is not the one its plan starts from.
+    state: Literal["running", "done", "failed", "violated", "timeout", "stale_plan"]
     sim_time: Seconds
     controller_state: Annotated[int, Meta(ge=-1)] = -1
     actions_on: list[Name] = []

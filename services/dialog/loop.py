@@ -58,7 +58,7 @@ State = Literal["new", "loading_scene", "perceiving", "grounding", "synthesizing
 Stage = Literal["plain", "init", "repair"]
 
 INIT_STATE_SOURCE = "perceived initial state"
-TERMINAL = ("done", "failed", "violated", "timeout")
+TERMINAL = ("done", "failed", "violated", "timeout", "stale_plan")
 
 
 # --- actions ---------------------------------------------------------------------------------
@@ -129,6 +129,7 @@ class Limits:
     not_ready_s: float = 2.0
     world_polls: int = 20            # times to re-read a world that is not the loaded scene yet
     world_poll_s: float = 0.1
+    max_replans: int = 2             # new plans when the world changed before a run started
     max_questions: int = 10
 
 
@@ -175,6 +176,7 @@ class Session:
         self.unclear = 0
         self.run_id: str | None = None
         self.runs = 0
+        self.replanning = False  # the world changed before a run: plan again from it
         self.early_status: RobotStatus | None = None
         self.executed = False
         self.task_complete = False
@@ -319,6 +321,11 @@ class Session:
             self._world_polls += 1
             return self._world_call(self.limits.world_poll_s)
         self.world = reply
+        if self.replanning:
+            self.replanning = False
+            self.init_state = self._init_state() or self.init_state
+            return [self._spec_record("initial state perceived again")] \
+                + self._synthesize("repair")
         return self._set_state("grounding") + self._call(
             "grounder", keys.GROUND, GroundRequest(text=self.instruction, world=reply.world),
             self.limits.ground_s)
@@ -328,10 +335,14 @@ class Session:
             return self._not_understood(reply.problems)
         self.grounded = reply
         self.spec = reply.spec
-        inputs = {v.name for v in reply.spec.inputs}
-        sensors = self.world.sensors if self.world is not None else {}
-        self.init_state = {k: v for k, v in sensors.items() if k in inputs} or None
+        self.init_state = self._init_state()
         return [self._spec_record("grounded")] + self._synthesize("plain")
+
+    def _init_state(self) -> dict[str, bool] | None:
+        """The perceived values of the spec's inputs: its initial state."""
+        inputs = {v.name for v in self.spec.inputs}
+        sensors = self.world.sensors if self.world is not None else {}
+        return {k: v for k, v in sensors.items() if k in inputs} or None
 
     def _synthesize(self, stage: Stage) -> list[Action]:
         self._stage = stage
@@ -444,6 +455,10 @@ class Session:
         if status.state == "done":
             self.task_complete = True
             return self._finish(prompts.FINISHED)
+        if status.state == "stale_plan" and self.runs <= self.limits.max_replans:
+            self.replanning = True
+            return (self._info(prompts.replanning())
+                    + self._set_state("perceiving") + self._world_call())
         return self._finish(prompts.failed(status.state, status.message), kind="error")
 
     def _not_understood(self, problems: list[str]) -> list[Action]:

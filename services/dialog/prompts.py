@@ -388,7 +388,14 @@ def failed(state: str, message: str) -> str:
         return sentence("I had to stop: something happened that we assumed would not" + detail)
     if state == "timeout":
         return sentence("I ran out of time before the task was done" + detail)
+    if state == "stale_plan":
+        return sentence("The table keeps changing before I can start" + detail)
     return sentence("I couldn't finish the task" + detail)
+
+
+def replanning() -> str:
+    """When the table changed between the plan and the run."""
+    return "The table changed before I could start, so I'm planning again from what I see now."
 
 
 def cannot_execute(reason: str) -> str:

@@ -11,6 +11,11 @@ the next WorldState. A run is done when every system goal was met once, or ends 
 limit; the step whose move meets the last goal ends it, without running the actions that the
 state it moves into turns on (they start the controller's next round).
 
+A run starts in an initial state that matches the sensors. When none does, the run waits up to
+``START_SETTLE_S`` for the world to settle (a cube an event just moved), and then ends
+"stale_plan" without moving: the world is not the one the plan starts from, which asks for a new
+plan, not a report of broken assumptions.
+
 When a goal is met: a controller state's ``meets_goal`` names the system goal that the move into
 it meets, so goal g is met when the controller moves into a state with ``meets_goal == g`` (the
 initial state is entered by no move and meets nothing). Controllers that carry no ``meets_goal``
@@ -38,6 +43,9 @@ from services.robot.world_model import TABLE_TOP_Z
 log = logging.getLogger(__name__)
 
 IDLE_STEP = 0.25   # s of sim time a step waits when no action turns on
+# How long a run waits, at its start, for the world its plan starts from (a cube that an event
+# has just moved settles, and perception catches up, within about 2 s).
+START_SETTLE_S = 3.0
 
 
 class ExecutionRefused(ValueError):
@@ -269,6 +277,14 @@ class Executor:
         values = ", ".join(f"{n}={'true' if sensors[n] else 'false'}" for n in bad)
         return f"assumption violated: {where} allows no move with {values}"
 
+    def _changed(self, sensors: dict[str, bool], initial: list[StrategyState]) -> str:
+        if not initial:
+            return "the controller has no initial state"
+        closest = min(initial, key=lambda s: len(_matches(s, sensors, self.controller.inputs)))
+        changed = ", ".join(f"{n} is {'true' if sensors[n] else 'false'}"
+                            for n in _matches(closest, sensors, self.controller.inputs))
+        return f"the world changed since the plan was made: {changed}"
+
     def _finish(self, state: str, message: str) -> RobotStatus:
         self.finished = True
         self.outcome = self._status(state, message, final=True)
@@ -301,6 +317,14 @@ class Executor:
             candidates = [self._states[i] for i in previous.successors]
             where = f"controller state {previous.id}"
         matching = [s for s in candidates if not _matches(s, sensors, self.controller.inputs)]
+        if not matching and previous is None:
+            # The world is not the one the plan starts from: it may still be settling (a cube
+            # an event just moved), or it changed since the plan was made, which asks for a
+            # new plan, not for a run whose assumptions were never broken.
+            if self.sim.time - self.started < START_SETTLE_S:
+                self.sim.advance(IDLE_STEP)
+                return self._status("running", "waiting for the world the plan starts from")
+            raise _Stop("stale_plan", self._changed(sensors, candidates))
         if not matching:
             raise _Stop("violated", self._violation(sensors, candidates, where))
         nxt = matching[0]

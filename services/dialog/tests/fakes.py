@@ -77,7 +77,7 @@ class FakeStack:
     scene: Scene
     ground: GroundReply | Callable[[str], GroundReply]
     synth: FakeSynth
-    run_end: str = "done"
+    run_end: str | list[str] = "done"   # a list: one per run, in order
     down: set[str] = field(default_factory=set)
     calls: list[Call] = field(default_factory=list)
     executed: list = field(default_factory=list)
@@ -114,11 +114,17 @@ class FakeStack:
             if isinstance(action, Call):
                 queue.extend(self.answer(session, action))
             elif isinstance(action, Watch):
+                end = self.run_end.pop(0) if isinstance(self.run_end, list) else self.run_end
                 queue.extend(session.on_status(RobotStatus(
-                    run_id=action.run_id, state=self.run_end, sim_time=12.0,
-                    message="" if self.run_end == "done" else "the lid stayed closed",
+                    run_id=action.run_id, state=end, sim_time=12.0,
+                    message=_END_MESSAGES.get(end, "the lid stayed closed"),
                     final_world=self.scene)))
         return out
+
+
+_END_MESSAGES = {"done": "",
+                 "stale_plan": "the world changed since the plan was made: "
+                               "observed_cube_blue is false"}
 
 
 def says(actions: list[Action], kind: str | None = None) -> list[str]:

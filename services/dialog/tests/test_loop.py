@@ -293,6 +293,25 @@ def test_a_grounder_refusal_is_not_understood_and_not_implemented_ends_the_sessi
     assert session.done
 
 
+def test_a_world_changed_before_the_run_is_planned_for_again_and_run():
+    session, stack = sorting_case(realizable_with_init=True)
+    stack.run_end = ["stale_plan", "done"]
+    out = stack.run(session, session.on_utterance("Pick up the blue block with your right hand"))
+    assert "The table changed before I could start, so I'm planning again from what I see " \
+        "now." in says(out, "info")
+    assert [r.run_id for r in stack.executed] == ["s1-1", "s1-2"]
+    assert stack.synth.requests[-1].init_state and session.result.task_complete
+
+
+def test_a_world_that_keeps_changing_ends_the_session_after_two_new_plans():
+    session, stack = sorting_case(realizable_with_init=True)
+    stack.run_end = "stale_plan"
+    out = stack.run(session, session.on_utterance("Pick up the blue block with your right hand"))
+    assert len(stack.executed) == 3 and not session.result.task_complete
+    assert says(out, "error") == ["The table keeps changing before I can start: the world "
+                                  "changed since the plan was made: observed_cube_blue is false."]
+
+
 def test_a_failed_run_is_reported_with_the_robots_reason():
     session, stack = sorting_case(realizable_with_init=True)
     stack.run_end = "violated"

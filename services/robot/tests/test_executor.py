@@ -12,7 +12,8 @@ from common.scenes import SceneEvent, load_scene
 from common.spec import Assumption
 from common.strategy import Controller, StrategyState
 from services.robot.events import Environment
-from services.robot.executor import ExecutionRefused, Executor, true_world_state
+from services.robot.executor import (START_SETTLE_S, ExecutionRefused, Executor,
+                                     true_world_state)
 from services.robot.simulation import Simulation
 from services.robot.world_model import World
 
@@ -102,6 +103,29 @@ def test_an_environment_outside_the_assumptions_is_reported():
     assert final.state == "violated"
     assert final.message.startswith("assumption violated:")
     assert "right_bin_clear=false" in final.message
+
+
+def _lid_closed_at_start(events=()):
+    scene = load_scene("sorting-01")
+    return msgspec.structs.replace(scene, events=list(events), objects=[
+        msgspec.structs.replace(o, lid=True) if o.id == "bin_right" else o
+        for o in scene.objects])
+
+
+def test_a_world_that_is_not_the_plans_start_is_a_stale_plan_not_a_violation():
+    # The plan starts from an open right bin (its only initial states); the lid is closed.
+    statuses, sim, _ = _run(_lid_closed_at_start(), one_cube_sort(clear_values=(True,)))
+    final = statuses[-1]
+    assert final.state == "stale_plan", final.message
+    assert final.message == "the world changed since the plan was made: right_bin_clear is false"
+    assert final.controller_state == -1 and sim.time >= START_SETTLE_S
+
+
+def test_a_run_waits_a_moment_for_the_world_its_plan_starts_from():
+    scene = _lid_closed_at_start([SceneEvent(at=1.0, do="open_lid", target="bin_right")])
+    statuses, _, _ = _run(scene, one_cube_sort(clear_values=(True,)))
+    assert statuses[-1].state == "done", statuses[-1].message
+    assert statuses[0].message == "waiting for the world the plan starts from"
 
 
 def test_the_time_limit_ends_a_run():
