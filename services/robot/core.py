@@ -206,7 +206,8 @@ class RobotCore:
                 return ExecuteReply(accepted=False, run_id=request.run_id, reason=str(exc))
             self.camera.add_consumer("video", VIDEO_FPS,
                                      lambda f: self._recorder.add(rgb_of(f)))
-        self.env.set_promises(list(request.promises))
+        self.env.set_promises(list(request.promises), robot_picks={
+            b.object for b in request.bindings if b.primitive == "pickup"})
         self.executor = executor
         log.info("run %s accepted", request.run_id)
         return ExecuteReply(accepted=True, run_id=request.run_id)

@@ -9,7 +9,8 @@ puts a removed cube back (``observed_<o>``) where it stood, or on free table spa
 on another cube (so that keeping one promise never undoes another, "remove the block on top").
 Literals that would need the person to *undo* the task (a lid closed, a cube taken away) are not
 acted on, and neither is taking off a cube the robot itself put there (the cube red on the green
-one after "put it on the green cube" is the task, not a block to remove). Each literal has its
+one after "put it on the green cube" is the task, not a block to remove) or one the run will pick
+up (the blue cube on the green one, when the task moves the blue cube onto the red one). Each literal has its
 own clock: two accepted assumptions that name one proposition with opposite values (after
 "yes" to every question) do not reset each other's wait.
 
@@ -20,6 +21,7 @@ arc (the person's hand is not simulated): this is the environment's move, never 
 from __future__ import annotations
 
 import logging
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -67,10 +69,14 @@ class Environment:
         self._parked_count = len(self.world.parked)
         self._started = self.world.time
         self._robots_work: set[str] = set()   # cubes the robot's grippers have held
+        self._robot_picks: set[str] = set()   # cubes the run will pick up
 
-    def set_promises(self, promises: list[Assumption]) -> None:
-        """Keep these accepted assumptions from now on (replacing earlier ones)."""
+    def set_promises(self, promises: list[Assumption], *,
+                     robot_picks: Iterable[str] = ()) -> None:
+        """Keep these accepted assumptions from now on (replacing earlier ones); the cubes in
+        ``robot_picks`` are the run's to move, so the person never takes them away."""
         self.promises = list(promises)
+        self._robot_picks = set(robot_picks)
         self._unkept_since.clear()
 
     def reset(self) -> None:
@@ -190,8 +196,8 @@ class Environment:
             top = cube_id
             while world.cube_under(top) is not None:
                 top = world.cube_under(top)
-            if top in self._robots_work:
-                return None
+            if top in self._robots_work or top in self._robot_picks:
+                return None  # the robot's own work: it moves that cube itself
             return lambda: self._remove(top, why=f"promise {name}=false")
         if name.startswith("observed_") and value:
             cube_id = self._object(name.removeprefix("observed_"))

@@ -46,6 +46,8 @@ IDLE_STEP = 0.25   # s of sim time a step waits when no action turns on
 # How long a run waits, at its start, for the world its plan starts from (a cube that an event
 # has just moved settles, and perception catches up, within about 2 s).
 START_SETTLE_S = 3.0
+# How long a primitive waits for its object to be seen where it can act on it.
+TARGET_SETTLE_S = 2.0
 
 
 class ExecutionRefused(ValueError):
@@ -356,11 +358,17 @@ class Executor:
         """Aim ``binding``'s primitive at its object's perceived pose, run it, and confirm on
         a fresh WorldState what a release achieved; _Stop("failed") with the reason if not."""
         what = f"{name} ({binding.primitive} {binding.object} with the {binding.gripper} arm)"
-        try:
-            target = perceived_target(perceived.world, perceived.unobserved, binding.primitive,
-                                      binding.object)
-        except TargetUnavailable as exc:
-            raise _Stop("failed", f"{what} cannot start: {exc}") from None
+        waited_until = self.sim.time + TARGET_SETTLE_S
+        while True:  # a cube the environment is moving is out of sight for a moment
+            try:
+                target = perceived_target(perceived.world, perceived.unobserved,
+                                          binding.primitive, binding.object)
+                break
+            except TargetUnavailable as exc:
+                if self.sim.time >= waited_until:
+                    raise _Stop("failed", f"{what} cannot start: {exc}") from None
+            self.sim.advance(IDLE_STEP)
+            perceived = self._world()
         self._status("running", f"{name}: {binding.primitive} {binding.object}",
                      actions=self._actions_on())
         result = primitives.PRIMITIVES[binding.primitive](self.sim, binding.gripper, target)

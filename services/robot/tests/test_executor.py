@@ -12,8 +12,8 @@ from common.scenes import SceneEvent, load_scene
 from common.spec import Assumption
 from common.strategy import Controller, StrategyState
 from services.robot.events import Environment
-from services.robot.executor import (START_SETTLE_S, ExecutionRefused, Executor,
-                                     true_world_state)
+from services.robot.executor import (START_SETTLE_S, TARGET_SETTLE_S, ExecutionRefused,
+                                     Executor, true_world_state)
 from services.robot.simulation import Simulation
 from services.robot.world_model import World
 
@@ -231,6 +231,22 @@ def test_a_cube_perception_does_not_see_fails_the_pickup_with_the_reason():
     final = list(Executor(sim, scene, request, hidden_cube).run())[-1]
     assert final.state == "failed"
     assert "pickup_right" in final.message and "cube_blue_1 is not observed" in final.message
+    assert sim.time >= TARGET_SETTLE_S  # it waited for the cube to come into sight first
+
+
+def test_a_cube_out_of_sight_for_a_moment_is_waited_for():
+    scene = load_scene("sorting-01")
+    sim = Simulation(World(scene))
+
+    def hidden_for_a_second():
+        state = true_world_state(sim, scene)
+        if sim.time < 1.0:
+            return msgspec.structs.replace(state, unobserved=["cube_blue_1"])
+        return state
+
+    request = ExecuteRequest(run_id="moment", controller=one_cube_sort(), bindings=BINDINGS)
+    final = list(Executor(sim, scene, request, hidden_for_a_second).run())[-1]
+    assert final.state == "done", final.message
 
 
 def test_the_arm_aims_at_the_perceived_pose_not_the_true_one():
@@ -249,3 +265,25 @@ def test_the_arm_aims_at_the_perceived_pose_not_the_true_one():
     request = ExecuteRequest(run_id="off", controller=one_cube_sort(), bindings=BINDINGS)
     final = list(Executor(sim, scene, request, misplaced).run())[-1]
     assert final.state == "failed" and "the pads touch nothing" in final.message
+
+
+def _person_after(seconds, robot_picks=()):
+    scene = load_scene("stacking-05")   # red on blue on green
+    sim = Simulation(World(scene))
+    env = Environment(scene, sim.world)
+    env.set_promises([Assumption(formula="!understack_cube_green",
+                                 literals={"understack_cube_green": False})],
+                     robot_picks=robot_picks)
+    sim.add_hook("environment", 0.01, env)
+    sim.advance(seconds)
+    return sim.world
+
+
+def test_the_person_clears_a_cube_by_taking_the_blocks_off_it_one_by_one():
+    assert _person_after(12.0).parked == {"cube_red_1", "cube_blue_1"}
+
+
+def test_the_person_leaves_a_cube_the_robot_will_pick_up_itself():
+    # "Put the blue cube on the red cube": the robot takes the blue cube off the green one.
+    world = _person_after(12.0, robot_picks={"cube_blue_1"})
+    assert world.parked == {"cube_red_1"} and world.cube_under("cube_green_1") == "cube_blue_1"
