@@ -144,3 +144,27 @@ def test_a_cube_dropped_in_an_open_bin_is_in_it(rendered):
     state = perceiver.perceive(msgspec.structs.replace(rendered(dropped), seq=1))
     assert state.world.get("cube_blue_1").in_ == "bin_right"
     assert state.sensors["observed_cube_blue"] is False
+
+
+def test_a_cube_the_person_carries_onto_another_keeps_its_id():
+    """stacking-07's event puts the blue cube on the red one at 5 s: carried through the air it
+    reads for a moment as a stack of blue cubes; the cube that lands is still cube_blue_1."""
+    from services.robot.camera import CameraRenderer
+    from services.robot.events import Environment
+    from services.robot.simulation import Simulation
+    from services.robot.world_model import World
+
+    scene = load_scene("stacking-07")
+    sim = Simulation(World(scene))
+    sim.add_hook("environment", 0.01, Environment(scene, sim.world))
+    perceiver, renderer = Perceiver(prior=scene), CameraRenderer(sim.world.model)
+    try:
+        sim.advance(4.8)
+        for seq in range(1, 23):
+            sim.advance(0.1)
+            state = perceiver.perceive(renderer.frame(sim.world.data, seq))
+    finally:
+        renderer.close()
+    assert sorted(c.id for c in state.world.cubes) == ["cube_blue_1", "cube_green_1",
+                                                       "cube_red_1"]
+    assert state.world.get("cube_blue_1").on == "cube_red_1" and state.unobserved == []

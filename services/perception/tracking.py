@@ -24,6 +24,10 @@ How ids are assigned and matched (one frame's cube detections against the tracks
    Cubes added this way rest on the table or a stack; an inferred cube under a stack whose
    colour no side face shows starts no track when the tracker was seeded (the scene's cubes
    are known: such a "stack" is a cube held in the air over nothing).
+6. **Moved, seen late.** When a track ends, a track of its colour started in the last
+   ``YOUNG_FRAMES`` frames takes over its id: it is the same cube, seen at its new place while
+   the old track still stood (a cube the person carries through the air reads for a moment as a
+   stack of cubes of its colour, and the one that lands is one of those).
 
 Seeding: ``Tracker(prior=scene)`` starts with one track per cube of a known scene (the scene the
 robot loaded), so that ids match the scene's. A seeded track is only a name and a colour until a
@@ -50,6 +54,7 @@ LEVEL_COST = 0.03         # m of cost per stack level of difference
 OCCLUDER_ABOVE = 0.02     # m above a track's top at which a surface hides it
 OCCLUDED_SHARE = 0.25     # share of a track's footprint that must be hidden to keep it
 FRAGMENT_NEAR = 0.05      # m: a fragment of a track's colour this near means it is partly hidden
+YOUNG_FRAMES = 10         # frames (2 s at 5 Hz) a new track may take over an ended one's id
 
 
 @dataclass
@@ -71,6 +76,7 @@ class Track:
     confirmed: bool = False
     last_seen: int = -1
     lifted: bool = False
+    started: int = -1      # the frame that started the track (-1: seeded from a scene)
 
 
 @dataclass
@@ -112,6 +118,7 @@ class Tracker:
         for index, track in matched.items():
             self._apply(track, detections[index], seq, bin_of)
         kept: list[Track] = []
+        ended: list[Track] = []
         for track in self.tracks:
             if id(track) in taken:
                 kept.append(track)
@@ -122,6 +129,7 @@ class Tracker:
                 kept.append(track)
             else:
                 log.debug("track %s ends: its place is seen empty", track.id)
+                ended.append(track)
         self.tracks = kept
         new = [i for i in range(len(detections)) if i not in matched and self._may_start(
             detections[i])]
@@ -130,11 +138,25 @@ class Tracker:
         for index in new:
             detection = detections[index]
             color = detection.color or self._stack_color(detections, detection)
-            track = Track(id=self._free_id(color), color=color, x=detection.x, y=detection.y)
+            track = Track(id=self._free_id(color), color=color, x=detection.x, y=detection.y,
+                          started=seq)
             self.tracks.append(track)
             matched[index] = track
             self._apply(track, detection, seq, bin_of)
+        self._take_over_ids(ended, seq)
         self._link_stacks(detections, matched)
+
+    def _take_over_ids(self, ended: list[Track], seq: int) -> None:
+        """Rule 6: an ended track's id goes to the youngest recent track of its colour."""
+        for old in ended:
+            if any(t.id == old.id for t in self.tracks):
+                continue
+            young = [t for t in self.tracks if t.color == old.color and t.started >= 0
+                     and seq - t.started <= YOUNG_FRAMES and _number(t.id) > _number(old.id)]
+            if young:
+                heir = max(young, key=lambda t: (t.started, _number(t.id)))
+                log.debug("track %s takes over the id %s", heir.id, old.id)
+                heir.id = old.id
 
     # --- matching -------------------------------------------------------------------------
 
@@ -265,3 +287,9 @@ class Tracker:
         while f"cube_{color}_{n}" in used:
             n += 1
         return f"cube_{color}_{n}"
+
+
+def _number(track_id: str) -> int:
+    """The ``n`` of ``cube_<color>_<n>`` (0 for any other id)."""
+    tail = track_id.rsplit("_", 1)[-1]
+    return int(tail) if tail.isdigit() else 0
