@@ -198,8 +198,19 @@ def clause(name: str, value: bool, world: Scene | None, references: Mapping[str,
 def clauses(assumption: Assumption, world: Scene | None,
             references: Mapping[str, str]) -> list[Clause]:
     """The literals of an assumption in words, in the paper's order (reach, stacks, lids)."""
+    references = _telling_apart(references)
     found = [clause(name, value, world, references) for name, value in assumption.literals.items()]
     return sorted(found, key=lambda c: c.order)
+
+
+def _telling_apart(references: Mapping[str, str]) -> dict[str, str]:
+    """The references less those that name two objects alike ("the red cubes" said of both):
+    those objects are described afresh, each as itself."""
+    objects: dict[str, list[str]] = {}
+    for object_id, words in references.items():
+        objects.setdefault(tidy(words).lower(), []).append(object_id)
+    alike = {o for ids in objects.values() if len(ids) > 1 for o in ids}
+    return {o: words for o, words in references.items() if o not in alike}
 
 
 def question(assumption: Assumption, world: Scene | None, references: Mapping[str, str]) -> str:

@@ -52,10 +52,30 @@ def describe(world: World, object_id: str, noun: str | None = None) -> str:
         return f"the {obj.side} {noun or 'bin'}"
     same = [c for c in world.cubes if world.color_of(c) == obj.color]
     text = f"the {obj.color} {noun or 'cube'}"
-    if len(same) > 1:
-        side = world.side_of(object_id)
-        text += f" on the {side}" if side in ("left", "right") else " in the middle"
-    return text
+    if len(same) < 2:
+        return text
+    # One of several of its colour: where it is, if no other is there; else which of them.
+    where = {c: _where(world, c) for c in same}
+    if list(where.values()).count(where[object_id]) == 1:
+        return f"{text} {where[object_id]}"
+    placed = [c for c in same if world.position(c) is not None]
+    for key, words in ((lambda c: world.position(c)[1], "leftmost"),
+                       (lambda c: -world.position(c)[1], "rightmost"),
+                       (lambda c: -world.position(c)[0], "closest to you"),
+                       (lambda c: world.position(c)[0], "farthest from you")):
+        if placed and object_id in placed and max(placed, key=key) == object_id:
+            if words.startswith(("left", "right")):
+                return f"the {words} {obj.color} {noun or 'cube'}"
+            return f"{text} {words}"
+    return f"{text} {where[object_id]}"
+
+
+def _where(world: World, cube_id: str) -> str:
+    below = world.rests_on(cube_id)
+    if below is not None:
+        return f"on {describe(world, below)}"
+    side = world.side_of(cube_id)
+    return f"on the {side}" if side in ("left", "right") else "in the middle"
 
 
 def referring_expressions(world: World, mentions: list[tuple[str, list[str]]]) -> dict[str, str]:

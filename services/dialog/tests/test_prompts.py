@@ -112,6 +112,13 @@ def test_a_cube_with_nothing_on_it_is_asked_to_stay_clear_in_one_clause():
         "Will you remove the block on top of the green cube?"
 
 
+def test_two_objects_the_user_named_alike_are_told_apart():
+    sorting_8 = load_scene("sorting-08")
+    alike = {"cube_red_1": "the red cubes", "cube_red_2": "the red cubes"}
+    assert ask({"observed_cube_red_1": True, "observed_cube_red_2": True}, sorting_8, alike) == (
+        "Will the rightmost red cube and the leftmost red cube remain within reach?")
+
+
 def test_several_objects_with_one_verb_phrase_share_it():
     sorting_4 = load_scene("sorting-04")
     literals = {"observed_cube_red_1": True, "observed_cube_red_2": True, "left_bin_clear": True}
