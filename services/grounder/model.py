@@ -396,7 +396,7 @@ def train(examples: list[Example], l2: float = DEFAULT_L2, max_iter: int = 300) 
     for example in examples:
         for features, label in gold_factors(model, example):
             row = len(labels)
-            for feature in set(features):
+            for feature in sorted(set(features)):  # columns in one order whatever the hash seed
                 col = index.setdefault(feature, len(index))
                 rows.append(row)
                 cols.append(col)

@@ -50,3 +50,19 @@ def test_folds_keep_near_duplicates_together_and_cover_everything():
             union = grams[a.id] | grams[b.id]
             if len(grams[a.id] & grams[b.id]) / len(union) >= NEAR_DUPLICATE:
                 assert fold_of[a.id] == fold_of[b.id], (a.text, b.text)
+
+
+def test_training_gives_the_same_weights_whatever_the_hash_seed(tmp_path):
+    # Feature columns used to follow set order, so CV scores moved by one between runs.
+    import os
+    import subprocess
+    import sys
+
+    program = ("import json, sys; from services.grounder.corpus import load_corpus, "
+               "training_examples; from services.grounder.model import train; "
+               "m = train(training_examples(load_corpus())); "
+               "json.dump(m.weights, sys.stdout, sort_keys=True)")
+    runs = [subprocess.run([sys.executable, "-c", program], capture_output=True, timeout=120,
+                           env={**os.environ, "PYTHONHASHSEED": seed}, check=True).stdout
+            for seed in ("1", "2")]
+    assert runs[0] == runs[1]
