@@ -202,3 +202,43 @@ def test_the_person_takes_the_block_off_after_yes_and_the_stack_is_built(real):
     final = {o["id"]: o for o in result["final_world"]["objects"]}
     assert final["cube_red_1"].get("on") == "cube_green_1"
     assert final.get("cube_blue_1", {}).get("on") != "cube_red_1"
+
+# Instructions over all 16 scenes, answered "yes": each once failed in a way a unit test did not
+# catch (a plan started in a world still settling, the person carrying off the robot's cube, a
+# cube renamed in flight, two cubes named alike in a question).
+SWEEP = [
+    ("sorting-01", "Pick up the blue cube and drop it in the right bin"),
+    ("sorting-02", "Put the red cube in the left bin and the blue cube in the right bin"),
+    ("sorting-02", "Pick up the red cube with your left hand and drop it in the left bin"),
+    ("sorting-03", "Put the blue cubes in the right bin and the red cube in the left bin"),
+    ("sorting-03", "Put the red cube in the right bin"),
+    ("sorting-04", "Put all the red cubes in the left bin"),
+    ("sorting-04", "Put the blue cube on the right in the right bin"),
+    ("sorting-05", "Put the red cube in the left bin and the blue cube in the right bin"),
+    ("sorting-06", "Put both red cubes in the left bin"),
+    ("sorting-06", "Put the blue cube in the right bin and both red cubes in the left bin"),
+    ("sorting-07", "Put the blue cube in the right bin, then put the red cube in the left bin"),
+    ("sorting-08", "Put the red cube closest to you in the left bin"),
+    ("sorting-08", "Put the blue cubes in the right bin and the red cubes in the left bin"),
+    ("stacking-01", "Put the red cube on the green cube"),
+    ("stacking-02", "Take the green cube and put it on the blue cube"),
+    ("stacking-02", "Take the green cube with your left hand and put it on the blue cube"),
+    ("stacking-03", "Put the red cube on the green cube"),
+    ("stacking-04", "Stack the blue cube on the red cube"),
+    ("stacking-04", "Take the top cube and put it on the green cube"),
+    ("stacking-05", "Put the blue cube on the red cube, then put the green cube on the blue cube"),
+    ("stacking-06", "Put the green cube on the blue cube"),
+    ("stacking-06", "Put the red cube on the blue cube"),
+    ("stacking-07", "Put the green cube on the blue cube"),
+    ("stacking-08", "Put the red cube on the green cube"),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene,instruction", SWEEP)
+def test_every_scene_carries_out_an_instruction_after_yes(real, scene, instruction):
+    result = session(real, scene, instruction, "--answer", "yes")
+    assert result["verdict"] == "realizable" and result["task_complete"], robot_lines(result)
+    questions = [p["text"] for p in result["prompts"]]
+    assert len(questions) == len(set(questions))
+    assert not any("remain within reach and remain within reach" in q for q in questions)

@@ -46,8 +46,10 @@ IDLE_STEP = 0.25   # s of sim time a step waits when no action turns on
 # How long a run waits, at its start, for the world its plan starts from (a cube that an event
 # has just moved settles, and perception catches up, within about 2 s).
 START_SETTLE_S = 3.0
-# How long a primitive waits for its object to be seen where it can act on it.
+# How long a primitive waits for its object to be seen where it can act on it, and a release
+# for its cube to be seen where it was put.
 TARGET_SETTLE_S = 2.0
+CONFIRM_SETTLE_S = 1.5
 
 
 class ExecutionRefused(ValueError):
@@ -383,17 +385,20 @@ class Executor:
             self._confirm(what, binding, cube_id)
 
     def _confirm(self, what: str, binding: ActionBinding, cube_id: str) -> None:
-        """The perceived world after a release shows ``cube_id`` where ``binding`` put it."""
-        world = self._world().world
-        cube = next((c for c in world.cubes if c.id == cube_id), None)
-        if binding.primitive == "drop":
-            ok = cube is not None and cube.in_ == binding.object
-            goal = f"in {binding.object}"
-        else:
-            ok = cube is not None and cube.on == binding.object
-            goal = f"on {binding.object}"
-        if ok:
-            return
+        """The perceived world after a release shows ``cube_id`` where ``binding`` put it (the
+        cube may take a moment to settle, and the arm to clear the camera's view)."""
+        goal = f"in {binding.object}" if binding.primitive == "drop" else f"on {binding.object}"
+        waited_until = self.sim.time + CONFIRM_SETTLE_S
+        while True:
+            world = self._world().world
+            cube = next((c for c in world.cubes if c.id == cube_id), None)
+            placed = None if cube is None else (
+                cube.in_ if binding.primitive == "drop" else cube.on)
+            if placed == binding.object:
+                return
+            if self.sim.time >= waited_until:
+                break
+            self.sim.advance(IDLE_STEP)
         if cube is None:
             seen = "does not see it"
         elif cube.position is not None:

@@ -287,3 +287,45 @@ def test_the_person_leaves_a_cube_the_robot_will_pick_up_itself():
     # "Put the blue cube on the red cube": the robot takes the blue cube off the green one.
     world = _person_after(12.0, robot_picks={"cube_blue_1"})
     assert world.parked == {"cube_red_1"} and world.cube_under("cube_green_1") == "cube_blue_1"
+
+
+def _sort_seen_through(edit_world):
+    """A one-cube sort whose perceived world passes through ``edit_world(world, sim)``."""
+    scene = load_scene("sorting-01")
+    sim = Simulation(World(scene))
+
+    def perceived():
+        state = true_world_state(sim, scene)
+        return msgspec.structs.replace(state, world=edit_world(state.world, sim))
+
+    request = ExecuteRequest(run_id="confirm", controller=one_cube_sort(), bindings=BINDINGS)
+    return list(Executor(sim, scene, request, perceived).run())[-1]
+
+
+def test_a_released_cube_seen_in_place_a_moment_late_is_confirmed():
+    first_in_bin = []
+
+    def late(world, sim):
+        cube = world.get("cube_blue_1") if any(c.id == "cube_blue_1" for c in world.cubes) \
+            else None
+        if cube is not None and cube.in_ is not None:
+            first_in_bin.append(sim.time)
+            if sim.time - first_in_bin[0] < 1.0:   # the arm still hides it
+                return msgspec.structs.replace(world, objects=[
+                    o for o in world.objects if o.id != "cube_blue_1"])
+        return world
+
+    final = _sort_seen_through(late)
+    assert final.state == "done", final.message
+
+
+def test_a_released_cube_never_seen_in_place_fails_the_run_with_what_was_seen():
+    def beside_the_bin(world, sim):
+        return msgspec.structs.replace(world, objects=[
+            msgspec.structs.replace(o, in_=None, position=(0.62, -0.30))
+            if o.id == "cube_blue_1" and o.in_ is not None else o for o in world.objects])
+
+    final = _sort_seen_through(beside_the_bin)
+    assert final.state == "failed"
+    assert final.message.endswith("after the release perception sees it at (0.620, -0.300), "
+                                  "not in bin_right")
