@@ -1,7 +1,7 @@
 """End to end over the whole stack (`specrepair up --detach` on a free port): the paper's two
 cases with their questions, an unsatisfiable instruction explained, "no" to everything, bad
-input, a planner killed mid-session and restarted; and, behind ``slow``, sortings and a stacking
-carried out in simulation.
+input, a planner killed mid-session and restarted; and, behind ``slow``, sortings and stackings
+carried out in simulation, one or two instructions on every built-in scene.
 
 Every test is skipped, naming the service, while a service still answers "not implemented yet".
 """
