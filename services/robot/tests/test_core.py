@@ -23,26 +23,32 @@ def _wait(condition, timeout=60.0):
     return False
 
 
-@pytest.fixture
-def core():
+def _started_core(sensor_timeout: float):
+    """A RobotCore on its own thread, with a stand-in for the perception service that answers
+    each published frame with a WorldState (computed from the simulator, as perception would
+    from the image): the core, its statuses, the (seq, epoch) of its frames, stop, the thread."""
     statuses, frames = [], []
     holder = {}
 
     def fake_perception(frame):
-        # Stands in for the perception service: answers each published frame with a
-        # WorldState (computed here from the simulator, as perception would from the image).
         frames.append((frame.seq, frame.scene_epoch))
         c = holder["core"]
         c.on_world(true_world_state(c.sim, c.scene, frame_seq=frame.seq,
                                     epoch=frame.scene_epoch))
 
     c = RobotCore(scene="sorting-01", publish_frame=fake_perception,
-                  publish_status=statuses.append, sensor_timeout=2.0)
+                  publish_status=statuses.append, sensor_timeout=sensor_timeout)
     holder["core"] = c
     stop = threading.Event()
     thread = threading.Thread(target=c.loop, args=(stop,), daemon=True)
     thread.start()
     assert c.ready.wait(30)
+    return c, statuses, frames, stop, thread
+
+
+@pytest.fixture
+def core():
+    c, statuses, frames, stop, thread = _started_core(sensor_timeout=2.0)
     yield c, statuses, frames
     stop.set()
     thread.join(10)
@@ -100,29 +106,10 @@ def test_get_answers_the_loaded_scene_and_every_load_and_reset_counts(core):
     assert all(epoch == 3 for _, epoch in frames[count + 1:])
 
 
-def _started_core():
-    statuses = []
-    holder = {}
-
-    def fake_perception(frame):
-        c = holder["core"]
-        c.on_world(true_world_state(c.sim, c.scene, frame_seq=frame.seq,
-                                    epoch=frame.scene_epoch))
-
-    c = RobotCore(scene="sorting-01", publish_frame=fake_perception,
-                  publish_status=statuses.append, sensor_timeout=5.0)
-    holder["core"] = c
-    stop = threading.Event()
-    thread = threading.Thread(target=c.loop, args=(stop,), daemon=True)
-    thread.start()
-    assert c.ready.wait(30)
-    return c, statuses, stop, thread
-
-
 def test_a_recorded_run_never_waits_for_frames_perception_does_not_get(tmp_path):
     # The video's frames share the camera's numbering but never reach perception: a step
     # waits only for the world of the last frame published on the bus.
-    c, statuses, stop, thread = _started_core()
+    c, statuses, _, stop, thread = _started_core(sensor_timeout=5.0)
     try:
         started = time.monotonic()
         reply = c.request_execute(ExecuteRequest(run_id="r-fast", controller=one_cube_sort(),
@@ -140,7 +127,7 @@ def test_a_recorded_run_never_waits_for_frames_perception_does_not_get(tmp_path)
 
 
 def test_stopping_ends_a_run_inside_a_primitive_at_once(tmp_path):
-    c, statuses, stop, thread = _started_core()
+    c, statuses, _, stop, thread = _started_core(sensor_timeout=5.0)
     reply = c.request_execute(ExecuteRequest(run_id="r-stop", controller=one_cube_sort(),
                                              bindings=BINDINGS))
     assert reply.accepted, reply.reason
