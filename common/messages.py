@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 import msgspec
 from msgspec import Meta
 
-from common.grounding import GroundingSet, Scope
+from common.grounding import GroundingSet, Scope, Span
 from common.scenes import ObjectId, Scene, Side
 from common.spec import Assumption, Conjunct, Name, Spec
 from common.strategy import Controller, CounterStrategy
@@ -69,6 +69,17 @@ class PromptRecord(msgspec.Struct, frozen=True, kw_only=True):
     answer: Literal["yes", "no", "pending"] = "pending"
 
 
+class ClarificationRecord(msgspec.Struct, frozen=True, kw_only=True):
+    """One "which one do you mean?" question of a session and how it was answered."""
+
+    text: ShortText
+    phrase: ShortText
+    candidates: Annotated[list[ObjectId], Meta(max_length=64)] = []
+    answer: Text = ""
+    # The object the answer picked out; None while unanswered or when it did not decide.
+    chosen: ObjectId | None = None
+
+
 class TranscriptLine(msgspec.Struct, frozen=True, kw_only=True):
     speaker: Literal["user", "robot"]
     text: Text
@@ -89,10 +100,16 @@ class SessionResult(msgspec.Struct, frozen=True, kw_only=True):
     controller: Controller | None = None
     # Why the instruction was not understood, when the session ended for that.
     problems: Annotated[list[ShortText], Meta(max_length=50)] = []
+    # The questions asked to tell objects apart, before any yes/no question.
+    clarifications: Annotated[list[ClarificationRecord], Meta(max_length=64)] = []
 
 
 class Say(msgspec.Struct, frozen=True, kw_only=True):
-    """What the robot says: a prompt (a yes/no question), info, an error, or done."""
+    """What the robot says: a prompt (a question), info, an error, or done.
+
+    A prompt is a yes/no question about ``assumption``, or, with ``clarification``, a question
+    about which object a phrase means; either way the answer comes back as an ``Utterance``.
+    """
 
     session_id: SessionId
     kind: Literal["prompt", "info", "error", "done"]
@@ -101,15 +118,56 @@ class Say(msgspec.Struct, frozen=True, kw_only=True):
     wav: Wav | None = None
     assumption: Assumption | None = None
     result: SessionResult | None = None
+    clarification: "Clarification | None" = None
 
 
 # --- grounder --------------------------------------------------------------------------------
 
+class Candidate(msgspec.Struct, frozen=True, kw_only=True):
+    """One object an unclear phrase may mean, and the words that tell it from the others."""
+
+    object: ObjectId
+    # What tells it apart, to follow "the one ...": "on your left", "closest to you".
+    distinct: ShortText
+    # A whole description of it: "the blue cube on your left".
+    description: ShortText
+
+
+class Clarification(msgspec.Struct, frozen=True, kw_only=True):
+    """A phrase of the instruction that the grounder cannot decide alone: the robot asks.
+
+    ``ambiguous``: it fits every candidate and nothing in the instruction decides;
+    ``no_referent``: it points back at something never mentioned ("the other one" first);
+    ``still_ambiguous``: the answers so far narrowed it to these candidates but not to one;
+    ``fits_none``: the last answer fits none of the candidates (they are offered again).
+    """
+
+    reason: Literal["ambiguous", "no_referent", "still_ambiguous", "fits_none"]
+    span: Span
+    # What the candidates all are, in the user's words: "blue cube", "red block", "cube".
+    kind: ShortText
+    candidates: Annotated[list[Candidate], Meta(max_length=64)]
+    # With fits_none: the answer that fitted none of them.
+    answer: ShortText = ""
+
+
+class Choice(msgspec.Struct, frozen=True, kw_only=True):
+    """The user's answer to a Clarification: the phrase at ``start``:``end`` means the one of
+    ``candidates`` that ``answer`` describes ("the one on your left", "the second one")."""
+
+    start: Annotated[int, Meta(ge=0)]
+    end: Annotated[int, Meta(ge=0)]
+    answer: Text
+    candidates: Annotated[list[ObjectId], Meta(min_length=1, max_length=64)]
+
+
 class GroundRequest(msgspec.Struct, frozen=True, kw_only=True):
-    """An instruction and the world to ground it in."""
+    """An instruction and the world to ground it in, with the answers to earlier
+    clarification questions about its phrases (in the order they were given)."""
 
     text: Text
     world: Scene
+    choices: Annotated[list[Choice], Meta(max_length=64)] = []
 
 
 class GroundReply(msgspec.Struct, frozen=True, kw_only=True):
@@ -124,6 +182,9 @@ class GroundReply(msgspec.Struct, frozen=True, kw_only=True):
     # For every grounded object, the user's own words for it ("the blue block").
     references: dict[ObjectId, ShortText] = {}
     problems: list[ShortText] = []
+    # Phrases the robot must ask about before it can act, in instruction order. When there are
+    # any, nothing is grounded (no scopes, no spec): the robot asks, never guesses.
+    clarifications: Annotated[list[Clarification], Meta(max_length=64)] = []
 
 
 # --- synth -----------------------------------------------------------------------------------

@@ -69,6 +69,28 @@ RESULT = m.SessionResult(
     verdict="realizable", spec="[INPUT]\nobserved_cube_blue\n", executed=True, task_complete=True,
     final_world=WORLD)
 
+# Clarification: "the blue cube" fits two cubes; the robot asks, the user answers.
+CLARIFICATION = m.Clarification(
+    reason="ambiguous", span=Span(start=6, end=9, words="the blue cube"), kind="blue cube",
+    candidates=[m.Candidate(object="cube_blue_1", distinct="on your left",
+                            description="the blue cube on your left"),
+                m.Candidate(object="cube_blue_2", distinct="on your right",
+                            description="the blue cube on your right")])
+CHOICE = m.Choice(start=6, end=9, answer="the one on your left",
+                  candidates=["cube_blue_1", "cube_blue_2"])
+CLARIFYING = {
+    "reply": m.GroundReply(task="stacking", clarifications=[CLARIFICATION]),
+    "request": m.GroundRequest(text="Put the red cube on the blue cube.", world=WORLD,
+                               choices=[CHOICE]),
+    "say": m.Say(session_id="s-1", kind="prompt", seq=1, clarification=CLARIFICATION,
+                 text="Which blue cube do you mean: the one on your left or the one on your "
+                      "right?"),
+    "result": m.SessionResult(session_id="s-1", clarifications=[m.ClarificationRecord(
+        text="Which blue cube do you mean: the one on your left or the one on your right?",
+        phrase="the blue cube", candidates=["cube_blue_1", "cube_blue_2"],
+        answer="the one on your left", chosen="cube_blue_1")]),
+}
+
 EXAMPLES: dict[type, object] = {
     m.ErrorReply: m.ErrorReply(code="bad_request", message="bad GroundRequest: missing text",
                                service="grounder"),

@@ -105,3 +105,25 @@ def test_schema_snapshot():
     assert current == committed, (
         "message schemas changed; review, then run "
         "SPECREPAIR_UPDATE_SNAPSHOTS=1 pytest tests/test_contracts.py -k snapshot")
+
+
+@pytest.mark.parametrize("name,key_name,role", [
+    ("reply", "specrepair/grounder/v1/ground", "reply"),
+    ("request", "specrepair/grounder/v1/ground", "request"),
+    ("say", "specrepair/dialog/v1/say", "publish"),
+])
+def test_clarification_messages_round_trip(name, key_name, role):
+    """A grounding that asks which object, the answer sent back, and the robot's question."""
+    from tests.message_examples import CLARIFYING
+    codec: Codec = CODEC_OF[role](key_name)
+    example = CLARIFYING[name]
+    assert codec.decode(codec.encode(example)) == example
+
+
+def test_a_choice_needs_candidates_to_ground_the_answer_against():
+    codec = request_codec("specrepair/grounder/v1/ground")
+    from tests.message_examples import CHOICE, WORLD
+    bad = msgspec.structs.replace(CHOICE, candidates=[])
+    with pytest.raises(DecodeError):
+        codec.decode(msgspec.json.encode(messages.GroundRequest(text="x", world=WORLD,
+                                                                choices=[bad])))
