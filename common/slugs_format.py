@@ -14,16 +14,38 @@ The formats are slugs' (public repository ``VerifiableRobotics/slugs``, ``doc/in
 Precedence, lowest first, is slugs' (``grammar.wi``): ``<->``, ``->`` (left associative), ``^``,
 ``|``, ``&``, unary operators, then comparisons of sums of products.
 
-A parsed formula is a tree of tuples (see ``Node``); the solver compiles it to BDDs.
+A parsed formula is a tree of tuples (see ``Node``); the solver compiles it to BDDs. Chains of
+``&`` and of ``|`` become balanced trees, so that a long conjunction is a shallow tree.
+
+Input is bounded where it enters: a file must be a regular file of at most ``MAX_FILE_BYTES``;
+a formula has at most ``MAX_FORMULA_TOKENS`` tokens and nests at most ``MAX_DEPTH`` deep
+(parentheses, unary operators, or the parsed tree). The largest peer spec formula has about
+1,700 tokens and a tree 55 deep. Past a bound the reader raises ``SpecError`` (one line), never a
+``RecursionError``. Error messages quote at most ``QUOTE_CHARS`` characters of the input.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Collection
+import sys
+from collections import Counter
+from collections.abc import Callable, Collection
 from pathlib import Path
 
+from common.files import InputFileError, read_text
 from common.spec import SECTIONS, Conjunct, Section, Spec, SpecError, Variable
+
+MAX_FILE_BYTES = 8 * 2**20
+MAX_FORMULA_TOKENS = 50_000
+MAX_DEPTH = 1_000
+QUOTE_CHARS = 80
+# The infix parser descends about ten Python frames per nesting level, and the solver compiles
+# a tree by recursion; Python calls between Python functions use no C stack (3.11), so the
+# interpreter's limit is raised to what MAX_DEPTH needs.
+sys.setrecursionlimit(max(sys.getrecursionlimit(), 20 * MAX_DEPTH))
+
+# Called with the stage's name between steps of a read; raises to stop it (a deadline).
+Check = Callable[[str], None]
 
 # Tree nodes. Boolean: ("const", bool) ("var", name, primed) ("not", a) ("and", a, b)
 # ("or", a, b) ("xor", a, b) ("imp", a, b) ("iff", a, b) ("next", a) ("always", a)
@@ -42,9 +64,20 @@ _NUMBER = re.compile(r"[0-9]+")
 _OPERATORS = ("<-->", "<->", "-->", "->", "<=", ">=", "!=", "&&", "||", "/\\", "\\/", "[]",
               "<>", "!", "~", "&", "|", "^", "(", ")", "[", "]", "+", "-", "*", "/", "=",
               "<", ">")
+# Whitespace, or a token (a word, a number, an operator), or a character that is none of them.
+_LEXEME = re.compile(r"\s+|(" + _WORD.pattern + "|" + _NUMBER.pattern + "|"
+                     + "|".join(re.escape(op) for op in _OPERATORS) + r")|(.)", re.DOTALL)
 _KEYWORDS = {"TRUE", "FALSE", "X", "F", "G", "U", "W", "next"}
 _COMPARATORS = {"=", "!=", "<", "<=", ">", ">="}
 SOURCE_COMMENT = "# source: "
+
+
+def quote(text: str, limit: int = QUOTE_CHARS) -> str:
+    """``text`` quoted for an error message, cut to about ``limit`` characters."""
+    text = text.strip()
+    if len(text) <= limit:
+        return repr(text)
+    return f"{text[:limit]!r}... ({len(text)} characters)"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -59,9 +92,40 @@ def parse_formula(text: str, int_names: Collection[str] = (), bool_names: Collec
     when it is None every name that is not an integer counts as Boolean.
     """
     tokens = text.split()
+    if len(tokens) > MAX_FORMULA_TOKENS:
+        raise SpecError(f"formula has more than {MAX_FORMULA_TOKENS} tokens", line)
     if "$" in tokens or _is_prefix_line(tokens, int_names, bool_names):
         return parse_prefix(text, line=line)
-    return _InfixParser(text, set(int_names), line).parse()
+    node = _InfixParser(text, set(int_names), line).parse()
+    _check_depth(node, line)
+    return node
+
+
+def tree_depth(node: Node) -> int:
+    """The number of nodes on the longest path from ``node`` down (a leaf is 1)."""
+    deepest = 0
+    work = [(node, 1)]
+    while work:
+        n, depth = work.pop()
+        if depth > deepest:
+            deepest = depth
+        kind = n[0]
+        if kind == "mem":
+            work.extend((part, depth + 1) for part in n[1])
+        elif kind in _BRANCHES:
+            for child in n[_BRANCHES[kind]:]:
+                work.append((child, depth + 1))
+    return deepest
+
+
+# Where the children of an inner node start (leaves: var, int, const, num, ref).
+_BRANCHES = {"not": 1, "next": 1, "always": 1, "eventually": 1, "and": 1, "or": 1, "xor": 1,
+             "imp": 1, "iff": 1, "add": 1, "mul": 1, "cmp": 2}
+
+
+def _check_depth(node: Node, line: int) -> None:
+    if tree_depth(node) > MAX_DEPTH:
+        raise SpecError(f"formula nests deeper than {MAX_DEPTH} levels", line)
 
 
 def _is_prefix_line(tokens: list[str], int_names: Collection[str],
@@ -91,6 +155,8 @@ def _is_prefix_line(tokens: list[str], int_names: Collection[str],
 def parse_prefix(text: str, *, line: int = 0) -> Node:
     """Parse a formula in slugs' prefix notation, memory buffers included."""
     raw = text.split()
+    if len(raw) > MAX_FORMULA_TOKENS:
+        raise SpecError(f"formula has more than {MAX_FORMULA_TOKENS} tokens", line)
     items: list[tuple] = []
     k = 0
     while k < len(raw):
@@ -127,6 +193,7 @@ def parse_prefix(text: str, *, line: int = 0) -> Node:
             stack.append(_variable_node(value, (), line))
     if len(stack) != 1:
         raise SpecError(f"prefix formula leaves {len(stack)} formulas instead of one", line)
+    _check_depth(stack[0], line)
     _check_recalls(stack[0], 0, line)
     return stack[0]
 
@@ -150,42 +217,46 @@ def _variable_node(token: str, int_names: Collection[str], line: int) -> Node:
     primed = token.endswith("'")
     name = token[:-1] if primed else token
     if not _NAME.match(name):
-        raise SpecError(f"bad variable name {token!r}", line)
+        raise SpecError(f"bad variable name {quote(token)}", line)
     return ("int" if name in int_names else "var", name, primed)
 
 
 def _tokenize(text: str, line: int) -> list[str]:
-    tokens, k = [], 0
-    while k < len(text):
-        ch = text[k]
-        if ch.isspace():
-            k += 1
-            continue
-        m = _WORD.match(text, k) or _NUMBER.match(text, k)
-        if m:
-            tokens.append(m.group(0))
-            k = m.end()
-            continue
-        for op in _OPERATORS:
-            if text.startswith(op, k):
-                tokens.append(op)
-                k += len(op)
-                break
-        else:
-            raise SpecError(f"unexpected character {ch!r}", line)
+    tokens = []
+    for match in _LEXEME.finditer(text):
+        token, stray = match.group(1, 2)
+        if stray is not None:
+            raise SpecError(f"unexpected character {stray!r}", line)
+        if token is not None:
+            tokens.append(token)
+            if len(tokens) > MAX_FORMULA_TOKENS:
+                raise SpecError(f"formula has more than {MAX_FORMULA_TOKENS} tokens", line)
     return tokens
 
 
 class _InfixParser:
-    """Recursive descent over slugs' grammar; one method per precedence level."""
+    """Recursive descent over slugs' grammar; one method per precedence level.
+
+    ``depth`` counts the nesting levels open (unary operators and parentheses), each a few
+    frames of recursion, and is bounded by ``MAX_DEPTH``. An integer sum is parsed at most once
+    from each position (``sums`` keeps the outcome), so the attempts to read a parenthesis as an
+    integer expression first take linear time however deep the parentheses nest.
+    """
 
     def __init__(self, text: str, int_names: set[str], line: int):
         self.text, self.ints, self.line = text, int_names, line
         self.tokens = _tokenize(text, line)
         self.k = 0
+        self.depth = 0
+        self.sums: dict[int, tuple[Node, int] | SpecError] = {}
 
     def error(self, reason: str) -> SpecError:
-        return SpecError(f"{reason} in {self.text.strip()!r}", self.line)
+        return SpecError(f"{reason} in {quote(self.text)}", self.line)
+
+    def enter(self) -> None:
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise SpecError(f"formula nests deeper than {MAX_DEPTH} levels", self.line)
 
     def peek(self) -> str | None:
         return self.tokens[self.k] if self.k < len(self.tokens) else None
@@ -201,7 +272,7 @@ class _InfixParser:
             raise self.error("empty formula")
         node = self.iff()
         if self.peek() is not None:
-            raise self.error(f"unexpected {self.peek()!r}")
+            raise self.error(f"unexpected {quote(self.peek())}")
         return node
 
     def iff(self) -> Node:
@@ -223,20 +294,27 @@ class _InfixParser:
         return node
 
     def disjunction(self) -> Node:
-        node = self.conjunction()
+        terms = [self.conjunction()]
         while self.take("|", "||", "\\/"):
-            node = ("or", node, self.conjunction())
-        return node
+            terms.append(self.conjunction())
+        return _balanced("or", terms)
 
     def conjunction(self) -> Node:
-        node = self.unary()
+        terms = [self.unary()]
         while self.take("&", "&&", "/\\"):
-            node = ("and", node, self.unary())
+            terms.append(self.unary())
         if self.peek() in ("U", "W"):
-            raise self.error(f"temporal operator {self.peek()!r} is not GR(1)")
-        return node
+            raise self.error(f"temporal operator {quote(self.peek())} is not GR(1)")
+        return _balanced("and", terms)
 
     def unary(self) -> Node:
+        self.enter()
+        try:
+            return self._unary()
+        finally:
+            self.depth -= 1
+
+    def _unary(self) -> Node:
         if self.take("!", "~"):
             return ("not", self.unary())
         if self.take("X", "next"):
@@ -270,15 +348,15 @@ class _InfixParser:
             closing = ")" if token == "(" else "]"
             node = self.iff()
             if not self.take(closing):
-                raise self.error(f"missing {closing!r}")
+                raise self.error(f"missing {quote(closing)}")
             return node
         if _WORD.fullmatch(token) and token not in _KEYWORDS:
             self.k += 1
             node = _variable_node(token, (), self.line)
             if node[1].endswith("'"):
-                raise self.error(f"doubly primed {token!r}")
+                raise self.error(f"doubly primed {quote(token)}")
             return node
-        raise self.error(f"unexpected {token!r}")
+        raise self.error(f"unexpected {quote(token)}")
 
     def _is_int_word(self, token: str) -> bool:
         return (token[:-1] if token.endswith("'") else token) in self.ints
@@ -291,11 +369,30 @@ class _InfixParser:
         return ("cmp", op, lhs, self.sum())
 
     def sum(self) -> Node:
-        node = self.product()
-        if self.take("+"):
-            return ("add", node, self.sum())
+        start = self.k
+        known = self.sums.get(start)
+        if isinstance(known, SpecError):
+            raise known
+        if known is not None:
+            node, self.k = known
+            return node
+        try:
+            node = self._sum()
+        except SpecError as error:
+            self.sums[start] = error
+            raise
+        self.sums[start] = (node, self.k)
+        return node
+
+    def _sum(self) -> Node:
+        terms = [self.product()]
+        while self.take("+"):
+            terms.append(self.product())
         if self.peek() in ("-", "/"):
-            raise self.error(f"operator {self.peek()!r} is not supported (as in slugs)")
+            raise self.error(f"operator {quote(self.peek())} is not supported (as in slugs)")
+        node = terms[-1]
+        for term in reversed(terms[:-1]):  # right-nested, as the grammar has it
+            node = ("add", term, node)
         return node
 
     def product(self) -> Node:
@@ -315,11 +412,25 @@ class _InfixParser:
             self.k += 1
             return _variable_node(token, self.ints, self.line)
         if self.take("("):
-            node = self.sum()
+            self.enter()
+            try:
+                node = self.sum()
+            finally:
+                self.depth -= 1
             if not self.take(")"):
                 raise self.error("missing ')'")
             return node
-        raise self.error(f"{token!r} is not an integer expression")
+        raise self.error(f"{quote(token)} is not an integer expression")
+
+
+def _balanced(kind: str, terms: list[Node]) -> Node:
+    """``t0 kind t1 kind ...`` as a balanced tree (``and`` and ``or`` are associative)."""
+    while len(terms) > 1:
+        paired = [(kind, terms[k], terms[k + 1]) for k in range(0, len(terms) - 1, 2)]
+        if len(terms) % 2:
+            paired.append(terms[-1])
+        terms = paired
+    return terms[0]
 
 
 def strip_temporal(node: Node, section: Section, *, line: int = 0) -> Node:
@@ -333,16 +444,17 @@ def strip_temporal(node: Node, section: Section, *, line: int = 0) -> Node:
 
 
 def _reject_temporal(node: Node, line: int) -> None:
-    if node[0] in ("always", "eventually"):
-        raise SpecError("temporal operator [] or <> outside the GR(1) shape", line)
-    if node[0] == "mem":
-        for part in node[1]:
-            _reject_temporal(part, line)
-    elif node[0] in ("not", "next"):
-        _reject_temporal(node[1], line)
-    elif node[0] in ("and", "or", "xor", "imp", "iff"):
-        _reject_temporal(node[1], line)
-        _reject_temporal(node[2], line)
+    work = [node]
+    while work:
+        n = work.pop()
+        if n[0] in ("always", "eventually"):
+            raise SpecError("temporal operator [] or <> outside the GR(1) shape", line)
+        if n[0] == "mem":
+            work.extend(n[1])
+        elif n[0] in ("not", "next"):
+            work.append(n[1])
+        elif n[0] in ("and", "or", "xor", "imp", "iff"):
+            work.extend(n[1:])
 
 
 def node_variables(node: Node) -> set[tuple[str, bool]]:
@@ -371,35 +483,41 @@ def node_variables(node: Node) -> set[tuple[str, bool]]:
 # Files
 # ---------------------------------------------------------------------------------------------
 
-def read_spec(path: str | Path) -> Spec:
-    """Read a ``.slugsin`` or (any other suffix) ``.structuredslugs`` file."""
+def read_spec(path: str | Path, *, check: Check | None = None) -> Spec:
+    """Read a ``.slugsin`` or (any other suffix) ``.structuredslugs`` file.
+
+    Only a regular file of at most ``MAX_FILE_BYTES`` in UTF-8 is read; ``check`` is called
+    between conjuncts (a deadline raises from it).
+    """
     path = Path(path)
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as error:
-        raise SpecError(f"cannot read {str(path)!r}: {error}") from None
+        text = read_text(path, max_bytes=MAX_FILE_BYTES)
+    except InputFileError as error:
+        raise SpecError(str(error)) from None
     if path.suffix == ".slugsin":
-        return parse_slugsin(text, name=path.stem)
-    return parse_structuredslugs(text, name=path.stem)
+        return parse_slugsin(text, name=path.stem, check=check)
+    return parse_structuredslugs(text, name=path.stem, check=check)
 
 
-def parse_structuredslugs(text: str, *, name: str = "") -> Spec:
+def parse_structuredslugs(text: str, *, name: str = "", check: Check | None = None) -> Spec:
     """Parse the text of a ``.structuredslugs`` file; every conjunct is checked."""
-    return _parse_sections(text, name=name, structured=True)
+    return _parse_sections(text, name=name, structured=True, check=check)
 
 
-def parse_slugsin(text: str, *, name: str = "") -> Spec:
+def parse_slugsin(text: str, *, name: str = "", check: Check | None = None) -> Spec:
     """Parse the text of a ``.slugsin`` file (Boolean variables, prefix formulas)."""
-    return _parse_sections(text, name=name, structured=False)
+    return _parse_sections(text, name=name, structured=False, check=check)
 
 
-def _parse_sections(text: str, *, name: str, structured: bool) -> Spec:
+def _parse_sections(text: str, *, name: str, structured: bool, check: Check | None) -> Spec:
     inputs: list[Variable] = []
     outputs: list[Variable] = []
     pending: list[tuple[Section, str, int, str]] = []
     header = ""
     source_note = ""
     for number, raw in enumerate(text.splitlines(), start=1):
+        if check is not None and number % 1024 == 0:
+            check("reading the spec")
         stripped = raw.strip()
         if stripped.startswith(SOURCE_COMMENT.strip()):
             source_note = stripped[len(SOURCE_COMMENT.strip()):].strip()
@@ -410,13 +528,14 @@ def _parse_sections(text: str, *, name: str, structured: bool) -> Spec:
             header = stripped
             if not (header in SECTION_HEADERS or header in INPUT_HEADERS
                     or header in OUTPUT_HEADERS):
-                raise SpecError(f"unknown section {header!r}", number)
+                raise SpecError(f"unknown section {quote(header)}", number)
             if not structured and header not in ("[INPUT]", "[OUTPUT]") \
                     and header not in SECTION_HEADERS:
-                raise SpecError(f"section {header!r} is not part of the slugsin format", number)
+                raise SpecError(f"section {quote(header)} is not part of the slugsin format",
+                                number)
             continue
         if not header:
-            raise SpecError(f"{stripped!r} is outside any section", number)
+            raise SpecError(f"{quote(stripped)} is outside any section", number)
         if header in INPUT_HEADERS or header in OUTPUT_HEADERS:
             variable = _parse_variable(stripped, number, structured)
             (inputs if header in INPUT_HEADERS else outputs).append(variable)
@@ -425,13 +544,15 @@ def _parse_sections(text: str, *, name: str, structured: bool) -> Spec:
             pending.append((SECTION_HEADERS[header], stripped, number, source))
         source_note = ""
     names = [v.name for v in inputs + outputs]
-    duplicates = sorted({n for n in names if names.count(n) > 1})
+    duplicates = sorted(n for n, count in Counter(names).items() if count > 1)
     if duplicates:
-        raise SpecError(f"variable {duplicates[0]!r} is declared twice")
+        raise SpecError(f"variable {quote(duplicates[0])} is declared twice")
     spec = Spec(inputs=inputs, outputs=outputs, name=name, conjuncts=[
         Conjunct(section=section, formula=formula, source=source, line=number)
         for section, formula, number, source in pending])
     for conjunct in spec.conjuncts:
+        if check is not None:
+            check("parsing the spec")
         check_conjunct(spec, conjunct, structured=structured)
     return spec
 
@@ -439,21 +560,21 @@ def _parse_sections(text: str, *, name: str, structured: bool) -> Spec:
 def _parse_variable(text: str, line: int, structured: bool) -> Variable:
     if ":" not in text:
         if not _NAME.match(text) or text in _KEYWORDS:
-            raise SpecError(f"bad variable name {text!r}", line)
+            raise SpecError(f"bad variable name {quote(text)}", line)
         return Variable(name=text)
     if not structured:
-        raise SpecError(f"integer variable {text!r} in a slugsin file", line)
+        raise SpecError(f"integer variable {quote(text)} in a slugsin file", line)
     name, _, bounds = (part.strip() for part in text.partition(":"))
     m = re.fullmatch(r"(-?\d+)\s*\.\.\.\s*(-?\d+)", bounds)
     if not _NAME.match(name) or "@" in name or name in _KEYWORDS:
-        raise SpecError(f"bad variable name {name!r}", line)
+        raise SpecError(f"bad variable name {quote(name)}", line)
     if not m:
-        raise SpecError(f"bounds {bounds!r} of {name!r} are not 'low...high'", line)
+        raise SpecError(f"bounds {quote(bounds)} of {quote(name)} are not 'low...high'", line)
     low, high = int(m.group(1)), int(m.group(2))
     if low > high:
-        raise SpecError(f"bounds of {name!r}: {low} is above {high}", line)
+        raise SpecError(f"bounds of {quote(name)}: {low} is above {high}", line)
     if low < 0:
-        raise SpecError(f"bounds of {name!r}: negative {low} is not supported", line)
+        raise SpecError(f"bounds of {quote(name)}: negative {low} is not supported", line)
     return Variable(name=name, kind="int", low=low, high=high)
 
 
@@ -489,12 +610,13 @@ def check_conjunct(spec: Spec, conjunct: Conjunct, *, structured: bool = True) -
     where = dict(line=conjunct.line, source=conjunct.source)
     for name, primed in sorted(node_variables(node)):
         if name not in roles:
-            raise SpecError(f"unknown variable {name!r} in {conjunct.formula.strip()!r}", **where)
+            raise SpecError(f"unknown variable {quote(name)} in {quote(conjunct.formula)}",
+                            **where)
         role, _ = roles[name]
         if (role, primed) not in allowed:
             shown = name + ("'" if primed else "")
-            raise SpecError(f"{'input' if role == 'in' else 'output'} {shown!r} may not appear in"
-                            f" {conjunct.section}", **where)
+            raise SpecError(f"{'input' if role == 'in' else 'output'} {quote(shown)} may not"
+                            f" appear in {conjunct.section}", **where)
     _check_kinds(node, roles, conjunct)
     return node
 
@@ -504,10 +626,10 @@ def _check_kinds(node: Node, roles: dict[str, tuple[str, str]], conjunct: Conjun
     while stack:
         n = stack.pop()
         if n[0] == "var" and roles[n[1]][1] == "int":
-            raise SpecError(f"integer {n[1]!r} used as a proposition", line=conjunct.line,
+            raise SpecError(f"integer {quote(n[1])} used as a proposition", line=conjunct.line,
                             source=conjunct.source)
         if n[0] == "int" and roles[n[1]][1] == "bool":
-            raise SpecError(f"proposition {n[1]!r} used as an integer", line=conjunct.line,
+            raise SpecError(f"proposition {quote(n[1])} used as an integer", line=conjunct.line,
                             source=conjunct.source)
         if n[0] == "mem":
             stack.extend(n[1])

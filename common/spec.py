@@ -78,6 +78,9 @@ class SpecError(ValueError):
         where = f"line {line}: " if line else (f"{source}: " if source else "")
         super().__init__(f"{where}{reason}")
 
+    def __reduce__(self):  # pickled whole, e.g. from a solver process to its caller
+        return (type(self), (self.reason, self.line, self.source))
+
 
 class Assumption(msgspec.Struct, frozen=True, kw_only=True):
     """A candidate environment liveness ``[]<>(l1 & ... & lk)`` over sensor literals."""

@@ -13,18 +13,18 @@ the game on the same manager.
 
 from __future__ import annotations
 
-import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import dd.cudd as cudd
+from services.synth.cudd import cudd
 
 from common.slugs_format import Node, check_conjunct
 from common.spec import Conjunct, Section, Spec, SpecError, Variable
 from services.synth.errors import SpecTooLarge
 
 MAX_BITS = 512  # Boolean variables (unprimed) after bit-blasting.
-_RECURSION = 100_000  # prefix formulas of the AMBA benchmarks nest a few thousand deep
-sys.setrecursionlimit(max(sys.getrecursionlimit(), _RECURSION))
+
+Check = Callable[[str], None]
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,8 @@ class Game:
     # The conjuncts behind each goal / assumption (None for the TRUE added when there is none).
     goal_parts: list[Part | None] = field(default_factory=list)
     assumption_parts: list[Part | None] = field(default_factory=list)
+    # Called between BDD operations while the game is built; raises to stop (a deadline).
+    check: Check | None = field(default=None, repr=False)
 
     @property
     def inputs_next(self) -> list[str]:
@@ -81,8 +83,8 @@ class Game:
 
     def _aggregate(self) -> None:
         true = self.bdd.true
-        sections: dict[str, cudd.Function] = {s: true for s in
-                                               ("env_init", "sys_init", "env_trans", "sys_trans")}
+        sections: dict[str, list[cudd.Function]] = {
+            s: [] for s in ("env_init", "sys_init", "env_trans", "sys_trans")}
         goals: list[Part] = []
         assumptions: list[Part] = []
         for part in self.parts:
@@ -91,9 +93,12 @@ class Game:
             elif part.section == "env_liveness":
                 assumptions.append(part)
             else:
-                sections[part.section] &= part.bdd
-        self.env_init, self.sys_init = sections["env_init"], sections["sys_init"]
-        self.env_trans, self.sys_trans = sections["env_trans"], sections["sys_trans"]
+                sections[part.section].append(part.bdd)
+        env_init, sys_init, env_trans, sys_trans = (
+            conjoin(self.bdd, sections[s], self.check)
+            for s in ("env_init", "sys_init", "env_trans", "sys_trans"))
+        self.env_init, self.sys_init = env_init, sys_init
+        self.env_trans, self.sys_trans = env_trans, sys_trans
         # slugs adds TRUE when a liveness list is empty; the fixpoints need one of each.
         self.sys_liveness = [p.bdd for p in goals] or [true]
         self.goal_parts = list(goals) or [None]
@@ -103,7 +108,7 @@ class Game:
     def with_parts(self, parts: list[Part]) -> "Game":
         """The game of the same variables with other conjuncts (same manager)."""
         return Game(bdd=self.bdd, spec=self.spec, inputs=self.inputs, outputs=self.outputs,
-                    bits=self.bits, parts=list(parts))
+                    bits=self.bits, parts=list(parts), check=self.check)
 
     def with_assumptions(self, extra: list[cudd.Function]) -> "Game":
         """The game with extra env liveness assumptions (BDDs), same manager."""
@@ -120,8 +125,35 @@ class Game:
                 if p.conjunct is not None and p.section.startswith("sys")]
 
 
-def encode(spec: Spec, *, max_bits: int = MAX_BITS, bdd: cudd.BDD | None = None) -> Game:
-    """Compile ``spec`` into a game; raises ``SpecError`` or ``SpecTooLarge``."""
+def conjoin(bdd: cudd.BDD, conjuncts: list[cudd.Function], check: Check | None = None
+            ) -> cudd.Function:
+    """The conjunction of ``conjuncts`` as a balanced tree: neighbours in file order first.
+
+    Neighbouring conjuncts tend to share variables, and pairing them keeps the intermediate
+    BDDs small: on the factory-assembly specs this builds the environment's safety in half the
+    time that conjoining in file order takes (nearly all of it CUDD's reordering), and the
+    result is half as large. (Always conjoining the two smallest BDDs is faster still on some
+    of them but an order of magnitude slower on ``factory_assembly_7x5``.)
+    """
+    layer = list(conjuncts) or [bdd.true]
+    while len(layer) > 1:
+        paired = []
+        for k in range(0, len(layer) - 1, 2):
+            if check is not None:
+                check("building the BDDs")
+            paired.append(layer[k] & layer[k + 1])
+        if len(layer) % 2:
+            paired.append(layer[-1])
+        layer = paired
+    return layer[0]
+
+
+def encode(spec: Spec, *, max_bits: int = MAX_BITS, bdd: cudd.BDD | None = None,
+           check: Check | None = None) -> Game:
+    """Compile ``spec`` into a game; raises ``SpecError`` or ``SpecTooLarge``.
+
+    ``check`` is called between conjuncts and BDD operations (a deadline raises from it).
+    """
     bdd = bdd if bdd is not None else cudd.BDD()
     bdd.configure(reordering=True)
     bits: dict[str, list[str]] = {}
@@ -136,13 +168,16 @@ def encode(spec: Spec, *, max_bits: int = MAX_BITS, bdd: cudd.BDD | None = None)
         raise SpecTooLarge(total, max_bits)
     for name in inputs + outputs:
         bdd.declare(name, name + "'")
-    compiler = _Compiler(bdd, spec, bits)
+    compiler = _Compiler(bdd, spec, bits, check)
     parts = [Part(section=s, bdd=u, note=note) for s, u, note in compiler.range_limits()]
     for conjunct in spec.conjuncts:
+        if check is not None:
+            check("parsing the spec")
         node = check_conjunct(spec, conjunct)
         parts.append(Part(section=conjunct.section, bdd=compiler.formula(node, conjunct),
                           conjunct=conjunct))
-    return Game(bdd=bdd, spec=spec, inputs=inputs, outputs=outputs, bits=bits, parts=parts)
+    return Game(bdd=bdd, spec=spec, inputs=inputs, outputs=outputs, bits=bits, parts=parts,
+                check=check)
 
 
 def bit_names(variable: Variable) -> list[str]:
@@ -165,9 +200,12 @@ def bit_count(variable: Variable) -> int:
 class _Compiler:
     """Formula trees to BDDs; integers to little-endian vectors of BDDs."""
 
-    def __init__(self, bdd: cudd.BDD, spec: Spec, bits: dict[str, list[str]]):
+    def __init__(self, bdd: cudd.BDD, spec: Spec, bits: dict[str, list[str]],
+                 check: Check | None = None):
         self.bdd = bdd
         self.bits = bits
+        self.check = check
+        self.steps = 0
         self.variables = {v.name: v for v in spec.inputs + spec.outputs}
         self.inputs = {v.name for v in spec.inputs}
 
@@ -195,7 +233,14 @@ class _Compiler:
     def _bit(self, name: str, primed: bool) -> cudd.Function:
         return self.bdd.var(name + "'" if primed else name)
 
+    def _tick(self) -> None:
+        """Count one step of building; every 64th asks ``check`` whether to go on."""
+        self.steps += 1
+        if self.check is not None and self.steps % 64 == 0:
+            self.check("building the BDDs")
+
     def _bool(self, node: Node, primed: bool, memory: list) -> cudd.Function:
+        self._tick()
         kind = node[0]
         if kind == "var":
             return self._bit(node[1], primed or node[2])
@@ -268,6 +313,7 @@ class _Compiler:
         carry = false
         out = []
         for k in range(max(len(a), len(b))):
+            self._tick()
             x = a[k] if k < len(a) else false
             y = b[k] if k < len(b) else false
             out.append(self._xor(self._xor(x, y), carry))

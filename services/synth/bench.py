@@ -29,22 +29,40 @@ SLOW_S = 30.0
 DEFAULT_TIMEOUT_S = 300.0
 
 
+PEER_SPECS_ENV = "SPECREPAIR_PEER_SPECS"
+# Where a clone finds the peer suite when neither a path nor the environment names one.
 PEER_SPECS = Path(__file__).resolve().parents[2].parent / "shared" / "peer-specs"
+
+
+def peer_specs_dir(specs_dir: str | Path | None = None) -> Path:
+    """The peer suite: ``specs_dir``, else ``$SPECREPAIR_PEER_SPECS``, else beside the clone."""
+    if specs_dir is not None:
+        return Path(specs_dir)
+    return Path(os.environ.get(PEER_SPECS_ENV) or PEER_SPECS)
 
 
 def run_bench(specs_dir: str | Path | None = None, *, include_slow: bool = True,
               out: TextIO | Callable[[str], None] = sys.stdout,
-              timeout_s: float = DEFAULT_TIMEOUT_S, only: str = "") -> list[dict]:
+              timeout_s: float = DEFAULT_TIMEOUT_S, only: str = "",
+              slugs: str | Path | None = None,
+              slugs_compiler: str | Path | None = None) -> list[dict]:
     """Time both solvers on every spec of ``specs_dir/verdicts.tsv``; print and return the rows.
 
-    ``specs_dir`` defaults to ``../shared/peer-specs`` beside the repository; ``out`` is a text
-    file or a function taking one line. Without ``include_slow`` the specs slugs needs 30 s or
-    more for are left out (the conformance test covers the rest); ``only`` keeps the files whose
-    name contains it.
+    ``specs_dir`` defaults to ``peer_specs_dir()``; ``out`` is a text file or a function taking
+    one line. Without ``include_slow`` the specs slugs needs 30 s or more for are left out (the
+    conformance test covers the rest); ``only`` keeps the files whose name contains it. With
+    ``slugs`` (a slugs binary) the whole ``specrepair synth`` command is measured against it
+    instead of omega (``bench_slugs``).
     """
-    specs_dir = Path(specs_dir) if specs_dir is not None else PEER_SPECS
+    specs_dir = peer_specs_dir(specs_dir)
     emit = out if callable(out) and not hasattr(out, "write") else (
         lambda line: print(line, file=out, flush=True))
+    if slugs is not None:
+        from services.synth.bench_slugs import run_slugs_bench
+        return run_slugs_bench(specs_dir, slugs, out=emit, timeout_s=timeout_s, only=only,
+                               include_slow=include_slow, slow_s=SLOW_S,
+                               compiler=slugs_compiler,
+                               solve_only=lambda path, limit: _measure(_solve_only, path, limit))
     with (specs_dir / "verdicts.tsv").open() as handle:
         table = list(csv.DictReader(handle, delimiter="\t"))
     table = [r for r in table if (include_slow or float(r["slugs_seconds"]) < SLOW_S)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Collection, Mapping
 
-import dd.cudd as cudd
+from services.synth.cudd import cudd
 
 from common.spec import Spec, SpecError
 from common.strategy import MAX_STATES
@@ -29,16 +29,18 @@ def synthesize(spec: Spec, *, init_state: Mapping[str, bool] | None = None,
                want_strategy: bool = False, want_counterstrategy: bool = False,
                mine: bool = False, rejected: Collection[str] = (), want_core: bool = True,
                time_limit_s: float = 60.0, max_states: int = MAX_STATES,
-               max_bits: int = MAX_BITS) -> SynthOutcome:
+               max_bits: int = MAX_BITS, deadline: Deadline | None = None) -> SynthOutcome:
     """Decide ``spec`` (with the env initial state ``init_state`` added, if given).
 
     Realizable: the controller if ``want_strategy``. Unrealizable: the counter-strategy if
     ``want_counterstrategy``, mined candidates if ``mine`` (never one in ``rejected``), and a
-    minimal unrealizable core if ``want_core``. Unsatisfiable: a minimal unsatisfiable core.
+    minimal unrealizable core if ``want_core``. Unsatisfiable: a minimal unsatisfiable core if
+    ``want_core``. The time limit covers encoding (parsing each formula, building its BDD);
+    a ``deadline`` given instead, already running, also covers what came before (reading).
     Raises SpecError, SpecTooLarge, SolveTimeout or StrategyTooLarge.
     """
-    deadline = Deadline(time_limit_s)
-    game = _game(spec, init_state, max_bits)
+    deadline = deadline or Deadline(time_limit_s)
+    game = _game(spec, init_state, max_bits, deadline)
     return _decide(game, deadline, want_strategy=want_strategy,
                    want_counterstrategy=want_counterstrategy, mine=mine,
                    rejected=set(rejected), want_core=want_core, max_states=max_states)
@@ -51,19 +53,20 @@ def verdict_of(spec: Spec, *, time_limit_s: float = 60.0, max_bits: int = MAX_BI
 
 
 def repair(spec: Spec, *, init_state: Mapping[str, bool] | None = None,
-           rejected: Collection[str] = (), want_strategy: bool = False,
+           rejected: Collection[str] = (), want_strategy: bool = False, want_core: bool = True,
            time_limit_s: float = 60.0, max_states: int = MAX_STATES,
-           max_bits: int = MAX_BITS) -> SynthOutcome:
+           max_bits: int = MAX_BITS, deadline: Deadline | None = None) -> SynthOutcome:
     """Accept every first-ranked candidate in turn until realizable or none is left.
 
-    The outcome's ``verdict`` and ``core`` are those of ``spec`` itself; ``assumptions`` are the
-    accepted ones in order and ``repaired_verdict`` the verdict with all of them added.
+    The outcome's ``verdict`` and ``core`` (if ``want_core``) are those of ``spec`` itself;
+    ``assumptions`` are the accepted ones in order and ``repaired_verdict`` the verdict with all
+    of them added.
     """
-    deadline = Deadline(time_limit_s)
+    deadline = deadline or Deadline(time_limit_s)
     refused = set(rejected)
-    first = _decide(_game(spec, init_state, max_bits), deadline, want_strategy=want_strategy,
-                    want_counterstrategy=False, mine=True, rejected=refused, want_core=True,
-                    max_states=max_states)
+    first = _decide(_game(spec, init_state, max_bits, deadline), deadline,
+                    want_strategy=want_strategy, want_counterstrategy=False, mine=True,
+                    rejected=refused, want_core=want_core, max_states=max_states)
     accepted = []
     current = first
     while current.verdict == "unrealizable" and current.candidates:
@@ -71,7 +74,7 @@ def repair(spec: Spec, *, init_state: Mapping[str, bool] | None = None,
         accepted.append(choice)
         refused.add(choice.formula)
         repaired = spec.with_conjuncts([a.conjunct() for a in accepted])
-        current = _decide(_game(repaired, init_state, max_bits), deadline,
+        current = _decide(_game(repaired, init_state, max_bits, deadline), deadline,
                           want_strategy=want_strategy, want_counterstrategy=False, mine=True,
                           rejected=refused, want_core=False, max_states=max_states)
     return SynthOutcome(
@@ -80,8 +83,9 @@ def repair(spec: Spec, *, init_state: Mapping[str, bool] | None = None,
         candidates=current.candidates, assumptions=accepted, repaired_verdict=current.verdict)
 
 
-def _game(spec: Spec, init_state: Mapping[str, bool] | None, max_bits: int) -> Game:
-    game = encode(spec, max_bits=max_bits)
+def _game(spec: Spec, init_state: Mapping[str, bool] | None, max_bits: int,
+          deadline: Deadline) -> Game:
+    game = encode(spec, max_bits=max_bits, check=deadline.check)
     if init_state:
         game = game.with_env_init(initial_state(game, init_state))
     return game

@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
-import dd.cudd as cudd
+from services.synth.cudd import cudd
 
 from common.strategy import MAX_STATES, CounterStrategy, StrategyState
 from services.synth.bdd_game import Game

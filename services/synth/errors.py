@@ -18,6 +18,9 @@ class SolveTimeout(SynthError):
         self.limit_s, self.stage = limit_s, stage
         super().__init__(f"solve stopped after its time limit of {limit_s:g} s (during {stage})")
 
+    def __reduce__(self):
+        return (type(self), (self.limit_s, self.stage))
+
 
 class SpecTooLarge(SynthError):
     """The spec has more variables (bits) than the solver accepts."""
@@ -27,6 +30,9 @@ class SpecTooLarge(SynthError):
         super().__init__(f"spec has {bits} Boolean variables after bit-blasting; the limit is"
                          f" {limit}")
 
+    def __reduce__(self):
+        return (type(self), (self.bits, self.limit))
+
 
 class StrategyTooLarge(SynthError):
     """An explicit controller or counter-strategy would have more states than allowed."""
@@ -34,3 +40,6 @@ class StrategyTooLarge(SynthError):
     def __init__(self, what: str, limit: int):
         self.what, self.limit = what, limit
         super().__init__(f"explicit {what} has more than {limit} states (the bound)")
+
+    def __reduce__(self):
+        return (type(self), (self.what, self.limit))

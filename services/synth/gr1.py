@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import dd.cudd as cudd
+from services.synth.cudd import cudd
 
 from services.synth.bdd_game import Game
 from services.synth.deadline import Deadline

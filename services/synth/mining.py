@@ -32,7 +32,7 @@ from __future__ import annotations
 import itertools
 from dataclasses import dataclass
 
-import dd.cudd as cudd
+from services.synth.cudd import cudd
 
 from common.slugs_format import conjunct_tree, node_variables
 from common.spec import Assumption

@@ -2,48 +2,80 @@
 
 Reads ``SynthRequest`` (a spec, an optional perceived env initial state, what to extract, the
 assumptions the user already refused, a time limit) and answers ``SynthReply``: the verdict, the
-controller or the counter-strategy, the ranked candidate assumptions and the core. Typed errors
-come back as ``reply_err``: ``bad_request`` (a spec that cannot be read or encoded), ``too_large``
-(too many variables, or a strategy past its bound) and ``timeout`` (a solve past its limit, which
-the solver stops itself). All the work is ``services.synth.core.synthesize``.
+controller or the counter-strategy, the ranked candidate assumptions and the core (which the
+dialog's explanations need, so the service always computes it). Typed errors come back as
+``reply_err``: ``bad_request`` (a spec that cannot be read or encoded), ``too_large`` (too many
+variables, or a strategy past its bound), ``timeout`` (past ``time_limit_s``, which covers
+parsing, building the BDDs and solving) and ``internal`` (the solver's process died).
+
+Each request is solved in a process of its own (``worker.run_in_child``), taken from a fork
+server started with the service, and killed at its deadline; ``WORKERS`` requests are solved at
+once, so one slow request never holds up the others. All the work is
+``services.synth.core.synthesize``.
 """
 
 from __future__ import annotations
 
 import logging
+import os
 
 from common import keys
 from common.messages import SynthReply, SynthRequest
 from common.runner import Service, ServiceError
 from common.spec import SpecError
-from services.synth.core import synthesize
+from common.synthesis import SynthOutcome
 from services.synth.errors import SolveTimeout, SpecTooLarge, StrategyTooLarge, SynthError
+from services.synth.worker import WorkerDied, fork_server, run_in_child, solve_request
 
 log = logging.getLogger(__name__)
 
+WORKERS = int(os.environ.get("SPECREPAIR_SYNTH_WORKERS", "4"))
+# Address space of one solver process; past it the request fails as "internal", alone.
+MEMORY_BYTES = int(os.environ.get("SPECREPAIR_SYNTH_MEMORY_MB", "8192")) * 2**20
+
 service = Service("synth", description="specrepair synth: GR(1) synthesis and assumption mining")
+_processes = None  # the fork server's context, once the service runs
 
 
-@service.queryable(keys.SYNTHESIZE)
+def _start_fork_server(session=None) -> None:
+    global _processes
+    if _processes is None:
+        _processes = fork_server()
+
+
+service.on_start(_start_fork_server)  # when a test serves it; main starts it before the bus
+
+
+@service.queryable(keys.SYNTHESIZE, workers=WORKERS)
 def on_synthesize(request: SynthRequest) -> SynthReply:
-    return answer(request)
+    return answer(request, isolated=True)
 
 
-def answer(request: SynthRequest) -> SynthReply:
-    """The reply to one request, or a ``ServiceError`` with the error's code and reason."""
+def answer(request: SynthRequest, *, isolated: bool = False) -> SynthReply:
+    """The reply to one request, or a ``ServiceError`` with the error's code and reason.
+
+    ``isolated``: solved in a child process killed at the request's deadline (the service's
+    way); otherwise in this process (tests, tools).
+    """
     try:
-        outcome = synthesize(
-            request.spec, init_state=request.init_state, want_strategy=request.want_strategy,
-            want_counterstrategy=request.want_counterstrategy, mine=request.mine,
-            rejected=request.rejected, time_limit_s=request.time_limit_s)
+        if isolated:
+            outcome: SynthOutcome = run_in_child(
+                solve_request, request, limit_s=request.time_limit_s,
+                context=_processes, memory_bytes=MEMORY_BYTES)
+        else:
+            outcome = solve_request(request)
     except SpecError as error:
         raise ServiceError("bad_request", str(error)) from None
     except (SpecTooLarge, StrategyTooLarge) as error:
         raise ServiceError("too_large", str(error)) from None
     except SolveTimeout as error:
         raise ServiceError("timeout", str(error)) from None
+    except WorkerDied as error:
+        raise ServiceError("internal", str(error)) from None
     except SynthError as error:
         raise ServiceError("internal", str(error)) from None
+    except MemoryError:
+        raise ServiceError("internal", "the solver ran out of memory") from None
     log.info("%s: %s in %.3f s", request.spec.name or "spec", outcome.verdict, outcome.seconds)
     return SynthReply(verdict=outcome.verdict, seconds=outcome.seconds,
                       controller=outcome.controller, counterstrategy=outcome.counterstrategy,
@@ -51,4 +83,5 @@ def answer(request: SynthRequest) -> SynthReply:
 
 
 def main(argv: list[str] | None = None) -> int:
+    _start_fork_server()  # before Zenoh's threads exist
     return service.run(argv)

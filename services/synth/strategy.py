@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from collections import deque
 
-import dd.cudd as cudd
+from services.synth.cudd import cudd
 
 from common.strategy import MAX_STATES, Controller, StrategyState
 from services.synth.bdd_game import Game

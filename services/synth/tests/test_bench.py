@@ -9,7 +9,7 @@ import pytest
 from omega.games import gr1 as omega_gr1
 
 from common.slugs_format import parse_structuredslugs
-from services.synth.bench import PEER_SPECS, run_bench, to_omega
+from services.synth.bench import peer_specs_dir, run_bench, to_omega
 from services.synth.bdd_game import encode
 from services.synth.core import synthesize
 from services.synth.tests.test_hand_worked import CASES
@@ -26,7 +26,7 @@ def test_omega_on_our_bdds_agrees(name, capsys):
     assert omega_gr1.is_realizable(z, aut) == (ours == "realizable")
 
 
-@pytest.mark.skipif(not (PEER_SPECS / "verdicts.tsv").is_file(), reason="no peer specs")
+@pytest.mark.skipif(not (peer_specs_dir() / "verdicts.tsv").is_file(), reason="no peer specs")
 def test_bench_prints_a_row_per_spec():
     out = io.StringIO()
     rows = run_bench(only="slugs-examples__simple", out=out, timeout_s=60)

@@ -1,4 +1,5 @@
-"""Every peer spec (../shared/peer-specs) gets slugs' verdict.
+"""Every peer spec (``peer_specs_dir()``: $SPECREPAIR_PEER_SPECS or ../shared/peer-specs) gets
+slugs' verdict.
 
 slugs does not tell unsatisfiable from unrealizable, so both count as "unrealizable" here. The
 specs slugs needs 30 s or more for are left to ``specrepair bench synth``.
@@ -7,15 +8,14 @@ specs slugs needs 30 s or more for are left to ``specrepair bench synth``.
 from __future__ import annotations
 
 import csv
-from pathlib import Path
 
 import pytest
 
 from common.slugs_format import read_spec
+from services.synth.bench import peer_specs_dir
 from services.synth.core import synthesize
 
-REPO = Path(__file__).resolve().parents[3]
-PEER = REPO.parent / "shared" / "peer-specs"
+PEER = peer_specs_dir()
 SLOW_S = 30.0
 
 

@@ -2,16 +2,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from common.slugs_format import parse_structuredslugs, read_spec
 from common.spec import Conjunct, Spec, SpecError, Variable
+from services.synth.bench import peer_specs_dir
 from services.synth.core import synthesize
 from services.synth.errors import SolveTimeout, SpecTooLarge, StrategyTooLarge
 
-PEER = Path(__file__).resolve().parents[3].parent / "shared" / "peer-specs"
+PEER = peer_specs_dir()
 
 
 def test_unknown_variable_in_a_spec_message():

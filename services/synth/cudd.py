@@ -1,0 +1,23 @@
+"""dd's CUDD binding (``dd.cudd``), imported without networkx.
+
+``dd`` imports networkx when it is installed (omega brings it) only for its graph export, which
+synth never uses; that import alone costs 0.1-0.2 s, most of a ``specrepair synth`` start. While
+``dd.cudd`` is first imported, ``networkx`` is marked missing so that dd's optional import of it
+fails as if it were not installed; afterwards anyone may import networkx as usual. Every synth
+module takes CUDD from here.
+"""
+
+from __future__ import annotations
+
+import sys
+
+if "dd.cudd" not in sys.modules and "networkx" not in sys.modules:
+    sys.modules["networkx"] = None  # type: ignore[assignment]  # "import networkx" now fails
+    try:
+        import dd.cudd
+    finally:
+        del sys.modules["networkx"]
+
+import dd.cudd as cudd  # noqa: E402
+
+__all__ = ["cudd"]

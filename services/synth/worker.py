@@ -1,0 +1,113 @@
+"""One synthesis in a child process, killed at its deadline.
+
+The solver checks its deadline between parsing steps, BDD operations and fixpoint iterations,
+but a single CUDD call (a conjunction that blows up, a reordering) cannot be interrupted from
+Python, and it holds the interpreter. So a request runs in a child process: the caller gets the
+child's value or the exception it raised, or, once ``limit_s + grace_s`` have passed, the child
+is killed (SIGKILL) and the caller gets ``SolveTimeout``. A child that dies without answering
+(out of memory, a crash) gives ``WorkerDied``. Nothing of the child outlives the call.
+
+``specrepair synth`` forks (it has no threads); the service, whose Zenoh session runs threads,
+takes its children from a fork server started before the session (``fork_server``), which has
+the solver imported already, so that a child starts in a few tens of milliseconds.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import resource
+from collections.abc import Callable
+from multiprocessing.context import BaseContext
+from typing import TYPE_CHECKING, Any, TypeVar
+
+from services.synth.errors import SolveTimeout, SynthError
+
+if TYPE_CHECKING:
+    from common.messages import SynthRequest
+    from common.synthesis import SynthOutcome
+
+T = TypeVar("T")
+
+GRACE_S = 0.5  # after the limit, for the solver to stop itself before it is killed
+
+
+class WorkerDied(SynthError):
+    """The child process ended without an answer."""
+
+    def __init__(self, exitcode: int | None):
+        self.exitcode = exitcode
+        how = (f"was killed by signal {-exitcode}" if exitcode is not None and exitcode < 0
+               else f"exited with status {exitcode}")
+        super().__init__(f"the solver process {how} before it answered")
+
+    def __reduce__(self):
+        return (type(self), (self.exitcode,))
+
+
+def run_in_child(job: Callable[..., T], *args: Any, limit_s: float, grace_s: float = GRACE_S,
+                 context: BaseContext | None = None, memory_bytes: int | None = None) -> T:
+    """``job(*args)`` in a child process (``context``, default fork), at most ``memory_bytes``
+    of address space; its value, or its exception raised here, or ``SolveTimeout`` once
+    ``limit_s + grace_s`` have passed (the child is killed then)."""
+    context = context or multiprocessing.get_context("fork")
+    receive, send = context.Pipe(duplex=False)
+    child = context.Process(target=_child_main, args=(send, memory_bytes, job, args),
+                            daemon=True, name="specrepair-synth-worker")
+    child.start()
+    send.close()
+    try:
+        if not receive.poll(limit_s + grace_s):
+            raise SolveTimeout(limit_s, "a step that could not stop itself; the solver process"
+                               " was killed")
+        try:
+            status, value = receive.recv()
+        except EOFError:
+            child.join(5.0)
+            raise WorkerDied(child.exitcode) from None
+    finally:
+        receive.close()
+        if child.is_alive():
+            child.kill()
+        child.join()
+    if status == "error":
+        raise value
+    return value
+
+
+def _child_main(send, memory_bytes: int | None, job: Callable, args: tuple) -> None:
+    if memory_bytes:
+        resource.setrlimit(resource.RLIMIT_AS, (memory_bytes, memory_bytes))
+    try:
+        result = ("ok", job(*args))
+    except BaseException as error:  # every failure goes back to the caller, which raises it
+        result = ("error", error)
+    try:
+        send.send(result)
+    except Exception as error:  # an answer or error that cannot be pickled
+        send.send(("error", SynthError(f"the solver's answer could not be sent back:"
+                                       f" {type(error).__name__}: {error}")))
+    finally:
+        send.close()
+
+
+def solve_request(request: SynthRequest) -> SynthOutcome:
+    """The outcome of one ``SynthRequest`` (what the service's worker runs)."""
+    from services.synth.core import synthesize
+    return synthesize(
+        request.spec, init_state=request.init_state, want_strategy=request.want_strategy,
+        want_counterstrategy=request.want_counterstrategy, mine=request.mine,
+        rejected=request.rejected, time_limit_s=request.time_limit_s)
+
+
+def fork_server() -> BaseContext:
+    """The fork-server context, its server started now with the solver imported in it."""
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["services.synth.core", "services.synth.worker"])
+    warm = context.Process(target=_nothing, daemon=True)
+    warm.start()
+    warm.join()
+    return context
+
+
+def _nothing() -> None:
+    pass
