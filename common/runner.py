@@ -87,8 +87,11 @@ class Publisher:
 
 
 class _Queryable:
-    def __init__(self, service: str, key: str, handler: Handler, capacity: int):
+    def __init__(self, service: str, key: str, handler: Handler, capacity: int,
+                 workers: int = 1):
         self.service, self.key, self.handler, self.capacity = service, key, handler, capacity
+        self.workers = workers
+        self._counting = threading.Lock()  # the counts, when several workers answer
         self.requests = request_codec(key)
         self.replies = reply_codec(key)
         self.answered = 0
@@ -108,17 +111,19 @@ class _Queryable:
             request = self.requests.decode(payload.to_bytes() if payload is not None else b"{}")
             reply = self.handler(request)
             query.reply(query.key_expr, self.replies.encode(reply), encoding=self.replies.encoding)
-            self.answered += 1
+            with self._counting:
+                self.answered += 1
             return
         except DecodeError as exc:
             error = ErrorReply(code="bad_request", message=str(exc), service=self.service)
         except ServiceError as exc:
-            error = ErrorReply(code=exc.code, message=exc.message, service=self.service)
+            error = ErrorReply(code=exc.code, message=exc.message[:2000], service=self.service)
         except Exception as exc:  # a handler's bug must not take the service down
             log.exception("handler of %s failed", self.key)
             error = ErrorReply(code="internal", message=f"{type(exc).__name__}: {exc}"[:2000],
                                service=self.service)
-        self.rejected += 1
+        with self._counting:
+            self.rejected += 1
         query.reply_err(ERROR_CODEC.encode(error), encoding=ERROR_CODEC.encoding)
 
 
@@ -174,14 +179,18 @@ class Service:
 
     # --- the interface --------------------------------------------------------------------
 
-    def queryable(self, key: str, *, capacity: int = 256) -> Callable[[Handler], Handler]:
-        """Answer queries on ``key`` with the decorated ``handler(request) -> reply``, one at
-        a time in arrival order (up to ``capacity`` wait; Zenoh holds back the rest)."""
+    def queryable(self, key: str, *, capacity: int = 256,
+                  workers: int = 1) -> Callable[[Handler], Handler]:
+        """Answer queries on ``key`` with the decorated ``handler(request) -> reply``, in
+        arrival order by ``workers`` threads (one: one at a time), up to ``capacity`` waiting
+        (Zenoh holds back the rest). With several workers the handler must be thread-safe."""
         if contract(key).request is None:
             raise ValueError(f"{key} is not a query key")
+        if workers < 1:
+            raise ValueError(f"a queryable needs at least one worker, not {workers}")
 
         def register(handler: Handler) -> Handler:
-            self._queryables.append(_Queryable(self.name, key, handler, capacity))
+            self._queryables.append(_Queryable(self.name, key, handler, capacity, workers))
             return handler
         return register
 
@@ -257,8 +266,9 @@ class Service:
             workers = stack.enter_context(_Threads(self.stopping))
             for entity in (*self._queryables, *self._subscriptions):
                 declared = stack.enter_context(entity.declare(session))
-                workers.start(lambda e=entity, d=declared: e.serve(d.handler),
-                              f"{self.name}:{entity.key}")
+                for k in range(getattr(entity, "workers", 1)):
+                    workers.start(lambda e=entity, d=declared: e.serve(d.handler),
+                                  f"{self.name}:{entity.key}" + (f"#{k}" if k else ""))
             for hook in self._on_start:
                 hook(session)
             loops = stack.enter_context(_Threads(self.stopping))

@@ -3,6 +3,12 @@
 Every command lives in a module ``services/cli/<name>_cmd.py`` with ``add_parser(subparsers)``,
 which registers its sub-command(s) and sets ``func`` to a ``run(args) -> int``. The command line
 is the one place allowed to import every service's pure core (DESIGN.md).
+
+Starting is kept cheap: ``COMMANDS`` names each command's module and its one-line help, so that
+``specrepair --help`` imports no command module and ``specrepair NAME ...`` imports only NAME's
+(a test checks the table against what the modules register). A command module imports what is
+heavy (CUDD, Zenoh, MuJoCo, the grounder's model) inside the function that needs it. A
+``*_cmd.py`` module not in the table still works: it is imported and registered on every start.
 """
 
 from __future__ import annotations
@@ -10,7 +16,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
-import pkgutil
+import os
 import signal
 import sys
 
@@ -18,17 +24,69 @@ from services.cli.errors import CommandError
 
 log = logging.getLogger("specrepair")
 
+# command -> (its module in services/cli, its one-line help), in the order --help lists them.
+COMMANDS: dict[str, tuple[str, str]] = {
+    "bench": ("bench_cmd", "performance benchmarks"),
+    "chat": ("chat_cmd", "talk to the robot by text or speech"),
+    "eval": ("eval_cmd", "evaluations (grounding)"),
+    "ground": ("ground_cmd", "ground an instruction to a GR(1) spec"),
+    "monitor": ("monitor_cmd", "print every message on the bus, decoded"),
+    "perceive": ("perceive_cmd", "render a scene and run perception on the frame"),
+    "session": ("session_cmd", "one whole interaction: instruction, questions, execution"),
+    "sessions": ("sessions_cmd", "list the stored dialog sessions (or show one)"),
+    "speak": ("speech_cmd", "text to a WAV file (espeak-ng via pyttsx3)"),
+    "listen": ("speech_cmd",
+               "a WAV file to text (pocketsphinx with the grammar, or Vosk with VOSK_MODEL)"),
+    "router": ("stack_cmd", "run a Zenoh router (the stack's hub)"),
+    "up": ("stack_cmd", "start the router and every service as processes"),
+    "down": ("stack_cmd", "stop what 'specrepair up' started"),
+    "status": ("stack_cmd", "which services are alive"),
+    "synth": ("synth_cmd", "check a GR(1) spec in slugs' format; optionally repair it"),
+    "train": ("train_cmd", "train the grounding model on the corpus"),
+}
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="specrepair",
-        description="Instructions to GR(1) specifications, repaired by asking about assumptions.")
+
+def command_modules() -> list[str]:
+    """Every ``*_cmd`` module of this package, listed or not."""
+    return sorted(name[:-3] for name in os.listdir(os.path.dirname(__file__))
+                  if name.endswith("_cmd.py"))
+
+
+def _global_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--log-level", default="WARNING",
                         choices=["DEBUG", "INFO", "WARNING", "ERROR"],
                         help="logging on stderr (default WARNING)")
+
+
+def _command_named(argv: list[str]) -> str | None:
+    """The command word of ``argv`` (after the global options), if any."""
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--log-level")
+    pre.add_argument("command", nargs="?")
+    try:
+        known, _ = pre.parse_known_args(argv)
+    except SystemExit:  # a malformed global option: the full parser reports it
+        return None
+    return known.command
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser for ``argv``: the named command's real sub-parser, the others listed only."""
+    parser = argparse.ArgumentParser(
+        prog="specrepair",
+        description="Instructions to GR(1) specifications, repaired by asking about assumptions.")
+    _global_options(parser)
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in sorted(m.name for m in pkgutil.iter_modules(__path__) if m.name.endswith("_cmd")):
-        importlib.import_module(f"{__name__}.{module}").add_parser(subparsers)
+    command = _command_named(sys.argv[1:] if argv is None else argv)
+    listed = {module for module, _ in COMMANDS.values()}
+    if command in COMMANDS:
+        importlib.import_module(f"{__name__}.{COMMANDS[command][0]}").add_parser(subparsers)
+        return parser
+    for name, (_, help_text) in COMMANDS.items():
+        subparsers.add_parser(name, help=help_text, add_help=False)
+    for module in command_modules():
+        if module not in listed:
+            importlib.import_module(f"{__name__}.{module}").add_parser(subparsers)
     return parser
 
 
@@ -39,7 +97,8 @@ def _exit_on_sigterm(signum: int, frame: object) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _exit_on_sigterm)
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     logging.basicConfig(level=getattr(logging, args.log_level),
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")

@@ -28,6 +28,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("names", nargs="*", metavar="NAME",
                         help=f"benchmarks to run (default all): {', '.join(BENCHMARKS)}")
     parser.add_argument("--json", action="store_true", help="one JSON document of all results")
+    synth = parser.add_argument_group("synth")
+    synth.add_argument("--slugs", metavar="PATH",
+                       help="synth: run this slugs binary beside 'specrepair synth', alternating"
+                            " spec by spec (instead of omega)")
+    synth.add_argument("--slugs-compiler", metavar="PATH",
+                       help="synth: slugs' compiler.py for .structuredslugs specs (default: in"
+                            " the source tree beside the binary)")
+    synth.add_argument("--specs", metavar="DIR",
+                       help="synth: the peer suite (default $SPECREPAIR_PEER_SPECS, else"
+                            " ../shared/peer-specs beside the clone)")
+    synth.add_argument("--only", default="", metavar="TEXT",
+                       help="synth: only the specs whose file name contains TEXT")
     parser.set_defaults(func=run)
 
 
@@ -40,6 +52,10 @@ def run(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         raise CommandError(f"unknown benchmark {', '.join(unknown)}; known: {', '.join(BENCHMARKS)}")
+    synth_options = {k: v for k, v in (("slugs", args.slugs), ("slugs_compiler", args.slugs_compiler),
+                                       ("specs_dir", args.specs), ("only", args.only)) if v}
+    if synth_options and "synth" not in names:
+        raise CommandError("--slugs, --slugs-compiler, --specs and --only are options of 'synth'")
     results: dict[str, object] = {}
     for name in names:
         module_name, what = BENCHMARKS[name]
@@ -52,7 +68,13 @@ def run(args: argparse.Namespace) -> int:
             _progress(f"{name}: not available yet ({module_name} does not exist)")
             continue
         _progress(f"== bench {name}: {what}")
-        results[name] = module.run_bench(out=_progress)
+        options = synth_options if name == "synth" else {}
+        try:
+            results[name] = module.run_bench(out=_progress, **options)
+        except FileNotFoundError as exc:  # a missing slugs binary or peer suite
+            if not options:
+                raise
+            raise CommandError(str(exc)) from None
     if args.json:
         print_json(results)
     return 0

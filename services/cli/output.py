@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import msgspec
 
-from common import config as bus_config
-from common.scenes import Scene, SceneError, load_scene
 from services.cli.errors import CommandError
+
+if TYPE_CHECKING:
+    from common.scenes import Scene
+
+# Zenoh's settings and the scenes are imported where they are used, so that a command that
+# needs neither (synth) does not pay for them at start.
 
 _json = msgspec.json.Encoder()
 
@@ -22,6 +26,7 @@ def print_json(document: Any) -> None:
 
 
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+    from common import config as bus_config
     parser.add_argument("--connect", action="append", metavar="ENDPOINT",
                         help=f"router endpoint (default {bus_config.DEFAULT_ENDPOINT}, "
                              f"${bus_config.CONNECT_ENV} or ${bus_config.CONFIG_ENV})")
@@ -29,6 +34,7 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
 
 def scene_argument(value: str) -> Scene:
     """``--scene S``: a built-in scene's name or a scene file's path."""
+    from common.scenes import SceneError, load_scene
     try:
         return load_scene(value)
     except SceneError as exc:
