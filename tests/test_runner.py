@@ -134,3 +134,35 @@ def test_bad_input_is_logged_at_most_once_a_second(caplog):
             counter.add("junk")
     assert counter.total == 100
     assert 5 <= len(caplog.records) <= 6
+
+
+def test_several_workers_answer_while_one_handler_is_busy(serve, client):
+    service = Service("grounder")
+    started, release = threading.Event(), threading.Event()
+
+    @service.queryable(keys.GROUND, workers=2)
+    def ground(request: m.GroundRequest) -> m.GroundReply:
+        if request.text == "slow":
+            started.set()
+            release.wait(60)  # held until the quick request has been answered
+        return m.GroundReply(task=request.world.task, problems=[request.text])
+
+    request = EXAMPLES[m.GroundRequest]
+    slow_reply: list = []
+    with serve(service):
+        slow = threading.Thread(target=lambda: slow_reply.append(client.request(
+            keys.GROUND, msgspec.structs.replace(request, text="slow"), timeout=90)))
+        slow.start()
+        wait_for(started.is_set, timeout=60, what="the slow request to be handled")
+        quick = client.request(keys.GROUND, msgspec.structs.replace(request, text="quick"),
+                               timeout=60)
+        answered_while_slow_waits = not release.is_set() and not slow_reply
+        release.set()
+        slow.join(90)
+    assert quick.problems == ["quick"] and answered_while_slow_waits
+    assert slow_reply[0].problems == ["slow"]
+
+
+def test_a_queryable_needs_a_worker():
+    with pytest.raises(ValueError, match="at least one worker"):
+        Service("grounder").queryable(keys.GROUND, workers=0)

@@ -10,17 +10,16 @@ from __future__ import annotations
 
 from collections.abc import Collection, Mapping
 
-from services.synth.cudd import cudd
-
 from common.spec import Spec, SpecError
 from common.strategy import MAX_STATES
 from common.synthesis import SynthOutcome, Verdict
-from services.synth import cores, gr1
+from services.synth import gr1
 from services.synth.bdd_game import MAX_BITS, Game, encode
-from services.synth.counterstrategy import extract_counterstrategy
+from services.synth.cudd import cudd
 from services.synth.deadline import Deadline
-from services.synth.mining import mine_assumptions
-from services.synth.strategy import extract_controller
+
+# Strategies, counter-strategies, mining and cores are imported where they are needed: a
+# verdict alone needs none of them (and `specrepair synth` starts faster without).
 
 __all__ = ["synthesize", "repair", "verdict_of", "MAX_STATES", "MAX_BITS"]
 
@@ -109,21 +108,33 @@ def _decide(game: Game, deadline: Deadline, *, want_strategy: bool, want_counter
     full = want_strategy or want_counterstrategy or mine
     solution = gr1.solve(game, deadline, stop_if_losing=not full)
     if solution.realizable:
-        controller = (extract_controller(game, solution, deadline, max_states=max_states)
-                      if want_strategy else None)
+        controller = None
+        if want_strategy:
+            from services.synth.strategy import extract_controller
+            controller = extract_controller(game, solution, deadline, max_states=max_states)
         return SynthOutcome(verdict="realizable", seconds=deadline.elapsed(),
                             controller=controller)
     if not gr1.satisfiable(game, deadline):
-        core, minimal = (cores.unsatisfiable_core(game, deadline) if want_core else ([], True))
+        core, minimal = _core(game, deadline, "unsatisfiable") if want_core else ([], True)
         return SynthOutcome(verdict="unsatisfiable", seconds=deadline.elapsed(), core=core,
                             core_minimal=minimal)
     counter = None
     candidates = []
     if want_counterstrategy or mine:
+        from services.synth.counterstrategy import extract_counterstrategy
         counter = extract_counterstrategy(game, deadline, max_states=max_states)
     if mine:
+        from services.synth.mining import mine_assumptions
         candidates = mine_assumptions(game, counter, solution.Z, deadline, rejected=rejected)
-    core, minimal = (cores.unrealizable_core(game, deadline) if want_core else ([], True))
+    core, minimal = _core(game, deadline, "unrealizable") if want_core else ([], True)
     return SynthOutcome(verdict="unrealizable", seconds=deadline.elapsed(),
                         counterstrategy=counter if want_counterstrategy else None,
                         candidates=candidates, core=core, core_minimal=minimal)
+
+
+def _core(game: Game, deadline: Deadline, verdict: Verdict):
+    """A minimal core of the system's conjuncts for ``verdict``, and whether it is minimal."""
+    from services.synth import cores
+    if verdict == "unsatisfiable":
+        return cores.unsatisfiable_core(game, deadline)
+    return cores.unrealizable_core(game, deadline)

@@ -33,8 +33,7 @@ WORKERS = int(os.environ.get("SPECREPAIR_SYNTH_WORKERS", "4"))
 # Address space of one solver process; past it the request fails as "internal", alone.
 MEMORY_BYTES = int(os.environ.get("SPECREPAIR_SYNTH_MEMORY_MB", "8192")) * 2**20
 
-service = Service("synth", description="specrepair synth: GR(1) synthesis and assumption mining")
-_processes = None  # the fork server's context, once the service runs
+_processes = None  # the fork server's context, once started
 
 
 def _start_fork_server(session=None) -> None:
@@ -43,12 +42,20 @@ def _start_fork_server(session=None) -> None:
         _processes = fork_server()
 
 
-service.on_start(_start_fork_server)  # when a test serves it; main starts it before the bus
+def make_service(workers: int = WORKERS) -> Service:
+    """The synth Service with its one queryable (a fresh one each call, e.g. for tests)."""
+    synth = Service("synth", description="specrepair synth: GR(1) synthesis and assumption"
+                                          " mining")
+    synth.on_start(_start_fork_server)  # main starts it earlier, before Zenoh's threads
+
+    @synth.queryable(keys.SYNTHESIZE, workers=workers)
+    def on_synthesize(request: SynthRequest) -> SynthReply:
+        return answer(request, isolated=True)
+
+    return synth
 
 
-@service.queryable(keys.SYNTHESIZE, workers=WORKERS)
-def on_synthesize(request: SynthRequest) -> SynthReply:
-    return answer(request, isolated=True)
+service = make_service()
 
 
 def answer(request: SynthRequest, *, isolated: bool = False) -> SynthReply:

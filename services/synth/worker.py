@@ -7,22 +7,28 @@ child's value or the exception it raised, or, once ``limit_s + grace_s`` have pa
 is killed (SIGKILL) and the caller gets ``SolveTimeout``. A child that dies without answering
 (out of memory, a crash) gives ``WorkerDied``. Nothing of the child outlives the call.
 
-``specrepair synth`` forks (it has no threads); the service, whose Zenoh session runs threads,
+``specrepair synth`` forks itself (it has no threads); the service, whose Zenoh session runs threads,
 takes its children from a fork server started before the session (``fork_server``), which has
 the solver imported already, so that a child starts in a few tens of milliseconds.
 """
 
 from __future__ import annotations
 
-import multiprocessing
+import contextlib
+import os
+import pickle
 import resource
+import select
+import signal
+import time
 from collections.abc import Callable
-from multiprocessing.context import BaseContext
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from services.synth.errors import SolveTimeout, SynthError
 
 if TYPE_CHECKING:
+    from multiprocessing.context import BaseContext
+
     from common.messages import SynthRequest
     from common.synthesis import SynthOutcome
 
@@ -46,10 +52,15 @@ class WorkerDied(SynthError):
 
 def run_in_child(job: Callable[..., T], *args: Any, limit_s: float, grace_s: float = GRACE_S,
                  context: BaseContext | None = None, memory_bytes: int | None = None) -> T:
-    """``job(*args)`` in a child process (``context``, default fork), at most ``memory_bytes``
-    of address space; its value, or its exception raised here, or ``SolveTimeout`` once
-    ``limit_s + grace_s`` have passed (the child is killed then)."""
-    context = context or multiprocessing.get_context("fork")
+    """``job(*args)`` in a child process, at most ``memory_bytes`` of address space; its value,
+    or its exception raised here, or ``SolveTimeout`` once ``limit_s + grace_s`` have passed
+    (the child is killed then).
+
+    The child is forked from this process (which must have no other threads), or started by
+    ``context`` (a multiprocessing context, such as ``fork_server()``'s).
+    """
+    if context is None:
+        return _forked(job, args, limit_s + grace_s, limit_s, memory_bytes)
     receive, send = context.Pipe(duplex=False)
     child = context.Process(target=_child_main, args=(send, memory_bytes, job, args),
                             daemon=True, name="specrepair-synth-worker")
@@ -57,8 +68,7 @@ def run_in_child(job: Callable[..., T], *args: Any, limit_s: float, grace_s: flo
     send.close()
     try:
         if not receive.poll(limit_s + grace_s):
-            raise SolveTimeout(limit_s, "a step that could not stop itself; the solver process"
-                               " was killed")
+            raise _killed(limit_s)
         try:
             status, value = receive.recv()
         except EOFError:
@@ -72,6 +82,63 @@ def run_in_child(job: Callable[..., T], *args: Any, limit_s: float, grace_s: flo
     if status == "error":
         raise value
     return value
+
+
+def _killed(limit_s: float) -> SolveTimeout:
+    return SolveTimeout(limit_s, "a step that could not stop itself; the solver process was"
+                        " killed")
+
+
+def _forked(job: Callable, args: tuple, wait_s: float, limit_s: float,
+            memory_bytes: int | None):
+    """``run_in_child`` by ``os.fork``: cheaper to start than multiprocessing (no import)."""
+    read_end, write_end = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: never returns
+        os.close(read_end)
+        try:
+            with os.fdopen(write_end, "wb") as out:
+                _child_main(_PipeWriter(out), memory_bytes, job, args)
+        finally:
+            os._exit(0)
+    os.close(write_end)
+    end = time.monotonic() + wait_s
+    chunks: list[bytes] = []
+    answered = False
+    try:
+        while not answered:
+            remaining = end - time.monotonic()
+            if remaining <= 0 or not select.select([read_end], [], [], remaining)[0]:
+                raise _killed(limit_s)
+            chunk = os.read(read_end, 1 << 20)
+            chunks.append(chunk)
+            answered = not chunk  # the child closed its end: all is sent
+    finally:
+        os.close(read_end)
+        if not answered:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        _, wait_status = os.waitpid(pid, 0)
+    chunks.pop()
+    if not chunks:
+        raise WorkerDied(os.waitstatus_to_exitcode(wait_status))
+    status, value = pickle.loads(b"".join(chunks))
+    if status == "error":
+        raise value
+    return value
+
+
+class _PipeWriter:
+    """The ``send`` of a multiprocessing connection, on a plain pipe."""
+
+    def __init__(self, out):
+        self.out = out
+
+    def send(self, value: object) -> None:
+        self.out.write(pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL))
+
+    def close(self) -> None:
+        self.out.flush()
 
 
 def _child_main(send, memory_bytes: int | None, job: Callable, args: tuple) -> None:
@@ -101,6 +168,7 @@ def solve_request(request: SynthRequest) -> SynthOutcome:
 
 def fork_server() -> BaseContext:
     """The fork-server context, its server started now with the solver imported in it."""
+    import multiprocessing
     context = multiprocessing.get_context("forkserver")
     context.set_forkserver_preload(["services.synth.core", "services.synth.worker"])
     warm = context.Process(target=_nothing, daemon=True)

@@ -19,6 +19,7 @@ import pytest
 from common.slugs_format import (MAX_DEPTH, MAX_FILE_BYTES, MAX_FORMULA_TOKENS, parse_formula,
                                  parse_structuredslugs, quote, read_spec, tree_depth)
 from common.spec import SpecError
+from services.synth.bdd_game import encode
 from services.synth.core import synthesize
 from services.synth.errors import SolveTimeout
 from services.synth.worker import WorkerDied, run_in_child
@@ -126,7 +127,8 @@ def test_a_6kb_spec_of_nested_parentheses_ends_by_its_time_limit(tmp_path):
     assert path.stat().st_size > 6_000
     assert "nests deeper" in assert_one_line_error(synth(str(path), "--time-limit", "5"))
     # just within the depth bound it is solved
-    path.write_text(HEADER + "(" * (MAX_DEPTH - 10) + "b' <-> a'" + ")" * (MAX_DEPTH - 10) + "\n")
+    depth = MAX_DEPTH - 10
+    path.write_text(HEADER + "(" * depth + "b' <-> a'" + ")" * depth + "\n")
     done = synth(str(path), "--time-limit", "5")
     assert done.returncode == 0 and done.stdout.startswith("realizable"), done.stderr
 
@@ -154,11 +156,21 @@ def test_the_time_limit_covers_building_the_bdds(tmp_path):
     assert "time limit of 1 s" in error
 
 
-def test_the_time_limit_of_a_solve_in_process_covers_encoding():
-    spec = parse_structuredslugs("[INPUT]\nx: 0...65535\ny: 0...65535\n[OUTPUT]\n"
-                                 "z: 0...65535\n[SYS_TRANS]\nx' * y' = z' + z\n")
+def test_reading_and_building_ask_the_deadline_between_steps(tmp_path):
+    stages: list[str] = []
+
+    def stop_when_building(stage: str) -> None:
+        stages.append(stage)
+        if stage == "building the BDDs":
+            raise SolveTimeout(1.0, stage)
+
+    path = tmp_path / "product.structuredslugs"
+    path.write_text("[INPUT]\nx: 0...255\ny: 0...255\n[OUTPUT]\nz: 0...255\n"
+                    "[SYS_TRANS]\nx' * y' = z' + z\n")
+    spec = read_spec(path, check=stages.append)
+    assert stages == ["parsing the spec"]
     with pytest.raises(SolveTimeout, match="building the BDDs"):
-        synthesize(spec, time_limit_s=0.2)
+        encode(spec, check=stop_when_building)
 
 
 # --- the worker process -----------------------------------------------------------------------
