@@ -85,8 +85,8 @@ def run_slugs_bench(specs_dir: Path, slugs: str | Path, *, out: Callable[[str], 
                 cmd_over_slugs=_ratio(cmd.get("seconds"), theirs.get("seconds")),
                 solve_over_slugs=_ratio(solve.get("seconds"), theirs.get("seconds")))
             row["meets_goal"] = meets_goal(row["cmd_s"], row["slugs_s"])
-            agree = _same(row["cmd_verdict"], r["slugs_verdict"]) and _same(
-                row["slugs_run_verdict"], r["slugs_verdict"])
+            agree = all(_same(v, r["slugs_verdict"]) for v in
+                        (row["cmd_verdict"], row["slugs_run_verdict"]) if v is not None)
             rows.append(row)
             out(f"{r['file'][:52]:52s} {r['slugs_verdict']:>13s} {_show(theirs):>8s}"
                 f" {_show(cmd):>8s} {_show(solve):>8s} {_fmt(row['cmd_over_slugs']):>9s}"

@@ -33,3 +33,27 @@ def test_bench_prints_a_row_per_spec():
     assert len(rows) == 5 and all(r["ours_verdict"] == r["slugs_verdict"] for r in rows)
     assert all(r["omega_s"] is not None for r in rows)
     assert "suite:" in out.getvalue()
+
+
+def test_slugs_bench_alternates_with_a_stand_in_binary(tmp_path):
+    from services.synth.bench_slugs import meets_goal, run_slugs_bench
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    (suite / "tiny.slugsin").write_text("[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\n| ! b' a'\n")
+    (suite / "verdicts.tsv").write_text("file\tformat\tinput_bits\toutput_bits\tslugs_verdict"
+                                        "\tslugs_seconds\ntiny.slugsin\tslugsin\t1\t1\t"
+                                        "realizable\t0.01\n")
+    stand_in = tmp_path / "slugs"  # answers like slugs does, without solving anything
+    stand_in.write_text("#!/bin/sh\necho 'RESULT: Specification is realizable.'\n")
+    stand_in.chmod(0o755)
+    lines: list[str] = []
+    rows = run_slugs_bench(suite, stand_in, out=lines.append, timeout_s=120,
+                           solve_only=lambda path, limit: {"seconds": 0.001})
+    assert [(r["cmd_verdict"], r["slugs_run_verdict"]) for r in rows] == [
+        ("realizable", "realizable")]
+    assert rows[0]["cmd_s"] > 0 and rows[0]["solve_over_slugs"] is not None
+    assert lines[-1].startswith("suite: command") and "VERDICT DIFFERS" not in "".join(lines)
+    with pytest.raises(FileNotFoundError):
+        run_slugs_bench(suite, tmp_path / "none", out=lines.append, timeout_s=1)
+    assert meets_goal(0.3, 0.05) and not meets_goal(0.4, 0.05)
+    assert meets_goal(1.0, 1.0) and not meets_goal(1.1, 1.0) and meets_goal(5.0, None)

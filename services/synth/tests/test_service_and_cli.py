@@ -65,3 +65,15 @@ def test_cli_bad_file_exits_2_with_one_line(capsys, tmp_path):
     captured = capsys.readouterr()
     assert captured.out == ""
     assert captured.err.count("\n") == 1 and "line 6" in captured.err
+
+
+def test_cli_gives_the_verdict_first_and_the_core_when_asked(capsys):
+    spec = str(SPECS / "sort_pickup_blue.structuredslugs")
+    assert main(["synth", spec, "--json"]) == 0
+    plain = json.loads(capsys.readouterr().out)
+    assert plain["verdict"] == "unrealizable" and "core" not in plain
+    assert main(["synth", spec, "--json", "--core"]) == 0
+    with_core = json.loads(capsys.readouterr().out)
+    assert with_core["verdict"] == "unrealizable" and with_core["core"]
+    assert with_core["core_minimal"] is True
+    assert all(c["source"] for c in with_core["core"])
