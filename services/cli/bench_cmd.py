@@ -52,8 +52,9 @@ def run(args: argparse.Namespace) -> int:
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         raise CommandError(f"unknown benchmark {', '.join(unknown)}; known: {', '.join(BENCHMARKS)}")
-    synth_options = {k: v for k, v in (("slugs", args.slugs), ("slugs_compiler", args.slugs_compiler),
-                                       ("specs_dir", args.specs), ("only", args.only)) if v}
+    given = (("slugs", args.slugs), ("slugs_compiler", args.slugs_compiler),
+             ("specs_dir", args.specs), ("only", args.only))
+    synth_options = {k: v for k, v in given if v}
     if synth_options and "synth" not in names:
         raise CommandError("--slugs, --slugs-compiler, --specs and --only are options of 'synth'")
     results: dict[str, object] = {}

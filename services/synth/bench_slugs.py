@@ -116,7 +116,8 @@ def summary(rows: list[dict]) -> str:
     solve_slugs = sum(r["slugs_s"] for r in solved)
     faster = sum(1 for r in both if r["cmd_s"] <= r["slugs_s"])
     goal = sum(1 for r in rows if r.get("meets_goal"))
-    return (f"suite: command {cmd:.2f} s vs slugs {theirs:.2f} s (ratio {_fmt(_ratio(cmd, theirs))});"
+    return (f"suite: command {cmd:.2f} s vs slugs {theirs:.2f} s"
+            f" (ratio {_fmt(_ratio(cmd, theirs))});"
             f" solver alone {solve:.2f} s (ratio {_fmt(_ratio(solve, solve_slugs))});"
             f" command no slower on {faster}/{len(both)}; goal met on {goal}/{len(rows)}")
 

@@ -7,9 +7,9 @@ child's value or the exception it raised, or, once ``limit_s + grace_s`` have pa
 is killed (SIGKILL) and the caller gets ``SolveTimeout``. A child that dies without answering
 (out of memory, a crash) gives ``WorkerDied``. Nothing of the child outlives the call.
 
-``specrepair synth`` forks itself (it has no threads); the service, whose Zenoh session runs threads,
-takes its children from a fork server started before the session (``fork_server``), which has
-the solver imported already, so that a child starts in a few tens of milliseconds.
+``specrepair synth`` forks itself (it has no threads); the service, whose Zenoh session runs
+threads, takes its children from a fork server started before the session (``fork_server``),
+which has the solver imported already, so that a child starts in a few tens of milliseconds.
 """
 
 from __future__ import annotations
@@ -170,7 +170,10 @@ def fork_server() -> BaseContext:
     """The fork-server context, its server started now with the solver imported in it."""
     import multiprocessing
     context = multiprocessing.get_context("forkserver")
-    context.set_forkserver_preload(["services.synth.core", "services.synth.worker"])
+    context.set_forkserver_preload([
+        "common.messages", "services.synth.core", "services.synth.strategy",
+        "services.synth.counterstrategy", "services.synth.mining", "services.synth.cores",
+        "services.synth.worker"])
     warm = context.Process(target=_nothing, daemon=True)
     warm.start()
     warm.join()
