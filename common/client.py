@@ -27,7 +27,8 @@ class NoReply(BusError):
 
 
 class Unreachable(BusError):
-    """The session could not be opened: no router answers at the configured endpoints."""
+    """The session could not be opened: no router answers at the configured endpoints, or it
+    refused the session's credentials (Zenoh does not tell the two apart)."""
 
 
 class RemoteError(BusError):
@@ -52,7 +53,9 @@ class BusClient:
             self.session = self._stack.enter_context(zenoh.open(self._config))
         except zenoh.ZError as exc:
             # Zenoh's message ends with the Rust source location; keep the reason only.
-            raise Unreachable(str(exc).split(" at /", 1)[0].strip()) from None
+            reason = str(exc).split(" at /", 1)[0].strip().rstrip("!")
+            raise Unreachable(f"{reason}: no router there, or it refused this client's "
+                              f"credentials") from None
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -8,19 +8,40 @@ Where a session connects, in order of precedence:
 
 Multicast scouting is off unless a config file turns it on, and a client listens nowhere, so
 nothing is reachable beyond 127.0.0.1 unless configured.
+
+Trust (``common.credentials``, ``common.access``): a session opened for an identity presents that
+identity's Zenoh user and password when its credential file exists; the stack's router
+(``router_config`` with ``users_file``) refuses sessions without valid ones and enforces the
+access-control rules. A router listens beyond loopback only on TLS endpoints (``tls/``, ``quic/``)
+with a certificate and key (``$SPECREPAIR_TLS_CERT``, ``$SPECREPAIR_TLS_KEY``); a client checks
+a TLS router against ``$SPECREPAIR_TLS_CA`` (default: ``$SPECREPAIR_TLS_CERT``, for a self-signed
+certificate on the same machine).
 """
 
 from __future__ import annotations
 
+import ipaddress
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from pathlib import Path
 
+import msgspec
 import zenoh
+
+from common import access, credentials
+from common.credentials import Credential, CredentialError
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 CONNECT_ENV = "SPECREPAIR_ZENOH_CONNECT"
 CONFIG_ENV = "ZENOH_CONFIG"
+TLS_CERT_ENV = "SPECREPAIR_TLS_CERT"
+TLS_KEY_ENV = "SPECREPAIR_TLS_KEY"
+TLS_CA_ENV = "SPECREPAIR_TLS_CA"
+# Endpoints whose links are TLS; every other protocol is plain text.
+TLS_PROTOCOLS = ("tls", "quic")
+# Endpoints that cannot be reached from another machine whatever their address.
+LOCAL_PROTOCOLS = ("unixsock-stream",)
 
 
 class BusConfigError(ValueError):
@@ -61,37 +82,132 @@ def _base_config(environ: dict[str, str]) -> zenoh.Config:
         raise BusConfigError(f"{CONFIG_ENV}: {path!r} is not a usable Zenoh config: {exc}") from None
 
 
+class Tls(msgspec.Struct, frozen=True, kw_only=True):
+    """The router's TLS certificate and private key (PEM files)."""
+
+    certificate: str
+    private_key: str
+
+
+def protocol(endpoint: str) -> str:
+    return endpoint.split("/", 1)[0].strip().lower()
+
+
+def is_loopback(endpoint: str) -> bool:
+    """True if nothing beyond this machine can reach ``endpoint`` (127.0.0.0/8, ::1,
+    localhost, a Unix socket); any other address or host name counts as beyond."""
+    if protocol(endpoint) in LOCAL_PROTOCOLS:
+        return True
+    address = endpoint.split("/", 1)[-1].split("#", 1)[0].split("?", 1)[0]
+    host = address.rpartition(":")[0].strip("[]")
+    if host.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def tls_settings(certificate: str | None = None, private_key: str | None = None,
+                 environ: Mapping[str, str] | None = None) -> Tls | None:
+    """The router's TLS files from the options, else the environment; None when neither."""
+    environ = os.environ if environ is None else environ
+    certificate = certificate or environ.get(TLS_CERT_ENV, "").strip() or None
+    private_key = private_key or environ.get(TLS_KEY_ENV, "").strip() or None
+    if certificate is None and private_key is None:
+        return None
+    if certificate is None or private_key is None:
+        raise BusConfigError("TLS needs both a certificate and its private key "
+                             f"(--tls-cert and --tls-key, or ${TLS_CERT_ENV} and ${TLS_KEY_ENV})")
+    for path, what in ((certificate, "certificate"), (private_key, "private key")):
+        if not os.path.isfile(path):
+            raise BusConfigError(f"TLS {what}: no such file {path!r}")
+    return Tls(certificate=os.path.abspath(certificate), private_key=os.path.abspath(private_key))
+
+
+def check_listen(endpoints: Sequence[str], tls: Tls | None) -> None:
+    """Refuse, with one line, to listen beyond loopback in plain text, or on TLS without a
+    certificate."""
+    for endpoint in endpoints:
+        secure = protocol(endpoint) in TLS_PROTOCOLS
+        if secure and tls is None:
+            raise BusConfigError(f"{endpoint} needs a TLS certificate and key (--tls-cert and "
+                                 f"--tls-key, or ${TLS_CERT_ENV} and ${TLS_KEY_ENV})")
+        if not secure and not is_loopback(endpoint):
+            raise BusConfigError(f"refusing to listen on {endpoint} without TLS: beyond "
+                                 f"loopback listen on tls/HOST:PORT with --tls-cert and --tls-key")
+
+
+def _insert(config: zenoh.Config, path: str, value: object) -> None:
+    config.insert_json5(path, json.dumps(value))
+
+
 def client_config(cli: Sequence[str] | None = None,
-                  environ: dict[str, str] | None = None) -> zenoh.Config:
-    """The config of a service or client session."""
+                  environ: dict[str, str] | None = None, *,
+                  identity: str | None = None,
+                  credential: Credential | None = None) -> zenoh.Config:
+    """The config of a service or client session; it presents ``credential``, or the
+    credential of ``identity`` when that identity has one (``common.credentials``)."""
     environ = dict(os.environ if environ is None else environ)
     endpoints = connect_endpoints(cli, environ)
     if endpoints is None:
-        return _base_config(environ)
-    config = _base_config({k: v for k, v in environ.items() if k != CONFIG_ENV})
-    config.insert_json5("mode", json.dumps("client"))
-    config.insert_json5("connect/endpoints", json.dumps(endpoints))
-    config.insert_json5("scouting/multicast/enabled", "false")
+        config = _base_config(environ)
+    else:
+        config = _base_config({k: v for k, v in environ.items() if k != CONFIG_ENV})
+        _insert(config, "mode", "client")
+        _insert(config, "connect/endpoints", endpoints)
+        config.insert_json5("scouting/multicast/enabled", "false")
+    if credential is None and identity is not None:
+        try:
+            credential = credentials.load(identity, credentials.auth_dir(environ))
+        except CredentialError as exc:
+            raise BusConfigError(str(exc)) from None
+    if credential is not None and json.loads(config.get_json("transport/auth/usrpwd/user")) is None:
+        _insert(config, "transport/auth/usrpwd/user", credential.user)
+        _insert(config, "transport/auth/usrpwd/password", credential.password)
+    if any(protocol(e) in TLS_PROTOCOLS for e in endpoints or []):
+        ca = environ.get(TLS_CA_ENV, "").strip() or environ.get(TLS_CERT_ENV, "").strip()
+        if ca:
+            if not os.path.isfile(ca):
+                raise BusConfigError(f"{TLS_CA_ENV}: no such file {ca!r}")
+            _insert(config, "transport/link/tls/root_ca_certificate", os.path.abspath(ca))
     return config
+
+
+def router_document(listen: Sequence[str], *, users_file: str | None = None,
+                    tls: Tls | None = None) -> dict:
+    """The router's settings as a Zenoh config document: listening on ``listen``, scouting
+    off, and with ``users_file`` user/password authentication and the stack's access-control
+    rules (``common.access``)."""
+    document: dict = {"mode": "router", "listen": {"endpoints": list(listen)},
+                      "scouting": {"multicast": {"enabled": False}}}
+    if users_file is not None:
+        document["transport"] = {"auth": {"usrpwd": {"dictionary_file": users_file}}}
+        document["access_control"] = access.access_control(credentials.IDENTITIES)
+    if tls is not None:
+        link = {"tls": {"listen_certificate": tls.certificate,
+                        "listen_private_key": tls.private_key}}
+        document.setdefault("transport", {})["link"] = link
+    return document
 
 
 def router_config(listen: Sequence[str] = (DEFAULT_ENDPOINT,),
-                  environ: dict[str, str] | None = None) -> zenoh.Config:
-    """The config of the stack's router: listen on ``listen``, scouting off."""
+                  environ: dict[str, str] | None = None, *,
+                  users_file: str | Path | None = None, tls: Tls | None = None) -> zenoh.Config:
+    """The config of a router: listen on ``listen``, scouting off; with ``users_file`` (the
+    stack's router) it authenticates every session and enforces the access-control rules."""
     environ = dict(os.environ if environ is None else environ)
     endpoints = [_check_endpoint(e, "--listen") for e in listen]
     config = _base_config(environ) if environ.get(CONFIG_ENV) else zenoh.Config()
-    config.insert_json5("mode", json.dumps("router"))
-    config.insert_json5("listen/endpoints", json.dumps(endpoints))
+    _insert(config, "mode", "router")
+    _insert(config, "listen/endpoints", endpoints)
     config.insert_json5("scouting/multicast/enabled", "false")
-    return config
-
-
-def peer_config(listen: Sequence[str] = (), connect: Sequence[str] = ()) -> zenoh.Config:
-    """A peer session with explicit endpoints and scouting off (tests and benchmarks)."""
-    config = zenoh.Config()
-    config.insert_json5("mode", json.dumps("peer"))
-    config.insert_json5("listen/endpoints", json.dumps(list(listen)))
-    config.insert_json5("connect/endpoints", json.dumps(list(connect)))
-    config.insert_json5("scouting/multicast/enabled", "false")
+    document = router_document(endpoints, users_file=None if users_file is None
+                               else str(users_file), tls=tls)
+    if users_file is not None:
+        _insert(config, "transport/auth/usrpwd", document["transport"]["auth"]["usrpwd"])
+        _insert(config, "access_control", document["access_control"])
+    if tls is not None:
+        _insert(config, "transport/link/tls/listen_certificate", tls.certificate)
+        _insert(config, "transport/link/tls/listen_private_key", tls.private_key)
     return config

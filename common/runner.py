@@ -228,7 +228,8 @@ class Service:
         args = parser.parse_args(argv)
         configure_logging(args.log_level)
         try:
-            zconfig = bus_config.client_config(args.connect)
+            # The service's own credential (``common.credentials``) when the stack has made one.
+            zconfig = bus_config.client_config(args.connect, identity=self.name)
         except bus_config.BusConfigError as exc:
             parser.exit(2, f"{parser.prog}: {exc}\n")
         for signum in (signal.SIGTERM, signal.SIGINT):

@@ -1,0 +1,120 @@
+"""Who may do what on the bus: the stack's access-control rules, as Zenoh's router enforces them.
+
+Every identity (a service, or ``cli`` for the command line) is a Zenoh user; the router's rules
+allow each one only its own part of the key table, and deny everything else
+(``default_permission: deny``). A grant is one of:
+
+- ``publish`` — put samples on a key;
+- ``subscribe`` — receive a key's samples;
+- ``answer`` — declare the queryable of a key and reply to its queries;
+- ``ask`` — send queries to a key and get the replies;
+- its own liveliness token ``specrepair/alive/<identity>``, and watching everybody's.
+
+Zenoh's rules speak of messages (``put``, ``declare_subscriber``, ``query``,
+``declare_queryable``, ``reply``, ``liveliness_token``, ...) in two flows: *ingress* is what the
+router receives from that identity's session, *egress* what it sends to it.
+``access_control()`` turns the grants below into that vocabulary.
+
+Decisions: the command line may put utterances, hear what the robot says, watch status, the
+world and the camera (``specrepair monitor``), fetch recordings, and see who is alive — never
+receive an utterance (so a session's token goes only to the dialog), never answer a query.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Literal
+
+from common import keys
+from common.keys import ALIVE_ALL, PREFIX, alive_key
+
+Grant = Literal["publish", "subscribe", "answer", "ask"]
+
+# key -> identities, per grant. ``answer`` follows each key's contract owner.
+PUBLISHERS: dict[str, tuple[str, ...]] = {
+    keys.UTTERANCE: ("cli",),
+    keys.SAY: ("dialog",),
+    keys.WORLD: ("perception",),
+    keys.RGBD: ("robot",),
+    keys.STATUS: ("robot",),
+}
+SUBSCRIBERS: dict[str, tuple[str, ...]] = {
+    keys.UTTERANCE: ("dialog",),
+    keys.SAY: ("cli",),
+    keys.WORLD: ("robot", "cli"),
+    keys.RGBD: ("perception", "cli"),
+    keys.STATUS: ("dialog", "cli"),
+}
+ASKERS: dict[str, tuple[str, ...]] = {
+    keys.GROUND: ("dialog",),
+    keys.SYNTHESIZE: ("dialog",),
+    keys.WORLD: ("dialog",),
+    keys.EXECUTE: ("dialog",),
+    keys.SCENE: ("dialog", "perception"),
+    keys.RECORDING: ("cli",),
+}
+# ``specrepair monitor [KEYEXPR]`` declares one subscriber on a key expression under this; what
+# it receives is still only what ``SUBSCRIBERS`` lets the command line receive.
+MONITOR_KEYEXPR = f"{PREFIX}/**"
+
+INGRESS = {"publish": ("put",), "subscribe": ("declare_subscriber",),
+           "answer": ("declare_queryable", "reply"), "ask": ("query",)}
+EGRESS = {"publish": (), "subscribe": ("put",), "answer": ("query",), "ask": ("reply",)}
+# Who subscribes and who answers is told to everybody: a client's publisher sends nothing until it
+# knows of a matching subscriber, and a subscriber on a wildcard (the monitor's) matches no
+# single key. It says only that somebody listens; what flows is still the grants'.
+ANNOUNCED = ("declare_subscriber", "declare_queryable")
+
+
+def answerers() -> dict[str, tuple[str, ...]]:
+    """Query key -> the one identity that answers it (the key's owner)."""
+    return {c.key: (c.owner,) for c in keys.CONTRACTS.values() if c.request is not None}
+
+
+def grants(identity: str) -> dict[Grant, list[str]]:
+    """The keys ``identity`` may use, per grant."""
+    tables: dict[Grant, dict[str, tuple[str, ...]]] = {
+        "publish": PUBLISHERS, "subscribe": SUBSCRIBERS, "answer": answerers(), "ask": ASKERS}
+    return {grant: sorted(k for k, who in table.items() if identity in who)
+            for grant, table in tables.items()}
+
+
+def allowed(identity: str, grant: Grant, key: str) -> bool:
+    return key in grants(identity)[grant]
+
+
+def _permissions(identity: str) -> dict[tuple[str, str], set[str]]:
+    """(flow, message) -> key expressions that ``identity`` may use."""
+    allow: dict[tuple[str, str], set[str]] = defaultdict(set)
+    for grant, granted in grants(identity).items():
+        for key in granted:
+            for message in INGRESS[grant]:
+                allow["ingress", message].add(key)
+            for message in EGRESS[grant]:
+                allow["egress", message].add(key)
+    if identity != "cli":
+        allow["ingress", "liveliness_token"].add(alive_key(identity))
+    if identity == "cli":
+        allow["ingress", "declare_subscriber"].add(MONITOR_KEYEXPR)
+    for message in ANNOUNCED:
+        allow["egress", message].add(MONITOR_KEYEXPR)
+    for message in ("liveliness_query", "declare_liveliness_subscriber"):
+        allow["ingress", message].add(ALIVE_ALL)
+    allow["egress", "liveliness_token"].add(ALIVE_ALL)
+    return allow
+
+
+def access_control(identities: tuple[str, ...]) -> dict:
+    """Zenoh's ``access_control`` section: deny by default, allow each identity its grants."""
+    rules, subjects, policies = [], [], []
+    for identity in identities:
+        ids = []
+        for (flow, message), key_exprs in sorted(_permissions(identity).items()):
+            rule_id = f"{identity} {flow} {message}"
+            rules.append({"id": rule_id, "permission": "allow", "flows": [flow],
+                          "messages": [message], "key_exprs": sorted(key_exprs)})
+            ids.append(rule_id)
+        subjects.append({"id": identity, "usernames": [identity]})
+        policies.append({"id": identity, "rules": ids, "subjects": [identity]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules,
+            "subjects": subjects, "policies": policies}

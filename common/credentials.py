@@ -1,0 +1,194 @@
+"""The stack's credentials: one Zenoh user and password per service and one for the command line.
+
+They live in ``<state dir>/auth`` (``$SPECREPAIR_AUTH_DIR`` overrides it; compose points it at
+``/run/secrets``), a directory of mode 0700 whose files are all 0600:
+
+- ``<identity>.json`` — ``{"user": ..., "password": ...}``, what that identity's sessions present
+  (Zenoh's ``transport/auth/usrpwd``); the user name is the identity's name;
+- ``users.txt`` — the router's ``dictionary_file``: one ``user:password`` line per identity;
+- ``compose-router.json5`` — the whole config of the official ``eclipse/zenoh`` router container
+  in ``compose.yaml``: the same authentication and access-control rules as ``specrepair router``.
+
+``ensure`` creates what is missing on first use (passwords from the ``secrets`` module) and never
+replaces a password that exists, so that two stacks started at once agree on them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import re
+import secrets
+import stat
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+
+import msgspec
+
+from common.keys import SERVICES
+from common.paths import state_dir
+
+CLI = "cli"
+IDENTITIES = (*SERVICES, CLI)
+AUTH_DIR_ENV = "SPECREPAIR_AUTH_DIR"
+USERS_FILE = "users.txt"
+COMPOSE_ROUTER_FILE = "compose-router.json5"
+PASSWORD_BYTES = 32  # 256 bits, 43 URL-safe characters
+MAX_FILE_BYTES = 4_096
+
+_PASSWORD = re.compile(r"^[A-Za-z0-9_-]{32,128}$")
+
+
+class CredentialError(RuntimeError):
+    """Credentials that cannot be created or read; the message names the file."""
+
+
+class Credential(msgspec.Struct, frozen=True, kw_only=True):
+    """What one identity presents to the router."""
+
+    user: str
+    password: str
+
+    def __repr__(self) -> str:  # never print a password by accident
+        return f"Credential(user={self.user!r}, password=<hidden>)"
+
+
+# --- pure --------------------------------------------------------------------------------------
+
+def check_identity(identity: str) -> str:
+    if identity not in IDENTITIES:
+        raise ValueError(f"unknown identity {identity!r} (known: {', '.join(IDENTITIES)})")
+    return identity
+
+
+def new_credential(identity: str) -> Credential:
+    """A fresh random password for ``identity``."""
+    return Credential(user=check_identity(identity),
+                      password=secrets.token_urlsafe(PASSWORD_BYTES))
+
+
+def encode_credential(credential: Credential) -> bytes:
+    return json.dumps({"user": credential.user, "password": credential.password}).encode() + b"\n"
+
+
+def decode_credential(data: bytes, origin: str) -> Credential:
+    """Parse an ``<identity>.json`` file; CredentialError naming ``origin`` if it is not one."""
+    try:
+        credential = msgspec.json.decode(data, type=Credential)
+    except (msgspec.DecodeError, msgspec.ValidationError) as exc:
+        raise CredentialError(f"{origin} is not a credential file: {exc}") from None
+    if credential.user not in IDENTITIES:
+        raise CredentialError(f"{origin}: unknown user {credential.user!r}")
+    if not _PASSWORD.match(credential.password):
+        raise CredentialError(f"{origin}: the password is not one specrepair made "
+                              f"(32-128 URL-safe characters)")
+    return credential
+
+
+def dictionary_text(credentials: Mapping[str, Credential]) -> str:
+    """The router's ``dictionary_file``: ``user:password`` per line, in identity order."""
+    return "".join(f"{credentials[i].user}:{credentials[i].password}\n"
+                   for i in IDENTITIES if i in credentials)
+
+
+# --- files -------------------------------------------------------------------------------------
+
+def auth_dir(environ: Mapping[str, str] | None = None) -> Path:
+    """Where the credentials are: ``$SPECREPAIR_AUTH_DIR``, else ``<state dir>/auth``."""
+    environ = os.environ if environ is None else environ
+    override = environ.get(AUTH_DIR_ENV, "").strip()
+    return Path(override) if override else state_dir(environ) / "auth"
+
+
+def credential_path(identity: str, directory: Path) -> Path:
+    return directory / f"{check_identity(identity)}.json"
+
+
+def users_path(directory: Path) -> Path:
+    return directory / USERS_FILE
+
+
+def private_dir(directory: Path) -> None:
+    """Create ``directory`` (0700), or tighten it to 0700 if it is ours and looser."""
+    try:
+        directory.mkdir(mode=0o700, parents=True, exist_ok=True)
+        info = directory.stat()
+    except OSError as exc:
+        raise CredentialError(f"cannot create the credentials directory {directory}: "
+                              f"{exc.strerror}") from None
+    if info.st_uid != os.getuid():
+        raise CredentialError(f"the credentials directory {directory} belongs to another user "
+                              f"(uid {info.st_uid})")
+    if stat.S_IMODE(info.st_mode) != 0o700:
+        os.chmod(directory, 0o700)
+
+
+def write_private(path: Path, data: bytes, *, replace: bool = True) -> bool:
+    """Write ``data`` to ``path`` with mode 0600, atomically. With ``replace`` False an existing
+    file wins (False is returned); the file is never seen half-written either way."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)  # mode 0600
+    try:
+        with os.fdopen(fd, "wb") as out:
+            out.write(data)
+            out.flush()
+            os.fsync(out.fileno())
+        if replace:
+            os.replace(tmp, path)
+            return True
+        try:
+            os.link(tmp, path)  # fails if another process made it first
+        except FileExistsError:
+            return False
+        return True
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+def _read_private(path: Path) -> bytes:
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
+    except OSError as exc:
+        raise CredentialError(f"cannot read {path}: {exc.strerror}") from None
+    with os.fdopen(fd, "rb") as file:
+        info = os.fstat(file.fileno())
+        if not stat.S_ISREG(info.st_mode):
+            raise CredentialError(f"{path} is not a regular file")
+        data = file.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        raise CredentialError(f"{path} is larger than {MAX_FILE_BYTES} bytes")
+    return data
+
+
+def load(identity: str, directory: Path | None = None) -> Credential | None:
+    """``identity``'s credential, or None if it has none yet; CredentialError if unreadable."""
+    directory = auth_dir() if directory is None else directory
+    path = credential_path(identity, directory)
+    if not path.exists():
+        return None
+    credential = decode_credential(_read_private(path), str(path))
+    if credential.user != identity:
+        raise CredentialError(f"{path} holds the credential of {credential.user!r}, "
+                              f"not of {identity!r}")
+    return credential
+
+
+def ensure(directory: Path | None = None) -> dict[str, Credential]:
+    """Every identity's credential, creating the missing ones, and ``users.txt`` to match."""
+    directory = auth_dir() if directory is None else directory
+    private_dir(directory)
+    credentials: dict[str, Credential] = {}
+    for identity in IDENTITIES:
+        path = credential_path(identity, directory)
+        if not path.exists():
+            write_private(path, encode_credential(new_credential(identity)), replace=False)
+        credentials[identity] = load(identity, directory)
+        if stat.S_IMODE(path.stat().st_mode) != 0o600:
+            os.chmod(path, 0o600)
+    dictionary = dictionary_text(credentials).encode()
+    users = users_path(directory)
+    if not users.exists() or _read_private(users) != dictionary:
+        write_private(users, dictionary)
+    return credentials
