@@ -42,6 +42,7 @@ RGBD = key("robot", "rgbd")
 EXECUTE = key("robot", "execute")
 STATUS = key("robot", "status")
 SCENE = key("robot", "scene")
+RECORDING = key("robot", "recording")
 
 
 class Contract(msgspec.Struct, frozen=True, kw_only=True):
@@ -77,6 +78,9 @@ CONTRACTS: dict[str, Contract] = {c.key: c for c in (
              reply=m.ExecuteReply),
     Contract(key=STATUS, kind="pubsub", owner="robot", publish=m.RobotStatus),
     Contract(key=SCENE, kind="query", owner="robot", request=m.SceneRequest, reply=m.SceneReply),
+    # The files of a recorded run, listed or read in chunks; msgpack, for the bytes.
+    Contract(key=RECORDING, kind="query", owner="robot", request=m.RecordingRequest,
+             reply=m.RecordingReply, encoding="msgpack"),
 )}
 
 

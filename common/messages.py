@@ -19,6 +19,11 @@ from common.strategy import Controller, CounterStrategy
 
 SessionId = Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
 RunId = Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
+SessionToken = Annotated[str, Meta(min_length=22, max_length=128, pattern=r"^[A-Za-z0-9_-]+$")]
+# A file of a recording: a plain name (no path, no leading dot).
+FileName = Annotated[str, Meta(min_length=1, max_length=128,
+                               pattern=r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$")]
+RECORDING_CHUNK_BYTES = 4 * 1024 * 1024
 Text = Annotated[str, Meta(max_length=10_000)]
 ShortText = Annotated[str, Meta(max_length=2_000)]
 Seconds = Annotated[float, Meta(ge=0.0, le=1e7)]
@@ -51,14 +56,17 @@ class Utterance(msgspec.Struct, frozen=True, kw_only=True):
     scene: Annotated[str, Meta(max_length=256)] | None = None
     execute: bool = True
     # Only read with the first utterance: ask the robot to record the execution (video and final
-    # PNG) into ``out_dir``, a directory on the robot's machine.
+    # PNG) under its own directory; the client fetches the files (``robot/v1/recording``).
+    # (``out_dir``, a directory the robot was told to write into, is gone: it is ignored.)
     record: bool = False
-    out_dir: Annotated[str, Meta(max_length=1_024)] | None = None
     # A scene given inline (a scene file's content) instead of by name; first utterance only.
     world: Scene | None = None
     # First utterance only: when the instruction is not understood, ask for another (a chat)
     # rather than end the session with the reasons in ``SessionResult.problems`` (one command).
     ask_again: bool = True
+    # The session's secret, chosen by the client that starts it and sent with every utterance:
+    # once a session started with one, the dialog takes utterances for it only with the same.
+    token: SessionToken | None = None
 
 
 class PromptRecord(msgspec.Struct, frozen=True, kw_only=True):
@@ -102,6 +110,9 @@ class SessionResult(msgspec.Struct, frozen=True, kw_only=True):
     problems: Annotated[list[ShortText], Meta(max_length=50)] = []
     # The questions asked to tell objects apart, before any yes/no question.
     clarifications: Annotated[list[ClarificationRecord], Meta(max_length=64)] = []
+    # The robot's run of the controller (the last one), whose recording ``robot/v1/recording``
+    # serves; None when nothing ran.
+    run_id: RunId | None = None
 
 
 class Say(msgspec.Struct, frozen=True, kw_only=True):
@@ -282,8 +293,8 @@ class ExecuteRequest(msgspec.Struct, frozen=True, kw_only=True):
     bindings: Annotated[list[ActionBinding], Meta(max_length=256)]
     promises: Annotated[list[Assumption], Meta(max_length=64)] = []
     time_limit_s: TimeLimit = 300.0
+    # Record a video and a final PNG under the robot's own directory, named by ``run_id``.
     record: bool = False
-    out_dir: Annotated[str, Meta(max_length=1_024)] | None = None
 
 
 class ExecuteReply(msgspec.Struct, frozen=True, kw_only=True):
@@ -304,6 +315,32 @@ class RobotStatus(msgspec.Struct, frozen=True, kw_only=True):
     goals_met: Annotated[int, Meta(ge=0)] = 0
     message: ShortText = ""
     final_world: Scene | None = None
+
+
+class RecordingRequest(msgspec.Struct, frozen=True, kw_only=True):
+    """Ask for the files of a recorded run: without ``name`` the list of them, with it up to
+    ``RECORDING_CHUNK_BYTES`` of that file from ``offset``."""
+
+    run_id: RunId
+    name: FileName | None = None
+    offset: Annotated[int, Meta(ge=0)] = 0
+
+
+class RecordedFile(msgspec.Struct, frozen=True, kw_only=True):
+    name: FileName
+    size: Annotated[int, Meta(ge=0)]
+
+
+class RecordingReply(msgspec.Struct, frozen=True, kw_only=True):
+    """The files of a run (a listing), or one chunk of one of them: ``data`` is the file's
+    bytes from ``offset``; the file has ``size`` bytes in all."""
+
+    run_id: RunId
+    files: Annotated[list[RecordedFile], Meta(max_length=64)] = []
+    name: FileName | None = None
+    offset: Annotated[int, Meta(ge=0)] = 0
+    size: Annotated[int, Meta(ge=0)] = 0
+    data: Annotated[bytes, Meta(max_length=RECORDING_CHUNK_BYTES)] = b""
 
 
 class SceneRequest(msgspec.Struct, frozen=True, kw_only=True):

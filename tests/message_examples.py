@@ -94,7 +94,8 @@ CLARIFYING = {
 EXAMPLES: dict[type, object] = {
     m.ErrorReply: m.ErrorReply(code="bad_request", message="bad GroundRequest: missing text",
                                service="grounder"),
-    m.Utterance: m.Utterance(session_id="s-1", text="Pick up the blue cube", scene="sorting-02"),
+    m.Utterance: m.Utterance(session_id="s-1", text="Pick up the blue cube", scene="sorting-02",
+                             token="k2X2e0fUq3oL1kY9PZ0f3sVv8mWZf1pQ1Cq2hY9dGQ4"),
     m.Say: m.Say(session_id="s-1", kind="prompt", text="Will the blue cube remain within reach?",
                  seq=2, wav=b"RIFF....WAVE", assumption=ASSUMPTION),
     m.SessionResult: RESULT,
@@ -120,4 +121,7 @@ EXAMPLES: dict[type, object] = {
                                  actions_on=["pickup_right"]),
     m.SceneRequest: m.SceneRequest(op="load", name="sorting-02"),
     m.SceneReply: m.SceneReply(scene=WORLD),
+    m.RecordingRequest: m.RecordingRequest(run_id="run-1", name="run-1.png", offset=0),
+    m.RecordingReply: m.RecordingReply(run_id="run-1", name="run-1.png", size=8,
+                                       data=b"\x89PNG\r\n\x1a\n"),
 }
