@@ -21,13 +21,14 @@ from collections.abc import Callable
 from concurrent.futures import Future
 from pathlib import Path
 
-from common.messages import ExecuteReply, ExecuteRequest, RgbdFrame, RobotStatus, SceneReply, \
-    SceneRequest, WorldState
+from common.messages import ExecuteReply, ExecuteRequest, RecordingReply, RecordingRequest, \
+    RgbdFrame, RobotStatus, SceneReply, SceneRequest, WorldState
 from common.scenes import Scene, SceneError, check_layout, load_scene
+from services.robot import recording
 from services.robot.camera_hook import CameraHook, rgb_of
 from services.robot.events import Environment
 from services.robot.executor import ExecutionRefused, Executor, SensorsUnavailable
-from services.robot.recording import VIDEO_FPS, Recorder
+from services.robot.recording import VIDEO_FPS, Recorder, RecordingError
 from services.robot.simulation import Simulation, SimulationStopped
 from services.robot.world_model import World, settle
 
@@ -52,7 +53,9 @@ class RobotCore:
                  sensor_timeout: float = DEFAULT_SENSOR_TIMEOUT,
                  publish_frame: Callable[[RgbdFrame], None] = lambda f: None,
                  publish_status: Callable[[RobotStatus], None] = lambda s: None,
-                 pace: bool = True) -> None:
+                 pace: bool = True, recordings: Path | None = None) -> None:
+        """``recordings`` is the robot's own directory of recorded runs (default
+        ``<state dir>/recordings``); nothing is ever written anywhere else."""
         if not camera_hz > 0:
             raise ValueError(f"camera rate must be positive, got {camera_hz}")
         self.initial_scene = load_scene(scene)
@@ -61,6 +64,7 @@ class RobotCore:
         self.publish_frame = publish_frame
         self.publish_status = publish_status
         self.pace = pace
+        self.recordings = recording.default_root() if recordings is None else Path(recordings)
         self._commands: queue.Queue = queue.Queue()
         self._world_lock = threading.Condition()
         self._latest_world: WorldState | None = None
@@ -94,6 +98,13 @@ class RobotCore:
 
     def request_execute(self, request: ExecuteRequest) -> ExecuteReply:
         return self._submit("execute", request)
+
+    def request_recording(self, request: RecordingRequest) -> RecordingReply:
+        """The files of a recorded run (answered here: it only reads finished files)."""
+        try:
+            return recording.answer(self.recordings, request)
+        except RecordingError as exc:
+            raise Refused(str(exc)) from None
 
     def _submit(self, kind: str, payload):
         future: Future = Future()
@@ -196,13 +207,11 @@ class RobotCore:
         except ExecutionRefused as exc:
             return ExecuteReply(accepted=False, run_id=request.run_id, reason=str(exc))
         if request.record:
-            if not request.out_dir:
-                return ExecuteReply(accepted=False, run_id=request.run_id,
-                                    reason="record needs out_dir")
             try:
-                self._recorder = Recorder(Path(request.out_dir), request.run_id,
-                                          self.camera.renderer.width, self.camera.renderer.height)
-            except OSError as exc:
+                self._recorder = recording.start_recording(
+                    self.recordings, request.run_id, self.camera.renderer.width,
+                    self.camera.renderer.height)
+            except RecordingError as exc:
                 return ExecuteReply(accepted=False, run_id=request.run_id, reason=str(exc))
             self.camera.add_consumer("video", VIDEO_FPS,
                                      lambda f: self._recorder.add(rgb_of(f)))

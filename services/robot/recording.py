@@ -1,16 +1,107 @@
-"""Recording an execution: an MP4 video (OpenCV's ``mp4v``) and a PNG of the last frame."""
+"""Recording an execution: an MP4 video (OpenCV's ``mp4v``) and a PNG of the last frame, always
+under the robot's own directory, ``<state dir>/recordings/<run id>/``, and serving those files
+back in chunks (``specrepair/robot/v1/recording``), so that a client fills its ``--out`` itself.
+
+Nothing from the bus names a path: a run id that is not a plain directory name is refused, and
+only regular files directly in a run's directory are listed or read (no links followed).
+The newest ``KEEP_RECORDINGS`` runs are kept; older ones are removed when a new one starts.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
+import re
+import shutil
+import stat
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from common.messages import RECORDING_CHUNK_BYTES, RecordedFile, RecordingReply, RecordingRequest
+from common.paths import state_dir
+
 log = logging.getLogger(__name__)
 
 VIDEO_FPS = 10.0
+KEEP_RECORDINGS = 50
+MAX_FILES = 64
+_PLAIN_NAME = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9_.-]{0,127}$")
+
+
+class RecordingError(ValueError):
+    """A recording that cannot be made or read; the message says which and why."""
+
+
+def default_root() -> Path:
+    return state_dir() / "recordings"
+
+
+def run_directory(root: Path, run_id: str) -> Path:
+    """The directory of ``run_id``'s recording under ``root``; RecordingError if the id is not
+    a plain name (no separators, no leading dot)."""
+    if not _PLAIN_NAME.match(run_id):
+        raise RecordingError(f"run id {run_id!r} cannot name a recording")
+    return root / run_id
+
+
+def prune(root: Path, keep: int = KEEP_RECORDINGS) -> list[str]:
+    """Remove all but the ``keep`` newest run directories under ``root``; their names."""
+    try:
+        runs = [p for p in root.iterdir() if p.is_dir() and not p.is_symlink()]
+    except FileNotFoundError:
+        return []
+    runs.sort(key=lambda p: p.stat().st_mtime, reverse=True)
+    removed = []
+    for old in runs[keep:]:
+        shutil.rmtree(old, ignore_errors=True)
+        removed.append(old.name)
+    return removed
+
+
+def list_files(root: Path, run_id: str) -> list[RecordedFile]:
+    """The regular files of ``run_id``'s recording, by name."""
+    directory = run_directory(root, run_id)
+    if directory.is_symlink() or not directory.is_dir():
+        raise RecordingError(f"no recording of run {run_id!r}")
+    files = []
+    for entry in sorted(os.scandir(directory), key=lambda e: e.name):
+        if _PLAIN_NAME.match(entry.name) and entry.is_file(follow_symlinks=False):
+            files.append(RecordedFile(name=entry.name, size=entry.stat(follow_symlinks=False).st_size))
+    return files[:MAX_FILES]
+
+
+def read_chunk(root: Path, run_id: str, name: str, offset: int,
+               limit: int = RECORDING_CHUNK_BYTES) -> RecordingReply:
+    """Up to ``limit`` bytes of one file of ``run_id``'s recording, from ``offset``."""
+    directory = run_directory(root, run_id)
+    if not _PLAIN_NAME.match(name):
+        raise RecordingError(f"{name!r} is not a file of a recording")
+    if directory.is_symlink():
+        raise RecordingError(f"no recording of run {run_id!r}")
+    try:
+        fd = os.open(directory / name, os.O_RDONLY | os.O_NOFOLLOW)
+    except OSError:
+        raise RecordingError(f"run {run_id!r} has no recorded file {name!r}") from None
+    with os.fdopen(fd, "rb") as file:
+        info = os.fstat(file.fileno())
+        if not stat.S_ISREG(info.st_mode):
+            raise RecordingError(f"run {run_id!r} has no recorded file {name!r}")
+        if offset > info.st_size:
+            raise RecordingError(f"offset {offset} is past the end of {name} "
+                                 f"({info.st_size} bytes)")
+        file.seek(offset)
+        data = file.read(limit)
+    return RecordingReply(run_id=run_id, name=name, offset=offset, size=info.st_size, data=data)
+
+
+def answer(root: Path, request: RecordingRequest) -> RecordingReply:
+    """What ``specrepair/robot/v1/recording`` answers: the listing, or one chunk."""
+    if request.name is None:
+        return RecordingReply(run_id=request.run_id, files=list_files(root, request.run_id))
+    return read_chunk(root, request.run_id, request.name, request.offset)
 
 
 class Recorder:
@@ -40,3 +131,19 @@ class Recorder:
         if self._last is not None:
             cv2.imwrite(str(self.png_path), cv2.cvtColor(self._last, cv2.COLOR_RGB2BGR))
         log.info("recorded %d frames to %s", self.frames, self.video_path)
+
+
+def start_recording(root: Path, run_id: str, width: int, height: int) -> Recorder:
+    """A Recorder for ``run_id`` in its own directory under ``root`` (0700), after pruning
+    old runs; RecordingError if it cannot be made."""
+    directory = run_directory(root, run_id)
+    try:
+        root.mkdir(mode=0o700, parents=True, exist_ok=True)
+        prune(root, KEEP_RECORDINGS - 1)
+        if directory.is_symlink():
+            directory.unlink()
+        with contextlib.suppress(FileExistsError):
+            directory.mkdir(mode=0o700)
+        return Recorder(directory, run_id, width, height)
+    except OSError as exc:
+        raise RecordingError(f"cannot record run {run_id!r}: {exc}") from None

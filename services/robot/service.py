@@ -4,7 +4,10 @@ Interface
   queryable  specrepair/robot/v1/scene     SceneRequest -> SceneReply (load or reset a scene, or
                                            get the one loaded now; with its epoch)
   queryable  specrepair/robot/v1/execute   ExecuteRequest -> ExecuteReply (accepted or refused
-                                           with the reason; the run goes on in the background)
+                                           with the reason; the run goes on in the background;
+                                           ``record`` writes <state dir>/recordings/<run id>/)
+  queryable  specrepair/robot/v1/recording RecordingRequest -> RecordingReply (a recorded run's
+                                           files, listed or read in chunks of 4 MiB)
   subscribes specrepair/perception/v1/world  WorldState (latest only): the controller's sensors
                                            and the primitives' targets (current epoch only)
   publishes  specrepair/robot/v1/rgbd      RgbdFrame at the camera rate (of simulated time),
@@ -23,7 +26,8 @@ import logging
 import os
 
 from common import keys
-from common.messages import ExecuteReply, ExecuteRequest, SceneReply, SceneRequest, WorldState
+from common.messages import ExecuteReply, ExecuteRequest, RecordingReply, RecordingRequest, \
+    SceneReply, SceneRequest, WorldState
 from common.runner import Service, ServiceError
 from services.robot.core import DEFAULT_CAMERA_HZ, DEFAULT_SCENE, DEFAULT_SENSOR_TIMEOUT, \
     Refused, RobotCore
@@ -66,6 +70,14 @@ def on_scene(request: SceneRequest) -> SceneReply:
 @service.queryable(keys.EXECUTE)
 def on_execute(request: ExecuteRequest) -> ExecuteReply:
     return _wait_ready().request_execute(request)
+
+
+@service.queryable(keys.RECORDING)
+def on_recording(request: RecordingRequest) -> RecordingReply:
+    try:
+        return _get_core().request_recording(request)
+    except Refused as exc:
+        raise ServiceError("refused", str(exc)) from None
 
 
 @service.subscriber(keys.WORLD, latest_only=True)

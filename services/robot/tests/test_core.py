@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from common.messages import ExecuteRequest, SceneRequest
+from common.messages import ExecuteRequest, RecordingRequest, SceneRequest
 from common.scenes import Scene, SceneObject
 from services.robot.core import Refused, RobotCore
 from services.robot.executor import true_world_state
@@ -23,7 +23,7 @@ def _wait(condition, timeout=60.0):
     return False
 
 
-def _started_core(sensor_timeout: float):
+def _started_core(sensor_timeout: float, recordings=None):
     """A RobotCore on its own thread, with a stand-in for the perception service that answers
     each published frame with a WorldState (computed from the simulator, as perception would
     from the image): the core, its statuses, the (seq, epoch) of its frames, stop, the thread."""
@@ -37,7 +37,8 @@ def _started_core(sensor_timeout: float):
                                     epoch=frame.scene_epoch))
 
     c = RobotCore(scene="sorting-01", publish_frame=fake_perception,
-                  publish_status=statuses.append, sensor_timeout=sensor_timeout)
+                  publish_status=statuses.append, sensor_timeout=sensor_timeout,
+                  recordings=recordings)
     holder["core"] = c
     stop = threading.Event()
     thread = threading.Thread(target=c.loop, args=(stop,), daemon=True)
@@ -47,8 +48,9 @@ def _started_core(sensor_timeout: float):
 
 
 @pytest.fixture
-def core():
-    c, statuses, frames, stop, thread = _started_core(sensor_timeout=2.0)
+def core(tmp_path):
+    c, statuses, frames, stop, thread = _started_core(sensor_timeout=2.0,
+                                                      recordings=tmp_path / "recordings")
     yield c, statuses, frames
     stop.set()
     thread.join(10)
@@ -62,13 +64,17 @@ def test_frames_are_published_while_idle(core):
 def test_a_run_on_perceived_sensors_completes(core, tmp_path):
     c, statuses, _ = core
     reply = c.request_execute(ExecuteRequest(run_id="r1", controller=one_cube_sort(),
-                                             bindings=BINDINGS, record=True,
-                                             out_dir=str(tmp_path)))
+                                             bindings=BINDINGS, record=True))
     assert reply.accepted, reply.reason
     assert _wait(lambda: statuses and statuses[-1].state != "running")
     assert statuses[-1].state == "done", statuses[-1].message
     assert statuses[-1].final_world.get("cube_blue_1").in_ == "bin_right"
-    assert (tmp_path / "r1.mp4").stat().st_size > 0 and (tmp_path / "r1.png").exists()
+    run_dir = tmp_path / "recordings" / "r1"
+    assert (run_dir / "r1.mp4").stat().st_size > 0 and (run_dir / "r1.png").exists()
+    listing = c.request_recording(RecordingRequest(run_id="r1"))
+    assert sorted(f.name for f in listing.files) == ["r1.mp4", "r1.png"]
+    png = c.request_recording(RecordingRequest(run_id="r1", name="r1.png"))
+    assert png.data == (run_dir / "r1.png").read_bytes() and png.size == len(png.data)
 
 
 def test_bad_requests_are_refused_and_the_core_stays_up(core):
@@ -109,12 +115,11 @@ def test_get_answers_the_loaded_scene_and_every_load_and_reset_counts(core):
 def test_a_recorded_run_never_waits_for_frames_perception_does_not_get(tmp_path):
     # The video's frames share the camera's numbering but never reach perception: a step
     # waits only for the world of the last frame published on the bus.
-    c, statuses, _, stop, thread = _started_core(sensor_timeout=5.0)
+    c, statuses, _, stop, thread = _started_core(sensor_timeout=5.0, recordings=tmp_path)
     try:
         started = time.monotonic()
         reply = c.request_execute(ExecuteRequest(run_id="r-fast", controller=one_cube_sort(),
-                                                 bindings=BINDINGS, record=True,
-                                                 out_dir=str(tmp_path)))
+                                                 bindings=BINDINGS, record=True))
         assert reply.accepted, reply.reason
         assert _wait(lambda: statuses and statuses[-1].state != "running", 120.0)
         assert statuses[-1].state == "done", statuses[-1].message
