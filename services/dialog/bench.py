@@ -39,7 +39,8 @@ def run_bench(out: Callable[[str], None] = print, *, endpoint: str | None = None
               rounds: int = ROUNDS) -> dict:
     """Measure both latencies on a local stack (or the stack at ``endpoint``)."""
     try:
-        with _stack(endpoint, out) as address, BusClient(client_config([address])) as client:
+        with _stack(endpoint, out) as address, \
+                BusClient(client_config([address], identity="cli")) as client:
             _session(client, scene=SCENE, timeout=120.0)  # loads the scene, warms every cache
             first, after = [], []
             for _ in range(rounds):

@@ -5,8 +5,8 @@ the end-to-end tests and the bench."""
 from __future__ import annotations
 
 import queue
+import secrets
 import time
-import uuid
 from typing import Any
 
 from common import keys
@@ -19,15 +19,24 @@ class DialogUnavailable(RuntimeError):
 
 
 def new_session_id(prefix: str = "cli") -> str:
-    return f"{prefix}-{uuid.uuid4().hex[:12]}"
+    """An unguessable session id (128 random bits after the prefix)."""
+    return f"{prefix}-{secrets.token_urlsafe(16)}"
+
+
+def new_session_token() -> str:
+    """The secret that makes a session this client's (256 random bits)."""
+    return secrets.token_urlsafe(32)
 
 
 class DialogClient:
-    """One session's conversation over an open BusClient."""
+    """One session's conversation over an open BusClient. Every utterance carries the session's
+    token, which only the dialog receives: the dialog takes no utterance for this session from
+    anybody without it."""
 
     def __init__(self, client: BusClient, session_id: str | None = None):
         self.client = client
         self.session_id = session_id or new_session_id()
+        self.token = new_session_token()
         self.says: queue.Queue[Say] = queue.Queue()
         self._subscriber = client.subscribe(keys.SAY, self._on_say)
         self._codec_publisher = client.session.declare_publisher(keys.UTTERANCE)
@@ -63,7 +72,7 @@ class DialogClient:
     def utter(self, text: str | None = None, *, audio_wav: bytes | None = None,
               **options: Any) -> None:
         self._send(Utterance(session_id=self.session_id, text=text, audio_wav=audio_wav,
-                             **options))
+                             token=self.token, **options))
 
     def next_say(self, timeout: float) -> Say:
         """The next thing the robot says in this session; queue.Empty past ``timeout``."""

@@ -157,7 +157,6 @@ class Session:
         self.record_video = False
         self.ask_again = True
         self.problems: list[str] = []
-        self.out_dir: str | None = None
         self.instruction = ""
         self.transcript: list[TranscriptLine] = []
         self.prompts: list[PromptRecord] = []
@@ -198,7 +197,7 @@ class Session:
         return self.state == "done"
 
     def on_utterance(self, text: str | None, *, scene: str | Scene | None = None,
-                     execute: bool = True, record: bool = False, out_dir: str | None = None,
+                     execute: bool = True, record: bool = False,
                      ask_again: bool = True) -> list[Action]:
         """What the user said; ``scene`` (a built-in name or a whole scene), the execution
         options and ``ask_again`` count only when the utterance starts the session."""
@@ -209,7 +208,7 @@ class Session:
         if self.state == "new":
             if answers.classify(text) != "unclear":
                 return actions + self._info(prompts.NOT_STARTED)
-            return actions + self._start(text, scene, execute, record, out_dir, ask_again)
+            return actions + self._start(text, scene, execute, record, ask_again)
         if self.state == "asking":
             return actions + self._on_answer(text)
         if self.state == "done":
@@ -284,12 +283,12 @@ class Session:
     # --- steps -------------------------------------------------------------------------
 
     def _start(self, text: str, scene: str | Scene | None, execute: bool, record: bool,
-               out_dir: str | None, ask_again: bool = True) -> list[Action]:
+               ask_again: bool = True) -> list[Action]:
         self.instruction = text
         if not self._configured:  # the session's first instruction sets its options
             self._configured = True
             self.scene_name = scene.name if isinstance(scene, Scene) else scene
-            self.execute, self.record_video, self.out_dir = execute, record, out_dir
+            self.execute, self.record_video = execute, record
             self.ask_again = ask_again
             self._scene_request = (
                 SceneRequest(op="load", scene=scene) if isinstance(scene, Scene)
@@ -435,7 +434,7 @@ class Session:
         request = ExecuteRequest(
             run_id=self.run_id, controller=self.controller,
             bindings=bindings(self.grounded, self.controller), promises=list(self.accepted),
-            time_limit_s=self.limits.run_s, record=self.record_video, out_dir=self.out_dir)
+            time_limit_s=self.limits.run_s, record=self.record_video)
         return (self._info(prompts.starting(self.instruction))
                 + self._set_state("starting_execution")
                 + self._call("robot", keys.EXECUTE, request, self.limits.execute_s))
@@ -479,7 +478,7 @@ class Session:
             session_id=self.id, transcript=list(self.transcript), prompts=list(self.prompts),
             verdict=self.verdict, spec=self.final_spec_text(), executed=self.executed,
             task_complete=self.task_complete, final_world=self.final_world,
-            controller=self.controller, problems=list(self.problems))
+            controller=self.controller, problems=list(self.problems), run_id=self.run_id)
         self.pending = None
         return (actions + self._set_state("done") + [Record("result", {"result": self.result})]
                 + [Speak("done", text, result=self.result)])

@@ -14,6 +14,10 @@ Settings (environment): ``SPECREPAIR_DIALOG_SPEECH`` (default 1; 0 sends text wi
 ``SPECREPAIR_DIALOG_STORE`` (the SQLite file; default ``<state dir>/sessions.sqlite``),
 ``VOSK_MODEL`` (speech in with Vosk instead of pocketsphinx).
 
+Sessions are their own (``services.dialog.ownership``): a session belongs to the token of the
+utterance that started it, kept as a hash in memory and in the store; an utterance for it with
+another token, or none, is dropped (logged at most once a second, counted in ``refused``).
+
 Threads: the runner's subscriber threads only queue events; one worker thread owns every
 ``Session`` and runs their events in order; requests run in a small pool and come back as
 events; a speaker thread turns each Say's text into speech and publishes it, in order.
@@ -38,9 +42,10 @@ import zenoh
 from common import keys
 from common.client import NoReply, RemoteError, request_on
 from common.messages import ErrorReply, ExecuteRequest, RobotStatus, Say, Utterance
-from common.runner import Service
+from common.runner import BadInputCounter, Service
 from services.dialog import prompts
 from services.dialog.loop import Action, Call, Limits, Record, Session, Speak, Watch
+from services.dialog.ownership import may_speak, token_digest
 from services.dialog.store import SessionStore, StoreError
 
 log = logging.getLogger(__name__)
@@ -70,6 +75,8 @@ class Dialog:
         self._timers: list[tuple[float, int, tuple]] = []
         self._timer_ids = itertools.count()
         self._runs: dict[str, str] = {}      # run id -> session id
+        self._owners: dict[str, str | None] = {}  # session id -> hash of its token
+        self._refusals = BadInputCounter(f"{keys.UTTERANCE} (not the session's token)")
         self._seq: dict[str, itertools.count] = {}
         self._pool = concurrent.futures.ThreadPoolExecutor(REQUEST_WORKERS,
                                                            thread_name_prefix="dialog-call")
@@ -143,7 +150,41 @@ class Dialog:
         except Exception:  # one session's bug must not stop the others
             log.exception("dialog event %s failed", event[0])
 
+    @property
+    def refused(self) -> int:
+        """Utterances dropped because they did not carry their session's token."""
+        return self._refusals.total
+
+    def _admit(self, message: Utterance) -> bool:
+        """Whether the utterance may speak in its session; the first one of a new session
+        makes the session its sender's."""
+        session_id = message.session_id
+        if session_id in self._owners:
+            owner = self._owners[session_id]
+        else:
+            found, owner = self._stored_owner(session_id)
+            if not found:
+                if len(self._owners) > 2 * MAX_SESSIONS:  # keep only the sessions still held
+                    self._owners = {k: v for k, v in self._owners.items() if k in self.sessions}
+                self._owners[session_id] = token_digest(message.token)  # stored with it
+                return True
+        if may_speak(owner, message.token):
+            return True
+        self._refusals.add(f"an utterance for session {session_id} without its token")
+        return False
+
+    def _stored_owner(self, session_id: str) -> tuple[bool, str | None]:
+        if self.store is None:
+            return False, None
+        try:
+            return self.store.owner(session_id)
+        except Exception:
+            log.exception("could not read the owner of session %s", session_id)
+            return True, ""  # unknown: admit nobody rather than anybody
+
     def _on_utterance(self, message: Utterance) -> None:
+        if not self._admit(message):
+            return
         if message.text is None and message.audio_wav is not None:
             if self.transcribe is None:
                 self._reply(message.session_id, "error",
@@ -172,7 +213,7 @@ class Dialog:
             session = self._new_session(message.session_id)
         self._apply(session, session.on_utterance(
             text, scene=message.world or message.scene, execute=message.execute,
-            record=message.record, out_dir=message.out_dir, ask_again=message.ask_again))
+            record=message.record, ask_again=message.ask_again))
 
     def _stored(self, session_id: str) -> bool:
         try:
@@ -183,11 +224,17 @@ class Dialog:
     def _new_session(self, session_id: str) -> Session:
         session = Session(session_id, limits=self.limits, clock=self.clock)
         self.sessions[session_id] = session
+        if self.store is not None:
+            try:
+                self.store.set_owner(session_id, self._owners.get(session_id))
+            except Exception:
+                log.exception("could not store the owner of session %s", session_id)
         while len(self.sessions) > MAX_SESSIONS:
             oldest = next((k for k, s in self.sessions.items() if s.done), None)
             if oldest is None:
                 break
             del self.sessions[oldest]
+            self._owners.pop(oldest, None)  # the store still knows it
         return session
 
     # --- actions out --------------------------------------------------------------------

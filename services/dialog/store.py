@@ -96,6 +96,9 @@ class SessionStore:
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")
             self._db.executescript(SCHEMA)
+            columns = {row[1] for row in self._db.execute("PRAGMA table_info(sessions)")}
+            if "token_hash" not in columns:  # a store made before sessions had owners
+                self._db.execute("ALTER TABLE sessions ADD COLUMN token_hash TEXT")
         except (OSError, sqlite3.Error) as exc:
             raise StoreError(f"cannot open the session store {self.path}: {exc}") from None
         self._lock = threading.Lock()
@@ -143,6 +146,19 @@ class SessionStore:
         now = time.time()
         self._write("INSERT OR IGNORE INTO sessions (id, started_at, updated_at, scene) "
                     "VALUES (?, ?, ?, ?)", (session_id, now, now, scene))
+
+    def set_owner(self, session_id: str, token_hash: str | None) -> None:
+        """Record the hash of the token that owns the session (``services.dialog.ownership``);
+        the token itself is never stored."""
+        self.open_session(session_id)
+        self._write("UPDATE sessions SET token_hash = ? WHERE id = ?", (token_hash, session_id))
+
+    def owner(self, session_id: str) -> tuple[bool, str | None]:
+        """Whether the session is stored, and the hash of the token that owns it."""
+        with self._lock:
+            row = self._db.execute("SELECT token_hash FROM sessions WHERE id = ?",
+                                   (session_id,)).fetchone()
+        return (False, None) if row is None else (True, row[0])
 
     def write(self, session_id: str, kind: str, data: dict[str, Any]) -> None:
         """Write one of the loop's records (``services.dialog.loop.Record``)."""
