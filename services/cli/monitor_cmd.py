@@ -22,6 +22,7 @@ import zenoh
 from common.client import BusClient, Unreachable
 from common.codec import DecodeError, sample_codec
 from common.config import BusConfigError, client_config
+from common.credentials import CLI
 from common.keys import ALIVE_ALL, CONTRACTS, PREFIX
 from services.cli.errors import CommandError
 from services.cli.output import add_bus_arguments
@@ -87,7 +88,7 @@ def format_sample(key: str, payload: bytes, kind: str = "put") -> str:
 
 def run(args: argparse.Namespace) -> int:
     try:
-        zconfig = client_config(args.connect)
+        zconfig = client_config(args.connect, identity=CLI)
         zenoh.KeyExpr(args.keyexpr)
     except (BusConfigError, zenoh.ZError, ValueError) as exc:
         raise CommandError(str(exc)) from None

@@ -16,10 +16,12 @@ import msgspec
 
 from common.client import BusClient, Unreachable
 from common.config import BusConfigError, client_config
+from common.credentials import CLI
 from common.messages import Say, SessionResult
 from common.scenes import builtin_scene_names
 from services.cli.errors import CommandError
 from services.cli.output import add_bus_arguments, print_json, scene_argument
+from services.cli.recordings import RecordingUnavailable, fetch_recording
 from services.dialog.client import DialogClient, DialogUnavailable
 
 DEFAULT_TIMEOUT_S = 900.0
@@ -61,11 +63,12 @@ def run(args: argparse.Namespace) -> int:
         by_name = args.scene in builtin_scene_names()
         dialog.utter(args.instruction, scene=args.scene if by_name else None,
                      world=None if by_name else scene, execute=not args.no_execute,
-                     record=out_dir is not None, out_dir=str(out_dir) if out_dir else None,
-                     ask_again=False)
+                     record=out_dir is not None, ask_again=False)
         show = (lambda line: print(line, file=sys.stderr)) if args.json else print
         show(f"you: {args.instruction}")
         result = converse(dialog, args.answer, args.timeout, show)
+        if out_dir is not None and result.executed and result.run_id:
+            copy_recording(client, result.run_id, out_dir, show)
     if out_dir is not None:
         write_outputs(result, out_dir, show)
     if args.json:
@@ -93,7 +96,7 @@ def bus(args: argparse.Namespace) -> Iterator[BusClient]:
     """A client of the running stack, or of a local stack started for the duration."""
     if not args.local:
         try:
-            config = client_config(args.connect)
+            config = client_config(args.connect, identity=CLI)
         except BusConfigError as exc:
             raise CommandError(str(exc)) from None
         try:
@@ -112,7 +115,7 @@ def bus(args: argparse.Namespace) -> Iterator[BusClient]:
     except StackError as exc:
         raise CommandError(f"cannot start a local stack: {exc}", status=1) from None
     try:
-        with BusClient(client_config([endpoint])) as client:
+        with BusClient(client_config([endpoint], identity=CLI)) as client:
             yield client
     finally:
         local.stop()
@@ -178,9 +181,17 @@ def _out_dir(path: str) -> Path:
     return out
 
 
+def copy_recording(client: BusClient, run_id: str, out: Path, show) -> None:
+    """The run's video and final PNG, from the robot's own directory into ``out``."""
+    try:
+        fetch_recording(client, run_id, out)
+    except RecordingUnavailable as exc:
+        show(f"note: no recording copied: {exc}")
+
+
 def write_outputs(result: SessionResult, out: Path, show) -> list[Path]:
-    """transcript.json, spec.structuredslugs and controller.json; the robot writes the video
-    and the final PNG there itself."""
+    """transcript.json, spec.structuredslugs and controller.json, beside the recording's
+    video and final PNG (copied from the robot by ``copy_recording``)."""
     written = [out / "transcript.json", out / "spec.structuredslugs"]
     written[0].write_text(json.dumps(session_document(result), indent=1) + "\n")
     written[1].write_text(result.spec)

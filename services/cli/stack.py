@@ -3,6 +3,10 @@
 ``specrepair up`` records what it started in ``<state>/run/stack.json`` — each process's pid, its
 command line and its start time as the kernel reports it — so that ``specrepair down`` stops
 exactly those processes and nothing that happens to reuse a pid later.
+
+Before anything starts, the stack's credentials are made if they are missing
+(``prepare_credentials``): every service and the command line then authenticate with their own,
+and the router enforces the access-control rules of ``common.access``.
 """
 
 from __future__ import annotations
@@ -21,8 +25,12 @@ from pathlib import Path
 
 import msgspec
 
+from common import credentials
 from common.client import BusClient
-from common.config import DEFAULT_ENDPOINT, CONNECT_ENV, client_config
+from common.config import (CONNECT_ENV, DEFAULT_ENDPOINT, TLS_CA_ENV, TLS_PROTOCOLS,
+                           BusConfigError, Tls, check_listen, client_config, is_loopback,
+                           protocol, router_document)
+from common.credentials import CredentialError
 from common.keys import SERVICES
 from common.paths import state_dir
 
@@ -41,9 +49,10 @@ class ProcessRecord(msgspec.Struct, frozen=True, kw_only=True):
 
 
 class StackRecord(msgspec.Struct, frozen=True, kw_only=True):
-    endpoint: str
+    endpoint: str  # where the stack's own processes connect
     started_at: float
     processes: list[ProcessRecord]
+    listen: list[str] = []  # every endpoint the router listens on
 
 
 def record_path() -> Path:
@@ -95,13 +104,49 @@ def _write_record(record: StackRecord) -> None:
     tmp.replace(path)
 
 
+COMPOSE_USERS_FILE = "/run/secrets/specrepair-users"
+COMPOSE_LISTEN = "tcp/0.0.0.0:7447"
+
+
+def prepare_credentials() -> Path:
+    """Make the stack's credentials where they are missing, and the compose router's config to
+    match; the router's users file. StackError if they cannot be made or read."""
+    directory = credentials.auth_dir()
+    try:
+        # The state directory holds the sessions and recordings too: only its owner reads it.
+        credentials.private_dir(state_dir())
+        credentials.ensure(directory)
+        # compose.yaml mounts this as the official router's config, the users file as a secret.
+        document = router_document([COMPOSE_LISTEN], users_file=COMPOSE_USERS_FILE)
+        path = directory / credentials.COMPOSE_ROUTER_FILE
+        data = (json.dumps(document, indent=1) + "\n").encode()
+        if not path.exists() or path.read_bytes() != data:
+            credentials.write_private(path, data)
+    except (CredentialError, OSError) as exc:
+        raise StackError(f"cannot prepare the stack's credentials in {directory}: {exc}") from None
+    return credentials.users_path(directory)
+
+
 def endpoint_port(endpoint: str) -> tuple[str, int]:
-    """Host and port of a ``tcp/HOST:PORT`` endpoint."""
+    """Host and port of a ``tcp/HOST:PORT`` (or ``tls/HOST:PORT``) endpoint."""
     proto, _, address = endpoint.partition("/")
     host, _, port = address.rpartition(":")
-    if proto != "tcp" or not host or not port.isdigit():
-        raise StackError(f"the local stack needs a tcp/HOST:PORT endpoint, not {endpoint!r}")
+    if proto not in ("tcp", "tls") or not host or not port.isdigit():
+        raise StackError(f"the local stack needs a tcp/HOST:PORT or tls/HOST:PORT endpoint, "
+                         f"not {endpoint!r}")
     return host.strip("[]"), int(port)
+
+
+def local_endpoint(listen: Sequence[str]) -> str:
+    """Where the stack's own processes connect: the first loopback endpoint, else the first
+    one with an unspecified host (0.0.0.0, ::) made loopback."""
+    for endpoint in listen:
+        if is_loopback(endpoint):
+            return endpoint
+    proto, _, address = listen[0].partition("/")
+    host, _, port = address.rpartition(":")
+    host = {"0.0.0.0": "127.0.0.1", "[::]": "[::1]"}.get(host, host)
+    return f"{proto}/{host}:{port}"
 
 
 def port_open(endpoint: str) -> bool:
@@ -133,13 +178,29 @@ def _tail(path: str, lines: int = 8) -> str:
 class Stack:
     """Starts the router and the services as processes and stops them again."""
 
-    def __init__(self, endpoint: str = DEFAULT_ENDPOINT, services: Sequence[str] = SERVICES):
+    def __init__(self, listen: str | Sequence[str] = DEFAULT_ENDPOINT,
+                 services: Sequence[str] = SERVICES, *, tls: Tls | None = None):
         unknown = sorted(set(services) - set(SERVICES))
         if unknown:
             raise StackError(f"unknown service(s) {', '.join(unknown)}; known: {', '.join(SERVICES)}")
-        endpoint_port(endpoint)
-        self.endpoint, self.services = endpoint, list(services)
+        self.listen = [listen] if isinstance(listen, str) else list(listen)
+        if not self.listen:
+            raise StackError("the router needs an endpoint to listen on")
+        for endpoint in self.listen:
+            endpoint_port(endpoint)
+        try:
+            check_listen(self.listen, tls)
+        except BusConfigError as exc:
+            raise StackError(str(exc)) from None
+        self.endpoint, self.services, self.tls = local_endpoint(self.listen), list(services), tls
         self.processes: list[tuple[ProcessRecord, subprocess.Popen]] = []
+
+    def _environ(self) -> dict[str, str]:
+        """The environment of the stack's processes (and of its own client)."""
+        env = dict(os.environ, **{CONNECT_ENV: self.endpoint})
+        if self.tls is not None and protocol(self.endpoint) in TLS_PROTOCOLS:
+            env.setdefault(TLS_CA_ENV, self.tls.certificate)
+        return env
 
     def start(self, *, timeout_s: float = 60.0, progress: Callable[[str], None] = print) -> None:
         """Start everything and wait until every service's liveliness token is up."""
@@ -147,15 +208,21 @@ class Stack:
         if existing is not None and any(is_running(p) for p in existing.processes):
             raise StackError(f"a stack is already running on {existing.endpoint} "
                              f"(record {record_path()}); run 'specrepair down' first")
-        if port_open(self.endpoint):
-            raise StackError(f"{self.endpoint} is already in use by another program")
+        for endpoint in self.listen:
+            if port_open(endpoint):
+                raise StackError(f"{endpoint} is already in use by another program")
+        prepare_credentials()
         log_dir().mkdir(parents=True, exist_ok=True)
+        router = [sys.executable, "-m", "services.cli", "router"]
+        for endpoint in self.listen:
+            router += ["--listen", endpoint]
+        if self.tls is not None:
+            router += ["--tls-cert", self.tls.certificate, "--tls-key", self.tls.private_key]
         try:
-            self._spawn("router", [sys.executable, "-m", "services.cli", "router",
-                                   "--listen", self.endpoint])
+            self._spawn("router", router)
             wait_until(lambda: port_open(self.endpoint), timeout_s,
                        f"the router on {self.endpoint}", self._check_children)
-            progress(f"router listening on {self.endpoint}")
+            progress(f"router listening on {', '.join(self.listen)}")
             for name in self.services:
                 self._spawn(name, [sys.executable, "-m", f"services.{name}"])
             self._save()
@@ -166,7 +233,7 @@ class Stack:
 
     def _spawn(self, name: str, argv: list[str]) -> None:
         log_path = log_dir() / f"{name}.log"
-        env = dict(os.environ, **{CONNECT_ENV: self.endpoint})
+        env = self._environ()
         with open(log_path, "ab") as log_file:
             # A session of its own, so that Ctrl-C at the terminal reaches only `up`, which then
             # stops the services before the router.
@@ -180,7 +247,7 @@ class Stack:
 
     def _save(self) -> None:
         _write_record(StackRecord(endpoint=self.endpoint, started_at=time.time(),
-                                  processes=[r for r, _ in self.processes]))
+                                  processes=[r for r, _ in self.processes], listen=self.listen))
 
     def _check_children(self) -> None:
         for record, proc in self.processes:
@@ -189,7 +256,8 @@ class Stack:
                                  f"last lines of {record.log}:\n{_tail(record.log)}")
 
     def _wait_alive(self, timeout_s: float, progress: Callable[[str], None]) -> None:
-        with BusClient(client_config([self.endpoint])) as client:
+        with BusClient(client_config([self.endpoint], self._environ(),
+                                     identity=credentials.CLI)) as client:
             missing = set(self.services)
 
             def all_alive() -> bool:
