@@ -18,6 +18,8 @@ RUN pip install --no-cache-dir .
 ENV MUJOCO_GL=osmesa \
     PYOPENGL_PLATFORM=osmesa \
     SPECREPAIR_HOME=/data
-RUN mkdir -p /data && chown nobody /data
+# compose.yaml runs the services as the uid that owns the stack's credentials (its secrets are
+# that user's 0600 files), so the state volume is writable by any uid, like /tmp.
+RUN mkdir -p /data && chmod 1777 /data
 VOLUME /data
 USER nobody

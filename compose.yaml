@@ -1,5 +1,16 @@
 # The specrepair stack as containers: one per service, all from one image, meeting at the
 # official Zenoh router. Only the router's port is published, and only on 127.0.0.1.
+#
+# Trust: every container authenticates with its own Zenoh user and password, mounted as a Docker
+# secret from the stack's credentials directory, and the router enforces the same access-control
+# rules as `specrepair router`. Make them first, on the host:
+#
+#     specrepair credentials        # or any `specrepair up`; prints the directory
+#
+# The directory is $SPECREPAIR_AUTH_DIR, else $SPECREPAIR_HOME/auth, else
+# ~/.local/state/specrepair/auth. Its files are 0600 and owned by you, so the service containers
+# run as your uid and gid (set SPECREPAIR_UID and SPECREPAIR_GID if they are not 1000).
+# The router reads compose-router.json5, the router config generated beside the credentials.
 name: specrepair
 
 x-service: &service
@@ -9,6 +20,8 @@ x-service: &service
   image: specrepair:0.1.0
   environment:
     SPECREPAIR_ZENOH_CONNECT: tcp/router:7447
+    SPECREPAIR_AUTH_DIR: /run/secrets
+  user: "${SPECREPAIR_UID:-1000}:${SPECREPAIR_GID:-1000}"
   depends_on:
     - router
   restart: unless-stopped
@@ -18,7 +31,10 @@ x-service: &service
 services:
   router:
     image: eclipse/zenoh:1.10.2
-    command: ["--no-multicast-scouting", "--listen", "tcp/0.0.0.0:7447"]
+    command: ["--config", "/run/secrets/specrepair-router.json5"]
+    secrets:
+      - {source: specrepair-router, target: specrepair-router.json5}
+      - specrepair-users
     ports:
       - "127.0.0.1:7447:7447"
     restart: unless-stopped
@@ -26,22 +42,48 @@ services:
   grounder:
     <<: *service
     command: ["python", "-m", "services.grounder"]
+    secrets:
+      - {source: specrepair-grounder, target: grounder.json}
 
   synth:
     <<: *service
     command: ["python", "-m", "services.synth"]
+    secrets:
+      - {source: specrepair-synth, target: synth.json}
 
   dialog:
     <<: *service
     command: ["python", "-m", "services.dialog"]
+    secrets:
+      - {source: specrepair-dialog, target: dialog.json}
 
   perception:
     <<: *service
     command: ["python", "-m", "services.perception"]
+    secrets:
+      - {source: specrepair-perception, target: perception.json}
 
   robot:
     <<: *service
     command: ["python", "-m", "services.robot"]
+    secrets:
+      - {source: specrepair-robot, target: robot.json}
+
+secrets:
+  specrepair-router:
+    file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/compose-router.json5
+  specrepair-users:
+    file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/users.txt
+  specrepair-grounder:
+    file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/grounder.json
+  specrepair-synth:
+    file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/synth.json
+  specrepair-dialog:
+    file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/dialog.json
+  specrepair-perception:
+    file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/perception.json
+  specrepair-robot:
+    file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/robot.json
 
 volumes:
   specrepair-data:

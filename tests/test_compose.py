@@ -1,9 +1,11 @@
 """compose.yaml is valid and keeps to the design: one container per service, one image, the
-official Zenoh router, and only the router's port published, on 127.0.0.1."""
+official Zenoh router, and only the router's port published, on 127.0.0.1; every container gets
+its own credential as a Docker secret, and the router the config `specrepair credentials` made."""
 
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -19,11 +21,25 @@ def _compose_binary() -> str:
     return str(local) if local.exists() else shutil.which("docker-compose")
 
 
-def test_compose_config_is_valid_and_as_designed():
+def test_compose_config_is_valid_and_as_designed(tmp_path):
+    env = dict(os.environ, SPECREPAIR_HOME=str(tmp_path))
+    env.pop("SPECREPAIR_AUTH_DIR", None)
+    made = subprocess.run([sys.executable, "-m", "services.cli", "credentials"], env=env,
+                          capture_output=True, text=True, timeout=60)
+    assert made.returncode == 0, made.stderr
     result = subprocess.run([_compose_binary(), "-f", str(ROOT / "compose.yaml"), "config",
-                             "--format", "json"], capture_output=True, text=True, timeout=60)
+                             "--format", "json"], capture_output=True, text=True, timeout=60,
+                            env=env)
     assert result.returncode == 0, result.stderr
     config = json.loads(result.stdout)
+    auth = tmp_path / "auth"
+    secrets = {name: Path(secret["file"]) for name, secret in config["secrets"].items()}
+    assert all(path.parent == auth and path.is_file() for path in secrets.values()), secrets
+    router = config["services"]["router"]
+    mounted = {s["source"]: s["target"] for s in router["secrets"]}
+    assert secrets["specrepair-router"].name == "compose-router.json5"
+    assert router["command"] == ["--config", f"/run/secrets/{mounted['specrepair-router']}"]
+    assert mounted["specrepair-users"].endswith("/specrepair-users")  # the users file it names
     services = config["services"]
     assert set(services) == {*SERVICES, "router"}
     assert services["router"]["image"].startswith("eclipse/zenoh:")
@@ -33,6 +49,10 @@ def test_compose_config_is_valid_and_as_designed():
         service = services[name]
         assert service["command"] == ["python", "-m", f"services.{name}"]
         assert service["environment"]["SPECREPAIR_ZENOH_CONNECT"] == "tcp/router:7447"
+        assert service["environment"]["SPECREPAIR_AUTH_DIR"] == "/run/secrets"
+        (secret,) = service["secrets"]  # its own credential, and nobody else's
+        assert secret["target"] == f"{name}.json"
+        assert secrets[secret["source"]] == auth / f"{name}.json"
         assert service["build"]["dockerfile"] == "Dockerfile"
         assert not service.get("ports")
     ports = services["router"]["ports"]
