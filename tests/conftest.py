@@ -5,10 +5,12 @@ from __future__ import annotations
 import socket
 import threading
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 import zenoh
 
+from common import credentials
 from common.client import BusClient
 from common.config import client_config, router_config
 from common.runner import Service
@@ -19,6 +21,14 @@ def free_port() -> int:
     with socket.socket() as sock:
         sock.bind(("127.0.0.1", 0))
         return sock.getsockname()[1]
+
+
+def stack_client(endpoint: str, home: str | Path, identity: str) -> BusClient:
+    """A client of a stack started with ``SPECREPAIR_HOME=home``, authenticated as
+    ``identity`` with that stack's credentials."""
+    credential = credentials.load(identity, Path(home) / "auth")
+    assert credential is not None, f"the stack made no credential for {identity}"
+    return BusClient(client_config([endpoint], {}, credential=credential))
 
 
 @pytest.fixture
@@ -38,10 +48,10 @@ def client(router: str) -> Iterator[BusClient]:
 class RunningService:
     """A Service served in a thread of the test process, stopped at the end."""
 
-    def __init__(self, service: Service, endpoint: str):
+    def __init__(self, service: Service, endpoint: str, credential=None):
         self.service = service
-        self.thread = threading.Thread(target=service.serve, args=(client_config([endpoint]),),
-                                       daemon=True)
+        zconfig = client_config([endpoint], {}, credential=credential)
+        self.thread = threading.Thread(target=service.serve, args=(zconfig,), daemon=True)
 
     def __enter__(self) -> Service:
         self.thread.start()

@@ -19,14 +19,13 @@ import msgspec
 import pytest
 
 from common import keys
-from common.client import BusClient, NoReply, RemoteError
-from common.config import client_config
+from common.client import NoReply, RemoteError
 from common.messages import GroundRequest, SceneRequest, SynthRequest, WorldQuery
 from common.scenes import load_scene
 from common.spec import Conjunct, Spec, Variable
 from services.cli.stack import StackRecord, is_running
 from services.dialog.client import DialogClient
-from tests.conftest import free_port
+from tests.conftest import free_port, stack_client
 from tests.waiting import wait_for
 
 PAPER_SORTING = "Pick up the blue cube with your right hand"
@@ -59,7 +58,7 @@ def stack(tmp_path_factory):
                     timeout=200)
     assert up.returncode == 0, up.stderr
     try:
-        with BusClient(client_config([endpoint])) as client:
+        with stack_client(endpoint, home, "dialog") as client:  # the dialog asks them
             missing = []
             for name, (key, example) in PROBES.items():
                 try:
@@ -141,7 +140,8 @@ def test_an_instruction_it_cannot_understand_ends_the_session_with_status_2(real
 
 
 def test_garbage_and_an_unknown_session_get_clear_replies(real):
-    with BusClient(client_config([real["endpoint"]])) as client, DialogClient(client) as dialog:
+    with stack_client(real["endpoint"], real["home"], "cli") as client, \
+            DialogClient(client) as dialog:
         dialog.wait_for_dialog()
         dialog.utter("zxq blorp vvv")
         assert dialog.next_say(timeout=120).text == ("Sorry. I could not understand the instruction: "
@@ -156,7 +156,8 @@ def test_a_planner_killed_mid_session_is_announced_and_the_session_resumes(real)
                                  type=StackRecord)
     (synth,) = [p for p in record.processes if p.name == "synth"]
     env = dict(real["env"], SPECREPAIR_ZENOH_CONNECT=real["endpoint"])
-    with BusClient(client_config([real["endpoint"]])) as client, DialogClient(client) as dialog:
+    with stack_client(real["endpoint"], real["home"], "cli") as client, \
+            DialogClient(client) as dialog:
         dialog.wait_for_dialog()
         dialog.utter(PAPER_SORTING, scene="sorting-01", execute=False)
         while (say := dialog.next_say(timeout=300)).kind != "prompt":

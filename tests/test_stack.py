@@ -4,17 +4,19 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from common.client import BusClient, RemoteError
+from common import access, credentials
+from common.client import BusClient, RemoteError, Unreachable
 from common.config import client_config
 from common.keys import CONTRACTS, SERVICES
 from services.cli.stack import ProcessRecord, StackRecord, is_running
-from tests.conftest import free_port
+from tests.conftest import free_port, stack_client
 from tests.message_examples import EXAMPLES
 from tests.waiting import wait_for
 
@@ -51,6 +53,21 @@ def test_up_brings_all_five_alive_and_says_where_logs_are(stack):
     assert all(Path(p.log).is_file() for p in record.processes)
 
 
+def test_up_made_the_credentials_private_and_the_router_wants_them(stack):
+    endpoint, env, _, _ = stack
+    home = Path(env["SPECREPAIR_HOME"])
+    assert stat.S_IMODE(home.stat().st_mode) == 0o700
+    assert stat.S_IMODE((home / "auth").stat().st_mode) == 0o700
+    assert sorted(p.name for p in (home / "auth").iterdir()) == sorted(
+        [f"{i}.json" for i in credentials.IDENTITIES] + ["users.txt", "compose-router.json5"])
+    assert all(stat.S_IMODE(p.stat().st_mode) == 0o600 for p in (home / "auth").iterdir())
+    with pytest.raises(Unreachable):
+        BusClient(client_config([endpoint], {})).__enter__()
+    elsewhere = dict(env, SPECREPAIR_HOME=str(home / "not-the-stack"))
+    status = specrepair("status", "--json", "--connect", endpoint, env=elsewhere)
+    assert json.loads(status.stdout) == {"alive": []} and "not reachable" in status.stderr
+
+
 def test_a_second_up_is_refused(stack):
     endpoint, env, _, _ = stack
     again = specrepair("up", "--detach", "--listen", endpoint, env=env)
@@ -58,21 +75,26 @@ def test_a_second_up_is_refused(stack):
 
 
 def test_junk_on_every_key_leaves_every_service_answering(stack):
-    endpoint, *_ = stack
+    # Junk from the identities that may send on each key (the router lets nobody else).
+    endpoint, env, *_ = stack
+    home = env["SPECREPAIR_HOME"]
     queries = [c.key for c in CONTRACTS.values() if c.request is not None]
     streams = [c.key for c in CONTRACTS.values() if c.publish is not None]
-    with BusClient(client_config([endpoint])) as client:
-        for key in queries:
+    for key in queries:
+        with stack_client(endpoint, home, access.ASKERS[key][0]) as client:
             for i in range(40):
                 payload = JUNK[i % len(JUNK)] + bytes([i])
                 replies = list(client.session.get(key, payload=payload, timeout=10))
                 assert len(replies) == 1 and replies[0].err is not None, key
                 assert b"bad_request" in replies[0].err.payload.to_bytes()
-        for key in streams:
+    for key in streams:
+        with stack_client(endpoint, home, access.PUBLISHERS[key][0]) as client:
             for i in range(200):
                 client.session.put(key, JUNK[i % len(JUNK)] + bytes([i % 256]))
+    with stack_client(endpoint, home, "cli") as client:
         assert client.alive() == sorted(SERVICES)
-        for key in queries:
+    for key in queries:
+        with stack_client(endpoint, home, access.ASKERS[key][0]) as client:
             request = EXAMPLES[CONTRACTS[key].request]
             try:
                 client.request(key, request, timeout=30)
