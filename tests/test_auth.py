@@ -33,6 +33,7 @@ from common.config import (BusConfigError, check_listen, client_config, is_loopb
 from common.credentials import Credential, CredentialError
 from common.messages import GroundReply, RobotStatus, Say, Utterance, WorldState
 from common.scenes import load_scene
+from services.cli.stack import local_endpoint
 from tests.conftest import free_port
 from tests.waiting import wait_for
 
@@ -404,20 +405,31 @@ def test_up_listens_beyond_loopback_over_tls_with_a_loopback_endpoint_for_its_se
     env = dict(os.environ, SPECREPAIR_HOME=str(tmp_path))
     env.pop("SPECREPAIR_ZENOH_CONNECT", None)
     local, remote = f"tcp/127.0.0.1:{free_port()}", f"tls/0.0.0.0:{free_port()}"
-    up = _cli("up", "--detach", "--listen", local, "--listen", remote, "--services", "synth",
+    # The router alone (no services): what is tested is where and how it listens.
+    up = _cli("up", "--detach", "--listen", remote, "--listen", local, "--services", "",
               "--tls-cert", str(cert), "--tls-key", str(key), "--timeout", "60", env=env,
               timeout=120)
     try:
         assert up.returncode == 0, up.stderr
+        record = json.loads((tmp_path / "run" / "stack.json").read_text())
+        assert record["endpoint"] == local and record["listen"] == [remote, local]
         made = credentials.load("cli", tmp_path / "auth")
         over_tls = remote.replace("0.0.0.0", "127.0.0.1")
         with BusClient(client_config([over_tls], {"SPECREPAIR_TLS_CA": str(cert)},
                                      credential=made)) as client:
-            assert client.alive(timeout=2) == ["synth"]
-        status = _cli("status", "--json", "--connect", local, env=env)
-        assert json.loads(status.stdout) == {"alive": ["synth"]}
+            assert client.alive(timeout=1) == []
+        with pytest.raises(Unreachable):  # the TLS port speaks no plain text
+            BusClient(client_config([over_tls.replace("tls/", "tcp/")], {},
+                                    credential=made)).__enter__()
     finally:
         _cli("down", env=env)
+
+
+def test_the_stack_s_own_processes_connect_on_loopback():
+    assert local_endpoint(["tls/0.0.0.0:7448", "tcp/127.0.0.1:7447"]) == "tcp/127.0.0.1:7447"
+    assert local_endpoint(["tls/0.0.0.0:7448"]) == "tls/127.0.0.1:7448"
+    assert local_endpoint(["tls/[::]:7448"]) == "tls/[::1]:7448"
+    assert local_endpoint(["tls/192.168.1.4:7448"]) == "tls/192.168.1.4:7448"
 
 
 EXAMPLE_GROUND = msgspec.convert({"text": "pick up the blue cube", "world": msgspec.to_builtins(
