@@ -10,9 +10,8 @@ import statistics
 import sys
 import time
 
-from common.scenes import load_scene
 from services.grounder.core import ground
-from services.grounder.corpus import load_corpus, training_examples
+from services.grounder.corpus import corpus_scene, load_corpus, training_examples
 from services.grounder.model import default_model, train
 from services.grounder.tagger import split_sentences, tag, tokenize
 
@@ -31,7 +30,7 @@ def run_bench(out=sys.stdout, repeats: int = 3) -> dict:
     """Ground every corpus instruction ``repeats`` times, and train once on the whole corpus."""
     entries = load_corpus()
     model = default_model()
-    scenes = {e.scene: load_scene(e.scene) for e in entries}
+    scenes = {e.scene: corpus_scene(e.scene) for e in entries}
     per_sentence: list[float] = []
     for entry in entries:
         sentences = max(1, len(split_sentences(tag(tokenize(entry.text)))))

@@ -33,7 +33,24 @@ from services.grounder.symbols import COLORS, TASK_ACTIONS, World, holds
 
 DATA = "data"
 SOURCE_FILE = "corpus_source.txt"
+# Further source files, read after SOURCE_FILE in name order: corpus_source_<topic>.txt.
+SOURCE_GLOB = "corpus_source_*.txt"
 CORPUS_FILE = "corpus.jsonl"
+# Scenes written for the corpus only (rows and stacks, several cubes of a colour), by name;
+# a corpus entry's scene is a built-in scene or one of these.
+SCENES_DIR = "scenes"
+
+
+def corpus_scene(name: str) -> Scene:
+    """The scene of a corpus entry: a built-in scene, or a corpus scene in data/scenes/."""
+    own = data_path(SCENES_DIR) / f"{name}.json"
+    if "/" not in name and own.is_file():
+        return load_scene(str(own))
+    return load_scene(name)
+
+
+def corpus_scene_names() -> list[str]:
+    return sorted(p.stem for p in data_path(SCENES_DIR).glob("*.json"))
 
 # ---- annotation conventions ------------------------------------------------------------------
 
@@ -377,7 +394,7 @@ def gold_clauses(trees: list[Node], gold: dict, world: World) -> list[Clause]:
 
 def annotate(source: SourceEntry) -> Annotation:
     """Parse and annotate one source entry; ``problems`` lists what does not check out."""
-    scene = load_scene(source.scene)
+    scene = corpus_scene(source.scene)
     world = World(scene)
     parsed = parse_text(source.text)
     problems: list[str] = []
@@ -425,11 +442,16 @@ def data_path(name: str) -> Path:
     return Path(str(resources.files("services.grounder") / DATA / name))
 
 
+def source_files() -> list[Path]:
+    """The corpus source files: corpus_source.txt, then corpus_source_*.txt by name."""
+    return [data_path(SOURCE_FILE)] + sorted(data_path(".").glob(SOURCE_GLOB))
+
+
 def build(source_path: Path | None = None, out_path: Path | None = None) -> list[Annotation]:
     """Annotate the whole source; write corpus.jsonl if every entry checks out."""
-    source_path = source_path or data_path(SOURCE_FILE)
+    sources = [source_path] if source_path else source_files()
     out_path = out_path or data_path(CORPUS_FILE)
-    annotations = [annotate(e) for e in parse_source(source_path.read_text())]
+    annotations = [annotate(e) for path in sources for e in parse_source(path.read_text())]
     ids = [a.entry.id for a in annotations]
     duplicates = {i for i in ids if ids.count(i) > 1}
     for a in annotations:
@@ -466,7 +488,7 @@ def training_examples(entries: list[CorpusEntry],
     for entry in entries:
         if entry.problems:
             continue   # a mistake has no groundings to learn: the validation says what is wrong
-        scene = scenes.get(entry.scene) or load_scene(entry.scene)
+        scene = scenes.get(entry.scene) or corpus_scene(entry.scene)
         scenes[entry.scene] = scene
         parsed = parse_text(entry.text)
         examples.append(Example(parsed.trees, gold_of(entry), World(scene), _gold_on_clause))
@@ -476,7 +498,7 @@ def training_examples(entries: list[CorpusEntry],
 def check_entry(entry: CorpusEntry) -> list[str]:
     """Everything that should hold of one annotation in its scene; [] when it all does."""
     problems: list[str] = []
-    scene = load_scene(entry.scene)
+    scene = corpus_scene(entry.scene)
     world = World(scene)
     if entry.task != scene.task:
         problems.append(f"task {entry.task} but scene {scene.name} is {scene.task}")

@@ -14,9 +14,8 @@ import random
 import time
 from dataclasses import dataclass
 
-from common.scenes import load_scene
 from services.grounder.core import analyze
-from services.grounder.corpus import CorpusEntry, load_corpus, training_examples
+from services.grounder.corpus import corpus_scene, CorpusEntry, load_corpus, training_examples
 from services.grounder.model import DEFAULT_L2, DCGModel, train
 from services.grounder.tagger import tag, tokenize
 
@@ -38,7 +37,7 @@ def score(model: DCGModel, entries: list[CorpusEntry]) -> Score:
     scenes: dict = {}
     correct, wrong = 0, []
     for entry in entries:
-        scene = scenes.setdefault(entry.scene, load_scene(entry.scene))
+        scene = scenes.setdefault(entry.scene, corpus_scene(entry.scene))
         result = analyze(entry.text, scene, model)
         said = all(any(expected in p for p in result.problems) for expected in entry.problems)
         if [[s.action, s.arm, s.object] for s in result.steps] == entry.scopes and said:

@@ -1,6 +1,6 @@
 import pytest
 
-from common.scenes import load_scene
+from services.grounder.corpus import corpus_scene as load_scene
 from services.grounder.model import default_model
 
 

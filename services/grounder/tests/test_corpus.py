@@ -2,8 +2,7 @@
 
 import pytest
 
-from common.scenes import load_scene
-from services.grounder.corpus import check_entry, load_corpus
+from services.grounder.corpus import corpus_scene, check_entry, load_corpus
 from services.grounder.plan import Step
 from services.grounder.templates import build_spec
 from services.grounder.tests.satcheck import satisfiable
@@ -33,7 +32,7 @@ def test_the_corpus_has_mistakes_and_nested_references():
 @pytest.mark.parametrize("entry", MISTAKES, ids=[e.id for e in MISTAKES])
 def test_a_mistake_is_said_and_not_acted_on(model, entry):
     from services.grounder.core import ground
-    reply = ground(entry.text, load_scene(entry.scene), model)
+    reply = ground(entry.text, corpus_scene(entry.scene), model)
     assert reply.scopes == [] and not reply.spec.conjuncts
     for expected in entry.problems:
         assert any(expected in p for p in reply.problems), reply.problems
@@ -59,7 +58,7 @@ def _gold_steps(entry):
 @pytest.mark.parametrize("entry", [e for e in CORPUS if e.scopes],
                          ids=[e.id for e in CORPUS if e.scopes])
 def test_gold_spec_is_satisfiable(entry):
-    scene = load_scene(entry.scene)
+    scene = corpus_scene(entry.scene)
     assert satisfiable(build_spec(_gold_steps(entry), scene))
 
 
@@ -67,7 +66,7 @@ def test_grounded_specs_are_satisfiable(model):
     from services.grounder.core import ground
     grounded = 0
     for entry in CORPUS[::3]:
-        reply = ground(entry.text, load_scene(entry.scene), model)
+        reply = ground(entry.text, corpus_scene(entry.scene), model)
         if [[x.action, x.gripper, x.object] for x in reply.scopes] == entry.scopes:
             grounded += 1
             assert satisfiable(reply.spec), entry.id

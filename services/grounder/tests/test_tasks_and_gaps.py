@@ -4,10 +4,9 @@ a spec names only the scene's own sensors."""
 import pytest
 
 from common.propositions import sensor_names
-from common.scenes import load_scene
 from common.spec import Conjunct
 from services.grounder.core import ground
-from services.grounder.corpus import load_corpus
+from services.grounder.corpus import corpus_scene, load_corpus
 from services.grounder.parsing import parse_text
 from services.grounder.plan import Step
 from services.grounder.symbols import World, symbol_space
@@ -63,7 +62,7 @@ def test_a_stack_in_the_sorting_task_is_a_problem_and_no_spec(model, scenes, tex
 
 def test_no_grounded_stack_in_sorting_nor_drop_in_stacking(model):
     for entry in CORPUS:
-        reply = ground(entry.text, load_scene(entry.scene), model)
+        reply = ground(entry.text, corpus_scene(entry.scene), model)
         actions = {s.action for s in reply.scopes}
         assert actions <= ({"pickup", "drop"} if entry.task == "sorting"
                            else {"pickup", "stack"}), entry.id
@@ -71,7 +70,7 @@ def test_no_grounded_stack_in_sorting_nor_drop_in_stacking(model):
 
 def test_every_corpus_spec_names_only_the_scenes_sensors(model):
     for entry in CORPUS:
-        scene = load_scene(entry.scene)
+        scene = corpus_scene(entry.scene)
         reply = ground(entry.text, scene, model)
         if not reply.scopes:
             continue
