@@ -25,7 +25,7 @@ import msgspec
 from common.scenes import Scene, load_scene
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
-from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS
+from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, ORDINALS
 from services.grounder.model import GROUNDED_LABELS, Example
 from services.grounder.parsing import maximal, parse_text
 from services.grounder.plan import Clause, build_steps, clause_hand, clause_scopes
@@ -549,8 +549,8 @@ def check_entry(entry: CorpusEntry) -> list[str]:
                 continue
             symbols = gold.get(("NP", node.start, node.end), frozenset())
             objs = [s[1] for s in symbols if s[0] == "obj"]
-            if len(objs) != 1:
-                continue
+            if len(objs) != 1 or any(leaf.token.canonical in ORDINALS for leaf in node.leaves()):
+                continue   # an ordinal's side word says where it counts from, not where it is
             obj = objs[0]
             otype = world.type_of(obj)
             color = world.color_of(obj)

@@ -145,17 +145,29 @@ def _build(chart: list[list[Cell]], tokens: list[Token], i: int, j: int, label: 
 
 
 def link_gaps(root: Node) -> None:
-    """Give every gapped clause its antecedent: the nearest whole verb phrase before it that
-    has a verb of its own ("put" in "put the red cube in the left bin and the blue one in the
-    right")."""
+    """Give every gapped clause its antecedent: the nearest whole verb phrase before it whose
+    verb puts ("put" in "put the red cube in the left bin and the blue one in the right").
+
+    A verbless clause with no such clause before it ("then a green block on top of the red
+    one", "and the blue one on the green one" after "pick up the red cube") names a cube and a
+    destination: it means putting, and reads an implied "put" (``implied_put``)."""
     parents = {id(c): n for n in root.walk() for c in n.children}
     clauses = sorted((n for n in root.walk() if n.label == "VP"
                       and parents.get(id(n), Node("", 0, 0)).label != "VP"),
                      key=lambda n: n.start)
     for k, clause in enumerate(clauses):
         if clause.gapped:
-            clause.antecedent = next((c for c in reversed(clauses[:k])
-                                      if not c.gapped and c.verb_leaves()), None)
+            before = next((c for c in reversed(clauses[:k])
+                           if not c.gapped and c.verb_leaves()), None)
+            if before is None or not before.verb_leaves()[0].label.startswith("VB-PUT"):
+                before = implied_put(clause.start)
+            clause.antecedent = before
+
+
+def implied_put(index: int) -> Node:
+    """A verb phrase of one implied word, "put", for a verbless clause starting at ``index``."""
+    token = Token(index, "put", "put", "put", ["VB-PUT"], "implied")
+    return Node("VP", index, index, [Node("VB-PUT", index, index, token=token)])
 
 
 def parse(tokens: list[Token]) -> tuple[Node, float]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from services.grounder.discourse import DISCOURSE_WORDS, DiscourseState
-from services.grounder.lexicon import WORD_CLASS
+from services.grounder.lexicon import ORDINALS, WORD_CLASS
 from services.grounder.symbols import Symbol, World, holds
 
 PROPERTY_KINDS = ("type", "color", "rel")
@@ -38,6 +38,8 @@ class NodeView:
     subtree_tags: list[str] = ()   # Penn Treebank tags of every leaf under the phrase
     context: str = ""              # where the phrase sits: its parent's label, and for a noun
     #                                phrase inside one whether it is a conjunct or is modified
+    ref_words: list[str] = ()      # canonical words that describe the phrase's own referent:
+    #                                the subtree without its regions, clauses and conjuncts
 
 
 def lexical_evidence(view: NodeView, task: str) -> list[str]:
@@ -116,8 +118,13 @@ class Children:
                            for w in view.subtree_words)
                        or "NNS" in view.subtree_tags)
         # the words of the phrase's own noun phrase and their classes, for geometry features
-        self.word_classes = sorted({WORD_CLASS[w] for w in view.subtree_words
-                                    if w in WORD_CLASS})
+        own = view.ref_words or view.subtree_words
+        self.word_classes = sorted({WORD_CLASS[w] for w in own if w in WORD_CLASS})
+        # "the third red cube from the right": the rank asked for, and from which side
+        ordinals = [ORDINALS[w] for w in own if w in ORDINALS]
+        self.ordinal = ordinals[0] if ordinals else None
+        direction = [WORD_CLASS[w] for w in own if WORD_CLASS.get(w) in _ORDER_KEYS]
+        self.direction = direction[0] if direction else "LEFT"
 
 
 def _true_relations(world: World, object_id: str, pool: list[str]) -> list[str]:
@@ -127,6 +134,26 @@ def _true_relations(world: World, object_id: str, pool: list[str]) -> list[str]:
     if key not in cache:
         cache[key] = [r for r in GEOMETRIC_RELATIONS if holds(world, r, object_id, pool)]
     return cache[key]
+
+
+# How an ordinal counts, by the class of the side word with it: "from the left" (the
+# default: "the fourth blue block" counts as one reads, from the robot's left), "from the
+# right", "closest" (from the robot), "farthest".
+_ORDER_KEYS = {"LEFT": lambda p: -p[1], "RIGHT": lambda p: p[1], "NEAR": lambda p: p[0],
+               "FAR": lambda p: -p[0]}
+# Relations that hold of an object alone; a superlative beside them compares only the objects
+# they hold of ("the nearest blue cube on your right": the right ones, then the nearest).
+_ABSOLUTE = ("left", "right", "center", "top", "bottom", "above")
+
+
+def rank_of(world: World, object_id: str, pool: list[str], direction: str) -> int | None:
+    """The 1-based place of an object among ``pool`` counted from ``direction``."""
+    placed = [i for i in pool if world.position(i) is not None]
+    if object_id not in placed:
+        return None
+    key = _ORDER_KEYS[direction]
+    ordered = sorted(placed, key=lambda i: (key(world.position(i)), i))
+    return ordered.index(object_id) + 1
 
 
 def _object_evidence(world: World, object_id: str, kids: Children,
@@ -145,18 +172,29 @@ def _object_evidence(world: World, object_id: str, kids: Children,
         out.append("ccolor=none")
     pool = [i for i in world.ids if world.type_of(i) == otype
             and (not kids.colors or world.color_of(i) in kids.colors)]
+    absolute = [r for r in kids.rels if r in _ABSOLUTE]
+    narrowed = [i for i in pool if all(holds(world, r, i, pool) for r in absolute)] \
+        if absolute and len(absolute) < len(kids.rels) else pool
     for relation in kids.rels:
-        out.append(f"rel={relation}|{holds(world, relation, object_id, pool)}")
+        if kids.ordinal is not None and relation in ("left", "right"):
+            continue   # the side an ordinal counts from, not where the object is
+        among = pool if relation in _ABSOLUTE else narrowed
+        out.append(f"rel={relation}|{holds(world, relation, object_id, among)}")
         if relation in ("left", "right"):
             most = "leftmost" if relation == "left" else "rightmost"
             out.append(f"relx={relation}|{holds(world, most, object_id, pool)}")
+    if kids.ordinal is not None:
+        rank = rank_of(world, object_id, pool, kids.direction)
+        out.append(f"ord|match={rank == kids.ordinal}")
+        out.append(f"ord={kids.direction}|match={rank == kids.ordinal}")
     # Geometry read straight from the words' lexical classes: which relations hold of the
     # object among those of its kind and color, crossed with each class in the phrase. The
     # model learns which class goes with which relation ("NEAR" with front).
     if kids.word_classes and world.position(object_id) is not None:
-        true_relations = _true_relations(world, object_id, pool)
+        true_relations = _true_relations(world, object_id, narrowed)
         for word_class in kids.word_classes:
-            if word_class in SPATIAL_CLASSES:
+            if word_class in SPATIAL_CLASSES and not (kids.ordinal is not None
+                                                      and word_class in _ORDER_KEYS):
                 for relation in true_relations:
                     out.append(f"wk={word_class}|{relation}")
     consistent = ((not kids.types or otype in kids.types)

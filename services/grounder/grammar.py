@@ -37,6 +37,9 @@ S -> S S                                                         1.5
 S -> @CONJ S                                                     0.3
 S -> S @CONJ VP-GAP                                              0
 S -> S , VP-GAP                                                  0.2
+S -> VP-GAP                                                      0.8
+S -> NP VBZ NP                                                   0.8
+S -> PP-MNR S | PP-MNR , S                                       0.3
 VP-GAP -> NP @PPD                                                0.5
 @CONJ -> CC | CC RB | , CC | , RB | , CC RB | CC , | CC RB , | , RB , 0
 @CONJ -> RB | RB ,                                               0.5
@@ -51,7 +54,11 @@ VP -> VB-PUT NP | VB-PUT PRT NP | VB-PUT NP PRT                  1.2
 VP -> VB-PUT                                                     1.5
 @PPD -> PP | PP-LOC                                              0
 VP -> VP PP                                                      0.8
-VP -> VP PP-MNR                                                  0.3
+VP -> VP PP-MNR | VP , PP-MNR                                    0.3
+VP -> PP-MNR VP | PP-MNR , VP                                    0.3
+VP -> VB NP TO VP                                                0.3
+VP -> VB NP-LOC                                                  0.1
+VP -> VB PP-LOC | VB ADVP                                        1.3
 VP -> VP PP-LOC                                                  1.5
 VP -> VP ADVP                                                    0.3
 VP -> ADVP VP | INTJ VP                                          0.1
@@ -63,14 +70,18 @@ PRT -> RP                                                        0
 NP -> NX | DT NX | PRP$ NX | CD NX | DT CD NX | DT JJ CD NX      0
 NP -> DT DT NX | DT DT CD NX                                     0
 NX -> @NB                                                        0
-NX -> JJ | JJS                                                   0.5
-NP -> PRP                                                        0
+NX -> @AJ                                                        0.5
+@AJ -> JJ | JJS | JJ @AJ | JJS @AJ                              0
+NP -> PRP | PRP-YOU                                              0
 NP -> DT                                                         1.0
 NP -> NP PP-LOC                                                  0.5
 NP -> NP ADJP                                                    0.5
 NP -> NP PP                                                      0.7
 NP -> NP CC NP | NP , NP | NP , CC NP                            0.3
 NP -> NP WDT VBZ PP-LOC | NP WDT VBZ PP                          0.5
+NP -> NP WDT VBZ ADJP | NP WDT VBZ VBG PP | NP WDT VBZ VBG PP-LOC 0.5
+NP -> NP WDT VBG PP | NP WDT VBG PP-LOC | NP WDT VBZ PP-LOC      0.5
+NP -> NP VBG PP | NP VBG PP-LOC                                  0.5
 @NB -> NN | NNS | NN-HAND | NN-LOC                               0
 @NB -> JJ @NB | JJS @NB | JJ , @NB                               0
 @NB -> NN @NB                                                    0.5
@@ -80,7 +91,9 @@ PP -> IN IN NP | IN TO NP | IN NN-LOC IN NP                      0
 PP -> RB IN NP                                                   0.3
 PP-MNR -> IN-WITH NP                                             0
 PP-LOC -> IN NP-LOC | TO NP-LOC | IN TO NP-LOC                   0
+PP-LOC -> IN NN-LOC IN PRP-YOU                                   0
 ADJP -> JJS PP-LOC | JJS PP | JJ PP-LOC | JJ PP | JJS           0.2
+ADJP -> JJS RB PP | JJS RB PP-LOC | JJS RB | JJ RB PP            0.2
 """
 
 # Rules that let the parser absorb a word it cannot place (an unknown word, a stray "the"),
@@ -94,7 +107,8 @@ NP -> @X NP | NP @X                                              3
 
 # Every preterminal a junk word may stand for.
 JUNK_TAGS = ("NN", "NNS", "JJ", "JJS", "RB", "DT", "IN", "TO", "CC", "UH", "MD", "CD", "PRP",
-             "PRP$", "RP", "VB", "VB-PUT", "NN-LOC", "NN-HAND", "VBZ", "WDT", "FW", ",", ".", "IN-WITH")
+             "PRP$", "RP", "VB", "VB-PUT", "NN-LOC", "NN-HAND", "VBZ", "VBG", "WDT", "FW", ",", ".",
+             "IN-WITH", "PRP-YOU")
 
 
 # Labels the grammar distinguishes that the trees show as their Penn Treebank phrase.

@@ -18,20 +18,26 @@ from __future__ import annotations
 _ENTRIES = """
 VB: pick take grab lift get grasp fetch collect hold seize retrieve raise remove choose select
     snatch clutch wait sort go start begin use let try make keep do finish stop open close
-    opens=open
+    opens=open want need like wants=want needs=need removing=remove
 VB-PUT: put place drop set move stack deposit throw toss insert transfer release lay position
-    bring carry dump pile load rest stick plop slide shift return sit leave
+    bring carry dump pile load rest stick plop slide shift return sit leave add
 VB: picking=pick taking=take grabbing=grab lifting=lift picked=pick took=take grabbed=grab
 VB-PUT: putting=put placing=place dropping=drop moving=move stacking=stack placed=place
-    dropped=drop moved=move
+    dropped=drop moved=move adding=add positioning=position setting=set
+VB-PUT: want need
+VBG: sitting=sit lying=lie resting=rest standing=stand located=locate placed=place stacked=stack
+    sat=sit lies=lie rests=rest sits=sit stands=stand
 RP: up down
 DT: the a an this that these those each every both all another any some
-PRP: it them you i me one=one
+PRP: it them i me one=one we us
+PRP-YOU: you
 PRP$: your my its their our
 JJ: red blue green yellow orange purple black white pink gray grey=gray brown violet
     left right other remaining same first second last next middle center centre=center central
     inner outer top bottom upper lower empty near far closer=close close single only lone
-    small big large little new final
+    small big large little new final third fourth fifth sixth seventh 1st=first 2nd=second
+    3rd=third 4th=fourth 5th=fifth 6th=sixth 7th=seventh farther=far further=far nearer=near
+    front
 JJS: leftmost rightmost innermost outermost closest nearest furthest farthest topmost uppermost
     highest lowest bottommost centermost centremost=centermost middlemost
 NN: cube block box bin basket container bucket tray crate brick square piece object thing one
@@ -48,11 +54,11 @@ IN-WITH: with using
 CC: and or but plus
 RB: then please also now next finally first afterwards after again carefully gently too just
     simply kindly back lastly secondly thirdly later subsequently once immediately quickly
-    slowly there here together over
+    slowly there here together over away
 UH: please ok okay hey hi hello thanks thank yes sure
 MD: can could would will should must may
-CD: one two three four 1 2 3 4
-VBZ: is are
+CD: one two three four five 1 2 3 4 5
+VBZ: is are was sits=sit lies=lie rests=rest stands=stand
 WDT: that which
 """
 
@@ -86,21 +92,23 @@ _CLASSES = """
 PICK: pick take grab lift get grasp fetch collect hold seize retrieve raise remove choose select
     snatch clutch
 PUT: put place drop set move stack deposit throw toss insert transfer release lay position bring
-    carry dump pile load rest stick plop slide shift return sit leave
+    carry dump pile load rest stick plop slide shift return sit leave add
+WANT: want need like
 WAIT: wait let stop keep open close
 CUBE: cube block brick square piece
 BIN: bin basket container bucket tray crate
 THING: box object thing one
 HAND: hand arm gripper claw
-NEAR: closest nearest near close front closer
-FAR: furthest farthest far back
+NEAR: closest nearest near close front closer nearer
+FAR: furthest farthest far back farther further
 MID: middle center central centermost middlemost innermost inner
 OUT: outermost outer
 TOP: top topmost upper uppermost highest
 BOTTOM: bottom bottommost lowest lower
 LEFT: left leftmost
 RIGHT: right rightmost
-OTHER: other remaining rest another second last final next
+OTHER: other remaining rest another last final next
+ORD: first second third fourth fifth sixth seventh
 ALL: both all each every these those them
 INTO: in into inside within to toward
 ONTO: on onto upon atop above over
@@ -139,13 +147,33 @@ CUBE_NOUNS = {"cube", "block", "brick", "square", "piece"}
 BIN_NOUNS = {"bin", "basket", "container", "bucket", "tray", "crate"}
 AMBIGUOUS_NOUNS = {"box", "object", "thing", "one"}
 
+# The value of an ordinal word ("the third red cube from the right").
+ORDINALS = {"first": 1, "second": 2, "third": 3, "fourth": 4, "fifth": 5, "sixth": 6,
+            "seventh": 7}
+
 # Contractions and two-word spellings people type, rewritten before tagging.
-REWRITES = {"pickup": ["pick", "up"], "cannot": ["can", "not"], "don't": ["do", "not"],
-            "it's": ["it"], "thats": ["that"], "lefthand": ["left", "hand"],
+REWRITES = {"pickup": ["pick", "up"], "pick-up": ["pick", "up"], "cannot": ["can", "not"],
+            "don't": ["do", "not"], "it's": ["it", "is"], "its'": ["it", "is"],
+            "that's": ["that", "is"], "i'd": ["i", "would"], "you'd": ["you", "would"],
+            "i'm": ["i"], "let's": ["let", "us"], "i'll": ["i", "will"],
+            "thats": ["that"], "lefthand": ["left", "hand"],
+            "left-most": ["leftmost"], "right-most": ["rightmost"], "far-left": ["far", "left"],
+            "far-right": ["far", "right"], "top-most": ["topmost"], "bottom-most": ["bottommost"],
+            "centre-most": ["centermost"], "center-most": ["centermost"],
             "righthand": ["right", "hand"], "left-hand": ["left", "hand"],
             "right-hand": ["right", "hand"], "ontop": ["on", "top"], "onto": ["onto"],
             "u": ["you"], "ur": ["your"], "pls": ["please"], "plz": ["please"],
             "thx": ["thanks"], "&": ["and"], "+": ["and"]}
+
+
+# Several words people type for one: rewritten before tagging, longest first.
+PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmost"],
+                   ("right", "most"): ["rightmost"], ("pick", "-", "up"): ["pick", "up"],
+                   ("take", "away"): ["remove"], ("on", "to"): ["onto"],
+                   ("in", "to"): ["into"], ("top", "most"): ["topmost"]}
+# Words a run-together typo may start with ("thecenter", "theblue"): split off when the rest
+# is a known word.
+LEADING_WORDS = ("the", "a", "an", "on", "in", "to", "of", "and", "it", "your", "my", "then")
 
 
 def base_tag(tag: str) -> str:

@@ -81,6 +81,7 @@ def node_view(node: Node, children: list[tuple[str, frozenset]],
         leaves = node.verb_leaves() + leaves
     every = node.leaves()
     return NodeView(label=node.label,
+                    ref_words=[leaf.token.canonical for leaf in referent_leaves(node)],
                     words=[leaf.token.canonical for leaf in leaves],
                     tags=[leaf.tag for leaf in leaves],
                     subtree_words=[leaf.token.canonical for leaf in every],
@@ -88,6 +89,26 @@ def node_view(node: Node, children: list[tuple[str, frozenset]],
                     grammar_tags=[leaf.label for leaf in leaves],
                     subtree_tags=[leaf.tag for leaf in every],
                     context=phrase_context(node, parent))
+
+
+# Children whose words describe something else than the phrase's own referent.
+_OTHER_REFERENT = ("PP", "PP-MNR", "VP", "S")
+
+
+def referent_leaves(node: Node) -> list[Node]:
+    """The leaves under a phrase that describe its own referent: not those of its regions
+    ("on the green cube"), clauses, or, in a coordination, its conjuncts."""
+    coordinated = node.label == "NP" and any(c.is_leaf and c.tag in ("CC", ",")
+                                             for c in node.children)
+    out: list[Node] = []
+    for child in node.children:
+        if child.is_leaf:
+            out.append(child)
+        elif child.label in _OTHER_REFERENT or (coordinated and child.label == "NP"):
+            continue
+        else:
+            out.extend(referent_leaves(child))
+    return out
 
 
 def phrase_context(node: Node, parent: Node | None) -> str:

@@ -13,8 +13,8 @@ import re
 import unicodedata
 from dataclasses import dataclass, field
 
-from services.grounder.lexicon import (CANONICAL, LEXICON, MIN_CORRECTABLE, PUNCTUATION,
-                                       REWRITES)
+from services.grounder.lexicon import (CANONICAL, LEADING_WORDS, LEXICON, MIN_CORRECTABLE,
+                                       PHRASE_REWRITES, PUNCTUATION, REWRITES)
 
 MAX_CHARS = 10_000
 MAX_SENTENCE_TOKENS = 40
@@ -43,7 +43,11 @@ def normalize(text: str) -> str:
 
 
 def tokenize(text: str) -> list[str]:
-    """Word and punctuation tokens of a normalized text; any other symbol is its own token."""
+    """Word and punctuation tokens of a normalized text; any other symbol is its own token.
+
+    Contractions and run-together or hyphenated forms become the words they stand for
+    ("it's" -> it is, "left-most" -> leftmost, "thecenter" -> the center), and several words
+    for one become that one ("get rid of" -> remove)."""
     raw = _TOKEN.findall(normalize(text[:MAX_CHARS]))
     out: list[str] = []
     for token in raw:
@@ -53,11 +57,56 @@ def tokenize(text: str) -> list[str]:
             out.append(token[:-2])
         elif token in ('"', "'", "(", ")", "[", "]", "*", "_", "~", "`"):
             continue  # quoting and emphasis carry no words
+        elif token not in LEXICON and (parts := split_run_together(token)) is not None:
+            out.extend(parts)
         else:
             out.append(token)
         if len(out) >= MAX_TOKENS:
             break
-    return out[:MAX_TOKENS]
+    return _rewrite_phrases(out)[:MAX_TOKENS]
+
+
+_LONGEST_PHRASE = max(len(k) for k in PHRASE_REWRITES)
+
+
+def _rewrite_phrases(words: list[str]) -> list[str]:
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        for n in range(_LONGEST_PHRASE, 1, -1):
+            replacement = PHRASE_REWRITES.get(tuple(words[i:i + n]))
+            if replacement is not None:
+                out.extend(replacement)
+                i += n
+                break
+        else:
+            out.append(words[i])
+            i += 1
+    return out
+
+
+def split_run_together(token: str) -> list[str] | None:
+    """Two known words typed as one ("thecenter", "redcube", "left-bin"), or None.
+
+    A hyphenated word splits at its hyphens when every part is known; otherwise a small
+    leading word ("the", "on") may be split off a known word, or the word may be two known
+    words of three letters or more."""
+    if "-" in token:
+        parts = [p for p in token.split("-") if p]
+        if parts and all(p in LEXICON for p in parts):
+            return parts
+        return None
+    if not token.isalpha() or len(token) < 5:
+        return None
+    for lead in LEADING_WORDS:
+        rest = token[len(lead):]
+        if token.startswith(lead) and len(rest) >= 3 and rest in LEXICON:
+            return [lead, rest]
+    for cut in range(3, len(token) - 2):
+        head, rest = token[:cut], token[cut:]
+        if head in LEXICON and rest in LEXICON and head.isalpha():
+            return [head, rest]
+    return None
 
 
 def _distance(a: str, b: str, limit: int) -> int:
@@ -139,7 +188,15 @@ def tag(words: list[str], offset: int = 0) -> list[Token]:
             tokens.append(Token(index, text, text, canonical, tags, "suffix"))
         else:
             tokens.append(Token(index, text, text, text, ["FW"], "unknown"))
+    for token, following in zip(tokens, tokens[1:]):
+        if token.canonical == "far" and following.canonical in ("left", "right"):
+            # "on your far left" is the leftmost, not the one far from the robot
+            token.canonical = FAR_SIDE
     return tokens
+
+
+# The canonical form of "far" before a side ("the far left"): it says "the most", not "far away".
+FAR_SIDE = "far_side"
 
 
 def split_sentences(tokens: list[Token]) -> list[list[Token]]:

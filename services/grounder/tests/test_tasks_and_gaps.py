@@ -38,9 +38,15 @@ def test_the_gapped_conjunct_is_a_verb_phrase_sharing_the_verb():
     assert len(gaps) == 1 and gaps[0].label == "VP"
     assert gaps[0].words() == "the blue cube in the right bin".split()
     assert [leaf.token.word for leaf in gaps[0].verb_leaves()] == ["put"]
-    # without a conjunction before it, a noun phrase and a place are no clause
-    alone = parse_text("the blue cube in the right bin").trees[0]
-    assert not any(n.gapped for n in alone.walk())
+    # with no putting clause before it, a noun phrase and a place is a clause of its own that
+    # puts ("then a green block on top of the red one"): its verb is an implied "put"
+    alone = parse_text("then the blue cube in the right bin").trees[0]
+    gaps = [n for n in alone.walk() if n.gapped]
+    assert [leaf.token.how for leaf in gaps[0].verb_leaves()] == ["implied"]
+    assert [leaf.token.word for leaf in gaps[0].verb_leaves()] == ["put"]
+    after_a_pickup = parse_text("pick up the red cube and the blue cube in the right bin").trees[0]
+    gaps = [n for n in after_a_pickup.walk() if n.gapped]
+    assert not gaps or [leaf.token.how for leaf in gaps[0].verb_leaves()] == ["implied"]
 
 
 def test_the_symbol_space_has_only_the_tasks_actions(scenes):
