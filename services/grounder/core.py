@@ -14,16 +14,17 @@ import logging
 
 from common.grounding import (ActionSymbol, GroundingSet, ObjectSymbol, RegionSymbol, Scope,
                               ScopeSymbol, SensorSymbol, Span)
-from common.messages import GroundReply
+from common.messages import Choice, Clarification, GroundReply
 from common.propositions import bin_clear, object_token, observed, understack
 from common.scenes import Scene
+from services.grounder.clarify import Resolver
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
 from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, WORD_CLASS
 from services.grounder.model import DCGModel, Walker, default_model
 from services.grounder.parsing import maximal, parse_text
 from services.grounder.plan import Clause, Step, build_steps, clause_hand, clause_scopes
-from services.grounder.references import referring_expressions
+from services.grounder.references import describe, referring_expressions
 from services.grounder.symbols import World
 from services.grounder.tagger import MAX_CHARS
 from services.grounder.templates import build_spec, foreign_propositions, write_spec
@@ -44,11 +45,25 @@ class Analysis:
         self.regions: list[tuple[str, str, Node]] = []
         self.problems: list[str] = []
         self.trees: list[Node] = []
+        self.clarifications: list[Clarification] = []
 
 
-def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
-    """Parse and ground ``text`` in ``scene``; the steps and what went wrong."""
+def analyze(text: str, scene: Scene, model: DCGModel | None = None,
+            choices: list[Choice] | tuple = ()) -> Analysis:
+    """Parse and ground ``text`` in ``scene``; the steps, what went wrong, and what to ask.
+
+    ``choices`` are the user's answers to earlier clarification questions about its phrases."""
     model = model or default_model()
+    result = _analyze(text, scene, model, list(choices))
+    refined = _refinement_choices(result, scene)
+    if refined:
+        # "Take the cube nearest the left bin. It's the blue one.": the later sentence answers
+        # what the earlier one left open.
+        result = _analyze(text, scene, model, list(choices) + refined)
+    return result
+
+
+def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) -> Analysis:
     world = World(scene)
     result = Analysis()
     if len(text) > MAX_CHARS:
@@ -73,15 +88,37 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
 
     state = DiscourseState()
     walker = Walker(model, world)
+    resolver = Resolver(world, choices)
     flagged: set[tuple[int, int]] = set()
     for tree in parsed.trees:
         flagged |= _absent_objects(tree, world, result.problems)
+        parents = {id(c): n for n in tree.walk() for c in n.children}
+        resolver.parents = parents
+        swapped: dict[str, str] = {}
 
         def on_clause(node: Node, best, grounded) -> None:
             symbols_of = (lambda n: grounded.best(n).symbols)
             scopes = clause_scopes(best.symbols, best.order)
             if any(node.start <= s and e <= node.end for s, e in flagged):
                 return
+            verbs = [leaf.token.canonical for leaf in node.verb_leaves()]
+            if verbs[:1] == ["go"]:
+                side = next((leaf.token.canonical for leaf in node.leaves()
+                             if leaf.token.canonical in ("left", "right")), None)
+                resolver.focus_side = side or resolver.focus_side
+                return
+            if verbs[:1] == ["do"] and any(leaf.token.canonical == "same"
+                                           for leaf in node.leaves()):
+                scopes = _the_same_with(node, grounded, result.clauses, world)
+                if scopes is None:
+                    result.problems.append("I don't know what to do the same as: say what to "
+                                           "pick up and where to put it")
+                    flagged.add((node.start, node.end))
+                    return
+            if not scopes and WORD_CLASS.get(verbs[0] if verbs else "") != "WAIT":
+                # a verb phrase around another inherits its scopes ("you want to remove ...")
+                scopes = _inner_scopes(node, grounded)
+            scopes = _not_onto_itself(scopes, resolver, swapped)
             missing = _action_the_task_lacks(node, symbols_of, world)
             if missing is None and not any(action == "pickup" for action, _ in scopes):
                 missing = _pick_of_nothing(node)
@@ -89,13 +126,13 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
                 result.problems.append(missing)
                 flagged.add((node.start, node.end))
                 return
-            hand = clause_hand(node, symbols_of)
+            hand = clause_hand(node, symbols_of) or _fronted_hand(node, parents, grounded)
             words = " ".join(leaf.token.text for leaf in node.leaves())
             result.clauses.append(Clause(scopes, hand, words, (node.start, node.end)))
             state.act(scopes)
 
-        grounded = model.ground_tree(tree, world, state, on_clause=on_clause, walker=walker)
-        parents = {id(c): n for n in tree.walk() for c in n.children}
+        grounded = model.ground_tree(tree, world, state, on_clause=on_clause, walker=walker,
+                                     on_noun_phrase=resolver)
         for node in tree.walk():
             if node.is_leaf:
                 continue
@@ -104,7 +141,8 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
                 words = [leaf.token.word for leaf in node.leaves()]
                 for symbol in best.symbols:
                     if symbol[0] == "obj":
-                        result.mentions.append((symbol[1], words, node))
+                        result.mentions.append((swapped.get(symbol[1], symbol[1]), words,
+                                                node))
             if node.label in ("PP", "PP-MNR"):
                 for symbol in best.symbols:
                     if symbol[0] == "region":
@@ -115,11 +153,151 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None) -> Analysis:
         # so, and do none of it.
         result.problems += contradictions
         result.clauses = []
+    result.trees = parsed.trees
+    seen: set = set()
+    for clarification in resolver.clarifications:
+        span = (clarification.span.start, clarification.span.end)
+        if span not in seen:
+            seen.add(span)
+            result.clarifications.append(clarification)
+    if result.clarifications and not result.problems:
+        result.clauses = []   # ask first; act on nothing until it is clear
+        return result
+    result.clarifications = []
     result.steps = build_steps(result.clauses, world)
+    refusals = impossible_steps(result.steps, world)
+    if refusals:
+        result.problems += refusals
+        result.steps = []
+        return result
     if not result.steps and not flagged and not contradictions:
         result.problems.append("I could not find anything to pick up, drop or stack in the "
                                "instruction")
     return result
+
+
+def _inner_scopes(clause: Node, grounded) -> list[tuple[str, str]]:
+    for node in clause.walk():
+        if node is not clause and not node.is_leaf and node.label == "VP":
+            best = grounded.best(node)
+            scopes = clause_scopes(best.symbols, best.order)
+            if scopes:
+                return scopes
+    return []
+
+
+def _not_onto_itself(scopes: list[tuple[str, str]], resolver: Resolver,
+                     swapped: dict[str, str]) -> list[tuple[str, str]]:
+    """A cube an indefinite picked out is never the one its clause puts it on: "put a green
+    cube on the far green cube" takes the other green cube."""
+    targets = {o for a, o in scopes if a in ("stack", "drop")}
+    out = []
+    for action, object_id in scopes:
+        if action == "pickup" and object_id in targets and resolver.alternatives.get(object_id):
+            other = next(o for o in resolver.alternatives[object_id] if o not in targets)
+            swapped[object_id] = other
+            object_id = other
+        out.append((action, object_id))
+    return out
+
+
+def _the_same_with(clause: Node, grounded, clauses: list[Clause], world: World
+                   ) -> list[tuple[str, str]] | None:
+    """"Do the same with the blue cube": the clause before, with its cube replaced."""
+    if not clauses:
+        return None
+    new = next((s[1] for n in clause.walk() if not n.is_leaf and n.label == "NP"
+                for s in grounded.best(n).symbols
+                if s[0] == "obj" and world.type_of(s[1]) == "cube"
+                and not any(leaf.token.canonical == "same" for leaf in n.leaves())), None)
+    before = clauses[-1].scopes
+    old = next((o for a, o in before if a == "pickup"), None)
+    if new is None or old is None:
+        return None
+    return [(a, new if o == old else o) for a, o in before]
+
+
+def _fronted_hand(clause: Node, parents: dict[int, Node], grounded) -> str | None:
+    """A hand named before the clause, at the sentence's start ("With your left hand, ...")."""
+    node = parents.get(id(clause))
+    while node is not None:
+        for child in node.children:
+            if child.label == "PP-MNR":
+                for symbol in grounded.best(child).symbols:
+                    if symbol[0] == "region" and symbol[2].startswith("gripper_"):
+                        return symbol[2].split("_", 1)[1]
+        node = parents.get(id(node))
+    return None
+
+
+def impossible_steps(steps: list[Step], world: World) -> list[str]:
+    """What the instruction asks that cannot be done whatever the world does, in the user's
+    terms: a cube that is in a bin (it stays there), one cube put into two bins, a cube picked
+    up from under the cube the instruction itself put on it."""
+    problems: list[str] = []
+    dropped: dict[str, str] = {}
+    covered_by: dict[str, str] = {}
+    for step in steps:
+        if step.action == "pickup":
+            cube = world.objects.get(step.object)
+            name = _name(world, step.object)
+            if cube is not None and cube.in_ is not None:
+                problems.append(f"{name[0].upper()}{name[1:]} is already in "
+                                f"{_name(world, cube.in_)}: I can't take it out again")
+            elif step.object in dropped:
+                problems.append(f"I can't put {name} in {_name(world, dropped[step.object])} and "
+                                f"then move it again: a cube in a bin stays there")
+            elif step.object in covered_by:
+                problems.append(f"I can't pick up {name} after putting "
+                                f"{_name(world, covered_by[step.object])} on it")
+            for target, top in list(covered_by.items()):
+                if top == step.object:
+                    del covered_by[target]
+        elif step.action == "drop" and step.carried is not None:
+            dropped[step.carried] = step.object
+        elif step.action == "stack" and step.carried is not None:
+            covered_by[step.object] = step.carried
+    return list(dict.fromkeys(problems))
+
+
+def _name(world: World, object_id: str) -> str:
+    return describe(world, object_id)
+
+
+def _copula(tree: Node) -> tuple[Node, Node] | None:
+    """The subject and the predicate of a sentence "it is the blue one", or None."""
+    node = tree
+    while node.children and len(node.children) <= 2 and node.label in ("ROOT", "S") \
+            and not (len(node.children) == 3):
+        inner = [c for c in node.children if not c.is_leaf]
+        if len(inner) != 1:
+            break
+        node = inner[0]
+    kids = node.children
+    if (node.label == "S" and len(kids) == 3 and kids[0].label == "NP" and kids[1].is_leaf
+            and kids[1].tag == "VBZ" and kids[2].label == "NP"):
+        return kids[0], kids[2]
+    return None
+
+
+def _refinement_choices(result: Analysis, scene: Scene) -> list[Choice]:
+    """Choices that a later sentence "it's the blue one" makes for an earlier unclear phrase."""
+    out = []
+    for tree in result.trees:
+        parts = _copula(tree)
+        if parts is None:
+            continue
+        subject, predicate = parts
+        if [leaf.token.canonical for leaf in subject.leaves()] not in (["it"], ["that"]):
+            continue
+        earlier = [c for c in result.clarifications if c.span.end <= subject.start]
+        if not earlier:
+            continue
+        asked = earlier[-1]
+        words = " ".join(leaf.token.text for leaf in predicate.leaves())
+        out.append(Choice(start=asked.span.start, end=asked.span.end, answer=words,
+                          candidates=[c.object for c in asked.candidates]))
+    return out
 
 
 # What the user asked for that the task has no action for (DESIGN.md: sorting drops cubes into
@@ -233,13 +411,17 @@ def _contradicted_sides(mentions: list[tuple[str, list[str], Node]], world: Worl
     return problems
 
 
-def ground(text: str, world: Scene, model: DCGModel | None = None) -> GroundReply:
-    """Ground an instruction in a world: scopes, formulas, spec, Grounding Set, references."""
+def ground(text: str, world: Scene, model: DCGModel | None = None,
+           choices: list[Choice] | tuple = ()) -> GroundReply:
+    """Ground an instruction in a world: scopes, formulas, spec, Grounding Set, references;
+    or, when a phrase fits several objects, the clarification questions to ask first."""
     try:
-        result = analyze(text, world, model)
+        result = analyze(text, world, model, choices)
     except Exception as exc:  # the reply must say what failed, never crash the caller
         log.exception("grounding failed")
         return GroundReply(task=world.task, problems=[f"internal error while grounding: {exc}"])
+    if result.clarifications:
+        return GroundReply(task=world.task, clarifications=result.clarifications[:64])
     w = World(world)
     scopes = [Scope(action=s.action, gripper=s.arm, object=s.object) for s in result.steps]
     spec = build_spec(result.steps, world, name=f"{world.name}: {' '.join(text.split())[:200]}") \

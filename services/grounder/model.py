@@ -57,6 +57,8 @@ class Solution:
     visible: frozenset
     logp: float
     order: tuple = ()   # object ids in the order the words mention them
+    # A noun phrase's belief in each object: (probability, object id), most likely first.
+    scores: tuple = ()
 
 
 EMPTY = Solution(frozenset(), frozenset(), 0.0)
@@ -199,11 +201,14 @@ class DCGModel:
         return sum(w.get(f, 0.0) for f in features)
 
     def ground_tree(self, root: Node, world: World, state: DiscourseState,
-                    on_clause=None, walker: Walker | None = None) -> Grounded:
+                    on_clause=None, walker: Walker | None = None,
+                    on_noun_phrase=None) -> Grounded:
         """Ground one sentence bottom-up with a beam; ``state`` is updated as phrases complete.
 
         ``on_clause(node, solution, grounded)`` is called for every maximal VP once it is
         grounded; it updates the discourse state with what the clause does.
+        ``on_noun_phrase(node, beam, state, grounded)`` may replace a noun phrase's beam before its parent
+        reads it (an object the user chose when asked, one of several an indefinite fits).
         """
         walker = walker or Walker(self, world)
         parents = parent_map(root)
@@ -222,6 +227,8 @@ class DCGModel:
                 continue
             parent = parents.get(id(node))
             beam = self._ground_node(node, child_nodes, child_beams, walker, state, parent)
+            if node.label == "NP" and on_noun_phrase is not None:
+                beam = on_noun_phrase(node, beam, state, grounded)
             grounded.beams[id(node)] = beam
             best = beam[0]
             if node.label == "NP" and (parent is None or parent.label != "NP"):
@@ -245,8 +252,12 @@ class DCGModel:
             confidence = [math.log(max(p, 1 - p, 1e-12)) for p in probs]
             total = combo_logp + sum(confidence)
             order = clause_order(node, chosen, list(combo))
+            scores = ()
+            if node.label == "NP":
+                scores = tuple(sorted(((p, s[1]) for s, p in zip(symbols, probs)
+                                       if s[0] == "obj"), reverse=True))
             solutions.append(Solution(chosen, visible(node.label, chosen, children), total,
-                                      order))
+                                      order, scores))
             # The alternatives: flip the least certain correspondences one at a time.
             margins = sorted(range(len(probs)), key=lambda i: abs(probs[i] - 0.5))
             for i in margins[:self.beam - 1]:
@@ -254,7 +265,7 @@ class DCGModel:
                 flipped = chosen ^ {symbols[i]}
                 logp = total - confidence[i] + math.log(max(min(p, 1 - p), 1e-12))
                 solutions.append(Solution(flipped, visible(node.label, flipped, children), logp,
-                                          clause_order(node, flipped, list(combo))))
+                                          clause_order(node, flipped, list(combo)), scores))
         solutions.sort(key=lambda s: -s.logp)
         unique: list[Solution] = []
         seen: set = set()

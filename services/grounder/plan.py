@@ -128,9 +128,19 @@ def clause_scopes(symbols: frozenset, order: tuple) -> list[tuple[str, str]]:
 
 
 def clause_hand(vp, symbols_of) -> str | None:
-    """The hand a clause names: a "with/using" region on a hand anywhere under the verb phrase."""
+    """The hand a clause names: a "with/using" region on a hand anywhere under the verb phrase,
+    or the hand a "use" clause takes ("use your right arm to pick up ...")."""
     for node in vp.walk():
-        if node.is_leaf or node.label not in ("PP", "PP-MNR"):
+        if node.is_leaf:
+            continue
+        if node.label == "VP" and [c.token.canonical for c in node.children
+                                   if c.is_leaf and c.tag == "VB"][:1] == ["use"]:
+            for child in node.children:
+                if child.label == "NP":
+                    for symbol in symbols_of(child):
+                        if symbol[0] == "obj" and symbol[1].startswith("gripper_"):
+                            return symbol[1].split("_", 1)[1]
+        if node.label not in ("PP", "PP-MNR"):
             continue
         for symbol in symbols_of(node):
             if symbol[0] == "region" and symbol[1] == "with" and symbol[2].startswith("gripper_"):

@@ -12,7 +12,7 @@ from __future__ import annotations
 from services.grounder.lexicon import COLOR_WORDS
 from services.grounder.symbols import World
 
-_NOUNS = {"cube", "block", "box", "bin", "basket", "container", "bucket", "tray", "crate",
+NOUNS = {"cube", "block", "box", "bin", "basket", "container", "bucket", "tray", "crate",
           "brick", "square", "piece", "one", "hand", "arm", "gripper", "object", "thing"}
 _PLACE_WORDS = {"left", "right", "middle", "center", "top", "bottom", "innermost", "outermost",
                 "leftmost", "rightmost", "closest", "nearest", "farthest", "furthest", "front",
@@ -22,7 +22,7 @@ _DROP_LEADING = {"a", "an", "this", "that", "another", "one"}
 
 def _informativeness(words: list[str]) -> int:
     score = 0
-    if any(w in _NOUNS and w != "one" for w in words):
+    if any(w in NOUNS and w != "one" for w in words):
         score += 2
     if any(w in COLOR_WORDS for w in words):
         score += 1
@@ -84,7 +84,7 @@ def referring_expressions(world: World, mentions: list[tuple[str, list[str]]]) -
     nouns: dict[str, str] = {}
     for object_id, words in mentions:
         for w in words:
-            if w in _NOUNS and w != "one":
+            if w in NOUNS and w != "one":
                 nouns.setdefault(world.type_of(object_id), w)
         score = _informativeness(words)
         if score >= 2 and (object_id not in best or score > best[object_id][0]):

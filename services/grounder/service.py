@@ -28,7 +28,7 @@ def make_service() -> Service:
         if not request.text.strip():
             raise ServiceError("bad_request", "empty instruction text: say what to pick up, "
                                               "drop or stack")
-        return ground(request.text, request.world, default_model())
+        return ground(request.text, request.world, default_model(), request.choices)
 
     return grounder
 

@@ -94,7 +94,8 @@ def test_a_side_that_is_right_or_compares_is_not_judged(model, scenes, text):
 
 
 def test_ten_thousand_characters_is_bounded(model, scenes):
-    text = "Pick up the blue cube and drop it in the right bin. " * 200
+    # (picking up the cube already held is not repeated; dropping it twice could not be done)
+    text = "Pick up the blue cube with your right hand. " * 250
     started = time.perf_counter()
     reply = ground(text[:10_000], scenes("sorting-02"), model)
     assert time.perf_counter() - started < 10

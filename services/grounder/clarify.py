@@ -1,0 +1,431 @@
+"""Phrases the robot cannot decide alone: find them, ask about them, and read the answers.
+
+A noun phrase that is an argument of a clause (what is picked up, where it goes) names one object
+when it is singular. When its description — the type, colour and relations the model grounded,
+and the object it rests on — fits several objects of the world and nothing in the discourse
+decides (one of them mentioned before, one on the side the user sent the robot to: "go left and
+get the red block"), a definite phrase ("the blue cube") is *ambiguous*: the grounder returns the
+candidates and the robot asks. An indefinite one ("a blue cube", "one red") may be any of them: the
+most likely one is taken, but never the cube the same clause puts it on ("put a green cube on the
+far green cube" takes the other green cube). A phrase that points back at nothing ("the other one",
+"it" before anything was mentioned) has *no referent*: the robot asks too.
+
+The user's answer ("the one on your left", "the second one", "the red one", "the one nearest
+you") is read against the candidates only, with the same relation words as the corpus
+annotation; an answer that fits several narrows the candidates and the robot asks again, one that
+fits none is said and the question repeated (``Clarification.reason``).
+
+Candidates are listed from the robot's left to its right, so that "the first one" and "the second
+one" mean the same whether the user counts the question's list or the table.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from common.grounding import Span
+from common.messages import Candidate, Choice, Clarification
+from services.grounder.cyk import Node
+from services.grounder.discourse import DiscourseState
+from services.grounder.features import rank_of
+from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, ORDINALS, WORD_CLASS
+from services.grounder.model import Solution, referent_leaves
+from services.grounder.symbols import World, holds
+from services.grounder.tagger import tag, tokenize
+
+_INDEFINITE = {"a", "an", "any", "some", "another", "one", "1"}
+_PLURAL_WORDS = {"them", "both", "all", "those", "these", "each", "every", "two", "three",
+                 "2", "3", "4", "four"}
+_PRONOUNS = {"it", "that", "this"}
+_BACKWARD = {"other", "remaining", "rest"}
+# Relation words of an answer or a description (the corpus annotation's), by canonical word.
+_RELATION_OF = {
+    "left": "left", "right": "right", "leftmost": "leftmost", "rightmost": "rightmost",
+    "innermost": "innermost", "inner": "innermost", "centermost": "innermost",
+    "middlemost": "innermost", "middle": "center", "center": "center", "central": "center",
+    "outermost": "outermost", "outer": "outermost", "top": "top", "topmost": "top",
+    "upper": "top", "uppermost": "top", "highest": "top", "bottom": "bottom", "lowest": "bottom",
+    "bottommost": "bottom", "lower": "bottom", "closest": "front", "nearest": "front",
+    "near": "front", "close": "front", "front": "front", "furthest": "back", "farthest": "back",
+    "far": "back", "back": "back"}
+
+
+def _leaf_words(node: Node) -> list[str]:
+    return [leaf.token.canonical for leaf in node.leaves()]
+
+
+def is_plural(node: Node) -> bool:
+    words = [leaf.token.canonical for leaf in referent_leaves(node)]
+    tags = [leaf.tag for leaf in referent_leaves(node)]
+    coordinated = any(c.is_leaf and c.tag in ("CC", ",") for c in node.children)
+    return coordinated or "NNS" in tags or any(w in _PLURAL_WORDS for w in words)
+
+
+def _speaker(node: Node) -> bool:
+    """A noun phrase that names the user or the robot ("can you ...", "I want ...")."""
+    return all(leaf.tag == "PRP" and leaf.token.canonical in ("you", "i", "me", "we", "us")
+               for leaf in node.leaves())
+
+
+def is_indefinite(node: Node) -> bool:
+    first = node.leaves()[0].token.canonical
+    return first in _INDEFINITE
+
+
+def is_argument(node: Node, parents: dict[int, Node]) -> bool:
+    """Whether a noun phrase is what a clause acts on or where it puts it (not a description
+    inside another noun phrase, which that phrase's own reference settles)."""
+    parent = parents.get(id(node))
+    while parent is not None and parent.label == "NP" and any(
+            c.is_leaf and c.tag in ("CC", ",") for c in parent.children):
+        node, parent = parent, parents.get(id(parent))
+    if parent is None:
+        return False
+    if parent.label in ("VP", "S"):
+        return True
+    if parent.label in ("PP",):
+        grand = parents.get(id(parent))
+        return grand is not None and grand.label == "VP"
+    return False
+
+
+def _is_place(pp: Node) -> bool:
+    """A prepositional phrase about a place, not an object ("on left side", "in the middle")."""
+    leaves = [leaf for leaf in pp.leaves()]
+    return (any(leaf.label == "NN-LOC" for leaf in leaves)
+            and not any(leaf.token.canonical in CUBE_NOUNS or leaf.token.canonical in BIN_NOUNS
+                        or leaf.token.canonical in ("box", "one") for leaf in leaves)
+            and not any(leaf.token.canonical == "of" for leaf in leaves))
+
+
+def _measured_from_another(node: Node) -> bool:
+    """Whether a superlative in the phrase is measured from another object ("the cube nearest
+    the left bin", "closest to the red one"), not from the robot."""
+    for n in node.walk():
+        if n.is_leaf or n.label != "ADJP":
+            continue
+        for child in n.children:
+            if not child.is_leaf and child.label in ("PP", "NP"):
+                inner = [leaf.token.canonical for leaf in child.leaves()]
+                if not any(w in ("you", "me", "robot") for w in inner):
+                    return True
+    return False
+
+
+def _described_by_clause(node: Node, parents: dict[int, Node]) -> list[Node]:
+    """Places attached to the clause of a picking verb that describe its object ("remove one
+    red block on left side")."""
+    parent = parents.get(id(node))
+    if parent is None or parent.label != "VP":
+        return []
+    verbs = [c.token.canonical for c in parent.children if c.is_leaf and c.tag == "VB"]
+    clause = parent
+    while not verbs and parents.get(id(clause)) is not None \
+            and parents[id(clause)].label == "VP":
+        clause = parents[id(clause)]
+        verbs = [c.token.canonical for c in clause.children if c.is_leaf and c.tag == "VB"]
+    if not verbs or WORD_CLASS.get(verbs[0]) != "PICK":
+        return []
+    out = []
+    node_up: Node | None = parent
+    while node_up is not None and node_up.label == "VP":
+        out += [c for c in node_up.children if not c.is_leaf and c.label == "PP-LOC"]
+        node_up = parents.get(id(node_up))
+    return out
+
+
+def ordered(world: World, objects: list[str]) -> list[str]:
+    """Objects from the robot's left to its right (a stacked cube at its stack's place)."""
+    def key(o: str):
+        position = world.position(o)
+        return (-(position[1]) if position else 0.0, position[0] if position else 0.0, o)
+    return sorted(objects, key=key)
+
+
+def fitting(world: World, pool: list[str], relations: list[str], ordinal: int | None = None,
+            direction: str = "LEFT", resting_on: list[str] = ()) -> list[str]:
+    """The objects of ``pool`` a description fits: every relation holds (a side word among
+    several on that side means the one farthest that way: "the left red cube"), the ordinal's
+    rank, and resting on one of ``resting_on``."""
+    out = list(pool)
+    if resting_on:
+        out = [o for o in out if world.rests_on(o) in resting_on]
+    for relation in relations:
+        if ordinal is not None and relation in ("left", "right"):
+            continue
+        if relation in ("left", "right"):
+            most = "leftmost" if relation == "left" else "rightmost"
+            side = [o for o in out if holds(world, relation, o, out)]
+            out = side if len(side) <= 1 else [o for o in side if holds(world, most, o, side)]
+        elif relation == "center":
+            middle = [o for o in out if holds(world, "center", o, out)]
+            out = middle or [o for o in out if holds(world, "innermost", o, out)]
+        else:
+            out = [o for o in out if holds(world, relation, o, out)]
+    if ordinal is not None:
+        out = [o for o in out if rank_of(world, o, out, direction) == ordinal]
+    return out
+
+
+@dataclass
+class _Description:
+    """What a noun phrase says of its referent, read from its grounding and its words."""
+
+    types: set
+    colors: set
+    relations: list
+    ordinal: int | None
+    direction: str
+    resting_on: list
+    backward: bool      # "the other one", "it": points at something said before
+
+    relative: bool = False   # "nearest the left bin": measured from another object
+
+    @classmethod
+    def of(cls, node: Node, solution: Solution, children: list[Solution],
+           extra: list[Node] = ()) -> "_Description":
+        """From the phrase's own words (and ``extra`` phrases that describe it, such as a
+        place after the verb: "remove one red block on left side"), with the annotation's
+        meaning of each relation word; types and colours also from the model's grounding."""
+        leaves = referent_leaves(node) + [leaf for n in extra for leaf in referent_leaves(n)]
+        words = [leaf.token.canonical for leaf in leaves]
+        types = {s[1] for s in solution.visible if s[0] == "type"}
+        for w in words:
+            if w in CUBE_NOUNS:
+                types.add("cube")
+            elif w in BIN_NOUNS:
+                types.add("bin")
+        colors = {s[1] for s in solution.visible if s[0] == "color"}
+        colors |= {w for w in (leaf.token.word for leaf in leaves) if w in COLOR_WORDS}
+        relations = list(dict.fromkeys(_RELATION_OF[w] for w in words if w in _RELATION_OF))
+        ordinals = [ORDINALS[w] for w in words if w in ORDINALS]
+        sides = [WORD_CLASS[w] for w in words if WORD_CLASS.get(w) in ("LEFT", "RIGHT", "NEAR",
+                                                                        "FAR")]
+        resting = [s[2] for child in children for s in child.symbols
+                   if s[0] == "region" and s[1] == "on"]
+        backward = (any(w in _BACKWARD for w in words)
+                    or (len(words) == 1 and words[0] in _PRONOUNS))
+        relative = any(_measured_from_another(n) for n in [node, *extra])
+        return cls(types, colors, relations, ordinals[0] if ordinals else None,
+                   sides[0] if sides else "LEFT", resting, backward, relative)
+
+    def pool(self, world: World, type_hint: str | None) -> list[str]:
+        types = self.types or ({type_hint} if type_hint else {"cube"})
+        return [o for o in world.ids if world.type_of(o) in types and world.type_of(o) != "gripper"
+                and (not self.colors or world.color_of(o) in self.colors)]
+
+
+@dataclass
+class Resolver:
+    """The noun-phrase hook of ``DCGModel.ground_tree``: applies the user's choices, settles
+    indefinites, and collects what must be asked."""
+
+    world: World
+    choices: list[Choice] = field(default_factory=list)
+    parents: dict[int, Node] = field(default_factory=dict)
+    child_solutions: dict[int, list[Solution]] = field(default_factory=dict)
+    clarifications: list[Clarification] = field(default_factory=list)
+    # Indefinites settled to one of several objects: the object -> the others it could be.
+    alternatives: dict[str, list[str]] = field(default_factory=dict)
+    focus_side: str | None = None
+
+    def __call__(self, node: Node, beam: list[Solution], state: DiscourseState,
+                 grounded=None) -> list[Solution]:
+        if grounded is not None:
+            self.child_solutions[id(node)] = [grounded.best(c) for c in node.children
+                                              if not c.is_leaf]
+        best = beam[0]
+        objects = [s[1] for s in best.symbols if s[0] == "obj"]
+        if not is_argument(node, self.parents) or is_plural(node) or _speaker(node):
+            return beam
+        if objects and all(self.world.type_of(o) == "gripper" for o in objects):
+            return beam
+        places = [c for c in node.children if c.label == "PP" and _is_place(c)]
+        description = _Description.of(node, best, self._children(node),
+                                      _described_by_clause(node, self.parents) + places)
+        type_hint = self.world.type_of(objects[0]) if objects else None
+        pool = description.pool(self.world, type_hint)
+        mine = [c for c in self.choices if (c.start, c.end) == (node.start, node.end)]
+        if mine:
+            return self._apply_choices(node, beam, mine)
+        if description.backward:
+            earlier = [o for o in state.mentioned + state.picked if o in pool]
+            if earlier or not pool:
+                return beam
+            if len(pool) == 1:
+                return [_only(best, pool[0])]
+            self._ask(node, "no_referent", pool)
+            return beam
+        if description.relative:
+            return beam   # measured from another object: the model's geometry decides
+        fits = fitting(self.world, pool, description.relations, description.ordinal,
+                       description.direction, description.resting_on)
+        if len(fits) < 2:
+            if len(fits) == 1 and objects != fits:
+                # the words pick out one object: that one ("the fourth blue block")
+                return [_only(best, fits[0])] + beam[1:]
+            return beam
+        decided = self._decided(fits, state)
+        if decided is not None:
+            return [_only(best, decided)] + beam[1:]
+        if is_indefinite(node):
+            chosen = next((o for _, o in best.scores if o in fits), fits[0])
+            self.alternatives[chosen] = [o for o in fits if o != chosen]
+            return [_only(best, chosen)] + beam[1:]
+        self._ask(node, "ambiguous", fits)
+        return beam
+
+    def _children(self, node: Node) -> list[Solution]:
+        return self.child_solutions.get(id(node), [])
+
+    def _decided(self, fits: list[str], state: DiscourseState) -> str | None:
+        """The one of ``fits`` that the discourse points at: mentioned before, or alone on the
+        side the user sent the robot to."""
+        mentioned = [o for o in fits if o in state.mentioned]
+        if len(mentioned) == 1:
+            return mentioned[0]
+        if self.focus_side is not None:
+            side = [o for o in fits if self.world.side_of(o) == self.focus_side]
+            if len(side) == 1:
+                return side[0]
+        return None
+
+    def _apply_choices(self, node: Node, beam: list[Solution], mine: list[Choice]
+                       ) -> list[Solution]:
+        remaining: list[str] = []
+        for choice in mine:
+            offered = [o for o in choice.candidates if o in self.world.ids]
+            remaining = [o for o in (remaining or offered) if o in offered] or offered
+            picked = resolve_answer(self.world, choice.answer, remaining)
+            if len(picked) == 1:
+                remaining = picked
+                continue
+            if not picked:
+                self._ask(node, "fits_none", remaining, answer=choice.answer)
+                return beam
+            remaining = picked
+        if len(remaining) == 1:
+            return [_only(beam[0], remaining[0])]
+        self._ask(node, "still_ambiguous", remaining)
+        return beam
+
+    def _ask(self, node: Node, reason: str, candidates: list[str], answer: str = "") -> None:
+        words = " ".join(leaf.token.text for leaf in node.leaves())
+        in_order = ordered(self.world, candidates)
+        self.clarifications.append(Clarification(
+            reason=reason, span=Span(start=node.start, end=node.end, words=words[:1000]),
+            kind=kind_words(self.world, node, in_order), answer=answer[:2000],
+            candidates=distinguish(self.world, in_order)))
+
+
+def _only(solution: Solution, object_id: str) -> Solution:
+    """The solution with ``object_id`` as its one object."""
+    others = {s for s in solution.symbols if s[0] == "obj" and s[1] != object_id}
+    symbols = (solution.symbols - others) | {("obj", object_id)}
+    visible = (solution.visible - others) | {("obj", object_id)}
+    order = tuple(o for o in solution.order if ("obj", o) not in others)
+    if object_id not in order:
+        order = order + (object_id,)
+    return Solution(frozenset(symbols), frozenset(visible), solution.logp, order,
+                    solution.scores)
+
+
+def kind_words(world: World, node: Node, candidates: list[str]) -> str:
+    """What the candidates all are, in the user's noun where they used one: "blue block"."""
+    from services.grounder.references import NOUNS
+    words = [leaf.token.word for leaf in node.leaves()]
+    noun = next((w for w in words if w in NOUNS and w != "one"), None)
+    types = {world.type_of(o) for o in candidates}
+    colors = {world.color_of(o) for o in candidates}
+    kind = types.pop() if len(types) == 1 else "object"
+    noun = noun or kind
+    if len(colors) == 1 and None not in colors:
+        return f"{colors.pop()} {noun}"
+    return noun
+
+
+def distinguish(world: World, candidates: list[str]) -> list[Candidate]:
+    """Each candidate with what tells it from the others ("on your left", "on the green cube",
+    "closest to you"), in the order given."""
+    from services.grounder.references import describe
+    out: list[Candidate] = []
+    for object_id in candidates:
+        distinct = _distinct(world, object_id, candidates)
+        base = describe(world, object_id).split(" on ")[0].split(" in the ")[0]
+        base = " ".join(w for w in base.split() if w not in ("leftmost", "rightmost"))
+        out.append(Candidate(object=object_id, distinct=distinct,
+                             description=f"{base} {distinct}"))
+    return out
+
+
+def _distinct(world: World, object_id: str, candidates: list[str]) -> str:
+    colors = {world.color_of(o) for o in candidates}
+    below = world.rests_on(object_id)
+    side = world.side_of(object_id)
+    sides = [world.side_of(o) for o in candidates]
+    if sides.count(side) == 1 and side in ("left", "right"):
+        return f"on your {side}"
+    if sides.count(side) == 1 and side == "center":
+        return "in the middle"
+    if below is not None and [world.rests_on(o) for o in candidates].count(below) == 1:
+        from services.grounder.references import describe
+        return f"on {describe(world, below)}"
+    if len(colors) == len(candidates):
+        return f"that is {world.color_of(object_id)}"
+    placed = [o for o in candidates if world.position(o) is not None]
+    if len(placed) == len(candidates):
+        for relation, words in (("front", "closest to you"), ("back", "farthest from you"),
+                                ("leftmost", "farthest to your left"),
+                                ("rightmost", "farthest to your right")):
+            if holds(world, relation, object_id, placed):
+                return words
+        rank = ordered(world, candidates).index(object_id) + 1
+        ordinal = {v: k for k, v in ORDINALS.items()}.get(rank, str(rank))
+        return f"{ordinal} from your left"
+    return f"on your {side}" if side in ("left", "right") else "in the middle"
+
+
+def resolve_answer(world: World, answer: str, candidates: list[str]) -> list[str]:
+    """The candidates an answer describes: colour, relation and ordinal words, read among the
+    candidates ("the left one", "the second one", "the one nearest you", "the red one")."""
+    tokens = [t for t in tag(tokenize(answer)) if t.how != "punctuation"]
+    words = [t.canonical for t in tokens]
+    if not words:
+        return []
+    pool = ordered(world, candidates)
+    colors = [w for w in (t.word for t in tokens) if w in COLOR_WORDS]
+    if colors:
+        pool = [o for o in pool if world.color_of(o) in colors]
+    resting = []
+    if "on" in words or "onto" in words:
+        after = words[words.index("on" if "on" in words else "onto") + 1:]
+        for o in world.cubes:
+            if o in candidates:
+                continue
+            color = world.color_of(o)
+            if color in after:
+                resting.append(o)
+        if resting:
+            after_colors = set(after) & COLOR_WORDS
+            pool = [o for o in ordered(world, candidates)
+                    if not (colors and world.color_of(o) not in colors - after_colors)]
+    relations = list(dict.fromkeys(_RELATION_OF[w] for w in words if w in _RELATION_OF))
+    ordinals = [ORDINALS[w] for w in words if w in ORDINALS]
+    if "last" in words and not ordinals:
+        ordinals = [len(pool)]
+    sides = [WORD_CLASS[w] for w in words if WORD_CLASS.get(w) in ("RIGHT", "NEAR", "FAR")]
+    if not (colors or resting or relations or ordinals):
+        exact = [o for o in candidates if _names(world, o, candidates, words)]
+        return exact
+    if ordinals and not relations and not colors and not resting:
+        # "the second one": the question's order (left to right)
+        return [pool[ordinals[0] - 1]] if 0 < ordinals[0] <= len(pool) else []
+    return fitting(world, pool, relations, ordinals[0] if ordinals else None,
+                   sides[0] if sides else "LEFT", resting)
+
+
+def _names(world: World, object_id: str, candidates: list[str], words: list[str]) -> bool:
+    """Whether the answer repeats the words that tell this candidate apart."""
+    distinct = _distinct(world, object_id, candidates).split()
+    content = [w for w in distinct if w not in ("on", "your", "the", "to", "that", "is", "from")]
+    return bool(content) and all(w in words for w in content)
