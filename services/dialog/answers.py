@@ -4,6 +4,9 @@
 negated phrase wins over the affirmative word inside it ("of course not", "I will not"); hedges
 ("maybe", "I don't know", "not sure") and replies that say both are unclear; so is anything that
 is not an answer at all (a new instruction, noise).
+
+``cancels`` says whether a reply to a "which one do you mean?" question calls the task off
+("never mind", "forget it", "neither of them") rather than pick one out.
 """
 
 from __future__ import annotations
@@ -73,3 +76,28 @@ def classify(text: str) -> Answer:
     if len(leftover) > 2:
         return "unclear"
     return "no" if said_no else "yes"
+
+
+# Replies to a which-question that call the task off. The whole reply must be one of them, give or
+# take a few words around it ("oh, never mind then"): "never mind the blue one, take the red one"
+# is an answer, for the grounder to read.
+CANCEL_PHRASES = frozenset((
+    "never mind", "nevermind", "forget it", "forget about it", "forget that", "cancel",
+    "cancel that", "cancel it", "nothing", "none", "none of them", "neither", "neither of them",
+    "neither one", "stop", "abort", "leave it", "skip it", "dont bother", "no thanks",
+    "no thank you", "do nothing", "dont do anything", "dont do it", "i changed my mind",
+    "ive changed my mind", "changed my mind",
+))
+_CANCEL_FILLERS = frozenset(
+    "oh ah um uh er erm hmm well just please then actually sorry ok okay robot so all right "
+    "thanks thank you".split())
+
+
+def cancels(text: str) -> bool:
+    """Whether a reply to a which-question calls the task off instead of choosing."""
+    words = normalize(text).split()
+    while words and words[0] in _CANCEL_FILLERS and " ".join(words) not in CANCEL_PHRASES:
+        words.pop(0)
+    while words and words[-1] in _CANCEL_FILLERS and " ".join(words) not in CANCEL_PHRASES:
+        words.pop()
+    return " ".join(words) in CANCEL_PHRASES

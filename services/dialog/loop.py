@@ -10,7 +10,14 @@ out and feeds the outcomes back.
 The loop, for an instruction (and a scene, on the first utterance):
 
 1. load the scene in the robot (SceneRequest) if one is given; read the world from perception;
-2. ground the instruction against that world;
+2. ground the instruction against that world. When a phrase fits several objects the grounder
+   sends clarifications instead of a grounding, and the robot asks about the first one before
+   anything else: a ``prompt`` Speak that carries the Clarification ("Which blue cube do you
+   mean: the one on my left or the one on my right?"). The answer ("the one on your left") is
+   added to the session's choices and the instruction is grounded again with all of them, until
+   the grounder has nothing left to ask; "never mind" (``answers.cancels``) ends the session,
+   nothing done. A Say of kind ``prompt`` with ``clarification`` set is such a which-question;
+   with ``assumption`` set, a yes/no question (step 4);
 3. synthesize. Realizable: execute. Unsatisfiable: explain from the core's provenance, end.
    Unrealizable: synthesize again with the perceived sensor valuation as the env's initial
    state (paper, step 2); realizable now: execute without asking;
@@ -20,7 +27,9 @@ The loop, for an instruction (and a scene, on the first utterance):
    is left to propose: then say that the task cannot be guaranteed, and why;
 5. execute: ExecuteRequest with the controller, the bindings of the grounding's action symbols
    and the accepted assumptions as promises; follow RobotStatus to its end; say what happened;
-   end with a ``done`` Speak carrying the SessionResult.
+   end with a ``done`` Speak carrying the SessionResult. When the world changed before the run
+   started (``stale_plan``), the instruction is grounded again in the world perceived now, with
+   the same choices, and planned for again with the accepted assumptions.
 
 A service that does not answer is retried with a growing delay, after saying once "I can't reach
 the planner, trying again"; when it answers the session goes on where it was.
@@ -38,10 +47,11 @@ from typing import Any, Literal
 import msgspec
 
 from common import keys
-from common.messages import (ActionBinding, ErrorReply, ExecuteReply, ExecuteRequest,
-                             GroundReply, GroundRequest, PromptRecord, RobotStatus, SceneReply,
-                             SceneRequest, SessionResult, SynthReply, SynthRequest,
-                             TranscriptLine, WorldQuery, WorldState)
+from common.messages import (ActionBinding, Choice, Clarification, ClarificationRecord,
+                             ErrorReply, ExecuteReply, ExecuteRequest, GroundReply,
+                             GroundRequest, PromptRecord, RobotStatus, SceneReply, SceneRequest,
+                             SessionResult, SynthReply, SynthRequest, TranscriptLine, WorldQuery,
+                             WorldState)
 from common.propositions import initial_state_formula
 from common.scenes import Scene
 from common.slugs_format import write_structuredslugs
@@ -53,8 +63,8 @@ log = logging.getLogger(__name__)
 
 ServiceName = Literal["robot", "perception", "grounder", "synth"]
 SayKind = Literal["prompt", "info", "error", "done"]
-State = Literal["new", "loading_scene", "perceiving", "grounding", "synthesizing", "asking",
-                "starting_execution", "executing", "done"]
+State = Literal["new", "loading_scene", "perceiving", "grounding", "clarifying", "synthesizing",
+                "asking", "starting_execution", "executing", "done"]
 Stage = Literal["plain", "init", "repair"]
 
 INIT_STATE_SOURCE = "perceived initial state"
@@ -78,12 +88,15 @@ class Call:
 
 @dataclass(frozen=True)
 class Speak:
-    """Say ``text`` (the adapter adds the WAV and the sequence number)."""
+    """Say ``text`` (the adapter adds the WAV and the sequence number). A ``prompt`` asks
+    which object a phrase means when ``clarification`` is set, a yes/no question about
+    ``assumption`` otherwise."""
 
     kind: SayKind
     text: str
     assumption: Assumption | None = None
     result: SessionResult | None = None
+    clarification: Clarification | None = None
 
 
 @dataclass(frozen=True)
@@ -100,11 +113,13 @@ class Record:
 
     Kinds: ``started`` {instruction, scene}; ``line`` {speaker, text}; ``spec`` {text, reason};
     ``verdict`` {verdict, stage, seconds}; ``assumption`` {formula, literals, question,
-    answer}; ``controller`` {controller}; ``state`` {state}; ``result`` {result}.
+    answer}; ``clarification`` {index, question, phrase, reason, candidates, answer, chosen}
+    (written again, same index, when it is answered or its choice is known);
+    ``controller`` {controller}; ``state`` {state}; ``result`` {result}.
     """
 
-    kind: Literal["started", "line", "spec", "verdict", "assumption", "controller", "state",
-                  "result"]
+    kind: Literal["started", "line", "spec", "verdict", "assumption", "clarification",
+                  "controller", "state", "result"]
     data: dict = field(default_factory=dict)
 
 
@@ -131,6 +146,10 @@ class Limits:
     world_poll_s: float = 0.1
     max_replans: int = 2             # new plans when the world changed before a run started
     max_questions: int = 10
+    max_clarifications: int = 16     # which-questions in one session (the result keeps 64)
+    # Answers to one phrase's which-question that fit none of its candidates and are asked
+    # about again; one more and the robot says it cannot tell which object is meant.
+    max_misfits: int = 2
 
 
 @dataclass
@@ -173,6 +192,17 @@ class Session:
         self.candidates: list[Assumption] = []
         self.last_core: list[Conjunct] = []
         self.question: tuple[Assumption, str] | None = None
+        # Which-questions: the answers so far (sent with every grounding), the question asked
+        # now, every question's record with its phrase (token start, end) and reason, the first
+        # record of this instruction, and per phrase its first reason and how many answers
+        # fitted none of its candidates.
+        self.choices: list[Choice] = []
+        self.which: Clarification | None = None
+        self.clarifications: list[ClarificationRecord] = []
+        self._asked: list[tuple[tuple[int, int], str]] = []
+        self._asked_from = 0
+        self._first_reason: dict[tuple[int, int], str] = {}
+        self._misfits: dict[tuple[int, int], int] = {}
         self.unclear = 0
         self.run_id: str | None = None
         self.runs = 0
@@ -212,6 +242,8 @@ class Session:
             return actions + self._start(text, scene, execute, record, out_dir, ask_again)
         if self.state == "asking":
             return actions + self._on_answer(text)
+        if self.state == "clarifying":
+            return actions + self._on_which_answer(text)
         if self.state == "done":
             return actions + self._info(prompts.SESSION_OVER)
         if self.state in ("starting_execution", "executing"):
@@ -286,6 +318,8 @@ class Session:
     def _start(self, text: str, scene: str | Scene | None, execute: bool, record: bool,
                out_dir: str | None, ask_again: bool = True) -> list[Action]:
         self.instruction = text
+        self.choices, self._first_reason, self._misfits = [], {}, {}
+        self._asked_from = len(self.clarifications)
         if not self._configured:  # the session's first instruction sets its options
             self._configured = True
             self.scene_name = scene.name if isinstance(scene, Scene) else scene
@@ -321,22 +355,83 @@ class Session:
             self._world_polls += 1
             return self._world_call(self.limits.world_poll_s)
         self.world = reply
-        if self.replanning:
-            self.replanning = False
-            self.init_state = self._init_state() or self.init_state
-            return [self._spec_record("initial state perceived again")] \
-                + self._synthesize("repair")
-        return self._set_state("grounding") + self._call(
-            "grounder", keys.GROUND, GroundRequest(text=self.instruction, world=reply.world),
-            self.limits.ground_s)
+        return self._ground()
+
+    def _ground(self) -> list[Action]:
+        """Ground the instruction in the world perceived, with every answer to a which-question
+        so far."""
+        request = GroundRequest(text=self.instruction, world=self.world.world,
+                                choices=list(self.choices))
+        return self._set_state("grounding") + self._call("grounder", keys.GROUND, request,
+                                                         self.limits.ground_s)
 
     def _on_ground(self, reply: GroundReply) -> list[Action]:
+        if reply.clarifications:
+            return self._ask_which(reply.clarifications[0])
+        actions = self._settle_choices(reply)
         if not reply.scopes or not reply.spec.conjuncts:
-            return self._not_understood(reply.problems)
+            return actions + self._not_understood(reply.problems)
         self.grounded = reply
         self.spec = reply.spec
+        if self.replanning:  # the same instruction in the world as it is now
+            self.replanning = False
+            inputs = {v.name for v in reply.spec.inputs}
+            self.accepted = [a for a in self.accepted if set(a.literals) <= inputs]
+            self.spec = self.spec.with_conjuncts([a.conjunct() for a in self.accepted])
+            self.init_state = self._init_state()
+            return actions + [self._spec_record("grounded again in the world perceived now")] \
+                + self._synthesize("repair")
         self.init_state = self._init_state()
-        return [self._spec_record("grounded")] + self._synthesize("plain")
+        return actions + [self._spec_record("grounded")] + self._synthesize("plain")
+
+    # --- which object a phrase means -----------------------------------------------------
+
+    def _ask_which(self, clarification: Clarification) -> list[Action]:
+        """Ask which of the candidates the clarification's phrase means; give up (as on an
+        instruction not understood) when its answers keep fitting none of them."""
+        span = (clarification.span.start, clarification.span.end)
+        first = self._first_reason.setdefault(span, clarification.reason)
+        if clarification.reason == "fits_none":
+            self._misfits[span] = self._misfits.get(span, 0) + 1
+        if (not clarification.candidates or self._misfits.get(span, 0) > self.limits.max_misfits
+                or len(self.clarifications) >= self.limits.max_clarifications):
+            return self._not_understood([prompts.unclear_phrase(clarification)])
+        text = prompts.which_question(clarification, by_phrase=first == "no_referent")
+        self.which = clarification
+        self.clarifications.append(ClarificationRecord(
+            text=text[:2000], phrase=clarification.span.words[:2000],
+            candidates=[c.object for c in clarification.candidates]))
+        self._asked.append((span, clarification.reason))
+        return (self._set_state("clarifying")
+                + [self._clarification_record(len(self.clarifications) - 1)]
+                + self._say("prompt", text, clarification=clarification))
+
+    def _on_which_answer(self, text: str) -> list[Action]:
+        asked, self.which = self.which, None
+        index = len(self.clarifications) - 1
+        self.clarifications[index] = msgspec.structs.replace(self.clarifications[index],
+                                                             answer=text)
+        actions: list[Action] = [self._clarification_record(index)]
+        if answers.cancels(text):
+            return actions + self._finish(prompts.CANCELLED)
+        self.choices.append(Choice(start=asked.span.start, end=asked.span.end, answer=text,
+                                   candidates=[c.object for c in asked.candidates]))
+        return actions + self._ground()
+
+    def _settle_choices(self, reply: GroundReply) -> list[Action]:
+        """Once a grounding asks nothing more, the object each phrase's last answer chose: the
+        candidate grounded at that phrase (``chosen``), recorded."""
+        actions: list[Action] = []
+        last = {span: k for k, (span, _) in enumerate(self._asked) if k >= self._asked_from}
+        for span, index in last.items():
+            record = self.clarifications[index]
+            if record.chosen is not None or not record.answer or answers.cancels(record.answer):
+                continue
+            chosen = chosen_object(reply, span, record.candidates)
+            if chosen is not None:
+                self.clarifications[index] = msgspec.structs.replace(record, chosen=chosen)
+                actions.append(self._clarification_record(index))
+        return actions
 
     def _init_state(self) -> dict[str, bool] | None:
         """The perceived values of the spec's inputs: its initial state."""
@@ -456,7 +551,7 @@ class Session:
             self.task_complete = True
             return self._finish(prompts.FINISHED)
         if status.state == "stale_plan" and self.runs <= self.limits.max_replans:
-            self.replanning = True
+            self.replanning = True  # ground again (same choices) in the world seen now
             return (self._info(prompts.replanning())
                     + self._set_state("perceiving") + self._world_call())
         return self._finish(prompts.failed(status.state, status.message), kind="error")
@@ -479,7 +574,8 @@ class Session:
             session_id=self.id, transcript=list(self.transcript), prompts=list(self.prompts),
             verdict=self.verdict, spec=self.final_spec_text(), executed=self.executed,
             task_complete=self.task_complete, final_world=self.final_world,
-            controller=self.controller, problems=list(self.problems))
+            controller=self.controller, problems=list(self.problems),
+            clarifications=list(self.clarifications[:64]))
         self.pending = None
         return (actions + self._set_state("done") + [Record("result", {"result": self.result})]
                 + [Speak("done", text, result=self.result)])
@@ -523,9 +619,10 @@ class Session:
 
     # --- helpers -----------------------------------------------------------------------
 
-    def _say(self, kind: SayKind, text: str, *, assumption: Assumption | None = None
-             ) -> list[Action]:
-        return self._line("robot", text) + [Speak(kind, text, assumption=assumption)]
+    def _say(self, kind: SayKind, text: str, *, assumption: Assumption | None = None,
+             clarification: Clarification | None = None) -> list[Action]:
+        return self._line("robot", text) + [Speak(kind, text, assumption=assumption,
+                                                  clarification=clarification)]
 
     def _info(self, text: str) -> list[Action]:
         return self._say("info", text)
@@ -553,6 +650,13 @@ class Session:
         return Record("assumption", {"formula": a.formula, "literals": dict(a.literals),
                                      "question": text, "answer": answer})
 
+    def _clarification_record(self, index: int) -> Record:
+        record = self.clarifications[index]
+        return Record("clarification", {
+            "index": index, "question": record.text, "phrase": record.phrase,
+            "reason": self._asked[index][1], "candidates": list(record.candidates),
+            "answer": record.answer, "chosen": record.chosen})
+
     def final_spec(self) -> Spec | None:
         """The spec as it stands, with the perceived initial state once it has been used."""
         if self.spec is None:
@@ -570,6 +674,28 @@ class Session:
 
 def replace_prompt(prompt: PromptRecord, answer: str) -> PromptRecord:
     return msgspec.structs.replace(prompt, answer=answer)
+
+
+def chosen_object(reply: GroundReply, span: tuple[int, int], candidates: list[str]) -> str | None:
+    """The one of ``candidates`` that a grounding grounds the phrase at ``span`` (token start,
+    end) to: an object symbol of that phrase, else of a phrase inside it or around it, else the
+    only candidate grounded at all; None when the grounding does not tell."""
+    start, end = span
+    offered = set(candidates)
+    objects = [o for o in reply.grounding.objects if o.span is not None and o.id in offered]
+    tests = (lambda s: (s.start, s.end) == (start, end),
+             lambda s: start <= s.start and s.end <= end,
+             lambda s: s.start <= start and end <= s.end)
+    for fits in tests:
+        found = {o.id for o in objects if fits(o.span)}
+        if len(found) == 1:
+            return found.pop()
+        if found:
+            return None
+    grounded = set(reply.references) | {s.object for s in reply.scopes} \
+        | {o.id for o in reply.grounding.objects}
+    found = offered & grounded
+    return found.pop() if len(found) == 1 else None
 
 
 def _shows(state: WorldState, scene: Scene, epoch: int) -> bool:

@@ -11,6 +11,16 @@ template per sensor type, filled with the user's own words for the object the se
   reach and stay clear?" with its ``observed_<o>``)
 - ``<side>_bin_clear``: "Will the lid of the right bin be open?"
 
+When a phrase fits several objects the grounder sends a ``Clarification`` and the robot asks
+which one is meant, before anything else, from the candidates' ``distinct`` and ``description``
+(taken, like ``references``, to be in the user's voice and said back from the robot's side):
+
+- ``ambiguous``, ``still_ambiguous``: "Which blue cube do you mean: the one on my left or the
+  one on my right?"
+- ``no_referent``: "Which cube do you mean by 'the other one': the red cube on my left or the
+  blue cube on my right?"
+- ``fits_none``: "Sorry, 'the green one' is none of them. Which blue cube do you mean: ...?"
+
 Explanations of an unsatisfiable instruction name the phrases that conflict, taken from the
 provenance tags of synth's core: "I can't drop it in the right bin: you asked me to hold it in my
 left hand."
@@ -22,6 +32,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from common.messages import Clarification
 from common.propositions import token_to_object
 from common.scenes import Scene, SceneError
 from common.spec import Assumption, Conjunct
@@ -255,6 +266,67 @@ def ask_again(text: str) -> str:
 
 
 TAKEN_AS_NO = "I'll take that as a no."
+
+
+# ---------------------------------------------------------------------------------------------
+# Questions about which object a phrase means
+# ---------------------------------------------------------------------------------------------
+
+def which_question(clarification: Clarification, *, by_phrase: bool | None = None) -> str:
+    """The question that asks which candidate a phrase means. ``by_phrase``: name the phrase
+    and describe each candidate whole, as for a phrase with no referent ("Which cube do you
+    mean by 'the other one': ..."); by default so for ``no_referent`` only, but a question
+    asked again about such a phrase (``fits_none``, ``still_ambiguous``) keeps that form."""
+    if by_phrase is None:
+        by_phrase = clarification.reason == "no_referent"
+    kind = to_robot_person(tidy(clarification.kind)) or "one"
+    if by_phrase:
+        options = [_definite(to_robot_person(tidy(c.description))) or _the_one(c.distinct)
+                   for c in clarification.candidates]
+        asked = f"Which {kind} do you mean by '{_quoted(clarification.span.words)}'"
+    else:
+        options = [_the_one(c.distinct) or _definite(to_robot_person(tidy(c.description)))
+                   for c in clarification.candidates]
+        asked = f"Which {kind} do you mean"
+    text = sentence(f"{asked}: {_join(options, 'or')}" if options else asked, "?")
+    if clarification.reason == "fits_none":
+        said = _quoted(clarification.answer)
+        sorry = f"Sorry, '{said}' is none of them." if said else "Sorry, that is none of them."
+        return f"{sorry} {text}"
+    return text
+
+
+def _the_one(distinct: str) -> str:
+    """"on your left" -> "the one on my left" (a ``distinct`` already "the one ..." kept)."""
+    words = to_robot_person(tidy(distinct))
+    if not words:
+        return ""
+    if words.lower().startswith(("the one ", "the ones ")):
+        return words
+    return f"the one {words}"
+
+
+def _definite(words: str) -> str:
+    first = words.partition(" ")[0].lower()
+    if not words or first in _DETERMINERS:
+        return words
+    if first in _INDEFINITE:
+        return f"{_INDEFINITE[first]} {words.partition(' ')[2]}"
+    return f"the {words}"
+
+
+def _quoted(words: str) -> str:
+    """The user's words to quote, said from the robot's side ("my cube" -> "your cube")."""
+    return to_robot_person(tidy(words))
+
+
+def unclear_phrase(clarification: Clarification) -> str:
+    """Why the session cannot go on when the answers never told the candidates apart."""
+    kind = to_robot_person(tidy(clarification.kind)) or "one"
+    return f"I couldn't tell which {kind} you mean by '{_quoted(clarification.span.words)}'"
+
+
+CANCELLED = "All right, I won't do anything, then."
 
 
 # ---------------------------------------------------------------------------------------------

@@ -5,7 +5,8 @@ Interface (DESIGN.md's key table):
 - subscribes ``specrepair/dialog/v1/utterance`` (Utterance) and ``specrepair/robot/v1/status``
   (RobotStatus, routed to the session whose run it is);
 - publishes ``specrepair/dialog/v1/say`` (Say: text, the WAV of it, and at the end the
-  SessionResult);
+  SessionResult; a ``prompt`` carries its ``clarification`` when it asks which object a phrase
+  means, its ``assumption`` when it is a yes/no question);
 - requests ``specrepair/robot/v1/scene``, ``specrepair/perception/v1/world``,
   ``specrepair/grounder/v1/ground``, ``specrepair/synth/v1/synthesize`` and
   ``specrepair/robot/v1/execute``, each with a time limit, on the service's own Zenoh session.
@@ -60,7 +61,7 @@ class Dialog:
     def __init__(self, request: Request | None, publish: Callable[[Say], None], *,
                  store: SessionStore | None = None,
                  speak: Callable[[str], bytes] | None = None,
-                 transcribe: Callable[[bytes], str] | None = None,
+                 transcribe: Callable[..., str] | None = None,
                  limits: Limits = Limits(), clock: Callable[[], float] = time.monotonic):
         self.request, self.publish, self.store = request, publish, store
         self.speak, self.transcribe = speak, transcribe
@@ -149,13 +150,18 @@ class Dialog:
                 self._reply(message.session_id, "error",
                             "I can't listen here: speech recognition is not available.")
                 return
-            self._pool.submit(self._transcribe, message)
+            # The answer to a which-question is heard with the grammar of such answers.
+            session = self.sessions.get(message.session_id)
+            which = session is not None and session.state == "clarifying"
+            self._pool.submit(self._transcribe, message, which)
             return
         self._on_heard(message, message.text or "")
 
-    def _transcribe(self, message: Utterance) -> None:
+    def _transcribe(self, message: Utterance, which: bool = False) -> None:
+        """``transcribe(wav, which=...)`` in a pool thread; what was heard goes back as an
+        event."""
         try:
-            text = self.transcribe(message.audio_wav)
+            text = self.transcribe(message.audio_wav, which=which)
         except Exception as exc:
             log.warning("could not transcribe the audio of %s: %s", message.session_id, exc)
             text = ""
@@ -247,7 +253,8 @@ class Dialog:
                                              daemon=True)
             self._speaker.start()
         self._says.put(Say(session_id=session_id, kind=speak.kind, text=speak.text, seq=seq,
-                           assumption=speak.assumption, result=speak.result))
+                           assumption=speak.assumption, result=speak.result,
+                           clarification=speak.clarification))
 
     def _reply(self, session_id: str, kind: str, text: str) -> None:
         """Answer outside any session (bad input)."""
@@ -294,9 +301,9 @@ def _speak(text: str) -> bytes:
     return synthesize(text)
 
 
-def _transcribe(wav: bytes) -> str:
+def _transcribe(wav: bytes, *, which: bool = False) -> str:
     from services.dialog.speech_in import recognizer
-    return recognizer().transcribe(wav)
+    return recognizer().transcribe(wav, which=which)
 
 
 def build(*, speech: bool | None = None, store: SessionStore | None = None,

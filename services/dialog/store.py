@@ -1,4 +1,5 @@
-"""The session store: every session's transcript, specs, assumptions, controllers and result in
+"""The session store: every session's transcript, specs, which-questions, assumptions,
+controllers and result in
 SQLite, written as they happen (one transaction per record, WAL mode), so that a crash of the
 dialog loses nothing that was already said or computed.
 
@@ -64,6 +65,20 @@ CREATE TABLE IF NOT EXISTS assumptions (
     literals TEXT NOT NULL,
     question TEXT NOT NULL,
     answer TEXT NOT NULL,
+    PRIMARY KEY (session_id, seq)
+);
+-- One row per which-question (seq: its index in the session), updated when it is answered and
+-- when the object it chose is known.
+CREATE TABLE IF NOT EXISTS clarifications (
+    session_id TEXT NOT NULL REFERENCES sessions(id),
+    seq INTEGER NOT NULL,
+    at REAL NOT NULL,
+    reason TEXT NOT NULL,
+    phrase TEXT NOT NULL,
+    question TEXT NOT NULL,
+    candidates TEXT NOT NULL,
+    answer TEXT NOT NULL DEFAULT '',
+    chosen TEXT,
     PRIMARY KEY (session_id, seq)
 );
 CREATE TABLE IF NOT EXISTS controllers (
@@ -167,6 +182,16 @@ class SessionStore:
                          ("formula", "literals", "question", "answer"),
                          (data["formula"], json.dumps(data["literals"], sort_keys=True),
                           data["question"], data["answer"]))
+        elif kind == "clarification":
+            self.open_session(session_id)
+            now = time.time()
+            self._write("INSERT INTO clarifications (session_id, seq, at, reason, phrase, "
+                        "question, candidates, answer, chosen) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?) "
+                        "ON CONFLICT (session_id, seq) DO UPDATE SET at = excluded.at, "
+                        "answer = excluded.answer, chosen = excluded.chosen",
+                        (session_id, int(data["index"]), now, data["reason"], data["phrase"],
+                         data["question"], json.dumps(list(data["candidates"])),
+                         data.get("answer", ""), data.get("chosen")))
         elif kind == "controller":
             self._append("controllers", session_id, ("controller",),
                          (json.dumps(data["controller"]),))
@@ -214,6 +239,9 @@ class SessionStore:
             verdicts = self._db.execute("SELECT stage, verdict, seconds FROM verdicts "
                                         "WHERE session_id = ? ORDER BY seq",
                                         (session_id,)).fetchall()
+            which = self._db.execute("SELECT reason, phrase, question, candidates, answer, "
+                                     "chosen FROM clarifications WHERE session_id = ? "
+                                     "ORDER BY seq", (session_id,)).fetchall()
             asked = self._db.execute("SELECT formula, literals, question, answer FROM "
                                      "assumptions WHERE session_id = ? ORDER BY seq",
                                      (session_id,)).fetchall()
@@ -227,6 +255,9 @@ class SessionStore:
             "transcript": [{"speaker": s, "text": t} for s, t in lines],
             "specs": [{"reason": r, "text": t} for r, t in specs],
             "verdicts": [{"stage": s, "verdict": v, "seconds": x} for s, v, x in verdicts],
+            "clarifications": [{"reason": r, "phrase": p, "question": q,
+                                "candidates": json.loads(c), "answer": a, "chosen": x}
+                               for r, p, q, c, a, x in which],
             "assumptions": [{"formula": f, "literals": json.loads(lit), "question": q,
                              "answer": a} for f, lit, q, a in asked],
             "controllers": [json.loads(c) for (c,) in controllers],

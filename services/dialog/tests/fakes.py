@@ -1,5 +1,6 @@
-"""Fake services for the dialog's pure loop: canned worlds and groundings, and a synth whose
-verdict depends on which assumptions the spec carries (worked out by hand for each case)."""
+"""Fake services for the dialog's pure loop: canned worlds and groundings, a grounder that asks
+which object a phrase means the way the grounder's contract says, and a synth whose verdict
+depends on which assumptions the spec carries (worked out by hand for each case)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from common import keys
-from common.grounding import ActionSymbol, GroundingSet, Scope, ScopeSymbol
-from common.messages import (ErrorReply, ExecuteReply, GroundReply, RobotStatus, SceneReply,
-                             SynthReply, SynthRequest, WorldState)
+from common.grounding import ActionSymbol, GroundingSet, ObjectSymbol, Scope, ScopeSymbol, Span
+from common.messages import (Candidate, Clarification, ErrorReply, ExecuteReply, GroundReply,
+                             GroundRequest, RobotStatus, SceneReply, SynthReply, SynthRequest,
+                             WorldState)
 from common.propositions import sensor_valuation
 from common.scenes import Scene, load_scene
 from common.slugs_format import parse_structuredslugs
@@ -45,6 +47,60 @@ def grounding(task: str, spec: Spec, references: dict[str, str],
                        grounding=GroundingSet(scopes=scopes), references=references)
 
 
+@dataclass(frozen=True)
+class Unclear:
+    """A phrase of the instruction that fits several objects; each candidate is picked out by
+    any of its ``words`` in an answer ("left" in "the one on your left")."""
+
+    span: Span
+    kind: str
+    candidates: list[tuple[Candidate, set[str]]]
+    reason: str = "ambiguous"
+
+
+@dataclass
+class FakeGrounder:
+    """Grounds as the grounder's contract says: while a phrase is not decided by the choices
+    (in order: an answer that fits one candidate decides, several narrows them, none leaves them
+    as they were), it asks about the first such phrase; then ``ground(decided)`` with the
+    object each phrase's span decided."""
+
+    phrases: list[Unclear]
+    ground: Callable[[dict[tuple[int, int], str]], GroundReply]
+    requests: list[GroundRequest] = field(default_factory=list)
+
+    def __call__(self, request: GroundRequest) -> GroundReply:
+        self.requests.append(request)
+        decided: dict[tuple[int, int], str] = {}
+        for phrase in self.phrases:
+            span = (phrase.span.start, phrase.span.end)
+            offered, reason, misfit = phrase.candidates, phrase.reason, ""
+            for choice in request.choices:
+                if (choice.start, choice.end) != span:
+                    continue
+                words = set(choice.answer.lower().replace(",", " ").split())
+                fits = [c for c in offered if c[1] & words]
+                if len(fits) == 1:
+                    decided[span] = fits[0][0].object
+                    break
+                if fits:
+                    offered, reason, misfit = fits, "still_ambiguous", ""
+                else:
+                    reason, misfit = "fits_none", choice.answer
+            if span not in decided:
+                return GroundReply(task="sorting", clarifications=[Clarification(
+                    reason=reason, span=phrase.span, kind=phrase.kind,
+                    candidates=[c for c, _ in offered], answer=misfit)])
+        return self.ground(decided)
+
+
+def mention(object_id: str, start: int, end: int, words: str) -> ObjectSymbol:
+    kind = "bin" if object_id.startswith("bin") else "cube"
+    color = object_id.split("_")[1] if kind == "cube" else None
+    return ObjectSymbol(id=object_id, type=kind, color=color, span=Span(start=start, end=end,
+                                                                         words=words))
+
+
 @dataclass
 class FakeSynth:
     """Unrealizable until the spec's env liveness holds one of ``repairs`` (each a set of
@@ -75,7 +131,8 @@ class FakeStack:
     """Answers a session's calls the way the real services would, synchronously."""
 
     scene: Scene
-    ground: GroundReply | Callable[[str], GroundReply]
+    # A reply, a function of the instruction's text, or a FakeGrounder (of the whole request).
+    ground: GroundReply | Callable[[str], GroundReply] | FakeGrounder
     synth: FakeSynth
     run_end: str | list[str] = "done"   # a list: one per run, in order
     down: set[str] = field(default_factory=set)
@@ -93,7 +150,10 @@ class FakeStack:
             return session.on_reply(call.id, WorldState(
                 world=self.scene, sensors=sensor_valuation(self.scene)))
         if call.key == keys.GROUND:
-            reply = self.ground(request.text) if callable(self.ground) else self.ground
+            if isinstance(self.ground, FakeGrounder):
+                reply = self.ground(request)
+            else:
+                reply = self.ground(request.text) if callable(self.ground) else self.ground
             if isinstance(reply, ErrorReply):
                 return session.on_error(call.id, reply)
             return session.on_reply(call.id, reply)

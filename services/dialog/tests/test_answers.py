@@ -2,7 +2,7 @@
 
 import pytest
 
-from services.dialog.answers import classify
+from services.dialog.answers import cancels, classify
 
 YES = ["yes", "Yes.", "yeah", "Yeah!", "yep", "sure", "Sure thing", "it will", "It will.",
        "of course", "Of course!", "yes it will", "yes, please", "ok", "okay", "absolutely",
@@ -27,3 +27,21 @@ def test_no(text):
 @pytest.mark.parametrize("text", UNCLEAR)
 def test_unclear(text):
     assert classify(text) == "unclear"
+
+
+CANCELS = ["never mind", "Never mind.", "oh, never mind then", "nevermind", "forget it",
+           "Forget about it!", "cancel", "nothing", "neither", "none of them", "stop",
+           "no thanks", "I changed my mind", "just forget it, please"]
+CHOOSES = ["the one on your left", "the left one", "no", "yes", "left",
+           "never mind the blue one, take the red one", "the one that is not in the bin",
+           "nothing on it", "okay", ""]
+
+
+@pytest.mark.parametrize("text", CANCELS)
+def test_calling_it_off(text):
+    assert cancels(text)
+
+
+@pytest.mark.parametrize("text", CHOOSES)
+def test_an_answer_to_a_which_question_is_not_calling_it_off(text):
+    assert not cancels(text)

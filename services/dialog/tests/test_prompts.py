@@ -134,3 +134,47 @@ def test_several_objects_with_one_verb_phrase_share_it():
             "understack_cube_green": False}
     assert ask(both, STACKING) == ("Will the red cube and the green cube remain within reach "
                                    "and will the green cube stay clear?")
+
+
+def which(reason, candidates, *, kind="blue cube", words="the blue cube", answer=""):
+    from common.grounding import Span
+    from common.messages import Candidate, Clarification
+    return Clarification(reason=reason, span=Span(start=2, end=5, words=words), kind=kind,
+                         answer=answer, candidates=[
+                             Candidate(object=f"cube_{k}", distinct=d, description=w)
+                             for k, (d, w) in enumerate(candidates)])
+
+
+LEFT_RIGHT = [("on your left", "the blue cube on your left"),
+              ("on your right", "the blue cube on your right")]
+
+
+def test_which_questions_offer_what_tells_the_candidates_apart_from_the_robots_side():
+    assert prompts.which_question(which("ambiguous", LEFT_RIGHT)) == (
+        "Which blue cube do you mean: the one on my left or the one on my right?")
+    three = [("on your left", ""), ("in the middle", ""), ("closest to you", "")]
+    assert prompts.which_question(which("still_ambiguous", three, kind="cube")) == (
+        "Which cube do you mean: the one on my left, the one in the middle or the one closest "
+        "to me?")
+    # The user's own words are said back from the robot's side too.
+    assert prompts.which_question(which("ambiguous", LEFT_RIGHT, kind="cube in your hand")) \
+        .startswith("Which cube in my hand do you mean:")
+
+
+def test_a_phrase_with_no_referent_is_quoted_and_its_candidates_described_whole():
+    candidates = [("on your left", "the red cube on your left"),
+                  ("on your right", "a blue cube on your right")]
+    assert prompts.which_question(which("no_referent", candidates, kind="cube",
+                                        words="the other one")) == (
+        "Which cube do you mean by 'the other one': the red cube on my left or the blue cube "
+        "on my right?")
+
+
+def test_an_answer_that_fits_none_is_quoted_before_the_question_is_asked_again():
+    assert prompts.which_question(which("fits_none", LEFT_RIGHT, answer="the green one")) == (
+        "Sorry, 'the green one' is none of them. Which blue cube do you mean: the one on my "
+        "left or the one on my right?")
+    assert prompts.which_question(which("fits_none", LEFT_RIGHT, answer="the one on my left"),
+                                  by_phrase=True).startswith(
+        "Sorry, 'the one on your left' is none of them. Which blue cube do you mean by "
+        "'the blue cube': the blue cube on my left or")
