@@ -6,7 +6,10 @@
   from the grounder's lexicon: an utterance is either a yes/no answer, or an instruction made of
   clauses "verb [particle] noun-phrase (preposition noun-phrase)*", where each part of speech is
   the set of lexicon words with that Penn Treebank tag. Words that the pronunciation dictionary
-  lacks are left out of the grammar.
+  lacks are left out of the grammar. While the robot asks which object a phrase means, a second
+  grammar is used instead: a yes/no answer, a noun phrase with its prepositional phrases ("the
+  one on your left", "the blue one") or calling it off ("never mind"). One grammar for both made
+  spoken instructions come out as noun phrases.
 
 The lexicon is data (``TAG: word word ...`` lines): the grounder's own when the caller passes it
 (the command line may import the grounder), else ``data/lexicon.txt`` beside this module.
@@ -44,6 +47,9 @@ ANSWER_PHRASES = (
     "no way", "never", "no it won't", "no it will not", "definitely not", "not really",
     "maybe", "i don't know", "not sure",
 )
+# Calling the task off when asked which object was meant (services.dialog.answers.cancels).
+CANCEL_PHRASES = ("never mind", "forget it", "cancel", "nothing", "neither", "none of them",
+                  "neither of them", "stop")
 
 # Penn Treebank tag (before any dash) -> the grammar's part of speech.
 _PARTS = {"VB": "verb", "RP": "particle", "DT": "det", "PRP$": "det", "JJ": "adj", "JJS": "adj",
@@ -119,14 +125,16 @@ def write_lexicon(lexicon: Mapping[str, Iterable[str]], path: Path = LEXICON_FIL
 def vocabulary(lexicon: Mapping[str, Iterable[str]]) -> list[str]:
     """Every word an utterance may contain: the lexicon's and the answers'."""
     words = set(lexicon)
-    for phrase in ANSWER_PHRASES:
+    for phrase in ANSWER_PHRASES + CANCEL_PHRASES:
         words.update(phrase.split())
     return sorted(w for w in words if w.replace("'", "").isalpha())
 
 
-def jsgf_grammar(lexicon: Mapping[str, Iterable[str]], known: callable = lambda w: True) -> str:
+def jsgf_grammar(lexicon: Mapping[str, Iterable[str]], known: callable = lambda w: True, *,
+                 which: bool = False) -> str:
     """A JSGF grammar of answers and instructions over the lexicon's words (only those for
-    which ``known(word)``, i.e. that the pronunciation dictionary has)."""
+    which ``known(word)``, i.e. that the pronunciation dictionary has); with ``which``, of the
+    answers to a which-question instead: yes/no, a reference, or calling it off."""
     parts: dict[str, set[str]] = {p: set() for p in set(_PARTS.values())}
     for word, tags in lexicon.items():
         if not word.replace("'", "").isalpha() or not known(word):
@@ -136,6 +144,7 @@ def jsgf_grammar(lexicon: Mapping[str, Iterable[str]], known: callable = lambda 
             if part:
                 parts[part].add(word)
     answers = [p for p in ANSWER_PHRASES if all(known(w) for w in p.split())]
+    cancel = [p for p in CANCEL_PHRASES if all(known(w) for w in p.split())]
 
     have = {part for part, words in parts.items() if words}
 
@@ -156,8 +165,15 @@ def jsgf_grammar(lexicon: Mapping[str, Iterable[str]], known: callable = lambda 
     if "prep" in have:
         rules["pp"] = "<prep> <np>"
     rules.update({part: " | ".join(sorted(words)) for part, words in parts.items() if words})
-    lines = ["#JSGF V1.0;", "grammar specrepair;",
-             "public <utterance> = <answer> | <instruction>;"]
+    public = "<answer> | <instruction>"
+    if which:
+        del rules["instruction"], rules["clause"]
+        rules["reference"] = f"{opt('interjection')}<np> " + ("( <pp> )*" if "prep" in have else "")
+        public = "<answer> | <reference>"
+        if cancel:
+            rules["cancel"] = " | ".join(cancel)
+            public += " | <cancel>"
+    lines = ["#JSGF V1.0;", "grammar specrepair;", f"public <utterance> = {public};"]
     lines += [f"<{name}> = {' '.join(body.split())};" for name, body in rules.items()]
     return "\n".join(lines) + "\n"
 
@@ -208,17 +224,20 @@ class Recognizer:
         self._lock = threading.Lock()
         self._decoder = None
         self.grammar = ""
+        self.which_grammar = ""
 
-    def transcribe(self, wav_bytes: bytes) -> str:
-        """The words heard in the recording, lower case ("" when nothing was recognized)."""
+    def transcribe(self, wav_bytes: bytes, *, which: bool = False) -> str:
+        """The words heard in the recording, lower case ("" when nothing was recognized);
+        ``which``: it answers a which-question (pocketsphinx listens with that grammar)."""
         audio = pcm16k(wav_bytes)
         with self._lock:
             if self.engine == "vosk":
                 return self._vosk(audio)
-            return self._pocketsphinx(audio)
+            return self._pocketsphinx(audio, which)
 
-    def _pocketsphinx(self, audio: bytes) -> str:
+    def _pocketsphinx(self, audio: bytes, which: bool = False) -> str:
         decoder = self._sphinx()
+        decoder.activate_search("which" if which else "specrepair")
         decoder.start_utt()
         decoder.process_raw(audio, full_utt=True)
         decoder.end_utt()
@@ -233,9 +252,12 @@ class Recognizer:
             decoder = pocketsphinx.Decoder(hmm=str(model / "en-us"),
                                            dict=str(model / "cmudict-en-us.dict"),
                                            lm=None, loglevel="FATAL")
-            self.grammar = jsgf_grammar(self.lexicon,
-                                        lambda w: decoder.lookup_word(w) is not None)
+            def known(word: str) -> bool:
+                return decoder.lookup_word(word) is not None
+            self.grammar = jsgf_grammar(self.lexicon, known)
+            self.which_grammar = jsgf_grammar(self.lexicon, known, which=True)
             decoder.add_jsgf_string("specrepair", self.grammar)
+            decoder.add_jsgf_string("which", self.which_grammar)
             decoder.activate_search("specrepair")
             self._decoder = decoder
         return self._decoder

@@ -58,6 +58,14 @@ def test_grammar_is_generated_from_the_lexicon_and_leaves_out_unknown_words():
     assert "public <utterance> = <answer> | <instruction>;" in grammar
 
 
+def test_answers_to_a_which_question_have_their_own_grammar():
+    lexicon = parse_lexicon("VB: pick\nDT: the your\nJJ: left blue\nNN: cube one\nIN: on")
+    grammar = jsgf_grammar(lexicon, which=True)
+    assert "public <utterance> = <answer> | <reference> | <cancel>;" in grammar
+    assert "<reference> = <np> ( <pp> )*;" in grammar and "never mind" in grammar
+    assert "<instruction>" not in grammar and "<verb>" in grammar  # no clauses to hear
+
+
 def test_the_corpus_gives_the_words_their_tags():
     lexicon = speech_in.default_lexicon()
     assert "VB" in lexicon["pick"] and "NN" in lexicon["cube"] and "JJ" in lexicon["red"]
@@ -83,6 +91,11 @@ def test_spoken_answers_are_recognized(recognizer, said):
 def test_a_spoken_instruction_is_recognized_within_the_grammar(recognizer):
     heard = recognizer.transcribe(synthesize("take the red cube"))
     assert heard.split()[-3:] == ["the", "red", "cube"], heard
+
+
+@pytest.mark.parametrize("said", ["the left one", "never mind"])
+def test_spoken_answers_to_a_which_question_are_recognized(recognizer, said):
+    assert recognizer.transcribe(synthesize(said), which=True) == said
 
 
 @pytest.mark.skipif(not os.environ.get("VOSK_MODEL"), reason="VOSK_MODEL names no Vosk model")
