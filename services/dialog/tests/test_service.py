@@ -1,5 +1,6 @@
 """The dialog adapter on a real Zenoh router, with fake grounder, synth, perception and robot
-services: a whole session, a planner that goes away mid-session and comes back, bad input."""
+services: a whole session, a which-question and its answer, a planner that goes away
+mid-session and comes back, bad input."""
 
 from __future__ import annotations
 
@@ -20,6 +21,8 @@ from common.scenes import load_scene
 from services.dialog.loop import Limits
 from services.dialog.service import build
 from services.dialog.store import SessionStore
+from services.dialog.tests.fakes import FakeGrounder
+from services.dialog.tests.test_clarify import PICK, WHICH_BLUE, blue_cubes, case, picked
 from services.dialog.tests.test_loop import sorting_case
 from tests.conftest import RunningService, free_port
 from tests.waiting import wait_for
@@ -36,7 +39,8 @@ def fake_services(stack) -> dict[str, Service]:
     """Grounder, synth, perception and robot answering from the loop test's fakes."""
     grounder, synth = Service("grounder"), Service("synth")
     perception, robot = Service("perception"), Service("robot")
-    grounder.queryable(keys.GROUND)(lambda request: stack.ground)
+    grounder.queryable(keys.GROUND)(lambda request: stack.ground(request) if isinstance(
+        stack.ground, FakeGrounder) else stack.ground)
     synth.queryable(keys.SYNTHESIZE)(stack.synth)
     perception.queryable(keys.WORLD)(lambda request: WorldState(
         world=stack.scene, sensors=sensor_valuation(stack.scene)))
@@ -108,6 +112,38 @@ def test_a_whole_session_over_the_bus_is_spoken_shown_and_stored(endpoint, tmp_p
     stored = store.session("bus-1")
     assert stored["state"] == "done" and stored["task_complete"]
     assert [a["answer"] for a in stored["assumptions"]] == ["pending", "yes"]
+
+
+def test_a_which_question_carries_its_clarification_over_the_bus_and_is_stored(endpoint,
+                                                                              tmp_path):
+    _, stack, grounder = case([blue_cubes(2, 5)], picked((2, 5)), ranked=[], repairs=[],
+                              realizable_with_init=True)
+    store = SessionStore(tmp_path / "s.sqlite")
+    dialog_service, _ = build(speech=False, store=store)
+    services = fake_services(stack)
+    with RunningService(dialog_service, endpoint), \
+            RunningService(services["grounder"], endpoint), \
+            RunningService(services["synth"], endpoint), \
+            RunningService(services["perception"], endpoint), \
+            RunningService(services["robot"], endpoint), \
+            BusClient(client_config([endpoint])) as client:
+        wait_subscribed(client)
+        listener = Listener(client, "bus-which")
+        listener.utter(PICK, scene="sorting-03")
+        prompt = listener.next("prompt")
+        assert prompt.text == WHICH_BLUE and prompt.assumption is None
+        assert prompt.clarification.reason == "ambiguous"
+        assert [c.object for c in prompt.clarification.candidates] == ["cube_blue_1",
+                                                                       "cube_blue_2"]
+        listener.utter("the one on your left")
+        done = listener.next("done")
+    assert done.result.task_complete
+    assert [(c.answer, c.chosen) for c in done.result.clarifications] == [
+        ("the one on your left", "cube_blue_1")]
+    assert grounder.requests[-1].choices[0].answer == "the one on your left"
+    stored = store.session("bus-which")
+    assert [(c["answer"], c["chosen"]) for c in stored["clarifications"]] == [
+        ("the one on your left", "cube_blue_1")]
 
 
 def test_a_planner_that_goes_away_is_announced_and_the_session_resumes(endpoint, tmp_path):
