@@ -1,5 +1,12 @@
 """``specrepair session``: one whole interaction with the running dialog service (or a local
-stack started for the duration), answered from the command line or at the terminal."""
+stack started for the duration), answered from the command line or at the terminal.
+
+``--answer TEXT`` may be given several times: the answers are used in order, one for each
+question the robot asks (a which-question, "Which blue cube do you mean: ...?", or a yes/no
+question), and the last one is used again for every question after it. ``ask`` answers at the
+terminal; ``--answer yes`` alone answers yes to everything. Exit status 2 also when the user
+called the task off when asked which object was meant ("never mind"): nothing was done.
+"""
 
 from __future__ import annotations
 
@@ -20,21 +27,28 @@ from common.messages import Say, SessionResult
 from common.scenes import builtin_scene_names
 from services.cli.errors import CommandError
 from services.cli.output import add_bus_arguments, print_json, scene_argument
+from services.dialog.answers import cancels
 from services.dialog.client import DialogClient, DialogUnavailable
 
 DEFAULT_TIMEOUT_S = 900.0
+ASK = "ask"
+MAX_ANSWER_CHARS = 2_000
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "session", help="one whole interaction: instruction, questions, execution",
         description="Send an instruction to the dialog service, answer its questions "
-                    "(--answer yes|no answers them all, ask asks you), and print the outcome.")
+                    "(--answer TEXT, repeatable, answers them in order; ask asks you), and "
+                    "print the outcome.")
     parser.add_argument("--scene", required=True, metavar="S",
                         help="a built-in scene's name or a scene file's path")
     parser.add_argument("--instruction", required=True, metavar="TEXT")
-    parser.add_argument("--answer", choices=["yes", "no", "ask"], default="ask",
-                        help="how to answer every question (default: ask at the terminal)")
+    parser.add_argument("--answer", action="append", metavar="TEXT",
+                        help="the answer to the next question: yes, no, the answer to a "
+                             "which-question ('the one on your left'), or ask (at the "
+                             "terminal); repeat it for later questions, the last one is used "
+                             "for every question after it (default: ask)")
     parser.add_argument("--local", action="store_true",
                         help="start a local stack for the duration of the session")
     parser.add_argument("--no-execute", action="store_true",
@@ -52,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
     scene = scene_argument(args.scene)
     if not args.instruction.strip():
         raise CommandError("--instruction is empty")
+    answers = Answers(args.answer or [ASK])
     out_dir = _out_dir(args.out) if args.out else None
     with bus(args) as client, DialogClient(client) as dialog:
         try:
@@ -65,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
                      ask_again=False)
         show = (lambda line: print(line, file=sys.stderr)) if args.json else print
         show(f"you: {args.instruction}")
-        result = converse(dialog, args.answer, args.timeout, show)
+        result = converse(dialog, answers, args.timeout, show)
     if out_dir is not None:
         write_outputs(result, out_dir, show)
     if args.json:
@@ -79,6 +94,12 @@ def exit_status(result: SessionResult) -> int:
     if result.problems:
         print(f"specrepair session: the instruction was not understood: "
               f"{'; '.join(' '.join(p.split()) for p in result.problems)}", file=sys.stderr)
+        return 2
+    if result.verdict is None and result.clarifications \
+            and cancels(result.clarifications[-1].answer):
+        asked = result.clarifications[-1]
+        print(f"specrepair session: called off when asked which one {asked.phrase!r} meant "
+              f"({asked.answer!r}); nothing was done", file=sys.stderr)
         return 2
     if result.verdict is None:
         last = next((t.text for t in reversed(result.transcript) if t.speaker == "robot"
@@ -126,7 +147,28 @@ def _free_port() -> int:
         return sock.getsockname()[1]
 
 
-def converse(dialog: DialogClient, answer: str, timeout: float, show) -> SessionResult:
+class Answers:
+    """The ``--answer`` values: one for each question in order, the last one repeated;
+    ``ask`` asks at the terminal."""
+
+    def __init__(self, given: list[str]):
+        self.given = [" ".join(a.split()) for a in given]
+        for answer in self.given:
+            if not answer:
+                raise CommandError("--answer is empty")
+            if len(answer) > MAX_ANSWER_CHARS:
+                raise CommandError(f"--answer {answer[:40]!r}... is longer than "
+                                   f"{MAX_ANSWER_CHARS} characters")
+        self.used = 0
+
+    def next(self, say: Say) -> str:
+        """The answer to the question ``say`` asks."""
+        answer = self.given[min(self.used, len(self.given) - 1)]
+        self.used += 1
+        return _ask(say) if answer.lower() == ASK else answer
+
+
+def converse(dialog: DialogClient, answers: Answers, timeout: float, show) -> SessionResult:
     """Answer the robot's questions until it says ``done``; the session's result."""
     deadline = time.monotonic() + timeout
     while True:
@@ -141,17 +183,21 @@ def converse(dialog: DialogClient, answer: str, timeout: float, show) -> Session
                 raise CommandError("the dialog ended the session without a result", status=1)
             return say.result
         if say.kind == "prompt":
-            reply = answer if answer != "ask" else _ask(say.text)
+            reply = answers.next(say)
             show(f"you: {reply}")
             dialog.utter(reply)
 
 
-def _ask(question: str) -> str:
-    print(f"{question} [yes/no] ", end="", file=sys.stderr, flush=True)
-    line = sys.stdin.readline()
-    if not line:
-        raise CommandError("no answer on standard input (use --answer yes|no)", status=1)
-    return line.strip() or "unclear"
+def _ask(say: Say) -> str:
+    """The answer typed at the terminal: to a which-question in the user's words, else yes/no."""
+    which = say.clarification is not None
+    while True:
+        print(f"{say.text}{'' if which else ' [yes/no]'} ", end="", file=sys.stderr, flush=True)
+        line = sys.stdin.readline()
+        if not line:
+            raise CommandError("no answer on standard input (use --answer TEXT)", status=1)
+        if line.strip() or not which:  # an empty reply to a yes/no question is unclear
+            return line.strip() or "unclear"
 
 
 def session_document(result: SessionResult) -> dict:
@@ -166,6 +212,7 @@ def session_document(result: SessionResult) -> dict:
         "task_complete": result.task_complete,
         "final_world": msgspec.to_builtins(result.final_world) if result.final_world else None,
         "problems": list(result.problems),
+        "clarifications": msgspec.to_builtins(result.clarifications),
     }
 
 

@@ -65,3 +65,7 @@ def _show(session: dict, as_json: bool) -> None:
           f"executed {session['executed']}, task complete {session['task_complete']}")
     for line in session["transcript"]:
         print(f"  {line['speaker']}: {line['text']}")
+    for asked in session.get("clarifications", []):
+        answer = f"answered {asked['answer']!r}" if asked["answer"] else "not answered"
+        chosen = f", chose {asked['chosen']}" if asked["chosen"] else ""
+        print(f"  which {asked['phrase']!r} ({', '.join(asked['candidates'])}): {answer}{chosen}")
