@@ -318,8 +318,11 @@ class Session:
     def _start(self, text: str, scene: str | Scene | None, execute: bool, record: bool,
                out_dir: str | None, ask_again: bool = True) -> list[Action]:
         self.instruction = text
+        # A new instruction starts afresh: no answers, assumptions or new plan of an old one.
         self.choices, self._first_reason, self._misfits = [], {}, {}
         self._asked_from = len(self.clarifications)
+        self.accepted, self.refused, self.candidates = [], [], []
+        self.replanning = False
         if not self._configured:  # the session's first instruction sets its options
             self._configured = True
             self.scene_name = scene.name if isinstance(scene, Scene) else scene
@@ -678,14 +681,14 @@ def replace_prompt(prompt: PromptRecord, answer: str) -> PromptRecord:
 
 def chosen_object(reply: GroundReply, span: tuple[int, int], candidates: list[str]) -> str | None:
     """The one of ``candidates`` that a grounding grounds the phrase at ``span`` (token start,
-    end) to: an object symbol of that phrase, else of a phrase inside it or around it, else the
-    only candidate grounded at all; None when the grounding does not tell."""
+    end) to: an object symbol of that phrase, else of a phrase inside it, else the only
+    candidate grounded at all; None when the grounding does not tell. (A phrase around it is
+    no evidence: "the blue cube on the other blue cube" is a blue cube too.)"""
     start, end = span
     offered = set(candidates)
     objects = [o for o in reply.grounding.objects if o.span is not None and o.id in offered]
     tests = (lambda s: (s.start, s.end) == (start, end),
-             lambda s: start <= s.start and s.end <= end,
-             lambda s: s.start <= start and end <= s.end)
+             lambda s: start <= s.start and s.end <= end)
     for fits in tests:
         found = {o.id for o in objects if fits(o.span)}
         if len(found) == 1:

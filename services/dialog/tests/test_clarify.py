@@ -278,3 +278,40 @@ def test_a_grounder_that_is_down_after_the_answer_gets_the_choice_when_it_is_bac
     assert retry.request.choices == call.request.choices and len(call.request.choices) == 1
     assert "The grounder is back; continuing." in says(out, "info")
     assert says(out, "prompt") == ["Will the blue cube remain within reach?"]
+
+
+def test_the_object_chosen_is_the_candidate_grounded_at_the_phrase_when_that_tells():
+    from common.grounding import GroundingSet
+    from services.dialog.loop import chosen_object
+
+    def reply(*objects, references=()):
+        return GroundReply(task="stacking", grounding=GroundingSet(objects=list(objects)),
+                           references={o: "it" for o in references})
+    both = ["cube_blue_1", "cube_blue_2"]
+    # "Put the blue cube on the other blue cube": tokens 1-4 and 5-9.
+    on_other = reply(mention("cube_blue_2", 1, 4, "the blue cube"),
+                     mention("cube_blue_1", 5, 9, "the other blue cube"))
+    assert chosen_object(on_other, (1, 4), both) == "cube_blue_2"
+    assert chosen_object(on_other, (5, 9), both) == "cube_blue_1"
+    # A phrase inside tells ("blue cube" of "the blue cube"); one around it does not, when the
+    # other candidate is grounded too.
+    assert chosen_object(reply(mention("cube_blue_1", 2, 4, "blue cube")), (1, 4), both) \
+        == "cube_blue_1"
+    assert chosen_object(reply(mention("cube_blue_1", 1, 9, "the blue cube on it"),
+                               references=both), (1, 4), both) is None
+    # Without spans, the only candidate grounded at all; two of them tell nothing.
+    assert chosen_object(reply(references=["cube_blue_2"]), (1, 4), both) == "cube_blue_2"
+    assert chosen_object(reply(references=both), (1, 4), both) is None
+
+
+def test_in_a_chat_the_robot_that_cannot_tell_asks_for_the_instruction_again_afresh():
+    session, stack, grounder = case([blue_cubes(2, 5)], picked((2, 5)))
+    stack.run(session, session.on_utterance(PICK))
+    for _ in range(2):
+        stack.run(session, session.on_utterance("the green one"))
+    out = stack.run(session, session.on_utterance("the green one"))
+    assert says(out, "info") == ["Sorry. I couldn't tell which blue cube you mean by 'the blue "
+                                 "cube'. Please tell me again what to do."]
+    assert session.state == "new"
+    out = stack.run(session, session.on_utterance(PICK))
+    assert grounder.requests[-1].choices == [] and says(out, "prompt") == [WHICH_BLUE]
