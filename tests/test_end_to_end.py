@@ -30,6 +30,7 @@ from tests.conftest import free_port
 from tests.waiting import wait_for
 
 PAPER_SORTING = "Pick up the blue cube with your right hand"
+SCENES = Path(__file__).parent / "scenes"
 PAPER_STACKING = "Take the red cube"
 
 
@@ -123,8 +124,7 @@ def test_an_unsatisfiable_instruction_is_explained_with_its_phrases(real):
                      "--no-execute")
     assert result["verdict"] == "unsatisfiable", robot_lines(result)
     assert robot_lines(result)[-2] == (
-        "I can't drop it in the right bin: you didn't ask me to pick anything up with my right "
-        "hand first.")
+        "I can't drop it in the right bin: you didn't ask me to pick anything up first.")
     assert not result["executed"] and not result["prompts"]
 
 
@@ -178,6 +178,36 @@ def test_a_planner_killed_mid_session_is_announced_and_the_session_resumes(real)
             restarted.terminate()
             restarted.wait(timeout=30)
             log.close()
+
+
+def test_a_reference_that_fits_two_cubes_is_asked_about_before_anything_else(real):
+    result = session(real, str(SCENES / "two-blue-sorting.json"),
+                     "Put the blue cube in the left bin.", "--answer", "the one on your right",
+                     "--answer", "yes", "--no-execute")
+    first = robot_lines(result)[0]
+    assert first.startswith("Which blue cube do you mean") and "left" in first \
+        and "right" in first
+    assert result["clarifications"][0]["chosen"] == "cube_blue_2"
+    assert result["verdict"] == "realizable"
+    assert "observed_cube_blue_2" in result["spec"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene,instruction,answer,expected", [
+    ("two-blue-stacking.json", "Put the red cube on the blue cube.", "the one on your left",
+     {"cube_red_1": ("on", "cube_blue_1")}),
+    ("two-blue-sorting.json", "Put the blue cube in the left bin.", "the one on your right",
+     {"cube_blue_2": ("in", "bin_left"), "cube_blue_1": ("in", None)}),
+])
+def test_the_answer_to_which_one_is_what_the_robot_does(real, scene, instruction, answer,
+                                                        expected):
+    result = session(real, str(SCENES / scene), instruction, "--answer", answer,
+                     "--answer", "yes")
+    assert robot_lines(result)[0].startswith("Which blue cube do you mean")
+    assert result["executed"] and result["task_complete"], robot_lines(result)
+    final = {o["id"]: o for o in result["final_world"]["objects"]}
+    for cube, (relation, other) in expected.items():
+        assert final[cube].get(relation) == other, final[cube]
 
 
 @pytest.mark.slow

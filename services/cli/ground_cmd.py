@@ -33,6 +33,7 @@ def result_document(reply) -> dict:
             "spec": reply.spec_text,
             "references": dict(reply.references),
             "problems": list(reply.problems),
+            "clarifications": [msgspec.to_builtins(c) for c in reply.clarifications],
             "grounding": msgspec.to_builtins(reply.grounding)}
 
 
@@ -51,6 +52,9 @@ def _print_human(reply, out=sys.stdout) -> None:
         print(f"{scope.action:<7} {scope.gripper:<6} {scope.object}", file=out)
     for problem in reply.problems:
         print(f"! {problem}", file=out)
+    for clarification in reply.clarifications:
+        options = " | ".join(f"{c.object} ({c.distinct})" for c in clarification.candidates)
+        print(f"? {clarification.reason} {clarification.span.words!r}: {options}", file=out)
     if reply.spec_text:
         print(file=out)
         print(reply.spec_text, file=out)

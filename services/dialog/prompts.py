@@ -376,6 +376,9 @@ def _position(phrase: str, instruction: str) -> int:
     return at if at >= 0 else len(instruction)
 
 
+_HAND_WORDS = {"hand", "hands", "arm", "arms", "gripper", "grippers", "claw"}
+
+
 def explain_unsatisfiable(core: Sequence[Conjunct], instruction: str) -> str:
     """Why no environment lets the robot do what it was asked, naming the phrases that
     conflict: "I can't drop it in the right bin: you asked me to hold it in my left hand."."""
@@ -404,6 +407,10 @@ def explain_unsatisfiable(core: Sequence[Conjunct], instruction: str) -> str:
     blocked = goals[-1] if goals else phrases[-1][0]
     others = [p for p, _ in phrases if p != blocked]
     if empty_hands and not others:
+        if not _HAND_WORDS & set(_normal(instruction).split()):
+            # the user named no hand: the arm is the robot's choice, not theirs to hear about
+            return sentence(f"I can't {as_action(blocked)}: you didn't ask me to pick anything "
+                            f"up first")
         hands = _join([f"my {side} hand" for side in _unique(empty_hands)], "or")
         return sentence(f"I can't {as_action(blocked)}: you didn't ask me to pick anything up "
                         f"with {hands} first")

@@ -36,7 +36,6 @@ from services.grounder.tagger import tag, tokenize
 _INDEFINITE = {"a", "an", "any", "some", "another", "one", "1"}
 _PLURAL_WORDS = {"them", "both", "all", "those", "these", "each", "every", "two", "three",
                  "2", "3", "4", "four"}
-_PRONOUNS = {"it", "that", "this"}
 _BACKWARD = {"other", "remaining", "rest"}
 # Relation words of an answer or a description (the corpus annotation's), by canonical word.
 _RELATION_OF = {
@@ -61,10 +60,10 @@ def is_plural(node: Node) -> bool:
     return coordinated or "NNS" in tags or any(w in _PLURAL_WORDS for w in words)
 
 
-def _speaker(node: Node) -> bool:
-    """A noun phrase that names the user or the robot ("can you ...", "I want ...")."""
-    return all(leaf.tag == "PRP" and leaf.token.canonical in ("you", "i", "me", "we", "us")
-               for leaf in node.leaves())
+def _pronoun(node: Node) -> bool:
+    """A noun phrase that is a pronoun: the user or the robot ("can you ...", "I want ..."),
+    or "it", which the discourse resolves (and with nothing before it, the spec explains)."""
+    return all(leaf.tag == "PRP" and leaf.token.canonical != "one" for leaf in node.leaves())
 
 
 def is_indefinite(node: Node) -> bool:
@@ -203,8 +202,9 @@ class _Description:
                                                                         "FAR")]
         resting = [s[2] for child in children for s in child.symbols
                    if s[0] == "region" and s[1] == "on"]
-        backward = (any(w in _BACKWARD for w in words)
-                    or (len(words) == 1 and words[0] in _PRONOUNS))
+        # "the other one" needs one said before; a bare "it" with none is left to the spec
+        # (a drop of nothing picked up is the paper's unsatisfiable instruction)
+        backward = any(w in _BACKWARD for w in words)
         relative = any(_measured_from_another(n) for n in [node, *extra])
         return cls(types, colors, relations, ordinals[0] if ordinals else None,
                    sides[0] if sides else "LEFT", resting, backward, relative)
@@ -236,7 +236,7 @@ class Resolver:
                                               if not c.is_leaf]
         best = beam[0]
         objects = [s[1] for s in best.symbols if s[0] == "obj"]
-        if not is_argument(node, self.parents) or is_plural(node) or _speaker(node):
+        if not is_argument(node, self.parents) or is_plural(node) or _pronoun(node):
             return beam
         if objects and all(self.world.type_of(o) == "gripper" for o in objects):
             return beam

@@ -94,6 +94,7 @@ PP-LOC -> IN NP-LOC | TO NP-LOC | IN TO NP-LOC                   0
 PP-LOC -> IN NN-LOC IN PRP-YOU                                   0
 ADJP -> JJS PP-LOC | JJS PP | JJ PP-LOC | JJ PP | JJS           0.2
 ADJP -> JJS RB PP | JJS RB PP-LOC | JJS RB | JJ RB PP            0.2
+ADJP -> JJS NP                                                   0.4
 """
 
 # Rules that let the parser absorb a word it cannot place (an unknown word, a stray "the"),

@@ -95,8 +95,11 @@ def test_a_drop_without_a_pickup_is_explained_as_the_paper_describes():
                      source='memory right_gripper: set on nothing, reset on drop_right; '
                             '"drop it in the right bin"')]
     assert prompts.explain_unsatisfiable(core, "Drop it in the right bin.") == (
-        "I can't drop it in the right bin: you didn't ask me to pick anything up with my right "
-        "hand first.")
+        "I can't drop it in the right bin: you didn't ask me to pick anything up first.")
+    # the hand is said only when the user named one
+    assert prompts.explain_unsatisfiable(core, "Drop it in the right bin with your right hand.") \
+        == ("I can't drop it in the right bin: you didn't ask me to pick anything up with my "
+            "right hand first.")
 
 
 def test_a_cube_with_nothing_on_it_is_asked_to_stay_clear_in_one_clause():
