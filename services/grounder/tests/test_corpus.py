@@ -2,7 +2,7 @@
 
 import pytest
 
-from services.grounder.corpus import corpus_scene, check_entry, load_corpus
+from services.grounder.corpus import corpus_scene, corpus_scene_names, check_entry, load_corpus
 from services.grounder.plan import Step
 from services.grounder.templates import build_spec
 from services.grounder.tests.satcheck import satisfiable
@@ -15,7 +15,10 @@ def test_at_least_the_papers_size():
     assert tasks.count("sorting") >= 39 and tasks.count("stacking") >= 21
     assert len(CORPUS) >= 200
     from common.scenes import builtin_scene_names
-    assert {e.scene for e in CORPUS} == set(builtin_scene_names())
+    # every built-in scene, and otherwise only the corpus's own scenes (data/scenes/)
+    scenes = {e.scene for e in CORPUS}
+    assert set(builtin_scene_names()) <= scenes
+    assert scenes <= set(builtin_scene_names()) | set(corpus_scene_names())
 
 
 MISTAKES = [e for e in CORPUS if e.problems]
