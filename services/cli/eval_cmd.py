@@ -13,12 +13,34 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("what", choices=["grounding"], help="what to evaluate")
     parser.add_argument("--folds", type=int, default=5, help="k of k-fold CV (default 5)")
     parser.add_argument("--seed", type=int, default=0, help="shuffle seed of the folds")
+    parser.add_argument("--dev", metavar="DIR", help="instead, score a development set of "
+                        "cases in DIR (*.jsonl with scenes/ beside), per tag, misses listed")
     parser.add_argument("--json", action="store_true")
     parser.set_defaults(func=run)
 
 
+def _run_dev(args: argparse.Namespace) -> int:
+    from services.grounder.evaluation import score_dev
+    try:
+        result = score_dev(args.dev)
+    except (OSError, ValueError, KeyError) as exc:
+        raise CommandError(f"cannot score {args.dev}: {exc}") from None
+    if args.json:
+        print_json(result)
+        return 0
+    print(f"development set {args.dev}: {result['correct']}/{result['total']} exact")
+    for tag_name, (right, total) in sorted(result["tags"].items()):
+        print(f"  {tag_name:<32} {right}/{total}")
+    for miss in result["misses"]:
+        print(f"miss {miss['id']}: {miss['text']!r} got {miss['got']} expected {miss['expect']}"
+              + (f" (asked about {miss['asked']})" if miss["asked"] else ""))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from services.grounder.evaluation import NEAR_DUPLICATE, PAPER, evaluate, format_table
+    if args.dev:
+        return _run_dev(args)
     if args.folds < 2:
         raise CommandError("--folds must be at least 2")
     table = evaluate(k=args.folds, seed=args.seed)

@@ -180,3 +180,52 @@ def format_table(table: dict) -> str:
         lines.append(f"wrong under CV (joint): {', '.join(sorted(wrong))}")
     lines.append(f"({table['seconds']} s)")
     return "\n".join(lines)
+
+
+# ---- a development set of real people's instructions -----------------------------------------
+
+def _scopes_match(got: list[list[str]], expect: list[list[str]]) -> bool:
+    """The multiset of scopes equals ``expect``, each ``*x`` arm bound to one arm throughout."""
+    import itertools
+    if len(got) != len(expect):
+        return False
+    for perm in itertools.permutations(range(len(got))):
+        bound: dict[str, str] = {}
+        if all(a == got[j][0] and o == got[j][2]
+               and (bound.setdefault(g, got[j][1]) == got[j][1] if g.startswith("*")
+                    else g == got[j][1])
+               for (a, g, o), j in zip(expect, perm)):
+            return True
+    return False
+
+
+def score_dev(folder, model: DCGModel | None = None) -> dict:
+    """Score a development set in the crowd format: ``<folder>/*.jsonl`` lines with ``id``,
+    ``scene`` (a file in ``<folder>/scenes/``), ``text``, ``expect`` and ``tags``; per tag, with
+    the misses listed."""
+    import json
+    from pathlib import Path
+    from common.scenes import load_scene
+    folder = Path(folder)
+    lines = [json.loads(line) for f in sorted(folder.glob("*.jsonl"))
+             for line in f.read_text().splitlines() if line.strip()]
+    if not lines:
+        raise ValueError(f"{folder}: no *.jsonl cases")
+    scenes: dict = {}
+    correct, misses, tags = 0, [], {}
+    for case in lines:
+        if case["scene"] not in scenes:
+            scenes[case["scene"]] = load_scene(str(folder / "scenes" / f"{case['scene']}.json"))
+        result = analyze(case["text"], scenes[case["scene"]], model)
+        got = [[s.action, s.arm, s.object] for s in result.steps]
+        ok = _scopes_match(got, case["expect"])
+        correct += ok
+        for tag_name in case.get("tags", []):
+            right, total = tags.get(tag_name, (0, 0))
+            tags[tag_name] = (right + ok, total + 1)
+        if not ok:
+            misses.append({"id": case["id"], "text": case["text"], "got": got,
+                           "expect": case["expect"],
+                           "asked": [c.span.words for c in result.clarifications],
+                           "problems": result.problems[:3]})
+    return {"correct": correct, "total": len(lines), "tags": tags, "misses": misses}

@@ -1,0 +1,128 @@
+"""How people phrase instructions, and asking when a phrase fits several objects.
+
+Each sentence is grounded on a scene where it has one reading (or, where it has several, the
+grounder asks). The development set of real people's instructions, where CI has it beside the
+repository, is scored too and must stay out of the training corpus.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from common.messages import Choice
+from common.scenes import load_scene
+from services.grounder.core import analyze, ground
+from services.grounder.corpus import load_corpus
+from services.grounder.evaluation import NEAR_DUPLICATE, _bigrams, score_dev
+
+SCENES = Path(__file__).resolve().parents[3] / "tests" / "scenes"
+DEV = Path(__file__).resolve().parents[4] / "shared" / "crowd-dev"
+TWO_BLUE = load_scene(str(SCENES / "two-blue-stacking.json"))
+TWO_BLUE_SORT = load_scene(str(SCENES / "two-blue-sorting.json"))
+
+
+def steps(text, scene, model, choices=()):
+    result = analyze(text, scene, model, choices)
+    return [(s.action, s.arm, s.object) for s in result.steps], result
+
+
+@pytest.mark.parametrize("text,expected", [
+    ("remove thered block", [("pickup", "right", "cube_red_1")]),
+    ("Pickup the left-most cube", [("pickup", "right", "cube_blue_1")]),
+    ("get rid of the right most block", [("pickup", "right", "cube_blue_2")]),
+    ("grab the block in front of you", [("pickup", "right", "cube_red_1")]),
+    ("lift the block farthest away from you", [("pickup", "right", "cube_green_1")]),
+    ("Could you please take the cube that is farthest from you?",
+     [("pickup", "right", "cube_green_1")]),
+    ("you now want to remove the red block", [("pickup", "right", "cube_red_1")]),
+    ("Use your left arm to pick up the green cube", [("pickup", "left", "cube_green_1")]),
+    ("With your left hand, take the red cube", [("pickup", "left", "cube_red_1")]),
+    ("then a red one on the green one", [("pickup", "right", "cube_red_1"),
+                                         ("stack", "right", "cube_green_1")]),
+    ("Remove green and red block.", [("pickup", "right", "cube_green_1"),
+                                     ("pickup", "left", "cube_red_1")]),
+])
+def test_real_phrasing_on_one_reading(model, text, expected):
+    got, result = steps(text, TWO_BLUE, model)
+    assert got == expected, (result.problems, result.clarifications)
+
+
+def test_a_phrase_that_fits_two_cubes_is_asked_about_with_both_named(model):
+    reply = ground("Put the red cube on the blue cube.", TWO_BLUE, model)
+    assert not reply.scopes and not reply.spec_text
+    (asked,) = reply.clarifications
+    assert asked.reason == "ambiguous" and asked.span.words == "the blue cube"
+    assert [c.object for c in asked.candidates] == ["cube_blue_1", "cube_blue_2"]  # left first
+    assert [c.distinct for c in asked.candidates] == ["on your left", "on your right"]
+
+
+@pytest.mark.parametrize("answer,chosen", [
+    ("the one on your left", "cube_blue_1"), ("the left one", "cube_blue_1"),
+    ("the second one", "cube_blue_2"), ("on your right", "cube_blue_2"),
+    ("the rightmost", "cube_blue_2"),
+])
+def test_the_answer_is_grounded_against_the_candidates(model, answer, chosen):
+    choice = Choice(start=5, end=8, answer=answer, candidates=["cube_blue_1", "cube_blue_2"])
+    got, result = steps("Put the red cube on the blue cube.", TWO_BLUE, model, [choice])
+    assert got[-1] == ("stack", "right", chosen), result.clarifications
+
+
+def test_an_answer_that_fits_none_asks_again(model):
+    choice = Choice(start=5, end=8, answer="the green one",
+                    candidates=["cube_blue_1", "cube_blue_2"])
+    reply = ground("Put the red cube on the blue cube.", TWO_BLUE, model, [choice])
+    assert reply.clarifications[0].reason == "fits_none"
+    assert reply.clarifications[0].answer == "the green one"
+
+
+def test_a_reference_to_nothing_said_before_is_asked_about(model):
+    reply = ground("put the other one in the left bin", TWO_BLUE_SORT, model)
+    assert reply.clarifications and reply.clarifications[0].reason == "no_referent"
+    assert not reply.scopes
+
+
+def test_the_discourse_decides_and_a_later_sentence_refines(model):
+    got, _ = steps("Pick up the blue cube on the left. Then put the blue cube on the green one.",
+                   TWO_BLUE, model)
+    assert ("pickup", "right", "cube_blue_1") in got
+    got, result = steps("Take the blue cube. It's the one on the right.", TWO_BLUE, model)
+    assert got == [("pickup", "right", "cube_blue_2")], result.clarifications
+
+
+def test_an_indefinite_never_names_the_cube_it_is_put_on(model):
+    got, _ = steps("put a blue cube on the right blue cube", TWO_BLUE, model)
+    assert got == [("pickup", "right", "cube_blue_1"), ("stack", "right", "cube_blue_2")]
+
+
+def test_what_cannot_be_done_is_said_not_asked(model):
+    _, result = steps("put the red cube in the left bin and then put it in the right bin",
+                      load_scene("sorting-02"), model)
+    assert not result.steps and any("a cube in a bin stays there" in p for p in result.problems)
+    _, result = steps("put the red cube on the green cube, then pick up the green cube",
+                      TWO_BLUE, model)
+    assert not result.steps and any("after putting the red cube on it" in p
+                                    for p in result.problems)
+
+
+@pytest.mark.skipif(not DEV.is_dir(), reason="the development set is not beside the repository")
+def test_the_development_set_of_real_instructions(model):
+    result = score_dev(DEV, model)
+    assert result["correct"] >= 58, result["misses"]
+
+
+@pytest.mark.skipif(not DEV.is_dir(), reason="the development set is not beside the repository")
+def test_no_development_sentence_is_in_the_corpus():
+    import json
+
+    from services.grounder.corpus import CorpusEntry
+    dev = [CorpusEntry(id=c["id"], scene="", task="", text=c["text"], parse=[], mentions=[],
+                       scopes=[], nodes=[])
+           for f in DEV.glob("*.jsonl") for c in map(json.loads, f.read_text().splitlines())]
+    corpus = [_bigrams(e) for e in load_corpus()]
+    for entry in dev:
+        grams = _bigrams(entry)
+        for other in corpus:
+            union = len(grams | other)
+            assert not union or len(grams & other) / union < NEAR_DUPLICATE, entry.text
