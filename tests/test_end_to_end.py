@@ -13,6 +13,7 @@ import os
 import signal
 import subprocess
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import msgspec
@@ -50,9 +51,9 @@ PROBES = {
 }
 
 
-@pytest.fixture(scope="module")
-def stack(tmp_path_factory):
-    home = tmp_path_factory.mktemp("specrepair-e2e")
+@contextmanager
+def running_stack(home: Path):
+    """`specrepair up --detach` on a free port under ``home``; down again on leaving."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     env = dict(os.environ, SPECREPAIR_HOME=str(home), SPECREPAIR_DIALOG_SPEECH="0")
     env.pop("SPECREPAIR_ZENOH_CONNECT", None)
@@ -73,6 +74,21 @@ def stack(tmp_path_factory):
         yield {"endpoint": endpoint, "env": env, "home": home, "missing": missing}
     finally:
         specrepair("down", env=env)
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    with running_stack(tmp_path_factory.mktemp("specrepair-e2e")) as running:
+        yield running
+
+
+@pytest.fixture
+def own_stack(tmp_path):
+    """A stack of its own, for a test that kills one of its services."""
+    with running_stack(tmp_path) as running:
+        if running["missing"]:
+            pytest.skip(f"not implemented yet: {', '.join(running['missing'])}")
+        yield running
 
 
 @pytest.fixture
@@ -151,12 +167,13 @@ def test_garbage_and_an_unknown_session_get_clear_replies(real):
         assert dialog.next_say(timeout=30).text.startswith("There is no question")
 
 
-def test_a_planner_killed_mid_session_is_announced_and_the_session_resumes(real):
-    record = msgspec.json.decode((real["home"] / "run" / "stack.json").read_bytes(),
+def test_a_planner_killed_mid_session_is_announced_and_the_session_resumes(own_stack):
+    record = msgspec.json.decode((own_stack["home"] / "run" / "stack.json").read_bytes(),
                                  type=StackRecord)
     (synth,) = [p for p in record.processes if p.name == "synth"]
-    env = dict(real["env"], SPECREPAIR_ZENOH_CONNECT=real["endpoint"])
-    with BusClient(client_config([real["endpoint"]])) as client, DialogClient(client) as dialog:
+    env = dict(own_stack["env"], SPECREPAIR_ZENOH_CONNECT=own_stack["endpoint"])
+    with BusClient(client_config([own_stack["endpoint"]])) as client, \
+            DialogClient(client) as dialog:
         dialog.wait_for_dialog()
         dialog.utter(PAPER_SORTING, scene="sorting-01", execute=False)
         while (say := dialog.next_say(timeout=300)).kind != "prompt":
@@ -165,7 +182,7 @@ def test_a_planner_killed_mid_session_is_announced_and_the_session_resumes(real)
         wait_for(lambda: not is_running(synth), timeout=30, what="synth to stop")
         dialog.utter("yes")
         assert dialog.next_say(timeout=120).text == "I can't reach the planner, trying again."
-        log = open(Path(real["home"]) / "synth-restarted.log", "wb")
+        log = open(Path(own_stack["home"]) / "synth-restarted.log", "wb")
         restarted = subprocess.Popen([sys.executable, "-m", "services.synth"], env=env,
                                      stdout=log, stderr=subprocess.STDOUT)
         try:

@@ -83,10 +83,18 @@ def parse_lexicon(text: str) -> dict[str, list[str]]:
     return lexicon
 
 
-def corpus_lexicon(path: Path = GROUNDER_CORPUS) -> dict[str, list[str]]:
+# A word of the corpus is in the grammar when this many instructions use it: rarer words (typos,
+# one-off synonyms) make a grammar this loose that the decoder hears them everywhere.
+MIN_INSTRUCTIONS = 4
+
+
+def corpus_lexicon(path: Path = GROUNDER_CORPUS,
+                   min_instructions: int = MIN_INSTRUCTIONS) -> dict[str, list[str]]:
     """Word -> Penn Treebank tags as the grounder's annotated corpus uses them (the leaves
-    ``(TAG word)`` of its parse trees); {} when there is no corpus."""
+    ``(TAG word)`` of its parse trees), for the words at least ``min_instructions``
+    instructions use; {} when there is no corpus."""
     lexicon: dict[str, list[str]] = {}
+    used: dict[str, int] = {}
     try:
         lines = path.read_text().splitlines()
     except OSError:
@@ -96,12 +104,16 @@ def corpus_lexicon(path: Path = GROUNDER_CORPUS) -> dict[str, list[str]]:
             entry = json.loads(line)
         except ValueError:
             continue
+        seen: set[str] = set()
         for tree in entry.get("parse", []) if isinstance(entry, dict) else []:
             for tag, word in re.findall(r"\(([A-Z$]+) ([^()\s]+)\)", str(tree)):
                 word = word.lower()
+                seen.add(word)
                 if tag not in lexicon.setdefault(word, []):
                     lexicon[word].append(tag)
-    return lexicon
+        for word in seen:
+            used[word] = used.get(word, 0) + 1
+    return {w: tags for w, tags in lexicon.items() if used.get(w, 0) >= min_instructions}
 
 
 def default_lexicon() -> dict[str, list[str]]:
@@ -167,6 +179,10 @@ def jsgf_grammar(lexicon: Mapping[str, Iterable[str]], known: callable = lambda 
     rules.update({part: " | ".join(sorted(words)) for part, words in parts.items() if words})
     public = "<answer> | <instruction>"
     if which:
+        # an answer names one of the candidates: "the left one", "a red one"; the demonstratives
+        # and quantifiers of instructions ("that", "all") only make it heard as something else
+        if "det" in have:
+            rules["det"] = " | ".join(sorted(parts["det"] & {"the", "a", "an"}) or parts["det"])
         del rules["instruction"], rules["clause"]
         rules["reference"] = f"{opt('interjection')}<np> " + ("( <pp> )*" if "prep" in have else "")
         public = "<answer> | <reference>"

@@ -66,6 +66,16 @@ def _pronoun(node: Node) -> bool:
     return all(leaf.tag == "PRP" and leaf.token.canonical != "one" for leaf in node.leaves())
 
 
+# Noun phrases that name no object on the table: the robot spoken to ("hey robot, ..."), and a
+# demonstrative standing for what was just done ("after that, ...").
+_NOT_AN_OBJECT = frozenset({"robot", "that", "this"})
+
+
+def _names_no_object(node: Node) -> bool:
+    return all(leaf.token.canonical in _NOT_AN_OBJECT or leaf.tag in ("DT", ",")
+               for leaf in node.leaves())
+
+
 def is_indefinite(node: Node) -> bool:
     first = node.leaves()[0].token.canonical
     return first in _INDEFINITE
@@ -159,8 +169,9 @@ def fitting(world: World, pool: list[str], relations: list[str], ordinal: int | 
         elif relation == "center":
             middle = [o for o in out if holds(world, "center", o, out)]
             out = middle or [o for o in out if holds(world, "innermost", o, out)]
-        else:
+        elif len(out) > 1:
             out = [o for o in out if holds(world, relation, o, out)]
+        # (a superlative of one object is that object: the one red cube is the rightmost)
     if ordinal is not None:
         out = [o for o in out if rank_of(world, o, out, direction) == ordinal]
     return out
@@ -177,6 +188,8 @@ class _Description:
     direction: str
     resting_on: list
     backward: bool      # "the other one", "it": points at something said before
+    last: bool = False  # "the last blue block": the one left, once others were dealt with
+    one: bool = False   # "the other one": the noun is the one said before
 
     relative: bool = False   # "nearest the left bin": measured from another object
 
@@ -206,8 +219,10 @@ class _Description:
         # (a drop of nothing picked up is the paper's unsatisfiable instruction)
         backward = any(w in _BACKWARD for w in words)
         relative = any(_measured_from_another(n) for n in [node, *extra])
+        last = not ordinals and any(w in ("last", "final") for w in words)
         return cls(types, colors, relations, ordinals[0] if ordinals else None,
-                   sides[0] if sides else "LEFT", resting, backward, relative)
+                   sides[0] if sides else "LEFT", resting, backward, relative=relative,
+                   last=last, one="one" in words)
 
     def pool(self, world: World, type_hint: str | None) -> list[str]:
         types = self.types or ({type_hint} if type_hint else {"cube"})
@@ -236,7 +251,8 @@ class Resolver:
                                               if not c.is_leaf]
         best = beam[0]
         objects = [s[1] for s in best.symbols if s[0] == "obj"]
-        if not is_argument(node, self.parents) or is_plural(node) or _pronoun(node):
+        if not is_argument(node, self.parents) or is_plural(node) or _pronoun(node) \
+                or _names_no_object(node):
             return beam
         if objects and all(self.world.type_of(o) == "gripper" for o in objects):
             return beam
@@ -248,9 +264,20 @@ class Resolver:
         mine = [c for c in self.choices if (c.start, c.end) == (node.start, node.end)]
         if mine:
             return self._apply_choices(node, beam, mine)
+        earlier = [o for o in state.mentioned + state.picked if o in pool]
+        if (description.backward or description.last) and earlier:
+            # "the other one", "the last blue block": one of those not dealt with yet
+            left = [o for o in pool if o not in earlier]
+            if len(left) > 1 and not description.colors and description.one:
+                # "the other one" after "the blue cube": the other blue cube
+                same = [o for o in left if self.world.color_of(o) ==
+                        self.world.color_of(earlier[-1])]
+                left = same or left
+            if len(left) == 1 and not description.relations:
+                return [_only(best, left[0])] + beam[1:]
+            return beam
         if description.backward:
-            earlier = [o for o in state.mentioned + state.picked if o in pool]
-            if earlier or not pool:
+            if not pool:
                 return beam
             if len(pool) == 1:
                 return [_only(best, pool[0])]
@@ -260,6 +287,18 @@ class Resolver:
             return beam   # measured from another object: the model's geometry decides
         fits = fitting(self.world, pool, description.relations, description.ordinal,
                        description.direction, description.resting_on)
+        if not fits and description.relations:
+            # the words' place is false of every candidate: when only one object has the
+            # phrase's kind, it is the one meant, and the grounder says the place is wrong
+            # ("the red cube on your right" when the one red cube is on the left)
+            kind = fitting(self.world, pool, [], None, "LEFT", description.resting_on)
+            if len(kind) == 1:
+                return [_only(best, kind[0])] + beam[1:]
+        if not objects and not fits and pool and description.types == {"bin"}:
+            # a bin the model settled on none of: its likeliest, so that what is wrong with
+            # the words can be said ("the middle bin": the bins are at the sides)
+            likeliest = next((o for _, o in best.scores if o in pool), pool[0])
+            return [_only(best, likeliest)] + beam[1:]
         if len(fits) < 2:
             if len(fits) == 1 and objects != fits:
                 # the words pick out one object: that one ("the fourth blue block")

@@ -554,7 +554,10 @@ def check_entry(entry: CorpusEntry) -> list[str]:
             obj = objs[0]
             otype = world.type_of(obj)
             color = world.color_of(obj)
+            # a relation measured from another object ("closest to the right bin") is the
+            # model's geometry to judge, not an absolute one
             child_symbols = [s for child in node.children
+                             if not any(n.label == "NP" for n in child.walk() if n is not child)
                              for s in gold.get((child.label, child.start, child.end), frozenset())]
             named_color = any(w in COLOR_WORDS for w in node.words())
             pool = [i for i in world.ids if world.type_of(i) == otype

@@ -170,7 +170,9 @@ REWRITES = {"pickup": ["pick", "up"], "pick-up": ["pick", "up"], "cannot": ["can
 PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmost"],
                    ("right", "most"): ["rightmost"], ("pick", "-", "up"): ["pick", "up"],
                    ("take", "away"): ["remove"], ("on", "to"): ["onto"],
-                   ("in", "to"): ["into"], ("top", "most"): ["topmost"]}
+                   ("in", "to"): ["into"], ("top", "most"): ["topmost"],
+                   ("after", "that"): ["then"], ("after", "this"): ["then"],
+                   ("and", "after", "that"): ["and", "then"]}
 # Words a run-together typo may start with ("thecenter", "theblue"): split off when the rest
 # is a known word.
 LEADING_WORDS = ("the", "a", "an", "on", "in", "to", "of", "and", "it", "your", "my", "then")

@@ -12,7 +12,8 @@ A symbol is a small tuple, the same in the model, the corpus and the features:
                              into, the cube stacked onto)
 
 Relations are computed from object positions in the robot's frame (x forward, y to the robot's
-left): ``left`` holds of a thing left of the midline (``y > 0``; a bin by its side), ``leftmost``
+left): ``left`` holds of a thing left of the midline (``y > 0``; a bin by its side), ``center``
+of the middle cube of a row of three or more, else of one on the midline, ``leftmost``
 of the one with the largest ``y`` among the things it is compared with, ``innermost`` and
 ``closest_to_middle`` of the one nearest the midline (smallest ``|y|``), ``outermost`` the
 farthest from it, ``front`` / ``back`` the nearest / farthest from the robot (``x``), ``top`` a
@@ -107,7 +108,10 @@ def holds(world: World, relation: str, object_id: str, pool: list[str]) -> bool:
     Absolute relations (left, right, center, above, top, bottom) need no pool; superlatives pick
     the extreme of the pool (which should contain ``object_id``).
     """
-    if relation in ("left", "right", "center"):
+    if relation == "center":
+        row = middle_of_row(world, pool)
+        return object_id == row if row is not None else world.side_of(object_id) == "center"
+    if relation in ("left", "right"):
         return world.side_of(object_id) == relation
     if relation == "above":
         return world.rests_on(object_id) is not None
@@ -126,6 +130,29 @@ def holds(world: World, relation: str, object_id: str, pool: list[str]) -> bool:
     best = min(values.values())
     winners = [i for i in placed if abs(values[i] - best) < 1e-6]
     return winners == [object_id]
+
+
+# Cubes this close to one line (metres, across it) are a row, whose middle one is "the middle".
+ROW_WIDTH = 0.05
+
+
+def middle_of_row(world: World, pool: list[str]) -> str | None:
+    """The middle cube of ``pool`` when its cubes stand in one row, odd in number and three or
+    more ("the middle blue cube" of three in a line); otherwise None."""
+    placed = [i for i in pool if world.position(i) is not None and world.type_of(i) == "cube"]
+    if len(placed) < 3 or len(placed) % 2 == 0:
+        return None
+    points = [world.position(i) for i in placed]
+    spread = [max(p[a] for p in points) - min(p[a] for p in points) for a in (0, 1)]
+    along = 0 if spread[0] >= spread[1] else 1
+    if spread[1 - along] > ROW_WIDTH:
+        return None
+    ranked = sorted(placed, key=lambda i: world.position(i)[along])
+    middle = ranked[len(ranked) // 2]
+    value = world.position(middle)[along]
+    if any(abs(world.position(i)[along] - value) < 1e-6 for i in ranked if i != middle):
+        return None
+    return middle
 
 
 _SUPERLATIVE = {

@@ -63,7 +63,26 @@ def tokenize(text: str) -> list[str]:
             out.append(token)
         if len(out) >= MAX_TOKENS:
             break
-    return _rewrite_phrases(out)[:MAX_TOKENS]
+    return _drop_intensifiers(_rewrite_phrases(out))[:MAX_TOKENS]
+
+
+# "right" before a place that is not a side only says "exactly" ("the cube right in front of
+# you", "right next to the bin"); after these words it is the side ("on your right in front").
+_PLACES_AFTER_INTENSIFIER = (("in", "front"), ("next", "to"), ("beside",), ("behind",),
+                             ("by",), ("on", "top"), ("above",), ("below",), ("under",))
+_SIDE_BEFORE = frozenset({"the", "your", "my", "to", "on", "at", "far", "his", "her", "its",
+                          "from", "and", "or", "most"})
+
+
+def _drop_intensifiers(words: list[str]) -> list[str]:
+    out: list[str] = []
+    for i, word in enumerate(words):
+        if word == "right" and (not out or out[-1] not in _SIDE_BEFORE) and any(
+                tuple(words[i + 1:i + 1 + len(place)]) == place
+                for place in _PLACES_AFTER_INTENSIFIER):
+            continue
+        out.append(word)
+    return out
 
 
 _LONGEST_PHRASE = max(len(k) for k in PHRASE_REWRITES)

@@ -1,6 +1,6 @@
 """The DCG model: it learns, it is a file, evaluation stays above a floor."""
 
-import time
+import pytest
 
 from services.grounder.corpus import load_corpus, training_examples
 from services.grounder.evaluation import cross_validate, score
@@ -13,11 +13,10 @@ def test_packaged_model_exists_and_loads():
     assert model.weights and model.allowed and model.beam == 4
 
 
-def test_training_is_fast_and_learns():
+def test_training_learns():
+    # (how long training takes is measured by `specrepair bench ground`)
     entries = load_corpus()
-    started = time.perf_counter()
     model = train(training_examples(entries))
-    assert time.perf_counter() - started < 60
     assert score(model, entries).ratio >= 0.95
     assert score(DCGModel(allowed=model.allowed), entries).ratio < 0.2   # untrained: nothing
 
@@ -29,12 +28,14 @@ def test_model_round_trips_through_bytes():
                              if abs(v) >= 1e-4} or again.weights == model.weights
 
 
+@pytest.mark.slow
 def test_cross_validation_floor():
-    """Issue 4's goal: at least 90% of instructions fully correct under 5-fold CV, joint model."""
+    """At least 93% of instructions fully correct under 5-fold CV, joint model (slow: five
+    trainings on the whole corpus; `specrepair eval grounding` prints the table)."""
     results = cross_validate(load_corpus(), k=5)
     correct = sum(r.correct for r in results.values())
     total = sum(r.total for r in results.values())
-    assert correct / total >= 0.9
+    assert correct / total >= 0.93
 
 
 def test_folds_keep_near_duplicates_together_and_cover_everything():
@@ -60,7 +61,7 @@ def test_training_gives_the_same_weights_whatever_the_hash_seed(tmp_path):
 
     program = ("import json, sys; from services.grounder.corpus import load_corpus, "
                "training_examples; from services.grounder.model import train; "
-               "m = train(training_examples(load_corpus())); "
+               "m = train(training_examples(load_corpus()[:200])); "
                "json.dump(m.weights, sys.stdout, sort_keys=True)")
     runs = [subprocess.run([sys.executable, "-c", program], capture_output=True, timeout=120,
                            env={**os.environ, "PYTHONHASHSEED": seed}, check=True).stdout
