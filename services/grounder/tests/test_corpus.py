@@ -2,8 +2,7 @@
 
 import pytest
 
-from common.scenes import load_scene
-from services.grounder.corpus import check_entry, load_corpus
+from services.grounder.corpus import corpus_scene, corpus_scene_names, check_entry, load_corpus
 from services.grounder.plan import Step
 from services.grounder.templates import build_spec
 from services.grounder.tests.satcheck import satisfiable
@@ -16,7 +15,10 @@ def test_at_least_the_papers_size():
     assert tasks.count("sorting") >= 39 and tasks.count("stacking") >= 21
     assert len(CORPUS) >= 200
     from common.scenes import builtin_scene_names
-    assert {e.scene for e in CORPUS} == set(builtin_scene_names())
+    # every built-in scene, and otherwise only the corpus's own scenes (data/scenes/)
+    scenes = {e.scene for e in CORPUS}
+    assert set(builtin_scene_names()) <= scenes
+    assert scenes <= set(builtin_scene_names()) | set(corpus_scene_names())
 
 
 MISTAKES = [e for e in CORPUS if e.problems]
@@ -33,7 +35,7 @@ def test_the_corpus_has_mistakes_and_nested_references():
 @pytest.mark.parametrize("entry", MISTAKES, ids=[e.id for e in MISTAKES])
 def test_a_mistake_is_said_and_not_acted_on(model, entry):
     from services.grounder.core import ground
-    reply = ground(entry.text, load_scene(entry.scene), model)
+    reply = ground(entry.text, corpus_scene(entry.scene), model)
     assert reply.scopes == [] and not reply.spec.conjuncts
     for expected in entry.problems:
         assert any(expected in p for p in reply.problems), reply.problems
@@ -59,7 +61,7 @@ def _gold_steps(entry):
 @pytest.mark.parametrize("entry", [e for e in CORPUS if e.scopes],
                          ids=[e.id for e in CORPUS if e.scopes])
 def test_gold_spec_is_satisfiable(entry):
-    scene = load_scene(entry.scene)
+    scene = corpus_scene(entry.scene)
     assert satisfiable(build_spec(_gold_steps(entry), scene))
 
 
@@ -67,7 +69,7 @@ def test_grounded_specs_are_satisfiable(model):
     from services.grounder.core import ground
     grounded = 0
     for entry in CORPUS[::3]:
-        reply = ground(entry.text, load_scene(entry.scene), model)
+        reply = ground(entry.text, corpus_scene(entry.scene), model)
         if [[x.action, x.gripper, x.object] for x in reply.scopes] == entry.scopes:
             grounded += 1
             assert satisfiable(reply.spec), entry.id
