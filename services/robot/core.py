@@ -78,6 +78,9 @@ class RobotCore:
         self._recorder: Recorder | None = None
         self.ready = threading.Event()
         self._stop = threading.Event()   # the loop's stop event, also the simulation's
+        # Steps that went on with an older world because perception did not show the last
+        # frame within ``sensor_timeout`` (each one is logged as a warning).
+        self.sensor_timeouts = 0
 
     # --- called from bus threads ----------------------------------------------------------
 
@@ -269,6 +272,10 @@ class RobotCore:
                 if self._stop.is_set():
                     raise SimulationStopped("stopped while waiting for perception")
             state = self._latest_world
+        if current(state) and state.frame_seq < needed:
+            self.sensor_timeouts += 1
+            log.warning("perception did not show frame %d within %g s; going on with the "
+                        "world of frame %d", needed, self.sensor_timeout, state.frame_seq)
         if not current(state):
             seen = "none" if state is None else f"only of epoch {state.scene_epoch}"
             raise SensorsUnavailable(f"no WorldState of scene epoch {epoch} from perception "

@@ -11,6 +11,7 @@ from common.messages import ExecuteRequest, RecordingRequest, SceneRequest
 from common.scenes import Scene, SceneObject
 from services.robot.core import Refused, RobotCore
 from services.robot.executor import true_world_state
+from services.robot.simulation import CONTROL_PERIOD
 from services.robot.tests.test_executor import BINDINGS, one_cube_sort
 
 
@@ -23,18 +24,22 @@ def _wait(condition, timeout=60.0):
     return False
 
 
-def _started_core(sensor_timeout: float, recordings=None):
+def _started_core(sensor_timeout: float, recordings=None, sees=lambda frame: True,
+                  on_frame=lambda core, frame: None):
     """A RobotCore on its own thread, with a stand-in for the perception service that answers
-    each published frame with a WorldState (computed from the simulator, as perception would
-    from the image): the core, its statuses, the (seq, epoch) of its frames, stop, the thread."""
+    each published frame that it ``sees`` with a WorldState (computed from the simulator, as
+    perception would from the image), and calls ``on_frame`` (in the simulation thread) with
+    each: the core, its statuses, the (seq, epoch) of its frames, stop, the thread."""
     statuses, frames = [], []
     holder = {}
 
     def fake_perception(frame):
         frames.append((frame.seq, frame.scene_epoch))
         c = holder["core"]
-        c.on_world(true_world_state(c.sim, c.scene, frame_seq=frame.seq,
-                                    epoch=frame.scene_epoch))
+        if sees(frame):
+            c.on_world(true_world_state(c.sim, c.scene, frame_seq=frame.seq,
+                                        epoch=frame.scene_epoch))
+        on_frame(c, frame)
 
     c = RobotCore(scene="sorting-01", publish_frame=fake_perception,
                   publish_status=statuses.append, sensor_timeout=sensor_timeout,
@@ -58,7 +63,7 @@ def core(tmp_path):
 
 def test_frames_are_published_while_idle(core):
     _, _, frames = core
-    assert _wait(lambda: len(frames) >= 3, 5.0)
+    assert _wait(lambda: len(frames) >= 3)
 
 
 def test_a_run_on_perceived_sensors_completes(core, tmp_path):
@@ -93,14 +98,14 @@ def test_bad_requests_are_refused_and_the_core_stays_up(core):
     reply = c.request_scene(SceneRequest(op="load", name="stacking-03"))
     assert reply.scene.name == "stacking-03"
     count = len(frames)
-    assert _wait(lambda: len(frames) > count, 5.0)
+    assert _wait(lambda: len(frames) > count)
 
 
 def test_get_answers_the_loaded_scene_and_every_load_and_reset_counts(core):
     c, _, frames = core
     first = c.request_scene(SceneRequest(op="get"))
     assert first.scene.name == "sorting-01" and first.epoch == 1
-    assert _wait(lambda: frames and frames[-1][1] == 1, 5.0)
+    assert _wait(lambda: frames and frames[-1][1] == 1)
     assert c.request_scene(SceneRequest(op="get")).epoch == 1       # get changes nothing
     assert c.request_scene(SceneRequest(op="reset")).epoch == 2
     loaded = c.request_scene(SceneRequest(op="load", name="stacking-03"))
@@ -108,37 +113,66 @@ def test_get_answers_the_loaded_scene_and_every_load_and_reset_counts(core):
     got = c.request_scene(SceneRequest(op="get"))
     assert got.epoch == 3 and got.scene == loaded.scene
     count = len(frames)
-    assert _wait(lambda: len(frames) > count + 1, 5.0)
+    assert _wait(lambda: len(frames) > count + 1)
     assert all(epoch == 3 for _, epoch in frames[count + 1:])
 
 
 def test_a_recorded_run_never_waits_for_frames_perception_does_not_get(tmp_path):
     # The video's frames share the camera's numbering but never reach perception: a step
-    # waits only for the world of the last frame published on the bus.
+    # waits only for the world of the last frame published on the bus, which perception
+    # here always answers, so no step ever waits out the sensor timeout.
     c, statuses, _, stop, thread = _started_core(sensor_timeout=5.0, recordings=tmp_path)
     try:
-        started = time.monotonic()
         reply = c.request_execute(ExecuteRequest(run_id="r-fast", controller=one_cube_sort(),
                                                  bindings=BINDINGS, record=True))
         assert reply.accepted, reply.reason
         assert _wait(lambda: statuses and statuses[-1].state != "running", 120.0)
         assert statuses[-1].state == "done", statuses[-1].message
-        # Far less than one sensor timeout (5 s) per step.
-        steps = sum(1 for s in statuses if s.run_id == "r-fast")
-        assert time.monotonic() - started < 5.0 * steps / 2
+        assert (tmp_path / "r-fast" / "r-fast.mp4").stat().st_size > 0
+        assert c.sensor_timeouts == 0
+    finally:
+        stop.set()
+        thread.join(10)
+
+
+def test_a_step_goes_on_with_the_latest_world_when_perception_misses_a_frame(tmp_path, caplog):
+    # Perception that answers only even frames: a step that needs an odd one waits out the
+    # sensor timeout, says so, and goes on with the world of the frame before it.
+    c, statuses, _, stop, thread = _started_core(sensor_timeout=0.3,
+                                                 sees=lambda frame: frame.seq % 2 == 0)
+    try:
+        with caplog.at_level("WARNING", logger="services.robot.core"):
+            reply = c.request_execute(ExecuteRequest(run_id="r-slow", controller=one_cube_sort(),
+                                                     bindings=BINDINGS))
+            assert reply.accepted, reply.reason
+            assert _wait(lambda: statuses and statuses[-1].state != "running", 120.0)
+        assert c.sensor_timeouts > 0
+        assert any("perception did not show frame" in r.getMessage() for r in caplog.records)
+        assert statuses[-1].state == "done", statuses[-1].message
     finally:
         stop.set()
         thread.join(10)
 
 
 def test_stopping_ends_a_run_inside_a_primitive_at_once(tmp_path):
-    c, statuses, _, stop, thread = _started_core(sensor_timeout=5.0)
+    # Stop is set from the simulation thread half a simulated second into the pickup; not a
+    # single control tick of simulated time may pass after it.
+    stopped_at = []
+
+    def stop_in_the_pickup(core, frame):
+        running = core.executor is not None and core.executor.history
+        if running and not stopped_at and core.executor.history[-1].message.startswith(
+                "pickup") and core.sim.time > core.executor.history[-1].sim_time + 0.5:
+            stopped_at.append(core.sim.time)
+            core._stop.set()
+
+    c, statuses, _, stop, thread = _started_core(sensor_timeout=5.0, on_frame=stop_in_the_pickup)
     reply = c.request_execute(ExecuteRequest(run_id="r-stop", controller=one_cube_sort(),
                                              bindings=BINDINGS))
     assert reply.accepted, reply.reason
-    assert _wait(lambda: any(s.message.startswith("pickup") for s in statuses), 60.0)
-    stopped = time.monotonic()
-    stop.set()
-    thread.join(5)
-    assert not thread.is_alive() and time.monotonic() - stopped < 1.0
+    assert _wait(lambda: stopped_at, 120.0)
+    thread.join(30)
+    assert not thread.is_alive()
     assert statuses[-1].state == "failed" and "stopped" in statuses[-1].message
+    assert statuses[-1].sim_time - stopped_at[0] <= CONTROL_PERIOD + 1e-9
+    assert "pickup" not in " ".join(c.executor.actions_run)  # the pickup never finished
