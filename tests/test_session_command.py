@@ -155,3 +155,26 @@ def test_chat_shows_a_which_question_like_any_prompt_and_sends_the_typed_answer(
     assert chat._converse(dialog) is True
     assert dialog.sent == ["the one on your left"]
     assert f"robot: {WHICH_BLUE}" in capsys.readouterr().out
+
+
+def test_a_stranger_cannot_answer_a_sessions_which_question(stack):
+    """Only the token of the session's first utterance answers which cube it means: the same
+    session id with another token is dropped, and the owner's answer decides."""
+    from common.client import BusClient
+    from common.config import client_config
+    from services.dialog.client import DialogClient
+
+    endpoint = stack[0]
+    with BusClient(client_config([endpoint])) as client, DialogClient(client) as owner, \
+            DialogClient(client, session_id=owner.session_id) as stranger:
+        owner.wait_for_dialog()
+        owner.utter(PICK, scene="sorting-03", execute=False, ask_again=False)
+        assert owner.next_say(timeout=60).text == WHICH_BLUE
+        stranger.utter("the one on your right")
+        owner.utter("the one on your left")
+        while (say := owner.next_say(timeout=60)).kind != "done":
+            if say.kind == "prompt":
+                owner.utter("yes")
+    assert [(c.answer, c.chosen) for c in say.result.clarifications] == [
+        ("the one on your left", "cube_blue_1")]
+    assert "the one on your right" not in [t.text for t in say.result.transcript]
