@@ -30,7 +30,10 @@ from services.grounder.discourse import DiscourseState
 from services.grounder.features import rank_of
 from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, ORDINALS, WORD_CLASS
 from services.grounder.model import Solution, referent_leaves
-from services.grounder.symbols import World, holds
+from services.grounder.symbols import World, extremes, holds
+
+# Relations true of an object alone, applied before the superlatives that compare.
+_ABSOLUTE_RELATIONS = ("left", "right", "center", "top", "bottom", "above")
 from services.grounder.tagger import tag, tokenize
 
 _INDEFINITE = {"a", "an", "any", "some", "another", "one", "1"}
@@ -121,6 +124,53 @@ def _measured_from_another(node: Node) -> bool:
     return False
 
 
+# Words of a place measured from another object: nearest it, or farthest from it.
+_NEAR_WORDS = {"nearest", "closest", "near", "close", "next", "by", "beside", "nearer", "closer"}
+_FAR_WORDS = {"farthest", "furthest", "far", "farther", "further"}
+# Cubes whose distances to a landmark differ by less than this (metres) are equally near.
+_SAME_DISTANCE = 0.01
+
+
+def landmark_of(node: Node) -> tuple[Node, Node, str] | None:
+    """``(head, landmark, way)`` of a phrase placed by its distance to another object: "the cube
+    nearest the left bin" is (the cube, the left bin, "near"); "the blue cube farthest from the
+    red cube" is (the blue cube, the red cube, "far"). None for any other phrase, and for one
+    measured from the robot ("closest to you")."""
+    children = [c for c in node.children if not c.is_leaf]
+    if len(children) < 2 or children[0].label != "NP":
+        return None
+    head = children[0]
+    for child in children[1:]:
+        if child.label not in ("ADJP", "PP"):
+            continue
+        words = [leaf.token.canonical for leaf in child.leaves()]
+        way = "near" if words[0] in _NEAR_WORDS else "far" if words[0] in _FAR_WORDS else None
+        if way is None:
+            continue
+        inner = [n for n in child.walk() if not n.is_leaf and n.label == "NP"]
+        if not inner or all(leaf.tag == "PRP" for leaf in inner[-1].leaves()):
+            return None
+        return head, inner[-1], way
+    return None
+
+
+def resting_phrase(node: Node) -> tuple[Node, Node] | None:
+    """``(head, below)`` of a phrase that names a cube by what it rests on: "the cube which is
+    sitting on the green one" is (the cube, the green one); None for any other phrase."""
+    children = [c for c in node.children if not c.is_leaf]
+    if len(children) < 2 or children[0].label != "NP":
+        return None
+    for child in children[1:]:
+        if child.label != "PP" or child.children[0].token is None:
+            continue
+        if child.children[0].token.canonical not in ("on", "onto", "atop", "upon"):
+            continue
+        inner = [c for c in child.children if not c.is_leaf and c.label == "NP"]
+        if len(inner) == 1 and not _is_place(child):
+            return children[0], inner[0]
+    return None
+
+
 def _described_by_clause(node: Node, parents: dict[int, Node]) -> list[Node]:
     """Places attached to the clause of a picking verb that describe its object ("remove one
     red block on left side")."""
@@ -159,19 +209,27 @@ def fitting(world: World, pool: list[str], relations: list[str], ordinal: int | 
     out = list(pool)
     if resting_on:
         out = [o for o in out if world.rests_on(o) in resting_on]
-    for relation in relations:
+    # where things are first, then which of those is the most so: "the nearest blue cube on
+    # your right" is the nearest of the right ones
+    absolute = [r for r in relations if r in _ABSOLUTE_RELATIONS]
+    compared = [r for r in relations if r not in _ABSOLUTE_RELATIONS]
+    for relation in absolute + compared:
         if ordinal is not None and relation in ("left", "right"):
             continue
         if relation in ("left", "right"):
             most = "leftmost" if relation == "left" else "rightmost"
             side = [o for o in out if holds(world, relation, o, out)]
-            out = side if len(side) <= 1 else [o for o in side if holds(world, most, o, side)]
+            out = side if len(side) <= 1 or compared \
+                else [o for o in side if holds(world, most, o, side)]
         elif relation == "center":
             middle = [o for o in out if holds(world, "center", o, out)]
             out = middle or [o for o in out if holds(world, "innermost", o, out)]
-        elif len(out) > 1:
+        elif relation in _ABSOLUTE_RELATIONS:
             out = [o for o in out if holds(world, relation, o, out)]
-        # (a superlative of one object is that object: the one red cube is the rightmost)
+        elif len(out) > 1:
+            # (a superlative of one object is that object: the one red cube is the rightmost;
+            # of several at one distance, all of them, to ask about)
+            out = extremes(world, relation, out)
     if ordinal is not None:
         out = [o for o in out if rank_of(world, o, out, direction) == ordinal]
     return out
@@ -218,7 +276,8 @@ class _Description:
         # "the other one" needs one said before; a bare "it" with none is left to the spec
         # (a drop of nothing picked up is the paper's unsatisfiable instruction)
         backward = any(w in _BACKWARD for w in words)
-        relative = any(_measured_from_another(n) for n in [node, *extra])
+        relative = any(_measured_from_another(n) for n in [node, *extra]) \
+            or landmark_of(node) is not None
         last = not ordinals and any(w in ("last", "final") for w in words)
         return cls(types, colors, relations, ordinals[0] if ordinals else None,
                    sides[0] if sides else "LEFT", resting, backward, relative=relative,
@@ -263,7 +322,7 @@ class Resolver:
         pool = description.pool(self.world, type_hint)
         mine = [c for c in self.choices if (c.start, c.end) == (node.start, node.end)]
         if mine:
-            return self._apply_choices(node, beam, mine)
+            return self._apply_choices(node, beam, mine, description, grounded)
         earlier = [o for o in state.mentioned + state.picked if o in pool]
         if (description.backward or description.last) and earlier:
             # "the other one", "the last blue block": one of those not dealt with yet
@@ -284,9 +343,15 @@ class Resolver:
             self._ask(node, "no_referent", pool)
             return beam
         if description.relative:
-            return beam   # measured from another object: the model's geometry decides
+            return self._by_distance(node, beam, grounded) or beam
         fits = fitting(self.world, pool, description.relations, description.ordinal,
                        description.direction, description.resting_on)
+        if not fits and (joint := self._on_one_of(node, pool, grounded)) is not None:
+            # what it rests on is one of several ("the cube sitting on the green one" with two
+            # green cubes): the cubes resting on any of them
+            fits = joint
+            if len(fits) == 1:
+                return [_only(best, fits[0])] + beam[1:]
         if not fits and description.relations:
             # the words' place is false of every candidate: when only one object has the
             # phrase's kind, it is the one meant, and the grounder says the place is wrong
@@ -314,6 +379,60 @@ class Resolver:
         self._ask(node, "ambiguous", fits)
         return beam
 
+    def _by_distance(self, node: Node, beam: list[Solution], grounded) -> list[Solution] | None:
+        """The one object of the head's kind nearest (farthest from) the landmark; a question
+        when several are equally near; None when the phrase is not of that form."""
+        winners = self._nearest(node, grounded)
+        if winners is None:
+            return None
+        if len(winners) == 1 or is_indefinite(node):
+            return [_only(beam[0], winners[0])] + beam[1:]
+        self._ask(node, "ambiguous", winners)
+        return beam
+
+    def _nearest(self, node: Node, grounded, among: list[str] | None = None
+                 ) -> list[str] | None:
+        """The objects of the head's kind (of ``among``, if given) nearest the phrase's landmark
+        (farthest from it), equally near; None when the phrase has no landmark."""
+        mark = landmark_of(node)
+        if mark is None or grounded is None:
+            return None
+        head, inner, way = mark
+        landmarks = [s[1] for s in grounded.best(inner).symbols if s[0] == "obj"]
+        if len(landmarks) != 1 or self.world.position(landmarks[0]) is None:
+            return None
+        here = self.world.position(landmarks[0])
+        words = [leaf.token.canonical for leaf in referent_leaves(head)]
+        kind = "bin" if any(w in BIN_NOUNS for w in words) else "cube"
+        colors = {leaf.token.word for leaf in referent_leaves(head)} & COLOR_WORDS
+        pool = [o for o in (among if among is not None else self.world.ids)
+                if self.world.type_of(o) == kind and o != landmarks[0]
+                and self.world.position(o) is not None
+                and (not colors or self.world.color_of(o) in colors)]
+        if not pool:
+            return None
+        sign = 1.0 if way == "near" else -1.0
+
+        def distance(o: str) -> float:
+            x, y = self.world.position(o)
+            return sign * ((x - here[0]) ** 2 + (y - here[1]) ** 2) ** 0.5
+
+        best_distance = min(distance(o) for o in pool)
+        return [o for o in pool if distance(o) - best_distance < _SAME_DISTANCE]
+
+    def _on_one_of(self, node: Node, pool: list[str], grounded) -> list[str] | None:
+        parts = resting_phrase(node)
+        if parts is None or grounded is None:
+            return None
+        head, below = parts
+        below_description = _Description.of(below, grounded.best(below), [])
+        under = fitting(self.world, below_description.pool(self.world, "cube"),
+                        below_description.relations, below_description.ordinal,
+                        below_description.direction)
+        head_colors = {leaf.token.word for leaf in referent_leaves(head)} & COLOR_WORDS
+        return [o for o in pool if self.world.rests_on(o) in under
+                and (not head_colors or self.world.color_of(o) in head_colors)] or None
+
     def _children(self, node: Node) -> list[Solution]:
         return self.child_solutions.get(id(node), [])
 
@@ -329,8 +448,8 @@ class Resolver:
                 return side[0]
         return None
 
-    def _apply_choices(self, node: Node, beam: list[Solution], mine: list[Choice]
-                       ) -> list[Solution]:
+    def _apply_choices(self, node: Node, beam: list[Solution], mine: list[Choice],
+                       description: "_Description", grounded=None) -> list[Solution]:
         remaining: list[str] = []
         for choice in mine:
             offered = [o for o in choice.candidates if o in self.world.ids]
@@ -343,6 +462,15 @@ class Resolver:
                 self._ask(node, "fits_none", remaining, answer=choice.answer)
                 return beam
             remaining = picked
+        if len(remaining) > 1:
+            # the answer and the phrase's own words together ("the cube nearest the left bin"
+            # and "it's the blue one": the blue cube nearest the left bin)
+            both = self._nearest(node, grounded, remaining)
+            if both is None and (description.relations or description.ordinal is not None):
+                both = fitting(self.world, remaining, description.relations,
+                               description.ordinal, description.direction,
+                               description.resting_on)
+            remaining = both if both else remaining
         if len(remaining) == 1:
             return [_only(beam[0], remaining[0])]
         self._ask(node, "still_ambiguous", remaining)
@@ -390,8 +518,8 @@ def distinguish(world: World, candidates: list[str]) -> list[Candidate]:
     out: list[Candidate] = []
     for object_id in candidates:
         distinct = _distinct(world, object_id, candidates)
-        base = describe(world, object_id).split(" on ")[0].split(" in the ")[0]
-        base = " ".join(w for w in base.split() if w not in ("leftmost", "rightmost"))
+        base = (f"the {world.color_of(object_id)} cube" if world.type_of(object_id) == "cube"
+                else describe(world, object_id))
         out.append(Candidate(object=object_id, distinct=distinct,
                              description=f"{base} {distinct}"))
     return out

@@ -120,7 +120,9 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                 scopes = _inner_scopes(node, grounded)
             scopes = _not_onto_itself(scopes, resolver, swapped)
             missing = _action_the_task_lacks(node, symbols_of, world)
-            if missing is None and not any(action == "pickup" for action, _ in scopes):
+            asked = any(node.start <= c.span.start and c.span.end <= node.end
+                        for c in resolver.clarifications)
+            if missing is None and not asked and not any(a == "pickup" for a, _ in scopes):
                 missing = _pick_of_nothing(node)
             if missing is not None:
                 result.problems.append(missing)
@@ -290,13 +292,24 @@ def _refinement_choices(result: Analysis, scene: Scene) -> list[Choice]:
         subject, predicate = parts
         if [leaf.token.canonical for leaf in subject.leaves()] not in (["it"], ["that"]):
             continue
-        earlier = [c for c in result.clarifications if c.span.end <= subject.start]
-        if not earlier:
-            continue
-        asked = earlier[-1]
         words = " ".join(leaf.token.text for leaf in predicate.leaves())
-        out.append(Choice(start=asked.span.start, end=asked.span.end, answer=words,
-                          candidates=[c.object for c in asked.candidates]))
+        earlier = [c for c in result.clarifications if c.span.end <= subject.start]
+        if earlier:
+            asked = earlier[-1]
+            out.append(Choice(start=asked.span.start, end=asked.span.end, answer=words,
+                              candidates=[c.object for c in asked.candidates]))
+            continue
+        # a phrase the grounder settled on its own: the later words narrow it ("the cube
+        # nearest the left bin" that is blue), every cube is a candidate again
+        cubes = {o.id for o in scene.cubes}
+        said = [node for object_id, _, node in result.mentions
+                if node.end <= subject.start and object_id in cubes]
+        outer = [n for n in said if not any(m is not n and m.start <= n.start and n.end <= m.end
+                                            for m in said)]
+        if outer:
+            phrase = outer[-1]
+            out.append(Choice(start=phrase.start, end=phrase.end, answer=words,
+                              candidates=sorted(cubes)))
     return out
 
 
@@ -340,7 +353,11 @@ def _pick_of_nothing(clause: Node) -> str | None:
     verbs = [leaf.token.canonical for leaf in clause.verb_leaves()]
     if not verbs or WORD_CLASS.get(verbs[0]) != "PICK" or clause.antecedent is not None:
         return None
-    phrase = next((n for n in clause.walk() if not n.is_leaf and n.label == "NP"), None)
+    # the whole noun phrase the verb takes ("the nearest red cube on your right")
+    phrases = [n for n in clause.walk() if not n.is_leaf and n.label == "NP"]
+    phrase = next((n for n in phrases
+                   if not any(m is not n and m.start <= n.start and n.end <= m.end
+                              for m in phrases)), None)
     if phrase is None:
         return None
     words = " ".join(leaf.token.word for leaf in phrase.leaves())

@@ -120,16 +120,24 @@ def holds(world: World, relation: str, object_id: str, pool: list[str]) -> bool:
                 and not world.has_on_top(object_id))
     if relation == "bottom":
         return world.has_on_top(object_id) and world.rests_on(object_id) is None
-    key = _SUPERLATIVE.get(relation)
-    if key is None:
+    if relation not in _SUPERLATIVE:
         return False
     placed = [i for i in pool if world.position(i) is not None]
     if object_id not in placed or len(placed) < 2:
         return False
+    return extremes(world, relation, placed) == [object_id]
+
+
+def extremes(world: World, relation: str, pool: list[str]) -> list[str]:
+    """The objects of ``pool`` a superlative picks, all of them when several tie ("the nearest"
+    of a row at one distance); [] for a relation that is no superlative."""
+    key = _SUPERLATIVE.get(relation)
+    placed = [i for i in pool if world.position(i) is not None]
+    if key is None or not placed:
+        return []
     values = {i: key(world.position(i)) for i in placed}
     best = min(values.values())
-    winners = [i for i in placed if abs(values[i] - best) < 1e-6]
-    return winners == [object_id]
+    return [i for i in placed if abs(values[i] - best) < 1e-6]
 
 
 # Cubes this close to one line (metres, across it) are a row, whose middle one is "the middle".

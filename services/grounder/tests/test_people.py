@@ -49,6 +49,76 @@ def test_real_phrasing_on_one_reading(model, text, expected):
     assert got == expected, (result.problems, result.clarifications)
 
 
+BOTH_SIDES = load_scene(str(SCENES / "blue-both-sides.json"))
+TWO_RED = load_scene(str(SCENES / "two-red-stacking.json"))
+
+
+@pytest.mark.parametrize("scene,text,expected", [
+    # ordinals counted from a side
+    ("rows-sort-02", "pick up the third red cube from the right", ["cube_red_2"]),
+    ("rows-sort-02", "grab the 2nd red block counting from your left", ["cube_red_2"]),
+    (BOTH_SIDES, "take the second blue cube from the right", ["cube_blue_3"]),
+    # superlatives, alone and composed with a side: the right ones, then the nearest
+    (BOTH_SIDES, "pick up the closest blue cube", ["cube_blue_1"]),
+    (BOTH_SIDES, "pick up the nearest blue cube on your right", ["cube_blue_2"]),
+    (BOTH_SIDES, "grab the blue block that is farthest from you", ["cube_blue_3"]),
+    # measured from another object, and narrowed by a later sentence
+    (BOTH_SIDES, "take the cube nearest the left bin", ["cube_red_1"]),
+    (BOTH_SIDES, "take the cube nearest the left bin. it's the blue one.", ["cube_blue_1"]),
+    (BOTH_SIDES, "lift the blue cube that is furthest from the red cube", ["cube_blue_2"]),
+    # the bottom of a stack, and what rests on what
+    ("tower-stack-01", "lift the lowest cube", ["cube_green_1"]),
+    ("tower-stack-01", "pick up the bottom block", ["cube_green_1"]),
+    ("tower-stack-01", "take the cube which is sitting on the green one", ["cube_blue_1"]),
+    ("tower-stack-01", "grab the block on top of the green cube", ["cube_blue_1"]),
+    # a row's middle one; "right in front of" is exactly in front
+    ("rows-sort-03", "take the middle blue cube", ["cube_blue_2"]),
+    ("front-sort-01", "grab the block right in front of you", ["cube_blue_1"]),
+])
+def test_composed_references_pick_the_one_meant(model, scenes, scene, text, expected):
+    world = scenes(scene) if isinstance(scene, str) else scene
+    got, result = steps(text, world, model)
+    assert [o for action, _, o in got if action == "pickup"] == expected, \
+        (result.problems, result.clarifications)
+
+
+@pytest.mark.parametrize("scene,text,expected", [
+    # colour words alone name cubes
+    (TWO_RED, "put green on the left red", [("pickup", "right", "cube_green_1"),
+                                             ("stack", "right", "cube_red_1")]),
+    # "after that" and "hey robot" are no objects to ask about
+    ("stacking-02", "Stack the green cube on the red cube, and after that the blue cube on the "
+                    "green cube.", [("pickup", "right", "cube_green_1"),
+                                    ("stack", "right", "cube_red_1"),
+                                    ("pickup", "right", "cube_blue_1"),
+                                    ("stack", "right", "cube_green_1")]),
+    ("sorting-02", "hey robot, grab the blue cube and drop it in the right bin",
+     [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
+    # "the other one" and "the last" are the ones not dealt with yet, of the kind said before
+    ("sorting-03", "Put the blue cube on your right into the right bin, then the other one "
+                   "into the same bin.", [("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right"),
+                            ("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
+    ("sorting-04", "Move the rightmost blue block to the right bin. After that move the last "
+                   "blue block to the same bin.",
+     [("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right"),
+      ("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
+])
+def test_real_phrasing_of_whole_instructions(model, scenes, scene, text, expected):
+    world = scenes(scene) if isinstance(scene, str) else scene
+    got, result = steps(text, world, model)
+    assert got == expected, (result.problems, result.clarifications)
+
+
+def test_equally_near_cubes_are_asked_about(model, scenes):
+    # rows-sort-02: the four red cubes stand in a row at one distance from the robot
+    reply = ground("Pick up the nearest red cube on your right", scenes("rows-sort-02"), model)
+    assert not reply.scopes
+    (asked,) = reply.clarifications
+    assert {c.object for c in asked.candidates} == {"cube_red_3", "cube_red_4"}
+    assert len({c.description for c in asked.candidates}) == 2
+    assert all(c.description.count(c.distinct) == 1 for c in asked.candidates)
+
+
 def test_a_phrase_that_fits_two_cubes_is_asked_about_with_both_named(model):
     reply = ground("Put the red cube on the blue cube.", TWO_BLUE, model)
     assert not reply.scopes and not reply.spec_text
