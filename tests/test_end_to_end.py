@@ -227,6 +227,15 @@ def test_the_answer_to_which_one_is_what_the_robot_does(real, scene, instruction
         assert final[cube].get(relation) == other, final[cube]
 
 
+def test_the_bottom_of_a_tower_needs_the_blocks_on_it_taken_off_first(real):
+    result = session(real, str(SCENES / "tower-of-three.json"), "Pick up the bottom cube",
+                     "--answer", "yes", "--no-execute")
+    assert [p["text"] for p in result["prompts"]] == [
+        "Will the bottom cube remain within reach and will you remove the blocks on top of the "
+        "bottom cube?"]
+    assert result["verdict"] == "realizable"
+
+
 @pytest.mark.slow
 def test_sorting_two_cubes_is_carried_out_in_simulation(real, tmp_path):
     result = session(real, "sorting-02",

@@ -202,8 +202,14 @@ def clause(name: str, value: bool, world: Scene | None, references: Mapping[str,
         # Nothing is on it now: there is no block to remove, only the cube to keep free.
         return Clause(1, f"will {thing} stay clear", f"{thing} stays clear",
                       thing, "stay clear", "stays clear")
-    return Clause(1, f"will you remove the block on top of {thing}",
-                  f"you remove the block on top of {thing}")
+    blocks = "the block"
+    if world is not None and any(o.id == object_id for o in world.objects):
+        above, top = 0, world.resting_on(object_id)
+        while top is not None and above < len(world.objects):
+            above, top = above + 1, world.resting_on(top.id)
+        blocks = "the blocks" if above > 1 else "the block"
+    return Clause(1, f"will you remove {blocks} on top of {thing}",
+                  f"you remove {blocks} on top of {thing}")
 
 
 def clauses(assumption: Assumption, world: Scene | None,

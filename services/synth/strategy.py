@@ -40,9 +40,19 @@ def unprimed(valuation: Valuation) -> Valuation:
     return {name[:-1]: value for name, value in valuation.items()}
 
 
-def env_initial_inputs(game: Game, allowed: cudd.Function) -> list[Valuation]:
-    """Every assignment of the inputs within ``allowed`` (a predicate over unprimed inputs)."""
-    return [dict(a) for a in game.bdd.pick_iter(allowed, care_vars=set(game.inputs))]
+def read_inputs(game: Game, solution: Solution) -> list[str]:
+    """The inputs that the moves, the goals or the winning region depend on.
+
+    An input that only the env's initial condition names (the perceived place of a cube no
+    clause is about) changes nothing the controller does: it is left out of the controller,
+    which would otherwise hold a copy of every state for each of its values (2^n for n such
+    sensors). The executor reads only the inputs a controller lists."""
+    parts = [game.env_trans, game.sys_trans, game.sys_init, solution.Z,
+             *game.env_liveness, *game.sys_liveness]
+    support: set[str] = set()
+    for u in parts:
+        support |= game.bdd.support(u)
+    return [n for n in game.inputs if n in support or n + "'" in support]
 
 
 def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
@@ -51,6 +61,10 @@ def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
     if not (solution.complete and solution.realizable):
         raise SynthError("a controller exists only for a realizable spec")
     bdd = game.bdd
+    inputs = read_inputs(game, solution)
+    unread = [n for n in game.inputs if n not in inputs]
+    env_init = bdd.exist(unread, game.env_init) if unread else game.env_init
+    inputs_next = [n + "'" for n in inputs]
     Z_next = game.prime(solution.Z)
     n_goals = len(game.sys_liveness)
     option_cache: dict[tuple[int, int, int], list[tuple[cudd.Function, bool]]] = {}
@@ -87,7 +101,7 @@ def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
     ids: dict[tuple[tuple[bool, ...], int, int], int] = {}
     states: list[dict] = []
     queue: deque[int] = deque()
-    names = game.inputs + game.outputs
+    names = inputs + game.outputs
 
     def state_id(valuation: Valuation, goal: int, met: int = -1) -> int:
         key = (tuple(valuation[n] for n in names), goal, met)
@@ -101,12 +115,12 @@ def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
 
     initial = []
     good_start = game.sys_init & solution.Z
-    for inputs in env_initial_inputs(game, game.env_init):
-        choice = bdd.let(inputs, good_start)
+    for start in bdd.pick_iter(env_init, care_vars=set(inputs)):
+        choice = bdd.let(dict(start), good_start)
         outputs = bdd.pick(choice, care_vars=set(game.outputs))
         if outputs is None:
             raise SynthError("internal: an env initial state has no winning system start")
-        initial.append(state_id({**inputs, **outputs}, 0))
+        initial.append(state_id({**start, **outputs}, 0))
 
     while queue:
         deadline.check("controller extraction")
@@ -118,7 +132,7 @@ def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
         i = next(k for k, X in enumerate(layers[r].X) if holds(game, X, valuation))
         here = [(bdd.let(valuation, u), meets) for u, meets in options(j, r, i)]
         moves = bdd.let(valuation, game.env_trans)
-        for env_move in bdd.pick_iter(moves, care_vars=set(game.inputs_next)):
+        for env_move in bdd.pick_iter(moves, care_vars=set(inputs_next)):
             for u, meets in here:
                 answer = bdd.let(env_move, u)
                 if answer != bdd.false:
@@ -131,8 +145,8 @@ def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
             state["successors"].append(state_id(successor, goal, j if meets else -1))
 
     return Controller(
-        inputs=list(game.inputs), outputs=list(game.outputs), initial=initial, goals=n_goals,
-        states=[StrategyState(id=k, inputs={n: s["valuation"][n] for n in game.inputs},
+        inputs=inputs, outputs=list(game.outputs), initial=initial, goals=n_goals,
+        states=[StrategyState(id=k, inputs={n: s["valuation"][n] for n in inputs},
                               outputs={n: s["valuation"][n] for n in game.outputs},
                               goal=s["goal"], meets_goal=s["met"], successors=s["successors"])
                 for k, s in enumerate(states)])

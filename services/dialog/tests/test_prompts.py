@@ -1,10 +1,13 @@
 """Questions per sensor type in the user's words, explanations from cores, the session's
 sentences."""
 
+from pathlib import Path
+
 from common.scenes import load_scene
 from common.spec import Assumption, Conjunct
 from services.dialog import prompts
 
+TESTS = Path(__file__).resolve().parents[3] / "tests"
 SORTING = load_scene("sorting-02")
 STACKING = load_scene("stacking-03")
 
@@ -113,6 +116,14 @@ def test_a_cube_with_nothing_on_it_is_asked_to_stay_clear_in_one_clause():
     # without a world there is no telling whether something is on it: the paper's words
     assert ask({"understack_cube_green": False}, None) == \
         "Will you remove the block on top of the green cube?"
+
+
+def test_a_tower_on_the_cube_is_asked_about_as_blocks():
+    tower = load_scene(str(TESTS / "scenes" / "tower-of-three.json"))  # green, blue, red
+    assert ask({"understack_cube_green_1": False}, tower, {"cube_green_1": "the bottom cube"}) \
+        == "Will you remove the blocks on top of the bottom cube?"
+    assert ask({"understack_cube_blue": False}, tower) == \
+        "Will you remove the block on top of the blue cube?"
 
 
 def test_two_objects_the_user_named_alike_are_told_apart():

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import itertools
+
 from common.spec import Spec
-from common.strategy import Controller, CounterStrategy
+from common.strategy import Controller, CounterStrategy, StrategyState
 from services.synth.bdd_game import bit_names
 from services.synth.tests.explicit_gr1 import ExplicitGame, _components
 
@@ -20,6 +22,28 @@ def decode(spec: Spec, bits: dict[str, bool]) -> tuple:
     return tuple(values)
 
 
+def with_every_input(spec: Spec, controller: Controller) -> Controller:
+    """The controller over all the spec's input bits: a state of one that leaves inputs out
+    (nothing but the env's initial condition names them) stands for each of their values, and
+    so does each successor."""
+    every = [n for v in spec.inputs for n in bit_names(v)]
+    unread = [n for n in every if n not in controller.inputs]
+    assert not set(controller.inputs) - set(every), "the controller reads unknown inputs"
+    if not unread:
+        return controller
+    values = [dict(zip(unread, bits)) for bits in itertools.product((False, True),
+                                                                   repeat=len(unread))]
+    width = len(values)
+    states = [StrategyState(id=s.id * width + a, inputs={**s.inputs, **values[a]},
+                            outputs=s.outputs, goal=s.goal, meets_goal=s.meets_goal,
+                            successors=[k * width + b for k in s.successors
+                                        for b in range(width)])
+              for s in controller.states for a in range(width)]
+    initial = [k * width + a for k in controller.initial for a in range(width)]
+    return Controller(inputs=every, outputs=controller.outputs, initial=initial,
+                      goals=controller.goals, states=states)
+
+
 def check_controller(spec: Spec, controller: Controller) -> None:
     """Raise AssertionError unless the controller keeps the spec (DESIGN issue 3, item 4).
 
@@ -27,6 +51,7 @@ def check_controller(spec: Spec, controller: Controller) -> None:
     every env move that env safety allows, with a transition that keeps sys safety; and every
     reachable cycle meets every goal unless it breaks an env liveness.
     """
+    controller = with_every_input(spec, controller)
     game = ExplicitGame(spec)
     n_inputs = len(spec.inputs)
     value = {s.id: decode(spec, {**s.inputs, **s.outputs}) for s in controller.states}

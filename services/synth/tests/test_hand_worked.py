@@ -118,3 +118,16 @@ def test_controller_counts_goals():
     check_controller(spec, controller)
     assert controller.goals == 2
     assert {s.goal for s in controller.states} == {0, 1}
+
+
+def test_inputs_only_the_initial_state_names_are_not_read():
+    # ten sensors of cubes no clause is about: the controller neither reads them nor holds a copy
+    # of its states for each of their 1024 values (the tower case took minutes to extract)
+    others = [f"s{k}" for k in range(10)]
+    spec = spec_of("[INPUT]\na\n" + "\n".join(others) + "\n[OUTPUT]\nb\n"
+                   "[ENV_INIT]\n" + " & ".join(others) + "\n"
+                   "[SYS_TRANS]\nb' <-> a'\n[ENV_LIVENESS]\na\n[SYS_LIVENESS]\nb\n")
+    controller = synthesize(spec, want_strategy=True).controller
+    assert controller.inputs == ["a"]
+    assert len(controller.states) <= 8   # (a, b) and the goal met on entering
+    check_controller(spec, controller)
