@@ -102,11 +102,39 @@ def test_composed_references_pick_the_one_meant(model, scenes, scene, text, expe
                    "blue block to the same bin.",
      [("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right"),
       ("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
+    # "do the same with", requests and wishes, a same-colour source and target
+    ("sorting-02", "Put the red cube in the left bin and do the same with the blue cube",
+     [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left"),
+      ("pickup", "left", "cube_blue_1"), ("drop", "left", "bin_left")]),
+    ("sorting-02", "Could you please put the blue cube in the right bin?",
+     [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
+    ("sorting-02", "can you put the red cube in the left bin",
+     [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left")]),
+    ("sorting-02", "I want the red cube in the left bin",
+     [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left")]),
+    ("stacking-02", "you now want to remove the center block", [("pickup", "right",
+                                                                 "cube_green_1")]),
+    ("rows-stack-01", "put a green cube on the far green cube",
+     [("pickup", "right", "cube_green_1"), ("stack", "right", "cube_green_3")]),
 ])
 def test_real_phrasing_of_whole_instructions(model, scenes, scene, text, expected):
     world = scenes(scene) if isinstance(scene, str) else scene
     got, result = steps(text, world, model)
     assert got == expected, (result.problems, result.clarifications)
+
+
+@pytest.mark.parametrize("answer,chosen", [
+    ("the one nearest you", "cube_blue_1"), ("the one farthest from you", "cube_blue_3"),
+    ("the one on your left", "cube_blue_1"), ("the third one", "cube_blue_2"),
+])
+def test_an_answer_by_distance_or_rank_picks_among_three(model, answer, chosen):
+    reply = ground("Pick up the blue cube", BOTH_SIDES, model)
+    (asked,) = reply.clarifications
+    assert [c.object for c in asked.candidates] == ["cube_blue_1", "cube_blue_3", "cube_blue_2"]
+    choice = Choice(start=asked.span.start, end=asked.span.end, answer=answer,
+                    candidates=[c.object for c in asked.candidates])
+    reply = ground("Pick up the blue cube", BOTH_SIDES, model, [choice])
+    assert [s.object for s in reply.scopes] == [chosen], reply.clarifications
 
 
 def test_equally_near_cubes_are_asked_about(model, scenes):
