@@ -4,10 +4,9 @@ a spec names only the scene's own sensors."""
 import pytest
 
 from common.propositions import sensor_names
-from common.scenes import load_scene
 from common.spec import Conjunct
 from services.grounder.core import ground
-from services.grounder.corpus import load_corpus
+from services.grounder.corpus import corpus_scene, load_corpus
 from services.grounder.parsing import parse_text
 from services.grounder.plan import Step
 from services.grounder.symbols import World, symbol_space
@@ -39,9 +38,15 @@ def test_the_gapped_conjunct_is_a_verb_phrase_sharing_the_verb():
     assert len(gaps) == 1 and gaps[0].label == "VP"
     assert gaps[0].words() == "the blue cube in the right bin".split()
     assert [leaf.token.word for leaf in gaps[0].verb_leaves()] == ["put"]
-    # without a conjunction before it, a noun phrase and a place are no clause
-    alone = parse_text("the blue cube in the right bin").trees[0]
-    assert not any(n.gapped for n in alone.walk())
+    # with no putting clause before it, a noun phrase and a place is a clause of its own that
+    # puts ("then a green block on top of the red one"): its verb is an implied "put"
+    alone = parse_text("then the blue cube in the right bin").trees[0]
+    gaps = [n for n in alone.walk() if n.gapped]
+    assert [leaf.token.how for leaf in gaps[0].verb_leaves()] == ["implied"]
+    assert [leaf.token.word for leaf in gaps[0].verb_leaves()] == ["put"]
+    after_a_pickup = parse_text("pick up the red cube and the blue cube in the right bin").trees[0]
+    gaps = [n for n in after_a_pickup.walk() if n.gapped]
+    assert not gaps or [leaf.token.how for leaf in gaps[0].verb_leaves()] == ["implied"]
 
 
 def test_the_symbol_space_has_only_the_tasks_actions(scenes):
@@ -63,7 +68,7 @@ def test_a_stack_in_the_sorting_task_is_a_problem_and_no_spec(model, scenes, tex
 
 def test_no_grounded_stack_in_sorting_nor_drop_in_stacking(model):
     for entry in CORPUS:
-        reply = ground(entry.text, load_scene(entry.scene), model)
+        reply = ground(entry.text, corpus_scene(entry.scene), model)
         actions = {s.action for s in reply.scopes}
         assert actions <= ({"pickup", "drop"} if entry.task == "sorting"
                            else {"pickup", "stack"}), entry.id
@@ -71,7 +76,7 @@ def test_no_grounded_stack_in_sorting_nor_drop_in_stacking(model):
 
 def test_every_corpus_spec_names_only_the_scenes_sensors(model):
     for entry in CORPUS:
-        scene = load_scene(entry.scene)
+        scene = corpus_scene(entry.scene)
         reply = ground(entry.text, scene, model)
         if not reply.scopes:
             continue
