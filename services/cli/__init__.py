@@ -28,6 +28,8 @@ log = logging.getLogger("specrepair")
 COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("bench_cmd", "performance benchmarks"),
     "chat": ("chat_cmd", "talk to the robot by text or speech"),
+    "credentials": ("stack_cmd",
+                    "make the stack's credentials (if missing) and show where they are"),
     "eval": ("eval_cmd", "evaluations (grounding)"),
     "ground": ("ground_cmd", "ground an instruction to a GR(1) spec"),
     "monitor": ("monitor_cmd", "print every message on the bus, decoded"),
