@@ -2,7 +2,9 @@
 slugs' verdict.
 
 slugs does not tell unsatisfiable from unrealizable, so both count as "unrealizable" here. The
-specs slugs needs 30 s or more for are left to ``specrepair bench synth``.
+specs slugs needs 2 s or more for are marked slow (a solve of 10 s or more, several times that on
+a loaded machine, does not belong in the CI run); those it needs 30 s or more for are left to
+``specrepair bench synth``.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from services.synth.bench import peer_specs_dir
 from services.synth.core import synthesize
 
 PEER = peer_specs_dir()
-SLOW_S = 30.0
+CI_S = 2.0  # slugs' time below which a spec is checked in the CI run
+BENCH_S = 30.0  # slugs' time from which a spec is left to the benchmark
 
 
 def peer_rows() -> list[dict]:
@@ -30,10 +33,15 @@ def peer_rows() -> list[dict]:
 ROWS = peer_rows()
 
 
+def _param(row: dict):
+    slow = float(row["slugs_seconds"]) >= CI_S
+    return pytest.param(row, id=row["file"], marks=[pytest.mark.slow] if slow else [])
+
+
 @pytest.mark.skipif(not ROWS, reason=f"no peer specs at {PEER}")
-@pytest.mark.parametrize("row", ROWS, ids=[r["file"] for r in ROWS])
+@pytest.mark.parametrize("row", [_param(r) for r in ROWS])
 def test_verdict_equals_slugs(row):
-    if float(row["slugs_seconds"]) >= SLOW_S:
+    if float(row["slugs_seconds"]) >= BENCH_S:
         pytest.skip(f"slugs needs {row['slugs_seconds']} s; run in `specrepair bench synth`")
     spec = read_spec(PEER / row["file"])
     verdict = synthesize(spec, want_core=False, time_limit_s=120).verdict
