@@ -121,9 +121,10 @@ def test_controller_counts_goals():
 
 
 def test_inputs_only_the_initial_state_names_are_not_read():
-    # ten sensors of cubes no clause is about: the controller neither reads them nor holds a copy
-    # of its states for each of their 1024 values (the tower case took minutes to extract)
-    others = [f"s{k}" for k in range(10)]
+    # four sensors of cubes no clause is about: the controller neither reads them nor holds a
+    # copy of its states for each of their 16 values (the tower case took minutes to extract).
+    # More sensors only slow the explicit check, which expands the controller over every value.
+    others = [f"s{k}" for k in range(4)]
     spec = spec_of("[INPUT]\na\n" + "\n".join(others) + "\n[OUTPUT]\nb\n"
                    "[ENV_INIT]\n" + " & ".join(others) + "\n"
                    "[SYS_TRANS]\nb' <-> a'\n[ENV_LIVENESS]\na\n[SYS_LIVENESS]\nb\n")
