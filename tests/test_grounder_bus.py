@@ -39,7 +39,9 @@ def _raw_error(client, payload: bytes) -> ErrorReply:
 def test_reply_is_core_ground(serve, client):
     scene = load_scene("sorting-02")
     with serve(make_service()):
-        reply = client.request(keys.GROUND, GroundRequest(text=TEXT, world=scene), timeout=20)
+        _reachable(client, scene)  # the first grounding loads the model: seconds under load
+        reply = client.request(keys.GROUND, GroundRequest(text=TEXT, world=scene),
+                               timeout=TIMEOUT)
         assert isinstance(reply, GroundReply)
         assert reply == ground(TEXT, scene)
         assert [(s.action, s.gripper, s.object) for s in reply.scopes] == [
