@@ -1,4 +1,5 @@
-"""``specrepair train``: rebuild the grounding model from the corpus."""
+"""``specrepair train [grounder|speech]``: rebuild the models from the corpus (both by
+default)."""
 
 from __future__ import annotations
 
@@ -8,13 +9,23 @@ import sys
 from services.cli.errors import CommandError
 from services.cli.output import print_json
 
+MODELS = ("grounder", "speech")
+
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
-        "train", help="train the grounding model on the corpus",
-        description="Re-annotate the corpus source, train the DCG model on all of it, and write "
-                    "the model file (default: the packaged one, services/grounder/data/).")
-    parser.add_argument("--out", metavar="FILE", help="where to write the model")
+        "train", help="train the grounding model and the speech model on the corpus",
+        description="grounder: re-annotate the corpus source, train the DCG model on all of it, "
+                    "and write the model file (default: the packaged one, "
+                    "services/grounder/data/). speech: build the recognizer's language model "
+                    "and pronunciation dictionary from the corpus texts and the answer phrases "
+                    "(default: services/dialog/data/speech/). Without a name, both, in that "
+                    "order.")
+    parser.add_argument("models", nargs="*", metavar="MODEL", choices=[[], *MODELS],
+                        help="grounder, speech (default both)")
+    parser.add_argument("--out", metavar="PATH",
+                        help="where to write the model (a file for grounder, a directory for "
+                             "speech; with one MODEL only)")
     parser.add_argument("--l2", type=float, default=None, help="L2 penalty (default 0.1)")
     parser.add_argument("--no-rebuild", action="store_true",
                         help="train on corpus.jsonl as it is, without re-annotating the source")
@@ -23,6 +34,23 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    models = list(dict.fromkeys(args.models)) or list(MODELS)
+    unknown = [m for m in models if m not in MODELS]
+    if unknown:
+        raise CommandError(f"unknown model {', '.join(unknown)}; known: {', '.join(MODELS)}")
+    if args.out and len(models) != 1:
+        raise CommandError("--out needs exactly one MODEL (grounder or speech)")
+    infos = {}
+    if "grounder" in models:
+        infos["grounder"] = _train_grounder(args)
+    if "speech" in models:
+        infos["speech"] = _train_speech(args)
+    if args.json:
+        print_json(infos if len(infos) > 1 else next(iter(infos.values())))
+    return 0
+
+
+def _train_grounder(args: argparse.Namespace) -> dict:
     from services.grounder import corpus
     from services.grounder.model import DEFAULT_L2, packaged_model_path, train
     if not args.no_rebuild:
@@ -39,11 +67,30 @@ def run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise CommandError(f"cannot write {out}: {exc.strerror}") from None
     info = dict(model.info, model=out)
-    if args.json:
-        print_json(info)
-    else:
+    if not args.json:
         print(f"trained on {info['examples']} instructions ({info['factors']} factors, "
               f"{info['features']} features) in "
               f"{info['extract_seconds'] + info['optimize_seconds']:.2f} s; wrote {out}",
               file=sys.stdout)
-    return 0
+    return info
+
+
+def _train_speech(args: argparse.Namespace) -> dict:
+    from pathlib import Path
+
+    from services.dialog.speech_in import MODEL_DIR, RecognitionError, build_model, corpus_texts
+    out = Path(args.out) if args.out else MODEL_DIR
+    try:
+        manifest = build_model(corpus_texts(), out)
+    except RecognitionError as exc:
+        raise CommandError(str(exc)) from None
+    except OSError as exc:
+        raise CommandError(f"cannot write the speech model to {out}: {exc.strerror}") from None
+    info = {key: manifest[key] for key in ("instructions", "answers", "utterances", "words",
+                                           "corrected", "not_in_cmudict", "inputs_sha256")}
+    info["model"] = str(out)
+    if not args.json:
+        print(f"speech model: {info['utterances']} utterances, {info['words']} words; corrected "
+              f"{len(info['corrected'])} typos, {len(info['not_in_cmudict'])} words not in the "
+              f"CMU dictionary; wrote {out}", file=sys.stdout)
+    return info

@@ -1,165 +1,170 @@
-"""Speech in: a WAV recording to text.
+"""Speech in: a WAV recording to text, for an instruction or for an answer.
 
-- With ``VOSK_MODEL`` naming a Vosk model directory: a Vosk recognizer restricted to the
-  grounder's vocabulary and the answer words (everything else comes out as ``[unk]``, dropped).
-- Otherwise: pocketsphinx with the US English model in its wheel and a JSGF grammar generated
-  from the grounder's lexicon: an utterance is either a yes/no answer, or an instruction made of
-  clauses "verb [particle] noun-phrase (preposition noun-phrase)*", where each part of speech is
-  the set of lexicon words with that Penn Treebank tag. Words that the pronunciation dictionary
-  lacks are left out of the grammar.
+- pocketsphinx (the default) with the US English acoustic model of its wheel and the packaged
+  speech model of ``data/speech/`` (``specrepair train speech`` builds it, ``speech_lm``):
+  a trigram model of the instructions people give the robot and the answers they give it, and
+  the pronunciations of exactly those words. When the dialog waits for an *answer* the answers'
+  grammar decodes first (and is taken when its words' posterior is high enough); for an
+  *instruction*, or an answer the grammar is unsure of, the trigram model. A hypothesis whose
+  words have a low mean posterior probability, or that is unlikely under the trigram model
+  (word salad: "one and is it"), is speech not for the robot ("go forward ten meters") and is
+  rejected: the text is empty and the dialog says it didn't catch that.
+- Vosk, with ``VOSK_MODEL`` naming a model directory: restricted to the model's words.
 
-The lexicon is data (``TAG: word word ...`` lines): the grounder's own when the caller passes it
-(the command line may import the grounder), else ``data/lexicon.txt`` beside this module.
+The decoder settings (beams, weights, best path, silence padding, cepstral mean normalisation,
+the rejection threshold) are data, ``data/speech/decoder.json``, chosen by
+``specrepair bench speech --tune`` and never by hand. One decoder is built per process and
+reused; ``Hearing.nbest`` carries the N best distinct hypotheses for the dialog.
 Audio is resampled to the 16 kHz mono 16-bit that both recognizers expect.
 """
 
 from __future__ import annotations
 
 import io
+import itertools
 import json
 import logging
 import os
-import re
 import threading
+import time
 import wave
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
+
+from services.dialog import answers, speech_lm
 
 log = logging.getLogger(__name__)
 
 VOSK_ENV = "VOSK_MODEL"
 SAMPLE_RATE = 16_000
-LEXICON_FILE = Path(__file__).parent / "data" / "lexicon.txt"
+MODEL_DIR = Path(__file__).parent / "data" / "speech"
+LM_NAME, DICT_NAME, MANIFEST_NAME = "instructions.lm", "words.dict", "model.json"
+SETTINGS_FILE = MODEL_DIR / "decoder.json"
 # Read as data, never imported: services do not import each other.
 GROUNDER_CORPUS = Path(__file__).resolve().parents[1] / "grounder" / "data" / "corpus.jsonl"
 MAX_SECONDS = 60.0
+NBEST = 10
 
-# The answers people give to a yes/no question, as they are spelt in the dictionary.
+Expect = Literal["instruction", "answer"]
+EXPECTS = ("instruction", "answer")
+
+# The answers people give to a yes/no question as they say them (the classifier's phrases in
+# ``answers`` are written without apostrophes; the builder restores them).
 ANSWER_PHRASES = (
     "yes", "yeah", "yep", "yup", "sure", "of course", "it will", "yes it will", "yes please",
     "okay", "ok", "absolutely", "certainly", "definitely", "correct", "i think so", "it does",
     "no", "nope", "nah", "it won't", "it will not", "i will not", "i won't", "of course not",
     "no way", "never", "no it won't", "no it will not", "definitely not", "not really",
-    "maybe", "i don't know", "not sure",
+    "maybe", "i don't know", "not sure", "yes it does", "no it doesn't", "it doesn't",
+    "yes it can", "no it can't", "sure it will", "no it will not",
 )
-
-# Penn Treebank tag (before any dash) -> the grammar's part of speech.
-_PARTS = {"VB": "verb", "RP": "particle", "DT": "det", "PRP$": "det", "JJ": "adj", "JJS": "adj",
-          "NN": "noun", "NNS": "noun", "PRP": "pronoun", "IN": "prep", "TO": "prep",
-          "CC": "conj", "RB": "adverb", "UH": "interjection", "CD": "number"}
 
 
 class RecognitionError(RuntimeError):
     """Audio that cannot be recognized (bad WAV, no recognizer); the message says why."""
 
 
-# --- the lexicon -------------------------------------------------------------------------------
+# --- what the model is built from --------------------------------------------------------------
 
-def parse_lexicon(text: str) -> dict[str, list[str]]:
-    """``TAG: words`` lines (continuation lines keep the tag; ``word=canonical`` allowed;
-    ``#`` comments) as word -> tags."""
-    lexicon: dict[str, list[str]] = {}
-    tag = ""
-    for raw in text.splitlines():
-        line = raw.split("#", 1)[0].strip()
-        if not line:
-            continue
-        head = line.split()[0]
-        if head.endswith(":") or ":" in head:
-            tag, _, line = line.partition(":")
-            tag = tag.strip()
-        for item in line.split():
-            word = item.partition("=")[0].lower()
-            if tag and tag not in lexicon.setdefault(word, []):
-                lexicon[word].append(tag)
-    return lexicon
-
-
-def corpus_lexicon(path: Path = GROUNDER_CORPUS) -> dict[str, list[str]]:
-    """Word -> Penn Treebank tags as the grounder's annotated corpus uses them (the leaves
-    ``(TAG word)`` of its parse trees); {} when there is no corpus."""
-    lexicon: dict[str, list[str]] = {}
+def corpus_texts(path: Path = GROUNDER_CORPUS) -> list[str]:
+    """The instruction texts of the grounder's corpus (its ``text`` fields, in order)."""
+    texts = []
     try:
         lines = path.read_text().splitlines()
-    except OSError:
-        return lexicon
-    for line in lines:
+    except OSError as exc:
+        raise RecognitionError(f"cannot read the corpus {path}: {exc.strerror}") from None
+    for number, line in enumerate(lines, 1):
+        if not line.strip():
+            continue
         try:
             entry = json.loads(line)
         except ValueError:
-            continue
-        for tree in entry.get("parse", []) if isinstance(entry, dict) else []:
-            for tag, word in re.findall(r"\(([A-Z$]+) ([^()\s]+)\)", str(tree)):
-                word = word.lower()
-                if tag not in lexicon.setdefault(word, []):
-                    lexicon[word].append(tag)
-    return lexicon
+            raise RecognitionError(f"{path}:{number} is not JSON") from None
+        text = entry.get("text") if isinstance(entry, dict) else None
+        if not isinstance(text, str):
+            raise RecognitionError(f"{path}:{number} has no text")
+        texts.append(text)
+    return texts
 
 
-def default_lexicon() -> dict[str, list[str]]:
-    """The words people use with the robot: those of the grounder's corpus when it is there
-    (a vocabulary small enough to recognize well), else the lexicon data file."""
-    return corpus_lexicon() or parse_lexicon(LEXICON_FILE.read_text())
+def answer_phrases() -> list[str]:
+    """Every answer phrase the dialog understands, as spoken: ours and the classifier's."""
+    phrases = list(ANSWER_PHRASES)
+    for phrase in answers.YES_PHRASES + answers.NO_PHRASES + answers.HEDGES:
+        if phrase not in phrases:
+            phrases.append(phrase)
+    return phrases
 
 
-def write_lexicon(lexicon: Mapping[str, Iterable[str]], path: Path = LEXICON_FILE) -> None:
-    """Store ``lexicon`` (e.g. the grounder's) as the data file this module reads."""
-    by_tag: dict[str, set[str]] = {}
-    for word, tags in lexicon.items():
-        for tag in tags:
-            by_tag.setdefault(tag, set()).add(word)
-    header = LEXICON_FILE.read_text().splitlines()[:4] if LEXICON_FILE.exists() else []
-    lines = [h for h in header if h.startswith("#")]
-    lines += [f"{tag}: {' '.join(sorted(words))}" for tag, words in sorted(by_tag.items())]
-    path.write_text("\n".join(lines) + "\n")
+def build_model(instructions: Sequence[str], out_dir: Path = MODEL_DIR) -> dict:
+    """Build the speech model from ``instructions`` and the answer phrases and write it to
+    ``out_dir``; the manifest is returned."""
+    model = speech_lm.build(instructions, answer_phrases(), _cmudict_text())
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / LM_NAME).write_text(model.arpa)
+    (out_dir / DICT_NAME).write_text(model.dictionary)
+    (out_dir / MANIFEST_NAME).write_text(json.dumps(model.manifest, indent=1) + "\n")
+    return model.manifest
 
 
-def vocabulary(lexicon: Mapping[str, Iterable[str]]) -> list[str]:
-    """Every word an utterance may contain: the lexicon's and the answers'."""
-    words = set(lexicon)
-    for phrase in ANSWER_PHRASES:
-        words.update(phrase.split())
-    return sorted(w for w in words if w.replace("'", "").isalpha())
+def model_is_current(instructions: Sequence[str], model_dir: Path = MODEL_DIR) -> bool:
+    """Whether the model in ``model_dir`` was built from exactly these inputs."""
+    try:
+        manifest = json.loads((model_dir / MANIFEST_NAME).read_text())
+    except (OSError, ValueError):
+        return False
+    return manifest.get("inputs_sha256") == speech_lm.inputs_hash(instructions,
+                                                                 answer_phrases())
 
 
-def jsgf_grammar(lexicon: Mapping[str, Iterable[str]], known: callable = lambda w: True) -> str:
-    """A JSGF grammar of answers and instructions over the lexicon's words (only those for
-    which ``known(word)``, i.e. that the pronunciation dictionary has)."""
-    parts: dict[str, set[str]] = {p: set() for p in set(_PARTS.values())}
-    for word, tags in lexicon.items():
-        if not word.replace("'", "").isalpha() or not known(word):
-            continue
-        for tag in tags:
-            part = _PARTS.get(tag.split("-", 1)[0])
-            if part:
-                parts[part].add(word)
-    answers = [p for p in ANSWER_PHRASES if all(known(w) for w in p.split())]
+def _acoustic_model() -> Path:
+    import pocketsphinx
+    return Path(pocketsphinx.get_model_path()) / "en-us"
 
-    have = {part for part, words in parts.items() if words}
 
-    def opt(part: str) -> str:  # an optional part, or nothing when the lexicon has no such word
-        return f"[<{part}>] " if part in have else ""
+def _cmudict_text() -> str:
+    return (_acoustic_model() / "cmudict-en-us.dict").read_text()
 
-    for needed in ("verb", "noun"):
-        if needed not in have:
-            raise RecognitionError(f"the lexicon has no word tagged as a {needed}")
-    np_rule = f"{opt('det')}{opt('number')}" + ("( <adj> )* " if "adj" in have else "") + "<noun>"
-    rules = {
-        "answer": " | ".join(answers),
-        "instruction": f"<clause> ( {opt('conj')}{opt('adverb')}<clause> )*",
-        "clause": f"{opt('interjection')}{opt('adverb')}<verb> {opt('particle')}<np> "
-                  + ("( <pp> )* " if "prep" in have else "") + f"{opt('particle')}{opt('adverb')}",
-        "np": ("<pronoun> | " if "pronoun" in have else "") + np_rule,
-    }
-    if "prep" in have:
-        rules["pp"] = "<prep> <np>"
-    rules.update({part: " | ".join(sorted(words)) for part, words in parts.items() if words})
-    lines = ["#JSGF V1.0;", "grammar specrepair;",
-             "public <utterance> = <answer> | <instruction>;"]
-    lines += [f"<{name}> = {' '.join(body.split())};" for name, body in rules.items()]
-    return "\n".join(lines) + "\n"
+
+# --- decoder settings --------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class DecoderSettings:
+    """What the decoder runs with; ``specrepair bench speech --tune`` measures and writes them."""
+    bestpath: bool = False          # a second pass over the lattice (slower)
+    beam: float = 1e-48             # pocketsphinx's defaults for the beams
+    wbeam: float = 7e-29
+    lw: float = 6.5                 # language weight
+    wip: float = 0.65               # word insertion penalty
+    pad_s: float = 0.3              # silence added at both ends
+    cmn: str = "batch"              # cepstral mean normalisation: the utterance's ("batch")
+    # An instruction is rejected (not for the robot) when its words' mean posterior
+    # probability (best path only) or its language-model log10 probability per word is lower.
+    min_posterior: float = 0.5
+    min_lm_per_word: float = -1.5
+    # An answer from the answers' grammar is taken when its mean word posterior is at least this.
+    min_answer_posterior: float = 0.6
+
+    @classmethod
+    def load(cls, path: Path = SETTINGS_FILE) -> "DecoderSettings":
+        """The settings in ``path``; the defaults above when there is no such file."""
+        try:
+            data = json.loads(path.read_text())
+        except OSError:
+            return cls()
+        except ValueError:
+            raise RecognitionError(f"{path} is not JSON") from None
+        known = {f.name for f in fields(cls)}
+        values = data.get("settings", data) if isinstance(data, dict) else {}
+        return cls(**{k: v for k, v in values.items() if k in known})
+
+    def save(self, path: Path = SETTINGS_FILE, measured: dict | None = None) -> None:
+        path.write_text(json.dumps({"settings": asdict(self), "measured": measured or {}},
+                                   indent=1) + "\n")
 
 
 # --- audio -------------------------------------------------------------------------------------
@@ -177,7 +182,10 @@ def pcm16k(wav_bytes: bytes) -> bytes:
     dtype = {1: np.uint8, 2: np.int16, 4: np.int32}.get(width)
     if dtype is None:
         raise RecognitionError(f"unsupported sample width {width * 8} bits")
-    samples = np.frombuffer(frames, dtype=dtype).astype(np.float64)
+    if rate < 8000 or rate > 192_000:
+        raise RecognitionError(f"unsupported sample rate {rate} Hz")
+    samples = np.frombuffer(frames[:len(frames) - len(frames) % (width * channels)],
+                            dtype=dtype).astype(np.float64)
     if width == 1:
         samples = (samples - 128.0) * 256.0
     elif width == 4:
@@ -189,56 +197,214 @@ def pcm16k(wav_bytes: bytes) -> bytes:
     if rate != SAMPLE_RATE:
         divisor = np.gcd(SAMPLE_RATE, rate)
         samples = resample_poly(samples, SAMPLE_RATE // divisor, rate // divisor)
-    # Half a second of silence on each side helps the recognizers find the speech's edges.
-    pad = np.zeros(SAMPLE_RATE // 2)
-    samples = np.concatenate([pad, samples, pad])
     return np.clip(samples, -32768, 32767).astype(np.int16).tobytes()
+
+
+def wav_bytes(pcm: bytes, rate: int = SAMPLE_RATE) -> bytes:
+    """A mono 16-bit WAV of raw PCM."""
+    buffer = io.BytesIO()
+    with wave.open(buffer, "wb") as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(rate)
+        w.writeframes(pcm)
+    return buffer.getvalue()
+
+
+# --- what was heard ----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Hearing:
+    """One recognized utterance. ``text`` is what the dialog acts on ("" when nothing was heard
+    or the speech was rejected); ``nbest`` the distinct hypotheses, best first (the first is
+    ``text`` when it was accepted); ``heard`` the decoder's best before rejection, with its
+    mean word ``posterior`` and language-model log10 probability per word."""
+    text: str
+    expect: Expect
+    nbest: tuple[str, ...] = ()
+    heard: str = ""
+    rejected: bool = False
+    reason: str = ""
+    posterior: float = 1.0
+    lm_per_word: float = 0.0
+    search: str = "instruction"
+    audio_s: float = 0.0
+    decode_s: float = 0.0
+    engine: str = "pocketsphinx"
+
+    def to_json(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass
+class _Model:
+    lm: Path
+    dictionary: Path
+    arpa: speech_lm.ArpaModel
+    manifest: dict = field(default_factory=dict)
+
+
+def load_model(model_dir: Path = MODEL_DIR) -> _Model:
+    """The packaged speech model's files, its n-gram model read back."""
+    try:
+        manifest = json.loads((model_dir / MANIFEST_NAME).read_text())
+        arpa = speech_lm.ArpaModel((model_dir / LM_NAME).read_text())
+    except (OSError, ValueError) as exc:
+        raise RecognitionError(f"no speech model in {model_dir} ({exc}); build it with "
+                               f"`specrepair train speech`") from None
+    dictionary = model_dir / DICT_NAME
+    if not dictionary.is_file():
+        raise RecognitionError(f"the speech model lacks {dictionary}; build it with "
+                               f"`specrepair train speech`")
+    return _Model(model_dir / LM_NAME, dictionary, arpa, manifest)
+
+
+def answer_grammar(known: Iterable[str]) -> str:
+    """A JSGF grammar of the answer phrases whose words are all ``known``."""
+    known = set(known)
+    phrases = []
+    for phrase in answer_phrases():
+        words = [speech_lm.restore_apostrophe(w, known) for w in speech_lm.words_of(phrase)]
+        if words and all(w in known for w in words) and " ".join(words) not in phrases:
+            phrases.append(" ".join(words))
+    if not phrases:
+        raise RecognitionError("the speech model knows none of the answer phrases")
+    return "#JSGF V1.0;\ngrammar answers;\npublic <answer> = " + " | ".join(phrases) + ";\n"
+
+
+@dataclass(frozen=True)
+class _Decoded:
+    text: str
+    nbest: list[str]
+    posterior: float
 
 
 # --- recognizers -------------------------------------------------------------------------------
 
 class Recognizer:
-    """Transcribes WAV recordings; one decoder, used by one thread at a time."""
+    """Recognizes WAV recordings; one decoder, built on first use, used by one thread at a
+    time."""
 
-    def __init__(self, lexicon: Mapping[str, Iterable[str]] | None = None, *,
-                 vosk_model: str | None = None):
-        self.lexicon = dict(lexicon) if lexicon is not None else default_lexicon()
+    def __init__(self, *, model_dir: Path = MODEL_DIR, settings: DecoderSettings | None = None,
+                 vosk_model: str | None = None, nbest: int = NBEST):
+        self.model_dir = Path(model_dir)
+        self.settings = settings if settings is not None else DecoderSettings.load()
         self.vosk_model = vosk_model if vosk_model is not None else os.environ.get(VOSK_ENV)
         self.engine = "vosk" if self.vosk_model else "pocketsphinx"
+        self.nbest = nbest
         self._lock = threading.Lock()
         self._decoder = None
-        self.grammar = ""
+        self._model: _Model | None = None
+        self._search = ""
 
-    def transcribe(self, wav_bytes: bytes) -> str:
-        """The words heard in the recording, lower case ("" when nothing was recognized)."""
-        audio = pcm16k(wav_bytes)
+    def transcribe(self, wav: bytes, expect: Expect = "instruction") -> str:
+        """The words heard ("" when nothing was recognized or it was not for the robot)."""
+        return self.recognize(wav, expect).text
+
+    def recognize(self, wav: bytes, expect: Expect = "instruction") -> Hearing:
+        """What the recording says, decoded as an instruction or as an answer."""
+        if expect not in EXPECTS:
+            raise RecognitionError(f"expect must be one of {', '.join(EXPECTS)}, not {expect!r}")
+        return self.recognize_pcm(pcm16k(wav), expect)
+
+    def recognize_pcm(self, audio: bytes, expect: Expect = "instruction") -> Hearing:
+        """As ``recognize``, for 16 kHz mono 16-bit PCM."""
+        start = time.perf_counter()
         with self._lock:
             if self.engine == "vosk":
-                return self._vosk(audio)
-            return self._pocketsphinx(audio)
+                text = self._vosk(audio)
+                hearing = Hearing(text=text, expect=expect, nbest=(text,) if text else (),
+                                  heard=text, engine="vosk")
+            else:
+                hearing = self._pocketsphinx(audio, expect)
+        return _timed(hearing, len(audio) / 2 / SAMPLE_RATE, time.perf_counter() - start)
 
-    def _pocketsphinx(self, audio: bytes) -> str:
-        decoder = self._sphinx()
-        decoder.start_utt()
-        decoder.process_raw(audio, full_utt=True)
-        decoder.end_utt()
-        hypothesis = decoder.hyp()
-        return " ".join(hypothesis.hypstr.split()) if hypothesis is not None else ""
+    # --- pocketsphinx -----------------------------------------------------------------
 
-    def _sphinx(self):
+    def decoder(self):
+        """The process's pocketsphinx decoder with both searches (built once)."""
         if self._decoder is None:
             import pocketsphinx
 
-            model = Path(pocketsphinx.get_model_path()) / "en-us"
-            decoder = pocketsphinx.Decoder(hmm=str(model / "en-us"),
-                                           dict=str(model / "cmudict-en-us.dict"),
-                                           lm=None, loglevel="FATAL")
-            self.grammar = jsgf_grammar(self.lexicon,
-                                        lambda w: decoder.lookup_word(w) is not None)
-            decoder.add_jsgf_string("specrepair", self.grammar)
-            decoder.activate_search("specrepair")
+            self._model = load_model(self.model_dir)
+            s = self.settings
+            decoder = pocketsphinx.Decoder(
+                hmm=str(_acoustic_model() / "en-us"), dict=str(self._model.dictionary),
+                lm=None, loglevel="FATAL", bestpath=s.bestpath, beam=s.beam, wbeam=s.wbeam,
+                lw=s.lw, wip=s.wip, cmn=s.cmn)
+            decoder.add_lm_file("instruction", str(self._model.lm))
+            known = {w for w in self._model.arpa.vocabulary if decoder.lookup_word(w)}
+            decoder.add_jsgf_string("answer", answer_grammar(known))
+            decoder.activate_search("instruction")
+            self._search = "instruction"  # pocketsphinx's current_search() may crash
             self._decoder = decoder
         return self._decoder
+
+    def _decode(self, audio: bytes, search: str) -> _Decoded:
+        decoder = self.decoder()
+        if self._search != search:
+            decoder.activate_search(search)
+            self._search = search
+        pad = b"\0\0" * int(self.settings.pad_s * SAMPLE_RATE)
+        decoder.start_utt()
+        decoder.process_raw(pad + audio + pad, full_utt=True)
+        decoder.end_utt()
+        hypothesis = decoder.hyp()
+        best = _clean(hypothesis.hypstr) if hypothesis is not None else ""
+        posterior = 1.0
+        if self.settings.bestpath and best:
+            posteriors = [min(max(seg.prob, 0.0), 1.0) for seg in decoder.seg()
+                          if _clean(seg.word)]
+            posterior = float(np.mean(posteriors)) if posteriors else 0.0
+        return _Decoded(best, self._nbest(decoder, best), posterior)
+
+    def _nbest(self, decoder, best: str) -> list[str]:
+        """Up to ``self.nbest`` distinct hypotheses, the best first."""
+        distinct = [best] if best else []
+        if not best:
+            return distinct
+        try:
+            for entry in itertools.islice(decoder.nbest(), self.nbest * 20):
+                text = _clean(entry.hypstr)
+                if text and text not in distinct:
+                    distinct.append(text)
+                if len(distinct) >= self.nbest:
+                    break
+        except Exception as exc:  # no lattice: the best alone
+            log.debug("no n-best list: %s", exc)
+        return distinct
+
+    def lm_per_word(self, text: str) -> float:
+        """The packaged n-gram model's log10 probability of ``text``, per word (with </s>)."""
+        words = text.split()
+        try:
+            return self._model.arpa.log10(words) / (len(words) + 1)
+        except KeyError:
+            return -99.0
+
+    def _pocketsphinx(self, audio: bytes, expect: Expect) -> Hearing:
+        s = self.settings
+        if expect == "answer":
+            answer = self._decode(audio, "answer")
+            if answer.text and answer.posterior >= s.min_answer_posterior:
+                return Hearing(text=answer.text, expect=expect, nbest=tuple(answer.nbest),
+                               heard=answer.text, posterior=answer.posterior,
+                               lm_per_word=self.lm_per_word(answer.text), search="answer")
+        decoded = self._decode(audio, "instruction")
+        if not decoded.text:
+            return Hearing(text="", expect=expect, reason="nothing heard")
+        lm = self.lm_per_word(decoded.text)
+        reasons = []
+        if decoded.posterior < s.min_posterior:
+            reasons.append(f"mean word posterior {decoded.posterior:.2f} < {s.min_posterior:g}")
+        if lm < s.min_lm_per_word:
+            reasons.append(f"language model log10 per word {lm:.2f} < {s.min_lm_per_word:g}")
+        return Hearing(text="" if reasons else decoded.text, expect=expect,
+                       nbest=tuple(decoded.nbest), heard=decoded.text, rejected=bool(reasons),
+                       reason="not for the robot: " + "; ".join(reasons) if reasons else "",
+                       posterior=decoded.posterior, lm_per_word=lm)
+
+    # --- vosk ---------------------------------------------------------------------------
 
     def _vosk(self, audio: bytes) -> str:
         import vosk
@@ -247,12 +413,24 @@ class Recognizer:
             if not Path(self.vosk_model).is_dir():
                 raise RecognitionError(f"{VOSK_ENV}={self.vosk_model} is not a model directory")
             vosk.SetLogLevel(-1)
+            self._model = load_model(self.model_dir)
             self._decoder = vosk.Model(self.vosk_model)
-        words = vocabulary(self.lexicon) + ["[unk]"]
+        words = sorted(self._model.arpa.vocabulary - {"</s>", "<s>"}) + ["[unk]"]
         recognizer = vosk.KaldiRecognizer(self._decoder, SAMPLE_RATE, json.dumps(words))
         recognizer.AcceptWaveform(audio)
         text = json.loads(recognizer.FinalResult()).get("text", "")
         return " ".join(w for w in text.split() if w != "[unk]")
+
+
+def _clean(hypothesis: str) -> str:
+    """A hypothesis without fillers and pronunciation numbers ("and(2)" -> "and")."""
+    words = [w.split("(", 1)[0] for w in hypothesis.split()]
+    return " ".join(w for w in words if w and not w.startswith(("<", "[", "+")))
+
+
+def _timed(hearing: Hearing, audio_s: float, decode_s: float) -> Hearing:
+    import dataclasses
+    return dataclasses.replace(hearing, audio_s=round(audio_s, 3), decode_s=round(decode_s, 4))
 
 
 _default: Recognizer | None = None
@@ -260,7 +438,7 @@ _default_lock = threading.Lock()
 
 
 def recognizer() -> Recognizer:
-    """The process's recognizer over the lexicon data file."""
+    """The process's recognizer over the packaged speech model."""
     global _default
     with _default_lock:
         if _default is None:

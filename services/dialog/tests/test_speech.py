@@ -1,5 +1,5 @@
 """Speech out (pyttsx3 + espeak-ng to WAV, nothing on stdout) and speech in (pocketsphinx with
-the JSGF grammar generated from the grounder's words), each checked on real audio."""
+the packaged speech model), each checked on real audio."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import wave
 import pytest
 
 from services.dialog import speech_in
-from services.dialog.speech_in import Recognizer, jsgf_grammar, parse_lexicon, pcm16k
+from services.dialog.speech_in import Recognizer, pcm16k
 from services.dialog.speech_out import SpeechError, synthesize
 
 
@@ -50,19 +50,6 @@ def test_speech_out_prints_nothing_on_stdout():
     assert int(run.stderr.decode().split("bytes=")[1].split()[0]) > 10_000
 
 
-def test_grammar_is_generated_from_the_lexicon_and_leaves_out_unknown_words():
-    lexicon = parse_lexicon("VB: pick take\nRP: up\nDT: the\nJJ: red blue\nNN: cube zzxq\nIN: in")
-    grammar = jsgf_grammar(lexicon, known=lambda w: w != "zzxq")
-    assert "<verb> = pick | take;" in grammar and "<noun> = cube;" in grammar
-    assert "zzxq" not in grammar and "<answer> = yes" in grammar
-    assert "public <utterance> = <answer> | <instruction>;" in grammar
-
-
-def test_the_corpus_gives_the_words_their_tags():
-    lexicon = speech_in.default_lexicon()
-    assert "VB" in lexicon["pick"] and "NN" in lexicon["cube"] and "JJ" in lexicon["red"]
-
-
 def test_pcm16k_resamples_and_rejects_what_is_not_a_wav():
     audio = pcm16k(synthesize("yes"))
     assert len(audio) % 2 == 0 and len(audio) > 16000 * 2 * 0.5
@@ -80,7 +67,7 @@ def test_spoken_answers_are_recognized(recognizer, said):
     assert recognizer.transcribe(synthesize(said)) == said
 
 
-def test_a_spoken_instruction_is_recognized_within_the_grammar(recognizer):
+def test_a_spoken_instruction_is_recognized(recognizer):
     heard = recognizer.transcribe(synthesize("take the red cube"))
     assert heard.split()[-3:] == ["the", "red", "cube"], heard
 

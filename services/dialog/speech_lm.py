@@ -1,0 +1,342 @@
+"""The recognizer's language model and pronunciation dictionary, built from sentences.
+
+- ``kneser_ney_arpa``: an interpolated Kneser–Ney n-gram model (Chen and Goodman, *An Empirical
+  Study of Smoothing Techniques for Language Modeling*, 1998, section 3: one absolute discount
+  per order, D = n1 / (n1 + 2 n2); lower orders estimated from continuation counts N1+(. w))
+  written in the ARPA back-off format that pocketsphinx reads: a seen n-gram carries its
+  interpolated probability, a context its interpolation weight as back-off weight.
+- ``pronunciations``: each word's phones from the CMU dictionary; a word the dictionary lacks is
+  a compound of two dictionary words ("leftmost" = left + most), a contraction written without
+  its apostrophe ("dont"), or else spelled out letter by letter. None is ever left out.
+- ``build``: both, over instruction texts and answer phrases, with a manifest that holds the
+  hash of the inputs (the packaged model is rebuilt when they change; a test checks it).
+
+Pure: text in, text out; the caller reads and writes the files.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from collections import Counter, defaultdict
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+BUILDER_VERSION = 2
+ORDER = 3
+START, END = "<s>", "</s>"
+# ARPA's stand-in for log10(0): the start symbol is a context, never a predicted word.
+LOG10_ZERO = -99.0
+
+_WORD = re.compile(r"[a-z0-9]+(?:'[a-z]+)?")
+_DIGITS = {"0": "zero", "1": "one", "2": "two", "3": "three", "4": "four", "5": "five",
+           "6": "six", "7": "seven", "8": "eight", "9": "nine", "10": "ten"}
+
+
+def words_of(text: str) -> list[str]:
+    """The spoken words of a written text: lower case, punctuation gone, small numbers as
+    words ("2" -> "two")."""
+    text = text.lower().replace("’", "'")
+    return [_DIGITS.get(w, w) for w in _WORD.findall(text)]
+
+
+# --- the n-gram model --------------------------------------------------------------------------
+
+def _discount(counts: Iterable[int]) -> float:
+    """Chen and Goodman's single discount for one order: n1 / (n1 + 2 n2), kept in (0, 1)."""
+    histogram = Counter(c for c in counts if c <= 2)
+    n1, n2 = histogram[1], histogram[2]
+    if n1 == 0:
+        return 0.5
+    return min(max(n1 / (n1 + 2 * n2), 0.05), 0.95)
+
+
+def kneser_ney_arpa(sentences: Sequence[Sequence[str]], order: int = ORDER,
+                    header: Sequence[str] = ()) -> str:
+    """The ARPA text of an interpolated Kneser–Ney model of ``sentences`` (lists of words);
+    ``header`` lines go before ``\\data\\`` as comments."""
+    if order < 1:
+        raise ValueError(f"the order must be at least 1, not {order}")
+    padded = [[START] + list(s) + [END] for s in sentences if s]
+    if not padded:
+        raise ValueError("no sentences to build a language model from")
+    raw: list[Counter] = [Counter() for _ in range(order + 1)]
+    for sentence in padded:
+        for n in range(1, order + 1):
+            for i in range(1 if n == 1 else 0, len(sentence) - n + 1):
+                raw[n][tuple(sentence[i:i + n])] += 1
+    # The counts each order is estimated from: raw for the highest order and for n-grams that
+    # start a sentence (nothing can precede <s>), continuation counts N1+(. w) otherwise.
+    counts: list[Counter] = [Counter() for _ in range(order + 1)]
+    counts[order] = raw[order]
+    for n in range(order - 1, 0, -1):
+        continuation = Counter(gram[1:] for gram in raw[n + 1])
+        for gram, count in raw[n].items():
+            counts[n][gram] = count if gram[0] == START else continuation[gram]
+    vocabulary = sorted({w for s in padded for w in s} - {START})
+    discounts = {n: _discount(counts[n].values()) for n in range(1, order + 1)}
+
+    # Per context: the total count and the number of distinct followers.
+    totals: list[dict] = [defaultdict(int) for _ in range(order + 1)]
+    followers: list[dict] = [defaultdict(int) for _ in range(order + 1)]
+    for n in range(1, order + 1):
+        for gram, count in counts[n].items():
+            totals[n][gram[:-1]] += count
+            followers[n][gram[:-1]] += 1
+
+    probability: list[dict] = [dict() for _ in range(order + 1)]
+    backoff: list[dict] = [dict() for _ in range(order + 1)]
+    # Unigrams: interpolated with the uniform distribution over the vocabulary.
+    total, types = totals[1][()], followers[1][()]
+    weight = discounts[1] * types / total
+    uniform = 1.0 / len(vocabulary)
+    for word in vocabulary:
+        probability[1][(word,)] = max(counts[1][(word,)] - discounts[1], 0) / total \
+            + weight * uniform
+    for n in range(2, order + 1):
+        d = discounts[n]
+        for context, context_total in totals[n].items():
+            backoff[n - 1][context] = d * followers[n][context] / context_total
+        for gram, count in counts[n].items():
+            context = gram[:-1]
+            lower = _interpolated(gram[1:], probability, backoff)
+            probability[n][gram] = (max(count - d, 0) / totals[n][context]
+                                    + backoff[n - 1][context] * lower)
+
+    lines = [f"# {line}" for line in header]
+    lines += ["", "\\data\\"]
+    sizes = {n: len(probability[n]) + (1 if n == 1 else 0) for n in range(1, order + 1)}
+    lines += [f"ngram {n}={sizes[n]}" for n in range(1, order + 1)]
+    for n in range(1, order + 1):
+        lines += ["", f"\\{n}-grams:"]
+        entries = sorted(probability[n].items())
+        if n == 1:
+            entries = sorted(entries + [((START,), None)])
+        for gram, p in entries:
+            logp = LOG10_ZERO if p is None else math.log10(p)
+            row = f"{logp:.6f}\t{' '.join(gram)}"
+            if n < order and gram in backoff[n]:
+                row += f"\t{math.log10(backoff[n][gram]):.6f}"
+            elif n < order and gram == (START,):
+                row += "\t0.000000"
+            lines.append(row)
+    lines += ["", "\\end\\", ""]
+    return "\n".join(lines)
+
+
+def _interpolated(gram: tuple[str, ...], probability: list[dict], backoff: list[dict]) -> float:
+    """p(gram[-1] | gram[:-1]) from the orders below, backing off through unseen contexts."""
+    n = len(gram)
+    if gram in probability[n]:
+        return probability[n][gram]
+    if n == 1:
+        raise KeyError(f"{gram[0]!r} is not in the vocabulary")
+    return backoff[n - 1].get(gram[:-1], 1.0) * _interpolated(gram[1:], probability, backoff)
+
+
+class ArpaModel:
+    """An ARPA back-off model read back, to score word sequences (the recognizer's confidence
+    and the tests)."""
+
+    def __init__(self, arpa: str):
+        self.probability: dict[tuple[str, ...], float] = {}
+        self.backoff: dict[tuple[str, ...], float] = {}
+        self.order = 0
+        section = 0
+        for line in arpa.splitlines():
+            if line.startswith("\\") and line.endswith("-grams:"):
+                section = int(line[1:line.index("-")])
+                self.order = max(self.order, section)
+                continue
+            if not section or not line.strip() or line.startswith("\\"):
+                continue
+            parts = line.split()
+            n = section
+            gram = tuple(parts[1:1 + n])
+            self.probability[gram] = float(parts[0])
+            if len(parts) > 1 + n:
+                self.backoff[gram] = float(parts[1 + n])
+        if not self.order:
+            raise ValueError("not an ARPA model: no n-gram sections")
+        self.vocabulary = frozenset(g[0] for g in self.probability if len(g) == 1)
+
+    def _score(self, gram: tuple[str, ...]) -> float:
+        if gram in self.probability:
+            return self.probability[gram]
+        if len(gram) == 1:
+            raise KeyError(f"{gram[0]!r} is not in the vocabulary")
+        return self.backoff.get(gram[:-1], 0.0) + self._score(gram[1:])
+
+    def log10(self, words: Sequence[str]) -> float:
+        """log10 P(<s> words </s>)."""
+        sentence = [START] + list(words) + [END]
+        return sum(self._score(tuple(sentence[max(0, i - self.order + 1):i + 1]))
+                   for i in range(1, len(sentence)))
+
+
+# --- pronunciations ----------------------------------------------------------------------------
+
+def parse_cmudict(text: str, wanted: Iterable[str] | None = None) -> dict[str, list[str]]:
+    """word -> its pronunciations (phone strings) from CMU dictionary lines ``word(2) PH ...``;
+    only the ``wanted`` words when given."""
+    keep = set(wanted) if wanted is not None else None
+    entries: dict[str, list[str]] = {}
+    for line in text.splitlines():
+        head, _, phones = line.partition(" ")
+        word = head.split("(", 1)[0]
+        if not phones.strip() or (keep is not None and word not in keep):
+            continue
+        entries.setdefault(word, []).append(" ".join(phones.split("#", 1)[0].split()))
+    return entries
+
+
+@dataclass(frozen=True)
+class Pronunciation:
+    word: str
+    phones: tuple[str, ...]      # one or more pronunciations
+    source: str                  # "cmudict", "compound a+b", "contraction x", "spelled"
+
+
+def pronounce(word: str, dictionary: Mapping[str, list[str]]) -> Pronunciation:
+    """The pronunciations of ``word``: the dictionary's, else a compound of two dictionary
+    words, a contraction missing its apostrophe, or the word spelled out."""
+    if word in dictionary:
+        return Pronunciation(word, tuple(dictionary[word]), "cmudict")
+    bare = word.replace("'", "")
+    for i in range(1, len(bare)):
+        candidate = bare[:i] + "'" + bare[i:]
+        if candidate in dictionary:
+            return Pronunciation(word, tuple(dictionary[candidate]), f"contraction {candidate}")
+    # The longest first part wins ("leftmost" = left + most, not lef + tmost).
+    for i in range(len(bare) - 2, 2, -1):
+        head, tail = bare[:i], bare[i:]
+        if head in dictionary and tail in dictionary and len(tail) >= 2:
+            return Pronunciation(word, (f"{dictionary[head][0]} {dictionary[tail][0]}",),
+                                 f"compound {head}+{tail}")
+    letters = []
+    for letter in bare:
+        name = _LETTER_NAMES.get(letter) if letter.isalpha() else None
+        if letter.isdigit():
+            name = dictionary.get(_DIGITS[letter], [None])[0]
+        if name is None:
+            raise ValueError(f"cannot pronounce {word!r}: no way to say {letter!r}")
+        letters.append(name)
+    return Pronunciation(word, (" ".join(letters),), "spelled")
+
+
+# The names of the letters (CMU phones), for words that can only be spelled out.
+_LETTER_NAMES = {
+    "a": "EY", "b": "B IY", "c": "S IY", "d": "D IY", "e": "IY", "f": "EH F", "g": "JH IY",
+    "h": "EY CH", "i": "AY", "j": "JH EY", "k": "K EY", "l": "EH L", "m": "EH M", "n": "EH N",
+    "o": "OW", "p": "P IY", "q": "K Y UW", "r": "AA R", "s": "EH S", "t": "T IY", "u": "Y UW",
+    "v": "V IY", "w": "D AH B AH L Y UW", "x": "EH K S", "y": "W AY", "z": "Z IY",
+}
+
+
+def corrections(vocabulary: Counter, dictionary: Mapping[str, list[str]]) -> dict[str, str]:
+    """Typed words that are typos of another word of the text: a word the dictionary lacks,
+    one edit (insertion, deletion, substitution, transposition) from a more frequent word the
+    dictionary has ("blu" -> "blue", "teh" -> "the"). Nobody says a typo."""
+    known = sorted((w for w in vocabulary if w in dictionary), key=lambda w: -vocabulary[w])
+    fixed = {}
+    for word in vocabulary:
+        if word in dictionary or "'" in word:
+            continue
+        for candidate in known:
+            if vocabulary[candidate] > vocabulary[word] and _one_edit(word, candidate):
+                fixed[word] = candidate
+                break
+    return fixed
+
+
+def _one_edit(a: str, b: str) -> bool:
+    """Whether ``a`` and ``b`` differ by one insertion, deletion, substitution or swap of two
+    neighbouring letters."""
+    if a == b or abs(len(a) - len(b)) > 1:
+        return False
+    if len(a) == len(b):
+        diff = [i for i in range(len(a)) if a[i] != b[i]]
+        return len(diff) == 1 or (len(diff) == 2 and diff[1] == diff[0] + 1
+                                  and a[diff[0]] == b[diff[1]] and a[diff[1]] == b[diff[0]])
+    short, long_ = sorted((a, b), key=len)
+    return any(long_[:i] + long_[i + 1:] == short for i in range(len(long_)))
+
+
+# --- the whole model ---------------------------------------------------------------------------
+
+@dataclass
+class SpeechModel:
+    arpa: str
+    dictionary: str                  # pocketsphinx dictionary lines
+    manifest: dict = field(default_factory=dict)
+
+
+def inputs_hash(instructions: Sequence[str], answers: Sequence[str]) -> str:
+    """What the model is built from, as one hash: the builder's version, every instruction
+    text and every answer phrase, in order."""
+    blob = json.dumps({"version": BUILDER_VERSION, "order": ORDER,
+                       "instructions": list(instructions), "answers": list(answers)},
+                      ensure_ascii=False, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def restore_apostrophe(word: str, known: Iterable[str] | Mapping[str, object]) -> str:
+    """``word`` with the apostrophe a contraction written without it lacks ("dont" ->
+    "don't"), when ``known`` has that form; else ``word``."""
+    if "'" in word:
+        return word
+    for i in range(1, len(word)):
+        candidate = word[:i] + "'" + word[i:]
+        if candidate in known:
+            return candidate
+    return word
+
+
+def build(instructions: Sequence[str], answers: Sequence[str], cmudict: str) -> SpeechModel:
+    """The n-gram model over the instruction texts and answer phrases (one utterance each), and
+    the dictionary of exactly its words. ``cmudict`` is the CMU dictionary's text. The answers' contractions get their apostrophes
+    back ("i dont know" -> "i don't know": the classifier's phrases are written without)."""
+    digest = inputs_hash(instructions, answers)
+    instruction_words = [words_of(t) for t in instructions]
+    answer_words = [words_of(t) for t in answers]
+    typed = Counter(w for s in instruction_words + answer_words for w in s)
+    dictionary = parse_cmudict(cmudict, wanted=_lookups(typed))
+    answer_words = [[restore_apostrophe(w, dictionary) for w in s] for s in answer_words]
+    sentences = [s for s in instruction_words + answer_words if s]
+    typed = Counter(w for s in sentences for w in s)
+    fixed = corrections(typed, dictionary)
+    sentences = [[fixed.get(w, w) for w in s] for s in sentences]
+    vocabulary = sorted({w for s in sentences for w in s})
+    prons = [pronounce(w, dictionary) for w in vocabulary]
+    header = [f"specrepair speech language model, builder version {BUILDER_VERSION}",
+              f"interpolated Kneser-Ney, order {ORDER}, {len(sentences)} utterances, "
+              f"{len(vocabulary)} words", f"inputs sha256 {digest}"]
+    arpa = kneser_ney_arpa(sentences, ORDER, header)
+    dict_lines = []
+    for p in prons:
+        for i, phones in enumerate(p.phones):
+            dict_lines.append(f"{p.word if i == 0 else f'{p.word}({i + 1})'} {phones}")
+    manifest = {
+        "builder_version": BUILDER_VERSION, "order": ORDER, "inputs_sha256": digest,
+        "instructions": len(instructions), "answers": len(answers),
+        "utterances": len(sentences), "words": len(vocabulary),
+        "corrected": dict(sorted(fixed.items())),
+        "not_in_cmudict": {p.word: p.source for p in prons if p.source != "cmudict"},
+        "vocabulary": vocabulary,
+    }
+    return SpeechModel(arpa=arpa, dictionary="\n".join(dict_lines) + "\n", manifest=manifest)
+
+
+def _lookups(words: Iterable[str]) -> set[str]:
+    """The dictionary entries that pronouncing ``words`` may need: the words, their
+    apostrophe forms, their parts, the digits' names."""
+    wanted = set(_DIGITS.values())
+    for word in words:
+        bare = word.replace("'", "")
+        wanted.add(word)
+        wanted.update(bare[:i] + "'" + bare[i:] for i in range(1, len(bare)))
+        wanted.update(bare[:i] for i in range(1, len(bare)))
+        wanted.update(bare[i:] for i in range(1, len(bare)))
+    return wanted

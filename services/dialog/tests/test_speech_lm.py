@@ -1,0 +1,100 @@
+"""The speech model: Kneser–Ney n-grams in ARPA, pronunciations for every word, and the packaged
+model built from the corpus as it is now."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from services.dialog import speech_in, speech_lm
+from services.dialog.speech_lm import ArpaModel, build, kneser_ney_arpa, pronounce, words_of
+
+SENTENCES = [s.split() for s in ("pick up the red cube", "pick up the blue cube",
+                                 "put it in the left bin", "pick the red one up", "yes",
+                                 "no it won't")]
+
+
+def test_every_context_is_a_probability_distribution():
+    model = ArpaModel(kneser_ney_arpa(SENTENCES))
+    vocabulary = sorted(model.vocabulary - {"<s>"})
+    for context in [(), ("<s>",), ("pick",), ("<s>", "pick"), ("pick", "up"), ("the", "red"),
+                    ("cube", "bin")]:
+        total = sum(10 ** model._score(context + (w,)) for w in vocabulary)
+        assert total == pytest.approx(1.0, abs=1e-4), context
+
+
+def test_seen_word_sequences_are_likelier_than_scrambled_ones():
+    model = ArpaModel(kneser_ney_arpa(SENTENCES))
+    assert model.log10("pick up the red cube".split()) > model.log10("cube red the up pick".split())
+    assert model.log10("pick up the red one".split()) > model.log10("one the pick red up".split())
+
+
+def test_arpa_header_and_counts():
+    arpa = kneser_ney_arpa(SENTENCES, header=["made by a test"])
+    assert arpa.startswith("# made by a test\n")
+    sections = {int(line.split()[1].split("=")[0]): int(line.split("=")[1])
+                for line in arpa.splitlines() if line.startswith("ngram ")}
+    assert sections[1] == len({w for s in SENTENCES for w in s}) + 2  # <s> and </s>
+    for n, size in sections.items():
+        body = arpa.split(f"\\{n}-grams:\n")[1].split("\n\n")[0]
+        assert len(body.splitlines()) == size
+
+
+def test_words_the_dictionary_lacks_are_pronounced_never_dropped():
+    cmudict = {"left": ["L EH F T"], "most": ["M OW S T"], "don't": ["D OW N T"],
+               "cube": ["K Y UW B"]}
+    assert pronounce("cube", cmudict).source == "cmudict"
+    assert pronounce("leftmost", cmudict).phones == ("L EH F T M OW S T",)
+    assert pronounce("dont", cmudict).source == "contraction don't"
+    spelled = pronounce("plz", cmudict)
+    assert spelled.source == "spelled" and spelled.phones == ("P IY EH L Z IY",)
+
+
+def test_typos_are_corrected_and_contractions_restored_in_the_build():
+    cmudict = "\n".join(["pick P IH K", "up AH P", "the DH AH", "blue B L UW", "cube K Y UW B",
+                         "i AY", "don't D OW N T", "know N OW", "plz P L IY Z"])
+    model = build(["pick up the blue cube", "pick up the blue cube", "pick up teh blu cube"],
+                  ["i dont know"], cmudict)
+    assert model.manifest["corrected"] == {"blu": "blue", "teh": "the"}
+    vocabulary = set(model.manifest["vocabulary"])
+    assert {"don't", "blue", "the"} <= vocabulary and not {"dont", "blu", "teh"} & vocabulary
+    dictionary_words = {line.split()[0].split("(")[0] for line in model.dictionary.splitlines()}
+    assert dictionary_words == vocabulary  # every word has a pronunciation, and only those
+
+
+def test_words_of_reads_text_as_spoken():
+    assert words_of("Pick up 2 cubes, then STOP!") == ["pick", "up", "two", "cubes", "then",
+                                                       "stop"]
+    assert words_of("It won’t.") == ["it", "won't"]
+
+
+def test_the_packaged_speech_model_is_built_from_the_corpus_as_it_is():
+    texts = speech_in.corpus_texts()
+    assert speech_in.model_is_current(texts), (
+        "the speech model is older than the grounder's corpus or the answer phrases: run "
+        "`specrepair train speech` and commit services/dialog/data/speech/")
+
+
+def test_the_packaged_model_covers_every_corpus_word_and_answer():
+    manifest = json.loads((speech_in.MODEL_DIR / speech_in.MANIFEST_NAME).read_text())
+    vocabulary = set(manifest["vocabulary"])
+    fixed = manifest["corrected"]
+    corpus_words = {fixed.get(w, w) for t in speech_in.corpus_texts() for w in words_of(t)}
+    assert corpus_words <= vocabulary
+    dictionary = (speech_in.MODEL_DIR / speech_in.DICT_NAME).read_text()
+    assert {line.split()[0].split("(")[0] for line in dictionary.splitlines()} == vocabulary
+    grammar = speech_in.answer_grammar(vocabulary)
+    for phrase in ("yes", "no it won't", "i don't know", "of course not"):
+        assert f"| {phrase} |" in grammar or f"= {phrase} |" in grammar
+
+
+def test_train_speech_writes_a_model_that_is_current(tmp_path):
+    from services.cli import main
+    assert main(["train", "speech", "--out", str(tmp_path / "speech")]) == 0
+    assert speech_in.model_is_current(speech_in.corpus_texts(), tmp_path / "speech")
+    assert not speech_in.model_is_current(speech_in.corpus_texts()[1:], tmp_path / "speech")
+    for name in (speech_in.LM_NAME, speech_in.DICT_NAME, speech_in.MANIFEST_NAME):
+        assert (tmp_path / "speech" / name).read_text() == \
+            (speech_in.MODEL_DIR / name).read_text()
+
