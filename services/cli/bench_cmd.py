@@ -18,6 +18,8 @@ BENCHMARKS = {
     "sim": ("services.robot.bench", "simulated time over wall time while executing"),
     "perceive": ("services.cli.bench_perceive", "milliseconds per 640x480 frame"),
     "session": ("services.dialog.bench", "instruction to first question, answer to next step"),
+    "speech": ("services.cli.bench_speech", "speech in over synthetic voices: decoder settings "
+                                            "tuned, then accuracy, grounding and decode time"),
 }
 
 
@@ -28,6 +30,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("names", nargs="*", metavar="NAME",
                         help=f"benchmarks to run (default all): {', '.join(BENCHMARKS)}")
     parser.add_argument("--json", action="store_true", help="one JSON document of all results")
+    parser.add_argument("--save-settings", action="store_true",
+                        help="speech: write the tuned decoder settings into the package")
+    parser.add_argument("--no-tune", action="store_true",
+                        help="speech: measure the packaged decoder settings without tuning")
     parser.set_defaults(func=run)
 
 
@@ -52,7 +58,11 @@ def run(args: argparse.Namespace) -> int:
             _progress(f"{name}: not available yet ({module_name} does not exist)")
             continue
         _progress(f"== bench {name}: {what}")
-        results[name] = module.run_bench(out=_progress)
+        if name == "speech":
+            results[name] = module.run_bench(out=_progress, save_settings=args.save_settings,
+                                             tune_settings=not args.no_tune)
+        else:
+            results[name] = module.run_bench(out=_progress)
     if args.json:
         print_json(results)
     return 0

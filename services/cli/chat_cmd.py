@@ -2,8 +2,8 @@
 
 Shows (and, when there is a sound output device, plays) what the robot says; instructions and
 answers are typed, or spoken: ``--wav F`` sends a recording as the first instruction, ``--mic``
-records each utterance from the microphone (press Enter, speak, it stops after
-``--seconds``). After a session ends a new one starts with the next instruction; an empty
+records each utterance from the microphone (press Enter, speak; the recording ends by itself
+after a pause, by voice activity detection, or at ``--seconds`` at the latest). After a session ends a new one starts with the next instruction; an empty
 line, "quit" or end of input stops.
 """
 
@@ -16,6 +16,7 @@ import sys
 import threading
 import time
 import wave
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from common.messages import Say
@@ -34,8 +35,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     source = parser.add_mutually_exclusive_group()
     source.add_argument("--mic", action="store_true", help="speak instructions and answers")
     source.add_argument("--wav", metavar="F", help="a recording of the first instruction")
-    parser.add_argument("--seconds", type=float, default=5.0,
-                        help="how long each --mic recording lasts (default 5)")
+    parser.add_argument("--seconds", type=float, default=15.0,
+                        help="the longest a --mic recording lasts (default 15); it ends by "
+                             "itself after a pause")
     parser.add_argument("--local", action="store_true",
                         help="start a local stack for the duration")
     parser.add_argument("--quiet", action="store_true", help="show the robot's words only")
@@ -138,21 +140,28 @@ def _check_microphone() -> None:
         raise CommandError(f"--mic needs a sound input device: {exc}", status=1) from None
 
 
-def record(seconds: float) -> bytes:
-    """``seconds`` of 16 kHz mono speech from the default microphone, as WAV bytes."""
-    import sounddevice
+def record(seconds: float, source: Iterable[bytes] | None = None) -> bytes:
+    """One utterance from the default microphone (or from ``source``, blocks of 16 kHz mono
+    PCM), ended by voice activity detection or after ``seconds``, as WAV bytes."""
+    from services.dialog.speech_in import wav_bytes
+    from services.dialog.vad import VadSettings, capture
 
     print("(listening...)", file=sys.stderr, flush=True)
-    samples = sounddevice.rec(int(seconds * RECORD_RATE), samplerate=RECORD_RATE, channels=1,
-                              dtype="int16")
-    sounddevice.wait()
-    buffer = io.BytesIO()
-    with wave.open(buffer, "wb") as w:
-        w.setnchannels(1)
-        w.setsampwidth(2)
-        w.setframerate(RECORD_RATE)
-        w.writeframes(samples.tobytes())
-    return buffer.getvalue()
+    settings = VadSettings(max_s=seconds)
+    audio, reason = capture(source if source is not None else microphone(), settings)
+    print(f"(done listening: {reason})", file=sys.stderr, flush=True)
+    return wav_bytes(audio)
+
+
+def microphone(block_s: float = 0.05) -> Iterator[bytes]:
+    """Blocks of 16 kHz mono 16-bit PCM from the default input device, as they come."""
+    import sounddevice
+
+    with sounddevice.RawInputStream(samplerate=RECORD_RATE, channels=1, dtype="int16",
+                                    blocksize=int(RECORD_RATE * block_s)) as stream:
+        while True:
+            data, _overflowed = stream.read(int(RECORD_RATE * block_s))
+            yield bytes(data)
 
 
 class Player:

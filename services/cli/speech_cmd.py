@@ -1,4 +1,5 @@
-"""``specrepair speak TEXT --out F.wav`` and ``specrepair listen F.wav``: speech out and in."""
+"""``specrepair speak TEXT --out F.wav [--voice V]`` and ``specrepair listen F.wav``: speech out
+and in."""
 
 from __future__ import annotations
 
@@ -10,22 +11,30 @@ from services.cli.output import print_json
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    speak = subparsers.add_parser("speak", help="text to a WAV file (espeak-ng via pyttsx3)")
+    speak = subparsers.add_parser(
+        "speak", help="text to a WAV file (Piper when installed, else espeak-ng via pyttsx3)")
     speak.add_argument("text", metavar="TEXT")
     speak.add_argument("--out", required=True, metavar="F.wav")
+    speak.add_argument("--voice", metavar="V", default=None,
+                       help="auto (default: Piper when installed, else espeak-ng en-us), piper, "
+                            "or an espeak-ng voice (en-us, en-us+f2, mb-us1 with mbrola-us1)")
     speak.add_argument("--json", action="store_true")
     speak.set_defaults(func=run_speak)
 
     listen = subparsers.add_parser(
-        "listen", help="a WAV file to text (pocketsphinx with the grammar, or Vosk with "
-                       "VOSK_MODEL)")
+        "listen", help="a WAV file to text (pocketsphinx with the packaged speech model, or "
+                       "Vosk with VOSK_MODEL)")
     listen.add_argument("wav", metavar="F.wav")
-    listen.add_argument("--json", action="store_true")
+    listen.add_argument("--expect", choices=["instruction", "answer"], default="instruction",
+                        help="decode as an instruction (the trigram model, default) or as a "
+                             "yes/no answer (the answers' grammar first)")
+    listen.add_argument("--json", action="store_true",
+                        help="the whole hearing: text, n-best list, confidence, rejection")
     listen.set_defaults(func=run_listen)
 
 
 def run_speak(args: argparse.Namespace) -> int:
-    from services.dialog.speech_out import SpeechError, synthesize
+    from services.dialog.speech_out import SpeechError, resolve_voice, synthesize
 
     if not args.text.strip():
         raise CommandError("nothing to say: TEXT is empty")
@@ -33,19 +42,20 @@ def run_speak(args: argparse.Namespace) -> int:
     if out.suffix.lower() != ".wav":
         raise CommandError(f"--out {args.out} must be a .wav file")
     try:
-        data = synthesize(args.text)
+        voice = resolve_voice(args.voice)
+        data = synthesize(args.text, voice=voice)
         out.write_bytes(data)
     except SpeechError as exc:
         raise CommandError(str(exc), status=1) from None
     except OSError as exc:
         raise CommandError(f"cannot write {out}: {exc}") from None
     if args.json:
-        print_json({"out": str(out), "bytes": len(data)})
+        print_json({"out": str(out), "bytes": len(data), "voice": voice})
     return 0
 
 
 def run_listen(args: argparse.Namespace) -> int:
-    from services.dialog.speech_in import Recognizer, RecognitionError
+    from services.dialog.speech_in import RecognitionError, Recognizer
 
     try:
         data = Path(args.wav).read_bytes()
@@ -53,11 +63,11 @@ def run_listen(args: argparse.Namespace) -> int:
         raise CommandError(f"cannot read {args.wav}: {exc.strerror or exc}") from None
     recognizer = Recognizer()
     try:
-        text = recognizer.transcribe(data)
+        hearing = recognizer.recognize(data, args.expect)
     except RecognitionError as exc:
         raise CommandError(f"{args.wav}: {exc}") from None
     if args.json:
-        print_json({"text": text, "engine": recognizer.engine})
+        print_json(hearing.to_json())
     else:
-        print(text)
+        print(hearing.text)
     return 0

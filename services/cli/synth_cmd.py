@@ -19,8 +19,6 @@ from common.slugs_format import read_spec
 from common.spec import SpecError
 from services.cli.errors import CommandError
 from services.cli.output import print_json
-from services.synth.core import repair, synthesize
-from services.synth.errors import SynthError
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -40,6 +38,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Imported here: every command's module is loaded for the parser, and the synth's BDD
+    # machinery would slow down the start of all of them.
+    from services.synth.core import repair, synthesize
+    from services.synth.errors import SynthError
+
     if not args.time_limit > 0:
         raise CommandError(f"--time-limit must be positive, not {args.time_limit}")
     try:

@@ -12,7 +12,11 @@ Interface (DESIGN.md's key table):
 
 Settings (environment): ``SPECREPAIR_DIALOG_SPEECH`` (default 1; 0 sends text without WAV),
 ``SPECREPAIR_DIALOG_STORE`` (the SQLite file; default ``<state dir>/sessions.sqlite``),
-``VOSK_MODEL`` (speech in with Vosk instead of pocketsphinx).
+``SPECREPAIR_DIALOG_VOICE`` (``auto``: Piper when installed, else espeak-ng's ``en-us``; or
+``piper`` or an espeak-ng voice name), ``VOSK_MODEL`` (speech in with Vosk instead of
+pocketsphinx). A recording is heard as an answer (the answers' grammar first) while the session
+waits for one, and as an instruction otherwise; speech the recognizer rejects reaches the
+session as nothing heard ("Sorry, I didn't catch that").
 
 Threads: the runner's subscriber threads only queue events; one worker thread owns every
 ``Session`` and runs their events in order; requests run in a small pool and come back as
@@ -60,7 +64,7 @@ class Dialog:
     def __init__(self, request: Request | None, publish: Callable[[Say], None], *,
                  store: SessionStore | None = None,
                  speak: Callable[[str], bytes] | None = None,
-                 transcribe: Callable[[bytes], str] | None = None,
+                 transcribe: Callable[[bytes, str], str] | None = None,
                  limits: Limits = Limits(), clock: Callable[[], float] = time.monotonic):
         self.request, self.publish, self.store = request, publish, store
         self.speak, self.transcribe = speak, transcribe
@@ -149,13 +153,17 @@ class Dialog:
                 self._reply(message.session_id, "error",
                             "I can't listen here: speech recognition is not available.")
                 return
-            self._pool.submit(self._transcribe, message)
+            # An answer is heard with the answers' grammar first, anything else as an instruction.
+            session = self.sessions.get(message.session_id)
+            expect = "answer" if session is not None and session.state == "asking" \
+                else "instruction"
+            self._pool.submit(self._transcribe, message, expect)
             return
         self._on_heard(message, message.text or "")
 
-    def _transcribe(self, message: Utterance) -> None:
+    def _transcribe(self, message: Utterance, expect: str) -> None:
         try:
-            text = self.transcribe(message.audio_wav)
+            text = self.transcribe(message.audio_wav, expect)
         except Exception as exc:
             log.warning("could not transcribe the audio of %s: %s", message.session_id, exc)
             text = ""
@@ -294,9 +302,12 @@ def _speak(text: str) -> bytes:
     return synthesize(text)
 
 
-def _transcribe(wav: bytes) -> str:
+def _transcribe(wav: bytes, expect: str = "instruction") -> str:
     from services.dialog.speech_in import recognizer
-    return recognizer().transcribe(wav)
+    hearing = recognizer().recognize(wav, expect)
+    if hearing.rejected:
+        log.info("rejected %r as %s", hearing.heard, hearing.reason)
+    return hearing.text
 
 
 def build(*, speech: bool | None = None, store: SessionStore | None = None,

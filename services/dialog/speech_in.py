@@ -169,10 +169,23 @@ class DecoderSettings:
 
 # --- audio -------------------------------------------------------------------------------------
 
+def resample(samples: np.ndarray, rate: int, to_rate: int = SAMPLE_RATE) -> np.ndarray:
+    """``samples`` at ``rate`` resampled to ``to_rate``: a windowed-sinc low-pass below the
+    new Nyquist frequency when going down, then linear interpolation. numpy only: scipy's
+    import alone would cost the command line a second."""
+    if rate == to_rate or len(samples) == 0:
+        return samples
+    if to_rate < rate:
+        cutoff = 0.46 * to_rate / rate          # cycles per input sample, below Nyquist/2
+        taps = np.arange(-48, 49)
+        kernel = 2 * cutoff * np.sinc(2 * cutoff * taps) * np.hamming(len(taps))
+        samples = np.convolve(samples, kernel / kernel.sum(), mode="same")
+    count = int(len(samples) * to_rate / rate)
+    return np.interp(np.arange(count) * (rate / to_rate), np.arange(len(samples)), samples)
+
+
 def pcm16k(wav_bytes: bytes) -> bytes:
     """16 kHz mono 16-bit PCM of a WAV (any rate, mono or stereo, 8/16/32-bit)."""
-    from scipy.signal import resample_poly
-
     try:
         with wave.open(io.BytesIO(wav_bytes)) as w:
             rate, channels, width = w.getframerate(), w.getnchannels(), w.getsampwidth()
@@ -194,9 +207,7 @@ def pcm16k(wav_bytes: bytes) -> bytes:
         samples = samples.reshape(-1, channels).mean(axis=1)
     if len(samples) > MAX_SECONDS * rate:
         raise RecognitionError(f"the recording is longer than {MAX_SECONDS:g} s")
-    if rate != SAMPLE_RATE:
-        divisor = np.gcd(SAMPLE_RATE, rate)
-        samples = resample_poly(samples, SAMPLE_RATE // divisor, rate // divisor)
+    samples = resample(samples, rate)
     return np.clip(samples, -32768, 32767).astype(np.int16).tobytes()
 
 
@@ -273,10 +284,39 @@ def answer_grammar(known: Iterable[str]) -> str:
 
 
 @dataclass(frozen=True)
-class _Decoded:
+class Decoded:
     text: str
     nbest: list[str]
     posterior: float
+
+
+def answer_accepted(answer: Decoded, settings: DecoderSettings) -> bool:
+    """Whether the answers' grammar heard an answer it is sure enough of."""
+    return bool(answer.text) and answer.posterior >= settings.min_answer_posterior
+
+
+def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
+           lm_per_word: float, settings: DecoderSettings) -> Hearing:
+    """What was heard, from the answers' grammar's result (when an answer was expected) and
+    the trigram model's (needed unless the answer was accepted): an instruction whose words
+    have a low mean posterior or a low language-model probability is rejected."""
+    if answer is not None and answer_accepted(answer, settings):
+        return Hearing(text=answer.text, expect=expect, nbest=tuple(answer.nbest),
+                       heard=answer.text, posterior=answer.posterior, search="answer")
+    if instruction is None or not instruction.text:
+        return Hearing(text="", expect=expect, reason="nothing heard")
+    reasons = []
+    if instruction.posterior < settings.min_posterior:
+        reasons.append(f"mean word posterior {instruction.posterior:.2f} < "
+                       f"{settings.min_posterior:g}")
+    if lm_per_word < settings.min_lm_per_word:
+        reasons.append(f"language model log10 per word {lm_per_word:.2f} < "
+                       f"{settings.min_lm_per_word:g}")
+    return Hearing(text="" if reasons else instruction.text, expect=expect,
+                   nbest=tuple(instruction.nbest), heard=instruction.text,
+                   rejected=bool(reasons),
+                   reason="not for the robot: " + "; ".join(reasons) if reasons else "",
+                   posterior=instruction.posterior, lm_per_word=round(lm_per_word, 4))
 
 
 # --- recognizers -------------------------------------------------------------------------------
@@ -340,7 +380,8 @@ class Recognizer:
             self._decoder = decoder
         return self._decoder
 
-    def _decode(self, audio: bytes, search: str) -> _Decoded:
+    def decode(self, audio: bytes, search: str) -> Decoded:
+        """One pass of the "instruction" (trigram) or "answer" (grammar) search over PCM."""
         decoder = self.decoder()
         if self._search != search:
             decoder.activate_search(search)
@@ -356,7 +397,7 @@ class Recognizer:
             posteriors = [min(max(seg.prob, 0.0), 1.0) for seg in decoder.seg()
                           if _clean(seg.word)]
             posterior = float(np.mean(posteriors)) if posteriors else 0.0
-        return _Decoded(best, self._nbest(decoder, best), posterior)
+        return Decoded(best, self._nbest(decoder, best), posterior)
 
     def _nbest(self, decoder, best: str) -> list[str]:
         """Up to ``self.nbest`` distinct hypotheses, the best first."""
@@ -377,32 +418,20 @@ class Recognizer:
     def lm_per_word(self, text: str) -> float:
         """The packaged n-gram model's log10 probability of ``text``, per word (with </s>)."""
         words = text.split()
+        if self._model is None:
+            self._model = load_model(self.model_dir)
         try:
             return self._model.arpa.log10(words) / (len(words) + 1)
         except KeyError:
             return -99.0
 
     def _pocketsphinx(self, audio: bytes, expect: Expect) -> Hearing:
-        s = self.settings
-        if expect == "answer":
-            answer = self._decode(audio, "answer")
-            if answer.text and answer.posterior >= s.min_answer_posterior:
-                return Hearing(text=answer.text, expect=expect, nbest=tuple(answer.nbest),
-                               heard=answer.text, posterior=answer.posterior,
-                               lm_per_word=self.lm_per_word(answer.text), search="answer")
-        decoded = self._decode(audio, "instruction")
-        if not decoded.text:
-            return Hearing(text="", expect=expect, reason="nothing heard")
-        lm = self.lm_per_word(decoded.text)
-        reasons = []
-        if decoded.posterior < s.min_posterior:
-            reasons.append(f"mean word posterior {decoded.posterior:.2f} < {s.min_posterior:g}")
-        if lm < s.min_lm_per_word:
-            reasons.append(f"language model log10 per word {lm:.2f} < {s.min_lm_per_word:g}")
-        return Hearing(text="" if reasons else decoded.text, expect=expect,
-                       nbest=tuple(decoded.nbest), heard=decoded.text, rejected=bool(reasons),
-                       reason="not for the robot: " + "; ".join(reasons) if reasons else "",
-                       posterior=decoded.posterior, lm_per_word=lm)
+        answer = self.decode(audio, "answer") if expect == "answer" else None
+        if answer is not None and answer_accepted(answer, self.settings):
+            return decide(expect, answer, None, 0.0, self.settings)
+        instruction = self.decode(audio, "instruction")
+        return decide(expect, answer, instruction, self.lm_per_word(instruction.text),
+                      self.settings)
 
     # --- vosk ---------------------------------------------------------------------------
 

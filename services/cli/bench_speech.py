@@ -1,0 +1,421 @@
+"""``specrepair bench speech``: choose the recognizer's decoder settings, then measure them.
+
+1. Tuning, on the ``tune`` voices of ``speech_testset``: starting from pocketsphinx's defaults
+   with the best path on, each setting in turn (best path, silence padding, language weight,
+   word insertion penalty, beams, cepstral mean normalisation) takes the value that scores
+   best, then the rejection thresholds are chosen on the recorded hypotheses. The score:
+   instructions that ground as their text does + yes/no answers right + off-domain speech
+   rejected (each a rate), less the decode time per second of audio above the goal of 0.15.
+   ``--save-settings`` writes the result to ``services/dialog/data/speech/decoder.json``.
+2. Measuring, on the ``eval`` voices (which neither the tuning nor the tests use): every corpus
+   scene is a fold whose instructions are decoded with a model built without them; reported per
+   voice: exact utterances, word error rate, instructions that ground as their text
+   (``services.grounder.core.ground``, same scopes, formulas and problems), in-domain speech
+   rejected, yes/no answers right, off-domain speech rejected, decode CPU seconds per second of
+   audio (CPU time of the decoding thread: the machine is shared); and the wall and CPU time of ``specrepair listen`` on 3-4 s utterances, process start
+   included.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from common.scenes import load_scene
+from services.cli import speech_testset
+from services.cli.speech_testset import NO_ANSWERS, OFF_DOMAIN, YES_ANSWERS, Voice
+from services.dialog import answers as answer_classes
+from services.dialog import speech_in
+from services.dialog.speech_in import DecoderSettings, Recognizer, answer_accepted, decide
+from services.dialog.speech_lm import words_of
+
+DECODE_GOAL = 0.15        # decode seconds per second of audio
+LISTEN_GOAL_S = 1.5       # `specrepair listen` wall time per 3-4 s utterance
+TUNE_INSTRUCTIONS = 20
+EVAL_INSTRUCTIONS = 48
+
+
+def _emit(out, line: str) -> None:
+    if callable(out):
+        out(line)
+    else:
+        print(line, file=out, flush=True)
+
+
+@dataclasses.dataclass
+class Corpus:
+    ids: list[str]
+    scenes: list[str]
+    texts: list[str]
+
+    @classmethod
+    def load(cls) -> "Corpus":
+        rows = [json.loads(line) for line in speech_in.GROUNDER_CORPUS.read_text().splitlines()
+                if line.strip()]
+        return cls([r["id"] for r in rows], [r["scene"] for r in rows], [r["text"] for r in rows])
+
+    def sample(self, count: int) -> list[int]:
+        """``count`` entries spread evenly over the corpus (every scene's among them)."""
+        if count >= len(self.texts):
+            return list(range(len(self.texts)))
+        step = len(self.texts) / count
+        return sorted({int(i * step) for i in range(count)})
+
+
+# --- one utterance -----------------------------------------------------------------------------
+
+@dataclasses.dataclass
+class Record:
+    kind: str                     # instruction, answer, off
+    voice: str
+    reference: str
+    audio_s: float
+    answer: speech_in.Decoded | None
+    answer_s: float
+    instruction: speech_in.Decoded
+    instruction_s: float
+    lm_per_word: float
+    scene: str = ""
+
+
+def _decode_both(recognizer: Recognizer, wav: bytes, kind: str, voice: str, reference: str,
+                 scene: str = "") -> Record:
+    audio = speech_in.pcm16k(wav)
+    answer, answer_s = None, 0.0
+    if kind == "answer":
+        started = time.thread_time()
+        answer = recognizer.decode(audio, "answer")
+        answer_s = time.thread_time() - started
+    started = time.thread_time()
+    instruction = recognizer.decode(audio, "instruction")
+    instruction_s = time.thread_time() - started
+    return Record(kind, voice, reference, len(audio) / 2 / speech_in.SAMPLE_RATE, answer,
+                  answer_s, instruction, instruction_s,
+                  recognizer.lm_per_word(instruction.text), scene)
+
+
+def _heard(record: Record, settings: DecoderSettings) -> tuple[speech_in.Hearing, float]:
+    """What the recognizer would say with ``settings``, and its decode time."""
+    expect = "answer" if record.kind == "answer" else "instruction"
+    hearing = decide(expect, record.answer, record.instruction, record.lm_per_word, settings)
+    seconds = record.answer_s
+    if record.answer is None or not answer_accepted(record.answer, settings):
+        seconds += record.instruction_s
+    return hearing, seconds
+
+
+# --- scoring -----------------------------------------------------------------------------------
+
+class Grounding:
+    """Whether a recognized text grounds as the written one does (cached per scene and text)."""
+
+    def __init__(self):
+        from services.grounder.core import ground
+        self._ground = ground
+        self._scenes: dict[str, object] = {}
+        self._keys: dict[tuple[str, str], tuple] = {}
+
+    def key(self, scene: str, text: str) -> tuple:
+        if (scene, text) not in self._keys:
+            if scene not in self._scenes:
+                self._scenes[scene] = load_scene(scene)
+            reply = self._ground(text, self._scenes[scene])
+            self._keys[(scene, text)] = (
+                tuple((s.action, s.gripper, s.object) for s in reply.scopes),
+                tuple(c.formula for c in reply.formulas), bool(reply.problems),
+                len(getattr(reply, "clarifications", ()) or ()))
+        return self._keys[(scene, text)]
+
+    def same(self, scene: str, written: str, heard: str) -> bool:
+        return bool(heard) and self.key(scene, heard) == self.key(scene, written)
+
+
+def _word_errors(reference: Sequence[str], hypothesis: Sequence[str]) -> int:
+    previous = list(range(len(hypothesis) + 1))
+    for i, ref in enumerate(reference, 1):
+        current = [i]
+        for j, hyp in enumerate(hypothesis, 1):
+            current.append(min(previous[j] + 1, current[j - 1] + 1,
+                               previous[j - 1] + (ref != hyp)))
+        previous = current
+    return previous[-1]
+
+
+def score(records: Sequence[Record], settings: DecoderSettings, grounding: Grounding,
+          corrected: dict[str, str]) -> dict:
+    """The measures of ``records`` decided with ``settings``."""
+    instructions = [r for r in records if r.kind == "instruction"]
+    answer_records = [r for r in records if r.kind == "answer"]
+    off = [r for r in records if r.kind == "off"]
+    exact = same = rejected = errors = words = 0
+    decode_s = audio_s = 0.0
+    for record in instructions:
+        hearing, seconds = _heard(record, settings)
+        reference = [corrected.get(w, w) for w in words_of(record.reference)]
+        heard = hearing.text.split()
+        exact += heard == reference
+        errors += _word_errors(reference, heard)
+        words += len(reference)
+        rejected += hearing.rejected
+        same += grounding.same(record.scene, record.reference, hearing.text)
+        decode_s += seconds
+        audio_s += record.audio_s
+    right = 0
+    answer_decode_s = answer_audio_s = 0.0
+    for record in answer_records:
+        hearing, seconds = _heard(record, settings)
+        right += answer_classes.classify(hearing.text) == answer_classes.classify(
+            record.reference)
+        answer_decode_s += seconds
+        answer_audio_s += record.audio_s
+    off_rejected = sum(not _heard(r, settings)[0].text for r in off)
+    n = max(len(instructions), 1)
+    return {
+        "instructions": len(instructions), "exact": round(exact / n, 4),
+        "wer": round(errors / max(words, 1), 4), "grounds_same": round(same / n, 4),
+        "rejected_in_domain": round(rejected / n, 4),
+        "answers": len(answer_records), "answers_right": right,
+        "off_domain": len(off), "off_domain_rejected": off_rejected,
+        "decode_per_audio_s": round(decode_s / audio_s, 4) if audio_s else None,
+        "answer_decode_per_audio_s": round(answer_decode_s / answer_audio_s, 4)
+        if answer_audio_s else None,
+    }
+
+
+def objective(measured: dict) -> float:
+    """The tuning score (see the module's docstring)."""
+    value = measured["grounds_same"]
+    value += measured["answers_right"] / max(measured["answers"], 1)
+    value += measured["off_domain_rejected"] / max(measured["off_domain"], 1)
+    return value - max(0.0, (measured["decode_per_audio_s"] or 0.0) - DECODE_GOAL)
+
+
+# --- the test set ------------------------------------------------------------------------------
+
+def _available(role: str, out) -> list[Voice]:
+    voices = []
+    for voice in speech_testset.VOICES:
+        if voice.role != role:
+            continue
+        if voice.available():
+            voices.append(voice)
+        else:
+            _emit(out, f"voice {voice.name} ({voice.kind}) is not installed: skipped")
+    return voices
+
+
+def _records(recognizer_for: Callable[[str | None], Recognizer], voices: Sequence[Voice],
+             corpus: Corpus, indices: Sequence[int], out, *, folds: bool) -> list[Record]:
+    """Decode the test set: instructions (by scene fold when ``folds``), answers, off-domain."""
+    records = []
+    by_scene: dict[str, list[int]] = {}
+    for i in indices:
+        by_scene.setdefault(corpus.scenes[i], []).append(i)
+    for scene, members in sorted(by_scene.items()):
+        recognizer = recognizer_for(scene if folds else None)
+        for voice in voices:
+            for i in members:
+                wav = speech_testset.say(voice, corpus.texts[i])
+                records.append(_decode_both(recognizer, wav, "instruction", voice.name,
+                                            corpus.texts[i], scene))
+    recognizer = recognizer_for(None)
+    for voice in voices:
+        for text in YES_ANSWERS + NO_ANSWERS:
+            records.append(_decode_both(recognizer, speech_testset.say(voice, text), "answer",
+                                        voice.name, text))
+        for text in OFF_DOMAIN:
+            records.append(_decode_both(recognizer, speech_testset.say(voice, text), "off",
+                                        voice.name, text))
+    return records
+
+
+# --- tuning ------------------------------------------------------------------------------------
+
+SEARCH = (
+    ("bestpath", (True, False)),
+    ("pad_s", (0.1, 0.5)),
+    ("lw", (5.0, 9.0)),
+    ("wip", (0.2, 2.0)),
+    ("beam", ((1e-40, 1e-24),)),
+    ("cmn", ("live",)),
+)
+POSTERIOR_GRID = (0.0, 0.3, 0.4, 0.5, 0.6, 0.7)
+LM_GRID = (-99.0, -2.0, -1.8, -1.6, -1.4, -1.2)
+ANSWER_GRID = (0.0, 0.3, 0.5, 0.7, 0.9)
+
+
+def _with(settings: DecoderSettings, name: str, value) -> DecoderSettings:
+    if name == "beam":
+        return dataclasses.replace(settings, beam=value[0], wbeam=value[1])
+    return dataclasses.replace(settings, **{name: value})
+
+
+def _thresholds(records, settings, grounding, corrected) -> tuple[DecoderSettings, dict]:
+    best = None
+    for posterior in POSTERIOR_GRID if settings.bestpath else (0.0,):
+        for lm in LM_GRID:
+            for answer in ANSWER_GRID if settings.bestpath else (0.0,):
+                candidate = dataclasses.replace(settings, min_posterior=posterior,
+                                                min_lm_per_word=lm,
+                                                min_answer_posterior=answer)
+                measured = score(records, candidate, grounding, corrected)
+                value = objective(measured)
+                if best is None or value > best[0] + 1e-9:
+                    best = (value, candidate, measured)
+    return best[1], best[2]
+
+
+def tune(out, corpus: Corpus, grounding: Grounding, corrected: dict[str, str],
+         voices: Sequence[Voice], count: int = TUNE_INSTRUCTIONS) -> tuple[DecoderSettings, dict]:
+    """The settings that score best on ``voices`` (one setting at a time, then thresholds)."""
+    indices = corpus.sample(count)
+    current = DecoderSettings(bestpath=True, pad_s=0.3)
+    cache: dict[DecoderSettings, tuple[float, DecoderSettings, dict]] = {}
+
+    def evaluate(settings: DecoderSettings):
+        decode_settings = dataclasses.replace(settings, min_posterior=0.0, min_lm_per_word=-99,
+                                              min_answer_posterior=0.0)
+        if decode_settings not in cache:
+            records = _records(lambda _scene: Recognizer(settings=decode_settings), voices,
+                               corpus, indices, out, folds=False)
+            chosen, measured = _thresholds(records, decode_settings, grounding, corrected)
+            cache[decode_settings] = (objective(measured), chosen, measured)
+            _emit(out, f"  {_describe(chosen)}: score {objective(measured):.3f} "
+                       f"(grounds {measured['grounds_same']:.2f}, answers "
+                       f"{measured['answers_right']}/{measured['answers']}, off-domain rejected "
+                       f"{measured['off_domain_rejected']}/{measured['off_domain']}, decode "
+                       f"{measured['decode_per_audio_s']:.3f} s/s)")
+        return cache[decode_settings]
+
+    best = evaluate(current)
+    for name, values in SEARCH:
+        for value in values:
+            result = evaluate(_with(best[1], name, value))
+            if result[0] > best[0] + 1e-9:
+                best = result
+    return best[1], best[2]
+
+
+def _describe(s: DecoderSettings) -> str:
+    return (f"bestpath={s.bestpath} pad={s.pad_s:g}s lw={s.lw:g} wip={s.wip:g} "
+            f"beam={s.beam:g}/{s.wbeam:g} cmn={s.cmn} min_posterior={s.min_posterior:g} "
+            f"min_lm={s.min_lm_per_word:g} min_answer={s.min_answer_posterior:g}")
+
+
+# --- measuring ---------------------------------------------------------------------------------
+
+def evaluate(out, corpus: Corpus, grounding: Grounding, corrected: dict[str, str],
+             settings: DecoderSettings, voices: Sequence[Voice],
+             count: int = EVAL_INSTRUCTIONS) -> dict:
+    """Per voice and overall, with every corpus scene held out of the model in its fold."""
+    indices = corpus.sample(count)
+    folds: dict[str | None, Recognizer] = {}
+    workdir = Path(tempfile.mkdtemp(prefix="specrepair-speech-folds-"))
+
+    def recognizer_for(scene: str | None) -> Recognizer:
+        if scene not in folds:
+            folds.clear()  # one fold's decoder at a time
+            model_dir = speech_in.MODEL_DIR
+            if scene is not None:
+                model_dir = workdir / scene
+                keep = [t for t, s in zip(corpus.texts, corpus.scenes) if s != scene]
+                speech_in.build_model(keep, model_dir)
+            folds[scene] = Recognizer(model_dir=model_dir, settings=settings)
+        return folds[scene]
+
+    records = _records(recognizer_for, voices, corpus, indices, out, folds=True)
+    result = {"voices": {}}
+    for voice in voices:
+        mine = [r for r in records if r.voice == voice.name]
+        result["voices"][voice.name] = dict(score(mine, settings, grounding, corrected),
+                                            kind=voice.kind)
+    result["all"] = score(records, settings, grounding, corrected)
+    result["misheard"] = []
+    for record in records:
+        hearing, _ = _heard(record, settings)
+        wanted = " ".join(corrected.get(w, w) for w in words_of(record.reference))
+        if record.kind == "instruction" and hearing.text != wanted:
+            result["misheard"].append({"voice": record.voice, "said": wanted,
+                                       "heard": hearing.heard, "rejected": hearing.rejected})
+    return result
+
+
+def listen_wall_times(voices: Sequence[Voice], corpus: Corpus,
+                      count: int = 7) -> list[tuple[float, float]]:
+    """Wall and CPU seconds of ``specrepair listen F.wav`` (a new process each) on 3-4 s
+    utterances."""
+    workdir = Path(tempfile.mkdtemp(prefix="specrepair-listen-"))
+    wavs = []
+    for voice in voices:
+        for text in corpus.texts:
+            wav = speech_testset.say(voice, text)
+            seconds = len(speech_in.pcm16k(wav)) / 2 / speech_in.SAMPLE_RATE
+            if 3.0 <= seconds <= 4.0:
+                path = workdir / f"{len(wavs)}.wav"
+                path.write_bytes(wav)
+                wavs.append(path)
+                if len(wavs) % max(1, count // max(len(voices), 1)) == 0:
+                    break
+        if len(wavs) >= count:
+            break
+    times = []
+    for path in wavs[:count]:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        started = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "services.cli", "listen", str(path)],
+                       check=True, capture_output=True, timeout=120)
+        wall = time.perf_counter() - started
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        times.append((wall, cpu))
+    return times
+
+
+def run_bench(out=sys.stdout, save_settings: bool = False, tune_settings: bool = True) -> dict:
+    corpus = Corpus.load()
+    grounding = Grounding()
+    manifest = json.loads((speech_in.MODEL_DIR / speech_in.MANIFEST_NAME).read_text())
+    corrected = manifest.get("corrected", {})
+    result: dict = {}
+    if tune_settings:
+        tune_voices = _available("tune", out)
+        _emit(out, f"tuning on {', '.join(v.name for v in tune_voices)} "
+                   f"({TUNE_INSTRUCTIONS} instructions, {len(YES_ANSWERS + NO_ANSWERS)} answers, "
+                   f"{len(OFF_DOMAIN)} off-domain each)")
+        settings, measured = tune(out, corpus, grounding, corrected, tune_voices)
+        result["tuned"] = {"settings": dataclasses.asdict(settings), "measured": measured}
+        _emit(out, f"chosen: {_describe(settings)}")
+        if save_settings:
+            settings.save(speech_in.SETTINGS_FILE, {"tune_voices": [v.name for v in tune_voices],
+                                                     **measured})
+            _emit(out, f"wrote {speech_in.SETTINGS_FILE}")
+    else:
+        settings = DecoderSettings.load()
+    eval_voices = _available("eval", out)
+    _emit(out, f"measuring on {', '.join(v.name for v in eval_voices)}, every scene held out "
+               f"of the model in its fold")
+    measured = evaluate(out, corpus, grounding, corrected, settings, eval_voices)
+    result["eval"] = measured
+    for name, row in list(measured["voices"].items()) + [("all", measured["all"])]:
+        _emit(out, f"  {name:13s} exact {row['exact']:.2f}  wer {row['wer']:.3f}  grounds same "
+                   f"{row['grounds_same']:.2f}  rejected {row['rejected_in_domain']:.2f}  "
+                   f"answers {row['answers_right']}/{row['answers']}  off-domain rejected "
+                   f"{row['off_domain_rejected']}/{row['off_domain']}  decode "
+                   f"{row['decode_per_audio_s']:.3f} s/s")
+    times = listen_wall_times(eval_voices, corpus)
+    if times:
+        wall = statistics.median(t[0] for t in times)
+        cpu = statistics.median(t[1] for t in times)
+        result["listen"] = {"median_wall_s": round(wall, 3), "median_cpu_s": round(cpu, 3),
+                            "runs": len(times), "wall_over_goal": round(wall / LISTEN_GOAL_S, 3)}
+        _emit(out, f"specrepair listen on {len(times)} utterances of 3-4 s: median "
+                   f"{wall:.2f} s wall, {cpu:.2f} s CPU (goal {LISTEN_GOAL_S} s wall)")
+    return result

@@ -1,0 +1,144 @@
+"""Where a spoken utterance starts and ends, from a stream of 16 kHz mono 16-bit audio.
+
+``UtteranceDetector`` takes audio as it comes (from a microphone, or a WAV file streamed as if
+it did) in any block size and says when the utterance is over: after ``end_silence_s`` of
+silence that follows speech, after ``max_s`` in all, or, when nobody spoke, after
+``no_speech_s``. A frame (30 ms) is speech when pocketsphinx's voice activity detector (WebRTC's)
+says so *and* it is louder than the noise floor heard so far (an energy gate, so that steady
+hum or digital near-silence never counts). The utterance kept starts ``preroll_s`` before the
+first speech, so the first consonant is not cut. Pure: no devices, no threads.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+SAMPLE_RATE = 16_000
+FRAME_S = 0.03
+FRAME_BYTES = int(SAMPLE_RATE * FRAME_S) * 2
+
+
+@dataclass(frozen=True)
+class VadSettings:
+    end_silence_s: float = 0.8     # a pause this long after speech ends the utterance
+    start_speech_s: float = 0.09   # this much speech within start_window_s starts it
+    start_window_s: float = 0.3
+    preroll_s: float = 0.3
+    max_s: float = 15.0
+    no_speech_s: float = 8.0
+    min_rms: float = 120.0         # never speech below this (of 32768)
+    floor_factor: float = 2.5      # speech is this much louder than the noise floor
+    aggressiveness: int = 1        # WebRTC's mode, 0 (loose) to 3 (strict)
+
+
+class UtteranceDetector:
+    """Feed audio with ``feed``; ``done`` turns true when the utterance is over, and
+    ``utterance()`` is its PCM (b"" when nobody spoke)."""
+
+    def __init__(self, settings: VadSettings = VadSettings()):
+        import pocketsphinx
+
+        self.settings = settings
+        self._vad = pocketsphinx.Vad(settings.aggressiveness, SAMPLE_RATE, FRAME_S)
+        if self._vad.frame_bytes != FRAME_BYTES:
+            raise RuntimeError(f"unexpected VAD frame size {self._vad.frame_bytes}")
+        self._pending = b""
+        self._preroll: collections.deque[bytes] = collections.deque(
+            maxlen=max(1, round(settings.preroll_s / FRAME_S)))
+        self._window: collections.deque[bool] = collections.deque(
+            maxlen=max(1, round(settings.start_window_s / FRAME_S)))
+        self._kept: list[bytes] = []
+        self._levels: list[float] = []
+        self._frames = 0
+        self._silent_run = 0
+        self.started = False
+        self.done = False
+        self.reason = ""
+
+    @property
+    def seconds(self) -> float:
+        """Audio seen so far."""
+        return self._frames * FRAME_S
+
+    def feed(self, pcm: bytes) -> bool:
+        """Take more audio; whether the utterance is over."""
+        if self.done:
+            return True
+        self._pending += pcm
+        while len(self._pending) >= FRAME_BYTES and not self.done:
+            frame, self._pending = self._pending[:FRAME_BYTES], self._pending[FRAME_BYTES:]
+            self._frame(frame)
+        return self.done
+
+    def finish(self) -> bytes:
+        """The stream ended: the utterance so far."""
+        if not self.done:
+            self.done, self.reason = True, self.reason or "end of audio"
+        return self.utterance()
+
+    def utterance(self) -> bytes:
+        return b"".join(self._kept) if self.started else b""
+
+    def _frame(self, frame: bytes) -> None:
+        s = self.settings
+        self._frames += 1
+        speech = self._is_speech(frame)
+        if not self.started:
+            self._preroll.append(frame)
+            self._window.append(speech)
+            if sum(self._window) * FRAME_S >= s.start_speech_s:
+                self.started = True
+                self._kept = list(self._preroll)
+                self._silent_run = 0
+            elif self.seconds >= s.no_speech_s:
+                self.done, self.reason = True, "nobody spoke"
+            return
+        self._kept.append(frame)
+        self._silent_run = 0 if speech else self._silent_run + 1
+        if self._silent_run * FRAME_S >= s.end_silence_s:
+            # Keep a little of the pause; the rest is silence the decoder does not need.
+            drop = max(0, self._silent_run - round(0.3 / FRAME_S))
+            if drop:
+                del self._kept[-drop:]
+            self.done, self.reason = True, "silence after speech"
+        elif self.seconds >= s.max_s:
+            self.done, self.reason = True, f"{s.max_s:g} s limit"
+
+    def _is_speech(self, frame: bytes) -> bool:
+        samples = np.frombuffer(frame, dtype=np.int16).astype(np.float64)
+        rms = math.sqrt(float(np.mean(samples * samples)))
+        floor = self._noise_floor()
+        self._levels.append(rms)
+        if rms < max(self.settings.min_rms, self.settings.floor_factor * floor):
+            return False
+        return bool(self._vad.is_speech(frame))
+
+    def _noise_floor(self) -> float:
+        """The level of the quietest tenth of the frames heard so far (0 before any)."""
+        if len(self._levels) < 5:
+            return 0.0
+        recent = self._levels[-500:]
+        return float(np.percentile(recent, 10))
+
+
+def blocks(pcm: bytes, block_s: float = 0.05) -> Iterator[bytes]:
+    """``pcm`` in blocks of ``block_s``, as a microphone delivers it."""
+    size = max(2, int(SAMPLE_RATE * block_s) * 2)
+    for start in range(0, len(pcm), size):
+        yield pcm[start:start + size]
+
+
+def capture(source: Iterable[bytes], settings: VadSettings = VadSettings()) -> tuple[bytes, str]:
+    """Read ``source`` (blocks of 16 kHz PCM) until the utterance is over: its PCM and why it
+    ended."""
+    detector = UtteranceDetector(settings)
+    for block in source:
+        if detector.feed(block):
+            break
+    audio = detector.finish()
+    return audio, detector.reason
