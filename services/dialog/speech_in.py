@@ -20,6 +20,7 @@ Audio is resampled to the 16 kHz mono 16-bit that both recognizers expect.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import itertools
 import json
@@ -211,6 +212,14 @@ def pcm16k(wav_bytes: bytes) -> bytes:
     return np.clip(samples, -32768, 32767).astype(np.int16).tobytes()
 
 
+def has_speech(pcm: bytes) -> bool:
+    """Whether voice activity detection finds any speech (a tenth of a second) in the audio."""
+    from services.dialog.vad import FRAME_BYTES, VadSettings, UtteranceDetector
+    detector = UtteranceDetector(VadSettings(no_speech_s=1e9, max_s=1e9))
+    detector.feed(pcm)
+    return detector.started or len(pcm) < FRAME_BYTES
+
+
 def wav_bytes(pcm: bytes, rate: int = SAMPLE_RATE) -> bytes:
     """A mono 16-bit WAV of raw PCM."""
     buffer = io.BytesIO()
@@ -291,19 +300,27 @@ class Decoded:
 
 
 def answer_accepted(answer: Decoded, settings: DecoderSettings) -> bool:
-    """Whether the answers' grammar heard an answer it is sure enough of."""
-    return bool(answer.text) and answer.posterior >= settings.min_answer_posterior
+    """Whether the answers' grammar heard an answer it is sure of (its words' mean posterior
+    is known only with the best path on), so that the trigram model need not be asked."""
+    return bool(answer.text) and settings.bestpath and \
+        answer.posterior >= settings.min_answer_posterior
 
 
 def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
            lm_per_word: float, settings: DecoderSettings) -> Hearing:
     """What was heard, from the answers' grammar's result (when an answer was expected) and
-    the trigram model's (needed unless the answer was accepted): an instruction whose words
-    have a low mean posterior or a low language-model probability is rejected."""
+    the trigram model's (needed unless the answer was accepted).
+
+    The trigram model's hypothesis is rejected as not for the robot when its words' mean
+    posterior or its language-model probability per word is too low. When an answer was
+    expected and the grammar was not sure: what the trigram model heard wins when it is an
+    answer or an instruction of three words or more (the user said something else), and
+    otherwise the grammar's answer."""
     if answer is not None and answer_accepted(answer, settings):
-        return Hearing(text=answer.text, expect=expect, nbest=tuple(answer.nbest),
-                       heard=answer.text, posterior=answer.posterior, search="answer")
+        return _answer_hearing(expect, answer)
     if instruction is None or not instruction.text:
+        if answer is not None and answer.text:
+            return _answer_hearing(expect, answer)
         return Hearing(text="", expect=expect, reason="nothing heard")
     reasons = []
     if instruction.posterior < settings.min_posterior:
@@ -312,11 +329,28 @@ def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
     if lm_per_word < settings.min_lm_per_word:
         reasons.append(f"language model log10 per word {lm_per_word:.2f} < "
                        f"{settings.min_lm_per_word:g}")
-    return Hearing(text="" if reasons else instruction.text, expect=expect,
-                   nbest=tuple(instruction.nbest), heard=instruction.text,
-                   rejected=bool(reasons),
-                   reason="not for the robot: " + "; ".join(reasons) if reasons else "",
-                   posterior=instruction.posterior, lm_per_word=round(lm_per_word, 4))
+    heard = Hearing(text="" if reasons else instruction.text, expect=expect,
+                    nbest=tuple(instruction.nbest), heard=instruction.text,
+                    rejected=bool(reasons),
+                    reason="not for the robot: " + "; ".join(reasons) if reasons else "",
+                    posterior=instruction.posterior, lm_per_word=round(lm_per_word, 4))
+    if answer is None or not answer.text:
+        return heard
+    if heard.rejected:
+        # With the best path the grammar's doubt is known, and the two agree: not for the
+        # robot. Without it, the grammar's answer (short answers are what it is for).
+        if settings.bestpath:
+            return heard
+        return _answer_hearing(expect, answer)
+    is_answer = answers.classify(instruction.text) != "unclear"
+    if is_answer or len(instruction.text.split()) >= 3:
+        return heard  # an answer in other words, or an instruction instead of an answer
+    return _answer_hearing(expect, answer)
+
+
+def _answer_hearing(expect: Expect, answer: Decoded) -> Hearing:
+    return Hearing(text=answer.text, expect=expect, nbest=tuple(answer.nbest),
+                   heard=answer.text, posterior=answer.posterior, search="answer")
 
 
 # --- recognizers -------------------------------------------------------------------------------
@@ -355,6 +389,8 @@ class Recognizer:
                 text = self._vosk(audio)
                 hearing = Hearing(text=text, expect=expect, nbest=(text,) if text else (),
                                   heard=text, engine="vosk")
+            elif not has_speech(audio):
+                hearing = Hearing(text="", expect=expect, reason="no speech in the recording")
             else:
                 hearing = self._pocketsphinx(audio, expect)
         return _timed(hearing, len(audio) / 2 / SAMPLE_RATE, time.perf_counter() - start)

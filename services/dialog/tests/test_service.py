@@ -154,3 +154,41 @@ def test_bad_input_gets_clear_replies_and_the_service_keeps_going(endpoint, tmp_
         silent.send(Utterance(session_id="bus-4", audio_wav=b"RIFF not a wav"))
         assert silent.next().text == "Sorry, I didn't catch that. Please say it again."
         assert dialog_service.bad_input_counts()[keys.UTTERANCE] == 1
+
+
+def test_a_spoken_session_hears_the_instruction_and_the_answer(endpoint, tmp_path):
+    from services.dialog.speech_out import synthesize
+    _, stack = sorting_case()
+    dialog_service, _ = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"))
+    services = fake_services(stack)
+    with RunningService(dialog_service, endpoint), \
+            RunningService(services["grounder"], endpoint), \
+            RunningService(services["synth"], endpoint), \
+            RunningService(services["perception"], endpoint), \
+            RunningService(services["robot"], endpoint), \
+            BusClient(client_config([endpoint])) as client:
+        wait_subscribed(client)
+        listener = Listener(client, "bus-5")
+        listener.send(Utterance(session_id="bus-5", scene="sorting-01", audio_wav=synthesize(
+            "pick up the blue block with your right hand", voice="en-us+f2")))
+        assert listener.next("prompt", timeout=60).text == \
+            "Will the blue block remain within reach?"
+        # While the robot asks, the recording is heard as an answer.
+        listener.send(Utterance(session_id="bus-5",
+                                audio_wav=synthesize("yes it will", voice="en-us")))
+        done = listener.next("done", timeout=60)
+    said = [line.text for line in done.result.transcript if line.speaker == "user"]
+    assert said == ["pick up the blue block with your right hand", "yes it will"]
+    assert [p.answer for p in done.result.prompts] == ["yes"]
+
+
+def test_speech_not_for_the_robot_is_not_caught(endpoint, tmp_path):
+    from services.dialog.speech_out import synthesize
+    dialog_service, _ = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"))
+    with RunningService(dialog_service, endpoint), BusClient(client_config([endpoint])) as client:
+        wait_subscribed(client)
+        listener = Listener(client, "bus-6")
+        listener.send(Utterance(session_id="bus-6", audio_wav=synthesize(
+            "call my mother tomorrow morning", voice="en-us+f2")))
+        assert listener.next(timeout=60).text == \
+            "Sorry, I didn't catch that. Please say it again."

@@ -24,9 +24,9 @@ def frames(data: bytes) -> int:
 
 
 def test_speech_out_is_a_real_wav_and_every_utterance_is_its_own():
-    long = synthesize("Will the blue block remain within reach?")
-    short = synthesize("Yes.")
-    again = synthesize("Will the blue block remain within reach?")
+    long = synthesize("Will the blue block remain within reach?", voice="en-us")
+    short = synthesize("Yes.", voice="en-us")
+    again = synthesize("Will the blue block remain within reach?", voice="en-us")
     assert frames(long) > 22050 // 2 and frames(short) > 1000
     assert frames(long) > 2 * frames(short)
     assert abs(frames(again) - frames(long)) < frames(long) // 10  # not the short one's file
@@ -39,9 +39,9 @@ def test_speech_out_prints_nothing_on_stdout():
     program = textwrap.dedent("""
         from services.dialog.speech_out import synthesize
         import sys
-        data = synthesize("I can't reach the planner, trying again.")
+        data = synthesize("I can't reach the planner, trying again.", voice="en-us")
         sys.stderr.write(f"bytes={len(data)}\\n")
-        synthesize("Done.")
+        synthesize("Done.", voice="en-us")
     """)
     run = subprocess.run([sys.executable, "-c", program], capture_output=True, timeout=60,
                          cwd=os.getcwd())
@@ -51,7 +51,7 @@ def test_speech_out_prints_nothing_on_stdout():
 
 
 def test_pcm16k_resamples_and_rejects_what_is_not_a_wav():
-    audio = pcm16k(synthesize("yes"))
+    audio = pcm16k(synthesize("yes", voice="en-us"))
     assert len(audio) % 2 == 0 and len(audio) > 16000 * 2 * 0.5
     with pytest.raises(speech_in.RecognitionError, match="not a PCM WAV"):
         pcm16k(b"RIFF garbage")
@@ -62,17 +62,109 @@ def recognizer() -> Recognizer:
     return Recognizer(vosk_model="")
 
 
+def say(text: str, voice: str = "en-us") -> bytes:
+    return synthesize(text, voice=voice)
+
+
 @pytest.mark.parametrize("said", ["yes", "no"])
 def test_spoken_answers_are_recognized(recognizer, said):
-    assert recognizer.transcribe(synthesize(said)) == said
+    assert recognizer.transcribe(say(said)) == said
+
+
+@pytest.mark.parametrize("said, meaning", [("no it won't", "no"), ("of course", "yes"),
+                                           ("definitely not", "no"), ("yes it will", "yes")])
+def test_answers_are_heard_with_the_answers_grammar(recognizer, said, meaning):
+    from services.dialog.answers import classify
+    hearing = recognizer.recognize(say(said, "en-us+f2"), "answer")
+    assert classify(hearing.text) == meaning, hearing
+
+
+def test_an_instruction_said_while_an_answer_is_expected_is_still_heard(recognizer):
+    hearing = recognizer.recognize(say("pick up the red cube", "en-us+f2"), "answer")
+    assert hearing.text == "pick up the red cube" and hearing.search == "instruction"
 
 
 def test_a_spoken_instruction_is_recognized(recognizer):
-    heard = recognizer.transcribe(synthesize("take the red cube"))
+    heard = recognizer.transcribe(say("take the red cube"))
     assert heard.split()[-3:] == ["the", "red", "cube"], heard
+
+
+def test_a_longer_instruction_is_recognized_word_for_word(recognizer):
+    said = "pick up the blue block and put it in the bin on your left"
+    assert recognizer.transcribe(say(said, "en-us+f2")) == said
+
+
+def test_the_nbest_list_is_distinct_hypotheses_best_first(recognizer):
+    hearing = recognizer.recognize(say("put the red cube in the left bin", "en-us+f2"))
+    assert hearing.nbest[0] == hearing.text and len(hearing.nbest) >= 2
+    assert len(set(hearing.nbest)) == len(hearing.nbest) <= speech_in.NBEST
+    assert all(h and "(" not in h and "<" not in h for h in hearing.nbest)
+
+
+def test_speech_not_for_the_robot_is_rejected(recognizer):
+    off = ["go forward ten meters", "how is the weather today", "call my mother tomorrow "
+           "morning", "the meeting starts at nine"]
+    hearings = [recognizer.recognize(say(text, "en-us+f2")) for text in off]
+    rejected = [h for h in hearings if h.rejected and h.text == "" and h.reason]
+    assert len(rejected) >= 3, [(h.heard, h.posterior, h.lm_per_word) for h in hearings]
+    assert not recognizer.recognize(say("pick up the red cube", "en-us+f2")).rejected
+
+
+def test_silence_is_nothing_heard(recognizer):
+    from services.dialog.speech_in import wav_bytes
+    hearing = recognizer.recognize(wav_bytes(b"\0\0" * 16000))
+    assert hearing.text == "" and not hearing.nbest
+
+
+def test_a_bad_expectation_is_refused(recognizer):
+    with pytest.raises(speech_in.RecognitionError, match="expect must be"):
+        recognizer.recognize(say("yes"), "question")
+
+
+def test_the_decoder_is_built_once_and_reused(recognizer):
+    recognizer.transcribe(say("yes"))
+    first = recognizer.decoder()
+    recognizer.transcribe(say("no"))
+    assert recognizer.decoder() is first
+
+
+def test_a_missing_speech_model_is_a_clear_error(tmp_path):
+    with pytest.raises(speech_in.RecognitionError, match="specrepair train speech"):
+        Recognizer(model_dir=tmp_path, vosk_model="").transcribe(say("yes"))
+
+
+def test_decoder_settings_are_read_from_the_file_the_bench_writes(tmp_path):
+    from services.dialog.speech_in import DecoderSettings
+    path = tmp_path / "decoder.json"
+    DecoderSettings(bestpath=True, pad_s=0.1, min_posterior=0.42).save(path, {"exact": 0.9})
+    loaded = DecoderSettings.load(path)
+    assert loaded.bestpath and loaded.pad_s == 0.1 and loaded.min_posterior == 0.42
+    assert DecoderSettings.load(tmp_path / "absent.json") == DecoderSettings()
+
+
+def test_voices_resolve_and_a_missing_piper_falls_back_with_one_warning(monkeypatch, caplog):
+    from services.dialog import speech_out
+    monkeypatch.setattr(speech_out, "piper_available", lambda: False)
+    monkeypatch.setattr(speech_out, "_warned", set())
+    with caplog.at_level("WARNING"):
+        assert speech_out.resolve_voice("piper") == "en-us"
+        assert speech_out.resolve_voice("piper") == "en-us"
+        assert speech_out.resolve_voice("auto") == "en-us"
+    assert len([r for r in caplog.records if "piper" in r.getMessage()]) == 1
+    assert speech_out.resolve_voice("en-us+f2") == "en-us+f2"
+    with pytest.raises(SpeechError, match="no such voice"):
+        speech_out.resolve_voice("../../etc/passwd")
+
+
+@pytest.mark.skipif(not __import__("services.dialog.speech_out", fromlist=["x"])
+                    .piper_available(), reason="Piper (the voice extra) is not installed")
+def test_piper_speaks_when_installed(recognizer):
+    data = say("pick up the red cube", "piper")
+    assert frames(data) > 16000
+    assert recognizer.transcribe(data) == "pick up the red cube"
 
 
 @pytest.mark.skipif(not os.environ.get("VOSK_MODEL"), reason="VOSK_MODEL names no Vosk model")
 def test_vosk_when_a_model_is_given():
-    heard = Recognizer().transcribe(synthesize("yes"))
+    heard = Recognizer().transcribe(synthesize("yes", voice="en-us"))
     assert heard == "yes"
