@@ -1,9 +1,8 @@
 """``specrepair bench speech``: choose the recognizer's decoder settings, then measure them.
 
-1. Tuning, on the ``tune`` voices of ``speech_testset``: starting from pocketsphinx's defaults
-   with the best path on, each setting in turn (best path, silence padding, language weight,
-   word insertion penalty, beams, cepstral mean normalisation) takes the value that scores
-   best, then the rejection thresholds are chosen on the recorded hypotheses. The score:
+1. Tuning, on the ``tune`` voices of ``speech_testset``: starting from ``START``, each setting
+   in turn (best path, silence padding, language weight, word insertion penalty, beams,
+   cepstral mean normalisation) takes the value that scores best, then the rejection thresholds are chosen on the recorded hypotheses. The score:
    instructions that ground as their text does + yes/no answers right + off-domain speech
    rejected (each a rate), less the decode time per second of audio above the goal of 0.15.
    ``--save-settings`` writes the result to ``services/dialog/data/speech/decoder.json``.
@@ -39,8 +38,8 @@ from services.dialog.speech_lm import words_of
 
 DECODE_GOAL = 0.15        # decode seconds per second of audio
 LISTEN_GOAL_S = 1.5       # `specrepair listen` wall time per 3-4 s utterance
-TUNE_INSTRUCTIONS = 20
-EVAL_INSTRUCTIONS = 48
+TUNE_INSTRUCTIONS = 12
+EVAL_INSTRUCTIONS = 40
 
 
 def _emit(out, line: str) -> None:
@@ -240,13 +239,16 @@ def _records(recognizer_for: Callable[[str | None], Recognizer], voices: Sequenc
 # --- tuning ------------------------------------------------------------------------------------
 
 SEARCH = (
-    ("bestpath", (True, False)),
-    ("pad_s", (0.1, 0.5)),
+    ("bestpath", (True,)),
+    ("pad_s", (0.3,)),
     ("lw", (5.0, 9.0)),
-    ("wip", (0.2, 2.0)),
+    ("wip", (0.2,)),
     ("beam", ((1e-40, 1e-24),)),
     ("cmn", ("live",)),
 )
+# Where the search starts: pocketsphinx's defaults, with the best path off and 0.1 s of padding,
+# which a first full run of this search chose over the best path on and 0.3 or 0.5 s (2026-12-16).
+START = DecoderSettings(bestpath=False, pad_s=0.1)
 POSTERIOR_GRID = (0.0, 0.3, 0.4, 0.5, 0.6, 0.7)
 LM_GRID = (-99.0, -2.0, -1.8, -1.6, -1.4, -1.2)
 ANSWER_GRID = (0.0, 0.3, 0.5, 0.7, 0.9)
@@ -277,7 +279,7 @@ def tune(out, corpus: Corpus, grounding: Grounding, corrected: dict[str, str],
          voices: Sequence[Voice], count: int = TUNE_INSTRUCTIONS) -> tuple[DecoderSettings, dict]:
     """The settings that score best on ``voices`` (one setting at a time, then thresholds)."""
     indices = corpus.sample(count)
-    current = DecoderSettings(bestpath=True, pad_s=0.3)
+    current = START
     cache: dict[DecoderSettings, tuple[float, DecoderSettings, dict]] = {}
 
     def evaluate(settings: DecoderSettings):

@@ -28,6 +28,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     listen.add_argument("--expect", choices=["instruction", "answer"], default="instruction",
                         help="decode as an instruction (the trigram model, default) or as a "
                              "yes/no answer (the answers' grammar first)")
+    listen.add_argument("--recognizer", choices=["pocketsphinx", "whisper"], default=None,
+                        help="pocketsphinx (default) or whisper (faster-whisper tiny.en, the "
+                             "whisper extra; falls back to pocketsphinx when missing)")
     listen.add_argument("--json", action="store_true",
                         help="the whole hearing: text, n-best list, confidence, rejection")
     listen.set_defaults(func=run_listen)
@@ -61,8 +64,8 @@ def run_listen(args: argparse.Namespace) -> int:
         data = Path(args.wav).read_bytes()
     except OSError as exc:
         raise CommandError(f"cannot read {args.wav}: {exc.strerror or exc}") from None
-    recognizer = Recognizer()
     try:
+        recognizer = Recognizer(recognizer=args.recognizer)
         hearing = recognizer.recognize(data, args.expect)
     except RecognitionError as exc:
         raise CommandError(f"{args.wav}: {exc}") from None

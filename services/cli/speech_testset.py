@@ -33,7 +33,7 @@ class Voice:
 
 VOICES = (
     Voice("en-us+f2", "tune", "espeak-ng formant, female variant"),
-    Voice("en-us+klatt", "tune", "espeak-ng Klatt synthesis"),
+    Voice("en-us+klatt", "eval", "espeak-ng Klatt synthesis"),
     Voice("en-us+m1", "eval", "espeak-ng formant, male variant"),
     Voice("en-us+klatt4", "eval", "espeak-ng Klatt synthesis, variant 4"),
     Voice("mb-us1", "eval", "mbrola us1 (female) through espeak-ng"),

@@ -14,7 +14,8 @@ Settings (environment): ``SPECREPAIR_DIALOG_SPEECH`` (default 1; 0 sends text wi
 ``SPECREPAIR_DIALOG_STORE`` (the SQLite file; default ``<state dir>/sessions.sqlite``),
 ``SPECREPAIR_DIALOG_VOICE`` (``auto``: Piper when installed, else espeak-ng's ``en-us``; or
 ``piper`` or an espeak-ng voice name), ``VOSK_MODEL`` (speech in with Vosk instead of
-pocketsphinx). A recording is heard as an answer (the answers' grammar first) while the session
+pocketsphinx), ``SPECREPAIR_RECOGNIZER`` (``pocketsphinx``, the default, or ``whisper``). A
+recording is heard as an answer (the answers' grammar first) while the session
 waits for one, and as an instruction otherwise; speech the recognizer rejects reaches the
 session as nothing heard ("Sorry, I didn't catch that").
 

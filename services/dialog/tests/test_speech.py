@@ -168,3 +168,26 @@ def test_piper_speaks_when_installed(recognizer):
 def test_vosk_when_a_model_is_given():
     heard = Recognizer().transcribe(synthesize("yes", voice="en-us"))
     assert heard == "yes"
+
+
+def test_an_unknown_recognizer_is_refused():
+    with pytest.raises(speech_in.RecognitionError, match="no recognizer 'kaldi'"):
+        Recognizer(recognizer="kaldi")
+
+
+def test_whisper_words_are_matched_to_the_vocabulary():
+    from services.dialog.speech_in import match_vocabulary
+    vocabulary = {"pick", "up", "the", "red", "cube", "bin", "left", "container"}
+    assert match_vocabulary("pick up the rad cube".split(), vocabulary) == \
+        "pick up the red cube".split()
+    assert match_vocabulary(["contaner", "zebra"], vocabulary) == ["container", "zebra"]
+
+
+@pytest.mark.skipif(not speech_in.whisper_available(),
+                    reason="faster-whisper and the tiny.en weights (the whisper extra) are not "
+                           "installed")
+def test_whisper_when_installed_hears_what_pocketsphinx_does_not():
+    whisper = Recognizer(recognizer="whisper")
+    assert whisper.transcribe(say("pick up the blue cube and drop it in the right bin")) == \
+        "pick up the blue cube and drop it in the right bin"
+    assert whisper.recognize(say("go forward ten meters")).text == ""
