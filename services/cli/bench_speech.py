@@ -1,6 +1,7 @@
 """``specrepair bench speech``: choose the recognizer's decoder settings, then measure them.
 
-1. Tuning, on the ``tune`` voices of ``speech_testset``: starting from ``START``, each setting
+1. Tuning, on the ``tune`` voices of ``speech_testset`` with every scene held out of the model
+   in its fold (as below): starting from ``START``, each setting
    in turn (best path, silence padding, language weight, word insertion penalty, beams,
    cepstral mean normalisation) takes the value that scores best, then the rejection thresholds are chosen on the recorded hypotheses. The score:
    instructions that ground as their text does + yes/no answers right + off-domain speech
@@ -236,6 +237,33 @@ def _records(recognizer_for: Callable[[str | None], Recognizer], voices: Sequenc
     return records
 
 
+_FOLD_DIR: Path | None = None
+
+
+def _fold_recognizers(corpus: Corpus, settings: DecoderSettings
+                      ) -> Callable[[str | None], Recognizer]:
+    """Recognizers by held-out scene (None: the packaged model), one decoder at a time; each
+    fold's model is built once per run."""
+    global _FOLD_DIR
+    if _FOLD_DIR is None:
+        _FOLD_DIR = Path(tempfile.mkdtemp(prefix="specrepair-speech-folds-"))
+    folds: dict[str | None, Recognizer] = {}
+
+    def recognizer_for(scene: str | None) -> Recognizer:
+        if scene not in folds:
+            folds.clear()
+            model_dir = speech_in.MODEL_DIR
+            if scene is not None:
+                model_dir = _FOLD_DIR / scene
+                if not (model_dir / speech_in.MANIFEST_NAME).is_file():
+                    keep = [t for t, s in zip(corpus.texts, corpus.scenes) if s != scene]
+                    speech_in.build_model(keep, model_dir)
+            folds[scene] = Recognizer(model_dir=model_dir, settings=settings)
+        return folds[scene]
+
+    return recognizer_for
+
+
 # --- tuning ------------------------------------------------------------------------------------
 
 SEARCH = (
@@ -286,8 +314,10 @@ def tune(out, corpus: Corpus, grounding: Grounding, corrected: dict[str, str],
         decode_settings = dataclasses.replace(settings, min_posterior=0.0, min_lm_per_word=-99,
                                               min_answer_posterior=0.0)
         if decode_settings not in cache:
-            records = _records(lambda _scene: Recognizer(settings=decode_settings), voices,
-                               corpus, indices, out, folds=False)
+            # Held-out folds here too: the rejection threshold must see instructions the
+            # model has not been built from, as a user's are.
+            records = _records(_fold_recognizers(corpus, decode_settings), voices, corpus,
+                               indices, out, folds=True)
             chosen, measured = _thresholds(records, decode_settings, grounding, corrected)
             cache[decode_settings] = (objective(measured), chosen, measured)
             _emit(out, f"  {_describe(chosen)}: score {objective(measured):.3f} "
@@ -319,21 +349,8 @@ def evaluate(out, corpus: Corpus, grounding: Grounding, corrected: dict[str, str
              count: int = EVAL_INSTRUCTIONS) -> dict:
     """Per voice and overall, with every corpus scene held out of the model in its fold."""
     indices = corpus.sample(count)
-    folds: dict[str | None, Recognizer] = {}
-    workdir = Path(tempfile.mkdtemp(prefix="specrepair-speech-folds-"))
-
-    def recognizer_for(scene: str | None) -> Recognizer:
-        if scene not in folds:
-            folds.clear()  # one fold's decoder at a time
-            model_dir = speech_in.MODEL_DIR
-            if scene is not None:
-                model_dir = workdir / scene
-                keep = [t for t, s in zip(corpus.texts, corpus.scenes) if s != scene]
-                speech_in.build_model(keep, model_dir)
-            folds[scene] = Recognizer(model_dir=model_dir, settings=settings)
-        return folds[scene]
-
-    records = _records(recognizer_for, voices, corpus, indices, out, folds=True)
+    records = _records(_fold_recognizers(corpus, settings), voices, corpus, indices, out,
+                       folds=True)
     result = {"voices": {}}
     for voice in voices:
         mine = [r for r in records if r.voice == voice.name]
