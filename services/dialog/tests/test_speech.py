@@ -68,7 +68,7 @@ def say(text: str, voice: str = "en-us") -> bytes:
 
 @pytest.mark.parametrize("said", ["yes", "no"])
 def test_spoken_answers_are_recognized(recognizer, said):
-    assert recognizer.transcribe(say(said)) == said
+    assert recognizer.transcribe(say(said), "answer") == said
 
 
 @pytest.mark.parametrize("said, meaning", [("no it won't", "no"), ("of course", "yes"),
@@ -122,9 +122,9 @@ def test_a_bad_expectation_is_refused(recognizer):
 
 
 def test_the_decoder_is_built_once_and_reused(recognizer):
-    recognizer.transcribe(say("yes"))
+    recognizer.transcribe(say("yes"), "answer")
     first = recognizer.decoder()
-    recognizer.transcribe(say("no"))
+    recognizer.transcribe(say("no"), "answer")
     assert recognizer.decoder() is first
 
 
