@@ -151,6 +151,41 @@ def test_garbage_and_an_unknown_session_get_clear_replies(real):
         assert dialog.next_say(timeout=30).text.startswith("There is no question")
 
 
+def test_a_spoken_instruction_and_spoken_answers_run_a_whole_session(real):
+    # Before the planner-killing test: that one leaves the stack without its original synth.
+    from services.dialog.speech_out import synthesize
+    with BusClient(client_config([real["endpoint"]])) as client, \
+            DialogClient(client, "e2e-spoken") as dialog:
+        dialog.wait_for_dialog(timeout=30)
+        dialog.utter(audio_wav=synthesize(PAPER_SORTING, voice="en-us+f2"), scene="sorting-01",
+                     execute=False)
+        questions = []
+        while True:
+            say = dialog.next_say(timeout=300)
+            if say.kind == "prompt":
+                questions.append(say.text)
+                dialog.utter(audio_wav=synthesize("yes it will", voice="en-us"))
+            if say.kind == "done":
+                break
+    assert questions[:1] == ["Will the blue cube remain within reach?"]
+    assert say.result.verdict == "realizable"
+    said = [line.text for line in say.result.transcript if line.speaker == "user"]
+    assert said == [PAPER_SORTING.lower()] + ["yes it will"] * len(questions)
+
+
+@pytest.mark.slow
+def test_chat_with_a_spoken_instruction_runs_a_whole_session(real, tmp_path):
+    from services.dialog.speech_out import synthesize
+    wav = tmp_path / "instruction.wav"
+    wav.write_bytes(synthesize(PAPER_SORTING, voice="en-us+f2"))
+    run = subprocess.run([sys.executable, "-m", "services.cli", "chat", "--wav", str(wav),
+                          "--scene", "sorting-01", "--quiet", "--connect", real["endpoint"]],
+                         env=real["env"], input="yes\n\n", text=True, capture_output=True,
+                         timeout=900)
+    assert run.returncode == 0, run.stderr
+    assert "robot: Will the blue cube remain within reach?" in run.stdout
+    assert "robot: Done: the task is complete." in run.stdout, run.stdout
+
 def test_a_planner_killed_mid_session_is_announced_and_the_session_resumes(real):
     record = msgspec.json.decode((real["home"] / "run" / "stack.json").read_bytes(),
                                  type=StackRecord)
@@ -243,37 +278,3 @@ def test_every_scene_carries_out_an_instruction_after_yes(real, scene, instructi
     assert len(questions) == len(set(questions))
     assert not any("remain within reach and remain within reach" in q for q in questions)
 
-
-def test_a_spoken_instruction_and_spoken_answers_run_a_whole_session(real):
-    from services.dialog.speech_out import synthesize
-    with BusClient(client_config([real["endpoint"]])) as client, \
-            DialogClient(client, "e2e-spoken") as dialog:
-        dialog.wait_for_dialog(timeout=30)
-        dialog.utter(audio_wav=synthesize(PAPER_SORTING, voice="en-us+f2"), scene="sorting-01",
-                     execute=False)
-        questions = []
-        while True:
-            say = dialog.next_say(timeout=300)
-            if say.kind == "prompt":
-                questions.append(say.text)
-                dialog.utter(audio_wav=synthesize("yes it will", voice="en-us"))
-            if say.kind == "done":
-                break
-    assert questions[:1] == ["Will the blue cube remain within reach?"]
-    assert say.result.verdict == "realizable"
-    said = [line.text for line in say.result.transcript if line.speaker == "user"]
-    assert said == [PAPER_SORTING.lower()] + ["yes it will"] * len(questions)
-
-
-@pytest.mark.slow
-def test_chat_with_a_spoken_instruction_runs_a_whole_session(real, tmp_path):
-    from services.dialog.speech_out import synthesize
-    wav = tmp_path / "instruction.wav"
-    wav.write_bytes(synthesize(PAPER_SORTING, voice="en-us+f2"))
-    run = subprocess.run([sys.executable, "-m", "services.cli", "chat", "--wav", str(wav),
-                          "--scene", "sorting-01", "--quiet", "--connect", real["endpoint"]],
-                         env=real["env"], input="yes\n\n", text=True, capture_output=True,
-                         timeout=900)
-    assert run.returncode == 0, run.stderr
-    assert "robot: Will the blue cube remain within reach?" in run.stdout
-    assert "robot: Done: the task is complete." in run.stdout, run.stdout

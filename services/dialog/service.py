@@ -78,6 +78,10 @@ class Dialog:
         self._seq: dict[str, itertools.count] = {}
         self._pool = concurrent.futures.ThreadPoolExecutor(REQUEST_WORKERS,
                                                            thread_name_prefix="dialog-call")
+        # Speech in has a thread of its own: calls waiting on a slow service never delay it,
+        # and the recognizer's one decoder is used by one thread.
+        self._listener = concurrent.futures.ThreadPoolExecutor(1,
+                                                               thread_name_prefix="dialog-listen")
         self._says: queue.Queue = queue.Queue()
         self._speaker: threading.Thread | None = None
 
@@ -96,6 +100,7 @@ class Dialog:
         while not stop.is_set():
             self.step(timeout=0.1)
         self._pool.shutdown(wait=False, cancel_futures=True)
+        self._listener.shutdown(wait=False, cancel_futures=True)
         if self._speaker is not None:
             self._says.put(None)
 
@@ -158,7 +163,7 @@ class Dialog:
             session = self.sessions.get(message.session_id)
             expect = "answer" if session is not None and session.state == "asking" \
                 else "instruction"
-            self._pool.submit(self._transcribe, message, expect)
+            self._listener.submit(self._transcribe, message, expect)
             return
         self._on_heard(message, message.text or "")
 
