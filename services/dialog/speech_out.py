@@ -171,14 +171,15 @@ class Speaker:
         self._count = 0
         self._start_lock = threading.Lock()
 
-    def wav(self, text: str, *, time_limit_s: float | None = None) -> bytes:
+    def wav(self, text: str, *, time_limit_s: float | None = None,
+            voice: str | None = None) -> bytes:
         """The WAV of ``text``; SpeechError if it is empty, espeak fails or it takes too long."""
         text = " ".join(text.split())
         if not text:
             raise SpeechError("nothing to say: the text is empty")
         self._ensure_thread()
         done: queue.Queue = queue.Queue(maxsize=1)
-        self._jobs.put((text, done))
+        self._jobs.put((text, voice or self.voice, done))
         limit = time_limit_s or self.time_limit_s
         try:
             ok, value = done.get(timeout=limit)
@@ -205,18 +206,18 @@ class Speaker:
 
     def _serve(self) -> None:
         while True:
-            text, done = self._jobs.get()
+            text, voice, done = self._jobs.get()
             try:
-                done.put((True, self._synthesize(text)))
+                done.put((True, self._synthesize(text, voice)))
             except Exception as exc:  # reported to the caller, never the end of the thread
                 log.warning("speech synthesis failed: %s", exc)
                 done.put((False, f"speech synthesis failed: {exc}"))
 
-    def _synthesize(self, text: str) -> bytes:
+    def _synthesize(self, text: str, voice: str | None) -> bytes:
         self._count += 1
         path = self._dir / f"say-{self._count}.wav"
         with silenced_stdout():
-            engine = self._open()
+            engine = self._open(voice)
             engine.save_to_file(text, str(path))
             engine.runAndWait()
             # espeak calls back from its own thread, and the driver's loop can end before the
@@ -235,7 +236,7 @@ class Speaker:
         _check_wav(data)
         return data
 
-    def _open(self):
+    def _open(self, voice: str | None = None):
         if self._engine is None:
             import pyttsx3  # imported late: loading espeak costs time and prints nothing useful
             from pyttsx3.drivers import espeak as espeak_driver
@@ -251,8 +252,8 @@ class Speaker:
             self._engine = engine
         # pyttsx3 keeps one engine per process: every speaker sets its own voice each time.
         self._engine.setProperty("rate", self.rate)
-        if self.voice:
-            self._engine.setProperty("voice", self.voice)
+        if voice or self.voice:
+            self._engine.setProperty("voice", voice or self.voice)
         return self._engine
 
     def _cancel(self) -> None:
@@ -280,16 +281,36 @@ def _check_wav(data: bytes) -> None:
         raise SpeechError("espeak wrote an empty WAV")
 
 
-_speakers: dict[str, Speaker | PiperSpeaker] = {}
+_speakers: dict = {}
 _default_lock = threading.Lock()
 
 
-def speaker(voice: str | None = None) -> Speaker | PiperSpeaker:
+class _Voice:
+    """One espeak-ng voice of the process's one espeak speaker (pyttsx3 keeps one engine per
+    process, so every voice goes through the same engine thread)."""
+
+    def __init__(self, engine: Speaker, voice: str):
+        self.engine, self.voice = engine, voice
+
+    def wav(self, text: str, *, time_limit_s: float | None = None) -> bytes:
+        return self.engine.wav(text, time_limit_s=time_limit_s, voice=self.voice)
+
+    def save(self, text: str, path: str | Path) -> Path:
+        path = Path(path)
+        path.write_bytes(self.wav(text))
+        return path
+
+
+def speaker(voice: str | None = None) -> _Voice | PiperSpeaker:
     """The process's speaker for ``voice`` (see ``resolve_voice``), made once."""
     name = resolve_voice(voice)
     with _default_lock:
         if name not in _speakers:
-            _speakers[name] = PiperSpeaker() if name == PIPER else Speaker(voice=name)
+            if name == PIPER:
+                _speakers[name] = PiperSpeaker()
+            else:
+                engine = _speakers.setdefault("", Speaker())
+                _speakers[name] = _Voice(engine, name)
         return _speakers[name]
 
 
