@@ -13,23 +13,24 @@ import os
 import signal
 import subprocess
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 
 import msgspec
 import pytest
 
 from common import keys
-from common.client import BusClient, NoReply, RemoteError
-from common.config import client_config
+from common.client import NoReply, RemoteError
 from common.messages import GroundRequest, SceneRequest, SynthRequest, WorldQuery
 from common.scenes import load_scene
 from common.spec import Conjunct, Spec, Variable
 from services.cli.stack import StackRecord, is_running
 from services.dialog.client import DialogClient
-from tests.conftest import free_port
+from tests.conftest import free_port, stack_client
 from tests.waiting import wait_for
 
 PAPER_SORTING = "Pick up the blue cube with your right hand"
+SCENES = Path(__file__).parent / "scenes"
 PAPER_STACKING = "Take the red cube"
 
 
@@ -49,9 +50,9 @@ PROBES = {
 }
 
 
-@pytest.fixture(scope="module")
-def stack(tmp_path_factory):
-    home = tmp_path_factory.mktemp("specrepair-e2e")
+@contextmanager
+def running_stack(home: Path):
+    """`specrepair up --detach` on a free port under ``home``; down again on leaving."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     env = dict(os.environ, SPECREPAIR_HOME=str(home), SPECREPAIR_DIALOG_SPEECH="0")
     env.pop("SPECREPAIR_ZENOH_CONNECT", None)
@@ -59,7 +60,7 @@ def stack(tmp_path_factory):
                     timeout=200)
     assert up.returncode == 0, up.stderr
     try:
-        with BusClient(client_config([endpoint])) as client:
+        with stack_client(endpoint, home, "dialog") as client:  # the dialog asks them
             missing = []
             for name, (key, example) in PROBES.items():
                 try:
@@ -72,6 +73,21 @@ def stack(tmp_path_factory):
         yield {"endpoint": endpoint, "env": env, "home": home, "missing": missing}
     finally:
         specrepair("down", env=env)
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    with running_stack(tmp_path_factory.mktemp("specrepair-e2e")) as running:
+        yield running
+
+
+@pytest.fixture
+def own_stack(tmp_path):
+    """A stack of its own, for a test that kills one of its services."""
+    with running_stack(tmp_path) as running:
+        if running["missing"]:
+            pytest.skip(f"not implemented yet: {', '.join(running['missing'])}")
+        yield running
 
 
 @pytest.fixture
@@ -123,8 +139,7 @@ def test_an_unsatisfiable_instruction_is_explained_with_its_phrases(real):
                      "--no-execute")
     assert result["verdict"] == "unsatisfiable", robot_lines(result)
     assert robot_lines(result)[-2] == (
-        "I can't drop it in the right bin: you didn't ask me to pick anything up with my right "
-        "hand first.")
+        "I can't drop it in the right bin: you didn't ask me to pick anything up first.")
     assert not result["executed"] and not result["prompts"]
 
 
@@ -141,7 +156,8 @@ def test_an_instruction_it_cannot_understand_ends_the_session_with_status_2(real
 
 
 def test_garbage_and_an_unknown_session_get_clear_replies(real):
-    with BusClient(client_config([real["endpoint"]])) as client, DialogClient(client) as dialog:
+    with stack_client(real["endpoint"], real["home"], "cli") as client, \
+            DialogClient(client) as dialog:
         dialog.wait_for_dialog()
         dialog.utter("zxq blorp vvv")
         assert dialog.next_say(timeout=120).text == ("Sorry. I could not understand the instruction: "
@@ -152,9 +168,8 @@ def test_garbage_and_an_unknown_session_get_clear_replies(real):
 
 
 def test_a_spoken_instruction_and_spoken_answers_run_a_whole_session(real):
-    # Before the planner-killing test: that one leaves the stack without its original synth.
     from services.dialog.speech_out import synthesize
-    with BusClient(client_config([real["endpoint"]])) as client, \
+    with stack_client(real["endpoint"], real["home"], "cli") as client, \
             DialogClient(client, "e2e-spoken") as dialog:
         dialog.wait_for_dialog(timeout=30)
         dialog.utter(audio_wav=synthesize(PAPER_SORTING, voice="en-us+f2"), scene="sorting-01",
@@ -186,12 +201,14 @@ def test_chat_with_a_spoken_instruction_runs_a_whole_session(real, tmp_path):
     assert "robot: Will the blue cube remain within reach?" in run.stdout
     assert "robot: Done: the task is complete." in run.stdout, run.stdout
 
-def test_a_planner_killed_mid_session_is_announced_and_the_session_resumes(real):
-    record = msgspec.json.decode((real["home"] / "run" / "stack.json").read_bytes(),
+
+def test_a_planner_killed_mid_session_is_announced_and_the_session_resumes(own_stack):
+    record = msgspec.json.decode((own_stack["home"] / "run" / "stack.json").read_bytes(),
                                  type=StackRecord)
     (synth,) = [p for p in record.processes if p.name == "synth"]
-    env = dict(real["env"], SPECREPAIR_ZENOH_CONNECT=real["endpoint"])
-    with BusClient(client_config([real["endpoint"]])) as client, DialogClient(client) as dialog:
+    env = dict(own_stack["env"], SPECREPAIR_ZENOH_CONNECT=own_stack["endpoint"])
+    with stack_client(own_stack["endpoint"], own_stack["home"], "cli") as client, \
+            DialogClient(client) as dialog:
         dialog.wait_for_dialog()
         dialog.utter(PAPER_SORTING, scene="sorting-01", execute=False)
         while (say := dialog.next_say(timeout=300)).kind != "prompt":
@@ -200,7 +217,7 @@ def test_a_planner_killed_mid_session_is_announced_and_the_session_resumes(real)
         wait_for(lambda: not is_running(synth), timeout=30, what="synth to stop")
         dialog.utter("yes")
         assert dialog.next_say(timeout=120).text == "I can't reach the planner, trying again."
-        log = open(Path(real["home"]) / "synth-restarted.log", "wb")
+        log = open(Path(own_stack["home"]) / "synth-restarted.log", "wb")
         restarted = subprocess.Popen([sys.executable, "-m", "services.synth"], env=env,
                                      stdout=log, stderr=subprocess.STDOUT)
         try:
@@ -213,6 +230,45 @@ def test_a_planner_killed_mid_session_is_announced_and_the_session_resumes(real)
             restarted.terminate()
             restarted.wait(timeout=30)
             log.close()
+
+
+def test_a_reference_that_fits_two_cubes_is_asked_about_before_anything_else(real):
+    result = session(real, str(SCENES / "two-blue-sorting.json"),
+                     "Put the blue cube in the left bin.", "--answer", "the one on your right",
+                     "--answer", "yes", "--no-execute")
+    first = robot_lines(result)[0]
+    assert first.startswith("Which blue cube do you mean") and "left" in first \
+        and "right" in first
+    assert result["clarifications"][0]["chosen"] == "cube_blue_2"
+    assert result["verdict"] == "realizable"
+    assert "observed_cube_blue_2" in result["spec"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene,instruction,answer,expected", [
+    ("two-blue-stacking.json", "Put the red cube on the blue cube.", "the one on your left",
+     {"cube_red_1": ("on", "cube_blue_1")}),
+    ("two-blue-sorting.json", "Put the blue cube in the left bin.", "the one on your right",
+     {"cube_blue_2": ("in", "bin_left"), "cube_blue_1": ("in", None)}),
+])
+def test_the_answer_to_which_one_is_what_the_robot_does(real, scene, instruction, answer,
+                                                        expected):
+    result = session(real, str(SCENES / scene), instruction, "--answer", answer,
+                     "--answer", "yes")
+    assert robot_lines(result)[0].startswith("Which blue cube do you mean")
+    assert result["executed"] and result["task_complete"], robot_lines(result)
+    final = {o["id"]: o for o in result["final_world"]["objects"]}
+    for cube, (relation, other) in expected.items():
+        assert final[cube].get(relation) == other, final[cube]
+
+
+def test_the_bottom_of_a_tower_needs_the_blocks_on_it_taken_off_first(real):
+    result = session(real, str(SCENES / "tower-of-three.json"), "Pick up the bottom cube",
+                     "--answer", "yes", "--no-execute")
+    assert [p["text"] for p in result["prompts"]] == [
+        "Will the bottom cube remain within reach and will you remove the blocks on top of the "
+        "bottom cube?"]
+    assert result["verdict"] == "realizable"
 
 
 @pytest.mark.slow

@@ -25,9 +25,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "listen", help="a WAV file to text (pocketsphinx with the packaged speech model, or "
                        "Vosk with VOSK_MODEL)")
     listen.add_argument("wav", metavar="F.wav")
-    listen.add_argument("--expect", choices=["instruction", "answer"], default="instruction",
-                        help="decode as an instruction (the trigram model, default) or as a "
-                             "yes/no answer (the answers' grammar first)")
+    listen.add_argument("--expect", choices=["instruction", "answer", "which"],
+                        default="instruction",
+                        help="decode as an instruction (the trigram model, default), as a "
+                             "yes/no answer (the answers' grammar first) or as the answer to a "
+                             "which-question (that grammar first)")
     listen.add_argument("--recognizer", choices=["pocketsphinx", "whisper"], default=None,
                         help="pocketsphinx (default) or whisper (faster-whisper tiny.en, the "
                              "whisper extra; falls back to pocketsphinx when missing)")

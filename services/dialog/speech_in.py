@@ -15,6 +15,11 @@
   from that local folder only, prompted with the robot's words; its words are matched to the
   speech model's vocabulary (one or two letters off: "bean" -> "bin"). Missing, it falls back
   to pocketsphinx with one warning.
+  While the robot asks *which* object a phrase means, a grammar of the answers to such a
+  question decodes first: a yes/no answer, a noun phrase with its prepositional phrases ("the
+  one on your left", "the blue one") or calling it off ("never mind"), over the words at least
+  ``MIN_INSTRUCTIONS`` instructions of the grounder's corpus use (with their Penn Treebank
+  tags) and the packaged dictionary has; the trigram model hears what it is unsure of.
 
 The decoder settings (beams, weights, best path, silence padding, cepstral mean normalisation,
 the rejection threshold) are data, ``data/speech/decoder.json``, chosen by
@@ -31,10 +36,11 @@ import itertools
 import json
 import logging
 import os
+import re
 import threading
 import time
 import wave
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Literal
@@ -57,8 +63,10 @@ GROUNDER_CORPUS = Path(__file__).resolve().parents[1] / "grounder" / "data" / "c
 MAX_SECONDS = 60.0
 NBEST = 10
 
-Expect = Literal["instruction", "answer"]
-EXPECTS = ("instruction", "answer")
+# What the dialog waits for: an instruction, the answer to a yes/no question, or the answer to a
+# which-question ("the one on your left", "never mind").
+Expect = Literal["instruction", "answer", "which"]
+EXPECTS = ("instruction", "answer", "which")
 
 # The answers people give to a yes/no question as they say them (the classifier's phrases in
 # ``answers`` are written without apostrophes; the builder restores them).
@@ -70,6 +78,9 @@ ANSWER_PHRASES = (
     "maybe", "i don't know", "not sure", "yes it does", "no it doesn't", "it doesn't",
     "yes it can", "no it can't", "sure it will", "no it will not",
 )
+# Calling the task off when asked which object was meant (services.dialog.answers.cancels).
+CANCEL_PHRASES = ("never mind", "forget it", "cancel", "nothing", "neither", "none of them",
+                  "neither of them", "stop")
 
 
 class RecognitionError(RuntimeError):
@@ -108,10 +119,21 @@ def answer_phrases() -> list[str]:
     return phrases
 
 
+def spoken_phrases() -> list[str]:
+    """What the trigram model learns besides the instructions: the answer phrases and the ways
+    of calling a task off when asked which object was meant (ours, then the classifier's in
+    sorted order, so that the model is built the same every time)."""
+    phrases = answer_phrases()
+    for phrase in CANCEL_PHRASES + tuple(sorted(answers.CANCEL_PHRASES)):
+        if phrase not in phrases:
+            phrases.append(phrase)
+    return phrases
+
+
 def build_model(instructions: Sequence[str], out_dir: Path = MODEL_DIR) -> dict:
-    """Build the speech model from ``instructions`` and the answer phrases and write it to
-    ``out_dir``; the manifest is returned."""
-    model = speech_lm.build(instructions, answer_phrases(), _cmudict_text())
+    """Build the speech model from ``instructions`` and the spoken phrases (answers, calling
+    it off) and write it to ``out_dir``; the manifest is returned."""
+    model = speech_lm.build(instructions, spoken_phrases(), _cmudict_text())
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / LM_NAME).write_text(model.arpa)
     (out_dir / DICT_NAME).write_text(model.dictionary)
@@ -126,7 +148,7 @@ def model_is_current(instructions: Sequence[str], model_dir: Path = MODEL_DIR) -
     except (OSError, ValueError):
         return False
     return manifest.get("inputs_sha256") == speech_lm.inputs_hash(instructions,
-                                                                 answer_phrases())
+                                                                 spoken_phrases())
 
 
 def _acoustic_model() -> Path:
@@ -173,6 +195,124 @@ class DecoderSettings:
     def save(self, path: Path = SETTINGS_FILE, measured: dict | None = None) -> None:
         path.write_text(json.dumps({"settings": asdict(self), "measured": measured or {}},
                                    indent=1) + "\n")
+
+
+# --- the answers to a which-question -----------------------------------------------------------
+
+# Penn Treebank tag (before any dash) -> the grammar's part of speech.
+_PARTS = {"VB": "verb", "RP": "particle", "DT": "det", "PRP$": "det", "JJ": "adj", "JJS": "adj",
+          "NN": "noun", "NNS": "noun", "PRP": "pronoun", "IN": "prep", "TO": "prep",
+          "CC": "conj", "RB": "adverb", "UH": "interjection", "CD": "number"}
+
+
+def parse_lexicon(text: str) -> dict[str, list[str]]:
+    """``TAG: words`` lines (continuation lines keep the tag; ``word=canonical`` allowed;
+    ``#`` comments) as word -> tags."""
+    lexicon: dict[str, list[str]] = {}
+    tag = ""
+    for raw in text.splitlines():
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        head = line.split()[0]
+        if head.endswith(":") or ":" in head:
+            tag, _, line = line.partition(":")
+            tag = tag.strip()
+        for item in line.split():
+            word = item.partition("=")[0].lower()
+            if tag and tag not in lexicon.setdefault(word, []):
+                lexicon[word].append(tag)
+    return lexicon
+
+
+# A word of the corpus is in the grammar when this many instructions use it: rarer words (typos,
+# one-off synonyms) make a grammar this loose that the decoder hears them everywhere.
+MIN_INSTRUCTIONS = 4
+
+
+def corpus_lexicon(path: Path = GROUNDER_CORPUS,
+                   min_instructions: int = MIN_INSTRUCTIONS) -> dict[str, list[str]]:
+    """Word -> Penn Treebank tags as the grounder's annotated corpus uses them (the leaves
+    ``(TAG word)`` of its parse trees), for the words at least ``min_instructions``
+    instructions use; {} when there is no corpus."""
+    lexicon: dict[str, list[str]] = {}
+    used: dict[str, int] = {}
+    try:
+        lines = path.read_text().splitlines()
+    except OSError:
+        return lexicon
+    for line in lines:
+        try:
+            entry = json.loads(line)
+        except ValueError:
+            continue
+        seen: set[str] = set()
+        for tree in entry.get("parse", []) if isinstance(entry, dict) else []:
+            for tag, word in re.findall(r"\(([A-Z$]+) ([^()\s]+)\)", str(tree)):
+                word = word.lower()
+                seen.add(word)
+                if tag not in lexicon.setdefault(word, []):
+                    lexicon[word].append(tag)
+        for word in seen:
+            used[word] = used.get(word, 0) + 1
+    return {w: tags for w, tags in lexicon.items() if used.get(w, 0) >= min_instructions}
+
+
+def jsgf_grammar(lexicon: Mapping[str, Iterable[str]], known: callable = lambda w: True, *,
+                 which: bool = False) -> str:
+    """A JSGF grammar of answers and instructions over the lexicon's words (only those for
+    which ``known(word)``, i.e. that the pronunciation dictionary has); with ``which``, of the
+    answers to a which-question instead: yes/no, a reference, or calling it off."""
+    parts: dict[str, set[str]] = {p: set() for p in set(_PARTS.values())}
+    possessives: set[str] = set()
+    for word, tags in lexicon.items():
+        if not word.replace("'", "").isalpha() or not known(word):
+            continue
+        for tag in tags:
+            part = _PARTS.get(tag.split("-", 1)[0])
+            if part:
+                parts[part].add(word)
+            if tag.startswith("PRP$"):
+                possessives.add(word)
+    answers = [p for p in ANSWER_PHRASES if all(known(w) for w in p.split())]
+    cancel = [p for p in CANCEL_PHRASES if all(known(w) for w in p.split())]
+
+    have = {part for part, words in parts.items() if words}
+
+    def opt(part: str) -> str:  # an optional part, or nothing when the lexicon has no such word
+        return f"[<{part}>] " if part in have else ""
+
+    for needed in ("verb", "noun"):
+        if needed not in have:
+            raise RecognitionError(f"the lexicon has no word tagged as a {needed}")
+    np_rule = f"{opt('det')}{opt('number')}" + ("( <adj> )* " if "adj" in have else "") + "<noun>"
+    rules = {
+        "answer": " | ".join(answers),
+        "instruction": f"<clause> ( {opt('conj')}{opt('adverb')}<clause> )*",
+        "clause": f"{opt('interjection')}{opt('adverb')}<verb> {opt('particle')}<np> "
+                  + ("( <pp> )* " if "prep" in have else "") + f"{opt('particle')}{opt('adverb')}",
+        "np": ("<pronoun> | " if "pronoun" in have else "") + np_rule,
+    }
+    if "prep" in have:
+        rules["pp"] = "<prep> <np>"
+    rules.update({part: " | ".join(sorted(words)) for part, words in parts.items() if words})
+    public = "<answer> | <instruction>"
+    if which:
+        # an answer names one of the candidates: "the left one", "a red one", "the one on your
+        # left"; the demonstratives and quantifiers of instructions ("that", "all") only make
+        # it heard as something else, the possessives ("your") are how sides are said
+        if "det" in have:
+            dets = parts["det"] & ({"the", "a", "an"} | possessives)
+            rules["det"] = " | ".join(sorted(dets or parts["det"]))
+        del rules["instruction"], rules["clause"]
+        rules["reference"] = f"{opt('interjection')}<np> " + ("( <pp> )*" if "prep" in have else "")
+        public = "<answer> | <reference>"
+        if cancel:
+            rules["cancel"] = " | ".join(cancel)
+            public += " | <cancel>"
+    lines = ["#JSGF V1.0;", "grammar specrepair;", f"public <utterance> = {public};"]
+    lines += [f"<{name}> = {' '.join(body.split())};" for name, body in rules.items()]
+    return "\n".join(lines) + "\n"
 
 
 # --- audio -------------------------------------------------------------------------------------
@@ -386,6 +526,7 @@ class Recognizer:
         self._decoder = None
         self._model: _Model | None = None
         self._search = ""
+        self.which_grammar = ""
 
     def transcribe(self, wav: bytes, expect: Expect = "instruction") -> str:
         """The words heard ("" when nothing was recognized or it was not for the robot)."""
@@ -431,13 +572,16 @@ class Recognizer:
             decoder.add_lm_file("instruction", str(self._model.lm))
             known = {w for w in self._model.arpa.vocabulary if decoder.lookup_word(w)}
             decoder.add_jsgf_string("answer", answer_grammar(known))
+            self.which_grammar = jsgf_grammar(corpus_lexicon(), known.__contains__, which=True)
+            decoder.add_jsgf_string("which", self.which_grammar)
             decoder.activate_search("instruction")
             self._search = "instruction"  # pocketsphinx's current_search() may crash
             self._decoder = decoder
         return self._decoder
 
     def decode(self, audio: bytes, search: str) -> Decoded:
-        """One pass of the "instruction" (trigram) or "answer" (grammar) search over PCM."""
+        """One pass of the "instruction" (trigram), "answer" or "which" (grammar) search over
+        PCM."""
         decoder = self.decoder()
         if self._search != search:
             decoder.activate_search(search)
@@ -482,6 +626,16 @@ class Recognizer:
             return -99.0
 
     def _pocketsphinx(self, audio: bytes, expect: Expect) -> Hearing:
+        if expect == "which":
+            # The grammar of such answers is taken unless it is unsure (known with the best
+            # path only) or heard nothing; then the trigram model, with its rejection.
+            which = self.decode(audio, "which")
+            if which.text and (not self.settings.bestpath
+                               or which.posterior >= self.settings.min_answer_posterior):
+                return dataclasses.replace(_answer_hearing(expect, which), search="which")
+            instruction = self.decode(audio, "instruction")
+            return decide(expect, None, instruction, self.lm_per_word(instruction.text),
+                          self.settings)
         answer = self.decode(audio, "answer") if expect == "answer" else None
         if answer is not None and answer_accepted(answer, self.settings):
             return decide(expect, answer, None, 0.0, self.settings)
@@ -515,7 +669,10 @@ class Recognizer:
         reasons = []
         if no_speech > 0.6:
             reasons.append(f"no-speech probability {no_speech:.2f}")
-        if text and lm < self.settings.min_lm_per_word and answers.classify(text) == "unclear":
+        # the answer to a which-question is free text ("the one nearest you"): not judged by
+        # the instructions' model
+        if text and expect != "which" and lm < self.settings.min_lm_per_word \
+                and answers.classify(text) == "unclear":
             reasons.append(f"language model log10 per word {lm:.2f} < "
                            f"{self.settings.min_lm_per_word:g}")
         return Hearing(text="" if reasons else text, expect=expect, nbest=(text,) if text else (),

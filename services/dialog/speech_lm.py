@@ -24,7 +24,7 @@ from collections import Counter, defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-BUILDER_VERSION = 2
+BUILDER_VERSION = 3
 ORDER = 3
 START, END = "<s>", "</s>"
 # ARPA's stand-in for log10(0): the start symbol is a context, never a predicted word.
@@ -33,13 +33,16 @@ LOG10_ZERO = -99.0
 _WORD = re.compile(r"[a-z0-9]+(?:'[a-z]+)?")
 _DIGITS = {"0": "zero", "1": "one", "2": "two", "3": "three", "4": "four", "5": "five",
            "6": "six", "7": "seven", "8": "eight", "9": "nine", "10": "ten"}
+# Ordinals as written ("the 2nd red cube") and as said ("the second red cube").
+_ORDINALS = {"1st": "first", "2nd": "second", "3rd": "third", "4th": "fourth", "5th": "fifth",
+             "6th": "sixth", "7th": "seventh", "8th": "eighth", "9th": "ninth", "10th": "tenth"}
 
 
 def words_of(text: str) -> list[str]:
-    """The spoken words of a written text: lower case, punctuation gone, small numbers as
-    words ("2" -> "two")."""
+    """The spoken words of a written text: lower case, punctuation gone, small numbers and
+    ordinals as words ("2" -> "two", "2nd" -> "second")."""
     text = text.lower().replace("’", "'")
-    return [_DIGITS.get(w, w) for w in _WORD.findall(text)]
+    return [_DIGITS.get(w) or _ORDINALS.get(w, w) for w in _WORD.findall(text)]
 
 
 # --- the n-gram model --------------------------------------------------------------------------
@@ -242,8 +245,8 @@ def corrections(vocabulary: Counter, dictionary: Mapping[str, list[str]]) -> dic
     known = sorted((w for w in vocabulary if w in dictionary), key=lambda w: -vocabulary[w])
     fixed = {}
     for word in vocabulary:
-        if word in dictionary or "'" in word:
-            continue
+        if word in dictionary or "'" in word or not word.isalpha():
+            continue  # a word with digits is no typo of a word with letters
         for candidate in known:
             if vocabulary[candidate] > vocabulary[word] and _one_edit(word, candidate):
                 fixed[word] = candidate

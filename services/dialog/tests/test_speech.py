@@ -13,7 +13,7 @@ import wave
 import pytest
 
 from services.dialog import speech_in
-from services.dialog.speech_in import Recognizer, pcm16k
+from services.dialog.speech_in import Recognizer, jsgf_grammar, parse_lexicon, pcm16k
 from services.dialog.speech_out import SpeechError, synthesize
 
 
@@ -48,6 +48,33 @@ def test_speech_out_prints_nothing_on_stdout():
     assert run.returncode == 0, run.stderr
     assert run.stdout == b""
     assert int(run.stderr.decode().split("bytes=")[1].split()[0]) > 10_000
+
+
+def test_answers_to_a_which_question_have_their_own_grammar():
+    lexicon = parse_lexicon("VB: pick\nDT: the that\nPRP$: your\nJJ: left blue\nNN: cube one\n"
+                            "IN: on")
+    grammar = jsgf_grammar(lexicon, known=lambda w: w != "blue", which=True)
+    assert "public <utterance> = <answer> | <reference> | <cancel>;" in grammar
+    assert "<reference> = <np> ( <pp> )*;" in grammar and "never mind" in grammar
+    assert "<instruction>" not in grammar and "<verb>" in grammar  # no clauses to hear
+    assert "<det> = the | your;" in grammar  # not "that"
+    assert "blue" not in grammar  # what the dictionary lacks is left out
+
+
+def test_the_corpus_gives_the_words_their_tags_and_leaves_out_rare_words(tmp_path):
+    lexicon = speech_in.corpus_lexicon()
+    assert "VB" in lexicon["pick"] and "NN" in lexicon["cube"] and "JJ" in lexicon["red"]
+    corpus = tmp_path / "corpus.jsonl"
+    corpus.write_text("\n".join(
+        '{"text": "x", "parse": ["(S (VB take) (NP (DT the) (NN %s)))"]}' % noun
+        for noun in ["cube"] * speech_in.MIN_INSTRUCTIONS + ["cbue"]) + "\n")
+    rare = speech_in.corpus_lexicon(corpus)
+    assert rare["cube"] == ["NN"] and "cbue" not in rare
+
+
+def test_the_speech_model_knows_the_words_of_calling_it_off():
+    vocabulary = speech_in.load_model().arpa.vocabulary
+    assert {"never", "mind", "forget", "cancel", "neither"} <= vocabulary
 
 
 def test_pcm16k_resamples_and_rejects_what_is_not_a_wav():
@@ -162,6 +189,16 @@ def test_piper_speaks_when_installed(recognizer):
     data = say("pick up the red cube", "piper")
     assert frames(data) > 16000
     assert recognizer.transcribe(data) == "pick up the red cube"
+
+
+@pytest.mark.parametrize("said", ["the left one", "the one on your right",
+                                  "the blue one on the left", "never mind", "yes"])
+def test_spoken_answers_to_a_which_question_are_recognized(recognizer, said):
+    # the article is what the decoder is least sure of, and the answer means the same without
+    def content(text: str) -> list[str]:
+        return [w for w in text.split() if w not in ("the", "a", "an")]
+    hearing = recognizer.recognize(say(said), "which")
+    assert content(hearing.text) == content(said) and hearing.search == "which", hearing
 
 
 @pytest.mark.skipif(not os.environ.get("VOSK_MODEL"), reason="VOSK_MODEL names no Vosk model")

@@ -67,6 +67,14 @@ def test_words_of_reads_text_as_spoken():
     assert words_of("Pick up 2 cubes, then STOP!") == ["pick", "up", "two", "cubes", "then",
                                                        "stop"]
     assert words_of("It won’t.") == ["it", "won't"]
+    assert words_of("Move the 2nd red cube and the 3rd") == ["move", "the", "second", "red",
+                                                             "cube", "and", "the", "third"]
+
+
+def test_a_word_with_digits_is_never_taken_for_a_typo():
+    cmudict = "\n".join(["and AH N D", "the DH AH", "cube K Y UW B", "two T UW"])
+    model = build(["the cube and the cube", "the cube and", "the b2 cube"], [], cmudict)
+    assert model.manifest["corrected"] == {} and "b2" in model.manifest["vocabulary"]
 
 
 def test_the_packaged_speech_model_is_built_from_the_corpus_as_it_is():
@@ -90,8 +98,14 @@ def test_the_packaged_model_covers_every_corpus_word_and_answer():
 
 
 def test_train_speech_writes_a_model_that_is_current(tmp_path):
-    from services.cli import main
-    assert main(["train", "speech", "--out", str(tmp_path / "speech")]) == 0
+    # in a process of its own with another string hash seed: the build is the same every time
+    import os
+    import subprocess
+    import sys
+    run = subprocess.run([sys.executable, "-m", "services.cli", "train", "speech", "--out",
+                          str(tmp_path / "speech")], capture_output=True, text=True, timeout=120,
+                         env=dict(os.environ, PYTHONHASHSEED="12345"))
+    assert run.returncode == 0, run.stderr
     assert speech_in.model_is_current(speech_in.corpus_texts(), tmp_path / "speech")
     assert not speech_in.model_is_current(speech_in.corpus_texts()[1:], tmp_path / "speech")
     for name in (speech_in.LM_NAME, speech_in.DICT_NAME, speech_in.MANIFEST_NAME):
