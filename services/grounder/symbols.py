@@ -109,7 +109,10 @@ def holds(world: World, relation: str, object_id: str, pool: list[str]) -> bool:
     the extreme of the pool (which should contain ``object_id``).
     """
     if relation == "center":
-        row = middle_of_row(world, pool)
+        rows = world.__dict__.setdefault("_row_cache", {})
+        if tuple(pool) not in rows:
+            rows[tuple(pool)] = middle_of_row(world, pool)
+        row = rows[tuple(pool)]
         return object_id == row if row is not None else world.side_of(object_id) == "center"
     if relation in ("left", "right"):
         return world.side_of(object_id) == relation
@@ -125,7 +128,11 @@ def holds(world: World, relation: str, object_id: str, pool: list[str]) -> bool:
     placed = [i for i in pool if world.position(i) is not None]
     if object_id not in placed or len(placed) < 2:
         return False
-    return extremes(world, relation, placed) == [object_id]
+    cache = world.__dict__.setdefault("_extremes_cache", {})
+    key = (relation, tuple(placed))
+    if key not in cache:
+        cache[key] = extremes(world, relation, placed)
+    return cache[key] == [object_id]
 
 
 def extremes(world: World, relation: str, pool: list[str]) -> list[str]:
