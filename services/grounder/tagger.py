@@ -13,8 +13,9 @@ import re
 import unicodedata
 from dataclasses import dataclass, field
 
-from services.grounder.lexicon import (CANONICAL, LEADING_WORDS, LEXICON, MIN_CORRECTABLE,
-                                       PHRASE_REWRITES, PUNCTUATION, REWRITES)
+from services.grounder.lexicon import (CANONICAL, COLOR_WORDS, LEADING_WORDS, LEXICON,
+                                       MIN_CORRECTABLE, PHRASE_REWRITES, PUNCTUATION,
+                                       REWRITES)
 
 MAX_CHARS = 10_000
 MAX_SENTENCE_TOKENS = 40
@@ -74,9 +75,24 @@ _SIDE_BEFORE = frozenset({"the", "your", "my", "to", "on", "at", "far", "his", "
                           "from", "and", "or", "most"})
 
 
+# "the blue ones go in the right bin": a thing said to go somewhere is a thing to put there;
+# without the verb it reads as the verbless clause it means ("the blue ones in the right bin").
+_GO = frozenset({"go", "goes", "belong", "belongs"})
+_PLACE_WORDS = frozenset({"in", "into", "on", "onto", "to", "inside"})
+
+
+def _is_thing_word(word: str) -> bool:
+    tags = LEXICON.get(word, [])
+    return (any(t.startswith(("NN", "PRP")) for t in tags) or word in COLOR_WORDS) \
+        and word not in ("left", "right")
+
+
 def _drop_intensifiers(words: list[str]) -> list[str]:
     out: list[str] = []
     for i, word in enumerate(words):
+        if word in _GO and out and _is_thing_word(out[-1]) \
+                and i + 1 < len(words) and words[i + 1] in _PLACE_WORDS:
+            continue
         if word == "right" and (not out or out[-1] not in _SIDE_BEFORE) and any(
                 tuple(words[i + 1:i + 1 + len(place)]) == place
                 for place in _PLACES_AFTER_INTENSIFIER):

@@ -102,6 +102,14 @@ def test_composed_references_pick_the_one_meant(model, scenes, scene, text, expe
                    "blue block to the same bin.",
      [("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right"),
       ("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
+    # a thing said to go somewhere is put there
+    ("sorting-03", "first grab the red one and throw it in the left bin, then both blue ones go "
+                   "in the right bin",
+     [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left"),
+      ("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right"),
+      ("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right")]),
+    ("sorting-02", "the red cube goes in the left bin",
+     [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left")]),
     # "do the same with", requests and wishes, a same-colour source and target
     ("sorting-02", "Put the red cube in the left bin and do the same with the blue cube",
      [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left"),
