@@ -375,6 +375,9 @@ class Session:
             return actions + self._not_understood(reply.problems)
         self.grounded = reply
         self.spec = reply.spec
+        if reply.problems and not self.replanning:
+            # words it could not read, in an instruction it still understood: say so first
+            actions = actions + self._info(prompts.partly_understood(reply.problems))
         if self.replanning:  # the same instruction in the world as it is now
             self.replanning = False
             inputs = {v.name for v in reply.spec.inputs}

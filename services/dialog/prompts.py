@@ -527,6 +527,13 @@ def not_understood(problems: Sequence[str], *, ask_again: bool = True) -> str:
     return f"{text} Please tell me again what to do." if ask_again else text
 
 
+def partly_understood(problems: Sequence[str]) -> str:
+    """What the grounder could not read in an instruction it still understood enough of ("I
+    don't know the word 'build'"), said before going on with the rest."""
+    said = [sentence(p[:1].upper() + p[1:]) for p in (tidy(p) for p in problems[:3]) if p]
+    return " ".join([*said, "I'll go by the rest of what you said."])
+
+
 def nothing_heard() -> str:
     return "Sorry, I didn't catch that. Please say it again."
 

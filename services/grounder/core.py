@@ -235,14 +235,21 @@ def _fronted_hand(clause: Node, parents: dict[int, Node], grounded) -> str | Non
 def impossible_steps(steps: list[Step], world: World) -> list[str]:
     """What the instruction asks that cannot be done whatever the world does, in the user's
     terms: a cube that is in a bin (it stays there), one cube put into two bins, a cube picked
-    up from under the cube the instruction itself put on it."""
+    up from under the cube the instruction itself put on it, a second cube picked up by a hand
+    that still holds one."""
     problems: list[str] = []
     dropped: dict[str, str] = {}
     covered_by: dict[str, str] = {}
+    holding: dict[str, str] = {}   # hand -> the cube in it
     for step in steps:
         if step.action == "pickup":
             cube = world.objects.get(step.object)
             name = _name(world, step.object)
+            if step.arm in holding and holding[step.arm] != step.object:
+                problems.append(f"I can't pick up {name} with my {step.arm} hand while it holds "
+                                f"{_name(world, holding[step.arm])}: tell me where to put "
+                                f"{_name(world, holding[step.arm])} first")
+            holding[step.arm] = step.object
             if cube is not None and cube.in_ is not None:
                 problems.append(f"{name[0].upper()}{name[1:]} is already in "
                                 f"{_name(world, cube.in_)}: I can't take it out again")
@@ -259,6 +266,8 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
             dropped[step.carried] = step.object
         elif step.action == "stack" and step.carried is not None:
             covered_by[step.object] = step.carried
+        if step.action in ("drop", "stack"):
+            holding.pop(step.arm, None)
     return list(dict.fromkeys(problems))
 
 

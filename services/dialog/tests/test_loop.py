@@ -272,6 +272,17 @@ def test_garbage_that_the_grounder_cannot_ground_asks_for_the_instruction_again(
     assert says(out, "prompt") == ["Will the blue block remain within reach?"]
 
 
+def test_words_the_grounder_could_not_read_are_said_before_going_on():
+    session, stack = sorting_case()
+    good = stack.ground
+    stack.ground = lambda text: msgspec_replace(good, problems=["I don't know the word 'plz'"])
+    out = stack.run(session, session.on_utterance("plz pick up the blue block with your right "
+                                                  "hand"))
+    assert says(out, "info")[0] == ("I don't know the word 'plz'. I'll go by the rest of what "
+                                    "you said.")
+    assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+
+
 def test_with_one_instruction_only_a_misunderstood_one_ends_the_session_saying_why():
     session, stack = sorting_case()
     stack.ground = lambda text: GroundReply(task="sorting", problems=[

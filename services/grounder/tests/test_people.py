@@ -145,6 +145,13 @@ def test_an_answer_by_distance_or_rank_picks_among_three(model, answer, chosen):
     assert [s.object for s in reply.scopes] == [chosen], reply.clarifications
 
 
+def test_a_hand_that_holds_a_cube_picks_up_no_other(model, scenes):
+    # "stack all three" says nothing of what goes on what: the right hand would pick up twice
+    _, result = steps("stack all three", scenes("stacking-03"), model)
+    assert not result.steps
+    assert any("while it holds" in p and "tell me where to put" in p for p in result.problems)
+
+
 def test_equally_near_cubes_are_asked_about(model, scenes):
     # rows-sort-02: the four red cubes stand in a row at one distance from the robot
     reply = ground("Pick up the nearest red cube on your right", scenes("rows-sort-02"), model)
