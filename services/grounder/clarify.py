@@ -28,7 +28,8 @@ from common.messages import Candidate, Choice, Clarification
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
 from services.grounder.features import rank_of
-from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, ORDINALS, WORD_CLASS
+from services.grounder.lexicon import (BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, ORDINALS,
+                                       RELATION_WORDS, WORD_CLASS)
 from services.grounder.model import Solution, referent_leaves
 from services.grounder.symbols import World, extremes, holds
 
@@ -40,16 +41,8 @@ _INDEFINITE = {"a", "an", "any", "some", "another", "one", "1"}
 _PLURAL_WORDS = {"them", "both", "all", "those", "these", "each", "every", "two", "three",
                  "2", "3", "4", "four"}
 _BACKWARD = {"other", "remaining", "rest"}
-# Relation words of an answer or a description (the corpus annotation's), by canonical word.
-_RELATION_OF = {
-    "left": "left", "right": "right", "leftmost": "leftmost", "rightmost": "rightmost",
-    "innermost": "innermost", "inner": "innermost", "centermost": "innermost",
-    "middlemost": "innermost", "middle": "center", "center": "center", "central": "center",
-    "outermost": "outermost", "outer": "outermost", "top": "top", "topmost": "top",
-    "upper": "top", "uppermost": "top", "highest": "top", "bottom": "bottom", "lowest": "bottom",
-    "bottommost": "bottom", "lower": "bottom", "closest": "front", "nearest": "front",
-    "near": "front", "close": "front", "front": "front", "furthest": "back", "farthest": "back",
-    "far": "back", "back": "back"}
+# Relation words of an answer or a description: the corpus annotation's, and "far" (the far one).
+_RELATION_OF = {**RELATION_WORDS, "far": "back"}
 
 
 def _leaf_words(node: Node) -> list[str]:

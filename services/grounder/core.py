@@ -527,6 +527,6 @@ def _sensors(step: Step, scene: Scene) -> list[SensorSymbol]:
 
 
 def _relations_under(node: Node) -> list[str]:
-    from services.grounder.corpus import RELATION_WORDS
+    from services.grounder.lexicon import RELATION_WORDS
     return [RELATION_WORDS[leaf.token.canonical] for leaf in node.leaves()
             if leaf.token.canonical in RELATION_WORDS]

@@ -25,7 +25,8 @@ import msgspec
 from common.scenes import Scene, load_scene
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
-from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, ORDINALS
+from services.grounder.lexicon import (BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, ORDINALS,
+                                       RELATION_WORDS)
 from services.grounder.model import GROUNDED_LABELS, Example
 from services.grounder.parsing import maximal, parse_text
 from services.grounder.plan import Clause, build_steps, clause_hand, clause_scopes
@@ -54,15 +55,6 @@ def corpus_scene_names() -> list[str]:
 
 # ---- annotation conventions ------------------------------------------------------------------
 
-RELATION_WORDS = {
-    "left": "left", "right": "right", "leftmost": "leftmost", "rightmost": "rightmost",
-    "innermost": "innermost", "inner": "innermost", "centermost": "innermost",
-    "middlemost": "innermost", "middle": "center", "center": "center", "central": "center",
-    "outermost": "outermost", "outer": "outermost", "top": "top", "topmost": "top",
-    "upper": "top", "uppermost": "top", "highest": "top", "bottom": "bottom", "lowest": "bottom",
-    "bottommost": "bottom", "lower": "bottom", "closest": "front", "nearest": "front",
-    "near": "front", "close": "front", "front": "front", "furthest": "back", "farthest": "back",
-    "back": "back"}
 HAND_NOUNS = {"hand", "arm", "gripper", "claw"}
 REGION_OF_PREPOSITION = {
     "in": "into", "into": "into", "inside": "into", "within": "into", "to": "into",

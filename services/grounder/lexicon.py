@@ -185,3 +185,16 @@ def base_tag(tag: str) -> str:
 
 def is_known(word: str) -> bool:
     return word in LEXICON or word in PUNCTUATION
+
+
+# The relation each relation word stands for (the corpus annotation's convention; the
+# grounder reads descriptions and answers with it too).
+RELATION_WORDS = {
+    "left": "left", "right": "right", "leftmost": "leftmost", "rightmost": "rightmost",
+    "innermost": "innermost", "inner": "innermost", "centermost": "innermost",
+    "middlemost": "innermost", "middle": "center", "center": "center", "central": "center",
+    "outermost": "outermost", "outer": "outermost", "top": "top", "topmost": "top",
+    "upper": "top", "uppermost": "top", "highest": "top", "bottom": "bottom", "lowest": "bottom",
+    "bottommost": "bottom", "lower": "bottom", "closest": "front", "nearest": "front",
+    "near": "front", "close": "front", "front": "front", "furthest": "back", "farthest": "back",
+    "back": "back"}
