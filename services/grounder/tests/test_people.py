@@ -102,6 +102,14 @@ def test_composed_references_pick_the_one_meant(model, scenes, scene, text, expe
                    "blue block to the same bin.",
      [("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right"),
       ("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
+    # a thing said to go somewhere is put there
+    ("sorting-03", "first grab the red one and throw it in the left bin, then both blue ones go "
+                   "in the right bin",
+     [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left"),
+      ("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right"),
+      ("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right")]),
+    ("sorting-02", "the red cube goes in the left bin",
+     [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left")]),
     # "do the same with", requests and wishes, a same-colour source and target
     ("sorting-02", "Put the red cube in the left bin and do the same with the blue cube",
      [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left"),
@@ -135,6 +143,13 @@ def test_an_answer_by_distance_or_rank_picks_among_three(model, answer, chosen):
                     candidates=[c.object for c in asked.candidates])
     reply = ground("Pick up the blue cube", BOTH_SIDES, model, [choice])
     assert [s.object for s in reply.scopes] == [chosen], reply.clarifications
+
+
+def test_a_hand_that_holds_a_cube_picks_up_no_other(model, scenes):
+    # "stack all three" says nothing of what goes on what: the right hand would pick up twice
+    _, result = steps("stack all three", scenes("stacking-03"), model)
+    assert not result.steps
+    assert any("while it holds" in p and "tell me where to put" in p for p in result.problems)
 
 
 def test_equally_near_cubes_are_asked_about(model, scenes):
