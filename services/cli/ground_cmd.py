@@ -110,4 +110,6 @@ def run(args: argparse.Namespace) -> int:
         print_json(result_document(reply))
     else:
         _print_human(reply)
-    return 0
+    # as for `session`: 2 for an instruction it could not understand (nothing to do and nothing
+    # to ask about); a phrase to ask about is understood so far
+    return 0 if reply.scopes or reply.clarifications else 2
