@@ -18,6 +18,8 @@ BENCHMARKS = {
     "sim": ("services.robot.bench", "simulated time over wall time while executing"),
     "perceive": ("services.cli.bench_perceive", "milliseconds per 640x480 frame"),
     "session": ("services.dialog.bench", "instruction to first question, answer to next step"),
+    "speech": ("services.cli.bench_speech", "speech in over synthetic voices: decoder settings "
+                                            "tuned, then accuracy, grounding and decode time"),
 }
 
 
@@ -40,6 +42,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                             " ../shared/peer-specs beside the clone)")
     synth.add_argument("--only", default="", metavar="TEXT",
                        help="synth: only the specs whose file name contains TEXT")
+    parser.add_argument("--save-settings", action="store_true",
+                        help="speech: write the tuned decoder settings into the package")
+    parser.add_argument("--no-tune", action="store_true",
+                        help="speech: measure the packaged decoder settings without tuning")
     parser.set_defaults(func=run)
 
 
@@ -69,11 +75,14 @@ def run(args: argparse.Namespace) -> int:
             _progress(f"{name}: not available yet ({module_name} does not exist)")
             continue
         _progress(f"== bench {name}: {what}")
-        options = synth_options if name == "synth" else {}
+        if name == "speech":
+            options = {"save_settings": args.save_settings, "tune_settings": not args.no_tune}
+        else:
+            options = synth_options if name == "synth" else {}
         try:
             results[name] = module.run_bench(out=_progress, **options)
         except FileNotFoundError as exc:  # a missing slugs binary or peer suite
-            if not options:
+            if name != "synth" or not options:
                 raise
             raise CommandError(str(exc)) from None
     if args.json:

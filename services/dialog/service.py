@@ -13,7 +13,13 @@ Interface (DESIGN.md's key table):
 
 Settings (environment): ``SPECREPAIR_DIALOG_SPEECH`` (default 1; 0 sends text without WAV),
 ``SPECREPAIR_DIALOG_STORE`` (the SQLite file; default ``<state dir>/sessions.sqlite``),
-``VOSK_MODEL`` (speech in with Vosk instead of pocketsphinx).
+``SPECREPAIR_DIALOG_VOICE`` (``auto``: Piper when installed, else espeak-ng's ``en-us``; or
+``piper`` or an espeak-ng voice name), ``VOSK_MODEL`` (speech in with Vosk instead of
+pocketsphinx), ``SPECREPAIR_RECOGNIZER`` (``pocketsphinx``, the default, or ``whisper``). A
+recording is heard as an answer (the answers' grammar first) while the session
+waits for a yes/no answer, as the answer to a which-question (that grammar first) while it asks
+which object was meant, and as an instruction otherwise; speech the recognizer rejects reaches the
+session as nothing heard ("Sorry, I didn't catch that").
 
 Sessions are their own (``services.dialog.ownership``): a session belongs to the token of the
 utterance that started it, kept as a hash in memory and in the store; an utterance for it with
@@ -66,7 +72,7 @@ class Dialog:
     def __init__(self, request: Request | None, publish: Callable[[Say], None], *,
                  store: SessionStore | None = None,
                  speak: Callable[[str], bytes] | None = None,
-                 transcribe: Callable[..., str] | None = None,
+                 transcribe: Callable[[bytes, str], str] | None = None,
                  limits: Limits = Limits(), clock: Callable[[], float] = time.monotonic):
         self.request, self.publish, self.store = request, publish, store
         self.speak, self.transcribe = speak, transcribe
@@ -81,6 +87,10 @@ class Dialog:
         self._seq: dict[str, itertools.count] = {}
         self._pool = concurrent.futures.ThreadPoolExecutor(REQUEST_WORKERS,
                                                            thread_name_prefix="dialog-call")
+        # Speech in has a thread of its own: calls waiting on a slow service never delay it,
+        # and the recognizer's one decoder is used by one thread.
+        self._listener = concurrent.futures.ThreadPoolExecutor(1,
+                                                               thread_name_prefix="dialog-listen")
         self._says: queue.Queue = queue.Queue()
         self._speaker: threading.Thread | None = None
 
@@ -99,6 +109,7 @@ class Dialog:
         while not stop.is_set():
             self.step(timeout=0.1)
         self._pool.shutdown(wait=False, cancel_futures=True)
+        self._listener.shutdown(wait=False, cancel_futures=True)
         if self._speaker is not None:
             self._says.put(None)
 
@@ -191,18 +202,21 @@ class Dialog:
                 self._reply(message.session_id, "error",
                             "I can't listen here: speech recognition is not available.")
                 return
-            # The answer to a which-question is heard with the grammar of such answers.
+            # An answer to a yes/no question is heard with the answers' grammar first, the
+            # answer to a which-question with the grammar of such answers first, anything else
+            # as an instruction.
             session = self.sessions.get(message.session_id)
-            which = session is not None and session.state == "clarifying"
-            self._pool.submit(self._transcribe, message, which)
+            state = session.state if session is not None else ""
+            expect = {"asking": "answer", "clarifying": "which"}.get(state, "instruction")
+            self._listener.submit(self._transcribe, message, expect)
             return
         self._on_heard(message, message.text or "")
 
-    def _transcribe(self, message: Utterance, which: bool = False) -> None:
-        """``transcribe(wav, which=...)`` in a pool thread; what was heard goes back as an
+    def _transcribe(self, message: Utterance, expect: str) -> None:
+        """``transcribe(wav, expect)`` on the listener thread; what was heard goes back as an
         event."""
         try:
-            text = self.transcribe(message.audio_wav, which=which)
+            text = self.transcribe(message.audio_wav, expect)
         except Exception as exc:
             log.warning("could not transcribe the audio of %s: %s", message.session_id, exc)
             text = ""
@@ -348,9 +362,12 @@ def _speak(text: str) -> bytes:
     return synthesize(text)
 
 
-def _transcribe(wav: bytes, *, which: bool = False) -> str:
+def _transcribe(wav: bytes, expect: str = "instruction") -> str:
     from services.dialog.speech_in import recognizer
-    return recognizer().transcribe(wav, which=which)
+    hearing = recognizer().recognize(wav, expect)
+    if hearing.rejected:
+        log.info("rejected %r as %s", hearing.heard, hearing.reason)
+    return hearing.text
 
 
 def build(*, speech: bool | None = None, store: SessionStore | None = None,

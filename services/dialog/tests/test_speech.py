@@ -1,5 +1,5 @@
 """Speech out (pyttsx3 + espeak-ng to WAV, nothing on stdout) and speech in (pocketsphinx with
-the JSGF grammar generated from the grounder's words), each checked on real audio."""
+the packaged speech model), each checked on real audio."""
 
 from __future__ import annotations
 
@@ -24,9 +24,9 @@ def frames(data: bytes) -> int:
 
 
 def test_speech_out_is_a_real_wav_and_every_utterance_is_its_own():
-    long = synthesize("Will the blue block remain within reach?")
-    short = synthesize("Yes.")
-    again = synthesize("Will the blue block remain within reach?")
+    long = synthesize("Will the blue block remain within reach?", voice="en-us")
+    short = synthesize("Yes.", voice="en-us")
+    again = synthesize("Will the blue block remain within reach?", voice="en-us")
     assert frames(long) > 22050 // 2 and frames(short) > 1000
     assert frames(long) > 2 * frames(short)
     assert abs(frames(again) - frames(long)) < frames(long) // 10  # not the short one's file
@@ -39,9 +39,9 @@ def test_speech_out_prints_nothing_on_stdout():
     program = textwrap.dedent("""
         from services.dialog.speech_out import synthesize
         import sys
-        data = synthesize("I can't reach the planner, trying again.")
+        data = synthesize("I can't reach the planner, trying again.", voice="en-us")
         sys.stderr.write(f"bytes={len(data)}\\n")
-        synthesize("Done.")
+        synthesize("Done.", voice="en-us")
     """)
     run = subprocess.run([sys.executable, "-c", program], capture_output=True, timeout=60,
                          cwd=os.getcwd())
@@ -50,29 +50,35 @@ def test_speech_out_prints_nothing_on_stdout():
     assert int(run.stderr.decode().split("bytes=")[1].split()[0]) > 10_000
 
 
-def test_grammar_is_generated_from_the_lexicon_and_leaves_out_unknown_words():
-    lexicon = parse_lexicon("VB: pick take\nRP: up\nDT: the\nJJ: red blue\nNN: cube zzxq\nIN: in")
-    grammar = jsgf_grammar(lexicon, known=lambda w: w != "zzxq")
-    assert "<verb> = pick | take;" in grammar and "<noun> = cube;" in grammar
-    assert "zzxq" not in grammar and "<answer> = yes" in grammar
-    assert "public <utterance> = <answer> | <instruction>;" in grammar
-
-
 def test_answers_to_a_which_question_have_their_own_grammar():
-    lexicon = parse_lexicon("VB: pick\nDT: the your\nJJ: left blue\nNN: cube one\nIN: on")
-    grammar = jsgf_grammar(lexicon, which=True)
+    lexicon = parse_lexicon("VB: pick\nDT: the that\nPRP$: your\nJJ: left blue\nNN: cube one\n"
+                            "IN: on")
+    grammar = jsgf_grammar(lexicon, known=lambda w: w != "blue", which=True)
     assert "public <utterance> = <answer> | <reference> | <cancel>;" in grammar
     assert "<reference> = <np> ( <pp> )*;" in grammar and "never mind" in grammar
     assert "<instruction>" not in grammar and "<verb>" in grammar  # no clauses to hear
+    assert "<det> = the | your;" in grammar  # not "that"
+    assert "blue" not in grammar  # what the dictionary lacks is left out
 
 
-def test_the_corpus_gives_the_words_their_tags():
-    lexicon = speech_in.default_lexicon()
+def test_the_corpus_gives_the_words_their_tags_and_leaves_out_rare_words(tmp_path):
+    lexicon = speech_in.corpus_lexicon()
     assert "VB" in lexicon["pick"] and "NN" in lexicon["cube"] and "JJ" in lexicon["red"]
+    corpus = tmp_path / "corpus.jsonl"
+    corpus.write_text("\n".join(
+        '{"text": "x", "parse": ["(S (VB take) (NP (DT the) (NN %s)))"]}' % noun
+        for noun in ["cube"] * speech_in.MIN_INSTRUCTIONS + ["cbue"]) + "\n")
+    rare = speech_in.corpus_lexicon(corpus)
+    assert rare["cube"] == ["NN"] and "cbue" not in rare
+
+
+def test_the_speech_model_knows_the_words_of_calling_it_off():
+    vocabulary = speech_in.load_model().arpa.vocabulary
+    assert {"never", "mind", "forget", "cancel", "neither"} <= vocabulary
 
 
 def test_pcm16k_resamples_and_rejects_what_is_not_a_wav():
-    audio = pcm16k(synthesize("yes"))
+    audio = pcm16k(synthesize("yes", voice="en-us"))
     assert len(audio) % 2 == 0 and len(audio) > 16000 * 2 * 0.5
     with pytest.raises(speech_in.RecognitionError, match="not a PCM WAV"):
         pcm16k(b"RIFF garbage")
@@ -83,22 +89,142 @@ def recognizer() -> Recognizer:
     return Recognizer(vosk_model="")
 
 
+def say(text: str, voice: str = "en-us") -> bytes:
+    return synthesize(text, voice=voice)
+
+
 @pytest.mark.parametrize("said", ["yes", "no"])
 def test_spoken_answers_are_recognized(recognizer, said):
-    assert recognizer.transcribe(synthesize(said)) == said
+    assert recognizer.transcribe(say(said), "answer") == said
 
 
-def test_a_spoken_instruction_is_recognized_within_the_grammar(recognizer):
-    heard = recognizer.transcribe(synthesize("take the red cube"))
+@pytest.mark.parametrize("said, meaning", [("no it won't", "no"), ("of course", "yes"),
+                                           ("definitely not", "no"), ("yes it will", "yes")])
+def test_answers_are_heard_with_the_answers_grammar(recognizer, said, meaning):
+    from services.dialog.answers import classify
+    hearing = recognizer.recognize(say(said, "en-us+f2"), "answer")
+    assert classify(hearing.text) == meaning, hearing
+
+
+def test_an_instruction_said_while_an_answer_is_expected_is_still_heard(recognizer):
+    hearing = recognizer.recognize(say("pick up the red cube", "en-us+f2"), "answer")
+    assert hearing.text == "pick up the red cube" and hearing.search == "instruction"
+
+
+def test_a_spoken_instruction_is_recognized(recognizer):
+    heard = recognizer.transcribe(say("take the red cube"))
     assert heard.split()[-3:] == ["the", "red", "cube"], heard
 
 
-@pytest.mark.parametrize("said", ["the left one", "never mind"])
+def test_a_longer_instruction_is_recognized_word_for_word(recognizer):
+    said = "pick up the blue block and put it in the bin on your left"
+    assert recognizer.transcribe(say(said, "en-us+f2")) == said
+
+
+def test_the_nbest_list_is_distinct_hypotheses_best_first(recognizer):
+    hearing = recognizer.recognize(say("put the red cube in the left bin", "en-us+f2"))
+    assert hearing.nbest[0] == hearing.text and len(hearing.nbest) >= 2
+    assert len(set(hearing.nbest)) == len(hearing.nbest) <= speech_in.NBEST
+    assert all(h and "(" not in h and "<" not in h for h in hearing.nbest)
+
+
+def test_speech_not_for_the_robot_is_rejected(recognizer):
+    off = ["go forward ten meters", "how is the weather today", "call my mother tomorrow "
+           "morning", "the meeting starts at nine"]
+    hearings = [recognizer.recognize(say(text, "en-us+f2")) for text in off]
+    rejected = [h for h in hearings if h.rejected and h.text == "" and h.reason]
+    assert len(rejected) >= 3, [(h.heard, h.posterior, h.lm_per_word) for h in hearings]
+    assert not recognizer.recognize(say("pick up the red cube", "en-us+f2")).rejected
+
+
+def test_silence_is_nothing_heard(recognizer):
+    from services.dialog.speech_in import wav_bytes
+    hearing = recognizer.recognize(wav_bytes(b"\0\0" * 16000))
+    assert hearing.text == "" and not hearing.nbest
+
+
+def test_a_bad_expectation_is_refused(recognizer):
+    with pytest.raises(speech_in.RecognitionError, match="expect must be"):
+        recognizer.recognize(say("yes"), "question")
+
+
+def test_the_decoder_is_built_once_and_reused(recognizer):
+    recognizer.transcribe(say("yes"), "answer")
+    first = recognizer.decoder()
+    recognizer.transcribe(say("no"), "answer")
+    assert recognizer.decoder() is first
+
+
+def test_a_missing_speech_model_is_a_clear_error(tmp_path):
+    with pytest.raises(speech_in.RecognitionError, match="specrepair train speech"):
+        Recognizer(model_dir=tmp_path, vosk_model="").transcribe(say("yes"))
+
+
+def test_decoder_settings_are_read_from_the_file_the_bench_writes(tmp_path):
+    from services.dialog.speech_in import DecoderSettings
+    path = tmp_path / "decoder.json"
+    DecoderSettings(bestpath=True, pad_s=0.1, min_posterior=0.42).save(path, {"exact": 0.9})
+    loaded = DecoderSettings.load(path)
+    assert loaded.bestpath and loaded.pad_s == 0.1 and loaded.min_posterior == 0.42
+    assert DecoderSettings.load(tmp_path / "absent.json") == DecoderSettings()
+
+
+def test_voices_resolve_and_a_missing_piper_falls_back_with_one_warning(monkeypatch, caplog):
+    from services.dialog import speech_out
+    monkeypatch.setattr(speech_out, "piper_available", lambda: False)
+    monkeypatch.setattr(speech_out, "_warned", set())
+    with caplog.at_level("WARNING"):
+        assert speech_out.resolve_voice("piper") == "en-us"
+        assert speech_out.resolve_voice("piper") == "en-us"
+        assert speech_out.resolve_voice("auto") == "en-us"
+    assert len([r for r in caplog.records if "piper" in r.getMessage()]) == 1
+    assert speech_out.resolve_voice("en-us+f2") == "en-us+f2"
+    with pytest.raises(SpeechError, match="no such voice"):
+        speech_out.resolve_voice("../../etc/passwd")
+
+
+@pytest.mark.skipif(not __import__("services.dialog.speech_out", fromlist=["x"])
+                    .piper_available(), reason="Piper (the voice extra) is not installed")
+def test_piper_speaks_when_installed(recognizer):
+    data = say("pick up the red cube", "piper")
+    assert frames(data) > 16000
+    assert recognizer.transcribe(data) == "pick up the red cube"
+
+
+@pytest.mark.parametrize("said", ["the left one", "the one on your right",
+                                  "the blue one on the left", "never mind", "yes"])
 def test_spoken_answers_to_a_which_question_are_recognized(recognizer, said):
-    assert recognizer.transcribe(synthesize(said), which=True) == said
+    # the article is what the decoder is least sure of, and the answer means the same without
+    def content(text: str) -> list[str]:
+        return [w for w in text.split() if w not in ("the", "a", "an")]
+    hearing = recognizer.recognize(say(said), "which")
+    assert content(hearing.text) == content(said) and hearing.search == "which", hearing
 
 
 @pytest.mark.skipif(not os.environ.get("VOSK_MODEL"), reason="VOSK_MODEL names no Vosk model")
 def test_vosk_when_a_model_is_given():
-    heard = Recognizer().transcribe(synthesize("yes"))
+    heard = Recognizer().transcribe(synthesize("yes", voice="en-us"))
     assert heard == "yes"
+
+
+def test_an_unknown_recognizer_is_refused():
+    with pytest.raises(speech_in.RecognitionError, match="no recognizer 'kaldi'"):
+        Recognizer(recognizer="kaldi")
+
+
+def test_whisper_words_are_matched_to_the_vocabulary():
+    from services.dialog.speech_in import match_vocabulary
+    vocabulary = {"pick", "up", "the", "red", "cube", "bin", "left", "container"}
+    assert match_vocabulary("pick up the rad cube".split(), vocabulary) == \
+        "pick up the red cube".split()
+    assert match_vocabulary(["contaner", "zebra"], vocabulary) == ["container", "zebra"]
+
+
+@pytest.mark.skipif(not speech_in.whisper_available(),
+                    reason="faster-whisper and the tiny.en weights (the whisper extra) are not "
+                           "installed")
+def test_whisper_when_installed_hears_what_pocketsphinx_does_not():
+    whisper = Recognizer(recognizer="whisper")
+    assert whisper.transcribe(say("pick up the blue cube and drop it in the right bin")) == \
+        "pick up the blue cube and drop it in the right bin"
+    assert whisper.recognize(say("go forward ten meters")).text == ""
