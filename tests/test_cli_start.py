@@ -51,9 +51,10 @@ def test_the_table_is_what_the_modules_register():
 
 
 def test_help_lists_every_command():
-    text = " ".join(build_parser(["--help"]).format_help().split())
+    # without whitespace: argparse wraps lines after hyphens too ("espeak-" / "ng")
+    text = "".join(build_parser(["--help"]).format_help().split())
     for name, (_, help_text) in COMMANDS.items():
-        assert f"{name} {help_text}" in text
+        assert "".join(f"{name} {help_text}".split()) in text
 
 
 def test_an_unknown_command_is_a_usage_error(capsys):

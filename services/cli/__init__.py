@@ -36,15 +36,16 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "perceive": ("perceive_cmd", "render a scene and run perception on the frame"),
     "session": ("session_cmd", "one whole interaction: instruction, questions, execution"),
     "sessions": ("sessions_cmd", "list the stored dialog sessions (or show one)"),
-    "speak": ("speech_cmd", "text to a WAV file (espeak-ng via pyttsx3)"),
-    "listen": ("speech_cmd",
-               "a WAV file to text (pocketsphinx with the grammar, or Vosk with VOSK_MODEL)"),
+    "speak": ("speech_cmd", "text to a WAV file (Piper when installed, else espeak-ng via"
+                            " pyttsx3)"),
+    "listen": ("speech_cmd", "a WAV file to text (pocketsphinx with the packaged speech model,"
+                             " or Vosk with VOSK_MODEL)"),
     "router": ("stack_cmd", "run a Zenoh router (the stack's hub)"),
     "up": ("stack_cmd", "start the router and every service as processes"),
     "down": ("stack_cmd", "stop what 'specrepair up' started"),
     "status": ("stack_cmd", "which services are alive"),
     "synth": ("synth_cmd", "check a GR(1) spec in slugs' format; optionally repair it"),
-    "train": ("train_cmd", "train the grounding model on the corpus"),
+    "train": ("train_cmd", "train the grounding model and the speech model on the corpus"),
 }
 
 
