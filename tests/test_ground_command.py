@@ -31,3 +31,16 @@ def test_a_phrase_to_ask_about_is_no_failure():
     run = ground("--scene", str(SCENES / "two-blue-sorting.json"), "Pick up the blue cube")
     assert run.returncode == 0, run.stderr
     assert run.stdout.startswith("? ambiguous 'the blue cube'")
+
+
+def test_a_reader_that_stops_early_gets_no_traceback(tmp_path):
+    # `specrepair ground --batch F | head -1`: the pipe closes while it still writes
+    batch = tmp_path / "many.jsonl"
+    batch.write_text('{"scene": "sorting-01", "text": "Pick up the blue cube"}\n' * 300)
+    run = subprocess.Popen([sys.executable, "-m", "services.cli", "ground", "--batch", str(batch)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert run.stdout.readline().startswith(b"# sorting-01")
+    run.stdout.close()
+    stderr = run.stderr.read().decode()
+    assert run.wait(timeout=120) == 0
+    assert "Traceback" not in stderr and "BrokenPipe" not in stderr
