@@ -38,8 +38,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                        help="synth: slugs' compiler.py for .structuredslugs specs (default: in"
                             " the source tree beside the binary)")
     synth.add_argument("--specs", metavar="DIR",
-                       help="synth: the peer suite (default $SPECREPAIR_PEER_SPECS, else"
-                            " ../shared/peer-specs beside the clone)")
+                       help="synth: the peer suite, a folder with verdicts.tsv (default"
+                            " $SPECREPAIR_PEER_SPECS)")
     synth.add_argument("--only", default="", metavar="TEXT",
                        help="synth: only the specs whose file name contains TEXT")
     parser.add_argument("--save-settings", action="store_true",
@@ -85,6 +85,15 @@ def run(args: argparse.Namespace) -> int:
             if name != "synth" or not options:
                 raise
             raise CommandError(str(exc)) from None
+        except LookupError as exc:
+            from services.synth.bench import NoPeerSuite
+            if not isinstance(exc, NoPeerSuite):
+                raise
+            # synth with no peer suite named (the project ships none): the others still run
+            if len(names) == 1:
+                raise CommandError(str(exc)) from None
+            results[name] = {"available": False, "reason": str(exc)}
+            _progress(f"{name}: not available ({exc})")
     if args.json:
         print_json(results)
     return 0

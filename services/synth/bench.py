@@ -30,15 +30,20 @@ DEFAULT_TIMEOUT_S = 300.0
 
 
 PEER_SPECS_ENV = "SPECREPAIR_PEER_SPECS"
-# Where a clone finds the peer suite when neither a path nor the environment names one.
-PEER_SPECS = Path(__file__).resolve().parents[2].parent / "shared" / "peer-specs"
+
+
+class NoPeerSuite(LookupError):
+    """No peer suite was named: the project ships none."""
 
 
 def peer_specs_dir(specs_dir: str | Path | None = None) -> Path:
-    """The peer suite: ``specs_dir``, else ``$SPECREPAIR_PEER_SPECS``, else beside the clone."""
+    """The peer suite (a folder with ``verdicts.tsv``): ``specs_dir``, else
+    ``$SPECREPAIR_PEER_SPECS``; ``NoPeerSuite`` when neither names one."""
     if specs_dir is not None:
         return Path(specs_dir)
-    return Path(os.environ.get(PEER_SPECS_ENV) or PEER_SPECS)
+    if not os.environ.get(PEER_SPECS_ENV):
+        raise NoPeerSuite(f"no peer suite: give --specs DIR or set {PEER_SPECS_ENV}")
+    return Path(os.environ[PEER_SPECS_ENV])
 
 
 def run_bench(specs_dir: str | Path | None = None, *, include_slow: bool = True,
