@@ -73,13 +73,20 @@ def _stop_on_signals() -> threading.Event:
     return stop
 
 
-def run_router(args: argparse.Namespace) -> int:
+def _listening(args: argparse.Namespace):
+    """The endpoints to listen on and their TLS settings; CommandError for a bad combination
+    (beyond loopback without TLS)."""
     listen = args.listen or [DEFAULT_ENDPOINT]
     try:
         tls = tls_settings(args.tls_cert, args.tls_key)
         check_listen(listen, tls)
     except BusConfigError as exc:
         raise CommandError(str(exc)) from None
+    return listen, tls
+
+
+def run_router(args: argparse.Namespace) -> int:
+    listen, tls = _listening(args)
     try:
         users = stack.prepare_credentials()
     except stack.StackError as exc:
@@ -105,12 +112,7 @@ def _progress(message: str) -> None:
 
 def run_up(args: argparse.Namespace) -> int:
     services = [s.strip() for s in args.services.split(",") if s.strip()]
-    listen = args.listen or [DEFAULT_ENDPOINT]
-    try:
-        tls = tls_settings(args.tls_cert, args.tls_key)
-        check_listen(listen, tls)
-    except BusConfigError as exc:
-        raise CommandError(str(exc)) from None
+    listen, tls = _listening(args)
     try:
         local = stack.Stack(listen, services, tls=tls)
         stop = _stop_on_signals()

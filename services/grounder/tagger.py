@@ -64,7 +64,7 @@ def tokenize(text: str) -> list[str]:
             out.append(token)
         if len(out) >= MAX_TOKENS:
             break
-    return _drop_intensifiers(_rewrite_phrases(out))[:MAX_TOKENS]
+    return _drop_idle_words(_rewrite_phrases(out))[:MAX_TOKENS]
 
 
 # "right" before a place that is not a side only says "exactly" ("the cube right in front of
@@ -87,7 +87,9 @@ def _is_thing_word(word: str) -> bool:
         and word not in ("left", "right")
 
 
-def _drop_intensifiers(words: list[str]) -> list[str]:
+def _drop_idle_words(words: list[str]) -> list[str]:
+    """Without the words that add nothing the grammar reads: an intensifying "right", and "go"
+    between a thing and its place."""
     out: list[str] = []
     for i, word in enumerate(words):
         if word in _GO and out and _is_thing_word(out[-1]) \
