@@ -25,6 +25,10 @@ def test_an_instruction_it_cannot_understand_exits_2_saying_why():
     run = ground("--scene", "sorting-01", "Pick up the yellow cube")
     assert run.returncode == 2
     assert "! I don't see a yellow cube" in run.stdout
+    assert run.stderr.startswith("specrepair ground: not understood: I don't see a yellow cube")
+    run = ground("--scene", "sorting-01", "--json", "qwx zzv")
+    assert run.returncode == 2 and json.loads(run.stdout)["scopes"] == []
+    assert len(run.stderr.strip().splitlines()) == 1
 
 
 def test_a_phrase_to_ask_about_is_no_failure():

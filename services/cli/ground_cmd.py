@@ -111,5 +111,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         _print_human(reply)
     # as for `session`: 2 for an instruction it could not understand (nothing to do and nothing
-    # to ask about); a phrase to ask about is understood so far
-    return 0 if reply.scopes or reply.clarifications else 2
+    # to ask about), with the reason on stderr; a phrase to ask about is understood so far
+    if reply.scopes or reply.clarifications:
+        return 0
+    reason = reply.problems[0] if reply.problems else "nothing to pick up, drop or stack"
+    print(f"specrepair ground: not understood: {reason}", file=sys.stderr)
+    return 2
