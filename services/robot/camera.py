@@ -12,17 +12,13 @@ MuJoCo is imported; ``osmesa`` is the fallback.
 
 from __future__ import annotations
 
-import logging
 import math
-import os
-import threading
 
 import mujoco
 import numpy as np
 
 from common.messages import RgbdFrame
-
-log = logging.getLogger(__name__)
+from services.robot.offscreen import OffscreenCamera
 
 CAMERA_NAME = "overhead"
 WIDTH, HEIGHT = 640, 480
@@ -71,32 +67,28 @@ def extrinsics(model: mujoco.MjModel, data: mujoco.MjData,
     return transform
 
 
+# The overhead camera draws without multisampling: on software GL a multisampled draw costs
+# about three times as much, and a depth camera's edges are not smoothed either (its depth is the
+# same as before; only colour at object edges loses its blend).
+OVERHEAD_QUALITY = {"offsamples": 0}
+
+
 class CameraRenderer:
     """Renders the overhead camera of one model; reuses its GL context between frames.
 
-    One renderer belongs to one thread (GL contexts are per thread).
+    Colour and depth come from one draw (``offscreen.py``). One renderer belongs to one thread
+    (GL contexts are per thread).
     """
 
     def __init__(self, model: mujoco.MjModel, width: int = WIDTH, height: int = HEIGHT) -> None:
         self.model = model
         self.width, self.height = width, height
-        self._renderer = make_renderer(model, width, height)
-        self._thread = threading.get_ident()
+        self._camera = OffscreenCamera(model, CAMERA_NAME, width, height,
+                                       quality=OVERHEAD_QUALITY)
 
     def render(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """RGB (H, W, 3) uint8 and metric depth (H, W) float32 of the current state."""
-        if threading.get_ident() != self._thread:
-            raise RuntimeError("a CameraRenderer is used only from the thread that made it")
-        r = self._renderer
-        r.disable_depth_rendering()
-        r.update_scene(data, camera=CAMERA_NAME)
-        rgb = r.render().copy()
-        r.enable_depth_rendering()
-        r.update_scene(data, camera=CAMERA_NAME)
-        # mujoco.Renderer linearizes the depth buffer with the model's near and far planes
-        # (extent-scaled znear/zfar), giving distance along the optical axis in metres.
-        depth = r.render().astype(np.float32, copy=True)
-        r.disable_depth_rendering()
+        rgb, depth = self._camera.render(data, depth=True)
         return rgb, depth
 
     def frame(self, data: mujoco.MjData, seq: int, scene_epoch: int = 0) -> RgbdFrame:
@@ -110,18 +102,7 @@ class CameraRenderer:
                          scene_epoch=scene_epoch)
 
     def close(self) -> None:
-        self._renderer.close()
-
-
-def make_renderer(model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
-    try:
-        return mujoco.Renderer(model, height=height, width=width)
-    except Exception as exc:  # noqa: BLE001 - GL back ends fail in many ways
-        if os.environ.get("MUJOCO_GL") == "osmesa":
-            raise
-        raise RuntimeError(
-            f"cannot render with MUJOCO_GL={os.environ.get('MUJOCO_GL')!r} ({exc}); "
-            "set MUJOCO_GL=osmesa before starting (needs Debian's libosmesa6)") from exc
+        self._camera.close()
 
 
 def frame_arrays(frame: RgbdFrame) -> tuple[np.ndarray, np.ndarray]:

@@ -12,9 +12,11 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import queue
 import re
 import shutil
 import stat
+import threading
 from pathlib import Path
 
 import cv2
@@ -105,7 +107,14 @@ def answer(root: Path, request: RecordingRequest) -> RecordingReply:
 
 
 class Recorder:
-    """Writes RGB frames to ``<out_dir>/<name>.mp4``; ``close()`` writes ``<name>.png`` too."""
+    """Writes RGB frames to ``<out_dir>/<name>.mp4``; ``close()`` writes ``<name>.png`` too.
+
+    Frames are converted and encoded on a thread of the recorder's own (OpenCV lets go of the
+    interpreter while it encodes), so that the simulation runs on meanwhile; at most
+    ``QUEUED_FRAMES`` wait, beyond that ``add`` waits for the encoder: no frame is dropped.
+    """
+
+    QUEUED_FRAMES = 8
 
     def __init__(self, out_dir: str | Path, name: str, width: int, height: int,
                  fps: float = VIDEO_FPS) -> None:
@@ -114,22 +123,51 @@ class Recorder:
         self.video_path = self.out_dir / f"{name}.mp4"
         self.png_path = self.out_dir / f"{name}.png"
         self.fps = fps
+        self.size = (width, height)
         self._writer = cv2.VideoWriter(str(self.video_path), cv2.VideoWriter_fourcc(*"mp4v"),
                                        fps, (width, height))
         if not self._writer.isOpened():
             raise OSError(f"OpenCV cannot write an mp4v video to {self.video_path}")
         self._last: np.ndarray | None = None
+        self._error: BaseException | None = None
+        self._queue: queue.Queue[np.ndarray | None] = queue.Queue(self.QUEUED_FRAMES)
+        self._thread = threading.Thread(target=self._encode, name=f"encode {name}", daemon=True)
+        self._thread.start()
         self.frames = 0
 
     def add(self, rgb: np.ndarray) -> None:
+        """Queue one (height, width, 3) RGB frame; the recorder keeps it (do not change it)."""
+        if self._error is not None:
+            raise OSError(f"encoding {self.video_path.name} failed: {self._error}")
+        if self._thread is None:
+            raise ValueError(f"the recording {self.video_path.name} is closed")
+        if rgb.shape != (self.size[1], self.size[0], 3):
+            raise ValueError(f"a frame of {rgb.shape[1]}x{rgb.shape[0]} in a video of "
+                             f"{self.size[0]}x{self.size[1]}")
         self._last = rgb
-        self._writer.write(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+        self._queue.put(rgb)
         self.frames += 1
 
+    def _encode(self) -> None:
+        while (rgb := self._queue.get()) is not None:
+            if self._error is None:
+                try:
+                    self._writer.write(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+                except Exception as exc:  # noqa: BLE001 - reported by add and close
+                    self._error = exc
+
     def close(self) -> None:
+        """Encode what is queued, finish the file and write the PNG of the last frame."""
+        if self._thread is None:
+            return
+        self._queue.put(None)
+        self._thread.join()
+        self._thread = None
         self._writer.release()
         if self._last is not None:
             cv2.imwrite(str(self.png_path), cv2.cvtColor(self._last, cv2.COLOR_RGB2BGR))
+        if self._error is not None:
+            raise OSError(f"encoding {self.video_path.name} failed: {self._error}")
         log.info("recorded %d frames to %s", self.frames, self.video_path)
 
 

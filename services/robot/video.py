@@ -12,6 +12,7 @@ the viewer at the video's rate only, and writes the last frame as the run's PNG 
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import cv2
@@ -27,6 +28,8 @@ from services.robot.viewer import HEIGHT as VIEW_HEIGHT
 from services.robot.viewer import WIDTH as VIEW_WIDTH
 from services.robot.viewer import ViewerRenderer
 from services.robot.world_model import World
+
+log = logging.getLogger(__name__)
 
 CAPTION_HEIGHT = 180
 VIDEO_WIDTH, VIDEO_HEIGHT = VIEW_WIDTH, VIEW_HEIGHT + CAPTION_HEIGHT
@@ -189,6 +192,7 @@ class RunVideo:
         self._inset_seq = -1
         self._started = sim.time
         self._renderer = ViewerRenderer(sim.world.model)
+        self._broken = False
         self._hook: Hook | None = sim.add_hook("video", 1.0 / recorder.fps, self._tick)
 
     def on_status(self, status: RobotStatus) -> None:
@@ -204,7 +208,13 @@ class RunVideo:
         return compose_frame(self._renderer.render(world.data), self._inset, self.captions)
 
     def _tick(self, world: World) -> None:
-        self.recorder.add(self._frame(world))
+        try:
+            self.recorder.add(self._frame(world))
+        except OSError as exc:
+            # A video that cannot be written (a full disk) ends the recording, not the run.
+            log.error("recording stopped: %s", exc)
+            self.sim.remove_hook(self._hook)
+            self._broken = True
 
     def close(self) -> None:
         """End the recording with a frame of the world as the run left it, which is also
@@ -214,7 +224,13 @@ class RunVideo:
         self.sim.remove_hook(self._hook)
         self._hook = None
         try:
-            self.recorder.add(self._frame(self.sim.world))
+            if not self._broken:
+                self.recorder.add(self._frame(self.sim.world))
+        except OSError as exc:
+            log.error("recording stopped: %s", exc)
         finally:
             self._renderer.close()
-            self.recorder.close()
+            try:
+                self.recorder.close()
+            except OSError as exc:
+                log.error("recording incomplete: %s", exc)

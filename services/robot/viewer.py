@@ -14,13 +14,12 @@ renders RGB only, in a GL context of its own drawn more cheaply than the overhea
 from __future__ import annotations
 
 import math
-import threading
 
 import mujoco
 import numpy as np
 
 from services.robot.baxter import PEDESTAL_HEIGHT, VISUAL_GROUP
-from services.robot.camera import make_renderer
+from services.robot.offscreen import OffscreenCamera
 
 VIEWER_NAME = "viewer"
 WIDTH, HEIGHT = 960, 540
@@ -91,28 +90,14 @@ class ViewerRenderer:
 
     def __init__(self, model: mujoco.MjModel, width: int = WIDTH, height: int = HEIGHT) -> None:
         self.width, self.height = width, height
-        # A GL context takes its multisampling and the shapes' tessellation from the model
-        # when it is made; the model's own settings (the overhead camera's) are put back at
-        # once.
-        quality = model.vis.quality
-        saved = {name: getattr(quality, name) for name in VIEWER_QUALITY}
-        for name, value in VIEWER_QUALITY.items():
-            setattr(quality, name, value)
-        try:
-            self._renderer = make_renderer(model, width, height)
-        finally:
-            for name, value in saved.items():
-                setattr(quality, name, value)
-        self._options = mujoco.MjvOption()
-        self._options.geomgroup[VISUAL_GROUP] = 1   # the robot's visual-only detail
-        self._thread = threading.get_ident()
+        options = mujoco.MjvOption()
+        options.geomgroup[VISUAL_GROUP] = 1   # the robot's visual-only detail
+        self._camera = OffscreenCamera(model, VIEWER_NAME, width, height, options=options,
+                                       quality=VIEWER_QUALITY)
 
     def render(self, data: mujoco.MjData) -> np.ndarray:
         """RGB (H, W, 3) uint8 of the current state from the viewer."""
-        if threading.get_ident() != self._thread:
-            raise RuntimeError("a ViewerRenderer is used only from the thread that made it")
-        self._renderer.update_scene(data, camera=VIEWER_NAME, scene_option=self._options)
-        return self._renderer.render()
+        return self._camera.render(data)[0]
 
     def close(self) -> None:
-        self._renderer.close()
+        self._camera.close()

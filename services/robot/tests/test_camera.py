@@ -69,3 +69,36 @@ def test_a_closed_lid_covers_its_bin_and_an_open_one_does_not(sorting_frame):
         r, g, b = rgb[round(v), round(u)].astype(int)
         is_grey = abs(r - b) < 20
         assert is_grey == closed, (bin_id, (r, g, b))
+
+
+def test_one_draw_gives_the_colour_and_depth_of_mujocos_own_two(sorting_frame):
+    import threading
+
+    import mujoco
+
+    from services.robot.camera import CAMERA_NAME, HEIGHT, OVERHEAD_QUALITY, WIDTH
+    from services.robot.offscreen import OffscreenCamera
+
+    world, _ = sorting_frame
+    camera = OffscreenCamera(world.model, CAMERA_NAME, WIDTH, HEIGHT, quality=OVERHEAD_QUALITY)
+    saved = world.model.vis.quality.offsamples
+    world.model.vis.quality.offsamples = OVERHEAD_QUALITY["offsamples"]
+    reference = mujoco.Renderer(world.model, height=HEIGHT, width=WIDTH)
+    world.model.vis.quality.offsamples = saved
+    try:
+        rgb, depth = camera.render(world.data, depth=True)
+        reference.update_scene(world.data, camera=CAMERA_NAME)
+        assert np.array_equal(rgb, reference.render())
+        reference.enable_depth_rendering()
+        reference.update_scene(world.data, camera=CAMERA_NAME)
+        assert np.allclose(depth, reference.render(), atol=1e-5)
+        assert world.model.vis.quality.offsamples == saved     # the model's own is kept
+        errors = []
+        thread = threading.Thread(target=lambda: errors.append(
+            pytest.raises(RuntimeError, camera.render, world.data)))
+        thread.start()
+        thread.join()
+        assert errors and "thread that made it" in str(errors[0].value)
+    finally:
+        camera.close()
+        reference.close()
