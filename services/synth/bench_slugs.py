@@ -132,7 +132,8 @@ def _as_slugsin(path: Path, compiler: Path, scratch: Path) -> Path:
         raise RuntimeError(f"no slugs compiler at {str(compiler)!r} (use --slugs-compiler)")
     target = scratch / (path.stem + ".slugsin")
     with target.open("w") as handle:
-        done = subprocess.run([sys.executable, str(compiler), str(path)], stdout=handle,
+        # the compiler runs in its own directory: the spec is named by its absolute path
+        done = subprocess.run([sys.executable, str(compiler), str(path.resolve())], stdout=handle,
                               stderr=subprocess.PIPE, cwd=compiler.parent, timeout=600)
     if done.returncode != 0 or target.stat().st_size == 0:
         raise RuntimeError(f"slugs' compiler failed: {done.stderr.decode(errors='replace')[-200:]}")

@@ -57,3 +57,27 @@ def test_slugs_bench_alternates_with_a_stand_in_binary(tmp_path):
         run_slugs_bench(suite, tmp_path / "none", out=lines.append, timeout_s=1)
     assert meets_goal(0.3, 0.05) and not meets_goal(0.4, 0.05)
     assert meets_goal(1.0, 1.0) and not meets_goal(1.1, 1.0) and meets_goal(5.0, None)
+
+
+def test_slugs_bench_translates_a_structured_spec_from_a_relative_suite(tmp_path, monkeypatch):
+    from services.synth.bench_slugs import run_slugs_bench
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    (suite / "tiny.structuredslugs").write_text("[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\n!b' | a'\n")
+    (suite / "verdicts.tsv").write_text("file\tformat\tinput_bits\toutput_bits\tslugs_verdict"
+                                        "\tslugs_seconds\ntiny.structuredslugs\tstructured\t1\t1\t"
+                                        "realizable\t0.01\n")
+    tools = tmp_path / "slugs-src"
+    (tools / "tools" / "StructuredSlugsParser").mkdir(parents=True)
+    compiler = tools / "tools" / "StructuredSlugsParser" / "compiler.py"
+    # a stand-in for slugs' compiler: it reads the file it is given from its own directory
+    compiler.write_text("import sys\nopen(sys.argv[1]).read()\n"
+                        "print('[INPUT]\\na\\n[OUTPUT]\\nb\\n')\n")
+    stand_in = tmp_path / "slugs"
+    stand_in.write_text("#!/bin/sh\necho 'RESULT: Specification is realizable.'\n")
+    stand_in.chmod(0o755)
+    monkeypatch.chdir(tmp_path)
+    lines: list[str] = []
+    rows = run_slugs_bench(Path("suite"), stand_in, out=lines.append, timeout_s=120,
+                           compiler=compiler, solve_only=lambda path, limit: {"seconds": 0.001})
+    assert [r.get("slugs_run_verdict") for r in rows] == ["realizable"], lines
