@@ -35,17 +35,25 @@ def test_bench_prints_a_row_per_spec():
     assert "suite:" in out.getvalue()
 
 
-def test_slugs_bench_alternates_with_a_stand_in_binary(tmp_path):
-    from services.synth.bench_slugs import meets_goal, run_slugs_bench
+def _one_spec_suite(tmp_path: Path, name: str, text: str, fmt: str) -> tuple[Path, Path]:
+    """A suite of one spec with its verdicts.tsv, and a stand-in for slugs that answers as
+    slugs does without solving anything."""
     suite = tmp_path / "suite"
     suite.mkdir()
-    (suite / "tiny.slugsin").write_text("[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\n| ! b' a'\n")
+    (suite / name).write_text(text)
     (suite / "verdicts.tsv").write_text("file\tformat\tinput_bits\toutput_bits\tslugs_verdict"
-                                        "\tslugs_seconds\ntiny.slugsin\tslugsin\t1\t1\t"
+                                        f"\tslugs_seconds\n{name}\t{fmt}\t1\t1\t"
                                         "realizable\t0.01\n")
-    stand_in = tmp_path / "slugs"  # answers like slugs does, without solving anything
+    stand_in = tmp_path / "slugs"
     stand_in.write_text("#!/bin/sh\necho 'RESULT: Specification is realizable.'\n")
     stand_in.chmod(0o755)
+    return suite, stand_in
+
+
+def test_slugs_bench_alternates_with_a_stand_in_binary(tmp_path):
+    from services.synth.bench_slugs import meets_goal, run_slugs_bench
+    suite, stand_in = _one_spec_suite(tmp_path, "tiny.slugsin",
+                                      "[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\n| ! b' a'\n", "slugsin")
     lines: list[str] = []
     rows = run_slugs_bench(suite, stand_in, out=lines.append, timeout_s=120,
                            solve_only=lambda path, limit: {"seconds": 0.001})
@@ -61,21 +69,13 @@ def test_slugs_bench_alternates_with_a_stand_in_binary(tmp_path):
 
 def test_slugs_bench_translates_a_structured_spec_from_a_relative_suite(tmp_path, monkeypatch):
     from services.synth.bench_slugs import run_slugs_bench
-    suite = tmp_path / "suite"
-    suite.mkdir()
-    (suite / "tiny.structuredslugs").write_text("[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\n!b' | a'\n")
-    (suite / "verdicts.tsv").write_text("file\tformat\tinput_bits\toutput_bits\tslugs_verdict"
-                                        "\tslugs_seconds\ntiny.structuredslugs\tstructured\t1\t1\t"
-                                        "realizable\t0.01\n")
-    tools = tmp_path / "slugs-src"
-    (tools / "tools" / "StructuredSlugsParser").mkdir(parents=True)
-    compiler = tools / "tools" / "StructuredSlugsParser" / "compiler.py"
+    _, stand_in = _one_spec_suite(tmp_path, "tiny.structuredslugs",
+                                  "[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\n!b' | a'\n", "structured")
+    compiler = tmp_path / "slugs-src" / "tools" / "StructuredSlugsParser" / "compiler.py"
+    compiler.parent.mkdir(parents=True)
     # a stand-in for slugs' compiler: it reads the file it is given from its own directory
     compiler.write_text("import sys\nopen(sys.argv[1]).read()\n"
                         "print('[INPUT]\\na\\n[OUTPUT]\\nb\\n')\n")
-    stand_in = tmp_path / "slugs"
-    stand_in.write_text("#!/bin/sh\necho 'RESULT: Specification is realizable.'\n")
-    stand_in.chmod(0o755)
     monkeypatch.chdir(tmp_path)
     lines: list[str] = []
     rows = run_slugs_bench(Path("suite"), stand_in, out=lines.append, timeout_s=120,
