@@ -46,6 +46,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="speech: write the tuned decoder settings into the package")
     parser.add_argument("--no-tune", action="store_true",
                         help="speech: measure the packaged decoder settings without tuning")
+    speech = parser.add_argument_group("speech")
+    speech.add_argument("--voices", default="", metavar="V1,V2",
+                        help="speech: measure on these eval voices only (default all installed)")
+    speech.add_argument("--limit", type=int, default=0, metavar="N",
+                        help="speech: N instructions per voice (default 40)")
+    speech.add_argument("--no-listen", action="store_true",
+                        help="speech: do not time `specrepair listen`")
     parser.set_defaults(func=run)
 
 
@@ -76,11 +83,19 @@ def run(args: argparse.Namespace) -> int:
             continue
         _progress(f"== bench {name}: {what}")
         if name == "speech":
-            options = {"save_settings": args.save_settings, "tune_settings": not args.no_tune}
+            if args.limit < 0:
+                raise CommandError("--limit must be a positive number of instructions")
+            options = {"save_settings": args.save_settings, "tune_settings": not args.no_tune,
+                       "voices": [v for v in args.voices.split(",") if v] or None,
+                       "limit": args.limit or None, "listen": not args.no_listen}
         else:
             options = synth_options if name == "synth" else {}
         try:
             results[name] = module.run_bench(out=_progress, **options)
+        except ValueError as exc:  # speech: a voice it does not know
+            if name != "speech":
+                raise
+            raise CommandError(str(exc)) from None
         except FileNotFoundError as exc:  # a missing slugs binary or peer suite
             if name != "synth" or not options:
                 raise

@@ -33,6 +33,8 @@ class Voice:
 
 VOICES = (
     Voice("en-us+f2", "tune", "espeak-ng formant, female variant"),
+    Voice("en-us+m3", "tune", "espeak-ng formant, male variant 3"),
+    Voice("en-us+klatt2", "tune", "espeak-ng Klatt synthesis, variant 2"),
     Voice("en-us+klatt", "eval", "espeak-ng Klatt synthesis"),
     Voice("en-us+m1", "eval", "espeak-ng formant, male variant"),
     Voice("en-us+klatt4", "eval", "espeak-ng Klatt synthesis, variant 4"),
@@ -47,6 +49,25 @@ YES_ANSWERS = ("yes", "yeah", "sure", "of course", "yes it will", "it will", "ok
                "definitely", "yep", "correct", "absolutely", "yes please")
 NO_ANSWERS = ("no", "nope", "no it won't", "it won't", "of course not", "definitely not",
               "no way", "never", "it will not", "not really", "nah", "no it will not")
+
+# Answers to "Which blue cube do you mean: the one on my left or the one on my right?" and its
+# like: (scene, instruction, answer); the instruction's phrase fits two objects of the scene.
+_LEFT_RIGHT = ("stacking-06", "pick up the blue cube")       # on your left, on your right
+_LEFT_MIDDLE = ("sorting-04", "pick up the red cube")        # on your left, in the middle
+_NEAR_FAR = ("sorting-04", "pick up the blue cube")          # closest to you, farthest from you
+WHICH_ANSWERS = tuple((*case, answer) for case, answer in (
+    (_LEFT_RIGHT, "the one on your left"), (_LEFT_RIGHT, "the one on my left"),
+    (_LEFT_RIGHT, "my left"), (_LEFT_RIGHT, "your left"), (_LEFT_RIGHT, "on the left"),
+    (_LEFT_RIGHT, "the left one"), (_LEFT_RIGHT, "the one on your right"),
+    (_LEFT_RIGHT, "on my right"), (_LEFT_RIGHT, "the right one"), (_LEFT_RIGHT, "the blue one"),
+    (_LEFT_RIGHT, "never mind"), (_LEFT_RIGHT, "the first one"),
+    (_LEFT_MIDDLE, "the one in the middle"), (_LEFT_MIDDLE, "the middle one"),
+    (_LEFT_MIDDLE, "the one on the left"), (_LEFT_MIDDLE, "the one closest to you"),
+    (_LEFT_MIDDLE, "my left"), (_LEFT_MIDDLE, "forget it"),
+    (_NEAR_FAR, "the one farthest from you"), (_NEAR_FAR, "the far one"),
+    (_NEAR_FAR, "the one nearest you"), (_NEAR_FAR, "the one closest to you"),
+    (_NEAR_FAR, "the one in the middle"), (_NEAR_FAR, "neither of them"),
+))
 
 # Speech that is not for the robot: other commands, chat, questions.
 OFF_DOMAIN = (

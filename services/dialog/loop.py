@@ -57,7 +57,7 @@ from common.scenes import Scene
 from common.slugs_format import write_structuredslugs
 from common.spec import Assumption, Conjunct, Spec
 from common.strategy import Controller, StrategyExcerpt, excerpt
-from services.dialog import answers, prompts
+from services.dialog import answers, hypotheses, prompts
 from services.dialog.captions import caption_lines
 
 log = logging.getLogger(__name__)
@@ -226,13 +226,11 @@ class Session:
         self._world_polls = 0
         self._outage: _Outage | None = None
         self._ids = itertools.count(1)
-        # A spoken instruction's other hypotheses, best first, while it is decided which one
-        # was said (None once it is, and for typed text): each tried, those that grounded
-        # without problems, the first one's reply, and the readings to confirm.
+        # A spoken instruction's hypotheses, best first, while it is decided which one was
+        # said (None once it is, and for typed text): the groundings of those tried so far
+        # (in the same order) and the readings to confirm (``hypotheses.weigh`` decides).
         self._hypotheses: list[str] | None = None
-        self._tried: list[str] = []
-        self._clean: list[tuple[str, GroundReply]] = []
-        self._first_reply: GroundReply | None = None
+        self._replies: list[GroundReply] = []
         self._to_confirm: list[tuple[str, GroundReply]] = []
 
     # --- events ------------------------------------------------------------------------
@@ -366,8 +364,8 @@ class Session:
         self.instruction = text
         others = [h for h in dict.fromkeys(" ".join(a.split()) for a in alternatives)
                   if h and h != text]
-        self._hypotheses = others[:MAX_HYPOTHESES - 1] if others else None
-        self._tried, self._clean, self._first_reply, self._to_confirm = [text], [], None, []
+        self._hypotheses = [text] + others[:MAX_HYPOTHESES - 1] if others else None
+        self._replies, self._to_confirm = [], []
         # A new instruction starts afresh: no answers, assumptions or new plan of an old one.
         self.choices, self._first_reason, self._misfits = [], {}, {}
         self._asked_from = len(self.clarifications)
@@ -445,37 +443,22 @@ class Session:
     # --- which of a recognizer's hypotheses was said -------------------------------------
 
     def _weigh_hypothesis(self, reply: GroundReply) -> list[Action]:
-        """The grounding of one hypothesis of a spoken instruction: go on with the best one
-        when it grounds and the next best means the same (or does not ground); confirm a
-        lower one that grounds when the best does not, or the best two when they differ; say
-        what was heard when none grounds."""
-        if self._first_reply is None:
-            self._first_reply = reply
-        if _grounds(reply):
-            self._clean.append((self.instruction, reply))
-        best_clean = bool(self._clean) and self._clean[0][0] == self._tried[0]
-        if len(self._clean) == 2:
-            (a, reply_a), (b, reply_b) = self._clean
-            if _reading(reply_a) == _reading(reply_b):
-                return self._take_hypothesis(a, reply_a)
-            self._to_confirm = list(self._clean)
+        """The grounding of one hypothesis of a spoken instruction: the next step as
+        ``hypotheses.weigh`` decides it (go on with the best one when it grounds and the next
+        best means the same or does not ground; confirm a lower one that grounds when the best
+        does not, or the best two when they differ; say what was heard when none grounds)."""
+        spoken, replies = self._hypotheses, self._replies
+        replies.append(reply)
+        step = hypotheses.weigh(replies, len(spoken))
+        if step.step == "ground":
+            self.instruction = spoken[step.index]
+            return self._ground()
+        if step.step == "take":
+            return self._take_hypothesis(spoken[step.index], replies[step.index])
+        if step.step == "confirm":
+            self._to_confirm = [(spoken[i], replies[i]) for i in step.confirm]
             return self._confirm_next()
-        if self._clean and not best_clean:
-            self._to_confirm = list(self._clean)
-            return self._confirm_next()
-        if self._clean and not self._hypotheses:
-            return self._take_hypothesis(*self._clean[0])
-        if self._clean:  # the best grounds: does the next best mean the same?
-            next_best, self._hypotheses = self._hypotheses[0], []
-            return self._ground_hypothesis(next_best)
-        if self._hypotheses:
-            return self._ground_hypothesis(self._hypotheses.pop(0))
         return self._not_heard()
-
-    def _ground_hypothesis(self, text: str) -> list[Action]:
-        self.instruction = text
-        self._tried.append(text)
-        return self._ground()
 
     def _take_hypothesis(self, text: str, reply: GroundReply) -> list[Action]:
         self._hypotheses, self._to_confirm = None, []
@@ -505,7 +488,8 @@ class Session:
     def _not_heard(self) -> list[Action]:
         """None of the hypotheses grounds (or none was the one): say the best one and ask for
         the instruction again — or, with one instruction only, end as not understood."""
-        heard, first = self._tried[0], self._first_reply
+        heard = (self._hypotheses or [self.instruction])[0]
+        first = self._replies[0] if self._replies else None
         self._hypotheses, self._to_confirm = None, []
         problems = list(first.problems) if first is not None and first.problems else []
         if not self.ask_again:
@@ -804,20 +788,6 @@ class Session:
     def final_spec_text(self) -> str:
         spec = self.final_spec()
         return write_structuredslugs(spec) if spec is not None else ""
-
-
-def _grounds(reply: GroundReply) -> bool:
-    """Whether a grounding understood the whole instruction: steps (or a question about
-    which object is meant) and no words it could not read."""
-    return not reply.problems and bool(reply.clarifications or (reply.scopes
-                                                                and reply.spec.conjuncts))
-
-
-def _reading(reply: GroundReply) -> tuple:
-    """What a grounding means, to tell two hypotheses apart: its steps and what it asks."""
-    return (tuple((s.action, s.gripper, s.object) for s in reply.scopes),
-            tuple((c.span.words, tuple(k.object for k in c.candidates))
-                  for c in reply.clarifications))
 
 
 def replace_prompt(prompt: PromptRecord, answer: str) -> PromptRecord:

@@ -35,6 +35,7 @@ import io
 import itertools
 import json
 import logging
+import math
 import os
 import re
 import threading
@@ -43,9 +44,10 @@ import wave
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 from services.dialog import answers, speech_lm
 
@@ -178,6 +180,10 @@ class DecoderSettings:
     min_lm_per_word: float = -1.5
     # An answer from the answers' grammar is taken when its mean word posterior is at least this.
     min_answer_posterior: float = 0.6
+    # The dialog weighs the hypotheses whose score is within this of the best's (the natural
+    # log of the ratio of the scores pocketsphinx gives its N-best entries); the others are
+    # dropped from ``Hearing.nbest``.
+    nbest_margin: float = 99.0
 
     @classmethod
     def load(cls, path: Path = SETTINGS_FILE) -> "DecoderSettings":
@@ -224,6 +230,9 @@ def parse_lexicon(text: str) -> dict[str, list[str]]:
                 lexicon[word].append(tag)
     return lexicon
 
+
+# Possessives in the grammar of answers to a which-question however rare in the corpus.
+WHICH_POSSESSIVES = ("my", "your")
 
 # A word of the corpus is in the grammar when this many instructions use it: rarer words (typos,
 # one-off synonyms) make a grammar this loose that the decoder hears them everywhere.
@@ -300,12 +309,19 @@ def jsgf_grammar(lexicon: Mapping[str, Iterable[str]], known: callable = lambda 
     if which:
         # an answer names one of the candidates: "the left one", "a red one", "the one on your
         # left"; the demonstratives and quantifiers of instructions ("that", "all") only make
-        # it heard as something else, the possessives ("your") are how sides are said
+        # it heard as something else, the possessives ("your") are how sides are said; "my"
+        # and "your" always, for the question says "on my left" and people echo it or turn it
+        # round ("the one on your left")
         if "det" in have:
             dets = parts["det"] & ({"the", "a", "an"} | possessives)
+            dets |= {w for w in WHICH_POSSESSIVES if known(w)}
             rules["det"] = " | ".join(sorted(dets or parts["det"]))
         del rules["instruction"], rules["clause"]
-        rules["reference"] = f"{opt('interjection')}<np> " + ("( <pp> )*" if "prep" in have else "")
+        # an adjective may follow the noun, as the question's phrases have it: "the one
+        # closest to you", "the one nearest you"
+        after = "[<adj> [<np>]] " if "adj" in have else ""
+        rules["reference"] = (f"{opt('interjection')}<np> {after}"
+                              + ("( <pp> )*" if "prep" in have else ""))
         public = "<answer> | <reference>"
         if cancel:
             rules["cancel"] = " | ".join(cancel)
@@ -321,6 +337,8 @@ def resample(samples: np.ndarray, rate: int, to_rate: int = SAMPLE_RATE) -> np.n
     """``samples`` at ``rate`` resampled to ``to_rate``: a windowed-sinc low-pass below the
     new Nyquist frequency when going down, then linear interpolation. numpy only: scipy's
     import alone would cost the command line a second."""
+    import numpy as np
+
     if rate == to_rate or len(samples) == 0:
         return samples
     if to_rate < rate:
@@ -340,11 +358,17 @@ def pcm16k(wav_bytes: bytes) -> bytes:
             frames = w.readframes(w.getnframes())
     except (wave.Error, EOFError) as exc:
         raise RecognitionError(f"not a PCM WAV file ({exc or type(exc).__name__})") from None
-    dtype = {1: np.uint8, 2: np.int16, 4: np.int32}.get(width)
-    if dtype is None:
+    if width not in (1, 2, 4):
         raise RecognitionError(f"unsupported sample width {width * 8} bits")
     if rate < 8000 or rate > 192_000:
         raise RecognitionError(f"unsupported sample rate {rate} Hz")
+    if (rate, channels, width) == (SAMPLE_RATE, 1, 2):  # as it is (numpy not even imported)
+        if len(frames) > MAX_SECONDS * rate * 2:
+            raise RecognitionError(f"the recording is longer than {MAX_SECONDS:g} s")
+        return frames[:len(frames) - len(frames) % 2]
+    import numpy as np
+
+    dtype = {1: np.uint8, 2: np.int16, 4: np.int32}[width]
     samples = np.frombuffer(frames[:len(frames) - len(frames) % (width * channels)],
                             dtype=dtype).astype(np.float64)
     if width == 1:
@@ -444,6 +468,18 @@ class Decoded:
     text: str
     nbest: list[str]
     posterior: float
+    # per hypothesis of ``nbest``: how much lower its score is than the best's (see
+    # ``DecoderSettings.nbest_margin``); empty when unknown
+    margins: list[float] = field(default_factory=list)
+
+
+def close_hypotheses(decoded: Decoded, settings: DecoderSettings) -> tuple[str, ...]:
+    """The hypotheses of ``decoded`` within the settings' margin of the best (the best
+    always)."""
+    if not decoded.margins:
+        return tuple(decoded.nbest)
+    return tuple(text for k, (text, margin) in enumerate(zip(decoded.nbest, decoded.margins))
+                 if k == 0 or margin <= settings.nbest_margin)
 
 
 def answer_accepted(answer: Decoded, settings: DecoderSettings) -> bool:
@@ -477,7 +513,7 @@ def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
         reasons.append(f"language model log10 per word {lm_per_word:.2f} < "
                        f"{settings.min_lm_per_word:g}")
     heard = Hearing(text="" if reasons else instruction.text, expect=expect,
-                    nbest=tuple(instruction.nbest), heard=instruction.text,
+                    nbest=close_hypotheses(instruction, settings), heard=instruction.text,
                     rejected=bool(reasons),
                     reason="not for the robot: " + "; ".join(reasons) if reasons else "",
                     posterior=instruction.posterior, lm_per_word=round(lm_per_word, 4))
@@ -493,6 +529,22 @@ def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
     if is_answer or len(instruction.text.split()) >= 3:
         return heard  # an answer in other words, or an instruction instead of an answer
     return _answer_hearing(expect, answer)
+
+
+def which_accepted(which: Decoded, settings: DecoderSettings) -> bool:
+    """Whether the grammar of answers to a which-question is taken: unless it heard nothing
+    or (known with the best path only) is unsure."""
+    return bool(which.text) and (not settings.bestpath
+                                 or which.posterior >= settings.min_answer_posterior)
+
+
+def decide_which(which: Decoded, instruction: Decoded | None, lm_per_word: float,
+                 settings: DecoderSettings) -> Hearing:
+    """What was heard in answer to a which-question: the grammar's answer when it is taken,
+    else the trigram model's hypothesis with its rejection."""
+    if which_accepted(which, settings) or instruction is None:
+        return dataclasses.replace(_answer_hearing("which", which), search="which")
+    return decide("which", None, instruction, lm_per_word, settings)
 
 
 def _answer_hearing(expect: Expect, answer: Decoded) -> Hearing:
@@ -596,24 +648,37 @@ class Recognizer:
         if self.settings.bestpath and best:
             posteriors = [min(max(seg.prob, 0.0), 1.0) for seg in decoder.seg()
                           if _clean(seg.word)]
-            posterior = float(np.mean(posteriors)) if posteriors else 0.0
-        return Decoded(best, self._nbest(decoder, best), posterior)
+            posterior = math.fsum(posteriors) / len(posteriors) if posteriors else 0.0
+        nbest, margins = self._nbest(decoder, best)
+        return Decoded(best, nbest, posterior, margins)
 
-    def _nbest(self, decoder, best: str) -> list[str]:
-        """Up to ``self.nbest`` distinct hypotheses, the best first."""
-        distinct = [best] if best else []
+    def _nbest(self, decoder, best: str) -> tuple[list[str], list[float]]:
+        """Up to ``self.nbest`` distinct hypotheses, the best first, and how far each one's
+        score is below the best's (the log of their ratio; 0 for the best)."""
+        distinct, scores = ([best], [None]) if best else ([], [])
         if not best:
-            return distinct
+            return distinct, []
         try:
             for entry in itertools.islice(decoder.nbest(), self.nbest * 20):
                 text = _clean(entry.hypstr)
-                if text and text not in distinct:
+                if not text:
+                    continue
+                if text not in distinct:
                     distinct.append(text)
+                    scores.append(entry.score)
+                elif scores[distinct.index(text)] is None:
+                    scores[distinct.index(text)] = entry.score
                 if len(distinct) >= self.nbest:
                     break
         except Exception as exc:  # no lattice: the best alone
             log.debug("no n-best list: %s", exc)
-        return distinct
+        known = [x for x in scores if x is not None and x > 0]
+        if not known:
+            return distinct, []
+        top = max(known)
+        margins = [0.0] + [math.log(top / x) if x is not None and x > 0 else 99.0
+                           for x in scores[1:]]
+        return distinct, margins
 
     def lm_per_word(self, text: str) -> float:
         """The packaged n-gram model's log10 probability of ``text``, per word (with </s>)."""
@@ -627,15 +692,12 @@ class Recognizer:
 
     def _pocketsphinx(self, audio: bytes, expect: Expect) -> Hearing:
         if expect == "which":
-            # The grammar of such answers is taken unless it is unsure (known with the best
-            # path only) or heard nothing; then the trigram model, with its rejection.
             which = self.decode(audio, "which")
-            if which.text and (not self.settings.bestpath
-                               or which.posterior >= self.settings.min_answer_posterior):
-                return dataclasses.replace(_answer_hearing(expect, which), search="which")
+            if which_accepted(which, self.settings):
+                return decide_which(which, None, 0.0, self.settings)
             instruction = self.decode(audio, "instruction")
-            return decide(expect, None, instruction, self.lm_per_word(instruction.text),
-                          self.settings)
+            return decide_which(which, instruction, self.lm_per_word(instruction.text),
+                                self.settings)
         answer = self.decode(audio, "answer") if expect == "answer" else None
         if answer is not None and answer_accepted(answer, self.settings):
             return decide(expect, answer, None, 0.0, self.settings)
@@ -656,6 +718,7 @@ class Recognizer:
                                          device="cpu", compute_type="int8", cpu_threads=2,
                                          local_files_only=True)
         vocabulary = self._model.arpa.vocabulary - {"<s>", "</s>"}
+        import numpy as np
         samples = np.frombuffer(audio, dtype=np.int16).astype(np.float32) / 32768.0
         segments, _info = self._whisper.transcribe(
             samples, language="en", beam_size=5, without_timestamps=True,

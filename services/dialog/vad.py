@@ -13,10 +13,10 @@ from __future__ import annotations
 
 import collections
 import math
+import sys
+from array import array
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-
-import numpy as np
 
 SAMPLE_RATE = 16_000
 FRAME_S = 0.03
@@ -110,8 +110,7 @@ class UtteranceDetector:
             self.done, self.reason = True, f"{s.max_s:g} s limit"
 
     def _is_speech(self, frame: bytes) -> bool:
-        samples = np.frombuffer(frame, dtype=np.int16).astype(np.float64)
-        rms = math.sqrt(float(np.mean(samples * samples)))
+        rms = _rms(frame)
         floor = self._noise_floor()
         self._levels.append(rms)
         if rms < max(self.settings.min_rms, self.settings.floor_factor * floor):
@@ -122,8 +121,30 @@ class UtteranceDetector:
         """The level of the quietest tenth of the frames heard so far (0 before any)."""
         if len(self._levels) < 5:
             return 0.0
-        recent = self._levels[-500:]
-        return float(np.percentile(recent, 10))
+        return _percentile(self._levels[-500:], 10)
+
+
+# numpy is not imported here (nor for a 16 kHz WAV in speech_in): its import alone is a good part
+# of what `specrepair listen` takes.
+
+def _rms(frame: bytes) -> float:
+    """The root mean square of 16-bit little-endian PCM."""
+    samples = array("h", frame[:len(frame) - len(frame) % 2])
+    if sys.byteorder != "little":
+        samples.byteswap()
+    if not samples:
+        return 0.0
+    return math.sqrt(math.fsum(x * x for x in samples) / len(samples))
+
+
+def _percentile(values: list[float], q: float) -> float:
+    """The ``q``-th percentile, interpolated linearly between the nearest ranks (numpy's
+    default)."""
+    ordered = sorted(values)
+    position = (len(ordered) - 1) * q / 100
+    low = math.floor(position)
+    high = min(low + 1, len(ordered) - 1)
+    return ordered[low] + (ordered[high] - ordered[low]) * (position - low)
 
 
 def blocks(pcm: bytes, block_s: float = 0.05) -> Iterator[bytes]:

@@ -55,9 +55,11 @@ def test_answers_to_a_which_question_have_their_own_grammar():
                             "IN: on")
     grammar = jsgf_grammar(lexicon, known=lambda w: w != "blue", which=True)
     assert "public <utterance> = <answer> | <reference> | <cancel>;" in grammar
-    assert "<reference> = <np> ( <pp> )*;" in grammar and "never mind" in grammar
+    # an adjective may follow the noun: "the one closest to you", "the one nearest you"
+    assert "<reference> = <np> [<adj> [<np>]] ( <pp> )*;" in grammar and "never mind" in grammar
     assert "<instruction>" not in grammar and "<verb>" in grammar  # no clauses to hear
-    assert "<det> = the | your;" in grammar  # not "that"
+    # not "that"; "my" however rare, as the question says it ("the one on my left")
+    assert "<det> = my | the | your;" in grammar
     assert "blue" not in grammar  # what the dictionary lacks is left out
 
 
@@ -122,10 +124,26 @@ def test_a_longer_instruction_is_recognized_word_for_word(recognizer):
 
 
 def test_the_nbest_list_is_distinct_hypotheses_best_first(recognizer):
-    hearing = recognizer.recognize(say("put the red cube in the left bin", "en-us+f2"))
+    import dataclasses
+    every = Recognizer(vosk_model="", settings=dataclasses.replace(recognizer.settings,
+                                                                   nbest_margin=99.0))
+    hearing = every.recognize(say("put the red cube in the left bin", "en-us+f2"))
     assert hearing.nbest[0] == hearing.text and len(hearing.nbest) >= 2
     assert len(set(hearing.nbest)) == len(hearing.nbest) <= speech_in.NBEST
     assert all(h and "(" not in h and "<" not in h for h in hearing.nbest)
+
+
+def test_only_the_hypotheses_close_to_the_best_are_weighed():
+    from services.dialog.speech_in import Decoded, DecoderSettings, close_hypotheses, decide
+    decoded = Decoded("put the red cube in the left bin", ["put the red cube in the left bin",
+                      "put the red cube in the right bin", "put the red cube in the lift bin"],
+                      1.0, [0.0, 0.01, 0.2])
+    settings = DecoderSettings(nbest_margin=0.05, min_lm_per_word=-99.0)
+    assert close_hypotheses(decoded, settings) == tuple(decoded.nbest[:2])
+    assert decide("instruction", None, decoded, -0.5, settings).nbest == tuple(decoded.nbest[:2])
+    assert close_hypotheses(decoded, DecoderSettings(nbest_margin=0.0)) == (decoded.text,)
+    # margins unknown (no lattice): all of them
+    assert close_hypotheses(Decoded("a b", ["a b", "a c"], 1.0), settings) == ("a b", "a c")
 
 
 def test_speech_not_for_the_robot_is_rejected(recognizer):
@@ -192,7 +210,8 @@ def test_piper_speaks_when_installed(recognizer):
 
 
 @pytest.mark.parametrize("said", ["the left one", "the one on your right",
-                                  "the blue one on the left", "never mind", "yes"])
+                                  "the blue one on the left", "never mind", "yes",
+                                  "the one nearest you"])
 def test_spoken_answers_to_a_which_question_are_recognized(recognizer, said):
     # the article is what the decoder is least sure of, and the answer means the same without
     def content(text: str) -> list[str]:

@@ -1,0 +1,82 @@
+"""Which of a recognizer's hypotheses of a spoken instruction was said: the rule the dialog
+loop follows, pure, so that ``specrepair bench speech`` measures what a user gets.
+
+The hypotheses are grounded best first, one at a time (each a call to the grounder), and after
+each grounding ``weigh`` says what to do next:
+
+- the best grounds (steps or a which-question, no problems): ground the next best too; take the
+  best when the next best means the same (the same steps and questions) or does not ground, or
+  when there is no other hypothesis; confirm both in turn when they mean different things;
+- the best does not ground: ground the next ones in turn; the first that grounds is confirmed
+  ("Did you say: ...?");
+- none grounds: say what was heard and ask again.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+from common.messages import GroundReply
+
+Step = Literal["ground", "take", "confirm", "not_heard"]
+
+
+@dataclass(frozen=True)
+class Weighing:
+    """What to do next: ``ground`` hypothesis ``index``; ``take`` hypothesis ``index``;
+    ``confirm`` the hypotheses ``confirm`` in turn; or say it was ``not_heard``."""
+    step: Step
+    index: int = 0
+    confirm: tuple[int, ...] = ()
+
+
+def grounds(reply: GroundReply) -> bool:
+    """Whether a grounding understood the whole instruction: steps (or a question about
+    which object is meant) and no words it could not read."""
+    return not reply.problems and bool(reply.clarifications or (reply.scopes
+                                                                and reply.spec.conjuncts))
+
+
+def reading(reply: GroundReply) -> tuple:
+    """What a grounding means, to tell two hypotheses apart: its steps and what it asks."""
+    return (tuple((s.action, s.gripper, s.object) for s in reply.scopes),
+            tuple((c.span.words, tuple(k.object for k in c.candidates))
+                  for c in reply.clarifications))
+
+
+def weigh(replies: Sequence[GroundReply], count: int) -> Weighing:
+    """The next step, given the groundings of the first ``len(replies)`` of ``count``
+    hypotheses (best first; the groundings in the same order)."""
+    if not 0 < len(replies) <= count:
+        raise ValueError(f"{len(replies)} groundings of {count} hypotheses")
+    clean = [i for i, reply in enumerate(replies) if grounds(reply)]
+    if len(clean) >= 2:  # the best and the next best both ground
+        a, b = clean[:2]
+        if reading(replies[a]) == reading(replies[b]):
+            return Weighing("take", a)
+        return Weighing("confirm", confirm=(a, b))
+    if clean and clean[0] != 0:
+        return Weighing("confirm", confirm=(clean[0],))
+    if clean:  # the best grounds: does the next best mean the same?
+        if len(replies) >= 2 or count == 1:
+            return Weighing("take", 0)
+        return Weighing("ground", 1)
+    if len(replies) < count:
+        return Weighing("ground", len(replies))
+    return Weighing("not_heard")
+
+
+def choose(texts: Sequence[str], ground) -> tuple[Weighing, list[GroundReply]]:
+    """``weigh`` run to its end over ``texts`` (best first) with ``ground(text) ->
+    GroundReply`` called as the dialog would call the grounder: the final step and the
+    groundings made."""
+    if not texts:
+        return Weighing("not_heard"), []
+    replies = [ground(texts[0])]
+    while True:
+        step = weigh(replies, len(texts))
+        if step.step != "ground":
+            return step, replies
+        replies.append(ground(texts[step.index]))
