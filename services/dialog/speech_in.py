@@ -38,6 +38,7 @@ import logging
 import math
 import os
 import re
+import tempfile
 import threading
 import time
 import wave
@@ -156,6 +157,21 @@ def model_is_current(instructions: Sequence[str], model_dir: Path = MODEL_DIR) -
 def _acoustic_model() -> Path:
     import pocketsphinx
     return Path(pocketsphinx.get_model_path()) / "en-us"
+
+
+CMN_MODES = ("batch", "live", "none")
+
+
+def feature_params(directory: Path, *, cmn: str) -> Path:
+    """The acoustic model's feature parameters with cepstral mean normalisation ``cmn``,
+    written to ``directory``; the file's path."""
+    if cmn not in CMN_MODES:
+        raise RecognitionError(f"cmn must be one of {', '.join(CMN_MODES)}, not {cmn!r}")
+    lines = (_acoustic_model() / "en-us" / "feat.params").read_text().splitlines()
+    kept = [line for line in lines if line.split()[:1] != ["-cmn"]]
+    path = directory / "feat.params"
+    path.write_text("\n".join([*kept, f"-cmn {cmn}"]) + "\n")
+    return path
 
 
 def _cmudict_text() -> str:
@@ -317,9 +333,20 @@ def jsgf_grammar(lexicon: Mapping[str, Iterable[str]], known: callable = lambda 
             dets |= {w for w in WHICH_POSSESSIVES if known(w)}
             rules["det"] = " | ".join(sorted(dets or parts["det"]))
         del rules["instruction"], rules["clause"]
+        # what is referred to is a thing, never "it" or "them"; of the pronouns only the
+        # listener and the speaker follow a preposition ("the one closest to you"): an open
+        # pronoun lets a misheard word end as "on it"
+        rules["np"] = np_rule
+        rules.pop("pronoun", None)
+        people = [w for w in ("you", "me") if known(w)]
+        thing = "( <np> | <person> )" if people else "<np>"
+        if people:
+            rules["person"] = " | ".join(people)
+        if "prep" in have:
+            rules["pp"] = f"<prep> {thing}"
         # an adjective may follow the noun, as the question's phrases have it: "the one
         # closest to you", "the one nearest you"
-        after = "[<adj> [<np>]] " if "adj" in have else ""
+        after = f"[<adj> [{thing}]] " if "adj" in have else ""
         rules["reference"] = (f"{opt('interjection')}<np> {after}"
                               + ("( <pp> )*" if "prep" in have else ""))
         public = "<answer> | <reference>"
@@ -578,6 +605,7 @@ class Recognizer:
         self._decoder = None
         self._model: _Model | None = None
         self._search = ""
+        self._cmn_start = ""
         self.which_grammar = ""
 
     def transcribe(self, wav: bytes, expect: Expect = "instruction") -> str:
@@ -617,10 +645,17 @@ class Recognizer:
 
             self._model = load_model(self.model_dir)
             s = self.settings
-            decoder = pocketsphinx.Decoder(
-                hmm=str(_acoustic_model() / "en-us"), dict=str(self._model.dictionary),
-                lm=None, loglevel="FATAL", bestpath=s.bestpath, beam=s.beam, wbeam=s.wbeam,
-                lw=s.lw, wip=s.wip, cmn=s.cmn)
+            with tempfile.TemporaryDirectory(prefix="specrepair-speech-") as scratch:
+                # The acoustic model's feat.params would overrule a ``cmn`` given here: the
+                # decoder reads a copy with the chosen one instead.
+                decoder = pocketsphinx.Decoder(
+                    hmm=str(_acoustic_model() / "en-us"), dict=str(self._model.dictionary),
+                    lm=None, loglevel="FATAL", bestpath=s.bestpath, beam=s.beam,
+                    wbeam=s.wbeam, lw=s.lw, wip=s.wip,
+                    featparams=str(feature_params(Path(scratch), cmn=s.cmn)))
+            # Live CMN starts every utterance from the model's initial estimate, so that what
+            # one hears never depends on what was heard before (another speaker, another room).
+            self._cmn_start = decoder.get_cmn(False)
             decoder.add_lm_file("instruction", str(self._model.lm))
             known = {w for w in self._model.arpa.vocabulary if decoder.lookup_word(w)}
             decoder.add_jsgf_string("answer", answer_grammar(known))
@@ -639,6 +674,8 @@ class Recognizer:
             decoder.activate_search(search)
             self._search = search
         pad = b"\0\0" * int(self.settings.pad_s * SAMPLE_RATE)
+        if self.settings.cmn == "live":
+            decoder.set_cmn(self._cmn_start)
         decoder.start_utt()
         decoder.process_raw(pad + audio + pad, full_utt=True)
         decoder.end_utt()

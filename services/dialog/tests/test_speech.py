@@ -52,11 +52,17 @@ def test_speech_out_prints_nothing_on_stdout():
 
 def test_answers_to_a_which_question_have_their_own_grammar():
     lexicon = parse_lexicon("VB: pick\nDT: the that\nPRP$: your\nJJ: left blue\nNN: cube one\n"
-                            "IN: on")
+                            "IN: on\nPRP: it you")
     grammar = jsgf_grammar(lexicon, known=lambda w: w != "blue", which=True)
+    assert "<pronoun> = it | you;" in jsgf_grammar(lexicon)   # instructions say "it"
     assert "public <utterance> = <answer> | <reference> | <cancel>;" in grammar
     # an adjective may follow the noun: "the one closest to you", "the one nearest you"
-    assert "<reference> = <np> [<adj> [<np>]] ( <pp> )*;" in grammar and "never mind" in grammar
+    assert "<reference> = <np> [<adj> [( <np> | <person> )]] ( <pp> )*;" in grammar
+    assert "never mind" in grammar
+    # a thing is referred to, or the listener or the speaker: never an open "it" ("on it"
+    # is what a misheard "on your left" became)
+    assert "<person> = you | me;" in grammar and "<pp> = <prep> ( <np> | <person> );" in grammar
+    assert "<pronoun>" not in grammar
     assert "<instruction>" not in grammar and "<verb>" in grammar  # no clauses to hear
     # not "that"; "my" however rare, as the question says it ("the one on my left")
     assert "<det> = my | the | your;" in grammar
@@ -247,3 +253,26 @@ def test_whisper_when_installed_hears_what_pocketsphinx_does_not():
     assert whisper.transcribe(say("pick up the blue cube and drop it in the right bin")) == \
         "pick up the blue cube and drop it in the right bin"
     assert whisper.recognize(say("go forward ten meters")).text == ""
+
+
+@pytest.mark.parametrize("cmn", ["batch", "live"])
+def test_the_chosen_cmn_is_the_decoders_and_nothing_heard_before_changes_what_is_heard(cmn):
+    from dataclasses import replace
+
+    import numpy as np
+    recognizer = Recognizer(settings=replace(speech_in.DecoderSettings.load(), cmn=cmn),
+                            vosk_model="")
+    # the acoustic model's own feat.params says batch: the setting must win over it
+    assert recognizer.decoder().config["cmn"] == cmn
+    said = pcm16k(say("put the red cube in the left bin", "en-us+m3"))
+    first = recognizer.decode(said, "instruction")
+    # another voice, four times as loud (another speaker, nearer the microphone)
+    loud = np.frombuffer(pcm16k(say("pick up the blue cube", "en-us+f2")), np.int16)
+    recognizer.decode((loud.astype(np.int32) * 4).clip(-32768, 32767).astype(np.int16)
+                      .tobytes(), "instruction")
+    assert recognizer.decode(said, "instruction") == first     # the scores too
+
+
+def test_an_unknown_cmn_is_a_clear_error(tmp_path):
+    with pytest.raises(speech_in.RecognitionError, match="cmn must be one of batch, live, none"):
+        speech_in.feature_params(tmp_path, cmn="weekly")
