@@ -370,11 +370,13 @@ SEARCH = (
     ("beam", ((1e-40, 1e-24),)),
     ("pad_s", (0.1,)),
     ("bestpath", (True,)),
-    ("cmn", ("live",)),
+    ("cmn", ("batch",)),
 )
-# Where the search starts: what the first two runs of this search chose on en-us+f2 alone
-# (2026-12-16): the best path off, 0.3 s of padding, language weight 5, pocketsphinx's beams.
-START = DecoderSettings(bestpath=False, pad_s=0.3, lw=5.0, wip=0.65)
+# Where the search starts: what the runs of this search chose before (2026-12-16): the best
+# path off, 0.3 s of padding, language weight 5, insertion penalty 1.5, pocketsphinx's beams;
+# live CMN (each utterance from the model's estimate), which measured far better than batch on
+# four eval voices (grounds same 0.80 against 0.69) once the setting took effect.
+START = DecoderSettings(bestpath=False, pad_s=0.3, lw=5.0, wip=1.5, cmn="live")
 POSTERIOR_GRID = (0.0, 0.3, 0.4, 0.5, 0.6, 0.7)
 LM_GRID = (-99.0, -2.0, -1.8, -1.6, -1.4, -1.2)
 ANSWER_GRID = (0.0, 0.3, 0.5, 0.7, 0.9)
