@@ -52,12 +52,20 @@ def test_speech_out_prints_nothing_on_stdout():
 
 def test_answers_to_a_which_question_have_their_own_grammar():
     lexicon = parse_lexicon("VB: pick\nDT: the that\nPRP$: your\nJJ: left blue\nNN: cube one\n"
-                            "IN: on")
+                            "IN: on\nPRP: it you")
     grammar = jsgf_grammar(lexicon, known=lambda w: w != "blue", which=True)
+    assert "<pronoun> = it | you;" in jsgf_grammar(lexicon)   # instructions say "it"
     assert "public <utterance> = <answer> | <reference> | <cancel>;" in grammar
-    assert "<reference> = <np> ( <pp> )*;" in grammar and "never mind" in grammar
+    # an adjective may follow the noun: "the one closest to you", "the one nearest you"
+    assert "<reference> = <np> [<adj> [( <np> | <person> )]] ( <pp> )*;" in grammar
+    assert "never mind" in grammar
+    # a thing is referred to, or the listener or the speaker: never an open "it" ("on it"
+    # is what a misheard "on your left" became)
+    assert "<person> = you | me;" in grammar and "<pp> = <prep> ( <np> | <person> );" in grammar
+    assert "<pronoun>" not in grammar
     assert "<instruction>" not in grammar and "<verb>" in grammar  # no clauses to hear
-    assert "<det> = the | your;" in grammar  # not "that"
+    # not "that"; "my" however rare, as the question says it ("the one on my left")
+    assert "<det> = my | the | your;" in grammar
     assert "blue" not in grammar  # what the dictionary lacks is left out
 
 
@@ -122,10 +130,26 @@ def test_a_longer_instruction_is_recognized_word_for_word(recognizer):
 
 
 def test_the_nbest_list_is_distinct_hypotheses_best_first(recognizer):
-    hearing = recognizer.recognize(say("put the red cube in the left bin", "en-us+f2"))
+    import dataclasses
+    every = Recognizer(vosk_model="", settings=dataclasses.replace(recognizer.settings,
+                                                                   nbest_margin=99.0))
+    hearing = every.recognize(say("put the red cube in the left bin", "en-us+f2"))
     assert hearing.nbest[0] == hearing.text and len(hearing.nbest) >= 2
     assert len(set(hearing.nbest)) == len(hearing.nbest) <= speech_in.NBEST
     assert all(h and "(" not in h and "<" not in h for h in hearing.nbest)
+
+
+def test_only_the_hypotheses_close_to_the_best_are_weighed():
+    from services.dialog.speech_in import Decoded, DecoderSettings, close_hypotheses, decide
+    decoded = Decoded("put the red cube in the left bin", ["put the red cube in the left bin",
+                      "put the red cube in the right bin", "put the red cube in the lift bin"],
+                      1.0, [0.0, 0.01, 0.2])
+    settings = DecoderSettings(nbest_margin=0.05, min_lm_per_word=-99.0)
+    assert close_hypotheses(decoded, settings) == tuple(decoded.nbest[:2])
+    assert decide("instruction", None, decoded, -0.5, settings).nbest == tuple(decoded.nbest[:2])
+    assert close_hypotheses(decoded, DecoderSettings(nbest_margin=0.0)) == (decoded.text,)
+    # margins unknown (no lattice): all of them
+    assert close_hypotheses(Decoded("a b", ["a b", "a c"], 1.0), settings) == ("a b", "a c")
 
 
 def test_speech_not_for_the_robot_is_rejected(recognizer):
@@ -192,7 +216,8 @@ def test_piper_speaks_when_installed(recognizer):
 
 
 @pytest.mark.parametrize("said", ["the left one", "the one on your right",
-                                  "the blue one on the left", "never mind", "yes"])
+                                  "the blue one on the left", "never mind", "yes",
+                                  "the one nearest you"])
 def test_spoken_answers_to_a_which_question_are_recognized(recognizer, said):
     # the article is what the decoder is least sure of, and the answer means the same without
     def content(text: str) -> list[str]:
@@ -228,3 +253,26 @@ def test_whisper_when_installed_hears_what_pocketsphinx_does_not():
     assert whisper.transcribe(say("pick up the blue cube and drop it in the right bin")) == \
         "pick up the blue cube and drop it in the right bin"
     assert whisper.recognize(say("go forward ten meters")).text == ""
+
+
+@pytest.mark.parametrize("cmn", ["batch", "live"])
+def test_the_chosen_cmn_is_the_decoders_and_nothing_heard_before_changes_what_is_heard(cmn):
+    from dataclasses import replace
+
+    import numpy as np
+    recognizer = Recognizer(settings=replace(speech_in.DecoderSettings.load(), cmn=cmn),
+                            vosk_model="")
+    # the acoustic model's own feat.params says batch: the setting must win over it
+    assert recognizer.decoder().config["cmn"] == cmn
+    said = pcm16k(say("put the red cube in the left bin", "en-us+m3"))
+    first = recognizer.decode(said, "instruction")
+    # another voice, four times as loud (another speaker, nearer the microphone)
+    loud = np.frombuffer(pcm16k(say("pick up the blue cube", "en-us+f2")), np.int16)
+    recognizer.decode((loud.astype(np.int32) * 4).clip(-32768, 32767).astype(np.int16)
+                      .tobytes(), "instruction")
+    assert recognizer.decode(said, "instruction") == first     # the scores too
+
+
+def test_an_unknown_cmn_is_a_clear_error(tmp_path):
+    with pytest.raises(speech_in.RecognitionError, match="cmn must be one of batch, live, none"):
+        speech_in.feature_params(tmp_path, cmn="weekly")
