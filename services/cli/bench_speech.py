@@ -370,13 +370,15 @@ SEARCH = (
     ("beam", ((1e-40, 1e-24),)),
     ("pad_s", (0.1,)),
     ("bestpath", (True,)),
+    ("cmn_passes", (1, 0)),
     ("cmn", ("batch",)),
 )
 # Where the search starts: what the runs of this search chose before (2026-12-16): the best
 # path off, 0.3 s of padding, language weight 5, insertion penalty 1.5, pocketsphinx's beams;
-# live CMN (each utterance from the model's estimate), which measured far better than batch on
-# four eval voices (grounds same 0.80 against 0.69) once the setting took effect.
-START = DecoderSettings(bestpath=False, pad_s=0.3, lw=5.0, wip=1.5, cmn="live")
+# live CMN after four passes over each utterance's own features, which measured better than
+# one pass, plain live or batch on four voices, 24 instructions each (grounds same 0.79 against
+# 0.76, 0.61 and 0.57; answers to which-questions 96/96 against 93/96, 87/96 and 89/96).
+START = DecoderSettings(bestpath=False, pad_s=0.3, lw=5.0, wip=1.5, cmn="live", cmn_passes=4)
 POSTERIOR_GRID = (0.0, 0.3, 0.4, 0.5, 0.6, 0.7)
 LM_GRID = (-99.0, -2.0, -1.8, -1.6, -1.4, -1.2)
 ANSWER_GRID = (0.0, 0.3, 0.5, 0.7, 0.9)
@@ -445,7 +447,8 @@ def tune(out, corpus: Corpus, grounding: Grounding, corrected: dict[str, str],
 
 def _describe(s: DecoderSettings) -> str:
     return (f"bestpath={s.bestpath} pad={s.pad_s:g}s lw={s.lw:g} wip={s.wip:g} "
-            f"beam={s.beam:g}/{s.wbeam:g} cmn={s.cmn} min_posterior={s.min_posterior:g} "
+            f"beam={s.beam:g}/{s.wbeam:g} cmn={s.cmn}{f'/{s.cmn_passes} passes' if s.cmn_passes else ''} "
+            f"min_posterior={s.min_posterior:g} "
             f"min_lm={s.min_lm_per_word:g} min_answer={s.min_answer_posterior:g} "
             f"nbest_margin={s.nbest_margin:g}")
 

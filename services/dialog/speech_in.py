@@ -190,6 +190,10 @@ class DecoderSettings:
     wip: float = 0.65               # word insertion penalty
     pad_s: float = 0.3              # silence added at both ends
     cmn: str = "batch"              # cepstral mean normalisation: the utterance's ("batch")
+    # With live CMN: passes of the front end over the utterance before it is decoded, each
+    # moving the estimate from the acoustic model's towards the utterance's own (0: decode from
+    # the model's; a short answer needs several, for the model's estimate weighs 500 frames).
+    cmn_passes: int = 0
     # An instruction is rejected (not for the robot) when its words' mean posterior
     # probability (best path only) or its language-model log10 probability per word is lower.
     min_posterior: float = 0.5
@@ -676,6 +680,12 @@ class Recognizer:
         pad = b"\0\0" * int(self.settings.pad_s * SAMPLE_RATE)
         if self.settings.cmn == "live":
             decoder.set_cmn(self._cmn_start)
+            for _ in range(self.settings.cmn_passes):
+                # a pass of the front end alone over the utterance (no search: a few per cent
+                # of the decode) moves the estimate from the model's towards this voice's
+                decoder.start_utt()
+                decoder.process_raw(audio, no_search=True, full_utt=True)
+                decoder.end_utt()
         decoder.start_utt()
         decoder.process_raw(pad + audio + pad, full_utt=True)
         decoder.end_utt()

@@ -98,7 +98,14 @@ def recognizer() -> Recognizer:
 
 
 def say(text: str, voice: str = "en-us") -> bytes:
-    return synthesize(text, voice=voice)
+    """``text`` spoken by espeak-ng itself, a process each time, as the bench's voices are:
+    pyttsx3's engine speaks a process's first text a little slower than the ones after it, so
+    what a test heard would depend on which tests ran before it."""
+    from services.cli.speech_testset import Voice
+    from services.cli.speech_testset import say as spoken
+    if voice == "piper":
+        return synthesize(text, voice=voice)
+    return spoken(Voice(voice, "test", "espeak-ng"), text)
 
 
 @pytest.mark.parametrize("said", ["yes", "no"])
