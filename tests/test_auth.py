@@ -306,7 +306,10 @@ def test_each_service_declares_only_its_own_liveliness_token(secure):
         cli.session.put(keys.UTTERANCE, barrier)
         inbox.until(keys.UTTERANCE, barrier)
         wait_for(lambda: dialog.alive(timeout=1) == ["synth"], what="synth's token alone")
-        assert cli.alive(timeout=1) == ["grounder", "synth"]  # its own, seen locally, and synth
+        # its own (seen locally, never let through to others) and synth's; a loaded machine
+        # may answer the liveliness query before the router's copy of synth's token is in it
+        wait_for(lambda: cli.alive(timeout=1) == ["grounder", "synth"],
+                 what="the client's own token and synth's")
         for token in tokens:
             token.undeclare()
 

@@ -4,6 +4,7 @@ services is tested in services/dialog/tests/test_service.py.)"""
 
 from __future__ import annotations
 
+import re
 import threading
 
 import zenoh
@@ -75,5 +76,9 @@ def test_a_router_that_dies_mid_session_is_said_and_the_session_exits_1(capsys):
     router = zenoh.open(router_config([endpoint]))
     status, err = _run_session(endpoint, capsys, lambda dialog: router.close())
     assert status == 1
-    assert err.strip().splitlines()[-1] == (
-        "specrepair session: I lost the router: the bus stopped responding")
+    # A router that closes first drops every token it carried: the dialog may hear the planner
+    # go and say so through the last of the link before the command sees the link go itself.
+    # Both are the truth, and neither waits out the timeout.
+    assert re.fullmatch(r"specrepair session: (I lost the router: the bus stopped responding"
+                        r"|the session failed: I lost the \w+: it stopped responding\.)",
+                        err.strip().splitlines()[-1]), err
