@@ -665,6 +665,8 @@ class Recognizer:
             decoder.add_jsgf_string("answer", answer_grammar(known))
             self.which_grammar = jsgf_grammar(corpus_lexicon(), known.__contains__, which=True)
             decoder.add_jsgf_string("which", self.which_grammar)
+            # the CMN passes need the front end only: a one-word search makes them cheap
+            decoder.add_jsgf_string("cmn", "#JSGF V1.0;\ngrammar cmn;\npublic <w> = yes;\n")
             decoder.activate_search("instruction")
             self._search = "instruction"  # pocketsphinx's current_search() may crash
             self._decoder = decoder
@@ -674,18 +676,19 @@ class Recognizer:
         """One pass of the "instruction" (trigram), "answer" or "which" (grammar) search over
         PCM."""
         decoder = self.decoder()
-        if self._search != search:
-            decoder.activate_search(search)
-            self._search = search
         pad = b"\0\0" * int(self.settings.pad_s * SAMPLE_RATE)
         if self.settings.cmn == "live":
             decoder.set_cmn(self._cmn_start)
+            if self.settings.cmn_passes:
+                self._activate("cmn")
             for _ in range(self.settings.cmn_passes):
-                # a pass of the front end alone over the utterance (no search: a few per cent
-                # of the decode) moves the estimate from the model's towards this voice's
+                # a pass over the utterance with a one-word search (a quarter of a decode: the
+                # frames are still scored) moves the estimate from the model's towards this
+                # voice's
                 decoder.start_utt()
                 decoder.process_raw(audio, no_search=True, full_utt=True)
                 decoder.end_utt()
+        self._activate(search)
         decoder.start_utt()
         decoder.process_raw(pad + audio + pad, full_utt=True)
         decoder.end_utt()
@@ -698,6 +701,11 @@ class Recognizer:
             posterior = math.fsum(posteriors) / len(posteriors) if posteriors else 0.0
         nbest, margins = self._nbest(decoder, best)
         return Decoded(best, nbest, posterior, margins)
+
+    def _activate(self, search: str) -> None:
+        if self._search != search:
+            self._decoder.activate_search(search)
+            self._search = search
 
     def _nbest(self, decoder, best: str) -> tuple[list[str], list[float]]:
         """Up to ``self.nbest`` distinct hypotheses, the best first, and how far each one's
