@@ -665,7 +665,8 @@ class Recognizer:
             decoder.add_jsgf_string("answer", answer_grammar(known))
             self.which_grammar = jsgf_grammar(corpus_lexicon(), known.__contains__, which=True)
             decoder.add_jsgf_string("which", self.which_grammar)
-            # the CMN passes need the front end only: a one-word search makes them cheap
+            # the CMN passes want the front end's estimate, not words: a one-word search keeps
+            # them to a quarter of a decode (the frames are still scored)
             decoder.add_jsgf_string("cmn", "#JSGF V1.0;\ngrammar cmn;\npublic <w> = yes;\n")
             decoder.activate_search("instruction")
             self._search = "instruction"  # pocketsphinx's current_search() may crash
