@@ -1,8 +1,9 @@
 """``specrepair bench speech``: choose the recognizer's decoder settings, then measure them.
 
 1. Tuning, on the ``tune`` voices of ``speech_testset`` with every scene held out of the model
-   in its fold (as below): starting from ``START``, each setting in turn (language weight, word
-   insertion penalty, beams, silence padding, best path, cepstral mean normalisation) takes the
+   in its fold (as below): starting from ``START``, each setting in turn (frame downsampling,
+   phone lookahead, language weight, word insertion penalty, beams, silence padding, best path,
+   cepstral mean normalisation) takes the
    value that scores best, then the rejection thresholds and the N-best margin are chosen on
    the recorded hypotheses. The score: instructions the dialog takes as said without a question
    + half those it reaches after a "Did you say ...?" + yes/no answers right + off-domain speech
@@ -365,19 +366,24 @@ def _fold_recognizers(corpus: Corpus, settings: DecoderSettings
 # --- tuning ------------------------------------------------------------------------------------
 
 SEARCH = (
+    ("ds", (2,)),
+    ("pl_window", (0,)),
     ("lw", (4.0, 6.5)),
     ("wip", (0.3, 1.5)),
     ("beam", ((1e-40, 1e-24),)),
     ("pad_s", (0.1,)),
     ("bestpath", (True,)),
-    ("cmn_passes", (1, 0)),
+    ("cmn_passes", (8, 1, 0)),
     ("cmn", ("batch",)),
 )
 # Where the search starts: what the runs of this search chose before (2026-12-16): the best
 # path off, 0.3 s of padding, language weight 5, insertion penalty 1.5, pocketsphinx's beams;
-# live CMN after four passes over each utterance's own features, which measured better than
+# live CMN as after four passes over each utterance's own features, which measured better than
 # one pass, plain live or batch on four voices, 24 instructions each (grounds same 0.79 against
-# 0.76, 0.61 and 0.57; answers to which-questions 96/96 against 93/96, 87/96 and 89/96).
+# 0.76, 0.61 and 0.57; answers to which-questions 96/96 against 93/96, 87/96 and 89/96); the
+# four passes are now one pass and arithmetic (``speech_in.cmn_after_passes``). The search
+# then tries scoring every other frame (``ds`` 2) and no phone lookahead: on two voices, 20
+# instructions each, decode 0.14 s/s against 0.20 at the same grounding (0.85).
 START = DecoderSettings(bestpath=False, pad_s=0.3, lw=5.0, wip=1.5, cmn="live", cmn_passes=4)
 POSTERIOR_GRID = (0.0, 0.3, 0.4, 0.5, 0.6, 0.7)
 LM_GRID = (-99.0, -2.0, -1.8, -1.6, -1.4, -1.2)
@@ -446,7 +452,8 @@ def tune(out, corpus: Corpus, grounding: Grounding, corrected: dict[str, str],
 
 
 def _describe(s: DecoderSettings) -> str:
-    return (f"bestpath={s.bestpath} pad={s.pad_s:g}s lw={s.lw:g} wip={s.wip:g} "
+    return (f"ds={s.ds} pl_window={s.pl_window} "
+            f"bestpath={s.bestpath} pad={s.pad_s:g}s lw={s.lw:g} wip={s.wip:g} "
             f"beam={s.beam:g}/{s.wbeam:g} cmn={s.cmn}{f'/{s.cmn_passes} passes' if s.cmn_passes else ''} "
             f"min_posterior={s.min_posterior:g} "
             f"min_lm={s.min_lm_per_word:g} min_answer={s.min_answer_posterior:g} "

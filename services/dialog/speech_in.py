@@ -194,6 +194,10 @@ class DecoderSettings:
     # moving the estimate from the acoustic model's towards the utterance's own (0: decode from
     # the model's; a short answer needs several, for the model's estimate weighs 500 frames).
     cmn_passes: int = 0
+    # The search's speed: the front end's frames scored every ``ds``-th (pocketsphinx's
+    # downsampling; 1 scores all) and the phone lookahead's window in frames (0: none).
+    ds: int = 1
+    pl_window: int = 5
     # An instruction is rejected (not for the robot) when its words' mean posterior
     # probability (best path only) or its language-model log10 probability per word is lower.
     min_posterior: float = 0.5
@@ -583,6 +587,63 @@ def _answer_hearing(expect: Expect, answer: Decoded) -> Hearing:
                    heard=answer.text, posterior=answer.posterior, search="answer")
 
 
+# --- cepstral mean normalisation ---------------------------------------------------------------
+
+# pocketsphinx's live CMN (cmn_live.c): its estimate weighs as many frames as this, shifted back
+# to that when it has counted more than ``CMN_WINDOW_SHIFT``; the front end's frames are 410
+# samples long, one every 160 (at 16 kHz).
+CMN_WINDOW = 500
+CMN_WINDOW_SHIFT = 800
+FRAME_LENGTH = 410
+FRAME_HOP = 160
+
+
+def cmn_values(text: str) -> list[float]:
+    """pocketsphinx's ``get_cmn`` text ("12.00,0.00,...") as numbers."""
+    return [float(x) for x in text.split(",")]
+
+
+def cmn_text(values: Sequence[float]) -> str:
+    return ",".join(f"{x:.4f}" for x in values)
+
+
+def counted_frames(audio: bytes) -> int:
+    """How many of the front end's frames of ``audio`` (16 kHz 16-bit PCM) live CMN counts.
+
+    It skips frames whose log energy is below zero: in practice those of digital silence, so
+    this counts the frames that hold any non-zero sample.
+    """
+    hop = FRAME_HOP * 2
+    silent = [not audio[i:i + hop].strip(b"\0") for i in range(0, len(audio), hop)]
+    frames = max(0, (len(audio) // 2 - FRAME_LENGTH) // FRAME_HOP + 1)
+    span = -(-FRAME_LENGTH // FRAME_HOP)  # the hops one frame covers
+    return sum(1 for f in range(frames) if not all(silent[f:f + span]))
+
+
+def cmn_after_passes(start: Sequence[float], after_one: Sequence[float], frames: int,
+                     passes: int) -> list[float]:
+    """Live CMN's estimate after ``passes`` passes over an utterance of ``frames`` counted
+    frames, from the estimate it started from and the one after the first pass.
+
+    Live CMN keeps a sum of frames and their count, starting from its estimate as
+    ``CMN_WINDOW`` frames; a pass adds the utterance's frames, the estimate is sum / count,
+    and once the count passes ``CMN_WINDOW_SHIFT`` the sum is scaled back to weigh
+    ``CMN_WINDOW`` frames. The first pass tells the utterance's sum; the rest follow.
+    """
+    if passes <= 1 or frames <= 0:
+        return list(after_one) if passes >= 1 else list(start)
+    utterance = [(CMN_WINDOW + frames) * m1 - CMN_WINDOW * m0
+                 for m0, m1 in zip(start, after_one)]
+    total, count = [(CMN_WINDOW + frames) * m1 for m1 in after_one], CMN_WINDOW + frames
+    for _ in range(passes):
+        if count > CMN_WINDOW_SHIFT:
+            total, count = [x * CMN_WINDOW / count for x in total], CMN_WINDOW
+        if _ == passes - 1:
+            break
+        total, count = [x + y for x, y in zip(total, utterance)], count + frames
+    return [x / count for x in total]
+
+
 # --- recognizers -------------------------------------------------------------------------------
 
 class Recognizer:
@@ -655,7 +716,7 @@ class Recognizer:
                 decoder = pocketsphinx.Decoder(
                     hmm=str(_acoustic_model() / "en-us"), dict=str(self._model.dictionary),
                     lm=None, loglevel="FATAL", bestpath=s.bestpath, beam=s.beam,
-                    wbeam=s.wbeam, lw=s.lw, wip=s.wip,
+                    wbeam=s.wbeam, lw=s.lw, wip=s.wip, ds=s.ds, pl_window=s.pl_window,
                     featparams=str(feature_params(Path(scratch), cmn=s.cmn)))
             # Live CMN starts every utterance from the model's initial estimate, so that what
             # one hears never depends on what was heard before (another speaker, another room).
@@ -681,14 +742,17 @@ class Recognizer:
         if self.settings.cmn == "live":
             decoder.set_cmn(self._cmn_start)
             if self.settings.cmn_passes:
-                self._activate("cmn")
-            for _ in range(self.settings.cmn_passes):
-                # a pass over the utterance with a one-word search (a quarter of a decode: the
+                # One pass of the front end over the utterance (with a one-word search: the
                 # frames are still scored) moves the estimate from the model's towards this
-                # voice's
+                # voice's; the estimate after more passes follows from it.
+                self._activate("cmn")
                 decoder.start_utt()
                 decoder.process_raw(audio, no_search=True, full_utt=True)
                 decoder.end_utt()
+                if self.settings.cmn_passes > 1:
+                    decoder.set_cmn(cmn_text(cmn_after_passes(
+                        cmn_values(self._cmn_start), cmn_values(decoder.get_cmn(False)),
+                        counted_frames(audio), self.settings.cmn_passes)))
         self._activate(search)
         decoder.start_utt()
         decoder.process_raw(pad + audio + pad, full_utt=True)

@@ -283,3 +283,32 @@ def test_the_chosen_cmn_is_the_decoders_and_nothing_heard_before_changes_what_is
 def test_an_unknown_cmn_is_a_clear_error(tmp_path):
     with pytest.raises(speech_in.RecognitionError, match="cmn must be one of batch, live, none"):
         speech_in.feature_params(tmp_path, cmn="weekly")
+
+
+@pytest.mark.parametrize("voice,text", [("en-us+m3", "put the red cube in the left bin"),
+                                        ("en-us+f2", "yes")])
+def test_one_pass_tells_what_four_passes_of_live_cmn_would(voice, text):
+    from dataclasses import replace
+    recognizer = Recognizer(settings=replace(speech_in.DecoderSettings.load(), cmn="live"),
+                            vosk_model="")
+    decoder = recognizer.decoder()
+    start = speech_in.cmn_values(recognizer._cmn_start)
+    audio = pcm16k(say(text, voice))
+    decoder.set_cmn(recognizer._cmn_start)
+    estimates = []
+    for _ in range(4):
+        decoder.start_utt()
+        decoder.process_raw(audio, no_search=True, full_utt=True)
+        decoder.end_utt()
+        estimates.append(speech_in.cmn_values(decoder.get_cmn(False)))
+    computed = speech_in.cmn_after_passes(start, estimates[0], speech_in.counted_frames(audio), 4)
+    moved = max(abs(a - b) for a, b in zip(estimates[3], start))
+    error = max(abs(a - b) for a, b in zip(estimates[3], computed))
+    assert moved > 0.5 and error < 0.05 * moved
+
+
+def test_digital_silence_is_not_counted_by_live_cmn():
+    tone = bytes(range(256)) * 25                     # 0.2 s of sound
+    assert speech_in.counted_frames(b"\0" * 32000) == 0
+    alone = speech_in.counted_frames(tone)
+    assert speech_in.counted_frames(b"\0" * 32000 + tone + b"\0" * 32000) - alone <= 4
