@@ -18,6 +18,8 @@ def pytest_configure(config) -> None:
     _HOME.append(tempfile.mkdtemp(prefix="specrepair-test-home-"))
     os.environ["SPECREPAIR_HOME"] = _HOME[-1]
     os.environ.pop("SPECREPAIR_AUTH_DIR", None)
+    # no test's `specrepair synth` leaves a resident solver behind (its own tests start theirs)
+    os.environ["SPECREPAIR_RESIDENT"] = "0"
     os.environ.setdefault("SPECREPAIR_PEER_SPECS",
                           str(Path(__file__).resolve().parent.parent / "shared" / "peer-specs"))
 

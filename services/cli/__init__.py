@@ -9,20 +9,18 @@ Starting is kept cheap: ``COMMANDS`` names each command's module and its one-lin
 (a test checks the table against what the modules register). A command module imports what is
 heavy (CUDD, Zenoh, MuJoCo, the grounder's model) inside the function that needs it. A
 ``*_cmd.py`` module not in the table still works: it is imported and registered on every start.
+``specrepair synth`` is first offered to the resident solver (``services.synth.resident``),
+before even argparse is imported.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import logging
 import os
-import signal
 import sys
+TYPE_CHECKING = False  # (typing costs more to import than the rest of this module)
 
-from services.cli.errors import CommandError
-
-log = logging.getLogger("specrepair")
+if TYPE_CHECKING:
+    import argparse
 
 # command -> (its module in services/cli, its one-line help), in the order --help lists them.
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -63,6 +61,7 @@ def _global_options(parser: argparse.ArgumentParser) -> None:
 
 def _command_named(argv: list[str]) -> str | None:
     """The command word of ``argv`` (after the global options), if any."""
+    import argparse
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--log-level")
     pre.add_argument("command", nargs="?")
@@ -75,6 +74,8 @@ def _command_named(argv: list[str]) -> str | None:
 
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     """The parser for ``argv``: the named command's real sub-parser, the others listed only."""
+    import argparse
+    import importlib
     parser = argparse.ArgumentParser(
         prog="specrepair",
         description="Instructions to GR(1) specifications, repaired by asking about assumptions.")
@@ -99,8 +100,17 @@ def _exit_on_sigterm(signum: int, frame: object) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["synth"]:
+        from services.synth import resident
+        status = resident.run(argv)
+        if status is not None:
+            return status
+    import logging
+    import signal
+
+    from services.cli.errors import CommandError
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     parser = build_parser(argv)
     args = parser.parse_args(argv)
     logging.basicConfig(level=getattr(logging, args.log_level),

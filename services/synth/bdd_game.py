@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from services.synth.cudd import cudd
+from services.synth.cudd import cudd, new_manager
 
 from common.slugs_format import Node, check_conjunct
 from common.spec import Conjunct, Section, Spec, SpecError, Variable
@@ -69,10 +69,10 @@ class Game:
 
     def prime(self, u: cudd.Function) -> cudd.Function:
         """``u`` with every variable replaced by its next copy."""
-        return self.bdd.let(self._priming, u)
+        return let(self.bdd, self._priming, u)
 
     def unprime(self, u: cudd.Function) -> cudd.Function:
-        return self.bdd.let(self._unpriming, u)
+        return let(self.bdd, self._unpriming, u)
 
     def __post_init__(self):
         names = self.inputs + self.outputs
@@ -125,6 +125,12 @@ class Game:
                 if p.conjunct is not None and p.section.startswith("sys")]
 
 
+def let(bdd: cudd.BDD, values: dict, u: cudd.Function) -> cudd.Function:
+    """``bdd.let(values, u)``; ``u`` itself when there is nothing to substitute (a spec without
+    inputs, a state without outputs), where dd would log a warning on every call."""
+    return bdd.let(values, u) if values else u
+
+
 def conjoin(bdd: cudd.BDD, conjuncts: list[cudd.Function], check: Check | None = None
             ) -> cudd.Function:
     """The conjunction of ``conjuncts`` as a balanced tree: neighbours in file order first.
@@ -154,7 +160,7 @@ def encode(spec: Spec, *, max_bits: int = MAX_BITS, bdd: cudd.BDD | None = None,
 
     ``check`` is called between conjuncts and BDD operations (a deadline raises from it).
     """
-    bdd = bdd if bdd is not None else cudd.BDD()
+    bdd = bdd if bdd is not None else new_manager()
     bdd.configure(reordering=True)
     bits: dict[str, list[str]] = {}
     inputs: list[str] = []

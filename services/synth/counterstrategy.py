@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from services.synth.cudd import cudd
 
 from common.strategy import MAX_STATES, CounterStrategy, StrategyState
-from services.synth.bdd_game import Game
+from services.synth.bdd_game import Game, let
 from services.synth.deadline import Deadline
 from services.synth.errors import StrategyTooLarge, SynthError
 from services.synth.strategy import holds, unprimed
@@ -126,7 +126,7 @@ def extract_counterstrategy(game: Game, deadline: Deadline, *,
         return next(k for k, rank in enumerate(ranks) if holds(game, rank.Zc, valuation))
 
     initial = []
-    starts = list(bdd.pick_iter(bdd.let(start, game.sys_init), care_vars=set(game.outputs)))
+    starts = list(bdd.pick_iter(let(bdd, start, game.sys_init), care_vars=set(game.outputs)))
     if not starts:
         initial.append(state_id(dict(start), -1, 0))  # no allowed system start at all
     for outputs in starts:
@@ -151,17 +151,17 @@ def extract_counterstrategy(game: Game, deadline: Deadline, *,
         m = next(m for m, X in enumerate(layers) if holds(game, X, valuation))
         closer = game.prime(layers[m - 1]) if m > 0 else bdd.false
         target = block.escape & game.prime(block.Yc) & (game.env_liveness[i] | closer)
-        here_sys = bdd.let(valuation, game.sys_trans)
-        bad_answers = cudd.and_exists(here_sys, ~bdd.let(valuation, target), game.outputs_next)
-        env_moves = bdd.let(valuation, game.env_trans) & ~bad_answers
+        here_sys = let(bdd, valuation, game.sys_trans)
+        bad_answers = cudd.and_exists(here_sys, ~let(bdd, valuation, target), game.outputs_next)
+        env_moves = let(bdd, valuation, game.env_trans) & ~bad_answers
         env_move = bdd.pick(env_moves, care_vars=set(game.inputs_next))
         if env_move is None:
             raise SynthError("internal: the counter-strategy has no move")
-        answers = bdd.let(env_move, here_sys)
+        answers = let(bdd, env_move, here_sys)
         for sys_move in bdd.pick_iter(answers, care_vars=set(game.outputs_next)):
             step = {**env_move, **sys_move}
             successor = unprimed(step)
-            met = bdd.let({**valuation, **step}, game.env_liveness[i]) == bdd.true
+            met = let(bdd, {**valuation, **step}, game.env_liveness[i]) == bdd.true
             next_i = (i + 1) % n_assumptions if met else i
             state["successors"].append(state_id(successor, j, next_i))
 

@@ -20,4 +20,19 @@ if "dd.cudd" not in sys.modules and "networkx" not in sys.modules:
 
 import dd.cudd as cudd  # noqa: E402
 
-__all__ = ["cudd"]
+__all__ = ["cudd", "new_manager", "prepare_manager"]
+
+# A manager made ahead of need (CUDD spends ~20 ms filling its tables): the resident solver
+# makes one before it forks, and each child starts with it.
+_spare: list[cudd.BDD] = []
+
+
+def prepare_manager() -> None:
+    """Make the manager that the next ``new_manager()`` returns."""
+    if not _spare:
+        _spare.append(cudd.BDD())
+
+
+def new_manager() -> cudd.BDD:
+    """A fresh CUDD manager (the one made ahead, if there is one)."""
+    return _spare.pop() if _spare else cudd.BDD()

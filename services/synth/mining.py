@@ -38,7 +38,7 @@ from common.slugs_format import conjunct_tree, node_variables
 from common.spec import Assumption
 from common.strategy import CounterStrategy
 from services.synth import gr1
-from services.synth.bdd_game import Game
+from services.synth.bdd_game import Game, let
 from services.synth.deadline import Deadline
 
 MAX_LITERALS = 3
@@ -157,8 +157,8 @@ def enabling_literals(game: Game, goals: set[int], sensors: list[str]) -> list[t
         others = [name for name in bdd.support(moves) if name not in sensor_bits]
         enabled = bdd.exist(others, moves)
         for name in sensors:
-            on = bdd.let({name + "'": True}, enabled)
-            off = bdd.let({name + "'": False}, enabled)
+            on = let(bdd, {name + "'": True}, enabled)
+            off = let(bdd, {name + "'": False}, enabled)
             if on == off:
                 continue
             # on == off was ruled out, so "less implies more" means strictly more; a sensor that

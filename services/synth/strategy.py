@@ -19,7 +19,7 @@ from collections import deque
 from services.synth.cudd import cudd
 
 from common.strategy import MAX_STATES, Controller, StrategyState
-from services.synth.bdd_game import Game
+from services.synth.bdd_game import Game, let
 from services.synth.errors import StrategyTooLarge, SynthError
 from services.synth.gr1 import Solution
 from services.synth.deadline import Deadline
@@ -29,7 +29,7 @@ Valuation = dict[str, bool]
 
 def holds(game: Game, u: cudd.Function, valuation: Valuation) -> bool:
     """Whether the state predicate ``u`` is true at a full valuation."""
-    return game.bdd.let(valuation, u) == game.bdd.true
+    return let(game.bdd, valuation, u) == game.bdd.true
 
 
 def primed(valuation: Valuation) -> Valuation:
@@ -116,7 +116,7 @@ def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
     initial = []
     good_start = game.sys_init & solution.Z
     for start in bdd.pick_iter(env_init, care_vars=set(inputs)):
-        choice = bdd.let(dict(start), good_start)
+        choice = let(bdd, dict(start), good_start)
         outputs = bdd.pick(choice, care_vars=set(game.outputs))
         if outputs is None:
             raise SynthError("internal: an env initial state has no winning system start")
@@ -130,11 +130,11 @@ def extract_controller(game: Game, solution: Solution, deadline: Deadline, *,
         layers = solution.layers[j]
         r = next(k for k, layer in enumerate(layers) if holds(game, layer.Y, valuation))
         i = next(k for k, X in enumerate(layers[r].X) if holds(game, X, valuation))
-        here = [(bdd.let(valuation, u), meets) for u, meets in options(j, r, i)]
-        moves = bdd.let(valuation, game.env_trans)
+        here = [(let(bdd, valuation, u), meets) for u, meets in options(j, r, i)]
+        moves = let(bdd, valuation, game.env_trans)
         for env_move in bdd.pick_iter(moves, care_vars=set(inputs_next)):
             for u, meets in here:
-                answer = bdd.let(env_move, u)
+                answer = let(bdd, env_move, u)
                 if answer != bdd.false:
                     break
             else:

@@ -93,8 +93,10 @@ def _forked(job: Callable, args: tuple, wait_s: float, limit_s: float,
             memory_bytes: int | None):
     """``run_in_child`` by ``os.fork``: cheaper to start than multiprocessing (no import)."""
     read_end, write_end = os.pipe()
+    parent = os.getpid()
     pid = os.fork()
     if pid == 0:  # the child: never returns
+        _end_with(parent)
         os.close(read_end)
         try:
             with os.fdopen(write_end, "wb") as out:
@@ -126,6 +128,22 @@ def _forked(job: Callable, args: tuple, wait_s: float, limit_s: float,
     if status == "error":
         raise value
     return value
+
+
+def _end_with(parent: int) -> None:
+    """Have the kernel kill this process when its parent ends (a caller killed with SIGKILL
+    must not leave its solver running to the time limit)."""
+    import ctypes
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):  # not Linux: the time limit still ends it
+        return
+    if os.getppid() != parent:  # the parent ended before the request took effect
+        os._exit(1)
+
+
+_PR_SET_PDEATHSIG = 1
 
 
 class _PipeWriter:

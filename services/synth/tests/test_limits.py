@@ -211,3 +211,27 @@ def test_a_child_gives_back_its_value_or_its_error():
 def test_read_spec_refuses_what_is_not_a_regular_file():
     with pytest.raises(SpecError, match="not a regular file"):
         read_spec("/dev/zero")
+
+
+def test_a_synth_command_killed_outright_takes_its_solver_with_it(tmp_path):
+    import signal
+    import time
+    slow = tmp_path / "slow.structuredslugs"
+    slow.write_text("[INPUT]\n[OUTPUT]\nx: 0...1048575\n[SYS_INIT]\nx = 0\n"
+                    "[SYS_TRANS]\nx' = x + 1 | x' = x\n[SYS_LIVENESS]\nx = 1048575\n")
+    command = subprocess.Popen([sys.executable, "-m", "services.cli", "synth", str(slow)],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               stdin=subprocess.DEVNULL, preexec_fn=_bounded)
+    children_file = Path(f"/proc/{command.pid}/task/{command.pid}/children")
+    end = time.monotonic() + 60
+    children: list[str] = []
+    while not children and time.monotonic() < end:
+        time.sleep(0.05)
+        children = children_file.read_text().split()
+    [solver] = children
+    command.send_signal(signal.SIGKILL)      # no handler runs: only the kernel can end the child
+    command.wait(timeout=30)
+    end = time.monotonic() + 30
+    while Path(f"/proc/{solver}").exists() and time.monotonic() < end:
+        time.sleep(0.05)
+    assert not Path(f"/proc/{solver}").exists()

@@ -1,0 +1,282 @@
+"""The resident solver: a ``specrepair synth`` it answers behaves as one that runs alone."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+from services.synth import resident
+
+SPECS = Path(__file__).parent / "specs"
+SPEC = SPECS / "sort_pickup_blue.structuredslugs"
+SLOW = ("[INPUT]\n[OUTPUT]\nx: 0...1048575\n[SYS_INIT]\nx = 0\n"
+        "[SYS_TRANS]\nx' = x + 1 | x' = x\n[SYS_LIVENESS]\nx = 1048575\n")
+# a caller that says whether the resident answered it (on stderr: stdout is the command's)
+ASK = ("import os, sys\nfrom services.synth import resident\n"
+       "resident.ANSWER_S = float(sys.argv[1])\n"
+       "status = resident.run(sys.argv[2:])\n"
+       "if status is None:\n"
+       "    os.environ[resident.ENV] = '0'\n"
+       "    from services.cli import main\n"
+       "    main(sys.argv[2:])\n"
+       "print('ALONE' if status is None else f'SERVED {status}', file=sys.stderr)\n")
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@pytest.fixture
+def env():
+    """An environment whose residents live in a directory of this test's; killed after it."""
+    run = Path(tempfile.mkdtemp(prefix="specrepair-resident-test-"))
+    environ = {**os.environ, "XDG_RUNTIME_DIR": str(run), resident.ENV: "1",
+               "PYTHONPATH": str(ROOT)}
+    yield environ
+    for pid in _residents(run):
+        os.kill(pid, signal.SIGKILL)
+    shutil.rmtree(run, ignore_errors=True)
+
+
+def _residents(run: Path) -> list[int]:
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                cmdline = (entry / "cmdline").read_bytes()
+            except OSError:
+                continue
+            if b"services.synth.resident" in cmdline and str(run).encode() in cmdline:
+                found.append(int(entry.name))
+    return found
+
+
+def synth(env, *args, cwd=None, timeout=60) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "services.cli", "synth", *map(str, args)],
+                          env=env, cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                          stdin=subprocess.DEVNULL)
+
+
+def ask(env, *args, cwd=None, answer_s=5.0, timeout=60) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", ASK, str(answer_s), "synth", *map(str, args)],
+                          env=env, cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                          stdin=subprocess.DEVNULL)
+
+
+def socket_of(env) -> Path:
+    folder = Path(env["XDG_RUNTIME_DIR"]) / "specrepair"
+    return folder / f"synth-{resident.fingerprint()}.sock"
+
+
+def wait_for_resident(env, timeout=30.0) -> Path:
+    path = socket_of(env)
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if path.exists():
+            with socket.socket(socket.AF_UNIX) as probe:
+                try:
+                    probe.connect(str(path))
+                    return path
+                except OSError:
+                    pass
+        time.sleep(0.05)
+    raise AssertionError(f"no resident answered at {path}")
+
+
+def test_the_first_command_starts_a_resident_and_the_next_is_answered_the_same_way(env,
+                                                                                   tmp_path):
+    alone = synth({**env, resident.ENV: "0"}, SPEC, "--json")
+    first = synth(env, SPEC, "--json")    # starts the resident; its pipes close at once
+    assert first.returncode == 0 and _verdict(first.stdout) == _verdict(alone.stdout)
+    wait_for_resident(env)
+    served = ask(env, SPEC, "--json")
+    assert served.stderr.strip() == "SERVED 0"
+    assert _verdict(served.stdout) == _verdict(alone.stdout)
+    # the caller's working directory: a relative spec and a relative output file
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "spec.structuredslugs").write_text(
+        "[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\nb' <-> !b\n[SYS_LIVENESS]\nb\n")
+    served = ask(env, "spec.structuredslugs", "--strategy", "controller.json", cwd=work)
+    assert served.stderr.strip() == "SERVED 0" and served.stdout.startswith("realizable")
+    assert (work / "controller.json").stat().st_size > 0
+    # (alone too, nothing but the verdict: dd had logged a warning for every empty substitution)
+    alone = synth({**env, resident.ENV: "0"}, "spec.structuredslugs", "--strategy", "c.json",
+                  cwd=work)
+    assert alone.stderr == "" and alone.stdout == served.stdout.replace(
+        served.stdout.split("(")[1].split(")")[0], alone.stdout.split("(")[1].split(")")[0])
+    # errors: the same line and status as alone
+    missing = ask(env, "no-such.structuredslugs", cwd=work)
+    alone = synth({**env, resident.ENV: "0"}, "no-such.structuredslugs", cwd=work)
+    assert missing.stderr.splitlines() == [*alone.stderr.splitlines(), "SERVED 2"]
+    assert alone.returncode == 2
+
+
+def _verdict(text: str) -> dict:
+    document = json.loads(text)
+    document.pop("seconds")
+    return document
+
+
+def test_ctrl_c_reaches_the_command_the_resident_runs(env, tmp_path):
+    synth(env, SPEC)
+    wait_for_resident(env)
+    slow = tmp_path / "slow.structuredslugs"
+    slow.write_text(SLOW)
+    caller = subprocess.Popen([sys.executable, "-m", "services.cli", "synth", str(slow)],
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, stdin=subprocess.DEVNULL)
+    time.sleep(1.5)
+    started = time.monotonic()
+    caller.send_signal(signal.SIGINT)
+    _, stderr = caller.communicate(timeout=30)
+    assert caller.returncode == 130 and stderr.strip() == "specrepair synth: interrupted"
+    assert time.monotonic() - started < 10
+    # and the resident goes on answering
+    assert ask(env, SPEC).stderr.strip().endswith("SERVED 0")
+
+
+def test_the_time_limit_holds_in_the_resident(env, tmp_path):
+    synth(env, SPEC)
+    wait_for_resident(env)
+    slow = tmp_path / "slow.structuredslugs"
+    slow.write_text(SLOW)
+    done = ask(env, slow, "--time-limit", "1")
+    alone = synth({**env, resident.ENV: "0"}, slow, "--time-limit", "1")
+    assert "time limit" in alone.stderr and alone.returncode == 2
+    assert done.stderr.splitlines() == [*alone.stderr.splitlines(), "SERVED 2"]
+
+
+def test_junk_and_other_users_are_turned_away_and_the_resident_goes_on(env):
+    synth(env, SPEC)
+    path = wait_for_resident(env)
+    with socket.socket(socket.AF_UNIX) as junk:
+        junk.connect(str(path))
+        junk.sendall(b"\xff" * 100 + b"GET / HTTP/1.0\r\n\r\n")
+        assert _answer(junk) == b""               # closed, nothing said
+    with socket.socket(socket.AF_UNIX) as cut:
+        cut.connect(str(path))
+        cut.sendall((10_000).to_bytes(8, "big") + b"/tmp\0")    # shorter than it says
+    if os.getuid() == 0:   # another user, let through the file permissions on purpose
+        os.chmod(path.parent.parent, 0o711)
+        os.chmod(path.parent, 0o777)
+        os.chmod(path, 0o777)
+        pid = os.fork()
+        if pid == 0:
+            try:
+                os.setuid(65534)
+                with socket.socket(socket.AF_UNIX) as other:
+                    other.connect(str(path))
+                    request = b"\0".join([b"/", b"18", b"RLIMIT_AS:-1:-1", b"1", b"synth"])
+                    other.sendmsg([len(request).to_bytes(8, "big") + request])
+                    os._exit(0 if _answer(other) == b"" else 1)
+            except BaseException:
+                os._exit(2)
+        _, status = os.waitpid(pid, 0)
+        assert os.waitstatus_to_exitcode(status) == 0
+        os.chmod(path.parent, 0o700)
+    assert ask(env, SPEC).stderr.strip().endswith("SERVED 0")
+
+
+def _answer(connection) -> bytes:
+    connection.settimeout(10)
+    try:
+        return connection.recv(16)
+    except ConnectionResetError:      # closed with what was sent still unread
+        return b""
+
+
+def test_a_resident_that_does_not_answer_is_passed_over(env):
+    synth(env, SPEC)
+    wait_for_resident(env)
+    [pid] = _residents(Path(env["XDG_RUNTIME_DIR"]))
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        done = ask(env, SPEC, answer_s=0.5)
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    assert done.stderr.strip().endswith("ALONE")
+    assert done.stdout.startswith("unrealizable")
+    assert ask(env, SPEC).stderr.strip().endswith("SERVED 0")
+
+
+def test_a_command_whose_child_dies_says_so(env, tmp_path):
+    synth(env, SPEC)
+    wait_for_resident(env)
+    [server] = _residents(Path(env["XDG_RUNTIME_DIR"]))
+    slow = tmp_path / "slow.structuredslugs"
+    slow.write_text(SLOW)
+    caller = subprocess.Popen([sys.executable, "-m", "services.cli", "synth", str(slow)],
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True, stdin=subprocess.DEVNULL)
+    end = time.monotonic() + 20
+    children = []
+    while not children and time.monotonic() < end:
+        time.sleep(0.1)
+        children = [int(p) for p in
+                    Path(f"/proc/{server}/task/{server}/children").read_text().split()]
+    os.kill(children[0], signal.SIGKILL)
+    _, stderr = caller.communicate(timeout=30)
+    assert caller.returncode == 1
+    assert stderr.strip() == "specrepair synth: the resident solver stopped before it answered"
+
+
+def test_the_resident_leaves_when_idle(tmp_path):
+    folder = tmp_path / "r"
+    folder.mkdir(mode=0o700)
+    path = folder / "synth.sock"
+    started = time.monotonic()
+    subprocess.run([sys.executable, "-c", "import sys\nfrom services.synth.resident import serve\n"
+                    f"sys.exit(serve({str(path)!r}, idle_s=0.5))"], check=True, timeout=60,
+                   env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert time.monotonic() - started < 30 and not path.exists()
+
+
+def test_an_unsafe_directory_is_never_used(env):
+    folder = Path(env["XDG_RUNTIME_DIR"]) / "specrepair"
+    folder.mkdir(mode=0o755)
+    os.chmod(folder, 0o777)                 # anyone may put a socket there
+    done = ask(env, SPEC)
+    assert done.stderr.strip().endswith("ALONE") and done.stdout.startswith("unrealizable")
+    time.sleep(1.0)
+    assert list(folder.iterdir()) == [] and not _residents(Path(env["XDG_RUNTIME_DIR"]))
+
+
+def test_off_means_no_resident(env):
+    done = ask({**env, resident.ENV: "off"}, SPEC)
+    assert done.stderr.strip().endswith("ALONE")
+    time.sleep(1.0)
+    assert not (Path(env["XDG_RUNTIME_DIR"]) / "specrepair").exists() or not list(
+        (Path(env["XDG_RUNTIME_DIR"]) / "specrepair").iterdir())
+
+
+def test_a_changed_source_file_makes_a_new_fingerprint(tmp_path, monkeypatch):
+    for folder in ("services/cli", "services/synth", "common"):
+        (tmp_path / folder).mkdir(parents=True)
+        (tmp_path / folder / "a.py").write_text("x = 1\n")
+    monkeypatch.setattr(resident, "_ROOT", str(tmp_path))
+    before = resident.fingerprint()
+    assert resident.fingerprint() == before
+    (tmp_path / "services/synth/a.py").write_text("x = 22\n")
+    assert resident.fingerprint() != before
+
+
+def test_the_callers_limits_and_umask_go_with_the_request():
+    request = resident._Request(b"\0".join([
+        b"/tmp", b"63", b"RLIMIT_AS:100:200,RLIMIT_CPU:-1:-1", b"2", b"synth", b"x.slugsin",
+        b"HOME=/root", b"EMPTY=", b"junk"]))
+    assert (request.cwd, request.umask, request.argv) == ("/tmp", 63, ["synth", "x.slugsin"])
+    assert request.limits == {"RLIMIT_AS": (100, 200), "RLIMIT_CPU": (-1, -1)}
+    assert request.environ == {"HOME": "/root", "EMPTY": ""}
+    for bad in (b"/tmp\0" b"63\0RLIMIT_NOFILE:1:1\0" b"1\0synth",
+                b"/tmp\0" b"63\0RLIMIT_AS:1:1\0" b"1\0rm",
+                b"/tmp\0" b"63\0RLIMIT_AS:1:1\0" b"5\0synth"):
+        with pytest.raises(ValueError):
+            resident._Request(bad)
