@@ -88,6 +88,18 @@ def socket_path() -> str | None:
     return os.path.join(folder, f"synth-{fingerprint()}.sock") if folder else None
 
 
+def answers(path: str) -> bool:
+    """Whether a resident listens on ``path``."""
+    probe = _socket.socket(_socket.AF_UNIX, _socket.SOCK_STREAM)
+    try:
+        probe.connect(path)
+        return True
+    except OSError:
+        return False
+    finally:
+        probe.close()
+
+
 # --- the caller's side -------------------------------------------------------------------------
 
 def run(argv: list[str]) -> int | None:
