@@ -550,10 +550,11 @@ def _parse_sections(text: str, *, name: str, structured: bool, check: Check | No
     spec = Spec(inputs=inputs, outputs=outputs, name=name, conjuncts=[
         Conjunct(section=section, formula=formula, source=source, line=number)
         for section, formula, number, source in pending])
+    roles = Roles(spec)
     for conjunct in spec.conjuncts:
         if check is not None:
             check("parsing the spec")
-        check_conjunct(spec, conjunct, structured=structured)
+        check_conjunct(spec, conjunct, structured=structured, roles=roles)
     return spec
 
 
@@ -589,23 +590,35 @@ _ALLOWED = {
 }
 
 
-def conjunct_tree(spec: Spec, conjunct: Conjunct, *, structured: bool = True) -> Node:
+class Roles:
+    """A spec's variables by name: whose each is ("in" or "out") and its kind; made once per
+    spec for all its conjuncts."""
+
+    def __init__(self, spec: Spec):
+        self.of = {v.name: ("in", v.kind) for v in spec.inputs}
+        self.of.update({v.name: ("out", v.kind) for v in spec.outputs})
+        self.ints = {name for name, (_, kind) in self.of.items() if kind == "int"}
+        self.bools = {name for name, (_, kind) in self.of.items() if kind == "bool"}
+
+
+def conjunct_tree(spec: Spec, conjunct: Conjunct, *, structured: bool = True,
+                  roles: Roles | None = None) -> Node:
     """The parsed formula of one conjunct, its ``[]``/``[]<>`` removed."""
-    ints = {v.name for v in spec.inputs + spec.outputs if v.kind == "int"}
-    bools = {v.name for v in spec.inputs + spec.outputs if v.kind == "bool"}
+    roles = roles or Roles(spec)
     line = conjunct.line
     if structured:
-        node = parse_formula(conjunct.formula, ints, bools, line=line)
+        node = parse_formula(conjunct.formula, roles.ints, roles.bools, line=line)
     else:
         node = parse_prefix(conjunct.formula, line=line)
     return strip_temporal(node, conjunct.section, line=line)
 
 
-def check_conjunct(spec: Spec, conjunct: Conjunct, *, structured: bool = True) -> Node:
+def check_conjunct(spec: Spec, conjunct: Conjunct, *, structured: bool = True,
+                   roles: Roles | None = None) -> Node:
     """Parse a conjunct and check its variables against the spec; returns the tree."""
-    node = conjunct_tree(spec, conjunct, structured=structured)
-    roles = {v.name: ("in", v.kind) for v in spec.inputs}
-    roles.update({v.name: ("out", v.kind) for v in spec.outputs})
+    known = roles or Roles(spec)
+    node = conjunct_tree(spec, conjunct, structured=structured, roles=known)
+    roles = known.of
     allowed = _ALLOWED[conjunct.section]
     where = dict(line=conjunct.line, source=conjunct.source)
     for name, primed in sorted(node_variables(node)):

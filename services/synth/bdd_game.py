@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 from services.synth.cudd import cudd, new_manager
 
-from common.slugs_format import Node, check_conjunct
+from common.slugs_format import Node, Roles, check_conjunct
 from common.spec import Conjunct, Section, Spec, SpecError, Variable
 from services.synth.errors import SpecTooLarge
 
@@ -176,10 +176,11 @@ def encode(spec: Spec, *, max_bits: int = MAX_BITS, bdd: cudd.BDD | None = None,
         bdd.declare(name, name + "'")
     compiler = _Compiler(bdd, spec, bits, check)
     parts = [Part(section=s, bdd=u, note=note) for s, u, note in compiler.range_limits()]
+    roles = Roles(spec)
     for conjunct in spec.conjuncts:
         if check is not None:
             check("parsing the spec")
-        node = check_conjunct(spec, conjunct)
+        node = check_conjunct(spec, conjunct, roles=roles)
         parts.append(Part(section=conjunct.section, bdd=compiler.formula(node, conjunct),
                           conjunct=conjunct))
     return Game(bdd=bdd, spec=spec, inputs=inputs, outputs=outputs, bits=bits, parts=parts,

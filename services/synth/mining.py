@@ -34,7 +34,7 @@ from dataclasses import dataclass
 
 from services.synth.cudd import cudd
 
-from common.slugs_format import conjunct_tree, node_variables
+from common.slugs_format import Roles, conjunct_tree, node_variables
 from common.spec import Assumption
 from common.strategy import CounterStrategy
 from services.synth import gr1
@@ -117,18 +117,19 @@ def cycle_states(counter: CounterStrategy) -> list[int]:
 def guard_sensors(game: Game, goals: set[int], sensors: list[str]) -> list[str]:
     """Sensors read by the system safety conjuncts that constrain the blocked goals' outputs."""
     spec = game.spec
+    roles = Roles(spec)
     outputs = {v.name for v in spec.outputs}
     goal_outputs: set[str] = set()
     for j in goals:
         part = game.goal_parts[j] if 0 <= j < len(game.goal_parts) else None
         if part is not None and part.conjunct is not None:
-            tree = conjunct_tree(spec, part.conjunct)
+            tree = conjunct_tree(spec, part.conjunct, roles=roles)
             goal_outputs |= {n for n, _ in node_variables(tree) if n in outputs}
     guards: set[str] = set()
     for part in game.parts:
         if part.conjunct is None or part.section != "sys_trans":
             continue
-        names = {n for n, _ in node_variables(conjunct_tree(spec, part.conjunct))}
+        names = {n for n, _ in node_variables(conjunct_tree(spec, part.conjunct, roles=roles))}
         if names & goal_outputs:
             guards |= names & set(sensors)
     return [s for s in sensors if s in guards]
