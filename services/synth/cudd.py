@@ -20,23 +20,16 @@ if "dd.cudd" not in sys.modules and "networkx" not in sys.modules:
 
 import dd.cudd as cudd  # noqa: E402
 
-__all__ = ["cudd", "new_manager", "prepare_manager"]
+__all__ = ["cudd", "new_manager"]
 
 # CUDD's computed table starts at this many entries and grows while it pays (CUDD resizes it
 # by its hit rate). dd's default, 2**18, takes ~20 ms to fill, as long as slugs' whole run on a
 # small spec; the solve's CPU time on specs of 1-10 s measured the same either way.
+# (A manager made before a fork and used in the child is no shortcut: the child's solve of
+# cinderella_stepmother_n6c1_15 took 54 s with it, 2.5 s with its own.)
 INITIAL_CACHE = 2**14
-# A manager made ahead of need: the resident solver makes one before it forks, and each child
-# starts with it.
-_spare: list[cudd.BDD] = []
-
-
-def prepare_manager() -> None:
-    """Make the manager that the next ``new_manager()`` returns."""
-    if not _spare:
-        _spare.append(cudd.BDD(initial_cache_size=INITIAL_CACHE))
 
 
 def new_manager() -> cudd.BDD:
-    """A fresh CUDD manager (the one made ahead, if there is one)."""
-    return _spare.pop() if _spare else cudd.BDD(initial_cache_size=INITIAL_CACHE)
+    """A fresh CUDD manager."""
+    return cudd.BDD(initial_cache_size=INITIAL_CACHE)

@@ -259,8 +259,6 @@ def _preload() -> None:
     import services.synth.core  # noqa: F401
     import services.synth.deadline  # noqa: F401
     import services.synth.worker  # noqa: F401
-    from services.synth.cudd import prepare_manager
-    prepare_manager()
 
 
 def _peer_uid(connection) -> int:
