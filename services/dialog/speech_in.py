@@ -723,6 +723,9 @@ class Recognizer:
             self._cmn_start = decoder.get_cmn(False)
             decoder.add_lm_file("instruction", str(self._model.lm))
             known = {w for w in self._model.arpa.vocabulary if decoder.lookup_word(w)}
+            # The grammars' searches take their Viterbi path: the best path over a grammar's
+            # lattice cut answers short ("the one in the middle" heard "the one to the").
+            decoder.config["bestpath"] = False
             decoder.add_jsgf_string("answer", answer_grammar(known))
             self.which_grammar = jsgf_grammar(corpus_lexicon(), known.__contains__, which=True)
             decoder.add_jsgf_string("which", self.which_grammar)

@@ -312,3 +312,17 @@ def test_digital_silence_is_not_counted_by_live_cmn():
     assert speech_in.counted_frames(b"\0" * 32000) == 0
     alone = speech_in.counted_frames(tone)
     assert speech_in.counted_frames(b"\0" * 32000 + tone + b"\0" * 32000) - alone <= 4
+
+
+def test_the_grammars_hear_the_same_whether_instructions_take_the_best_path_or_not():
+    from dataclasses import replace
+    heard = {}
+    for bestpath in (True, False):
+        recognizer = Recognizer(vosk_model="", settings=replace(
+            speech_in.DecoderSettings.load(), bestpath=bestpath))
+        heard[bestpath] = [recognizer.decode(pcm16k(say(text, voice)), search).text
+                           for text, voice, search in [("the middle one", "en-us+m3", "which"),
+                                                       ("neither of them", "en-us", "which"),
+                                                       ("no it won't", "en-us+m3", "answer")]]
+    # (the best path over a grammar's lattice had cut "the middle one" short)
+    assert heard[True] == heard[False] and heard[True][0] == "the middle one"
