@@ -202,7 +202,8 @@ class DecoderSettings:
     # probability (best path only) or its language-model log10 probability per word is lower.
     min_posterior: float = 0.5
     min_lm_per_word: float = -1.5
-    # An answer from the answers' grammar is taken when its mean word posterior is at least this.
+    # An answer from the answers' grammar is taken without asking the trigram model when its
+    # mean word posterior is at least this (0: the trigram model is always asked too).
     min_answer_posterior: float = 0.6
     # The dialog weighs the hypotheses whose score is within this of the best's (the natural
     # log of the ratio of the scores pocketsphinx gives its N-best entries); the others are
@@ -519,9 +520,13 @@ def close_hypotheses(decoded: Decoded, settings: DecoderSettings) -> tuple[str, 
 
 def answer_accepted(answer: Decoded, settings: DecoderSettings) -> bool:
     """Whether the answers' grammar heard an answer it is sure of (its words' mean posterior
-    is known only with the best path on), so that the trigram model need not be asked."""
-    return bool(answer.text) and settings.bestpath and \
-        answer.posterior >= settings.min_answer_posterior
+    is known only with the best path on), so that the trigram model need not be asked.
+
+    Never with ``min_answer_posterior`` 0: the grammar turns anything into some answer ("pick
+    up the red cube" into "it cannot"), so without a bar to pass the trigram model is asked
+    too, and an instruction said instead of an answer is heard as one."""
+    return bool(answer.text) and settings.bestpath and settings.min_answer_posterior > 0 \
+        and answer.posterior >= settings.min_answer_posterior
 
 
 def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
@@ -555,9 +560,9 @@ def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
     if answer is None or not answer.text:
         return heard
     if heard.rejected:
-        # With the best path the grammar's doubt is known, and the two agree: not for the
-        # robot. Without it, the grammar's answer (short answers are what it is for).
-        if settings.bestpath:
+        # When the grammar's answer fell below its bar, the two agree: not for the robot.
+        # Otherwise the grammar's answer (short answers are what it is for).
+        if settings.bestpath and settings.min_answer_posterior > 0:
             return heard
         return _answer_hearing(expect, answer)
     is_answer = answers.classify(instruction.text) != "unclear"

@@ -168,19 +168,27 @@ def test_junk_and_other_users_are_turned_away_and_the_resident_goes_on(env):
         os.chmod(path.parent.parent, 0o711)
         os.chmod(path.parent, 0o777)
         os.chmod(path, 0o777)
+        read_end, write_end = os.pipe()
         pid = os.fork()
         if pid == 0:
             try:
+                os.close(read_end)
                 os.setuid(65534)
                 with socket.socket(socket.AF_UNIX) as other:
                     other.connect(str(path))
                     request = b"\0".join([b"/", b"18", b"RLIMIT_AS:-1:-1", b"1", b"synth"])
-                    other.sendmsg([len(request).to_bytes(8, "big") + request])
+                    try:
+                        other.sendmsg([len(request).to_bytes(8, "big") + request])
+                    except BrokenPipeError:     # closed on it before it had said anything
+                        os._exit(0)
                     os._exit(0 if _answer(other) == b"" else 1)
-            except BaseException:
+            except BaseException as error:
+                os.write(write_end, f"{type(error).__name__}: {error}".encode())
                 os._exit(2)
+        os.close(write_end)
         _, status = os.waitpid(pid, 0)
-        assert os.waitstatus_to_exitcode(status) == 0
+        with os.fdopen(read_end, "rb") as why:
+            assert os.waitstatus_to_exitcode(status) == 0, why.read().decode()
         os.chmod(path.parent, 0o700)
     assert ask(env, SPEC).stderr.strip().endswith("SERVED 0")
 
