@@ -54,3 +54,22 @@ def test_an_answer_to_which_one_is_right_when_it_chooses_what_the_answer_said_do
     # still ambiguous is the same only as still ambiguous, not as fitting none
     assert g.which_same(*ASKED, "the blue one", "the blue one")
     assert not g.which_same(*ASKED, "the blue one", "the red one")
+
+
+def test_an_instruction_said_instead_of_an_answer_counts_only_when_heard_as_one():
+    said = "pick up the red cube"
+
+    def instead(grammar: str, posterior: float) -> Record:
+        return Record("instead", "v", said, 1.5, Decoded(grammar, [grammar], posterior, [0.0]),
+                      0.1, Decoded(said, [said], 0.9, [0.0]), 0.3, -0.5)
+
+    records = [instead("it cannot", 0.95)]
+    g = Grounding()
+    # a bar the grammar's answer passes: taken as "it cannot", the instruction lost
+    sure = score(records, DecoderSettings(bestpath=True, min_answer_posterior=0.9,
+                                          min_lm_per_word=-99.0), g, {})
+    assert (sure["instead"], sure["instead_heard"]) == (1, 0)
+    # no bar: the trigram model is asked too, and hears the instruction
+    asked = score(records, DecoderSettings(bestpath=True, min_answer_posterior=0.0,
+                                           min_posterior=0.5, min_lm_per_word=-99.0), g, {})
+    assert asked["instead_heard"] == 1

@@ -6,8 +6,8 @@
    cepstral mean normalisation) takes the
    value that scores best, then the rejection thresholds and the N-best margin are chosen on
    the recorded hypotheses. The score: instructions the dialog takes as said without a question
-   + half those it reaches after a "Did you say ...?" + yes/no answers right + off-domain speech
-   rejected (each a rate), less the decode time per second of audio above the goal of 0.15.
+   + half those it reaches after a "Did you say ...?" + yes/no answers right + instructions said
+   instead of an answer heard as instructions + off-domain speech rejected (each a rate), less the decode time per second of audio above the goal of 0.15.
    ``--save-settings`` writes the result to ``services/dialog/data/speech/decoder.json``.
 2. Measuring, on the ``eval`` voices (which neither the tuning nor the tests use; ``voices``
    and ``limit`` take a subset): every corpus scene is a fold whose instructions are decoded
@@ -18,7 +18,8 @@
    question ("N-best chosen"), asked "Did you say ...?" ("confirmed"), as said with or without
    that question ("reached"), acted on as something else ("wrong"), also by the list's length
    and margin; in-domain speech rejected, yes/no answers right, answers to which-questions
-   right (the answer heard chooses through ``Choice`` what the answer said does), off-domain
+   right (the answer heard chooses through ``Choice`` what the answer said does), instructions
+   said while a yes/no answer was expected heard as instructions ("instead"), off-domain
    speech rejected, decode CPU seconds per second of audio (CPU time of the decoding thread:
    the machine is shared); and the wall and CPU time of ``specrepair listen`` on 3-4 s
    utterances, process start included.
@@ -39,7 +40,8 @@ from pathlib import Path
 
 from services.grounder.corpus import corpus_scene
 from services.cli import speech_testset
-from services.cli.speech_testset import (NO_ANSWERS, OFF_DOMAIN, WHICH_ANSWERS, YES_ANSWERS,
+from services.cli.speech_testset import (INSTEAD_OF_ANSWERS, NO_ANSWERS, OFF_DOMAIN,
+                                         WHICH_ANSWERS, YES_ANSWERS,
                                          Voice)
 from services.dialog import answers as answer_classes
 from services.dialog import hypotheses, speech_in
@@ -84,7 +86,7 @@ class Corpus:
 
 @dataclasses.dataclass
 class Record:
-    kind: str                     # instruction, answer, which, off
+    kind: str                     # instruction, answer, instead (of an answer), which, off
     voice: str
     reference: str
     audio_s: float
@@ -101,9 +103,9 @@ def _decode_both(recognizer: Recognizer, wav: bytes, kind: str, voice: str, refe
                  scene: str = "", asked: str = "") -> Record:
     audio = speech_in.pcm16k(wav)
     answer, answer_s = None, 0.0
-    if kind in ("answer", "which"):
+    if kind in ("answer", "instead", "which"):
         started = time.thread_time()
-        answer = recognizer.decode(audio, kind)
+        answer = recognizer.decode(audio, "answer" if kind == "instead" else kind)
         answer_s = time.thread_time() - started
     started = time.thread_time()
     instruction = recognizer.decode(audio, "instruction")
@@ -121,7 +123,7 @@ def _heard(record: Record, settings: DecoderSettings) -> tuple[speech_in.Hearing
         if not which_accepted(record.answer, settings):
             seconds += record.instruction_s
         return hearing, seconds
-    expect = "answer" if record.kind == "answer" else "instruction"
+    expect = "answer" if record.kind in ("answer", "instead") else "instruction"
     hearing = decide(expect, record.answer, record.instruction, record.lm_per_word, settings)
     seconds = record.answer_s
     if record.answer is None or not answer_accepted(record.answer, settings):
@@ -258,6 +260,13 @@ def score(records: Sequence[Record], settings: DecoderSettings, grounding: Groun
         answer_decode_s += seconds
         answer_audio_s += record.audio_s
     off_rejected = sum(not _heard(r, settings)[0].text for r in off)
+    # an instruction said instead of an answer: heard as an instruction (grammar or not)
+    instead = [r for r in records if r.kind == "instead"]
+    instead_heard = 0
+    for record in instead:
+        hearing, _ = _heard(record, settings)
+        instead_heard += bool(hearing.text) and \
+            answer_classes.classify(hearing.text) == "unclear"
     n = max(len(instructions), 1)
     return {
         "instructions": len(instructions), "exact": round(exact / n, 4),
@@ -275,6 +284,7 @@ def score(records: Sequence[Record], settings: DecoderSettings, grounding: Groun
         "rejected_in_domain": round(rejected / n, 4),
         "answers": len(answer_records), "answers_right": right,
         "which": len(which_records), "which_right": which_right,
+        "instead": len(instead), "instead_heard": instead_heard,
         "off_domain": len(off), "off_domain_rejected": off_rejected,
         "decode_per_audio_s": round(decode_s / audio_s, 4) if audio_s else None,
         "answer_decode_per_audio_s": round(answer_decode_s / answer_audio_s, 4)
@@ -289,6 +299,7 @@ def objective(measured: dict) -> float:
     value = measured["nbest_same"] + 0.5 * (measured["reached"] - measured["nbest_same"])
     value += measured["answers_right"] / max(measured["answers"], 1)
     value += measured["which_right"] / max(measured["which"], 1)
+    value += measured.get("instead_heard", 0) / max(measured.get("instead", 0), 1)
     value += measured["off_domain_rejected"] / max(measured["off_domain"], 1)
     return value - max(0.0, (measured["decode_per_audio_s"] or 0.0) - DECODE_GOAL)
 
@@ -327,6 +338,9 @@ def _records(recognizer_for: Callable[[str | None], Recognizer], voices: Sequenc
     for voice in voices:
         for text in YES_ANSWERS + NO_ANSWERS:
             records.append(_decode_both(recognizer, speech_testset.say(voice, text), "answer",
+                                        voice.name, text))
+        for text in INSTEAD_OF_ANSWERS:
+            records.append(_decode_both(recognizer, speech_testset.say(voice, text), "instead",
                                         voice.name, text))
         for scene, asked, text in WHICH_ANSWERS if which else ():
             records.append(_decode_both(recognizer, speech_testset.say(voice, text), "which",
@@ -436,7 +450,8 @@ def tune(out, corpus: Corpus, grounding: Grounding, corrected: dict[str, str],
             _emit(out, f"  {_describe(chosen)}: score {objective(measured):.3f} "
                        f"(grounds {measured['grounds_same']:.2f}, N-best chosen "
                        f"{measured['nbest_same']:.2f}, reached {measured['reached']:.2f}, "
-                       f"answers {measured['answers_right']}/{measured['answers']}, which "
+                       f"answers {measured['answers_right']}/{measured['answers']}, instead "
+                       f"{measured['instead_heard']}/{measured['instead']}, which "
                        f"{measured['which_right']}/{measured['which']}, off-domain rejected "
                        f"{measured['off_domain_rejected']}/{measured['off_domain']}, decode "
                        f"{measured['decode_per_audio_s']:.3f} s/s)")
@@ -592,7 +607,8 @@ def run_bench(out=sys.stdout, save_settings: bool = False, tune_settings: bool =
                    f" of {row['groundable']}  N-best chosen {row['nbest_same']:.2f} "
                    f"(confirmed {row['confirmed']:.2f}, reached {row['reached']:.2f}, wrong "
                    f"{row['taken_wrong']:.2f})  rejected {row['rejected_in_domain']:.2f}  "
-                   f"answers {row['answers_right']}/{row['answers']}  which "
+                   f"answers {row['answers_right']}/{row['answers']}  instead "
+                   f"{row['instead_heard']}/{row['instead']}  which "
                    f"{row['which_right']}/{row['which']}  off-domain rejected "
                    f"{row['off_domain_rejected']}/{row['off_domain']}  decode "
                    f"{row['decode_per_audio_s']:.3f} s/s")

@@ -69,6 +69,14 @@ WHICH_ANSWERS = tuple((*case, answer) for case, answer in (
     (_NEAR_FAR, "the one in the middle"), (_NEAR_FAR, "neither of them"),
 ))
 
+# Instructions said while a yes/no answer was expected (the user changes the task instead of
+# answering): each must be heard as an instruction, never turned into an answer.
+INSTEAD_OF_ANSWERS = (
+    "pick up the red cube", "put the green cube in the left bin",
+    "drop the blue block into the right bin", "stack the yellow cube on the red one",
+    "take the blue cube with your left hand", "move the red block to the bin on your right",
+)
+
 # Speech that is not for the robot: other commands, chat, questions.
 OFF_DOMAIN = (
     "go forward ten meters", "what time is it", "turn on the lights in the kitchen",
