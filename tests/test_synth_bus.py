@@ -4,22 +4,22 @@ slow one is stopped at its deadline with a ``timeout`` error."""
 from __future__ import annotations
 
 import threading
+from pathlib import Path
 
 import pytest
 
 from common import keys
 from common.client import RemoteError
 from common.messages import SynthReply, SynthRequest
-from common.slugs_format import parse_structuredslugs
+from common.slugs_format import parse_structuredslugs, read_spec
 from services.synth import service as service_module
 from services.synth.service import make_service
 from tests.waiting import wait_for
 
 # A counter to 2^20 - 1: its goal is reached only after a million steps of the inner fixpoint,
 # far more than its time limit allows on any machine.
-SLOW = parse_structuredslugs("[INPUT]\n[OUTPUT]\nx: 0...1048575\n[SYS_INIT]\nx = 0\n"
-                             "[SYS_TRANS]\nx' = x + 1 | x' = x\n[SYS_LIVENESS]\nx = 1048575\n",
-                             name="slow")
+SLOW = read_spec(Path(__file__).resolve().parents[1] / "services" / "synth" / "tests" / "specs"
+                 / "slow_counter.structuredslugs")
 QUICK = parse_structuredslugs("[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\nb' <-> !b\n"
                               "[SYS_LIVENESS]\nb\n", name="quick")
 
@@ -30,7 +30,7 @@ def test_a_quick_request_is_answered_while_a_slow_one_runs(serve, client, monkey
     real_run = service_module.run_in_child
 
     def run_and_tell(job, request, **options):
-        if request.spec.name == "slow":
+        if request.spec.name == "slow_counter":
             slow_started.set()
         return real_run(job, request, **options)
 

@@ -213,12 +213,10 @@ def test_read_spec_refuses_what_is_not_a_regular_file():
         read_spec("/dev/zero")
 
 
-def test_a_synth_command_killed_outright_takes_its_solver_with_it(tmp_path):
+def test_a_synth_command_killed_outright_takes_its_solver_with_it():
     import signal
     import time
-    slow = tmp_path / "slow.structuredslugs"
-    slow.write_text("[INPUT]\n[OUTPUT]\nx: 0...1048575\n[SYS_INIT]\nx = 0\n"
-                    "[SYS_TRANS]\nx' = x + 1 | x' = x\n[SYS_LIVENESS]\nx = 1048575\n")
+    slow = Path(__file__).parent / "specs" / "slow_counter.structuredslugs"
     command = subprocess.Popen([sys.executable, "-m", "services.cli", "synth", str(slow)],
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                stdin=subprocess.DEVNULL, preexec_fn=_bounded)

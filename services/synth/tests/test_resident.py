@@ -19,8 +19,7 @@ from services.synth import resident
 
 SPECS = Path(__file__).parent / "specs"
 SPEC = SPECS / "sort_pickup_blue.structuredslugs"
-SLOW = ("[INPUT]\n[OUTPUT]\nx: 0...1048575\n[SYS_INIT]\nx = 0\n"
-        "[SYS_TRANS]\nx' = x + 1 | x' = x\n[SYS_LIVENESS]\nx = 1048575\n")
+SLOW = SPECS / "slow_counter.structuredslugs"
 # a caller that says whether the resident answered it (on stderr: stdout is the command's)
 ASK = ("import os, sys\nfrom services.synth import resident\n"
        "resident.ANSWER_S = float(sys.argv[1])\n"
@@ -125,11 +124,10 @@ def _verdict(text: str) -> dict:
     return document
 
 
-def test_ctrl_c_reaches_the_command_the_resident_runs(env, tmp_path):
+def test_ctrl_c_reaches_the_command_the_resident_runs(env):
     synth(env, SPEC)
     wait_for_resident(env)
-    slow = tmp_path / "slow.structuredslugs"
-    slow.write_text(SLOW)
+    slow = SLOW
     caller = subprocess.Popen([sys.executable, "-m", "services.cli", "synth", str(slow)],
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True, stdin=subprocess.DEVNULL)
@@ -143,11 +141,10 @@ def test_ctrl_c_reaches_the_command_the_resident_runs(env, tmp_path):
     assert ask(env, SPEC).stderr.strip().endswith("SERVED 0")
 
 
-def test_the_time_limit_holds_in_the_resident(env, tmp_path):
+def test_the_time_limit_holds_in_the_resident(env):
     synth(env, SPEC)
     wait_for_resident(env)
-    slow = tmp_path / "slow.structuredslugs"
-    slow.write_text(SLOW)
+    slow = SLOW
     done = ask(env, slow, "--time-limit", "1")
     alone = synth({**env, resident.ENV: "0"}, slow, "--time-limit", "1")
     assert "time limit" in alone.stderr and alone.returncode == 2
@@ -215,12 +212,11 @@ def test_a_resident_that_does_not_answer_is_passed_over(env):
     assert ask(env, SPEC).stderr.strip().endswith("SERVED 0")
 
 
-def test_a_command_whose_child_dies_says_so(env, tmp_path):
+def test_a_command_whose_child_dies_says_so(env):
     synth(env, SPEC)
     wait_for_resident(env)
     [server] = _residents(Path(env["XDG_RUNTIME_DIR"]))
-    slow = tmp_path / "slow.structuredslugs"
-    slow.write_text(SLOW)
+    slow = SLOW
     caller = subprocess.Popen([sys.executable, "-m", "services.cli", "synth", str(slow)],
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                               text=True, stdin=subprocess.DEVNULL)
