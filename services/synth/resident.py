@@ -37,6 +37,7 @@ _SOURCES = ("services/cli", "services/synth", "common")
 _ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 _HEADER = 8             # a request is its length (8 bytes) then NUL-separated fields
 _MAX_REQUEST = 1 << 22
+_MAX_SOCKET_PATH = 107
 _STARTED, _GO, _STATUS = b"P", b"G", b"S"
 # the caller's resource limits, which its command keeps
 _LIMITS = ("RLIMIT_AS", "RLIMIT_CPU", "RLIMIT_DATA", "RLIMIT_FSIZE")
@@ -84,8 +85,11 @@ def fingerprint() -> str:
 
 
 def socket_path() -> str | None:
+    """Where this user's resident for this code listens; None when there is no safe place
+    (or the path is too long for a Unix socket, 107 bytes)."""
     folder = directory()
-    return os.path.join(folder, f"synth-{fingerprint()}.sock") if folder else None
+    path = os.path.join(folder, f"synth-{fingerprint()}.sock") if folder else None
+    return path if path and len(os.fsencode(path)) <= _MAX_SOCKET_PATH else None
 
 
 def answers(path: str) -> bool:

@@ -284,3 +284,13 @@ def test_the_callers_limits_and_umask_go_with_the_request():
                 b"/tmp\0" b"63\0RLIMIT_AS:1:1\0" b"5\0synth"):
         with pytest.raises(ValueError):
             resident._Request(bad)
+
+
+def test_a_directory_too_deep_for_a_socket_is_never_used(tmp_path, monkeypatch):
+    deep = tmp_path / ("d" * 100)
+    deep.mkdir(mode=0o700)
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(deep))
+    monkeypatch.setenv(resident.ENV, "1")
+    assert resident.socket_path() is None
+    assert resident.run(["synth", str(SPEC)]) is None     # and nothing is started
+    assert not list((deep / "specrepair").iterdir())
