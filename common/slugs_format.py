@@ -616,21 +616,20 @@ def conjunct_tree(spec: Spec, conjunct: Conjunct, *, structured: bool = True,
 def check_conjunct(spec: Spec, conjunct: Conjunct, *, structured: bool = True,
                    roles: Roles | None = None) -> Node:
     """Parse a conjunct and check its variables against the spec; returns the tree."""
-    known = roles or Roles(spec)
-    node = conjunct_tree(spec, conjunct, structured=structured, roles=known)
-    roles = known.of
+    roles = roles or Roles(spec)
+    node = conjunct_tree(spec, conjunct, structured=structured, roles=roles)
     allowed = _ALLOWED[conjunct.section]
     where = dict(line=conjunct.line, source=conjunct.source)
     for name, primed in sorted(node_variables(node)):
-        if name not in roles:
+        if name not in roles.of:
             raise SpecError(f"unknown variable {quote(name)} in {quote(conjunct.formula)}",
                             **where)
-        role, _ = roles[name]
+        role, _ = roles.of[name]
         if (role, primed) not in allowed:
             shown = name + ("'" if primed else "")
             raise SpecError(f"{'input' if role == 'in' else 'output'} {quote(shown)} may not"
                             f" appear in {conjunct.section}", **where)
-    _check_kinds(node, roles, conjunct)
+    _check_kinds(node, roles.of, conjunct)
     return node
 
 

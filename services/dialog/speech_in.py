@@ -525,8 +525,14 @@ def answer_accepted(answer: Decoded, settings: DecoderSettings) -> bool:
     Never with ``min_answer_posterior`` 0: the grammar turns anything into some answer ("pick
     up the red cube" into "it cannot"), so without a bar to pass the trigram model is asked
     too, and an instruction said instead of an answer is heard as one."""
-    return bool(answer.text) and settings.bestpath and settings.min_answer_posterior > 0 \
-        and answer.posterior >= settings.min_answer_posterior
+    return bool(answer.text) and _answers_have_a_bar(settings) and \
+        answer.posterior >= settings.min_answer_posterior
+
+
+def _answers_have_a_bar(settings: DecoderSettings) -> bool:
+    """Whether the answers' grammar's results are weighed by their posterior (known only with
+    the best path on) against a bar above 0."""
+    return settings.bestpath and settings.min_answer_posterior > 0
 
 
 def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
@@ -562,7 +568,7 @@ def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
     if heard.rejected:
         # When the grammar's answer fell below its bar, the two agree: not for the robot.
         # Otherwise the grammar's answer (short answers are what it is for).
-        if settings.bestpath and settings.min_answer_posterior > 0:
+        if _answers_have_a_bar(settings):
             return heard
         return _answer_hearing(expect, answer)
     is_answer = answers.classify(instruction.text) != "unclear"

@@ -78,13 +78,8 @@ def wait_for_resident(env, timeout=30.0) -> Path:
     path = socket_of(env)
     end = time.monotonic() + timeout
     while time.monotonic() < end:
-        if path.exists():
-            with socket.socket(socket.AF_UNIX) as probe:
-                try:
-                    probe.connect(str(path))
-                    return path
-                except OSError:
-                    pass
+        if resident.answers(str(path)):
+            return path
         time.sleep(0.05)
     raise AssertionError(f"no resident answered at {path}")
 
