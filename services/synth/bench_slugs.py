@@ -118,9 +118,11 @@ def warm_up(spec: Path, timeout_s: float) -> str:
     if not resident.enabled():
         return f"resident solver: off ({resident.ENV}={os.environ.get(resident.ENV)})"
     path = resident.socket_path()
+    if path is None:
+        return "resident solver: no safe directory for its socket; every command ran alone"
     end = time.monotonic() + 30
     while time.monotonic() < end:
-        if path and resident.answers(path):
+        if resident.answers(path):
             return "resident solver: on (started by an untimed run)"
         time.sleep(0.1)
     return "resident solver: did not start; every command ran alone"
