@@ -234,6 +234,19 @@ def _tokenize(text: str, line: int) -> list[str]:
     return tokens
 
 
+class _Failed:
+    """A sum that failed to parse, remembered without the exception itself: a stored exception
+    keeps its traceback, whose frames hold this parser (a cycle) and, up their callers, whatever
+    the callers hold, such as the BDD manager of the game being built, until the cycle collector
+    frees it all in any order (dd then reports nodes still referenced)."""
+
+    def __init__(self, error: SpecError):
+        self.args = (error.reason, error.line, error.source)
+
+    def error(self) -> SpecError:
+        return SpecError(*self.args)
+
+
 class _InfixParser:
     """Recursive descent over slugs' grammar; one method per precedence level.
 
@@ -248,7 +261,7 @@ class _InfixParser:
         self.tokens = _tokenize(text, line)
         self.k = 0
         self.depth = 0
-        self.sums: dict[int, tuple[Node, int] | SpecError] = {}
+        self.sums: dict[int, tuple[Node, int] | _Failed] = {}
 
     def error(self, reason: str) -> SpecError:
         return SpecError(f"{reason} in {quote(self.text)}", self.line)
@@ -371,15 +384,15 @@ class _InfixParser:
     def sum(self) -> Node:
         start = self.k
         known = self.sums.get(start)
-        if isinstance(known, SpecError):
-            raise known
+        if isinstance(known, _Failed):
+            raise known.error()
         if known is not None:
             node, self.k = known
             return node
         try:
             node = self._sum()
         except SpecError as error:
-            self.sums[start] = error
+            self.sums[start] = _Failed(error)
             raise
         self.sums[start] = (node, self.k)
         return node

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from common.slugs_format import (parse_formula, parse_slugsin, parse_structuredslugs,
@@ -98,3 +100,20 @@ def test_bad_slugsin_names_line():
     with pytest.raises(SpecError) as error:
         parse_slugsin("[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\n$ 1 ? 3\n")
     assert error.value.line == 6 and "not stored yet" in error.value.reason
+
+
+def test_reading_a_spec_leaves_no_reference_cycles():
+    # (a failed parse used to be remembered as its exception, whose traceback held the parser
+    # and its callers' frames: the encoder's BDD manager lived on in that cycle until the
+    # cycle collector freed it and its nodes in any order, and dd printed an error)
+    import gc
+
+    from common.slugs_format import read_spec
+    gc.collect()
+    gc.disable()
+    try:
+        read_spec(Path(__file__).parent / "specs" / "stack_take_red.structuredslugs")
+        parse_formula("(a & b) | c", set(), {"a", "b", "c"})
+        assert gc.collect() == 0
+    finally:
+        gc.enable()
