@@ -38,6 +38,7 @@ import logging
 import math
 import os
 import re
+import struct
 import tempfile
 import threading
 import time
@@ -607,6 +608,8 @@ CMN_WINDOW = 500
 CMN_WINDOW_SHIFT = 800
 FRAME_LENGTH = 410
 FRAME_HOP = 160
+# One frame of cepstra whose log energy (c0) is below zero: live CMN leaves it out.
+BLANK_CEPSTRUM = struct.pack("13f", -1.0, *[0.0] * 12)
 
 
 def cmn_values(text: str) -> list[float]:
@@ -740,8 +743,8 @@ class Recognizer:
             decoder.add_jsgf_string("answer", answer_grammar(known))
             self.which_grammar = jsgf_grammar(corpus_lexicon(), known.__contains__, which=True)
             decoder.add_jsgf_string("which", self.which_grammar)
-            # the CMN passes want the front end's estimate, not words: a one-word search keeps
-            # them to a quarter of a decode (the frames are still scored)
+            # the CMN pass wants the front end's estimate, not words: it ends on a one-word
+            # search
             decoder.add_jsgf_string("cmn", "#JSGF V1.0;\ngrammar cmn;\npublic <w> = yes;\n")
             decoder.activate_search("instruction")
             self._search = "instruction"  # pocketsphinx's current_search() may crash
@@ -756,13 +759,7 @@ class Recognizer:
         if self.settings.cmn == "live":
             decoder.set_cmn(self._cmn_start)
             if self.settings.cmn_passes:
-                # One pass of the front end over the utterance (with a one-word search: the
-                # frames are still scored) moves the estimate from the model's towards this
-                # voice's; the estimate after more passes follows from it.
-                self._activate("cmn")
-                decoder.start_utt()
-                decoder.process_raw(audio, no_search=True, full_utt=True)
-                decoder.end_utt()
+                self.cmn_pass(audio)
                 if self.settings.cmn_passes > 1:
                     decoder.set_cmn(cmn_text(cmn_after_passes(
                         cmn_values(self._cmn_start), cmn_values(decoder.get_cmn(False)),
@@ -780,6 +777,18 @@ class Recognizer:
             posterior = math.fsum(posteriors) / len(posteriors) if posteriors else 0.0
         nbest, margins = self._nbest(decoder, best)
         return Decoded(best, nbest, posterior, margins)
+
+    def cmn_pass(self, audio: bytes) -> None:
+        """One pass of the front end over the utterance: it moves live CMN's estimate from
+        where it was towards this voice's (a whole utterance updates it as it ends)."""
+        decoder = self.decoder()
+        self._activate("cmn")
+        decoder.start_utt()
+        decoder.process_raw(audio, no_search=True, full_utt=True)
+        # The utterance's frames are not wanted: one blank frame takes their place (live CMN
+        # skips it), so ending the utterance scores one frame, not them all.
+        decoder.process_cep(BLANK_CEPSTRUM, no_search=True, full_utt=True)
+        decoder.end_utt()
 
     def _activate(self, search: str) -> None:
         if self._search != search:

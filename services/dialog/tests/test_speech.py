@@ -307,6 +307,28 @@ def test_one_pass_tells_what_four_passes_of_live_cmn_would(voice, text):
     assert moved > 0.5 and error < 0.05 * moved
 
 
+def test_the_cmn_pass_moves_the_estimate_as_a_searched_pass_would_and_scores_one_frame():
+    from dataclasses import replace
+    recognizer = Recognizer(settings=replace(speech_in.DecoderSettings.load(), cmn="live"),
+                            vosk_model="")
+    decoder = recognizer.decoder()
+    start = speech_in.cmn_values(recognizer._cmn_start)
+    audio = pcm16k(say("put the red cube in the left bin", "en-us+m3"))
+    decoder.set_cmn(recognizer._cmn_start)
+    decoder.start_utt()                       # a pass that also searches the utterance
+    decoder.process_raw(audio, no_search=True, full_utt=True)
+    decoder.end_utt()
+    searched = speech_in.cmn_values(decoder.get_cmn(False))
+    assert decoder.n_frames() > 100
+    decoder.set_cmn(recognizer._cmn_start)
+    recognizer.cmn_pass(audio)
+    assert decoder.n_frames() <= 2            # (it had scored every frame: a quarter of a decode)
+    moved = max(abs(a - b) for a, b in zip(searched, start))
+    error = max(abs(a - b) for a, b in zip(speech_in.cmn_values(decoder.get_cmn(False)),
+                                           searched))
+    assert moved > 0.5 and error < 0.01 * moved
+
+
 def test_digital_silence_is_not_counted_by_live_cmn():
     tone = bytes(range(256)) * 25                     # 0.2 s of sound
     assert speech_in.counted_frames(b"\0" * 32000) == 0
