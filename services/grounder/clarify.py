@@ -62,9 +62,9 @@ def _pronoun(node: Node) -> bool:
     return all(leaf.tag == "PRP" and leaf.token.canonical != "one" for leaf in node.leaves())
 
 
-# Noun phrases that name no object on the table: the robot spoken to ("hey robot, ..."), and a
-# demonstrative standing for what was just done ("after that, ...").
-_NOT_AN_OBJECT = frozenset({"robot", "that", "this"})
+# Noun phrases that name no object on the table: the robot spoken to ("hey robot, ..."), a
+# demonstrative standing for what was just done ("after that, ..."), and "do the same".
+_NOT_AN_OBJECT = frozenset({"robot", "that", "this", "same"})
 
 
 def _names_no_object(node: Node) -> bool:
@@ -264,8 +264,9 @@ class _Description:
         ordinals = [ORDINALS[w] for w in words if w in ORDINALS]
         sides = [WORD_CLASS[w] for w in words if WORD_CLASS.get(w) in ("LEFT", "RIGHT", "NEAR",
                                                                         "FAR")]
+        # "the cube on the red one"; "the cube off (from) the red one" is on it until moved
         resting = [s[2] for child in children for s in child.symbols
-                   if s[0] == "region" and s[1] == "on"]
+                   if s[0] == "region" and s[1] in ("on", "from")]
         # "the other one" needs one said before; a bare "it" with none is left to the spec
         # (a drop of nothing picked up is the paper's unsatisfiable instruction)
         backward = any(w in _BACKWARD for w in words)

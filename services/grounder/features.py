@@ -229,6 +229,14 @@ def _object_evidence(world: World, object_id: str, kids: Children,
             out.append(f"plural|m={mentioned}")
         else:
             out.append(f"singular|consistent={consistent}")
+    elif otype == "bin":
+        # "drop the cube in it" after "wait for the right bin to open": a bin talked about
+        mentioned = object_id in state.mentioned
+        recent = next((o for o in reversed(state.mentioned) if world.type_of(o) == "bin"),
+                      None) == object_id
+        for word in kids.discourse_words or ["none"]:
+            out.append(f"bin|d={word}|m={mentioned}")
+            out.append(f"bin|d={word}|r={recent}")
     return out
 
 

@@ -44,6 +44,7 @@ VP-GAP -> NP @PPD                                                0.5
 @CONJ -> CC | CC RB | , CC | , RB | , CC RB | CC , | CC RB , | , RB , 0
 @CONJ -> RB | RB ,                                               0.5
 INTJ -> UH | UH , | UH UH | UH UH , | UH PRP | UH PRP ,           0
+INTJ -> UH NN | UH NN ,                                         0.2
 ADVP -> RB | RB RB | RB ,                                        0
 VP -> VB NP | VB PRT NP | VB NP PRT                              0
 VP -> VB PRT                                                     0.5

@@ -18,7 +18,7 @@ from __future__ import annotations
 _ENTRIES = """
 VB: pick take grab lift get grasp fetch collect hold seize retrieve raise remove choose select
     snatch clutch wait sort go start begin use let try make keep do finish stop open close
-    opens=open want need like wants=want needs=need removing=remove
+    opens=open want need like wants=want needs=need removing=remove have has=have mind be
 VB-PUT: put place drop set move stack deposit throw toss insert transfer release lay position
     bring carry dump pile load rest stick plop slide shift return sit leave add
 VB: picking=pick taking=take grabbing=grab lifting=lift picked=pick took=take grabbed=grab
@@ -51,11 +51,11 @@ IN: in into inside on onto upon atop above over from of at near beside by under
     off onto=onto within toward towards=toward next for
 TO: to
 IN-WITH: with using
-CC: and or but plus
+CC: and or but plus if until till
 RB: then please also now next finally first afterwards after again carefully gently too just
     simply kindly back lastly secondly thirdly later subsequently once immediately quickly
-    slowly there here together over away
-UH: please ok okay hey hi hello thanks thank yes sure
+    slowly there here together over away as well so ahead
+UH: please ok okay hey hi hello thanks thank yes sure great
 MD: can could would will should must may
 CD: one two three four five 1 2 3 4 5
 VBZ: is are was sits=sit lies=lie rests=rest stands=stand

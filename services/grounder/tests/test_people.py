@@ -131,6 +131,40 @@ def test_real_phrasing_of_whole_instructions(model, scenes, scene, text, expecte
     assert got == expected, (result.problems, result.clarifications)
 
 
+RED_LEFT = [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left")]
+BLUE_RIGHT = [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]
+
+
+@pytest.mark.parametrize("scene,text,expected", [
+    # the robot addressed before a request, with or without the comma
+    ("sorting-04", "Hey robot, could you put both red cubes in the left bin?",
+     RED_LEFT + [("pickup", "left", "cube_red_2"), ("drop", "left", "bin_left")]),
+    ("sorting-04", "hey robot could you put both red cubes in the left bin",
+     RED_LEFT + [("pickup", "left", "cube_red_2"), ("drop", "left", "bin_left")]),
+    # the words around a request: none is a word the robot does not know
+    ("sorting-02", "Go ahead and drop the red cube in the left bin.", RED_LEFT),
+    ("sorting-02", "ok so put the blue cube in the right bin", BLUE_RIGHT),
+    ("sorting-02", "You have to put the red cube in the left bin", RED_LEFT),
+    ("sorting-02", "Would you mind putting the blue cube in the right bin?", BLUE_RIGHT),
+    ("sorting-02", "It would be great if you could drop the red cube in the left bin", RED_LEFT),
+    ("sorting-02", "put the red cube in the left bin and the blue cube in the right bin as "
+                   "well", RED_LEFT + BLUE_RIGHT),
+    # "off"/"from" another cube: the one resting on it, nothing to ask
+    ("stacking-05", "take the red cube off the blue one", [("pickup", "right", "cube_red_1")]),
+    ("stacking-05", "remove the red block from the blue block",
+     [("pickup", "right", "cube_red_1")]),
+    # "it" for a bin talked about while waiting for it
+    ("sorting-05", "Take the blue cube, wait until the right bin opens, then drop the cube in it",
+     BLUE_RIGHT),
+    ("sorting-05", "Grab the blue cube. Wait for the right bin to open, then put the cube in it.",
+     BLUE_RIGHT),
+])
+def test_requests_are_grounded_without_unknown_words_or_questions(model, scenes, scene, text,
+                                                                 expected):
+    got, result = steps(text, scenes(scene), model)
+    assert (got, result.problems, result.clarifications) == (expected, [], [])
+
+
 @pytest.mark.parametrize("answer,chosen", [
     ("the one nearest you", "cube_blue_1"), ("the one farthest from you", "cube_blue_3"),
     ("the one on your left", "cube_blue_1"), ("the third one", "cube_blue_2"),
