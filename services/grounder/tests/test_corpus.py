@@ -21,6 +21,15 @@ def test_at_least_the_papers_size():
     assert scenes <= set(builtin_scene_names()) | set(corpus_scene_names())
 
 
+def test_the_grounder_knows_every_word_of_the_corpus():
+    """A word the lexicon lacks makes the robot say "I don't know the word ..." even when the
+    steps come out right ("put it in the right bin as well"); the corpus is what people say."""
+    from services.grounder.tagger import tag, tokenize
+    unknown = {e.id: [t.text for t in tag(tokenize(e.text)) if t.how == "unknown"]
+               for e in CORPUS}
+    assert {i: words for i, words in unknown.items() if words} == {}
+
+
 MISTAKES = [e for e in CORPUS if e.problems]
 
 
