@@ -824,14 +824,16 @@ class Recognizer:
         return distinct, margins
 
     def lm_per_word(self, text: str) -> float:
-        """The packaged n-gram model's log10 probability of ``text``, per word (with </s>)."""
+        """The packaged n-gram model's log10 probability of ``text``, per word (with </s>).
+
+        A word the model lacks (whisper hears any English word) scores ten times less likely
+        than its rarest word: one such word in an instruction lowers the score, a sentence of
+        them is rejected ("go forward ten meters")."""
         words = text.split()
         if self._model is None:
             self._model = load_model(self.model_dir)
-        try:
-            return self._model.arpa.log10(words) / (len(words) + 1)
-        except KeyError:
-            return -99.0
+        arpa = self._model.arpa
+        return arpa.log10(words, unknown=arpa.rarest - 1.0) / (len(words) + 1)
 
     def _pocketsphinx(self, audio: bytes, expect: Expect) -> Hearing:
         if expect == "which":

@@ -164,6 +164,9 @@ class ArpaModel:
         if not self.order:
             raise ValueError("not an ARPA model: no n-gram sections")
         self.vocabulary = frozenset(g[0] for g in self.probability if len(g) == 1)
+        # the least likely word the model has (the start symbol, never predicted, aside)
+        self.rarest = min((p for g, p in self.probability.items()
+                           if len(g) == 1 and p > LOG10_ZERO), default=LOG10_ZERO)
 
     def _score(self, gram: tuple[str, ...]) -> float:
         if gram in self.probability:
@@ -172,11 +175,19 @@ class ArpaModel:
             raise KeyError(f"{gram[0]!r} is not in the vocabulary")
         return self.backoff.get(gram[:-1], 0.0) + self._score(gram[1:])
 
-    def log10(self, words: Sequence[str]) -> float:
-        """log10 P(<s> words </s>)."""
+    def log10(self, words: Sequence[str], unknown: float | None = None) -> float:
+        """log10 P(<s> words </s>). A word the model lacks is a KeyError, or with ``unknown``
+        scores that much, and the words after it are scored afresh (no n-gram reaches back
+        past it)."""
         sentence = [START] + list(words) + [END]
-        return sum(self._score(tuple(sentence[max(0, i - self.order + 1):i + 1]))
-                   for i in range(1, len(sentence)))
+        total, start = 0.0, 0
+        for i in range(1, len(sentence)):
+            if unknown is not None and sentence[i] not in self.vocabulary:
+                total += unknown
+                start = i + 1
+                continue
+            total += self._score(tuple(sentence[max(start, i - self.order + 1):i + 1]))
+        return total
 
 
 # --- pronunciations ----------------------------------------------------------------------------

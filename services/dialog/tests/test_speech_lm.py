@@ -30,6 +30,29 @@ def test_seen_word_sequences_are_likelier_than_scrambled_ones():
     assert model.log10("pick up the red one".split()) > model.log10("one the pick red up".split())
 
 
+def test_a_word_the_model_lacks_lowers_the_score_and_does_not_void_it():
+    model = ArpaModel(kneser_ney_arpa(SENTENCES))
+    with pytest.raises(KeyError, match="gently"):
+        model.log10("pick up the red cube gently".split())
+    unknown = model.rarest - 1.0
+    known = model.log10("pick up the red cube".split())
+    one = model.log10("pick up the red cube gently".split(), unknown=unknown)
+    # the word costs its penalty, and "</s>" after it is scored without "cube" before it
+    assert one == pytest.approx(known - model._score(("red", "cube", "</s>")) + unknown
+                                + model._score(("</s>",)))
+    off_domain = model.log10("go forward ten meters".split(), unknown=unknown)
+    assert one / 7 > -1.4 > off_domain / 5 and one < known
+
+
+def test_the_recognizer_scores_whisper_words_the_model_lacks():
+    from services.dialog.speech_in import Recognizer
+    recognizer = Recognizer(vosk_model="")
+    said = recognizer.lm_per_word("pick up the red cube gently and put it in the left bin")
+    assert recognizer.settings.min_lm_per_word < said < recognizer.lm_per_word(
+        "pick up the red cube and put it in the left bin")
+    assert recognizer.lm_per_word("go forward ten meters") < recognizer.settings.min_lm_per_word
+
+
 def test_arpa_header_and_counts():
     arpa = kneser_ney_arpa(SENTENCES, header=["made by a test"])
     assert arpa.startswith("# made by a test\n")
