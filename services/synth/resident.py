@@ -69,9 +69,17 @@ def directory() -> str | None:
 
 
 def fingerprint() -> str:
-    """Changes whenever the interpreter or a source file the resident runs changes."""
+    """Changes whenever the interpreter, a source file the resident runs, or the installed
+    packages change (installing, upgrading or removing one changes its folder's entries, and
+    so the folder's mtime)."""
     import zlib
     parts = [sys.executable, sys.version, _ROOT]
+    for folder in sys.path:
+        if folder.endswith(("site-packages", "dist-packages")):
+            try:
+                parts.append(f"{folder}:{os.stat(folder).st_mtime_ns}")
+            except OSError:
+                continue
     for folder in _SOURCES:
         try:
             entries = sorted(os.scandir(os.path.join(_ROOT, folder)), key=lambda e: e.name)

@@ -267,6 +267,17 @@ def test_a_changed_source_file_makes_a_new_fingerprint(tmp_path, monkeypatch):
     assert resident.fingerprint() != before
 
 
+def test_an_installed_or_upgraded_package_makes_a_new_fingerprint(tmp_path, monkeypatch):
+    packages = tmp_path / "lib" / "site-packages"
+    (packages / "dd").mkdir(parents=True)
+    monkeypatch.setattr(sys, "path", [str(packages)] + sys.path)
+    os.utime(packages, ns=(1_000_000_000, 1_000_000_000))
+    before = resident.fingerprint()
+    (packages / "dd-0.7.dist-info").mkdir()        # what pip does on an upgrade
+    os.utime(packages, ns=(2_000_000_000, 2_000_000_000))
+    assert resident.fingerprint() != before
+
+
 def test_the_callers_limits_and_umask_go_with_the_request():
     request = resident._Request(b"\0".join([
         b"/tmp", b"63", b"RLIMIT_AS:100:200,RLIMIT_CPU:-1:-1", b"2", b"synth", b"x.slugsin",
