@@ -919,10 +919,19 @@ def whisper_available() -> bool:
 
 def match_vocabulary(words: Sequence[str], vocabulary: Iterable[str]) -> list[str]:
     """Each word, or the vocabulary's word it is a near miss of (edit distance at most one,
-    two for words of six letters or more); words with no near miss stay as they are."""
+    two for words of six letters or more); words with no near miss stay as they are. Two words
+    that the vocabulary has as one, the second not a word of its own, are joined ("left most"
+    -> "leftmost")."""
+    vocabulary = set(vocabulary)
+    joined: list[str] = []
+    for word in words:
+        if joined and joined[-1] + word in vocabulary and word not in vocabulary:
+            joined[-1] += word
+        else:
+            joined.append(word)
     known = sorted(vocabulary)
     matched = []
-    for word in words:
+    for word in joined:
         if word in vocabulary:
             matched.append(word)
             continue

@@ -250,6 +250,11 @@ def test_whisper_words_are_matched_to_the_vocabulary():
     assert match_vocabulary("pick up the rad cube".split(), vocabulary) == \
         "pick up the red cube".split()
     assert match_vocabulary(["contaner", "zebra"], vocabulary) == ["container", "zebra"]
+    # whisper writes "leftmost" as two words; "pick up" stays two
+    vocabulary |= {"leftmost", "pickup", "put", "in"}
+    assert match_vocabulary("put the left most cube in the bin".split(), vocabulary) == \
+        "put the leftmost cube in the bin".split()
+    assert match_vocabulary("pick up the cube".split(), vocabulary) == "pick up the cube".split()
 
 
 @pytest.mark.skipif(not speech_in.whisper_available(),
