@@ -90,6 +90,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
     walker = Walker(model, world)
     resolver = Resolver(world, choices)
     flagged: set[tuple[int, int]] = set()
+    repeated: set[int] = set()   # the clauses that are "do the same with ...", by index
     for tree in parsed.trees:
         flagged |= _absent_objects(tree, world, result.problems)
         parents = {id(c): n for n in tree.walk() for c in n.children}
@@ -115,6 +116,18 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                                            "pick up and where to put it")
                     flagged.add((node.start, node.end))
                     return
+                repeated.add(len(result.clauses))
+            elif len(result.clauses) - 1 in repeated and _is_gerund(node):
+                # "do the same with the other blue cube, putting it on the green cube": the
+                # repeated steps go where this says
+                placed = _put_elsewhere(result.clauses[-1].scopes, scopes)
+                if placed is not None:
+                    previous = result.clauses.pop()
+                    words = " ".join(leaf.token.text for leaf in node.leaves())
+                    result.clauses.append(Clause(placed, previous.hand,
+                                                 f"{previous.phrase}, {words}",
+                                                 (previous.span[0], node.end)))
+                    return   # (the discourse has the cube picked and released already)
             if not scopes and WORD_CLASS.get(verbs[0] if verbs else "") != "WAIT":
                 # a verb phrase around another inherits its scopes ("you want to remove ...")
                 scopes = _inner_scopes(node, grounded)
@@ -217,6 +230,24 @@ def _the_same_with(clause: Node, grounded, clauses: list[Clause], world: World
     if new is None or old is None:
         return None
     return [(a, new if o == old else o) for a, o in before]
+
+
+def _is_gerund(clause: Node) -> bool:
+    """A clause whose verb is a participle ("putting it on the green cube")."""
+    verbs = clause.verb_leaves()
+    return bool(verbs) and verbs[0].token.word.endswith("ing")
+
+
+def _put_elsewhere(repeated: list[tuple[str, str]], scopes: list[tuple[str, str]]
+                   ) -> list[tuple[str, str]] | None:
+    """A repeated clause's pickups with the releases of ``scopes`` instead of its own, when
+    ``scopes`` moves the same cube (or only says where it goes); None otherwise."""
+    pickups = [(a, o) for a, o in repeated if a == "pickup"]
+    releases = [(a, o) for a, o in scopes if a in ("drop", "stack")]
+    moved = [o for a, o in scopes if a == "pickup"]
+    if len(pickups) != 1 or not releases or moved not in ([], [pickups[0][1]]):
+        return None
+    return pickups + releases
 
 
 def _fronted_hand(clause: Node, parents: dict[int, Node], grounded) -> str | None:

@@ -158,6 +158,9 @@ BLUE_RIGHT = [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")
      BLUE_RIGHT),
     ("sorting-05", "Grab the blue cube. Wait for the right bin to open, then put the cube in it.",
      BLUE_RIGHT),
+    # "do the same with ..., dropping it ...": the repeated steps go where the participle says
+    ("sorting-02", "Put the red cube in the left bin, then do the same with the blue cube, "
+                   "dropping it in the right bin", RED_LEFT + BLUE_RIGHT),
 ])
 def test_requests_are_grounded_without_unknown_words_or_questions(model, scenes, scene, text,
                                                                  expected):
