@@ -241,6 +241,7 @@ class _Description:
     backward: bool      # "the other one", "it": points at something said before
     last: bool = False  # "the last blue block": the one left, once others were dealt with
     one: bool = False   # "the other one": the noun is the one said before
+    same: bool = False  # "the same bin": the one said before
 
     relative: bool = False   # "nearest the left bin": measured from another object
 
@@ -275,7 +276,7 @@ class _Description:
         last = not ordinals and any(w in ("last", "final") for w in words)
         return cls(types, colors, relations, ordinals[0] if ordinals else None,
                    sides[0] if sides else "LEFT", resting, backward, relative=relative,
-                   last=last, one="one" in words)
+                   last=last, one="one" in words, same="same" in words)
 
     def pool(self, world: World, type_hint: str | None) -> list[str]:
         types = self.types or ({type_hint} if type_hint else {"cube"})
@@ -318,6 +319,10 @@ class Resolver:
         if mine:
             return self._apply_choices(node, beam, mine, description, grounded)
         earlier = [o for o in state.mentioned + state.picked if o in pool]
+        mentioned = [o for o in state.mentioned if o in pool]
+        if description.same and mentioned:
+            # "the same bin": the one of its kind talked about last
+            return [_only(best, mentioned[-1])] + beam[1:]
         if (description.backward or description.last) and earlier:
             # "the other one", "the last blue block": one of those not dealt with yet
             left = [o for o in pool if o not in earlier]

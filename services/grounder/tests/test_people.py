@@ -158,6 +158,11 @@ BLUE_RIGHT = [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")
      BLUE_RIGHT),
     ("sorting-05", "Grab the blue cube. Wait for the right bin to open, then put the cube in it.",
      BLUE_RIGHT),
+    # "the same bin": the bin said last
+    ("sorting-03", "Put the red cube in the left bin, then the blue cube on your right in the "
+                   "right bin and the other blue cube in the same bin",
+     RED_LEFT + [("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right"),
+                 ("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
     # "do the same with ..., dropping it ...": the repeated steps go where the participle says
     ("sorting-02", "Put the red cube in the left bin, then do the same with the blue cube, "
                    "dropping it in the right bin", RED_LEFT + BLUE_RIGHT),
