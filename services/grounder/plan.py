@@ -3,7 +3,11 @@
 A clause (a whole verb phrase) grounds a set of scopes: "put the blue cube in the right bin" means
 pickup(blue cube) and drop(right bin). Here they become steps in instruction order: the cubes a
 clause picks, in the order its words name them, each followed by the clause's drop or stack if it
-has one ("put the red cubes in the left bin": pick, drop, pick, drop). A pickup of a cube the
+has one ("put the red cubes in the left bin": pick, drop, pick, drop). Cubes a clause only picks
+up are picked at once while two hands can hold them ("remove both red pieces and put them in the
+left container": pick, pick, drop, drop); more than that, those the next clause puts somewhere are
+picked as it puts them ("pick up the three red cubes and put them in the left bin": pick, drop,
+pick, drop, ...). A pickup of a cube the
 robot already holds is not repeated ("take the red cube ... put the red cube on the green cube").
 A drop with no cube of its own ("then drop it") carries the cube picked last.
 
@@ -21,6 +25,7 @@ from dataclasses import dataclass, field
 from services.grounder.symbols import World
 
 DEFAULT_ARM = "right"
+HANDS = 2
 
 
 @dataclass
@@ -49,15 +54,26 @@ def build_steps(clauses: list[Clause], world: World) -> list[Step]:
     """The instruction's steps in order, with arms assigned (see the module docstring)."""
     steps: list[Step] = []
     held: list[str] = []
-    for clause in clauses:
+    hand_of: dict[str, str | None] = {}   # cubes picked later, and the hand said for them
+    for k, clause in enumerate(clauses):
         picks = [o for a, o in clause.scopes if a == "pickup"]
         releases = [(a, o) for a, o in clause.scopes if a in ("drop", "stack")]
+        if not releases and len(held) + len(picks) > HANDS and k + 1 < len(clauses):
+            # "pick up the red cubes and put them in the left bin" with three red cubes: more
+            # than two hands hold, so the next clause picks each one as it puts it away
+            later = clauses[k + 1].scopes
+            if any(a in ("drop", "stack") for a, _ in later):
+                for cube in picks:
+                    if ("pickup", cube) in later:
+                        hand_of.setdefault(cube, clause.hand)
+                picks = [o for o in picks if o not in hand_of]
 
         def pickup(cube: str) -> None:
             if cube in held:
                 return
             held.append(cube)
-            steps.append(Step("pickup", cube, hand=clause.hand, phrase=clause.phrase,
+            hand = hand_of.pop(cube) if cube in hand_of else None
+            steps.append(Step("pickup", cube, hand=hand or clause.hand, phrase=clause.phrase,
                               span=clause.span))
 
         if not releases:

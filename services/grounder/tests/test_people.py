@@ -163,6 +163,13 @@ BLUE_RIGHT = [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")
                    "right bin and the other blue cube in the same bin",
      RED_LEFT + [("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right"),
                  ("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
+    # three cubes picked up and then put away: two hands cannot hold them all at once
+    ("dup-sort-02", "Pick up the red cubes and put them in the left bin",
+     [step for cube in ("cube_red_1", "cube_red_2", "cube_red_3")
+      for step in (("pickup", "left", cube), ("drop", "left", "bin_left"))]),
+    ("dup-sort-02", "with your right hand pick up the red cubes and put them in the left bin",
+     [step for cube in ("cube_red_1", "cube_red_2", "cube_red_3")
+      for step in (("pickup", "right", cube), ("drop", "right", "bin_left"))]),
     # "do the same with ..., dropping it ...": the repeated steps go where the participle says
     ("sorting-02", "Put the red cube in the left bin, then do the same with the blue cube, "
                    "dropping it in the right bin", RED_LEFT + BLUE_RIGHT),
