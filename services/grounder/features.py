@@ -114,7 +114,7 @@ class Children:
                 elif kind == "scope":
                     self.scopes.add((symbol[1], symbol[2]))
         self.discourse_words = [w for w in view.subtree_words if w in DISCOURSE_WORDS]
-        self.plural = (any(w in ("them", "both", "all", "those", "these", "each")
+        self.plural = (any(w in ("them", "both", "all", "those", "these", "each", "every")
                            for w in view.subtree_words)
                        or "NNS" in view.subtree_tags)
         # the words of the phrase's own noun phrase and their classes, for geometry features

@@ -24,7 +24,7 @@ VB-PUT: put place drop set move stack deposit throw toss insert transfer release
 VB: picking=pick taking=take grabbing=grab lifting=lift picked=pick took=take grabbed=grab
 VB-PUT: putting=put placing=place dropping=drop moving=move stacking=stack placed=place
     dropped=drop moved=move adding=add positioning=position setting=set
-VB-PUT: want need
+VB-PUT: want need like
 VBG: sitting=sit lying=lie resting=rest standing=stand located=locate placed=place stacked=stack
     sat=sit lies=lie rests=rest sits=sit stands=stand
 RP: up down
@@ -163,7 +163,7 @@ REWRITES = {"pickup": ["pick", "up"], "pick-up": ["pick", "up"], "cannot": ["can
             "righthand": ["right", "hand"], "left-hand": ["left", "hand"],
             "right-hand": ["right", "hand"], "ontop": ["on", "top"], "onto": ["onto"],
             "u": ["you"], "ur": ["your"], "pls": ["please"], "plz": ["please"],
-            "thx": ["thanks"], "&": ["and"], "+": ["and"]}
+            "thx": ["thanks"], "&": ["and"], "+": ["and"], "everything": ["all", "cubes"]}
 
 
 # Several words people type for one: rewritten before tagging, longest first.
@@ -172,7 +172,9 @@ PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmos
                    ("take", "away"): ["remove"], ("on", "to"): ["onto"],
                    ("in", "to"): ["into"], ("top", "most"): ["topmost"],
                    ("after", "that"): ["then"], ("after", "this"): ["then"],
-                   ("and", "after", "that"): ["and", "then"]}
+                   ("and", "after", "that"): ["and", "then"],
+                   # how the robot works anyway: nothing to ground
+                   ("one", "at", "a", "time"): [], ("one", "by", "one"): []}
 # Words a run-together typo may start with ("thecenter", "theblue"): split off when the rest
 # is a known word.
 LEADING_WORDS = ("the", "a", "an", "on", "in", "to", "of", "and", "it", "your", "my", "then")

@@ -163,6 +163,14 @@ BLUE_RIGHT = [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")
                    "right bin and the other blue cube in the same bin",
      RED_LEFT + [("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right"),
                  ("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
+    # every cube, everything, a wish, the pace said
+    ("sorting-02", "please put every cube in the left bin",
+     [("pickup", "left", "cube_blue_1"), ("drop", "left", "bin_left")] + RED_LEFT),
+    ("sorting-02", "put everything in the right bin",
+     BLUE_RIGHT + [("pickup", "right", "cube_red_1"), ("drop", "right", "bin_right")]),
+    ("sorting-02", "I'd like the blue cube in the right bin", BLUE_RIGHT),
+    ("sorting-04", "move the blue cubes to the right bin, one at a time",
+     BLUE_RIGHT + [("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right")]),
     # three cubes picked up and then put away: two hands cannot hold them all at once
     ("dup-sort-02", "Pick up the red cubes and put them in the left bin",
      [step for cube in ("cube_red_1", "cube_red_2", "cube_red_3")
