@@ -171,6 +171,11 @@ BLUE_RIGHT = [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")
     ("sorting-02", "I'd like the blue cube in the right bin", BLUE_RIGHT),
     ("sorting-04", "move the blue cubes to the right bin, one at a time",
      BLUE_RIGHT + [("pickup", "right", "cube_blue_2"), ("drop", "right", "bin_right")]),
+    # the hand said in a clause of its own ("to" left out, or a sentence before)
+    ("sorting-02", "use your left hand pick up the blue cube and drop it into the right bin",
+     [("pickup", "left", "cube_blue_1"), ("drop", "left", "bin_right")]),
+    ("sorting-02", "Use your right hand. Put the red cube in the left bin.",
+     [("pickup", "right", "cube_red_1"), ("drop", "right", "bin_left")]),
     # three cubes picked up and then put away: two hands cannot hold them all at once
     ("dup-sort-02", "Pick up the red cubes and put them in the left bin",
      [step for cube in ("cube_red_1", "cube_red_2", "cube_red_3")
