@@ -319,10 +319,10 @@ class Resolver:
         if mine:
             return self._apply_choices(node, beam, mine, description, grounded)
         earlier = [o for o in state.mentioned + state.picked if o in pool]
-        mentioned = [o for o in state.mentioned if o in pool]
-        if description.same and mentioned:
+        said_last = state.recent(pool) if description.same else None
+        if said_last is not None:
             # "the same bin": the one of its kind talked about last
-            return [_only(best, mentioned[-1])] + beam[1:]
+            return [_only(best, said_last)] + beam[1:]
         if (description.backward or description.last) and earlier:
             # "the other one", "the last blue block": one of those not dealt with yet
             left = [o for o in pool if o not in earlier]
@@ -392,7 +392,7 @@ class Resolver:
                 c.is_leaf and c.token.canonical in ("on", "onto", "atop", "upon")
                 for c in parent.children):
             return fits
-        moved = state.recent_cube(set(self.world.of_type("cube")) - set(fits))
+        moved = state.recent(set(self.world.of_type("cube")) - set(fits))
         if moved is None:
             return fits
 

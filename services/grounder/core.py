@@ -91,7 +91,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
     resolver = Resolver(world, choices)
     flagged: set[tuple[int, int]] = set()
     repeated: set[int] = set()   # the clauses that are "do the same with ...", by index
-    said_hand: list[str] = []    # "use your left hand, pick up ...": the hand for the rest
+    said_hand: str | None = None  # "use your left hand, pick up ...": the hand for the rest
     for tree in parsed.trees:
         flagged |= _absent_objects(tree, world, result.problems)
         parents = {id(c): n for n in tree.walk() for c in n.children}
@@ -99,6 +99,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
         swapped: dict[str, str] = {}
 
         def on_clause(node: Node, best, grounded) -> None:
+            nonlocal said_hand
             symbols_of = (lambda n: grounded.best(n).symbols)
             scopes = clause_scopes(best.symbols, best.order)
             if any(node.start <= s and e <= node.end for s, e in flagged):
@@ -144,8 +145,8 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                 return
             hand = clause_hand(node, symbols_of) or _fronted_hand(node, parents, grounded)
             if verbs[:1] == ["use"] and not scopes and hand is not None:
-                said_hand[:] = [hand]   # a clause of its own, the "to" left out or misheard
-            hand = hand or (said_hand[0] if said_hand else None)
+                said_hand = hand   # a clause of its own, the "to" left out or misheard
+            hand = hand or said_hand
             words = " ".join(leaf.token.text for leaf in node.leaves())
             result.clauses.append(Clause(scopes, hand, words, (node.start, node.end)))
             state.act(scopes)

@@ -9,6 +9,7 @@ The state runs across sentences: a pronoun in the third sentence may name a cube
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 # Words whose meaning is about the discourse rather than the world.
@@ -33,9 +34,9 @@ class DiscourseState:
                 self.mentioned.remove(object_id)
             self.mentioned.append(object_id)
 
-    def recent_cube(self, cube_ids: set[str]) -> str | None:
-        """The cube mentioned last, or None."""
-        return next((o for o in reversed(self.mentioned) if o in cube_ids), None)
+    def recent(self, object_ids: Collection[str]) -> str | None:
+        """The one of ``object_ids`` mentioned last, or None."""
+        return next((o for o in reversed(self.mentioned) if o in object_ids), None)
 
     def act(self, scopes: list[tuple[str, str]]) -> None:
         """Update what is picked and held after a clause's scopes (action, object).

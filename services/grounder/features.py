@@ -206,9 +206,9 @@ def _object_evidence(world: World, object_id: str, kids: Children,
     for region, other in kids.regions:
         if region == "on":
             out.append(f"creg=on|{world.rests_on(object_id) == other}")
+    mentioned = object_id in state.mentioned
     if otype == "cube":
-        mentioned = object_id in state.mentioned
-        recent = state.recent_cube(set(world.cubes)) == object_id
+        recent = state.recent(set(world.cubes)) == object_id
         held = object_id in state.held
         picked = object_id in state.picked
         words = kids.discourse_words or ["none"]
@@ -231,9 +231,7 @@ def _object_evidence(world: World, object_id: str, kids: Children,
             out.append(f"singular|consistent={consistent}")
     elif otype == "bin":
         # "drop the cube in it" after "wait for the right bin to open": a bin talked about
-        mentioned = object_id in state.mentioned
-        recent = next((o for o in reversed(state.mentioned) if world.type_of(o) == "bin"),
-                      None) == object_id
+        recent = state.recent(set(world.of_type("bin"))) == object_id
         for word in kids.discourse_words or ["none"]:
             out.append(f"bin|d={word}|m={mentioned}")
             out.append(f"bin|d={word}|r={recent}")

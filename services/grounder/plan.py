@@ -72,9 +72,8 @@ def build_steps(clauses: list[Clause], world: World) -> list[Step]:
             if cube in held:
                 return
             held.append(cube)
-            hand = hand_of.pop(cube) if cube in hand_of else None
-            steps.append(Step("pickup", cube, hand=hand or clause.hand, phrase=clause.phrase,
-                              span=clause.span))
+            steps.append(Step("pickup", cube, hand=hand_of.pop(cube, None) or clause.hand,
+                              phrase=clause.phrase, span=clause.span))
 
         if not releases:
             for cube in picks:
