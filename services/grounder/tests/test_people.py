@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import msgspec
 import pytest
 
 from common.messages import Choice
@@ -186,6 +187,15 @@ BLUE_RIGHT = [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")
     # "do the same with ..., dropping it ...": the repeated steps go where the participle says
     ("sorting-02", "Put the red cube in the left bin, then do the same with the blue cube, "
                    "dropping it in the right bin", RED_LEFT + BLUE_RIGHT),
+    # a verb of picking with a destination carries the cube there
+    ("sorting-02", "take the blue cube to the right bin", BLUE_RIGHT),
+    ("sorting-02", "pick up the red cube and take it over to the left bin", RED_LEFT),
+    ("sorting-02", "get the red cube into the left bin", RED_LEFT),
+    ("sorting-02", "pick the blue cube in the right bin", BLUE_RIGHT),
+    ("front-sort-01", "grab the block in front of you in the right bin",
+     [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
+    ("stacking-06", "take the green cube onto the red cube",
+     [("pickup", "right", "cube_green_1"), ("stack", "right", "cube_red_1")]),
 ])
 def test_requests_are_grounded_without_unknown_words_or_questions(model, scenes, scene, text,
                                                                  expected):
@@ -205,6 +215,27 @@ def test_an_answer_by_distance_or_rank_picks_among_three(model, answer, chosen):
                     candidates=[c.object for c in asked.candidates])
     reply = ground("Pick up the blue cube", BOTH_SIDES, model, [choice])
     assert [s.object for s in reply.scopes] == [chosen], reply.clarifications
+
+
+@pytest.mark.parametrize("text", [
+    "take the blue cube closest to the right bin", "take the blue cube next to the right bin",
+])
+def test_a_description_after_a_verb_of_picking_is_no_destination(model, scenes, text):
+    got, result = steps(text, scenes("sorting-02"), model)
+    assert got == [("pickup", "right", "cube_blue_1")], (result.problems, result.clarifications)
+
+
+def test_in_a_bin_describes_a_cube_when_a_bin_holds_one(model, scenes):
+    # the red cube already in the left bin: "the blue cube in the right bin" is a description
+    # (of no cube here), not where to carry the blue cube
+    scene = scenes("sorting-02")
+    objects = [msgspec.structs.replace(o, in_="bin_left", position=None)
+               if o.id == "cube_red_1" else o for o in scene.objects]
+    scene = msgspec.structs.replace(scene, objects=objects)
+    got, _ = steps("pick the blue cube in the right bin", scene, model)
+    assert got == [("pickup", "right", "cube_blue_1")]
+    got, _ = steps("take the blue cube to the right bin", scene, model)
+    assert got == [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]
 
 
 def test_a_hand_that_holds_a_cube_picks_up_no_other(model, scenes):

@@ -1,0 +1,59 @@
+"""A picking verb with a destination means carrying: "take the blue cube to the right bin".
+
+The grammar gives the verbs of picking ("take", "get", "grab") an object and no destination, so
+a destination after one is parsed as part of the object ("the blue cube [to the right bin]") and
+grounding it names the cube alone: the robot would pick the cube up and forget where it was to
+go. ``carry_to_destinations`` rewrites such a verb phrase, before grounding, as the user means
+it: a verb of moving, its object, and the destination ("move the blue cube to the right bin").
+
+A destination is a prepositional phrase right after the object whose prepositions are those of
+motion ("to", "into", "onto", "over to"), or "in"/"inside" a bin when nothing is in any bin (so
+"the block in the right bin" cannot describe where a block is). "On the red cube" stays what it
+usually is, a description ("take the blue cube on the red cube").
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from services.grounder.cyk import Node
+from services.grounder.lexicon import BIN_NOUNS, WORD_CLASS
+
+_TOWARDS = {"to", "into", "onto"}
+_INSIDE = {"in", "inside"}
+_ALSO = {"over", "up", "down", "back", "across"}   # "over to", "back into"
+_CARRY_VERB = "move"   # how the features read the rewritten verb: a verb of moving
+
+
+def carry_to_destinations(root: Node, bins_empty: bool) -> None:
+    """Rewrite, in place, each picking verb phrase of ``root`` with a destination after its
+    object as moving the object there (``bins_empty``: nothing is in any bin)."""
+    for node in root.walk():
+        if node.label != "VP" or not node.children:
+            continue
+        verb = node.children[0]
+        if not (verb.is_leaf and verb.label == "VB"
+                and WORD_CLASS.get(verb.token.canonical) == "PICK"):
+            continue
+        thing = node.children[-1]
+        if thing.label != "NP" or len(thing.children) != 2:
+            continue
+        head, phrase = thing.children
+        if head.label == "NP" and phrase.label == "PP" and _is_destination(phrase, bins_empty):
+            verb.label = "VB-PUT"
+            verb.token = replace(verb.token, canonical=_CARRY_VERB, tags=["VB-PUT"])
+            node.children = node.children[:-1] + [head, phrase]
+
+
+def _is_destination(phrase: Node, bins_empty: bool) -> bool:
+    prepositions = [c.token.canonical for c in phrase.children if c.is_leaf]
+    objects = [c for c in phrase.children if not c.is_leaf]
+    if not prepositions or len(objects) != 1 or objects[0].label != "NP":
+        return False
+    if any(p not in _TOWARDS | _INSIDE | _ALSO for p in prepositions):
+        return False   # "next to", "close to": a description
+    if any(p in _TOWARDS for p in prepositions):
+        return True
+    nouns = [leaf.token.canonical for leaf in objects[0].leaves() if leaf.tag == "NN"]
+    return bins_empty and any(p in _INSIDE for p in prepositions) and bool(nouns) \
+        and nouns[-1] in BIN_NOUNS
