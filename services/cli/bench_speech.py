@@ -603,7 +603,8 @@ def run_bench(out=sys.stdout, save_settings: bool = False, tune_settings: bool =
     result["eval"] = measured
     for name, row in list(measured["voices"].items()) + [("all", measured["all"])]:
         _emit(out, f"  {name:13s} exact {row['exact']:.2f}  wer {row['wer']:.3f}  grounds same "
-                   f"{row['grounds_same']:.2f}  taken as said {row['nbest_same_of_groundable']:.2f}"
+                   f"{row['grounds_same']:.2f} ({round(row['grounds_same'] * row['instructions'])}/"
+                   f"{row['instructions']})  taken as said {row['nbest_same_of_groundable']:.2f}"
                    f" of {row['groundable']}  N-best chosen {row['nbest_same']:.2f} "
                    f"(confirmed {row['confirmed']:.2f}, reached {row['reached']:.2f}, wrong "
                    f"{row['taken_wrong']:.2f})  rejected {row['rejected_in_domain']:.2f}  "

@@ -68,8 +68,14 @@ _NOT_AN_OBJECT = frozenset({"robot", "that", "this", "same"})
 
 
 def _names_no_object(node: Node) -> bool:
-    return all(leaf.token.canonical in _NOT_AN_OBJECT or leaf.tag in ("DT", ",")
-               for leaf in node.leaves())
+    if all(leaf.token.canonical in _NOT_AN_OBJECT or leaf.tag in ("DT", ",")
+           for leaf in node.leaves()):
+        return True
+    # "that for the other blue cube" ("do that for ..."): what was done, not an object
+    head, *rest = node.children or [node]
+    return (len(rest) == 1 and head.label == "NP" and _names_no_object(head)
+            and rest[0].label in ("PP", "PP-MNR")
+            and rest[0].leaves()[0].token.canonical in ("for", "with"))
 
 
 def is_indefinite(node: Node) -> bool:

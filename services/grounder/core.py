@@ -114,18 +114,23 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                              if leaf.token.canonical in ("left", "right")), None)
                 resolver.focus_side = side or resolver.focus_side
                 return
-            if verbs[:1] == ["do"] and any(leaf.token.canonical == "same"
-                                           for leaf in node.leaves()):
-                scopes = _the_same_with(node, grounded, result.clauses, world)
-                if scopes is None:
-                    result.problems.append("I don't know what to do the same as: say what to "
-                                           "pick up and where to put it")
-                    flagged.add((node.start, node.end))
-                    return
+            same = verbs[:1] == ["do"] and any(leaf.token.canonical == "same"
+                                               for leaf in node.leaves())
+            again = (_the_same_with(node, grounded, result.clauses, world)
+                     if same or (verbs[:1] == ["do"] and _does_that(node)) else None)
+            if same and again is None:
+                result.problems.append("I don't know what to do the same as: say what to "
+                                       "pick up and where to put it")
+                flagged.add((node.start, node.end))
+                return
+            if again is not None:
+                # "do the same with the blue cube", "do that with ...", "repeat it for ..."
+                scopes = again
                 repeated.add(len(result.clauses))
-            elif len(result.clauses) - 1 in repeated and _is_gerund(node):
-                # "do the same with the other blue cube, putting it on the green cube": the
-                # repeated steps go where this says
+            elif len(result.clauses) - 1 in repeated and (
+                    _is_gerund(node) or _right_after(result.clauses[-1], node, parsed.tokens)):
+                # "do the same with the other blue cube, putting it on the green cube" (or
+                # "..., put it on the green cube"): the repeated steps go where this says
                 placed = _put_elsewhere(result.clauses[-1].scopes, scopes)
                 if placed is not None:
                     previous = result.clauses.pop()
@@ -233,7 +238,8 @@ def _the_same_with(clause: Node, grounded, clauses: list[Clause], world: World
     new = next((s[1] for n in clause.walk() if not n.is_leaf and n.label == "NP"
                 for s in grounded.best(n).symbols
                 if s[0] == "obj" and world.type_of(s[1]) == "cube"
-                and not any(leaf.token.canonical == "same" for leaf in n.leaves())), None)
+                and not any(leaf.token.canonical == "same" for leaf in n.leaves())
+                and not _is_that(n)), None)
     before = clauses[-1].scopes
     old = next((o for a, o in before if a == "pickup"), None)
     if new is None or old is None:
@@ -241,10 +247,27 @@ def _the_same_with(clause: Node, grounded, clauses: list[Clause], world: World
     return [(a, new if o == old else o) for a, o in before]
 
 
+def _does_that(clause: Node) -> bool:
+    """Whether the clause's object is "that", "this" or "it" ("do that with the red cube")."""
+    return any(_is_that(n) for n in clause.walk())
+
+
+def _is_that(node: Node) -> bool:
+    return (not node.is_leaf and node.label == "NP" and len(node.leaves()) == 1
+            and node.leaves()[0].token.canonical in ("that", "this", "it"))
+
+
 def _is_gerund(clause: Node) -> bool:
     """A clause whose verb is a participle ("putting it on the green cube")."""
     verbs = clause.verb_leaves()
     return bool(verbs) and verbs[0].token.word.endswith("ing")
+
+
+def _right_after(before: Clause, clause: Node, tokens) -> bool:
+    """Whether ``clause`` follows the clause ``before`` with nothing but a comma or colon
+    between them (not "then", "and", "after that", nor a new sentence)."""
+    between = [t for t in tokens if before.span[1] <= t.index < clause.start]
+    return all(t.how == "punctuation" and t.text in (",", ":", "-") for t in between)
 
 
 def _put_elsewhere(repeated: list[tuple[str, str]], scopes: list[tuple[str, str]]

@@ -39,7 +39,8 @@ S -> S @CONJ VP-GAP                                              0
 S -> S , VP-GAP                                                  0.2
 S -> VP-GAP                                                      0.8
 S -> NP VBZ NP                                                   0.8
-S -> PP-MNR S | PP-MNR , S                                       0.3
+S -> PP-MNR , S                                                  0.3
+S -> PP-MNR S                                                    0.4
 VP-GAP -> NP @PPD                                                0.5
 @CONJ -> CC | CC RB | , CC | , RB | , CC RB | CC , | CC RB , | , RB , 0
 @CONJ -> RB | RB ,                                               0.5
@@ -56,7 +57,8 @@ VP -> VB-PUT                                                     1.5
 @PPD -> PP | PP-LOC                                              0
 VP -> VP PP                                                      0.8
 VP -> VP PP-MNR | VP , PP-MNR                                    0.3
-VP -> PP-MNR VP | PP-MNR , VP                                    0.3
+VP -> PP-MNR , VP                                                0.3
+VP -> PP-MNR VP                                                  0.4
 VP -> VB NP TO VP                                                0.3
 VP -> VB NP-LOC                                                  0.1
 VP -> VB PP-LOC | VB ADVP                                        1.3

@@ -19,6 +19,7 @@ _ENTRIES = """
 VB: pick take grab lift get grasp fetch collect hold seize retrieve raise remove choose select
     snatch clutch wait sort go start begin use let try make keep do finish stop open close
     opens=open want need like wants=want needs=need removing=remove have has=have mind be
+    repeat=do
 VB-PUT: put place drop set move stack deposit throw toss insert transfer release lay position
     bring carry dump pile load rest stick plop slide shift return sit leave add
 VB: picking=pick taking=take grabbing=grab lifting=lift picked=pick took=take grabbed=grab

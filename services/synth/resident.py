@@ -159,7 +159,7 @@ def _ask(connection, argv: list[str]) -> int | None:
     if started[:1] != _STARTED:
         return None
     child = int.from_bytes(started[1:], "big")
-    import signal
+    import _signal as signal   # (``signal`` imports ``enum``: ten times its cost)
 
     def pass_on(signum, frame):
         try:

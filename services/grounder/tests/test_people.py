@@ -134,6 +134,12 @@ def test_real_phrasing_of_whole_instructions(model, scenes, scene, text, expecte
 
 RED_LEFT = [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left")]
 BLUE_RIGHT = [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]
+# tower-stack-02: the blue cube on the right onto the closest cube, then the other blue cube
+# onto the green cube (TOWER_OTHER) or onto the same closest cube (TOWER_SAME)
+_TOWER_FIRST = [("pickup", "right", "cube_blue_2"), ("stack", "right", "cube_red_2")]
+TOWER_OTHER = _TOWER_FIRST + [("pickup", "right", "cube_blue_1"),
+                              ("stack", "right", "cube_green_1")]
+TOWER_SAME = _TOWER_FIRST + [("pickup", "right", "cube_blue_1"), ("stack", "right", "cube_red_2")]
 
 
 @pytest.mark.parametrize("scene,text,expected", [
@@ -187,6 +193,20 @@ BLUE_RIGHT = [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")
     # "do the same with ..., dropping it ...": the repeated steps go where the participle says
     ("sorting-02", "Put the red cube in the left bin, then do the same with the blue cube, "
                    "dropping it in the right bin", RED_LEFT + BLUE_RIGHT),
+    # "do the same with X" said without the comma, with its own clause for where X goes, as
+    # "that", or as "repeat"
+    ("tower-stack-02", "grab the blue cube on your right put it on the closest cube then do the "
+                       "same with the other blue cube put it on the green cube", TOWER_OTHER),
+    ("tower-stack-02", "Grab the blue cube on your right. Put it on the closest cube. Then do "
+                       "that with the other blue cube: put it on the green cube.", TOWER_OTHER),
+    ("tower-stack-02", "Grab the blue cube on your right and put it on the closest cube. Repeat "
+                       "that for the other blue cube.", TOWER_SAME),
+    ("tower-stack-02", "Grab the blue cube on your right and put it on the closest cube. Do "
+                       "this with the other blue cube too.", TOWER_SAME),
+    # "then" makes it a step of its own: the cube goes where the first clause said, then moves
+    ("tower-stack-02", "Grab the blue cube on your right and put it on the closest cube. Do the "
+                       "same with the other blue cube and then put it on the green cube",
+     TOWER_SAME + [("pickup", "right", "cube_blue_1"), ("stack", "right", "cube_green_1")]),
     # a verb of picking with a destination carries the cube there
     ("sorting-02", "take the blue cube to the right bin", BLUE_RIGHT),
     ("sorting-02", "pick up the red cube and take it over to the left bin", RED_LEFT),
