@@ -152,6 +152,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                 result.problems.append(missing)
                 flagged.add((node.start, node.end))
                 return
+            scopes = scopes + _into_the_bin_said(verbs, scopes, state, scene)
             hand = clause_hand(node, symbols_of) or _fronted_hand(node, parents, grounded)
             if verbs[:1] == ["use"] and not scopes and hand is not None:
                 said_hand = hand   # a clause of its own, the "to" left out or misheard
@@ -245,6 +246,17 @@ def _the_same_with(clause: Node, grounded, clauses: list[Clause], world: World
     if new is None or old is None:
         return None
     return [(a, new if o == old else o) for a, o in before]
+
+
+def _into_the_bin_said(verbs: list[str], scopes: list[tuple[str, str]], state: DiscourseState,
+                       scene: Scene) -> list[tuple[str, str]]:
+    """A verb of putting with no destination, in a sorting scene, after a bin was talked about
+    ("when the left bin opens, drop it in"): the drop into that bin; nothing otherwise."""
+    if (scene.task != "sorting" or not verbs or WORD_CLASS.get(verbs[0]) != "PUT"
+            or any(a in ("drop", "stack") for a, _ in scopes)):
+        return []
+    bin_id = state.recent({o.id for o in scene.objects if o.type == "bin"})
+    return [("drop", bin_id)] if bin_id is not None else []
 
 
 def _does_that(clause: Node) -> bool:

@@ -67,7 +67,7 @@ VP -> VP ADVP                                                    0.3
 VP -> ADVP VP | INTJ VP                                          0.1
 VP -> MD VP | MD RB VP                                           0.2
 VP -> TO VP                                                      0.3
-VP -> VB VP                                                      0.8
+VP -> VB VP                                                      1.6
 VP -> VB TO VP                                                   0.3
 PRT -> RP                                                        0
 NP -> NX | DT NX | PRP$ NX | CD NX | DT CD NX | DT JJ CD NX      0

@@ -52,7 +52,7 @@ IN: in into inside on onto upon atop above over from of at near beside by under
     off onto=onto within toward towards=toward next for
 TO: to
 IN-WITH: with using
-CC: and or but plus if until till
+CC: and or but plus if until till before
 RB: then please also now next finally first afterwards after again carefully gently too just
     simply kindly back lastly secondly thirdly later subsequently once immediately quickly
     slowly there here together over away as well so ahead
@@ -174,6 +174,8 @@ PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmos
                    ("in", "to"): ["into"], ("top", "most"): ["topmost"],
                    ("after", "that"): ["then"], ("after", "this"): ["then"],
                    ("and", "after", "that"): ["and", "then"],
+                   ("as", "soon", "as"): ["once"], ("hold", "on", "to"): ["hold"],
+                   ("hold", "onto"): ["hold"],
                    # how the robot works anyway: nothing to ground
                    ("one", "at", "a", "time"): [], ("one", "by", "one"): []}
 # Words a run-together typo may start with ("thecenter", "theblue"): split off when the rest

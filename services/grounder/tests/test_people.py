@@ -207,6 +207,15 @@ TOWER_SAME = _TOWER_FIRST + [("pickup", "right", "cube_blue_1"), ("stack", "righ
     ("tower-stack-02", "Grab the blue cube on your right and put it on the closest cube. Do the "
                        "same with the other blue cube and then put it on the green cube",
      TOWER_SAME + [("pickup", "right", "cube_blue_1"), ("stack", "right", "cube_green_1")]),
+    # waiting for a bin to open: said many ways, and "drop it in" into the bin just named
+    ("lid-sort-01", "Take the red cube. As soon as the left bin opens, drop it in.", RED_LEFT),
+    ("lid-sort-01", "grab the red cube, hold it until the left bin opens and then drop it in "
+                    "there", RED_LEFT),
+    ("lid-sort-01", "wait till the left bin opens then drop the red cube in it", RED_LEFT),
+    ("lid-sort-01", "hold onto the red cube until the left bin is open, then put it in the left "
+                    "bin", RED_LEFT),
+    ("lid-sort-01", "the left bin opens later: wait for it before you drop the red cube in it",
+     RED_LEFT),
     # a verb of picking with a destination carries the cube there
     ("sorting-02", "take the blue cube to the right bin", BLUE_RIGHT),
     ("sorting-02", "pick up the red cube and take it over to the left bin", RED_LEFT),
