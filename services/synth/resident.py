@@ -270,6 +270,7 @@ def _preload() -> None:
     import services.cli.synth_cmd  # noqa: F401
     import services.synth.core  # noqa: F401
     import services.synth.deadline  # noqa: F401
+    import services.synth.resident  # noqa: F401  (this file runs as __main__: main() imports it)
     import services.synth.worker  # noqa: F401
 
 
