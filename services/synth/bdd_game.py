@@ -160,8 +160,6 @@ def encode(spec: Spec, *, max_bits: int = MAX_BITS, bdd: cudd.BDD | None = None,
 
     ``check`` is called between conjuncts and BDD operations (a deadline raises from it).
     """
-    bdd = bdd if bdd is not None else new_manager()
-    bdd.configure(reordering=True)
     bits: dict[str, list[str]] = {}
     inputs: list[str] = []
     outputs: list[str] = []
@@ -172,6 +170,8 @@ def encode(spec: Spec, *, max_bits: int = MAX_BITS, bdd: cudd.BDD | None = None,
     total = len(inputs) + len(outputs)
     if total > max_bits:
         raise SpecTooLarge(total, max_bits)
+    bdd = bdd if bdd is not None else new_manager(total)
+    bdd.configure(reordering=True)
     for name in inputs + outputs:
         bdd.declare(name, name + "'")
     compiler = _Compiler(bdd, spec, bits, check)

@@ -30,6 +30,16 @@ __all__ = ["cudd", "new_manager"]
 INITIAL_CACHE = 2**14
 
 
-def new_manager() -> cudd.BDD:
-    """A fresh CUDD manager."""
+# What CUDD is told to expect using, for a spec of at most SMALL_BITS bits (primed copies not
+# counted). CUDD sizes its growth limits by it and sets a fixed share of it aside at once: dd's
+# default, 1 GiB, costs ~4 ms to set up, a third of a small spec's whole solve; 128 MiB 0.5 ms.
+# (Solve times on specs of 0.2-5 s measured the same with 256 MiB; larger specs keep the default.)
+SMALL_BITS = 32
+SMALL_MEMORY = 2**27
+
+
+def new_manager(bits: int | None = None) -> cudd.BDD:
+    """A fresh CUDD manager (for a spec of ``bits`` bits, when known)."""
+    if bits is not None and bits <= SMALL_BITS:
+        return cudd.BDD(memory_estimate=SMALL_MEMORY, initial_cache_size=INITIAL_CACHE)
     return cudd.BDD(initial_cache_size=INITIAL_CACHE)
