@@ -153,6 +153,11 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                 flagged.add((node.start, node.end))
                 return
             scopes = scopes + _into_the_bin_said(verbs, scopes, state, scene)
+            nowhere = _put_nowhere(node, verbs, scopes, world)
+            if nowhere is not None and not asked:
+                result.problems.append(nowhere)
+                flagged.add((node.start, node.end))
+                return
             hand = clause_hand(node, symbols_of) or _fronted_hand(node, parents, grounded)
             if verbs[:1] == ["use"] and not scopes and hand is not None:
                 said_hand = hand   # a clause of its own, the "to" left out or misheard
@@ -429,6 +434,22 @@ def _action_the_task_lacks(clause: Node, symbols_of, world: World) -> str | None
                         if problem is not None:
                             return problem
     return None
+
+
+def _put_nowhere(clause: Node, verbs: list[str], scopes: list[tuple[str, str]], world: World
+                 ) -> str | None:
+    """The problem of a clause whose verb puts but that says nowhere to ("put the red cube"
+    with no bin talked about), or None: the robot would only pick the cube up and hold it."""
+    if (not verbs or WORD_CLASS.get(verbs[0]) != "PUT" or clause.antecedent is not None
+            or any(a in ("drop", "stack") for a, _ in scopes)):
+        return None
+    cubes = [o for a, o in scopes if a == "pickup"]
+    if len(cubes) > 1:
+        return None   # the plan says what several cubes in two hands lack ("stack all three")
+    what = _name(world, cubes[0]) if cubes else "it"
+    where = ("which bin it goes in" if world.scene.task == "sorting"
+             else "which cube it goes on")
+    return f"I don't know where to put {what}: tell me {where}"
 
 
 def _pick_of_nothing(clause: Node) -> str | None:

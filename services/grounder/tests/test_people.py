@@ -267,6 +267,18 @@ def test_in_a_bin_describes_a_cube_when_a_bin_holds_one(model, scenes):
     assert got == [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]
 
 
+@pytest.mark.parametrize("scene,text,where", [
+    ("sorting-02", "put the red cube", "which bin"),
+    ("sorting-02", "pick up the red cube and move it", "which bin"),
+    ("stacking-06", "take the bottom block and put the green block", "which cube"),
+])
+def test_a_put_that_says_nowhere_is_reported_not_half_done(model, scenes, scene, text, where):
+    # the robot would pick the cube up and hold it: it says what it lacks instead
+    got, result = steps(text, scenes(scene), model)
+    assert got == []
+    assert any("I don't know where to put" in p and where in p for p in result.problems)
+
+
 def test_a_hand_that_holds_a_cube_picks_up_no_other(model, scenes):
     # "stack all three" says nothing of what goes on what: the right hand would pick up twice
     _, result = steps("stack all three", scenes("stacking-03"), model)
