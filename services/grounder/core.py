@@ -96,6 +96,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
     flagged: set[tuple[int, int]] = set()
     repeated: set[int] = set()   # the clauses that are "do the same with ...", by index
     said_hand: str | None = None  # "use your left hand, pick up ...": the hand for the rest
+    unplaced: list[tuple[int, str, tuple[int, int]]] = []  # puts that said nowhere: clause index
     for tree in parsed.trees:
         flagged |= _absent_objects(tree, world, result.problems)
         parents = {id(c): n for n in tree.walk() for c in n.children}
@@ -155,9 +156,9 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
             scopes = scopes + _into_the_bin_said(verbs, scopes, state, scene)
             nowhere = _put_nowhere(node, verbs, scopes, world)
             if nowhere is not None and not asked:
-                result.problems.append(nowhere)
-                flagged.add((node.start, node.end))
-                return
+                # unless a later clause puts it somewhere ("put the red piece and place it on
+                # the blue one", as "lift" may be heard)
+                unplaced.append((len(result.clauses), nowhere, (node.start, node.end)))
             hand = clause_hand(node, symbols_of) or _fronted_hand(node, parents, grounded)
             if verbs[:1] == ["use"] and not scopes and hand is not None:
                 said_hand = hand   # a clause of its own, the "to" left out or misheard
@@ -182,6 +183,11 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                 for symbol in best.symbols:
                     if symbol[0] == "region":
                         result.regions.append((symbol[1], symbol[2], node))
+    for index, problem, span in unplaced:
+        if not any(a in ("drop", "stack") for clause in result.clauses[index + 1:]
+                   for a, _ in clause.scopes):
+            result.problems.append(problem)
+            flagged.add(span)
     contradictions = _contradicted_sides(result.mentions, world)
     if flagged or contradictions:
         # Something the instruction needs is not on the table, or not where the user says: say
