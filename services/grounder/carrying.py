@@ -10,6 +10,10 @@ A destination is a prepositional phrase right after the object whose preposition
 motion ("to", "into", "onto", "over to"), or "in"/"inside" a bin when nothing is in any bin (so
 "the block in the right bin" cannot describe where a block is). "On the red cube" stays what it
 usually is, a description ("take the blue cube on the red cube").
+
+``onto_cubes`` reads "in" a cube as "on" it where a verb of putting has it as its destination
+("stack the leftmost block in the block in the center", as "on" is often heard): nothing goes
+inside a cube, and without it the robot knows nowhere to put the block.
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from services.grounder.cyk import Node
-from services.grounder.lexicon import BIN_NOUNS, WORD_CLASS
+from services.grounder.lexicon import BIN_NOUNS, CUBE_NOUNS, WORD_CLASS
 
 _TOWARDS = {"to", "into", "onto"}
 _INSIDE = {"in", "inside"}
@@ -57,3 +61,23 @@ def _is_destination(phrase: Node, bins_empty: bool) -> bool:
     nouns = [leaf.token.canonical for leaf in objects[0].leaves() if leaf.tag == "NN"]
     return bins_empty and any(p in _INSIDE for p in prepositions) and bool(nouns) \
         and nouns[-1] in BIN_NOUNS
+
+
+def onto_cubes(root: Node) -> None:
+    """Rewrite, in place, "in"/"into"/"inside" as "onto" in each destination of a verb of
+    putting whose noun names a cube."""
+    for node in root.walk():
+        if node.label != "VP" or not node.children:
+            continue
+        verb = node.children[0]
+        if not (verb.is_leaf and verb.label == "VB-PUT"):
+            continue
+        for phrase in node.children[1:]:
+            if phrase.label != "PP" or not phrase.children:
+                continue
+            preposition, *rest = phrase.children
+            nouns = [leaf.token.canonical for part in rest for leaf in part.leaves()
+                     if part.label == "NP" and leaf.tag == "NN"]
+            if (preposition.is_leaf and preposition.token.canonical in ("in", "into", "inside")
+                    and len(rest) == 1 and nouns[:1] and nouns[0] in CUBE_NOUNS):
+                preposition.token = replace(preposition.token, canonical="onto")

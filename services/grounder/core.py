@@ -17,7 +17,7 @@ from common.grounding import (ActionSymbol, GroundingSet, ObjectSymbol, RegionSy
 from common.messages import Choice, Clarification, GroundReply
 from common.propositions import bin_clear, object_token, observed, understack
 from common.scenes import Scene
-from services.grounder.carrying import carry_to_destinations
+from services.grounder.carrying import carry_to_destinations, onto_cubes
 from services.grounder.clarify import Resolver
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
@@ -75,6 +75,8 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
     bins_empty = not any(o.in_ for o in scene.objects)
     for tree in parsed.trees:
         carry_to_destinations(tree, bins_empty)
+        if scene.task == "stacking":
+            onto_cubes(tree)
     result.trees = parsed.trees
     content = [t for t in parsed.tokens if t.how != "punctuation"]
     if not content:

@@ -219,6 +219,9 @@ TOWER_SAME = _TOWER_FIRST + [("pickup", "right", "cube_blue_1"), ("stack", "righ
     # a put with nowhere said, and the next clause saying where ("lift" heard as "put")
     ("stacking-04", "put the red piece and place it on top of the blue piece",
      [("pickup", "right", "cube_red_1"), ("stack", "right", "cube_blue_1")]),
+    # "in" a cube is on it ("on" often heard as "in")
+    ("stacking-07", "stack the leftmost block in the block in the center",
+     [("pickup", "right", "cube_red_1"), ("stack", "right", "cube_green_1")]),
     # a verb of picking with a destination carries the cube there
     ("sorting-02", "take the blue cube to the right bin", BLUE_RIGHT),
     ("sorting-02", "pick up the red cube and take it over to the left bin", RED_LEFT),
