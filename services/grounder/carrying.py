@@ -32,12 +32,8 @@ _CARRY_VERB = "move"   # how the features read the rewritten verb: a verb of mov
 def carry_to_destinations(root: Node, bins_empty: bool) -> None:
     """Rewrite, in place, each picking verb phrase of ``root`` with a destination after its
     object as moving the object there (``bins_empty``: nothing is in any bin)."""
-    for node in root.walk():
-        if node.label != "VP" or not node.children:
-            continue
-        verb = node.children[0]
-        if not (verb.is_leaf and verb.label == "VB"
-                and WORD_CLASS.get(verb.token.canonical) == "PICK"):
+    for node, verb in _verb_phrases(root, "VB"):
+        if WORD_CLASS.get(verb.token.canonical) != "PICK":
             continue
         thing = node.children[-1]
         if thing.label != "NP" or len(thing.children) != 2:
@@ -47,6 +43,15 @@ def carry_to_destinations(root: Node, bins_empty: bool) -> None:
             verb.label = "VB-PUT"
             verb.token = replace(verb.token, canonical=_CARRY_VERB, tags=["VB-PUT"])
             node.children = node.children[:-1] + [head, phrase]
+
+
+def _verb_phrases(root: Node, verb_label: str):
+    """Each verb phrase of ``root`` that starts with a verb tagged ``verb_label``, with it."""
+    for node in root.walk():
+        if node.label == "VP" and node.children:
+            verb = node.children[0]
+            if verb.is_leaf and verb.label == verb_label:
+                yield node, verb
 
 
 def _is_destination(phrase: Node, bins_empty: bool) -> bool:
@@ -66,12 +71,7 @@ def _is_destination(phrase: Node, bins_empty: bool) -> bool:
 def onto_cubes(root: Node) -> None:
     """Rewrite, in place, "in"/"into"/"inside" as "onto" in each destination of a verb of
     putting whose noun names a cube."""
-    for node in root.walk():
-        if node.label != "VP" or not node.children:
-            continue
-        verb = node.children[0]
-        if not (verb.is_leaf and verb.label == "VB-PUT"):
-            continue
+    for node, _ in _verb_phrases(root, "VB-PUT"):
         for phrase in node.children[1:]:
             if phrase.label != "PP" or not phrase.children:
                 continue

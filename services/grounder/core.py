@@ -24,7 +24,8 @@ from services.grounder.discourse import DiscourseState
 from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, WORD_CLASS
 from services.grounder.model import DCGModel, Walker, default_model
 from services.grounder.parsing import maximal, parse_text
-from services.grounder.plan import Clause, Step, build_steps, clause_hand, clause_scopes
+from services.grounder.plan import (Clause, Step, build_steps, clause_hand, clause_scopes,
+                                    releases_any)
 from services.grounder.references import describe, referring_expressions
 from services.grounder.symbols import World
 from services.grounder.tagger import MAX_CHARS
@@ -155,7 +156,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                 result.problems.append(missing)
                 flagged.add((node.start, node.end))
                 return
-            scopes = scopes + _into_the_bin_said(verbs, scopes, state, scene)
+            scopes = scopes + _into_the_bin_said(verbs, scopes, state, world)
             nowhere = _put_nowhere(node, verbs, scopes, world)
             if nowhere is not None and not asked:
                 # unless a later clause puts it somewhere ("put the red piece and place it on
@@ -186,8 +187,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                     if symbol[0] == "region":
                         result.regions.append((symbol[1], symbol[2], node))
     for index, problem, span in unplaced:
-        if not any(a in ("drop", "stack") for clause in result.clauses[index + 1:]
-                   for a, _ in clause.scopes):
+        if not any(releases_any(clause.scopes) for clause in result.clauses[index + 1:]):
             result.problems.append(problem)
             flagged.add(span)
     contradictions = _contradicted_sides(result.mentions, world)
@@ -262,13 +262,13 @@ def _the_same_with(clause: Node, grounded, clauses: list[Clause], world: World
 
 
 def _into_the_bin_said(verbs: list[str], scopes: list[tuple[str, str]], state: DiscourseState,
-                       scene: Scene) -> list[tuple[str, str]]:
+                       world: World) -> list[tuple[str, str]]:
     """A verb of putting with no destination, in a sorting scene, after a bin was talked about
     ("when the left bin opens, drop it in"): the drop into that bin; nothing otherwise."""
-    if (scene.task != "sorting" or not verbs or WORD_CLASS.get(verbs[0]) != "PUT"
-            or any(a in ("drop", "stack") for a, _ in scopes)):
+    if (world.scene.task != "sorting" or not verbs or WORD_CLASS.get(verbs[0]) != "PUT"
+            or releases_any(scopes)):
         return []
-    bin_id = state.recent({o.id for o in scene.objects if o.type == "bin"})
+    bin_id = state.recent(set(world.of_type("bin")))
     return [("drop", bin_id)] if bin_id is not None else []
 
 
@@ -449,7 +449,7 @@ def _put_nowhere(clause: Node, verbs: list[str], scopes: list[tuple[str, str]], 
     """The problem of a clause whose verb puts but that says nowhere to ("put the red cube"
     with no bin talked about), or None: the robot would only pick the cube up and hold it."""
     if (not verbs or WORD_CLASS.get(verbs[0]) != "PUT" or clause.antecedent is not None
-            or any(a in ("drop", "stack") for a, _ in scopes)):
+            or releases_any(scopes)):
         return None
     cubes = [o for a, o in scopes if a == "pickup"]
     if len(cubes) > 1:

@@ -50,6 +50,11 @@ class Step:
     notes: list[str] = field(default_factory=list)
 
 
+def releases_any(scopes: list[tuple[str, str]]) -> bool:
+    """Whether the scopes drop or stack something (say where a cube goes)."""
+    return any(a in ("drop", "stack") for a, _ in scopes)
+
+
 def build_steps(clauses: list[Clause], world: World) -> list[Step]:
     """The instruction's steps in order, with arms assigned (see the module docstring)."""
     steps: list[Step] = []
@@ -62,7 +67,7 @@ def build_steps(clauses: list[Clause], world: World) -> list[Step]:
             # "pick up the red cubes and put them in the left bin" with three red cubes: more
             # than two hands hold, so the next clause picks each one as it puts it away
             later = clauses[k + 1].scopes
-            if any(a in ("drop", "stack") for a, _ in later):
+            if releases_any(later):
                 for cube in picks:
                     if ("pickup", cube) in later:
                         hand_of.setdefault(cube, clause.hand)
