@@ -63,9 +63,14 @@ def _is_destination(phrase: Node, bins_empty: bool) -> bool:
         return False   # "next to", "close to": a description
     if any(p in _TOWARDS for p in prepositions):
         return True
-    nouns = [leaf.token.canonical for leaf in objects[0].leaves() if leaf.tag == "NN"]
-    return bins_empty and any(p in _INSIDE for p in prepositions) and bool(nouns) \
-        and nouns[-1] in BIN_NOUNS
+    return (bins_empty and any(p in _INSIDE for p in prepositions)
+            and _head_noun(objects[0]) in BIN_NOUNS)
+
+
+def _head_noun(phrase: Node) -> str | None:
+    """The noun a noun phrase is about: its first ("the bin on the right", "the block in the
+    center"; places and hands are no heads)."""
+    return next((leaf.token.canonical for leaf in phrase.leaves() if leaf.label == "NN"), None)
 
 
 def onto_cubes(root: Node) -> None:
@@ -76,8 +81,7 @@ def onto_cubes(root: Node) -> None:
             if phrase.label != "PP" or not phrase.children:
                 continue
             preposition, *rest = phrase.children
-            nouns = [leaf.token.canonical for part in rest for leaf in part.leaves()
-                     if part.label == "NP" and leaf.tag == "NN"]
             if (preposition.is_leaf and preposition.token.canonical in ("in", "into", "inside")
-                    and len(rest) == 1 and nouns[:1] and nouns[0] in CUBE_NOUNS):
+                    and len(rest) == 1 and rest[0].label == "NP"
+                    and _head_noun(rest[0]) in CUBE_NOUNS):
                 preposition.token = replace(preposition.token, canonical="onto")

@@ -227,6 +227,7 @@ TOWER_SAME = _TOWER_FIRST + [("pickup", "right", "cube_blue_1"), ("stack", "righ
     ("sorting-02", "pick up the red cube and take it over to the left bin", RED_LEFT),
     ("sorting-02", "get the red cube into the left bin", RED_LEFT),
     ("sorting-02", "pick the blue cube in the right bin", BLUE_RIGHT),
+    ("sorting-02", "pick the blue cube in the bin on the right", BLUE_RIGHT),
     ("front-sort-01", "grab the block in front of you in the right bin",
      [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]),
     ("stacking-06", "take the green cube onto the red cube",
