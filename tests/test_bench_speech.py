@@ -73,3 +73,42 @@ def test_an_instruction_said_instead_of_an_answer_counts_only_when_heard_as_one(
     asked = score(records, DecoderSettings(bestpath=True, min_answer_posterior=0.0,
                                            min_posterior=0.5, min_lm_per_word=-99.0), g, {})
     assert asked["instead_heard"] == 1
+
+
+def test_tuning_only_the_thresholds_decodes_once_with_the_packaged_settings(monkeypatch):
+    import dataclasses
+
+    from services.cli import bench_speech
+    packaged = DecoderSettings(lw=5.5, wip=0.7, min_lm_per_word=-1.4)
+    decoded_with = []
+
+    def records(recognizer_for, voices, corpus, indices, out, **kw):
+        return []
+
+    def thresholds(records, settings, grounding, corrected):
+        decoded_with.append(settings)
+        measured = {"nbest_same": 1.0, "reached": 1.0, "answers_right": 1, "answers": 1,
+                    "which_right": 0, "which": 0, "off_domain_rejected": 1, "off_domain": 1,
+                    "decode_per_audio_s": 0.1, "grounds_same": 1.0, "instead_heard": 0,
+                    "instead": 0}
+        return dataclasses.replace(settings, min_lm_per_word=-1.2), measured
+
+    monkeypatch.setattr(bench_speech, "_records", records)
+    monkeypatch.setattr(bench_speech, "_fold_recognizers", lambda corpus, settings: None)
+    monkeypatch.setattr(bench_speech, "_thresholds", thresholds)
+    corpus = bench_speech.Corpus.load()
+    chosen, _ = bench_speech.tune(lambda line: None, corpus, None, {}, [],
+                                  only_thresholds=packaged)
+    assert len(decoded_with) == 1                      # no decoder setting was searched
+    assert (decoded_with[0].lw, decoded_with[0].wip) == (5.5, 0.7)
+    assert (chosen.lw, chosen.wip, chosen.min_lm_per_word) == (5.5, 0.7, -1.2)
+
+
+def test_thresholds_without_tuning_is_refused_in_one_line():
+    import subprocess
+    import sys
+    run = subprocess.run([sys.executable, "-m", "services.cli", "bench", "speech",
+                          "--thresholds", "--no-tune"], capture_output=True, text=True,
+                         timeout=60)
+    assert run.returncode == 2
+    assert run.stderr.strip().count("\n") == 0 and "--thresholds" in run.stderr

@@ -46,6 +46,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="speech: write the tuned decoder settings into the package")
     parser.add_argument("--no-tune", action="store_true",
                         help="speech: measure the packaged decoder settings without tuning")
+    parser.add_argument("--thresholds", action="store_true",
+                        help="speech: tune only the rejection thresholds and the N-best margin"
+                             " of the packaged decoder settings")
     speech = parser.add_argument_group("speech")
     speech.add_argument("--voices", default="", metavar="V1,V2",
                         help="speech: measure on these eval voices only (default all installed)")
@@ -70,6 +73,10 @@ def run(args: argparse.Namespace) -> int:
     synth_options = {k: v for k, v in given if v}
     if synth_options and "synth" not in names:
         raise CommandError("--slugs, --slugs-compiler, --specs and --only are options of 'synth'")
+    if args.limit < 0:
+        raise CommandError("--limit must be a positive number of instructions")
+    if args.thresholds and args.no_tune:
+        raise CommandError("--thresholds tunes the thresholds: not with --no-tune")
     results: dict[str, object] = {}
     for name in names:
         module_name, what = BENCHMARKS[name]
@@ -83,9 +90,8 @@ def run(args: argparse.Namespace) -> int:
             continue
         _progress(f"== bench {name}: {what}")
         if name == "speech":
-            if args.limit < 0:
-                raise CommandError("--limit must be a positive number of instructions")
             options = {"save_settings": args.save_settings, "tune_settings": not args.no_tune,
+                       "thresholds": args.thresholds,
                        "voices": [v for v in args.voices.split(",") if v] or None,
                        "limit": args.limit or None, "listen": not args.no_listen}
         else:

@@ -9,6 +9,9 @@
    + half those it reaches after a "Did you say ...?" + yes/no answers right + instructions said
    instead of an answer heard as instructions + off-domain speech rejected (each a rate), less the decode time per second of audio above the goal of 0.15.
    ``--save-settings`` writes the result to ``services/dialog/data/speech/decoder.json``.
+   ``--thresholds`` keeps the packaged decoder settings and chooses only the thresholds and
+   the margin, on the same voices: the language model's scores move when it is rebuilt
+   differently (its classes, its ways of asking), and the bar for off-domain speech with them.
 2. Measuring, on the ``eval`` voices (which neither the tuning nor the tests use; ``voices``
    and ``limit`` take a subset): every corpus scene is a fold whose instructions are decoded
    with a model built without them; reported per voice: exact utterances, word error rate,
@@ -429,10 +432,12 @@ def _thresholds(records, settings, grounding, corrected) -> tuple[DecoderSetting
 
 
 def tune(out, corpus: Corpus, grounding: Grounding, corrected: dict[str, str],
-         voices: Sequence[Voice], count: int = TUNE_INSTRUCTIONS) -> tuple[DecoderSettings, dict]:
-    """The settings that score best on ``voices`` (one setting at a time, then thresholds)."""
+         voices: Sequence[Voice], count: int = TUNE_INSTRUCTIONS,
+         only_thresholds: DecoderSettings | None = None) -> tuple[DecoderSettings, dict]:
+    """The settings that score best on ``voices`` (one setting at a time, then thresholds);
+    with ``only_thresholds``, those decoder settings and the thresholds that score best."""
     indices = corpus.sample(count)
-    current = START
+    current = only_thresholds or START
     cache: dict[DecoderSettings, tuple[float, DecoderSettings, dict]] = {}
 
     def evaluate(settings: DecoderSettings):
@@ -458,7 +463,7 @@ def tune(out, corpus: Corpus, grounding: Grounding, corrected: dict[str, str],
         return cache[decode_settings]
 
     best = evaluate(current)
-    for name, values in SEARCH:
+    for name, values in SEARCH if only_thresholds is None else ():
         for value in values:
             result = evaluate(_with(best[1], name, value))
             if result[0] > best[0] + 1e-9:
@@ -571,10 +576,12 @@ def _chosen_voices(role: str, names: Sequence[str] | None, out) -> list[Voice]:
 
 def run_bench(out=sys.stdout, save_settings: bool = False, tune_settings: bool = True,
               voices: Sequence[str] | None = None, limit: int | None = None,
-              listen: bool = True, settings: DecoderSettings | None = None) -> dict:
-    """Tune (unless ``tune_settings`` is off: the packaged settings, or ``settings``), then
-    measure on the eval voices (``voices``: some of them by name) with ``limit``
-    instructions each (default ``EVAL_INSTRUCTIONS``), then time ``specrepair listen``."""
+              listen: bool = True, settings: DecoderSettings | None = None,
+              thresholds: bool = False) -> dict:
+    """Tune (unless ``tune_settings`` is off: the packaged settings, or ``settings``; with
+    ``thresholds``, only the thresholds of the packaged settings), then measure on the eval
+    voices (``voices``: some of them by name) with ``limit`` instructions each (default
+    ``EVAL_INSTRUCTIONS``), then time ``specrepair listen``."""
     corpus = Corpus.load()
     grounding = Grounding()
     manifest = json.loads((speech_in.MODEL_DIR / speech_in.MANIFEST_NAME).read_text())
@@ -583,15 +590,18 @@ def run_bench(out=sys.stdout, save_settings: bool = False, tune_settings: bool =
     eval_voices = _chosen_voices("eval", voices, out)
     if tune_settings:
         tune_voices = _available("tune", out)
-        _emit(out, f"tuning on {', '.join(v.name for v in tune_voices)} "
+        _emit(out, f"tuning {'the thresholds ' if thresholds else ''}on "
+                   f"{', '.join(v.name for v in tune_voices)} "
                    f"({TUNE_INSTRUCTIONS} instructions, {len(YES_ANSWERS + NO_ANSWERS)} answers, "
                    f"{len(OFF_DOMAIN)} off-domain each)")
-        settings, measured = tune(out, corpus, grounding, corrected, tune_voices)
+        settings, measured = tune(out, corpus, grounding, corrected, tune_voices,
+                                  only_thresholds=DecoderSettings.load() if thresholds else None)
         result["tuned"] = {"settings": dataclasses.asdict(settings), "measured": measured}
         _emit(out, f"chosen: {_describe(settings)}")
         if save_settings:
             settings.save(speech_in.SETTINGS_FILE, {"tune_voices": [v.name for v in tune_voices],
-                                                     **measured})
+                                                     "tuned": "thresholds" if thresholds
+                                                     else "all", **measured})
             _emit(out, f"wrote {speech_in.SETTINGS_FILE}")
     elif settings is None:
         settings = DecoderSettings.load()

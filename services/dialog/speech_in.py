@@ -85,6 +85,16 @@ ANSWER_PHRASES = (
 # Calling the task off when asked which object was meant (services.dialog.answers.cancels).
 CANCEL_PHRASES = ("never mind", "forget it", "cancel", "nothing", "neither", "none of them",
                   "neither of them", "stop")
+# The ways people ask for something before saying what (the grounder reads each as the bare
+# instruction; a test checks it): each goes before a few corpus instructions in the language
+# model, so that a way of asking no sentence of a scene used is heard all the same.
+REQUEST_FRAMES = (
+    "please", "now", "okay", "robot", "could you", "can you", "would you", "will you",
+    "can you please", "could you please", "would you please", "please would you",
+    "i want you to", "i need you to", "i'd like you to", "i would like you to",
+    "you need to", "you should", "go ahead and", "let's", "would you mind",
+    "it would be great if you could", "would you be so kind as to", "try to",
+)
 
 
 class RecognitionError(RuntimeError):
@@ -137,7 +147,7 @@ def spoken_phrases() -> list[str]:
 def build_model(instructions: Sequence[str], out_dir: Path = MODEL_DIR) -> dict:
     """Build the speech model from ``instructions`` and the spoken phrases (answers, calling
     it off) and write it to ``out_dir``; the manifest is returned."""
-    model = speech_lm.build(instructions, spoken_phrases(), _cmudict_text())
+    model = speech_lm.build(instructions, spoken_phrases(), _cmudict_text(), REQUEST_FRAMES)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / LM_NAME).write_text(model.arpa)
     (out_dir / DICT_NAME).write_text(model.dictionary)
@@ -152,7 +162,8 @@ def model_is_current(instructions: Sequence[str], model_dir: Path = MODEL_DIR) -
     except (OSError, ValueError):
         return False
     return manifest.get("inputs_sha256") == speech_lm.inputs_hash(instructions,
-                                                                 spoken_phrases())
+                                                                 spoken_phrases(),
+                                                                 REQUEST_FRAMES)
 
 
 def _acoustic_model() -> Path:

@@ -17,6 +17,7 @@ Pure: text in, text out; the caller reads and writes the files.
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 import re
@@ -24,8 +25,38 @@ from collections import Counter, defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-BUILDER_VERSION = 3
+BUILDER_VERSION = 4
 ORDER = 3
+# Words that fill the same slot of an instruction: the class model (``class_model``) makes what
+# was said with one of them as likely with the others ("put a blue block on ..." where the
+# corpus mostly says "the"; a color or a bin's name that a scene's sentences never used with
+# that verb). Only the words the sentences have take part.
+SLOT_CLASSES: dict[str, tuple[str, ...]] = {
+    "DET": ("the", "a"),
+    "COLOR": ("red", "blue", "green", "yellow", "orange", "purple", "black", "white", "pink",
+              "gray", "brown"),
+    "CUBE": ("cube", "block", "brick", "piece", "square"),
+    "CUBES": ("cubes", "blocks", "bricks", "pieces"),
+    "BIN": ("bin", "basket", "container", "bucket", "tray", "crate"),
+    "SIDE": ("left", "right"),
+    "MOST": ("leftmost", "rightmost", "closest", "nearest", "farthest", "furthest", "innermost",
+             "outermost", "topmost", "lowest"),
+    "PICK": ("grab", "take", "get", "grasp"),
+    "PUT": ("put", "place", "set", "drop"),
+    "HAND": ("hand", "arm", "gripper"),
+    "ORDINAL": ("first", "second", "third", "fourth"),
+}
+# The classes whose words are all alike in the class model: which color or side is meant is
+# the scene's business, and "a" is as good as "the" wherever one of them is said. In the
+# others a word's share goes as the square root of its count (with all alike, the rare
+# "lowest" took as much of the superlatives as "leftmost", and "of course" was heard "put the
+# lowest").
+UNIFORM_CLASSES = ("DET", "COLOR", "SIDE")
+CLASS_EXPONENT = 0.5
+# The class model's share of the mixture with the word model.
+CLASS_WEIGHT = 0.3
+# How many instructions each way of asking ("could you", ``build``'s frames) is put before.
+FRAME_USES = 8
 START, END = "<s>", "</s>"
 # ARPA's stand-in for log10(0): the start symbol is a context, never a predicted word.
 LOG10_ZERO = -99.0
@@ -56,10 +87,31 @@ def _discount(counts: Iterable[int]) -> float:
     return min(max(n1 / (n1 + 2 * n2), 0.05), 0.95)
 
 
-def kneser_ney_arpa(sentences: Sequence[Sequence[str]], order: int = ORDER,
-                    header: Sequence[str] = ()) -> str:
-    """The ARPA text of an interpolated Kneser–Ney model of ``sentences`` (lists of words);
-    ``header`` lines go before ``\\data\\`` as comments."""
+@dataclass
+class _Backoff:
+    """A back-off n-gram model in memory: ``probability[n][gram]`` for the n-grams it lists,
+    ``backoff[n][context]`` for the contexts of length n it has seen (plain numbers, not logs)."""
+    order: int
+    probability: list[dict]
+    backoff: list[dict]
+
+    @property
+    def vocabulary(self) -> list[str]:
+        return sorted(g[0] for g in self.probability[1])
+
+    def p(self, gram: tuple[str, ...]) -> float:
+        """P(gram[-1] | gram[:-1]), backing off through the contexts it has not seen."""
+        gram = gram[-self.order:]
+        n = len(gram)
+        if gram in self.probability[n]:
+            return self.probability[n][gram]
+        if n == 1:
+            return 0.0
+        return self.backoff[n - 1].get(gram[:-1], 1.0) * self.p(gram[1:])
+
+
+def kneser_ney(sentences: Sequence[Sequence[str]], order: int = ORDER) -> _Backoff:
+    """The interpolated Kneser–Ney model of ``sentences`` (lists of words)."""
     if order < 1:
         raise ValueError(f"the order must be at least 1, not {order}")
     padded = [[START] + list(s) + [END] for s in sentences if s]
@@ -89,8 +141,9 @@ def kneser_ney_arpa(sentences: Sequence[Sequence[str]], order: int = ORDER,
             totals[n][gram[:-1]] += count
             followers[n][gram[:-1]] += 1
 
-    probability: list[dict] = [dict() for _ in range(order + 1)]
-    backoff: list[dict] = [dict() for _ in range(order + 1)]
+    model = _Backoff(order, [dict() for _ in range(order + 1)],
+                     [dict() for _ in range(order + 1)])
+    probability, backoff = model.probability, model.backoff
     # Unigrams: interpolated with the uniform distribution over the vocabulary.
     total, types = totals[1][()], followers[1][()]
     weight = discounts[1] * types / total
@@ -104,10 +157,15 @@ def kneser_ney_arpa(sentences: Sequence[Sequence[str]], order: int = ORDER,
             backoff[n - 1][context] = d * followers[n][context] / context_total
         for gram, count in counts[n].items():
             context = gram[:-1]
-            lower = _interpolated(gram[1:], probability, backoff)
             probability[n][gram] = (max(count - d, 0) / totals[n][context]
-                                    + backoff[n - 1][context] * lower)
+                                    + backoff[n - 1][context] * model.p(gram[1:]))
+    return model
 
+
+def arpa_text(model: _Backoff, header: Sequence[str] = ()) -> str:
+    """``model`` in the ARPA back-off format; ``header`` lines go before ``\\data\\`` as
+    comments. The start symbol is listed as a word that is never predicted."""
+    order, probability, backoff = model.order, model.probability, model.backoff
     lines = [f"# {line}" for line in header]
     lines += ["", "\\data\\"]
     sizes = {n: len(probability[n]) + (1 if n == 1 else 0) for n in range(1, order + 1)}
@@ -129,14 +187,81 @@ def kneser_ney_arpa(sentences: Sequence[Sequence[str]], order: int = ORDER,
     return "\n".join(lines)
 
 
-def _interpolated(gram: tuple[str, ...], probability: list[dict], backoff: list[dict]) -> float:
-    """p(gram[-1] | gram[:-1]) from the orders below, backing off through unseen contexts."""
-    n = len(gram)
-    if gram in probability[n]:
-        return probability[n][gram]
-    if n == 1:
-        raise KeyError(f"{gram[0]!r} is not in the vocabulary")
-    return backoff[n - 1].get(gram[:-1], 1.0) * _interpolated(gram[1:], probability, backoff)
+def kneser_ney_arpa(sentences: Sequence[Sequence[str]], order: int = ORDER,
+                    header: Sequence[str] = ()) -> str:
+    """The ARPA text of the interpolated Kneser–Ney model of ``sentences``."""
+    return arpa_text(kneser_ney(sentences, order), header)
+
+
+# --- words that fill the same slot -------------------------------------------------------------
+
+def class_model(sentences: Sequence[Sequence[str]], classes: Mapping[str, Sequence[str]],
+                order: int = ORDER, exponent: float = 0.5,
+                uniform: Iterable[str] = ()) -> _Backoff:
+    """A class n-gram model over the same words: each word of a class is its class in the
+    n-grams (Brown et al., *Class-based n-gram models of natural language*, 1992), so that
+    what was said with one color or one determiner is as likely with the others,
+    P(w | h) = P(class(w) | classes(h)) P(w | class(w)). A word's share of its class goes as its
+    count to ``exponent`` (0: all alike, 1: as often as seen), in the ``uniform`` classes all
+    alike. Only words the sentences have are in a class, and a class needs two of them."""
+    uniform = set(uniform)
+    seen = Counter(w for s in sentences for w in s)
+    token_of: dict[str, str] = {}
+    members: dict[str, dict[str, float]] = {}
+    for name, words in classes.items():
+        present = [w for w in dict.fromkeys(words) if seen[w] and w not in token_of]
+        if len(present) < 2:
+            continue
+        token = f"[{name}]"
+        power = 0.0 if name in uniform else exponent
+        weights = {w: seen[w] ** power for w in present}
+        total = sum(weights.values())
+        members[token] = {w: x / total for w, x in weights.items()}
+        token_of.update((w, token) for w in present)
+    tokens = kneser_ney([[token_of.get(w, w) for w in s] for s in sentences], order)
+
+    def expand(gram: tuple[str, ...]) -> Iterable[tuple[tuple[str, ...], float]]:
+        """The word n-grams a class n-gram stands for, each with its last word's share."""
+        choices = [list(members[t].items()) if t in members else [(t, 1.0)] for t in gram]
+        for combination in itertools.product(*choices):
+            yield tuple(w for w, _ in combination), combination[-1][1]
+
+    words = _Backoff(order, [dict() for _ in range(order + 1)],
+                     [dict() for _ in range(order + 1)])
+    for n in range(1, order + 1):
+        for gram, p in tokens.probability[n].items():
+            for word_gram, share in expand(gram):
+                words.probability[n][word_gram] = p * share
+        for context, weight in tokens.backoff[n].items():
+            for word_context, _ in expand(context):
+                words.backoff[n][word_context] = weight
+    return words
+
+
+def mixture(models: Sequence[_Backoff], weights: Sequence[float]) -> _Backoff:
+    """The linear interpolation of back-off models as one back-off model (as SRILM's
+    ``ngram -mix-lm`` makes it): every n-gram any of them lists gets the mixed probability, and
+    each context the back-off weight that makes its distribution sum to one."""
+    if len(models) != len(weights) or not models:
+        raise ValueError("one weight per model")
+    order = max(m.order for m in models)
+    mixed = _Backoff(order, [dict() for _ in range(order + 1)],
+                     [dict() for _ in range(order + 1)])
+    total = sum(weights)
+    shares = [w / total for w in weights]
+    for n in range(1, order + 1):
+        grams = set().union(*(m.probability[n] for m in models if n <= m.order))
+        for gram in sorted(grams):  # sorted: the sums below the same in every process
+            mixed.probability[n][gram] = sum(s * m.p(gram) for s, m in zip(shares, models))
+    for n in range(1, order):
+        followers: dict[tuple[str, ...], list[tuple[str, ...]]] = defaultdict(list)
+        for gram in mixed.probability[n + 1]:
+            followers[gram[:-1]].append(gram)
+        for context, grams in followers.items():
+            listed = sum(mixed.probability[n + 1][g] for g in grams)
+            lower = sum(mixed.p(g[1:]) for g in grams)
+            mixed.backoff[n][context] = max(1.0 - listed, 1e-9) / max(1.0 - lower, 1e-9)
+    return mixed
 
 
 class ArpaModel:
@@ -287,10 +412,14 @@ class SpeechModel:
     manifest: dict = field(default_factory=dict)
 
 
-def inputs_hash(instructions: Sequence[str], answers: Sequence[str]) -> str:
-    """What the model is built from, as one hash: the builder's version, every instruction
-    text and every answer phrase, in order."""
-    blob = json.dumps({"version": BUILDER_VERSION, "order": ORDER,
+def inputs_hash(instructions: Sequence[str], answers: Sequence[str],
+                frames: Sequence[str] = ()) -> str:
+    """What the model is built from, as one hash: the builder's version and settings, every
+    instruction text, answer phrase and request frame, in order."""
+    blob = json.dumps({"version": BUILDER_VERSION, "order": ORDER, "classes": SLOT_CLASSES,
+                       "class_weight": CLASS_WEIGHT, "class_exponent": CLASS_EXPONENT,
+                       "uniform_classes": UNIFORM_CLASSES,
+                       "frame_uses": FRAME_USES, "frames": list(frames),
                        "instructions": list(instructions), "answers": list(answers)},
                       ensure_ascii=False, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()
@@ -308,12 +437,31 @@ def restore_apostrophe(word: str, known: Iterable[str] | Mapping[str, object]) -
     return word
 
 
-def build(instructions: Sequence[str], answers: Sequence[str], cmudict: str) -> SpeechModel:
+def with_frames(instructions: Sequence[Sequence[str]], frames: Sequence[Sequence[str]],
+                uses: int = FRAME_USES) -> list[list[str]]:
+    """Instructions with a way of asking before them: each frame before ``uses`` of them,
+    spread through the list; an instruction that starts with a frame already gets none."""
+    bare = [s for s in instructions
+            if s and not any(list(s[:len(f)]) == list(f) for f in frames if f)]
+    frames = [f for f in frames if f]
+    if not bare or not frames:
+        return []
+    count = uses * len(frames)
+    step = max(len(bare) // count, 1)
+    return [list(frames[k % len(frames)]) + list(bare[(k * step) % len(bare)])
+            for k in range(count)]
+
+
+def build(instructions: Sequence[str], answers: Sequence[str], cmudict: str,
+          frames: Sequence[str] = ()) -> SpeechModel:
     """The n-gram model over the instruction texts and answer phrases (one utterance each), and
-    the dictionary of exactly its words. ``cmudict`` is the CMU dictionary's text. The answers' contractions get their apostrophes
-    back ("i dont know" -> "i don't know": the classifier's phrases are written without)."""
-    digest = inputs_hash(instructions, answers)
+    the dictionary of exactly its words. ``cmudict`` is the CMU dictionary's text; ``frames``
+    are ways of asking ("could you") that go before some of the instructions (``with_frames``).
+    The answers' contractions get their apostrophes back ("i dont know" -> "i don't know": the
+    classifier's phrases are written without)."""
+    digest = inputs_hash(instructions, answers, frames)
     instruction_words = [words_of(t) for t in instructions]
+    instruction_words += with_frames(instruction_words, [words_of(f) for f in frames])
     answer_words = [words_of(t) for t in answers]
     typed = Counter(w for s in instruction_words + answer_words for w in s)
     dictionary = parse_cmudict(cmudict, wanted=_lookups(typed))
@@ -327,14 +475,19 @@ def build(instructions: Sequence[str], answers: Sequence[str], cmudict: str) -> 
     header = [f"specrepair speech language model, builder version {BUILDER_VERSION}",
               f"interpolated Kneser-Ney, order {ORDER}, {len(sentences)} utterances, "
               f"{len(vocabulary)} words", f"inputs sha256 {digest}"]
-    arpa = kneser_ney_arpa(sentences, ORDER, header)
+    model = kneser_ney(sentences, ORDER)
+    if CLASS_WEIGHT > 0:
+        classes = class_model(sentences, SLOT_CLASSES, ORDER, CLASS_EXPONENT, UNIFORM_CLASSES)
+        model = mixture([model, classes], [1 - CLASS_WEIGHT, CLASS_WEIGHT])
+        header.append(f"mixed with a class model of the same order ({CLASS_WEIGHT:g} of it)")
+    arpa = arpa_text(model, header)
     dict_lines = []
     for p in prons:
         for i, phones in enumerate(p.phones):
             dict_lines.append(f"{p.word if i == 0 else f'{p.word}({i + 1})'} {phones}")
     manifest = {
         "builder_version": BUILDER_VERSION, "order": ORDER, "inputs_sha256": digest,
-        "instructions": len(instructions), "answers": len(answers),
+        "instructions": len(instructions), "answers": len(answers), "frames": len(frames),
         "utterances": len(sentences), "words": len(vocabulary),
         "corrected": dict(sorted(fixed.items())),
         "not_in_cmudict": {p.word: p.source for p in prons if p.source != "cmudict"},

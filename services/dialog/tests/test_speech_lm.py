@@ -8,20 +8,25 @@ import json
 import pytest
 
 from services.dialog import speech_in, speech_lm
-from services.dialog.speech_lm import ArpaModel, build, kneser_ney_arpa, pronounce, words_of
+from services.dialog.speech_lm import (ArpaModel, arpa_text, build, class_model, kneser_ney,
+                                        kneser_ney_arpa, mixture, pronounce, words_of)
 
 SENTENCES = [s.split() for s in ("pick up the red cube", "pick up the blue cube",
                                  "put it in the left bin", "pick the red one up", "yes",
                                  "no it won't")]
 
 
-def test_every_context_is_a_probability_distribution():
-    model = ArpaModel(kneser_ney_arpa(SENTENCES))
+def _distributions_sum_to_one(model: ArpaModel, contexts) -> None:
     vocabulary = sorted(model.vocabulary - {"<s>"})
-    for context in [(), ("<s>",), ("pick",), ("<s>", "pick"), ("pick", "up"), ("the", "red"),
-                    ("cube", "bin")]:
+    for context in contexts:
         total = sum(10 ** model._score(context + (w,)) for w in vocabulary)
         assert total == pytest.approx(1.0, abs=1e-4), context
+
+
+def test_every_context_is_a_probability_distribution():
+    _distributions_sum_to_one(ArpaModel(kneser_ney_arpa(SENTENCES)),
+                              [(), ("<s>",), ("pick",), ("<s>", "pick"), ("pick", "up"),
+                               ("the", "red"), ("cube", "bin")])
 
 
 def test_seen_word_sequences_are_likelier_than_scrambled_ones():
@@ -135,3 +140,79 @@ def test_train_speech_writes_a_model_that_is_current(tmp_path):
         assert (tmp_path / "speech" / name).read_text() == \
             (speech_in.MODEL_DIR / name).read_text()
 
+
+
+CLASSES = {"COLOR": ("red", "blue", "green"), "DET": ("the", "a")}
+
+
+def test_the_class_model_and_the_mixture_are_probability_distributions():
+    classes = class_model(SENTENCES, CLASSES)
+    mixed = mixture([kneser_ney(SENTENCES), classes], [0.7, 0.3])
+    contexts = [(), ("<s>",), ("pick",), ("<s>", "pick"), ("up", "the"), ("the", "blue"),
+                ("cube", "bin")]
+    for model in (classes, mixed):
+        arpa = ArpaModel(arpa_text(model))
+        assert arpa.vocabulary == ArpaModel(kneser_ney_arpa(SENTENCES)).vocabulary
+        _distributions_sum_to_one(arpa, contexts)
+
+
+def test_a_mixture_of_a_model_with_itself_is_that_model():
+    model = kneser_ney(SENTENCES)
+    mixed = mixture([model, model], [0.6, 0.4])
+    for n in (1, 2, 3):
+        for gram, p in model.probability[n].items():
+            assert mixed.probability[n][gram] == pytest.approx(p)
+
+
+def test_what_was_said_with_one_color_or_determiner_is_likely_with_the_others():
+    words = ArpaModel(kneser_ney_arpa(SENTENCES))
+    mixed = ArpaModel(arpa_text(mixture([kneser_ney(SENTENCES),
+                                         class_model(SENTENCES, CLASSES, exponent=0)],
+                                        [0.7, 0.3])))
+    assert mixed.vocabulary == words.vocabulary     # a class takes only the words said
+    said_a = "pick up a blue cube".split()          # "a": never after "up", always "the"
+    more = [s.split() for s in ("put a cube in the bin", "pick up the red cube")]
+    words = ArpaModel(kneser_ney_arpa(SENTENCES + more))
+    mixed = ArpaModel(arpa_text(mixture([kneser_ney(SENTENCES + more),
+                                         class_model(SENTENCES + more, CLASSES, exponent=0)],
+                                        [0.7, 0.3])))
+    gain = mixed.log10(said_a) - words.log10(said_a)
+    assert gain > 0.5                               # more than three times likelier
+    said = "pick up the red cube".split()
+    assert mixed.log10(said) > mixed.log10(said_a) > mixed.log10("cube the up pick a".split())
+
+
+def test_the_packaged_model_hears_a_as_readily_as_the_after_a_verb():
+    model = ArpaModel((speech_in.MODEL_DIR / speech_in.LM_NAME).read_text())
+    p_a = 10 ** model._score(("<s>", "put", "a"))
+    p_the = 10 ** model._score(("<s>", "put", "the"))
+    assert p_the > p_a > p_the / 10
+
+
+def test_each_way_of_asking_goes_before_instructions_that_had_none():
+    instructions = [s.split() for s in ("put the red cube in the left bin", "please stack it",
+                                        "could you pick up the blue cube", "drop it")]
+    framed = speech_lm.with_frames(instructions, [["please"], ["could", "you"]], uses=2)
+    assert len(framed) == 4
+    assert [f[:1] for f in framed].count(["please"]) == 2
+    for sentence in framed:
+        rest = sentence[1:] if sentence[0] == "please" else sentence[2:]
+        assert rest in (instructions[0], instructions[3])
+
+
+def test_a_way_of_asking_no_scene_used_is_in_the_packaged_model():
+    model = ArpaModel((speech_in.MODEL_DIR / speech_in.LM_NAME).read_text())
+    said = "would you be so kind as to put the blue cube in the left bin".split()
+    scrambled = "so would kind as you be to put the blue cube in the left bin".split()
+    assert model.log10(said) > model.log10(scrambled) + 3
+
+
+@pytest.mark.parametrize("frame", speech_in.REQUEST_FRAMES)
+def test_the_grounder_reads_every_way_of_asking_as_the_bare_instruction(frame):
+    from services.grounder.core import ground
+    from services.grounder.corpus import corpus_scene
+    scene = corpus_scene("sorting-01")
+    bare = ground("put the blue cube in the left bin", scene)
+    asked = ground(f"{frame} put the blue cube in the left bin", scene)
+    assert not asked.problems and not asked.clarifications
+    assert [f.formula for f in asked.formulas] == [f.formula for f in bare.formulas]
