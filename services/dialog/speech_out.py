@@ -159,7 +159,8 @@ class PiperSpeaker:
 
 
 class Speaker:
-    """Turns text into WAV bytes with espeak-ng (16-bit mono PCM, espeak's 22 050 Hz)."""
+    """Turns text into WAV bytes with espeak-ng (16-bit mono PCM at the voice's rate: espeak's
+    22 050 Hz, or an mbrola voice's own)."""
 
     def __init__(self, *, rate: int = DEFAULT_RATE, voice: str | None = DEFAULT_VOICE,
                  time_limit_s: float = DEFAULT_TIME_LIMIT_S):
@@ -245,7 +246,7 @@ class Speaker:
         finally:
             path.unlink(missing_ok=True)
         _check_wav(data)
-        return data
+        return with_rate(data, _espeak_rate())
 
     def _open(self, voice: str | None = None):
         if self._engine is None:
@@ -271,6 +272,33 @@ class Speaker:
         with contextlib.suppress(Exception):
             if self._engine is not None:
                 self._engine.stop()
+
+
+def _espeak_rate() -> int | None:
+    """The sample rate espeak-ng synthesizes at with its current voice: 22 050 Hz for its own
+    voices, the voice's for an mbrola voice (16 000 Hz for us1-us3). pyttsx3 writes every WAV
+    as 22 050 Hz, so an mbrola voice's came out 1.38 times too fast and too high."""
+    try:
+        from pyttsx3.drivers import _espeak
+        return int(_espeak.dll.espeak_ng_GetSampleRate())
+    except Exception:  # an espeak without the call (before 1.49): the driver's rate stands
+        return None
+
+
+def with_rate(data: bytes, rate: int | None) -> bytes:
+    """The WAV ``data`` with its header saying ``rate`` samples a second (the samples as
+    they are); ``data`` itself when it says so already or no rate is known."""
+    with wave.open(io.BytesIO(data)) as w:
+        if not rate or w.getframerate() == rate:
+            return data
+        params, frames = w.getparams(), w.readframes(w.getnframes())
+    out = io.BytesIO()
+    with wave.open(out, "wb") as w:
+        w.setnchannels(params.nchannels)
+        w.setsampwidth(params.sampwidth)
+        w.setframerate(rate)
+        w.writeframes(frames)
+    return out.getvalue()
 
 
 def _complete(path: Path) -> bool:

@@ -34,6 +34,44 @@ def test_speech_out_is_a_real_wav_and_every_utterance_is_its_own():
         synthesize("   ")
 
 
+def test_a_wav_header_gets_the_rate_the_samples_were_made_at():
+    from services.dialog.speech_out import with_rate
+    out = io.BytesIO()
+    with wave.open(out, "wb") as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(22050)
+        w.writeframes(bytes(range(200)) * 80)
+    fixed = with_rate(out.getvalue(), 16000)
+    with wave.open(io.BytesIO(fixed)) as w:
+        assert w.getframerate() == 16000 and w.getnframes() == 8000
+        assert w.readframes(8000) == bytes(range(200)) * 80
+    assert with_rate(out.getvalue(), 22050) == out.getvalue()
+    assert with_rate(out.getvalue(), None) == out.getvalue()
+
+
+def _seconds(data: bytes) -> float:
+    with wave.open(io.BytesIO(data)) as w:
+        return w.getnframes() / w.getframerate()
+
+
+@pytest.mark.skipif(not __import__("services.dialog.speech_out", fromlist=["x"])
+                    .espeak_voice_available("mb-us2"), reason="mbrola us2 is not installed")
+def test_an_mbrola_voice_speaks_at_its_own_rate_not_espeaks(tmp_path):
+    # pyttsx3 wrote every WAV as 22 050 Hz: mbrola's 16 000 Hz samples played 1.38 times fast
+    text = "could you please put the blue cube in the right bin"
+    mbrola = synthesize(text, voice="mb-us2")
+    with wave.open(io.BytesIO(mbrola)) as w:
+        assert w.getframerate() == 16000
+    reference = tmp_path / "espeak.wav"
+    subprocess.run(["espeak-ng", "-v", "mb-us2", "-w", str(reference), text],
+                   capture_output=True, check=True)
+    assert _seconds(mbrola) == pytest.approx(_seconds(reference.read_bytes()), rel=0.1)
+    # and espeak's own voice after it, on the same engine, at espeak's rate
+    with wave.open(io.BytesIO(synthesize(text, voice="en-us"))) as w:
+        assert w.getframerate() == 22050
+
+
 def test_speech_out_prints_nothing_on_stdout():
     # pyttsx3 prints "Audio saved to ..." after every file; the fd-level redirect must eat it.
     program = textwrap.dedent("""
