@@ -38,8 +38,20 @@ SMALL_BITS = 32
 SMALL_MEMORY = 2**27
 
 
+# How far CUDD's sifting lets the BDDs grow while it moves a variable one way before it turns
+# back (its default 1.2): at 1.05 each dynamic reordering tries fewer positions. Over the 75 peer
+# specs, building and solving (2026-12-17): factory_assembly_5x4_1_0errors 2.07 -> 0.61 s,
+# 7x5_2_0errors 76 -> 30 s, amba_ahb_03 32 -> 20 s, the AMBA and genbuf specs 20-60 % faster,
+# cinderella 5-50 %; slower on moving_obstacle_24x24 (2.6 -> 5.7 s, 6.2 -> 14.2 s: still well
+# under slugs' 12 and 21 s) and by a few ms on a few small specs.
+MAX_GROWTH = 1.05
+
+
 def new_manager(bits: int | None = None) -> cudd.BDD:
     """A fresh CUDD manager (for a spec of ``bits`` bits, when known)."""
     if bits is not None and bits <= SMALL_BITS:
-        return cudd.BDD(memory_estimate=SMALL_MEMORY, initial_cache_size=INITIAL_CACHE)
-    return cudd.BDD(initial_cache_size=INITIAL_CACHE)
+        bdd = cudd.BDD(memory_estimate=SMALL_MEMORY, initial_cache_size=INITIAL_CACHE)
+    else:
+        bdd = cudd.BDD(initial_cache_size=INITIAL_CACHE)
+    bdd.configure(max_growth=MAX_GROWTH)
+    return bdd
