@@ -1,14 +1,18 @@
 """The recognizer's language model and pronunciation dictionary, built from sentences.
 
-- ``kneser_ney_arpa``: an interpolated Kneser–Ney n-gram model (Chen and Goodman, *An Empirical
+- ``kneser_ney``: an interpolated Kneser–Ney n-gram model (Chen and Goodman, *An Empirical
   Study of Smoothing Techniques for Language Modeling*, 1998, section 3: one absolute discount
-  per order, D = n1 / (n1 + 2 n2); lower orders estimated from continuation counts N1+(. w))
-  written in the ARPA back-off format that pocketsphinx reads: a seen n-gram carries its
-  interpolated probability, a context its interpolation weight as back-off weight.
+  per order, D = n1 / (n1 + 2 n2); lower orders estimated from continuation counts N1+(. w)),
+  ``arpa_text`` writes it in the ARPA back-off format that pocketsphinx reads: a seen n-gram
+  carries its interpolated probability, a context its interpolation weight as back-off weight.
+- ``class_model``: the same sentences with the words that fill one slot (``SLOT_CLASSES``) as
+  their class, expanded back to words; ``mixture``: two such models interpolated as one
+  back-off model; ``with_frames``: instructions with ways of asking before them.
 - ``pronunciations``: each word's phones from the CMU dictionary; a word the dictionary lacks is
   a compound of two dictionary words ("leftmost" = left + most), a contraction written without
   its apostrophe ("dont"), or else spelled out letter by letter. None is ever left out.
-- ``build``: both, over instruction texts and answer phrases, with a manifest that holds the
+- ``build``: the mixed model and the dictionary, over instruction texts, answer phrases and
+  ways of asking, with a manifest that holds the
   hash of the inputs (the packaged model is rebuilt when they change; a test checks it).
 
 Pure: text in, text out; the caller reads and writes the files.
@@ -88,16 +92,16 @@ def _discount(counts: Iterable[int]) -> float:
 
 
 @dataclass
-class _Backoff:
+class BackoffModel:
     """A back-off n-gram model in memory: ``probability[n][gram]`` for the n-grams it lists,
     ``backoff[n][context]`` for the contexts of length n it has seen (plain numbers, not logs)."""
     order: int
     probability: list[dict]
     backoff: list[dict]
 
-    @property
-    def vocabulary(self) -> list[str]:
-        return sorted(g[0] for g in self.probability[1])
+    @classmethod
+    def empty(cls, order: int) -> "BackoffModel":
+        return cls(order, [dict() for _ in range(order + 1)], [dict() for _ in range(order + 1)])
 
     def p(self, gram: tuple[str, ...]) -> float:
         """P(gram[-1] | gram[:-1]), backing off through the contexts it has not seen."""
@@ -110,7 +114,7 @@ class _Backoff:
         return self.backoff[n - 1].get(gram[:-1], 1.0) * self.p(gram[1:])
 
 
-def kneser_ney(sentences: Sequence[Sequence[str]], order: int = ORDER) -> _Backoff:
+def kneser_ney(sentences: Sequence[Sequence[str]], order: int = ORDER) -> BackoffModel:
     """The interpolated Kneser–Ney model of ``sentences`` (lists of words)."""
     if order < 1:
         raise ValueError(f"the order must be at least 1, not {order}")
@@ -141,8 +145,7 @@ def kneser_ney(sentences: Sequence[Sequence[str]], order: int = ORDER) -> _Backo
             totals[n][gram[:-1]] += count
             followers[n][gram[:-1]] += 1
 
-    model = _Backoff(order, [dict() for _ in range(order + 1)],
-                     [dict() for _ in range(order + 1)])
+    model = BackoffModel.empty(order)
     probability, backoff = model.probability, model.backoff
     # Unigrams: interpolated with the uniform distribution over the vocabulary.
     total, types = totals[1][()], followers[1][()]
@@ -162,7 +165,7 @@ def kneser_ney(sentences: Sequence[Sequence[str]], order: int = ORDER) -> _Backo
     return model
 
 
-def arpa_text(model: _Backoff, header: Sequence[str] = ()) -> str:
+def arpa_text(model: BackoffModel, header: Sequence[str] = ()) -> str:
     """``model`` in the ARPA back-off format; ``header`` lines go before ``\\data\\`` as
     comments. The start symbol is listed as a word that is never predicted."""
     order, probability, backoff = model.order, model.probability, model.backoff
@@ -197,7 +200,7 @@ def kneser_ney_arpa(sentences: Sequence[Sequence[str]], order: int = ORDER,
 
 def class_model(sentences: Sequence[Sequence[str]], classes: Mapping[str, Sequence[str]],
                 order: int = ORDER, exponent: float = 0.5,
-                uniform: Iterable[str] = ()) -> _Backoff:
+                uniform: Iterable[str] = ()) -> BackoffModel:
     """A class n-gram model over the same words: each word of a class is its class in the
     n-grams (Brown et al., *Class-based n-gram models of natural language*, 1992), so that
     what was said with one color or one determiner is as likely with the others,
@@ -226,8 +229,7 @@ def class_model(sentences: Sequence[Sequence[str]], classes: Mapping[str, Sequen
         for combination in itertools.product(*choices):
             yield tuple(w for w, _ in combination), combination[-1][1]
 
-    words = _Backoff(order, [dict() for _ in range(order + 1)],
-                     [dict() for _ in range(order + 1)])
+    words = BackoffModel.empty(order)
     for n in range(1, order + 1):
         for gram, p in tokens.probability[n].items():
             for word_gram, share in expand(gram):
@@ -238,15 +240,14 @@ def class_model(sentences: Sequence[Sequence[str]], classes: Mapping[str, Sequen
     return words
 
 
-def mixture(models: Sequence[_Backoff], weights: Sequence[float]) -> _Backoff:
+def mixture(models: Sequence[BackoffModel], weights: Sequence[float]) -> BackoffModel:
     """The linear interpolation of back-off models as one back-off model (as SRILM's
     ``ngram -mix-lm`` makes it): every n-gram any of them lists gets the mixed probability, and
     each context the back-off weight that makes its distribution sum to one."""
     if len(models) != len(weights) or not models:
         raise ValueError("one weight per model")
     order = max(m.order for m in models)
-    mixed = _Backoff(order, [dict() for _ in range(order + 1)],
-                     [dict() for _ in range(order + 1)])
+    mixed = BackoffModel.empty(order)
     total = sum(weights)
     shares = [w / total for w in weights]
     for n in range(1, order + 1):
