@@ -442,14 +442,13 @@ def with_frames(instructions: Sequence[Sequence[str]], frames: Sequence[Sequence
                 uses: int = FRAME_USES) -> list[list[str]]:
     """Instructions with a way of asking before them: each frame before ``uses`` of them,
     spread through the list; an instruction that starts with a frame already gets none."""
-    bare = [s for s in instructions
-            if s and not any(list(s[:len(f)]) == list(f) for f in frames if f)]
-    frames = [f for f in frames if f]
+    frames = [list(f) for f in frames if f]
+    bare = [s for s in instructions if s and not any(list(s[:len(f)]) == f for f in frames)]
     if not bare or not frames:
         return []
     count = uses * len(frames)
     step = max(len(bare) // count, 1)
-    return [list(frames[k % len(frames)]) + list(bare[(k * step) % len(bare)])
+    return [frames[k % len(frames)] + list(bare[(k * step) % len(bare)])
             for k in range(count)]
 
 
