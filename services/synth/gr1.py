@@ -16,10 +16,12 @@ References:
   for telling an unsatisfiable spec (no environment at all, not even a cooperating one, lets the
   system keep its guarantees) from an unrealizable one.
 
-The iterates are named as in the papers. Two speed-ups keep the answers: the outer iterate is
+The iterates are named as in the papers. Three speed-ups keep the answers: the outer iterate is
 narrowed after each goal (Gauss-Seidel order, as omega does), and each inner greatest fixpoint
 starts from its value in the previous outer iteration, an upper bound because every iterate only
-shrinks as ``Z`` does (the "fixed point recycling" of slugs' extensions). With ``stop_if_losing``
+shrinks as ``Z`` does (the "fixed point recycling" of slugs' extensions). A goal is not solved
+again in a ``Z`` it was solved in already (when the goals after it did not narrow ``Z``, the
+next outer iteration would repeat them unchanged). With ``stop_if_losing``
 the outer loop stops as soon as the initial condition fails, since ``Z`` only shrinks.
 
 omega 0.4 (``omega.games.gr1``) implements the state-based fixpoint; it is not used here because
@@ -71,11 +73,16 @@ def solve(game: Game, deadline: Deadline, *, stop_if_losing: bool = False) -> So
     """The greatest fixpoint ``Z``, with the layers of its last iteration when it converged."""
     Z = game.bdd.true
     recycled: dict[tuple[int, int, int], cudd.Function] = {}
+    solved: dict[int, tuple[cudd.Function, cudd.Function, list[Layer]]] = {}  # j: Z, Y, layers
     while True:
         Z_old = Z
         all_layers = []
         for j in range(len(game.sys_liveness)):
-            Y, layers = reach_goal(game, j, Z, deadline, recycled)
+            if j in solved and solved[j][0] == Z:
+                _, Y, layers = solved[j]  # solved in this same Z already: Y would be the same
+            else:
+                Y, layers = reach_goal(game, j, Z, deadline, recycled)
+                solved[j] = (Z, Y, layers)
             Z &= Y
             all_layers.append(layers)
             if stop_if_losing and not initially_winning(game, Z):

@@ -132,3 +132,26 @@ def test_inputs_only_the_initial_state_names_are_not_read():
     assert controller.inputs == ["a"]
     assert len(controller.states) <= 8   # (a, b) and the goal met on entering
     check_controller(spec, controller)
+
+
+def test_a_goal_is_not_solved_again_in_the_same_winning_region(monkeypatch):
+    # The first goal (b false next) narrows Z to !b, since b, once true, stays; the second
+    # (TRUE) does not narrow it. The second outer iteration then solves the first goal in
+    # Z = !b, but not the second again: it was solved in that Z already.
+    from services.synth import bdd_game, gr1
+    from services.synth.deadline import Deadline
+    text = "[INPUT]\n[OUTPUT]\nb\n[SYS_TRANS]\nb -> b'\n[SYS_LIVENESS]\n!b'\nTRUE\n"
+    solved_in = []
+    reach_goal = gr1.reach_goal
+
+    def counting(game, j, Z, deadline, recycled):
+        solved_in.append((j, Z))
+        return reach_goal(game, j, Z, deadline, recycled)
+
+    monkeypatch.setattr(gr1, "reach_goal", counting)
+    game = bdd_game.encode(spec_of(text))
+    solution = gr1.solve(game, Deadline(60))
+    not_b = ~game.bdd.var("b")
+    assert solution.complete and solution.realizable and solution.Z == not_b
+    assert [(j, Z == game.bdd.true) for j, Z in solved_in] == [(0, True), (1, False), (0, False)]
+    assert len(solution.layers) == 2 and all(solution.layers)
