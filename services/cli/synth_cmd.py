@@ -5,7 +5,9 @@ FILE is ``.slugsin`` (by its suffix) or ``.structuredslugs`` (anything else). Th
 ``--core`` adds a minimal core: the system conjuncts that conflict. With ``--repair`` the mined
 assumptions are accepted greedily, first ranked first, until the spec is realizable or nothing
 is left to propose. ``--strategy`` / ``--counterstrategy`` write the controller /
-counter-strategy as JSON (``common.strategy`` types) when the verdict has one.
+counter-strategy as JSON (``common.strategy`` types) when the verdict has one. With two CPUs the
+spec is solved twice at once, each with its own way of reordering the BDD variables, and the
+first answer is taken (``--jobs 1``: once).
 """
 
 from __future__ import annotations
@@ -16,6 +18,20 @@ import sys
 from services.cli.errors import CommandError
 
 # The solver (CUDD) is imported in the solver's process only, when the command runs.
+
+# The variable orderings (``services.synth.cudd.ORDERINGS``) raced for each number of jobs: one
+# job keeps the process's own (CUDD's group sifting).
+ORDERINGS_BY_JOBS = {1: (), 2: ("group", "paired")}
+
+
+def default_jobs() -> int:
+    """2 when this process may run on two CPUs or more, else 1."""
+    import os
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count() or 1
+    return 2 if cpus >= 2 else 1
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -33,12 +49,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="mine and accept environment assumptions until realizable")
     parser.add_argument("--time-limit", type=float, default=600.0, metavar="S",
                         help="stop after S seconds: reading, building and solving (default 600)")
+    parser.add_argument("--jobs", type=int, metavar="N",
+                        help="solve in N processes at once, each reordering the BDD variables"
+                             " its own way, and take the first answer: 1 or 2 (default 2 when"
+                             " the command may use two CPUs, else 1)")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     if not 0 < args.time_limit <= 86_400:
         raise CommandError(f"--time-limit must be between 0 and 86400 s, not {args.time_limit}")
+    if args.jobs is not None and args.jobs not in ORDERINGS_BY_JOBS:
+        raise CommandError(f"--jobs must be 1 or 2, not {args.jobs}")
     from common.spec import SpecError
     from services.synth.errors import SynthError
     from services.synth.worker import WorkerDied, run_in_child
@@ -46,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
                strategy=bool(args.strategy), counterstrategy=bool(args.counterstrategy),
                time_limit_s=args.time_limit)
     try:
-        outcome, counter = run_in_child(decide, job, limit_s=args.time_limit)
+        outcome, counter = run_in_child(decide, job, limit_s=args.time_limit,
+                                        orderings=ORDERINGS_BY_JOBS[args.jobs or default_jobs()])
     except WorkerDied as error:
         raise CommandError(f"{args.file}: {error}", status=1) from None
     except (SpecError, SynthError) as error:

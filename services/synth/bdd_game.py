@@ -5,7 +5,8 @@ Bounded integers are bit-blasted as slugs' structured compiler does it: ``x: low
 ``x@0.low.high, x@1, ...``; when the bits can hold more than the range, the limit is added to the
 owner's init (unprimed) and safety (primed), as slugs does by default. Sums and products grow as
 wide as they need, so they never overflow. Each variable's current and next bit are neighbours in
-the order, inputs first, as slugs declares them; CUDD's dynamic reordering stays on.
+the order, inputs first, as slugs declares them; CUDD's dynamic reordering stays on, in the
+process's style (``cudd.use_ordering``).
 
 Every conjunct is compiled alone (a ``Part``) so that the cores can drop some of them and rebuild
 the game on the same manager.
@@ -16,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from services.synth.cudd import cudd, new_manager
+from services.synth.cudd import cudd, enable_reordering, new_manager
 
 from common.slugs_format import Node, Roles, check_conjunct
 from common.spec import Conjunct, Section, Spec, SpecError, Variable
@@ -171,9 +172,9 @@ def encode(spec: Spec, *, max_bits: int = MAX_BITS, bdd: cudd.BDD | None = None,
     if total > max_bits:
         raise SpecTooLarge(total, max_bits)
     bdd = bdd if bdd is not None else new_manager(total)
-    bdd.configure(reordering=True)
     for name in inputs + outputs:
         bdd.declare(name, name + "'")
+    enable_reordering(bdd, [(name, name + "'") for name in inputs + outputs])
     compiler = _Compiler(bdd, spec, bits, check)
     parts = [Part(section=s, bdd=u, note=note) for s, u, note in compiler.range_limits()]
     roles = Roles(spec)

@@ -4,11 +4,12 @@
 synth never uses; that import alone costs 0.1-0.2 s, most of a ``specrepair synth`` start. While
 ``dd.cudd`` is first imported, ``networkx`` is marked missing so that dd's optional import of it
 fails as if it were not installed; afterwards anyone may import networkx as usual. Every synth
-module takes CUDD from here.
+module takes CUDD from here, and the style of its variable reordering (``use_ordering``).
 """
 
 from __future__ import annotations
 
+import ctypes
 import sys
 
 if "dd.cudd" not in sys.modules and "networkx" not in sys.modules:
@@ -18,9 +19,10 @@ if "dd.cudd" not in sys.modules and "networkx" not in sys.modules:
     finally:
         del sys.modules["networkx"]
 
+import dd  # noqa: E402
 import dd.cudd as cudd  # noqa: E402
 
-__all__ = ["cudd", "new_manager"]
+__all__ = ["ORDERINGS", "cudd", "enable_reordering", "new_manager", "ordering", "use_ordering"]
 
 # CUDD's computed table starts at this many entries and grows while it pays (CUDD resizes it
 # by its hit rate). dd's default, 2**18, takes ~20 ms to fill, as long as slugs' whole run on a
@@ -55,3 +57,89 @@ def new_manager(bits: int | None = None) -> cudd.BDD:
         bdd = cudd.BDD(initial_cache_size=INITIAL_CACHE)
     bdd.configure(max_growth=MAX_GROWTH)
     return bdd
+
+
+# --- how CUDD reorders the variables --------------------------------------------------------
+#
+# The order CUDD's dynamic reordering arrives at decides most of a solve's time, and no one
+# heuristic suits every spec (over the 75 peer specs, building and solving, 2026-12-17):
+# - GROUP: CUDD's group sifting, which binds variables together as it finds them related
+#   (dd's own setting). Best on the factory-assembly specs (factory_assembly_7x3 0.5 s, against
+#   1.3-1.8 s with PAIRED).
+# - PAIRED: CUDD's plain sifting, each bit moved together with its next copy as one block (the
+#   pairing of model checkers such as NuSMV). 90 s over all 75 against GROUP's 140 s:
+#   genbuf_20 1.4-2.0 s (GROUP 3.2-4.9 s), factory_assembly_7x5 14-16 s (30-34 s),
+#   moving_obstacle_24x24_8 4.4 s (16-18 s); slower on some AMBA and cinderella specs.
+# Even one heuristic's time varies from run to run (genbuf_20 3.2-4.9 s with GROUP): CUDD's
+# hash tables key on node addresses, which differ between processes. ``specrepair synth``
+# therefore runs both at once when it may use two CPUs and takes the first answer (worker.py).
+GROUP, PAIRED = "group", "paired"
+ORDERINGS = (GROUP, PAIRED)
+_ordering = GROUP
+_CUDD_REORDER_SIFT = 4
+
+
+def use_ordering(name: str) -> None:
+    """The reordering style of the managers this process builds games on from now on."""
+    global _ordering
+    if name not in ORDERINGS:
+        raise ValueError(f"no variable ordering {name!r}: one of {', '.join(ORDERINGS)}")
+    _ordering = name
+
+
+def ordering() -> str:
+    return _ordering
+
+
+def enable_reordering(bdd: cudd.BDD, pairs: list[tuple[str, str]]) -> None:
+    """Turn dynamic reordering on in this process's style; ``pairs`` are each bit and its next
+    copy, declared one after the other on a fresh manager (and so neighbours)."""
+    bdd.configure(reordering=True)
+    if _ordering != PAIRED or not pairs or not _sift_plainly(bdd):
+        return
+    bdd.group({current: 2 for current, next_ in pairs
+               if bdd.level_of_var(current) + 1 == bdd.level_of_var(next_)})
+
+
+def _sift_plainly(bdd: cudd.BDD) -> bool:
+    """Have CUDD reorder ``bdd`` by plain sifting (its ``CUDD_REORDER_SIFT``); False when that
+    cannot be done here (dd sets group sifting and offers no other method).
+
+    dd keeps the ``DdManager *`` in a C field of its ``BDD`` object that Python cannot read; in
+    the dd version this is pinned to, the field follows the object header and the method table,
+    and the object's size says that layout is there. Where any of that differs, nothing is read.
+    """
+    capi = _cudd_capi()
+    word = ctypes.sizeof(ctypes.c_void_p)
+    if capi is None or getattr(dd, "__version__", None) != "0.6.0" or \
+            type(bdd).__basicsize__ != 7 * word:
+        return False
+    manager = ctypes.c_void_p.from_address(id(bdd) + 3 * word).value
+    if not manager or capi.Cudd_ReadOne(manager) != int(bdd.true) - 2:
+        return False
+    capi.Cudd_AutodynEnable(manager, _CUDD_REORDER_SIFT)
+    method = ctypes.c_int()
+    return bool(capi.Cudd_ReorderingStatus(manager, ctypes.byref(method))) and \
+        method.value == _CUDD_REORDER_SIFT
+
+
+def _cudd_capi():
+    """CUDD's C functions in dd's own extension module (where dd's CUDD is linked in)."""
+    global _capi
+    if _capi is False:
+        try:
+            library = ctypes.CDLL(dd.cudd.__file__)
+            pointer, integer = ctypes.c_void_p, ctypes.c_int
+            for name, result, arguments in (
+                    ("Cudd_ReadOne", pointer, [pointer]),
+                    ("Cudd_AutodynEnable", None, [pointer, integer]),
+                    ("Cudd_ReorderingStatus", integer, [pointer, ctypes.POINTER(integer)])):
+                function = getattr(library, name)
+                function.restype, function.argtypes = result, arguments
+            _capi = library
+        except (OSError, AttributeError):
+            _capi = None
+    return _capi
+
+
+_capi = False  # not looked for yet

@@ -21,7 +21,7 @@ import resource
 import select
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from services.synth.errors import SolveTimeout, SynthError
@@ -51,16 +51,23 @@ class WorkerDied(SynthError):
 
 
 def run_in_child(job: Callable[..., T], *args: Any, limit_s: float, grace_s: float = GRACE_S,
-                 context: BaseContext | None = None, memory_bytes: int | None = None) -> T:
+                 context: BaseContext | None = None, memory_bytes: int | None = None,
+                 orderings: Sequence[str] = ()) -> T:
     """``job(*args)`` in a child process, at most ``memory_bytes`` of address space; its value,
     or its exception raised here, or ``SolveTimeout`` once ``limit_s + grace_s`` have passed
     (the child is killed then).
 
     The child is forked from this process (which must have no other threads), or started by
-    ``context`` (a multiprocessing context, such as ``fork_server()``'s).
+    ``context`` (a multiprocessing context, such as ``fork_server()``'s). Forked, with
+    ``orderings`` (``cudd.ORDERINGS``), one child runs the job per variable-ordering style, all
+    at once: the first answer, value or exception, is taken and the other children are killed.
+    A child that dies is passed over while another may still answer.
     """
     if context is None:
-        return _forked(job, args, limit_s + grace_s, limit_s, memory_bytes)
+        return _forked(job, args, limit_s + grace_s, limit_s, memory_bytes,
+                       tuple(orderings) or (None,))
+    if len(orderings) > 1:
+        raise ValueError("one ordering at a time in a multiprocessing context")
     receive, send = context.Pipe(duplex=False)
     child = context.Process(target=_child_main, args=(send, memory_bytes, job, args),
                             daemon=True, name="specrepair-synth-worker")
@@ -90,44 +97,65 @@ def _killed(limit_s: float) -> SolveTimeout:
 
 
 def _forked(job: Callable, args: tuple, wait_s: float, limit_s: float,
-            memory_bytes: int | None):
-    """``run_in_child`` by ``os.fork``: cheaper to start than multiprocessing (no import)."""
-    read_end, write_end = os.pipe()
+            memory_bytes: int | None, orderings: tuple[str | None, ...]):
+    """``run_in_child`` by ``os.fork``: cheaper to start than multiprocessing (no import); one
+    child per ordering (None: the process's own)."""
     parent = os.getpid()
-    pid = os.fork()
-    if pid == 0:  # the child: never returns
-        _end_with(parent)
-        os.close(read_end)
-        try:
-            with os.fdopen(write_end, "wb") as out:
-                _child_main(_PipeWriter(out), memory_bytes, job, args)
-        finally:
-            os._exit(0)
-    os.close(write_end)
-    end = time.monotonic() + wait_s
-    chunks: list[bytes] = []
-    answered = False
+    children: dict[int, tuple[int, list[bytes]]] = {}  # read end: child's pid, what it sent
     try:
-        while not answered:
-            remaining = end - time.monotonic()
-            if remaining <= 0 or not select.select([read_end], [], [], remaining)[0]:
-                raise _killed(limit_s)
-            chunk = os.read(read_end, 1 << 20)
-            chunks.append(chunk)
-            answered = not chunk  # the child closed its end: all is sent
+        for ordering in orderings:
+            read_end, write_end = os.pipe()
+            pid = os.fork()
+            if pid == 0:  # the child: never returns
+                _end_with(parent)
+                for other in [read_end, *children]:
+                    os.close(other)
+                try:
+                    if ordering is not None:
+                        from services.synth import cudd
+                        cudd.use_ordering(ordering)
+                    with os.fdopen(write_end, "wb") as out:
+                        _child_main(_PipeWriter(out), memory_bytes, job, args)
+                finally:
+                    os._exit(0)
+            os.close(write_end)
+            children[read_end] = (pid, [])
+        answer = _first_answer(children, time.monotonic() + wait_s, limit_s)
     finally:
-        os.close(read_end)
-        if not answered:
+        for read_end, (pid, _) in children.items():
+            os.close(read_end)
             with contextlib.suppress(ProcessLookupError):
-                os.kill(pid, signal.SIGKILL)
-        _, wait_status = os.waitpid(pid, 0)
-    chunks.pop()
-    if not chunks:
-        raise WorkerDied(os.waitstatus_to_exitcode(wait_status))
-    status, value = pickle.loads(b"".join(chunks))
+                os.kill(pid, signal.SIGKILL)  # (the one that answered is ending already)
+        exit_codes = [os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1])
+                      for pid, _ in children.values()]
+    if answer is None:  # every child died by itself (a zombie keeps its own exit status)
+        raise WorkerDied(exit_codes[-1])
+    status, value = pickle.loads(answer)
     if status == "error":
         raise value
     return value
+
+
+def _first_answer(children: dict[int, tuple[int, list[bytes]]], end: float, limit_s: float
+                  ) -> bytes | None:
+    """The first whole answer on the children's pipes (a child closes its end once all is
+    sent), or None when every child closed its end without one (it died)."""
+    waiting = set(children)
+    while waiting:
+        remaining = end - time.monotonic()
+        ready = select.select(list(waiting), [], [], remaining)[0] if remaining > 0 else []
+        if not ready:
+            raise _killed(limit_s)
+        for read_end in ready:
+            chunks = children[read_end][1]
+            chunk = os.read(read_end, 1 << 20)
+            if chunk:
+                chunks.append(chunk)
+                continue
+            if chunks:
+                return b"".join(chunks)
+            waiting.discard(read_end)
+    return None
 
 
 def _end_with(parent: int) -> None:

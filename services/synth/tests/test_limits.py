@@ -19,6 +19,7 @@ import pytest
 from common.slugs_format import (MAX_DEPTH, MAX_FILE_BYTES, MAX_FORMULA_TOKENS, parse_formula,
                                  parse_structuredslugs, quote, read_spec, tree_depth)
 from common.spec import SpecError
+from services.cli.synth_cmd import default_jobs
 from services.synth.bdd_game import encode
 from services.synth.core import synthesize
 from services.synth.errors import SolveTimeout
@@ -222,14 +223,14 @@ def test_a_synth_command_killed_outright_takes_its_solver_with_it():
                                stdin=subprocess.DEVNULL, preexec_fn=_bounded)
     children_file = Path(f"/proc/{command.pid}/task/{command.pid}/children")
     end = time.monotonic() + 60
-    children: list[str] = []
-    while not children and time.monotonic() < end:
+    solvers: list[str] = []
+    while len(solvers) < default_jobs() and time.monotonic() < end:  # one per job
         time.sleep(0.05)
-        children = children_file.read_text().split()
-    [solver] = children
-    command.send_signal(signal.SIGKILL)      # no handler runs: only the kernel can end the child
+        solvers = children_file.read_text().split()
+    assert len(solvers) == default_jobs()
+    command.send_signal(signal.SIGKILL)      # no handler runs: only the kernel can end a child
     command.wait(timeout=30)
     end = time.monotonic() + 30
-    while Path(f"/proc/{solver}").exists() and time.monotonic() < end:
+    while any(Path(f"/proc/{pid}").exists() for pid in solvers) and time.monotonic() < end:
         time.sleep(0.05)
-    assert not Path(f"/proc/{solver}").exists()
+    assert not any(Path(f"/proc/{pid}").exists() for pid in solvers)
