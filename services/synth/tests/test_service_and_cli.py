@@ -77,3 +77,23 @@ def test_cli_gives_the_verdict_first_and_the_core_when_asked(capsys):
     assert with_core["verdict"] == "unrealizable" and with_core["core"]
     assert with_core["core_minimal"] is True
     assert all(c["source"] for c in with_core["core"])
+
+
+@pytest.mark.parametrize("flags", [[], ["--core"], ["--repair"]])
+def test_cli_one_job_or_two_give_the_same_answer(capsys, flags):
+    documents = []
+    for spec in ("sort_pickup_blue.structuredslugs", "stack_take_red.structuredslugs"):
+        for jobs in ("1", "2"):
+            assert main(["synth", str(SPECS / spec), "--json", "--jobs", jobs, *flags]) == 0
+            document = json.loads(capsys.readouterr().out)
+            del document["seconds"]
+            documents.append(document)
+    assert documents[0] == documents[1] and documents[2] == documents[3]
+
+
+@pytest.mark.parametrize("jobs", ["0", "3", "-1"])
+def test_cli_jobs_other_than_one_or_two_are_refused_in_one_line(capsys, jobs):
+    assert main(["synth", str(SPECS / "sort_pickup_blue.structuredslugs"), "--jobs", jobs]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err == f"specrepair synth: --jobs must be 1 or 2, not {jobs}\n"
