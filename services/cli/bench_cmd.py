@@ -42,6 +42,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                             " $SPECREPAIR_PEER_SPECS)")
     synth.add_argument("--only", default="", metavar="TEXT",
                        help="synth: only the specs whose file name contains TEXT")
+    synth.add_argument("--jobs", type=int, metavar="N",
+                       help="synth --slugs: time 'specrepair synth --jobs N' (default: its own"
+                            " default)")
     parser.add_argument("--save-settings", action="store_true",
                         help="speech: write the tuned decoder settings into the package")
     parser.add_argument("--no-tune", action="store_true",
@@ -69,10 +72,13 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         raise CommandError(f"unknown benchmark {', '.join(unknown)}; known: {', '.join(BENCHMARKS)}")
     given = (("slugs", args.slugs), ("slugs_compiler", args.slugs_compiler),
-             ("specs_dir", args.specs), ("only", args.only))
-    synth_options = {k: v for k, v in given if v}
+             ("specs_dir", args.specs), ("only", args.only), ("jobs", args.jobs))
+    synth_options = {k: v for k, v in given if v is not None and v != ""}
     if synth_options and "synth" not in names:
-        raise CommandError("--slugs, --slugs-compiler, --specs and --only are options of 'synth'")
+        raise CommandError("--slugs, --slugs-compiler, --specs, --only and --jobs are options of"
+                           " 'synth'")
+    if args.jobs is not None and (args.jobs not in (1, 2) or not args.slugs):
+        raise CommandError("--jobs is 1 or 2, and times 'specrepair synth' beside --slugs")
     if args.limit < 0:
         raise CommandError("--limit must be a positive number of instructions")
     if args.thresholds and args.no_tune:

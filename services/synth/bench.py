@@ -50,14 +50,14 @@ def run_bench(specs_dir: str | Path | None = None, *, include_slow: bool = True,
               out: TextIO | Callable[[str], None] = sys.stdout,
               timeout_s: float = DEFAULT_TIMEOUT_S, only: str = "",
               slugs: str | Path | None = None,
-              slugs_compiler: str | Path | None = None) -> list[dict]:
+              slugs_compiler: str | Path | None = None, jobs: int | None = None) -> list[dict]:
     """Time both solvers on every spec of ``specs_dir/verdicts.tsv``; print and return the rows.
 
     ``specs_dir`` defaults to ``peer_specs_dir()``; ``out`` is a text file or a function taking
     one line. Without ``include_slow`` the specs slugs needs 30 s or more for are left out (the
     conformance test covers the rest); ``only`` keeps the files whose name contains it. With
     ``slugs`` (a slugs binary) the whole ``specrepair synth`` command is measured against it
-    instead of omega (``bench_slugs``).
+    instead of omega (``bench_slugs``), with ``jobs`` its ``--jobs`` (default: its own).
     """
     specs_dir = peer_specs_dir(specs_dir)
     emit = out if callable(out) and not hasattr(out, "write") else (
@@ -66,7 +66,7 @@ def run_bench(specs_dir: str | Path | None = None, *, include_slow: bool = True,
         from services.synth.bench_slugs import run_slugs_bench
         return run_slugs_bench(specs_dir, slugs, out=emit, timeout_s=timeout_s, only=only,
                                include_slow=include_slow, slow_s=SLOW_S,
-                               compiler=slugs_compiler,
+                               compiler=slugs_compiler, jobs=jobs,
                                solve_only=lambda path, limit: _measure(_solve_only, path, limit))
     with (specs_dir / "verdicts.tsv").open() as handle:
         table = list(csv.DictReader(handle, delimiter="\t"))

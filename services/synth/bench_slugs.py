@@ -52,8 +52,11 @@ def default_compiler(slugs: Path) -> Path:
 def run_slugs_bench(specs_dir: Path, slugs: str | Path, *, out: Callable[[str], None],
                     timeout_s: float, only: str = "", include_slow: bool = True,
                     slow_s: float = 30.0, compiler: str | Path | None = None,
-                    solve_only: Callable[[Path, float], dict] | None = None) -> list[dict]:
-    """Measure both commands on every spec of ``specs_dir/verdicts.tsv``; print and return rows."""
+                    solve_only: Callable[[Path, float], dict] | None = None,
+                    jobs: int | None = None) -> list[dict]:
+    """Measure both commands on every spec of ``specs_dir/verdicts.tsv``; print and return rows.
+
+    ``jobs``: the ``--jobs`` of every ``specrepair synth`` run (None: the command's default)."""
     slugs = Path(slugs)
     if not slugs.is_file():
         raise FileNotFoundError(f"no slugs binary at {str(slugs)!r}")
@@ -61,8 +64,13 @@ def run_slugs_bench(specs_dir: Path, slugs: str | Path, *, out: Callable[[str], 
     with (specs_dir / "verdicts.tsv").open() as handle:
         table = [r for r in csv.DictReader(handle, delimiter="\t")
                  if only in r["file"] and (include_slow or float(r["slugs_seconds"]) < slow_s)]
+    from services.cli.synth_cmd import default_jobs
+    options = ["--jobs", str(jobs)] if jobs else []
+    out(f"specrepair synth --jobs {jobs or default_jobs()}"
+        f"{' (its default here)' if not jobs else ''}: one process per variable ordering,"
+        " the first answer taken; the solver alone: one process, one ordering")
     if table:
-        out(warm_up(specs_dir / table[0]["file"], timeout_s))
+        out(warm_up(specs_dir / table[0]["file"], timeout_s, options))
     out(f"{'spec':52s} {'verdict':>13s} {'slugs_s':>8s} {'cmd_s':>8s} {'solve_s':>8s}"
         f" {'cmd/slugs':>9s} {'solve/slugs':>11s}")
     rows = []
@@ -78,10 +86,11 @@ def run_slugs_bench(specs_dir: Path, slugs: str | Path, *, out: Callable[[str], 
                 out(f"{r['file'][:52]:52s} cannot translate for slugs: {error}")
                 continue
             ours_first = k % 2 == 0
-            cmd, theirs = _alternate(path, slugsin, slugs, timeout_s, ours_first)
+            cmd, theirs = _alternate(path, slugsin, slugs, timeout_s, ours_first, options)
             if min(_or_inf(cmd), _or_inf(theirs)) < QUICK_S:
                 for round_ in range(1, ROUNDS_QUICK):
-                    again = _alternate(path, slugsin, slugs, timeout_s, (k + round_) % 2 == 0)
+                    again = _alternate(path, slugsin, slugs, timeout_s, (k + round_) % 2 == 0,
+                                       options)
                     cmd, theirs = _faster(cmd, again[0]), _faster(theirs, again[1])
             solve = solve_only(path, timeout_s) if solve_only else {}
             row.update(
@@ -103,7 +112,7 @@ def run_slugs_bench(specs_dir: Path, slugs: str | Path, *, out: Callable[[str], 
     return rows
 
 
-def warm_up(spec: Path, timeout_s: float) -> str:
+def warm_up(spec: Path, timeout_s: float, options: list[str] = ()) -> str:
     """Make the command what a user's installed one is before timing it: the project's
     bytecode compiled, and the resident solver started by one untimed run (unless
     ``SPECREPAIR_RESIDENT`` turns it off). The line that says which."""
@@ -114,7 +123,7 @@ def warm_up(spec: Path, timeout_s: float) -> str:
     root = Path(__file__).resolve().parents[2]
     for folder in ("common", "services"):
         compileall.compile_dir(root / folder, quiet=1)
-    _time_ours(spec, timeout_s)
+    _time_ours(spec, timeout_s, options)
     if not resident.enabled():
         return f"resident solver: off ({resident.ENV}={os.environ.get(resident.ENV)})"
     path = resident.socket_path()
@@ -170,16 +179,18 @@ def _as_slugsin(path: Path, compiler: Path, scratch: Path) -> Path:
 
 
 def _alternate(spec: Path, slugsin: Path, slugs: Path, timeout_s: float,
-               ours_first: bool) -> tuple[dict, dict]:
-    jobs = [lambda: _time_ours(spec, timeout_s), lambda: _time_slugs(slugs, slugsin, timeout_s)]
+               ours_first: bool, options: list[str]) -> tuple[dict, dict]:
+    jobs = [lambda: _time_ours(spec, timeout_s, options),
+            lambda: _time_slugs(slugs, slugsin, timeout_s)]
     if not ours_first:
         jobs.reverse()
     first, second = jobs[0](), jobs[1]()
     return (first, second) if ours_first else (second, first)
 
 
-def _time_ours(spec: Path, timeout_s: float) -> dict:
-    argv = [*ours_command(), "synth", str(spec), "--json", "--time-limit", f"{timeout_s:g}"]
+def _time_ours(spec: Path, timeout_s: float, options: list[str] = ()) -> dict:
+    argv = [*ours_command(), "synth", str(spec), "--json", "--time-limit", f"{timeout_s:g}",
+            *options]
     done, seconds = _run(argv, timeout_s)
     if done is None:
         return {"seconds": None, "error": "timeout"}

@@ -81,3 +81,26 @@ def test_slugs_bench_translates_a_structured_spec_from_a_relative_suite(tmp_path
     rows = run_slugs_bench(Path("suite"), stand_in, out=lines.append, timeout_s=120,
                            compiler=compiler, solve_only=lambda path, limit: {"seconds": 0.001})
     assert [r.get("slugs_run_verdict") for r in rows] == ["realizable"], lines
+
+
+def test_slugs_bench_times_the_command_with_the_jobs_asked_for(tmp_path):
+    from services.synth.bench_slugs import run_slugs_bench
+    suite, stand_in = _one_spec_suite(tmp_path, "tiny.slugsin",
+                                      "[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\n| ! b' a'\n", "slugsin")
+    lines: list[str] = []
+    rows = run_slugs_bench(suite, stand_in, out=lines.append, timeout_s=120, jobs=1,
+                           solve_only=lambda path, limit: {"seconds": 0.001})
+    assert lines[0].startswith("specrepair synth --jobs 1: one process per variable ordering")
+    assert rows[0]["cmd_verdict"] == "realizable"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["bench", "synth", "--slugs", "/bin/true", "--jobs", "3"], "--jobs is 1 or 2"),
+    (["bench", "synth", "--jobs", "1"], "beside --slugs"),
+    (["bench", "bus", "--jobs", "1"], "are options of 'synth'"),
+])
+def test_bench_jobs_is_checked_before_anything_runs(capsys, argv, message):
+    from services.cli import main
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1 and message in captured.err
