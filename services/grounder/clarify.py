@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from common.grounding import Span
 from common.messages import Candidate, Choice, Clarification
 from services.grounder.cyk import Node
-from services.grounder.discourse import DiscourseState
+from services.grounder.discourse import PLURAL_WORDS, DiscourseState
 from services.grounder.features import rank_of
 from services.grounder.lexicon import (BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, ORDINALS,
                                        RELATION_WORDS, WORD_CLASS)
@@ -38,8 +38,8 @@ _ABSOLUTE_RELATIONS = ("left", "right", "center", "top", "bottom", "above")
 from services.grounder.tagger import tag, tokenize
 
 _INDEFINITE = {"a", "an", "any", "some", "another", "one", "1"}
-_PLURAL_WORDS = {"them", "both", "all", "those", "these", "each", "every", "two", "three",
-                 "2", "3", "4", "four"}
+# a count says plural too, when asking which objects a phrase names
+_PLURAL_WORDS = PLURAL_WORDS | {"two", "three", "four", "2", "3", "4"}
 _BACKWARD = {"other", "remaining", "rest"}
 # Relation words of an answer or a description: the corpus annotation's, and "far" (the far one).
 _RELATION_OF = {**RELATION_WORDS, "far": "back"}

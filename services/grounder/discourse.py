@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 DISCOURSE_WORDS = frozenset({"it", "them", "one", "other", "remaining", "rest", "same", "another",
                              "that", "this", "both", "all", "each", "last", "first", "second",
                              "next", "those", "these", "new", "only", "single", "lone", "final"})
+# Words that make the phrase they are in plural ("them", "both cubes", "each red one").
+PLURAL_WORDS = frozenset({"them", "both", "all", "those", "these", "each", "every"})
 
 
 @dataclass

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from services.grounder.discourse import DISCOURSE_WORDS, DiscourseState
+from services.grounder.discourse import DISCOURSE_WORDS, PLURAL_WORDS, DiscourseState
 from services.grounder.lexicon import ORDINALS, WORD_CLASS
 from services.grounder.symbols import Symbol, World, holds
 
@@ -114,8 +114,7 @@ class Children:
                 elif kind == "scope":
                     self.scopes.add((symbol[1], symbol[2]))
         self.discourse_words = [w for w in view.subtree_words if w in DISCOURSE_WORDS]
-        self.plural = (any(w in ("them", "both", "all", "those", "these", "each", "every")
-                           for w in view.subtree_words)
+        self.plural = (any(w in PLURAL_WORDS for w in view.subtree_words)
                        or "NNS" in view.subtree_tags)
         # the words of the phrase's own noun phrase and their classes, for geometry features
         own = view.ref_words or view.subtree_words
