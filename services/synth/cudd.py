@@ -22,7 +22,8 @@ if "dd.cudd" not in sys.modules and "networkx" not in sys.modules:
 import dd  # noqa: E402
 import dd.cudd as cudd  # noqa: E402
 
-__all__ = ["ORDERINGS", "cudd", "enable_reordering", "new_manager", "ordering", "use_ordering"]
+__all__ = ["ORDERINGS", "cudd", "enable_reordering", "new_manager", "ordering",
+           "reordering_method", "use_ordering"]
 
 # CUDD's computed table starts at this many entries and grows while it pays (CUDD resizes it
 # by its hit rate). dd's default, 2**18, takes ~20 ms to fill, as long as slugs' whole run on a
@@ -67,7 +68,7 @@ def new_manager(bits: int | None = None) -> cudd.BDD:
 #   (dd's own setting). Best on the factory-assembly specs (factory_assembly_7x3 0.5 s, against
 #   1.3-1.8 s with PAIRED).
 # - PAIRED: CUDD's plain sifting, each bit moved together with its next copy as one block (the
-#   pairing of model checkers such as NuSMV). 90 s over all 75 against GROUP's 140 s:
+#   pairing of model checkers such as NuSMV). 88-102 s over all 75 against GROUP's 132-140 s:
 #   genbuf_20 1.4-2.0 s (GROUP 3.2-4.9 s), factory_assembly_7x5 14-16 s (30-34 s),
 #   moving_obstacle_24x24_8 4.4 s (16-18 s); slower on some AMBA and cinderella specs.
 # Even one heuristic's time varies from run to run (genbuf_20 3.2-4.9 s with GROUP): CUDD's
@@ -77,6 +78,7 @@ GROUP, PAIRED = "group", "paired"
 ORDERINGS = (GROUP, PAIRED)
 _ordering = GROUP
 _CUDD_REORDER_SIFT = 4
+_DD_LAYOUT_VERSION = "0.6.0"  # the dd whose BDD object layout _manager reads (pyproject pins it)
 
 
 def use_ordering(name: str) -> None:
@@ -103,24 +105,41 @@ def enable_reordering(bdd: cudd.BDD, pairs: list[tuple[str, str]]) -> None:
 
 def _sift_plainly(bdd: cudd.BDD) -> bool:
     """Have CUDD reorder ``bdd`` by plain sifting (its ``CUDD_REORDER_SIFT``); False when that
-    cannot be done here (dd sets group sifting and offers no other method).
+    cannot be done here (dd sets group sifting and offers no other method)."""
+    manager = _manager(bdd)
+    if manager is None:
+        return False
+    _cudd_capi().Cudd_AutodynEnable(manager, _CUDD_REORDER_SIFT)
+    return reordering_method(bdd) == _CUDD_REORDER_SIFT
 
-    dd keeps the ``DdManager *`` in a C field of its ``BDD`` object that Python cannot read; in
-    the dd version this is pinned to, the field follows the object header and the method table,
-    and the object's size says that layout is there. Where any of that differs, nothing is read.
+
+def reordering_method(bdd: cudd.BDD) -> int | None:
+    """CUDD's dynamic reordering method of ``bdd`` (``Cudd_ReorderingType``: 4 sifting, 14 group
+    sifting), None when it is off or cannot be read here."""
+    manager = _manager(bdd)
+    method = ctypes.c_int()
+    if manager is None or not _cudd_capi().Cudd_ReorderingStatus(manager, ctypes.byref(method)):
+        return None
+    return method.value
+
+
+def _manager(bdd: cudd.BDD) -> int | None:
+    """The address of ``bdd``'s ``DdManager``, None where it cannot be read safely.
+
+    dd keeps it in a C field of its ``BDD`` object that Python cannot read. In the dd version
+    the project pins, the field follows the object header and the method table, and the
+    object's size says that layout is there; the manager found must also hold ``bdd.true``'s
+    node (dd's ``int`` of a node is its address + 2). Where any of that differs, nothing is read.
     """
     capi = _cudd_capi()
     word = ctypes.sizeof(ctypes.c_void_p)
-    if capi is None or getattr(dd, "__version__", None) != "0.6.0" or \
+    if capi is None or getattr(dd, "__version__", None) != _DD_LAYOUT_VERSION or \
             type(bdd).__basicsize__ != 7 * word:
-        return False
+        return None
     manager = ctypes.c_void_p.from_address(id(bdd) + 3 * word).value
     if not manager or capi.Cudd_ReadOne(manager) != int(bdd.true) - 2:
-        return False
-    capi.Cudd_AutodynEnable(manager, _CUDD_REORDER_SIFT)
-    method = ctypes.c_int()
-    return bool(capi.Cudd_ReorderingStatus(manager, ctypes.byref(method))) and \
-        method.value == _CUDD_REORDER_SIFT
+        return None
+    return manager
 
 
 def _cudd_capi():

@@ -39,17 +39,6 @@ def ordering(request):
     cudd.use_ordering(before)
 
 
-def _method(bdd) -> int:
-    """CUDD's reordering method of ``bdd``'s manager."""
-    import ctypes
-    capi = cudd._cudd_capi()
-    word = ctypes.sizeof(ctypes.c_void_p)
-    manager = ctypes.c_void_p.from_address(id(bdd) + 3 * word).value
-    method = ctypes.c_int()
-    assert capi.Cudd_ReorderingStatus(manager, ctypes.byref(method))
-    return method.value
-
-
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_every_ordering_gives_the_same_verdicts(ordering, name):
     text, verdict = CASES[name]
@@ -67,7 +56,7 @@ def test_paired_sifting_moves_each_bit_with_its_next_copy(ordering):
     cudd.cudd.reorder(game.bdd)  # one more reordering, after those while building
     assert game.bdd.statistics()["n_reorderings"] >= 1
     expected = 4 if ordering == cudd.PAIRED else 14  # CUDD's plain sifting; dd's group sifting
-    assert _method(game.bdd) == expected
+    assert cudd.reordering_method(game.bdd) == expected
     if ordering == cudd.PAIRED:
         levels = {name: game.bdd.level_of_var(name) for name in game.bdd.vars}
         assert all(abs(levels[b] - levels[b + "'"]) == 1 for b in game.inputs + game.outputs)
@@ -82,8 +71,10 @@ def test_an_unknown_ordering_is_refused():
 def test_where_dd_differs_paired_sifting_falls_back_to_group_sifting(monkeypatch, ordering):
     monkeypatch.setattr(cudd.dd, "__version__", "0.7.0")  # a layout not checked
     game = encode(parse_structuredslugs(WIDE, name="wide"))
-    assert _method(game.bdd) == 14
+    assert cudd.reordering_method(game.bdd) is None  # not read either
     assert synthesize(parse_structuredslugs(WIDE, name="wide")).verdict == "unrealizable"
+    monkeypatch.undo()
+    assert cudd.reordering_method(game.bdd) == 14  # dd's group sifting stayed
 
 
 # --- the race ---------------------------------------------------------------------------------
