@@ -66,9 +66,11 @@ def run_slugs_bench(specs_dir: Path, slugs: str | Path, *, out: Callable[[str], 
                  if only in r["file"] and (include_slow or float(r["slugs_seconds"]) < slow_s)]
     from services.cli.synth_cmd import default_jobs
     options = ["--jobs", str(jobs)] if jobs else []
-    out(f"specrepair synth --jobs {jobs or default_jobs()}"
-        f"{' (its default here)' if not jobs else ''}: one process per variable ordering,"
-        " the first answer taken; the solver alone: one process, one ordering")
+    used = jobs or default_jobs()
+    out(f"specrepair synth --jobs {used}{' (its default here)' if not jobs else ''}: "
+        + ("one process per variable ordering, the first answer taken" if used > 1 else
+           "one process, CUDD's group sifting")
+        + "; the solver alone: one process, group sifting")
     if table:
         out(warm_up(specs_dir / table[0]["file"], timeout_s, options))
     out(f"{'spec':52s} {'verdict':>13s} {'slugs_s':>8s} {'cmd_s':>8s} {'solve_s':>8s}"

@@ -90,7 +90,7 @@ def test_slugs_bench_times_the_command_with_the_jobs_asked_for(tmp_path):
     lines: list[str] = []
     rows = run_slugs_bench(suite, stand_in, out=lines.append, timeout_s=120, jobs=1,
                            solve_only=lambda path, limit: {"seconds": 0.001})
-    assert lines[0].startswith("specrepair synth --jobs 1: one process per variable ordering")
+    assert lines[0].startswith("specrepair synth --jobs 1: one process, CUDD's group sifting")
     assert rows[0]["cmd_verdict"] == "realizable"
 
 
