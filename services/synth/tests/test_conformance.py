@@ -14,6 +14,7 @@ import csv
 import pytest
 
 from common.slugs_format import read_spec
+from services.synth import cudd
 from services.synth.bench import peer_specs_dir
 from services.synth.core import synthesize
 
@@ -39,12 +40,19 @@ def _param(row: dict):
 
 
 @pytest.mark.skipif(not ROWS, reason=f"no peer specs at {PEER}")
+@pytest.mark.parametrize("ordering", cudd.ORDERINGS)
 @pytest.mark.parametrize("row", [_param(r) for r in ROWS])
-def test_verdict_equals_slugs(row):
+def test_verdict_equals_slugs(row, ordering):
+    # in either variable ordering: `specrepair synth` takes whichever answers first
     if float(row["slugs_seconds"]) >= BENCH_S:
         pytest.skip(f"slugs needs {row['slugs_seconds']} s; run in `specrepair bench synth`")
     spec = read_spec(PEER / row["file"])
-    verdict = synthesize(spec, want_core=False, time_limit_s=120).verdict
+    before = cudd.ordering()
+    cudd.use_ordering(ordering)
+    try:
+        verdict = synthesize(spec, want_core=False, time_limit_s=120).verdict
+    finally:
+        cudd.use_ordering(before)
     ours = "unrealizable" if verdict == "unsatisfiable" else verdict
     assert ours == row["slugs_verdict"]
 
