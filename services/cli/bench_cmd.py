@@ -77,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
     if synth_options and "synth" not in names:
         raise CommandError("--slugs, --slugs-compiler, --specs, --only and --jobs are options of"
                            " 'synth'")
-    if args.jobs is not None and (args.jobs not in (1, 2) or not args.slugs):
+    from services.cli.synth_cmd import ORDERINGS_BY_JOBS
+    if args.jobs is not None and (args.jobs not in ORDERINGS_BY_JOBS or not args.slugs):
         raise CommandError("--jobs is 1 or 2, and times 'specrepair synth' beside --slugs")
     if args.limit < 0:
         raise CommandError("--limit must be a positive number of instructions")

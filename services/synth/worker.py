@@ -58,16 +58,16 @@ def run_in_child(job: Callable[..., T], *args: Any, limit_s: float, grace_s: flo
     (the child is killed then).
 
     The child is forked from this process (which must have no other threads), or started by
-    ``context`` (a multiprocessing context, such as ``fork_server()``'s). Forked, with
-    ``orderings`` (``cudd.ORDERINGS``), one child runs the job per variable-ordering style, all
-    at once: the first answer, value or exception, is taken and the other children are killed.
-    A child that dies is passed over while another may still answer.
+    ``context`` (a multiprocessing context, such as ``fork_server()``'s, whose child keeps its
+    own ordering). Forked, with ``orderings`` (``cudd.ORDERINGS``), one child runs the job per
+    variable-ordering style, all at once: the first answer, value or exception, is taken and the
+    other children are killed. A child that dies is passed over while another may still answer.
     """
     if context is None:
         return _forked(job, args, limit_s + grace_s, limit_s, memory_bytes,
                        tuple(orderings) or (None,))
-    if len(orderings) > 1:
-        raise ValueError("one ordering at a time in a multiprocessing context")
+    if orderings:
+        raise ValueError("orderings are for forked children, not a multiprocessing context")
     receive, send = context.Pipe(duplex=False)
     child = context.Process(target=_child_main, args=(send, memory_bytes, job, args),
                             daemon=True, name="specrepair-synth-worker")

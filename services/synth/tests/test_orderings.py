@@ -63,6 +63,11 @@ def test_paired_sifting_moves_each_bit_with_its_next_copy(ordering):
     assert len(game.sys_trans) > 1 and game.sys_liveness
 
 
+def test_two_jobs_race_every_ordering():
+    from services.cli.synth_cmd import ORDERINGS_BY_JOBS  # (it names them without CUDD)
+    assert ORDERINGS_BY_JOBS[2] == cudd.ORDERINGS and ORDERINGS_BY_JOBS[1] == ()
+
+
 def test_an_unknown_ordering_is_refused():
     with pytest.raises(ValueError, match="no variable ordering 'fastest'"):
         cudd.use_ordering("fastest")
