@@ -64,3 +64,18 @@ def test_an_unknown_command_is_a_usage_error(capsys):
     except SystemExit as exit_:
         assert exit_.code == 2
     assert "invalid choice: 'frobnicate'" in capsys.readouterr().err
+
+
+def test_a_kept_parser_is_reused_and_parses_each_command_line_afresh(monkeypatch):
+    import services.cli as cli
+    monkeypatch.setattr(cli, "_KEPT", {})
+    cli.keep_parser("synth")
+    kept = build_parser(["synth", "a.slugsin"])
+    assert build_parser(["synth", "b.slugsin", "--json"]) is kept
+    first = kept.parse_args(["synth", "a.slugsin", "--jobs", "1", "--core"])
+    second = kept.parse_args(["synth", "b.slugsin"])
+    assert (first.file, first.jobs, first.core) == ("a.slugsin", 1, True)
+    assert (second.file, second.jobs, second.core) == ("b.slugsin", None, False)
+    # other commands, and global options before the command word, get a parser of their own
+    assert build_parser(["--log-level", "DEBUG", "synth", "x"]) is not kept
+    assert build_parser(["ground", "pick up the cube"]) is not kept

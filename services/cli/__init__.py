@@ -72,8 +72,24 @@ def _command_named(argv: list[str]) -> str | None:
     return known.command
 
 
+# Parsers kept for reuse, by command (``keep_parser``): the resident solver makes the synth
+# parser once and every child of it reuses it (making it again costs each child ~4 ms).
+_KEPT: dict[str, argparse.ArgumentParser] = {}
+
+
+def keep_parser(command: str) -> None:
+    """Make ``command``'s parser now and have ``build_parser`` return it from now on (for a
+    command whose options depend on nothing but its module)."""
+    _KEPT.pop(command, None)
+    _KEPT[command] = build_parser([command])
+
+
 def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     """The parser for ``argv``: the named command's real sub-parser, the others listed only."""
+    argv = sys.argv[1:] if argv is None else argv
+    if argv and argv[0] in _KEPT:   # (global options before the command word: made anew)
+        return _KEPT[argv[0]]
+    command = _command_named(argv)
     import argparse
     import importlib
     parser = argparse.ArgumentParser(
@@ -81,7 +97,6 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
         description="Instructions to GR(1) specifications, repaired by asking about assumptions.")
     _global_options(parser)
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    command = _command_named(sys.argv[1:] if argv is None else argv)
     listed = {module for module, _ in COMMANDS.values()}
     if command in COMMANDS:
         importlib.import_module(f"{__name__}.{COMMANDS[command][0]}").add_parser(subparsers)

@@ -76,9 +76,12 @@ class Game:
         return let(self.bdd, self._unpriming, u)
 
     def __post_init__(self):
+        # Renaming by a vector of variables' BDDs, made once: dd's ``let`` with names makes
+        # the same vector on every call (a fixpoint primes a few hundred times on a small spec).
         names = self.inputs + self.outputs
-        self._priming = {b: b + "'" for b in names}
-        self._unpriming = {b + "'": b for b in names}
+        var = self.bdd.var
+        self._priming = {b: var(b + "'") for b in names}
+        self._unpriming = {b + "'": var(b) for b in names}
         if self.env_init is None:
             self._aggregate()
 

@@ -272,6 +272,7 @@ def _preload() -> None:
     import services.synth.deadline  # noqa: F401
     import services.synth.resident  # noqa: F401  (this file runs as __main__: main() imports it)
     import services.synth.worker  # noqa: F401
+    services.cli.keep_parser("synth")
 
 
 def _peer_uid(connection) -> int:
