@@ -4,7 +4,8 @@ alternately spec by spec over the peer suite on this machine.
 For each spec, three measurements:
 
 - ``cmd_s``: the whole ``specrepair synth FILE --json`` command, process start included, as a
-  user runs it (wall clock around the child process): with its bytecode compiled and the
+  user runs it (wall clock around the child process): the ``specrepair`` beside this Python
+  (``scripts/setup``'s compiled launcher where it was built), with its bytecode compiled and the
   resident solver running (``services.synth.resident``), both made so before the first spec;
   ``SPECREPAIR_RESIDENT=0`` measures every command alone;
 - ``slugs_s``: the whole ``slugs FILE.slugsin`` command, likewise. A ``.structuredslugs`` spec is
@@ -39,9 +40,19 @@ SMALL_MARGIN_S = 0.3
 
 
 def ours_command() -> list[str]:
-    """How a user starts ``specrepair``: the console script beside this interpreter."""
+    """How a user starts ``specrepair``: the command beside this interpreter (the compiled
+    launcher, or pip's script where it was not built)."""
     script = Path(sys.executable).with_name("specrepair")
     return [str(script)] if script.is_file() else [sys.executable, "-m", "services.cli"]
+
+
+def launcher_line() -> str:
+    """Which ``specrepair`` the bench runs."""
+    from services.cli import launcher
+    command = ours_command()
+    if launcher.is_compiled(Path(command[0])):
+        return f"specrepair: {command[0]}, the compiled launcher (no Python start for synth)"
+    return f"specrepair: {' '.join(command)}, Python (the compiled launcher is not built here)"
 
 
 def default_compiler(slugs: Path) -> Path:
@@ -71,6 +82,7 @@ def run_slugs_bench(specs_dir: Path, slugs: str | Path, *, out: Callable[[str], 
         + ("one process per variable ordering, the first answer taken" if used > 1 else
            "one process, CUDD's group sifting")
         + "; the solver alone: one process, group sifting")
+    out(launcher_line())
     if table:
         out(warm_up(specs_dir / table[0]["file"], timeout_s, options))
     out(f"{'spec':52s} {'verdict':>13s} {'slugs_s':>8s} {'cmd_s':>8s} {'solve_s':>8s}"

@@ -8,17 +8,29 @@ streams to the resident over a Unix socket. The resident forks a child that runs
 would (``services.cli.main``), writing to the caller's own stdout and stderr; the caller waits
 for its exit status, and passes Ctrl-C (SIGINT) and SIGTERM on to it.
 
-- One resident per user and per version of the code: the socket is in a directory only its
-  user may enter (``$XDG_RUNTIME_DIR/specrepair``, else ``/tmp/specrepair-UID``), and its name
-  carries a fingerprint of the command line's and the solver's source files, so that a changed
-  install starts a new resident while the old one leaves.
+- One resident per user and per install: the socket is in a directory only its user may enter
+  (``$XDG_RUNTIME_DIR/specrepair``, else ``/tmp/specrepair-UID``), named after the interpreter
+  and the project's folder (``socket_name``). The resident notes a fingerprint of the sources it
+  runs and of the installed packages when it starts and checks it before each request: once
+  they have changed it turns the request back (the caller runs the command itself and starts a
+  new resident) and leaves.
 - The resident answers its own user only (the peer's credentials, ``SO_PEERCRED``), and leaves
   after ``IDLE_S`` seconds without a request.
 - ``SPECREPAIR_RESIDENT=0`` (or ``off``) turns it off: every command then runs by itself. A
   resident that does not take a request within ``ANSWER_S`` is passed over the same way.
 
 The caller's side is what every ``specrepair synth`` runs first, so it imports nearly nothing
-(``_socket``, not ``socket``, which alone costs more than the rest of it).
+(``_socket``, not ``socket``, which alone costs more than the rest of it). The compiled launcher
+(``services/cli/launcher.c``) is the same caller without Python's start: the protocol below is
+what both speak.
+
+The protocol, on a stream socket: the caller sends its request (8 bytes of length, big-endian,
+then NUL-separated fields: working directory, umask, resource limits ``NAME:soft:hard`` joined
+by commas, the argument count, the arguments, ``KEY=value`` of each environment variable). The
+resident answers ``P`` and the 8-byte pid of the child that runs the command, or ``X`` alone
+when its code is out of date. The caller then sends ``G`` with its descriptors 0, 1 and 2
+(``SCM_RIGHTS``), passes SIGINT and SIGTERM on to that pid, and reads ``S`` and the command's
+4-byte exit status.
 """
 
 from __future__ import annotations
@@ -38,7 +50,7 @@ _ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__
 _HEADER = 8             # a request is its length (8 bytes) then NUL-separated fields
 _MAX_REQUEST = 1 << 22
 _MAX_SOCKET_PATH = 107
-_STARTED, _GO, _STATUS = b"P", b"G", b"S"
+_STARTED, _GO, _STATUS, _STALE = b"P", b"G", b"S", b"X"
 # the caller's resource limits, which its command keeps
 _LIMITS = ("RLIMIT_AS", "RLIMIT_CPU", "RLIMIT_DATA", "RLIMIT_FSIZE")
 
@@ -66,6 +78,12 @@ def directory() -> str | None:
     if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid() or info.st_mode & 0o077:
         return None
     return path
+
+
+def socket_name() -> str:
+    """The socket's name in the user's directory: one per interpreter and project folder."""
+    import zlib
+    return f"synth-{zlib.crc32(chr(0).join([sys.executable, _ROOT]).encode()):08x}.sock"
 
 
 def fingerprint() -> str:
@@ -96,7 +114,7 @@ def socket_path() -> str | None:
     """Where this user's resident for this code listens; None when there is no safe place
     (or the path is too long for a Unix socket, 107 bytes)."""
     folder = directory()
-    path = os.path.join(folder, f"synth-{fingerprint()}.sock") if folder else None
+    path = os.path.join(folder, socket_name()) if folder else None
     return path if path and len(os.fsencode(path)) <= _MAX_SOCKET_PATH else None
 
 
@@ -130,18 +148,23 @@ def run(argv: list[str]) -> int | None:
         start(path)
         return None
     try:
-        return _ask(connection, argv)
+        status = _ask(connection, argv)
     except KeyboardInterrupt:   # before the command started: nothing of it runs
         print(f"specrepair {argv[0]}: interrupted", file=sys.stderr)
         return 130
     finally:
         connection.close()
+    if status is _STALE:    # the resident left: a new one for the next command
+        start(path)
+        return None
+    return status
 
 
-def _ask(connection, argv: list[str]) -> int | None:
+def _ask(connection, argv: list[str]) -> int | bytes | None:
     """Hand the command over: the request, then, once a child has taken it, the standard
     streams (never before: streams sent to a resident that does not answer would stay open in
-    its socket, and a reader of the caller's output would wait for them)."""
+    its socket, and a reader of the caller's output would wait for them). The exit status;
+    None when no resident took the command, ``_STALE`` when the one there was out of date."""
     import resource
     mask = os.umask(0)
     os.umask(mask)
@@ -157,7 +180,7 @@ def _ask(connection, argv: list[str]) -> int | None:
     except OSError:  # no answer in time, or it went away: the caller runs the command
         return None
     if started[:1] != _STARTED:
-        return None
+        return _STALE if started == _STALE else None
     child = int.from_bytes(started[1:], "big")
     import _signal as signal   # (``signal`` imports ``enum``: ten times its cost)
 
@@ -210,8 +233,8 @@ def start(path: str) -> None:
 # --- the resident ------------------------------------------------------------------------------
 
 def serve(path: str, idle_s: float = IDLE_S) -> int:
-    """Answer requests on ``path`` until ``idle_s`` pass without one; 0 when another resident
-    has it already."""
+    """Answer requests on ``path`` until ``idle_s`` pass without one, or until the code it runs
+    has changed; 0 when another resident has it already."""
     import fcntl
     import socket
 
@@ -220,6 +243,7 @@ def serve(path: str, idle_s: float = IDLE_S) -> int:
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
         return 0        # another resident has this socket
+    loaded = fingerprint()
     _preload()
     try:
         os.unlink(path)  # left by a resident that was killed
@@ -230,6 +254,7 @@ def serve(path: str, idle_s: float = IDLE_S) -> int:
     os.chmod(path, 0o600)
     listener.listen(32)
     children: set[int] = set()
+    owned = True        # the path is this resident's until it gives it up
     try:
         while True:
             listener.settimeout(idle_s)
@@ -244,15 +269,34 @@ def serve(path: str, idle_s: float = IDLE_S) -> int:
             with connection:
                 if _peer_uid(connection) != os.getuid():
                     continue
-                child = _take(connection, listener, lock)
-                if child:
-                    children.add(child)
+                request = _receive(connection)
+                if request is None:
+                    continue
+                if fingerprint() != loaded:
+                    # out of date: the path is given up first, so that the new resident the
+                    # caller starts can take it, then the caller is told
+                    os.unlink(path)
+                    owned = False
+                    listener.close()
+                    lock.close()
+                    _say(connection, _STALE)
+                    return 0
+                children.add(_take(connection, request, listener, lock))
     finally:
         listener.close()
-        try:
-            os.unlink(path)
-        except OSError:
-            pass
+        if owned:
+            try:
+                os.unlink(path)
+            except OSError:
+                pass
+
+
+def _say(connection, message: bytes) -> None:
+    try:
+        connection.settimeout(ANSWER_S)
+        connection.sendall(message)
+    except OSError:
+        pass
 
 
 def _preload() -> None:
@@ -293,9 +337,8 @@ def _reap(children: set[int]) -> None:
             children.discard(pid)
 
 
-def _take(connection, listener, lock) -> int | None:
-    """Read one request and fork the child that runs it; the child's pid (None for a request
-    that is not well formed)."""
+def _receive(connection) -> _Request | None:
+    """The request on ``connection``; None for one that is not well formed."""
     connection.settimeout(ANSWER_S)
     try:
         size = int.from_bytes(_read(connection, _HEADER), "big")
@@ -304,9 +347,13 @@ def _take(connection, listener, lock) -> int | None:
         payload = _read(connection, size)
         if len(payload) < size:
             raise ValueError("request cut short")
-        request = _Request(payload)
+        return _Request(payload)
     except (OSError, ValueError, IndexError):
         return None
+
+
+def _take(connection, request: _Request, listener, lock) -> int:
+    """Fork the child that runs ``request``; its pid."""
     pid = os.fork()
     if pid == 0:
         status = 1

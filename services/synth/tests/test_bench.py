@@ -61,6 +61,11 @@ def test_slugs_bench_alternates_with_a_stand_in_binary(tmp_path):
         ("realizable", "realizable")]
     assert rows[0]["cmd_s"] > 0 and rows[0]["solve_over_slugs"] is not None
     assert lines[-1].startswith("suite: command") and "VERDICT DIFFERS" not in "".join(lines)
+    # the header says which specrepair it timed: the compiled launcher or Python
+    from services.cli import launcher
+    from services.synth.bench_slugs import ours_command
+    assert lines[1].startswith("specrepair: ")
+    assert ("the compiled launcher (" in lines[1]) == launcher.is_compiled(Path(ours_command()[0]))
     with pytest.raises(FileNotFoundError):
         run_slugs_bench(suite, tmp_path / "none", out=lines.append, timeout_s=1)
     assert meets_goal(0.3, 0.05) and not meets_goal(0.4, 0.05)

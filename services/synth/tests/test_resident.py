@@ -4,84 +4,25 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import signal
 import socket
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import pytest
 
 from services.synth import resident
-
-SPECS = Path(__file__).parent / "specs"
-SPEC = SPECS / "sort_pickup_blue.structuredslugs"
-SLOW = SPECS / "slow_counter.structuredslugs"
-# a caller that says whether the resident answered it (on stderr: stdout is the command's)
-ASK = ("import os, sys\nfrom services.synth import resident\n"
-       "resident.ANSWER_S = float(sys.argv[1])\n"
-       "status = resident.run(sys.argv[2:])\n"
-       "if status is None:\n"
-       "    os.environ[resident.ENV] = '0'\n"
-       "    from services.cli import main\n"
-       "    main(sys.argv[2:])\n"
-       "print('ALONE' if status is None else f'SERVED {status}', file=sys.stderr)\n")
-ROOT = Path(__file__).resolve().parents[3]
+from services.synth.tests.residents import (ROOT, SLOW, SPEC, ask, environment, residents,
+                                            socket_of, synth, wait_for_resident)
 
 
 @pytest.fixture
 def env():
     """An environment whose residents live in a directory of this test's; killed after it."""
-    run = Path(tempfile.mkdtemp(prefix="specrepair-resident-test-"))
-    environ = {**os.environ, "XDG_RUNTIME_DIR": str(run), resident.ENV: "1",
-               "PYTHONPATH": str(ROOT)}
-    yield environ
-    for pid in _residents(run):
-        os.kill(pid, signal.SIGKILL)
-    shutil.rmtree(run, ignore_errors=True)
-
-
-def _residents(run: Path) -> list[int]:
-    found = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                cmdline = (entry / "cmdline").read_bytes()
-            except OSError:
-                continue
-            if b"services.synth.resident" in cmdline and str(run).encode() in cmdline:
-                found.append(int(entry.name))
-    return found
-
-
-def synth(env, *args, cwd=None, timeout=60) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "services.cli", "synth", *map(str, args)],
-                          env=env, cwd=cwd, capture_output=True, text=True, timeout=timeout,
-                          stdin=subprocess.DEVNULL)
-
-
-def ask(env, *args, cwd=None, answer_s=5.0, timeout=60) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", ASK, str(answer_s), "synth", *map(str, args)],
-                          env=env, cwd=cwd, capture_output=True, text=True, timeout=timeout,
-                          stdin=subprocess.DEVNULL)
-
-
-def socket_of(env) -> Path:
-    folder = Path(env["XDG_RUNTIME_DIR"]) / "specrepair"
-    return folder / f"synth-{resident.fingerprint()}.sock"
-
-
-def wait_for_resident(env, timeout=30.0) -> Path:
-    path = socket_of(env)
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if resident.answers(str(path)):
-            return path
-        time.sleep(0.05)
-    raise AssertionError(f"no resident answered at {path}")
+    with environment() as environ:
+        yield environ
 
 
 def test_the_first_command_starts_a_resident_and_the_next_is_answered_the_same_way(env,
@@ -196,7 +137,7 @@ def _answer(connection) -> bytes:
 def test_a_resident_that_does_not_answer_is_passed_over(env):
     synth(env, SPEC)
     wait_for_resident(env)
-    [pid] = _residents(Path(env["XDG_RUNTIME_DIR"]))
+    [pid] = residents(Path(env["XDG_RUNTIME_DIR"]))
     os.kill(pid, signal.SIGSTOP)
     try:
         done = ask(env, SPEC, answer_s=0.5)
@@ -210,7 +151,7 @@ def test_a_resident_that_does_not_answer_is_passed_over(env):
 def test_a_command_whose_child_dies_says_so(env):
     synth(env, SPEC)
     wait_for_resident(env)
-    [server] = _residents(Path(env["XDG_RUNTIME_DIR"]))
+    [server] = residents(Path(env["XDG_RUNTIME_DIR"]))
     slow = SLOW
     caller = subprocess.Popen([sys.executable, "-m", "services.cli", "synth", str(slow)],
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -225,6 +166,26 @@ def test_a_command_whose_child_dies_says_so(env):
     _, stderr = caller.communicate(timeout=30)
     assert caller.returncode == 1
     assert stderr.strip() == "specrepair synth: the resident solver stopped before it answered"
+
+
+def test_a_resident_whose_code_changed_turns_the_command_back_and_leaves(env, tmp_path):
+    packages = tmp_path / "lib" / "site-packages"     # a folder of installed packages it runs
+    packages.mkdir(parents=True)
+    os.utime(packages, ns=(1_000_000_000, 1_000_000_000))
+    path = socket_of(env)
+    path.parent.mkdir(mode=0o700)
+    server = subprocess.Popen([sys.executable, "-m", "services.synth.resident", str(path)],
+                              env={**env, "PYTHONPATH": f"{ROOT}{os.pathsep}{packages}"},
+                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    wait_for_resident(env)
+    assert ask(env, SPEC).stderr.strip().endswith("SERVED 0")
+    os.utime(packages, ns=(2_000_000_000, 2_000_000_000))     # what pip does on an upgrade
+    done = ask(env, SPEC)
+    assert done.stderr.strip().endswith("ALONE") and done.stdout.startswith("unrealizable")
+    assert server.wait(timeout=30) == 0                       # it left
+    wait_for_resident(env)                                    # and the caller started another
+    assert ask(env, SPEC).stderr.strip().endswith("SERVED 0")
 
 
 def test_the_resident_leaves_when_idle(tmp_path):
@@ -245,7 +206,7 @@ def test_an_unsafe_directory_is_never_used(env):
     done = ask(env, SPEC)
     assert done.stderr.strip().endswith("ALONE") and done.stdout.startswith("unrealizable")
     time.sleep(1.0)
-    assert list(folder.iterdir()) == [] and not _residents(Path(env["XDG_RUNTIME_DIR"]))
+    assert list(folder.iterdir()) == [] and not residents(Path(env["XDG_RUNTIME_DIR"]))
 
 
 def test_off_means_no_resident(env):

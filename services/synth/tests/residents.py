@@ -1,0 +1,84 @@
+"""Residents for tests: each test's in a directory of its own, and ways to call them."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+from services.synth import resident
+
+SPECS = Path(__file__).parent / "specs"
+SPEC = SPECS / "sort_pickup_blue.structuredslugs"
+SLOW = SPECS / "slow_counter.structuredslugs"
+# a caller that says whether the resident answered it (on stderr: stdout is the command's)
+ASK = ("import os, sys\nfrom services.synth import resident\n"
+       "resident.ANSWER_S = float(sys.argv[1])\n"
+       "status = resident.run(sys.argv[2:])\n"
+       "if status is None:\n"
+       "    os.environ[resident.ENV] = '0'\n"
+       "    from services.cli import main\n"
+       "    main(sys.argv[2:])\n"
+       "print('ALONE' if status is None else f'SERVED {status}', file=sys.stderr)\n")
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@contextlib.contextmanager
+def environment() -> Iterator[dict[str, str]]:
+    """An environment whose residents live in a directory of its own; killed at the end."""
+    run = Path(tempfile.mkdtemp(prefix="specrepair-resident-test-"))
+    environ = {**os.environ, "XDG_RUNTIME_DIR": str(run), resident.ENV: "1",
+               "PYTHONPATH": str(ROOT)}
+    try:
+        yield environ
+    finally:
+        for pid in residents(run):
+            os.kill(pid, signal.SIGKILL)
+        shutil.rmtree(run, ignore_errors=True)
+
+
+def residents(run: Path) -> list[int]:
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                cmdline = (entry / "cmdline").read_bytes()
+            except OSError:
+                continue
+            if b"services.synth.resident" in cmdline and str(run).encode() in cmdline:
+                found.append(int(entry.name))
+    return found
+
+
+def synth(env, *args, cwd=None, timeout=60) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "services.cli", "synth", *map(str, args)],
+                          env=env, cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                          stdin=subprocess.DEVNULL)
+
+
+def ask(env, *args, cwd=None, answer_s=5.0, timeout=60) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", ASK, str(answer_s), "synth", *map(str, args)],
+                          env=env, cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                          stdin=subprocess.DEVNULL)
+
+
+def socket_of(env) -> Path:
+    folder = Path(env["XDG_RUNTIME_DIR"]) / "specrepair"
+    return folder / resident.socket_name()
+
+
+def wait_for_resident(env, timeout=30.0) -> Path:
+    path = socket_of(env)
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if resident.answers(str(path)):
+            return path
+        time.sleep(0.05)
+    raise AssertionError(f"no resident answered at {path}")

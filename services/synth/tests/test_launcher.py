@@ -1,0 +1,237 @@
+"""The compiled launcher: ``specrepair synth`` handed to the resident without Python, and
+Python for everything else, the same command either way."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from services.cli import launcher
+from services.synth import resident
+from services.synth.tests.residents import (ROOT, SLOW, SPEC, environment, residents, socket_of,
+                                            synth, wait_for_resident)
+
+# (CI installs a compiler and sets SPECREPAIR_REQUIRE_COMPILER: there these tests must run)
+pytestmark = pytest.mark.skipif(
+    launcher.compiler() is None and not os.environ.get("SPECREPAIR_REQUIRE_COMPILER"),
+    reason="no C compiler")
+
+# stands in for Python: writes what it was given to $RECORD and fails, so that a command the
+# launcher hands to Python can never pass for one the resident answered
+FAKE_PYTHON = """#!/bin/sh
+{ printf 'RESIDENT=%s\\n' "${SPECREPAIR_RESIDENT-unset}"
+  for a in "$@"; do printf 'ARG=%s\\n' "$a"; done; } > "$RECORD"
+exit 99
+"""
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("launcher")
+    fake = folder / "python"
+    fake.write_text(FAKE_PYTHON)
+    fake.chmod(0o755)
+    return {
+        "real": launcher.build(folder / "specrepair", flags=("-Werror",)),
+        "fake": launcher.build(folder / "specrepair-fake", python=str(fake)),
+        "fake_quick": launcher.build(folder / "specrepair-fake-1s", python=str(fake), answer_s=1),
+    }
+
+
+@pytest.fixture
+def env(tmp_path):
+    with environment() as environ:
+        environ["RECORD"] = str(tmp_path / "record.txt")
+        yield environ
+
+
+def run(command: Path, env, *args, cwd=None, timeout=60) -> subprocess.CompletedProcess:
+    return subprocess.run([str(command), *map(str, args)], env=env, cwd=cwd,
+                          capture_output=True, text=True, timeout=timeout,
+                          stdin=subprocess.DEVNULL)
+
+
+def handed_to_python(env, done: subprocess.CompletedProcess) -> list[str]:
+    """The fake Python's record (RESIDENT=..., then ARG=... each), after checking it ran."""
+    assert done.returncode == 99, done.stderr
+    return Path(env["RECORD"]).read_text().splitlines()
+
+
+def started_resident(env) -> Path:
+    synth(env, SPEC)
+    return wait_for_resident(env)
+
+
+def _verdict(text: str) -> dict:
+    document = json.loads(text)
+    document.pop("seconds")
+    return document
+
+
+def test_it_builds_without_a_warning_and_is_told_from_pips_script(built, tmp_path):
+    assert launcher.is_compiled(built["real"])
+    script = tmp_path / "specrepair"
+    script.write_text("#!/usr/bin/python3\nimport sys\n")
+    assert not launcher.is_compiled(script) and not launcher.is_compiled(tmp_path / "none")
+
+
+def test_a_resident_answers_synth_the_same_as_the_command_alone(built, env, tmp_path):
+    started_resident(env)
+    alone = synth({**env, resident.ENV: "0"}, SPEC, "--json")
+    served = run(built["fake"], env, "synth", SPEC, "--json")
+    assert served.returncode == 0 and served.stderr == ""
+    assert _verdict(served.stdout) == _verdict(alone.stdout)
+    # the caller's working directory, its relative paths and its exit status and messages
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "spec.structuredslugs").write_text(
+        "[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\nb' <-> !b\n[SYS_LIVENESS]\nb\n")
+    served = run(built["fake"], env, "synth", "spec.structuredslugs", "--strategy", "c.json",
+                 cwd=work)
+    assert served.returncode == 0 and served.stdout.startswith("realizable")
+    assert (work / "c.json").stat().st_size > 0
+    missing = run(built["fake"], env, "synth", "no-such.structuredslugs", cwd=work)
+    alone = synth({**env, resident.ENV: "0"}, "no-such.structuredslugs", cwd=work)
+    assert (missing.returncode, missing.stderr) == (alone.returncode, alone.stderr) == (
+        2, alone.stderr)
+    bad = run(built["fake"], env, "synth", SPEC, "--jobs", "7")
+    assert bad.returncode == 2 and "--jobs must be 1 or 2" in bad.stderr
+
+
+def test_the_callers_limits_and_umask_reach_the_command(built, env, tmp_path):
+    started_resident(env)
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "spec.structuredslugs").write_text(
+        "[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\nb' <-> !b\n[SYS_LIVENESS]\nb\n")
+
+    def synth_with(shell: str) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            ["/bin/sh", "-c", f"{shell}; exec {built['fake']} synth spec.structuredslugs"
+                              " --strategy out.json"],
+            env=env, cwd=work, capture_output=True, text=True, timeout=60)
+
+    done = synth_with("umask 077")
+    assert done.returncode == 0, done.stderr
+    assert (work / "out.json").stat().st_mode & 0o777 == 0o600
+    (work / "out.json").unlink()
+    done = synth_with("ulimit -f 0")                 # no file may grow
+    assert done.returncode == 2 and "File too large" in done.stderr
+
+
+def test_every_other_command_goes_to_python_with_its_arguments_as_given(built, env):
+    started_resident(env)
+    done = run(built["fake"], env, "ground", "put the ‘red’ cube  in the bin", "--json")
+    assert handed_to_python(env, done) == [
+        "RESIDENT=1", "ARG=-P", "ARG=-m", "ARG=services.cli", "ARG=ground",
+        "ARG=put the ‘red’ cube  in the bin", "ARG=--json"]
+    for args in (["--help"], [], ["--log-level", "DEBUG", "synth", str(SPEC)]):
+        done = run(built["fake"], env, *args)
+        assert handed_to_python(env, done)[4:] == [f"ARG={a}" for a in args]
+
+
+def test_real_python_runs_what_no_resident_answers_and_starts_one(built, env, tmp_path):
+    alone = synth({**env, resident.ENV: "0"}, SPEC, "--json")
+    first = run(built["real"], env, "synth", SPEC, "--json")
+    assert first.returncode == 0 and _verdict(first.stdout) == _verdict(alone.stdout)
+    wait_for_resident(env)
+    assert run(built["real"], env, "synth", SPEC, "--json").returncode == 0
+    helped = run(built["real"], env, "--help")
+    assert helped.returncode == 0 and "usage: specrepair" in helped.stdout
+    # a folder of the user's own that has a ``services`` package does not stand in for ours
+    (tmp_path / "services").mkdir()
+    (tmp_path / "services" / "__init__.py").write_text("raise SystemExit('not ours')\n")
+    helped = run(built["real"], env, "--help", cwd=tmp_path)
+    assert helped.returncode == 0 and "usage: specrepair" in helped.stdout
+
+
+def test_no_resident_off_or_an_unsafe_directory_leave_it_to_python(built, env):
+    done = run(built["fake"], env, "synth", SPEC)            # none yet: Python starts one
+    assert handed_to_python(env, done)[:5] == [
+        "RESIDENT=1", "ARG=-P", "ARG=-m", "ARG=services.cli", "ARG=synth"]
+    started_resident(env)
+    done = run(built["fake"], {**env, resident.ENV: " Off\n"}, "synth", SPEC)
+    assert handed_to_python(env, done)[0] == "RESIDENT= Off"
+    os.chmod(socket_of(env).parent, 0o777)                   # anyone may put a socket there
+    done = run(built["fake"], env, "synth", SPEC)
+    assert handed_to_python(env, done)[0] == "RESIDENT=1"
+
+
+def test_a_resident_that_does_not_answer_is_passed_over_for_good(built, env):
+    started_resident(env)
+    [pid] = residents(Path(env["XDG_RUNTIME_DIR"]))
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        began = time.monotonic()
+        done = run(built["fake_quick"], env, "synth", SPEC)
+        waited = time.monotonic() - began
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    assert handed_to_python(env, done)[0] == "RESIDENT=0"    # Python must not ask it again
+    assert 0.9 < waited < 5
+
+
+def test_an_out_of_date_resident_leaves_it_to_python_which_starts_another(built, env, tmp_path):
+    packages = tmp_path / "lib" / "site-packages"
+    packages.mkdir(parents=True)
+    os.utime(packages, ns=(1_000_000_000, 1_000_000_000))
+    path = socket_of(env)
+    path.parent.mkdir(mode=0o700)
+    server = subprocess.Popen([sys.executable, "-m", "services.synth.resident", str(path)],
+                              env={**env, "PYTHONPATH": f"{ROOT}{os.pathsep}{packages}"},
+                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    wait_for_resident(env)
+    assert run(built["fake"], env, "synth", SPEC).returncode == 0
+    os.utime(packages, ns=(2_000_000_000, 2_000_000_000))
+    done = run(built["fake"], env, "synth", SPEC)
+    assert handed_to_python(env, done)[0] == "RESIDENT=1"
+    assert server.wait(timeout=30) == 0 and not path.exists()
+
+
+def test_ctrl_c_reaches_the_command(built, env):
+    started_resident(env)
+    caller = subprocess.Popen([str(built["fake"]), "synth", str(SLOW)], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              stdin=subprocess.DEVNULL)
+    time.sleep(1.5)
+    caller.send_signal(signal.SIGINT)
+    _, stderr = caller.communicate(timeout=30)
+    assert caller.returncode == 130 and stderr.strip() == "specrepair synth: interrupted"
+
+
+def test_a_command_whose_child_dies_says_so(built, env):
+    started_resident(env)
+    [server] = residents(Path(env["XDG_RUNTIME_DIR"]))
+    caller = subprocess.Popen([str(built["fake"]), "synth", str(SLOW)], env=env,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              stdin=subprocess.DEVNULL)
+    end = time.monotonic() + 20
+    children = []
+    while not children and time.monotonic() < end:
+        time.sleep(0.1)
+        children = [int(p) for p in
+                    Path(f"/proc/{server}/task/{server}/children").read_text().split()]
+    os.kill(children[0], signal.SIGKILL)
+    _, stderr = caller.communicate(timeout=30)
+    assert caller.returncode == 1
+    assert stderr.strip() == "specrepair synth: the resident solver stopped before it answered"
+
+
+def test_setup_keeps_pips_script_without_a_compiler(tmp_path, monkeypatch, capsys):
+    target = tmp_path / "specrepair"
+    target.write_text("#!python\n")
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    assert launcher.main([str(target)]) == 0
+    assert target.read_text() == "#!python\n"
+    assert "kept" in capsys.readouterr().err
+    monkeypatch.delenv("CC")
+    assert launcher.main([str(target)]) == 0 and launcher.is_compiled(target)
+    assert launcher.main(["a", "b"]) == 2
