@@ -82,3 +82,40 @@ def wait_for_resident(env, timeout=30.0) -> Path:
             return path
         time.sleep(0.05)
     raise AssertionError(f"no resident answered at {path}")
+
+
+def serve_with_packages(env, packages: Path) -> subprocess.Popen:
+    """A resident of ``env`` that runs ``packages`` too (a folder of installed packages: its
+    mtime is part of the fingerprint), once it answers."""
+    packages.mkdir(parents=True, exist_ok=True)
+    os.utime(packages, ns=(1_000_000_000, 1_000_000_000))
+    path = socket_of(env)
+    path.parent.mkdir(mode=0o700, exist_ok=True)
+    server = subprocess.Popen([sys.executable, "-m", "services.synth.resident", str(path)],
+                              env={**env, "PYTHONPATH": f"{ROOT}{os.pathsep}{packages}"},
+                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    wait_for_resident(env)
+    return server
+
+
+def upgrade(packages: Path) -> None:
+    """What pip does to the folder on an upgrade: a new mtime."""
+    os.utime(packages, ns=(2_000_000_000, 2_000_000_000))
+
+
+def kill_the_command_midway(env, caller: list[str]) -> tuple[int, str]:
+    """Run ``caller`` (a synth command of a slow spec), SIGKILL the resident's child that runs
+    it, and give the caller's exit status and stderr."""
+    [server] = residents(Path(env["XDG_RUNTIME_DIR"]))
+    running = subprocess.Popen(caller, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, stdin=subprocess.DEVNULL)
+    end = time.monotonic() + 20
+    children = []
+    while not children and time.monotonic() < end:
+        time.sleep(0.1)
+        children = [int(p) for p in
+                    Path(f"/proc/{server}/task/{server}/children").read_text().split()]
+    os.kill(children[0], signal.SIGKILL)
+    _, stderr = running.communicate(timeout=30)
+    return running.returncode, stderr

@@ -7,7 +7,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -15,8 +14,9 @@ import pytest
 
 from services.cli import launcher
 from services.synth import resident
-from services.synth.tests.residents import (ROOT, SLOW, SPEC, environment, residents, socket_of,
-                                            synth, wait_for_resident)
+from services.synth.tests.residents import (SLOW, SPEC, environment, kill_the_command_midway,
+                                            residents, serve_with_packages, socket_of, synth,
+                                            upgrade, wait_for_resident)
 
 # (CI installs a compiler and sets SPECREPAIR_REQUIRE_COMPILER: there these tests must run)
 pytestmark = pytest.mark.skipif(
@@ -180,20 +180,12 @@ def test_a_resident_that_does_not_answer_is_passed_over_for_good(built, env):
 
 def test_an_out_of_date_resident_leaves_it_to_python_which_starts_another(built, env, tmp_path):
     packages = tmp_path / "lib" / "site-packages"
-    packages.mkdir(parents=True)
-    os.utime(packages, ns=(1_000_000_000, 1_000_000_000))
-    path = socket_of(env)
-    path.parent.mkdir(mode=0o700)
-    server = subprocess.Popen([sys.executable, "-m", "services.synth.resident", str(path)],
-                              env={**env, "PYTHONPATH": f"{ROOT}{os.pathsep}{packages}"},
-                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
-    wait_for_resident(env)
+    server = serve_with_packages(env, packages)
     assert run(built["fake"], env, "synth", SPEC).returncode == 0
-    os.utime(packages, ns=(2_000_000_000, 2_000_000_000))
+    upgrade(packages)
     done = run(built["fake"], env, "synth", SPEC)
     assert handed_to_python(env, done)[0] == "RESIDENT=1"
-    assert server.wait(timeout=30) == 0 and not path.exists()
+    assert server.wait(timeout=30) == 0 and not socket_of(env).exists()
 
 
 def test_ctrl_c_reaches_the_command(built, env):
@@ -209,19 +201,8 @@ def test_ctrl_c_reaches_the_command(built, env):
 
 def test_a_command_whose_child_dies_says_so(built, env):
     started_resident(env)
-    [server] = residents(Path(env["XDG_RUNTIME_DIR"]))
-    caller = subprocess.Popen([str(built["fake"]), "synth", str(SLOW)], env=env,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                              stdin=subprocess.DEVNULL)
-    end = time.monotonic() + 20
-    children = []
-    while not children and time.monotonic() < end:
-        time.sleep(0.1)
-        children = [int(p) for p in
-                    Path(f"/proc/{server}/task/{server}/children").read_text().split()]
-    os.kill(children[0], signal.SIGKILL)
-    _, stderr = caller.communicate(timeout=30)
-    assert caller.returncode == 1
+    status, stderr = kill_the_command_midway(env, [str(built["fake"]), "synth", str(SLOW)])
+    assert status == 1
     assert stderr.strip() == "specrepair synth: the resident solver stopped before it answered"
 
 

@@ -14,8 +14,10 @@ from pathlib import Path
 import pytest
 
 from services.synth import resident
-from services.synth.tests.residents import (ROOT, SLOW, SPEC, ask, environment, residents,
-                                            socket_of, synth, wait_for_resident)
+from services.synth.tests.residents import (ROOT, SLOW, SPEC, ask, environment,
+                                            kill_the_command_midway, residents,
+                                            serve_with_packages, synth, upgrade,
+                                            wait_for_resident)
 
 
 @pytest.fixture
@@ -151,36 +153,17 @@ def test_a_resident_that_does_not_answer_is_passed_over(env):
 def test_a_command_whose_child_dies_says_so(env):
     synth(env, SPEC)
     wait_for_resident(env)
-    [server] = residents(Path(env["XDG_RUNTIME_DIR"]))
-    slow = SLOW
-    caller = subprocess.Popen([sys.executable, "-m", "services.cli", "synth", str(slow)],
-                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True, stdin=subprocess.DEVNULL)
-    end = time.monotonic() + 20
-    children = []
-    while not children and time.monotonic() < end:
-        time.sleep(0.1)
-        children = [int(p) for p in
-                    Path(f"/proc/{server}/task/{server}/children").read_text().split()]
-    os.kill(children[0], signal.SIGKILL)
-    _, stderr = caller.communicate(timeout=30)
-    assert caller.returncode == 1
+    status, stderr = kill_the_command_midway(
+        env, [sys.executable, "-m", "services.cli", "synth", str(SLOW)])
+    assert status == 1
     assert stderr.strip() == "specrepair synth: the resident solver stopped before it answered"
 
 
 def test_a_resident_whose_code_changed_turns_the_command_back_and_leaves(env, tmp_path):
     packages = tmp_path / "lib" / "site-packages"     # a folder of installed packages it runs
-    packages.mkdir(parents=True)
-    os.utime(packages, ns=(1_000_000_000, 1_000_000_000))
-    path = socket_of(env)
-    path.parent.mkdir(mode=0o700)
-    server = subprocess.Popen([sys.executable, "-m", "services.synth.resident", str(path)],
-                              env={**env, "PYTHONPATH": f"{ROOT}{os.pathsep}{packages}"},
-                              stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
-    wait_for_resident(env)
+    server = serve_with_packages(env, packages)
     assert ask(env, SPEC).stderr.strip().endswith("SERVED 0")
-    os.utime(packages, ns=(2_000_000_000, 2_000_000_000))     # what pip does on an upgrade
+    upgrade(packages)
     done = ask(env, SPEC)
     assert done.stderr.strip().endswith("ALONE") and done.stdout.startswith("unrealizable")
     assert server.wait(timeout=30) == 0                       # it left
