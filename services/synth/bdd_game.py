@@ -76,12 +76,14 @@ class Game:
         return let(self.bdd, self._unpriming, u)
 
     def __post_init__(self):
-        # Renaming by a vector of variables' BDDs, made once: dd's ``let`` with names makes
-        # the same vector on every call (a fixpoint primes a few hundred times on a small spec).
+        # Priming renames by names, which dd turns into a vector of the variables' BDDs on every
+        # call. Making that vector once (a dict of BDDs) saves ~3 ms on a small spec but, the
+        # same CUDD calls otherwise, shifts when CUDD reorders: over the 75 peer specs
+        # (2026-12-17) genbuf_20 took 2.6 s instead of 1.5 in the race, factory_assembly_7x3
+        # 0.70 s instead of 0.39, the race's total the same (89 s against 88).
         names = self.inputs + self.outputs
-        var = self.bdd.var
-        self._priming = {b: var(b + "'") for b in names}
-        self._unpriming = {b + "'": var(b) for b in names}
+        self._priming = {b: b + "'" for b in names}
+        self._unpriming = {b + "'": b for b in names}
         if self.env_init is None:
             self._aggregate()
 
