@@ -134,7 +134,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return 2
     try:
-        return int(args.func(args) or 0)
+        status = int(args.func(args) or 0)
+        sys.stdout.flush()  # (here, so that output that cannot be written is this command's error)
+        return status
     except CommandError as exc:
         print(f"specrepair {args.command}: {exc}", file=sys.stderr)
         return exc.status
@@ -144,6 +146,22 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         # the reader stopped reading (`specrepair sessions | head`): nothing more to say to it;
         # stdout is pointed at /dev/null so that the interpreter's final flush is quiet too
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        _quiet_stdout()
         return 0
+    except OSError as exc:
+        # a file that could not be read or written, the output among them (a full disk): one
+        # line, the traceback only at --log-level DEBUG
+        logging.getLogger("specrepair").debug("%s failed", args.command, exc_info=True)
+        print(f"specrepair {args.command}: {exc}", file=sys.stderr)
+        try:
+            sys.stdout.flush()
+        except OSError:
+            _quiet_stdout()
+        return 1
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's final flush of what could not be
+    written says nothing more."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())

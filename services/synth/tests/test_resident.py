@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from services.synth import resident
-from services.synth.tests.residents import (ROOT, SLOW, SPEC, ask, environment,
+from services.synth.tests.residents import (ASK, ROOT, SLOW, SPEC, ask, environment,
                                             kill_the_command_midway, residents,
                                             serve_with_packages, synth, upgrade,
                                             wait_for_resident)
@@ -244,3 +244,21 @@ def test_a_directory_too_deep_for_a_socket_is_never_used(tmp_path, monkeypatch):
     assert resident.socket_path() is None
     assert resident.run(["synth", str(SPEC)]) is None     # and nothing is started
     assert not list((deep / "specrepair").iterdir())
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full")
+def test_output_that_cannot_be_written_is_an_error_alone_and_in_the_resident(env):
+    def to_full_disk(environ, caller: list[str]) -> subprocess.CompletedProcess:
+        with open("/dev/full", "w") as full:
+            return subprocess.run(caller, env=environ, stdout=full, stderr=subprocess.PIPE,
+                                  text=True, timeout=60, stdin=subprocess.DEVNULL)
+
+    command = [sys.executable, "-m", "services.cli", "synth", str(SPEC)]
+    alone = to_full_disk({**env, resident.ENV: "0"}, command)
+    assert alone.returncode == 1
+    assert alone.stderr == "specrepair synth: [Errno 28] No space left on device\n"
+    synth(env, SPEC)
+    wait_for_resident(env)
+    served = to_full_disk(env, [sys.executable, "-c", ASK, "5", "synth", str(SPEC)])
+    assert served.returncode == 0 and served.stderr.splitlines() == [
+        alone.stderr.strip(), "SERVED 1"]
