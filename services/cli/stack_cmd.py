@@ -110,6 +110,9 @@ def run_router(args: argparse.Namespace) -> int:
     return 0
 
 
+UP_LINE = "stack up on"   # how the line that says the stack is up begins
+
+
 def _progress(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
@@ -125,8 +128,7 @@ def run_up(args: argparse.Namespace) -> int:
         local.start(timeout_s=args.timeout, progress=_progress)
     except stack.StackError as exc:
         raise CommandError(str(exc), status=1) from None
-    _progress(f"stack up on {', '.join(listen)}: {', '.join(services)}; "
-              f"logs in {local.logs}")
+    _progress(f"{UP_LINE} {', '.join(listen)}: {', '.join(services)}; logs in {local.logs}")
     _progress("a process that exits is restarted; "
               + ("'specrepair down' stops the stack" if args.background
                  else "Ctrl-C or 'specrepair down' stops the stack"))
@@ -160,18 +162,25 @@ def _up_detached(args: argparse.Namespace) -> int:
         child = subprocess.Popen(argv, stdin=subprocess.DEVNULL, stdout=log_file,
                                  stderr=subprocess.STDOUT, start_new_session=True)
     deadline = time.monotonic() + args.timeout + 30.0
+    ready_at = None     # when the record said the stack is up
     with open(log_path, "rb") as follow:
         follow.seek(offset)
+        said_up = False
         while True:
             for line in follow.read().decode(errors="replace").splitlines():
                 _progress(line)
+                said_up = said_up or line.startswith(UP_LINE)
             if child.poll() is not None:
                 raise CommandError(f"the stack did not start (status {child.returncode}); "
                                    f"see {log_path}", status=1)
             record = _record_or_none()
             if record is not None and record.ready and record.supervisor is not None \
                     and record.supervisor.pid == child.pid:
-                return 0
+                # the supervisor marks the record ready just before it says where its logs
+                # are: that line too, unless it is slow to come
+                ready_at = ready_at or time.monotonic()
+                if said_up or time.monotonic() - ready_at > 5.0:
+                    return 0
             if time.monotonic() > deadline:
                 child.terminate()
                 raise CommandError(f"the stack did not come up within {args.timeout:g} s; "
