@@ -42,7 +42,8 @@ SMALL_MARGIN_S = 0.3
 def ours_command() -> list[str]:
     """How a user starts ``specrepair``: the command beside this interpreter (the compiled
     launcher, or pip's script where it was not built)."""
-    script = Path(sys.executable).with_name("specrepair")
+    from services.cli.launcher import default_target
+    script = default_target()
     return [str(script)] if script.is_file() else [sys.executable, "-m", "services.cli"]
 
 

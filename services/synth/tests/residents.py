@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 import signal
@@ -119,3 +120,10 @@ def kill_the_command_midway(env, caller: list[str]) -> tuple[int, str]:
     os.kill(children[0], signal.SIGKILL)
     _, stderr = running.communicate(timeout=30)
     return running.returncode, stderr
+
+
+def verdict_without_time(text: str) -> dict:
+    """``synth --json``'s document without its ``seconds``, which differ from run to run."""
+    document = json.loads(text)
+    document.pop("seconds")
+    return document

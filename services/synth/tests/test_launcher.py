@@ -3,7 +3,6 @@ Python for everything else, the same command either way."""
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -16,7 +15,7 @@ from services.cli import launcher
 from services.synth import resident
 from services.synth.tests.residents import (SLOW, SPEC, environment, kill_the_command_midway,
                                             residents, serve_with_packages, socket_of, synth,
-                                            upgrade, wait_for_resident)
+                                            upgrade, verdict_without_time, wait_for_resident)
 
 # (CI installs a compiler and sets SPECREPAIR_REQUIRE_COMPILER: there these tests must run)
 pytestmark = pytest.mark.skipif(
@@ -69,11 +68,6 @@ def started_resident(env) -> Path:
     return wait_for_resident(env)
 
 
-def _verdict(text: str) -> dict:
-    document = json.loads(text)
-    document.pop("seconds")
-    return document
-
 
 def test_it_builds_without_a_warning_and_is_told_from_pips_script(built, tmp_path):
     assert launcher.is_compiled(built["real"])
@@ -87,7 +81,7 @@ def test_a_resident_answers_synth_the_same_as_the_command_alone(built, env, tmp_
     alone = synth({**env, resident.ENV: "0"}, SPEC, "--json")
     served = run(built["fake"], env, "synth", SPEC, "--json")
     assert served.returncode == 0 and served.stderr == ""
-    assert _verdict(served.stdout) == _verdict(alone.stdout)
+    assert verdict_without_time(served.stdout) == verdict_without_time(alone.stdout)
     # the caller's working directory, its relative paths and its exit status and messages
     work = tmp_path / "work"
     work.mkdir()
@@ -140,7 +134,8 @@ def test_every_other_command_goes_to_python_with_its_arguments_as_given(built, e
 def test_real_python_runs_what_no_resident_answers_and_starts_one(built, env, tmp_path):
     alone = synth({**env, resident.ENV: "0"}, SPEC, "--json")
     first = run(built["real"], env, "synth", SPEC, "--json")
-    assert first.returncode == 0 and _verdict(first.stdout) == _verdict(alone.stdout)
+    assert first.returncode == 0
+    assert verdict_without_time(first.stdout) == verdict_without_time(alone.stdout)
     wait_for_resident(env)
     assert run(built["real"], env, "synth", SPEC, "--json").returncode == 0
     helped = run(built["real"], env, "--help")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
@@ -17,7 +16,7 @@ from services.synth import resident
 from services.synth.tests.residents import (ASK, ROOT, SLOW, SPEC, ask, environment,
                                             kill_the_command_midway, residents,
                                             serve_with_packages, synth, upgrade,
-                                            wait_for_resident)
+                                            verdict_without_time, wait_for_resident)
 
 
 @pytest.fixture
@@ -31,11 +30,12 @@ def test_the_first_command_starts_a_resident_and_the_next_is_answered_the_same_w
                                                                                    tmp_path):
     alone = synth({**env, resident.ENV: "0"}, SPEC, "--json")
     first = synth(env, SPEC, "--json")    # starts the resident; its pipes close at once
-    assert first.returncode == 0 and _verdict(first.stdout) == _verdict(alone.stdout)
+    assert first.returncode == 0
+    assert verdict_without_time(first.stdout) == verdict_without_time(alone.stdout)
     wait_for_resident(env)
     served = ask(env, SPEC, "--json")
     assert served.stderr.strip() == "SERVED 0"
-    assert _verdict(served.stdout) == _verdict(alone.stdout)
+    assert verdict_without_time(served.stdout) == verdict_without_time(alone.stdout)
     # the caller's working directory: a relative spec and a relative output file
     work = tmp_path / "work"
     work.mkdir()
@@ -55,11 +55,6 @@ def test_the_first_command_starts_a_resident_and_the_next_is_answered_the_same_w
     assert missing.stderr.splitlines() == [*alone.stderr.splitlines(), "SERVED 2"]
     assert alone.returncode == 2
 
-
-def _verdict(text: str) -> dict:
-    document = json.loads(text)
-    document.pop("seconds")
-    return document
 
 
 def test_ctrl_c_reaches_the_command_the_resident_runs(env):
