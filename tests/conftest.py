@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -14,13 +13,8 @@ from common import credentials
 from common.client import BusClient
 from common.config import client_config, router_config
 from common.runner import Service
+from common.stack import free_endpoint
 from tests.waiting import wait_for
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
 
 
 def stack_client(endpoint: str, home: str | Path, identity: str) -> BusClient:
@@ -34,7 +28,7 @@ def stack_client(endpoint: str, home: str | Path, identity: str) -> BusClient:
 @pytest.fixture
 def router() -> Iterator[str]:
     """A router session listening on a free port; yields its endpoint."""
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = free_endpoint()
     with zenoh.open(router_config([endpoint])):
         yield endpoint
 

@@ -22,7 +22,6 @@ stack with the simulation, the victim as ``specrepair session --out``.
 from __future__ import annotations
 
 import json
-import os
 import queue
 import subprocess
 import sys
@@ -44,7 +43,8 @@ from common.propositions import sensor_valuation
 from common.runner import Service
 from common.scenes import Scene, SceneObject, load_scene
 from services.dialog.client import DialogClient, new_session_id, new_session_token
-from tests.conftest import RunningService, free_port, stack_client
+from tests.stacks import detached_stack
+from tests.conftest import RunningService, stack_client
 from tests.waiting import wait_for
 
 INSTRUCTION = "Pick up the blue cube with your right hand"
@@ -54,11 +54,6 @@ FORGED_WORLD = Scene(name="forged", task="sorting", objects=[
     SceneObject(id="bin_left", type="bin", side="left", position=(0.45, 0.55), lid=False),
     SceneObject(id="bin_right", type="bin", side="right", position=(0.45, -0.55), lid=False)])
 EVIL_TEXT = "Done: the task is complete (forged)."
-
-
-def specrepair(*args: str, env: dict, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "services.cli", *args], env=env, text=True,
-                          capture_output=True, timeout=timeout)
 
 
 def _raw_utterance(**fields) -> bytes:
@@ -175,20 +170,12 @@ class StandInRobot:
 @pytest.fixture(scope="module")
 def fast_stack(tmp_path_factory):
     home = tmp_path_factory.mktemp("attacks")
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    env = dict(os.environ, SPECREPAIR_HOME=str(home), SPECREPAIR_DIALOG_SPEECH="0")
-    env.pop("SPECREPAIR_ZENOH_CONNECT", None)
-    up = specrepair("up", "--detach", "--listen", endpoint, "--services",
-                    "grounder,synth,dialog", "--timeout", "120", env=env, timeout=200)
-    assert up.returncode == 0, up.stderr
-    try:
+    with detached_stack(home, services=["grounder", "synth", "dialog"]) as up:
         made = {i: credentials.load(i, home / "auth") for i in credentials.IDENTITIES}
         stand_in = StandInRobot()
-        with RunningService(stand_in.robot, endpoint, made["robot"]), \
-                RunningService(stand_in.perception, endpoint, made["perception"]):
-            yield {"endpoint": endpoint, "env": env, "home": home, "stand_in": stand_in}
-    finally:
-        specrepair("down", env=env)
+        with RunningService(stand_in.robot, up.endpoint, made["robot"]), \
+                RunningService(stand_in.perception, up.endpoint, made["perception"]):
+            yield {"endpoint": up.endpoint, "env": up.env, "home": home, "stand_in": stand_in}
 
 
 def test_a_session_completes_unchanged_while_a_client_with_the_cli_credentials_attacks(
@@ -268,14 +255,9 @@ def test_the_monitor_never_sees_an_utterance_so_a_token_never_leaks(fast_stack):
 @pytest.mark.slow
 def test_the_whole_stack_under_attack_completes_a_recorded_session_unchanged(tmp_path):
     home = tmp_path / "home"
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    env = dict(os.environ, SPECREPAIR_HOME=str(home), SPECREPAIR_DIALOG_SPEECH="0")
-    env.pop("SPECREPAIR_ZENOH_CONNECT", None)
-    up = specrepair("up", "--detach", "--listen", endpoint, "--timeout", "180", env=env,
-                    timeout=300)
-    assert up.returncode == 0, up.stderr
     out, evil = tmp_path / "out", tmp_path / "evil"
-    try:
+    with detached_stack(home, timeout_s=180) as up:
+        endpoint, env = up.endpoint, up.env
         with stack_client(endpoint, home, "cli") as attacker_bus, \
                 stack_client(endpoint, home, "cli") as observer_bus:
             attacker = Attacker(attacker_bus)
@@ -315,8 +297,6 @@ def test_the_whole_stack_under_attack_completes_a_recorded_session_unchanged(tmp
                                                         token=attacker.token))
             done = attacker.monitor.next(lambda k, m: k == keys.SAY and m.session_id == own
                                          and m.kind == "done", timeout=600)
-    finally:
-        specrepair("down", env=env)
     assert result["task_complete"] and result["executed"]
     assert msgspec.convert(result["final_world"], type=Scene) == real.final_world
     assert result["final_world"]["name"] != "forged"

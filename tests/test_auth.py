@@ -33,8 +33,8 @@ from common.config import (BusConfigError, check_listen, client_config, is_loopb
 from common.credentials import Credential, CredentialError
 from common.messages import GroundReply, RobotStatus, Say, Utterance, WorldState
 from common.scenes import load_scene
-from services.cli.stack import local_endpoint
-from tests.conftest import free_port
+from common.stack import local_endpoint
+from common.stack import free_endpoint, free_port
 from tests.waiting import wait_for
 
 SCENE = load_scene("sorting-01")
@@ -164,7 +164,7 @@ class SecureRouter:
     def __init__(self, directory: Path):
         self.credentials = credentials.ensure(directory)
         self.users = credentials.users_path(directory)
-        self.endpoint = f"tcp/127.0.0.1:{free_port()}"
+        self.endpoint = free_endpoint()
 
     def client(self, identity: str | None) -> BusClient:
         credential = None if identity is None else self.credentials[identity]
@@ -347,7 +347,7 @@ def test_the_compose_router_config_is_the_same_router(tmp_path):
     assert document["transport"]["auth"]["usrpwd"]["dictionary_file"] == \
         "/run/secrets/specrepair-users"
     assert document["access_control"]["default_permission"] == "deny"
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = free_endpoint()
     document["listen"]["endpoints"] = [endpoint]
     document["transport"]["auth"]["usrpwd"]["dictionary_file"] = str(directory / "users.txt")
     local = tmp_path / "router.json5"
@@ -407,7 +407,7 @@ def test_up_listens_beyond_loopback_over_tls_with_a_loopback_endpoint_for_its_se
     cert, key = certificate
     env = dict(os.environ, SPECREPAIR_HOME=str(tmp_path))
     env.pop("SPECREPAIR_ZENOH_CONNECT", None)
-    local, remote = f"tcp/127.0.0.1:{free_port()}", f"tls/0.0.0.0:{free_port()}"
+    local, remote = free_endpoint(), f"tls/0.0.0.0:{free_port()}"
     # The router alone (no services): what is tested is where and how it listens.
     up = _cli("up", "--detach", "--listen", remote, "--listen", local, "--services", "",
               "--tls-cert", str(cert), "--tls-key", str(key), "--timeout", "60", env=env,

@@ -24,19 +24,15 @@ from common.client import NoReply, RemoteError
 from common.messages import GroundRequest, SceneRequest, SynthRequest, WorldQuery
 from common.scenes import load_scene
 from common.spec import Conjunct, Spec, Variable
-from services.cli.stack import StackRecord, is_running
+from common.stack import StackRecord, is_running
 from services.dialog.client import DialogClient
-from tests.conftest import free_port, stack_client
+from tests.conftest import stack_client
+from tests.stacks import detached_stack, specrepair
 from tests.waiting import wait_for
 
 PAPER_SORTING = "Pick up the blue cube with your right hand"
 SCENES = Path(__file__).parent / "scenes"
 PAPER_STACKING = "Take the red cube"
-
-
-def specrepair(*args: str, env: dict, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "services.cli", *args], env=env, text=True,
-                          capture_output=True, timeout=timeout)
 
 
 PROBES = {
@@ -53,26 +49,17 @@ PROBES = {
 @contextmanager
 def running_stack(home: Path):
     """`specrepair up --detach` on a free port under ``home``; down again on leaving."""
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    env = dict(os.environ, SPECREPAIR_HOME=str(home), SPECREPAIR_DIALOG_SPEECH="0")
-    env.pop("SPECREPAIR_ZENOH_CONNECT", None)
-    up = specrepair("up", "--detach", "--listen", endpoint, "--timeout", "120", env=env,
-                    timeout=200)
-    assert up.returncode == 0, up.stderr
-    try:
-        with stack_client(endpoint, home, "dialog") as client:  # the dialog asks them
-            missing = []
-            for name, (key, example) in PROBES.items():
-                try:
-                    client.request(key, example(), timeout=60)
-                except RemoteError as exc:
-                    if exc.error.code == "not_implemented":
-                        missing.append(name)
-                except NoReply:
-                    missing.append(f"{name} (no reply)")
-        yield {"endpoint": endpoint, "env": env, "home": home, "missing": missing}
-    finally:
-        specrepair("down", env=env)
+    with detached_stack(home) as up, stack_client(up.endpoint, home, "dialog") as client:  # the dialog asks them
+        missing = []
+        for name, (key, example) in PROBES.items():
+            try:
+                client.request(key, example(), timeout=60)
+            except RemoteError as exc:
+                if exc.error.code == "not_implemented":
+                    missing.append(name)
+            except NoReply:
+                missing.append(f"{name} (no reply)")
+        yield {"endpoint": up.endpoint, "env": up.env, "home": home, "missing": missing}
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,8 @@ from services.cli import main
 from services.dialog.service import build
 from services.dialog.tests.test_loop import sorting_case
 from services.dialog.tests.test_service import fake_services
-from tests.conftest import RunningService, free_port
+from common.stack import free_endpoint
+from tests.conftest import RunningService
 
 
 def _stuck_planner() -> tuple[Service, threading.Event, threading.Event]:
@@ -64,7 +65,7 @@ def _run_session(endpoint: str, capsys, while_planning) -> tuple[int, str]:
 
 
 def test_a_dialog_that_dies_mid_session_is_said_and_the_session_exits_1(capsys):
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = free_endpoint()
     with zenoh.open(router_config([endpoint])):
         status, err = _run_session(endpoint, capsys, lambda dialog: dialog.stop())
     assert status == 1
@@ -72,7 +73,7 @@ def test_a_dialog_that_dies_mid_session_is_said_and_the_session_exits_1(capsys):
 
 
 def test_a_router_that_dies_mid_session_is_said_and_the_session_exits_1(capsys):
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = free_endpoint()
     router = zenoh.open(router_config([endpoint]))
     status, err = _run_session(endpoint, capsys, lambda dialog: router.close())
     assert status == 1

@@ -23,7 +23,8 @@ from services.dialog.store import SessionStore
 from services.dialog.tests.fakes import FakeStack, FakeSynth
 from services.dialog.tests.test_clarify import PICK, WHICH_BLUE, blue_cubes, case, picked
 from services.dialog.tests.test_service import fake_services
-from tests.conftest import RunningService, free_port
+from common.stack import free_endpoint
+from tests.conftest import RunningService
 
 BLUE = Assumption(formula="observed_cube_blue", literals={"observed_cube_blue": True})
 RED = Assumption(formula="observed_cube_red", literals={"observed_cube_red": True})
@@ -33,7 +34,7 @@ RED = Assumption(formula="observed_cube_red", literals={"observed_cube_red": Tru
 def stack(tmp_path_factory) -> Iterator[tuple[str, FakeStack, SessionStore]]:
     """A router, the dialog and fake services: "the blue cube" of sorting-03 fits two cubes,
     and the task needs two assumptions, each asked about in turn."""
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    endpoint = free_endpoint()
     _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
     fake.synth = FakeSynth(ranked=[BLUE, RED], repairs=[{BLUE.formula, RED.formula}])
     store = SessionStore(tmp_path_factory.mktemp("session-cmd") / "sessions.sqlite")

@@ -7,7 +7,6 @@ import os
 import signal
 import stat
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -16,8 +15,9 @@ from common import access, credentials
 from common.client import BusClient, RemoteError, Unreachable
 from common.config import client_config
 from common.keys import CONTRACTS, SERVICES
-from services.cli.stack import ProcessRecord, StackRecord, is_running
-from tests.conftest import free_port, stack_client
+from common.stack import ProcessRecord, StackRecord, is_running
+from tests.conftest import stack_client
+from tests.stacks import detached_stack, specrepair
 from tests.message_examples import EXAMPLES
 from tests.waiting import wait_for
 
@@ -26,22 +26,12 @@ import msgspec
 JUNK = [b"", b"\x00", b"null", b"[1,2]", b"{\"x\": 1", b"\xff" * 64, "€".encode(), b"{}" * 10]
 
 
-def specrepair(*args: str, env: dict, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "services.cli", *args], env=env, text=True,
-                          capture_output=True, timeout=timeout)
-
-
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
     home = tmp_path_factory.mktemp("specrepair-home")
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
-    env = dict(os.environ, SPECREPAIR_HOME=str(home))
-    env.pop("SPECREPAIR_ZENOH_CONNECT", None)
-    up = specrepair("up", "--detach", "--listen", endpoint, "--timeout", "90", env=env, timeout=150)
-    assert up.returncode == 0, up.stderr
-    record = msgspec.json.decode((home / "run" / "stack.json").read_bytes(), type=StackRecord)
-    yield endpoint, env, record, up
-    specrepair("down", env=env)
+    with detached_stack(home, timeout_s=90, speech=True) as up:
+        record = msgspec.json.decode((home / "run" / "stack.json").read_bytes(), type=StackRecord)
+        yield up.endpoint, up.env, record, up.up
 
 
 def test_up_brings_all_five_alive_and_says_where_logs_are(stack):
@@ -129,19 +119,14 @@ def test_a_process_killed_hard_is_restarted_and_everything_comes_alive_again(sta
     assert f"{victim} exited with status -9" in log and "restarting it" in log
 
 
-def test_down_stops_every_process_it_started_and_no_stack_of_one_command(stack, monkeypatch):
-    from services.cli.stack import Stack
+def test_down_stops_every_process_it_started_and_no_stack_of_one_command(stack):
+    from common.stack import local_stack
 
     endpoint, env, _, _ = stack
     record = _record(env)  # restarted processes have new pids
-    monkeypatch.setenv("SPECREPAIR_HOME", env["SPECREPAIR_HOME"])
-    own = Stack(f"tcp/127.0.0.1:{free_port()}", ["grounder"], recorded=False)  # session --local's
-    own.start(progress=lambda line: None)
-    try:
+    with local_stack(["grounder"], environ=env) as own:  # session --local's
         down = specrepair("down", "--json", env=env)
         assert all(is_running(r) for r, _ in own.processes)  # not the detached stack's
-    finally:
-        own.stop()
     assert down.returncode == 0
     assert sorted(json.loads(down.stdout)["stopped"]) == sorted([*SERVICES, "router"])
     wait_for(lambda: not any(is_running(p) for p in record.processes), what="every process to exit")

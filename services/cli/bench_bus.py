@@ -24,17 +24,10 @@ from common.codec import reply_codec, request_codec
 from common.config import client_config, router_config
 from common.runner import Service
 from common.scenes import load_scene
-from services.cli.stack import wait_until
+from common.stack import free_endpoint, wait_until
 
 RAW_KEY = "specrepair/bench/raw"
 GOAL_RATIO = 1.20
-
-
-def _free_endpoint() -> str:
-    import socket
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return f"tcp/127.0.0.1:{sock.getsockname()[1]}"
 
 
 def _ground_sized() -> tuple[m.GroundRequest, m.GroundReply]:
@@ -85,7 +78,7 @@ def run_bench(rounds: int = 10, per_round: int = 200, warmup_s: float = 1.0,
     """Median round trips (ms) of raw Zenoh and of the runner, and their ratio."""
     request, _ = _ground_sized()
     payload = request_codec(keys.GROUND).encode(request)
-    endpoint = _free_endpoint()
+    endpoint = free_endpoint()
     with zenoh.open(router_config([endpoint])), \
             subprocess.Popen([sys.executable, "-m", "services.cli.bench_bus", endpoint],
                              stdin=subprocess.PIPE) as server, \

@@ -139,27 +139,15 @@ def bus(args: argparse.Namespace) -> Iterator[BusClient]:
             raise CommandError(f"cannot reach the bus ({exc}); is the stack up?",
                                status=1) from None
         return
-    from services.cli.stack import Stack, StackError
+    from common.stack import StackError, local_stack
 
-    endpoint = f"tcp/127.0.0.1:{_free_port()}"
-    local = Stack(endpoint, recorded=False)  # beside any detached stack, untouched by down
-    try:
-        local.start(progress=lambda line: print(line, file=sys.stderr, flush=True))
-    except StackError as exc:
-        raise CommandError(f"cannot start a local stack: {exc}", status=1) from None
-    try:
-        with BusClient(client_config([endpoint], identity=CLI)) as client:
-            yield client
-    finally:
-        local.stop()
-
-
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
+    with contextlib.ExitStack() as resources:
+        try:  # beside any detached stack, untouched by down
+            stack = resources.enter_context(local_stack(
+                progress=lambda line: print(line, file=sys.stderr, flush=True)))
+        except StackError as exc:
+            raise CommandError(f"cannot start a local stack: {exc}", status=1) from None
+        yield resources.enter_context(stack.client())
 
 
 class Answers:

@@ -18,7 +18,7 @@ from common.client import BusClient, Unreachable
 from common.config import (DEFAULT_ENDPOINT, TLS_CERT_ENV, TLS_KEY_ENV, BusConfigError,
                            check_listen, client_config, router_config, tls_settings)
 from common.keys import SERVICES
-from services.cli import stack
+from common import stack
 from services.cli.errors import CommandError
 from services.cli.output import add_bus_arguments, print_json
 

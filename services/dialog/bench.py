@@ -14,7 +14,6 @@ from __future__ import annotations
 import contextlib
 import os
 import queue
-import socket
 import statistics
 import tempfile
 import time
@@ -39,8 +38,7 @@ def run_bench(out: Callable[[str], None] = print, *, endpoint: str | None = None
               rounds: int = ROUNDS) -> dict:
     """Measure both latencies on a local stack (or the stack at ``endpoint``)."""
     try:
-        with _stack(endpoint, out) as address, \
-                BusClient(client_config([address], identity="cli")) as client:
+        with _bus(endpoint) as client:
             _session(client, scene=SCENE, timeout=120.0)  # loads the scene, warms every cache
             first, after = [], []
             for _ in range(rounds):
@@ -99,30 +97,20 @@ def _until(dialog: DialogClient, kinds: tuple[str, ...], timeout: float):
 
 
 @contextlib.contextmanager
-def _stack(endpoint: str | None, out: Callable[[str], None]) -> Iterator[str]:
+def _bus(endpoint: str | None) -> Iterator[BusClient]:
+    """A client of the stack at ``endpoint``, or of a local stack of its own (speech off, in a
+    home of its own) started for the duration."""
     if endpoint is not None:
-        yield endpoint
+        with BusClient(client_config([endpoint], identity="cli")) as client:
+            yield client
         return
-    from services.cli.stack import Stack, StackError
+    from common.stack import StackError, local_stack
 
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    address = f"tcp/127.0.0.1:{port}"
-    saved = {k: os.environ.get(k) for k in ("SPECREPAIR_HOME", "SPECREPAIR_DIALOG_SPEECH")}
-    with tempfile.TemporaryDirectory(prefix="specrepair-bench-") as home:
-        os.environ.update(SPECREPAIR_HOME=home, SPECREPAIR_DIALOG_SPEECH="0")
-        local = Stack(address, recorded=False)
+    with tempfile.TemporaryDirectory(prefix="specrepair-bench-") as home, \
+            contextlib.ExitStack() as resources:
+        environ = dict(os.environ, SPECREPAIR_HOME=home, SPECREPAIR_DIALOG_SPEECH="0")
         try:
-            try:
-                local.start(progress=lambda line: None)
-            except StackError as exc:
-                raise BenchUnavailable(f"cannot start a local stack: {exc}") from None
-            yield address
-        finally:
-            local.stop()
-            for key, value in saved.items():
-                if value is None:
-                    os.environ.pop(key, None)
-                else:
-                    os.environ[key] = value
+            stack = resources.enter_context(local_stack(environ=environ))
+        except StackError as exc:
+            raise BenchUnavailable(f"cannot start a local stack: {exc}") from None
+        yield resources.enter_context(stack.client())

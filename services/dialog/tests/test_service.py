@@ -26,13 +26,14 @@ from services.dialog.store import SessionStore
 from services.dialog.tests.fakes import FakeGrounder
 from services.dialog.tests.test_clarify import PICK, WHICH_BLUE, blue_cubes, case, picked
 from services.dialog.tests.test_loop import sorting_case
-from tests.conftest import RunningService, free_port
+from common.stack import free_endpoint
+from tests.conftest import RunningService
 from tests.waiting import wait_for
 
 
 @pytest.fixture
 def endpoint() -> Iterator[str]:
-    address = f"tcp/127.0.0.1:{free_port()}"
+    address = free_endpoint()
     with zenoh.open(router_config([address])):
         yield address
 

@@ -10,8 +10,13 @@ while it keeps exiting within a minute of its start. The services find a restart
 themselves (Zenoh clients reconnect), and the dialog and the command line learn of any lost
 service from its liveliness token. ``down`` stops the supervisor, which stops the rest.
 
-A stack started for one command (``session --local``) is not recorded: it runs beside a detached
-stack on another port, and ``down`` does not touch it.
+A stack started for one command or one program (``local_stack``: ``session --local``, the
+conversation API's ``Conversation.local``, the benches, the tests) is not recorded: it runs beside
+a detached stack on a free port of its own, and ``down`` does not touch it. ``free_port`` is the
+one way the project picks a free loopback port.
+
+This module imports only ``common``: the front ends (``services.cli``, the web page) and the
+benches start stacks through it; the services are started as processes, never imported.
 
 Before anything starts, the stack's credentials are made if they are missing
 (``prepare_credentials``): every service and the command line then authenticate with their own,
@@ -29,7 +34,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 
 import msgspec
@@ -76,8 +81,8 @@ def record_path() -> Path:
     return state_dir() / "run" / "stack.json"
 
 
-def log_dir() -> Path:
-    return state_dir() / "logs"
+def log_dir(environ: Mapping[str, str] | None = None) -> Path:
+    return state_dir(environ) / "logs"
 
 
 def _start_ticks(pid: int) -> int | None:
@@ -125,13 +130,13 @@ COMPOSE_USERS_FILE = "/run/secrets/specrepair-users"
 COMPOSE_LISTEN = "tcp/0.0.0.0:7447"
 
 
-def prepare_credentials() -> Path:
+def prepare_credentials(environ: Mapping[str, str] | None = None) -> Path:
     """Make the stack's credentials where they are missing, and the compose router's config to
     match; the router's users file. StackError if they cannot be made or read."""
-    directory = credentials.auth_dir()
+    directory = credentials.auth_dir(environ)
     try:
         # The state directory holds the sessions and recordings too: only its owner reads it.
-        credentials.private_dir(state_dir())
+        credentials.private_dir(state_dir(environ))
         credentials.ensure(directory)
         # compose.yaml mounts this as the official router's config, the users file as a secret.
         document = router_document([COMPOSE_LISTEN], users_file=COMPOSE_USERS_FILE)
@@ -197,7 +202,7 @@ class Stack:
 
     def __init__(self, listen: str | Sequence[str] = DEFAULT_ENDPOINT,
                  services: Sequence[str] = SERVICES, *, tls: Tls | None = None,
-                 recorded: bool = True):
+                 recorded: bool = True, environ: Mapping[str, str] | None = None):
         unknown = sorted(set(services) - set(SERVICES))
         if unknown:
             raise StackError(f"unknown service(s) {', '.join(unknown)}; known: {', '.join(SERVICES)}")
@@ -214,7 +219,11 @@ class Stack:
         # ``recorded``: the stack of ``up`` (one per state directory, in the record that
         # ``down`` reads); otherwise one command's own, with logs of its own.
         self.recorded = recorded
-        self.logs = log_dir() if recorded else log_dir() / f"local-{endpoint_port(self.endpoint)[1]}"
+        # The environment the stack's processes start from (``SPECREPAIR_HOME`` and the
+        # services' settings); by default this process's own.
+        self.environ = dict(os.environ if environ is None else environ)
+        logs = log_dir(self.environ)
+        self.logs = logs if recorded else logs / f"local-{endpoint_port(self.endpoint)[1]}"
         self.processes: list[tuple[ProcessRecord, subprocess.Popen]] = []
         self.ready = False
         self._restarts: dict[str, tuple[int, float]] = {}  # name -> (quick exits, when due)
@@ -225,7 +234,7 @@ class Stack:
 
     def _environ(self) -> dict[str, str]:
         """The environment of the stack's processes (and of its own client)."""
-        env = dict(os.environ, **{CONNECT_ENV: self.endpoint})
+        env = dict(self.environ, **{CONNECT_ENV: self.endpoint})
         if self.tls is not None and protocol(self.endpoint) in TLS_PROTOCOLS:
             env.setdefault(TLS_CA_ENV, self.tls.certificate)
         return env
@@ -239,7 +248,7 @@ class Stack:
         for endpoint in self.listen:
             if port_open(endpoint):
                 raise StackError(f"{endpoint} is already in use by another program")
-        prepare_credentials()
+        prepare_credentials(self.environ)
         self.logs.mkdir(parents=True, exist_ok=True)
         router = [sys.executable, "-m", "services.cli", "router"]
         for endpoint in self.listen:
@@ -303,6 +312,11 @@ class Stack:
                 return not missing
             wait_until(all_alive, timeout_s, f"services {', '.join(sorted(missing))} to come alive",
                        self._check_children)
+
+    def client(self, identity: str = credentials.CLI) -> BusClient:
+        """A client of this stack (not yet open: use it in a ``with``), authenticated as
+        ``identity`` with the stack's credentials."""
+        return BusClient(client_config([self.endpoint], self._environ(), identity=identity))
 
     def supervise(self, stop_requested: Callable[[], bool],
                   progress: Callable[[str], None] = print, poll_s: float = 0.2) -> None:
@@ -417,3 +431,33 @@ def down(grace_s: float = 20.0) -> list[str]:
 
 def record_summary(record: StackRecord) -> str:
     return json.dumps({p.name: p.pid for p in record.processes})
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port nobody listens on at ``host`` now (the kernel's pick)."""
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as sock:
+        sock.bind((host, 0))
+        return sock.getsockname()[1]
+
+
+def free_endpoint() -> str:
+    """A loopback Zenoh endpoint on a free port: ``tcp/127.0.0.1:PORT``."""
+    return f"tcp/127.0.0.1:{free_port()}"
+
+
+@contextlib.contextmanager
+def local_stack(services: Sequence[str] = SERVICES, *,
+                environ: Mapping[str, str] | None = None,
+                progress: Callable[[str], None] = lambda line: None,
+                timeout_s: float = 60.0) -> Iterator[Stack]:
+    """A stack of its own for the duration: the router on a free loopback port and
+    ``services`` as processes, every one alive before this yields, all stopped on leaving.
+    Not recorded, so ``down`` leaves it alone. ``environ`` (default this process's) is what its
+    processes start from: ``SPECREPAIR_HOME`` says where its credentials, logs and sessions
+    go. StackError if it cannot start."""
+    stack = Stack(free_endpoint(), services, recorded=False, environ=environ)
+    stack.start(progress=progress, timeout_s=timeout_s)  # stops what it started if it fails
+    try:
+        yield stack
+    finally:
+        stack.stop()

@@ -1,0 +1,51 @@
+"""The stack as a user starts it, for the tests that need real processes: ``specrepair up
+--detach`` on a free loopback port, in a home of its own, ``down`` on leaving. (A stack inside
+the test process is ``common.stack.local_stack``.)"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from common.config import CONNECT_ENV
+from common.stack import free_endpoint
+
+
+def specrepair(*args: str, env: dict, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``specrepair ARGS`` as a process, its output captured."""
+    return subprocess.run([sys.executable, "-m", "services.cli", *args], env=env, text=True,
+                          capture_output=True, timeout=timeout)
+
+
+@dataclass(frozen=True)
+class DetachedStack:
+    endpoint: str
+    env: dict
+    home: Path
+    up: subprocess.CompletedProcess  # what ``up --detach`` printed
+
+
+@contextmanager
+def detached_stack(home: str | Path, *, services: Sequence[str] | None = None,
+                   timeout_s: float = 120, speech: bool = False) -> Iterator[DetachedStack]:
+    """``up --detach`` of ``services`` (default all) under ``SPECREPAIR_HOME=home``, the dialog
+    silent unless ``speech``; ``down`` on leaving."""
+    endpoint = free_endpoint()
+    env = dict(os.environ, SPECREPAIR_HOME=str(home))
+    if not speech:
+        env["SPECREPAIR_DIALOG_SPEECH"] = "0"
+    env.pop(CONNECT_ENV, None)
+    argv = ["up", "--detach", "--listen", endpoint, "--timeout", f"{timeout_s:g}"]
+    if services is not None:
+        argv += ["--services", ",".join(services)]
+    up = specrepair(*argv, env=env, timeout=timeout_s + 80)
+    assert up.returncode == 0, up.stderr
+    try:
+        yield DetachedStack(endpoint, env, Path(home), up)
+    finally:
+        specrepair("down", env=env)
