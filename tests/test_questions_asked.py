@@ -11,7 +11,8 @@ from common import keys
 from common.messages import SceneReply, WorldState
 from common.propositions import sensor_valuation
 from common.scenes import load_scene
-from services.dialog.loop import Call, Session
+from services.dialog.actions import Call
+from services.dialog.loop import Session
 from services.grounder.core import ground
 from services.synth.core import synthesize
 from services.synth.service import answer as synth_answer

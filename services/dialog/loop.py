@@ -41,29 +41,29 @@ import itertools
 import logging
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from typing import Any, Literal
 
 import msgspec
 
 from common import keys
-from common.messages import (ActionBinding, Choice, Clarification, ClarificationRecord,
-                             ErrorReply, ExecuteReply, ExecuteRequest, GroundReply,
-                             GroundRequest, PromptRecord, RobotStatus, SceneReply, SceneRequest,
-                             SessionResult, SynthReply, SynthRequest, TranscriptLine, WorldQuery,
-                             WorldState)
+from common.messages import (Choice, Clarification, ClarificationRecord, ErrorReply,
+                             ExecuteReply, ExecuteRequest, GroundReply, GroundRequest,
+                             PromptRecord, RobotStatus, SceneReply, SceneRequest, SessionResult,
+                             SynthReply, SynthRequest, TranscriptLine, WorldQuery, WorldState)
 from common.propositions import initial_state_formula
 from common.scenes import Scene
 from common.slugs_format import write_structuredslugs
 from common.spec import Assumption, Conjunct, Spec
 from common.strategy import Controller, StrategyExcerpt, excerpt
 from services.dialog import answers, hypotheses, prompts
+from services.dialog.actions import (Action, Call, Limits, Outage, Record, SayKind, ServiceName,
+                                     Speak, Watch)
 from services.dialog.captions import caption_lines
+from services.dialog.readings import bindings, chosen_object, shows
 
 log = logging.getLogger(__name__)
 
-ServiceName = Literal["robot", "perception", "grounder", "synth"]
-SayKind = Literal["prompt", "info", "error", "done"]
 State = Literal["new", "loading_scene", "perceiving", "grounding", "confirming", "clarifying",
                 "synthesizing", "asking", "starting_execution", "executing", "done"]
 Stage = Literal["plain", "init", "repair"]
@@ -71,98 +71,6 @@ Stage = Literal["plain", "init", "repair"]
 INIT_STATE_SOURCE = "perceived initial state"
 MAX_HYPOTHESES = 10  # of a spoken instruction, grounded in turn
 TERMINAL = ("done", "failed", "violated", "timeout", "stale_plan")
-
-
-# --- actions ---------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class Call:
-    """Send ``request`` on ``key`` (after ``delay_s``); answer with ``on_reply``/``on_error``,
-    or ``on_no_reply`` when nothing came within ``timeout_s``."""
-
-    id: int
-    service: ServiceName
-    key: str
-    request: Any
-    timeout_s: float
-    delay_s: float = 0.0
-
-
-@dataclass(frozen=True)
-class Speak:
-    """Say ``text`` (the adapter adds the WAV and the sequence number). A ``prompt`` asks
-    which object a phrase means when ``clarification`` is set, a yes/no question about
-    ``assumption`` otherwise."""
-
-    kind: SayKind
-    text: str
-    assumption: Assumption | None = None
-    result: SessionResult | None = None
-    clarification: Clarification | None = None
-
-
-@dataclass(frozen=True)
-class Watch:
-    """Route RobotStatus of ``run_id`` to ``on_status``; ``on_watch_timeout`` past the limit."""
-
-    run_id: str
-    timeout_s: float
-
-
-@dataclass(frozen=True)
-class Record:
-    """Something to write to the session store now.
-
-    Kinds: ``started`` {instruction, scene}; ``line`` {speaker, text}; ``spec`` {text, reason};
-    ``verdict`` {verdict, stage, seconds}; ``assumption`` {formula, literals, question,
-    answer}; ``clarification`` {index, question, phrase, reason, candidates, answer, chosen}
-    (written again, same index, when it is answered or its choice is known);
-    ``controller`` {controller}; ``state`` {state}; ``result`` {result}.
-    """
-
-    kind: Literal["started", "line", "spec", "verdict", "assumption", "clarification",
-                  "controller", "state", "result"]
-    data: dict = field(default_factory=dict)
-
-
-Action = Call | Speak | Watch | Record
-
-
-@dataclass(frozen=True)
-class Limits:
-    """Time limits of every call (seconds) and the retry policy."""
-
-    scene_s: float = 30.0
-    world_s: float = 5.0
-    ground_s: float = 30.0
-    synth_s: float = 60.0            # SynthRequest.time_limit_s; the call waits 10 s longer
-    execute_s: float = 30.0          # for the ExecuteReply
-    run_s: float = 300.0             # ExecuteRequest.time_limit_s, in simulated time
-    # A run is lost when the robot sends no status for this long (it sends one every controller
-    # step; its time limit is simulated time, which a loaded machine makes slower than wall's).
-    status_gap_s: float = 60.0
-    retry_first_s: float = 0.25
-    retry_max_s: float = 4.0
-    outage_s: float = 300.0          # give up on a service that stays unreachable this long
-    # A service that answers "not ready yet" (perception before its first frame of a scene) is
-    # retried this long before the user hears of it; one that does not answer at all, at once.
-    not_ready_s: float = 2.0
-    world_polls: int = 20            # times to re-read a world that is not the loaded scene yet
-    world_poll_s: float = 0.1
-    max_replans: int = 2             # new plans when the world changed before a run started
-    max_questions: int = 10
-    max_clarifications: int = 16     # which-questions in one session (the result keeps 64)
-    # Answers to one phrase's which-question that fit none of its candidates and are asked
-    # about again; one more and the robot says it cannot tell which object is meant.
-    max_misfits: int = 2
-
-
-@dataclass
-class _Outage:
-    service: ServiceName
-    since: float
-    attempts: int = 0
-    announced: bool = False
 
 
 # --- the session -----------------------------------------------------------------------------
@@ -224,7 +132,7 @@ class Session:
         self._configured = False
         self._scene_epoch = 0
         self._world_polls = 0
-        self._outage: _Outage | None = None
+        self._outage: Outage | None = None
         self._ids = itertools.count(1)
         # A spoken instruction's hypotheses, best first, while it is decided which one was
         # said (None once it is, and for typed text): the groundings of those tried so far
@@ -400,7 +308,7 @@ class Session:
 
     def _on_world(self, reply: WorldState) -> list[Action]:
         loaded = self.loaded_scene
-        if loaded is not None and not _shows(reply, loaded, self._scene_epoch) \
+        if loaded is not None and not shows(reply, loaded, self._scene_epoch) \
                 and self._world_polls < self.limits.world_polls:
             # Perception has not seen a frame of the scene just loaded yet.
             self._world_polls += 1
@@ -717,7 +625,7 @@ class Session:
         now = self.clock()
         actions: list[Action] = []
         if self._outage is None or self._outage.service != call.service:
-            self._outage = _Outage(call.service, now)
+            self._outage = Outage(call.service, now)
         outage = self._outage
         if not outage.announced and (not answered or now - outage.since >= self.limits.not_ready_s):
             outage.announced = True
@@ -794,57 +702,3 @@ def replace_prompt(prompt: PromptRecord, answer: str) -> PromptRecord:
     return msgspec.structs.replace(prompt, answer=answer)
 
 
-def chosen_object(reply: GroundReply, span: tuple[int, int], candidates: list[str]) -> str | None:
-    """The one of ``candidates`` that a grounding grounds the phrase at ``span`` (token start,
-    end) to: an object symbol of that phrase, else of a phrase inside it, else the only
-    candidate grounded at all; None when the grounding does not tell. (A phrase around it is
-    no evidence: "the blue cube on the other blue cube" is a blue cube too.)"""
-    start, end = span
-    offered = set(candidates)
-    objects = [o for o in reply.grounding.objects if o.span is not None and o.id in offered]
-    tests = (lambda s: (s.start, s.end) == (start, end),
-             lambda s: start <= s.start and s.end <= end)
-    for fits in tests:
-        found = {o.id for o in objects if fits(o.span)}
-        if len(found) == 1:
-            return found.pop()
-        if found:
-            return None
-    grounded = set(reply.references) | {s.object for s in reply.scopes} \
-        | {o.id for o in reply.grounding.objects}
-    found = offered & grounded
-    return found.pop() if len(found) == 1 else None
-
-
-def _shows(state: WorldState, scene: Scene, epoch: int) -> bool:
-    """Does perception's world show the freshly loaded ``scene``: a frame of its scene epoch or
-    a later one (or, from a robot that counts no epochs, the same name, or the same task and
-    objects)?"""
-    if epoch > 0:
-        return state.scene_epoch >= epoch
-    world = state.world
-    if world.name == scene.name:
-        return True
-    return world.task == scene.task and {o.id for o in world.objects} == {o.id for o in scene.objects}
-
-
-def bindings(grounded: GroundReply | None, controller: Controller | None) -> list[ActionBinding]:
-    """Each action symbol of the grounding scopes as the primitive the robot runs: its
-    proposition, primitive, arm and object. Memory propositions are not action symbols and stay
-    unbound; a proposition the controller does not drive is left out."""
-    if grounded is None:
-        return []
-    outputs = set(controller.outputs) if controller is not None else None
-    found: list[ActionBinding] = []
-    seen: set[tuple[str, str]] = set()
-    for symbol in grounded.grounding.scopes:
-        action = symbol.action
-        target = symbol.scope.object or (action.objects[0] if action.objects else "")
-        if not target or (outputs is not None and action.proposition not in outputs):
-            continue
-        if (action.proposition, target) in seen:
-            continue
-        seen.add((action.proposition, target))
-        found.append(ActionBinding(proposition=action.proposition, primitive=action.type,
-                                   gripper=action.gripper, object=target))
-    return found

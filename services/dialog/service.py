@@ -57,7 +57,8 @@ from common.messages import MAX_TEXT_CHARS, ErrorReply, ExecuteRequest, RobotSta
     SessionId, Utterance
 from common.runner import BadInputCounter, Service
 from services.dialog import prompts
-from services.dialog.loop import Action, Call, Limits, Record, Session, Speak, Watch
+from services.dialog.actions import Action, Call, Limits, Record, Speak, Watch
+from services.dialog.loop import Session
 from services.dialog.ownership import may_speak, token_digest
 from services.dialog.store import SessionStore, StoreError
 

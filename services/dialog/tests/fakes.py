@@ -18,7 +18,8 @@ from common.scenes import Scene, load_scene
 from common.slugs_format import parse_structuredslugs
 from common.spec import Assumption, Conjunct, Spec
 from common.strategy import Controller, StrategyState
-from services.dialog.loop import Action, Call, Record, Session, Speak, Watch
+from services.dialog.actions import Action, Call, Record, Speak, Watch
+from services.dialog.loop import Session
 
 SPECS = Path(__file__).resolve().parents[2] / "synth" / "tests" / "specs"
 

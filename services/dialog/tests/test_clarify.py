@@ -12,7 +12,8 @@ from common.grounding import Span
 from common.messages import Candidate, Choice, GroundReply
 from common.scenes import load_scene
 from common.spec import Assumption
-from services.dialog.loop import Call, Record, Session, Speak
+from services.dialog.actions import Call, Record, Speak
+from services.dialog.loop import Session
 from services.dialog.store import SessionStore
 from services.dialog.tests.fakes import (FakeGrounder, FakeStack, FakeSynth, Unclear, grounding,
                                          mention, paper_spec, records, says, scope)
@@ -282,7 +283,7 @@ def test_a_grounder_that_is_down_after_the_answer_gets_the_choice_when_it_is_bac
 
 def test_the_object_chosen_is_the_candidate_grounded_at_the_phrase_when_that_tells():
     from common.grounding import GroundingSet
-    from services.dialog.loop import chosen_object
+    from services.dialog.readings import chosen_object
 
     def reply(*objects, references=()):
         return GroundReply(task="stacking", grounding=GroundingSet(objects=list(objects)),

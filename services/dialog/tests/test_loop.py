@@ -8,7 +8,8 @@ from common import keys
 from common.messages import ErrorReply, GroundReply, RobotStatus, SynthRequest
 from common.scenes import load_scene
 from common.spec import Assumption, Conjunct
-from services.dialog.loop import Call, Limits, Session, Speak
+from services.dialog.actions import Call, Limits, Speak
+from services.dialog.loop import Session
 from services.dialog.tests.fakes import (FakeStack, FakeSynth, grounding, paper_spec, records,
                                          says, scope)
 
@@ -526,7 +527,7 @@ def test_no_hypothesis_that_grounds_is_said_back_and_asked_again():
 
 
 def test_a_run_that_keeps_reporting_is_watched_on_and_one_that_falls_silent_is_lost():
-    from services.dialog.loop import Watch
+    from services.dialog.actions import Watch
     session, stack, now = clocked_sorting_case()
     stack.run(session, session.on_utterance("Pick up the blue block with your right hand"))
     queue, watches = list(session.on_utterance("yes")), []

@@ -20,7 +20,7 @@ from common.messages import (ExecuteReply, RobotStatus, Say, SceneReply, Utteran
 from common.propositions import sensor_valuation
 from common.runner import Service
 from common.scenes import load_scene
-from services.dialog.loop import Limits
+from services.dialog.actions import Limits
 from services.dialog.service import build
 from services.dialog.store import SessionStore
 from services.dialog.tests.fakes import FakeGrounder

@@ -7,7 +7,7 @@ import subprocess
 import sys
 import textwrap
 
-from services.dialog.loop import Record
+from services.dialog.actions import Record
 from services.dialog.store import SessionStore
 from services.dialog.tests.test_loop import sorting_case
 
