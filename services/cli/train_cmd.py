@@ -51,16 +51,17 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _train_grounder(args: argparse.Namespace) -> dict:
-    from services.grounder import corpus
-    from services.grounder.model import DEFAULT_L2, packaged_model_path, train
+    from services.grounder import corpus, corpus_build
+    from services.grounder.model import packaged_model_path
+    from services.grounder.training import DEFAULT_L2, train, training_examples
     if not args.no_rebuild:
-        annotations = corpus.build()
+        annotations = corpus_build.build()
         bad = [a for a in annotations if a.problems]
         if bad:
             raise CommandError(f"{len(bad)} corpus entries do not check out, first "
                                f"{bad[0].entry.id}: {bad[0].problems[0]}")
     entries = corpus.load_corpus()
-    model = train(corpus.training_examples(entries), l2=args.l2 if args.l2 else DEFAULT_L2)
+    model = train(training_examples(entries), l2=args.l2 if args.l2 else DEFAULT_L2)
     out = args.out or str(packaged_model_path())
     try:
         model.save(out)

@@ -11,8 +11,9 @@ import sys
 import time
 
 from services.grounder.core import ground
-from services.grounder.corpus import corpus_scene, load_corpus, training_examples
-from services.grounder.model import default_model, train
+from services.grounder.corpus import corpus_scene, load_corpus
+from services.grounder.model import default_model
+from services.grounder.training import train, training_examples
 from services.grounder.tagger import split_sentences, tag, tokenize
 
 MEDIAN_REFERENCE_S = 0.020

@@ -15,8 +15,9 @@ import time
 from dataclasses import dataclass
 
 from services.grounder.core import analyze
-from services.grounder.corpus import corpus_scene, CorpusEntry, load_corpus, training_examples
-from services.grounder.model import DEFAULT_L2, DCGModel, train
+from services.grounder.corpus import CorpusEntry, corpus_scene, load_corpus
+from services.grounder.model import DCGModel
+from services.grounder.training import DEFAULT_L2, train, training_examples
 from services.grounder.tagger import tag, tokenize
 
 PAPER = {"stacking": (19, 21), "sorting": (28, 39), "joint": (42, 60)}

@@ -37,5 +37,5 @@ service = make_service()
 
 
 def main(argv: list[str] | None = None) -> int:
-    default_model()  # load (or train) before the first query, not during it
+    default_model()  # load before the first query, not during it
     return service.run(argv)

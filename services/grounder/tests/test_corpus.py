@@ -2,7 +2,8 @@
 
 import pytest
 
-from services.grounder.corpus import corpus_scene, corpus_scene_names, check_entry, load_corpus
+from services.grounder.corpus import corpus_scene, corpus_scene_names, load_corpus
+from services.grounder.corpus_build import check_entry
 from services.grounder.plan import Step
 from services.grounder.templates import build_spec
 from services.grounder.tests.satcheck import satisfiable

@@ -2,9 +2,10 @@
 
 import pytest
 
-from services.grounder.corpus import load_corpus, training_examples
+from services.grounder.corpus import load_corpus
 from services.grounder.evaluation import cross_validate, score
-from services.grounder.model import DCGModel, default_model, packaged_model_path, train
+from services.grounder.model import DCGModel, default_model, packaged_model_path
+from services.grounder.training import train, training_examples
 
 
 def test_packaged_model_exists_and_loads():
@@ -59,8 +60,8 @@ def test_training_gives_the_same_weights_whatever_the_hash_seed(tmp_path):
     import subprocess
     import sys
 
-    program = ("import json, sys; from services.grounder.corpus import load_corpus, "
-               "training_examples; from services.grounder.model import train; "
+    program = ("import json, sys; from services.grounder.corpus import load_corpus; "
+               "from services.grounder.training import train, training_examples; "
                "m = train(training_examples(load_corpus()[:200])); "
                "json.dump(m.weights, sys.stdout, sort_keys=True)")
     runs = [subprocess.run([sys.executable, "-c", program], capture_output=True, timeout=120,
