@@ -16,7 +16,7 @@ from common.messages import RgbdFrame
 from common.propositions import sensor_valuation
 from common.scenes import Scene, SceneObject, builtin_scene_names, encode_scene, load_scene
 from services.perception.core import perceive
-from services.robot.camera import scene_frame
+from services.robot.world_model import scene_frame
 
 _RENDERED: dict[bytes, RgbdFrame] = {}
 

@@ -9,7 +9,7 @@ Starting is kept cheap: ``COMMANDS`` names each command's module and its one-lin
 (a test checks the table against what the modules register). A command module imports what is
 heavy (CUDD, Zenoh, MuJoCo, the grounder's model) inside the function that needs it. A
 ``*_cmd.py`` module not in the table still works: it is imported and registered on every start.
-``specrepair synth`` is first offered to the resident solver (``services.synth.resident``),
+``specrepair synth`` is first offered to the resident solver (``services.cli.resident``),
 before even argparse is imported.
 """
 
@@ -117,7 +117,7 @@ def _exit_on_sigterm(signum: int, frame: object) -> None:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv[:1] == ["synth"]:
-        from services.synth import resident
+        from services.cli import resident
         status = resident.run(argv)
         if status is not None:
             return status

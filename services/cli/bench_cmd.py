@@ -13,11 +13,12 @@ from services.cli.output import print_json
 # name -> (module with run_bench, what it measures)
 BENCHMARKS = {
     "bus": ("services.cli.bench_bus", "service runner vs raw Zenoh get, same router"),
-    "synth": ("services.synth.bench", "GR(1) solve time vs omega, and vs slugs' recorded time"),
+    "synth": ("services.cli.bench_slugs",
+              "GR(1) solve time vs omega, and vs slugs' recorded time"),
     "ground": ("services.grounder.bench", "grounding time per sentence, training time"),
     "sim": ("services.robot.bench", "simulated time over wall time while executing"),
     "perceive": ("services.cli.bench_perceive", "milliseconds per 640x480 frame"),
-    "session": ("services.dialog.bench", "instruction to first question, answer to next step"),
+    "session": ("services.cli.bench_session", "instruction to first question, answer to next step"),
     "speech": ("services.cli.bench_speech", "speech in over synthetic voices: decoder settings "
                                             "tuned, then accuracy, grounding and decode time"),
 }

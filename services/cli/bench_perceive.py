@@ -40,7 +40,7 @@ def run_bench(rounds: int = 30, out: Callable[[str], None] = print) -> dict:
     """Median and p95 ms per frame of perception and of the reference pass, and the ratios."""
     from services.perception.core import Perceiver
     from services.perception.frames import frame_arrays_checked
-    from services.robot.camera import scene_frame   # heavy (MuJoCo): only when the bench runs
+    from services.robot.world_model import scene_frame  # heavy (MuJoCo): only when the bench runs
 
     out(f"rendering {len(SCENES)} scenes once ...")
     scenes = [load_scene(name) for name in SCENES]

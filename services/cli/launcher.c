@@ -2,7 +2,7 @@
  * without starting Python (about 25 ms of a 0.1 s command here); every other command, and
  * synth whenever no resident takes it, run by Python as `python -P -m services.cli ARGS`.
  *
- * The resident, its directory and the protocol are services/synth/resident.py's; this is its
+ * The resident, its directory and the protocol are services/cli/resident.py's; this is its
  * caller's side (`resident.run`) again, and falls back the same ways: no safe directory, no
  * resident, or one out of date -> Python runs the command (and starts a resident); a resident
  * that does not take the request in time -> Python runs it without asking one again.

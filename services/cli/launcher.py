@@ -56,7 +56,7 @@ def build(target: Path, *, python: str | None = None, socket_name: str | None = 
     """Compile the launcher into ``target`` (replaced at once, never left half-written); the
     interpreter and socket default to this one's (``resident.socket_name``), the time a
     resident has to take the request to ``resident.ANSWER_S``."""
-    from services.synth import resident
+    from services.cli import resident
     command = compiler()
     if command is None:
         raise BuildError("no C compiler (cc, or $CC)")

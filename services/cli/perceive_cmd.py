@@ -37,7 +37,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def perceive_scene(scene: Scene, prior: str = "scene") -> WorldState:
     """Render ``scene`` once and perceive it with the given prior knowledge."""
     from services.perception.core import FrameError, perceive
-    from services.robot.camera import scene_frame
+    from services.robot.world_model import scene_frame
 
     try:
         frame = scene_frame(scene)

@@ -122,12 +122,3 @@ def render_frame(sim, seq: int) -> RgbdFrame:
         return renderer.frame(sim.data, seq)
     finally:
         renderer.close()
-
-
-def scene_frame(scene, seq: int = 0) -> RgbdFrame:
-    """Build ``scene``, let it settle and render one frame of it."""
-    from services.robot.world_model import World, settle  # world_model imports this module
-
-    world = World(scene)
-    settle(world)
-    return render_frame(world, seq)

@@ -16,9 +16,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from common.messages import RgbdFrame
 from common.scenes import BIN_SIZE, CUBE_SIZE, TABLE_X, TABLE_Y, Scene, SceneError, SceneObject
 from services.robot import baxter
-from services.robot.camera import add_overhead_camera
+from services.robot.camera import add_overhead_camera, render_frame
 from services.robot.viewer import add_viewer
 
 log = logging.getLogger(__name__)
@@ -528,3 +529,10 @@ class World:
 def settle(world: World, seconds: float = SETTLE_SECONDS) -> None:
     """Let contacts and servos come to rest before anything is measured or rendered."""
     world.step(max(1, round(seconds / world.model.opt.timestep)))
+
+
+def scene_frame(scene: Scene, seq: int = 0) -> RgbdFrame:
+    """Build ``scene``, let it settle and render one frame of it with the overhead camera."""
+    world = World(scene)
+    settle(world)
+    return render_frame(world, seq)

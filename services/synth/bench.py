@@ -48,26 +48,18 @@ def peer_specs_dir(specs_dir: str | Path | None = None) -> Path:
 
 def run_bench(specs_dir: str | Path | None = None, *, include_slow: bool = True,
               out: TextIO | Callable[[str], None] = sys.stdout,
-              timeout_s: float = DEFAULT_TIMEOUT_S, only: str = "",
-              slugs: str | Path | None = None,
-              slugs_compiler: str | Path | None = None, jobs: int | None = None) -> list[dict]:
+              timeout_s: float = DEFAULT_TIMEOUT_S, only: str = "") -> list[dict]:
     """Time both solvers on every spec of ``specs_dir/verdicts.tsv``; print and return the rows.
 
     ``specs_dir`` defaults to ``peer_specs_dir()``; ``out`` is a text file or a function taking
     one line. Without ``include_slow`` the specs slugs needs 30 s or more for are left out (the
-    conformance test covers the rest); ``only`` keeps the files whose name contains it. With
-    ``slugs`` (a slugs binary) the whole ``specrepair synth`` command is measured against it
-    instead of omega (``bench_slugs``), with ``jobs`` its ``--jobs`` (default: its own).
+    conformance test covers the rest); ``only`` keeps the files whose name contains it.
+    (``specrepair bench synth --slugs PATH`` measures the whole command against a slugs binary
+    instead: ``services/cli/bench_slugs.py``.)
     """
     specs_dir = peer_specs_dir(specs_dir)
     emit = out if callable(out) and not hasattr(out, "write") else (
         lambda line: print(line, file=out, flush=True))
-    if slugs is not None:
-        from services.synth.bench_slugs import run_slugs_bench
-        return run_slugs_bench(specs_dir, slugs, out=emit, timeout_s=timeout_s, only=only,
-                               include_slow=include_slow, slow_s=SLOW_S,
-                               compiler=slugs_compiler, jobs=jobs,
-                               solve_only=lambda path, limit: _measure(_solve_only, path, limit))
     with (specs_dir / "verdicts.tsv").open() as handle:
         table = list(csv.DictReader(handle, delimiter="\t"))
     table = [r for r in table if (include_slow or float(r["slugs_seconds"]) < SLOW_S)
@@ -86,14 +78,16 @@ def run_bench(specs_dir: str | Path | None = None, *, include_slow: bool = True,
                "ours_verdict": ours.get("verdict"), "ours_s": ours.get("seconds"),
                "solve_s": solve.get("seconds"), "omega_verdict": omega.get("verdict"),
                "omega_s": omega.get("seconds"),
-               "ours_over_slugs": _ratio(ours.get("seconds"), slugs_s),
-               "solve_over_omega": _ratio(solve.get("seconds"), omega.get("seconds"))}
-        agree = _same(row["ours_verdict"], r["slugs_verdict"]) and (
-            row["omega_verdict"] is None or _same(row["omega_verdict"], r["slugs_verdict"]))
+               "ours_over_slugs": ratio(ours.get("seconds"), slugs_s),
+               "solve_over_omega": ratio(solve.get("seconds"), omega.get("seconds"))}
+        agree = same_verdict(row["ours_verdict"], r["slugs_verdict"]) and (
+            row["omega_verdict"] is None
+            or same_verdict(row["omega_verdict"], r["slugs_verdict"]))
         rows.append(row)
         emit(f"{r['file'][:58]:58s} {r['slugs_verdict']:>13s} {slugs_s:8.3f}"
-              f" {_show(ours):>8s} {_show(solve):>8s} {_show(omega):>8s}"
-              f" {_fmt(row['ours_over_slugs']):>10s} {_fmt(row['solve_over_omega']):>11s}"
+              f" {show_seconds(ours):>8s} {show_seconds(solve):>8s} {show_seconds(omega):>8s}"
+              f" {fmt_ratio(row['ours_over_slugs']):>10s}"
+              f" {fmt_ratio(row['solve_over_omega']):>11s}"
               f"{'' if agree else '  VERDICT DIFFERS'}  [{k}/{len(table)}]")
     emit(summary(rows))
     return rows
@@ -107,25 +101,30 @@ def summary(rows: list[dict]) -> str:
     both = [r for r in rows if r["solve_s"] is not None and r["omega_s"] is not None]
     faster = sum(1 for r in both if r["solve_s"] < r["omega_s"])
     omega_out = sum(1 for r in rows if r["omega_s"] is None)
-    return (f"suite: ours {ours:.2f} s vs slugs {slugs:.2f} s (ratio {_fmt(ours / slugs if slugs else None)});"
+    return (f"suite: ours {ours:.2f} s vs slugs {slugs:.2f} s (ratio {fmt_ratio(ours / slugs if slugs else None)});"
             f" solve faster than omega on {faster}/{len(both)} specs"
             f"{f', omega timed out on {omega_out}' if omega_out else ''}")
 
 
-def _same(ours: str | None, slugs: str) -> bool:
+def same_verdict(ours: str | None, slugs: str) -> bool:
     return ours is not None and ("unrealizable" if ours == "unsatisfiable" else ours) == slugs
 
 
-def _ratio(a: float | None, b: float | None) -> float | None:
+def ratio(a: float | None, b: float | None) -> float | None:
     return a / b if a is not None and b else None
 
 
-def _fmt(x: float | None) -> str:
+def fmt_ratio(x: float | None) -> str:
     return "-" if x is None else f"{x:.3f}"
 
 
-def _show(result: dict) -> str:
+def show_seconds(result: dict) -> str:
     return result.get("error", "?") if result.get("seconds") is None else f"{result['seconds']:.3f}"
+
+
+def time_solve_only(path: Path, timeout_s: float) -> dict:
+    """Our realizability fixpoint alone on the encoded game, in a child process: its seconds."""
+    return _measure(_solve_only, path, timeout_s)
 
 
 def _measure(job, path: Path, timeout_s: float) -> dict:

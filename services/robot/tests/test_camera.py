@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from common.scenes import CUBE_SIZE, TABLE_X, TABLE_Y, load_scene
-from services.robot.camera import frame_arrays, scene_frame
-from services.robot.world_model import TABLE_TOP_Z, World, settle
+from services.robot.camera import frame_arrays
+from services.robot.world_model import TABLE_TOP_Z, World, scene_frame, settle
 
 
 @pytest.fixture(scope="module")

@@ -133,7 +133,8 @@ def check_recorded_video(mp4, png, scene) -> None:
     is the viewer's last frame."""
     import cv2
 
-    from services.robot.camera import frame_arrays, scene_frame
+    from services.robot.camera import frame_arrays
+    from services.robot.world_model import scene_frame
     from services.robot.viewer import project
 
     frames = _read_video(mp4)

@@ -51,7 +51,7 @@ def _one_spec_suite(tmp_path: Path, name: str, text: str, fmt: str) -> tuple[Pat
 
 
 def test_slugs_bench_alternates_with_a_stand_in_binary(tmp_path):
-    from services.synth.bench_slugs import meets_goal, run_slugs_bench
+    from services.cli.bench_slugs import meets_goal, run_slugs_bench
     suite, stand_in = _one_spec_suite(tmp_path, "tiny.slugsin",
                                       "[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\n| ! b' a'\n", "slugsin")
     lines: list[str] = []
@@ -63,7 +63,7 @@ def test_slugs_bench_alternates_with_a_stand_in_binary(tmp_path):
     assert lines[-1].startswith("suite: command") and "VERDICT DIFFERS" not in "".join(lines)
     # the header says which specrepair it timed: the compiled launcher or Python
     from services.cli import launcher
-    from services.synth.bench_slugs import ours_command
+    from services.cli.bench_slugs import ours_command
     assert lines[1].startswith("specrepair: ")
     assert ("the compiled launcher (" in lines[1]) == launcher.is_compiled(Path(ours_command()[0]))
     with pytest.raises(FileNotFoundError):
@@ -73,7 +73,7 @@ def test_slugs_bench_alternates_with_a_stand_in_binary(tmp_path):
 
 
 def test_slugs_bench_translates_a_structured_spec_from_a_relative_suite(tmp_path, monkeypatch):
-    from services.synth.bench_slugs import run_slugs_bench
+    from services.cli.bench_slugs import run_slugs_bench
     _, stand_in = _one_spec_suite(tmp_path, "tiny.structuredslugs",
                                   "[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\n!b' | a'\n", "structured")
     compiler = tmp_path / "slugs-src" / "tools" / "StructuredSlugsParser" / "compiler.py"
@@ -89,7 +89,7 @@ def test_slugs_bench_translates_a_structured_spec_from_a_relative_suite(tmp_path
 
 
 def test_slugs_bench_times_the_command_with_the_jobs_asked_for(tmp_path):
-    from services.synth.bench_slugs import run_slugs_bench
+    from services.cli.bench_slugs import run_slugs_bench
     suite, stand_in = _one_spec_suite(tmp_path, "tiny.slugsin",
                                       "[INPUT]\na\n[OUTPUT]\nb\n[SYS_TRANS]\n| ! b' a'\n", "slugsin")
     lines: list[str] = []

@@ -14,13 +14,13 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from services.synth import resident
+from services.cli import resident
 
-SPECS = Path(__file__).parent / "specs"
+SPECS = Path(__file__).parents[1] / "services" / "synth" / "tests" / "specs"
 SPEC = SPECS / "sort_pickup_blue.structuredslugs"
 SLOW = SPECS / "slow_counter.structuredslugs"
 # a caller that says whether the resident answered it (on stderr: stdout is the command's)
-ASK = ("import os, sys\nfrom services.synth import resident\n"
+ASK = ("import os, sys\nfrom services.cli import resident\n"
        "resident.ANSWER_S = float(sys.argv[1])\n"
        "status = resident.run(sys.argv[2:])\n"
        "if status is None:\n"
@@ -28,7 +28,7 @@ ASK = ("import os, sys\nfrom services.synth import resident\n"
        "    from services.cli import main\n"
        "    main(sys.argv[2:])\n"
        "print('ALONE' if status is None else f'SERVED {status}', file=sys.stderr)\n")
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @contextlib.contextmanager
@@ -53,7 +53,7 @@ def residents(run: Path) -> list[int]:
                 cmdline = (entry / "cmdline").read_bytes()
             except OSError:
                 continue
-            if b"services.synth.resident" in cmdline and str(run).encode() in cmdline:
+            if b"services.cli.resident_server" in cmdline and str(run).encode() in cmdline:
                 found.append(int(entry.name))
     return found
 
@@ -92,7 +92,7 @@ def serve_with_packages(env, packages: Path) -> subprocess.Popen:
     os.utime(packages, ns=(1_000_000_000, 1_000_000_000))
     path = socket_of(env)
     path.parent.mkdir(mode=0o700, exist_ok=True)
-    server = subprocess.Popen([sys.executable, "-m", "services.synth.resident", str(path)],
+    server = subprocess.Popen([sys.executable, "-m", "services.cli.resident_server", str(path)],
                               env={**env, "PYTHONPATH": f"{ROOT}{os.pathsep}{packages}"},
                               stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)

@@ -12,11 +12,11 @@ from pathlib import Path
 
 import pytest
 
-from services.synth import resident
-from services.synth.tests.residents import (ASK, ROOT, SLOW, SPEC, ask, environment,
-                                            kill_the_command_midway, residents,
-                                            serve_with_packages, synth, upgrade,
-                                            verdict_without_time, wait_for_resident)
+from services.cli import resident, resident_server
+from tests.residents import (ASK, ROOT, SLOW, SPEC, ask, environment,
+                            kill_the_command_midway, residents,
+                            serve_with_packages, synth, upgrade,
+                            verdict_without_time, wait_for_resident)
 
 
 @pytest.fixture
@@ -171,7 +171,8 @@ def test_the_resident_leaves_when_idle(tmp_path):
     folder.mkdir(mode=0o700)
     path = folder / "synth.sock"
     started = time.monotonic()
-    subprocess.run([sys.executable, "-c", "import sys\nfrom services.synth.resident import serve\n"
+    subprocess.run([sys.executable, "-c",
+                    "import sys\nfrom services.cli.resident_server import serve\n"
                     f"sys.exit(serve({str(path)!r}, idle_s=0.5))"], check=True, timeout=60,
                    env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert time.monotonic() - started < 30 and not path.exists()
@@ -195,15 +196,14 @@ def test_off_means_no_resident(env):
         (Path(env["XDG_RUNTIME_DIR"]) / "specrepair").iterdir())
 
 
-def test_a_changed_source_file_makes_a_new_fingerprint(tmp_path, monkeypatch):
+def test_a_changed_source_file_makes_a_new_fingerprint(tmp_path):
     for folder in ("services/cli", "services/synth", "common"):
         (tmp_path / folder).mkdir(parents=True)
         (tmp_path / folder / "a.py").write_text("x = 1\n")
-    monkeypatch.setattr(resident, "_ROOT", str(tmp_path))
-    before = resident.fingerprint()
-    assert resident.fingerprint() == before
+    before = resident.fingerprint(str(tmp_path))
+    assert resident.fingerprint(str(tmp_path)) == before
     (tmp_path / "services/synth/a.py").write_text("x = 22\n")
-    assert resident.fingerprint() != before
+    assert resident.fingerprint(str(tmp_path)) != before
 
 
 def test_an_installed_or_upgraded_package_makes_a_new_fingerprint(tmp_path, monkeypatch):
@@ -218,7 +218,7 @@ def test_an_installed_or_upgraded_package_makes_a_new_fingerprint(tmp_path, monk
 
 
 def test_the_callers_limits_and_umask_go_with_the_request():
-    request = resident._Request(b"\0".join([
+    request = resident_server.Request(b"\0".join([
         b"/tmp", b"63", b"RLIMIT_AS:100:200,RLIMIT_CPU:-1:-1", b"2", b"synth", b"x.slugsin",
         b"HOME=/root", b"EMPTY=", b"junk"]))
     assert (request.cwd, request.umask, request.argv) == ("/tmp", 63, ["synth", "x.slugsin"])
@@ -228,7 +228,7 @@ def test_the_callers_limits_and_umask_go_with_the_request():
                 b"/tmp\0" b"63\0RLIMIT_AS:1:1\0" b"1\0rm",
                 b"/tmp\0" b"63\0RLIMIT_AS:1:1\0" b"5\0synth"):
         with pytest.raises(ValueError):
-            resident._Request(bad)
+            resident_server.Request(bad)
 
 
 def test_a_directory_too_deep_for_a_socket_is_never_used(tmp_path, monkeypatch):

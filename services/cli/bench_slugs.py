@@ -1,12 +1,16 @@
-"""``specrepair bench synth --slugs PATH``: ``specrepair synth`` against a slugs binary, run
-alternately spec by spec over the peer suite on this machine.
+"""``specrepair bench synth``; with ``--slugs PATH``: ``specrepair synth`` against a slugs binary,
+run alternately spec by spec over the peer suite on this machine.
+
+It sits in the command line, not in the synth service, because it times the command as a user
+runs it (the launcher, the resident solver); without ``--slugs`` it runs the solver's own
+benchmark against omega (``services.synth.bench``).
 
 For each spec, three measurements:
 
 - ``cmd_s``: the whole ``specrepair synth FILE --json`` command, process start included, as a
   user runs it (wall clock around the child process): the ``specrepair`` beside this Python
   (``scripts/setup``'s compiled launcher where it was built), with its bytecode compiled and the
-  resident solver running (``services.synth.resident``), both made so before the first spec;
+  resident solver running (``services.cli.resident``), both made so before the first spec;
   ``SPECREPAIR_RESIDENT=0`` measures every command alone;
 - ``slugs_s``: the whole ``slugs FILE.slugsin`` command, likewise. A ``.structuredslugs`` spec is
   first translated by slugs' own compiler (``tools/StructuredSlugsParser/compiler.py`` in slugs'
@@ -31,12 +35,26 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from services.synth.bench import _fmt, _ratio, _same, _show
+from services.synth import bench as solver_bench
+from services.synth.bench import (DEFAULT_TIMEOUT_S, SLOW_S, fmt_ratio, peer_specs_dir, ratio,
+                                  same_verdict, show_seconds, time_solve_only)
 
 QUICK_S = 1.0  # specs under this are measured three times each way
 ROUNDS_QUICK = 3
 SMALL_S = 0.1  # the goal's exception: specs slugs decides in under 0.1 s
 SMALL_MARGIN_S = 0.3
+
+
+def run_bench(*, out: Callable[[str], None], slugs: str | Path | None = None,
+              slugs_compiler: str | Path | None = None, specs_dir: str | Path | None = None,
+              only: str = "", jobs: int | None = None) -> list[dict]:
+    """``specrepair bench synth``: the solver against omega over the peer suite
+    (``services.synth.bench``), or with ``slugs`` the whole command against that binary."""
+    if slugs is None:
+        return solver_bench.run_bench(specs_dir, out=out, only=only)
+    return run_slugs_bench(peer_specs_dir(specs_dir), slugs, out=out, timeout_s=DEFAULT_TIMEOUT_S,
+                           only=only, slow_s=SLOW_S, compiler=slugs_compiler, jobs=jobs,
+                           solve_only=time_solve_only)
 
 
 def ours_command() -> list[str]:
@@ -112,15 +130,15 @@ def run_slugs_bench(specs_dir: Path, slugs: str | Path, *, out: Callable[[str], 
                 cmd_verdict=cmd.get("verdict"), cmd_s=cmd.get("seconds"),
                 slugs_run_verdict=theirs.get("verdict"), slugs_s=theirs.get("seconds"),
                 solve_s=solve.get("seconds"),
-                cmd_over_slugs=_ratio(cmd.get("seconds"), theirs.get("seconds")),
-                solve_over_slugs=_ratio(solve.get("seconds"), theirs.get("seconds")))
+                cmd_over_slugs=ratio(cmd.get("seconds"), theirs.get("seconds")),
+                solve_over_slugs=ratio(solve.get("seconds"), theirs.get("seconds")))
             row["meets_goal"] = meets_goal(row["cmd_s"], row["slugs_s"])
-            agree = all(_same(v, r["slugs_verdict"]) for v in
+            agree = all(same_verdict(v, r["slugs_verdict"]) for v in
                         (row["cmd_verdict"], row["slugs_run_verdict"]) if v is not None)
             rows.append(row)
-            out(f"{r['file'][:52]:52s} {r['slugs_verdict']:>13s} {_show(theirs):>8s}"
-                f" {_show(cmd):>8s} {_show(solve):>8s} {_fmt(row['cmd_over_slugs']):>9s}"
-                f" {_fmt(row['solve_over_slugs']):>11s}"
+            out(f"{r['file'][:52]:52s} {r['slugs_verdict']:>13s} {show_seconds(theirs):>8s}"
+                f" {show_seconds(cmd):>8s} {show_seconds(solve):>8s} {fmt_ratio(row['cmd_over_slugs']):>9s}"
+                f" {fmt_ratio(row['solve_over_slugs']):>11s}"
                 f"{'' if agree else '  VERDICT DIFFERS'}"
                 f"{'' if row['meets_goal'] else '  SLOWER'}  [{k + 1}/{len(table)}]")
     out(summary(rows))
@@ -134,8 +152,8 @@ def warm_up(spec: Path, timeout_s: float, options: list[str] = ()) -> str:
     import compileall
     import os
 
-    from services.synth import resident
-    root = Path(__file__).resolve().parents[2]
+    from services.cli import resident
+    root = Path(__file__).resolve().parents[2]   # the project's folder
     for folder in ("common", "services"):
         compileall.compile_dir(root / folder, quiet=1)
     _time_ours(spec, timeout_s, options)
@@ -172,8 +190,8 @@ def summary(rows: list[dict]) -> str:
     faster = sum(1 for r in both if r["cmd_s"] <= r["slugs_s"])
     goal = sum(1 for r in rows if r.get("meets_goal"))
     return (f"suite: command {cmd:.2f} s vs slugs {theirs:.2f} s"
-            f" (ratio {_fmt(_ratio(cmd, theirs))});"
-            f" solver alone {solve:.2f} s (ratio {_fmt(_ratio(solve, solve_slugs))});"
+            f" (ratio {fmt_ratio(ratio(cmd, theirs))});"
+            f" solver alone {solve:.2f} s (ratio {fmt_ratio(ratio(solve, solve_slugs))});"
             f" command no slower on {faster}/{len(both)}; goal met on {goal}/{len(rows)}")
 
 

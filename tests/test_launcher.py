@@ -12,10 +12,10 @@ from pathlib import Path
 import pytest
 
 from services.cli import launcher
-from services.synth import resident
-from services.synth.tests.residents import (SLOW, SPEC, environment, kill_the_command_midway,
-                                            residents, serve_with_packages, socket_of, synth,
-                                            upgrade, verdict_without_time, wait_for_resident)
+from services.cli import resident
+from tests.residents import (SLOW, SPEC, environment, kill_the_command_midway,
+                            residents, serve_with_packages, socket_of, synth,
+                            upgrade, verdict_without_time, wait_for_resident)
 
 # (CI installs a compiler and sets SPECREPAIR_REQUIRE_COMPILER: there these tests must run)
 pytestmark = pytest.mark.skipif(

@@ -1,0 +1,233 @@
+"""The resident solver's own side: it answers ``specrepair synth`` requests with the command line
+loaded (``resident.py`` says why, and what the protocol is; that module is the callers' side).
+
+Started in the background by a caller as ``python -m services.cli.resident_server SOCKET``; it
+forks a child per request that becomes the caller's command (``services.cli.main``).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from services.cli.resident import (ANSWER_S, COMMANDS, ENV, GO, HEADER, IDLE_S, LIMITS,
+                                   MAX_REQUEST, STALE, STARTED, STATUS, fingerprint,
+                                   read_exactly)
+
+
+def serve(path: str, idle_s: float = IDLE_S) -> int:
+    """Answer requests on ``path`` until ``idle_s`` pass without one, or until the code it runs
+    has changed; 0 when another resident has it already."""
+    import fcntl
+    import socket
+
+    lock = open(path + ".lock", "w")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return 0        # another resident has this socket
+    loaded = fingerprint()
+    _preload()
+    try:
+        os.unlink(path)  # left by a resident that was killed
+    except FileNotFoundError:
+        pass
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(path)
+    os.chmod(path, 0o600)
+    listener.listen(32)
+    children: set[int] = set()
+    owned = True        # the path is this resident's until it gives it up
+    try:
+        while True:
+            listener.settimeout(idle_s)
+            try:
+                connection, _ = listener.accept()
+            except TimeoutError:
+                _reap(children)
+                if not children:
+                    return 0
+                continue
+            _reap(children)
+            with connection:
+                if _peer_uid(connection) != os.getuid():
+                    continue
+                request = _receive(connection)
+                if request is None:
+                    continue
+                if fingerprint() != loaded:
+                    # out of date: the path is given up first, so that the new resident the
+                    # caller starts can take it, then the caller is told
+                    os.unlink(path)
+                    owned = False
+                    listener.close()
+                    lock.close()
+                    _say(connection, STALE)
+                    return 0
+                children.add(_take(connection, request, listener, lock))
+    finally:
+        listener.close()
+        if owned:
+            try:
+                os.unlink(path)
+            except OSError:
+                pass
+
+
+def _say(connection, message: bytes) -> None:
+    try:
+        connection.settimeout(ANSWER_S)
+        connection.sendall(message)
+    except OSError:
+        pass
+
+
+def _preload() -> None:
+    """What every synth command imports, imported once here so that its children start warm."""
+    import argparse  # noqa: F401
+    import ctypes  # noqa: F401
+    import logging  # noqa: F401
+
+    import msgspec  # noqa: F401
+
+    import common.slugs_format  # noqa: F401
+    import common.spec  # noqa: F401
+    import services.cli  # noqa: F401
+    import services.cli.output  # noqa: F401
+    import services.cli.synth_cmd  # noqa: F401
+    import services.synth.core  # noqa: F401
+    import services.synth.deadline  # noqa: F401
+    import services.cli.resident  # noqa: F401
+    import services.cli.resident_server  # noqa: F401  (this file runs as __main__)
+    import services.synth.worker  # noqa: F401
+    services.cli.keep_parser("synth")
+
+
+def _peer_uid(connection) -> int:
+    import socket
+    import struct
+    credentials = connection.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED,
+                                        struct.calcsize("3i"))
+    return struct.unpack("3i", credentials)[1]
+
+
+def _reap(children: set[int]) -> None:
+    for pid in list(children):
+        try:
+            done, _ = os.waitpid(pid, os.WNOHANG)
+        except ChildProcessError:
+            done = pid
+        if done:
+            children.discard(pid)
+
+
+def _receive(connection) -> Request | None:
+    """The request on ``connection``; None for one that is not well formed."""
+    connection.settimeout(ANSWER_S)
+    try:
+        size = int.from_bytes(read_exactly(connection, HEADER), "big")
+        if not 0 < size <= MAX_REQUEST:
+            raise ValueError("no request")
+        payload = read_exactly(connection, size)
+        if len(payload) < size:
+            raise ValueError("request cut short")
+        return Request(payload)
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _take(connection, request: Request, listener, lock) -> int:
+    """Fork the child that runs ``request``; its pid."""
+    pid = os.fork()
+    if pid == 0:
+        status = 1
+        try:
+            listener.close()
+            lock.close()
+            status = _child(connection, request)
+        finally:
+            os._exit(status)
+    return pid
+
+
+class Request:
+    """What the caller hands over: where and how its command runs."""
+
+    def __init__(self, payload: bytes):
+        fields = payload.decode("utf-8", "surrogateescape").split("\0")
+        self.cwd, self.umask = fields[0], int(fields[1])
+        self.limits = {}
+        for item in fields[2].split(","):
+            name, soft, hard = item.split(":")
+            if name not in LIMITS:
+                raise ValueError(f"no resource limit {name}")
+            self.limits[name] = (int(soft), int(hard))
+        count = int(fields[3])
+        self.argv, rest = fields[4:4 + count], fields[4 + count:]
+        if len(self.argv) != count or not self.argv or self.argv[0] not in COMMANDS:
+            raise ValueError("not a resident command")
+        self.environ = dict(item.split("=", 1) for item in rest if "=" in item)
+
+
+def _child(connection, request: Request) -> int:
+    """In the forked child: become the caller's command, run it, send its exit status."""
+    import resource
+    import signal
+    import socket
+
+    connection.settimeout(ANSWER_S)
+    connection.sendall(STARTED + os.getpid().to_bytes(8, "big"))
+    go, fds, _, _ = socket.recv_fds(connection, 1, 3)
+    if go != GO or len(fds) != 3:
+        for fd in fds:
+            os.close(fd)
+        return 1        # the caller gave up waiting: it runs the command itself
+    connection.settimeout(None)
+    for target, fd in enumerate(fds):
+        os.dup2(fd, target)
+        os.close(fd)
+    os.chdir(request.cwd)
+    os.umask(request.umask)
+    for name, (soft, hard) in request.limits.items():
+        try:
+            resource.setrlimit(getattr(resource, name), (soft, hard))
+        except (ValueError, OSError):   # above the resident's own: the resident's stays
+            pass
+    environ, argv = request.environ, request.argv
+    os.environ.clear()
+    os.environ.update(environ)
+    os.environ[ENV] = "0"   # the command runs here: it must not ask a resident again
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    sys.stdout = os.fdopen(1, "w", buffering=1 if os.isatty(1) else -1, closefd=False,
+                           encoding="utf-8")
+    sys.stderr = os.fdopen(2, "w", buffering=1, closefd=False, encoding="utf-8",
+                           errors="backslashreplace")
+    sys.argv = ["specrepair", *argv]
+    from services.cli import main
+    try:
+        status = main(argv)
+    except SystemExit as exit_:
+        code = exit_.code
+        status = code if isinstance(code, int) else (0 if code is None else 1)
+        if not isinstance(code, int) and code is not None:
+            print(code, file=sys.stderr)
+    except BaseException as error:  # noqa: BLE001 - the caller gets a line, never a hang
+        print(f"specrepair {argv[0]}: {type(error).__name__}: {error}", file=sys.stderr)
+        status = 1
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except OSError:
+            pass
+    try:
+        connection.sendall(STATUS + int(status).to_bytes(4, "big", signed=True))
+    except OSError:
+        pass
+    return 0
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        print("usage: python -m services.cli.resident_server SOCKET", file=sys.stderr)
+        sys.exit(2)
+    sys.exit(serve(sys.argv[1]))
