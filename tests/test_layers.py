@@ -3,10 +3,11 @@ circle, and no module is too long to read."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import grimp
-from importlinter.cli import lint_imports
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("services", "common")
@@ -18,11 +19,15 @@ BEING_SPLIT = {
 }
 
 
-def test_the_import_contracts_in_pyproject_hold(capsys, monkeypatch):
-    monkeypatch.chdir(ROOT)
-    status = lint_imports(config_filename=str(ROOT / "pyproject.toml"), no_cache=True,
-                          no_logo=True)
-    assert status == 0, capsys.readouterr().out
+def test_the_import_contracts_in_pyproject_hold():
+    # in a child, as `lint-imports` runs: import-linter configures logging, which would silence
+    # the loggers of the tests that come after it in this process
+    program = ("import sys\nfrom importlinter.cli import lint_imports\n"
+               "sys.exit(lint_imports(config_filename='pyproject.toml', no_cache=True, "
+               "no_logo=True))")
+    run = subprocess.run([sys.executable, "-c", program], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stdout + run.stderr
 
 
 def strongly_connected(graph: grimp.ImportGraph) -> list[list[str]]:
