@@ -65,6 +65,12 @@ class Utterance(msgspec.Struct, frozen=True, kw_only=True):
     # First utterance only: when the instruction is not understood, ask for another (a chat)
     # rather than end the session with the reasons in ``SessionResult.problems`` (one command).
     ask_again: bool = True
+    # First utterance only: this session goes on in a conversation, from the world as the last
+    # run left it; ``scene``/``world`` is not loaded then, but kept for the user's "start over".
+    continues: bool = False
+    # First utterance only, without text: the robot (loads the scene if it must,) says what it
+    # sees, and waits for an instruction.
+    look: bool = False
     # The session's secret, chosen by the client that starts it and sent with every utterance:
     # once a session started with one, the dialog takes utterances for it only with the same.
     token: SessionToken | None = None
@@ -117,6 +123,8 @@ class SessionResult(msgspec.Struct, frozen=True, kw_only=True):
     # The robot's run of the controller (the last one), whose recording ``robot/v1/recording``
     # serves; None when nothing ran.
     run_id: RunId | None = None
+    # The user called the session off ("never mind") when asked; nothing was done.
+    cancelled: bool = False
 
 
 class Say(msgspec.Struct, frozen=True, kw_only=True):

@@ -42,7 +42,7 @@ from common.messages import (ExecuteReply, GroundReply, RobotStatus, Say, SceneR
 from common.propositions import sensor_valuation
 from common.runner import Service
 from common.scenes import Scene, SceneObject, load_scene
-from services.dialog.client import DialogClient, new_session_id, new_session_token
+from common.conversation import DialogClient, new_session_id, new_session_token
 from tests.stacks import detached_stack
 from tests.conftest import RunningService, stack_client
 from tests.waiting import wait_for

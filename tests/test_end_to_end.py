@@ -25,7 +25,7 @@ from common.messages import GroundRequest, SceneRequest, SynthRequest, WorldQuer
 from common.scenes import load_scene
 from common.spec import Conjunct, Spec, Variable
 from common.stack import StackRecord, is_running
-from services.dialog.client import DialogClient
+from common.conversation import DialogClient
 from tests.conftest import stack_client
 from tests.stacks import detached_stack, specrepair
 from tests.waiting import wait_for

@@ -12,6 +12,7 @@ import pytest
 import zenoh
 
 from common.config import router_config
+from common.conversation import Finished, Question, event_of
 from common.grounding import Span
 from common.messages import Candidate, Clarification, Say, SessionResult
 from common.spec import Assumption
@@ -105,13 +106,13 @@ def test_never_mind_calls_it_off_nothing_done_status_2(stack, capsys):
         "('never mind'); nothing was done")
 
 
-def prompt(text: str, *, which: bool) -> Say:
+def prompt(text: str, *, which: bool) -> Question:
     clarification = Clarification(
         reason="ambiguous", span=Span(start=2, end=5, words="the blue cube"), kind="blue cube",
         candidates=[Candidate(object="cube_blue_1", distinct="on your left",
                               description="the blue cube on your left")]) if which else None
-    return Say(session_id="s", kind="prompt", text=text, clarification=clarification,
-               awaiting_reply=True)
+    return event_of(Say(session_id="s", kind="prompt", text=text, clarification=clarification,
+                        awaiting_reply=True))
 
 
 def test_ask_asks_at_the_terminal_a_which_question_without_a_yes_no_hint(monkeypatch, capsys):
@@ -131,16 +132,16 @@ def test_empty_answers_are_refused():
         Answers(["yes", "  "])
 
 
-class ScriptedDialog:
+class ScriptedSession:
     """What the robot says, in order, and what was sent back."""
 
-    def __init__(self, says: list[Say]):
-        self.says, self.sent = list(says), []
+    def __init__(self, events: list):
+        self.events, self.sent = list(events), []
 
-    def next_say(self, timeout: float) -> Say:
-        return self.says.pop(0)
+    def next_event(self, timeout: float):
+        return self.events.pop(0)
 
-    def utter(self, text=None, *, audio_wav=None, **options) -> None:
+    def answer(self, text=None, *, audio_wav=None) -> None:
         self.sent.append(text)
 
 
@@ -152,11 +153,10 @@ def test_chat_shows_a_which_question_like_any_prompt_and_sends_the_typed_answer(
 
     monkeypatch.setattr("sys.stdin", io.StringIO("the one on your left\n"))
     done = SessionResult(session_id="s")
-    dialog = ScriptedDialog([prompt(WHICH_BLUE, which=True),
-                             Say(session_id="s", kind="done", text="Done.", result=done)])
-    chat = Chat(None, None, None, None, Namespace(mic=False, local=False))
-    assert chat._converse(dialog) == done
-    assert dialog.sent == ["the one on your left"]
+    session = ScriptedSession([prompt(WHICH_BLUE, which=True), Finished("Done.", done)])
+    chat = Chat(None, None, Namespace(mic=False, local=False))
+    assert chat._converse(session, None, instructed=True) == done
+    assert session.sent == ["the one on your left"]
     assert f"robot: {WHICH_BLUE}" in capsys.readouterr().out
 
 
@@ -165,7 +165,7 @@ def test_a_stranger_cannot_answer_a_sessions_which_question(stack):
     session id with another token is dropped, and the owner's answer decides."""
     from common.client import BusClient
     from common.config import client_config
-    from services.dialog.client import DialogClient
+    from common.conversation import DialogClient
 
     endpoint = stack[0]
     with BusClient(client_config([endpoint])) as client, DialogClient(client) as owner, \

@@ -21,7 +21,7 @@ from collections.abc import Callable, Iterator
 
 from common.client import BusClient
 from common.config import client_config
-from services.dialog.client import DialogClient, new_session_id
+from common.conversation import DialogClient, new_session_id
 
 GOAL_FIRST_QUESTION_MS = 300.0
 GOAL_NEXT_STEP_MS = 150.0

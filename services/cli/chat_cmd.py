@@ -1,5 +1,9 @@
 """``specrepair chat``: talk to the dialog service by text or speech.
 
+The robot opens by saying what it sees ("I see a red cube on my left, two blue cubes, and two
+open bins."). Each instruction goes on in the world the last one left; the scene (``--scene``)
+is loaded once, and again when you say "start over" or "reset the table".
+
 Shows (and, when there is a sound output device, plays) what the robot says; instructions and
 answers are typed, or spoken: ``--wav F`` sends a recording as the first instruction, ``--mic``
 records each utterance from the microphone (press Enter, speak; the recording ends by itself
@@ -19,12 +23,12 @@ import time
 import wave
 from collections.abc import Iterable, Iterator
 
-from common.messages import Say, SessionResult
-from common.scenes import builtin_scene_names
+from common.conversation import (Conversation, DialogUnavailable, Finished, NoAnswer, Question,
+                                 Session)
+from common.messages import SessionResult
 from services.cli.errors import CommandError
 from services.cli.output import MAX_WAV_BYTES, add_bus_arguments, read_input, scene_argument
-from services.cli.session_cmd import bus, exit_status
-from services.dialog.client import DialogClient, DialogUnavailable, new_session_id
+from services.cli.session_cmd import conversation, exit_status, start, wait_s
 
 RECORD_RATE = 16_000
 SILENCE_S = 900.0  # the robot says something at least this often while a session is open
@@ -47,13 +51,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    scene = scene_argument(args.scene) if args.scene else None
+    if args.scene:
+        scene_argument(args.scene)  # a one-line error for a bad one, before anything starts
     first_audio = _read_wav(args.wav) if args.wav else None
     if args.mic:
         _check_microphone()
     player = None if args.quiet else Player.if_available()
-    with bus(args) as client:
-        chat = Chat(client, scene, args.scene, player, args)
+    with conversation(args, scene=args.scene, prefix="chat") as talk:
+        chat = Chat(talk, player, args)
         try:
             return chat.run(first_audio)
         except DialogUnavailable as exc:  # none listening, or lost during the session
@@ -61,66 +66,79 @@ def run(args: argparse.Namespace) -> int:
 
 
 class Chat:
-    def __init__(self, client, scene, scene_arg, player, args):
-        self.client, self.scene, self.scene_arg = client, scene, scene_arg
-        self.player, self.args = player, args
+    def __init__(self, talk: Conversation, player, args):
+        self.talk, self.player, self.args = talk, player, args
 
     def run(self, first_audio: bytes | None) -> int:
         """Sessions, one after the other, until the user stops; the exit status is the last
         session's (as ``specrepair session`` gives it), 2 when input ended in the middle of
-        one, 0 when none was started."""
-        audio, status = first_audio, 0
+        one, 0 when none was started. The first one opens with what the robot sees."""
+        status, instructed = 0, False
+        session = start(lambda: self.talk.look(wait_s=wait_s(self.args)))
+        audio = first_audio
         while True:
-            with DialogClient(self.client, new_session_id("chat")) as dialog:
-                dialog.wait_for_dialog(timeout=30.0 if self.args.local else 10.0)
-                text = None
-                if audio is None and self.args.mic:
-                    print("you> (press Enter, then speak; end of input stops) ", end="",
-                          flush=True)
-                    if not sys.stdin.readline():
-                        return status
-                    audio = record(self.args.seconds)
-                elif audio is None:
-                    text = self._input("you> ")
-                    if text is None:
-                        return status
-                by_name = self.scene_arg in builtin_scene_names() if self.scene_arg else False
-                dialog.utter(text, audio_wav=audio,
-                             scene=self.scene_arg if by_name else None,
-                             world=self.scene if self.scene is not None and not by_name else None)
-                audio = None
-                result = self._converse(dialog)
-                if result is None:
-                    print("chat: input ended before the session did; nothing more was done",
-                          file=sys.stderr)
-                    return 2
-                status = exit_status(result, prog="chat")
+            with session:
+                result = self._converse(session, audio, instructed=instructed)
+            audio, instructed = None, True
+            if result is None:
+                if not self._instructed:
+                    return status
+                print("chat: input ended before the session did; nothing more was done",
+                      file=sys.stderr)
+                return 2
+            status = exit_status(result, prog="chat")
+            heard = self._instruction()
+            if heard is None:
+                return status
+            text, recording = heard
+            session = start(lambda: self.talk.instruct(text, audio_wav=recording,
+                                                       wait_s=wait_s(self.args)))
 
-    def _converse(self, dialog: DialogClient) -> SessionResult | None:
-        """Until the session is done: its result, or None if the user stopped first. A line is
-        read whenever the robot waits for one (a question, "tell me again", "tell me what to
-        do first"), and only then."""
+    def _instruction(self) -> tuple[str | None, bytes | None] | None:
+        """The next instruction, typed or spoken (text or WAV); None when the user stops."""
+        if self.args.mic:
+            print("you> (press Enter, then speak; end of input stops) ", end="", flush=True)
+            if not sys.stdin.readline():
+                return None
+            return None, record(self.args.seconds)
+        text = self._input("you> ")
+        return None if text is None else (text, None)
+
+    def _converse(self, session: Session, audio: bytes | None, *,
+                  instructed: bool) -> SessionResult | None:
+        """Until the session is finished: its result, or None if the user stopped first. A
+        line is read whenever the robot waits for one (a question, "tell me again", "tell me
+        what to do first"), and only then; ``audio``, a first instruction already recorded."""
+        self._instructed = instructed
         while True:
             try:
-                say: Say = dialog.next_say(timeout=SILENCE_S)
-            except queue.Empty:
+                event = session.next_event(timeout=SILENCE_S)
+            except NoAnswer:
                 raise CommandError(f"the robot has been silent for {SILENCE_S / 60:g} minutes; "
                                    f"stopping", status=1) from None
-            print(f"robot: {say.text}", flush=True)
-            if self.player is not None and say.wav:
-                self.player.play(say.wav)
-            if say.kind == "done":
-                if say.result is None:
-                    raise CommandError("the dialog ended the session without a result", status=1)
-                return say.result
-            if say.awaiting_reply:
-                if self.args.mic:
-                    dialog.utter(audio_wav=record(self.args.seconds))
-                    continue
+            print(f"robot: {event.text}", flush=True)
+            if self.player is not None and event.wav:
+                self.player.play(event.wav)
+            if isinstance(event, Finished):
+                return event.result
+            if not event.awaiting_reply:
+                continue
+            if audio is not None:
+                session.answer(audio_wav=audio)
+                audio, self._instructed = None, True
+            elif not self._instructed and not isinstance(event, Question):
+                heard = self._instruction()  # the robot said what it sees: an instruction
+                if heard is None:
+                    return None
+                session.answer(heard[0], audio_wav=heard[1])
+                self._instructed = True
+            elif self.args.mic:
+                session.answer(audio_wav=record(self.args.seconds))
+            else:
                 text = self._input("you> ")
                 if text is None:
                     return None
-                dialog.utter(text)
+                session.answer(text)
 
     def _input(self, prompt: str) -> str | None:
         print(prompt, end="", flush=True)

@@ -12,24 +12,20 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import queue
 import sys
-import time
 from pathlib import Path
 from typing import Iterator
 
 import msgspec
 
 from common.client import BusClient, Unreachable
-from common.config import BusConfigError, client_config
-from common.credentials import CLI
-from common.messages import MAX_TEXT_CHARS, Say, SessionResult
-from common.scenes import builtin_scene_names
+from common.config import BusConfigError
+from common.conversation import (Conversation, DialogLost, DialogUnavailable, NoAnswer, Question,
+                                 Session, outcome, result_document)
+from common.messages import MAX_TEXT_CHARS, SessionResult
 from services.cli.errors import CommandError
 from services.cli.output import add_bus_arguments, print_json, scene_argument
 from services.cli.recordings import RecordingUnavailable, fetch_recording
-from services.dialog.answers import cancels
-from services.dialog.client import DialogClient, DialogLost, DialogUnavailable
 
 DEFAULT_TIMEOUT_S = 900.0
 ASK = "ask"
@@ -65,7 +61,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    scene = scene_argument(args.scene)
+    scene_argument(args.scene)  # a one-line error for a bad one, before anything starts
     if not args.instruction.strip():
         raise CommandError("--instruction is empty")
     if len(args.instruction) > MAX_TEXT_CHARS:
@@ -73,81 +69,65 @@ def run(args: argparse.Namespace) -> int:
                            f"the {MAX_TEXT_CHARS:,} the robot takes")
     answers = Answers(args.answer or [ASK])
     out_dir = _out_dir(args.out) if args.out else None
-    with bus(args) as client, DialogClient(client) as dialog:
-        try:
-            dialog.wait_for_dialog(timeout=10.0 if not args.local else 30.0)
-        except DialogUnavailable as exc:
-            raise CommandError(str(exc), status=1) from None
-        by_name = args.scene in builtin_scene_names()
-        dialog.utter(args.instruction, scene=args.scene if by_name else None,
-                     world=None if by_name else scene, execute=not args.no_execute,
-                     record=out_dir is not None, ask_again=False)
-        show = (lambda line: print(line, file=sys.stderr)) if args.json else print
-        show(f"you: {args.instruction}")
-        result = converse(dialog, answers, args.timeout, show)
+    with conversation(args, scene=args.scene, execute=not args.no_execute,
+                      record=out_dir is not None, ask_again=False) as talk:
+        session = start(lambda: talk.instruct(args.instruction, wait_s=wait_s(args)))
+        with session:
+            show = (lambda line: print(line, file=sys.stderr)) if args.json else print
+            show(f"you: {args.instruction}")
+            result = converse(session, answers, args.timeout, show)
         if out_dir is not None and result.executed and result.run_id:
-            copy_recording(client, result.run_id, out_dir, show)
+            copy_recording(talk.client, result.run_id, out_dir, show)
     if out_dir is not None:
         write_outputs(result, out_dir, show)
     if args.json:
-        print_json(session_document(result))
+        print_json(result_document(result))
     return exit_status(result, execute=not args.no_execute)
 
 
 def exit_status(result: SessionResult, *, execute: bool = True, prog: str = "session") -> int:
-    """The same statuses as every command: 0 when the task was done (with ``--no-execute``,
-    when a plan was found); 2 when the robot could not understand or accept the instruction
-    (not understood, called off, impossible as stated); 1 when the system failed (a service
-    lost or out of time, a run that did not finish the task). The reason goes to stderr."""
-    def fail(status: int, reason: str) -> int:
-        print(f"specrepair {prog}: {reason}", file=sys.stderr)
-        return status
-    last = next((t.text for t in reversed(result.transcript) if t.speaker == "robot"
-                 and t.text != "The session is over."), "no reason given")
-    if result.problems:
-        return fail(2, f"the instruction was not understood: "
-                       f"{'; '.join(' '.join(p.split()) for p in result.problems)}")
-    if result.verdict is None and result.clarifications \
-            and cancels(result.clarifications[-1].answer):
-        asked = result.clarifications[-1]
-        return fail(2, f"called off when asked which one {asked.phrase!r} meant "
-                       f"({asked.answer!r}); nothing was done")
-    if result.verdict is None:
-        return fail(1, f"the session failed: {last}")
-    if result.verdict != "realizable":
-        return fail(2, f"the instruction cannot be carried out as it stands ({result.verdict}): "
-                       f"{last}")
-    if not execute or result.task_complete:
-        return 0
-    if not result.executed:
-        return fail(1, f"the plan was not run: {last}")
-    return fail(1, f"the task was not completed: {last}")
+    """The session's exit status (``common.conversation.outcome``: 0 done, 2 not understood or
+    not accepted, 1 a failure of the system); the reason goes to stderr."""
+    ended = outcome(result, execute=execute)
+    if ended.status:
+        print(f"specrepair {prog}: {ended.reason}", file=sys.stderr)
+    return ended.status
+
+
+def wait_s(args: argparse.Namespace) -> float:
+    """How long to wait for the dialog to listen: longer on a stack just started."""
+    return 30.0 if args.local else 10.0
+
+
+def start(open_session) -> Session:
+    """``open_session()``, with no dialog listening a one-line error (status 1)."""
+    try:
+        return open_session()
+    except DialogUnavailable as exc:
+        raise CommandError(str(exc), status=1) from None
 
 
 @contextlib.contextmanager
-def bus(args: argparse.Namespace) -> Iterator[BusClient]:
-    """A client of the running stack, or of a local stack started for the duration."""
-    if not args.local:
+def conversation(args: argparse.Namespace, **options) -> Iterator[Conversation]:
+    """A conversation with the running stack (``--connect``), or with a local stack started
+    for the duration (``--local``); a failure to reach or start either is one line."""
+    from common.stack import StackError
+
+    with contextlib.ExitStack() as resources:
         try:
-            config = client_config(args.connect, identity=CLI)
+            if args.local:  # beside any detached stack, untouched by down
+                talk = resources.enter_context(Conversation.local(
+                    progress=lambda line: print(line, file=sys.stderr, flush=True), **options))
+            else:
+                talk = resources.enter_context(Conversation.connect(args.connect, **options))
         except BusConfigError as exc:
             raise CommandError(str(exc)) from None
-        try:
-            with BusClient(config) as client:
-                yield client
         except Unreachable as exc:
             raise CommandError(f"cannot reach the bus ({exc}); is the stack up?",
                                status=1) from None
-        return
-    from common.stack import StackError, local_stack
-
-    with contextlib.ExitStack() as resources:
-        try:  # beside any detached stack, untouched by down
-            stack = resources.enter_context(local_stack(
-                progress=lambda line: print(line, file=sys.stderr, flush=True)))
         except StackError as exc:
             raise CommandError(f"cannot start a local stack: {exc}", status=1) from None
-        yield resources.enter_context(stack.client())
+        yield talk
 
 
 class Answers:
@@ -164,61 +144,40 @@ class Answers:
                                    f"{MAX_ANSWER_CHARS} characters")
         self.used = 0
 
-    def next(self, say: Say) -> str:
-        """The answer to the question ``say`` asks."""
+    def next(self, question: Question) -> str:
+        """The answer to ``question``."""
         answer = self.given[min(self.used, len(self.given) - 1)]
         self.used += 1
-        return _ask(say) if answer.lower() == ASK else answer
+        return _ask(question) if answer.lower() == ASK else answer
 
 
-def converse(dialog: DialogClient, answers: Answers, timeout: float, show) -> SessionResult:
-    """Answer the robot's questions until it says ``done``; the session's result."""
-    deadline = time.monotonic() + timeout
-    while True:
-        remaining = deadline - time.monotonic()
-        try:
-            say: Say = dialog.next_say(timeout=max(0.1, remaining))
-        except queue.Empty:
-            raise CommandError(f"the session did not end within {timeout:g} s", status=1) from None
-        except DialogLost as exc:
-            raise CommandError(str(exc), status=1) from None
-        show(f"robot: {say.text}")
-        if say.kind == "done":
-            if say.result is None:
-                raise CommandError("the dialog ended the session without a result", status=1)
-            return say.result
-        if say.kind == "prompt":
-            reply = answers.next(say)
-            show(f"you: {reply}")
-            dialog.utter(reply)
+def converse(session: Session, answers: Answers, timeout: float, show) -> SessionResult:
+    """Answer the robot's questions until the session is finished; its result."""
+    try:
+        for event in session.events(within=timeout):
+            show(f"robot: {event.text}")
+            if isinstance(event, Question):
+                reply = answers.next(event)
+                show(f"you: {reply}")
+                session.answer(reply)
+    except NoAnswer as exc:
+        raise CommandError(str(exc), status=1) from None
+    except DialogLost as exc:
+        raise CommandError(str(exc), status=1) from None
+    return session.result
 
 
-def _ask(say: Say) -> str:
+def _ask(question: Question) -> str:
     """The answer typed at the terminal: to a which-question in the user's words, else yes/no."""
-    which = say.clarification is not None
+    which = question.which
     while True:
-        print(f"{say.text}{'' if which else ' [yes/no]'} ", end="", file=sys.stderr, flush=True)
+        print(f"{question.text}{'' if which else ' [yes/no]'} ", end="", file=sys.stderr,
+              flush=True)
         line = sys.stdin.readline()
         if not line:
             raise CommandError("no answer on standard input (use --answer TEXT)", status=1)
         if line.strip() or not which:  # an empty reply to a yes/no question is unclear
             return line.strip() or "unclear"
-
-
-def session_document(result: SessionResult) -> dict:
-    """The JSON of ``specrepair session`` (docs/cli.md)."""
-    return {
-        "session_id": result.session_id,
-        "transcript": msgspec.to_builtins(result.transcript),
-        "prompts": msgspec.to_builtins(result.prompts),
-        "verdict": result.verdict,
-        "spec": result.spec,
-        "executed": result.executed,
-        "task_complete": result.task_complete,
-        "final_world": msgspec.to_builtins(result.final_world) if result.final_world else None,
-        "problems": list(result.problems),
-        "clarifications": msgspec.to_builtins(result.clarifications),
-    }
 
 
 def _out_dir(path: str) -> Path:
@@ -245,7 +204,7 @@ def write_outputs(result: SessionResult, out: Path, show) -> list[Path]:
     from services.cli.report import controller_file, session_page
 
     written = [out / "transcript.json", out / "spec.structuredslugs"]
-    written[0].write_text(json.dumps(session_document(result), indent=1) + "\n")
+    written[0].write_text(json.dumps(result_document(result), indent=1) + "\n")
     written[1].write_text(result.spec)
     if result.controller is not None:
         path = out / "controller.json"

@@ -6,7 +6,8 @@ negated phrase wins over the affirmative word inside it ("of course not", "I wil
 is not an answer at all (a new instruction, noise).
 
 ``cancels`` says whether a reply to a "which one do you mean?" question calls the task off
-("never mind", "forget it", "neither of them") rather than pick one out.
+("never mind", "forget it", "neither of them") rather than pick one out; ``resets`` whether an
+utterance asks to start over from the conversation's scene ("start over", "reset the table").
 """
 
 from __future__ import annotations
@@ -101,3 +102,25 @@ def cancels(text: str) -> bool:
     while words and words[-1] in _CANCEL_FILLERS and " ".join(words) not in CANCEL_PHRASES:
         words.pop()
     return " ".join(words) in CANCEL_PHRASES
+
+
+# Utterances that ask for the conversation's scene again, in place of an instruction. The whole
+# utterance must be one of them, give or take the fillers around it ("okay, let's start over"):
+# "reset the red cube" is an instruction, for the grounder to read.
+RESET_PHRASES = frozenset((
+    "start over", "start again", "start from scratch", "start afresh", "begin again",
+    "reset", "reset it", "reset the table", "reset the scene", "reset everything",
+    "set the table up again", "set up the table again", "put everything back",
+    "put it all back", "back to the start", "from the top", "new scene", "restart",
+))
+_RESET_FILLERS = _CANCEL_FILLERS | frozenset("lets let us can could would you i want to".split())
+
+
+def resets(text: str) -> bool:
+    """Whether the utterance asks to start over from the conversation's scene."""
+    words = normalize(text).split()
+    while words and words[0] in _RESET_FILLERS and " ".join(words) not in RESET_PHRASES:
+        words.pop(0)
+    while words and words[-1] in _RESET_FILLERS and " ".join(words) not in RESET_PHRASES:
+        words.pop()
+    return " ".join(words) in RESET_PHRASES

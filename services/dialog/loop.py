@@ -130,6 +130,10 @@ class Session:
         self._stage: Stage = "plain"
         self._scene_request: SceneRequest | None = None
         self._configured = False
+        self._offered: tuple = (None, True, False, True, False)  # the last utterance's options
+        self._heard_also: Sequence[str] = ()
+        self._keep_world = False  # the session goes on in the world as the last run left it
+        self._looking: str | None = None  # "first" or "again" while about to say what it sees
         self._scene_epoch = 0
         self._world_polls = 0
         self._outage: Outage | None = None
@@ -154,33 +158,40 @@ class Session:
 
     def on_utterance(self, text: str | None, *, scene: str | Scene | None = None,
                      execute: bool = True, record: bool = False, ask_again: bool = True,
+                     continues: bool = False, look: bool = False,
                      alternatives: Sequence[str] = ()) -> list[Action]:
-        """What the user said; ``scene`` (a built-in name or a whole scene), the execution
-        options and ``ask_again`` count only when the utterance starts the session.
+        """What the user said; what it does depends on the state (``ON_WORDS``). ``scene`` (a
+        built-in name or a whole scene), the execution options, ``ask_again`` and ``continues``
+        (go on in the world as it is; the scene only for "start over") count only when the
+        utterance starts the session; ``look`` without text: say what the robot sees first.
         ``alternatives``: what else a recognizer heard, best first; an instruction is taken
         from the first of them all that grounds, confirmed when that is not the best one or
         the best two mean different things."""
+        self._offered = (scene, execute, record, ask_again, continues)
+        self._heard_also = alternatives
         text = " ".join((text or "").split())
         if not text:
+            if look and self.state == "new":
+                self._configure()
+                return self._look()
             return self._info(prompts.nothing_heard())
-        actions = self._line("user", text)
-        if self.state == "new":
-            if answers.classify(text) != "unclear":
-                return actions + self._info(prompts.NOT_STARTED)
-            return actions + self._start(text, scene, execute, record, ask_again, alternatives)
-        if self.state == "confirming":
-            return actions + self._on_confirmation(text)
-        if self.state == "asking":
-            return actions + self._on_answer(text)
-        if self.state == "clarifying":
-            return actions + self._on_which_answer(text)
-        if self.state == "done":
-            return actions + self._info(prompts.SESSION_OVER)
-        if self.state in ("starting_execution", "executing"):
-            return actions + self._info(prompts.EXECUTING)
+        return self._line("user", text) + ON_WORDS.get(self.state, Session._busy)(self, text)
+
+    def _on_instruction(self, text: str) -> list[Action]:
+        if answers.resets(text):
+            self._configure()
+            return self._reset()
         if answers.classify(text) != "unclear":
-            return actions + self._info(prompts.NO_QUESTION_PENDING)
-        return actions + self._info(prompts.BUSY)
+            return self._info(prompts.NOT_STARTED)
+        self._configure()
+        return self._start(text, self._heard_also)
+
+    def _busy(self, text: str) -> list[Action]:
+        if self.state in ("starting_execution", "executing"):
+            return self._info(prompts.EXECUTING)
+        if answers.classify(text) != "unclear":
+            return self._info(prompts.NO_QUESTION_PENDING)
+        return self._info(prompts.BUSY)
 
     def on_reply(self, call_id: int, reply: Any) -> list[Action]:
         """The answer to a call (stale ones are ignored)."""
@@ -267,8 +278,19 @@ class Session:
 
     # --- steps -------------------------------------------------------------------------
 
-    def _start(self, text: str, scene: str | Scene | None, execute: bool, record: bool,
-               ask_again: bool = True, alternatives: Sequence[str] = ()) -> list[Action]:
+    def _configure(self) -> None:
+        """The session's options, from the utterance that starts it (an instruction, a look)."""
+        if self._configured:
+            return
+        self._configured = True
+        scene, self.execute, self.record_video, self.ask_again, continues = self._offered
+        self.scene_name = scene.name if isinstance(scene, Scene) else scene
+        self._scene_request = (
+            SceneRequest(op="load", scene=scene) if isinstance(scene, Scene)
+            else SceneRequest(op="load", name=scene) if scene is not None else None)
+        self._keep_world = continues
+
+    def _start(self, text: str, alternatives: Sequence[str] = ()) -> list[Action]:
         self.instruction = text
         others = [h for h in dict.fromkeys(" ".join(a.split()) for a in alternatives)
                   if h and h != text]
@@ -279,20 +301,29 @@ class Session:
         self._asked_from = len(self.clarifications)
         self.accepted, self.refused, self.candidates = [], [], []
         self.replanning = False
-        if not self._configured:  # the session's first instruction sets its options
-            self._configured = True
-            self.scene_name = scene.name if isinstance(scene, Scene) else scene
-            self.execute, self.record_video = execute, record
-            self.ask_again = ask_again
-            self._scene_request = (
-                SceneRequest(op="load", scene=scene) if isinstance(scene, Scene)
-                else SceneRequest(op="load", name=scene) if scene is not None else None)
-        actions: list[Action] = [Record("started", {"instruction": text,
-                                                    "scene": self.scene_name})]
-        if self._scene_request is not None and self.loaded_scene is None:
-            return actions + self._set_state("loading_scene") + self._call(
+        return [Record("started", {"instruction": text, "scene": self.scene_name})] \
+            + self._load_or_perceive()
+
+    def _load_or_perceive(self) -> list[Action]:
+        """Load the scene, the first time, unless the session goes on in the world as it is;
+        then (or else) read the world."""
+        if self._scene_request is not None and self.loaded_scene is None \
+                and not self._keep_world:
+            return self._set_state("loading_scene") + self._call(
                 "robot", keys.SCENE, self._scene_request, self.limits.scene_s)
-        return actions + self._perceive()
+        return self._perceive()
+
+    def _look(self, again: bool = False) -> list[Action]:
+        """Say what the robot sees (the scene loaded first if it must be), then wait."""
+        self._looking = "again" if again else "first"
+        return self._load_or_perceive()
+
+    def _reset(self) -> list[Action]:
+        """"Start over": the conversation's scene loaded again, and what the robot sees now."""
+        if self._scene_request is None:
+            return self._info(prompts.NO_SCENE_TO_RESET)
+        self.loaded_scene, self._keep_world = None, False
+        return self._look(again=True)
 
     def _on_scene(self, reply: SceneReply) -> list[Action]:
         self.loaded_scene = reply.scene
@@ -314,6 +345,9 @@ class Session:
             self._world_polls += 1
             return self._world_call(self.limits.world_poll_s)
         self.world = reply
+        if self._looking is not None:
+            again, self._looking = self._looking == "again", None
+            return self._set_state("new") + self._info(prompts.seen(reply.world, again=again))
         return self._ground()
 
     def _ground(self) -> list[Action]:
@@ -382,7 +416,7 @@ class Session:
 
     def _on_confirmation(self, text: str) -> list[Action]:
         if answers.cancels(text):
-            return self._finish(prompts.CANCELLED)
+            return self._finish(prompts.CANCELLED, cancelled=True)
         answer = answers.classify(text)
         if answer == "unclear" and self.unclear == 0:
             self.unclear = 1
@@ -434,7 +468,7 @@ class Session:
                                                              answer=text)
         actions: list[Action] = [self._clarification_record(index)]
         if answers.cancels(text):
-            return actions + self._finish(prompts.CANCELLED)
+            return actions + self._finish(prompts.CANCELLED, cancelled=True)
         self.choices.append(Choice(start=asked.span.start, end=asked.span.end, answer=text,
                                    candidates=[c.object for c in asked.candidates]))
         return actions + self._ground()
@@ -589,7 +623,8 @@ class Session:
         self.instruction = ""
         return self._set_state("new") + self._info(prompts.not_understood(problems))
 
-    def _finish(self, text: str, *, kind: SayKind = "done") -> list[Action]:
+    def _finish(self, text: str, *, kind: SayKind = "done",
+                cancelled: bool = False) -> list[Action]:
         """End the session: the last sentence, then ``done`` with the whole result."""
         actions: list[Action] = []
         if kind != "done":
@@ -601,7 +636,7 @@ class Session:
             verdict=self.verdict, spec=self.final_spec_text(), executed=self.executed,
             task_complete=self.task_complete, final_world=self.final_world,
             controller=self.controller, problems=list(self.problems), run_id=self.run_id,
-            clarifications=list(self.clarifications[:64]))
+            clarifications=list(self.clarifications[:64]), cancelled=cancelled)
         self.pending = None
         return (actions + self._set_state("done") + [Record("result", {"result": self.result})]
                 + [Speak("done", text, result=self.result)])
@@ -702,3 +737,11 @@ def replace_prompt(prompt: PromptRecord, answer: str) -> PromptRecord:
     return msgspec.structs.replace(prompt, answer=answer)
 
 
+# What the user's words do, by the state the session is in (any other state: ``_busy``).
+ON_WORDS: dict[State, Callable[[Session, str], list[Action]]] = {
+    "new": Session._on_instruction,
+    "confirming": Session._on_confirmation,
+    "asking": Session._on_answer,
+    "clarifying": Session._on_which_answer,
+    "done": lambda session, text: session._info(prompts.SESSION_OVER),
+}

@@ -33,6 +33,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from common.messages import Clarification
+from common import scene_words
 from common.propositions import token_to_object
 from common.scenes import Scene, SceneError
 from common.spec import Assumption, Conjunct
@@ -563,6 +564,14 @@ NOT_STARTED = "There is no question to answer yet: tell me what to do first."
 SESSION_OVER = "This session is over. Start a new session for a new task."
 BUSY = "I'm still working on your instruction; please wait."
 EXECUTING = "I'm carrying out the task now; please wait until I'm done."
+NO_SCENE_TO_RESET = ("I can't start over: this conversation has no scene of its own to go back "
+                     "to. Tell me what to do.")
+
+
+def seen(world: Scene, *, again: bool = False) -> str:
+    """What the robot says it sees (when a conversation opens, or starts over)."""
+    said = scene_words.seen(world)
+    return f"I've set the table up again. {said}" if again else said
 
 
 # ---------------------------------------------------------------------------------------------

@@ -295,7 +295,8 @@ class Dialog:
             session = self._new_session(message.session_id)
         self._apply(session, session.on_utterance(
             text, scene=message.world or message.scene, execute=message.execute,
-            record=message.record, ask_again=message.ask_again, alternatives=alternatives))
+            record=message.record, ask_again=message.ask_again, continues=message.continues,
+            look=message.look, alternatives=alternatives))
 
     def _stored(self, session_id: str) -> bool:
         try:

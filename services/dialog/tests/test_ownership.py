@@ -6,7 +6,7 @@ from __future__ import annotations
 import sqlite3
 
 from common.messages import Say, Utterance
-from services.dialog.client import new_session_token
+from common.conversation import new_session_token
 from services.dialog.ownership import may_speak, token_digest
 from services.dialog.service import Dialog
 from services.dialog.store import SessionStore
