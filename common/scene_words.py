@@ -85,16 +85,19 @@ def seen(world: Scene) -> str:
 
 
 def _event(world: Scene, event) -> str:
-    target = event.target.replace("_", " ")
+    def name(object_id: str) -> str:
+        found = [o for o in world.objects if o.id == object_id]
+        return _cube_name(world, object_id) if found and found[0].type == "cube" else "a cube"
     if event.do in ("open_lid", "close_lid"):
-        side = world.get(event.target).side if any(
-            o.id == event.target for o in world.objects) else target
+        found = [o for o in world.objects if o.id == event.target]
+        side = found[0].side if found else event.target
         return f"the {side} lid {'opens' if event.do == 'open_lid' else 'closes'} at {event.at:g} s"
     if event.do == "add_cube":
-        return f"a {event.cube.color if event.cube else ''} cube comes at {event.at:g} s"
+        color = event.cube.color if event.cube is not None else ""
+        return f"a {color} cube comes at {event.at:g} s".replace("a  ", "a ")
     if event.do == "remove_cube":
-        return f"{target} is taken away at {event.at:g} s"
-    return f"{target} is put on {(event.onto or '').replace('_', ' ')} at {event.at:g} s"
+        return f"{name(event.target)} is taken away at {event.at:g} s"
+    return f"{name(event.target)} is put on {name(event.onto or '')} at {event.at:g} s"
 
 
 def summary(scene: Scene) -> str:

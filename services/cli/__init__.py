@@ -39,6 +39,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "listen": ("speech_cmd", "a WAV file to text (pocketsphinx with the packaged speech model,"
                              " or Vosk with VOSK_MODEL)"),
     "router": ("stack_cmd", "run a Zenoh router (the stack's hub)"),
+    "scenes": ("scenes_cmd", "list the built-in scenes, or render one as a PNG"),
     "up": ("stack_cmd", "start the router and every service as processes"),
     "down": ("stack_cmd", "stop what 'specrepair up' started"),
     "status": ("stack_cmd", "which services are alive (status 0 only when all five are)"),
