@@ -4,7 +4,7 @@ dialog's own rule, and the answers to which-questions through the grounder's ``C
 from __future__ import annotations
 
 from services.cli.bench_speech import Grounding, Record, score
-from services.dialog.speech_in import Decoded, DecoderSettings
+from services.dialog.hearing import Decoded, DecoderSettings
 
 SAID = "Pick up the blue cube with your right hand."
 HEARD = "pick up the blue cube with your right hand"

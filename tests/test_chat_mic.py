@@ -6,7 +6,8 @@ import io
 import wave
 
 from services.cli.chat_cmd import record
-from services.dialog.speech_in import Recognizer, pcm16k
+from services.dialog.audio import pcm16k
+from services.dialog.speech_in import Recognizer
 from services.dialog.speech_out import synthesize
 from services.dialog.tests.test_vad import mixed, noise
 from services.dialog.vad import blocks

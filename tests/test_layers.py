@@ -15,7 +15,6 @@ MAX_LINES = 700
 # Modules still being split, each with who splits it; the entry goes when the split lands.
 BEING_SPLIT = {
     "services/dialog/loop.py": "issue 25 item 4: Session state grouped, transitions as a table",
-    "services/dialog/speech_in.py": "issue 25 item 4: split by job",
 }
 
 

@@ -41,16 +41,18 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from services.grounder.corpus import corpus_scene
 from services.cli import speech_testset
 from services.cli.speech_testset import (INSTEAD_OF_ANSWERS, NO_ANSWERS, OFF_DOMAIN,
                                          WHICH_ANSWERS, YES_ANSWERS,
                                          Voice)
 from services.dialog import answers as answer_classes
-from services.dialog import hypotheses, speech_in
-from services.dialog.speech_in import (DecoderSettings, Recognizer, answer_accepted, decide,
-                                       decide_which, which_accepted)
+from services.dialog import hypotheses, speech_in, speech_model
+from services.dialog.audio import SAMPLE_RATE, pcm16k
+from services.dialog.hearing import (SETTINGS_FILE, Decoded, DecoderSettings, Hearing,
+                                     answer_accepted, decide, decide_which, which_accepted)
+from services.dialog.speech_in import Recognizer
 from services.dialog.speech_lm import words_of
+from services.grounder.corpus import corpus_scene, load_corpus
 
 DECODE_GOAL = 0.15        # decode seconds per second of audio
 LISTEN_GOAL_S = 1.5       # `specrepair listen` wall time per 3-4 s utterance
@@ -70,12 +72,13 @@ class Corpus:
     ids: list[str]
     scenes: list[str]
     texts: list[str]
+    parses: list[list[str]]
 
     @classmethod
     def load(cls) -> "Corpus":
-        rows = [json.loads(line) for line in speech_in.GROUNDER_CORPUS.read_text().splitlines()
-                if line.strip()]
-        return cls([r["id"] for r in rows], [r["scene"] for r in rows], [r["text"] for r in rows])
+        entries = load_corpus()
+        return cls([e.id for e in entries], [e.scene for e in entries],
+                   [e.text for e in entries], [e.parse for e in entries])
 
     def sample(self, count: int) -> list[int]:
         """``count`` entries spread evenly over the corpus (every scene's among them)."""
@@ -93,9 +96,9 @@ class Record:
     voice: str
     reference: str
     audio_s: float
-    answer: speech_in.Decoded | None   # the grammar's (answers' or which-answers')
+    answer: Decoded | None   # the grammar's (answers' or which-answers')
     answer_s: float
-    instruction: speech_in.Decoded
+    instruction: Decoded
     instruction_s: float
     lm_per_word: float
     scene: str = ""
@@ -104,7 +107,7 @@ class Record:
 
 def _decode_both(recognizer: Recognizer, wav: bytes, kind: str, voice: str, reference: str,
                  scene: str = "", asked: str = "") -> Record:
-    audio = speech_in.pcm16k(wav)
+    audio = pcm16k(wav)
     answer, answer_s = None, 0.0
     if kind in ("answer", "instead", "which"):
         started = time.thread_time()
@@ -113,12 +116,12 @@ def _decode_both(recognizer: Recognizer, wav: bytes, kind: str, voice: str, refe
     started = time.thread_time()
     instruction = recognizer.decode(audio, "instruction")
     instruction_s = time.thread_time() - started
-    return Record(kind, voice, reference, len(audio) / 2 / speech_in.SAMPLE_RATE, answer,
+    return Record(kind, voice, reference, len(audio) / 2 / SAMPLE_RATE, answer,
                   answer_s, instruction, instruction_s,
                   recognizer.lm_per_word(instruction.text), scene, asked)
 
 
-def _heard(record: Record, settings: DecoderSettings) -> tuple[speech_in.Hearing, float]:
+def _heard(record: Record, settings: DecoderSettings) -> tuple[Hearing, float]:
     """What the recognizer would say with ``settings``, and its decode time."""
     if record.kind == "which":
         hearing = decide_which(record.answer, record.instruction, record.lm_per_word, settings)
@@ -368,12 +371,13 @@ def _fold_recognizers(corpus: Corpus, settings: DecoderSettings
     def recognizer_for(scene: str | None) -> Recognizer:
         if scene not in folds:
             folds.clear()
-            model_dir = speech_in.MODEL_DIR
+            model_dir = speech_model.MODEL_DIR
             if scene is not None:
                 model_dir = _fold_dir() / scene
                 keep = [t for t, s in zip(corpus.texts, corpus.scenes) if s != scene]
-                if not speech_in.model_is_current(keep, model_dir):
-                    speech_in.build_model(keep, model_dir)
+                # the which-words of the whole corpus, as the packaged model has them
+                if not speech_model.model_is_current(keep, corpus.parses, model_dir):
+                    speech_model.build_model(keep, corpus.parses, model_dir)
             folds[scene] = Recognizer(model_dir=model_dir, settings=settings)
         return folds[scene]
 
@@ -540,7 +544,7 @@ def listen_wall_times(voices: Sequence[Voice], corpus: Corpus,
     for voice in voices:
         for text in corpus.texts:
             wav = speech_testset.say(voice, text)
-            seconds = len(speech_in.pcm16k(wav)) / 2 / speech_in.SAMPLE_RATE
+            seconds = len(pcm16k(wav)) / 2 / SAMPLE_RATE
             if 3.0 <= seconds <= 4.0:
                 path = workdir / f"{len(wavs)}.wav"
                 path.write_bytes(wav)
@@ -584,7 +588,7 @@ def run_bench(out=sys.stdout, save_settings: bool = False, tune_settings: bool =
     ``EVAL_INSTRUCTIONS``), then time ``specrepair listen``."""
     corpus = Corpus.load()
     grounding = Grounding()
-    manifest = json.loads((speech_in.MODEL_DIR / speech_in.MANIFEST_NAME).read_text())
+    manifest = json.loads((speech_model.MODEL_DIR / speech_model.MANIFEST_NAME).read_text())
     corrected = manifest.get("corrected", {})
     result: dict = {}
     eval_voices = _chosen_voices("eval", voices, out)
@@ -599,10 +603,10 @@ def run_bench(out=sys.stdout, save_settings: bool = False, tune_settings: bool =
         result["tuned"] = {"settings": dataclasses.asdict(settings), "measured": measured}
         _emit(out, f"chosen: {_describe(settings)}")
         if save_settings:
-            settings.save(speech_in.SETTINGS_FILE, {"tune_voices": [v.name for v in tune_voices],
+            settings.save(SETTINGS_FILE, {"tune_voices": [v.name for v in tune_voices],
                                                      "tuned": "thresholds" if thresholds
                                                      else "all", **measured})
-            _emit(out, f"wrote {speech_in.SETTINGS_FILE}")
+            _emit(out, f"wrote {SETTINGS_FILE}")
     elif settings is None:
         settings = DecoderSettings.load()
     result["settings"] = dataclasses.asdict(settings)

@@ -60,7 +60,8 @@ def run_speak(args: argparse.Namespace) -> int:
 
 
 def run_listen(args: argparse.Namespace) -> int:
-    from services.dialog.speech_in import RecognitionError, Recognizer
+    from services.dialog.audio import RecognitionError
+    from services.dialog.speech_in import Recognizer
 
     data = read_input(args.wav, max_bytes=MAX_WAV_BYTES)
     try:

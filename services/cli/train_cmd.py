@@ -76,13 +76,33 @@ def _train_grounder(args: argparse.Namespace) -> dict:
     return info
 
 
+def speech_corpus() -> tuple[list[str], list[list[str]]]:
+    """The grounder's corpus as the dialog's speech model is built from it: each instruction's
+    text, and its parse trees (the command line hands them over: services do not read each
+    other's files)."""
+    import msgspec
+
+    from services.grounder.corpus import CORPUS_FILE, data_path, load_corpus
+    try:
+        entries = load_corpus()
+    except OSError as exc:
+        raise CommandError(f"cannot read the corpus {data_path(CORPUS_FILE)}: "
+                           f"{exc.strerror}") from None
+    except msgspec.MsgspecError as exc:
+        raise CommandError(f"the corpus {data_path(CORPUS_FILE)} is not well formed: "
+                           f"{exc}") from None
+    return [e.text for e in entries], [e.parse for e in entries]
+
+
 def _train_speech(args: argparse.Namespace) -> dict:
     from pathlib import Path
 
-    from services.dialog.speech_in import MODEL_DIR, RecognitionError, build_model, corpus_texts
+    from services.dialog.audio import RecognitionError
+    from services.dialog.speech_model import MODEL_DIR, build_model
     out = Path(args.out) if args.out else MODEL_DIR
+    texts, parses = speech_corpus()
     try:
-        manifest = build_model(corpus_texts(), out)
+        manifest = build_model(texts, parses, out)
     except RecognitionError as exc:
         raise CommandError(str(exc)) from None
     except OSError as exc:

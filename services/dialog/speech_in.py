@@ -19,595 +19,49 @@
   question decodes first: a yes/no answer, a noun phrase with its prepositional phrases ("the
   one on your left", "the blue one") or calling it off ("never mind"), over the words at least
   ``MIN_INSTRUCTIONS`` instructions of the grounder's corpus use (with their Penn Treebank
-  tags) and the packaged dictionary has; the trigram model hears what it is unsure of.
+  tags, shipped with the model as ``which_words.json``) and the packaged dictionary has; the
+  trigram model hears what it is unsure of.
 
 The decoder settings (beams, weights, best path, silence padding, cepstral mean normalisation,
 the rejection threshold) are data, ``data/speech/decoder.json``, chosen by
 ``specrepair bench speech --tune`` and never by hand. One decoder is built per process and
 reused; ``Hearing.nbest`` carries the N best distinct hypotheses for the dialog.
-Audio is resampled to the 16 kHz mono 16-bit that both recognizers expect.
+
+This module is the recognizer; the rest of speech in is split by job: ``audio`` (any WAV to
+16 kHz mono 16-bit PCM, is there speech at all), ``speech_model`` (what the model is built
+from, building and loading it), ``speech_grammar`` (the answers' grammars), ``hearing`` (the
+decoder's settings and results, and deciding what was heard) and ``vad`` (hearing an
+utterance's start and end in a live stream).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import io
 import itertools
 import json
 import logging
 import math
 import os
-import re
 import struct
 import tempfile
 import threading
 import time
-import wave
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field, fields
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
-
-if TYPE_CHECKING:
-    import numpy as np
 
 from services.dialog import answers, speech_lm
+from services.dialog.audio import SAMPLE_RATE, RecognitionError, has_speech, pcm16k
+from services.dialog.hearing import (EXPECTS, DecoderSettings, Decoded, Expect, Hearing,
+                                     answer_accepted, decide, decide_which, which_accepted)
+from services.dialog.speech_grammar import answer_grammar, jsgf_grammar
+from services.dialog.speech_model import (MODEL_DIR, SpeechModel, acoustic_model,
+                                          feature_params, load_model)
 
 log = logging.getLogger(__name__)
 
 VOSK_ENV = "VOSK_MODEL"
 RECOGNIZER_ENV = "SPECREPAIR_RECOGNIZER"
 RECOGNIZERS = ("pocketsphinx", "whisper")
-SAMPLE_RATE = 16_000
-MODEL_DIR = Path(__file__).parent / "data" / "speech"
-LM_NAME, DICT_NAME, MANIFEST_NAME = "instructions.lm", "words.dict", "model.json"
-SETTINGS_FILE = MODEL_DIR / "decoder.json"
-# Read as data, never imported: services do not import each other.
-GROUNDER_CORPUS = Path(__file__).resolve().parents[1] / "grounder" / "data" / "corpus.jsonl"
-MAX_SECONDS = 60.0
 NBEST = 10
-
-# What the dialog waits for: an instruction, the answer to a yes/no question, or the answer to a
-# which-question ("the one on your left", "never mind").
-Expect = Literal["instruction", "answer", "which"]
-EXPECTS = ("instruction", "answer", "which")
-
-# The answers people give to a yes/no question as they say them (the classifier's phrases in
-# ``answers`` are written without apostrophes; the builder restores them).
-ANSWER_PHRASES = (
-    "yes", "yeah", "yep", "yup", "sure", "of course", "it will", "yes it will", "yes please",
-    "okay", "ok", "absolutely", "certainly", "definitely", "correct", "i think so", "it does",
-    "no", "nope", "nah", "it won't", "it will not", "i will not", "i won't", "of course not",
-    "no way", "never", "no it won't", "no it will not", "definitely not", "not really",
-    "maybe", "i don't know", "not sure", "yes it does", "no it doesn't", "it doesn't",
-    "yes it can", "no it can't", "sure it will", "no it will not",
-)
-# Calling the task off when asked which object was meant (services.dialog.answers.cancels).
-CANCEL_PHRASES = ("never mind", "forget it", "cancel", "nothing", "neither", "none of them",
-                  "neither of them", "stop")
-# The ways people ask for something before saying what (the grounder reads each as the bare
-# instruction; a test checks it): each goes before a few corpus instructions in the language
-# model, so that a way of asking no sentence of a scene used is heard all the same.
-REQUEST_FRAMES = (
-    "please", "now", "okay", "robot", "could you", "can you", "would you", "will you",
-    "can you please", "could you please", "would you please", "please would you",
-    "i want you to", "i need you to", "i'd like you to", "i would like you to",
-    "you need to", "you should", "go ahead and", "let's", "would you mind",
-    "it would be great if you could", "would you be so kind as to", "try to",
-)
-
-
-class RecognitionError(RuntimeError):
-    """Audio that cannot be recognized (bad WAV, no recognizer); the message says why."""
-
-
-# --- what the model is built from --------------------------------------------------------------
-
-def corpus_texts(path: Path = GROUNDER_CORPUS) -> list[str]:
-    """The instruction texts of the grounder's corpus (its ``text`` fields, in order)."""
-    texts = []
-    try:
-        lines = path.read_text().splitlines()
-    except OSError as exc:
-        raise RecognitionError(f"cannot read the corpus {path}: {exc.strerror}") from None
-    for number, line in enumerate(lines, 1):
-        if not line.strip():
-            continue
-        try:
-            entry = json.loads(line)
-        except ValueError:
-            raise RecognitionError(f"{path}:{number} is not JSON") from None
-        text = entry.get("text") if isinstance(entry, dict) else None
-        if not isinstance(text, str):
-            raise RecognitionError(f"{path}:{number} has no text")
-        texts.append(text)
-    return texts
-
-
-def answer_phrases() -> list[str]:
-    """Every answer phrase the dialog understands, as spoken: ours and the classifier's."""
-    phrases = list(ANSWER_PHRASES)
-    for phrase in answers.YES_PHRASES + answers.NO_PHRASES + answers.HEDGES:
-        if phrase not in phrases:
-            phrases.append(phrase)
-    return phrases
-
-
-def spoken_phrases() -> list[str]:
-    """What the trigram model learns besides the instructions: the answer phrases and the ways
-    of calling a task off when asked which object was meant (ours, then the classifier's in
-    sorted order, so that the model is built the same every time)."""
-    phrases = answer_phrases()
-    for phrase in CANCEL_PHRASES + tuple(sorted(answers.CANCEL_PHRASES)):
-        if phrase not in phrases:
-            phrases.append(phrase)
-    return phrases
-
-
-def build_model(instructions: Sequence[str], out_dir: Path = MODEL_DIR) -> dict:
-    """Build the speech model from ``instructions`` and the spoken phrases (answers, calling
-    it off) and write it to ``out_dir``; the manifest is returned."""
-    model = speech_lm.build(instructions, spoken_phrases(), _cmudict_text(), REQUEST_FRAMES)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / LM_NAME).write_text(model.arpa)
-    (out_dir / DICT_NAME).write_text(model.dictionary)
-    (out_dir / MANIFEST_NAME).write_text(json.dumps(model.manifest, indent=1) + "\n")
-    return model.manifest
-
-
-def model_is_current(instructions: Sequence[str], model_dir: Path = MODEL_DIR) -> bool:
-    """Whether the model in ``model_dir`` was built from exactly these inputs."""
-    try:
-        manifest = json.loads((model_dir / MANIFEST_NAME).read_text())
-    except (OSError, ValueError):
-        return False
-    return manifest.get("inputs_sha256") == speech_lm.inputs_hash(instructions,
-                                                                 spoken_phrases(),
-                                                                 REQUEST_FRAMES)
-
-
-def _acoustic_model() -> Path:
-    import pocketsphinx
-    return Path(pocketsphinx.get_model_path()) / "en-us"
-
-
-CMN_MODES = ("batch", "live", "none")
-
-
-def feature_params(directory: Path, *, cmn: str) -> Path:
-    """The acoustic model's feature parameters with cepstral mean normalisation ``cmn``,
-    written to ``directory``; the file's path."""
-    if cmn not in CMN_MODES:
-        raise RecognitionError(f"cmn must be one of {', '.join(CMN_MODES)}, not {cmn!r}")
-    lines = (_acoustic_model() / "en-us" / "feat.params").read_text().splitlines()
-    kept = [line for line in lines if line.split()[:1] != ["-cmn"]]
-    path = directory / "feat.params"
-    path.write_text("\n".join([*kept, f"-cmn {cmn}"]) + "\n")
-    return path
-
-
-def _cmudict_text() -> str:
-    return (_acoustic_model() / "cmudict-en-us.dict").read_text()
-
-
-# --- decoder settings --------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class DecoderSettings:
-    """What the decoder runs with; ``specrepair bench speech --tune`` measures and writes them."""
-    bestpath: bool = False          # a second pass over the lattice (slower)
-    beam: float = 1e-48             # pocketsphinx's defaults for the beams
-    wbeam: float = 7e-29
-    lw: float = 6.5                 # language weight
-    wip: float = 0.65               # word insertion penalty
-    pad_s: float = 0.3              # silence added at both ends
-    cmn: str = "batch"              # cepstral mean normalisation: the utterance's ("batch")
-    # With live CMN: passes of the front end over the utterance before it is decoded, each
-    # moving the estimate from the acoustic model's towards the utterance's own (0: decode from
-    # the model's; a short answer needs several, for the model's estimate weighs 500 frames).
-    cmn_passes: int = 0
-    # The search's speed: the front end's frames scored every ``ds``-th (pocketsphinx's
-    # downsampling; 1 scores all) and the phone lookahead's window in frames (0: none).
-    ds: int = 1
-    pl_window: int = 5
-    # An instruction is rejected (not for the robot) when its words' mean posterior
-    # probability (best path only) or its language-model log10 probability per word is lower.
-    min_posterior: float = 0.5
-    min_lm_per_word: float = -1.5
-    # An answer from the answers' grammar is taken without asking the trigram model when its
-    # mean word posterior is at least this (0: the trigram model is always asked too).
-    min_answer_posterior: float = 0.6
-    # The dialog weighs the hypotheses whose score is within this of the best's (the natural
-    # log of the ratio of the scores pocketsphinx gives its N-best entries); the others are
-    # dropped from ``Hearing.nbest``.
-    nbest_margin: float = 99.0
-
-    @classmethod
-    def load(cls, path: Path = SETTINGS_FILE) -> "DecoderSettings":
-        """The settings in ``path``; the defaults above when there is no such file."""
-        try:
-            data = json.loads(path.read_text())
-        except OSError:
-            return cls()
-        except ValueError:
-            raise RecognitionError(f"{path} is not JSON") from None
-        known = {f.name for f in fields(cls)}
-        values = data.get("settings", data) if isinstance(data, dict) else {}
-        return cls(**{k: v for k, v in values.items() if k in known})
-
-    def save(self, path: Path = SETTINGS_FILE, measured: dict | None = None) -> None:
-        path.write_text(json.dumps({"settings": asdict(self), "measured": measured or {}},
-                                   indent=1) + "\n")
-
-
-# --- the answers to a which-question -----------------------------------------------------------
-
-# Penn Treebank tag (before any dash) -> the grammar's part of speech.
-_PARTS = {"VB": "verb", "RP": "particle", "DT": "det", "PRP$": "det", "JJ": "adj", "JJS": "adj",
-          "NN": "noun", "NNS": "noun", "PRP": "pronoun", "IN": "prep", "TO": "prep",
-          "CC": "conj", "RB": "adverb", "UH": "interjection", "CD": "number"}
-
-
-def parse_lexicon(text: str) -> dict[str, list[str]]:
-    """``TAG: words`` lines (continuation lines keep the tag; ``word=canonical`` allowed;
-    ``#`` comments) as word -> tags."""
-    lexicon: dict[str, list[str]] = {}
-    tag = ""
-    for raw in text.splitlines():
-        line = raw.split("#", 1)[0].strip()
-        if not line:
-            continue
-        head = line.split()[0]
-        if head.endswith(":") or ":" in head:
-            tag, _, line = line.partition(":")
-            tag = tag.strip()
-        for item in line.split():
-            word = item.partition("=")[0].lower()
-            if tag and tag not in lexicon.setdefault(word, []):
-                lexicon[word].append(tag)
-    return lexicon
-
-
-# Possessives in the grammar of answers to a which-question however rare in the corpus.
-WHICH_POSSESSIVES = ("my", "your")
-
-# A word of the corpus is in the grammar when this many instructions use it: rarer words (typos,
-# one-off synonyms) make a grammar this loose that the decoder hears them everywhere.
-MIN_INSTRUCTIONS = 4
-
-
-def corpus_lexicon(path: Path = GROUNDER_CORPUS,
-                   min_instructions: int = MIN_INSTRUCTIONS) -> dict[str, list[str]]:
-    """Word -> Penn Treebank tags as the grounder's annotated corpus uses them (the leaves
-    ``(TAG word)`` of its parse trees), for the words at least ``min_instructions``
-    instructions use; {} when there is no corpus."""
-    lexicon: dict[str, list[str]] = {}
-    used: dict[str, int] = {}
-    try:
-        lines = path.read_text().splitlines()
-    except OSError:
-        return lexicon
-    for line in lines:
-        try:
-            entry = json.loads(line)
-        except ValueError:
-            continue
-        seen: set[str] = set()
-        for tree in entry.get("parse", []) if isinstance(entry, dict) else []:
-            for tag, word in re.findall(r"\(([A-Z$]+) ([^()\s]+)\)", str(tree)):
-                word = word.lower()
-                seen.add(word)
-                if tag not in lexicon.setdefault(word, []):
-                    lexicon[word].append(tag)
-        for word in seen:
-            used[word] = used.get(word, 0) + 1
-    return {w: tags for w, tags in lexicon.items() if used.get(w, 0) >= min_instructions}
-
-
-def jsgf_grammar(lexicon: Mapping[str, Iterable[str]], known: callable = lambda w: True, *,
-                 which: bool = False) -> str:
-    """A JSGF grammar of answers and instructions over the lexicon's words (only those for
-    which ``known(word)``, i.e. that the pronunciation dictionary has); with ``which``, of the
-    answers to a which-question instead: yes/no, a reference, or calling it off."""
-    parts: dict[str, set[str]] = {p: set() for p in set(_PARTS.values())}
-    possessives: set[str] = set()
-    for word, tags in lexicon.items():
-        if not word.replace("'", "").isalpha() or not known(word):
-            continue
-        for tag in tags:
-            part = _PARTS.get(tag.split("-", 1)[0])
-            if part:
-                parts[part].add(word)
-            if tag.startswith("PRP$"):
-                possessives.add(word)
-    answers = [p for p in ANSWER_PHRASES if all(known(w) for w in p.split())]
-    cancel = [p for p in CANCEL_PHRASES if all(known(w) for w in p.split())]
-
-    have = {part for part, words in parts.items() if words}
-
-    def opt(part: str) -> str:  # an optional part, or nothing when the lexicon has no such word
-        return f"[<{part}>] " if part in have else ""
-
-    for needed in ("verb", "noun"):
-        if needed not in have:
-            raise RecognitionError(f"the lexicon has no word tagged as a {needed}")
-    np_rule = f"{opt('det')}{opt('number')}" + ("( <adj> )* " if "adj" in have else "") + "<noun>"
-    rules = {
-        "answer": " | ".join(answers),
-        "instruction": f"<clause> ( {opt('conj')}{opt('adverb')}<clause> )*",
-        "clause": f"{opt('interjection')}{opt('adverb')}<verb> {opt('particle')}<np> "
-                  + ("( <pp> )* " if "prep" in have else "") + f"{opt('particle')}{opt('adverb')}",
-        "np": ("<pronoun> | " if "pronoun" in have else "") + np_rule,
-    }
-    if "prep" in have:
-        rules["pp"] = "<prep> <np>"
-    rules.update({part: " | ".join(sorted(words)) for part, words in parts.items() if words})
-    public = "<answer> | <instruction>"
-    if which:
-        # an answer names one of the candidates: "the left one", "a red one", "the one on your
-        # left"; the demonstratives and quantifiers of instructions ("that", "all") only make
-        # it heard as something else, the possessives ("your") are how sides are said; "my"
-        # and "your" always, for the question says "on my left" and people echo it or turn it
-        # round ("the one on your left")
-        if "det" in have:
-            dets = parts["det"] & ({"the", "a", "an"} | possessives)
-            dets |= {w for w in WHICH_POSSESSIVES if known(w)}
-            rules["det"] = " | ".join(sorted(dets or parts["det"]))
-        del rules["instruction"], rules["clause"]
-        # what is referred to is a thing, never "it" or "them"; of the pronouns only the
-        # listener and the speaker follow a preposition ("the one closest to you"): an open
-        # pronoun lets a misheard word end as "on it"
-        rules["np"] = np_rule
-        rules.pop("pronoun", None)
-        people = [w for w in ("you", "me") if known(w)]
-        thing = "( <np> | <person> )" if people else "<np>"
-        if people:
-            rules["person"] = " | ".join(people)
-        if "prep" in have:
-            rules["pp"] = f"<prep> {thing}"
-        # an adjective may follow the noun, as the question's phrases have it: "the one
-        # closest to you", "the one nearest you"
-        after = f"[<adj> [{thing}]] " if "adj" in have else ""
-        rules["reference"] = (f"{opt('interjection')}<np> {after}"
-                              + ("( <pp> )*" if "prep" in have else ""))
-        public = "<answer> | <reference>"
-        if cancel:
-            rules["cancel"] = " | ".join(cancel)
-            public += " | <cancel>"
-    lines = ["#JSGF V1.0;", "grammar specrepair;", f"public <utterance> = {public};"]
-    lines += [f"<{name}> = {' '.join(body.split())};" for name, body in rules.items()]
-    return "\n".join(lines) + "\n"
-
-
-# --- audio -------------------------------------------------------------------------------------
-
-def resample(samples: np.ndarray, rate: int, to_rate: int = SAMPLE_RATE) -> np.ndarray:
-    """``samples`` at ``rate`` resampled to ``to_rate``: a windowed-sinc low-pass below the
-    new Nyquist frequency when going down, then linear interpolation. numpy only: scipy's
-    import alone would cost the command line a second."""
-    import numpy as np
-
-    if rate == to_rate or len(samples) == 0:
-        return samples
-    if to_rate < rate:
-        cutoff = 0.46 * to_rate / rate          # cycles per input sample, below Nyquist/2
-        taps = np.arange(-48, 49)
-        kernel = 2 * cutoff * np.sinc(2 * cutoff * taps) * np.hamming(len(taps))
-        samples = np.convolve(samples, kernel / kernel.sum(), mode="same")
-    count = int(len(samples) * to_rate / rate)
-    return np.interp(np.arange(count) * (rate / to_rate), np.arange(len(samples)), samples)
-
-
-def pcm16k(wav_bytes: bytes) -> bytes:
-    """16 kHz mono 16-bit PCM of a WAV (any rate, mono or stereo, 8/16/32-bit)."""
-    try:
-        with wave.open(io.BytesIO(wav_bytes)) as w:
-            rate, channels, width = w.getframerate(), w.getnchannels(), w.getsampwidth()
-            frames = w.readframes(w.getnframes())
-    except (wave.Error, EOFError) as exc:
-        raise RecognitionError(f"not a PCM WAV file ({exc or type(exc).__name__})") from None
-    if width not in (1, 2, 4):
-        raise RecognitionError(f"unsupported sample width {width * 8} bits")
-    if rate < 8000 or rate > 192_000:
-        raise RecognitionError(f"unsupported sample rate {rate} Hz")
-    if (rate, channels, width) == (SAMPLE_RATE, 1, 2):  # as it is (numpy not even imported)
-        if len(frames) > MAX_SECONDS * rate * 2:
-            raise RecognitionError(f"the recording is longer than {MAX_SECONDS:g} s")
-        return frames[:len(frames) - len(frames) % 2]
-    import numpy as np
-
-    dtype = {1: np.uint8, 2: np.int16, 4: np.int32}[width]
-    samples = np.frombuffer(frames[:len(frames) - len(frames) % (width * channels)],
-                            dtype=dtype).astype(np.float64)
-    if width == 1:
-        samples = (samples - 128.0) * 256.0
-    elif width == 4:
-        samples /= 65536.0
-    if channels > 1:
-        samples = samples.reshape(-1, channels).mean(axis=1)
-    if len(samples) > MAX_SECONDS * rate:
-        raise RecognitionError(f"the recording is longer than {MAX_SECONDS:g} s")
-    samples = resample(samples, rate)
-    return np.clip(samples, -32768, 32767).astype(np.int16).tobytes()
-
-
-def has_speech(pcm: bytes) -> bool:
-    """Whether voice activity detection finds any speech (a tenth of a second) in the audio."""
-    from services.dialog.vad import FRAME_BYTES, VadSettings, UtteranceDetector
-    detector = UtteranceDetector(VadSettings(no_speech_s=1e9, max_s=1e9))
-    detector.feed(pcm)
-    return detector.started or len(pcm) < FRAME_BYTES
-
-
-def wav_bytes(pcm: bytes, rate: int = SAMPLE_RATE) -> bytes:
-    """A mono 16-bit WAV of raw PCM."""
-    buffer = io.BytesIO()
-    with wave.open(buffer, "wb") as w:
-        w.setnchannels(1)
-        w.setsampwidth(2)
-        w.setframerate(rate)
-        w.writeframes(pcm)
-    return buffer.getvalue()
-
-
-# --- what was heard ----------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class Hearing:
-    """One recognized utterance. ``text`` is what the dialog acts on ("" when nothing was heard
-    or the speech was rejected); ``nbest`` the distinct hypotheses, best first (the first is
-    ``text`` when it was accepted); ``heard`` the decoder's best before rejection, with its
-    mean word ``posterior`` and language-model log10 probability per word."""
-    text: str
-    expect: Expect
-    nbest: tuple[str, ...] = ()
-    heard: str = ""
-    rejected: bool = False
-    reason: str = ""
-    posterior: float = 1.0
-    lm_per_word: float = 0.0
-    search: str = "instruction"
-    audio_s: float = 0.0
-    decode_s: float = 0.0
-    engine: str = "pocketsphinx"
-
-    def to_json(self) -> dict:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
-
-@dataclass
-class _Model:
-    lm: Path
-    dictionary: Path
-    arpa: speech_lm.ArpaModel
-    manifest: dict = field(default_factory=dict)
-
-
-def load_model(model_dir: Path = MODEL_DIR) -> _Model:
-    """The packaged speech model's files, its n-gram model read back."""
-    try:
-        manifest = json.loads((model_dir / MANIFEST_NAME).read_text())
-        arpa = speech_lm.ArpaModel((model_dir / LM_NAME).read_text())
-    except (OSError, ValueError) as exc:
-        raise RecognitionError(f"no speech model in {model_dir} ({exc}); build it with "
-                               f"`specrepair train speech`") from None
-    dictionary = model_dir / DICT_NAME
-    if not dictionary.is_file():
-        raise RecognitionError(f"the speech model lacks {dictionary}; build it with "
-                               f"`specrepair train speech`")
-    return _Model(model_dir / LM_NAME, dictionary, arpa, manifest)
-
-
-def answer_grammar(known: Iterable[str]) -> str:
-    """A JSGF grammar of the answer phrases whose words are all ``known``."""
-    known = set(known)
-    phrases = []
-    for phrase in answer_phrases():
-        words = [speech_lm.restore_apostrophe(w, known) for w in speech_lm.words_of(phrase)]
-        if words and all(w in known for w in words) and " ".join(words) not in phrases:
-            phrases.append(" ".join(words))
-    if not phrases:
-        raise RecognitionError("the speech model knows none of the answer phrases")
-    return "#JSGF V1.0;\ngrammar answers;\npublic <answer> = " + " | ".join(phrases) + ";\n"
-
-
-@dataclass(frozen=True)
-class Decoded:
-    text: str
-    nbest: list[str]
-    posterior: float
-    # per hypothesis of ``nbest``: how much lower its score is than the best's (see
-    # ``DecoderSettings.nbest_margin``); empty when unknown
-    margins: list[float] = field(default_factory=list)
-
-
-def close_hypotheses(decoded: Decoded, settings: DecoderSettings) -> tuple[str, ...]:
-    """The hypotheses of ``decoded`` within the settings' margin of the best (the best
-    always)."""
-    if not decoded.margins:
-        return tuple(decoded.nbest)
-    return tuple(text for k, (text, margin) in enumerate(zip(decoded.nbest, decoded.margins))
-                 if k == 0 or margin <= settings.nbest_margin)
-
-
-def answer_accepted(answer: Decoded, settings: DecoderSettings) -> bool:
-    """Whether the answers' grammar heard an answer it is sure of (its words' mean posterior
-    is known only with the best path on), so that the trigram model need not be asked.
-
-    Never with ``min_answer_posterior`` 0: the grammar turns anything into some answer ("pick
-    up the red cube" into "it cannot"), so without a bar to pass the trigram model is asked
-    too, and an instruction said instead of an answer is heard as one."""
-    return bool(answer.text) and _answers_have_a_bar(settings) and \
-        answer.posterior >= settings.min_answer_posterior
-
-
-def _answers_have_a_bar(settings: DecoderSettings) -> bool:
-    """Whether the answers' grammar's results are weighed by their posterior (known only with
-    the best path on) against a bar above 0."""
-    return settings.bestpath and settings.min_answer_posterior > 0
-
-
-def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
-           lm_per_word: float, settings: DecoderSettings) -> Hearing:
-    """What was heard, from the answers' grammar's result (when an answer was expected) and
-    the trigram model's (needed unless the answer was accepted).
-
-    The trigram model's hypothesis is rejected as not for the robot when its words' mean
-    posterior or its language-model probability per word is too low. When an answer was
-    expected and the grammar was not sure: what the trigram model heard wins when it is an
-    answer or an instruction of three words or more (the user said something else), and
-    otherwise the grammar's answer."""
-    if answer is not None and answer_accepted(answer, settings):
-        return _answer_hearing(expect, answer)
-    if instruction is None or not instruction.text:
-        if answer is not None and answer.text:
-            return _answer_hearing(expect, answer)
-        return Hearing(text="", expect=expect, reason="nothing heard")
-    reasons = []
-    if instruction.posterior < settings.min_posterior:
-        reasons.append(f"mean word posterior {instruction.posterior:.2f} < "
-                       f"{settings.min_posterior:g}")
-    if lm_per_word < settings.min_lm_per_word:
-        reasons.append(f"language model log10 per word {lm_per_word:.2f} < "
-                       f"{settings.min_lm_per_word:g}")
-    heard = Hearing(text="" if reasons else instruction.text, expect=expect,
-                    nbest=close_hypotheses(instruction, settings), heard=instruction.text,
-                    rejected=bool(reasons),
-                    reason="not for the robot: " + "; ".join(reasons) if reasons else "",
-                    posterior=instruction.posterior, lm_per_word=round(lm_per_word, 4))
-    if answer is None or not answer.text:
-        return heard
-    if heard.rejected:
-        # When the grammar's answer fell below its bar, the two agree: not for the robot.
-        # Otherwise the grammar's answer (short answers are what it is for).
-        if _answers_have_a_bar(settings):
-            return heard
-        return _answer_hearing(expect, answer)
-    is_answer = answers.classify(instruction.text) != "unclear"
-    if is_answer or len(instruction.text.split()) >= 3:
-        return heard  # an answer in other words, or an instruction instead of an answer
-    return _answer_hearing(expect, answer)
-
-
-def which_accepted(which: Decoded, settings: DecoderSettings) -> bool:
-    """Whether the grammar of answers to a which-question is taken: unless it heard nothing
-    or (known with the best path only) is unsure."""
-    return bool(which.text) and (not settings.bestpath
-                                 or which.posterior >= settings.min_answer_posterior)
-
-
-def decide_which(which: Decoded, instruction: Decoded | None, lm_per_word: float,
-                 settings: DecoderSettings) -> Hearing:
-    """What was heard in answer to a which-question: the grammar's answer when it is taken,
-    else the trigram model's hypothesis with its rejection."""
-    if which_accepted(which, settings) or instruction is None:
-        return dataclasses.replace(_answer_hearing("which", which), search="which")
-    return decide("which", None, instruction, lm_per_word, settings)
-
-
-def _answer_hearing(expect: Expect, answer: Decoded) -> Hearing:
-    return Hearing(text=answer.text, expect=expect, nbest=tuple(answer.nbest),
-                   heard=answer.text, posterior=answer.posterior, search="answer")
 
 
 # --- cepstral mean normalisation ---------------------------------------------------------------
@@ -693,9 +147,9 @@ class Recognizer:
         self.nbest = nbest
         self._lock = threading.Lock()
         self._decoder = None
-        self._model: _Model | None = None
+        self._model: SpeechModel | None = None
         self._search = ""
-        self._cmn_start = ""
+        self.cmn_start = ""   # live CMN's estimate each utterance starts from (once built)
         self.which_grammar = ""
 
     def transcribe(self, wav: bytes, expect: Expect = "instruction") -> str:
@@ -739,20 +193,21 @@ class Recognizer:
                 # The acoustic model's feat.params would overrule a ``cmn`` given here: the
                 # decoder reads a copy with the chosen one instead.
                 decoder = pocketsphinx.Decoder(
-                    hmm=str(_acoustic_model() / "en-us"), dict=str(self._model.dictionary),
+                    hmm=str(acoustic_model() / "en-us"), dict=str(self._model.dictionary),
                     lm=None, loglevel="FATAL", bestpath=s.bestpath, beam=s.beam,
                     wbeam=s.wbeam, lw=s.lw, wip=s.wip, ds=s.ds, pl_window=s.pl_window,
                     featparams=str(feature_params(Path(scratch), cmn=s.cmn)))
             # Live CMN starts every utterance from the model's initial estimate, so that what
             # one hears never depends on what was heard before (another speaker, another room).
-            self._cmn_start = decoder.get_cmn(False)
+            self.cmn_start = decoder.get_cmn(False)
             decoder.add_lm_file("instruction", str(self._model.lm))
             known = {w for w in self._model.arpa.vocabulary if decoder.lookup_word(w)}
             # The grammars' searches take their Viterbi path: the best path over a grammar's
             # lattice cut answers short ("the one in the middle" heard "the one to the").
             decoder.config["bestpath"] = False
             decoder.add_jsgf_string("answer", answer_grammar(known))
-            self.which_grammar = jsgf_grammar(corpus_lexicon(), known.__contains__, which=True)
+            self.which_grammar = jsgf_grammar(self._model.which_lexicon, known.__contains__,
+                                              which=True)
             decoder.add_jsgf_string("which", self.which_grammar)
             # the CMN pass wants the front end's estimate, not words: it ends on a one-word
             # search
@@ -768,12 +223,12 @@ class Recognizer:
         decoder = self.decoder()
         pad = b"\0\0" * int(self.settings.pad_s * SAMPLE_RATE)
         if self.settings.cmn == "live":
-            decoder.set_cmn(self._cmn_start)
+            decoder.set_cmn(self.cmn_start)
             if self.settings.cmn_passes:
                 self.cmn_pass(audio)
                 if self.settings.cmn_passes > 1:
                     decoder.set_cmn(cmn_text(cmn_after_passes(
-                        cmn_values(self._cmn_start), cmn_values(decoder.get_cmn(False)),
+                        cmn_values(self.cmn_start), cmn_values(decoder.get_cmn(False)),
                         counted_frames(audio), self.settings.cmn_passes)))
         self._activate(search)
         decoder.start_utt()

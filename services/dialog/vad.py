@@ -124,7 +124,7 @@ class UtteranceDetector:
         return _percentile(self._levels[-500:], 10)
 
 
-# numpy is not imported here (nor for a 16 kHz WAV in speech_in): its import alone is a good part
+# numpy is not imported here (nor for a 16 kHz WAV in audio.py): its import alone is a good part
 # of what `specrepair listen` takes.
 
 def _rms(frame: bytes) -> float:

@@ -12,8 +12,11 @@ import wave
 
 import pytest
 
-from services.dialog import speech_in
-from services.dialog.speech_in import Recognizer, jsgf_grammar, parse_lexicon, pcm16k
+from services.dialog import speech_in, speech_model
+from services.dialog.audio import RecognitionError, pcm16k
+from services.dialog.hearing import DecoderSettings
+from services.dialog.speech_grammar import jsgf_grammar, parse_lexicon
+from services.dialog.speech_in import Recognizer
 from services.dialog.speech_out import SpeechError, synthesize
 
 
@@ -107,26 +110,24 @@ def test_answers_to_a_which_question_have_their_own_grammar():
     assert "blue" not in grammar  # what the dictionary lacks is left out
 
 
-def test_the_corpus_gives_the_words_their_tags_and_leaves_out_rare_words(tmp_path):
-    lexicon = speech_in.corpus_lexicon()
+def test_the_corpus_gives_the_words_their_tags_and_leaves_out_rare_words():
+    lexicon = speech_model.load_model().which_lexicon   # built from the corpus
     assert "VB" in lexicon["pick"] and "NN" in lexicon["cube"] and "JJ" in lexicon["red"]
-    corpus = tmp_path / "corpus.jsonl"
-    corpus.write_text("\n".join(
-        '{"text": "x", "parse": ["(S (VB take) (NP (DT the) (NN %s)))"]}' % noun
-        for noun in ["cube"] * speech_in.MIN_INSTRUCTIONS + ["cbue"]) + "\n")
-    rare = speech_in.corpus_lexicon(corpus)
+    parses = [["(S (VB take) (NP (DT the) (NN %s)))" % noun]
+              for noun in ["cube"] * speech_model.MIN_INSTRUCTIONS + ["cbue"]]
+    rare = speech_model.tagged_lexicon(parses)
     assert rare["cube"] == ["NN"] and "cbue" not in rare
 
 
 def test_the_speech_model_knows_the_words_of_calling_it_off():
-    vocabulary = speech_in.load_model().arpa.vocabulary
+    vocabulary = speech_model.load_model().arpa.vocabulary
     assert {"never", "mind", "forget", "cancel", "neither"} <= vocabulary
 
 
 def test_pcm16k_resamples_and_rejects_what_is_not_a_wav():
     audio = pcm16k(synthesize("yes", voice="en-us"))
     assert len(audio) % 2 == 0 and len(audio) > 16000 * 2 * 0.5
-    with pytest.raises(speech_in.RecognitionError, match="not a PCM WAV"):
+    with pytest.raises(RecognitionError, match="not a PCM WAV"):
         pcm16k(b"RIFF garbage")
 
 
@@ -185,7 +186,7 @@ def test_the_nbest_list_is_distinct_hypotheses_best_first(recognizer):
 
 
 def test_only_the_hypotheses_close_to_the_best_are_weighed():
-    from services.dialog.speech_in import Decoded, DecoderSettings, close_hypotheses, decide
+    from services.dialog.hearing import Decoded, DecoderSettings, close_hypotheses, decide
     decoded = Decoded("put the red cube in the left bin", ["put the red cube in the left bin",
                       "put the red cube in the right bin", "put the red cube in the lift bin"],
                       1.0, [0.0, 0.01, 0.2])
@@ -207,13 +208,13 @@ def test_speech_not_for_the_robot_is_rejected(recognizer):
 
 
 def test_silence_is_nothing_heard(recognizer):
-    from services.dialog.speech_in import wav_bytes
+    from services.dialog.audio import wav_bytes
     hearing = recognizer.recognize(wav_bytes(b"\0\0" * 16000))
     assert hearing.text == "" and not hearing.nbest
 
 
 def test_a_bad_expectation_is_refused(recognizer):
-    with pytest.raises(speech_in.RecognitionError, match="expect must be"):
+    with pytest.raises(RecognitionError, match="expect must be"):
         recognizer.recognize(say("yes"), "question")
 
 
@@ -225,12 +226,12 @@ def test_the_decoder_is_built_once_and_reused(recognizer):
 
 
 def test_a_missing_speech_model_is_a_clear_error(tmp_path):
-    with pytest.raises(speech_in.RecognitionError, match="specrepair train speech"):
+    with pytest.raises(RecognitionError, match="specrepair train speech"):
         Recognizer(model_dir=tmp_path, vosk_model="").transcribe(say("yes"))
 
 
 def test_decoder_settings_are_read_from_the_file_the_bench_writes(tmp_path):
-    from services.dialog.speech_in import DecoderSettings
+    from services.dialog.hearing import DecoderSettings
     path = tmp_path / "decoder.json"
     DecoderSettings(bestpath=True, pad_s=0.1, min_posterior=0.42).save(path, {"exact": 0.9})
     loaded = DecoderSettings.load(path)
@@ -278,7 +279,7 @@ def test_vosk_when_a_model_is_given():
 
 
 def test_an_unknown_recognizer_is_refused():
-    with pytest.raises(speech_in.RecognitionError, match="no recognizer 'kaldi'"):
+    with pytest.raises(RecognitionError, match="no recognizer 'kaldi'"):
         Recognizer(recognizer="kaldi")
 
 
@@ -310,7 +311,7 @@ def test_the_chosen_cmn_is_the_decoders_and_nothing_heard_before_changes_what_is
     from dataclasses import replace
 
     import numpy as np
-    recognizer = Recognizer(settings=replace(speech_in.DecoderSettings.load(), cmn=cmn),
+    recognizer = Recognizer(settings=replace(DecoderSettings.load(), cmn=cmn),
                             vosk_model="")
     # the acoustic model's own feat.params says batch: the setting must win over it
     assert recognizer.decoder().config["cmn"] == cmn
@@ -324,20 +325,20 @@ def test_the_chosen_cmn_is_the_decoders_and_nothing_heard_before_changes_what_is
 
 
 def test_an_unknown_cmn_is_a_clear_error(tmp_path):
-    with pytest.raises(speech_in.RecognitionError, match="cmn must be one of batch, live, none"):
-        speech_in.feature_params(tmp_path, cmn="weekly")
+    with pytest.raises(RecognitionError, match="cmn must be one of batch, live, none"):
+        speech_model.feature_params(tmp_path, cmn="weekly")
 
 
 @pytest.mark.parametrize("voice,text", [("en-us+m3", "put the red cube in the left bin"),
                                         ("en-us+f2", "yes")])
 def test_one_pass_tells_what_four_passes_of_live_cmn_would(voice, text):
     from dataclasses import replace
-    recognizer = Recognizer(settings=replace(speech_in.DecoderSettings.load(), cmn="live"),
+    recognizer = Recognizer(settings=replace(DecoderSettings.load(), cmn="live"),
                             vosk_model="")
     decoder = recognizer.decoder()
-    start = speech_in.cmn_values(recognizer._cmn_start)
+    start = speech_in.cmn_values(recognizer.cmn_start)
     audio = pcm16k(say(text, voice))
-    decoder.set_cmn(recognizer._cmn_start)
+    decoder.set_cmn(recognizer.cmn_start)
     estimates = []
     for _ in range(4):
         decoder.start_utt()
@@ -352,18 +353,18 @@ def test_one_pass_tells_what_four_passes_of_live_cmn_would(voice, text):
 
 def test_the_cmn_pass_moves_the_estimate_as_a_searched_pass_would_and_scores_one_frame():
     from dataclasses import replace
-    recognizer = Recognizer(settings=replace(speech_in.DecoderSettings.load(), cmn="live"),
+    recognizer = Recognizer(settings=replace(DecoderSettings.load(), cmn="live"),
                             vosk_model="")
     decoder = recognizer.decoder()
-    start = speech_in.cmn_values(recognizer._cmn_start)
+    start = speech_in.cmn_values(recognizer.cmn_start)
     audio = pcm16k(say("put the red cube in the left bin", "en-us+m3"))
-    decoder.set_cmn(recognizer._cmn_start)
+    decoder.set_cmn(recognizer.cmn_start)
     decoder.start_utt()                       # a pass that also searches the utterance
     decoder.process_raw(audio, no_search=True, full_utt=True)
     decoder.end_utt()
     searched = speech_in.cmn_values(decoder.get_cmn(False))
     assert decoder.n_frames() > 100
-    decoder.set_cmn(recognizer._cmn_start)
+    decoder.set_cmn(recognizer.cmn_start)
     recognizer.cmn_pass(audio)
     assert decoder.n_frames() <= 2            # (it had scored every frame: a quarter of a decode)
     moved = max(abs(a - b) for a, b in zip(searched, start))
@@ -384,7 +385,7 @@ def test_the_grammars_hear_the_same_whether_instructions_take_the_best_path_or_n
     heard = {}
     for bestpath in (True, False):
         recognizer = Recognizer(vosk_model="", settings=replace(
-            speech_in.DecoderSettings.load(), bestpath=bestpath))
+            DecoderSettings.load(), bestpath=bestpath))
         heard[bestpath] = [recognizer.decode(pcm16k(say(text, voice)), search).text
                            for text, voice, search in [("the middle one", "en-us+m3", "which"),
                                                        ("neither of them", "en-us", "which"),

@@ -1,13 +1,11 @@
-"""The speech model: Kneser–Ney n-grams in ARPA, pronunciations for every word, and the packaged
-model built from the corpus as it is now."""
+"""The speech model: Kneser–Ney n-grams in ARPA, pronunciations for every word, and what the
+packaged model hears (tests/test_speech_data.py checks that it is current with the corpus)."""
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
-from services.dialog import speech_in, speech_lm
+from services.dialog import speech_lm, speech_model
 from services.dialog.speech_lm import (ArpaModel, arpa_text, build, class_model, kneser_ney,
                                         kneser_ney_arpa, mixture, pronounce, words_of)
 
@@ -105,43 +103,6 @@ def test_a_word_with_digits_is_never_taken_for_a_typo():
     assert model.manifest["corrected"] == {} and "b2" in model.manifest["vocabulary"]
 
 
-def test_the_packaged_speech_model_is_built_from_the_corpus_as_it_is():
-    texts = speech_in.corpus_texts()
-    assert speech_in.model_is_current(texts), (
-        "the speech model is older than the grounder's corpus or the answer phrases: run "
-        "`specrepair train speech` and commit services/dialog/data/speech/")
-
-
-def test_the_packaged_model_covers_every_corpus_word_and_answer():
-    manifest = json.loads((speech_in.MODEL_DIR / speech_in.MANIFEST_NAME).read_text())
-    vocabulary = set(manifest["vocabulary"])
-    fixed = manifest["corrected"]
-    corpus_words = {fixed.get(w, w) for t in speech_in.corpus_texts() for w in words_of(t)}
-    assert corpus_words <= vocabulary
-    dictionary = (speech_in.MODEL_DIR / speech_in.DICT_NAME).read_text()
-    assert {line.split()[0].split("(")[0] for line in dictionary.splitlines()} == vocabulary
-    grammar = speech_in.answer_grammar(vocabulary)
-    for phrase in ("yes", "no it won't", "i don't know", "of course not"):
-        assert f"| {phrase} |" in grammar or f"= {phrase} |" in grammar
-
-
-def test_train_speech_writes_a_model_that_is_current(tmp_path):
-    # in a process of its own with another string hash seed: the build is the same every time
-    import os
-    import subprocess
-    import sys
-    run = subprocess.run([sys.executable, "-m", "services.cli", "train", "speech", "--out",
-                          str(tmp_path / "speech")], capture_output=True, text=True, timeout=120,
-                         env=dict(os.environ, PYTHONHASHSEED="12345"))
-    assert run.returncode == 0, run.stderr
-    assert speech_in.model_is_current(speech_in.corpus_texts(), tmp_path / "speech")
-    assert not speech_in.model_is_current(speech_in.corpus_texts()[1:], tmp_path / "speech")
-    for name in (speech_in.LM_NAME, speech_in.DICT_NAME, speech_in.MANIFEST_NAME):
-        assert (tmp_path / "speech" / name).read_text() == \
-            (speech_in.MODEL_DIR / name).read_text()
-
-
-
 CLASSES = {"COLOR": ("red", "blue", "green"), "DET": ("the", "a")}
 
 
@@ -183,7 +144,7 @@ def test_what_was_said_with_one_color_or_determiner_is_likely_with_the_others():
 
 
 def test_the_packaged_model_hears_a_as_readily_as_the_after_a_verb():
-    model = ArpaModel((speech_in.MODEL_DIR / speech_in.LM_NAME).read_text())
+    model = ArpaModel((speech_model.MODEL_DIR / speech_model.LM_NAME).read_text())
     p_a = 10 ** model._score(("<s>", "put", "a"))
     p_the = 10 ** model._score(("<s>", "put", "the"))
     assert p_the > p_a > p_the / 10
@@ -201,18 +162,7 @@ def test_each_way_of_asking_goes_before_instructions_that_had_none():
 
 
 def test_a_way_of_asking_no_scene_used_is_in_the_packaged_model():
-    model = ArpaModel((speech_in.MODEL_DIR / speech_in.LM_NAME).read_text())
+    model = ArpaModel((speech_model.MODEL_DIR / speech_model.LM_NAME).read_text())
     said = "would you be so kind as to put the blue cube in the left bin".split()
     scrambled = "so would kind as you be to put the blue cube in the left bin".split()
     assert model.log10(said) > model.log10(scrambled) + 3
-
-
-@pytest.mark.parametrize("frame", speech_in.REQUEST_FRAMES)
-def test_the_grounder_reads_every_way_of_asking_as_the_bare_instruction(frame):
-    from services.grounder.core import ground
-    from services.grounder.corpus import corpus_scene
-    scene = corpus_scene("sorting-01")
-    bare = ground("put the blue cube in the left bin", scene)
-    asked = ground(f"{frame} put the blue cube in the left bin", scene)
-    assert not asked.problems and not asked.clarifications
-    assert [f.formula for f in asked.formulas] == [f.formula for f in bare.formulas]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from services.dialog.speech_in import pcm16k
+from services.dialog.audio import pcm16k
 from services.dialog.speech_out import synthesize
 from services.dialog.vad import SAMPLE_RATE, VadSettings, blocks, capture
 

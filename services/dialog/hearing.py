@@ -1,0 +1,192 @@
+"""What was heard: the decoder's settings, its results, and deciding from them what the dialog
+acts on (an instruction, an answer, or speech not for the robot). Pure: no decoder, no audio.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Literal
+
+from services.dialog import answers
+from services.dialog.audio import RecognitionError
+from services.dialog.speech_model import MODEL_DIR
+
+SETTINGS_FILE = MODEL_DIR / "decoder.json"
+
+# What the dialog waits for: an instruction, the answer to a yes/no question, or the answer to a
+# which-question ("the one on your left", "never mind").
+Expect = Literal["instruction", "answer", "which"]
+EXPECTS = ("instruction", "answer", "which")
+
+
+@dataclass(frozen=True)
+class DecoderSettings:
+    """What the decoder runs with; ``specrepair bench speech --tune`` measures and writes them."""
+    bestpath: bool = False          # a second pass over the lattice (slower)
+    beam: float = 1e-48             # pocketsphinx's defaults for the beams
+    wbeam: float = 7e-29
+    lw: float = 6.5                 # language weight
+    wip: float = 0.65               # word insertion penalty
+    pad_s: float = 0.3              # silence added at both ends
+    cmn: str = "batch"              # cepstral mean normalisation: the utterance's ("batch")
+    # With live CMN: passes of the front end over the utterance before it is decoded, each
+    # moving the estimate from the acoustic model's towards the utterance's own (0: decode from
+    # the model's; a short answer needs several, for the model's estimate weighs 500 frames).
+    cmn_passes: int = 0
+    # The search's speed: the front end's frames scored every ``ds``-th (pocketsphinx's
+    # downsampling; 1 scores all) and the phone lookahead's window in frames (0: none).
+    ds: int = 1
+    pl_window: int = 5
+    # An instruction is rejected (not for the robot) when its words' mean posterior
+    # probability (best path only) or its language-model log10 probability per word is lower.
+    min_posterior: float = 0.5
+    min_lm_per_word: float = -1.5
+    # An answer from the answers' grammar is taken without asking the trigram model when its
+    # mean word posterior is at least this (0: the trigram model is always asked too).
+    min_answer_posterior: float = 0.6
+    # The dialog weighs the hypotheses whose score is within this of the best's (the natural
+    # log of the ratio of the scores pocketsphinx gives its N-best entries); the others are
+    # dropped from ``Hearing.nbest``.
+    nbest_margin: float = 99.0
+
+    @classmethod
+    def load(cls, path: Path = SETTINGS_FILE) -> "DecoderSettings":
+        """The settings in ``path``; the defaults above when there is no such file."""
+        try:
+            data = json.loads(path.read_text())
+        except OSError:
+            return cls()
+        except ValueError:
+            raise RecognitionError(f"{path} is not JSON") from None
+        known = {f.name for f in fields(cls)}
+        values = data.get("settings", data) if isinstance(data, dict) else {}
+        return cls(**{k: v for k, v in values.items() if k in known})
+
+    def save(self, path: Path = SETTINGS_FILE, measured: dict | None = None) -> None:
+        path.write_text(json.dumps({"settings": asdict(self), "measured": measured or {}},
+                                   indent=1) + "\n")
+
+
+@dataclass(frozen=True)
+class Hearing:
+    """One recognized utterance. ``text`` is what the dialog acts on ("" when nothing was heard
+    or the speech was rejected); ``nbest`` the distinct hypotheses, best first (the first is
+    ``text`` when it was accepted); ``heard`` the decoder's best before rejection, with its
+    mean word ``posterior`` and language-model log10 probability per word."""
+    text: str
+    expect: Expect
+    nbest: tuple[str, ...] = ()
+    heard: str = ""
+    rejected: bool = False
+    reason: str = ""
+    posterior: float = 1.0
+    lm_per_word: float = 0.0
+    search: str = "instruction"
+    audio_s: float = 0.0
+    decode_s: float = 0.0
+    engine: str = "pocketsphinx"
+
+    def to_json(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Decoded:
+    text: str
+    nbest: list[str]
+    posterior: float
+    # per hypothesis of ``nbest``: how much lower its score is than the best's (see
+    # ``DecoderSettings.nbest_margin``); empty when unknown
+    margins: list[float] = field(default_factory=list)
+
+
+def close_hypotheses(decoded: Decoded, settings: DecoderSettings) -> tuple[str, ...]:
+    """The hypotheses of ``decoded`` within the settings' margin of the best (the best
+    always)."""
+    if not decoded.margins:
+        return tuple(decoded.nbest)
+    return tuple(text for k, (text, margin) in enumerate(zip(decoded.nbest, decoded.margins))
+                 if k == 0 or margin <= settings.nbest_margin)
+
+
+def answer_accepted(answer: Decoded, settings: DecoderSettings) -> bool:
+    """Whether the answers' grammar heard an answer it is sure of (its words' mean posterior
+    is known only with the best path on), so that the trigram model need not be asked.
+
+    Never with ``min_answer_posterior`` 0: the grammar turns anything into some answer ("pick
+    up the red cube" into "it cannot"), so without a bar to pass the trigram model is asked
+    too, and an instruction said instead of an answer is heard as one."""
+    return bool(answer.text) and _answers_have_a_bar(settings) and \
+        answer.posterior >= settings.min_answer_posterior
+
+
+def _answers_have_a_bar(settings: DecoderSettings) -> bool:
+    """Whether the answers' grammar's results are weighed by their posterior (known only with
+    the best path on) against a bar above 0."""
+    return settings.bestpath and settings.min_answer_posterior > 0
+
+
+def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
+           lm_per_word: float, settings: DecoderSettings) -> Hearing:
+    """What was heard, from the answers' grammar's result (when an answer was expected) and
+    the trigram model's (needed unless the answer was accepted).
+
+    The trigram model's hypothesis is rejected as not for the robot when its words' mean
+    posterior or its language-model probability per word is too low. When an answer was
+    expected and the grammar was not sure: what the trigram model heard wins when it is an
+    answer or an instruction of three words or more (the user said something else), and
+    otherwise the grammar's answer."""
+    if answer is not None and answer_accepted(answer, settings):
+        return _answer_hearing(expect, answer)
+    if instruction is None or not instruction.text:
+        if answer is not None and answer.text:
+            return _answer_hearing(expect, answer)
+        return Hearing(text="", expect=expect, reason="nothing heard")
+    reasons = []
+    if instruction.posterior < settings.min_posterior:
+        reasons.append(f"mean word posterior {instruction.posterior:.2f} < "
+                       f"{settings.min_posterior:g}")
+    if lm_per_word < settings.min_lm_per_word:
+        reasons.append(f"language model log10 per word {lm_per_word:.2f} < "
+                       f"{settings.min_lm_per_word:g}")
+    heard = Hearing(text="" if reasons else instruction.text, expect=expect,
+                    nbest=close_hypotheses(instruction, settings), heard=instruction.text,
+                    rejected=bool(reasons),
+                    reason="not for the robot: " + "; ".join(reasons) if reasons else "",
+                    posterior=instruction.posterior, lm_per_word=round(lm_per_word, 4))
+    if answer is None or not answer.text:
+        return heard
+    if heard.rejected:
+        # When the grammar's answer fell below its bar, the two agree: not for the robot.
+        # Otherwise the grammar's answer (short answers are what it is for).
+        if _answers_have_a_bar(settings):
+            return heard
+        return _answer_hearing(expect, answer)
+    is_answer = answers.classify(instruction.text) != "unclear"
+    if is_answer or len(instruction.text.split()) >= 3:
+        return heard  # an answer in other words, or an instruction instead of an answer
+    return _answer_hearing(expect, answer)
+
+
+def which_accepted(which: Decoded, settings: DecoderSettings) -> bool:
+    """Whether the grammar of answers to a which-question is taken: unless it heard nothing
+    or (known with the best path only) is unsure."""
+    return bool(which.text) and (not settings.bestpath
+                                 or which.posterior >= settings.min_answer_posterior)
+
+
+def decide_which(which: Decoded, instruction: Decoded | None, lm_per_word: float,
+                 settings: DecoderSettings) -> Hearing:
+    """What was heard in answer to a which-question: the grammar's answer when it is taken,
+    else the trigram model's hypothesis with its rejection."""
+    if which_accepted(which, settings) or instruction is None:
+        return dataclasses.replace(_answer_hearing("which", which), search="which")
+    return decide("which", None, instruction, lm_per_word, settings)
+
+
+def _answer_hearing(expect: Expect, answer: Decoded) -> Hearing:
+    return Hearing(text=answer.text, expect=expect, nbest=tuple(answer.nbest),
+                   heard=answer.text, posterior=answer.posterior, search="answer")
