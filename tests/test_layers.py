@@ -14,7 +14,6 @@ PACKAGES = ("services", "common")
 MAX_LINES = 700
 # Modules still being split, each with who splits it; the entry goes when the split lands.
 BEING_SPLIT = {
-    "services/dialog/loop.py": "issue 25 item 4: Session state grouped, transitions as a table",
 }
 
 

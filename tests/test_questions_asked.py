@@ -73,16 +73,16 @@ def run_session(scene_name: str, instruction: str, reply: str = "yes") -> Sessio
 def test_yes_to_every_question_asks_one_per_missing_assumption(scene, instruction, asked,
                                                                 questions):
     session = run_session(scene, instruction)
-    assert session.verdict == "realizable"
-    assert [p.assumption.literals for p in session.prompts] == asked
-    assert [p.text for p in session.prompts] == questions
-    assert all(p.answer == "yes" for p in session.prompts)
+    assert session.plan.verdict == "realizable"
+    assert [p.assumption.literals for p in session.questions.prompts] == asked
+    assert [p.text for p in session.questions.prompts] == questions
+    assert all(p.answer == "yes" for p in session.questions.prompts)
 
 
 def test_no_to_the_pickup_question_does_not_ask_about_unrelated_cubes():
     session = run_session("stacking-03", "Take the red cube and put it on the green cube", "no")
-    assert session.verdict == "unrealizable"
-    asked = [p.assumption.literals for p in session.prompts]
+    assert session.plan.verdict == "unrealizable"
+    asked = [p.assumption.literals for p in session.questions.prompts]
     assert asked and asked[0] == RED_CLEAR
     # Whatever else is asked, it reads only sensors of the red and green cubes, never in the
     # polarity that blocks their action.
@@ -112,4 +112,4 @@ def test_every_candidate_offered_makes_progress_and_has_the_blocked_actions_pola
 def test_spoken_questions_are_the_recorded_ones():
     session = run_session("sorting-02", "Pick up the blue cube and drop it in the right bin")
     robot_lines = [line.text for line in session.transcript if line.speaker == "robot"]
-    assert [p.text for p in session.prompts] == [t for t in robot_lines if t.endswith("?")]
+    assert [p.text for p in session.questions.prompts] == [t for t in robot_lines if t.endswith("?")]

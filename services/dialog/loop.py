@@ -33,6 +33,13 @@ The loop, for an instruction (and a scene, on the first utterance):
 
 A service that does not answer is retried with a growing delay, after saying once "I can't reach
 the planner, trying again"; when it answers the session goes on where it was.
+
+A conversation goes on: a session that ``continues`` one reads the world as the last run left it
+and loads its scene only when the user says "start over" (``answers.resets``); a session may
+open with a ``look``, saying what the robot sees before the instruction. The transitions are the
+tables at the end: ``ON_WORDS`` (the user's words, by state) and ``ON_REPLY`` (a service's reply,
+by key); the session's state is grouped in ``state.py`` (options, seen, plan, questions,
+execution).
 """
 
 from __future__ import annotations
@@ -55,18 +62,18 @@ from common.propositions import initial_state_formula
 from common.scenes import Scene
 from common.slugs_format import write_structuredslugs
 from common.spec import Assumption, Conjunct, Spec
-from common.strategy import Controller, StrategyExcerpt, excerpt
+from common.strategy import excerpt
 from services.dialog import answers, hypotheses, prompts
 from services.dialog.actions import (Action, Call, Limits, Outage, Record, SayKind, ServiceName,
                                      Speak, Watch)
 from services.dialog.captions import caption_lines
 from services.dialog.readings import bindings, chosen_object, shows
+from services.dialog.state import Execution, Options, Plan, Questions, Seen, Stage
 
 log = logging.getLogger(__name__)
 
 State = Literal["new", "loading_scene", "perceiving", "grounding", "confirming", "clarifying",
                 "synthesizing", "asking", "starting_execution", "executing", "done"]
-Stage = Literal["plain", "init", "repair"]
 
 INIT_STATE_SOURCE = "perceived initial state"
 MAX_HYPOTHESES = 10  # of a spoken instruction, grounded in turn
@@ -84,66 +91,17 @@ class Session:
         self.limits = limits
         self.clock = clock
         self.state: State = "new"
-        self.scene_name: str | None = None
-        self.execute = True
-        self.record_video = False
-        self.ask_again = True
-        self.problems: list[str] = []
-        self.instruction = ""
+        self.options, self.seen, self.plan = Options(), Seen(), Plan()
+        self.questions, self.execution = Questions(), Execution()
         self.transcript: list[TranscriptLine] = []
-        self.prompts: list[PromptRecord] = []
-        self.loaded_scene: Scene | None = None
-        self.world: WorldState | None = None
-        self.grounded: GroundReply | None = None
-        self.spec: Spec | None = None
-        self.init_state: dict[str, bool] | None = None
-        self.verdict: str | None = None
-        self.controller: Controller | None = None
-        self.accepted: list[Assumption] = []
-        self.refused: list[Assumption] = []
-        self.candidates: list[Assumption] = []
-        self.last_core: list[Conjunct] = []
-        self.counter: StrategyExcerpt | None = None  # what the last candidates were mined from
-        self.question: tuple[Assumption, str] | None = None
-        # Which-questions: the answers so far (sent with every grounding), the question asked
-        # now, every question's record with its phrase (token start, end) and reason, the first
-        # record of this instruction, and per phrase its first reason and how many answers
-        # fitted none of its candidates.
-        self.choices: list[Choice] = []
-        self.which: Clarification | None = None
-        self.clarifications: list[ClarificationRecord] = []
-        self._asked: list[tuple[tuple[int, int], str]] = []
-        self._asked_from = 0
-        self._first_reason: dict[tuple[int, int], str] = {}
-        self._misfits: dict[tuple[int, int], int] = {}
-        self.unclear = 0
-        self.run_id: str | None = None
-        self.runs = 0
-        self.replanning = False  # the world changed before a run: plan again from it
-        self.early_status: RobotStatus | None = None
-        self._last_status = 0.0  # when the run's last status came (the session's clock)
-        self.executed = False
-        self.task_complete = False
-        self.final_world: Scene | None = None
         self.result: SessionResult | None = None
         self.pending: Call | None = None
-        self._stage: Stage = "plain"
-        self._scene_request: SceneRequest | None = None
-        self._configured = False
-        self._offered: tuple = (None, True, False, True, False)  # the last utterance's options
-        self._heard_also: Sequence[str] = ()
-        self._keep_world = False  # the session goes on in the world as the last run left it
-        self._looking: str | None = None  # "first" or "again" while about to say what it sees
-        self._scene_epoch = 0
-        self._world_polls = 0
         self._outage: Outage | None = None
         self._ids = itertools.count(1)
-        # A spoken instruction's hypotheses, best first, while it is decided which one was
-        # said (None once it is, and for typed text): the groundings of those tried so far
-        # (in the same order) and the readings to confirm (``hypotheses.weigh`` decides).
-        self._hypotheses: list[str] | None = None
-        self._replies: list[GroundReply] = []
-        self._to_confirm: list[tuple[str, GroundReply]] = []
+        # The last utterance's options (``_configure`` takes them from the one that starts the
+        # session) and what else a recognizer heard.
+        self._offered: tuple = (None, True, False, True, False)
+        self._heard_also: Sequence[str] = ()
 
     # --- events ------------------------------------------------------------------------
 
@@ -198,11 +156,7 @@ class Session:
         call = self._take(call_id)
         if call is None:
             return []
-        actions = self._back(call.service)
-        handler = {keys.SCENE: self._on_scene, keys.WORLD: self._on_world,
-                   keys.GROUND: self._on_ground, keys.SYNTHESIZE: self._on_synth,
-                   keys.EXECUTE: self._on_execute}[call.key]
-        return actions + handler(reply)
+        return self._back(call.service) + ON_REPLY[call.key](self, reply)
 
     def on_error(self, call_id: int, error: ErrorReply) -> list[Action]:
         """A typed error reply to a call."""
@@ -218,7 +172,7 @@ class Session:
             return actions + self._not_understood([error.message])
         if call.key == keys.SCENE:
             return actions + self._finish(prompts.sentence(
-                f"I can't load the scene {self.scene_name}: {prompts.tidy(error.message)}"),
+                f"I can't load the scene {self.options.scene_name}: {prompts.tidy(error.message)}"),
                 kind="error")
         if call.key == keys.EXECUTE and error.code == "refused":
             return actions + self._finish(prompts.cannot_execute(error.message), kind="error")
@@ -237,15 +191,15 @@ class Session:
 
     def on_status(self, status: RobotStatus) -> list[Action]:
         """Execution progress of this session's run."""
-        if status.run_id != self.run_id or self.state not in ("starting_execution", "executing"):
+        if status.run_id != self.execution.run_id or self.state not in ("starting_execution", "executing"):
             return []
-        self._last_status = self.clock()
+        self.execution.last_status = self.clock()
         if status.final_world is not None:
-            self.final_world = status.final_world
+            self.execution.final_world = status.final_world
         if status.state not in TERMINAL:
             return []
         if self.state == "starting_execution":
-            self.early_status = status  # the status overtook the ExecuteReply
+            self.execution.early_status = status  # the status overtook the ExecuteReply
             return []
         return self._on_run_end(status)
 
@@ -267,9 +221,9 @@ class Session:
         return not self.done and self.pending is not None and self.pending.id == call.id
 
     def on_watch_timeout(self, run_id: str) -> list[Action]:
-        if run_id != self.run_id or self.state != "executing":
+        if run_id != self.execution.run_id or self.state != "executing":
             return []
-        quiet = self.clock() - self._last_status
+        quiet = self.clock() - self.execution.last_status
         if quiet < self.limits.status_gap_s:  # it is still reporting: watch on
             return [Watch(run_id, self.limits.status_gap_s - quiet)]
         return self._finish(prompts.sentence(
@@ -280,106 +234,100 @@ class Session:
 
     def _configure(self) -> None:
         """The session's options, from the utterance that starts it (an instruction, a look)."""
-        if self._configured:
+        if self.options.configured:
             return
-        self._configured = True
-        scene, self.execute, self.record_video, self.ask_again, continues = self._offered
-        self.scene_name = scene.name if isinstance(scene, Scene) else scene
-        self._scene_request = (
+        self.options.configured = True
+        scene, self.options.execute, self.options.record_video, self.options.ask_again, continues = self._offered
+        self.options.scene_name = scene.name if isinstance(scene, Scene) else scene
+        self.options.scene_request = (
             SceneRequest(op="load", scene=scene) if isinstance(scene, Scene)
             else SceneRequest(op="load", name=scene) if scene is not None else None)
-        self._keep_world = continues
+        self.options.keep_world = continues
 
     def _start(self, text: str, alternatives: Sequence[str] = ()) -> list[Action]:
-        self.instruction = text
         others = [h for h in dict.fromkeys(" ".join(a.split()) for a in alternatives)
                   if h and h != text]
-        self._hypotheses = [text] + others[:MAX_HYPOTHESES - 1] if others else None
-        self._replies, self._to_confirm = [], []
-        # A new instruction starts afresh: no answers, assumptions or new plan of an old one.
-        self.choices, self._first_reason, self._misfits = [], {}, {}
-        self._asked_from = len(self.clarifications)
-        self.accepted, self.refused, self.candidates = [], [], []
-        self.replanning = False
-        return [Record("started", {"instruction": text, "scene": self.scene_name})] \
+        self.plan.start(text)
+        self.questions.start([text] + others[:MAX_HYPOTHESES - 1] if others else None)
+        return [Record("started", {"instruction": text, "scene": self.options.scene_name})] \
             + self._load_or_perceive()
 
     def _load_or_perceive(self) -> list[Action]:
         """Load the scene, the first time, unless the session goes on in the world as it is;
         then (or else) read the world."""
-        if self._scene_request is not None and self.loaded_scene is None \
-                and not self._keep_world:
+        if self.options.scene_request is not None and self.seen.loaded_scene is None \
+                and not self.options.keep_world:
             return self._set_state("loading_scene") + self._call(
-                "robot", keys.SCENE, self._scene_request, self.limits.scene_s)
+                "robot", keys.SCENE, self.options.scene_request, self.limits.scene_s)
         return self._perceive()
 
     def _look(self, again: bool = False) -> list[Action]:
         """Say what the robot sees (the scene loaded first if it must be), then wait."""
-        self._looking = "again" if again else "first"
+        self.seen.looking = "again" if again else "first"
         return self._load_or_perceive()
 
     def _reset(self) -> list[Action]:
         """"Start over": the conversation's scene loaded again, and what the robot sees now."""
-        if self._scene_request is None:
+        if self.options.scene_request is None:
             return self._info(prompts.NO_SCENE_TO_RESET)
-        self.loaded_scene, self._keep_world = None, False
+        self.seen.loaded_scene, self.options.keep_world = None, False
         return self._look(again=True)
 
     def _on_scene(self, reply: SceneReply) -> list[Action]:
-        self.loaded_scene = reply.scene
-        self._scene_epoch = reply.epoch
+        self.seen.loaded_scene = reply.scene
+        self.seen.scene_epoch = reply.epoch
         return self._perceive()
 
     def _perceive(self) -> list[Action]:
-        self._world_polls = 0
+        self.seen.polls = 0
         return self._set_state("perceiving") + self._world_call()
 
     def _world_call(self, delay: float = 0.0) -> list[Action]:
         return self._call("perception", keys.WORLD, WorldQuery(), self.limits.world_s, delay)
 
     def _on_world(self, reply: WorldState) -> list[Action]:
-        loaded = self.loaded_scene
-        if loaded is not None and not shows(reply, loaded, self._scene_epoch) \
-                and self._world_polls < self.limits.world_polls:
+        loaded = self.seen.loaded_scene
+        if loaded is not None and not shows(reply, loaded, self.seen.scene_epoch) \
+                and self.seen.polls < self.limits.world_polls:
             # Perception has not seen a frame of the scene just loaded yet.
-            self._world_polls += 1
+            self.seen.polls += 1
             return self._world_call(self.limits.world_poll_s)
-        self.world = reply
-        if self._looking is not None:
-            again, self._looking = self._looking == "again", None
+        self.seen.world = reply
+        if self.seen.looking is not None:
+            again, self.seen.looking = self.seen.looking == "again", None
             return self._set_state("new") + self._info(prompts.seen(reply.world, again=again))
         return self._ground()
 
     def _ground(self) -> list[Action]:
         """Ground the instruction in the world perceived, with every answer to a which-question
         so far."""
-        request = GroundRequest(text=self.instruction, world=self.world.world,
-                                choices=list(self.choices))
+        request = GroundRequest(text=self.plan.instruction, world=self.seen.world.world,
+                                choices=list(self.questions.choices))
         return self._set_state("grounding") + self._call("grounder", keys.GROUND, request,
                                                          self.limits.ground_s)
 
     def _on_ground(self, reply: GroundReply) -> list[Action]:
-        if self._hypotheses is not None:
+        if self.questions.hypotheses is not None:
             return self._weigh_hypothesis(reply)
         if reply.clarifications:
             return self._ask_which(reply.clarifications[0])
         actions = self._settle_choices(reply)
         if not reply.scopes or not reply.spec.conjuncts:
             return actions + self._not_understood(reply.problems)
-        self.grounded = reply
-        self.spec = reply.spec
-        if reply.problems and not self.replanning:
+        self.plan.grounded = reply
+        self.plan.spec = reply.spec
+        if reply.problems and not self.plan.replanning:
             # words it could not read, in an instruction it still understood: say so first
             actions = actions + self._info(prompts.partly_understood(reply.problems))
-        if self.replanning:  # the same instruction in the world as it is now
-            self.replanning = False
+        if self.plan.replanning:  # the same instruction in the world as it is now
+            self.plan.replanning = False
             inputs = {v.name for v in reply.spec.inputs}
-            self.accepted = [a for a in self.accepted if set(a.literals) <= inputs]
-            self.spec = self.spec.with_conjuncts([a.conjunct() for a in self.accepted])
-            self.init_state = self._init_state()
+            self.plan.accepted = [a for a in self.plan.accepted if set(a.literals) <= inputs]
+            self.plan.spec = self.plan.spec.with_conjuncts([a.conjunct() for a in self.plan.accepted])
+            self.plan.init_state = self.plan.perceived_init(self.seen.world)
             return actions + [self._spec_record("grounded again in the world perceived now")] \
                 + self._synthesize("repair")
-        self.init_state = self._init_state()
+        self.plan.init_state = self.plan.perceived_init(self.seen.world)
         return actions + [self._spec_record("grounded")] + self._synthesize("plain")
 
     # --- which of a recognizer's hypotheses was said -------------------------------------
@@ -389,54 +337,54 @@ class Session:
         ``hypotheses.weigh`` decides it (go on with the best one when it grounds and the next
         best means the same or does not ground; confirm a lower one that grounds when the best
         does not, or the best two when they differ; say what was heard when none grounds)."""
-        spoken, replies = self._hypotheses, self._replies
+        spoken, replies = self.questions.hypotheses, self.questions.replies
         replies.append(reply)
         step = hypotheses.weigh(replies, len(spoken))
         if step.step == "ground":
-            self.instruction = spoken[step.index]
+            self.plan.instruction = spoken[step.index]
             return self._ground()
         if step.step == "take":
             return self._take_hypothesis(spoken[step.index], replies[step.index])
         if step.step == "confirm":
-            self._to_confirm = [(spoken[i], replies[i]) for i in step.confirm]
+            self.questions.to_confirm = [(spoken[i], replies[i]) for i in step.confirm]
             return self._confirm_next()
         return self._not_heard()
 
     def _take_hypothesis(self, text: str, reply: GroundReply) -> list[Action]:
-        self._hypotheses, self._to_confirm = None, []
-        self.instruction = text
+        self.questions.hypotheses, self.questions.to_confirm = None, []
+        self.plan.instruction = text
         return self._on_ground(reply)
 
     def _confirm_next(self) -> list[Action]:
-        if not self._to_confirm:
+        if not self.questions.to_confirm:
             return self._not_heard()
-        self.unclear = 0
+        self.questions.unclear = 0
         return self._set_state("confirming") + self._say(
-            "prompt", prompts.did_you_say(self._to_confirm[0][0]))
+            "prompt", prompts.did_you_say(self.questions.to_confirm[0][0]))
 
     def _on_confirmation(self, text: str) -> list[Action]:
         if answers.cancels(text):
             return self._finish(prompts.CANCELLED, cancelled=True)
         answer = answers.classify(text)
-        if answer == "unclear" and self.unclear == 0:
-            self.unclear = 1
+        if answer == "unclear" and self.questions.unclear == 0:
+            self.questions.unclear = 1
             return self._say("prompt", prompts.ask_again(prompts.did_you_say(
-                self._to_confirm[0][0])))
+                self.questions.to_confirm[0][0])))
         if answer == "yes":
-            return self._take_hypothesis(*self._to_confirm[0])
-        self._to_confirm.pop(0)
+            return self._take_hypothesis(*self.questions.to_confirm[0])
+        self.questions.to_confirm.pop(0)
         return self._confirm_next()
 
     def _not_heard(self) -> list[Action]:
         """None of the hypotheses grounds (or none was the one): say the best one and ask for
         the instruction again — or, with one instruction only, end as not understood."""
-        heard = (self._hypotheses or [self.instruction])[0]
-        first = self._replies[0] if self._replies else None
-        self._hypotheses, self._to_confirm = None, []
+        heard = (self.questions.hypotheses or [self.plan.instruction])[0]
+        first = self.questions.replies[0] if self.questions.replies else None
+        self.questions.hypotheses, self.questions.to_confirm = None, []
         problems = list(first.problems) if first is not None and first.problems else []
-        if not self.ask_again:
+        if not self.options.ask_again:
             return self._not_understood(problems or [prompts.heard_wrong(heard)])
-        self.instruction = ""
+        self.plan.instruction = ""
         return self._set_state("new") + self._info(prompts.heard_wrong(heard))
 
     # --- which object a phrase means -----------------------------------------------------
@@ -445,31 +393,31 @@ class Session:
         """Ask which of the candidates the clarification's phrase means; give up (as on an
         instruction not understood) when its answers keep fitting none of them."""
         span = (clarification.span.start, clarification.span.end)
-        first = self._first_reason.setdefault(span, clarification.reason)
+        first = self.questions.first_reason.setdefault(span, clarification.reason)
         if clarification.reason == "fits_none":
-            self._misfits[span] = self._misfits.get(span, 0) + 1
-        if (not clarification.candidates or self._misfits.get(span, 0) > self.limits.max_misfits
-                or len(self.clarifications) >= self.limits.max_clarifications):
+            self.questions.misfits[span] = self.questions.misfits.get(span, 0) + 1
+        if (not clarification.candidates or self.questions.misfits.get(span, 0) > self.limits.max_misfits
+                or len(self.questions.clarifications) >= self.limits.max_clarifications):
             return self._not_understood([prompts.unclear_phrase(clarification)])
         text = prompts.which_question(clarification, by_phrase=first == "no_referent")
-        self.which = clarification
-        self.clarifications.append(ClarificationRecord(
+        self.questions.which = clarification
+        self.questions.clarifications.append(ClarificationRecord(
             text=text[:2000], phrase=clarification.span.words[:2000],
             candidates=[c.object for c in clarification.candidates]))
-        self._asked.append((span, clarification.reason))
+        self.questions.asked.append((span, clarification.reason))
         return (self._set_state("clarifying")
-                + [self._clarification_record(len(self.clarifications) - 1)]
+                + [self._clarification_record(len(self.questions.clarifications) - 1)]
                 + self._say("prompt", text, clarification=clarification))
 
     def _on_which_answer(self, text: str) -> list[Action]:
-        asked, self.which = self.which, None
-        index = len(self.clarifications) - 1
-        self.clarifications[index] = msgspec.structs.replace(self.clarifications[index],
+        asked, self.questions.which = self.questions.which, None
+        index = len(self.questions.clarifications) - 1
+        self.questions.clarifications[index] = msgspec.structs.replace(self.questions.clarifications[index],
                                                              answer=text)
         actions: list[Action] = [self._clarification_record(index)]
         if answers.cancels(text):
             return actions + self._finish(prompts.CANCELLED, cancelled=True)
-        self.choices.append(Choice(start=asked.span.start, end=asked.span.end, answer=text,
+        self.questions.choices.append(Choice(start=asked.span.start, end=asked.span.end, answer=text,
                                    candidates=[c.object for c in asked.candidates]))
         return actions + self._ground()
 
@@ -477,150 +425,136 @@ class Session:
         """Once a grounding asks nothing more, the object each phrase's last answer chose: the
         candidate grounded at that phrase (``chosen``), recorded."""
         actions: list[Action] = []
-        last = {span: k for k, (span, _) in enumerate(self._asked) if k >= self._asked_from}
+        last = {span: k for k, (span, _) in enumerate(self.questions.asked) if k >= self.questions.asked_from}
         for span, index in last.items():
-            record = self.clarifications[index]
+            record = self.questions.clarifications[index]
             if record.chosen is not None or not record.answer or answers.cancels(record.answer):
                 continue
             chosen = chosen_object(reply, span, record.candidates)
             if chosen is not None:
-                self.clarifications[index] = msgspec.structs.replace(record, chosen=chosen)
+                self.questions.clarifications[index] = msgspec.structs.replace(record, chosen=chosen)
                 actions.append(self._clarification_record(index))
         return actions
 
-    def _init_state(self) -> dict[str, bool] | None:
-        """The perceived values of the spec's inputs: its initial state."""
-        inputs = {v.name for v in self.spec.inputs}
-        sensors = self.world.sensors if self.world is not None else {}
-        return {k: v for k, v in sensors.items() if k in inputs} or None
-
     def _synthesize(self, stage: Stage) -> list[Action]:
-        self._stage = stage
+        self.plan.stage = stage
         request = SynthRequest(
-            spec=self.spec, init_state=self.init_state if stage != "plain" else None,
+            spec=self.plan.spec, init_state=self.plan.init_state if stage != "plain" else None,
             want_strategy=True, want_counterstrategy=stage != "plain", mine=stage != "plain",
-            rejected=[a.formula for a in self.refused],
+            rejected=[a.formula for a in self.plan.refused],
             time_limit_s=self.limits.synth_s)
         return self._set_state("synthesizing") + self._call(
             "synth", keys.SYNTHESIZE, request, self.limits.synth_s + 10.0)
 
     def _on_synth(self, reply: SynthReply) -> list[Action]:
-        stage = self._stage
-        self.verdict = reply.verdict
+        stage = self.plan.stage
+        self.plan.verdict = reply.verdict
         actions: list[Action] = [Record("verdict", {"verdict": reply.verdict, "stage": stage,
                                                     "seconds": reply.seconds})]
         if reply.verdict == "realizable":
             if reply.controller is None:
                 return actions + self._finish(prompts.service_failed(
                     "synth", "it found the task realizable but sent no controller"), kind="error")
-            self.controller = reply.controller
+            self.plan.controller = reply.controller
             actions.append(Record("controller", {"controller": msgspec.to_builtins(
                 reply.controller)}))
             return actions + self._execute()
         if reply.verdict == "unsatisfiable":
             return actions + self._finish(
-                prompts.explain_unsatisfiable(reply.core, self.instruction), kind="error")
+                prompts.explain_unsatisfiable(reply.core, self.plan.instruction), kind="error")
         if stage == "plain":
-            if self.init_state:
+            if self.plan.init_state:
                 actions.append(self._spec_record("initial state added"))
             return actions + self._synthesize("init")
-        self.last_core = list(reply.core) or self.last_core
-        self.counter = excerpt(reply.counterstrategy) if reply.counterstrategy else None
-        known = {a.formula for a in (*self.accepted, *self.refused)}
-        self.candidates = [c for c in reply.candidates
-                           if c.formula not in known and not self._implies_refused(c)]
+        self.plan.last_core = list(reply.core) or self.plan.last_core
+        self.plan.counter = excerpt(reply.counterstrategy) if reply.counterstrategy else None
+        known = {a.formula for a in (*self.plan.accepted, *self.plan.refused)}
+        self.plan.candidates = [c for c in reply.candidates
+                           if c.formula not in known and not self.plan.implies_refused(c)]
         return actions + self._ask_next()
 
     def _ask_next(self) -> list[Action]:
-        if not self.candidates or len(self.prompts) >= self.limits.max_questions:
+        if not self.plan.candidates or len(self.questions.prompts) >= self.limits.max_questions:
             return self._refuse()
-        candidate = self.candidates.pop(0)
-        text = prompts.question(candidate, self._scene(), self._references())
-        self.question, self.unclear = (candidate, text), 0
-        self.prompts.append(PromptRecord(text=text, assumption=candidate,
-                                         counterstrategy=self.counter))
+        candidate = self.plan.candidates.pop(0)
+        text = prompts.question(candidate, self.seen.scene(), self.plan.references())
+        self.questions.question, self.questions.unclear = (candidate, text), 0
+        self.questions.prompts.append(PromptRecord(text=text, assumption=candidate,
+                                         counterstrategy=self.plan.counter))
         return (self._set_state("asking")
                 + [self._assumption_record(candidate, text, "pending")]
                 + self._say("prompt", text, assumption=candidate))
 
-    def _implies_refused(self, candidate: Assumption) -> bool:
-        """Whether ``candidate`` asks for more than one the user refused: []<>(a & b) implies
-        []<>a, so after "no" to the weaker one the stronger one cannot hold either."""
-        literals = candidate.literals.items()
-        return any(r.literals.items() <= literals for r in self.refused)
-
     def _on_answer(self, text: str) -> list[Action]:
-        candidate, asked = self.question
+        candidate, asked = self.questions.question
         answer = answers.classify(text)
         actions: list[Action] = []
         if answer == "unclear":
-            if self.unclear == 0:
-                self.unclear = 1
+            if self.questions.unclear == 0:
+                self.questions.unclear = 1
                 return self._say("prompt", prompts.ask_again(asked), assumption=candidate)
             actions += self._info(prompts.TAKEN_AS_NO)
             answer = "no"
-        self.question = None
-        self.prompts[-1] = replace_prompt(self.prompts[-1], answer)
+        self.questions.question = None
+        self.questions.prompts[-1] = replace_prompt(self.questions.prompts[-1], answer)
         actions.append(self._assumption_record(candidate, asked, answer))
         if answer == "yes":
-            self.accepted.append(candidate)
-            self.spec = self.spec.with_conjuncts([candidate.conjunct()])
+            self.plan.accepted.append(candidate)
+            self.plan.spec = self.plan.spec.with_conjuncts([candidate.conjunct()])
             return actions + [self._spec_record(f"assumption accepted: {candidate.formula}")] \
                 + self._synthesize("repair")
-        self.refused.append(candidate)
-        self.candidates = [c for c in self.candidates if not self._implies_refused(c)]
-        if self.candidates:
+        self.plan.refused.append(candidate)
+        self.plan.candidates = [c for c in self.plan.candidates if not self.plan.implies_refused(c)]
+        if self.plan.candidates:
             return actions + self._ask_next()
         return actions + self._synthesize("repair")  # fresh candidates, without the refused
 
     def _refuse(self) -> list[Action]:
-        scene, references = self._scene(), self._references()
-        statements = [prompts.statement(a, scene, references) for a in self.refused]
-        goal = prompts.goal_words(self.refused, self.last_core, self.instruction)
-        return self._finish(prompts.refusal(self.refused, statements, goal))
+        scene, references = self.seen.scene(), self.plan.references()
+        statements = [prompts.statement(a, scene, references) for a in self.plan.refused]
+        goal = prompts.goal_words(self.plan.refused, self.plan.last_core, self.plan.instruction)
+        return self._finish(prompts.refusal(self.plan.refused, statements, goal))
 
     def _execute(self) -> list[Action]:
-        if not self.execute:
+        if not self.options.execute:
             return self._finish(prompts.guaranteed_not_executed())
-        self.runs += 1
-        self.run_id = f"{self.id}-{self.runs}"[-64:]
-        self.early_status = None
+        self.execution.next_run(self.id)
         request = ExecuteRequest(
-            run_id=self.run_id, controller=self.controller,
-            bindings=bindings(self.grounded, self.controller), promises=list(self.accepted),
-            time_limit_s=self.limits.run_s, record=self.record_video,
-            captions=caption_lines(self.instruction, self.clarifications, self.prompts))
-        return (self._info(prompts.starting(self.instruction))
+            run_id=self.execution.run_id, controller=self.plan.controller,
+            bindings=bindings(self.plan.grounded, self.plan.controller), promises=list(self.plan.accepted),
+            time_limit_s=self.limits.run_s, record=self.options.record_video,
+            captions=caption_lines(self.plan.instruction, self.questions.clarifications, self.questions.prompts))
+        return (self._info(prompts.starting(self.plan.instruction))
                 + self._set_state("starting_execution")
                 + self._call("robot", keys.EXECUTE, request, self.limits.execute_s))
 
     def _on_execute(self, reply: ExecuteReply) -> list[Action]:
         if not reply.accepted:
             return self._finish(prompts.cannot_execute(reply.reason), kind="error")
-        self.executed = True
-        self._last_status = self.clock()
-        actions = self._set_state("executing") + [Watch(self.run_id, self.limits.status_gap_s)]
-        if self.early_status is not None:
-            return actions + self._on_run_end(self.early_status)
+        self.execution.executed = True
+        self.execution.last_status = self.clock()
+        actions = self._set_state("executing") + [Watch(self.execution.run_id, self.limits.status_gap_s)]
+        if self.execution.early_status is not None:
+            return actions + self._on_run_end(self.execution.early_status)
         return actions
 
     def _on_run_end(self, status: RobotStatus) -> list[Action]:
         if status.final_world is not None:
-            self.final_world = status.final_world
+            self.execution.final_world = status.final_world
         if status.state == "done":
-            self.task_complete = True
+            self.execution.task_complete = True
             return self._finish(prompts.FINISHED)
-        if status.state == "stale_plan" and self.runs <= self.limits.max_replans:
-            self.replanning = True  # ground again (same choices) in the world seen now
+        if status.state == "stale_plan" and self.execution.runs <= self.limits.max_replans:
+            self.plan.replanning = True  # ground again (same choices) in the world seen now
             return (self._info(prompts.replanning())
                     + self._set_state("perceiving") + self._world_call())
         return self._finish(prompts.failed(status.state, status.message), kind="error")
 
     def _not_understood(self, problems: list[str]) -> list[Action]:
-        if not self.ask_again:  # one instruction only: the session ends, saying why
-            self.problems = [p[:2000] for p in problems[:50]]
+        if not self.options.ask_again:  # one instruction only: the session ends, saying why
+            self.plan.problems = [p[:2000] for p in problems[:50]]
             return self._finish(prompts.not_understood(problems, ask_again=False), kind="error")
-        self.instruction = ""
+        self.plan.instruction = ""
         return self._set_state("new") + self._info(prompts.not_understood(problems))
 
     def _finish(self, text: str, *, kind: SayKind = "done",
@@ -632,11 +566,11 @@ class Session:
             text = "The session is over."
         actions += self._line("robot", text)
         self.result = SessionResult(
-            session_id=self.id, transcript=list(self.transcript), prompts=list(self.prompts),
-            verdict=self.verdict, spec=self.final_spec_text(), executed=self.executed,
-            task_complete=self.task_complete, final_world=self.final_world,
-            controller=self.controller, problems=list(self.problems), run_id=self.run_id,
-            clarifications=list(self.clarifications[:64]), cancelled=cancelled)
+            session_id=self.id, transcript=list(self.transcript), prompts=list(self.questions.prompts),
+            verdict=self.plan.verdict, spec=self.final_spec_text(), executed=self.execution.executed,
+            task_complete=self.execution.task_complete, final_world=self.execution.final_world,
+            controller=self.plan.controller, problems=list(self.plan.problems), run_id=self.execution.run_id,
+            clarifications=list(self.questions.clarifications[:64]), cancelled=cancelled)
         self.pending = None
         return (actions + self._set_state("done") + [Record("result", {"result": self.result})]
                 + [Speak("done", text, result=self.result)])
@@ -698,12 +632,6 @@ class Session:
         self.state = state
         return [Record("state", {"state": state})]
 
-    def _scene(self) -> Scene | None:
-        return self.world.world if self.world is not None else self.loaded_scene
-
-    def _references(self) -> dict[str, str]:
-        return dict(self.grounded.references) if self.grounded is not None else {}
-
     def _spec_record(self, reason: str) -> Record:
         return Record("spec", {"text": self.final_spec_text(), "reason": reason})
 
@@ -712,21 +640,21 @@ class Session:
                                      "question": text, "answer": answer})
 
     def _clarification_record(self, index: int) -> Record:
-        record = self.clarifications[index]
+        record = self.questions.clarifications[index]
         return Record("clarification", {
             "index": index, "question": record.text, "phrase": record.phrase,
-            "reason": self._asked[index][1], "candidates": list(record.candidates),
+            "reason": self.questions.asked[index][1], "candidates": list(record.candidates),
             "answer": record.answer, "chosen": record.chosen})
 
     def final_spec(self) -> Spec | None:
         """The spec as it stands, with the perceived initial state once it has been used."""
-        if self.spec is None:
+        if self.plan.spec is None:
             return None
-        if self.init_state and self._stage != "plain":
-            return self.spec.with_conjuncts([Conjunct(
-                section="env_init", formula=initial_state_formula(self.init_state),
+        if self.plan.init_state and self.plan.stage != "plain":
+            return self.plan.spec.with_conjuncts([Conjunct(
+                section="env_init", formula=initial_state_formula(self.plan.init_state),
                 source=INIT_STATE_SOURCE)])
-        return self.spec
+        return self.plan.spec
 
     def final_spec_text(self) -> str:
         spec = self.final_spec()
@@ -737,11 +665,20 @@ def replace_prompt(prompt: PromptRecord, answer: str) -> PromptRecord:
     return msgspec.structs.replace(prompt, answer=answer)
 
 
+# What a service's reply does, by the key of the call (the one pending: stale ones are dropped).
+ON_REPLY: dict[str, Callable[[Session, Any], list[Action]]] = {
+    keys.SCENE: Session._on_scene,          # loading_scene -> perceiving
+    keys.WORLD: Session._on_world,          # perceiving -> grounding (or new, after a look)
+    keys.GROUND: Session._on_ground,        # grounding -> clarifying | confirming | synthesizing
+    keys.SYNTHESIZE: Session._on_synth,     # synthesizing -> asking | starting_execution | done
+    keys.EXECUTE: Session._on_execute,      # starting_execution -> executing
+}
+
 # What the user's words do, by the state the session is in (any other state: ``_busy``).
 ON_WORDS: dict[State, Callable[[Session, str], list[Action]]] = {
-    "new": Session._on_instruction,
-    "confirming": Session._on_confirmation,
-    "asking": Session._on_answer,
-    "clarifying": Session._on_which_answer,
+    "new": Session._on_instruction,         # -> loading_scene | perceiving (or a look again)
+    "confirming": Session._on_confirmation,  # "did you say ...?" -> grounding | done
+    "asking": Session._on_answer,            # yes/no -> synthesizing | asking
+    "clarifying": Session._on_which_answer,  # which one -> grounding | done
     "done": lambda session, text: session._info(prompts.SESSION_OVER),
 }

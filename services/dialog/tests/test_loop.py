@@ -498,7 +498,7 @@ def test_a_lower_hypothesis_that_grounds_is_confirmed_when_the_best_does_not():
     assert session.state == "confirming" and session.awaiting_reply
     out = stack.run(session, session.on_utterance("yes"))
     assert says(out, "prompt") == ["Will the blue block remain within reach?"]
-    assert session.instruction == SAID
+    assert session.plan.instruction == SAID
 
 
 def test_the_best_two_meaning_different_things_are_confirmed_in_turn():
