@@ -29,8 +29,9 @@ Sessions are their own (``services.dialog.ownership``): a session belongs to the
 utterance that started it, kept as a hash in memory and in the store; an utterance for it with
 another token, or none, is dropped (logged at most once a second, counted in ``refused``).
 
-Threads: the runner's subscriber threads only queue events; one worker thread owns every
-``Session`` and runs their events in order; requests run in a small pool and come back as
+Threads: the runner's subscriber threads only queue events (typed: ``events.py``); one worker
+thread owns every ``Session`` and runs their events in order (``Dialog._handle``, one case per
+event type); requests run in a small pool and come back as
 events; a speaker thread turns each Say's text into speech and publishes it, in order.
 """
 
@@ -56,7 +57,7 @@ from common.client import NoReply, RemoteError, request_on
 from common.messages import MAX_TEXT_CHARS, ErrorReply, ExecuteRequest, RobotStatus, Say, \
     SessionId, Utterance
 from common.runner import BadInputCounter, Service
-from services.dialog import prompts
+from services.dialog import events as ev, prompts
 from services.dialog.actions import Action, Call, Limits, Record, Speak, Watch
 from services.dialog.loop import Session
 from services.dialog.ownership import may_speak, token_digest
@@ -87,7 +88,7 @@ class Dialog:
         self.limits, self.clock = limits, clock
         self.sessions: OrderedDict[str, Session] = OrderedDict()
         self._events: queue.Queue = queue.Queue()
-        self._timers: list[tuple[float, int, tuple]] = []
+        self._timers: list[tuple[float, int, ev.Event]] = []
         self._timer_ids = itertools.count()
         self._runs: dict[str, str] = {}      # run id -> session id
         self._owners: dict[str, str | None] = {}  # session id -> hash of its token
@@ -109,10 +110,10 @@ class Dialog:
     # --- events in (any thread) -------------------------------------------------------
 
     def utterance(self, message: Utterance) -> None:
-        self._events.put(("utterance", message))
+        self._events.put(ev.UtteranceIn(message))
 
     def status(self, message: RobotStatus) -> None:
-        self._events.put(("status", message))
+        self._events.put(ev.StatusIn(message))
 
     def bad_utterance(self, payload: bytes) -> None:
         """An utterance that did not decode: when it still names a session and carries text
@@ -122,11 +123,11 @@ class Dialog:
         except (msgspec.DecodeError, msgspec.ValidationError):
             return
         if isinstance(addressed.text, str) and len(addressed.text) > MAX_TEXT_CHARS:
-            self._events.put(("too_long", addressed))
+            self._events.put(ev.TooLong(addressed))
 
     def presence(self, service: str, alive: bool) -> None:
         """A service's liveliness token appeared (``alive``) or went away."""
-        self._events.put(("presence", service, alive))
+        self._events.put(ev.Presence(service, alive))
 
     # --- the worker ---------------------------------------------------------------------
 
@@ -160,38 +161,41 @@ class Dialog:
                 return
             self._handle(event)
 
-    def _handle(self, event: tuple) -> None:
+    def _handle(self, event: ev.Event) -> None:
         try:
-            kind = event[0]
-            if kind == "utterance":
-                self._on_utterance(event[1])
-            elif kind == "heard":
-                self._on_heard(event[1], event[2], event[3])
-            elif kind == "status":
-                session = self.sessions.get(self._runs.get(event[1].run_id, ""))
-                if session is not None:
-                    self._apply(session, session.on_status(event[1]))
-            elif kind == "too_long":
-                if self._may_reply(event[1].session_id, event[1].token):
-                    self._reply(event[1].session_id, "error", prompts.too_long(MAX_TEXT_CHARS))
-            elif kind == "presence":
-                self._on_presence(event[1], event[2])
-            elif kind == "send":
-                self._send_scheduled(event[1], event[2].id)
-            else:
-                session = self.sessions.get(event[1])
-                if session is None:
-                    return
-                if kind == "reply":
-                    self._apply(session, session.on_reply(event[2], event[3]))
-                elif kind == "error":
-                    self._apply(session, session.on_error(event[2], event[3]))
-                elif kind == "no_reply":
-                    self._apply(session, session.on_no_reply(event[2]))
-                elif kind == "watch_timeout":
-                    self._apply(session, session.on_watch_timeout(event[2]))
+            match event:
+                case ev.UtteranceIn(message):
+                    self._on_utterance(message)
+                case ev.Heard(message, text, alternatives):
+                    self._on_heard(message, text, alternatives)
+                case ev.StatusIn(status):
+                    self._to_session(self._runs.get(status.run_id, ""),
+                                     lambda session: session.on_status(status))
+                case ev.TooLong(addressed):
+                    if self._may_reply(addressed.session_id, addressed.token):
+                        self._reply(addressed.session_id, "error",
+                                    prompts.too_long(MAX_TEXT_CHARS))
+                case ev.Presence(service, alive):
+                    self._on_presence(service, alive)
+                case ev.RetryDue(session_id, call):
+                    self._send_scheduled(session_id, call.id)
+                case ev.Replied(session_id, call_id, reply):
+                    self._to_session(session_id, lambda session: session.on_reply(call_id, reply))
+                case ev.Failed(session_id, call_id, error):
+                    self._to_session(session_id, lambda session: session.on_error(call_id, error))
+                case ev.NoReply(session_id, call_id):
+                    self._to_session(session_id, lambda session: session.on_no_reply(call_id))
+                case ev.WatchExpired(session_id, run_id):
+                    self._to_session(session_id,
+                                     lambda session: session.on_watch_timeout(run_id))
         except Exception:  # one session's bug must not stop the others
-            log.exception("dialog event %s failed", event[0])
+            log.exception("dialog event %s failed", type(event).__name__)
+
+    def _to_session(self, session_id: str, event: Callable[[Session], list[Action]]) -> None:
+        """The actions of ``event`` for the session, carried out; none when it is gone."""
+        session = self.sessions.get(session_id)
+        if session is not None:
+            self._apply(session, event(session))
 
     def _on_presence(self, service: str, alive: bool) -> None:
         """Tell every open session that ``service`` went away or came back."""
@@ -282,7 +286,7 @@ class Dialog:
         text = heard if isinstance(heard, str) else heard.text
         others = () if isinstance(heard, str) or expect != "instruction" or not text \
             else tuple(heard.nbest)
-        self._events.put(("heard", message, text, others))
+        self._events.put(ev.Heard(message, text, others))
 
     def _on_heard(self, message: Utterance, text: str, alternatives: tuple[str, ...] = ()) -> None:
         session = self.sessions.get(message.session_id)
@@ -336,14 +340,14 @@ class Dialog:
                     self._runs[action.request.run_id] = session.id
                 if action.delay_s > 0:
                     self._scheduled[session.id] = action
-                    self._later(action.delay_s, ("send", session.id, action))
+                    self._later(action.delay_s, ev.RetryDue(session.id, action))
                 else:
                     self._send(session.id, action)
             elif isinstance(action, Watch):
                 self._runs[action.run_id] = session.id
-                self._later(action.timeout_s, ("watch_timeout", session.id, action.run_id))
+                self._later(action.timeout_s, ev.WatchExpired(session.id, action.run_id))
 
-    def _later(self, delay: float, event: tuple) -> None:
+    def _later(self, delay: float, event: ev.Event) -> None:
         heapq.heappush(self._timers, (self.clock() + delay, next(self._timer_ids), event))
 
     def _send_scheduled(self, session_id: str, call_id: int) -> None:
@@ -368,16 +372,16 @@ class Dialog:
                 raise NoReply(f"the {call.service} is not on the bus")
             reply = self.request(call.key, call.request, call.timeout_s)
         except NoReply:
-            self._events.put(("no_reply", session_id, call.id))
+            self._events.put(ev.NoReply(session_id, call.id))
         except RemoteError as exc:
-            self._events.put(("error", session_id, call.id, exc.error))
+            self._events.put(ev.Failed(session_id, call.id, exc.error))
         except Exception as exc:  # a reply that does not decode, a closed session
             log.warning("request on %s failed: %s", call.key, exc)
-            self._events.put(("error", session_id, call.id, ErrorReply(
+            self._events.put(ev.Failed(session_id, call.id, ErrorReply(
                 code="internal", message=f"{type(exc).__name__}: {exc}"[:2000],
                 service=call.service)))
         else:
-            self._events.put(("reply", session_id, call.id, reply))
+            self._events.put(ev.Replied(session_id, call.id, reply))
 
     def _record(self, session_id: str, record: Record) -> None:
         if self.store is None:
