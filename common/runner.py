@@ -5,6 +5,11 @@ to, the keys it publishes, its background loops — and ``Service.run`` does the
 the Zenoh session, declares the liveliness token ``specrepair/alive/<service>``, declares
 everything inside one ExitStack, and serves until SIGTERM or SIGINT.
 
+Every service is made the same way: its ``service.py`` has ``build(...) -> Service``, which
+reads its settings, makes the object behind its handlers (``Service.core``, which tests reach)
+and declares its keys and handlers on a fresh Service; and ``main = service_main(build)``, with
+``before=`` what must happen before Zenoh's threads exist (loading a model, forking a server).
+
 Queries and samples arrive on Zenoh's own channels (filled by Zenoh without taking the GIL); a
 worker thread per key takes them from the channel, decodes them with the key's codec, calls the
 handler, and replies. Undeclaring closes the channel, which ends the worker. Bad input gets ``reply_err`` with a typed
@@ -175,9 +180,10 @@ class _Subscription:
 class Service:
     """One service's interface and its run loop."""
 
-    def __init__(self, name: str, *, description: str = ""):
+    def __init__(self, name: str, *, description: str = "", core: Any = None):
         alive_key(name)  # validates the name
         self.name, self.description = name, description
+        self.core = core  # the object behind the handlers (a service's logic), if any
         self._queryables: list[_Queryable] = []
         self._subscriptions: list[_Subscription] = []
         self._publishers: list[Publisher] = []
@@ -364,6 +370,18 @@ def _open_with_retry(zconfig: zenoh.Config, stopping: threading.Event,
             stopping.wait(0.5)
     with session:
         yield session
+
+
+def service_main(build: Callable[[], Service], *,
+                 before: Callable[[], Any] | None = None) -> Callable[[Sequence[str] | None], int]:
+    """A service process's ``main(argv)``: ``before()``, then ``build()`` serving until SIGTERM
+    or SIGINT (``Service.run``: the settings on the command line, the session, the token)."""
+    def main(argv: Sequence[str] | None = None) -> int:
+        if before is not None:
+            before()
+        return build().run(argv)
+    main.__doc__ = f"Run the service that ``{build.__module__}.build`` makes."
+    return main
 
 
 def configure_logging(level: str = "INFO") -> None:

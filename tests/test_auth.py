@@ -315,14 +315,14 @@ def test_each_service_declares_only_its_own_liveliness_token(secure):
 
 
 def test_every_service_s_interface_is_within_its_grants():
-    from services.dialog.service import build as build_dialog
-    from services.grounder.service import make_service
-    from services.perception.service import build_service
-    from services.robot.service import service as robot
-    from services.synth.service import service as synth
+    from services.dialog import service as dialog
+    from services.grounder import service as grounder
+    from services.perception import service as perception
+    from services.robot import service as robot
+    from services.synth import service as synth
 
-    for service in (build_dialog(speech=False)[0], make_service(), build_service()[0], robot,
-                    synth):
+    for service in (dialog.build(speech=False), grounder.build(), perception.build(),
+                    robot.build(), synth.build()):
         granted = access.grants(service.name)
         assert sorted(q.key for q in service._queryables) == granted["answer"], service.name
         assert {s.key for s in service._subscriptions} <= set(granted["subscribe"]), service.name

@@ -11,7 +11,7 @@ from common.client import NoReply, RemoteError
 from common.messages import ErrorReply, GroundReply, GroundRequest
 from common.scenes import load_scene
 from services.grounder.core import ground
-from services.grounder.service import make_service
+from services.grounder.service import build
 from tests.waiting import wait_for
 
 TEXT = "Pick up the blue cube and drop it in the right bin."
@@ -38,7 +38,7 @@ def _raw_error(client, payload: bytes) -> ErrorReply:
 
 def test_reply_is_core_ground(serve, client):
     scene = load_scene("sorting-02")
-    with serve(make_service()):
+    with serve(build()):
         _reachable(client, scene)  # the first grounding loads the model: seconds under load
         reply = client.request(keys.GROUND, GroundRequest(text=TEXT, world=scene),
                                timeout=TIMEOUT)
@@ -59,7 +59,7 @@ def test_reply_is_core_ground(serve, client):
 
 def test_garbage_and_empty_text_get_errors_and_the_service_keeps_answering(serve, client):
     scene = load_scene("sorting-02")
-    service = make_service()
+    service = build()
     with serve(service):
         _reachable(client, scene)
         for payload in (b"", b"junk", b"\xff\xfe", b"{}", b'{"text": 3}',

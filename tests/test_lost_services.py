@@ -37,7 +37,7 @@ def _run_session(endpoint: str, capsys, while_planning) -> tuple[int, str]:
     planner holds the request (which it never answers)."""
     _, fake = sorting_case()
     synth, planning, release = _stuck_planner()
-    dialog, _ = build(speech=False, store=None)
+    dialog = build(speech=False, store=None)
     services = fake_services(fake)
     argv = ["session", "--scene", "sorting-01", "--instruction",
             "Pick up the blue block with your right hand", "--answer", "yes",

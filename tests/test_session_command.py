@@ -39,7 +39,7 @@ def stack(tmp_path_factory) -> Iterator[tuple[str, FakeStack, SessionStore]]:
     _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
     fake.synth = FakeSynth(ranked=[BLUE, RED], repairs=[{BLUE.formula, RED.formula}])
     store = SessionStore(tmp_path_factory.mktemp("session-cmd") / "sessions.sqlite")
-    dialog, _ = build(speech=False, store=store)
+    dialog = build(speech=False, store=store)
     services = fake_services(fake)
     with zenoh.open(router_config([endpoint])), RunningService(dialog, endpoint), \
             RunningService(services["grounder"], endpoint), \

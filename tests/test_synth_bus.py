@@ -13,7 +13,7 @@ from common.client import RemoteError
 from common.messages import SynthReply, SynthRequest
 from common.slugs_format import parse_structuredslugs, read_spec
 from services.synth import service as service_module
-from services.synth.service import make_service
+from services.synth.service import build
 from tests.waiting import wait_for
 
 # A counter to 2^20 - 1: its goal is reached only after a million steps of the inner fixpoint,
@@ -43,7 +43,7 @@ def test_a_quick_request_is_answered_while_a_slow_one_runs(serve, client, monkey
         except RemoteError as error:
             outcome["error"] = error.error
 
-    with serve(make_service()):
+    with serve(build()):
         # a first quick answer: the service and its fork server are up
         assert client.request(keys.SYNTHESIZE, SynthRequest(spec=QUICK), timeout=120).verdict \
             == "realizable"
@@ -62,7 +62,7 @@ def test_a_bad_spec_is_a_bad_request_and_the_service_goes_on(serve, client):
     bad = parse_structuredslugs("[INPUT]\na\n[OUTPUT]\nb\n")
     bad = bad.with_conjuncts([type(QUICK.conjuncts[0])(section="sys_trans",
                                                         formula="(" * 5_000 + "b" + ")" * 5_000)])
-    with serve(make_service()):
+    with serve(build()):
         with pytest.raises(RemoteError) as raised:
             client.request(keys.SYNTHESIZE, SynthRequest(spec=bad), timeout=120)
         assert raised.value.error.code == "bad_request"

@@ -85,7 +85,7 @@ class Table:
 def table_stack(tmp_path):
     endpoint = free_endpoint()
     table = Table(moves=[("cube_red_1", "bin_left"), ("cube_blue_1", "bin_right")])
-    dialog, _ = build(speech=False, store=SessionStore(tmp_path / "sessions.sqlite"))
+    dialog = build(speech=False, store=SessionStore(tmp_path / "sessions.sqlite"))
     with zenoh.open(router_config([endpoint])), RunningService(dialog, endpoint):
         running = [RunningService(s, endpoint) for s in table.services()]
         for service in running:

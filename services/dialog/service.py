@@ -56,7 +56,7 @@ from common import keys
 from common.client import NoReply, RemoteError, request_on
 from common.messages import MAX_TEXT_CHARS, ErrorReply, ExecuteRequest, RobotStatus, Say, \
     SessionId, Utterance
-from common.runner import BadInputCounter, Service
+from common.runner import BadInputCounter, Service, service_main
 from services.dialog import events as ev, prompts
 from services.dialog.actions import Action, Call, Limits, Record, Speak, Watch
 from services.dialog.loop import Session
@@ -466,8 +466,9 @@ def _transcribe(wav: bytes, expect: str = "instruction"):
 
 
 def build(*, speech: bool | None = None, store: SessionStore | None = None,
-          limits: Limits = Limits()) -> tuple[Service, Dialog]:
-    """The dialog Service and its Dialog; ``store`` None opens the default store at start."""
+          limits: Limits = Limits()) -> Service:
+    """The dialog Service, its Dialog the ``core``; ``store`` None opens the default store at
+    start."""
     service = Service("dialog", description="specrepair dialog: the interaction loop, prompts, "
                                             "speech in and out")
     publish_say = service.publisher(keys.SAY)
@@ -498,9 +499,8 @@ def build(*, speech: bool | None = None, store: SessionStore | None = None,
     def worker(stop: threading.Event) -> None:
         dialog.run(stop)
 
-    return service, dialog
+    service.core = dialog
+    return service
 
 
-def main(argv: list[str] | None = None) -> int:
-    service, _ = build()
-    return service.run(argv)
+main = service_main(build)

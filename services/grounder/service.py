@@ -13,13 +13,13 @@ import logging
 
 from common import keys
 from common.messages import GroundReply, GroundRequest
-from common.runner import Service, ServiceError
+from common.runner import Service, ServiceError, service_main
 from services.grounder.core import ground
 from services.grounder.model import default_model
 
 log = logging.getLogger(__name__)
 
-def make_service() -> Service:
+def build() -> Service:
     """The grounder's Service with its one queryable (a fresh one each call, e.g. for tests)."""
     grounder = Service("grounder", description="specrepair grounder: instruction -> GR(1) spec")
 
@@ -33,9 +33,4 @@ def make_service() -> Service:
     return grounder
 
 
-service = make_service()
-
-
-def main(argv: list[str] | None = None) -> int:
-    default_model()  # load before the first query, not during it
-    return service.run(argv)
+main = service_main(build, before=default_model)  # load before the first query, not during it

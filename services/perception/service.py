@@ -35,7 +35,7 @@ import msgspec
 from common import keys
 from common.client import request_on
 from common.messages import RgbdFrame, SceneReply, SceneRequest, WorldQuery, WorldState
-from common.runner import BadInputCounter, Service, ServiceError
+from common.runner import BadInputCounter, Service, ServiceError, service_main
 from common.scenes import Scene, load_scene
 from services.perception.core import FrameError, Perceiver
 
@@ -141,8 +141,8 @@ def _prior_from_settings(environ: dict[str, str] | None = None) -> Scene | None:
     return load_scene(name) if name else None
 
 
-def build_service(perceiver: Perceiver | None = None) -> tuple[Service, WorldFeed]:
-    """The perception Service and the feed behind it."""
+def build(perceiver: Perceiver | None = None) -> Service:
+    """The perception Service, the feed behind it its ``core``."""
     service = Service("perception", description="specrepair perception: RGB-D frames to the "
                                                 "world and its sensor propositions")
     publish_world = service.publisher(keys.WORLD)
@@ -169,9 +169,8 @@ def build_service(perceiver: Perceiver | None = None) -> tuple[Service, WorldFee
         while not stopping.wait(KEEPALIVE_S / 4):
             feed.keepalive()
 
-    return service, feed
+    service.core = feed
+    return service
 
 
-def main(argv: list[str] | None = None) -> int:
-    service, _ = build_service()
-    return service.run(argv)
+main = service_main(build)

@@ -26,78 +26,81 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Callable
 
 from common import keys
 from common.messages import ExecuteReply, ExecuteRequest, RecordingReply, RecordingRequest, \
     SceneReply, SceneRequest, WorldState
-from common.runner import Service, ServiceError
+from common.runner import Service, ServiceError, service_main
 from services.robot.core import DEFAULT_CAMERA_HZ, DEFAULT_SCENE, DEFAULT_SENSOR_TIMEOUT, \
     Refused, RobotCore
 
 log = logging.getLogger(__name__)
 
-service = Service("robot", description="specrepair robot: MuJoCo Baxter, primitives, execution")
-publish_frame = service.publisher(keys.RGBD)
-publish_status = service.publisher(keys.STATUS)
-_core: RobotCore | None = None
+class Robot:
+    """The RobotCore behind the handlers, made on first use (the simulation starts in the
+    service's background loop, not when the Service is built)."""
+
+    def __init__(self, publish_frame: Callable, publish_status: Callable):
+        self.publish_frame, self.publish_status = publish_frame, publish_status
+        self.made: RobotCore | None = None
+
+    def core(self) -> RobotCore:
+        if self.made is None:
+            self.made = RobotCore(
+                scene=os.environ.get("SPECREPAIR_ROBOT_SCENE", DEFAULT_SCENE),
+                camera_hz=float(os.environ.get("SPECREPAIR_ROBOT_CAMERA_HZ", DEFAULT_CAMERA_HZ)),
+                sensor_timeout=float(os.environ.get("SPECREPAIR_ROBOT_SENSOR_TIMEOUT",
+                                                    DEFAULT_SENSOR_TIMEOUT)),
+                publish_frame=self.publish_frame, publish_status=self.publish_status)
+        return self.made
+
+    def ready(self) -> RobotCore:
+        core = self.core()
+        if not core.ready.wait(timeout=30.0):
+            raise ServiceError("unavailable", "the simulation is still starting")
+        return core
 
 
-def _get_core() -> RobotCore:
-    global _core
-    if _core is None:
-        _core = RobotCore(
-            scene=os.environ.get("SPECREPAIR_ROBOT_SCENE", DEFAULT_SCENE),
-            camera_hz=float(os.environ.get("SPECREPAIR_ROBOT_CAMERA_HZ", DEFAULT_CAMERA_HZ)),
-            sensor_timeout=float(os.environ.get("SPECREPAIR_ROBOT_SENSOR_TIMEOUT",
-                                                DEFAULT_SENSOR_TIMEOUT)),
-            publish_frame=publish_frame, publish_status=publish_status)
-    return _core
+def build() -> Service:
+    """The robot's Service, a ``Robot`` its ``core``."""
+    service = Service("robot", description="specrepair robot: MuJoCo Baxter, primitives, "
+                                           "execution")
+    robot = Robot(service.publisher(keys.RGBD), service.publisher(keys.STATUS))
+    service.core = robot
+
+    @service.queryable(keys.SCENE)
+    def on_scene(request: SceneRequest) -> SceneReply:
+        try:
+            return robot.ready().request_scene(request)
+        except Refused as exc:
+            raise ServiceError("refused", str(exc)) from None
+
+    @service.queryable(keys.EXECUTE)
+    def on_execute(request: ExecuteRequest) -> ExecuteReply:
+        return robot.ready().request_execute(request)
+
+    @service.queryable(keys.RECORDING)
+    def on_recording(request: RecordingRequest) -> RecordingReply:
+        try:
+            return robot.core().request_recording(request)
+        except Refused as exc:
+            raise ServiceError("refused", str(exc)) from None
+
+    @service.subscriber(keys.WORLD, latest_only=True)
+    def on_world(state: WorldState) -> None:
+        robot.core().on_world(state)
+
+    @service.presence
+    def on_presence(name: str, alive: bool) -> None:
+        if name == "perception" and robot.made is not None:  # none yet: no run to end
+            robot.made.on_perception(alive)
+
+    @service.background
+    def simulate(stop) -> None:
+        robot.core().loop(stop)
+
+    return service
 
 
-def _wait_ready() -> RobotCore:
-    core = _get_core()
-    if not core.ready.wait(timeout=30.0):
-        raise ServiceError("unavailable", "the simulation is still starting")
-    return core
-
-
-@service.queryable(keys.SCENE)
-def on_scene(request: SceneRequest) -> SceneReply:
-    try:
-        return _wait_ready().request_scene(request)
-    except Refused as exc:
-        raise ServiceError("refused", str(exc)) from None
-
-
-@service.queryable(keys.EXECUTE)
-def on_execute(request: ExecuteRequest) -> ExecuteReply:
-    return _wait_ready().request_execute(request)
-
-
-@service.queryable(keys.RECORDING)
-def on_recording(request: RecordingRequest) -> RecordingReply:
-    try:
-        return _get_core().request_recording(request)
-    except Refused as exc:
-        raise ServiceError("refused", str(exc)) from None
-
-
-@service.subscriber(keys.WORLD, latest_only=True)
-def on_world(state: WorldState) -> None:
-    _get_core().on_world(state)
-
-
-@service.presence
-def on_presence(name: str, alive: bool) -> None:
-    core = _core  # none yet: no run to end
-    if name == "perception" and core is not None:
-        core.on_perception(alive)
-
-
-@service.background
-def simulate(stop) -> None:
-    _get_core().loop(stop)
-
-
-def main(argv: list[str] | None = None) -> int:
-    return service.run(argv)
+main = service_main(build)

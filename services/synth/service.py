@@ -21,7 +21,7 @@ import os
 
 from common import keys
 from common.messages import SynthReply, SynthRequest
-from common.runner import Service, ServiceError
+from common.runner import Service, ServiceError, service_main
 from common.spec import SpecError
 from common.synthesis import SynthOutcome
 from services.synth.errors import SolveTimeout, SpecTooLarge, StrategyTooLarge, SynthError
@@ -42,7 +42,7 @@ def _start_fork_server(session=None) -> None:
         _processes = fork_server()
 
 
-def make_service(workers: int = WORKERS) -> Service:
+def build(workers: int = WORKERS) -> Service:
     """The synth Service with its one queryable (a fresh one each call, e.g. for tests)."""
     synth = Service("synth", description="specrepair synth: GR(1) synthesis and assumption"
                                           " mining")
@@ -53,9 +53,6 @@ def make_service(workers: int = WORKERS) -> Service:
         return answer(request, isolated=True)
 
     return synth
-
-
-service = make_service()
 
 
 def answer(request: SynthRequest, *, isolated: bool = False) -> SynthReply:
@@ -89,6 +86,4 @@ def answer(request: SynthRequest, *, isolated: bool = False) -> SynthReply:
                       candidates=outcome.candidates, core=outcome.core)
 
 
-def main(argv: list[str] | None = None) -> int:
-    _start_fork_server()  # before Zenoh's threads exist
-    return service.run(argv)
+main = service_main(build, before=_start_fork_server)  # before Zenoh's threads exist

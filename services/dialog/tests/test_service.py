@@ -107,7 +107,7 @@ def wait_subscribed(client: BusClient) -> None:
 def test_a_whole_session_over_the_bus_is_spoken_shown_and_stored(endpoint, tmp_path):
     _, stack = sorting_case()
     store = SessionStore(tmp_path / "sessions.sqlite")
-    dialog_service, _ = build(speech=True, store=store)
+    dialog_service = build(speech=True, store=store)
     services = fake_services(stack)
     with on_the_bus(endpoint, dialog_service, *services.values()) as client:
         wait_subscribed(client)
@@ -131,7 +131,7 @@ def test_a_which_question_carries_its_clarification_over_the_bus_and_is_stored(e
     _, stack, grounder = case([blue_cubes(2, 5)], picked((2, 5)), ranked=[], repairs=[],
                               realizable_with_init=True)
     store = SessionStore(tmp_path / "s.sqlite")
-    dialog_service, _ = build(speech=False, store=store)
+    dialog_service = build(speech=False, store=store)
     services = fake_services(stack)
     with on_the_bus(endpoint, dialog_service, *services.values()) as client:
         wait_subscribed(client)
@@ -157,7 +157,7 @@ def test_a_spoken_answer_to_a_which_question_is_heard_as_one(endpoint, tmp_path)
     from services.dialog.speech_out import synthesize
     _, stack, grounder = case([blue_cubes(2, 5)], picked((2, 5)), ranked=[], repairs=[],
                               realizable_with_init=True)
-    dialog_service, _ = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"))
+    dialog_service = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"))
     services = fake_services(stack)
     with on_the_bus(endpoint, dialog_service, *services.values()) as client:
         wait_subscribed(client)
@@ -176,7 +176,7 @@ def test_a_spoken_answer_to_a_which_question_is_heard_as_one(endpoint, tmp_path)
 
 def test_a_planner_that_goes_away_is_announced_and_the_session_resumes(endpoint, tmp_path):
     _, stack = sorting_case()
-    dialog_service, _ = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"),
+    dialog_service = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"),
                               limits=Limits(retry_first_s=0.1, retry_max_s=0.3))
     services = fake_services(stack)
     synth = RunningService(services["synth"], endpoint)
@@ -199,7 +199,8 @@ def test_a_planner_that_goes_away_is_announced_and_the_session_resumes(endpoint,
 def test_bad_input_gets_clear_replies_and_the_service_keeps_going(endpoint, tmp_path):
     store = SessionStore(tmp_path / "s.sqlite")
     store.write("old-1", "started", {"instruction": "take the red cube", "scene": None})
-    dialog_service, dialog = build(speech=False, store=store)
+    dialog_service = build(speech=False, store=store)
+    dialog = dialog_service.core
     with RunningService(dialog_service, endpoint), BusClient(client_config([endpoint])) as client:
         wait_subscribed(client)
         listener = Listener(client, "bus-3")
@@ -219,7 +220,7 @@ def test_bad_input_gets_clear_replies_and_the_service_keeps_going(endpoint, tmp_
 def test_a_spoken_session_hears_the_instruction_and_the_answer(endpoint, tmp_path):
     from services.dialog.speech_out import synthesize
     _, stack = sorting_case()
-    dialog_service, _ = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"))
+    dialog_service = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"))
     services = fake_services(stack)
     with on_the_bus(endpoint, dialog_service, *services.values()) as client:
         wait_subscribed(client)
@@ -239,7 +240,7 @@ def test_a_spoken_session_hears_the_instruction_and_the_answer(endpoint, tmp_pat
 
 def test_speech_not_for_the_robot_is_not_caught(endpoint, tmp_path):
     from services.dialog.speech_out import synthesize
-    dialog_service, _ = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"))
+    dialog_service = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"))
     with RunningService(dialog_service, endpoint), BusClient(client_config([endpoint])) as client:
         wait_subscribed(client)
         listener = Listener(client, "bus-6")
@@ -251,7 +252,7 @@ def test_speech_not_for_the_robot_is_not_caught(endpoint, tmp_path):
 
 def test_a_planner_lost_while_it_plans_is_said_at_once_and_ends_the_session(endpoint, tmp_path):
     _, stack = sorting_case()
-    dialog_service, _ = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"))
+    dialog_service = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"))
     services = fake_services(stack)
     planning, release = threading.Event(), threading.Event()
 

@@ -16,7 +16,7 @@ from common.runner import Service
 from common.scenes import Scene, SceneObject, load_scene
 from services.perception.core import Perceiver
 from services.perception.frames import frame_arrays_checked
-from services.perception.service import KEEPALIVE_S, WorldFeed, build_service
+from services.perception.service import KEEPALIVE_S, WorldFeed, build
 from tests.conftest import client, router, serve  # noqa: F401  (bus fixtures)
 from tests.waiting import wait_for
 
@@ -151,7 +151,8 @@ def test_a_silent_robot_leaves_the_previous_prior_and_is_logged_once(synthetic, 
 
 def test_on_the_bus(serve, client, synthetic):  # noqa: F811
     scene = load_scene("stacking-03")
-    service, feed = build_service(Perceiver(scene))
+    service = build(Perceiver(scene))
+    feed = service.core
     worlds: list[WorldState] = []
     with serve(service):
         with pytest.raises(RemoteError, match="unavailable: no camera frame yet"):
@@ -180,7 +181,8 @@ def test_on_the_bus_it_asks_the_robot_for_its_scene(serve, client, synthetic):  
         asked.append(request)
         return SceneReply(scene=ROBOT_SCENE, epoch=4)
 
-    service, feed = build_service(Perceiver())
+    service = build(Perceiver())
+    feed = service.core
     worlds: list[WorldState] = []
     with serve(robot), serve(service), client.subscribe(keys.WORLD, worlds.append):
         put = client.publisher(keys.RGBD)
