@@ -2,8 +2,6 @@
 cases with their questions, an unsatisfiable instruction explained, "no" to everything, bad
 input, the robot killed mid-run and restarted; and, behind ``slow``, sortings and stackings
 carried out in simulation, one or two instructions on every built-in scene.
-
-Every test is skipped, naming the service, while a service still answers "not implemented yet".
 """
 
 from __future__ import annotations
@@ -48,18 +46,17 @@ PROBES = {
 
 @contextmanager
 def running_stack(home: Path):
-    """`specrepair up --detach` on a free port under ``home``; down again on leaving."""
+    """`specrepair up --detach` on a free port under ``home``, every service answering; down
+    again on leaving."""
     with detached_stack(home) as up, stack_client(up.endpoint, home, "dialog") as client:  # the dialog asks them
-        missing = []
         for name, (key, example) in PROBES.items():
             try:
                 client.request(key, example(), timeout=60)
-            except RemoteError as exc:
-                if exc.error.code == "not_implemented":
-                    missing.append(name)
-            except NoReply:
-                missing.append(f"{name} (no reply)")
-        yield {"endpoint": up.endpoint, "env": up.env, "home": home, "missing": missing}
+            except RemoteError:
+                pass   # it answers ("no camera frame yet" is an answer)
+            except NoReply as exc:
+                pytest.fail(f"the {name} service of the stack does not answer: {exc}")
+        yield {"endpoint": up.endpoint, "env": up.env, "home": home}
 
 
 @pytest.fixture(scope="module")
@@ -72,16 +69,7 @@ def stack(tmp_path_factory):
 def own_stack(tmp_path):
     """A stack of its own, for a test that kills one of its services."""
     with running_stack(tmp_path) as running:
-        if running["missing"]:
-            pytest.skip(f"not implemented yet: {', '.join(running['missing'])}")
         yield running
-
-
-@pytest.fixture
-def real(stack):
-    if stack["missing"]:
-        pytest.skip(f"not implemented yet: {', '.join(stack['missing'])}")
-    return stack
 
 
 def session(stack, scene: str, instruction: str, *extra: str, status: int = 0) -> dict:
@@ -97,8 +85,8 @@ def robot_lines(result: dict) -> list[str]:
     return [line["text"] for line in result["transcript"] if line["speaker"] == "robot"]
 
 
-def test_paper_sorting_case_asks_whether_the_blue_cube_remains_within_reach(real):
-    result = session(real, "sorting-01", PAPER_SORTING, "--answer", "yes", "--no-execute")
+def test_paper_sorting_case_asks_whether_the_blue_cube_remains_within_reach(stack):
+    result = session(stack, "sorting-01", PAPER_SORTING, "--answer", "yes", "--no-execute")
     assert [p["text"] for p in result["prompts"]][:1] == [
         "Will the blue cube remain within reach?"]
     assert result["prompts"][0]["assumption"]["literals"] == {"observed_cube_blue": True}
@@ -106,8 +94,8 @@ def test_paper_sorting_case_asks_whether_the_blue_cube_remains_within_reach(real
     assert "[ENV_LIVENESS]" in result["spec"]
 
 
-def test_paper_stacking_case_asks_about_reach_and_the_block_on_top_in_one_question(real):
-    result = session(real, "stacking-03", PAPER_STACKING, "--answer", "yes", "--no-execute")
+def test_paper_stacking_case_asks_about_reach_and_the_block_on_top_in_one_question(stack):
+    result = session(stack, "stacking-03", PAPER_STACKING, "--answer", "yes", "--no-execute")
     assert result["prompts"], robot_lines(result)
     assert result["prompts"][0]["text"] == (
         "Will the red cube remain within reach and will you remove the block on top of the "
@@ -115,16 +103,16 @@ def test_paper_stacking_case_asks_about_reach_and_the_block_on_top_in_one_questi
     assert result["verdict"] == "realizable"
 
 
-def test_no_to_every_question_ends_in_a_clear_refusal(real):
-    result = session(real, "sorting-01", PAPER_SORTING, "--answer", "no", status=2)
+def test_no_to_every_question_ends_in_a_clear_refusal(stack):
+    result = session(stack, "sorting-01", PAPER_SORTING, "--answer", "no", status=2)
     assert result["prompts"] and all(p["answer"] == "no" for p in result["prompts"])
     assert not result["executed"] and result["verdict"] == "unrealizable"
     assert robot_lines(result)[-1].startswith("I can't guarantee")
 
 
-def test_an_unsatisfiable_instruction_is_explained_with_its_phrases(real):
+def test_an_unsatisfiable_instruction_is_explained_with_its_phrases(stack):
     # A drop with no pickup before it is unsatisfiable, as in the paper.
-    result = session(real, "sorting-02", "Drop it in the right bin", "--answer", "yes",
+    result = session(stack, "sorting-02", "Drop it in the right bin", "--answer", "yes",
                      "--no-execute", status=2)
     assert result["verdict"] == "unsatisfiable", robot_lines(result)
     assert robot_lines(result)[-2] == (
@@ -132,9 +120,9 @@ def test_an_unsatisfiable_instruction_is_explained_with_its_phrases(real):
     assert not result["executed"] and not result["prompts"]
 
 
-def test_an_instruction_it_cannot_understand_ends_the_session_with_status_2(real):
+def test_an_instruction_it_cannot_understand_ends_the_session_with_status_2(stack):
     run = specrepair("session", "--scene", "sorting-02", "--instruction", "Pick up the green cube",
-                     "--json", "--connect", real["endpoint"], env=real["env"], timeout=120)
+                     "--json", "--connect", stack["endpoint"], env=stack["env"], timeout=120)
     assert run.returncode == 2, run.stderr
     result = json.loads(run.stdout)
     assert result["problems"] == ["I don't see a green cube (you said 'the green cube')"]
@@ -144,8 +132,8 @@ def test_an_instruction_it_cannot_understand_ends_the_session_with_status_2(real
         "(you said 'the green cube')")
 
 
-def test_garbage_and_an_unknown_session_get_clear_replies(real):
-    with stack_client(real["endpoint"], real["home"], "cli") as client, \
+def test_garbage_and_an_unknown_session_get_clear_replies(stack):
+    with stack_client(stack["endpoint"], stack["home"], "cli") as client, \
             DialogClient(client) as dialog:
         dialog.wait_for_dialog()
         dialog.utter("zxq blorp vvv")
@@ -156,9 +144,9 @@ def test_garbage_and_an_unknown_session_get_clear_replies(real):
         assert dialog.next_say(timeout=30).text.startswith("There is no question")
 
 
-def test_a_spoken_instruction_and_spoken_answers_run_a_whole_session(real):
+def test_a_spoken_instruction_and_spoken_answers_run_a_whole_session(stack):
     from services.dialog.speech_out import synthesize
-    with stack_client(real["endpoint"], real["home"], "cli") as client, \
+    with stack_client(stack["endpoint"], stack["home"], "cli") as client, \
             DialogClient(client, "e2e-spoken") as dialog:
         dialog.wait_for_dialog(timeout=30)
         dialog.utter(audio_wav=synthesize(PAPER_SORTING, voice="en-us+f2"), scene="sorting-01",
@@ -178,13 +166,13 @@ def test_a_spoken_instruction_and_spoken_answers_run_a_whole_session(real):
 
 
 @pytest.mark.slow
-def test_chat_with_a_spoken_instruction_runs_a_whole_session(real, tmp_path):
+def test_chat_with_a_spoken_instruction_runs_a_whole_session(stack, tmp_path):
     from services.dialog.speech_out import synthesize
     wav = tmp_path / "instruction.wav"
     wav.write_bytes(synthesize(PAPER_SORTING, voice="en-us+f2"))
     run = subprocess.run([sys.executable, "-m", "services.cli", "chat", "--wav", str(wav),
-                          "--scene", "sorting-01", "--quiet", "--connect", real["endpoint"]],
-                         env=real["env"], input="yes\n\n", text=True, capture_output=True,
+                          "--scene", "sorting-01", "--quiet", "--connect", stack["endpoint"]],
+                         env=stack["env"], input="yes\n\n", text=True, capture_output=True,
                          timeout=900)
     assert run.returncode == 0, run.stderr
     assert "robot: Will the blue cube remain within reach?" in run.stdout
@@ -224,8 +212,8 @@ def test_a_robot_killed_mid_run_is_said_at_once_exit_1_and_up_restarts_it(own_st
     assert result["verdict"] == "realizable"
 
 
-def test_a_reference_that_fits_two_cubes_is_asked_about_before_anything_else(real):
-    result = session(real, str(SCENES / "two-blue-sorting.json"),
+def test_a_reference_that_fits_two_cubes_is_asked_about_before_anything_else(stack):
+    result = session(stack, str(SCENES / "two-blue-sorting.json"),
                      "Put the blue cube in the left bin.", "--answer", "the one on your right",
                      "--answer", "yes", "--no-execute")
     first = robot_lines(result)[0]
@@ -243,9 +231,9 @@ def test_a_reference_that_fits_two_cubes_is_asked_about_before_anything_else(rea
     ("two-blue-sorting.json", "Put the blue cube in the left bin.", "the one on your right",
      {"cube_blue_2": ("in", "bin_left"), "cube_blue_1": ("in", None)}),
 ])
-def test_the_answer_to_which_one_is_what_the_robot_does(real, scene, instruction, answer,
+def test_the_answer_to_which_one_is_what_the_robot_does(stack, scene, instruction, answer,
                                                         expected):
-    result = session(real, str(SCENES / scene), instruction, "--answer", answer,
+    result = session(stack, str(SCENES / scene), instruction, "--answer", answer,
                      "--answer", "yes")
     assert robot_lines(result)[0].startswith("Which blue cube do you mean")
     assert result["executed"] and result["task_complete"], robot_lines(result)
@@ -254,8 +242,8 @@ def test_the_answer_to_which_one_is_what_the_robot_does(real, scene, instruction
         assert final[cube].get(relation) == other, final[cube]
 
 
-def test_the_bottom_of_a_tower_needs_the_blocks_on_it_taken_off_first(real):
-    result = session(real, str(SCENES / "tower-of-three.json"), "Pick up the bottom cube",
+def test_the_bottom_of_a_tower_needs_the_blocks_on_it_taken_off_first(stack):
+    result = session(stack, str(SCENES / "tower-of-three.json"), "Pick up the bottom cube",
                      "--answer", "yes", "--no-execute")
     assert [p["text"] for p in result["prompts"]] == [
         "Will the bottom cube remain within reach and will you remove the blocks on top of the "
@@ -264,8 +252,8 @@ def test_the_bottom_of_a_tower_needs_the_blocks_on_it_taken_off_first(real):
 
 
 @pytest.mark.slow
-def test_sorting_two_cubes_is_carried_out_in_simulation(real, tmp_path):
-    result = session(real, "sorting-02",
+def test_sorting_two_cubes_is_carried_out_in_simulation(stack, tmp_path):
+    result = session(stack, "sorting-02",
                      "Put the blue cube in the right bin and put the red cube in the left bin",
                      "--answer", "yes", "--out", str(tmp_path))
     assert result["executed"] and result["task_complete"], robot_lines(result)
@@ -282,8 +270,8 @@ def test_sorting_two_cubes_is_carried_out_in_simulation(real, tmp_path):
 
 
 @pytest.mark.slow
-def test_the_person_takes_the_block_off_after_yes_and_the_stack_is_built(real):
-    result = session(real, "stacking-03", "Take the red cube and put it on the green cube",
+def test_the_person_takes_the_block_off_after_yes_and_the_stack_is_built(stack):
+    result = session(stack, "stacking-03", "Take the red cube and put it on the green cube",
                      "--answer", "yes")
     assert result["prompts"] and result["prompts"][0]["answer"] == "yes"
     assert result["executed"] and result["task_complete"], robot_lines(result)
@@ -325,10 +313,10 @@ SWEEP = [
 @pytest.mark.slow
 @pytest.mark.parametrize("attempt", range(5))  # each must pass 5 times out of 5
 @pytest.mark.parametrize("case", SWEEP, ids=lambda case: f"{case[0]}: {case[1]}")
-def test_every_scene_carries_out_an_instruction_after_yes(real, case, attempt):
+def test_every_scene_carries_out_an_instruction_after_yes(stack, case, attempt):
     scene, instruction, *which = case  # answers to which cube is meant come before "yes"
     answers = [a for answer in which for a in ("--answer", answer)]
-    result = session(real, scene, instruction, *answers, "--answer", "yes")
+    result = session(stack, scene, instruction, *answers, "--answer", "yes")
     assert result["verdict"] == "realizable" and result["task_complete"], robot_lines(result)
     questions = [p["text"] for p in result["prompts"]]
     assert len(questions) == len(set(questions))

@@ -397,14 +397,11 @@ SEARCH = (
     ("cmn_passes", (8, 1, 0)),
     ("cmn", ("batch",)),
 )
-# Where the search starts: what the runs of this search chose before (2026-12-16): the best
-# path off, 0.3 s of padding, language weight 5, insertion penalty 1.5, pocketsphinx's beams;
-# live CMN as after four passes over each utterance's own features, which measured better than
-# one pass, plain live or batch on four voices, 24 instructions each (grounds same 0.79 against
-# 0.76, 0.61 and 0.57; answers to which-questions 96/96 against 93/96, 87/96 and 89/96); the
-# four passes are now one pass and arithmetic (``speech_in.cmn_after_passes``). The search
-# then tries scoring every other frame (``ds`` 2) and no phone lookahead: on two voices, 20
-# instructions each, decode 0.14 s/s against 0.20 at the same grounding (0.85).
+# Where the search starts: what the runs of this search chose before (the runs and their numbers:
+# docs/benchmarks.md, "Where the speech search starts"): the best path off, 0.3 s of padding,
+# language weight 5, insertion penalty 1.5, pocketsphinx's beams; live CMN as after four passes
+# over each utterance's own features (one pass and arithmetic: ``speech_in.cmn_after_passes``).
+# The search then tries scoring every other frame (``ds`` 2) and no phone lookahead.
 START = DecoderSettings(bestpath=False, pad_s=0.3, lw=5.0, wip=1.5, cmn="live", cmn_passes=4)
 POSTERIOR_GRID = (0.0, 0.3, 0.4, 0.5, 0.6, 0.7)
 LM_GRID = (-99.0, -2.0, -1.8, -1.6, -1.4, -1.2)

@@ -474,10 +474,6 @@ def guaranteed_not_executed() -> str:
 FINISHED = "Done: the task is complete."
 
 
-def finished_incomplete(message: str) -> str:
-    return sentence("I stopped, but the task is not complete" + (f": {message}" if message else ""))
-
-
 def failed(state: str, message: str) -> str:
     """What the robot says when an execution ends badly (``state`` from RobotStatus)."""
     detail = f": {tidy(message)}" if message.strip() else ""

@@ -255,7 +255,7 @@ class Speaker:
 
             # The driver prints "Audio saved to ..." from espeak's callback thread, which may
             # run after our fd-level redirect has ended: its module-level print goes to the log.
-            espeak_driver.print = lambda *args, **kwargs: log.debug(
+            espeak_driver.print = lambda *args, **_options: log.debug(
                 "pyttsx3: %s", " ".join(map(str, args)))
             try:
                 engine = pyttsx3.init("espeak")

@@ -45,10 +45,6 @@ _BACKWARD = {"other", "remaining", "rest"}
 _RELATION_OF = {**RELATION_WORDS, "far": "back"}
 
 
-def _leaf_words(node: Node) -> list[str]:
-    return [leaf.token.canonical for leaf in node.leaves()]
-
-
 def is_plural(node: Node) -> bool:
     words = [leaf.token.canonical for leaf in referent_leaves(node)]
     tags = [leaf.tag for leaf in referent_leaves(node)]

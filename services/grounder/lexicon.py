@@ -188,10 +188,6 @@ def base_tag(tag: str) -> str:
     return tag.split("-", 1)[0] if tag not in ("-LRB-", "-RRB-") else tag
 
 
-def is_known(word: str) -> bool:
-    return word in LEXICON or word in PUNCTUATION
-
-
 # The relation each relation word stands for (the corpus annotation's convention; the
 # grounder reads descriptions and answers with it too).
 RELATION_WORDS = {

@@ -59,13 +59,6 @@ class CameraModel:
         return (self.width, self.height, self.fx, self.fy, self.cx, self.cy,
                 self.camera_to_base.tobytes())
 
-    def deproject(self, u, v, depth) -> np.ndarray:
-        """Base-frame points (..., 3) of pixels (u, v) with depth d (arrays of one shape)."""
-        u, v, depth = np.asarray(u), np.asarray(v), np.asarray(depth, dtype=np.float64)
-        cam = np.stack([(u - self.cx) * depth / self.fx, (v - self.cy) * depth / self.fy, depth],
-                       axis=-1)
-        return cam @ self.camera_to_base[:3, :3].T + self.origin
-
     def project(self, points) -> np.ndarray:
         """Pixels (..., 3) as (u, v, depth) of base-frame points (..., 3)."""
         points = np.asarray(points, dtype=np.float64)

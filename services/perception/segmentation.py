@@ -70,11 +70,6 @@ class TablePlane:
     c: float
     inlier_share: float
 
-    def height_of(self, points: np.ndarray) -> np.ndarray:
-        """Heights above the plane of base-frame points (..., 3)."""
-        return points[..., 2] - (self.a * points[..., 0] + self.b * points[..., 1] + self.c)
-
-
 @dataclass(frozen=True)
 class CubeDetection:
     """A cube seen or inferred in one frame. ``level`` is the number of cubes under it;

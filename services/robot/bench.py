@@ -40,32 +40,38 @@ def sequence_controller(inputs: list[str], steps: list[tuple[str, str | None]]) 
     """A controller that turns on each action of ``steps`` in turn, then idles.
 
     ``steps`` are (action, sensor that must be true before it turns on, or None). Each action
-    is its own goal; the controller waits in a "between" phase after each action, whatever the
-    sensors say, so that every valuation of ``inputs`` is allowed everywhere.
+    is its own goal, met by the move out of the action's phase (``meets_goal``, as synth marks
+    it); the controller waits in a "between" phase after each action, whatever the sensors
+    say, so that every valuation of ``inputs`` is allowed everywhere.
     """
     outputs = [a for a, _ in steps]
     valuations = list(itertools.product((False, True), repeat=len(inputs)))
     n = len(steps)
-    # Phase 2k: waiting to run step k; phase 2k+1: step k on.
-    phases = range(2 * n)
+    # Phase 2k: waiting to run step k; phase 2k+1: step k on. A waiting phase entered from the
+    # step before it ("met") is a state of its own: that move meets the step's goal.
+    phases = [(p, met) for p in range(2 * n) for met in ((False, True) if p % 2 == 0
+                                                          else (False,))]
     ids = {(p, v): i for i, (p, v) in enumerate(itertools.product(phases, valuations))}
 
-    def nxt(phase: int, values: tuple[bool, ...]) -> int:
-        if phase % 2 == 1:
-            return (phase + 1) % (2 * n)
-        guard = steps[phase // 2][1]
+    def nxt(phase: tuple[int, bool], values: tuple[bool, ...]) -> tuple[int, bool]:
+        number = phase[0]
+        if number % 2 == 1:
+            return (number + 1) % (2 * n), True
+        guard = steps[number // 2][1]
         if guard is None or values[inputs.index(guard)]:
-            return phase + 1
-        return phase
+            return number + 1, False
+        return number, False
 
     states = []
     for (phase, values), sid in ids.items():
-        on = {a: (phase % 2 == 1 and phase // 2 == k) for k, (a, _) in enumerate(steps)}
+        number, met = phase
+        on = {a: (number % 2 == 1 and number // 2 == k) for k, (a, _) in enumerate(steps)}
         states.append(StrategyState(
-            id=sid, inputs=dict(zip(inputs, values)), outputs=on, goal=phase // 2,
+            id=sid, inputs=dict(zip(inputs, values)), outputs=on, goal=number // 2,
+            meets_goal=(number // 2 - 1) % n if met else -1,
             successors=[ids[(nxt(phase, values), v)] for v in valuations]))
     return Controller(inputs=inputs, outputs=outputs, states=states,
-                      initial=[ids[(0, v)] for v in valuations], goals=n)
+                      initial=[ids[((0, False), v)] for v in valuations], goals=n)
 
 
 def two_cube_sort() -> tuple[Controller, list[ActionBinding]]:

@@ -42,10 +42,6 @@ class CameraHook:
         self._consumers[name] = _Consumer(1.0 / rate_hz, fn, self.sim.time)
         self._reinstall()
 
-    def remove_consumer(self, name: str) -> None:
-        self._consumers.pop(name, None)
-        self._reinstall()
-
     def _reinstall(self) -> None:
         if self._hook is not None:
             self.sim.remove_hook(self._hook)

@@ -18,18 +18,13 @@ plan, not a report of broken assumptions.
 
 When a goal is met: a controller state's ``meets_goal`` names the system goal that the move into
 it meets, so goal g is met when the controller moves into a state with ``meets_goal == g`` (the
-initial state is entered by no move and meets nothing). Controllers that carry no ``meets_goal``
-(all -1) fall back to the goal counter: leaving a state of goal ``g`` for one of another goal
-meets ``g``; and since a single goal's counter never moves, such a controller's one goal counts
-as met once every bound action has run.
+initial state is entered by no move and meets nothing).
 """
 
 from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-
-import msgspec
 
 from common.messages import ActionBinding, ExecuteRequest, RobotStatus, WorldState
 from common.propositions import object_token, sensor_names
@@ -222,8 +217,6 @@ class Executor:
         self.controller = request.controller
         self._states = {s.id: s for s in self.controller.states}
         self._bindings: dict[str, ActionBinding] = {b.proposition: b for b in request.bindings}
-        # Controllers from before meets_goal carry -1 everywhere: the goal counter decides.
-        self.marks_goals = any(s.meets_goal >= 0 for s in self.controller.states)
         self.state: StrategyState | None = None
         self.started = sim.time
         self.goals_met: set[int] = set()
@@ -410,20 +403,11 @@ class Executor:
     def _note_goals(self, previous: StrategyState | None, nxt: StrategyState) -> None:
         if previous is None:
             return   # entering the initial state is no move
-        if self.marks_goals:
-            if nxt.meets_goal >= 0:
-                self.goals_met.add(nxt.meets_goal)
-        elif nxt.goal != previous.goal:
-            self.goals_met.add(previous.goal)
+        if nxt.meets_goal >= 0:
+            self.goals_met.add(nxt.meets_goal)
 
     def _all_goals_met(self) -> bool:
-        goals = self.controller.goals
-        if goals == 0:
-            return True
-        if goals == 1 and not self.marks_goals:
-            bound = set(self._bindings)
-            return bool(bound) and bound <= self.actions_run
-        return len(self.goals_met) >= goals
+        return len(self.goals_met) >= self.controller.goals
 
     def run(self):
         """Step until finished, yielding each step's status."""
@@ -479,7 +463,3 @@ def true_world_state(sim: Simulation, scene: Scene, *, frame_seq: int = 0,
                  objects=[o for o in objects if o.on is None or o.on not in held])
     return WorldState(world=kept, sensors=true_sensors(sim, scene), sim_time=sim.time,
                       frame_seq=frame_seq, scene_epoch=epoch)
-
-
-def decode_controller(data: bytes) -> Controller:
-    return msgspec.json.decode(data, type=Controller)

@@ -33,10 +33,6 @@ class JointTrajectory:
         delta = self.end - self.start
         return self.start + delta * s, delta * ds
 
-    def peak_velocity(self) -> np.ndarray:
-        return MIN_JERK_PEAK * np.abs(self.end - self.start) / self.duration
-
-
 def plan_move(start: np.ndarray, end: np.ndarray, *,
               speed_fraction: float = DEFAULT_SPEED_FRACTION,
               min_duration: float = MIN_DURATION) -> JointTrajectory:

@@ -312,11 +312,6 @@ class World:
         yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
         return (yaw + math.pi / 4) % (math.pi / 2) - math.pi / 4
 
-    def cube_speed(self, cube_id: str) -> float:
-        self._check_cube(cube_id)
-        adr = self._cube_qvel[cube_id]
-        return float(np.linalg.norm(self.data.qvel[adr:adr + 3]))
-
     def set_cube_pose(self, cube_id: str, position, quat=(1.0, 0.0, 0.0, 0.0)) -> None:
         """Place a cube kinematically, at rest. Only the environment (events.py) does this."""
         self._check_cube(cube_id)
@@ -325,10 +320,6 @@ class World:
         self.data.qpos[adr + 3:adr + 7] = quat
         self.data.qvel[dof:dof + 6] = 0.0
         mujoco.mj_forward(self.model, self.data)
-
-    def cube_geom_id(self, cube_id: str) -> int:
-        self._check_cube(cube_id)
-        return self._cube_geom[cube_id]
 
     def cube_on_table(self, cube_id: str) -> bool:
         """Resting on the table top (not on a cube, not in a bin, not lifted)."""
@@ -440,9 +431,6 @@ class World:
     def command_arm(self, side: str, q: np.ndarray) -> None:
         self.data.ctrl[self._arm_act[side]] = q
 
-    def arm_command(self, side: str) -> np.ndarray:
-        return self.data.ctrl[self._arm_act[side]].copy()
-
     def command_fingers(self, side: str, per_finger: float) -> None:
         for act in self._finger_act[side]:
             self.data.ctrl[act] = per_finger
@@ -454,17 +442,11 @@ class World:
         """Distance between the two pads' inner faces (metres)."""
         return float(sum(self.data.qpos[a] for a in self._finger_qpos[side]))
 
-    def pad_geom_ids(self, side: str) -> list[int]:
-        return list(self._pad_geom[side])
-
     def grasp_site_id(self, side: str) -> int:
         return self._grasp_site[side]
 
     def grasp_position(self, side: str) -> np.ndarray:
         return self.data.site_xpos[self._grasp_site[side]].copy()
-
-    def grasp_rotation(self, side: str) -> np.ndarray:
-        return self.data.site_xmat[self._grasp_site[side]].reshape(3, 3).copy()
 
     def held_cube(self, side: str) -> str | None:
         """The cube both pads of ``side`` touch, if any (contact only; primitives add the gap)."""

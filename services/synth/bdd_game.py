@@ -72,18 +72,12 @@ class Game:
         """``u`` with every variable replaced by its next copy."""
         return let(self.bdd, self._priming, u)
 
-    def unprime(self, u: cudd.Function) -> cudd.Function:
-        return let(self.bdd, self._unpriming, u)
-
     def __post_init__(self):
         # Priming renames by names, which dd turns into a vector of the variables' BDDs on every
-        # call. Making that vector once (a dict of BDDs) saves ~3 ms on a small spec but, the
-        # same CUDD calls otherwise, shifts when CUDD reorders: over the 75 peer specs
-        # (2026-12-17) genbuf_20 took 2.6 s instead of 1.5 in the race, factory_assembly_7x3
-        # 0.70 s instead of 0.39, the race's total the same (89 s against 88).
+        # call. Making that vector once (a dict of BDDs) would save ~3 ms on a small spec but
+        # shifts when CUDD reorders, slower on some peer specs (docs/benchmarks.md).
         names = self.inputs + self.outputs
         self._priming = {b: b + "'" for b in names}
-        self._unpriming = {b + "'": b for b in names}
         if self.env_init is None:
             self._aggregate()
 

@@ -27,9 +27,8 @@ __all__ = ["ORDERINGS", "cudd", "enable_reordering", "new_manager", "ordering",
 
 # CUDD's computed table starts at this many entries and grows while it pays (CUDD resizes it
 # by its hit rate). dd's default, 2**18, takes ~20 ms to fill, as long as slugs' whole run on a
-# small spec; the solve's CPU time on specs of 1-10 s measured the same either way.
-# (A manager made before a fork and used in the child is no shortcut: the child's solve of
-# cinderella_stepmother_n6c1_15 took 54 s with it, 2.5 s with its own.)
+# small spec; the solve's CPU time on specs of 1-10 s measured the same either way. (A manager
+# made before a fork and used in the child is no shortcut: docs/benchmarks.md.)
 INITIAL_CACHE = 2**14
 
 
@@ -42,11 +41,8 @@ SMALL_MEMORY = 2**27
 
 
 # How far CUDD's sifting lets the BDDs grow while it moves a variable one way before it turns
-# back (its default 1.2): at 1.05 each dynamic reordering tries fewer positions. Over the 75 peer
-# specs, building and solving (2026-12-17): factory_assembly_5x4_1_0errors 2.07 -> 0.61 s,
-# 7x5_2_0errors 76 -> 30 s, amba_ahb_03 32 -> 20 s, the AMBA and genbuf specs 20-60 % faster,
-# cinderella 5-50 %; slower on moving_obstacle_24x24 (2.6 -> 5.7 s, 6.2 -> 14.2 s: still well
-# under slugs' 12 and 21 s) and by a few ms on a few small specs.
+# back (its default 1.2): at 1.05 each dynamic reordering tries fewer positions, which was faster
+# on most of the 75 peer specs and slower on a few (docs/benchmarks.md, "CUDD's settings").
 MAX_GROWTH = 1.05
 
 
@@ -63,17 +59,16 @@ def new_manager(bits: int | None = None) -> cudd.BDD:
 # --- how CUDD reorders the variables --------------------------------------------------------
 #
 # The order CUDD's dynamic reordering arrives at decides most of a solve's time, and no one
-# heuristic suits every spec (over the 75 peer specs, building and solving, 2026-12-17):
+# heuristic suits every spec (the measurements over the 75 peer specs: docs/benchmarks.md,
+# "CUDD's settings"):
 # - GROUP: CUDD's group sifting, which binds variables together as it finds them related
-#   (dd's own setting). Best on the factory-assembly specs (factory_assembly_7x3 0.5 s, against
-#   1.3-1.8 s with PAIRED).
+#   (dd's own setting). Best on the factory-assembly specs.
 # - PAIRED: CUDD's plain sifting, each bit moved together with its next copy as one block (the
-#   pairing of model checkers such as NuSMV). 88-102 s over all 75 against GROUP's 132-140 s:
-#   genbuf_20 1.4-2.0 s (GROUP 3.2-4.9 s), factory_assembly_7x5 14-16 s (30-34 s),
-#   moving_obstacle_24x24_8 4.4 s (16-18 s); slower on some AMBA and cinderella specs.
-# Even one heuristic's time varies from run to run (genbuf_20 3.2-4.9 s with GROUP): CUDD's
-# hash tables key on node addresses, which differ between processes. ``specrepair synth``
-# therefore runs both at once when it may use two CPUs and takes the first answer (worker.py).
+#   pairing of model checkers such as NuSMV). Faster over the whole suite; slower on some AMBA
+#   and cinderella specs.
+# Even one heuristic's time varies from run to run: CUDD's hash tables key on node addresses,
+# which differ between processes. ``specrepair synth`` therefore runs both at once when it may
+# use two CPUs and takes the first answer (worker.py).
 GROUP, PAIRED = "group", "paired"
 ORDERINGS = (GROUP, PAIRED)
 _ordering = GROUP

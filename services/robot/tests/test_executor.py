@@ -24,10 +24,15 @@ def one_cube_sort(clear_values=(False, True)) -> Controller:
     """pickup_right when the blue cube is seen, drop_right once the right bin is clear.
 
     Phases: idle (goal 0) -> pick (goal 0, pickup_right) -> hold (goal 1, right_gripper)
-    -> drop (goal 1, drop_right) -> idle. ``clear_values`` are the bin states the controller
-    assumes possible; leaving one out makes an assumption the environment can break.
+    -> drop (goal 1, drop_right) -> idle. As synth marks them, the move from pick into hold
+    meets goal 0 and the move from drop back to idle meets goal 1: those two phases have a copy
+    entered by that move (``meets_goal``), which behaves as the phase does. ``clear_values``
+    are the bin states the controller assumes possible; leaving one out makes an assumption the
+    environment can break.
     """
-    phases = ("idle", "pick", "hold", "drop")
+    phases = ("idle", "pick", "hold", "drop", "hold_met", "idle_met")
+    base = {"hold_met": "hold", "idle_met": "idle"}
+    meets = {"hold_met": 0, "idle_met": 1}
     outputs = {"idle": (False, False, False), "pick": (True, False, False),
                "hold": (False, False, True), "drop": (False, True, True)}
     goal = {"idle": 0, "pick": 0, "hold": 1, "drop": 1}
@@ -35,22 +40,24 @@ def one_cube_sort(clear_values=(False, True)) -> Controller:
     ids = {(p, v): i for i, (p, v) in enumerate(itertools.product(phases, valuations))}
 
     def next_phase(phase, obs, clear):
+        phase = base.get(phase, phase)
         if phase == "idle":
             return "pick" if obs else "idle"
         if phase == "pick":
-            return "hold"
+            return "hold_met"
         if phase == "hold":
             return "drop" if clear else "hold"
-        return "idle"
+        return "idle_met"
 
     states = []
     for (phase, (obs, clear)), sid in ids.items():
         succ = [ids[(next_phase(phase, o, c), (o, c))] for o, c in valuations]
-        pick, drop, grip = outputs[phase]
+        pick, drop, grip = outputs[base.get(phase, phase)]
         states.append(StrategyState(
             id=sid, inputs={OBS: obs, CLEAR: clear},
             outputs={"pickup_right": pick, "drop_right": drop, "right_gripper": grip},
-            goal=goal[phase], successors=succ))
+            goal=goal[base.get(phase, phase)], meets_goal=meets.get(phase, -1),
+            successors=succ))
     initial = [ids[("idle", v)] for v in valuations]
     return Controller(inputs=[OBS, CLEAR], outputs=["pickup_right", "drop_right", "right_gripper"],
                       states=states, initial=initial, goals=2)
