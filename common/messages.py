@@ -13,7 +13,7 @@ import msgspec
 from msgspec import Meta
 
 from common.grounding import GroundingSet, Scope, Span
-from common.scenes import ObjectId, Scene, Side
+from common.scenes import ObjectId, Scene, Side, Task
 from common.spec import Assumption, Conjunct, Name, Spec
 from common.strategy import Controller, CounterStrategy, StrategyExcerpt
 
@@ -200,7 +200,7 @@ class GroundRequest(msgspec.Struct, frozen=True, kw_only=True):
 class GroundReply(msgspec.Struct, frozen=True, kw_only=True):
     """The Grounding Set and the GR(1) spec it makes; ``problems`` says what was not understood."""
 
-    task: Literal["sorting", "stacking"]
+    task: Task
     scopes: list[Scope] = []
     formulas: list[Conjunct] = []
     spec: Spec = Spec()

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import re
 
+from common import tasks
 from common.messages import ActionBinding
 from common.scenes import Scene
 
@@ -49,13 +50,15 @@ def bin_clear(side: str) -> str:
 
 def sensor_names(scene: Scene) -> list[str]:
     """Every sensor proposition of the scene's task, in a stable order."""
+    families = tasks.get(scene.task).sensors
     names: list[str] = []
     for cube in scene.cubes:
         token = object_token(scene, cube.id)
-        names.append(observed(token))
-        if scene.task == "stacking":
+        if "observed" in families:
+            names.append(observed(token))
+        if "understack" in families:
             names.append(understack(token))
-    if scene.task == "sorting":
+    if "bin_clear" in families:
         names += [bin_clear("left"), bin_clear("right")]
     return names
 
@@ -66,14 +69,16 @@ def sensor_valuation(scene: Scene, *, unobserved: frozenset[str] = frozenset()) 
     ``unobserved`` holds cube ids that the camera cannot see now (occluded): they are kept in
     the world but are not observed.
     """
+    families = tasks.get(scene.task).sensors
     values: dict[str, bool] = {}
     for cube in scene.cubes:
         token = object_token(scene, cube.id)
-        on_table = scene.table_position(cube.id) is not None
-        values[observed(token)] = on_table and cube.id not in unobserved
-        if scene.task == "stacking":
+        if "observed" in families:
+            on_table = scene.table_position(cube.id) is not None
+            values[observed(token)] = on_table and cube.id not in unobserved
+        if "understack" in families:
             values[understack(token)] = scene.resting_on(cube.id) is not None
-    if scene.task == "sorting":
+    if "bin_clear" in families:
         for side in ("left", "right"):
             bin_ = scene.bin_on_side(side)
             values[bin_clear(side)] = bin_ is not None and not bin_.lid
@@ -89,7 +94,7 @@ def initial_state_formula(valuation: dict[str, bool]) -> str:
 
 # --- action propositions in words (for captions) ---------------------------------------------
 
-_CUBE_ID = re.compile(r"^cube_(red|green|blue)_(\d+)$")
+_CUBE_ID = re.compile(r"^cube_([a-z]+)_(\d+)$")
 
 
 def object_words(scene: Scene, object_id: str) -> str:
@@ -113,9 +118,10 @@ def action_words(scene: Scene, binding: ActionBinding, holding: str | None = Non
     with the right arm``; ``holding`` is the cube the arm holds, for a drop or a stack."""
     target = object_words(scene, binding.object)
     arm = f"with the {binding.gripper} arm"
-    held = object_words(scene, holding) if holding is not None else None
-    if binding.primitive == "pickup":
-        return f"picking up {target} {arm}"
-    if binding.primitive == "drop":
-        return f"dropping {held} into {target}" if held else f"dropping into {target} {arm}"
-    return f"stacking {held} onto {target}" if held else f"stacking onto {target} {arm}"
+    words = tasks.get(scene.task).step(binding.primitive).words
+    if "{held}" not in words:
+        return f"{words.format(target=target)} {arm}"
+    if holding is not None:
+        return words.format(held=object_words(scene, holding), target=target)
+    # "dropping {held} into {target}" with nothing known in the hand: "dropping into ..."
+    return f"{words.replace(' {held}', '').format(target=target)} {arm}"

@@ -19,6 +19,7 @@ from typing import Annotated, Literal
 import msgspec
 from msgspec import Meta
 
+from common import tasks
 from common.files import InputFileError, read_bytes
 
 ID_PATTERN = "^[a-z][a-z0-9_]*$"
@@ -31,9 +32,11 @@ _SceneId = Annotated[str, Meta(min_length=1, max_length=64,
                                extra_json_schema={"pattern": ID_PATTERN})]
 _ID = re.compile(ID_PATTERN.strip("^$"))
 _ID_LIST = re.compile(rf"{_ID.pattern}( {_ID.pattern})*")
-Color = Literal["red", "green", "blue"]
+# A cube's colour and a scene's task are names here; which ones a scene may use is its task's
+# (common/tasks.py), checked with the rest of the scene.
+Color = Annotated[str, Meta(min_length=1, max_length=32, pattern="^[a-z]+$")]
 Side = Literal["left", "right"]
-Task = Literal["sorting", "stacking"]
+Task = Annotated[str, Meta(min_length=1, max_length=32, pattern="^[a-z][a-z_]*$")]
 EventKind = Literal["open_lid", "close_lid", "add_cube", "remove_cube", "place_on"]
 Coordinate = Annotated[float, Meta(ge=-10.0, le=10.0)]
 
@@ -154,7 +157,11 @@ def _validate(scene: Scene) -> None:
     if not scene.name.isprintable():
         raise SceneError(f"the scene's name {scene.name[:40]!r} must be one line of printable "
                          f"text")
-    colors = _TASK_COLORS[scene.task]
+    try:
+        task = tasks.get(scene.task)
+    except ValueError as exc:
+        raise SceneError(f"scene {scene.name!r}: {exc}") from None
+    colors = task.colors
     by_id: dict[str, SceneObject] = {}
     ids: list[str] = []                # every id the scene names, checked in one regex call
     bins: list[SceneObject] = []
@@ -204,17 +211,14 @@ def _validate(scene: Scene) -> None:
         _check_reference(scene, cube, "in", cube.in_, "bin", by_id)
     if on:
         _validate_stacks(scene, on, by_id)
-    if scene.task == "sorting":
+    if task.bins:
         if len(bins) != 2 or bins[0].side == bins[1].side:
-            _fail(scene, f"a sorting scene needs one left and one right bin, "
+            _fail(scene, f"a {task.name} scene needs one left and one right bin, "
                          f"got {sorted(b.side for b in bins)}")
     elif bins:
-        _fail(scene, "a stacking scene has no bins")
+        _fail(scene, f"a {task.name} scene has no bins")
     if scene.events:
         _validate_events(scene, by_id)
-
-
-_TASK_COLORS = {"sorting": ("red", "blue"), "stacking": ("red", "green", "blue")}
 
 
 def _explain_bin(scene: Scene, bin_: SceneObject) -> None:
@@ -362,10 +366,12 @@ def encode_scene(scene: Scene) -> bytes:
 
 
 def builtin_scene_names() -> list[str]:
-    """Names of the 16 built-in scenes, sorting first."""
+    """Names of the 16 built-in scenes, by task (in the order the tasks are defined), then by
+    name."""
     folder = resources.files("common") / _BUILTIN
-    return sorted(p.name.removesuffix(".json") for p in folder.iterdir()
-                  if p.name.endswith(".json"))
+    order = {t.scene_family: i for i, t in enumerate(tasks.all_tasks())}
+    found = [p.name.removesuffix(".json") for p in folder.iterdir() if p.name.endswith(".json")]
+    return sorted(found, key=lambda n: (order.get(n.rsplit("-", 1)[0], len(order)), n))
 
 
 MAX_SCENE_FILE_BYTES = 1_000_000

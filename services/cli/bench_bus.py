@@ -34,7 +34,7 @@ def _ground_sized() -> tuple[m.GroundRequest, m.GroundReply]:
     world = load_scene("sorting-04")
     request = m.GroundRequest(text="Pick up the remaining red cube and drop it in the left bin, "
                                    "then put the blue block in the box on your right.", world=world)
-    return request, m.GroundReply(task="sorting", problems=[request.text])
+    return request, m.GroundReply(task=world.task, problems=[request.text])
 
 
 def _time_pairs(first: Callable[[], None], second: Callable[[], None],

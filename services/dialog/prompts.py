@@ -32,6 +32,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from common import tasks
 from common.messages import Clarification
 from common import scene_words
 from common.propositions import token_to_object
@@ -101,7 +102,7 @@ def default_phrase(object_id: str, world: Scene | None) -> str:
         except SceneError:
             obj = None
     if obj is None:
-        named = re.match(r"^cube_(red|green|blue)(?:_\d+)?$", object_id)
+        named = re.match(rf"^cube_({'|'.join(tasks.all_colors())})(?:_\d+)?$", object_id)
         if named:
             return f"the {named.group(1)} cube"
         side = re.match(r"^bin_(left|right)$", object_id)

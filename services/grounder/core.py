@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import logging
 
+from common import tasks
 from common.grounding import (ActionSymbol, GroundingSet, ObjectSymbol, RegionSymbol, Scope,
                               ScopeSymbol, SensorSymbol, Span)
 from common.messages import Choice, Clarification, GroundReply
@@ -34,7 +35,6 @@ from services.grounder.templates import build_spec, foreign_propositions, write_
 log = logging.getLogger(__name__)
 
 _PRONOUNS = {"it", "them", "that", "this", "one"}
-_KNOWN_COLORS = {"red", "green", "blue"}
 
 
 class Analysis:
@@ -76,7 +76,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
     bins_empty = not any(o.in_ for o in scene.objects)
     for tree in parsed.trees:
         carry_to_destinations(tree, bins_empty)
-        if scene.task == "stacking":
+        if tasks.get(scene.task).releases_onto("cube"):
             onto_cubes(tree)
     result.trees = parsed.trees
     content = [t for t in parsed.tokens if t.how != "punctuation"]
@@ -263,9 +263,10 @@ def _the_same_with(clause: Node, grounded, clauses: list[Clause], world: World
 
 def _into_the_bin_said(verbs: list[str], scopes: list[tuple[str, str]], state: DiscourseState,
                        world: World) -> list[tuple[str, str]]:
-    """A verb of putting with no destination, in a sorting scene, after a bin was talked about
-    ("when the left bin opens, drop it in"): the drop into that bin; nothing otherwise."""
-    if (world.scene.task != "sorting" or not verbs or WORD_CLASS.get(verbs[0]) != "PUT"
+    """A verb of putting with no destination, in a scene with bins to drop into, after a bin was
+    talked about ("when the left bin opens, drop it in"): the drop into that bin; nothing
+    otherwise."""
+    if (not tasks.get(world.task).releases_onto("bin") or not verbs or WORD_CLASS.get(verbs[0]) != "PUT"
             or releases_any(scopes)):
         return []
     bin_id = state.recent(set(world.of_type("bin")))
@@ -410,14 +411,6 @@ def _refinement_choices(result: Analysis, scene: Scene) -> list[Choice]:
     return out
 
 
-# What the user asked for that the task has no action for (docs/scenes.md: sorting drops cubes into
-# bins, stacking stacks them on cubes), by the kind of thing a clause puts a cube in or on.
-_NO_ACTION = {
-    ("sorting", "cube"): "I can't stack cubes in the sorting task: there are only bins to drop "
-                         "them in",
-    ("stacking", "bin"): "I can't drop cubes into bins in the stacking task: there are only "
-                         "cubes to stack them on",
-}
 _DESTINATION_REGIONS = ("into", "on", "at")
 
 
@@ -438,7 +431,9 @@ def _action_the_task_lacks(clause: Node, symbols_of, world: World) -> str | None
             elif child.label == "PP":
                 for symbol in symbols_of(child):
                     if symbol[0] == "region" and symbol[1] in _DESTINATION_REGIONS:
-                        problem = _NO_ACTION.get((world.task, world.type_of(symbol[2])))
+                        # what the task says when asked to put a cube somewhere it has no
+                        # step for (common.tasks: Task.refusals)
+                        problem = tasks.get(world.task).refusals.get(world.type_of(symbol[2]))
                         if problem is not None:
                             return problem
     return None
@@ -455,8 +450,7 @@ def _put_nowhere(clause: Node, verbs: list[str], scopes: list[tuple[str, str]], 
     if len(cubes) > 1:
         return None   # the plan says what several cubes in two hands lack ("stack all three")
     what = _name(world, cubes[0]) if cubes else "it"
-    where = ("which bin it goes in" if world.scene.task == "sorting"
-             else "which cube it goes on")
+    where = tasks.get(world.task).where
     return f"I don't know where to put {what}: tell me {where}"
 
 
@@ -495,7 +489,7 @@ def _absent_objects(tree: Node, world: World, problems: list[str]) -> set[tuple[
         missing = None
         if colors:
             color = colors[0]
-            if color not in _KNOWN_COLORS or not any(world.color_of(c) == color
+            if color not in tasks.all_colors() or not any(world.color_of(c) == color
                                                      for c in world.cubes):
                 noun = next((w for w in words if w in CUBE_NOUNS), "cube")
                 missing = f"{'an' if color[0] in 'aeiou' else 'a'} {color} {noun}"
@@ -623,8 +617,9 @@ def _sensors(step: Step, scene: Scene) -> list[SensorSymbol]:
         return [SensorSymbol(type="bin_clear", proposition=bin_clear(side),
                              objects=[step.object])]
     token = object_token(scene, step.object)
+    families = tasks.get(scene.task).step(step.action).sensors()
     out = [SensorSymbol(type="observed", proposition=observed(token), objects=[step.object])]
-    if scene.task == "stacking":
+    if "understack" in families:
         out.append(SensorSymbol(type="understack", proposition=understack(token),
                                 objects=[step.object]))
     return out

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import msgspec
 
+from common import tasks
 from services.grounder.corpus import (CORPUS_FILE, CorpusEntry, Mention, NodeAnnotation,
                                       corpus_scene, data_path, gold_of)
 from services.grounder.cyk import Node
@@ -30,7 +31,7 @@ from services.grounder.lexicon import (BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, ORDIN
 from services.grounder.model import GROUNDED_LABELS
 from services.grounder.parsing import maximal, parse_text
 from services.grounder.plan import Clause, build_steps, clause_hand, clause_scopes
-from services.grounder.symbols import COLORS, TASK_ACTIONS, World, holds
+from services.grounder.symbols import World, holds, task_actions
 
 SOURCE_FILE = "corpus_source.txt"
 # Further source files, read after SOURCE_FILE in name order: corpus_source_<topic>.txt.
@@ -91,7 +92,7 @@ def annotate_tree(root: Node, mentions: dict[tuple[int, int], list[str]], world:
                         symbols.add(("type", "bin"))
                     else:
                         symbols.add(("type", "cube"))
-                if w in COLOR_WORDS and w in COLORS:
+                if w in COLOR_WORDS and w in tasks.all_colors():
                     symbols.add(("color", w))
             symbols |= {("rel", r) for r in _relations(words)}
         elif node.label == "NP":
@@ -186,7 +187,8 @@ def _vp_scopes(node: Node, kids: list[Node], kid_symbols: list[frozenset],
                     continue
                 if x[1] == "into" or (x[1] in ("on", "at") and verb not in PICK_VERBS):
                     destinations.append(x[2])
-        elif c.label == "PP-LOC" and verb not in PICK_VERBS and world.task == "sorting":
+        elif (c.label == "PP-LOC" and verb not in PICK_VERBS
+              and tasks.get(world.task).releases_onto("bin")):
             for x in s:
                 if x[0] == "rel" and x[1] in ("left", "right"):
                     destinations.append(world.scene.bin_on_side(x[1]).id)
@@ -451,9 +453,9 @@ def check_entry(entry: CorpusEntry) -> list[str]:
                 want = {"pickup": "cube", "drop": "bin", "stack": "cube"}[symbol[1]]
                 if otype != want:
                     problems.append(f"{label} [{s},{e}): {symbol[1]} of a {otype}")
-                if symbol[1] not in TASK_ACTIONS[scene.task]:
+                if symbol[1] not in task_actions(world):
                     problems.append(f"{label} [{s},{e}): a {symbol[1]} in the {scene.task} "
-                                    f"task, which has only {TASK_ACTIONS[scene.task]}")
+                                    f"task, which has only {task_actions(world)}")
     # Relations written in a mention must hold of its object in the scene's geometry.
     for tree in parsed.trees:
         for node in tree.walk():

@@ -14,13 +14,16 @@ import random
 import time
 from dataclasses import dataclass
 
+from common import tasks
 from services.grounder.core import analyze
 from services.grounder.corpus import CorpusEntry, corpus_scene, load_corpus
 from services.grounder.model import DCGModel
 from services.grounder.training import DEFAULT_L2, train, training_examples
 from services.grounder.tagger import tag, tokenize
 
-PAPER = {"stacking": (19, 21), "sorting": (28, 39), "joint": (42, 60)}
+# The paper's numbers: each task's own (common.tasks) and the joint model's on all 60.
+PAPER = {**{t.name: t.paper_grounding for t in tasks.all_tasks() if t.paper_grounding},
+         "joint": (42, 60)}
 
 
 @dataclass
@@ -100,32 +103,32 @@ def folds(entries: list[CorpusEntry], k: int, seed: int = 0) -> list[list[Corpus
 
 def cross_validate(entries: list[CorpusEntry], k: int = 5, seed: int = 0,
                    train_on: str = "joint") -> dict[str, Score]:
-    """k-fold scores per task; ``train_on`` joint trains one model on both tasks per fold."""
-    results = {"sorting": Score(0, 0, []), "stacking": Score(0, 0, [])}
+    """k-fold scores per task; ``train_on`` joint trains one model on every task per fold."""
+    names = corpus_tasks(entries)
+    results = {t: Score(0, 0, []) for t in names}
     for i, test in enumerate(folds(entries, k, seed)):
         test_ids = {e.id for e in test}
         rest = [e for e in entries if e.id not in test_ids]
-        for task in ("sorting", "stacking"):
-            pool = rest if train_on == "joint" else [e for e in rest if e.task == task]
-            model = train(training_examples(pool))
+        joint = train(training_examples(rest)) if train_on == "joint" else None
+        for task in names:
+            model = joint or train(training_examples([e for e in rest if e.task == task]))
             s = score(model, [e for e in test if e.task == task])
             r = results[task]
             results[task] = Score(r.correct + s.correct, r.total + s.total, r.wrong + s.wrong)
-            if train_on == "joint":
-                other = "stacking" if task == "sorting" else "sorting"
-                s2 = score(model, [e for e in test if e.task == other])
-                r2 = results[other]
-                results[other] = Score(r2.correct + s2.correct, r2.total + s2.total,
-                                       r2.wrong + s2.wrong)
-                break
     return results
+
+
+def corpus_tasks(entries: list[CorpusEntry]) -> list[str]:
+    """The tasks the entries have, in the order they are defined (``common.tasks``)."""
+    present = {e.task for e in entries}
+    return [t for t in tasks.names() if t in present]
 
 
 def evaluate(k: int = 5, seed: int = 0) -> dict:
     """The whole table: paper protocol and k-fold CV, separate and joint models."""
     started = time.perf_counter()
     entries = load_corpus()
-    by_task = {t: [e for e in entries if e.task == t] for t in ("sorting", "stacking")}
+    by_task = {t: [e for e in entries if e.task == t] for t in corpus_tasks(entries)}
     table: dict = {"instructions": {t: len(v) for t, v in by_task.items()}, "k": k, "rows": {}}
     joint_model = train(training_examples(entries))
     for task, chosen in by_task.items():
@@ -135,7 +138,7 @@ def evaluate(k: int = 5, seed: int = 0) -> dict:
     table["rows"]["joint"] = {"train_test_all_joint": score(joint_model, entries)}
     cv_joint = cross_validate(entries, k, seed, "joint")
     cv_separate = cross_validate(entries, k, seed, "separate")
-    for task in ("sorting", "stacking"):
+    for task in by_task:
         table["rows"][task]["cv_joint"] = cv_joint[task]
         table["rows"][task]["cv_separate"] = cv_separate[task]
     total = Score(sum(s.correct for s in cv_joint.values()), sum(s.total for s in cv_joint.values()),
@@ -159,10 +162,11 @@ def format_table(table: dict) -> str:
     lines = ["Grounding: instructions fully correct (steps: action, arm, object, in order)",
              f"{'task':<9} {'paper (train=test)':<19} {'train=test, separate':<21} "
              f"{'train=test, joint':<18} {f'{k}-fold CV, separate':<19} {f'{k}-fold CV, joint':<18}"]
-    for task in ("stacking", "sorting", "joint"):
+    for task in table["rows"]:
         row = table["rows"][task]
-        c, n = PAPER[task]
-        lines.append(f"{task:<9} {f'{c}/{n} ({100 * c / n:.0f}%)':<19} "
+        c, n = PAPER.get(task, (0, 0))
+        paper = f"{c}/{n} ({100 * c / n:.0f}%)" if n else "-"
+        lines.append(f"{task:<9} {paper:<19} "
                      f"{cell(row.get('train_test_all_separate')):<21} "
                      f"{cell(row.get('train_test_all_joint')):<18} "
                      f"{cell(row.get('cv_separate')):<19} {cell(row.get('cv_joint')):<18}")

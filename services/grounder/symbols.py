@@ -3,7 +3,7 @@
 A symbol is a small tuple, the same in the model, the corpus and the features:
 
 - ``("type", t)``            ObjectType, t in cube, bin, gripper
-- ``("color", c)``           ObjectColor, c in red, green, blue
+- ``("color", c)``           ObjectColor, c a colour of a task (``common.tasks``)
 - ``("rel", r)``             SpatialRelation (``common.grounding.SpatialRelation``)
 - ``("obj", id)``            Object(id, type, color) of the world; the hands are objects too
 - ``("region", r, id)``      Region: a preposition r (into, on, with, from, at) tied to an object
@@ -23,19 +23,16 @@ table, ``above`` a cube resting on another.
 
 from __future__ import annotations
 
+from common import tasks
 from common.scenes import Scene, SceneObject
 
 Symbol = tuple
 
 TYPES = ("cube", "bin", "gripper")
-COLORS = ("red", "green", "blue")
 RELATIONS = ("left", "right", "center", "above", "leftmost", "rightmost", "innermost",
              "outermost", "closest_to_middle", "top", "bottom", "front", "back")
 REGIONS = ("into", "on", "with", "from", "at")
 ACTIONS = ("pickup", "drop", "stack")
-# The actions each task has (docs/scenes.md): sorting drops cubes into bins, stacking puts them on
-# cubes. The symbol space of a world offers only its task's, so the model cannot choose another.
-TASK_ACTIONS = {"sorting": ("pickup", "drop"), "stacking": ("pickup", "stack")}
 GRIPPERS = ("gripper_left", "gripper_right")
 KINDS = ("type", "color", "rel", "obj", "region", "action", "scope")
 
@@ -186,15 +183,14 @@ def object_symbol_space(world: World) -> list[Symbol]:
 
 
 def property_symbol_space() -> list[Symbol]:
-    return ([("type", t) for t in TYPES] + [("color", c) for c in COLORS]
+    return ([("type", t) for t in TYPES] + [("color", c) for c in tasks.all_colors()]
             + [("rel", r) for r in RELATIONS])
 
 
 def task_actions(world: World) -> tuple[str, ...]:
-    """The actions of the world's task."""
-    if world.task not in TASK_ACTIONS:
-        raise ValueError(f"unknown task {world.task!r} (known: {sorted(TASK_ACTIONS)})")
-    return TASK_ACTIONS[world.task]
+    """The actions of the world's task (``common.tasks``): the symbol space of a world offers
+    only its task's, so the model cannot choose another."""
+    return tasks.get(world.task).actions
 
 
 def symbol_space(world: World) -> list[Symbol]:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import re
 from collections import OrderedDict
 
+from common import tasks
 from common.propositions import bin_clear, object_token, observed, sensor_names, understack
 from common.scenes import Scene
 from common.spec import Conjunct, Spec, Variable
@@ -35,11 +36,16 @@ class _Names:
 
     def __init__(self, steps: list[Step], scene: Scene):
         self.scene = scene
-        cubes = {s.object for s in steps if s.action == "pickup"}
+        self.task = tasks.get(scene.task)
+        cubes = {s.object for s in steps if self.takes(s)}
         cubes |= {s.carried for s in steps if s.carried is not None}
         self.object_specific = len(cubes) > 1
         self.by_key: dict[tuple, str] = {}
         self.used: set[str] = set()
+
+    def takes(self, step: Step) -> bool:
+        """Whether the step takes a cube (a pickup) rather than letting one go."""
+        return self.task.step(step.action).takes
 
     def token(self, object_id: str) -> str:
         return object_token(self.scene, object_id)
@@ -50,7 +56,7 @@ class _Names:
             return self.by_key[key]
         name = f"{step.action}_{step.arm}"
         if self.object_specific:
-            cube = step.object if step.action == "pickup" else (step.carried or step.object)
+            cube = step.object if self.takes(step) else (step.carried or step.object)
             name += f"_{self.token(cube)}"
         if name in self.used:
             name += f"_to_{self.token(step.object)}"
@@ -61,9 +67,22 @@ class _Names:
         self.by_key[key] = name
         return name
 
+    def fill(self, text: str, step: Step, act: str, holder: str) -> str:
+        """A template of the step's task (``common.tasks.StepTemplate``) with its placeholders
+        filled for ``step``."""
+        obj = self.scene.get(step.object)
+        values = {"act": act, "gripper": f"{step.arm}_gripper", "holder": holder}
+        if obj.type == "bin":
+            values["bin_clear"] = bin_clear(obj.side)
+        else:
+            token = self.token(step.object)
+            values.update(observed=observed(token), understack=understack(token))
+        return text.format(**values)
+
 
 def build_spec(steps: list[Step], scene: Scene, name: str = "") -> Spec:
-    """The GR(1) specification of the steps in ``scene``: sensors in, actions and memories out."""
+    """The GR(1) specification of the steps in ``scene``: sensors in, actions and memories out.
+    Each step's own conjuncts come from its task's template (``common.tasks``)."""
     names = _Names(steps, scene)
     conjuncts: list[Conjunct] = []
     actions: "OrderedDict[str, Step]" = OrderedDict()
@@ -76,15 +95,11 @@ def build_spec(steps: list[Step], scene: Scene, name: str = "") -> Spec:
         if conjunct not in conjuncts:
             conjuncts.append(conjunct)
 
-    # Which arms release anything, and which cubes each arm carries to a release.
-    releases_by_arm: dict[str, list[str]] = {}
-    for step, act in zip(steps, step_names):
-        if step.action != "pickup":
-            releases_by_arm.setdefault(step.arm, []).append(act)
+    # Which cubes each arm carries to a release, when several are carried.
     holding_memory: dict[tuple[str, str], str] = {}
     if names.object_specific:
         for step in steps:
-            if step.action != "pickup" and step.carried is not None:
+            if not names.takes(step) and step.carried is not None:
                 holding_memory[(step.arm, step.carried)] = (
                     f"{step.arm}_holding_{names.token(step.carried)}")
 
@@ -92,35 +107,23 @@ def build_spec(steps: list[Step], scene: Scene, name: str = "") -> Spec:
     for step, act in zip(steps, step_names):
         source = _quote(step.phrase)
         gripper = f"{step.arm}_gripper"
+        template = names.task.step(step.action)
         actions.setdefault(act, step)
         arm_phrases.setdefault(step.arm, []).append((step.action, act, step.phrase))
-        if step.action == "pickup":
-            token = names.token(step.object)
+        holder = gripper if template.takes else holding_memory.get((step.arm, step.carried),
+                                                                      gripper)
+        blocked = [names.fill(t, step, act, holder) for t in template.blocked]
+        add("sys_trans", f"({' | '.join(blocked)}) -> !{act}'", source)
+        add("sys_liveness", act, source)
+        for effect in template.effects:
+            add("env_trans", names.fill(effect, step, act, holder), source)
+        if template.takes:
             pickup_of[step.object] = act
-            blocked = [f"!{observed(token)}'"]
-            if scene.task == "stacking":
-                blocked.append(f"{understack(token)}'")
-            blocked.append(gripper)
-            add("sys_trans", f"({' | '.join(blocked)}) -> !{act}'", source)
-            add("sys_liveness", act, source)
-            # A cube in the gripper is not on the table: it is observed again only when the
-            # environment puts it back (what []<>observed_... would promise).
-            add("env_trans", f"{act} -> !{observed(token)}'", source)
             memories.setdefault(gripper, ([], [], step.arm))[0].append(act)
             key = (step.arm, step.object)
             if key in holding_memory:
                 memories.setdefault(holding_memory[key], ([], [], step.arm))[0].append(act)
         else:
-            holder = holding_memory.get((step.arm, step.carried), gripper)
-            if step.action == "drop":
-                side = scene.get(step.object).side
-                add("sys_trans", f"(!{bin_clear(side)}' | !{holder}) -> !{act}'", source)
-            else:
-                token = names.token(step.object)
-                add("sys_trans", f"(!{observed(token)}' | {understack(token)}' | !{holder})"
-                                 f" -> !{act}'", source)
-                add("env_trans", f"{act} -> {understack(token)}'", source)
-            add("sys_liveness", act, source)
             memories.setdefault(gripper, ([], [], step.arm))[1].append(act)
             if holder != gripper:
                 memories.setdefault(holder, ([], [], step.arm))[1].append(act)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 
+from common import tasks
 from common.messages import RgbdFrame, WorldState
 from common.propositions import object_token, sensor_names
 from common.scenes import Scene
@@ -28,7 +29,8 @@ class Perceiver:
 
     ``prior``: a scene known beforehand (the scene the robot loaded, or a previous world): its
     bins' places and, with ``seed_cubes``, its cubes' ids and colours. ``task``: the world's
-    task; by default the prior's, else ``sorting`` when bins are seen and ``stacking`` if not.
+    task; by default the prior's, else the first task whose tables have bins when bins are seen,
+    or none (``common.tasks.for_table``).
     """
 
     def __init__(self, prior: Scene | None = None, *, task: str | None = None,
@@ -77,7 +79,7 @@ class Perceiver:
                 self.lids[b.id] = lid
         self.tracker.update(seg, camera, frame.seq, bins_closed=dict(self.lids),
                             bin_of=lambda x, y: world_mod.bin_containing(self.bins, x, y))
-        task = self.task or ("sorting" if self.bins else "stacking")
+        task = self.task or tasks.for_table(bool(self.bins)).name
         world = world_mod.build_world(self.name, task, self.tracker.tracks, self.bins, self.lids)
         present = {o.id for o in world.objects}
         unobserved = sorted(t.id for t in self.tracker.tracks

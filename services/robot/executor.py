@@ -26,6 +26,8 @@ from __future__ import annotations
 import logging
 from collections.abc import Callable
 
+from common import tasks
+from common.grounding import Scope
 from common.messages import ActionBinding, ExecuteRequest, RobotStatus, WorldState
 from common.propositions import object_token, sensor_names
 from common.scenes import Scene, SceneError
@@ -99,7 +101,7 @@ def known_sensors(scene: Scene) -> set[str]:
             names |= {f"observed_{event.target}", f"understack_{event.target}"}
             if event.cube is not None:
                 names |= {f"observed_cube_{event.cube.color}", f"understack_cube_{event.cube.color}"}
-    if scene.task == "stacking":
+    if "understack" in tasks.get(scene.task).sensors:
         names |= {f"understack_{object_token(scene, c.id)}" for c in scene.cubes}
     return names
 
@@ -250,6 +252,11 @@ class Executor:
                 world = self.sim.world.final_world()
             except SceneError as exc:
                 message = f"{message}; {exc}" if message else str(exc)
+            if world is not None and state == "done":
+                unmet = self.goal_unmet(world)
+                if unmet:  # the controller's goals met, the table not as the steps leave it
+                    log.warning("run %s: %s", self.request.run_id, "; ".join(unmet))
+                    message = f"{message}; the table does not show: {'; '.join(unmet)}"
         status = RobotStatus(
             run_id=self.request.run_id, state=state, sim_time=self.sim.time,
             controller_state=self.state.id if self.state is not None else -1,
@@ -259,6 +266,16 @@ class Executor:
         if self.on_status is not None:
             self.on_status(status)
         return status
+
+    def goal_unmet(self, world: Scene) -> list[str]:
+        """What of the bound steps (in the instruction's order) ``world`` does not show done,
+        by the task's goal check (``common.tasks``); [] when it shows them all."""
+        scopes = [Scope(action=b.primitive, gripper=b.gripper, object=b.object)
+                  for b in self.request.bindings]
+        try:
+            return tasks.get(world.task).goal_unmet(scopes, world)
+        except ValueError as exc:   # a step the task has no template for
+            return [str(exc)]
 
     def _actions_on(self) -> list[str]:
         if self.state is None:
@@ -430,6 +447,7 @@ def true_sensors(sim: Simulation, scene: Scene) -> dict[str, bool]:
     world = sim.world
     final = world.final_world()
     held = {world.held_cube(s) for s in ("left", "right")} - {None}
+    families = tasks.get(scene.task).sensors
     values: dict[str, bool] = {}
     for cube_id in world.cube_ids:
         try:
@@ -438,10 +456,11 @@ def true_sensors(sim: Simulation, scene: Scene) -> dict[str, bool]:
             token = cube_id
         on_table = any(o.id == cube_id for o in final.cubes) and final.table_position(cube_id) \
             is not None and cube_id not in held
-        values[f"observed_{token}"] = bool(on_table)
-        if scene.task == "stacking":
+        if "observed" in families:
+            values[f"observed_{token}"] = bool(on_table)
+        if "understack" in families:
             values[f"understack_{token}"] = world.cube_under(cube_id) is not None
-    if scene.task == "sorting":
+    if "bin_clear" in families:
         for side in ("left", "right"):
             bin_id = world.bin_on_side(side)
             values[f"{side}_bin_clear"] = bin_id is not None and not world.lid_closed(bin_id)

@@ -88,6 +88,19 @@ def test_a_one_cube_sort_runs_to_done():
     assert final.goals_met == 2
     assert final.final_world.get("cube_blue_1").in_ == "bin_right"
     assert any("pickup_right" in s.message for s in statuses)
+    assert "does not show" not in final.message   # the task's goal check agrees
+
+
+def test_the_tasks_goal_check_judges_the_world_by_the_bound_steps():
+    scene = load_scene("sorting-01")
+    sim = Simulation(World(scene))
+    request = ExecuteRequest(run_id="test", controller=one_cube_sort(), bindings=BINDINGS)
+    executor = Executor(sim, scene, request, lambda: true_world_state(sim, scene))
+    assert executor.goal_unmet(scene) == ["cube_blue_1 is not in bin_right (drop)"]
+    done = msgspec.structs.replace(scene, objects=[
+        msgspec.structs.replace(o, position=None, in_="bin_right") if o.id == "cube_blue_1"
+        else o for o in scene.objects])
+    assert executor.goal_unmet(done) == []
 
 
 def test_the_controller_waits_for_a_lid_the_person_opens():
