@@ -21,10 +21,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
-
-if TYPE_CHECKING:
-    from common.scenes import Scene
+from typing import Literal
 
 # The sensor families a task may read (docs/propositions.md): per cube, per bin side.
 CUBE_SENSORS = ("observed", "understack")
@@ -108,9 +105,10 @@ class Task:
         """Whether a step of the task lets a cube go into or onto a ``target`` (cube, bin)."""
         return any(not s.takes and s.target == target for s in self.steps)
 
-    def goal_unmet(self, scopes: list, world: "Scene") -> list[str]:
+    def goal_unmet(self, scopes: list, world) -> list[str]:
         """What of the steps (``Scope``s in instruction order: action, gripper, object) the
-        world does not show done, one line each; [] when every step's goal holds."""
+        world (a ``common.scenes.Scene``, which imports this module) does not show done, one
+        line each; [] when every step's goal holds."""
         holding: dict[str, str] = {}
         last: dict[str, tuple[Goal, str, str]] = {}   # cube -> what its last step left it as
         for scope in scopes:
