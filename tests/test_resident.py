@@ -80,8 +80,9 @@ def test_the_time_limit_holds_in_the_resident(env):
     slow = SLOW
     done = ask(env, slow, "--time-limit", "1")
     alone = synth({**env, resident.ENV: "0"}, slow, "--time-limit", "1")
-    assert "time limit" in alone.stderr and alone.returncode == 2
-    assert done.stderr.splitlines() == [*alone.stderr.splitlines(), "SERVED 2"]
+    # out of time is a failure of the system, status 1 (docs/cli.md)
+    assert "time limit" in alone.stderr and alone.returncode == 1
+    assert done.stderr.splitlines() == [*alone.stderr.splitlines(), "SERVED 1"]
 
 
 def test_junk_and_other_users_are_turned_away_and_the_resident_goes_on(env):

@@ -83,7 +83,7 @@ class Chat:
             if result is None:
                 if not self._instructed:
                     return status
-                print("chat: input ended before the session did; nothing more was done",
+                print("specrepair chat: input ended before the session did; nothing more was done",
                       file=sys.stderr)
                 return 2
             status = exit_status(result, prog="chat")

@@ -62,6 +62,14 @@ def _print_human(reply, out=sys.stdout) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from services.grounder.core import GroundingFailed
+    try:
+        return _run(args)
+    except GroundingFailed as exc:  # the grounder's own failure: the system's, status 1
+        raise CommandError(str(exc), status=1) from None
+
+
+def _run(args: argparse.Namespace) -> int:
     from services.grounder.core import ground
     model = _model(args)
     if args.batch:

@@ -4,6 +4,7 @@ and in."""
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from services.cli.errors import CommandError
@@ -71,6 +72,11 @@ def run_listen(args: argparse.Namespace) -> int:
         raise CommandError(f"{args.wav}: {exc}") from None
     if args.json:
         print_json(hearing.to_json())
-    else:
+    elif hearing.text:
         print(hearing.text)
-    return 0
+    if hearing.text:
+        return 0
+    # speech it would not take, or none: input not understood (2), the reason on stderr
+    why = hearing.reason or ("rejected" if hearing.rejected else "no words in the recording")
+    print(f"specrepair listen: nothing taken as said: {' '.join(why.split())}", file=sys.stderr)
+    return 2

@@ -70,10 +70,21 @@ def _add_tls_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"its private key (${TLS_KEY_ENV})")
 
 
-def _stop_on_signals() -> threading.Event:
-    stop = threading.Event()
+class _Stop(threading.Event):
+    """Set by SIGINT or SIGTERM; ``status`` is the command's exit status for that signal
+    (130 for Ctrl-C, as docs/cli.md says; 143 for SIGTERM), 0 while none came."""
+
+    status = 0
+
+    def on_signal(self, signum: int, _frame: object) -> None:
+        self.status = 128 + signum
+        self.set()
+
+
+def _stop_on_signals() -> _Stop:
+    stop = _Stop()
     for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+        signal.signal(signum, stop.on_signal)
     return stop
 
 
@@ -107,7 +118,7 @@ def run_router(args: argparse.Namespace) -> int:
             stop.wait()
     except zenoh.ZError as exc:
         raise CommandError(f"cannot start the router: {exc}", status=1) from None
-    return 0
+    return stop.status
 
 
 UP_LINE = "stack up on"   # how the line that says the stack is up begins
@@ -216,7 +227,7 @@ def run_status(args: argparse.Namespace) -> int:
         with BusClient(zconfig) as client:
             alive = client.alive()
     except Unreachable as exc:
-        _progress(f"the router is not reachable ({exc}); nothing is alive")
+        _progress(f"specrepair status: the router is not reachable ({exc}); nothing is alive")
         alive, reachable = [], False
     else:
         reachable = True
@@ -226,7 +237,10 @@ def run_status(args: argparse.Namespace) -> int:
         for name in SERVICES:
             print(f"{name:<11} {'alive' if name in alive else 'down'}")
     # 0 only when the whole stack is up: a script can wait on it.
-    return 0 if reachable and set(alive) >= set(SERVICES) else 1
+    down = [s for s in SERVICES if s not in alive]
+    if reachable and down:
+        _progress(f"specrepair status: not alive: {', '.join(down)}")
+    return 0 if reachable and not down else 1
 
 
 def run_credentials(args: argparse.Namespace) -> int:

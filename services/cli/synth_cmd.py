@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs not in ORDERINGS_BY_JOBS:
         raise CommandError(f"--jobs must be 1 or 2, not {args.jobs}")
     from common.spec import SpecError
-    from services.synth.errors import SynthError
+    from services.synth.errors import SolveTimeout, SynthError
     from services.synth.worker import WorkerDied, run_in_child
     job = _Job(file=args.file, repair=args.repair, core=args.core,
                strategy=bool(args.strategy), counterstrategy=bool(args.counterstrategy),
@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         outcome, counter = run_in_child(decide, job, limit_s=args.time_limit,
                                         orderings=ORDERINGS_BY_JOBS[args.jobs or default_jobs()])
-    except WorkerDied as error:
+    except (WorkerDied, SolveTimeout) as error:  # out of time is the system's failure (1)
         raise CommandError(f"{args.file}: {error}", status=1) from None
     except (SpecError, SynthError) as error:
         raise CommandError(f"{args.file}: {error}") from None

@@ -535,15 +535,22 @@ def _contradicted_sides(mentions: list[tuple[str, list[str], Node]], world: Worl
     return problems
 
 
+class GroundingFailed(RuntimeError):
+    """The grounder itself failed (a bug, not the instruction's fault): a failure of the
+    system, which the service answers as an ``internal`` error and the command line with
+    status 1, never as an instruction not understood."""
+
+
 def ground(text: str, world: Scene, model: DCGModel | None = None,
            choices: list[Choice] | tuple = ()) -> GroundReply:
     """Ground an instruction in a world: scopes, formulas, spec, Grounding Set, references;
-    or, when a phrase fits several objects, the clarification questions to ask first."""
+    or, when a phrase fits several objects, the clarification questions to ask first.
+    GroundingFailed when the grounder itself fails."""
     try:
         result = analyze(text, world, model, choices)
-    except Exception as exc:  # the reply must say what failed, never crash the caller
+    except Exception as exc:
         log.exception("grounding failed")
-        return GroundReply(task=world.task, problems=[f"internal error while grounding: {exc}"])
+        raise GroundingFailed(f"internal error while grounding: {exc}") from exc
     if result.clarifications:
         return GroundReply(task=world.task, clarifications=result.clarifications[:64])
     w = World(world)
@@ -553,9 +560,8 @@ def ground(text: str, world: Scene, model: DCGModel | None = None,
     if spec is not None and (foreign := foreign_propositions(spec, world)):
         # Never send a spec over variables the scene's sensors do not define.
         log.error("spec names propositions that are not sensors of %s: %s", world.name, foreign)
-        result.problems.append(f"internal error: the spec names propositions that are not "
-                               f"sensors of the scene: {', '.join(foreign)}")
-        result.steps, spec = [], None
+        raise GroundingFailed(f"internal error: the spec names propositions that are not "
+                              f"sensors of the scene: {', '.join(foreign)}")
     formulas = [c for c in spec.conjuncts if c.section != "sys_init"] if spec else []
     mention_pairs = [(o, words) for o, words, _ in result.mentions]
     references = referring_expressions(w, mention_pairs)

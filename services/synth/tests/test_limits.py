@@ -144,7 +144,7 @@ def test_quote_cuts_long_input():
 def test_the_time_limit_covers_parsing(tmp_path):
     path = tmp_path / "many.structuredslugs"
     path.write_text(HEADER + "b' | a'\n" * 400_000)  # about 3 MB
-    error = assert_one_line_error(synth(str(path), "--time-limit", "0.2"))
+    error = assert_one_line_error(synth(str(path), "--time-limit", "0.2"), status=1)
     assert "time limit of 0.2 s" in error
 
 
@@ -153,7 +153,7 @@ def test_the_time_limit_covers_building_the_bdds(tmp_path):
     path = tmp_path / "product.structuredslugs"
     path.write_text("[INPUT]\nx: 0...65535\ny: 0...65535\n[OUTPUT]\nz: 0...65535\n"
                     "[SYS_TRANS]\nx' * y' = z' + z\n")
-    error = assert_one_line_error(synth(str(path), "--time-limit", "1"))
+    error = assert_one_line_error(synth(str(path), "--time-limit", "1"), status=1)
     assert "time limit of 1 s" in error
 
 
