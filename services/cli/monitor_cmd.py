@@ -36,6 +36,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help=f"key expression to watch (default {PREFIX}/**)")
     parser.add_argument("--count", type=int, default=0,
                         help="stop after this many lines (default: run until Ctrl-C)")
+    parser.add_argument("--exclude", metavar="KEY", action="append", default=[],
+                        help="leave out samples on keys this key expression matches (e.g. "
+                             f"{PREFIX}/robot/v1/rgbd, the camera's frames); repeatable")
     add_bus_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -86,20 +89,34 @@ def format_sample(key: str, payload: bytes, kind: str = "put") -> str:
     return line if len(line) <= MAX_LINE else line[: MAX_LINE - 3] + "..."
 
 
+def excluded(key: str, excludes: list[zenoh.KeyExpr]) -> bool:
+    """Whether ``key`` is one that an ``--exclude`` key expression matches."""
+    return any(expr.includes(zenoh.KeyExpr(key)) for expr in excludes)
+
+
 def run(args: argparse.Namespace) -> int:
     try:
         zconfig = client_config(args.connect, identity=CLI)
         zenoh.KeyExpr(args.keyexpr)
+        excludes = [zenoh.KeyExpr(k) for k in args.exclude]
     except (BusConfigError, zenoh.ZError, ValueError) as exc:
         raise CommandError(str(exc)) from None
     lines: queue.SimpleQueue = queue.SimpleQueue()
     stop = threading.Event()
+    interrupted: list[int] = []
+
+    def on_signal(signum: int, _frame: object) -> None:
+        interrupted.append(signum)
+        stop.set()
     for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda *_: stop.set())
+        signal.signal(signum, on_signal)
 
     def on_sample(sample: zenoh.Sample) -> None:
+        key = str(sample.key_expr)
+        if excludes and excluded(key, excludes):
+            return
         kind = "delete" if sample.kind == zenoh.SampleKind.DELETE else "put"
-        lines.put(format_sample(str(sample.key_expr), sample.payload.to_bytes(), kind))
+        lines.put(format_sample(key, sample.payload.to_bytes(), kind))
 
     with contextlib.ExitStack() as resources:
         try:
@@ -117,4 +134,5 @@ def run(args: argparse.Namespace) -> int:
                 printed += 1
             except queue.Empty:
                 continue
-    return 0
+    # stopped by Ctrl-C (130) or SIGTERM (143), as every command; 0 after --count lines
+    return 128 + interrupted[0] if interrupted else 0
