@@ -10,7 +10,7 @@ from services.dialog.audio import pcm16k
 from services.dialog.speech_in import Recognizer
 from services.dialog.speech_out import synthesize
 from services.dialog.tests.test_vad import mixed, noise
-from services.dialog.vad import blocks
+from common.vad import blocks
 
 
 def test_a_mic_recording_ends_after_the_pause_and_is_heard():

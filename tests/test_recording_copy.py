@@ -10,7 +10,7 @@ import pytest
 from common import keys
 from common.messages import RECORDING_CHUNK_BYTES, RecordedFile, RecordingReply
 from common.runner import Service, ServiceError
-from services.cli.recordings import RecordingUnavailable, fetch_recording
+from common.recordings import RecordingUnavailable, fetch_recording
 from services.robot import recording
 
 

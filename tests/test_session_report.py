@@ -21,8 +21,8 @@ from common.messages import ClarificationRecord, PromptRecord, SessionResult, Tr
 from common.spec import Assumption
 from common.strategy import (EXCERPT_STATES, Controller, StrategyExcerpt, StrategyState,
                              excerpt, paths_to_goals)
-from services.cli.graphviz import NotDrawn, render_svg
-from services.cli.report import (MAX_DRAWN_STATES, build_page, controller_file, dot_string,
+from common.graphviz import NotDrawn, render_svg
+from common.report import (MAX_DRAWN_STATES, build_page, controller_file, dot_string,
                                  final_spec, phrases_of, session_graphs, session_page,
                                  strategy_dot)
 from services.cli.session_cmd import write_outputs

@@ -169,8 +169,8 @@ def _check_microphone() -> None:
 def record(seconds: float, source: Iterable[bytes] | None = None) -> bytes:
     """One utterance from the default microphone (or from ``source``, blocks of 16 kHz mono
     PCM), ended by voice activity detection or after ``seconds``, as WAV bytes."""
-    from services.dialog.audio import wav_bytes
-    from services.dialog.vad import VadSettings, capture
+    from common.vad import wav_bytes
+    from common.vad import VadSettings, capture
 
     print("(listening...)", file=sys.stderr, flush=True)
     settings = VadSettings(max_s=seconds)

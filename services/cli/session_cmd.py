@@ -25,7 +25,7 @@ from common.conversation import (Conversation, DialogLost, DialogUnavailable, No
 from common.messages import MAX_TEXT_CHARS, SessionResult
 from services.cli.errors import CommandError
 from services.cli.output import add_bus_arguments, print_json, scene_argument
-from services.cli.recordings import RecordingUnavailable, fetch_recording
+from common.recordings import RecordingUnavailable, fetch_recording
 
 DEFAULT_TIMEOUT_S = 900.0
 ASK = "ask"
@@ -199,9 +199,9 @@ def copy_recording(client: BusClient, run_id: str, out: Path, show) -> None:
 
 def write_outputs(result: SessionResult, out: Path, show) -> list[Path]:
     """transcript.json, spec.structuredslugs, controller.json and controller.dot (the whole
-    controller), and report.html (``services.cli.report``), beside the recording's video and
+    controller), and report.html (``common.report``), beside the recording's video and
     final PNG (copied from the robot by ``copy_recording``)."""
-    from services.cli.report import controller_file, session_page
+    from common.report import controller_file, session_page
 
     written = [out / "transcript.json", out / "spec.structuredslugs"]
     written[0].write_text(json.dumps(result_document(result), indent=1) + "\n")

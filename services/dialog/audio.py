@@ -74,18 +74,7 @@ def pcm16k(wav_bytes: bytes) -> bytes:
 
 def has_speech(pcm: bytes) -> bool:
     """Whether voice activity detection finds any speech (a tenth of a second) in the audio."""
-    from services.dialog.vad import FRAME_BYTES, VadSettings, UtteranceDetector
+    from common.vad import FRAME_BYTES, VadSettings, UtteranceDetector
     detector = UtteranceDetector(VadSettings(no_speech_s=1e9, max_s=1e9))
     detector.feed(pcm)
     return detector.started or len(pcm) < FRAME_BYTES
-
-
-def wav_bytes(pcm: bytes, rate: int = SAMPLE_RATE) -> bytes:
-    """A mono 16-bit WAV of raw PCM."""
-    buffer = io.BytesIO()
-    with wave.open(buffer, "wb") as w:
-        w.setnchannels(1)
-        w.setsampwidth(2)
-        w.setframerate(rate)
-        w.writeframes(pcm)
-    return buffer.getvalue()

@@ -208,7 +208,7 @@ def test_speech_not_for_the_robot_is_rejected(recognizer):
 
 
 def test_silence_is_nothing_heard(recognizer):
-    from services.dialog.audio import wav_bytes
+    from common.vad import wav_bytes
     hearing = recognizer.recognize(wav_bytes(b"\0\0" * 16000))
     assert hearing.text == "" and not hearing.nbest
 

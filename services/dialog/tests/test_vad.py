@@ -8,7 +8,7 @@ import pytest
 
 from services.dialog.audio import pcm16k
 from services.dialog.speech_out import synthesize
-from services.dialog.vad import SAMPLE_RATE, VadSettings, blocks, capture
+from common.vad import SAMPLE_RATE, VadSettings, blocks, capture
 
 
 def noise(seconds: float, level: float = 40.0, seed: int = 0) -> bytes:

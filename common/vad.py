@@ -7,13 +7,18 @@ silence that follows speech, after ``max_s`` in all, or, when nobody spoke, afte
 says so *and* it is louder than the noise floor heard so far (an energy gate, so that steady
 hum or digital near-silence never counts). The utterance kept starts ``preroll_s`` before the
 first speech, so the first consonant is not cut. Pure: no devices, no threads.
+
+In ``common`` because both sides use it: the dialog to hear a recording, a front end to end a
+microphone recording (``specrepair chat --mic``); ``wav_bytes`` makes the WAV either sends.
 """
 
 from __future__ import annotations
 
 import collections
+import io
 import math
 import sys
+import wave
 from array import array
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -163,3 +168,14 @@ def capture(source: Iterable[bytes], settings: VadSettings = VadSettings()) -> t
             break
     audio = detector.finish()
     return audio, detector.reason
+
+
+def wav_bytes(pcm: bytes, rate: int = SAMPLE_RATE) -> bytes:
+    """A mono 16-bit WAV of raw PCM."""
+    buffer = io.BytesIO()
+    with wave.open(buffer, "wb") as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(rate)
+        w.writeframes(pcm)
+    return buffer.getvalue()

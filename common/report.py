@@ -1,10 +1,10 @@
 """The page ``specrepair session --out DIR`` writes as ``report.html``, and the Graphviz text of
 its graphs: functions from a ``SessionResult`` to text, no files, no processes (the pictures are
-drawn by the function ``session_page`` is given, ``services.cli.graphviz.render_svg`` unless
+drawn by the function ``session_page`` is given, ``common.graphviz.render_svg`` unless
 told otherwise).
 
 The page is one file: its CSS is inline, the pictures of the controller and of each
-counter-strategy are SVG inlined in it (drawn by ``dot``, see ``services.cli.graphviz``), and
+counter-strategy are SVG inlined in it (drawn by ``dot``, see ``common.graphviz``), and
 the run's video and final picture are referenced by their file names, as they sit beside it in
 the same directory (a video embedded would make the page as large as the video). Every piece of
 text that came from outside (the instruction, the answers, the spec's provenance) is escaped.
@@ -29,7 +29,7 @@ from common.slugs_format import parse_structuredslugs
 from common.spec import SECTIONS, Conjunct, Spec, SpecError
 from common.strategy import (Controller, CounterStrategy, StrategyExcerpt, StrategyState, excerpt,
                              paths_to_goals)
-from services.cli.graphviz import NotDrawn, render_svg
+from common.graphviz import NotDrawn, render_svg
 
 MAX_DRAWN_STATES = 20
 MAX_DRAWN_TRANSITIONS = 40
