@@ -1,6 +1,7 @@
 """End to end over the whole stack (`specrepair up --detach` on a free port): the paper's two
 cases with their questions, an unsatisfiable instruction explained, "no" to everything, bad
-input, the robot killed mid-run and restarted; and, behind ``slow``, sortings and stackings
+input, the robot killed mid-run and restarted, a conversation of two runs in simulation, the
+second from the world the first left; and, behind ``slow``, sortings and stackings
 carried out in simulation, one or two instructions on every built-in scene.
 """
 
@@ -23,7 +24,7 @@ from common.messages import GroundRequest, SceneRequest, SynthRequest, WorldQuer
 from common.scenes import load_scene
 from common.spec import Conjunct, Spec, Variable
 from common.stack import StackRecord, is_running
-from common.conversation import DialogClient
+from common.conversation import Conversation, DialogClient
 from tests.conftest import stack_client
 from tests.stacks import detached_stack, specrepair
 from tests.waiting import wait_for
@@ -267,6 +268,20 @@ def test_sorting_two_cubes_is_carried_out_in_simulation(stack, tmp_path):
     media = [p.name for p in tmp_path.iterdir() if p.suffix in (".mp4", ".png")]
     assert media and all(f'src="{name}"' in page for name in media)
     assert "Put the blue cube in the right bin" in page
+
+
+def test_a_conversation_goes_on_in_the_world_the_last_run_left(stack):
+    """Two instructions through the Python API, in simulation: the second run starts with the
+    red cube where the first one put it."""
+    with stack_client(stack["endpoint"], stack["home"], "cli") as client:
+        talk = Conversation(client, scene="sorting-02")
+        first = talk.instruct("Put the red cube in the left bin").run(lambda q: "yes", within=600)
+        second = talk.instruct("Put the blue cube in the right bin").run(lambda q: "yes",
+                                                                       within=600)
+    assert first.task_complete and second.task_complete, second.transcript
+    assert first.final_world.get("cube_red_1").in_ == "bin_left"
+    final = second.final_world
+    assert final.get("cube_red_1").in_ == "bin_left" and final.get("cube_blue_1").in_ == "bin_right"
 
 
 @pytest.mark.slow
