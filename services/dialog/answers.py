@@ -94,14 +94,19 @@ _CANCEL_FILLERS = frozenset(
     "thanks thank you".split())
 
 
+def _says_only(text: str, phrases: frozenset[str], fillers: frozenset[str]) -> bool:
+    """Whether the whole reply is one of ``phrases``, once ``fillers`` are taken off its ends."""
+    words = normalize(text).split()
+    while words and words[0] in fillers and " ".join(words) not in phrases:
+        words.pop(0)
+    while words and words[-1] in fillers and " ".join(words) not in phrases:
+        words.pop()
+    return " ".join(words) in phrases
+
+
 def cancels(text: str) -> bool:
     """Whether a reply to a which-question calls the task off instead of choosing."""
-    words = normalize(text).split()
-    while words and words[0] in _CANCEL_FILLERS and " ".join(words) not in CANCEL_PHRASES:
-        words.pop(0)
-    while words and words[-1] in _CANCEL_FILLERS and " ".join(words) not in CANCEL_PHRASES:
-        words.pop()
-    return " ".join(words) in CANCEL_PHRASES
+    return _says_only(text, CANCEL_PHRASES, _CANCEL_FILLERS)
 
 
 # Utterances that ask for the conversation's scene again, in place of an instruction. The whole
@@ -118,9 +123,4 @@ _RESET_FILLERS = _CANCEL_FILLERS | frozenset("lets let us can could would you i 
 
 def resets(text: str) -> bool:
     """Whether the utterance asks to start over from the conversation's scene."""
-    words = normalize(text).split()
-    while words and words[0] in _RESET_FILLERS and " ".join(words) not in RESET_PHRASES:
-        words.pop(0)
-    while words and words[-1] in _RESET_FILLERS and " ".join(words) not in RESET_PHRASES:
-        words.pop()
-    return " ".join(words) in RESET_PHRASES
+    return _says_only(text, RESET_PHRASES, _RESET_FILLERS)
