@@ -136,7 +136,9 @@ class Session:
         return self._line("user", text) + ON_WORDS.get(self.state, Session._busy)(self, text)
 
     def _on_instruction(self, text: str) -> list[Action]:
-        if answers.resets(text):
+        # Starting over is for a conversation; one instruction only reads it as an instruction.
+        asks_again = self.options.ask_again if self.options.configured else self._offered[3]
+        if asks_again and answers.resets(text):
             self._configure()
             return self._reset()
         if answers.classify(text) != "unclear":

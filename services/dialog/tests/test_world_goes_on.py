@@ -59,6 +59,13 @@ def test_start_over_without_a_scene_says_there_is_none_to_go_back_to():
                          "back to. Tell me what to do."]
 
 
+def test_start_over_as_the_one_instruction_of_a_session_is_read_as_an_instruction():
+    session, stack = sorting_case()
+    out = stack.run(session, session.on_utterance("start over", scene="sorting-01",
+                                                  ask_again=False))
+    assert keys.GROUND in calls(out)  # grounded (and not understood, by a real grounder)
+
+
 def test_reset_words_are_whole_utterances_only():
     assert answers.resets("start over") and answers.resets("could you reset the table please")
     assert not answers.resets("reset the red cube")
