@@ -235,8 +235,11 @@ class Session:
     """One instruction's session: send it, read what the robot says and asks, answer, until
     it is ``Finished``; then ``result`` is its SessionResult."""
 
-    def __init__(self, link: DialogClient):
+    def __init__(self, link: DialogClient, options: dict[str, Any] | None = None):
         self.link = link
+        # The session's options go with every utterance: the dialog takes them from the one
+        # that starts the session (its first instruction: a "yes" before it does not).
+        self.options = dict(options or {})
         self.result: SessionResult | None = None
 
     @property
@@ -246,7 +249,7 @@ class Session:
     def answer(self, text: str | None = None, *, audio_wav: bytes | None = None) -> None:
         """The user's words: the answer to a question, or (when the robot waits for one) an
         instruction; typed, or a WAV recording for the dialog to hear."""
-        self.link.utter(text, audio_wav=audio_wav)
+        self.link.utter(text, audio_wav=audio_wav, **self.options)
 
     def next_event(self, timeout: float) -> Event:
         """The next event; NoAnswer past ``timeout`` seconds, DialogLost when the dialog or
@@ -373,7 +376,7 @@ class Conversation:
         except DialogUnavailable:
             link.close()
             raise
-        return Session(link)
+        return Session(link, self._options())
 
     def _options(self) -> dict[str, Any]:
         """The first utterance's options: the first session loads the scene; a later one
@@ -388,14 +391,14 @@ class Conversation:
         """A new session with an instruction (typed, or a WAV recording); DialogUnavailable
         when no dialog listens within ``wait_s``."""
         session = self._new(session_id, wait_s)
-        session.link.utter(text, audio_wav=audio_wav, **self._options())
+        session.answer(text, audio_wav=audio_wav)
         return session
 
     def look(self, *, session_id: str | None = None, wait_s: float = 10.0) -> Session:
         """A new session that begins with the robot saying what it sees ("I see a red cube on
         my left, ..."), the scene loaded first if it must be, then waits for an instruction."""
         session = self._new(session_id, wait_s)
-        session.link.utter(None, look=True, **self._options())
+        session.link.utter(None, look=True, **session.options)
         return session
 
 

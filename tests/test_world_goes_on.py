@@ -129,3 +129,15 @@ def test_start_over_in_chat_loads_the_scene_again_and_says_what_the_robot_sees(
     assert f"I've set the table up again. {SEEN}" in said
     assert table.loads == ["sorting-03", "sorting-03"]
     assert table.grounded_in[-1].get("cube_red_1").position is not None  # back where it was
+
+
+def test_the_conversations_scene_holds_in_a_session_whose_first_words_were_no_instruction(
+        table_stack, monkeypatch, capsys):
+    """A stray "yes" after a run starts the next session without starting its work; the scene
+    goes with every utterance, so "start over" in that session still has it."""
+    endpoint, table = table_stack
+    status, said = chat(endpoint, ["put the red cube in the left bin", "yes", "start over"],
+                        monkeypatch, capsys)
+    assert said[-2:] == ["There is no question to answer yet: tell me what to do first.",
+                         f"I've set the table up again. {SEEN}"]
+    assert table.loads == ["sorting-03", "sorting-03"]
