@@ -42,8 +42,7 @@ def where(world: Scene, obj: SceneObject, me: str = "my") -> str:
         side = world.get(obj.in_).side
         return f"in the {side} bin" if side else "in a bin"
     if obj.held_by is not None:
-        return f"in {me if me == 'my' else 'the robot'}{'' if me == 'my' else chr(39) + 's'} " \
-               f"{obj.held_by} hand"
+        return f"in {'my' if me == 'my' else 'the robot' + chr(39) + 's'} {obj.held_by} hand"
     y = obj.position[1] if obj.position is not None else 0.0
     if abs(y) < SIDE_Y_M:
         return "in front of me" if me == "my" else "in the middle"
