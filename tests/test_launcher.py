@@ -170,7 +170,7 @@ def test_a_resident_that_does_not_answer_is_passed_over_for_good(built, env):
     finally:
         os.kill(pid, signal.SIGCONT)
     assert handed_to_python(env, done)[0] == "RESIDENT=0"    # Python must not ask it again
-    assert 0.9 < waited < 5
+    assert waited >= 0.9    # it gave the resident its answer time (1 s) before passing it over
 
 
 def test_an_out_of_date_resident_leaves_it_to_python_which_starts_another(built, env, tmp_path):

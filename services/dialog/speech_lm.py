@@ -294,12 +294,14 @@ class ArpaModel:
         self.rarest = min((p for g, p in self.probability.items()
                            if len(g) == 1 and p > LOG10_ZERO), default=LOG10_ZERO)
 
-    def _score(self, gram: tuple[str, ...]) -> float:
+    def score(self, gram: tuple[str, ...]) -> float:
+        """The log10 probability of ``gram``'s last word after the words before it, backing off
+        to shorter contexts as ARPA says."""
         if gram in self.probability:
             return self.probability[gram]
         if len(gram) == 1:
             raise KeyError(f"{gram[0]!r} is not in the vocabulary")
-        return self.backoff.get(gram[:-1], 0.0) + self._score(gram[1:])
+        return self.backoff.get(gram[:-1], 0.0) + self.score(gram[1:])
 
     def log10(self, words: Sequence[str], unknown: float | None = None) -> float:
         """log10 P(<s> words </s>). A word the model lacks is a KeyError, or with ``unknown``
@@ -312,7 +314,7 @@ class ArpaModel:
                 total += unknown
                 start = i + 1
                 continue
-            total += self._score(tuple(sentence[max(start, i - self.order + 1):i + 1]))
+            total += self.score(tuple(sentence[max(start, i - self.order + 1):i + 1]))
         return total
 
 

@@ -106,7 +106,7 @@ def _run(name: str, side: str, target: str, sim: Simulation, body) -> PrimitiveR
 
 # --- motion helpers ----------------------------------------------------------------------
 
-def _move(sim: Simulation, side: str, q: np.ndarray, speed: float) -> None:
+def move_arm(sim: Simulation, side: str, q: np.ndarray, speed: float) -> None:
     """Follow a joint trajectory to ``q`` and settle; _Failed if an arm link strikes the table,
     a bin or the other arm on the way (the arm is stopped where it is)."""
     trajectory = plan_move(sim.arm_setpoint(side), q, speed_fraction=speed)
@@ -197,8 +197,8 @@ def pickup(sim: Simulation, side: str, target: Target) -> PrimitiveResult:
                                what=f"the approach to {cube_id}")
         q_grasp = _solve_at(sim, side, centre, yaw, solution.q, f"{cube_id}")
         _open(sim, side)
-        _move(sim, side, solution.q, FAST)
-        _move(sim, side, q_grasp, SLOW)
+        move_arm(sim, side, solution.q, FAST)
+        move_arm(sim, side, q_grasp, SLOW)
         sim.command_gripper(side, 0.0, rate=baxter.FINGER_VELOCITY)
         sim.advance(2 * baxter.FINGER_OPEN / baxter.FINGER_VELOCITY * 0.5 + 0.3)
         # The gripper senses that its pads touch a cube, not which one: the cube it closed on
@@ -210,11 +210,11 @@ def pickup(sim: Simulation, side: str, target: Target) -> PrimitiveResult:
                           f"touch nothing (finger gap {gap * 100:.1f} cm)")
         q_lift = _solve_at(sim, side, centre + np.array([0, 0, LIFT_HEIGHT]), yaw, q_grasp,
                            "the lift")
-        _move(sim, side, q_lift, SLOW)
+        move_arm(sim, side, q_lift, SLOW)
         if holding(sim, side) != grasped:
             _, gap = _grasp_state(sim, side)
             raise _Failed(f"{cube_id} slipped out while lifting (finger gap {gap * 100:.1f} cm)")
-        _move(sim, side, NEUTRAL_Q, FAST)
+        move_arm(sim, side, NEUTRAL_Q, FAST)
         if holding(sim, side) != grasped:
             raise _Failed(f"{cube_id} fell out of the {side} gripper on the way back")
 
@@ -233,12 +233,12 @@ def drop(sim: Simulation, side: str, target: Target) -> PrimitiveResult:
         bx, by, bz = target.position
         over = np.array([bx, by, bz + BIN_WALL_HEIGHT + DROP_CLEARANCE])
         solution, _ = _solve(sim, side, over, _yaw_candidates(0.0), what=f"the drop over {bin_id}")
-        _move(sim, side, solution.q, FAST)
+        move_arm(sim, side, solution.q, FAST)
         _open(sim, side)
         sim.advance(RELEASE_SETTLE)
         if holding(sim, side) == cube_id:
             raise _Failed(f"{cube_id} stuck to the {side} gripper")
-        _move(sim, side, NEUTRAL_Q, FAST)
+        move_arm(sim, side, NEUTRAL_Q, FAST)
 
     return _run("drop", side, bin_id, sim, body)
 
@@ -259,23 +259,23 @@ def stack(sim: Simulation, side: str, target: Target) -> PrimitiveResult:
         solution, yaw = _solve(sim, side, pre, _yaw_candidates(target.yaw),
                                what=f"the approach over {target_id}")
         q_place = _solve_at(sim, side, place, yaw, solution.q, f"the place on {target_id}")
-        _move(sim, side, solution.q, FAST)
-        _move(sim, side, q_place, SLOW * 0.7)
+        move_arm(sim, side, solution.q, FAST)
+        move_arm(sim, side, q_place, SLOW * 0.7)
         sim.advance(0.2)
         _open(sim, side, rate=0.05)
         q_up = _solve_at(sim, side, pre, yaw, q_place, "the retreat")
-        _move(sim, side, q_up, SLOW)
+        move_arm(sim, side, q_up, SLOW)
         if holding(sim, side) == cube_id:
             raise _Failed(f"{cube_id} stuck to the {side} gripper")
         sim.advance(RELEASE_SETTLE)
-        _move(sim, side, NEUTRAL_Q, FAST)
+        move_arm(sim, side, NEUTRAL_Q, FAST)
 
     return _run("stack", side, target_id, sim, body)
 
 
 def retreat(sim: Simulation, side: str) -> PrimitiveResult:
     """Bring the arm back to the neutral pose, out of the camera's view of the table."""
-    return _run("retreat", side, "neutral", sim, lambda: _move(sim, side, NEUTRAL_Q, FAST))
+    return _run("retreat", side, "neutral", sim, lambda: move_arm(sim, side, NEUTRAL_Q, FAST))
 
 
 PRIMITIVES = {"pickup": pickup, "drop": drop, "stack": stack}

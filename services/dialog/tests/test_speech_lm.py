@@ -17,7 +17,7 @@ SENTENCES = [s.split() for s in ("pick up the red cube", "pick up the blue cube"
 def _distributions_sum_to_one(model: ArpaModel, contexts) -> None:
     vocabulary = sorted(model.vocabulary - {"<s>"})
     for context in contexts:
-        total = sum(10 ** model._score(context + (w,)) for w in vocabulary)
+        total = sum(10 ** model.score(context + (w,)) for w in vocabulary)
         assert total == pytest.approx(1.0, abs=1e-4), context
 
 
@@ -41,8 +41,8 @@ def test_a_word_the_model_lacks_lowers_the_score_and_does_not_void_it():
     known = model.log10("pick up the red cube".split())
     one = model.log10("pick up the red cube gently".split(), unknown=unknown)
     # the word costs its penalty, and "</s>" after it is scored without "cube" before it
-    assert one == pytest.approx(known - model._score(("red", "cube", "</s>")) + unknown
-                                + model._score(("</s>",)))
+    assert one == pytest.approx(known - model.score(("red", "cube", "</s>")) + unknown
+                                + model.score(("</s>",)))
     off_domain = model.log10("go forward ten meters".split(), unknown=unknown)
     assert one / 7 > -1.4 > off_domain / 5 and one < known
 
@@ -145,8 +145,8 @@ def test_what_was_said_with_one_color_or_determiner_is_likely_with_the_others():
 
 def test_the_packaged_model_hears_a_as_readily_as_the_after_a_verb():
     model = ArpaModel((speech_model.MODEL_DIR / speech_model.LM_NAME).read_text())
-    p_a = 10 ** model._score(("<s>", "put", "a"))
-    p_the = 10 ** model._score(("<s>", "put", "the"))
+    p_a = 10 ** model.score(("<s>", "put", "a"))
+    p_the = 10 ** model.score(("<s>", "put", "the"))
     assert p_the > p_a > p_the / 10
 
 

@@ -166,7 +166,7 @@ def test_stopping_ends_a_run_inside_a_primitive_at_once(tmp_path):
         if running and not stopped_at and core.executor.history[-1].message.startswith(
                 "pickup") and core.sim.time > core.executor.history[-1].sim_time + 0.5:
             stopped_at.append(core.sim.time)
-            core._stop.set()
+            stop.set()   # the event the simulation loop was started with
 
     c, statuses, _, stop, thread = _started_core(sensor_timeout=5.0, on_frame=stop_in_the_pickup)
     reply = c.request_execute(ExecuteRequest(run_id="r-stop", controller=one_cube_sort(),

@@ -148,15 +148,15 @@ def test_an_arm_link_that_strikes_a_fixture_stops_the_move(name, struck):
     sim = _sim(load_scene(name))
     assert sim.world.link_contacts() == []
     with pytest.raises(primitives._Failed, match=f"right arm's right_w[12]_visual struck {struck}"):
-        primitives._move(sim, "right", _pose(s1=1.04, e1=0.0, w1=-1.5), primitives.FAST)
+        primitives.move_arm(sim, "right", _pose(s1=1.04, e1=0.0, w1=-1.5), primitives.FAST)
     assert not sim.arm_busy("right")
 
 
 def test_the_arms_striking_each_other_is_reported():
     sim = _sim(load_scene("stacking-01"))
-    primitives._move(sim, "left", _pose(s0=-1.2), primitives.FAST)    # across to the right
+    primitives.move_arm(sim, "left", _pose(s0=-1.2), primitives.FAST)    # across to the right
     with pytest.raises(primitives._Failed, match="right arm's left_.* struck right_"):
-        primitives._move(sim, "right", _pose(s0=1.2), primitives.FAST)
+        primitives.move_arm(sim, "right", _pose(s0=1.2), primitives.FAST)
 
 
 def test_arm_links_pass_through_cubes_and_only_grippers_touch_them():
