@@ -9,12 +9,11 @@ from pathlib import Path
 
 import grimp
 
+from common.graphs import strongly_connected
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("services", "common")
 MAX_LINES = 700
-# Modules still being split, each with who splits it; the entry goes when the split lands.
-BEING_SPLIT = {
-}
 
 
 def test_the_import_contracts_in_pyproject_hold():
@@ -28,54 +27,17 @@ def test_the_import_contracts_in_pyproject_hold():
     assert run.returncode == 0, run.stdout + run.stderr
 
 
-def strongly_connected(graph: grimp.ImportGraph) -> list[list[str]]:
-    """The import cycles of ``graph``: its strongly connected components of two or more modules
-    (Tarjan's algorithm, iterative so that a deep chain does not hit the recursion limit)."""
-    index: dict[str, int] = {}
-    lowest: dict[str, int] = {}
-    on_stack: set[str] = set()
-    stack: list[str] = []
-    cycles: list[list[str]] = []
-    for start in sorted(graph.modules):
-        if start in index:
-            continue
-        work = [(start, iter(sorted(graph.find_modules_directly_imported_by(start))))]
-        index[start] = lowest[start] = len(index)
-        stack.append(start)
-        on_stack.add(start)
-        while work:
-            module, imported = work[-1]
-            for target in imported:
-                if target not in index:
-                    index[target] = lowest[target] = len(index)
-                    stack.append(target)
-                    on_stack.add(target)
-                    work.append((target,
-                                 iter(sorted(graph.find_modules_directly_imported_by(target)))))
-                    break
-                if target in on_stack:
-                    lowest[module] = min(lowest[module], index[target])
-            else:
-                work.pop()
-                if work:
-                    parent = work[-1][0]
-                    lowest[parent] = min(lowest[parent], lowest[module])
-                if lowest[module] == index[module]:
-                    component = []
-                    while True:
-                        member = stack.pop()
-                        on_stack.discard(member)
-                        component.append(member)
-                        if member == module:
-                            break
-                    if len(component) > 1:
-                        cycles.append(sorted(component))
-    return cycles
+def import_cycles(graph: grimp.ImportGraph) -> list[list[str]]:
+    """The import cycles of ``graph``: its strongly connected components of two or more
+    modules, each sorted."""
+    successors = {module: sorted(graph.find_modules_directly_imported_by(module))
+                  for module in sorted(graph.modules)}
+    return [sorted(c) for c in strongly_connected(successors) if len(c) > 1]
 
 
 def test_no_import_cycle_anywhere_under_services_and_common():
     graph = grimp.build_graph(*PACKAGES, cache_dir=None)
-    cycles = strongly_connected(graph)
+    cycles = import_cycles(graph)
     assert cycles == [], "import cycles: " + "; ".join(" <-> ".join(c) for c in cycles)
 
 
@@ -87,12 +49,11 @@ def test_the_cycle_finder_finds_a_cycle():
     graph.add_import(importer="a.two", imported="a.three")
     graph.add_import(importer="a.three", imported="a.one")
     graph.add_import(importer="a.four", imported="a.one")
-    assert strongly_connected(graph) == [["a.one", "a.three", "a.two"]]
+    assert import_cycles(graph) == [["a.one", "a.three", "a.two"]]
 
 
 def test_no_module_under_services_or_common_is_over_700_lines():
     long = {str(path.relative_to(ROOT)): lines for package in PACKAGES
             for path in sorted((ROOT / package).rglob("*.py"))
-            if (lines := len(path.read_text(encoding="utf-8").splitlines())) > MAX_LINES
-            and str(path.relative_to(ROOT)) not in BEING_SPLIT}
+            if (lines := len(path.read_text(encoding="utf-8").splitlines())) > MAX_LINES}
     assert long == {}, f"split these by job (at most {MAX_LINES} lines each): {long}"

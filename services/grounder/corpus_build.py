@@ -32,6 +32,7 @@ from services.grounder.model import GROUNDED_LABELS
 from services.grounder.parsing import maximal, parse_text
 from services.grounder.plan import Clause, build_steps, clause_hand, clause_scopes
 from services.grounder.symbols import World, holds, task_actions
+from services.grounder.training import gold_order
 
 SOURCE_FILE = "corpus_source.txt"
 # Further source files, read after SOURCE_FILE in name order: corpus_source_<topic>.txt.
@@ -323,15 +324,7 @@ def gold_clauses(trees: list[Node], gold: dict, world: World) -> list[Clause]:
             if node.is_leaf:
                 continue
             symbols = gold.get((node.label, node.start, node.end), frozenset())
-            order: list[str] = []
-            for child in node.children:
-                for o in orders.get(id(child), ()):
-                    if o not in order:
-                        order.append(o)
-            for s in sorted(symbols):
-                if s[0] in ("obj", "region", "scope") and s[-1] not in order:
-                    order.append(s[-1])
-            orders[id(node)] = tuple(order)
+            orders[id(node)] = gold_order(symbols, node.children, orders)
             if maximal(node, parents, "VP"):
                 hand = clause_hand(node, lambda n: gold.get((n.label, n.start, n.end), ()))
                 words = " ".join(leaf.token.text for leaf in node.leaves())

@@ -67,7 +67,7 @@ def gold_factors(model: DCGModel, example: Example):
             child_nodes = [c for c in node.children if not c.is_leaf]
             children = [(c.label, gold_visible.get(id(c), frozenset())) for c in child_nodes]
             symbols = example.gold.get((node.label, node.start, node.end), frozenset())
-            orders[id(node)] = _gold_order(node, symbols, child_nodes, orders)
+            orders[id(node)] = gold_order(symbols, child_nodes, orders)
             if node.label not in GROUNDED_LABELS:
                 gold_visible[id(node)] = frozenset().union(*[v for _, v in children]) \
                     if children else frozenset()
@@ -84,7 +84,9 @@ def gold_factors(model: DCGModel, example: Example):
                 example.on_clause(state, node, symbols)
 
 
-def _gold_order(node: Node, symbols: frozenset, child_nodes: list[Node], orders: dict) -> tuple:
+def gold_order(symbols: frozenset, child_nodes: list[Node], orders: dict) -> tuple:
+    """The objects of a phrase's gold symbols in the order its words mention them: its
+    children's orders (``orders`` by node id), then its own symbols' objects."""
     order: list[str] = []
     for child in child_nodes:
         for object_id in orders.get(id(child), ()):

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 from services.synth.cudd import cudd
 
+from common.graphs import strongly_connected
 from common.slugs_format import Roles, conjunct_tree, node_variables
 from common.spec import Assumption
 from common.strategy import CounterStrategy
@@ -67,51 +68,11 @@ class Candidate:
 
 
 def cycle_states(counter: CounterStrategy) -> list[int]:
-    """States of the counter-strategy that lie on a cycle (Tarjan's SCCs, iteratively)."""
+    """States of the counter-strategy that lie on a cycle: in a strongly connected component of
+    two or more states, or with a move to themselves."""
     successors = {s.id: s.successors for s in counter.states}
-    index: dict[int, int] = {}
-    low: dict[int, int] = {}
-    on_stack: set[int] = set()
-    stack: list[int] = []
-    found: list[int] = []
-    counter_index = 0
-    for root in successors:
-        if root in index:
-            continue
-        work = [(root, 0)]
-        while work:
-            node, child = work.pop()
-            if child == 0:
-                index[node] = low[node] = counter_index
-                counter_index += 1
-                stack.append(node)
-                on_stack.add(node)
-            recurse = False
-            for k in range(child, len(successors[node])):
-                nxt = successors[node][k]
-                if nxt not in index:
-                    work.append((node, k + 1))
-                    work.append((nxt, 0))
-                    recurse = True
-                    break
-                if nxt in on_stack:
-                    low[node] = min(low[node], index[nxt])
-            if recurse:
-                continue
-            if low[node] == index[node]:
-                component = []
-                while True:
-                    top = stack.pop()
-                    on_stack.discard(top)
-                    component.append(top)
-                    if top == node:
-                        break
-                if len(component) > 1 or node in successors[node]:
-                    found.extend(component)
-            if work:
-                parent = work[-1][0]
-                low[parent] = min(low[parent], low[node])
-    return found
+    return [state for component in strongly_connected(successors) for state in component
+            if len(component) > 1 or state in successors[state]]
 
 
 def guard_sensors(game: Game, goals: set[int], sensors: list[str]) -> list[str]:
