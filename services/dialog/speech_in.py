@@ -30,7 +30,7 @@ reused; ``Hearing.nbest`` carries the N best distinct hypotheses for the dialog.
 This module is the recognizer; the rest of speech in is split by job: ``audio`` (any WAV to
 16 kHz mono 16-bit PCM, is there speech at all), ``speech_model`` (what the model is built
 from, building and loading it), ``speech_grammar`` (the answers' grammars), ``hearing`` (the
-decoder's settings and results, and deciding what was heard) and ``vad`` (hearing an
+decoder's settings and results, and deciding what was heard) and ``common.vad`` (hearing an
 utterance's start and end in a live stream).
 """
 
