@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -82,7 +83,11 @@ def test_the_time_limit_holds_in_the_resident(env):
     alone = synth({**env, resident.ENV: "0"}, slow, "--time-limit", "1")
     # out of time is a failure of the system, status 1 (docs/cli.md)
     assert "time limit" in alone.stderr and alone.returncode == 1
-    assert done.stderr.splitlines() == [*alone.stderr.splitlines(), "SERVED 1"]
+    # the stage it was stopped in ("during building the BDDs", "during the outer fixpoint Z") is
+    # the machine's load's to decide: the resident's command starts warm, the one alone does not
+    stages = re.compile(r"\(during [^)]*\)")
+    assert [stages.sub("(during ...)", line) for line in done.stderr.splitlines()] == [
+        *(stages.sub("(during ...)", line) for line in alone.stderr.splitlines()), "SERVED 1"]
 
 
 def test_junk_and_other_users_are_turned_away_and_the_resident_goes_on(env):
