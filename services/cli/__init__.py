@@ -115,8 +115,51 @@ def _exit_on_sigterm(signum: int, frame: object) -> None:
     raise SystemExit(128 + signum)
 
 
+def _standard_streams() -> list[int]:
+    """Give each closed one of fds 0-2 ``/dev/null``, before anything else can take the number
+    (a socket that became fd 1 would be written to as the output); the fds that were closed."""
+    closed = []
+    for fd in (0, 1, 2):
+        try:
+            os.fstat(fd)
+        except OSError:
+            closed.append(fd)
+            opened = os.open(os.devnull, os.O_RDWR)  # (the lowest free number: this fd)
+            if opened != fd:
+                os.dup2(opened, fd)
+                os.close(opened)
+    for name, fd, mode in (("stdin", 0, "r"), ("stdout", 1, "w"), ("stderr", 2, "w")):
+        if getattr(sys, name) is None:
+            setattr(sys, name, open(fd, mode, closefd=False, encoding="utf-8",
+                                    errors="backslashreplace" if fd == 2 else "strict"))
+    return closed
+
+
+def _not_utf8(argv: list[str]) -> int | None:
+    """The position of the first argument that is not UTF-8 text (Python keeps its bytes as
+    lone surrogates), if any."""
+    for position, argument in enumerate(argv, 1):
+        try:
+            argument.encode("utf-8")
+        except UnicodeEncodeError:
+            return position
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
+    closed = _standard_streams()
     argv = sys.argv[1:] if argv is None else list(argv)
+    bad = _not_utf8(argv)
+    if 1 in closed or bad is not None:
+        command = _command_named(argv) if bad is None else None
+        prog = f"specrepair {command}" if command else "specrepair"
+        if 1 in closed:  # nothing the command says could be seen, and it could not tell
+            print(f"{prog}: standard output is closed (give it a file or /dev/null)",
+                  file=sys.stderr)
+            return 1
+        shown = argv[bad - 1].encode("utf-8", "surrogateescape")[:60]
+        print(f"{prog}: argument {bad} is not UTF-8 text ({shown!r})", file=sys.stderr)
+        return 2
     if argv[:1] == ["synth"]:
         from services.cli import resident
         status = resident.run(argv)
@@ -139,7 +182,8 @@ def main(argv: list[str] | None = None) -> int:
         sys.stdout.flush()  # (here, so that output that cannot be written is this command's error)
         return status
     except CommandError as exc:
-        print(f"specrepair {args.command}: {exc}", file=sys.stderr)
+        from services.cli.output import terminal_text  # (reasons quote what they refused)
+        print(f"specrepair {args.command}: {terminal_text(exc, one_line=True)}", file=sys.stderr)
         return exc.status
     except KeyboardInterrupt:
         print(f"specrepair {args.command}: interrupted", file=sys.stderr)

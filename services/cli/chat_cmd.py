@@ -27,7 +27,8 @@ from common.conversation import (Conversation, DialogUnavailable, Finished, NoAn
                                  Session)
 from common.messages import SessionResult
 from services.cli.errors import CommandError
-from services.cli.output import MAX_WAV_BYTES, add_bus_arguments, read_input, scene_argument
+from services.cli.output import (MAX_WAV_BYTES, add_bus_arguments, read_input, read_line,
+                                 scene_argument, terminal_text)
 from services.cli.session_cmd import conversation, exit_status, start, wait_s
 
 RECORD_RATE = 16_000
@@ -98,7 +99,7 @@ class Chat:
         """The next instruction, typed or spoken (text or WAV); None when the user stops."""
         if self.args.mic:
             print("you> (press Enter, then speak; end of input stops) ", end="", flush=True)
-            if not sys.stdin.readline():
+            if not read_line():
                 return None
             return None, record(self.args.seconds)
         text = self._input("you> ")
@@ -116,7 +117,7 @@ class Chat:
             except NoAnswer:
                 raise CommandError(f"the robot has been silent for {SILENCE_S / 60:g} minutes; "
                                    f"stopping", status=1) from None
-            print(f"robot: {event.text}", flush=True)
+            print(f"robot: {terminal_text(event.text, one_line=True)}", flush=True)
             if self.player is not None and event.wav:
                 self.player.play(event.wav)
             if isinstance(event, Finished):
@@ -142,7 +143,7 @@ class Chat:
 
     def _input(self, prompt: str) -> str | None:
         print(prompt, end="", flush=True)
-        line = sys.stdin.readline()
+        line = read_line()
         if not line or line.strip().lower() in ("", "quit", "exit", "bye"):
             return None
         return line.strip()

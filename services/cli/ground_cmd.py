@@ -9,7 +9,8 @@ import msgspec
 
 from common.scenes import SceneError, load_scene
 from services.cli.errors import CommandError
-from services.cli.output import MAX_BATCH_BYTES, MAX_MODEL_BYTES, print_json, read_input, read_input_text
+from services.cli.output import (MAX_BATCH_BYTES, MAX_MODEL_BYTES, print_json, read_input,
+                                 read_input_text, terminal_text)
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -48,17 +49,19 @@ def _model(args):
         raise CommandError(f"cannot load model {args.model}: {exc}") from None
 
 
-def _print_human(reply, out=sys.stdout) -> None:
+def _print_human(reply, out=None) -> None:
+    out = sys.stdout if out is None else out  # (the stdout of now, not of the import)
     for scope in reply.scopes:
         print(f"{scope.action:<7} {scope.gripper:<6} {scope.object}", file=out)
-    for problem in reply.problems:
-        print(f"! {problem}", file=out)
+    for problem in reply.problems:  # (they quote the instruction's words)
+        print(terminal_text(f"! {problem}", one_line=True), file=out)
     for clarification in reply.clarifications:
         options = " | ".join(f"{c.object} ({c.distinct})" for c in clarification.candidates)
-        print(f"? {clarification.reason} {clarification.span.words!r}: {options}", file=out)
+        print(terminal_text(f"? {clarification.reason} {clarification.span.words!r}: {options}",
+                            one_line=True), file=out)
     if reply.spec_text:
         print(file=out)
-        print(reply.spec_text, file=out)
+        print(terminal_text(reply.spec_text), file=out)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -99,7 +102,7 @@ def _run(args: argparse.Namespace) -> int:
             if args.json:
                 print_json(result_document(reply))
             else:
-                print(f"# {scene.name}: {text}")
+                print(terminal_text(f"# {scene.name}: {text}", one_line=True))
                 _print_human(reply)
         return 0
     if not args.scene:
@@ -121,5 +124,6 @@ def _run(args: argparse.Namespace) -> int:
     if reply.scopes or reply.clarifications:
         return 0
     reason = reply.problems[0] if reply.problems else "nothing to pick up, drop or stack"
-    print(f"specrepair ground: not understood: {reason}", file=sys.stderr)
+    print(f"specrepair ground: not understood: {terminal_text(reason, one_line=True)}",
+          file=sys.stderr)
     return 2

@@ -17,7 +17,7 @@ from common.messages import WorldState
 from common.propositions import initial_state_formula
 from common.scenes import Scene
 from services.cli.errors import CommandError
-from services.cli.output import print_json, scene_argument
+from services.cli.output import print_json, scene_argument, terminal_text
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -59,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         print_json(document)
         return 0
     world = state.world
-    print(f"{world.name} ({world.task}), frame {state.frame_seq} at {state.sim_time:.2f} s")
+    name = terminal_text(world.name, one_line=True)  # (a scene file names itself)
+    print(f"{name} ({world.task}), frame {state.frame_seq} at {state.sim_time:.2f} s")
     for obj in world.objects:
         if obj.type == "bin":
             print(f"  {obj.id:<14} bin at ({obj.position[0]:.3f}, {obj.position[1]:.3f}), "

@@ -13,6 +13,7 @@ import argparse
 import contextlib
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Iterator
 
@@ -24,8 +25,9 @@ from common.conversation import (Conversation, DialogLost, DialogUnavailable, No
                                  Session, outcome, result_document)
 from common.messages import MAX_TEXT_CHARS, SessionResult
 from services.cli.errors import CommandError
-from services.cli.output import add_bus_arguments, print_json, scene_argument
 from common.recordings import RecordingUnavailable, fetch_recording
+from services.cli.output import (add_bus_arguments, print_json, read_line, scene_argument,
+                                 terminal_text)
 
 DEFAULT_TIMEOUT_S = 900.0
 ASK = "ask"
@@ -68,18 +70,19 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(f"--instruction has {len(args.instruction):,} characters, more than "
                            f"the {MAX_TEXT_CHARS:,} the robot takes")
     answers = Answers(args.answer or [ASK])
+    deadline = time.monotonic() + args.timeout
     out_dir = _out_dir(args.out) if args.out else None
     with conversation(args, scene=args.scene, execute=not args.no_execute,
                       record=out_dir is not None, ask_again=False) as talk:
         session = start(lambda: talk.instruct(args.instruction, wait_s=wait_s(args)))
         with session:
-            show = (lambda line: print(line, file=sys.stderr)) if args.json else print
+            show = shown_on(sys.stderr if args.json else sys.stdout)
             show(f"you: {args.instruction}")
             result = converse(session, answers, args.timeout, show)
-        if out_dir is not None and result.executed and result.run_id:
-            copy_recording(talk.client, result.run_id, out_dir, show)
-    if out_dir is not None:
-        write_outputs(result, out_dir, show)
+        if out_dir is not None:
+            within(deadline, f"writing --out {args.out}",
+                   lambda: save_outputs(talk.client, result, out_dir, show,
+                                        token=session.link.token), timeout=args.timeout)
     if args.json:
         print_json(result_document(result))
     return exit_status(result, execute=not args.no_execute)
@@ -90,8 +93,15 @@ def exit_status(result: SessionResult, *, execute: bool = True, prog: str = "ses
     not accepted, 1 a failure of the system); the reason goes to stderr."""
     ended = outcome(result, execute=execute)
     if ended.status:
-        print(f"specrepair {prog}: {ended.reason}", file=sys.stderr)
+        print(f"specrepair {prog}: {terminal_text(ended.reason, one_line=True)}",
+              file=sys.stderr)
     return ended.status
+
+
+def shown_on(stream):
+    """A function that prints one line of the session on ``stream``: the user's and the
+    robot's words are shown as text, never acted on by the terminal (``terminal_text``)."""
+    return lambda line: print(terminal_text(line, one_line=True), file=stream)
 
 
 def wait_s(args: argparse.Namespace) -> float:
@@ -171,53 +181,108 @@ def _ask(question: Question) -> str:
     """The answer typed at the terminal: to a which-question in the user's words, else yes/no."""
     which = question.which
     while True:
-        print(f"{question.text}{'' if which else ' [yes/no]'} ", end="", file=sys.stderr,
-              flush=True)
-        line = sys.stdin.readline()
+        print(f"{terminal_text(question.text, one_line=True)}{'' if which else ' [yes/no]'} ",
+              end="", file=sys.stderr, flush=True)
+        line = read_line()
         if not line:
             raise CommandError("no answer on standard input (use --answer TEXT)", status=1)
         if line.strip() or not which:  # an empty reply to a yes/no question is unclear
             return line.strip() or "unclear"
 
 
+OUT_FILES = ("transcript.json", "spec.structuredslugs", "controller.json", "controller.dot",
+             "report.html")
+
+
 def _out_dir(path: str) -> Path:
+    """``--out DIR``, made if missing and checked before the session starts: nothing but a
+    regular file in the way of the files it will hold (status 2, one line)."""
+    from common.files import InTheWay, OutputDirectory, OutputFileError
     out = Path(path).resolve()
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CommandError(f"cannot create --out {path}: {exc}") from None
+        with OutputDirectory(out) as directory:
+            directory.check_in_the_way(*OUT_FILES)
+    except InTheWay as exc:
+        raise CommandError(f"--out: {exc}") from None
+    except OutputFileError as exc:
+        raise CommandError(f"--out: {exc}", status=1) from None
     return out
 
 
-def copy_recording(client: BusClient, run_id: str, out: Path, show) -> None:
-    """The run's video and final PNG, from the robot's own directory into ``out``."""
+def within(deadline: float, what: str, work, *, timeout: float) -> None:
+    """Run ``work()`` and return once it is done, or fail (status 1) at ``deadline`` whatever
+    it is waiting for (a file system that does not answer): ``--timeout`` bounds the session,
+    its files included. ``work``'s own CommandError or OSError is raised here."""
+    import threading
+
+    failure: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            work()
+        except BaseException as exc:  # handed to the caller's thread
+            failure.append(exc)
+
+    thread = threading.Thread(target=run, name="session-out", daemon=True)
+    thread.start()
+    thread.join(max(0.0, deadline - time.monotonic()))
+    if thread.is_alive():
+        raise CommandError(f"{what} did not finish within the --timeout of {timeout:g} s",
+                           status=1)
+    if failure:
+        raise failure[0]
+
+
+def save_outputs(client: BusClient, result: SessionResult, out: Path, show, *,
+                 token: str | None = None) -> None:
+    """The recording (when the run made one; fetched with the session's ``token``) and the
+    session's files, into ``out``."""
+    from common.files import InTheWay, OutputDirectory, OutputFileError
     try:
-        fetch_recording(client, run_id, out)
+        with OutputDirectory(out) as directory:
+            directory.check_in_the_way(*OUT_FILES)
+            if result.executed and result.run_id:
+                copy_recording(client, result.run_id, directory, show, token=token)
+            write_outputs(result, directory, show)
+    except InTheWay as exc:
+        raise CommandError(f"--out: {exc}") from None
+    except OutputFileError as exc:
+        raise CommandError(f"--out: {exc}", status=1) from None
+
+
+def copy_recording(client: BusClient, run_id: str, out, show, *,
+                   token: str | None = None) -> None:
+    """The run's video and final PNG, from the robot's own directory into ``out`` (an
+    ``OutputDirectory``)."""
+    try:
+        fetch_recording(client, run_id, out, token=token)
     except RecordingUnavailable as exc:
         show(f"note: no recording copied: {exc}")
 
 
-def write_outputs(result: SessionResult, out: Path, show) -> list[Path]:
+def write_outputs(result: SessionResult, out, show) -> list[Path]:
     """transcript.json, spec.structuredslugs, controller.json and controller.dot (the whole
     controller), and report.html (``common.report``), beside the recording's video and
-    final PNG (copied from the robot by ``copy_recording``)."""
+    final PNG (copied from the robot by ``copy_recording``), into ``out``: a directory's path
+    or an ``OutputDirectory`` (``common.files``: nothing in the way is opened or followed)."""
+    from common.files import OutputDirectory
     from common.report import controller_file, session_page
 
-    written = [out / "transcript.json", out / "spec.structuredslugs"]
-    written[0].write_text(json.dumps(result_document(result), indent=1) + "\n")
-    written[1].write_text(result.spec)
+    if not isinstance(out, OutputDirectory):
+        with OutputDirectory(out) as directory:
+            return write_outputs(result, directory, show)
+    written = [out.write("transcript.json", json.dumps(result_document(result), indent=1)
+                         + "\n"),
+               out.write("spec.structuredslugs", result.spec)]
     if result.controller is not None:
-        path = out / "controller.json"
-        path.write_bytes(msgspec.json.format(msgspec.json.encode(result.controller)) + b"\n")
-        written.append(path)
-        path = out / "controller.dot"
-        path.write_text(controller_file(result))
-        written.append(path)
-    media = sorted(p.name for p in out.iterdir() if p.suffix in (".mp4", ".png", ".gif"))
+        written.append(out.write("controller.json", msgspec.json.format(
+            msgspec.json.encode(result.controller)) + b"\n"))
+        written.append(out.write("controller.dot", controller_file(result)))
+    media = sorted(name for name in out.names()
+                   if Path(name).suffix in (".mp4", ".png", ".gif") and not name.startswith("."))
     if result.executed and not media:
-        show(f"note: the robot wrote no video or PNG into {out}")
-    report = out / "report.html"
-    report.write_text(session_page(result, media=media))
-    written.append(report)
-    show(f"wrote {', '.join(p.name for p in written + [out / m for m in media])} in {out}")
+        show(f"note: the robot wrote no video or PNG into {out.path}")
+    written.append(out.write("report.html", session_page(result, media=media)))
+    show(f"wrote {', '.join(p.name for p in written + [out.path / m for m in media])} "
+         f"in {out.path}")
     return written

@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from services.cli.errors import CommandError
-from services.cli.output import print_json
+from services.cli.output import print_json, terminal_text
 from services.dialog.store import SessionStore, StoreError, default_path
 
 
@@ -53,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
         when = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(s["started_at"]))
         outcome = ("complete" if s["task_complete"] else "executed" if s["executed"]
                    else s["verdict"] or s["state"])
-        print(f"{s['id']}  {when}  {s['scene'] or '-':12}  {outcome:13}  {s['instruction']}")
+        print(terminal_text(f"{s['id']}  {when}  {s['scene'] or '-':12}  {outcome:13}  "
+                            f"{s['instruction']}", one_line=True))
     return 0
 
 
@@ -61,11 +62,13 @@ def _show(session: dict, as_json: bool) -> None:
     if as_json:
         print_json(session)
         return
-    print(f"session {session['id']}: {session['state']}, verdict {session['verdict']}, "
-          f"executed {session['executed']}, task complete {session['task_complete']}")
+    def show(line: str) -> None:  # the store is shared: its text is shown, never obeyed
+        print(terminal_text(line, one_line=True))
+    show(f"session {session['id']}: {session['state']}, verdict {session['verdict']}, "
+         f"executed {session['executed']}, task complete {session['task_complete']}")
     for line in session["transcript"]:
-        print(f"  {line['speaker']}: {line['text']}")
+        show(f"  {line['speaker']}: {line['text']}")
     for asked in session.get("clarifications", []):
         answer = f"answered {asked['answer']!r}" if asked["answer"] else "not answered"
         chosen = f", chose {asked['chosen']}" if asked["chosen"] else ""
-        print(f"  which {asked['phrase']!r} ({', '.join(asked['candidates'])}): {answer}{chosen}")
+        show(f"  which {asked['phrase']!r} ({', '.join(asked['candidates'])}): {answer}{chosen}")

@@ -40,6 +40,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_speak(args: argparse.Namespace) -> int:
+    from common.files import OutputFileError, write_file
     from services.dialog.speech_out import SpeechError, resolve_voice, synthesize
 
     if not args.text.strip():
@@ -50,9 +51,11 @@ def run_speak(args: argparse.Namespace) -> int:
     try:
         voice = resolve_voice(args.voice)
         data = synthesize(args.text, voice=voice)
-        out.write_bytes(data)
+        write_file(out, data)
     except SpeechError as exc:
         raise CommandError(str(exc), status=1) from None
+    except OutputFileError as exc:
+        raise CommandError(str(exc)) from None
     except OSError as exc:
         raise CommandError(f"cannot write {out}: {exc}") from None
     if args.json:

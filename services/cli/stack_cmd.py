@@ -146,7 +146,7 @@ def run_up(args: argparse.Namespace) -> int:
     local.supervise(stop.is_set, progress=_progress)
     stopped = local.stop()
     _progress(f"stopped {', '.join(stopped) or 'nothing'}")
-    return 0
+    return stop.status  # 130 after Ctrl-C, as every command
 
 
 def _up_detached(args: argparse.Namespace) -> int:

@@ -134,17 +134,22 @@ def _write(path: str | None, strategy, what: str, outcome) -> None:
         print(f"specrepair synth: no {what} to write: the spec is {verdict}", file=sys.stderr)
         return
     import msgspec
+
+    from common.files import OutputFileError, write_file
     try:
-        with open(path, "wb") as handle:
-            handle.write(msgspec.json.encode(strategy))
+        write_file(path, msgspec.json.encode(strategy))
+    except OutputFileError as error:
+        raise CommandError(f"the {what}: {error}") from None
     except OSError as error:
         raise CommandError(f"cannot write {what} to {path!r}: {error}") from None
 
 
 def _print_text(document: dict) -> None:
+    from services.cli.output import terminal_text
     print(f"{document['verdict']} ({document['seconds']:.3f} s)")
-    for c in document.get("core", []):
-        print(f"  core: [{c['section']}] {c['formula']}  # {c['source']}")
+    for c in document.get("core", []):  # (the formulas and their sources come from the file)
+        print(terminal_text(f"  core: [{c['section']}] {c['formula']}  # {c['source']}",
+                            one_line=True))
     if document.get("core_minimal") is False:
         print("  (the core is not minimal: the time limit cut its search short)")
     for a in document.get("assumptions", []):
