@@ -416,7 +416,15 @@ def outcome(result: SessionResult, *, execute: bool = True) -> Outcome:
     """0 when the task was done (without execution: when a plan was found); 2 when the robot
     could not understand or accept the instruction (not understood, called off, impossible as
     stated); 1 when the system failed (a service lost or out of time, a run that did not
-    finish the task)."""
+    finish the task, a session the dialog could not store: "not saved: ...")."""
+    ended = _outcome(result, execute=execute)
+    if result.not_saved:
+        return Outcome(1, "; ".join(filter(None, [ended.reason,
+                                                  f"not saved: {result.not_saved}"])))
+    return ended
+
+
+def _outcome(result: SessionResult, *, execute: bool) -> Outcome:
     last = next((t.text for t in reversed(result.transcript) if t.speaker == "robot"
                  and t.text != "The session is over."), "no reason given")
     if result.problems:
@@ -451,4 +459,5 @@ def result_document(result: SessionResult) -> dict:
         "final_world": msgspec.to_builtins(result.final_world) if result.final_world else None,
         "problems": list(result.problems),
         "clarifications": msgspec.to_builtins(result.clarifications),
+        "not_saved": result.not_saved,
     }

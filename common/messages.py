@@ -20,6 +20,7 @@ from common.strategy import Controller, CounterStrategy, StrategyExcerpt
 SessionId = Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
 RunId = Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
 SessionToken = Annotated[str, Meta(min_length=22, max_length=128, pattern=r"^[A-Za-z0-9_-]+$")]
+TokenHash = Annotated[str, Meta(pattern=r"^[0-9a-f]{64}$")]
 # A file of a recording: a plain name (no path, no leading dot).
 FileName = Annotated[str, Meta(min_length=1, max_length=128,
                                pattern=r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$")]
@@ -125,6 +126,9 @@ class SessionResult(msgspec.Struct, frozen=True, kw_only=True):
     run_id: RunId | None = None
     # The user called the session off ("never mind") when asked; nothing was done.
     cancelled: bool = False
+    # Why the session could not be kept in the dialog's store (a full disk), when it could not:
+    # the command then says "not saved: ..." and exits 1.
+    not_saved: ShortText | None = None
 
 
 class Say(msgspec.Struct, frozen=True, kw_only=True):
@@ -325,6 +329,9 @@ class ExecuteRequest(msgspec.Struct, frozen=True, kw_only=True):
     # What the recording's captions show of the dialog that led to the run: the instruction,
     # each question and its answer, in order (the robot adds the action it is doing).
     captions: Annotated[list[CaptionLine], Meta(max_length=MAX_CAPTION_LINES)] = []
+    # The SHA-256 (hex) of the session's token, when the session has one: the robot keeps it
+    # with the recording and serves the recording only to a request with that token.
+    token_hash: TokenHash | None = None
 
 
 class ExecuteReply(msgspec.Struct, frozen=True, kw_only=True):
@@ -354,6 +361,9 @@ class RecordingRequest(msgspec.Struct, frozen=True, kw_only=True):
     run_id: RunId
     name: FileName | None = None
     offset: Annotated[int, Meta(ge=0)] = 0
+    # The token of the session the run was for (``Utterance.token``); a recording made for a
+    # session with a token is served only with it.
+    token: SessionToken | None = None
 
 
 class RecordedFile(msgspec.Struct, frozen=True, kw_only=True):

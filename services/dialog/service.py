@@ -38,6 +38,7 @@ events; a speaker thread turns each Say's text into speech and publishes it, in 
 from __future__ import annotations
 
 import concurrent.futures
+import dataclasses
 import heapq
 import itertools
 import logging
@@ -106,6 +107,7 @@ class Dialog:
         # them is not sent (it could only time out) but retried as for no reply.
         self.lost: set[str] = set()
         self._scheduled: dict[str, Call] = {}  # session id -> its call waiting for a retry
+        self._not_saved: dict[str, str] = {}   # session id -> why a record could not be stored
 
     # --- events in (any thread) -------------------------------------------------------
 
@@ -322,6 +324,7 @@ class Dialog:
                 break
             del self.sessions[oldest]
             self._owners.pop(oldest, None)  # the store still knows it
+            self._not_saved.pop(oldest, None)
         return session
 
     # --- actions out --------------------------------------------------------------------
@@ -329,15 +332,22 @@ class Dialog:
     def _apply(self, session: Session, actions: list[Action]) -> None:
         # The last thing said before the session waits for the user says so.
         last_speak = max((i for i, a in enumerate(actions) if isinstance(a, Speak)), default=-1)
-        for index, action in enumerate(actions):
+        for action in actions:  # stored first, so that "done" can tell whether it all was
             if isinstance(action, Record):
                 self._record(session.id, action)
+        for index, action in enumerate(actions):
+            if isinstance(action, Record):
+                continue
             elif isinstance(action, Speak):
                 self._say(session.id, action, awaiting_reply=index == last_speak
                           and action.kind != "done" and session.awaiting_reply)
             elif isinstance(action, Call):
                 if isinstance(action.request, ExecuteRequest):
                     self._runs[action.request.run_id] = session.id
+                    # the recording is the session's: the robot serves it only with its token
+                    owner = self._owner(session.id)[1]
+                    action = dataclasses.replace(action, request=msgspec.structs.replace(
+                        action.request, token_hash=owner or None))
                 if action.delay_s > 0:
                     self._scheduled[session.id] = action
                     self._later(action.delay_s, ev.RetryDue(session.id, action))
@@ -388,8 +398,10 @@ class Dialog:
             return
         try:
             self.store.write(session_id, record.kind, record.data)
-        except Exception:
+        except Exception as exc:
             log.exception("could not store a %s record of session %s", record.kind, session_id)
+            self._not_saved.setdefault(session_id, " ".join(
+                f"the session store {self.store.path} failed: {exc}".split())[:500])
 
     def _say(self, session_id: str, speak: Speak, *, awaiting_reply: bool = False) -> None:
         seq = next(self._seq.setdefault(session_id, itertools.count()))
@@ -397,8 +409,11 @@ class Dialog:
             self._speaker = threading.Thread(target=self._speak_loop, name="dialog-speaker",
                                              daemon=True)
             self._speaker.start()
+        result = speak.result
+        if result is not None and session_id in self._not_saved:
+            result = msgspec.structs.replace(result, not_saved=self._not_saved.pop(session_id))
         self._says.put(Say(session_id=session_id, kind=speak.kind, text=speak.text, seq=seq,
-                           assumption=speak.assumption, result=speak.result,
+                           assumption=speak.assumption, result=result,
                            clarification=speak.clarification, awaiting_reply=awaiting_reply))
 
     def _reply(self, session_id: str, kind: str, text: str) -> None:

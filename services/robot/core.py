@@ -221,7 +221,8 @@ class RobotCore:
         if request.record:
             try:
                 recorder = recording.start_recording(self.recordings, request.run_id,
-                                                     VIDEO_WIDTH, VIDEO_HEIGHT)
+                                                     VIDEO_WIDTH, VIDEO_HEIGHT,
+                                                     token_hash=request.token_hash)
             except RecordingError as exc:
                 return ExecuteReply(accepted=False, run_id=request.run_id, reason=str(exc))
             try:

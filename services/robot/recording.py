@@ -10,6 +10,8 @@ The newest ``KEEP_RECORDINGS`` runs are kept; older ones are removed when a new 
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import hmac
 import logging
 import os
 import queue
@@ -99,8 +101,31 @@ def read_chunk(root: Path, run_id: str, name: str, offset: int,
     return RecordingReply(run_id=run_id, name=name, offset=offset, size=info.st_size, data=data)
 
 
+OWNER_FILE = ".owner"   # the SHA-256 of the session's token (a leading dot: never served)
+
+
+def check_token(root: Path, run_id: str, token: str | None) -> None:
+    """RecordingError unless ``token`` is the token of the session ``run_id`` was recorded
+    for (a run recorded for a session without one is served to anyone who may ask)."""
+    directory = run_directory(root, run_id)
+    try:
+        fd = os.open(directory / OWNER_FILE, os.O_RDONLY | os.O_NOFOLLOW)
+    except FileNotFoundError:
+        return
+    except OSError:
+        raise RecordingError(f"no recording of run {run_id!r}") from None
+    with os.fdopen(fd, "rb") as file:
+        owner = file.read(200).decode("ascii", "replace").strip()
+    given = hashlib.sha256(token.encode()).hexdigest() if token else ""
+    if not hmac.compare_digest(given, owner):
+        # the same answer as for no recording at all: a stranger learns nothing of the run
+        raise RecordingError(f"no recording of run {run_id!r} for this session's token")
+
+
 def answer(root: Path, request: RecordingRequest) -> RecordingReply:
-    """What ``specrepair/robot/v1/recording`` answers: the listing, or one chunk."""
+    """What ``specrepair/robot/v1/recording`` answers: the listing, or one chunk (only with
+    the token of the session the run was recorded for, ``check_token``)."""
+    check_token(root, request.run_id, request.token)
     if request.name is None:
         return RecordingReply(run_id=request.run_id, files=list_files(root, request.run_id))
     return read_chunk(root, request.run_id, request.name, request.offset)
@@ -171,9 +196,11 @@ class Recorder:
         log.info("recorded %d frames to %s", self.frames, self.video_path)
 
 
-def start_recording(root: Path, run_id: str, width: int, height: int) -> Recorder:
+def start_recording(root: Path, run_id: str, width: int, height: int,
+                    token_hash: str | None = None) -> Recorder:
     """A Recorder for ``run_id`` in its own directory under ``root`` (0700), after pruning
-    old runs; RecordingError if it cannot be made."""
+    old runs, keeping ``token_hash`` (the session's token's SHA-256) as the run's owner;
+    RecordingError if it cannot be made."""
     directory = run_directory(root, run_id)
     try:
         root.mkdir(mode=0o700, parents=True, exist_ok=True)
@@ -182,6 +209,13 @@ def start_recording(root: Path, run_id: str, width: int, height: int) -> Recorde
             directory.unlink()
         with contextlib.suppress(FileExistsError):
             directory.mkdir(mode=0o700)
+        owner = directory / OWNER_FILE
+        with contextlib.suppress(FileNotFoundError):
+            owner.unlink()  # (a run id used again: the new session owns it)
+        if token_hash is not None:
+            fd = os.open(owner, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+            with os.fdopen(fd, "w") as file:
+                file.write(token_hash)
         return Recorder(directory, run_id, width, height)
     except OSError as exc:
         raise RecordingError(f"cannot record run {run_id!r}: {exc}") from None
