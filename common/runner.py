@@ -32,8 +32,8 @@ import zenoh
 
 from common import config as bus_config
 from common.client import watch_presence
-from common.codec import (ERROR_CODEC, Codec, DecodeError, publisher_options, reply_codec,
-                          request_codec, sample_codec)
+from common.codec import (ERROR_CODEC, Codec, ContractBroken, DecodeError, publisher_options,
+                          reply_codec, request_codec, sample_codec)
 from common.keys import alive_key, contract
 from common.messages import ErrorReply
 
@@ -86,7 +86,12 @@ class Publisher:
                           type(message).__name__, self.key)
                 return
             raise RuntimeError(f"publisher of {self.key} used before the service runs")
-        publisher.put(self.codec.encode(message), encoding=self.codec.encoding)
+        try:
+            data = self.codec.encode_checked(message)
+        except ContractBroken as exc:  # never sent for every subscriber to fail on
+            log.error("not published: %s", exc)
+            return
+        publisher.put(data, encoding=self.codec.encoding)
 
     @property
     def has_subscribers(self) -> bool:
@@ -117,14 +122,18 @@ class _Queryable:
             payload = query.payload
             request = self.requests.decode(payload.to_bytes() if payload is not None else b"{}")
             reply = self.handler(request)
-            query.reply(query.key_expr, self.replies.encode(reply), encoding=self.replies.encoding)
+            query.reply(query.key_expr, self.replies.encode_checked(reply),
+                        encoding=self.replies.encoding)
             with self._counting:
                 self.answered += 1
             return
         except DecodeError as exc:
-            error = ErrorReply(code="bad_request", message=str(exc), service=self.service)
+            error = ErrorReply(code="bad_request", message=str(exc)[:2000], service=self.service)
         except ServiceError as exc:
             error = ErrorReply(code=exc.code, message=exc.message[:2000], service=self.service)
+        except ContractBroken as exc:
+            log.error("%s", exc)
+            error = ErrorReply(code="internal", message=str(exc)[:2000], service=self.service)
         except Exception as exc:  # a handler's bug must not take the service down
             log.exception("handler of %s failed", self.key)
             error = ErrorReply(code="internal", message=f"{type(exc).__name__}: {exc}"[:2000],
