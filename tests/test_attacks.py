@@ -308,4 +308,5 @@ def test_the_whole_stack_under_attack_completes_a_recorded_session_unchanged(tmp
     assert done.result.executed and done.result.run_id
     assert not evil.exists()
     recorded = home / "recordings" / done.result.run_id
-    assert sorted(p.suffix for p in recorded.iterdir()) == [".mp4", ".png"]
+    assert sorted(p.suffix for p in recorded.iterdir() if p.name != ".owner") == [".mp4", ".png"]
+    assert (recorded / ".owner").is_file()  # the session's token's hash: only it fetches these
