@@ -252,6 +252,13 @@ class Service:
         self._presence.append(handler)
         return handler
 
+    def declared_keys(self) -> dict[str, list[str]]:
+        """The keys this service answers, subscribes to and publishes on, as it declared them
+        (what its access grants must cover)."""
+        return {"answer": [q.key for q in self._queryables],
+                "subscribe": [s.key for s in self._subscriptions],
+                "publish": [p.key for p in self._publishers]}
+
     def bad_input_counts(self) -> dict[str, int]:
         """Bad samples dropped per subscribed key, and bad requests per queryable."""
         counts = {s.key: s.bad.total for s in self._subscriptions}

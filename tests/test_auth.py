@@ -323,10 +323,10 @@ def test_every_service_s_interface_is_within_its_grants():
 
     for service in (dialog.build(speech=False), grounder.build(), perception.build(),
                     robot.build(), synth.build()):
-        granted = access.grants(service.name)
-        assert sorted(q.key for q in service._queryables) == granted["answer"], service.name
-        assert {s.key for s in service._subscriptions} <= set(granted["subscribe"]), service.name
-        assert {p.key for p in service._publishers} <= set(granted["publish"]), service.name
+        granted, declared = access.grants(service.name), service.declared_keys()
+        assert sorted(declared["answer"]) == granted["answer"], service.name
+        assert set(declared["subscribe"]) <= set(granted["subscribe"]), service.name
+        assert set(declared["publish"]) <= set(granted["publish"]), service.name
     assert access.grants("cli")["answer"] == [] and access.grants("cli")["publish"] == [
         keys.UTTERANCE]
     assert access.allowed("cli", "ask", keys.RECORDING)
