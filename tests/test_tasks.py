@@ -199,3 +199,13 @@ def test_the_two_tasks_goal_checks(name):
     done = Scene(name="done", task=name, objects=others + [placed])
     assert task.goal_unmet(scopes, done) == []
     assert len(task.goal_unmet(scopes, scene)) == 1
+
+
+def test_every_tasks_colour_can_be_drawn_and_seen():
+    """A colour is the task's (common.tasks); how a cube of it looks is the robot's to draw and
+    perception's to see: each needs every colour a task names."""
+    from services.perception.segmentation import COLOR_RANGES
+    from services.robot.world_model import CUBE_RGBA
+    for color in tasks.all_colors():
+        assert color in CUBE_RGBA, f"the robot cannot draw a {color} cube"
+        assert color in COLOR_RANGES, f"perception cannot see a {color} cube"
