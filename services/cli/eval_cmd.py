@@ -28,12 +28,15 @@ def _run_dev(args: argparse.Namespace) -> int:
     if args.json:
         print_json(result)
         return 0
-    print(f"development set {args.dev}: {result['correct']}/{result['total']} exact")
-    for tag_name, (right, total) in sorted(result["tags"].items()):
-        print(f"  {tag_name:<32} {right}/{total}")
+    print(f"development set {args.dev}: right {result['right']}/{result['total']}, "
+          f"safe {result['safe']}, wrong {result['wrong']}")
+    print(f"  {'tag':<24} {'right':>5} {'safe':>5} {'wrong':>5}")
+    for tag_name, row in sorted(result["tags"].items()):
+        print(f"  {tag_name:<24} {row['right']:>5} {row['safe']:>5} {row['wrong']:>5}")
     for miss in result["misses"]:
-        print(f"miss {miss['id']}: {miss['text']!r} got {miss['got']} expected {miss['expect']}"
-              + (f" (asked about {miss['asked']})" if miss["asked"] else ""))
+        print(f"{miss['outcome']} {miss['id']}: {miss['text']!r} got {miss['got']} expected "
+              f"{miss['expect']}" + (f" (asked about {miss['asked']})" if miss["asked"] else "")
+              + (f" ({'; '.join(miss['problems'])})" if miss["problems"] else ""))
     return 0
 
 

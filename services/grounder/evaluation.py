@@ -204,10 +204,26 @@ def _scopes_match(got: list[list[str]], expect: list[list[str]]) -> bool:
     return False
 
 
+def outcome(expect, got: list[list[str]], asked: bool, said: bool) -> str:
+    """``right``, ``safe`` or ``wrong`` of one development case (hard-dev's README): ``expect``
+    is the scopes, ``[]`` for nothing to do, or ``"ask"``. Right: the scopes equal the expected
+    ones (for "ask": no scopes, and a question or a stated problem); safe: no scopes where
+    steps were expected; wrong: any scopes that are not the expected ones."""
+    if expect == "ask":
+        return "right" if not got and (asked or said) else "safe" if not got else "wrong"
+    if not isinstance(expect, list):
+        raise ValueError(f"expect must be a list of scopes, [] or \"ask\", not {expect!r}")
+    if not expect:
+        return "right" if not got and not asked else "safe" if not got else "wrong"
+    if _scopes_match(got, expect):
+        return "right"
+    return "safe" if not got else "wrong"
+
+
 def score_dev(folder, model: DCGModel | None = None) -> dict:
-    """Score a development set in the crowd format: ``<folder>/*.jsonl`` lines with ``id``,
-    ``scene`` (a file in ``<folder>/scenes/``), ``text``, ``expect`` and ``tags``; per tag, with
-    the misses listed."""
+    """Score a development set: ``<folder>/*.jsonl`` lines with ``id``, ``scene`` (a file in
+    ``<folder>/scenes/``), ``text``, ``expect`` (scopes, ``[]`` or ``"ask"``) and a ``tag`` or
+    ``tags``; right / safe / wrong overall and per tag, the misses listed."""
     import json
     from pathlib import Path
     from common.files import read_text
@@ -218,20 +234,24 @@ def score_dev(folder, model: DCGModel | None = None) -> dict:
     if not lines:
         raise ValueError(f"{folder}: no *.jsonl cases")
     scenes: dict = {}
-    correct, misses, tags = 0, [], {}
+    counts = {"right": 0, "safe": 0, "wrong": 0}
+    misses, tags = [], {}
     for case in lines:
         if case["scene"] not in scenes:
             scenes[case["scene"]] = load_scene(str(folder / "scenes" / f"{case['scene']}.json"))
         result = analyze(case["text"], scenes[case["scene"]], model)
         got = [[s.action, s.arm, s.object] for s in result.steps]
-        ok = _scopes_match(got, case["expect"])
-        correct += ok
-        for tag_name in case.get("tags", []):
-            right, total = tags.get(tag_name, (0, 0))
-            tags[tag_name] = (right + ok, total + 1)
-        if not ok:
-            misses.append({"id": case["id"], "text": case["text"], "got": got,
-                           "expect": case["expect"],
+        verdict = outcome(case["expect"], got, bool(result.clarifications),
+                          bool(result.problems))
+        counts[verdict] += 1
+        names = case.get("tags") or ([case["tag"]] if case.get("tag") else [])
+        for tag_name in names:
+            row = tags.setdefault(tag_name, {"right": 0, "safe": 0, "wrong": 0})
+            row[verdict] += 1
+        if verdict != "right":
+            misses.append({"id": case["id"], "outcome": verdict, "text": case["text"],
+                           "got": got, "expect": case["expect"],
                            "asked": [c.span.words for c in result.clarifications],
                            "problems": result.problems[:3]})
-    return {"correct": correct, "total": len(lines), "tags": tags, "misses": misses}
+    return {**counts, "correct": counts["right"], "total": len(lines), "tags": tags,
+            "misses": misses}
