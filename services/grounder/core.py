@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import logging
 
+import msgspec
+
 from common import tasks
 from common.grounding import (ActionSymbol, GroundingSet, ObjectSymbol, RegionSymbol, Scope,
                               ScopeSymbol, SensorSymbol, Span)
@@ -22,6 +24,8 @@ from services.grounder.carrying import carry_to_destinations, onto_cubes
 from services.grounder.clarify import Resolver
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
+from services.grounder import meaning, understood
+from services.grounder import meaning, understood
 from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, WORD_CLASS
 from services.grounder.model import DCGModel, Walker, default_model
 from services.grounder.parsing import maximal, parse_text
@@ -48,6 +52,8 @@ class Analysis:
         self.problems: list[str] = []
         self.trees: list[Node] = []
         self.clarifications: list[Clarification] = []
+        self.exclusions: list = []      # meaning.Exclusion: what the user said not to do
+        self.nothing = False            # the instruction said only what not to do
 
 
 def analyze(text: str, scene: Scene, model: DCGModel | None = None,
@@ -56,13 +62,44 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None,
 
     ``choices`` are the user's answers to earlier clarification questions about its phrases."""
     model = model or default_model()
-    result = _analyze(text, scene, model, list(choices))
+    if len(text) > MAX_CHARS:
+        result = _grounded(text, scene, model, list(choices))
+        return result
+    world = World(scene)
+    reading = meaning.read(text, world, lambda words: _objects_of(words, scene, model))
+    result = _grounded(reading.text, _without(scene, reading.hidden), model, list(choices))
+    understood.apply(result, reading, world, scene)
+    return result
+
+
+def _grounded(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) -> Analysis:
+    result = _analyze(text, scene, model, choices)
     refined = _refinement_choices(result, scene)
     if refined:
         # "Take the cube nearest the left bin. It's the blue one.": the later sentence answers
         # what the earlier one left open.
-        result = _analyze(text, scene, model, list(choices) + refined)
+        result = _analyze(text, scene, model, choices + refined)
     return result
+
+
+def _objects_of(words: list[str], scene: Scene, model: DCGModel) -> list[str]:
+    """The objects a noun phrase may mean (all of them when it fits several)."""
+    result = _analyze("pick up " + " ".join(words), scene, model, [])
+    found = [o for o, _, _ in result.mentions]
+    for clarification in result.clarifications:
+        found += [c.object for c in clarification.candidates]
+    return list(dict.fromkeys(found))
+
+
+def _without(scene: Scene, hidden: list[str]) -> Scene:
+    """The scene without the cubes a selection took out ("everything except the red cubes"),
+    for reading what is left; a cube something rests on stays."""
+    resting = {o.on for o in scene.objects if getattr(o, "on", None)}
+    gone = {o for o in hidden if o not in resting}
+    if not gone:
+        return scene
+    return msgspec.structs.replace(scene, objects=[o for o in scene.objects
+                                                   if o.id not in gone])
 
 
 def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) -> Analysis:

@@ -164,7 +164,11 @@ REWRITES = {"pickup": ["pick", "up"], "pick-up": ["pick", "up"], "cannot": ["can
             "righthand": ["right", "hand"], "left-hand": ["left", "hand"],
             "right-hand": ["right", "hand"], "ontop": ["on", "top"], "onto": ["onto"],
             "u": ["you"], "ur": ["your"], "pls": ["please"], "plz": ["please"],
-            "thx": ["thanks"], "&": ["and"], "+": ["and"], "everything": ["all", "cubes"]}
+            "thx": ["thanks"], "isn't": ["is", "not"], "aren't": ["are", "not"],
+            "doesn't": ["does", "not"], "shouldn't": ["should", "not"],
+            "mustn't": ["must", "not"], "won't": ["will", "not"], "can't": ["can", "not"],
+            "you've": ["you", "have"], "i've": ["i", "have"], "we've": ["we", "have"],
+            "you're": ["you", "are"], "colour": ["color"], "colours": ["colors"], "&": ["and"], "+": ["and"], "everything": ["all", "cubes"]}
 
 
 # Several words people type for one: rewritten before tagging, longest first.

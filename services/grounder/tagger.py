@@ -43,12 +43,12 @@ def normalize(text: str) -> str:
     return text
 
 
-def tokenize(text: str) -> list[str]:
+def tokenize(text: str, keep: frozenset = frozenset()) -> list[str]:
     """Word and punctuation tokens of a normalized text; any other symbol is its own token.
 
     Contractions and run-together or hyphenated forms become the words they stand for
     ("it's" -> it is, "left-most" -> leftmost, "thecenter" -> the center), and several words
-    for one become that one ("get rid of" -> remove)."""
+    for one become that one ("get rid of" -> remove). A word in ``keep`` is never split."""
     raw = _TOKEN.findall(normalize(text[:MAX_CHARS]))
     out: list[str] = []
     for token in raw:
@@ -58,7 +58,8 @@ def tokenize(text: str) -> list[str]:
             out.append(token[:-2])
         elif token in ('"', "'", "(", ")", "[", "]", "*", "_", "~", "`"):
             continue  # quoting and emphasis carry no words
-        elif token not in LEXICON and (parts := split_run_together(token)) is not None:
+        elif token not in LEXICON and token not in keep and \
+                (parts := split_run_together(token)) is not None:
             out.extend(parts)
         else:
             out.append(token)

@@ -1,0 +1,132 @@
+"""Act only on what was understood.
+
+After the grammar and the model have read the positive instruction (``meaning.read`` took out
+what not to do), the steps are kept only when nothing the robot did not understand could change
+them:
+
+- an excluded cube is never picked up, an excluded bin never dropped into, an excluded hand
+  never used (the steps are planned with the other hand); a step that would is not taken, and
+  the robot says why;
+- a word it does not know, or a "not" / "except" / correction it could not read, makes it ask
+  "I don't know what 'mean' means here. Should I put the red cube in the left bin?" instead of
+  going by the rest;
+- a correction it could not place, or a stack it cannot tell, is said the same way.
+
+Words that carry nothing ("um", "please", "okay so") were dropped before and never stop it.
+"""
+
+from __future__ import annotations
+
+from common.scenes import Scene
+from services.grounder.meaning import FILLERS, Reading
+from services.grounder.plan import build_steps
+from services.grounder.references import describe
+from services.grounder.symbols import World
+from services.grounder.telling import plan_sentence
+
+# Words that change what is done when the robot cannot place them.
+_CHANGES_MEANING = frozenset({"not", "never", "no", "except", "without", "instead", "mean",
+                              "meant", "actually", "rather", "apart", "besides", "neither",
+                              "nor", "unless", "ignore", "scratch", "sorry"})
+# Words after which an unknown word stands where a verb would ("please zorp the red cube").
+_BEFORE_A_VERB = frozenset({",", ".", "and", "then", "please", "now", "so", "to", "can", "could",
+                            "would", "will", "should", "must", "you", "just", "also", "ok",
+                            "okay", "first", "next", "finally", "i", "we"})
+_STARTS_A_PHRASE = frozenset({"the", "a", "an", "it", "them", "this", "that", "these", "those",
+                              "all", "both", "each", "every", "your", "my", "one"})
+
+
+def apply(result, reading: Reading, world: World, scene: Scene) -> None:
+    """Change ``result`` (a ``core.Analysis``) to what the robot may do: see the module."""
+    result.exclusions = list(reading.exclusions)
+    if reading.nothing:
+        result.nothing = True
+        result.steps, result.clauses, result.clarifications = [], [], []
+        result.problems = []
+        return
+    if reading.problems:
+        result.problems = list(dict.fromkeys(reading.problems + result.problems))
+        result.steps, result.clarifications = [], []
+        return
+    hands = [e for e in reading.exclusions if e.hand]
+    if hands and result.steps:
+        _other_hand(result, hands[0], world)
+    if result.steps:
+        conflict = _conflicts(result.steps, reading, world)
+        if conflict:
+            result.problems.append(conflict)
+            result.steps = []
+            return
+    unread = _unread_words(result)
+    if unread and (result.steps or result.clarifications):
+        words = ", ".join(repr(w) for w in unread[:3])
+        if result.steps:
+            question = (f"I don't know what {words} means here. Should I "
+                        f"{plan_sentence(result.steps, world)}? If so, say it that way")
+        else:
+            question = (f"I don't know what {words} means here, so I won't guess: tell me "
+                        f"again in other words")
+        result.problems = [p for p in result.problems if not p.startswith("I don't know the "
+                                                                          "word")]
+        result.problems.insert(0, question)
+        result.steps, result.clarifications = [], []
+
+
+def _other_hand(result, exclusion, world: World) -> None:
+    """Plan again with the other hand, unless a clause named the excluded one."""
+    other = "left" if exclusion.hand == "right" else "right"
+    if any(clause.hand == exclusion.hand for clause in result.clauses):
+        result.problems.append(f"you told me to use my {exclusion.hand} hand and also "
+                               f"{exclusion.phrase!r}: which hand should I use?")
+        result.steps = []
+        return
+    for clause in result.clauses:
+        clause.hand = other
+    from services.grounder.core import impossible_steps
+    steps = build_steps(result.clauses, world)
+    refusals = impossible_steps(steps, world)
+    if any(step.arm == exclusion.hand for step in steps) or refusals:
+        result.problems.append(f"I can't do it all with my {other} hand alone, and you said "
+                               f"{exclusion.phrase!r}")
+        result.steps = []
+        return
+    result.steps = steps
+
+
+def _conflicts(steps, reading: Reading, world: World) -> str | None:
+    for exclusion in reading.exclusions:
+        for step in steps:
+            if step.action == "pickup" and step.object in exclusion.cubes:
+                return (f"you said {exclusion.phrase!r}, but to do the rest I would have to "
+                        f"pick up {describe(world, step.object)}: tell me again what to do")
+            if step.action == "drop" and step.object in exclusion.bins:
+                return (f"you said {exclusion.phrase!r}, but to do the rest I would have to "
+                        f"drop a cube in {describe(world, step.object)}: tell me again what to "
+                        f"do")
+            if exclusion.hand is not None and step.arm == exclusion.hand:
+                return f"you said {exclusion.phrase!r}, but I would need my {step.arm} hand"
+    return None
+
+
+def _unread_words(result) -> list[str]:
+    """Words of the instruction the robot could not read and that may change what it does: a
+    "not", an "except", a correction marker, or an unknown word where a verb would be (first in
+    its clause, or before a noun phrase: "zorp the red cube"). An unknown word elsewhere
+    ("the second red block counting from your left") is said, but does not stop the robot."""
+    out = []
+    for tree in result.trees:
+        leaves = [leaf.token for leaf in tree.leaves() if leaf.token is not None]
+        for k, token in enumerate(leaves):
+            if token.text in FILLERS:
+                continue
+            if token.canonical in _CHANGES_MEANING or token.text in _CHANGES_MEANING:
+                out.append(token.text)
+                continue
+            if token.how != "unknown":
+                continue
+            before = leaves[k - 1].canonical if k else "."
+            after = leaves[k + 1].canonical if k + 1 < len(leaves) else "."
+            if before in _BEFORE_A_VERB or after in _STARTS_A_PHRASE or token.text.endswith(
+                    "n't"):
+                out.append(token.text)
+    return list(dict.fromkeys(out))
