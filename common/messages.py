@@ -216,6 +216,12 @@ class GroundReply(msgspec.Struct, frozen=True, kw_only=True):
     # Phrases the robot must ask about before it can act, in instruction order. When there are
     # any, nothing is grounded (no scopes, no spec): the robot asks, never guesses.
     clarifications: Annotated[list[Clarification], Meta(max_length=64)] = []
+    # What the robot will do, in its own words made from the grounding ("put the blue cube in
+    # the left bin, then put the red cube on the blue cube"); empty when it has no steps.
+    plan: ShortText = ""
+    # The instruction said only what not to do ("don't move any of the cubes"): nothing to do,
+    # and that is understood (no scopes, no problems).
+    nothing_to_do: bool = False
 
 
 # --- synth -----------------------------------------------------------------------------------

@@ -35,6 +35,7 @@ def result_document(reply) -> dict:
             "references": dict(reply.references),
             "problems": list(reply.problems),
             "clarifications": [msgspec.to_builtins(c) for c in reply.clarifications],
+            "plan": reply.plan, "nothing_to_do": reply.nothing_to_do,
             "grounding": msgspec.to_builtins(reply.grounding)}
 
 
@@ -51,6 +52,8 @@ def _model(args):
 
 def _print_human(reply, out=None) -> None:
     out = sys.stdout if out is None else out  # (the stdout of now, not of the import)
+    if reply.plan:
+        print(terminal_text(f"# {reply.plan}", one_line=True), file=out)
     for scope in reply.scopes:
         print(f"{scope.action:<7} {scope.gripper:<6} {scope.object}", file=out)
     for problem in reply.problems:  # (they quote the instruction's words)
@@ -121,7 +124,7 @@ def _run(args: argparse.Namespace) -> int:
         _print_human(reply)
     # as for `session`: 2 for an instruction it could not understand (nothing to do and nothing
     # to ask about), with the reason on stderr; a phrase to ask about is understood so far
-    if reply.scopes or reply.clarifications:
+    if reply.scopes or reply.clarifications or reply.nothing_to_do:
         return 0
     reason = reply.problems[0] if reply.problems else "nothing to pick up, drop or stack"
     print(f"specrepair ground: not understood: {terminal_text(reason, one_line=True)}",

@@ -314,6 +314,9 @@ class Session:
         if reply.clarifications:
             return self._ask_which(reply.clarifications[0])
         actions = self._settle_choices(reply)
+        if reply.nothing_to_do and not reply.scopes:
+            self.execution.task_complete = True   # what was asked was only what not to do
+            return actions + self._finish(reply.plan or prompts.NOTHING_TO_DO)
         if not reply.scopes or not reply.spec.conjuncts:
             return actions + self._not_understood(reply.problems)
         self.plan.grounded = reply
@@ -526,7 +529,8 @@ class Session:
             bindings=bindings(self.plan.grounded, self.plan.controller), promises=list(self.plan.accepted),
             time_limit_s=self.limits.run_s, record=self.options.record_video,
             captions=caption_lines(self.plan.instruction, self.questions.clarifications, self.questions.prompts))
-        return (self._info(prompts.starting(self.plan.instruction))
+        plan = self.plan.grounded.plan if self.plan.grounded is not None else ""
+        return (self._info(prompts.starting(plan))
                 + self._set_state("starting_execution")
                 + self._call("robot", keys.EXECUTE, request, self.limits.execute_s))
 
@@ -545,7 +549,7 @@ class Session:
             self.execution.final_world = status.final_world
         if status.state == "done":
             self.execution.task_complete = True
-            return self._finish(prompts.FINISHED)
+            return self._finish(prompts.finished(self.execution.final_world))
         if status.state == "stale_plan" and self.execution.runs <= self.limits.max_replans:
             self.plan.replanning = True  # ground again (same choices) in the world seen now
             return (self._info(prompts.replanning())

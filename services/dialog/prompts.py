@@ -460,12 +460,15 @@ def refusal(refused: Sequence[Assumption], statements: Sequence[str], goal: str 
 # The session's sentences
 # ---------------------------------------------------------------------------------------------
 
-def starting(instruction: str) -> str:
-    """"Okay, I'll pick up the blue cube, then drop it in my right bin."."""
-    parts = [as_action(p) for p in re.split(r"[.;!?]+", instruction) if tidy(p)]
-    if not parts:
+def starting(plan: str) -> str:
+    """"Okay, I'll put the blue cube in the right bin." — from the grounding's own words for its
+    steps (``GroundReply.plan``), never from what the user typed."""
+    if not tidy(plan):
         return "Okay, I'm starting."
-    return sentence("Okay, I'll " + ", then ".join(parts))
+    return sentence("Okay, I'll " + to_robot_person(tidy(plan)))
+
+
+NOTHING_TO_DO = "Okay, I won't do anything."
 
 
 def guaranteed_not_executed() -> str:
@@ -473,6 +476,26 @@ def guaranteed_not_executed() -> str:
 
 
 FINISHED = "Done: the task is complete."
+
+
+def finished(world: Scene | None) -> str:
+    """"Done: the task is complete. The blue cube is on the green cube and ..."."""
+    where = where_things_are(world) if world is not None else ""
+    return f"{FINISHED} {where}" if where else FINISHED
+
+
+def where_things_are(world: Scene) -> str:
+    """Where the cubes that are not simply on the table ended: "The blue cube is on the green
+    cube and the red cube is in the left bin."; "" when every cube is on the table."""
+    placed = []
+    for cube in world.cubes:
+        if cube.in_ is not None:
+            placed.append(f"{default_phrase(cube.id, world)} is in "
+                          f"{default_phrase(cube.in_, world)}")
+        elif cube.on is not None:
+            placed.append(f"{default_phrase(cube.id, world)} is on "
+                          f"{default_phrase(cube.on, world)}")
+    return sentence(_join(placed)) if placed else ""
 
 
 def failed(state: str, message: str) -> str:

@@ -24,8 +24,8 @@ from services.grounder.carrying import carry_to_destinations, onto_cubes
 from services.grounder.clarify import Resolver
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
-from services.grounder import meaning, understood
-from services.grounder import meaning, understood
+from services.grounder import exclusions, meaning, understood
+from services.grounder import exclusions, meaning, understood
 from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, WORD_CLASS
 from services.grounder.model import DCGModel, Walker, default_model
 from services.grounder.parsing import maximal, parse_text
@@ -34,6 +34,7 @@ from services.grounder.plan import (Clause, Step, build_steps, clause_hand, clau
 from services.grounder.references import describe, referring_expressions
 from services.grounder.symbols import World
 from services.grounder.tagger import MAX_CHARS
+from services.grounder.telling import plan_sentence
 from services.grounder.templates import build_spec, foreign_propositions, write_spec
 
 log = logging.getLogger(__name__)
@@ -591,9 +592,14 @@ def ground(text: str, world: Scene, model: DCGModel | None = None,
     if result.clarifications:
         return GroundReply(task=world.task, clarifications=result.clarifications[:64])
     w = World(world)
+    if result.nothing:
+        return GroundReply(task=world.task, nothing_to_do=True,
+                           plan=exclusions.nothing_sentence(result.exclusions, w)[:2000])
     scopes = [Scope(action=s.action, gripper=s.arm, object=s.object) for s in result.steps]
     spec = build_spec(result.steps, world, name=f"{world.name}: {' '.join(text.split())[:200]}") \
         if result.steps else None
+    if spec is not None and result.exclusions:
+        spec = exclusions.with_exclusions(spec, result.exclusions, world)
     if spec is not None and (foreign := foreign_propositions(spec, world)):
         # Never send a spec over variables the scene's sensors do not define.
         log.error("spec names propositions that are not sensors of %s: %s", world.name, foreign)
@@ -611,7 +617,8 @@ def ground(text: str, world: Scene, model: DCGModel | None = None,
     return GroundReply(task=world.task, scopes=scopes, formulas=formulas,
                        spec=spec if spec is not None else GroundReply(task=world.task).spec,
                        spec_text=write_spec(spec) if spec is not None else "",
-                       grounding=grounding, references=references, problems=problems[:50])
+                       grounding=grounding, references=references, problems=problems[:50],
+                       plan=plan_sentence(result.steps, w)[:2000])
 
 
 def _span(node: Node) -> Span:

@@ -189,7 +189,7 @@ def format_table(table: dict) -> str:
 
 # ---- a development set of real people's instructions -----------------------------------------
 
-def _scopes_match(got: list[list[str]], expect: list[list[str]]) -> bool:
+def scopes_match(got: list[list[str]], expect: list[list[str]]) -> bool:
     """The multiset of scopes equals ``expect``, each ``*x`` arm bound to one arm throughout."""
     import itertools
     if len(got) != len(expect):
@@ -215,7 +215,7 @@ def outcome(expect, got: list[list[str]], asked: bool, said: bool) -> str:
         raise ValueError(f"expect must be a list of scopes, [] or \"ask\", not {expect!r}")
     if not expect:
         return "right" if not got and not asked else "safe" if not got else "wrong"
-    if _scopes_match(got, expect):
+    if scopes_match(got, expect):
         return "right"
     return "safe" if not got else "wrong"
 

@@ -245,9 +245,14 @@ def _find_correction(words: list[str]) -> tuple[int, int] | None:
         if words[i:i + 1] == ["make"] and not any(w in _NOUNS or w in COLOR_WORDS
                                                   for w in words[i + n:i + n + 4]):
             continue
-        content_before = [w for w in words[:i] if w not in (",", ".", "!", ";")]
+        start = i
+        while start > 0 and words[start - 1] in ("wait", ","):
+            start -= 1   # "wait, no, ...": the "wait" belongs to the marker
+        if words[start] == ",":
+            start += 1
+        content_before = [w for w in words[:start] if w not in (",", ".", "!", ";")]
         if content_before:
-            return i, i + n
+            return start, i + n
     return None
 
 
@@ -637,7 +642,7 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
         if np is None:
             return None
         cubes, bins = _split_kinds(objects_of(words[skip:np]), world)
-        return Exclusion(phrase=phrase, cubes=cubes, bins=bins), None, words[np:]
+        return Exclusion(phrase=phrase, cubes=cubes, bins=bins), words[skip:np], words[np:]
     if words[:1] == ["leave"]:
         np = _np_at(words, 1)
         if np is not None:
@@ -647,7 +652,7 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
                           ["be"], ["untouched"], ["there"]):
                 if tail[:len(still)] == still:
                     cubes, bins = _split_kinds(objects_of(words[1:np]), world)
-                    return Exclusion(phrase=phrase, cubes=cubes, bins=bins), None, \
+                    return Exclusion(phrase=phrase, cubes=cubes, bins=bins), words[1:np], \
                         tail[len(still):]
         return None
     # "X stays put", "X should stay where it is", "X should not go in the right bin"
@@ -779,18 +784,19 @@ _REMAINDER = (["whatever", "is", "left", "over"], ["whatever", "is", "left"],
 
 
 def _sorting_rules(words: list[str], world: World, reading: Reading) -> list[str]:
-    """Rules that say where each colour goes: every cube of the colour, to that bin."""
+    """Rules that say where each colour goes: every cube of the colour, to that bin; "the rest"
+    is every colour no rule of the instruction names."""
+    sentences = _sentences(words)
+    rules_of = [_rules_of(sentence) for sentence in sentences]
+    present = list(dict.fromkeys(world.color_of(c) for c in world.cubes))
+    said = [c for rules in rules_of if rules for c, _ in rules if c is not None]
     out = []
-    for sentence in _sentences(words):
-        rules = _rules_of(sentence)
+    for sentence, rules in zip(sentences, rules_of):
         if rules is None:
             out += sentence
             continue
-        present = [world.color_of(c) for c in world.cubes]
-        said = [c for c, _ in rules if c is not None]
         for color, side in rules:
-            colors = [color] if color is not None else list(dict.fromkeys(
-                c for c in present if c not in said))
+            colors = [color] if color is not None else [c for c in present if c not in said]
             for c in colors:
                 if c in present:
                     out += ["put", "all", "the", c, "cubes", "in", "the", side, "bin", "."]
@@ -837,7 +843,9 @@ def _rule(part: list[str]) -> tuple[str | None, str] | None:
     if side is None:
         return None
     for rest in _REMAINDER:
-        if part[:len(rest)] == rest:
+        if any(part[k:k + len(rest)] == rest for k in range(len(part))):
+            after = part[part.index(rest[-1]) + 1:]   # "whatever is left over into the left bin"
+            side = next((w for w in after if w in _SIDES), side)
             return None, side
     colors = [w for w in part if w in COLOR_WORDS]
     if len(colors) != 1:

@@ -166,6 +166,9 @@ def _distance(a: str, b: str, limit: int) -> int:
     return previous[-1]
 
 
+# Words that turn a meaning around are never read as a word one letter away ("not" is not
+# "now", "nor" not "for"): the robot must see them, to ask when it cannot place them.
+NEVER_CORRECTED = frozenset({"not", "nor", "never", "no", "except", "without", "instead"})
 _CORRECTABLE = sorted(w for w in LEXICON if len(w) >= MIN_CORRECTABLE and w.isalpha())
 _SPELLING_CACHE: dict[str, str | None] = {}
 
@@ -175,7 +178,8 @@ def spelling_match(word: str) -> str | None:
     if word in _SPELLING_CACHE:
         return _SPELLING_CACHE[word]
     match = None
-    if word.isascii() and word.isalpha() and len(word) >= MIN_CORRECTABLE:
+    if word.isascii() and word.isalpha() and len(word) >= MIN_CORRECTABLE \
+            and word not in NEVER_CORRECTED:
         limit = 2 if len(word) >= 7 else 1
         best = limit + 1
         for candidate in _CORRECTABLE:

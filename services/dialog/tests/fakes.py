@@ -43,9 +43,9 @@ def scope(action: str, gripper: str, obj: str, proposition: str) -> ScopeSymbol:
 
 
 def grounding(task: str, spec: Spec, references: dict[str, str],
-              scopes: list[ScopeSymbol]) -> GroundReply:
+              scopes: list[ScopeSymbol], plan: str = "") -> GroundReply:
     return GroundReply(task=task, scopes=[s.scope for s in scopes], spec=spec,
-                       grounding=GroundingSet(scopes=scopes), references=references)
+                       grounding=GroundingSet(scopes=scopes), references=references, plan=plan)
 
 
 @dataclass(frozen=True)

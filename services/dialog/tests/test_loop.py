@@ -26,7 +26,8 @@ RED_FREE = Assumption(formula="!understack_cube_red", literals={"understack_cube
 def sorting_case(**synth) -> tuple[Session, FakeStack]:
     spec = paper_spec("sort_pickup_blue")
     reply = grounding("sorting", spec, {"cube_blue_1": "the blue block"},
-                      [scope("pickup", "right", "cube_blue_1", "pickup_right")])
+                      [scope("pickup", "right", "cube_blue_1", "pickup_right")],
+                      plan="pick up the blue cube")
     fake = FakeSynth(ranked=[BLUE], repairs=[{BLUE.formula}], **synth)
     return Session("s1"), FakeStack(load_scene("sorting-01"), reply, fake)
 
@@ -98,10 +99,11 @@ def test_no_moves_to_the_next_candidate_and_refused_formulas_are_never_proposed_
 
 def test_realizable_with_the_initial_state_executes_without_asking():
     session, stack = sorting_case(realizable_with_init=True)
-    out = stack.run(session, session.on_utterance("Pick up the blue block with your right hand"))
+    out = stack.run(session, session.on_utterance("Pick up teh bleu block with your right hand"))
     assert says(out, "prompt") == [] and session.result.task_complete
     assert session.result.prompts == []
-    assert says(out)[0] == "Okay, I'll pick up the blue block with my right hand."
+    # the grounding's own words for what it will do, never the user's typing echoed
+    assert says(out)[0] == "Okay, I'll pick up the blue cube."
 
 
 def test_unsatisfiable_instruction_is_explained_with_the_phrases_that_conflict():

@@ -3,6 +3,8 @@ sentences."""
 
 from pathlib import Path
 
+import msgspec
+
 from common.scenes import load_scene
 from common.spec import Assumption, Conjunct
 from services.dialog import prompts
@@ -79,11 +81,23 @@ def test_refusal_names_the_goal_and_what_it_would_need():
                                              "won't start.")
 
 
+def test_after_a_run_the_robot_says_where_things_ended():
+    world = load_scene("stacking-01")
+    ended = msgspec.structs.replace(world, objects=[
+        msgspec.structs.replace(o, on="cube_green_1", position=None) if o.id == "cube_red_1"
+        else o for o in world.objects])
+    assert prompts.finished(ended) == ("Done: the task is complete. The red cube is on the "
+                                       "green cube.")
+    assert prompts.finished(world) == "Done: the task is complete."
+    assert prompts.finished(None) == "Done: the task is complete."
+
+
 def test_session_sentences():
-    assert prompts.starting("Pick up the blue cube and drop it in your right bin.") == \
-        "Okay, I'll pick up the blue cube and drop it in my right bin."
-    assert prompts.starting("Take the red cube. Then put it on the green cube") == \
-        "Okay, I'll take the red cube, then put it on the green cube."
+    assert prompts.starting("put the blue cube in the right bin") == \
+        "Okay, I'll put the blue cube in the right bin."
+    assert prompts.starting("pick up the red cube, then put the green cube on the red cube") == \
+        "Okay, I'll pick up the red cube, then put the green cube on the red cube."
+    assert prompts.starting("") == "Okay, I'm starting."
     assert prompts.cant_reach("synth") == "I can't reach the planner, trying again."
     assert prompts.cant_reach("perception") == "I can't reach the camera, trying again."
     assert prompts.failed("failed", "the grasp slipped") == \

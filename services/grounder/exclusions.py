@@ -1,0 +1,66 @@
+"""What the user said not to do, as safety conjuncts of the specification.
+
+Each excluded cube gets its two pickups as actions that are always false
+(``[](!pickup_left_cube_red & !pickup_right_cube_red)``), an excluded bin the drops into it, an
+excluded hand every action of that hand — each conjunct with the user's phrase as its source, so
+that the controller is proved not to touch it and the report shows why. The robot runs only the
+actions the grounding bound to a primitive, so these propositions are never run: they are there
+to be false.
+"""
+
+from __future__ import annotations
+
+from common.propositions import object_token
+from common.scenes import Scene
+from common.spec import Conjunct, Spec, Variable
+from services.grounder.meaning import Exclusion
+from services.grounder.references import describe
+from services.grounder.symbols import World
+
+ARMS = ("left", "right")
+
+
+def forbidden_actions(exclusion: Exclusion, scene: Scene) -> list[str]:
+    """The action propositions an exclusion keeps false."""
+    names = []
+    for cube in exclusion.cubes:
+        names += [f"pickup_{arm}_{object_token(scene, cube)}" for arm in ARMS]
+    for bin_id in exclusion.bins:
+        names += [f"drop_{arm}_into_{bin_id}" for arm in ARMS]
+    if exclusion.hand is not None:
+        release = "drop" if scene.task == "sorting" else "stack"
+        names += [f"pickup_{exclusion.hand}", f"{release}_{exclusion.hand}"]
+    return names
+
+
+def with_exclusions(spec: Spec, exclusions: list[Exclusion], scene: Scene) -> Spec:
+    """``spec`` with one safety conjunct per exclusion over its forbidden actions."""
+    taken = {v.name for v in spec.inputs} | {v.name for v in spec.outputs}
+    outputs, conjuncts = [], []
+    for exclusion in exclusions:
+        names = [n for n in forbidden_actions(exclusion, scene) if n not in taken]
+        if not names:
+            continue
+        taken |= set(names)
+        outputs += [Variable(name=n, role="action") for n in names]
+        source = f'"{exclusion.phrase}": never ' + ", ".join(names)
+        conjuncts += [Conjunct(section="sys_init", formula=f"!{n}", source=source)
+                      for n in names]
+        conjuncts.append(Conjunct(section="sys_trans",
+                                  formula=" & ".join(f"!{n}'" for n in names), source=source))
+    if not outputs:
+        return spec
+    return Spec(inputs=spec.inputs, outputs=list(spec.outputs) + outputs,
+                conjuncts=list(spec.conjuncts) + conjuncts, name=spec.name)
+
+
+def nothing_sentence(exclusions: list[Exclusion], world: World) -> str:
+    """What the robot says to an instruction that was only what not to do."""
+    cubes = list(dict.fromkeys(c for e in exclusions for c in e.cubes))
+    if cubes and set(cubes) == set(world.cubes):
+        return "Okay, I won't move any of the cubes."
+    if cubes:
+        names = [describe(world, c) for c in cubes]
+        said = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
+        return f"Okay, I won't move {said}."
+    return "Okay, I won't do anything."
