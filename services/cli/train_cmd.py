@@ -91,7 +91,8 @@ def speech_corpus() -> tuple[list[str], list[list[str]]]:
     except msgspec.MsgspecError as exc:
         raise CommandError(f"the corpus {data_path(CORPUS_FILE)} is not well formed: "
                            f"{exc}") from None
-    return [e.text for e in entries], [e.parse for e in entries]
+    # what people said is what the recognizer must hear; the parses are of what the grammar reads
+    return [e.said or e.text for e in entries], [e.parse for e in entries]
 
 
 def _train_speech(args: argparse.Namespace) -> dict:

@@ -465,7 +465,7 @@ def starting(plan: str) -> str:
     steps (``GroundReply.plan``), never from what the user typed."""
     if not tidy(plan):
         return "Okay, I'm starting."
-    return sentence("Okay, I'll " + to_robot_person(tidy(plan)))
+    return sentence("Okay, I'll " + tidy(plan))   # (the robot's words already: "my hand")
 
 
 NOTHING_TO_DO = "Okay, I won't do anything."

@@ -19,7 +19,7 @@ from common.grounding import (ActionSymbol, GroundingSet, ObjectSymbol, RegionSy
                               ScopeSymbol, SensorSymbol, Span)
 from common.messages import Choice, Clarification, GroundReply
 from common.propositions import bin_clear, object_token, observed, understack
-from common.scenes import Scene
+from common.scenes import Scene, SceneError
 from services.grounder.carrying import carry_to_destinations, onto_cubes
 from services.grounder.clarify import Resolver
 from services.grounder.cyk import Node
@@ -69,7 +69,7 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None,
     world = World(scene)
     reading = meaning.read(text, world, lambda words: _objects_of(words, scene, model))
     result = _grounded(reading.text, _without(scene, reading.hidden), model, list(choices))
-    understood.apply(result, reading, world, scene)
+    understood.apply(result, reading, world, impossible_steps)
     return result
 
 
@@ -99,8 +99,13 @@ def _without(scene: Scene, hidden: list[str]) -> Scene:
     gone = {o for o in hidden if o not in resting}
     if not gone:
         return scene
-    return msgspec.structs.replace(scene, objects=[o for o in scene.objects
-                                                   if o.id not in gone])
+    try:
+        return msgspec.structs.replace(
+            scene, objects=[o for o in scene.objects if o.id not in gone],
+            events=[e for e in scene.events
+                    if not {getattr(e, "target", None), getattr(e, "onto", None)} & gone])
+    except SceneError:   # (a scene the reduced one breaks: read in the whole scene instead)
+        return scene
 
 
 def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) -> Analysis:

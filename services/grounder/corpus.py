@@ -65,6 +65,10 @@ class CorpusEntry(msgspec.Struct, frozen=True, kw_only=True):
     nodes: list[NodeAnnotation]
     # A mistake (a color the scene does not have...): what the robot must say, and no steps.
     problems: list[str] = []
+    # What the user said, when the grammar reads other words (``meaning.read``: "do not touch
+    # the green block. set ..." is read as "set ..."); ``text`` is then the reading, which the
+    # parse, mentions and nodes are of. Empty when the two are the same.
+    said: str = ""
 
 
 _entry_decoder = msgspec.json.Decoder(CorpusEntry)

@@ -216,6 +216,7 @@ class SourceEntry:
     scopes: list[tuple[str, str, str]]           # (action, arm, object) as written
     line: int = 0
     problems: list[str] = field(default_factory=list)   # a mistake: what the robot must say
+    said: str = ""   # with a '>' line: what the user said; ``text`` is then the reading
 
 
 def _strip_mentions(line: str, count: int, number: int
@@ -291,6 +292,14 @@ def parse_source(text: str) -> list[SourceEntry]:
             continue
         if header is None:
             raise ValueError(f"line {number}: instruction without an '@ scene | id' header")
+        if line.startswith(">"):
+            # the reading of what was said (meaning.read), marked; what was said is unmarked
+            if pending is None or pending.said or pending.mentions:
+                raise ValueError(f"line {number}: a '>' reading needs the unmarked words said "
+                                 f"before it, once")
+            clean, mentions, _ = _strip_mentions(line[1:].strip(), 0, number)
+            pending.said, pending.text, pending.mentions = pending.text, clean, mentions
+            continue
         start = 0 if pending is None else _token_count(pending.text)
         clean, mentions, _ = _strip_mentions(line, start, number)
         if pending is None:
@@ -375,7 +384,7 @@ def annotate(source: SourceEntry) -> Annotation:
         scopes=[list(x) for x in source.scopes],
         nodes=[NodeAnnotation(label, s, e, sorted([list(x) for x in symbols]))
                for (label, s, e), symbols in sorted(gold.items(), key=lambda kv: kv[0][1:])],
-        problems=list(source.problems))
+        problems=list(source.problems), said=source.said)
     return Annotation(entry, problems)
 
 

@@ -42,7 +42,7 @@ def score(model: DCGModel, entries: list[CorpusEntry]) -> Score:
     correct, wrong = 0, []
     for entry in entries:
         scene = scenes.setdefault(entry.scene, corpus_scene(entry.scene))
-        result = analyze(entry.text, scene, model)
+        result = analyze(entry.said or entry.text, scene, model)
         said = all(any(expected in p for p in result.problems) for expected in entry.problems)
         if [[s.action, s.arm, s.object] for s in result.steps] == entry.scopes and said:
             correct += 1
@@ -57,7 +57,7 @@ NEAR_DUPLICATE = 0.6
 
 
 def _bigrams(entry: CorpusEntry) -> set:
-    words = ["<s>"] + [t.canonical.lower() for t in tag(tokenize(entry.text))
+    words = ["<s>"] + [t.canonical.lower() for t in tag(tokenize(entry.said or entry.text))
                        if t.how != "punctuation"] + ["</s>"]
     return set(zip(words, words[1:]))
 

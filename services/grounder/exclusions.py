@@ -13,7 +13,7 @@ from __future__ import annotations
 from common.propositions import object_token
 from common.scenes import Scene
 from common.spec import Conjunct, Spec, Variable
-from services.grounder.meaning import Exclusion
+from services.grounder.reading import Exclusion
 from services.grounder.references import describe
 from services.grounder.symbols import World
 

@@ -17,8 +17,7 @@ Words that carry nothing ("um", "please", "okay so") were dropped before and nev
 
 from __future__ import annotations
 
-from common.scenes import Scene
-from services.grounder.meaning import FILLERS, Reading
+from services.grounder.reading import FILLERS, Reading
 from services.grounder.plan import build_steps
 from services.grounder.references import describe
 from services.grounder.symbols import World
@@ -36,8 +35,9 @@ _STARTS_A_PHRASE = frozenset({"the", "a", "an", "it", "them", "this", "that", "t
                               "all", "both", "each", "every", "your", "my", "one"})
 
 
-def apply(result, reading: Reading, world: World, scene: Scene) -> None:
-    """Change ``result`` (a ``core.Analysis``) to what the robot may do: see the module."""
+def apply(result, reading: Reading, world: World, refusals) -> None:
+    """Change ``result`` (a ``core.Analysis``) to what the robot may do: see the module.
+    ``refusals(steps, world)`` says what of some steps cannot be done (``core.impossible_steps``)."""
     result.exclusions = list(reading.exclusions)
     if reading.nothing:
         result.nothing = True
@@ -50,7 +50,7 @@ def apply(result, reading: Reading, world: World, scene: Scene) -> None:
         return
     hands = [e for e in reading.exclusions if e.hand]
     if hands and result.steps:
-        _other_hand(result, hands[0], world)
+        _other_hand(result, hands[0], world, refusals)
     if result.steps:
         conflict = _conflicts(result.steps, reading, world)
         if conflict:
@@ -70,9 +70,12 @@ def apply(result, reading: Reading, world: World, scene: Scene) -> None:
                                                                           "word")]
         result.problems.insert(0, question)
         result.steps, result.clarifications = [], []
+    if not result.steps and not result.clarifications and not result.problems:
+        result.problems.append("I could not find anything to pick up, drop or stack in the "
+                               "instruction")
 
 
-def _other_hand(result, exclusion, world: World) -> None:
+def _other_hand(result, exclusion, world: World, refusals) -> None:
     """Plan again with the other hand, unless a clause named the excluded one."""
     other = "left" if exclusion.hand == "right" else "right"
     if any(clause.hand == exclusion.hand for clause in result.clauses):
@@ -82,10 +85,8 @@ def _other_hand(result, exclusion, world: World) -> None:
         return
     for clause in result.clauses:
         clause.hand = other
-    from services.grounder.core import impossible_steps
     steps = build_steps(result.clauses, world)
-    refusals = impossible_steps(steps, world)
-    if any(step.arm == exclusion.hand for step in steps) or refusals:
+    if any(step.arm == exclusion.hand for step in steps) or refusals(steps, world):
         result.problems.append(f"I can't do it all with my {other} hand alone, and you said "
                                f"{exclusion.phrase!r}")
         result.steps = []

@@ -9,6 +9,9 @@ multiset, ``*a`` any arm (the same letter the same arm).
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import msgspec
 import pytest
 
 from services.grounder.core import analyze, ground
@@ -242,3 +245,116 @@ def test_the_robot_says_what_it_will_do_in_its_own_words(model, scenes):
 ])
 def test_three_outcomes_of_a_development_case(expect, steps, asked, said, verdict):
     assert outcome(expect, steps, asked, said) == verdict
+
+
+def _which(world, text, model):
+    reply = ground(text, world, model)
+    (asked,) = reply.clarifications
+    return asked
+
+
+def _answered(world, text, asked, model, *answers):
+    from common.messages import Choice
+    choices = [Choice(start=asked.span.start, end=asked.span.end, answer=a,
+                      candidates=[c.object for c in asked.candidates]) for a in answers]
+    return ground(text, world, model, choices)
+
+
+@pytest.mark.parametrize("scene,text,answer,chosen", [
+    # stacking-06: the blue cube on the red cube (left), the other blue cube on the right
+    ("stacking-06", "Put the green cube on the blue cube", "the one on the red cube", B2),
+    ("stacking-06", "Put the green cube on the blue cube", "the one on top of the red cube", B2),
+    ("stacking-06", "Put the green cube on the blue cube", "the one closest to the red cube", B2),
+    ("stacking-06", "Put the green cube on the blue cube", "the one farthest from the red cube",
+     B),
+    ("stacking-06", "Put the green cube on the blue cube", "the leftmost", B2),
+    ("stacking-06", "Put the green cube on the blue cube", "the left one", B2),
+    ("stacking-06", "Put the green cube on the blue cube", "not the left one", B),
+    # sorting-03: one blue cube in the middle, one on the right: "left" is the more left one
+    ("sorting-03", "Pick up the blue cube", "the one on the left", B),
+    ("sorting-03", "Pick up the blue cube", "the one on your left", B),
+    ("sorting-03", "Pick up the blue cube", "the nearer one", B),
+    ("sorting-03", "Pick up the blue cube", "the one closest to the red cube", B),
+    ("sorting-03", "Pick up the blue cube", "the one further away", B2),
+    ("sorting-03", "Pick up the blue cube", "the one in the middle", B),
+])
+def test_which_answers_in_the_users_words(model, scenes, scene, text, answer, chosen):
+    world = scenes(scene)
+    reply = _answered(world, text, _which(world, text, model), model, answer)
+    assert not reply.clarifications, reply.clarifications
+    assert chosen in [s.object for s in reply.scopes], (answer, reply.scopes, reply.problems)
+    assert not any("nternal error" in p for p in reply.problems)
+
+
+def test_not_that_one_means_the_other_of_the_answer_before(model, scenes):
+    from services.grounder.clarify import resolve_answer
+    from services.grounder.symbols import World
+    world = World(scenes("sorting-03"))
+    assert resolve_answer(world, "not that one, the other", [B, B2], previous=[B]) == [B2]
+    assert resolve_answer(world, "the other one", [B, B2], previous=[B2]) == [B]
+    assert resolve_answer(world, "not that one, the other", [B, B2]) == []  # which? asked again
+
+
+def test_an_answer_that_fits_none_is_asked_again_and_the_next_answer_read(model, scenes):
+    world = scenes("sorting-03")
+    text = "Pick up the blue cube"
+    asked = _which(world, text, model)
+    again = _answered(world, text, asked, model, "the yellow one")
+    assert again.clarifications[0].reason == "fits_none"
+    assert again.clarifications[0].answer == "the yellow one"
+    reply = _answered(world, text, asked, model, "the yellow one", "the one on your right")
+    assert [s.object for s in reply.scopes] == [B2] and not reply.clarifications
+
+
+@pytest.mark.parametrize("answer", ["the one on the red cube", "on the green cube", "under it",
+                                    "not", "the one not on the left", ",", "the the the",
+                                    "closest to the bin", "the one nearest the left bin",
+                                    "not the other one but the other", "zorp blorp"])
+def test_no_answer_gives_an_internal_error(model, scenes, answer):
+    for scene, text in (("stacking-06", "Put the green cube on the blue cube"),
+                        ("sorting-03", "Pick up the blue cube")):
+        world = scenes(scene)
+        reply = _answered(world, text, _which(world, text, model), model, answer)
+        assert reply.scopes or reply.clarifications or reply.problems
+        assert not any("nternal error" in p for p in reply.problems), reply.problems
+
+
+def test_every_corpus_entry_said_otherwise_is_still_read_so(model):
+    # the corpus keeps what was said and the reading the grammar trains on (data/README.md)
+    from services.grounder import meaning
+    from services.grounder.core import _objects_of
+    from services.grounder.corpus import corpus_scene, load_corpus
+    from services.grounder.symbols import World
+    from services.grounder.tagger import tokenize
+    said = [e for e in load_corpus() if e.said]
+    assert len(said) >= 20
+    for entry in said:
+        scene = corpus_scene(entry.scene)
+        reading = meaning.read(entry.said, World(scene),
+                               lambda words: _objects_of(words, scene, model))
+        assert tokenize(reading.text) == tokenize(entry.text), (entry.id, reading.text)
+
+
+SHARED = Path(__file__).resolve().parents[4] / "shared"
+DEV_SETS = [SHARED / "hard-dev", SHARED / "crowd-dev"]
+
+
+@pytest.mark.skipif(not all(d.is_dir() for d in DEV_SETS),
+                    reason="the development sets are not beside the repository")
+def test_no_sentence_of_either_development_set_is_in_the_corpus():
+    import json
+
+    from services.grounder.corpus import CorpusEntry, load_corpus
+    from services.grounder.evaluation import NEAR_DUPLICATE, _bigrams
+    dev = [CorpusEntry(id=c["id"], scene="", task="", text=c["text"], parse=[], mentions=[],
+                       scopes=[], nodes=[])
+           for d in DEV_SETS for f in d.glob("*.jsonl")
+           for c in map(json.loads, f.read_text().splitlines())]
+    corpus = [(e.id, _bigrams(e)) for e in load_corpus()]
+    corpus += [(e.id, _bigrams(msgspec.structs.replace(e, said=""))) for e in load_corpus()
+               if e.said]   # the reading too
+    for entry in dev:
+        grams = _bigrams(entry)
+        for ident, other in corpus:
+            union = len(grams | other)
+            assert not union or len(grams & other) / union < NEAR_DUPLICATE, (ident, entry.text)

@@ -1,0 +1,318 @@
+"""Arrangements said as a whole: towers in a given order, sorting rules by colour, stacks as
+things ("the pile", "whatever is sitting on the red cube", "the lone cube"), "of the two red
+cubes, the one ...", and "once that's done" — each spelled out as the plain steps it means."""
+
+from __future__ import annotations
+
+from services.grounder.lexicon import COLOR_WORDS, CUBE_NOUNS
+from services.grounder.reading import (PREPOSITIONS, SENTENCE_ENDS, SIDES, STACK_NOUNS, ObjectsOf,
+                                       Reading, clauses, name_of, np_end, sentences)
+from services.grounder.symbols import World
+
+
+def _stacks(world: World) -> list[list[str]]:
+    """Each stack of two or more cubes, bottom first."""
+    out = []
+    for cube in world.cubes:
+        if world.rests_on(cube) is None and world.has_on_top(cube):
+            tower, top = [cube], cube
+            while True:
+                above = next((c for c in world.cubes if world.rests_on(c) == top), None)
+                if above is None or above in tower:
+                    break
+                tower.append(above)
+                top = above
+            out.append(tower)
+    return out
+
+
+def stack_things(words: list[str], world: World, objects_of: ObjectsOf, reading: Reading
+                  ) -> list[str]:
+    """"the pile" as a place (its top cube) or as a thing (its cubes), "whatever is on X", "the
+    lone cube", "add X to Y", "X should end up on Y"."""
+    if world.scene.task != "stacking":
+        return words
+    stacks = _stacks(world)
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        w = words[i]
+        if w in ("whatever", "what", "whichever") and i + 1 < len(words) and words[i + 1] in (
+                "is", "sits", "rests", "lies"):
+            j = i + 2
+            while j < len(words) and words[j] in ("sitting", "resting", "lying", "stacked",
+                                                  "placed", "now", "currently"):
+                j += 1
+            if j < len(words) and words[j] in ("on", "atop", "upon"):
+                j += 2 if words[j + 1:j + 3] == ["top", "of"] else 0
+                np = np_end(words, j + 1)
+                below = objects_of(words[j + 1:np]) if np is not None else []
+                above = [c for c in world.cubes if len(below) == 1
+                         and world.rests_on(c) == below[0]]
+                if len(above) == 1:
+                    out += name_of(world, above[0])
+                    i = np
+                    continue
+                if np is not None:
+                    reading.problems.append(f"I see nothing on {' '.join(words[j + 1:np])}")
+                    return words
+        if w in ("lone", "single", "lonely", "solitary", "loose") and out and out[-1] == "the" \
+                and i + 1 < len(words) and words[i + 1] in CUBE_NOUNS and stacks:
+            alone = [c for c in world.cubes
+                     if world.rests_on(c) is None and not world.has_on_top(c)]
+            if len(alone) == 1:
+                out = out[:-1] + name_of(world, alone[0])
+                i += 2
+                continue
+        if w in STACK_NOUNS and out and out[-1] in ("the", "that", "this", "your"):
+            if len(stacks) != 1:
+                reading.problems.append("I see " + ("no stack" if not stacks else
+                                                    f"{len(stacks)} stacks")
+                                        + f" on the table (you said 'the {w}'): tell me which "
+                                          f"cube you mean")
+                return words
+            tower = stacks[0]
+            out.pop()
+            place = len(out) >= 1 and out[-1] in ("on", "onto", "to", "atop", "of", "upon")
+            if len(out) >= 3 and out[-3:] == ["the", "top", "of"]:
+                out = out[:-3]
+                place = True
+                if not out or out[-1] not in ("on", "onto", "to", "atop"):
+                    out.append("on")
+            if place:
+                if out[-1] == "to":
+                    out[-1] = "on"
+                out += name_of(world, tower[-1])
+            else:
+                names = [name_of(world, c) for c in reversed(tower)]
+                for k, n in enumerate(names):
+                    out += (["and"] if k else []) + n
+            i += 1
+            continue
+        out.append(w)
+        i += 1
+    # "add X to Y": put X on Y; "X should end up on Y": put X on Y
+    result: list[str] = []
+    for sentence in sentences(out):
+        if sentence and sentence[0] == "add" and "on" in sentence:
+            sentence = ["put"] + sentence[1:]
+        for modal in ("should", "must", "will", "can"):
+            if modal in sentence:
+                m = sentence.index(modal)
+                rest = sentence[m + 1:]
+                for verb in (["end", "up"], ["go"], ["be"], ["sit"], ["end"], ["wind", "up"]):
+                    if rest[:len(verb)] == verb and rest[len(verb):len(verb) + 1] and \
+                            rest[len(verb)] in PREPOSITIONS and m > 0:
+                        sentence = ["put"] + sentence[:m] + rest[len(verb):]
+                        break
+        result += sentence
+    return [w for k, w in enumerate(result) if not (w == "over" and k + 1 < len(result)
+                                                    and result[k + 1] in ("onto", "on", "to"))]
+
+
+# ---- partitives ------------------------------------------------------------------------------
+
+def partitives(words: list[str]) -> list[str]:
+    """"Of the two red cubes, take the one nearer to you": the one of those red cubes."""
+    out = []
+    for sentence in sentences(words):
+        if sentence[:2] == ["of", "the"] and "," in sentence:
+            comma = sentence.index(",")
+            head = sentence[2:comma]
+            colors = [w for w in head if w in COLOR_WORDS]
+            rest = sentence[comma + 1:]
+            if colors and "one" in rest:
+                k = rest.index("one")
+                rest = rest[:k] + [colors[0], "cube"] + rest[k + 1:]
+                sentence = rest
+        out += sentence
+    return out
+
+
+# ---- towers in order -------------------------------------------------------------------------
+
+_BOTTOM = ({"base", "bottom", "foundation"}, "bottom")
+_TOP = ({"top"}, "top")
+
+
+def towers(words: list[str], world: World, reading: Reading) -> list[str]:
+    """A tower said as its colours in order, bottom-up: the stacks that build it."""
+    out = []
+    for sentence in sentences(words):
+        order = _tower_order(sentence)
+        if order is None:
+            out += sentence
+            continue
+        cubes = []
+        for color in order:
+            of_color = [c for c in world.cubes if world.color_of(c) == color]
+            if len(of_color) != 1:
+                reading.problems.append(f"I see {len(of_color) or 'no'} {color} cubes: tell me "
+                                        f"which one goes in the tower")
+                return words
+            cubes.append(of_color[0])
+        for below, above in zip(cubes, cubes[1:]):
+            out += ["put"] + name_of(world, above) + ["on"] + name_of(world, below) + \
+                [",", "then"]
+        out = out[:-2] + ["."]
+    return out
+
+
+def _tower_order(sentence: list[str]) -> list[str] | None:
+    """The colours of a tower sentence bottom-up, or None when it is not one."""
+    said_tower = any(w in ("tower", "pile", "build") for w in sentence) or \
+        any(sentence[i:i + 2] in (["stack", "them"], ["pile", "them"]) for i in
+            range(len(sentence)))
+    colors = [(i, w) for i, w in enumerate(sentence) if w in COLOR_WORDS]
+    if not said_tower or len({c for _, c in colors}) < 2:
+        return None
+    bottom, middle, top = [], [], []
+    for k, (i, color) in enumerate(colors):
+        end = colors[k + 1][0] if k + 1 < len(colors) else len(sentence)
+        start = colors[k - 1][0] + 1 if k else 0
+        after = sentence[i + 1:end]
+        before = sentence[start:i]
+        near = after[:6] + before[-3:]
+        if any(w in _BOTTOM[0] for w in near) or "first" in before[-2:]:
+            bottom.append(color)
+        elif any(w in _TOP[0] for w in after[:6]) or "last" in before[-2:] \
+                or "finally" in before[-2:]:
+            top.append(color)
+        else:
+            middle.append(color)
+    order = bottom + middle + top
+    if len(set(order)) != len(order):
+        return None
+    return order
+
+
+# ---- sorting rules ---------------------------------------------------------------------------
+
+_REMAINDER = (["whatever", "is", "left", "over"], ["whatever", "is", "left"],
+              ["whatever", "remains"], ["the", "rest"], ["everything", "else"],
+              ["all", "cubes", "else"], ["anything", "else"], ["the", "others"],
+              ["the", "other", "ones"], ["the", "remaining", "ones"], ["the", "remaining",
+                                                                       "cubes"])
+
+
+def sorting_rules(words: list[str], world: World, reading: Reading) -> list[str]:
+    """Rules that say where each colour goes: every cube of the colour, to that bin; "the rest"
+    is every colour no rule of the instruction names."""
+    parts = sentences(words)
+    rules_of = [_rules_of(sentence) for sentence in parts]
+    present = list(dict.fromkeys(world.color_of(c) for c in world.cubes))
+    said = [c for rules in rules_of if rules for c, _ in rules if c is not None]
+    out = []
+    for sentence, rules in zip(parts, rules_of):
+        if rules is None:
+            out += sentence
+            continue
+        for color, side in rules:
+            colors = [color] if color is not None else [c for c in present if c not in said]
+            for c in colors:
+                if c in present:
+                    out += ["put", "all", "the", c, "cubes", "in", "the", side, "bin", "."]
+    return out
+
+
+def _rules_of(sentence: list[str]) -> list[tuple[str | None, str]] | None:
+    """``[(colour or None for the rest, side)]`` when the whole sentence is sorting rules."""
+    words = [w for w in sentence if w not in ("please", "just")]
+    if words[:1] == ["sort"]:
+        colon = next((i for i, w in enumerate(words) if w in (",", ":")), None)
+        if colon is None:
+            return None
+        words = words[colon + 1:]
+    parts: list[list[str]] = [[]]
+    for w in words:
+        if w in (",", ";", ".", "and", "!", ":"):
+            if parts[-1]:
+                parts.append([])
+        else:
+            parts[-1].append(w)
+    parts = [p for p in parts if p]
+    if len(parts) < 1:
+        return None
+    rules = []
+    for part in parts:
+        rule = _rule(part)
+        if rule is None:
+            return None
+        rules.append(rule)
+    if not any(_ruly(p) for p in parts) and len(rules) < 2:
+        return None
+    return rules
+
+
+def _ruly(part: list[str]) -> bool:
+    """A word only a rule uses ("belongs", "gets", "anything")."""
+    return any(w in ("belongs", "belong", "gets", "get", "anything", "everything", "whatever",
+                     "goes", "receives", "takes") for w in part)
+
+
+def _rule(part: list[str]) -> tuple[str | None, str] | None:
+    side = next((w for w in part if w in SIDES), None)
+    if side is None:
+        return None
+    for rest in _REMAINDER:
+        if any(part[k:k + len(rest)] == rest for k in range(len(part))):
+            after = part[part.index(rest[-1]) + 1:]   # "whatever is left over into the left bin"
+            side = next((w for w in after if w in SIDES), side)
+            return None, side
+    colors = [w for w in part if w in COLOR_WORDS]
+    if len(colors) != 1:
+        return None
+    allowed = COLOR_WORDS | SIDES | {"the", "all", "any", "anything", "everything", "cube",
+                                      "cubes", "ones", "one", "block", "blocks", "belongs",
+                                      "belong", "goes", "go", "to", "into", "in", "on", "bin",
+                                      "side", "gets", "get", "takes", "receives", "is", "for",
+                                      "should", "must", "can", "box", "basket", "that",
+                                      "are", "cube", "pieces", "piece", "every"}
+    if any(w not in allowed for w in part):
+        return None
+    return colors[0], side
+
+
+# ---- "once that's done" ---------------------------------------------------------------------
+
+def after_done(words: list[str]) -> list[str]:
+    """"once that is done, ..." and "when you are done, ...": then; "once you have dropped X in
+    Y, ...": drop X in Y, then ...; "X can go in Y": put X in Y."""
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        seq = words[i:i + 4]
+        if seq[:1] in (["once"], ["when"], ["after"]) and seq[1:4] in (
+                ["that", "is", "done"], ["it", "is", "done"], ["you", "are", "done"]):
+            out.append("then")
+            i += 4
+            continue
+        if seq[:1] in (["once"], ["after"], ["when"]) and seq[1:3] == ["you", "have"] and \
+                (not out or out[-1] in SENTENCE_ENDS) and "," in words[i:]:
+            comma = words.index(",", i)
+            out += words[i + 3:comma] + [",", "then"]
+            i = comma + 1
+            continue
+        out.append(words[i])
+        i += 1
+    return _modal_go(out)
+
+
+def _modal_go(words: list[str]) -> list[str]:
+    """"the blue cube can go in the right bin" (should, must, will): put it there."""
+    out: list[str] = []
+    for sentence in sentences(words):
+        for a, b in reversed(clauses(sentence)):
+            clause = sentence[a:b]
+            lead = 1 if clause and clause[0] in (",", ";", ":", "and", "but", "then") else 0
+            while lead < len(clause) and clause[lead] == "then":
+                lead += 1
+            np = np_end(clause, lead)
+            if np is not None and clause[np:np + 1] in (["can"], ["should"], ["must"],
+                                                        ["will"], ["could"]) \
+                    and clause[np + 1:np + 2] == ["go"] and clause[np + 2:np + 3] and \
+                    clause[np + 2] in PREPOSITIONS:
+                clause = clause[:lead] + ["put"] + clause[lead:np] + clause[np + 2:]
+                sentence = sentence[:a] + clause + sentence[b:]
+        out += sentence
+    return out

@@ -1,0 +1,282 @@
+"""Prohibitions and selections: what not to do, taken out of the instruction as an
+``Exclusion`` (a cube never picked up, a bin never dropped into, a hand never used), and what a
+selection takes out of the pool a phrase is read in ("everything except the red cubes",
+"whichever cube isn't red")."""
+
+from __future__ import annotations
+
+from services.grounder.lexicon import COLOR_WORDS
+from services.grounder.reading import (CLAUSE_BREAKS, HANDS, MOVE_VERBS, NOUNS, PREPOSITIONS,
+                                       SENTENCE_ENDS, SIDES, Exclusion, ObjectsOf, Reading, clauses,
+                                       is_verb, joined, name_of, noun_phrases, np_end, sentences,
+                                       split_kinds)
+from services.grounder.symbols import World
+
+
+def selections(words: list[str], world: World, objects_of: ObjectsOf,
+                reading: Reading) -> list[str]:
+    """"everything except X", "apart from X, all ...", "whichever cube isn't red", "the cube
+    that is neither green nor red": X out of the pool the phrase is read in."""
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        w = words[i]
+        two = tuple(words[i:i + 2])
+        lead = 2 if two in (("apart", "from"), ("other", "than"), ("except", "for"),
+                            ("aside", "from")) else 1 if w in ("except", "besides",
+                                                                "excluding", "but") else 0
+        if lead and (w != "but" or (out and out[-1] in ("cubes", "all", "everything"))):
+            j = i + lead
+            np = np_end(words, j)
+            if np is not None:
+                phrase = " ".join(words[i:np])
+                excluded = objects_of(words[j:np])
+                if excluded:
+                    reading.exclusions.append(Exclusion(phrase=phrase, cubes=excluded))
+                    reading.hidden += excluded
+                    i = np
+                    if i < len(words) and words[i] == "," and (not out or out[-1] == ","):
+                        i += 1
+                    continue
+        if w in ("whichever", "whatever", "which", "that") and i + 1 < len(words):
+            # "whichever cube isn't red", "the cube that is not red", "... neither green nor red"
+            j = i + 1
+            noun = None
+            if w in ("whichever", "whatever") and words[j] in NOUNS:
+                noun = words[j]
+                j += 1
+            if j + 1 < len(words) and words[j] in ("is", "are"):
+                colors, k = _negated_colors(words, j + 1)
+                if colors:
+                    cubes = [c for c in world.cubes if world.color_of(c) in colors]
+                    left = [c for c in world.cubes if c not in cubes]
+                    reading.exclusions.append(Exclusion(phrase=" ".join(words[i:k]),
+                                                        cubes=cubes))
+                    head = noun_phrases(out[-6:])
+                    if noun is None and w in ("that", "which") and len(left) == 1 and head \
+                            and head[-1][1] == len(out[-6:]):
+                        # "the block that is not blue": the one cube it can be
+                        out = out[:len(out) - len(out[-6:]) + head[-1][0]] + \
+                            name_of(world, left[0])
+                    elif noun is not None and len(left) == 1:
+                        out += name_of(world, left[0])   # the one cube it can be
+                    elif noun is not None:
+                        reading.hidden += cubes
+                        out += ["the", noun]
+                    else:
+                        reading.hidden += cubes
+                    i = k
+                    continue
+        out.append(w)
+        i += 1
+    return out
+
+
+def _negated_colors(words: list[str], j: int) -> tuple[list[str], int]:
+    """The colours of "not red" / "neither green nor red" at ``j``, and where they end."""
+    if j < len(words) and words[j] == "not" and j + 1 < len(words) \
+            and words[j + 1] in COLOR_WORDS:
+        return [words[j + 1]], j + 2
+    if j < len(words) and words[j] == "neither":
+        colors, k = [], j + 1
+        while k < len(words) and (words[k] in COLOR_WORDS or words[k] in ("nor", "or", ",")):
+            if words[k] in COLOR_WORDS:
+                colors.append(words[k])
+            k += 1
+        return colors, k
+    return [], j
+
+
+def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
+                  reading: Reading) -> list[str]:
+    out_sentences = []
+    pending_pronoun: list[str] | None = None
+    for sentence in sentences(words):
+        kept: list[str] = []
+        for a, b in clauses(sentence):
+            clause = sentence[a:b]
+            lead = clause[:1] if clause and clause[0] in (",", ";", ":", "and", "but",
+                                                          "then") else []
+            body = clause[len(lead):]
+            while len(body) > 1 and body[0] in ("but", "only", "simply", "just") and (
+                    body[0] == "but" or is_verb(body[1])):
+                body = body[1:]   # "..., but not the right one", "only put ..."
+            found = _prohibition(body, world, objects_of) or _not_that(body, kept, world,
+                                                                        objects_of)
+            if found is None:
+                if pending_pronoun is not None and any(w not in CLAUSE_BREAKS for w in body):
+                    body = [w for v in body for w in (pending_pronoun if v == "it" else [v])]
+                    pending_pronoun = None
+                kept += (lead if kept else []) + body
+                continue
+            exclusion, subject, remainder = found
+            reading.exclusions.append(exclusion)
+            if subject:
+                pending_pronoun = subject
+            if remainder:
+                kept += (lead if kept else []) + remainder
+        kept = _tidy_clause(kept)
+        if kept:
+            out_sentences.append(kept + ([] if kept[-1] in SENTENCE_ENDS else ["."]))
+    return joined(out_sentences)
+
+
+def _tidy_clause(words: list[str]) -> list[str]:
+    while words and words[0] in (",", ";", ":", "and", "but", "then", "just"):
+        words = words[1:]
+    while words and words[-1] in (",", ";", ":", "and", "but"):
+        words = words[:-1]
+    if words and all(w in SENTENCE_ENDS or w in ("please", "just", "ok", "okay")
+                     for w in words):
+        return []
+    return words
+
+
+def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
+                 ) -> tuple[Exclusion, list[str] | None, list[str]] | None:
+    """``(exclusion, subject, remainder)`` when the clause says what not to do; ``subject`` is
+    the noun phrase a following "it" means; ``remainder`` what the clause says to do besides."""
+    words = [w for w in body if w not in ("please", "just", "also")]
+    phrase = " ".join(w for w in body if w not in (",", "."))
+    if not words:
+        return None
+    # a hand: "keep your right hand still", "don't use your left arm", "only use your left hand"
+    hand = _hand_kept_still(words)
+    if hand is not None:
+        still = next((k for k, w in enumerate(words) if w in _STILL), None)
+        rest = words[still + 1:] if still is not None else []
+        while rest and rest[0] in ("while", "as", "when", "and", "you", "then", ","):
+            rest = rest[1:]   # "hold your left arm still while you put ..."
+        said = words[:still + 1] if still is not None else words
+        return Exclusion(phrase=" ".join(said), hand=hand), None, rest
+    start = 0
+    while start < len(words) and words[start] in ("so", "now", "ok", "okay", "and", "but"):
+        start += 1
+    words = words[start:]
+    neg = None
+    if words[:2] in (["do", "not"], ["does", "not"]) or words[:1] == ["never"]:
+        neg = 2 if words[0] in ("do", "does") else 1
+        rest = words[neg:]
+        while rest and rest[0] in ("ever", "even", "please"):
+            rest = rest[1:]
+        if rest[:1] == ["move"] and rest[1:3] in (["any", "of"], ["anything"]) or \
+                rest[:2] in (["touch", "anything"], ["move", "anything"]):
+            return Exclusion(phrase=phrase, cubes=list(world.cubes)), None, []
+        if rest and rest[0] in MOVE_VERBS or rest[:2] == ["pick", "up"]:
+            verb_end = 1
+            while verb_end < len(rest) and rest[verb_end] in ("up", "down", "away", "with"):
+                verb_end += 1
+            if rest[0] == "use":
+                side = next((w for w in rest if w in SIDES), None)
+                if side is not None and any(w in HANDS for w in rest):
+                    return Exclusion(phrase=phrase, hand=side), None, []
+            np = np_end(rest, verb_end)
+            if np is None:
+                return None
+            target = rest[verb_end:np]
+            cubes, bins = split_kinds(objects_of(target), world)
+            after = rest[np:]
+            if bins and not cubes:
+                return Exclusion(phrase=phrase, bins=bins), None, []
+            if after and after[0] in ("in", "into", "on", "onto") and cubes:
+                # "don't put the red cube in the right bin": that bin, for every cube here
+                place_np = np_end(after, 1)
+                if place_np is not None:
+                    _, places = split_kinds(objects_of(after[1:place_np]), world)
+                    if places:
+                        return Exclusion(phrase=phrase, bins=places), target, []
+            return Exclusion(phrase=phrase, cubes=cubes), target, []
+        return None
+    if words[:1] == ["without"] and len(words) > 1 and words[1] in MOVE_VERBS | {
+            "moving", "touching", "disturbing", "using", "picking", "lifting"}:
+        rest = words[2:]
+        if rest[:1] == ["up"]:
+            rest = rest[1:]
+        np = np_end(rest, 0)
+        if np is None:
+            return None
+        if words[1] == "using":
+            side = next((w for w in rest[:np] if w in SIDES), None)
+            if side is not None:
+                return Exclusion(phrase=phrase, hand=side), None, rest[np:]
+        cubes, _ = split_kinds(objects_of(rest[:np]), world)
+        return Exclusion(phrase=phrase, cubes=cubes), rest[:np], rest[np:]
+    if words[:2] == ["hands", "off"] or words[:1] in (["ignore"], ["avoid"]) or \
+            words[:2] in (["stay", "away"], ["keep", "away"]):
+        skip = 2 if words[0] in ("hands", "stay", "keep") else 1
+        if words[skip:skip + 1] == ["from"]:
+            skip += 1
+        np = np_end(words, skip)
+        if np is None:
+            return None
+        cubes, bins = split_kinds(objects_of(words[skip:np]), world)
+        return Exclusion(phrase=phrase, cubes=cubes, bins=bins), words[skip:np], words[np:]
+    if words[:1] == ["leave"]:
+        np = np_end(words, 1)
+        if np is not None:
+            tail = words[np:]
+            for still in (["alone"], ["where", "it", "is"], ["where", "they", "are"],
+                          ["as", "it", "is"], ["as", "they", "are"], ["in", "place"],
+                          ["be"], ["untouched"], ["there"]):
+                if tail[:len(still)] == still:
+                    cubes, bins = split_kinds(objects_of(words[1:np]), world)
+                    return Exclusion(phrase=phrase, cubes=cubes, bins=bins), words[1:np], \
+                        tail[len(still):]
+        return None
+    # "X stays put", "X should stay where it is", "X should not go in the right bin"
+    np = np_end(words, 0)
+    if np is not None and np < len(words):
+        subject, tail = words[:np], words[np:]
+        modal = 1 if tail[0] in ("should", "must", "will", "shall", "can") else 0
+        verb = tail[modal:]
+        if verb[:1] in (["stay"], ["stays"], ["remain"], ["remains"]) and (
+                verb[1:2] in (["put"], ["where"], ["still"], ["there"], ["in"], ["as"])
+                or len(verb) == 1):
+            cubes, bins = split_kinds(objects_of(subject), world)
+            return Exclusion(phrase=phrase, cubes=cubes, bins=bins), None, []
+        if verb[:1] == ["not"] or (modal == 0 and verb[:2] in (["do", "not"], ["does", "not"])):
+            rest = verb[1:] if verb[0] == "not" else verb[2:]
+            if rest[:1] in (["go"], ["be"], ["end"]) and len(rest) > 1:
+                k = 1 + (rest[1:2] == ["up"])
+                if rest[k:k + 1] and rest[k] in PREPOSITIONS:
+                    place_np = np_end(rest, k + 1)
+                    if place_np is not None:
+                        _, places = split_kinds(objects_of(rest[k + 1:place_np]), world)
+                        if places:
+                            return Exclusion(phrase=phrase, bins=places), subject, []
+    return None
+
+
+def _not_that(body: list[str], before: list[str], world: World, objects_of: ObjectsOf
+              ) -> tuple[Exclusion, None, list[str]] | None:
+    """"..., not the left one" after "in the right bin": the left bin is excluded; the noun
+    "one" is the noun of the last noun phrase before it."""
+    if body[:1] != ["not"] or np_end(body, 1) != len(body) - (body[-1:] == ["."]) or not before:
+        return None
+    target = [w for w in body[1:] if w != "."]
+    spans = noun_phrases(before)
+    if target[-1] in ("one", "ones") and spans:
+        noun = before[spans[-1][1] - 1]
+        target = target[:-1] + [noun if noun in NOUNS else "one"]
+    cubes, bins = split_kinds(objects_of(target), world)
+    if not cubes and not bins:
+        return None
+    return Exclusion(phrase=" ".join(body), cubes=cubes, bins=bins), None, []
+
+
+_STILL = ("still", "free", "idle", "empty", "down", "behind", "away")
+
+
+def _hand_kept_still(words: list[str]) -> str | None:
+    """The hand of "keep your right hand still / out of this / free", "don't use your left
+    arm"; the other hand of "use only your left hand"."""
+    side = next((w for w in words if w in SIDES), None)
+    if side is None or not any(w in HANDS for w in words):
+        return None
+    if words[0] in ("keep", "hold") and any(w in _STILL for w in words):
+        return side
+    if words[:1] == ["only"] or words[1:2] == ["only"] or "only" in words[:4]:
+        return "right" if side == "left" else "left"
+    return None
+
+
