@@ -4,6 +4,7 @@ cubes, the one ...", and "once that's done" — each spelled out as the plain st
 
 from __future__ import annotations
 
+from common import tasks
 from services.grounder.lexicon import COLOR_WORDS, CUBE_NOUNS
 from services.grounder.reading import (PREPOSITIONS, SENTENCE_ENDS, SIDES, STACK_NOUNS, ObjectsOf,
                                        Reading, clauses, name_of, np_end, sentences)
@@ -30,8 +31,8 @@ def stack_things(words: list[str], world: World, objects_of: ObjectsOf, reading:
                   ) -> list[str]:
     """"the pile" as a place (its top cube) or as a thing (its cubes), "whatever is on X", "the
     lone cube", "add X to Y", "X should end up on Y"."""
-    if world.scene.task != "stacking":
-        return words
+    if not tasks.get(world.task).releases_onto("cube"):
+        return words   # (no cube is put on another: there are no stacks to speak of)
     stacks = _stacks(world)
     out: list[str] = []
     i = 0

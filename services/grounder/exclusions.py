@@ -10,6 +10,7 @@ to be false.
 
 from __future__ import annotations
 
+from common import tasks
 from common.propositions import object_token
 from common.scenes import Scene
 from common.spec import Conjunct, Spec, Variable
@@ -28,8 +29,7 @@ def forbidden_actions(exclusion: Exclusion, scene: Scene) -> list[str]:
     for bin_id in exclusion.bins:
         names += [f"drop_{arm}_into_{bin_id}" for arm in ARMS]
     if exclusion.hand is not None:
-        release = "drop" if scene.task == "sorting" else "stack"
-        names += [f"pickup_{exclusion.hand}", f"{release}_{exclusion.hand}"]
+        names += [f"{action}_{exclusion.hand}" for action in tasks.get(scene.task).actions]
     return names
 
 

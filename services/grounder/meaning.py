@@ -29,6 +29,7 @@ ask instead of act (``core.analyze``).
 
 from __future__ import annotations
 
+from common import tasks
 from services.grounder.arrangements import (after_done, partitives, sorting_rules,
                                             stack_things, towers)
 from services.grounder.corrections import corrections
@@ -49,9 +50,10 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     words = partitives(words)
     words = selections(words, world, objects_of, reading)
     words = prohibitions(words, world, objects_of, reading)
-    if world.scene.task == "stacking":
+    task = tasks.get(world.task)
+    if task.releases_onto("cube"):
         words = towers(words, world, reading)
-    else:
+    if task.releases_onto("bin"):
         words = sorting_rules(words, world, reading)
     words = after_done(words)
     # what no rule changed is grounded as it was typed (a "." added changes nothing said)

@@ -358,3 +358,33 @@ def test_no_sentence_of_either_development_set_is_in_the_corpus():
         for ident, other in corpus:
             union = len(grams | other)
             assert not union or len(grams & other) / union < NEAR_DUPLICATE, (ident, entry.text)
+
+
+_RULE_WORDS = (
+    "not no never don't without except apart from but whichever whatever is isn't neither nor "
+    "wait sorry actually i mean scratch that instead better hmm um , . ; : ! ... the a it them "
+    "red blue green cube cubes one ones bin left right top bottom base pile stack tower lone put "
+    "pick up drop leave alone ignore hands off keep hand arm still free on onto in into to of "
+    "sort by colour belongs gets rest others everything anything all both once done then first "
+    "after you've have dropped can go should end over sitting zorp 2 two").split()
+
+
+def test_no_mix_of_the_rules_words_gives_a_traceback_or_silence(model, scenes):
+    # every instruction and every answer gets steps, nothing to do, a question or a reason
+    import random
+
+    from common.messages import Choice
+    rng = random.Random(26)
+    worlds = [scenes(n) for n in ("sorting-03", "stacking-04", "stacking-06", "sorting-04")]
+    for i in range(160):
+        text = " ".join(rng.choice(_RULE_WORDS) for _ in range(rng.randint(1, 14)))
+        world = worlds[i % len(worlds)]
+        reply = ground(text, world, model)
+        assert reply.scopes or reply.clarifications or reply.problems or reply.nothing_to_do, text
+        if reply.clarifications:
+            asked = reply.clarifications[0]
+            answer = " ".join(rng.choice(_RULE_WORDS) for _ in range(rng.randint(1, 6)))
+            again = ground(text, world, model, [Choice(
+                start=asked.span.start, end=asked.span.end, answer=answer,
+                candidates=[c.object for c in asked.candidates])])
+            assert again.scopes or again.clarifications or again.problems, (text, answer)
