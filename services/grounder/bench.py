@@ -34,10 +34,11 @@ def run_bench(out=sys.stdout, repeats: int = 3) -> dict:
     scenes = {e.scene: corpus_scene(e.scene) for e in entries}
     per_sentence: list[float] = []
     for entry in entries:
-        sentences = max(1, len(split_sentences(tag(tokenize(entry.text)))))
+        text = entry.said or entry.text   # what was said, as a user types it
+        sentences = max(1, len(split_sentences(tag(tokenize(text)))))
         for _ in range(repeats):
             started = time.perf_counter()
-            ground(entry.text, scenes[entry.scene], model)
+            ground(text, scenes[entry.scene], model)
             per_sentence.append((time.perf_counter() - started) / sentences)
     per_sentence.sort()
     median = statistics.median(per_sentence)
