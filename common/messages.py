@@ -222,6 +222,10 @@ class GroundReply(msgspec.Struct, frozen=True, kw_only=True):
     # The instruction said only what not to do ("don't move any of the cubes"): nothing to do,
     # and that is understood (no scopes, no problems).
     nothing_to_do: bool = False
+    # With no scopes: the instruction the robot would carry out had it understood every word
+    # ("put the red cube in the left bin", in words it grounds as they are); problems[0] asks
+    # "Should I ...?", and a yes grounds this instead.
+    proposal: ShortText = ""
 
 
 # --- synth -----------------------------------------------------------------------------------

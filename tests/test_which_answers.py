@@ -1,7 +1,8 @@
-"""Answers to "which one?" in the user's words, through a whole session on a running stack
-(issue 26, item 7): each is what the robot then does, no answer gives an internal error, and an
-answer that fits none is said and the question asked again — with the next answer, not the old
-one, read then."""
+"""Answers to the robot's questions in the user's words, through a whole session on a running
+stack (issue 26, items 6 and 7): to "which one?" each answer is what the robot then does, no
+answer gives an internal error, and an answer that fits none is said and the question asked
+again — with the next answer, not the old one, read then; to "Should I ...?" of a word it did
+not know, a yes does what it proposed."""
 
 from __future__ import annotations
 
@@ -70,3 +71,12 @@ def test_an_answer_that_fits_none_is_said_and_the_next_one_is_read(stack):
     assert not any("yellow" in line for line in lines[2:]), lines   # not echoed again
     assert [c["chosen"] for c in result["clarifications"]] == [None, "cube_blue_2"]
     assert result["verdict"] == "realizable"
+
+
+def test_a_word_it_does_not_know_is_asked_about_and_yes_does_what_it_proposed(stack):
+    # issue 26, item 6: never "I'll go by the rest"; it asks, and acts only on the yes
+    result = session(stack, "sorting-02", "Zorp the red cube into the left bin", "yes")
+    lines = robot_lines(result)
+    assert lines[0] == ("I don't know what 'zorp' means here. Should I put the red cube in the "
+                        "left bin?"), lines
+    assert result["verdict"] == "realizable" and "observed_cube_red" in result["spec"]

@@ -317,6 +317,10 @@ class Session:
         if reply.nothing_to_do and not reply.scopes:
             self.execution.task_complete = True   # what was asked was only what not to do
             return actions + self._finish(reply.plan or prompts.NOTHING_TO_DO)
+        if not reply.scopes and reply.proposal and reply.problems:
+            self.questions.proposal = reply.proposal   # asked; a yes grounds it instead
+            return actions + self._set_state("confirming") + self._say("prompt",
+                                                                       reply.problems[0])
         if not reply.scopes or not reply.spec.conjuncts:
             return actions + self._not_understood(reply.problems)
         self.plan.grounded = reply
@@ -370,6 +374,12 @@ class Session:
     def _on_confirmation(self, text: str) -> list[Action]:
         if answers.cancels(text):
             return self._finish(prompts.CANCELLED, cancelled=True)
+        if self.questions.proposal:   # "Should I ...?" of words it did not know
+            proposal, self.questions.proposal = self.questions.proposal, ""
+            if answers.classify(text) != "yes":
+                return self._not_understood([prompts.NOT_THAT])
+            self.plan.instruction = proposal
+            return self._ground()
         answer = answers.classify(text)
         if answer == "unclear" and self.questions.unclear == 0:
             self.questions.unclear = 1

@@ -469,6 +469,7 @@ def starting(plan: str) -> str:
 
 
 NOTHING_TO_DO = "Okay, I won't do anything."
+NOT_THAT = "Then I didn't understand what you want"
 
 
 def guaranteed_not_executed() -> str:

@@ -112,6 +112,8 @@ class Questions:
     hypotheses: list[str] | None = None
     replies: list[GroundReply] = field(default_factory=list)
     to_confirm: list[tuple[str, GroundReply]] = field(default_factory=list)
+    # "I don't know what 'zorp' means here. Should I put ...?": what a yes grounds instead.
+    proposal: str = ""
 
     def start(self, hypotheses: list[str] | None) -> None:
         """A new instruction: no answers to which-questions yet, its own hypotheses."""

@@ -55,6 +55,7 @@ class Analysis:
         self.clarifications: list[Clarification] = []
         self.exclusions: list = []      # meaning.Exclusion: what the user said not to do
         self.nothing = False            # the instruction said only what not to do
+        self.proposal = ""              # what it would do, when it asks "Should I ...?" first
 
 
 def analyze(text: str, scene: Scene, model: DCGModel | None = None,
@@ -623,7 +624,8 @@ def ground(text: str, world: Scene, model: DCGModel | None = None,
                        spec=spec if spec is not None else GroundReply(task=world.task).spec,
                        spec_text=write_spec(spec) if spec is not None else "",
                        grounding=grounding, references=references, problems=problems[:50],
-                       plan=plan_sentence(result.steps, w)[:2000])
+                       plan=plan_sentence(result.steps, w)[:2000],
+                       proposal="" if result.steps else result.proposal[:2000])
 
 
 def _span(node: Node) -> Span:

@@ -61,8 +61,8 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
     if unread and (result.steps or result.clarifications):
         words = ", ".join(repr(w) for w in unread[:3])
         if result.steps:
-            question = (f"I don't know what {words} means here. Should I "
-                        f"{plan_sentence(result.steps, world)}? If so, say it that way")
+            result.proposal = plan_sentence(result.steps, world)
+            question = f"I don't know what {words} means here. Should I {result.proposal}?"
         else:
             question = (f"I don't know what {words} means here, so I won't guess: tell me "
                         f"again in other words")

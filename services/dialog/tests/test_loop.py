@@ -551,3 +551,24 @@ def test_a_run_that_keeps_reporting_is_watched_on_and_one_that_falls_silent_is_l
     assert says(out, "error") == [
         "I lost track of the robot: it sent nothing about the run for 60 s."]
     assert session.done
+
+
+def test_should_i_of_a_word_it_did_not_know_is_asked_and_a_yes_grounds_the_proposal():
+    session, stack = sorting_case()
+    good = stack.ground
+    asked = GroundReply(task="sorting", proposal="pick up the blue cube", problems=[
+        "I don't know what 'zorp' means here. Should I pick up the blue cube?"])
+    stack.ground = lambda text: good if text == "pick up the blue cube" else asked
+    out = stack.run(session, session.on_utterance("zorp the blue block"))
+    assert says(out, "prompt") == [
+        "I don't know what 'zorp' means here. Should I pick up the blue cube?"]
+    out = stack.run(session, session.on_utterance("yes"))
+    assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+    # and a no: nothing is done, the instruction is asked for again
+    session, stack = sorting_case()
+    stack.ground = lambda text: asked
+    stack.run(session, session.on_utterance("zorp the blue block"))
+    out = stack.run(session, session.on_utterance("no"))
+    assert says(out) == ["Sorry. Then I didn't understand what you want. Please tell me again "
+                         "what to do."]
+    assert session.state == "new"

@@ -193,6 +193,7 @@ def test_the_robot_asks_before_acting_on_a_word_it_does_not_know(model, scenes):
     # item 6: never go by the rest when the unknown word could change what is done
     reply = ground("Zorp the red cube into the left bin.", scenes("sorting-02"), model)
     assert not reply.scopes and not reply.spec_text
+    assert reply.proposal == "put the red cube in the left bin"
     assert reply.problems[0].startswith("I don't know what 'zorp' means here. Should I put "
                                         "the red cube in the left bin?"), reply.problems
     # a "not" the robot cannot place is not ignored
