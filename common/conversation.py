@@ -386,6 +386,11 @@ class Conversation:
         self.sessions += 1
         return options
 
+    def open(self, *, session_id: str | None = None, wait_s: float = 10.0) -> Session:
+        """A new session, the dialog listening, nothing said yet: its first ``answer`` is the
+        instruction. DialogUnavailable when no dialog listens within ``wait_s``."""
+        return self._new(session_id, wait_s)
+
     def instruct(self, text: str | None = None, *, audio_wav: bytes | None = None,
                  session_id: str | None = None, wait_s: float = 10.0) -> Session:
         """A new session with an instruction (typed, or a WAV recording); DialogUnavailable

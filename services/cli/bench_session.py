@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import queue
 import statistics
 import tempfile
 import time
@@ -21,7 +20,7 @@ from collections.abc import Callable, Iterator
 
 from common.client import BusClient
 from common.config import client_config
-from common.conversation import DialogClient, new_session_id
+from common.conversation import Conversation, Finished, NoAnswer, Question, Said, Session
 
 GOAL_FIRST_QUESTION_MS = 300.0
 GOAL_NEXT_STEP_MS = 150.0
@@ -39,10 +38,13 @@ def run_bench(out: Callable[[str], None] = print, *, endpoint: str | None = None
     """Measure both latencies on a local stack (or the stack at ``endpoint``)."""
     try:
         with _bus(endpoint) as client:
-            _session(client, scene=SCENE, timeout=120.0)  # loads the scene, warms every cache
+            # One conversation: its first session loads the scene and warms every cache; the
+            # others go on in the world as it is.
+            talk = Conversation(client, scene=SCENE, execute=False, prefix="bench")
+            _session(talk, timeout=120.0)
             first, after = [], []
             for _ in range(rounds):
-                ask_ms, next_ms = _session(client, scene=None, timeout=60.0)
+                ask_ms, next_ms = _session(talk, timeout=60.0)
                 first.append(ask_ms)
                 after.append(next_ms)
     except BenchUnavailable as exc:
@@ -66,34 +68,34 @@ def run_bench(out: Callable[[str], None] = print, *, endpoint: str | None = None
     return result
 
 
-def _session(client: BusClient, *, scene: str | None, timeout: float) -> tuple[float, float]:
+def _session(talk: Conversation, *, timeout: float) -> tuple[float, float]:
     """One session: milliseconds to the first question, and from "yes" to the end."""
-    with DialogClient(client, new_session_id("bench")) as dialog:
-        dialog.wait_for_dialog(timeout=30.0)
+    with talk.open(wait_s=30.0) as session:
         start = time.perf_counter()
-        dialog.utter(INSTRUCTION, scene=scene, execute=False)
-        say = _until(dialog, ("prompt", "done"), timeout)
-        if say.kind != "prompt":
-            raise BenchUnavailable(f"the session asked nothing: {say.text}")
+        session.answer(INSTRUCTION)
+        event = _until(session, timeout)
+        if not isinstance(event, Question):
+            raise BenchUnavailable(f"the session asked nothing: {event.text}")
         asked = time.perf_counter()
-        dialog.utter("yes")
+        session.answer("yes")
         answered = time.perf_counter()
-        say = _until(dialog, ("prompt", "done"), timeout)
+        _until(session, timeout)
         finished = time.perf_counter()
         return (asked - start) * 1000.0, (finished - answered) * 1000.0
 
 
-def _until(dialog: DialogClient, kinds: tuple[str, ...], timeout: float):
+def _until(session: Session, timeout: float) -> Question | Finished:
+    """The session's next question, or its end."""
     deadline = time.monotonic() + timeout
     while True:
         try:
-            say = dialog.next_say(timeout=max(0.01, deadline - time.monotonic()))
-        except queue.Empty:
+            event = session.next_event(max(0.01, deadline - time.monotonic()))
+        except NoAnswer:
             raise BenchUnavailable(f"no answer from the dialog within {timeout:g} s") from None
-        if say.kind == "error" and "not implemented" in say.text:
-            raise BenchUnavailable(say.text)
-        if say.kind in kinds:
-            return say
+        if isinstance(event, Said) and event.kind == "error" and "not implemented" in event.text:
+            raise BenchUnavailable(event.text)
+        if not isinstance(event, Said):
+            return event
 
 
 @contextlib.contextmanager
