@@ -295,6 +295,9 @@ class RgbdFrame(msgspec.Struct, frozen=True, kw_only=True):
     extrinsics: Annotated[list[float], Meta(min_length=16, max_length=16)]
     # Which load or reset of the robot's scene this frame shows (SceneReply.epoch).
     scene_epoch: Annotated[int, Meta(ge=0)] = 0
+    # The robot waits for this frame's world (a run is going on): perception publishes it even
+    # when nothing changed; otherwise it publishes a world only when it changed.
+    awaited: bool = False
 
     def __post_init__(self) -> None:
         pixels = self.width * self.height

@@ -11,6 +11,7 @@ import os
 import subprocess
 import sys
 import threading
+import time
 
 import pytest
 
@@ -122,3 +123,13 @@ def test_a_one_cube_sort_on_perceived_sensors_over_the_bus(robot_and_perception)
         seen = wait_for(lambda: (w := of_this_epoch()) and w.world.get("cube_blue_1").in_
                         == "bin_right" and w, timeout=60, what="perception to see it in the bin")
         assert seen.sensors["observed_cube_blue"] is False
+        # Idle, the camera goes on at 5 Hz, but the world is published only when it changes
+        # (and once a second as a keep-alive): docs/keys.md.
+        with lock:
+            before = len(worlds)
+        started = time.monotonic()
+        time.sleep(3.0)
+        with lock:
+            idle = worlds[before:]
+        elapsed = time.monotonic() - started
+        assert len(idle) <= elapsed * 1.0 + 2, [w.frame_seq for w in idle]

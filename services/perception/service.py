@@ -3,10 +3,10 @@
 Interface (docs/keys.md):
 
 - subscribes ``specrepair/robot/v1/rgbd`` (``RgbdFrame``), newest frame only;
-- publishes ``specrepair/perception/v1/world`` (``WorldState``) for every frame it processes
-  (so that the robot, which waits for the world of the last frame it published, never waits
-  for a keep-alive when nothing changed), and again every ``KEEPALIVE_S`` seconds while no
-  frame comes;
+- publishes ``specrepair/perception/v1/world`` (``WorldState``) when the world changed (its
+  objects, sensors, scene epoch or count of rejected frames), for every frame the robot marks
+  ``awaited`` (during a run it waits for the world of the last frame it published), and again
+  every ``KEEPALIVE_S`` seconds while nothing was published;
 - answers ``specrepair/perception/v1/world`` queries (``WorldQuery``) with the latest
   ``WorldState``, or ``unavailable`` before the first usable frame;
 - asks ``specrepair/robot/v1/scene`` (``SceneRequest`` op ``get``, ``SCENE_TIMEOUT_S``) for the
@@ -63,6 +63,7 @@ class WorldFeed:
         self.bad_frames = BadInputCounter(keys.RGBD)
         self._lock = threading.Lock()
         self._latest: WorldState | None = None
+        self._published: WorldState | None = None
         self._published_at = float("-inf")
         self.epoch: int | None = None         # the scene epoch of the frames seen last
         self._robot_silent = False            # said once that the robot did not answer
@@ -82,7 +83,8 @@ class WorldFeed:
                         self._latest, frames_rejected=self.perceiver.frames_rejected)
                 return
             self._latest = state
-            self._publish(state)
+            if frame.awaited or changed(self._published, state):
+                self._publish(state)
 
     def _new_epoch(self, epoch: int) -> None:
         """Start over with the robot's scene (or the prior so far) for frames of ``epoch``."""
@@ -133,7 +135,16 @@ class WorldFeed:
 
     def _publish(self, state: WorldState) -> None:
         self.publish(state)
-        self._published_at = self.clock()
+        self._published, self._published_at = state, self.clock()
+
+
+def changed(before: WorldState | None, after: WorldState) -> bool:
+    """Whether ``after`` says something about the world that ``before`` did not (the frame's
+    number and time aside)."""
+    return before is None or (before.world, before.sensors, before.scene_epoch,
+                              before.frames_rejected) != (after.world, after.sensors,
+                                                          after.scene_epoch,
+                                                          after.frames_rejected)
 
 
 def _prior_from_settings(environ: dict[str, str] | None = None) -> Scene | None:

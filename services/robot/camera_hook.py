@@ -63,6 +63,16 @@ class CameraHook:
             consumer.last_seq = frame.seq
             consumer.fn(frame)
 
+    def publish_now(self, name: str) -> None:
+        """Render a frame now and hand it to consumer ``name`` alone (its schedule unchanged):
+        a frame of the world as it is at this moment, for one who waits for its world."""
+        consumer = self._consumers[name]
+        frame = self.renderer.frame(self.sim.world.data, self.seq, self.epoch)
+        self.seq += 1
+        self.last_frame = frame
+        consumer.last_seq = frame.seq
+        consumer.fn(frame)
+
     def last_seq(self, name: str) -> int:
         """The seq of the last frame handed to consumer ``name`` (-1: none yet). Frames are
         numbered across consumers, so a consumer at a lower rate does not see every seq."""

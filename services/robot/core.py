@@ -21,6 +21,8 @@ from collections.abc import Callable
 from concurrent.futures import Future
 from pathlib import Path
 
+import msgspec
+
 from common.messages import ExecuteReply, ExecuteRequest, RecordingReply, RecordingRequest, \
     RgbdFrame, RobotStatus, SceneReply, SceneRequest, WorldState
 from common.scenes import Scene, SceneError, check_layout, load_scene
@@ -180,11 +182,17 @@ class RobotCore:
         self.env = Environment(scene, self.sim.world)
         self.sim.add_hook("environment", 0.01, self.env)
         self.camera = CameraHook(self.sim, epoch=self.epoch)
-        self.camera.add_consumer("bus", self.camera_hz, self.publish_frame)
+        self.camera.add_consumer("bus", self.camera_hz, self._publish_frame)
         log.info("scene %s loaded (epoch %d)", scene.name, self.epoch)
 
     def _busy(self) -> bool:
         return self.executor is not None and not self.executor.finished
+
+    def _publish_frame(self, frame: RgbdFrame) -> None:
+        """A camera frame to the bus, marked ``awaited`` during a run: the run waits for the
+        world of each frame, which perception otherwise publishes only when it changed."""
+        self.publish_frame(msgspec.structs.replace(frame, awaited=True) if self._busy()
+                           else frame)
 
     def _on_scene(self, request: SceneRequest) -> SceneReply:
         if self._busy():
@@ -234,6 +242,8 @@ class RobotCore:
         self.env.set_promises(list(request.promises), robot_picks={
             b.object for b in request.bindings if b.primitive == "pickup"})
         self.executor = executor
+        # the run's first step waits for the world of the last frame: one of the world now
+        self.camera.publish_now("bus")
         log.info("run %s accepted", request.run_id)
         return ExecuteReply(accepted=True, run_id=request.run_id)
 

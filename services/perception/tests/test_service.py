@@ -1,4 +1,4 @@
-"""The adapter: publish every frame and as keep-alive, answer queries, survive bad frames, and
+"""The adapter: publish on change, the frames a run waits for and as keep-alive, answer queries, survive bad frames, and
 start over on the robot's scene whenever the frames show a new scene epoch."""
 
 from __future__ import annotations
@@ -81,7 +81,7 @@ def _ids(state: WorldState) -> list[str]:
     return sorted(c.id for c in state.world.cubes)
 
 
-def test_publishes_every_frame_and_as_keepalive(synthetic):
+def test_publishes_on_change_the_frames_awaited_and_as_keepalive(synthetic):
     scene = load_scene("sorting-02")
     frame = synthetic(scene)
     published: list[WorldState] = []
@@ -90,18 +90,21 @@ def test_publishes_every_frame_and_as_keepalive(synthetic):
     with pytest.raises(Exception, match="no camera frame yet"):
         feed.latest()
     feed.on_frame(frame)
-    feed.on_frame(msgspec.structs.replace(frame, seq=1))      # same world: published too
-    assert [s.frame_seq for s in published] == [0, 1]
+    feed.on_frame(msgspec.structs.replace(frame, seq=1))      # same world: not published
+    assert [s.frame_seq for s in published] == [0]
+    assert feed.latest().frame_seq == 1                       # a query gets the latest
+    feed.on_frame(msgspec.structs.replace(frame, seq=2, awaited=True))  # a run waits for it
+    assert [s.frame_seq for s in published] == [0, 2]
     feed.keepalive()
     assert len(published) == 2
     clock.now += KEEPALIVE_S
     feed.keepalive()
-    assert [s.frame_seq for s in published] == [0, 1, 1]
+    assert [s.frame_seq for s in published] == [0, 2, 2]
     feed.on_frame(_nan_frame(frame))                          # counted, not published
     assert feed.latest().frames_rejected == 1 and len(published) == 3
     lidded = load_scene("sorting-05")                         # the right lid is closed here
-    feed.on_frame(msgspec.structs.replace(synthetic(lidded), seq=3))
-    assert published[-1].sensors["right_bin_clear"] is False
+    feed.on_frame(msgspec.structs.replace(synthetic(lidded), seq=4))
+    assert published[-1].sensors["right_bin_clear"] is False  # changed: published
     assert published[-1].frames_rejected == 1
 
 
@@ -116,11 +119,11 @@ def test_a_new_epoch_starts_over_on_the_robot_s_scene(synthetic):
     assert published[-1].scene_epoch == 1
     assert published[-1].world.get("cube_blue_4").on == "cube_red_7"
     feed.on_frame(msgspec.structs.replace(frame, seq=1))
-    assert robot.asked == 1 and len(published) == 2          # same epoch: not asked again
+    assert robot.asked == 1 and len(published) == 1          # same epoch: not asked again
     # A reload of the same scene: the same world, of the new epoch.
     robot.epoch = 2
     feed.on_frame(msgspec.structs.replace(frame, seq=0, scene_epoch=2))
-    assert robot.asked == 2 and len(published) == 3 and published[-1].scene_epoch == 2
+    assert robot.asked == 2 and len(published) == 2 and published[-1].scene_epoch == 2
 
 
 def test_the_robot_s_prior_only_names_what_the_frames_show(synthetic):
