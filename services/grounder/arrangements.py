@@ -162,8 +162,8 @@ def towers(words: list[str], world: World, reading: Reading) -> list[str]:
 def _tower_order(sentence: list[str]) -> list[str] | None:
     """The colours of a tower sentence bottom-up, or None when it is not one."""
     said_tower = any(w in ("tower", "pile", "build") for w in sentence) or \
-        any(sentence[i:i + 2] in (["stack", "them"], ["pile", "them"]) for i in
-            range(len(sentence)))
+        any(sentence[i:i + 2] in (["stack", "them"], ["pile", "them"], ["a", "stack"])
+            for i in range(len(sentence)))
     colors = [(i, w) for i, w in enumerate(sentence) if w in COLOR_WORDS]
     if not said_tower or len({c for _, c in colors}) < 2:
         return None

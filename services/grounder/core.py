@@ -369,7 +369,7 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
     """What the instruction asks that cannot be done whatever the world does, in the user's
     terms: a cube that is in a bin (it stays there), one cube put into two bins, a cube picked
     up from under the cube the instruction itself put on it, a second cube picked up by a hand
-    that still holds one."""
+    that still holds one, a cube put on itself or on a cube in a hand."""
     problems: list[str] = []
     dropped: dict[str, str] = {}
     covered_by: dict[str, str] = {}
@@ -395,6 +395,12 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
             for target, top in list(covered_by.items()):
                 if top == step.object:
                     del covered_by[target]
+        elif step.action == "stack" and holding.get(step.arm) == step.object:
+            problems.append(f"I can't put {_name(world, step.object)} on itself: tell me which "
+                            f"cube it goes on")
+        elif step.action == "stack" and step.object in holding.values():
+            problems.append(f"I can't put a cube on {_name(world, step.object)} while I hold "
+                            f"it: tell me where {_name(world, step.object)} goes first")
         elif step.action == "drop" and step.carried is not None:
             dropped[step.carried] = step.object
         elif step.action == "stack" and step.carried is not None:

@@ -13,7 +13,8 @@ from services.grounder.reading import (NOUNS, PREPOSITIONS, SENTENCE_ENDS, Readi
 _MARKERS = (("scratch", "that"), ("i", "mean"), ("i", "meant"), ("make", "that"),
             ("or", "rather"), ("wait", "no"), ("no", "wait"), ("no", "sorry"),
             ("sorry", "no"), ("no",), ("actually",), ("rather",), ("sorry",),
-            ("correction",), ("instead",))
+            ("correction",), ("instead",), ("oops",), ("whoops",), ("my", "bad"),
+            ("nope",))
 _TRAILING = (("is", "better"), ("would", "be", "better"), ("is", "fine"), ("instead",),
              ("please",), ("is", "what", "i", "want"), ("better",))
 

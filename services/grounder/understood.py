@@ -33,6 +33,11 @@ _BEFORE_A_VERB = frozenset({",", ".", "and", "then", "please", "now", "so", "to"
                             "okay", "first", "next", "finally", "i", "we"})
 _STARTS_A_PHRASE = frozenset({"the", "a", "an", "it", "them", "this", "that", "these", "those",
                               "all", "both", "each", "every", "your", "my", "one"})
+# Unread words that say what must not happen: the rest of the words, read without them, may be
+# just what the user forbade, so the robot proposes nothing ("Don't put anything in the left
+# bin" must not become "Should I put the red cube in the left bin?").
+_FORBIDS = frozenset({"not", "never", "no", "except", "without", "unless", "ignore", "neither",
+                      "nor", "apart", "besides"})
 
 
 def apply(result, reading: Reading, world: World, refusals) -> None:
@@ -60,7 +65,7 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
     unread = _unread_words(result)
     if unread and (result.steps or result.clarifications):
         words = ", ".join(repr(w) for w in unread[:3])
-        if result.steps:
+        if result.steps and not any(w in _FORBIDS or w.endswith("n't") for w in unread):
             result.proposal = plan_sentence(result.steps, world)
             question = f"I don't know what {words} means here. Should I {result.proposal}?"
         else:
@@ -109,6 +114,13 @@ def _conflicts(steps, reading: Reading, world: World) -> str | None:
     return None
 
 
+def _guessed(token) -> bool:
+    """A word the robot took for another by its ending alone: a plural whose stem it only
+    spelled its way to ("oops" read as "tops" of "top") is a word it does not know."""
+    return token.how == "suffix" and token.tags == ["NNS"] and token.canonical != \
+        token.text[:-1] and not token.text[:-1].startswith(token.canonical)
+
+
 def _unread_words(result) -> list[str]:
     """Words of the instruction the robot could not read and that may change what it does: a
     "not", an "except", a correction marker, or an unknown word where a verb would be (first in
@@ -123,7 +135,7 @@ def _unread_words(result) -> list[str]:
             if token.canonical in _CHANGES_MEANING or token.text in _CHANGES_MEANING:
                 out.append(token.text)
                 continue
-            if token.how != "unknown":
+            if token.how != "unknown" and not _guessed(token):
                 continue
             before = leaves[k - 1].canonical if k else "."
             after = leaves[k + 1].canonical if k + 1 < len(leaves) else "."

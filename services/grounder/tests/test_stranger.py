@@ -1,0 +1,57 @@
+"""Phrasings a stranger tried after the meaning rules landed, each a misreading or a misleading
+question before its fix: a correction said with "oops", a guessed word the robot took for another
+("oops" read as "tops"), a tower said as "a stack", a cube put on itself or on a cube in a hand,
+and a question that proposed the very thing the user forbade."""
+
+from __future__ import annotations
+
+import pytest
+
+from services.grounder.core import analyze
+from services.grounder.evaluation import scopes_match
+
+R, G, B = "cube_red_1", "cube_green_1", "cube_blue_1"
+
+
+def steps_of(text, world, model):
+    result = analyze(text, world, model)
+    return [[s.action, s.arm, s.object] for s in result.steps], result
+
+
+@pytest.mark.parametrize("text, expect", [
+    ("Stack the green cube on the blue cube, oops, on the red cube.",
+     [["pickup", "*a", G], ["stack", "*a", R]]),
+    ("Put the red cube on the green cube, whoops, on the blue cube.",
+     [["pickup", "*a", R], ["stack", "*a", B]]),
+    ("Make a stack: red first, then green, then blue on top.",
+     [["pickup", "*a", G], ["stack", "*a", R], ["pickup", "*b", B], ["stack", "*b", G]]),
+])
+def test_read_as_meant(text, expect, scenes, model):
+    got, result = steps_of(text, scenes("stacking-02"), model)
+    assert scopes_match(got, expect), (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    "Pick up the green cube with your left hand and put it on the green cube.",
+    "Pick up the red cube, then pick up the green cube and stack it on the green cube.",
+    "Pick up the red cube with your left hand, then put the blue cube on the red cube.",
+])
+def test_no_cube_on_itself_or_on_a_held_cube(text, scenes, model):
+    got, result = steps_of(text, scenes("stacking-02"), model)
+    assert got == [] and result.problems, got
+
+
+def test_a_word_taken_by_its_ending_alone_is_asked_about(scenes, model):
+    # "flurps" is no plural the robot knows: it asks instead of reading it as some noun
+    got, result = steps_of("Put the red cube on the blue cube, flurps, on the green cube.",
+                           scenes("stacking-02"), model)
+    assert got == [] and result.problems
+
+
+def test_a_question_never_proposes_what_was_forbidden(scenes, model):
+    got, result = steps_of("Don't put anything in the left bin. The blue cube goes in the "
+                           "right bin.", scenes("sorting-02"), model)
+    assert got == []
+    assert result.proposal == ""
+    assert not any("left bin" in p and "Should I" in p for p in result.problems), \
+        result.problems
