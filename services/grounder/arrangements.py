@@ -132,8 +132,8 @@ def partitives(words: list[str]) -> list[str]:
 
 # ---- towers in order -------------------------------------------------------------------------
 
-_BOTTOM = ({"base", "bottom", "foundation"}, "bottom")
-_TOP = ({"top"}, "top")
+_BOTTOM = ({"base", "bottom", "foundation"},)
+_TOP = ({"top"},)
 
 
 def towers(words: list[str], world: World, reading: Reading) -> list[str]:
@@ -167,24 +167,25 @@ def _tower_order(sentence: list[str]) -> list[str] | None:
     colors = [(i, w) for i, w in enumerate(sentence) if w in COLOR_WORDS]
     if not said_tower or len({c for _, c in colors}) < 2:
         return None
-    bottom, middle, top = [], [], []
+    role: dict[str, int] = {}     # colour -> 0 bottom, 1 in between, 2 top; first said first
     for k, (i, color) in enumerate(colors):
         end = colors[k + 1][0] if k + 1 < len(colors) else len(sentence)
         start = colors[k - 1][0] + 1 if k else 0
-        after = sentence[i + 1:end]
+        after = sentence[i + 1:end][:6]
         before = sentence[start:i]
-        near = after[:6] + before[-3:]
-        if any(w in _BOTTOM[0] for w in near) or "first" in before[-2:]:
-            bottom.append(color)
-        elif any(w in _TOP[0] for w in after[:6]) or "last" in before[-2:] \
-                or "finally" in before[-2:]:
-            top.append(color)
+        # "blue at the base", "with red on the bottom", "the bottom is blue", "first blue"
+        said_is = before[-1:] == ["is"]
+        if any(w in _BOTTOM[0] for w in after) or "first" in before[-2:] or (
+                said_is and any(w in _BOTTOM[0] for w in before[-3:])):
+            found = 0
+        elif any(w in _TOP[0] for w in after) or "last" in before[-2:] \
+                or "finally" in before[-2:] or (said_is and any(w in _TOP[0]
+                                                                for w in before[-3:])):
+            found = 2
         else:
-            middle.append(color)
-    order = bottom + middle + top
-    if len(set(order)) != len(order):
-        return None
-    return order
+            found = 1
+        role[color] = found if role.get(color, 1) == 1 else role[color]
+    return sorted(role, key=lambda c: role[c])   # (stable: in the order first said)
 
 
 # ---- sorting rules ---------------------------------------------------------------------------

@@ -10,7 +10,7 @@ from services.grounder.reading import (NOUNS, PREPOSITIONS, SENTENCE_ENDS, Readi
                                        kind_of, noun_phrases)
 
 
-_MARKERS = (("scratch", "that"), ("i", "mean"), ("i", "meant"), ("make", "that"),
+_MARKERS = (("wait", ","), ("scratch", "that"), ("i", "mean"), ("i", "meant"), ("make", "that"),
             ("or", "rather"), ("wait", "no"), ("no", "wait"), ("no", "sorry"),
             ("sorry", "no"), ("no",), ("actually",), ("rather",), ("sorry",),
             ("correction",), ("instead",), ("oops",), ("whoops",), ("my", "bad"),

@@ -142,6 +142,9 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
         return None
     # a hand: "keep your right hand still", "don't use your left arm", "only use your left hand"
     hand = _hand_kept_still(words)
+    if hand is not None and "only" in words:
+        # "use only your right hand to put ...": the other hand excluded, the rest done
+        return Exclusion(phrase=phrase, hand=hand), None, [w for w in words if w != "only"]
     if hand is not None:
         still = next((k for k, w in enumerate(words) if w in _STILL), None)
         rest = words[still + 1:] if still is not None else []

@@ -138,11 +138,12 @@ def np_end(words: list[str], j: int) -> int | None:
 
 
 def clauses(sentence: list[str]) -> list[tuple[int, int]]:
-    """Spans of the clauses of a sentence, cut at commas, semicolons and "and"/"but"/"then"
-    before a verb or a prohibition."""
+    """Spans of the clauses of a sentence, cut at commas, semicolons, "without" ("put X on Y
+    without touching Z") and "and"/"but"/"then" before a verb or a prohibition."""
     cuts = [0]
     for i, w in enumerate(sentence):
-        if w in (",", ";", ":") or (w in ("and", "but", "then") and i + 1 < len(sentence)
+        if w in (",", ";", ":") or (w == "without" and i > 0) or (
+                w in ("and", "but", "then") and i + 1 < len(sentence)
                                     and (is_verb(sentence[i + 1])
                                          or sentence[i + 1] in ("do", "don't", "never",
                                                                 "just", "then", "ignore",

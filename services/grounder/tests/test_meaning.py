@@ -134,6 +134,18 @@ CASES = [
     ("stacking-04", "The lone cube should end up on the top of the pile.", [pick(R), stack(B)]),
     ("stacking-04", "Leave the stack alone and just pick up the red cube.", [pick(R)]),
     ("stacking-04", "Don't touch the pile; pick up the red cube.", [pick(R)]),
+    # each of these once did something else than what was meant
+    ("stacking-02", "Use only your right hand to put the green cube on the blue cube.",
+     [pick(G, "right"), stack(B, "right")]),
+    ("stacking-02", "Put the red cube on the green cube without touching the blue cube.",
+     [pick(R), stack(G)]),
+    ("sorting-02", "Drop the red cube in the left bin, oh wait, the right bin.",
+     [pick(R), drop(RIGHT)]),
+    ("stacking-02", "Make a stack with blue on the bottom and green on top.",
+     [pick(G), stack(B)]),
+    ("stacking-02", "Build a tower of red, green and blue, red at the bottom.",
+     [pick(G), stack(R), pick(B, "*b"), stack(G, "*b")]),
+    ("stacking-02", "Do not put the red cube on the blue cube.", []),
 ]
 
 
