@@ -18,9 +18,11 @@ Words that carry nothing ("um", "please", "okay so") were dropped before and nev
 from __future__ import annotations
 
 from services.grounder.reading import FILLERS, Reading
+from services.grounder.placements import unsupported_place
 from services.grounder.plan import build_steps
 from services.grounder.references import describe
 from services.grounder.symbols import World
+from services.grounder.tagger import tokenize
 from services.grounder.telling import plan_sentence
 
 # Words that change what is done when the robot cannot place them.
@@ -51,6 +53,12 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
         return
     if reading.problems:
         result.problems = list(dict.fromkeys(reading.problems + result.problems))
+        result.steps, result.clarifications = [], []
+        return
+    relation = unsupported_place(tokenize(reading.text))
+    if relation is not None and (result.steps or result.clarifications):
+        result.problems.insert(0, f"I can only put a cube on another cube or into a bin, not "
+                                  f"{relation} something: tell me where it should go")
         result.steps, result.clarifications = [], []
         return
     hands = [e for e in reading.exclusions if e.hand]

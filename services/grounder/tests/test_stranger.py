@@ -55,3 +55,29 @@ def test_a_question_never_proposes_what_was_forbidden(scenes, model):
     assert result.proposal == ""
     assert not any("left bin" in p and "Should I" in p for p in result.problems), \
         result.problems
+
+
+@pytest.mark.parametrize("scene, text", [
+    ("stacking-02", "Put the red cube under the blue cube."),
+    ("stacking-02", "Place the green cube beside the red cube."),
+    ("stacking-02", "Put the blue cube in front of the green cube."),
+    ("stacking-02", "Set the red cube near the blue one."),
+    ("sorting-02", "Put the red cube next to the left bin."),
+])
+def test_a_place_it_cannot_put_a_cube_is_said_not_read_as_on(scene, text, scenes, model):
+    got, result = steps_of(text, scenes(scene), model)
+    assert got == [] and any("only put a cube on another cube or into a bin" in p
+                             for p in result.problems), (got, result.problems)
+
+
+@pytest.mark.parametrize("scene, text, expect", [
+    ("stacking-02", "Put the green cube on the cube in front of you.", None),
+    ("sorting-02", "Take the cube next to the left bin and put it in the right bin.",
+     [["pickup", "*a", "cube_red_1"], ["drop", "*a", "bin_right"]]),
+    ("sorting-02", "Put the cube near the right bin into the left bin.", None),
+])
+def test_a_relation_that_picks_out_an_object_still_works(scene, text, expect, scenes, model):
+    got, result = steps_of(text, scenes(scene), model)
+    assert not any("only put a cube" in p for p in result.problems), result.problems
+    if expect is not None:
+        assert scopes_match(got, expect), (got, result.problems)

@@ -1,0 +1,57 @@
+"""Where a cube can go: on another cube or into a bin, nowhere else.
+
+A put whose destination is said with any other relation ("under the blue cube", "next to the
+left bin", "in front of the red cube") is not something the robot can do, and reading it as
+"on" or "in" would do something else than asked. ``unsupported_place`` finds such a
+destination in the words of an instruction: a relation after a verb of putting with no "on" or
+"in" destination anywhere in its clause (there, the relation picks out an object instead:
+"put the cube next to the blue cube in the left bin", "put it on the cube in front of you").
+"""
+
+from __future__ import annotations
+
+# Relations the robot cannot place a cube by, as word sequences.
+_RELATIONS = (("in", "front", "of"), ("next", "to"), ("close", "to"), ("left", "of"),
+              ("right", "of"), ("under",), ("underneath",), ("beneath",), ("below",),
+              ("beside",), ("besides",), ("near",), ("nearby",), ("behind",), ("around",),
+              ("between",), ("by",), ("against",), ("alongside",))
+_PLACING = frozenset({"put", "place", "set", "move", "stack", "drop", "lay", "carry", "bring",
+                      "shift", "position", "leave", "dump", "toss", "throw", "slide"})
+_DESTINATIONS = frozenset({"on", "onto", "in", "into", "to", "atop", "upon", "inside"})
+_CLAUSE_ENDS = frozenset({".", "!", "?", ";", "then", "and"})
+
+
+def unsupported_place(words: list[str]) -> str | None:
+    """The relation (as said) of a put's destination the robot cannot carry out, or None."""
+    for clause in _putting_clauses(words):
+        relations, destination, i = [], False, 0
+        while i < len(clause):
+            relation = next((r for r in _RELATIONS if tuple(clause[i:i + len(r)]) == r), None)
+            if relation is not None:
+                relations.append(" ".join(relation))
+                i += len(relation)
+                continue
+            destination = destination or clause[i] in _DESTINATIONS
+            i += 1
+        if relations and not destination:
+            return relations[0]
+    return None
+
+
+def _putting_clauses(words: list[str]) -> list[list[str]]:
+    """The words after each verb of putting, to the end of its clause."""
+    clauses, current = [], None
+    for word in words:
+        if word in _CLAUSE_ENDS:
+            if current is not None:
+                clauses.append(current)
+            current = None
+        elif word in _PLACING:
+            if current is not None:
+                clauses.append(current)
+            current = []
+        elif current is not None:
+            current.append(word)
+    if current is not None:
+        clauses.append(current)
+    return clauses
