@@ -31,16 +31,20 @@ exit 99
 """
 
 
-@pytest.fixture(scope="module")
-def built(tmp_path_factory) -> dict[str, Path]:
-    folder = tmp_path_factory.mktemp("launcher")
+@pytest.fixture(scope="module", params=["plain", "sanitized"])
+def built(request, tmp_path_factory) -> dict[str, Path]:
+    """The launchers, built as setup builds them and again under AddressSanitizer and
+    UndefinedBehaviorSanitizer (every test runs on both; a report fails it)."""
+    folder = tmp_path_factory.mktemp(f"launcher-{request.param}")
     fake = folder / "python"
     fake.write_text(FAKE_PYTHON)
     fake.chmod(0o755)
+    flags = launcher.SANITIZER_FLAGS if request.param == "sanitized" else ()
     return {
-        "real": launcher.build(folder / "specrepair", flags=("-Werror",)),
-        "fake": launcher.build(folder / "specrepair-fake", python=str(fake)),
-        "fake_quick": launcher.build(folder / "specrepair-fake-1s", python=str(fake), answer_s=1),
+        "real": launcher.build(folder / "specrepair", flags=("-Werror", *flags)),
+        "fake": launcher.build(folder / "specrepair-fake", python=str(fake), flags=flags),
+        "fake_quick": launcher.build(folder / "specrepair-fake-1s", python=str(fake), answer_s=1,
+                                     flags=flags),
     }
 
 
@@ -199,6 +203,24 @@ def test_a_command_whose_child_dies_says_so(built, env):
     status, stderr = kill_the_command_midway(env, [str(built["fake"]), "synth", str(SLOW)])
     assert status == 1
     assert stderr.strip() == "specrepair synth: the resident solver stopped before it answered"
+
+
+def test_a_closed_stdout_is_one_line_and_status_1_not_output_lost(built, env, tmp_path):
+    """Finding 6: with fd 1 closed the launcher's socket took fd 1 and was handed to the
+    solver as its stdout: the output vanished and the status was 0. Now the closed fds get
+    /dev/null before anything else, and a closed stdout is said in one line, status 1, the
+    same as Python says it."""
+    started_resident(env)
+    for command in ("synth", "status"):
+        done = subprocess.run(["sh", "-c", 'exec "$@" >&-', "sh", str(built["real"]), command,
+                               str(SPEC)], env=env, capture_output=True, text=True, timeout=60)
+        assert done.returncode == 1, done.stderr
+        assert done.stderr == (f"specrepair {command}: standard output is closed (give it a "
+                               f"file or /dev/null)\n")
+    closed_stdin = subprocess.run(["sh", "-c", 'exec "$@" <&- 2>&-', "sh", str(built["real"]),
+                                   "synth", str(SPEC), "--json"], env=env, capture_output=True,
+                                  text=True, timeout=60)
+    assert closed_stdin.returncode == 0 and '"verdict"' in closed_stdin.stdout
 
 
 def test_setup_keeps_pips_script_without_a_compiler(tmp_path, monkeypatch, capsys):

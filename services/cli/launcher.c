@@ -13,6 +13,7 @@
  */
 #define _GNU_SOURCE
 #include <errno.h>
+#include <fcntl.h>
 #include <signal.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -43,10 +44,12 @@ extern char **environ;
 
 static volatile sig_atomic_t command_pid;
 
-/* Python runs the command; `off`: without asking a resident again. */
+/* Python runs the command; `off`: without asking a resident again. argv[1..argc-1] are the
+ * command's arguments (none when argc is 0 or 1); the vector handed on ends with NULL. */
 static void run_in_python(int argc, char **argv, int off)
 {
-    char **args = calloc((size_t)argc + 4, sizeof *args);
+    int given = argc > 1 ? argc - 1 : 0;
+    char **args = calloc((size_t)given + 5, sizeof *args);
     if (args == NULL) {
         perror("specrepair");
         exit(1);
@@ -55,8 +58,9 @@ static void run_in_python(int argc, char **argv, int off)
     args[1] = "-P"; /* not the working directory first on sys.path, as pip's script has it */
     args[2] = "-m";
     args[3] = "services.cli";
-    for (int k = 1; k < argc; k++)
-        args[k + 3] = argv[k];
+    for (int k = 0; k < given; k++)
+        args[k + 4] = argv[k + 1];
+    args[given + 4] = NULL;
     if (off)
         setenv(ENV_NAME, "0", 1);
     execv(SPECREPAIR_PYTHON, args);
@@ -247,9 +251,34 @@ static int send_streams(int fd)
     }
 }
 
+/* Each closed one of fds 0-2 gets /dev/null, before anything else can take its number (a
+ * socket that became fd 1 would be handed on as the command's output); whether stdout was. */
+static int keep_standard_fds(void)
+{
+    int stdout_closed = 0;
+    for (int fd = 0; fd <= 2; fd++) {
+        if (fcntl(fd, F_GETFD) != -1 || errno != EBADF)
+            continue;
+        if (fd == 1)
+            stdout_closed = 1;
+        int opened = open("/dev/null", O_RDWR); /* the lowest free number: this fd */
+        if (opened >= 0 && opened != fd) {
+            dup2(opened, fd);
+            close(opened);
+        }
+    }
+    return stdout_closed;
+}
+
 int main(int argc, char **argv)
 {
     char path[sizeof ((struct sockaddr_un *)0)->sun_path];
+    if (keep_standard_fds()) { /* as services.cli.main says it, for every command */
+        const char *command = argc > 1 && argv[1][0] != '-' ? argv[1] : NULL;
+        fprintf(stderr, "specrepair%s%s: standard output is closed (give it a file or "
+                        "/dev/null)\n", command ? " " : "", command ? command : "");
+        return 1;
+    }
     if (argc < 2 || strcmp(argv[1], "synth") != 0 || !enabled() || !socket_path(path, sizeof path))
         run_in_python(argc, argv, 0);
     int fd = socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -285,6 +314,7 @@ int main(int argc, char **argv)
         set_timeout(fd, 0);
         got = read_up_to(fd, answer, sizeof answer);
     }
+    free(b.data);
     if (got != sizeof answer || answer[0] != 'S') {
         fprintf(stderr, "specrepair synth: the resident solver stopped before it answered\n");
         return 1;

@@ -23,6 +23,10 @@ from pathlib import Path
 
 SOURCE = Path(__file__).with_name("launcher.c")
 CFLAGS = ("-O2", "-Wall", "-Wextra")
+# The tests build it a second time with these and run every launcher test on that build too
+# (CI among them: gcc brings libasan and libubsan); any report fails the run.
+SANITIZER_FLAGS = ("-g", "-fno-omit-frame-pointer", "-fsanitize=address,undefined",
+                   "-fno-sanitize-recover=all")
 ELF_MAGIC = b"\x7fELF"
 
 
