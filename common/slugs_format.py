@@ -172,7 +172,10 @@ def parse_prefix(text: str, *, line: int = 0) -> Node:
     stack: list[Node] = []
     for kind, value in reversed(items):
         if kind == "$":
-            if value < 1 or len(stack) < value:
+            if value < 1:
+                raise SpecError(f"memory buffer '$ {value}' holds no formula (it needs at least"
+                                f" one)", line)
+            if len(stack) < value:
                 raise SpecError(f"memory buffer '$ {value}' has fewer than {value} formulas", line)
             parts = [stack.pop() for _ in range(value)]
             stack.append(("mem", parts))
