@@ -175,6 +175,49 @@ def load(identity: str, directory: Path | None = None) -> Credential | None:
     return credential
 
 
+SHARED_CLI_DIR = "specrepair-cli"  # beside the state directory (``share_cli``)
+
+
+def shared_cli_dir(environ: Mapping[str, str] | None = None) -> Path:
+    """Where ``share_cli`` puts the ``cli`` credential for a group: beside the state directory
+    (which stays 0700), so that the group reaches it without entering that."""
+    return state_dir(environ).parent / SHARED_CLI_DIR
+
+
+def share_cli(group: str, directory: Path, target: Path) -> Path:
+    """Copy the ``cli`` credential (and only it) from ``directory`` into ``target``: the folder
+    0750 and the file 0640, both of ``group``, so that its members drive the robot as ``cli``
+    (with ``SPECREPAIR_AUTH_DIR=target``) while every service's credential stays readable by
+    this user alone. The path of the copy; CredentialError for an unknown group or a target
+    that is not ours."""
+    import grp
+    try:
+        gid = grp.getgrnam(group).gr_gid
+    except KeyError:
+        raise CredentialError(f"no group {group!r} on this machine") from None
+    credential = load(CLI, directory)
+    if credential is None:
+        raise CredentialError(f"no cli credential in {directory} yet")
+    try:
+        target.mkdir(mode=0o750, parents=True, exist_ok=True)
+        info = os.lstat(target)
+    except OSError as exc:
+        raise CredentialError(f"cannot create {target}: {exc.strerror}") from None
+    if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid():
+        raise CredentialError(f"{target} is not a directory of this user's")
+    others = sorted(p.name for p in target.iterdir() if p.name != f"{CLI}.json")
+    if others:
+        raise CredentialError(f"{target} holds more than the cli credential ({others[0]}); "
+                              f"share into a folder of its own")
+    os.chown(target, -1, gid)
+    os.chmod(target, 0o750)
+    path = credential_path(CLI, target)
+    write_private(path, encode_credential(credential))
+    os.chown(path, -1, gid)
+    os.chmod(path, 0o640)
+    return path
+
+
 def ensure(directory: Path | None = None) -> dict[str, Credential]:
     """Every identity's credential, creating the missing ones, and ``users.txt`` to match."""
     directory = auth_dir() if directory is None else directory

@@ -59,6 +59,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "credentials", help="make the stack's credentials (if missing) and show where they are",
         description="The stack's Zenoh users and passwords and the compose router's config, "
                     "made on first use (as 'up' does); prints their directory and files.")
+    creds.add_argument("--share-cli", metavar="GROUP",
+                       help="copy the cli credential, and only it, into a folder of GROUP's "
+                            f"(0750/0640; --to, default beside the state directory: "
+                            f"{credentials.SHARED_CLI_DIR}), so that its members drive the "
+                            "robot without any service's credential")
+    creds.add_argument("--to", metavar="DIR", help="the folder for --share-cli")
     creds.add_argument("--json", action="store_true")
     creds.set_defaults(func=run_credentials)
 
@@ -250,8 +256,20 @@ def run_credentials(args: argparse.Namespace) -> int:
         raise CommandError(str(exc), status=1) from None
     directory = users.parent
     files = sorted(p.name for p in directory.iterdir() if not p.name.startswith("."))
+    shared = None
+    if args.share_cli:
+        from pathlib import Path
+        target = Path(args.to) if args.to else credentials.shared_cli_dir()
+        try:
+            shared = credentials.share_cli(args.share_cli, directory, target)
+        except credentials.CredentialError as exc:
+            raise CommandError(str(exc)) from None
     if args.json:
-        print_json({"directory": str(directory), "files": files})
-    else:
-        print(f"credentials in {directory} (mode 0700; files 0600): {', '.join(files)}")
+        print_json({"directory": str(directory), "files": files,
+                    **({"shared_cli": str(shared)} if shared else {})})
+        return 0
+    print(f"credentials in {directory} (mode 0700; files 0600): {', '.join(files)}")
+    if shared:
+        print(f"the cli credential alone in {shared} (group {args.share_cli}, 0640): its "
+              f"members run the command line with SPECREPAIR_AUTH_DIR={shared.parent}")
     return 0
