@@ -7,6 +7,7 @@ timeout; an error reply becomes ``RemoteError`` carrying the typed ``ErrorReply`
 from __future__ import annotations
 
 import contextlib
+import itertools
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -88,7 +89,14 @@ class BusClient:
         codec = sample_codec(key)
         publisher = self._stack.enter_context(
             self.session.declare_publisher(key, **publisher_options(key)))
-        return lambda message: publisher.put(codec.encode(message), encoding=codec.encoding)
+        numbers = itertools.count()
+
+        def put(message: Any) -> None:
+            # the sample says which session sent it, so that a service can share its work out
+            # fairly between senders (common.runner.sender_of)
+            publisher.put(codec.encode(message), encoding=codec.encoding,
+                          source_info=zenoh.SourceInfo(publisher.id, next(numbers)))
+        return put
 
     def alive(self, *, timeout: float = 2.0) -> list[str]:
         """The services whose liveliness tokens are declared now, sorted."""

@@ -47,6 +47,7 @@ __all__ = ["Conversation", "Session", "Said", "Question", "Finished", "Event", "
            "result_document", "DialogClient", "new_session_id", "new_session_token"]
 
 DEFAULT_WAIT_S = 900.0  # the longest a session may take, by default
+MAX_BUSY_RETRIES = 600  # a new session turned away as busy is sent again up to so many times
 
 
 class DialogUnavailable(RuntimeError):
@@ -175,6 +176,8 @@ class DialogClient:
         self._subscriber = client.subscribe(keys.SAY, self._on_say)
         self._probe = client.session.declare_publisher(keys.UTTERANCE)  # whether one listens
         self._send = client.publisher(keys.UTTERANCE)
+        self._last: Utterance | None = None   # sent again when the dialog was too busy for it
+        self.busy_retries = 0
         # The dialog's token goes at once when its process dies or the router does.
         self._presence = client.watch_presence(self._on_presence)
 
@@ -183,8 +186,18 @@ class DialogClient:
             self.inbox.put(_LOST)
 
     def _on_say(self, say: Say) -> None:
-        if say.session_id == self.session_id:
-            self.inbox.put(say)
+        if say.session_id != self.session_id:
+            return
+        if say.retry_after_s is not None and self._last is not None \
+                and self.busy_retries < MAX_BUSY_RETRIES:
+            # turned away in a flood, nothing started: the same words again in a moment (on a
+            # timer: a Zenoh callback must not wait)
+            self.busy_retries += 1
+            again = threading.Timer(say.retry_after_s, self._send, (self._last,))
+            again.daemon = True
+            again.start()
+            return
+        self.inbox.put(say)
 
     def close(self) -> None:
         for entity in (self._subscriber, self._probe, self._presence):
@@ -209,8 +222,9 @@ class DialogClient:
 
     def utter(self, text: str | None = None, *, audio_wav: bytes | None = None,
               **options: Any) -> None:
-        self._send(Utterance(session_id=self.session_id, text=text, audio_wav=audio_wav,
-                             token=self.token, **options))
+        self._last = Utterance(session_id=self.session_id, text=text, audio_wav=audio_wav,
+                               token=self.token, **options)
+        self._send(self._last)
 
     def next_say(self, timeout: float) -> Say:
         """The next thing the robot says in this session; queue.Empty past ``timeout``,

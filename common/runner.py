@@ -152,10 +152,22 @@ def _until_closed(channel: zenoh.handlers.Handler):
             return
 
 
+def sender_of(sample: zenoh.Sample) -> str | None:
+    """The Zenoh session a sample says it came from (its source info, which the project's
+    clients set on every sample and which a sender could set to anything): for sharing out
+    work fairly between senders, never for deciding who may do what."""
+    info = sample.source_info
+    if info is None:
+        return None
+    return str(info.source_id.zid)
+
+
 class _Subscription:
     def __init__(self, key: str, handler: Handler, latest_only: bool,
-                 on_bad: Callable[[bytes, DecodeError], None] | None = None):
+                 on_bad: Callable[[bytes, DecodeError], None] | None = None,
+                 with_sender: bool = False):
         self.key, self.handler, self.latest_only = key, handler, latest_only
+        self.with_sender = with_sender
         self.on_bad = on_bad
         self.codec = sample_codec(key)
         self.bad = BadInputCounter(key)
@@ -181,7 +193,10 @@ class _Subscription:
                 continue
             self.received += 1
             try:
-                self.handler(message)
+                if self.with_sender:
+                    self.handler(message, sender_of(sample))
+                else:
+                    self.handler(message)
             except Exception:
                 log.exception("subscriber of %s failed", self.key)
 
@@ -221,12 +236,14 @@ class Service:
         return register
 
     def subscriber(self, key: str, *, latest_only: bool = False,
-                   on_bad: Callable[[bytes, DecodeError], None] | None = None
-                   ) -> Callable[[Handler], Handler]:
+                   on_bad: Callable[[bytes, DecodeError], None] | None = None,
+                   with_sender: bool = False) -> Callable[[Handler], Handler]:
         """Call the decorated ``handler(message)`` for every sample (or only the latest);
-        ``on_bad(payload, error)`` for one that does not decode (after it is counted)."""
+        ``on_bad(payload, error)`` for one that does not decode (after it is counted). With
+        ``with_sender``, ``handler(message, sender)``: ``sender_of`` the sample."""
         def register(handler: Handler) -> Handler:
-            self._subscriptions.append(_Subscription(key, handler, latest_only, on_bad))
+            self._subscriptions.append(_Subscription(key, handler, latest_only, on_bad,
+                                                     with_sender))
             return handler
         return register
 

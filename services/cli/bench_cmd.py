@@ -19,6 +19,8 @@ BENCHMARKS = {
     "sim": ("services.robot.bench", "simulated time over wall time while executing"),
     "perceive": ("services.cli.bench_perceive", "milliseconds per 640x480 frame"),
     "session": ("services.cli.bench_session", "instruction to first question, answer to next step"),
+    "flood": ("services.cli.bench_flood", "the next person's first question after one client's "
+                                          "flood of 500 instructions, against it alone"),
     "speech": ("services.cli.bench_speech", "speech in over synthetic voices: decoder settings "
                                             "tuned, then accuracy, grounding and decode time"),
 }

@@ -15,6 +15,7 @@ from services.dialog.actions import Call
 @dataclass(frozen=True)
 class UtteranceIn:
     message: Utterance
+    sender: str | None = None   # (common.runner.sender_of: for fair shares only)
 
 
 @dataclass(frozen=True)
@@ -80,5 +81,10 @@ class WatchExpired:
     run_id: str
 
 
+@dataclass(frozen=True)
+class Sweep:
+    """Time to let go of the sessions that have heard nothing for long (``admission``)."""
+
+
 Event = (UtteranceIn | Heard | TooLong | StatusIn | Presence | RetryDue | Replied | Failed
-         | NoReply | WatchExpired)
+         | NoReply | WatchExpired | Sweep)

@@ -534,6 +534,11 @@ def heard_wrong(text: str) -> str:
     return f"I heard '{text}' — could you say that again?"
 
 
+def busy() -> str:
+    """A new session turned away while the robot is busy with others' (a flood of them)."""
+    return "I'm busy with other instructions right now; please say that again in a moment."
+
+
 def too_long(limit: int) -> str:
     """What the robot says to an instruction or answer longer than it takes."""
     return (f"That's too long for me: please say it in fewer than {limit:,} characters.")

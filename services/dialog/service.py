@@ -60,6 +60,7 @@ from common.messages import MAX_TEXT_CHARS, ErrorReply, ExecuteRequest, RobotSta
 from common.runner import BadInputCounter, Service, service_main
 from services.dialog import events as ev, prompts
 from services.dialog.actions import Action, Call, Limits, Record, Speak, Watch
+from services.dialog.admission import Admission, AdmissionLimits
 from services.dialog.loop import Session
 from services.dialog.ownership import may_speak, token_digest
 from services.dialog.store import SessionStore, StoreError
@@ -70,6 +71,7 @@ SPEECH_ENV = "SPECREPAIR_DIALOG_SPEECH"
 STORE_ENV = "SPECREPAIR_DIALOG_STORE"
 MAX_SESSIONS = 1_000
 REQUEST_WORKERS = 8
+SWEEP_S = 30.0  # how often open sessions are looked at for ones abandoned (admission.idle_s)
 CALLED = ("grounder", "synth", "perception", "robot")  # the services a session calls
 
 Request = Callable[[str, Any, float], Any]
@@ -83,7 +85,8 @@ class Dialog:
                  store: SessionStore | None = None,
                  speak: Callable[[str], bytes] | None = None,
                  transcribe: Callable[[bytes, str], Any] | None = None,
-                 limits: Limits = Limits(), clock: Callable[[], float] = time.monotonic):
+                 limits: Limits = Limits(), clock: Callable[[], float] = time.monotonic,
+                 admission: AdmissionLimits = AdmissionLimits()):
         self.request, self.publish, self.store = request, publish, store
         self.speak, self.transcribe = speak, transcribe
         self.limits, self.clock = limits, clock
@@ -108,11 +111,14 @@ class Dialog:
         self.lost: set[str] = set()
         self._scheduled: dict[str, Call] = {}  # session id -> its call waiting for a retry
         self._not_saved: dict[str, str] = {}   # session id -> why a record could not be stored
+        self.admission = Admission(admission)
+        self._last_busy: dict[str, float] = {}  # sender -> when it was last told "busy"
+        self._later(self._sweep_every(), ev.Sweep())
 
     # --- events in (any thread) -------------------------------------------------------
 
-    def utterance(self, message: Utterance) -> None:
-        self._events.put(ev.UtteranceIn(message))
+    def utterance(self, message: Utterance, sender: str | None = None) -> None:
+        self._events.put(ev.UtteranceIn(message, sender))
 
     def status(self, message: RobotStatus) -> None:
         self._events.put(ev.StatusIn(message))
@@ -166,8 +172,11 @@ class Dialog:
     def _handle(self, event: ev.Event) -> None:
         try:
             match event:
-                case ev.UtteranceIn(message):
-                    self._on_utterance(message)
+                case ev.UtteranceIn(message, sender):
+                    self._on_utterance(message, sender)
+                case ev.Sweep():
+                    self._sweep()
+                    self._later(self._sweep_every(), ev.Sweep())
                 case ev.Heard(message, text, alternatives):
                     self._on_heard(message, text, alternatives)
                 case ev.StatusIn(status):
@@ -197,6 +206,7 @@ class Dialog:
         """The actions of ``event`` for the session, carried out; none when it is gone."""
         session = self.sessions.get(session_id)
         if session is not None:
+            self.admission.heard(session_id, self.clock())
             self._apply(session, event(session))
 
     def _on_presence(self, service: str, alive: bool) -> None:
@@ -256,7 +266,16 @@ class Dialog:
             log.exception("could not read the owner of session %s", session_id)
             return True, ""  # unknown: admit nobody rather than anybody
 
-    def _on_utterance(self, message: Utterance) -> None:
+    def _on_utterance(self, message: Utterance, sender: str | None = None) -> None:
+        now = self.clock()
+        session = self.sessions.get(message.session_id)
+        if session is None or session.done:
+            if not self._take_on(message, sender, now):
+                return
+            self.admission.started(message.session_id, sender, now)
+        elif not self.admission.may_speak(message.session_id, now):
+            self._refusals.add(f"an utterance for session {message.session_id} over its rate")
+            return
         if not self._admit(message):
             return
         if message.text is None and message.audio_wav is not None:
@@ -297,12 +316,50 @@ class Dialog:
                 self._reply(message.session_id, "error", prompts.sentence(
                     f"Session {message.session_id} is over or was lost when the dialog "
                     f"restarted; start a new session"))
+                self.admission.forget(message.session_id)
                 return
             session = self._new_session(message.session_id)
         self._apply(session, session.on_utterance(
             text, scene=message.world or message.scene, execute=message.execute,
             record=message.record, ask_again=message.ask_again, continues=message.continues,
             look=message.look, alternatives=alternatives))
+
+    def _take_on(self, message: Utterance, sender: str | None, now: float) -> bool:
+        """Whether a new session is taken on now (``admission``); if not, its sender is told
+        the dialog is busy (once a second at most), and nothing is started or stored."""
+        open_sessions = sum(1 for s in self.sessions.values() if not s.done)
+        why = self.admission.new_session(sender, open_sessions, now)
+        if why is None:
+            return True
+        self.admission.turned_away += 1
+        who = sender or "?"
+        if now - self._last_busy.get(who, -1e9) >= 1.0:
+            if len(self._last_busy) > 4_096:
+                self._last_busy.clear()
+            self._last_busy[who] = now
+            log.warning("turned a new session away as busy (%d so far): %s",
+                        self.admission.turned_away, why)
+        if self.publish is not None:  # (not spoken: a flood would keep the voice busy)
+            self.publish(Say(session_id=message.session_id, kind="error", text=prompts.busy(),
+                             retry_after_s=self.admission.limits.retry_after_s))
+        return False
+
+    def _sweep_every(self) -> float:
+        return min(SWEEP_S, self.admission.limits.idle_s / 2)
+
+    def _sweep(self) -> None:
+        """Let go of the open sessions that have heard nothing for ``idle_s``."""
+        for session_id in self.admission.idle(self.clock()):
+            session = self.sessions.pop(session_id, None)
+            self.admission.forget(session_id)
+            if session is None or session.done:
+                continue
+            log.info("let go of session %s: nothing heard for %g s", session_id,
+                     self.admission.limits.idle_s)
+            self._record(session_id, Record("state", {"state": "abandoned"}))
+            self._owners.pop(session_id, None)
+            self._scheduled.pop(session_id, None)
+            self._not_saved.pop(session_id, None)
 
     def _stored(self, session_id: str) -> bool:
         try:
@@ -339,11 +396,16 @@ class Dialog:
             if isinstance(action, Record):
                 continue
             elif isinstance(action, Speak):
+                if action.kind == "done":
+                    self.admission.forget(session.id)
+                elif index == last_speak and session.awaiting_reply:
+                    self.admission.waiting(session.id)
                 self._say(session.id, action, awaiting_reply=index == last_speak
                           and action.kind != "done" and session.awaiting_reply)
             elif isinstance(action, Call):
                 if isinstance(action.request, ExecuteRequest):
                     self._runs[action.request.run_id] = session.id
+                    self.admission.waiting(session.id)  # (it runs: started)
                     # the recording is the session's: the robot serves it only with its token
                     owner = self._owner(session.id)[1]
                     action = dataclasses.replace(action, request=msgspec.structs.replace(
@@ -481,7 +543,8 @@ def _transcribe(wav: bytes, expect: str = "instruction"):
 
 
 def build(*, speech: bool | None = None, store: SessionStore | None = None,
-          limits: Limits = Limits()) -> Service:
+          limits: Limits = Limits(), admission: AdmissionLimits = AdmissionLimits()
+          ) -> Service:
     """The dialog Service, its Dialog the ``core``; ``store`` None opens the default store at
     start."""
     service = Service("dialog", description="specrepair dialog: the interaction loop, prompts, "
@@ -489,11 +552,12 @@ def build(*, speech: bool | None = None, store: SessionStore | None = None,
     publish_say = service.publisher(keys.SAY)
     speaking = _speech_enabled() if speech is None else speech
     dialog = Dialog(None, publish_say, store=store, speak=_speak if speaking else None,
-                    transcribe=_transcribe, limits=limits)
+                    transcribe=_transcribe, limits=limits, admission=admission)
 
-    @service.subscriber(keys.UTTERANCE, on_bad=lambda payload, _: dialog.bad_utterance(payload))
-    def on_utterance(message: Utterance) -> None:
-        dialog.utterance(message)
+    @service.subscriber(keys.UTTERANCE, on_bad=lambda payload, _: dialog.bad_utterance(payload),
+                        with_sender=True)
+    def on_utterance(message: Utterance, sender: str | None) -> None:
+        dialog.utterance(message, sender)
 
     @service.subscriber(keys.STATUS)
     def on_status(message: RobotStatus) -> None:

@@ -1,0 +1,157 @@
+"""What one client can cost everyone else (issue 29, finding 1): a flood of instructions with
+fresh session ids from one client is taken on only a few at a time and the rest turned away as
+busy (nothing started or stored for them), so that the next person's session goes through; an
+abandoned session is let go; a session speaking faster than its rate is not heard past it.
+Over a real router with the real dialog service and the dialog tests' fake services (the time
+it costs is measured by ``specrepair bench flood``; here: what happened)."""
+
+from __future__ import annotations
+
+import json
+import queue
+import time
+
+import pytest
+import zenoh
+
+from common import keys
+from common.client import BusClient
+from common.config import client_config, router_config
+from common.conversation import DialogClient, new_session_id, new_session_token
+from common.messages import Say, Utterance
+from common.stack import free_endpoint
+from services.cli import main
+from services.dialog.admission import Admission, AdmissionLimits, TokenBucket
+from services.dialog.service import build
+from services.dialog.store import SessionStore
+from services.dialog.tests.test_clarify import PICK, blue_cubes, case, picked
+from services.dialog.tests.test_service import fake_services
+from tests.conftest import RunningService
+from tests.waiting import wait_for
+
+FLOOD = 60
+
+
+@pytest.fixture
+def stack(tmp_path):
+    endpoint = free_endpoint()
+    _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
+    store = SessionStore(tmp_path / "sessions.sqlite")
+    dialog_service = build(speech=False, store=store)
+    dialog = dialog_service.core
+    services = fake_services(fake)
+    with zenoh.open(router_config([endpoint])), RunningService(dialog_service, endpoint), \
+            RunningService(services["grounder"], endpoint), \
+            RunningService(services["synth"], endpoint), \
+            RunningService(services["perception"], endpoint), \
+            RunningService(services["robot"], endpoint):
+        yield endpoint, dialog, store
+
+
+def test_a_flood_from_one_client_is_turned_away_and_the_next_person_goes_through(
+        stack, capsys):
+    endpoint, dialog, store = stack
+    says: queue.SimpleQueue = queue.SimpleQueue()
+    flooded: set[str] = set()
+    with BusClient(client_config([endpoint])) as flooder:
+        subscriber = flooder.subscribe(keys.SAY, lambda say: says.put(say)
+                                       if say.session_id in flooded else None)
+        publish = flooder.publisher(keys.UTTERANCE)
+        for _ in range(FLOOD):
+            session_id = new_session_id("flood")
+            flooded.add(session_id)
+            publish(Utterance(session_id=session_id, text=PICK, scene="sorting-03",
+                              execute=False, token=new_session_token()))
+        status = main(["session", "--scene", "sorting-03", "--instruction", PICK,
+                       "--no-execute", "--answer", "the one on your left", "--answer", "yes",
+                       "--json", "--connect", endpoint])
+        out, err = capsys.readouterr()
+        assert status == 0, err
+        honest = json.loads(out)["session_id"]
+        wait_for(lambda: dialog.admission.turned_away + len(
+            [s for s in flooded if s in dialog.sessions]) >= FLOOD, timeout=30,
+            what="every flooded instruction handled")
+        subscriber.undeclare()
+    first: dict[str, Say] = {}
+    while not says.empty():
+        say = says.get()
+        first.setdefault(say.session_id, say)
+    busy = [s for s in first.values() if s.retry_after_s is not None]
+    taken = [sid for sid in flooded if sid in dialog.sessions]
+    limits = dialog.admission.limits
+    assert len(busy) == dialog.admission.turned_away >= FLOOD - limits.starting_per_sender * 3
+    assert all(say.kind == "error" and "busy" in say.text for say in busy)
+    stored = {s["id"] for s in store.sessions()}
+    assert honest in stored
+    assert not {s.session_id for s in busy} & stored  # nothing kept of what was turned away
+    assert len(stored & flooded) == len(taken)
+
+
+def test_a_client_turned_away_as_busy_sends_its_words_again_and_is_answered(stack, capsys):
+    """The honest client's side: told "busy", it tries again a moment later."""
+    endpoint, dialog, _ = stack
+    dialog.admission.limits = AdmissionLimits(starting=0, retry_after_s=0.2)
+    released = []
+
+    def release():
+        dialog.admission.limits = AdmissionLimits()
+        released.append(time.monotonic())
+    import threading
+    threading.Timer(1.0, release).start()
+    status = main(["session", "--scene", "sorting-03", "--instruction", PICK, "--no-execute",
+                   "--answer", "the one on your left", "--answer", "yes",
+                   "--connect", endpoint])
+    err = capsys.readouterr().err
+    assert status == 0, err
+    assert released and dialog.admission.turned_away >= 2
+
+
+def test_a_session_over_its_rate_is_not_heard_past_it():
+    admission = Admission(AdmissionLimits(utterances_burst=3, utterances_per_s=1.0))
+    assert [admission.may_speak("s", 0.0) for _ in range(5)] == [True, True, True, False, False]
+    assert admission.may_speak("s", 1.01) and not admission.may_speak("s", 1.02)
+    assert admission.dropped == 3
+
+
+def test_new_sessions_are_shared_out_by_sender_and_limited_in_all():
+    admission = Admission(AdmissionLimits(starting=3, starting_per_sender=2))
+    for k in range(2):
+        assert admission.new_session("flooder", 0, 0.0) is None
+        admission.started(f"f{k}", "flooder", 0.0)
+    assert "this sender's" in admission.new_session("flooder", 2, 0.0)
+    assert admission.new_session("honest", 2, 0.0) is None
+    admission.started("h", "honest", 0.0)
+    assert "3 sessions are starting" in admission.new_session("another", 3, 0.0)
+    admission.waiting("f0")  # it asked its question: started
+    assert admission.new_session("another", 3, 0.0) is None
+    assert "open" in Admission(AdmissionLimits(open_sessions=5)).new_session("x", 5, 0.0)
+
+
+def test_a_token_bucket_gives_its_burst_then_its_rate():
+    bucket = TokenBucket(2, 0.5, now=0.0)
+    assert [bucket.take(0.0) for _ in range(3)] == [True, True, False]
+    assert not bucket.take(1.0) and bucket.take(2.1)
+
+
+def test_an_abandoned_session_is_let_go_and_stored_as_abandoned(tmp_path):
+    """A session that asked its question and then heard nothing for idle_s."""
+    endpoint = free_endpoint()
+    _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
+    store = SessionStore(tmp_path / "sessions.sqlite")
+    dialog_service = build(speech=False, store=store, admission=AdmissionLimits(idle_s=1.0))
+    dialog = dialog_service.core
+    services = fake_services(fake)
+    with zenoh.open(router_config([endpoint])), RunningService(dialog_service, endpoint), \
+            RunningService(services["grounder"], endpoint), \
+            RunningService(services["synth"], endpoint), \
+            RunningService(services["perception"], endpoint), \
+            RunningService(services["robot"], endpoint), \
+            BusClient(client_config([endpoint])) as client, \
+            DialogClient(client, "abandoned-1") as talk:
+        talk.wait_for_dialog(timeout=10)
+        talk.utter(PICK, scene="sorting-03", execute=False)
+        assert talk.next_say(timeout=30).kind == "prompt"
+        wait_for(lambda: "abandoned-1" not in dialog.sessions, timeout=30,
+                 what="the abandoned session let go")
+    assert store.session("abandoned-1")["state"] == "abandoned"
+    assert not dialog.admission.last_heard and not dialog.admission.starting
