@@ -113,13 +113,25 @@ def kill_the_command_midway(env, caller: list[str]) -> tuple[int, str]:
                                text=True, stdin=subprocess.DEVNULL)
     end = time.monotonic() + 20
     children = []
-    while not children and time.monotonic() < end:
+    # midway: the resident's child has taken the request and its solve started (the resident
+    # forks a child per connection before the request is read: killed before it took it, the
+    # caller would run the command itself)
+    while time.monotonic() < end:
         time.sleep(0.1)
         children = [int(p) for p in
                     Path(f"/proc/{server}/task/{server}/children").read_text().split()]
+        if children and _children_of(children[0]):
+            break
     os.kill(children[0], signal.SIGKILL)
     _, stderr = running.communicate(timeout=30)
     return running.returncode, stderr
+
+
+def _children_of(pid: int) -> list[str]:
+    try:
+        return Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    except OSError:
+        return []
 
 
 def verdict_without_time(text: str) -> dict:

@@ -30,8 +30,9 @@ what both speak.
 The protocol, on a stream socket: the caller sends its request (8 bytes of length, big-endian,
 then NUL-separated fields: working directory, umask, resource limits ``NAME:soft:hard`` joined
 by commas, the argument count, the arguments, ``KEY=value`` of each environment variable). The
-resident answers ``P`` and the 8-byte pid of the child that runs the command, or ``X`` alone
-when its code is out of date. The caller then sends ``G`` with its descriptors 0, 1 and 2
+resident answers ``P`` and the 8-byte pid of the child that runs the command, ``X`` alone
+when its code is out of date, or ``D`` alone when the caller's nice level, CPU affinity or
+cgroup differ from its own (the caller then runs the command itself). The caller then sends ``G`` with its descriptors 0, 1 and 2
 (``SCM_RIGHTS``), passes SIGINT and SIGTERM on to that pid, and reads ``S`` and the command's
 4-byte exit status.
 """

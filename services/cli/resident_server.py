@@ -2,7 +2,13 @@
 loaded (``resident.py`` says why, and what the protocol is; that module is the callers' side).
 
 Started in the background by a caller as ``python -m services.cli.resident_server SOCKET``; it
-forks a child per request that becomes the caller's command (``services.cli.main``).
+forks a child per connection that reads the request (within ``ANSWER_S`` in all: a caller that
+trickles its bytes holds up only its own child) and becomes the caller's command
+(``services.cli.main``). A caller whose nice level, CPU affinity or cgroup differ from the
+resident's is declined (``DECLINE``: it runs the command itself, as it would), so that a
+command answered here runs exactly as it would alone. The child stops, with everything it
+started, once its caller goes away (a caller killed midway writes nothing afterwards). SIGTERM
+ends the resident and removes its socket.
 """
 
 from __future__ import annotations
@@ -11,8 +17,13 @@ import os
 import sys
 
 from services.cli.resident import (ANSWER_S, COMMANDS, ENV, GO, HEADER, IDLE_S, LIMITS,
-                                   MAX_REQUEST, STALE, STARTED, STATUS, fingerprint,
-                                   read_exactly)
+                                   MAX_REQUEST, STALE, STARTED, STATUS, fingerprint)
+
+DECLINE = b"D"   # the caller's context differs: it runs the command itself
+
+
+class _Leave(Exception):
+    """SIGTERM, or a child found the code out of date: the resident leaves."""
 
 
 def serve(path: str, idle_s: float = IDLE_S) -> int:
@@ -32,12 +43,24 @@ def serve(path: str, idle_s: float = IDLE_S) -> int:
         os.unlink(path)  # left by a resident that was killed
     except FileNotFoundError:
         pass
+    import signal
+
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(path)
     os.chmod(path, 0o600)
+    ours = os.stat(path).st_ino
     listener.listen(32)
     children: set[int] = set()
-    owned = True        # the path is this resident's until it gives it up
+    resident = os.getpid()
+
+    def leave(signum: int, frame: object) -> None:
+        if os.getpid() == resident:  # (a child that has not set its own handlers yet: not it)
+            raise _Leave()
+    signal.signal(signal.SIGTERM, leave)
+    signal.signal(signal.SIGUSR1, leave)   # a child found the code out of date
+    # children are reaped as they end, not at the next request (no zombie lingers as one)
+    signal.signal(signal.SIGCHLD, lambda signum, frame: _reap(children))
+    own = _context(os.getpid())
     try:
         while True:
             listener.settimeout(idle_s)
@@ -50,28 +73,36 @@ def serve(path: str, idle_s: float = IDLE_S) -> int:
                 continue
             _reap(children)
             with connection:
-                if _peer_uid(connection) != os.getuid():
+                uid, pid = _peer(connection)
+                if uid != os.getuid():
                     continue
-                request = _receive(connection)
-                if request is None:
+                if _context(pid) != own:
+                    _say(connection, DECLINE)
                     continue
-                if fingerprint() != loaded:
-                    # out of date: the path is given up first, so that the new resident the
-                    # caller starts can take it, then the caller is told
-                    os.unlink(path)
-                    owned = False
-                    listener.close()
-                    lock.close()
-                    _say(connection, STALE)
-                    return 0
-                children.add(_take(connection, request, listener, lock))
+                children.add(_take(connection, loaded, listener, lock))
+    except _Leave:
+        return 0
     finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
         listener.close()
-        if owned:
-            try:
+        lock.close()
+        try:  # (a new resident's socket, if one has taken the path meanwhile, is not this one's)
+            if os.stat(path).st_ino == ours:
                 os.unlink(path)
-            except OSError:
-                pass
+        except OSError:
+            pass
+
+
+def _context(pid: int) -> tuple | None:
+    """What a command's run depends on beyond its request: the nice level, the CPUs it may run
+    on, its cgroup; None when they cannot be read."""
+    try:
+        with open(f"/proc/{pid}/cgroup", "rb") as handle:
+            cgroup = handle.read()
+        return (os.getpriority(os.PRIO_PROCESS, pid), frozenset(os.sched_getaffinity(pid)),
+                cgroup)
+    except OSError:
+        return None
 
 
 def _say(connection, message: bytes) -> None:
@@ -103,12 +134,14 @@ def _preload() -> None:
     services.cli.keep_parser("synth")
 
 
-def _peer_uid(connection) -> int:
+def _peer(connection) -> tuple[int, int]:
+    """The uid and pid of the process at the other end (``SO_PEERCRED``)."""
     import socket
     import struct
     credentials = connection.getsockopt(socket.SOL_SOCKET, socket.SO_PEERCRED,
                                         struct.calcsize("3i"))
-    return struct.unpack("3i", credentials)[1]
+    pid, uid, _ = struct.unpack("3i", credentials)
+    return uid, pid
 
 
 def _reap(children: set[int]) -> None:
@@ -121,30 +154,55 @@ def _reap(children: set[int]) -> None:
             children.discard(pid)
 
 
-def _receive(connection) -> Request | None:
-    """The request on ``connection``; None for one that is not well formed."""
-    connection.settimeout(ANSWER_S)
+def _receive(connection, deadline: float) -> Request | None:
+    """The request on ``connection``, all of it by ``deadline`` (time.monotonic); None for one
+    that is not well formed or not whole by then."""
+    import time
+
+    def exactly(count: int) -> bytes:
+        parts, got = [], 0
+        while got < count:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise ValueError("the request did not come in time")
+            connection.settimeout(left)
+            part = connection.recv(min(count - got, 1 << 20))
+            if not part:
+                raise ValueError("request cut short")
+            parts.append(part)
+            got += len(part)
+        return b"".join(parts)
     try:
-        size = int.from_bytes(read_exactly(connection, HEADER), "big")
+        size = int.from_bytes(exactly(HEADER), "big")
         if not 0 < size <= MAX_REQUEST:
             raise ValueError("no request")
-        payload = read_exactly(connection, size)
-        if len(payload) < size:
-            raise ValueError("request cut short")
-        return Request(payload)
+        return Request(exactly(size))
     except (OSError, ValueError, IndexError):
         return None
 
 
-def _take(connection, request: Request, listener, lock) -> int:
-    """Fork the child that runs ``request``; its pid."""
+def _take(connection, loaded: str, listener, lock) -> int:
+    """Fork the child that reads the request on ``connection`` and runs it; its pid."""
+    import time
+    deadline = time.monotonic() + ANSWER_S
     pid = os.fork()
     if pid == 0:
         status = 1
         try:
+            import signal
+            for signum in (signal.SIGTERM, signal.SIGUSR1, signal.SIGCHLD):
+                signal.signal(signum, signal.SIG_DFL)
             listener.close()
             lock.close()
-            status = _child(connection, request)
+            request = _receive(connection, deadline)
+            if request is not None and fingerprint() != loaded:
+                # out of date: the resident is told to leave (giving the path up), then the
+                # caller, which starts a new one
+                os.kill(os.getppid(), signal.SIGUSR1)
+                time.sleep(0.05)
+                _say(connection, STALE)
+            elif request is not None:
+                status = _child(connection, request)
         finally:
             os._exit(status)
     return pid
@@ -186,6 +244,7 @@ def _child(connection, request: Request) -> int:
     for target, fd in enumerate(fds):
         os.dup2(fd, target)
         os.close(fd)
+    _stop_when_the_caller_goes(connection)
     os.chdir(request.cwd)
     os.umask(request.umask)
     for name, (soft, hard) in request.limits.items():
@@ -224,6 +283,24 @@ def _child(connection, request: Request) -> int:
     except OSError:
         pass
     return 0
+
+
+def _stop_when_the_caller_goes(connection) -> None:
+    """Kill this command, and all it started, once the caller's end of ``connection`` closes
+    (the caller sends nothing after ``GO``: an end of stream means it is gone)."""
+    import signal
+    import threading
+
+    os.setpgid(0, 0)   # a group of its own, which its workers join
+
+    def watch() -> None:
+        try:
+            while connection.recv(1):
+                pass
+        except OSError:
+            pass
+        os.killpg(0, signal.SIGKILL)
+    threading.Thread(target=watch, name="caller-watch", daemon=True).start()
 
 
 if __name__ == "__main__":
