@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -67,3 +68,18 @@ class RunningService:
 def serve(router: str):
     """``with serve(service):`` runs a Service on the test router."""
     return lambda service: RunningService(service, router)
+
+
+@contextlib.contextmanager
+def dialog_on_fake_stack(dialog: Service, services: dict[str, Service],
+                         **replaced: Service) -> Iterator[str]:
+    """A router on a free port with ``dialog`` and the fake ``services`` (the dialog tests'
+    ``fake_services``; any of them ``replaced``) running on it; yields its endpoint."""
+    from common.stack import free_endpoint
+    endpoint = free_endpoint()
+    services = {**services, **replaced}
+    with zenoh.open(router_config([endpoint])), contextlib.ExitStack() as running:
+        for service in (dialog, *(services[n] for n in ("grounder", "synth", "perception",
+                                                        "robot"))):
+            running.enter_context(RunningService(service, endpoint))
+        yield endpoint

@@ -12,21 +12,19 @@ import queue
 import time
 
 import pytest
-import zenoh
 
 from common import keys
 from common.client import BusClient
-from common.config import client_config, router_config
+from common.config import client_config
 from common.conversation import DialogClient, new_session_id, new_session_token
 from common.messages import Say, Utterance
-from common.stack import free_endpoint
 from services.cli import main
 from services.dialog.admission import Admission, AdmissionLimits, TokenBucket
 from services.dialog.service import build
 from services.dialog.store import SessionStore
 from services.dialog.tests.test_clarify import PICK, blue_cubes, case, picked
 from services.dialog.tests.test_service import fake_services
-from tests.conftest import RunningService
+from tests.conftest import dialog_on_fake_stack
 from tests.waiting import wait_for
 
 FLOOD = 60
@@ -34,18 +32,11 @@ FLOOD = 60
 
 @pytest.fixture
 def stack(tmp_path):
-    endpoint = free_endpoint()
     _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
     store = SessionStore(tmp_path / "sessions.sqlite")
     dialog_service = build(speech=False, store=store)
-    dialog = dialog_service.core
-    services = fake_services(fake)
-    with zenoh.open(router_config([endpoint])), RunningService(dialog_service, endpoint), \
-            RunningService(services["grounder"], endpoint), \
-            RunningService(services["synth"], endpoint), \
-            RunningService(services["perception"], endpoint), \
-            RunningService(services["robot"], endpoint):
-        yield endpoint, dialog, store
+    with dialog_on_fake_stack(dialog_service, fake_services(fake)) as endpoint:
+        yield endpoint, dialog_service.core, store
 
 
 def test_a_flood_from_one_client_is_turned_away_and_the_next_person_goes_through(
@@ -135,17 +126,11 @@ def test_a_token_bucket_gives_its_burst_then_its_rate():
 
 def test_an_abandoned_session_is_let_go_and_stored_as_abandoned(tmp_path):
     """A session that asked its question and then heard nothing for idle_s."""
-    endpoint = free_endpoint()
     _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
     store = SessionStore(tmp_path / "sessions.sqlite")
     dialog_service = build(speech=False, store=store, admission=AdmissionLimits(idle_s=1.0))
     dialog = dialog_service.core
-    services = fake_services(fake)
-    with zenoh.open(router_config([endpoint])), RunningService(dialog_service, endpoint), \
-            RunningService(services["grounder"], endpoint), \
-            RunningService(services["synth"], endpoint), \
-            RunningService(services["perception"], endpoint), \
-            RunningService(services["robot"], endpoint), \
+    with dialog_on_fake_stack(dialog_service, fake_services(fake)) as endpoint, \
             BusClient(client_config([endpoint])) as client, \
             DialogClient(client, "abandoned-1") as talk:
         talk.wait_for_dialog(timeout=10)

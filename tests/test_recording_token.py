@@ -11,22 +11,20 @@ import os
 import threading
 
 import pytest
-import zenoh
 
 from common import keys
 from common.client import BusClient, RemoteError
-from common.config import client_config, router_config
+from common.config import client_config
 from common.messages import ExecuteReply, RecordingRequest, RobotStatus, SceneReply
 from common.runner import Service, ServiceError
 from common.scenes import load_scene
-from common.stack import free_endpoint
 from services.cli import main
 from services.dialog.service import build
 from services.dialog.store import SessionStore
 from services.dialog.tests.test_clarify import PICK, blue_cubes, case, picked
 from services.dialog.tests.test_service import fake_services
 from services.robot import recording
-from tests.conftest import RunningService
+from tests.conftest import dialog_on_fake_stack
 
 PNG = b"\x89PNG the final picture"
 
@@ -62,18 +60,12 @@ def recording_robot(fake, root) -> Service:
 
 @pytest.fixture
 def recorded_session(tmp_path, capsys):
-    endpoint = free_endpoint()
     _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
     dialog = build(speech=False, store=SessionStore(tmp_path / "sessions.sqlite"))
-    services = fake_services(fake)
     root = tmp_path / "recordings"
-    services["robot"] = recording_robot(fake, root)
     out = tmp_path / "out"
-    with zenoh.open(router_config([endpoint])), RunningService(dialog, endpoint), \
-            RunningService(services["grounder"], endpoint), \
-            RunningService(services["synth"], endpoint), \
-            RunningService(services["perception"], endpoint), \
-            RunningService(services["robot"], endpoint):
+    with dialog_on_fake_stack(dialog, fake_services(fake),
+                              robot=recording_robot(fake, root)) as endpoint:
         status = main(["session", "--scene", "sorting-03", "--instruction", PICK,
                        "--answer", "the one on your left", "--answer", "yes",
                        "--out", str(out), "--connect", endpoint])

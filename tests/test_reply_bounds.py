@@ -14,24 +14,22 @@ import queue
 import msgspec
 import msgspec.inspect as inspect
 import pytest
-import zenoh
 
 from common import keys
 from common.client import BusClient, RemoteError
 from common.codec import DecodeError, fit_texts, reply_codec
-from common.config import client_config, router_config
+from common.config import client_config
 from common.keys import CONTRACTS
 from common.messages import GroundRequest, GroundReply, MAX_TEXT_CHARS
 from common.runner import Service
 from common.scenes import load_scene
-from common.stack import free_endpoint
 from services.cli import main
 from services.dialog.service import build
 from services.dialog.store import SessionStore
 from services.dialog.tests.test_clarify import case, blue_cubes, picked
 from services.dialog.tests.test_service import fake_services
 from services.grounder.service import build as grounder_service
-from tests.conftest import RunningService
+from tests.conftest import RunningService, dialog_on_fake_stack
 from tests.message_examples import EXAMPLES
 
 LONG_WORD = "x" * 9_980
@@ -152,15 +150,10 @@ def test_the_grounder_answers_the_longest_instruction_within_its_contract(router
 
 def test_session_with_the_longest_instruction_is_not_understood_status_2(capsys, tmp_path):
     """Through the real grounder and dialog: the user's input, so 2 (it was 1, DecodeError)."""
-    endpoint = free_endpoint()
     _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
     dialog = build(speech=False, store=SessionStore(tmp_path / "s.sqlite"))
-    services = fake_services(fake)
-    with zenoh.open(router_config([endpoint])), RunningService(dialog, endpoint), \
-            RunningService(grounder_service(), endpoint), \
-            RunningService(services["synth"], endpoint), \
-            RunningService(services["perception"], endpoint), \
-            RunningService(services["robot"], endpoint):
+    with dialog_on_fake_stack(dialog, fake_services(fake),
+                              grounder=grounder_service()) as endpoint:
         status = main(["session", "--scene", "sorting-01", "--instruction", HOSTILE_INSTRUCTION,
                        "--no-execute", "--answer", "yes", "--connect", endpoint])
     err = capsys.readouterr().err

@@ -7,20 +7,15 @@ from __future__ import annotations
 
 import json
 
-import zenoh
-
-from common.config import router_config
 from services.cli import main
 from services.dialog.service import build
 from services.dialog.store import SessionStore
 from services.dialog.tests.test_clarify import PICK, blue_cubes, case, picked
 from services.dialog.tests.test_service import fake_services
-from common.stack import free_endpoint
-from tests.conftest import RunningService
+from tests.conftest import dialog_on_fake_stack
 
 
 def test_a_session_that_cannot_be_stored_says_not_saved_and_exits_1(tmp_path, capsys):
-    endpoint = free_endpoint()
     _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
     store = SessionStore(tmp_path / "sessions.sqlite")
     # an earlier session fills the sessions table's page; then the disk is full
@@ -28,12 +23,7 @@ def test_a_session_that_cannot_be_stored_says_not_saved_and_exits_1(tmp_path, ca
     pages = store._db.execute("PRAGMA page_count").fetchone()[0]
     store._db.execute(f"PRAGMA max_page_count = {pages}")
     dialog = build(speech=False, store=store)
-    services = fake_services(fake)
-    with zenoh.open(router_config([endpoint])), RunningService(dialog, endpoint), \
-            RunningService(services["grounder"], endpoint), \
-            RunningService(services["synth"], endpoint), \
-            RunningService(services["perception"], endpoint), \
-            RunningService(services["robot"], endpoint):
+    with dialog_on_fake_stack(dialog, fake_services(fake)) as endpoint:
         status = main(["session", "--scene", "sorting-03", "--instruction", PICK,
                        "--no-execute", "--answer", "the one on your left", "--answer", "yes", "--json",
                        "--connect", endpoint])
