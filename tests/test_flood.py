@@ -70,7 +70,10 @@ def test_a_flood_from_one_client_is_turned_away_and_the_next_person_goes_through
     busy = [s for s in first.values() if s.retry_after_s is not None]
     taken = [sid for sid in flooded if sid in dialog.sessions]
     limits = dialog.admission.limits
-    assert len(busy) == dialog.admission.turned_away >= FLOOD - limits.starting_per_sender * 3
+    assert dialog.admission.turned_away >= FLOOD - limits.starting_per_sender * 3
+    # told "busy" up to a burst (a client that started one too many tries again), not all of
+    # a flood: each answer costs the router and every listener as much as the question did
+    assert 1 <= len(busy) <= limits.busy_answers_burst + 2
     assert all(say.kind == "error" and "busy" in say.text for say in busy)
     stored = {s["id"] for s in store.sessions()}
     assert honest in stored

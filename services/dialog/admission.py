@@ -13,7 +13,10 @@ the sender serves to share the work out fairly, never to decide who may do what:
 - at most ``open_sessions`` sessions not finished; an open one that hears nothing for
   ``idle_s`` is let go (stored as ``abandoned``);
 - a session's utterances and one sender's new sessions each at most a burst, then a steady rate
-  (token buckets); what is over is dropped (counted and logged, once a second at most).
+  (token buckets); what is over is dropped (counted and logged, once a second at most);
+- a session turned away is told "busy" (and tries again) up to a burst per sender, then at a
+  steady rate: a flood's hundreds are not answered, since every answer costs the router and
+  every listener as much as the question did.
 
 A flood of instructions with fresh session ids from one client so costs the others at most the
 work of that client's few starting sessions. One that writes a fresh sender into every sample
@@ -29,7 +32,7 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class AdmissionLimits:
     starting: int = 16
-    starting_per_sender: int = 2
+    starting_per_sender: int = 1
     open_sessions: int = 256
     idle_s: float = 900.0
     new_sessions_burst: int = 20          # per sender
@@ -37,6 +40,8 @@ class AdmissionLimits:
     utterances_burst: int = 10            # per session
     utterances_per_s: float = 2.0
     retry_after_s: float = 0.5            # what a busy answer tells the client to wait
+    busy_answers_burst: int = 8           # per sender: past these, a flood is not answered
+    busy_answers_per_s: float = 2.0
 
 
 class TokenBucket:
@@ -66,6 +71,7 @@ class Admission:
         self.last_heard: dict[str, float] = {}   # open session id -> when it last had news
         self._senders: OrderedDict[str, TokenBucket] = OrderedDict()
         self._utterances: dict[str, TokenBucket] = {}
+        self._busy_answers: OrderedDict[str, TokenBucket] = OrderedDict()
         self.turned_away = 0
         self.dropped = 0
 
@@ -87,6 +93,18 @@ class Admission:
         if not bucket.take(now):
             return "this sender starts sessions faster than its rate"
         return None
+
+    def may_answer_busy(self, sender: str | None, now: float) -> bool:
+        """Whether a session turned away is told so: a sender's first few (so that a client
+        that started one too many tries again), not a flood's hundreds (each answer costs the
+        router and every listener as much as the question did)."""
+        who = sender or "?"
+        bucket = self._busy_answers.pop(who, None) or TokenBucket(
+            self.limits.busy_answers_burst, self.limits.busy_answers_per_s, now)
+        self._busy_answers[who] = bucket
+        while len(self._busy_answers) > self.MAX_SENDERS:
+            self._busy_answers.popitem(last=False)
+        return bucket.take(now)
 
     def started(self, session_id: str, sender: str | None, now: float) -> None:
         self.starting[session_id] = sender or "?"

@@ -339,7 +339,8 @@ class Dialog:
             self._last_busy[who] = now
             log.warning("turned a new session away as busy (%d so far): %s",
                         self.admission.turned_away, why)
-        if self.publish is not None:  # (not spoken: a flood would keep the voice busy)
+        if self.publish is not None and self.admission.may_answer_busy(sender, now):
+            # (not spoken: a flood would keep the voice busy)
             self.publish(Say(session_id=message.session_id, kind="error", text=prompts.busy(),
                              retry_after_s=self.admission.limits.retry_after_s))
         return False
