@@ -55,7 +55,15 @@ def residents(run: Path) -> list[int]:
                 continue
             if b"services.cli.resident_server" in cmdline and str(run).encode() in cmdline:
                 found.append(int(entry.name))
-    return found
+    # (a resident's children, one per connection, carry its command line too: not residents)
+    return [pid for pid in found if _parent(pid) not in found]
+
+
+def _parent(pid: int) -> int:
+    try:
+        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+    except (OSError, IndexError, ValueError):
+        return 0
 
 
 def synth(env, *args, cwd=None, timeout=60) -> subprocess.CompletedProcess:

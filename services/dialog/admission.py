@@ -32,7 +32,7 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class AdmissionLimits:
     starting: int = 16
-    starting_per_sender: int = 1
+    starting_per_sender: int = 2
     open_sessions: int = 256
     idle_s: float = 900.0
     new_sessions_burst: int = 20          # per sender
