@@ -47,27 +47,15 @@ def run(args: argparse.Namespace) -> int:
 
 def render_png(scene: Scene, path: Path) -> None:
     """``scene`` built and settled, from the viewer camera, written to ``path``."""
-    import cv2
-
-    from services.robot.viewer import ViewerRenderer
-    from services.robot.world_model import World, settle
+    from services.robot.scene_picture import scene_png
 
     if path.suffix.lower() != ".png":
         raise CommandError(f"--png {path}: the file name must end in .png")
     try:
-        world = World(scene)
-        settle(world)
-        renderer = ViewerRenderer(world.model)
-        try:
-            rgb = renderer.render(world.data)
-        finally:
-            renderer.close()
+        picture = scene_png(scene)
     except RuntimeError as exc:  # no GL here
         raise CommandError(f"cannot render scene {scene.name!r}: {exc}", status=1) from None
-    ok, encoded = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-    if not ok:
-        raise CommandError(f"cannot encode the picture of {scene.name!r} as PNG", status=1)
     try:
-        path.write_bytes(encoded.tobytes())
+        path.write_bytes(picture)
     except OSError as exc:
         raise CommandError(f"cannot write --png {path}: {exc}", status=1) from None
