@@ -1,8 +1,8 @@
 """Who may do what on the bus: the stack's access-control rules, as Zenoh's router enforces them.
 
-Every identity (a service, or ``cli`` for the command line) is a Zenoh user; the router's rules
-allow each one only its own part of the key table, and deny everything else
-(``default_permission: deny``). A grant is one of:
+Every identity (a service, ``cli`` for the command line, ``web`` for the web page's server) is
+a Zenoh user; the router's rules allow each one only its own part of the key table, and deny
+everything else (``default_permission: deny``). A grant is one of:
 
 - ``publish`` — put samples on a key;
 - ``subscribe`` — receive a key's samples;
@@ -18,6 +18,8 @@ router receives from that identity's session, *egress* what it sends to it.
 Decisions: the command line may put utterances, hear what the robot says, watch status, the
 world and the camera (``specrepair monitor``), fetch recordings, and see who is alive — never
 receive an utterance (so a session's token goes only to the dialog), never answer a query.
+The web page's server may only put utterances and hear what the robot says (and see who is
+alive): what a conversation needs (``common.conversation``), no more.
 """
 
 from __future__ import annotations
@@ -26,13 +28,13 @@ from collections import defaultdict
 from typing import Literal
 
 from common import keys
-from common.keys import ALIVE_ALL, PREFIX, alive_key
+from common.keys import ALIVE_ALL, PREFIX, SERVICES, alive_key
 
 Grant = Literal["publish", "subscribe", "answer", "ask"]
 
 # key -> identities, per grant. ``answer`` follows each key's contract owner.
 PUBLISHERS: dict[str, tuple[str, ...]] = {
-    keys.UTTERANCE: ("cli",),
+    keys.UTTERANCE: ("cli", "web"),
     keys.SAY: ("dialog",),
     keys.WORLD: ("perception",),
     keys.RGBD: ("robot",),
@@ -40,7 +42,7 @@ PUBLISHERS: dict[str, tuple[str, ...]] = {
 }
 SUBSCRIBERS: dict[str, tuple[str, ...]] = {
     keys.UTTERANCE: ("dialog",),
-    keys.SAY: ("cli",),
+    keys.SAY: ("cli", "web"),
     keys.WORLD: ("robot", "cli"),
     keys.RGBD: ("perception", "cli"),
     keys.STATUS: ("dialog", "cli"),
@@ -92,7 +94,7 @@ def _permissions(identity: str) -> dict[tuple[str, str], set[str]]:
                 allow["ingress", message].add(key)
             for message in EGRESS[grant]:
                 allow["egress", message].add(key)
-    if identity != "cli":
+    if identity in SERVICES:  # (the front ends declare none)
         allow["ingress", "liveliness_token"].add(alive_key(identity))
     if identity == "cli":
         allow["ingress", "declare_subscriber"].add(MONITOR_KEYEXPR)

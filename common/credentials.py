@@ -1,4 +1,5 @@
-"""The stack's credentials: one Zenoh user and password per service and one for the command line.
+"""The stack's credentials: one Zenoh user and password per service, one for the command line
+and one for the web page (``specrepair web``).
 
 They live in ``<state dir>/auth`` (``$SPECREPAIR_AUTH_DIR`` overrides it; compose points it at
 ``/run/secrets``), a directory of mode 0700 whose files are all 0600:
@@ -31,7 +32,8 @@ from common.keys import SERVICES
 from common.paths import state_dir
 
 CLI = "cli"
-IDENTITIES = (*SERVICES, CLI)
+WEB = "web"  # the web page's server: a front end, like the command line
+IDENTITIES = (*SERVICES, CLI, WEB)
 AUTH_DIR_ENV = "SPECREPAIR_AUTH_DIR"
 USERS_FILE = "users.txt"
 COMPOSE_ROUTER_FILE = "compose-router.json5"
