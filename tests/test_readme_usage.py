@@ -27,6 +27,7 @@ from common.stack import free_endpoint
 
 ROOT = Path(__file__).resolve().parent.parent
 STACK_COMMANDS = ("up", "status", "monitor", "down")
+SERVING = ("web",)  # serves until Ctrl-C: tests/test_readme_usage.py opens its page
 # what a person types at the lines that ask (chat; session --answer ask)
 STDIN = {
     "chat": "Pick up the red cube and drop it in the left bin\nyes\nquit\n",
@@ -78,7 +79,7 @@ def home(tmp_path):
 
 
 @pytest.mark.parametrize("line", [l for l in usage_lines()
-                                  if shlex.split(l)[1] not in STACK_COMMANDS])
+                                  if shlex.split(l)[1] not in STACK_COMMANDS + SERVING])
 def test_a_usage_line_runs_as_written(line, home):
     env, work = home
     argv = shlex.split(line)[1:]
@@ -118,3 +119,37 @@ def test_the_stack_lines_run_in_their_order(home):
                 assert "robot/v1/rgbd" not in done.stdout
     finally:
         _run(["down"], env, work, timeout=120)
+
+
+def test_the_web_line_serves_the_page_until_ctrl_c(home):
+    import signal
+    import time
+    import urllib.request
+
+    env, work = home
+    [line] = [l for l in usage_lines() if shlex.split(l)[1] == "web"]
+    argv = shlex.split(line)[1:]
+    if not _port_free("tcp/127.0.0.1:8080"):  # another page on this machine
+        argv += ["--listen", free_endpoint().split("/", 1)[1]]
+    server = subprocess.Popen([sys.executable, "-m", "services.cli", *argv], env=env, cwd=work,
+                              text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        said = server.stdout.readline()
+        assert said.startswith("the page is at http://127.0.0.1:"), said + server.stderr.read()
+        url = said.split()[4]
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                with urllib.request.urlopen(url, timeout=5) as page:
+                    assert page.status == 200 and "data-tab=" in page.read().decode()
+                    break
+            except OSError:
+                assert time.monotonic() < deadline, "the page did not open"
+                time.sleep(0.2)
+        server.send_signal(signal.SIGINT)
+        assert server.wait(timeout=60) in (0, 130)
+        assert "Traceback" not in server.stderr.read()
+    finally:
+        if server.poll() is None:
+            server.kill()
+            server.wait()

@@ -45,6 +45,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "status": ("stack_cmd", "which services are alive (status 0 only when all five are)"),
     "synth": ("synth_cmd", "check a GR(1) spec in slugs' format; optionally repair it"),
     "train": ("train_cmd", "train the grounding model and the speech model on the corpus"),
+    "web": ("web_cmd", "serve the web page to talk to the robot"),
 }
 
 

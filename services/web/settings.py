@@ -1,0 +1,50 @@
+"""What ``specrepair web`` is told: where it listens and which stack it talks to, checked at the
+boundary (a one-line ValueError)."""
+
+from __future__ import annotations
+
+import ipaddress
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+DEFAULT_LISTEN = "127.0.0.1:8080"
+
+
+@dataclass(frozen=True)
+class WebSettings:
+    """``host``/``port``: where the page is served (loopback only, for now: no TLS nor login
+    yet); ``local``: a stack of its own for the duration (else the running one, at ``connect``
+    or where the settings say); ``environ``: what a local stack's processes start from."""
+
+    host: str = "127.0.0.1"
+    port: int = 8080
+    local: bool = False
+    connect: tuple[str, ...] | None = None
+    environ: Mapping[str, str] | None = field(default=None, repr=False)
+
+    @property
+    def url(self) -> str:
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"http://{host}:{self.port}"
+
+
+def parse_listen(text: str) -> tuple[str, int]:
+    """``HOST:PORT`` (``[::1]:PORT`` for IPv6) on a loopback address; ValueError otherwise."""
+    host, sep, port_text = text.strip().rpartition(":")
+    if not sep or not host or not port_text.isdigit():
+        raise ValueError(f"--listen {text!r}: expected HOST:PORT, e.g. {DEFAULT_LISTEN}")
+    port = int(port_text)
+    if not 0 < port < 65536:
+        raise ValueError(f"--listen {text!r}: the port must be 1-65535")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host
+    if host == "localhost":
+        host = "127.0.0.1"
+    try:
+        loopback = ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        raise ValueError(f"--listen {text!r}: the host must be an IP address "
+                         f"(127.0.0.1 or ::1)") from None
+    if not loopback:
+        raise ValueError(f"--listen {text!r}: only a loopback address for now — beyond this "
+                         f"machine the page needs TLS and a login, which it does not have yet")
+    return host, port

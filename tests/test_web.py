@@ -1,0 +1,157 @@
+"""The web page's server in-process (Starlette's TestClient) over a bare router: the security
+headers, the tab bound to its browser's cookie, every bad WebSocket message answered with one
+line and the connection kept, the scene catalogue and its pictures, the listen address checked.
+(The whole conversation in a real browser: tests/test_web_browser.py.)"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from starlette.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
+
+from common import access, keys
+from common.client import BusClient
+from common.config import client_config
+from common.scenes import builtin_scene_names
+from services.web.app import COOKIE, STATIC, create_app
+from services.web.protocol import MAX_TEXT_CHARS
+from services.web.settings import WebSettings, parse_listen
+
+INJECTIONS = ["<script>alert(1)</script>", '"><img src=x onerror=alert(1)>',
+              "\u202eevil\u202c", "' onmouseover='alert(1)"]
+
+
+@pytest.fixture
+def web(router: str):
+    app = create_app(WebSettings(), bus=lambda: BusClient(client_config([router])))
+    with TestClient(app) as client:
+        yield client
+
+
+def tab_of(page: str) -> str:
+    return re.search(r'data-tab="([A-Za-z0-9_-]+)"', page).group(1)
+
+
+def open_tab(web: TestClient, path: str = "/") -> str:
+    response = web.get(path)
+    assert response.status_code == 200
+    return tab_of(response.text)
+
+
+def test_every_response_carries_the_csp_and_the_page_has_no_inline_script(web):
+    for path in ("/", "/static/page.js", "/static/page.css", "/api/scenes", "/scenes/nope.png"):
+        csp = web.get(path).headers["content-security-policy"]
+        assert "script-src 'self'" in csp and "default-src 'none'" in csp
+        assert "unsafe-inline" not in csp
+    page = (STATIC / "index.html").read_text()
+    assert re.findall(r"<script[^>]*>", page) == [
+        '<script type="module" src="/static/page.js">']
+    assert not re.search(r"\son[a-z]+=", page), "no inline event handlers"
+    script = (STATIC / "page.js").read_text()
+    for sink in ("innerHTML", "outerHTML", "insertAdjacentHTML", "document.write", "eval("):
+        assert sink not in script
+    assert not re.search(r"https?://", page + script), "nothing from elsewhere (no CDN)"
+
+
+def test_the_page_binds_each_load_to_the_browsers_cookie_and_reflects_nothing(web):
+    response = web.get("/?scene=" + INJECTIONS[1])
+    cookie = response.headers["set-cookie"]
+    assert cookie.startswith(f"{COOKIE}=") and "HttpOnly" in cookie
+    assert "samesite=strict" in cookie.lower()
+    assert "onerror" not in response.text and "<img" not in response.text
+    assert tab_of(response.text) != open_tab(web), "each load its own tab"
+
+
+def test_a_websocket_without_the_cookie_or_with_another_browsers_is_refused(web, router):
+    tab = open_tab(web)
+    with TestClient(web.app) as stranger:  # no cookie
+        with pytest.raises(WebSocketDisconnect) as refused:
+            with stranger.websocket_connect(f"/ws?tab={tab}"):
+                pass
+        assert refused.value.code == 1008
+        open_tab(stranger)  # a cookie of its own: still not this tab's browser
+        with pytest.raises(WebSocketDisconnect):
+            with stranger.websocket_connect(f"/ws?tab={tab}"):
+                pass
+    for bad in ("/ws", "/ws?tab=unknown"):
+        with pytest.raises(WebSocketDisconnect):
+            with web.websocket_connect(bad):
+                pass
+    with pytest.raises(WebSocketDisconnect):
+        with web.websocket_connect(f"/ws?tab={tab}",
+                                   headers={"origin": "http://evil.example"}):
+            pass
+
+
+@pytest.mark.parametrize("message, reason", [
+    ("not json", "not JSON"),
+    ("[1, 2]", "JSON object"),
+    ('{"type": "shout", "text": "hi"}', "'type'"),
+    (json.dumps({"type": "instruct", "scene": INJECTIONS[1], "text": "go"}), "built-in scene"),
+    (json.dumps({"type": "instruct", "scene": "sorting-02", "text": 7}), "must be a string"),
+    (json.dumps({"type": "instruct", "scene": "sorting-02", "text": "   "}), "empty"),
+    (json.dumps({"type": "instruct", "scene": "sorting-02", "text": "x" * (MAX_TEXT_CHARS + 1)}),
+     "longer than"),
+    (json.dumps({"type": "instruct", "scene": "sorting-02", "text": "a\x1b[2Jb"}), "control"),
+    (json.dumps({"type": "instruct", "scene": "sorting-02", "text": "go", "execute": "yes"}),
+     "'execute'"),
+    (json.dumps({"type": "answer", "text": INJECTIONS[0]}), "asks nothing now"),
+    ("x" * 5000, "larger than"),
+])
+def test_a_bad_message_is_answered_with_one_line_and_the_connection_kept(web, message, reason):
+    with web.websocket_connect(f"/ws?tab={open_tab(web)}") as ws:
+        ws.send_text(message)
+        reply = ws.receive_json()
+        assert reply["type"] == "error" and reason in reply["text"], reply
+        assert "\n" not in reply["text"] and reply["idle"] is True
+        ws.send_bytes(b"\x00binary")
+        assert "JSON text frames" in ws.receive_json()["text"], "still open"
+
+
+def test_the_catalogue_lists_every_built_in_scene_with_its_line_and_picture(web):
+    scenes = web.get("/api/scenes").json()["scenes"]
+    assert [s["name"] for s in scenes] == builtin_scene_names()
+    assert all(s["description"] for s in scenes)
+    first = web.get("/scenes/sorting-02.png")
+    assert first.status_code == 200 and first.headers["content-type"] == "image/png"
+    assert first.content.startswith(b"\x89PNG\r\n\x1a\n")
+    assert web.get("/scenes/sorting-02.png").content == first.content  # kept, not redrawn
+    assert web.get("/scenes/..%2Fetc%2Fpasswd.png").status_code == 404
+
+
+@pytest.mark.parametrize("text, host", [("127.0.0.1:8080", "127.0.0.1"),
+                                        ("localhost:9000", "127.0.0.1"), ("[::1]:8080", "::1")])
+def test_a_loopback_listen_address_is_taken(text, host):
+    assert parse_listen(text)[0] == host
+
+
+@pytest.mark.parametrize("text, reason", [("0.0.0.0:8080", "TLS and a login"),
+                                          ("192.168.1.4:80", "TLS and a login"),
+                                          ("127.0.0.1", "HOST:PORT"),
+                                          ("127.0.0.1:0", "1-65535"),
+                                          ("example.com:80", "IP address")])
+def test_any_other_listen_address_is_refused_with_its_reason(text, reason):
+    with pytest.raises(ValueError, match=reason):
+        parse_listen(text)
+
+
+def test_specrepair_web_refuses_a_non_loopback_address_in_one_line():
+    run = subprocess.run([sys.executable, "-m", "services.cli", "web", "--listen",
+                          "0.0.0.0:8080"], capture_output=True, text=True, timeout=60,
+                         cwd=Path(__file__).resolve().parents[1])
+    assert run.returncode == 2
+    assert len(run.stderr.strip().splitlines()) == 1 and "loopback" in run.stderr
+
+
+def test_the_web_identity_may_only_talk_and_hear():
+    assert access.grants("web") == {"publish": [keys.UTTERANCE], "subscribe": [keys.SAY],
+                                    "answer": [], "ask": []}
+    assert ("ingress", "liveliness_token") not in access._permissions("web")
+    assert ("ingress", "declare_subscriber") not in {
+        k for k, v in access._permissions("web").items() if access.MONITOR_KEYEXPR in v}
