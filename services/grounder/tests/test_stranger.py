@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from services.grounder.core import analyze
+from services.grounder.core import analyze, ground
 from services.grounder.evaluation import scopes_match
 
 R, G, B = "cube_red_1", "cube_green_1", "cube_blue_1"
@@ -81,3 +81,19 @@ def test_a_relation_that_picks_out_an_object_still_works(scene, text, expect, sc
     assert not any("only put a cube" in p for p in result.problems), result.problems
     if expect is not None:
         assert scopes_match(got, expect), (got, result.problems)
+
+
+def test_a_tower_in_order_with_a_cube_in_the_way_is_left_to_the_stacking_templates(scenes, model):
+    # stacking-03: the blue cube sits on the red cube, the base of the tower asked for; the steps
+    # are the tower's, and the spec lets a cube go on the red cube only once it is clear, so the
+    # robot asks for the block on top of it to be removed (as for any stack onto a covered cube)
+    world = scenes("stacking-03")
+    got, result = steps_of("I want a tower: red at the base, green above it, blue at the top.",
+                           world, model)
+    assert scopes_match(got, [["pickup", "*a", G], ["stack", "*a", R], ["pickup", "*b", B],
+                              ["stack", "*b", G]]), (got, result.problems)
+    reply = ground("I want a tower: red at the base, green above it, blue at the top.", world,
+                   model)
+    guards = [f.formula for f in reply.formulas if f.section == "sys_trans" and
+              "understack_cube_red'" in f.formula]
+    assert guards, [f.formula for f in reply.formulas]
