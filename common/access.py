@@ -85,7 +85,7 @@ def allowed(identity: str, grant: Grant, key: str) -> bool:
     return key in grants(identity)[grant]
 
 
-def _permissions(identity: str) -> dict[tuple[str, str], set[str]]:
+def permissions(identity: str) -> dict[tuple[str, str], set[str]]:
     """(flow, message) -> key expressions that ``identity`` may use."""
     allow: dict[tuple[str, str], set[str]] = defaultdict(set)
     for grant, granted in grants(identity).items():
@@ -111,7 +111,7 @@ def access_control(identities: tuple[str, ...]) -> dict:
     rules, subjects, policies = [], [], []
     for identity in identities:
         ids = []
-        for (flow, message), key_exprs in sorted(_permissions(identity).items()):
+        for (flow, message), key_exprs in sorted(permissions(identity).items()):
             rule_id = f"{identity} {flow} {message}"
             rules.append({"id": rule_id, "permission": "allow", "flows": [flow],
                           "messages": [message], "key_exprs": sorted(key_exprs)})

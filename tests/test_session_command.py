@@ -155,7 +155,7 @@ def test_chat_shows_a_which_question_like_any_prompt_and_sends_the_typed_answer(
     done = SessionResult(session_id="s")
     session = ScriptedSession([prompt(WHICH_BLUE, which=True), Finished("Done.", done)])
     chat = Chat(None, None, Namespace(mic=False, local=False))
-    assert chat._converse(session, None, instructed=True) == done
+    assert chat.converse(session, None, instructed=True) == done
     assert session.sent == ["the one on your left"]
     assert f"robot: {WHICH_BLUE}" in capsys.readouterr().out
 

@@ -18,7 +18,9 @@ from tests.conftest import dialog_on_fake_stack
 def test_a_session_that_cannot_be_stored_says_not_saved_and_exits_1(tmp_path, capsys):
     _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
     store = SessionStore(tmp_path / "sessions.sqlite")
-    # an earlier session fills the sessions table's page; then the disk is full
+    # an earlier session fills the sessions table's page; then the disk is full. SQLite's own
+    # page limit is set on the store's connection (a private name, on purpose: a full disk cannot
+    # be made here without mounting a file system, and max_page_count is per connection)
     store.write("earlier", "started", {"instruction": "put " * 990, "scene": "sorting-01"})
     pages = store._db.execute("PRAGMA page_count").fetchone()[0]
     store._db.execute(f"PRAGMA max_page_count = {pages}")

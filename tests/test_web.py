@@ -152,6 +152,6 @@ def test_specrepair_web_refuses_a_non_loopback_address_in_one_line():
 def test_the_web_identity_may_only_talk_and_hear():
     assert access.grants("web") == {"publish": [keys.UTTERANCE], "subscribe": [keys.SAY],
                                     "answer": [], "ask": []}
-    assert ("ingress", "liveliness_token") not in access._permissions("web")
+    assert ("ingress", "liveliness_token") not in access.permissions("web")
     assert ("ingress", "declare_subscriber") not in {
-        k for k, v in access._permissions("web").items() if access.MONITOR_KEYEXPR in v}
+        k for k, v in access.permissions("web").items() if access.MONITOR_KEYEXPR in v}

@@ -79,7 +79,7 @@ class Chat:
         audio = first_audio
         while True:
             with session:
-                result = self._converse(session, audio, instructed=instructed)
+                result = self.converse(session, audio, instructed=instructed)
             audio, instructed = None, True
             if result is None:
                 if not self._instructed:
@@ -105,7 +105,7 @@ class Chat:
         text = self._input("you> ")
         return None if text is None else (text, None)
 
-    def _converse(self, session: Session, audio: bytes | None, *,
+    def converse(self, session: Session, audio: bytes | None, *,
                   instructed: bool) -> SessionResult | None:
         """Until the session is finished: its result, or None if the user stopped first. A
         line is read whenever the robot waits for one (a question, "tell me again", "tell me

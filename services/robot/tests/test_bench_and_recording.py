@@ -70,6 +70,8 @@ def test_a_video_that_cannot_be_written_ends_the_recording_not_the_run(tmp_path,
         def release(self):
             pass
 
+    # the encoder swapped for one that finds the disk full (a private name, on purpose: a full
+    # disk cannot be made here without mounting a file system)
     recorder._writer = FullDisk()
     video = RunVideo(sim, camera, recorder, ExecuteRequest(run_id="run", controller=one_cube_sort(),
                                                      bindings=BINDINGS), scene)
