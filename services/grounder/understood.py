@@ -17,6 +17,7 @@ Words that carry nothing ("um", "please", "okay so") were dropped before and nev
 
 from __future__ import annotations
 
+from services.grounder.lexicon import BIN_NOUNS, CUBE_NOUNS
 from services.grounder.reading import FILLERS, Reading
 from services.grounder.placements import unsupported_place
 from services.grounder.plan import build_steps
@@ -35,6 +36,10 @@ _BEFORE_A_VERB = frozenset({",", ".", "and", "then", "please", "now", "so", "to"
                             "okay", "first", "next", "finally", "i", "we"})
 _STARTS_A_PHRASE = frozenset({"the", "a", "an", "it", "them", "this", "that", "these", "those",
                               "all", "both", "each", "every", "your", "my", "one"})
+# Nouns of the objects: an unknown word right before one may be what tells them apart ("the
+# zorp cube" with a red and a blue cube on the table).
+_NOUNS = CUBE_NOUNS | BIN_NOUNS
+
 # Unread words that say what must not happen: the rest of the words, read without them, may be
 # just what the user forbade, so the robot proposes nothing ("Don't put anything in the left
 # bin" must not become "Should I put the red cube in the left bin?").
@@ -132,7 +137,8 @@ def _guessed(token) -> bool:
 def _unread_words(result) -> list[str]:
     """Words of the instruction the robot could not read and that may change what it does: a
     "not", an "except", a correction marker, or an unknown word where a verb would be (first in
-    its clause, or before a noun phrase: "zorp the red cube"). An unknown word elsewhere
+    its clause, or before a noun phrase: "zorp the red cube"), or one right before an object's noun
+    ("the zorp cube": it may be what picks the object out). An unknown word elsewhere
     ("the second red block counting from your left") is said, but does not stop the robot."""
     out = []
     for tree in result.trees:
@@ -147,7 +153,7 @@ def _unread_words(result) -> list[str]:
                 continue
             before = leaves[k - 1].canonical if k else "."
             after = leaves[k + 1].canonical if k + 1 < len(leaves) else "."
-            if before in _BEFORE_A_VERB or after in _STARTS_A_PHRASE or token.text.endswith(
-                    "n't"):
+            if before in _BEFORE_A_VERB or after in _STARTS_A_PHRASE or after in _NOUNS or \
+                    token.text.endswith("n't"):
                 out.append(token.text)
     return list(dict.fromkeys(out))

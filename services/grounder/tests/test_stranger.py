@@ -97,3 +97,10 @@ def test_a_tower_in_order_with_a_cube_in_the_way_is_left_to_the_stacking_templat
     guards = [f.formula for f in reply.formulas if f.section == "sys_trans" and
               "understack_cube_red'" in f.formula]
     assert guards, [f.formula for f in reply.formulas]
+
+
+def test_an_unknown_word_before_an_objects_noun_is_asked_about(scenes, model):
+    # sorting-02 has a red and a blue cube: "zorp" may be what tells them apart; it had picked
+    # the red cube
+    got, result = steps_of("Put the zorp cube in the left bin.", scenes("sorting-02"), model)
+    assert got == [] and any("zorp" in p for p in result.problems), (got, result.problems)
