@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from urllib.parse import quote as url_quote
 
 from common.messages import SessionResult
-from common.slugs_format import parse_structuredslugs
+from common.slugs_files import parse_structuredslugs
 from common.spec import SECTIONS, Conjunct, Spec, SpecError
 from common.strategy import (Controller, CounterStrategy, StrategyExcerpt, StrategyState, excerpt,
                              paths_to_goals)

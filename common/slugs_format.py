@@ -1,5 +1,6 @@
-"""Slugs' two input formats: readers for ``.structuredslugs`` and ``.slugsin``, a writer of
-``.structuredslugs``, and the parser of one formula line.
+"""Slugs' formulas: the parser of one formula line of either format, the checks of a conjunct
+against its spec, and a writer of ``.structuredslugs`` (the files are read by
+``common.slugs_files``, which also says what names each format takes).
 
 The formats are slugs' (public repository ``VerifiableRobotics/slugs``, ``doc/input_formats.md``):
 
@@ -28,12 +29,9 @@ from __future__ import annotations
 
 import re
 import sys
-from collections import Counter
 from collections.abc import Callable, Collection
-from pathlib import Path
 
-from common.files import InputFileError, read_text
-from common.spec import SECTIONS, Conjunct, Section, Spec, SpecError, Variable
+from common.spec import SECTIONS, Conjunct, Section, Spec, SpecError
 
 MAX_FILE_BYTES = 8 * 2**20
 MAX_FORMULA_TOKENS = 50_000
@@ -68,6 +66,9 @@ _OPERATORS = ("<-->", "<->", "-->", "->", "<=", ">=", "!=", "&&", "||", "/\\", "
 _LEXEME = re.compile(r"\s+|(" + _WORD.pattern + "|" + _NUMBER.pattern + "|"
                      + "|".join(re.escape(op) for op in _OPERATORS) + r")|(.)", re.DOTALL)
 _KEYWORDS = {"TRUE", "FALSE", "X", "F", "G", "U", "W", "next"}
+# What slugs' C++ reader splits a prefix formula on (istream >>) and trims a line of.
+SLUGS_WHITESPACE = " \t\n\v\f\r"
+_SLUGS_SPACE = re.compile(r"[ \t\n\v\f\r]+")
 _COMPARATORS = {"=", "!=", "<", "<=", ">", ">="}
 SOURCE_COMMENT = "# source: "
 
@@ -91,11 +92,11 @@ def parse_formula(text: str, int_names: Collection[str] = (), bool_names: Collec
     ``bool_names`` decides, as in slugs' compiler, whether a line is already in prefix notation;
     when it is None every name that is not an integer counts as Boolean.
     """
-    tokens = text.split()
+    tokens = prefix_tokens(text)
     if len(tokens) > MAX_FORMULA_TOKENS:
         raise SpecError(f"formula has more than {MAX_FORMULA_TOKENS} tokens", line)
     if "$" in tokens or _is_prefix_line(tokens, int_names, bool_names):
-        return parse_prefix(text, line=line)
+        return parse_prefix(text, line=line, names=bool_names)
     node = _InfixParser(text, set(int_names), line).parse()
     _check_depth(node, line)
     return node
@@ -128,9 +129,27 @@ def _check_depth(node: Node, line: int) -> None:
         raise SpecError(f"formula nests deeper than {MAX_DEPTH} levels", line)
 
 
+def prefix_tokens(text: str) -> list[str]:
+    """The tokens of a prefix formula as slugs reads them: what lies between ASCII whitespace."""
+    return [token for token in _SLUGS_SPACE.split(text) if token]
+
+
+def resolve(token: str, names: Collection[str]) -> tuple[str, bool] | None:
+    """The (name, primed) a prefix formula's token stands for among the declared ``names``, as
+    in slugs: a declared name, or one with ``'`` after it for its next value; None if neither."""
+    if token in names:
+        return token, False
+    if token.endswith("'") and token[:-1] in names:
+        return token[:-1], True
+    return None
+
+
 def _is_prefix_line(tokens: list[str], int_names: Collection[str],
                     bool_names: Collection[str] | None) -> bool:
-    """True if the tokens, read right to left, leave exactly one formula (slugs' own test)."""
+    """True if the tokens, read right to left, leave exactly one formula (slugs' own test).
+
+    With the Boolean names known, a name token is one of them (whatever its letters: a slugsin
+    spec's names are any tokens); without, a plain name that is not a keyword."""
     depth = 0
     for token in reversed(tokens):
         if token in ("|", "&", "^"):
@@ -142,19 +161,26 @@ def _is_prefix_line(tokens: list[str], int_names: Collection[str],
                 return False
         elif token in ("0", "1"):
             depth += 1
+        elif bool_names is not None:
+            if resolve(token, bool_names) is None:
+                return False
+            depth += 1
         else:
             name = token[:-1] if token.endswith("'") else token
             if not _NAME.match(name) or name in int_names or name in _KEYWORDS:
-                return False
-            if bool_names is not None and name not in bool_names:
                 return False
             depth += 1
     return depth == 1
 
 
-def parse_prefix(text: str, *, line: int = 0) -> Node:
-    """Parse a formula in slugs' prefix notation, memory buffers included."""
-    raw = text.split()
+def parse_prefix(text: str, *, line: int = 0, names: Collection[str] | None = None) -> Node:
+    """Parse a formula in slugs' prefix notation, memory buffers included.
+
+    With the declared Boolean ``names``, a token is read as slugs reads it (``resolve``; one
+    that is none of them is left as a variable of its own name, which ``check_conjunct`` reports
+    as unknown); without, a plain name with an optional ``'``.
+    """
+    raw = prefix_tokens(text)
     if len(raw) > MAX_FORMULA_TOKENS:
         raise SpecError(f"formula has more than {MAX_FORMULA_TOKENS} tokens", line)
     items: list[tuple] = []
@@ -162,7 +188,7 @@ def parse_prefix(text: str, *, line: int = 0) -> Node:
     while k < len(raw):
         token = raw[k]
         if token in ("$", "?"):
-            if k + 1 >= len(raw) or not raw[k + 1].isdigit():
+            if k + 1 >= len(raw) or not raw[k + 1].isascii() or not raw[k + 1].isdigit():
                 raise SpecError(f"expected a number after {token!r}", line)
             items.append((token, int(raw[k + 1])))
             k += 2
@@ -192,6 +218,9 @@ def parse_prefix(text: str, *, line: int = 0) -> Node:
             stack.append(("not", stack.pop()))
         elif value in ("0", "1"):
             stack.append(("const", value == "1"))
+        elif names is not None:
+            found = resolve(value, names)
+            stack.append(("var", *found) if found else ("var", value, False))
         else:
             stack.append(_variable_node(value, (), line))
     if len(stack) != 1:
@@ -495,106 +524,6 @@ def node_variables(node: Node) -> set[tuple[str, bool]]:
     return found
 
 
-# ---------------------------------------------------------------------------------------------
-# Files
-# ---------------------------------------------------------------------------------------------
-
-def read_spec(path: str | Path, *, check: Check | None = None) -> Spec:
-    """Read a ``.slugsin`` or (any other suffix) ``.structuredslugs`` file.
-
-    Only a regular file of at most ``MAX_FILE_BYTES`` in UTF-8 is read; ``check`` is called
-    between conjuncts (a deadline raises from it).
-    """
-    path = Path(path)
-    try:
-        text = read_text(path, max_bytes=MAX_FILE_BYTES)
-    except InputFileError as error:
-        raise SpecError(str(error)) from None
-    if path.suffix == ".slugsin":
-        return parse_slugsin(text, name=path.stem, check=check)
-    return parse_structuredslugs(text, name=path.stem, check=check)
-
-
-def parse_structuredslugs(text: str, *, name: str = "", check: Check | None = None) -> Spec:
-    """Parse the text of a ``.structuredslugs`` file; every conjunct is checked."""
-    return _parse_sections(text, name=name, structured=True, check=check)
-
-
-def parse_slugsin(text: str, *, name: str = "", check: Check | None = None) -> Spec:
-    """Parse the text of a ``.slugsin`` file (Boolean variables, prefix formulas)."""
-    return _parse_sections(text, name=name, structured=False, check=check)
-
-
-def _parse_sections(text: str, *, name: str, structured: bool, check: Check | None) -> Spec:
-    inputs: list[Variable] = []
-    outputs: list[Variable] = []
-    pending: list[tuple[Section, str, int, str]] = []
-    header = ""
-    source_note = ""
-    for number, raw in enumerate(text.splitlines(), start=1):
-        if check is not None and number % 1024 == 0:
-            check("reading the spec")
-        stripped = raw.strip()
-        if stripped.startswith(SOURCE_COMMENT.strip()):
-            source_note = stripped[len(SOURCE_COMMENT.strip()):].strip()
-            continue
-        if not stripped or stripped.startswith("#"):
-            continue
-        if stripped.startswith("[") and stripped.endswith("]") and stripped[1:2].isalpha():
-            header = stripped
-            if not (header in SECTION_HEADERS or header in INPUT_HEADERS
-                    or header in OUTPUT_HEADERS):
-                raise SpecError(f"unknown section {quote(header)}", number)
-            if not structured and header not in ("[INPUT]", "[OUTPUT]") \
-                    and header not in SECTION_HEADERS:
-                raise SpecError(f"section {quote(header)} is not part of the slugsin format",
-                                number)
-            continue
-        if not header:
-            raise SpecError(f"{quote(stripped)} is outside any section", number)
-        if header in INPUT_HEADERS or header in OUTPUT_HEADERS:
-            variable = _parse_variable(stripped, number, structured)
-            (inputs if header in INPUT_HEADERS else outputs).append(variable)
-        else:
-            source = source_note or (f"{name}:{number}" if name else f"line {number}")
-            pending.append((SECTION_HEADERS[header], stripped, number, source))
-        source_note = ""
-    names = [v.name for v in inputs + outputs]
-    duplicates = sorted(n for n, count in Counter(names).items() if count > 1)
-    if duplicates:
-        raise SpecError(f"variable {quote(duplicates[0])} is declared twice")
-    spec = Spec(inputs=inputs, outputs=outputs, name=name, conjuncts=[
-        Conjunct(section=section, formula=formula, source=source, line=number)
-        for section, formula, number, source in pending])
-    roles = Roles(spec)
-    for conjunct in spec.conjuncts:
-        if check is not None:
-            check("parsing the spec")
-        check_conjunct(spec, conjunct, structured=structured, roles=roles)
-    return spec
-
-
-def _parse_variable(text: str, line: int, structured: bool) -> Variable:
-    if ":" not in text:
-        if not _NAME.match(text) or text in _KEYWORDS:
-            raise SpecError(f"bad variable name {quote(text)}", line)
-        return Variable(name=text)
-    if not structured:
-        raise SpecError(f"integer variable {quote(text)} in a slugsin file", line)
-    name, _, bounds = (part.strip() for part in text.partition(":"))
-    m = re.fullmatch(r"(-?\d+)\s*\.\.\.\s*(-?\d+)", bounds)
-    if not _NAME.match(name) or "@" in name or name in _KEYWORDS:
-        raise SpecError(f"bad variable name {quote(name)}", line)
-    if not m:
-        raise SpecError(f"bounds {quote(bounds)} of {quote(name)} are not 'low...high'", line)
-    low, high = int(m.group(1)), int(m.group(2))
-    if low > high:
-        raise SpecError(f"bounds of {quote(name)}: {low} is above {high}", line)
-    if low < 0:
-        raise SpecError(f"bounds of {quote(name)}: negative {low} is not supported", line)
-    return Variable(name=name, kind="int", low=low, high=high)
-
-
 # Which (role, primed) a section may read, as slugs checks it.
 _ALLOWED = {
     "env_init": {("in", False)},
@@ -625,7 +554,7 @@ def conjunct_tree(spec: Spec, conjunct: Conjunct, *, structured: bool = True,
     if structured:
         node = parse_formula(conjunct.formula, roles.ints, roles.bools, line=line)
     else:
-        node = parse_prefix(conjunct.formula, line=line)
+        node = parse_prefix(conjunct.formula, line=line, names=roles.bools)
     return strip_temporal(node, conjunct.section, line=line)
 
 

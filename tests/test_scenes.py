@@ -178,7 +178,8 @@ def test_any_scene_json_decodes_or_gets_a_scene_error(task, objects, events):
 def test_a_scene_name_that_would_break_a_spec_file_is_refused_and_comments_stay_one_line():
     from pathlib import Path
 
-    from common.slugs_format import parse_structuredslugs, write_structuredslugs
+    from common.slugs_files import parse_structuredslugs
+    from common.slugs_format import write_structuredslugs
     from common.spec import Conjunct, Spec, Variable
 
     document = json.loads((Path(__file__).parents[1] / "common" / "scene_files"

@@ -11,7 +11,7 @@ import pytest
 from common import keys
 from common.client import RemoteError
 from common.messages import SynthReply, SynthRequest
-from common.slugs_format import parse_structuredslugs, read_spec
+from common.slugs_files import parse_structuredslugs, read_spec
 from services.synth import service as service_module
 from services.synth.service import build
 from tests.waiting import wait_for

@@ -121,6 +121,7 @@ def _preload() -> None:
 
     import msgspec  # noqa: F401
 
+    import common.slugs_files  # noqa: F401
     import common.slugs_format  # noqa: F401
     import common.spec  # noqa: F401
     import services.cli  # noqa: F401

@@ -108,7 +108,7 @@ def decide(job: _Job):
 
     Runs in the solver's process; the verdict comes first, the core only when asked for.
     """
-    from common.slugs_format import read_spec
+    from common.slugs_files import read_spec
     from services.synth.core import repair, synthesize
     from services.synth.deadline import Deadline
     deadline = Deadline(job.time_limit_s)
@@ -153,6 +153,6 @@ def _print_text(document: dict) -> None:
     if document.get("core_minimal") is False:
         print("  (the core is not minimal: the time limit cut its search short)")
     for a in document.get("assumptions", []):
-        print(f"  assumed: []<>({a['formula']})")
+        print(terminal_text(f"  assumed: []<>({a['formula']})", one_line=True))
     if "repaired_verdict" in document:
         print(f"repaired: {document['repaired_verdict']}")

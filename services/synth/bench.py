@@ -152,7 +152,7 @@ def _child(job, path: str, send) -> None:
 
 
 def _ours(path: Path) -> dict:
-    from common.slugs_format import read_spec
+    from common.slugs_files import read_spec
     from services.synth.core import verdict_of
     start = time.perf_counter()
     verdict = verdict_of(read_spec(path), time_limit_s=3_600)
@@ -160,7 +160,7 @@ def _ours(path: Path) -> dict:
 
 
 def _solve_only(path: Path) -> dict:
-    from common.slugs_format import read_spec
+    from common.slugs_files import read_spec
     from services.synth import gr1
     from services.synth.bdd_game import encode
     from services.synth.deadline import Deadline
@@ -173,7 +173,7 @@ def _solve_only(path: Path) -> dict:
 
 def _omega(path: Path) -> dict:
     from omega.games import gr1 as omega_gr1
-    from common.slugs_format import read_spec
+    from common.slugs_files import read_spec
     from services.synth.bdd_game import encode
     game = encode(read_spec(path))
     aut = to_omega(game)

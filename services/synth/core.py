@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from collections.abc import Collection, Mapping
 
-from common.spec import Spec, SpecError
+import msgspec
+
+from common.spec import Assumption, Conjunct, Spec, SpecError
 from common.strategy import MAX_STATES
 from common.synthesis import SynthOutcome, Verdict
 from services.synth import gr1
@@ -72,7 +74,7 @@ def repair(spec: Spec, *, init_state: Mapping[str, bool] | None = None,
         choice = current.candidates[0]
         accepted.append(choice)
         refused.add(choice.formula)
-        repaired = spec.with_conjuncts([a.conjunct() for a in accepted])
+        repaired = spec.with_conjuncts([assumed(a) for a in accepted])
         current = _decide(_game(repaired, init_state, max_bits, deadline), deadline,
                           want_strategy=want_strategy, want_counterstrategy=False, mine=True,
                           rejected=refused, want_core=False, max_states=max_states)
@@ -80,6 +82,14 @@ def repair(spec: Spec, *, init_state: Mapping[str, bool] | None = None,
         verdict=first.verdict, seconds=deadline.elapsed(), core=first.core,
         core_minimal=first.core_minimal, controller=current.controller,
         candidates=current.candidates, assumptions=accepted, repaired_verdict=current.verdict)
+
+
+def assumed(assumption: Assumption) -> Conjunct:
+    """An accepted assumption as a conjunct in slugs' prefix notation, which reads any declared
+    name (a slugsin spec's names need not fit the infix syntax: ``X``, ``1a``, ``a-b``)."""
+    literals = [name if value else f"! {name}" for name, value in assumption.literals.items()]
+    formula = "& " * (len(literals) - 1) + " ".join(literals)
+    return msgspec.structs.replace(assumption.conjunct(), formula=formula)
 
 
 def _game(spec: Spec, init_state: Mapping[str, bool] | None, max_bits: int,

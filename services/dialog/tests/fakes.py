@@ -15,7 +15,7 @@ from common.messages import (Candidate, Clarification, ErrorReply, ExecuteReply,
                              WorldState)
 from common.propositions import sensor_valuation
 from common.scenes import Scene, load_scene
-from common.slugs_format import parse_structuredslugs
+from common.slugs_files import parse_structuredslugs
 from common.spec import Assumption, Conjunct, Spec
 from common.strategy import Controller, StrategyState
 from services.dialog.actions import Action, Call, Record, Speak, Watch

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from omega.games import gr1 as omega_gr1
 
-from common.slugs_format import parse_structuredslugs
+from common.slugs_files import parse_structuredslugs
 from services.synth.bench import peer_specs_dir, run_bench, to_omega
 from services.synth.bdd_game import encode
 from services.synth.core import synthesize

@@ -13,7 +13,7 @@ import csv
 
 import pytest
 
-from common.slugs_format import read_spec
+from common.slugs_files import read_spec
 from services.synth import cudd
 from services.synth.bench import peer_specs_dir
 from services.synth.core import synthesize
@@ -69,3 +69,52 @@ def test_bit_counts_match_slugs_translation():
             continue
         assert (len(game.inputs), len(game.outputs)) == (
             int(row["input_bits"]), int(row["output_bits"])), row["file"]
+
+
+# Names slugs takes in a .slugsin file and the structured format would not (issue 29, finding
+# 12): the keywords of the infix syntax, digits first, operators' letters inside, non-ASCII, a
+# prime of its own. A name's next value is the name with one more "'".
+ODD_NAMES = ("X", "F", "G", "U", "W", "next", "TRUE", "FALSE", "1a", "9", "a-b", "x:y", "@a",
+             "é", "名前", "p'", "!x", "(", ")", "<->", "a#", "0x")
+
+
+def renamed(text: str) -> str:
+    """A slugsin text with every variable renamed to an odd name (slugs reads it the same)."""
+    lines = text.split("\n")
+    declared, header = [], ""
+    for line in lines:
+        stripped = line.strip()
+        if stripped.startswith("["):
+            header = stripped
+        elif stripped and not stripped.startswith("#") and header in ("[INPUT]", "[OUTPUT]"):
+            declared.append(stripped)
+    new = {name: ODD_NAMES[k % len(ODD_NAMES)] + ("" if k < len(ODD_NAMES) else f"_{k}")
+           for k, name in enumerate(declared)}
+
+    def token(t: str) -> str:
+        if t in new:
+            return new[t]
+        return new[t[:-1]] + "'" if t.endswith("'") and t[:-1] in new else t
+
+    out, header = [], ""
+    for line in lines:
+        stripped = line.strip()
+        if stripped.startswith("[") or not stripped or stripped.startswith("#"):
+            header = stripped if stripped.startswith("[") else header
+            out.append(stripped)
+        elif header in ("[INPUT]", "[OUTPUT]"):
+            out.append(new[stripped])
+        else:
+            out.append(" ".join(token(t) for t in stripped.split()))
+    return "\n".join(out)
+
+
+@pytest.mark.skipif(not ROWS, reason=f"no peer specs at {PEER}")
+@pytest.mark.parametrize("row", [r for r in ROWS if r["format"] == "slugsin"
+                                 and float(r["slugs_seconds"]) < 0.5], ids=lambda r: r["file"])
+def test_a_slugsin_spec_renamed_to_names_only_slugs_takes_keeps_slugs_verdict(row, tmp_path):
+    from common.slugs_files import parse_slugsin
+    spec = parse_slugsin(renamed((PEER / row["file"]).read_text()))
+    assert {v.name for v in spec.inputs + spec.outputs} & set(ODD_NAMES)
+    verdict = synthesize(spec, want_core=False, time_limit_s=120).verdict
+    assert ("unrealizable" if verdict == "unsatisfiable" else verdict) == row["slugs_verdict"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from common.slugs_format import parse_structuredslugs, read_spec
+from common.slugs_files import parse_structuredslugs, read_spec
 from common.spec import Conjunct, Spec, SpecError, Variable
 from services.synth.bench import peer_specs_dir
 from services.synth.core import synthesize

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from common.slugs_format import parse_structuredslugs
+from common.slugs_files import parse_structuredslugs
 from services.synth.core import synthesize
 from services.synth.tests.checks import check_controller, check_counterstrategy
 from services.synth.tests.explicit_gr1 import ExplicitGame

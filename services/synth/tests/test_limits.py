@@ -16,8 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from common.slugs_format import (MAX_DEPTH, MAX_FILE_BYTES, MAX_FORMULA_TOKENS, parse_formula,
-                                 parse_structuredslugs, quote, read_spec, tree_depth)
+from common.slugs_files import parse_structuredslugs, read_spec
+from common.slugs_format import (MAX_DEPTH, MAX_FILE_BYTES, MAX_FORMULA_TOKENS, parse_formula, quote,
+                                 tree_depth)
 from common.spec import SpecError
 from services.cli.synth_cmd import default_jobs
 from services.synth.bdd_game import encode

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from common.slugs_format import parse_structuredslugs
+from common.slugs_files import parse_structuredslugs
 from common.spec import SpecError
 from services.synth import cudd
 from services.synth.bdd_game import encode
@@ -159,6 +159,6 @@ def test_the_deadline_of_a_solve_in_either_ordering(ordering):
     slow = (SPECS / "slow_counter.structuredslugs")
     if not slow.exists():
         pytest.skip("no slow spec")
-    from common.slugs_format import read_spec
+    from common.slugs_files import read_spec
     with pytest.raises(SolveTimeout):
         synthesize(read_spec(slow), deadline=Deadline(0.2))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from common.slugs_format import read_spec
+from common.slugs_files import read_spec
 from common.spec import Conjunct
 from services.synth.core import repair, synthesize
 from services.synth.tests.checks import check_controller, check_counterstrategy

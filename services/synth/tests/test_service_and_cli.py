@@ -9,7 +9,7 @@ import pytest
 
 from common.messages import SynthRequest
 from common.runner import ServiceError
-from common.slugs_format import read_spec
+from common.slugs_files import read_spec
 from common.spec import Conjunct
 from services.cli import main
 from services.synth.service import answer

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from common.slugs_format import (parse_formula, parse_slugsin, parse_structuredslugs,
-                                 write_structuredslugs)
+from common.slugs_files import parse_slugsin, parse_structuredslugs
+from common.slugs_format import parse_formula, write_structuredslugs
 from common.spec import SpecError
 from services.synth.core import synthesize
 
@@ -108,7 +108,7 @@ def test_reading_a_spec_leaves_no_reference_cycles():
     # cycle collector freed it and its nodes in any order, and dd printed an error)
     import gc
 
-    from common.slugs_format import read_spec
+    from common.slugs_files import read_spec
     gc.collect()
     gc.disable()
     try:
