@@ -2,8 +2,10 @@
 # official Zenoh router. Only the router's port is published, and only on 127.0.0.1.
 #
 # Trust: every container authenticates with its own Zenoh user and password, mounted as a Docker
-# secret from the stack's credentials directory, and the router enforces the same access-control
-# rules as `specrepair router`. Make them first, on the host:
+# secret from the stack's credentials directory (no container mounts another's), and the router
+# enforces the same access-control rules as `specrepair router`; each service keeps its state
+# (/data: the dialog's session store, the robot's recordings) in a volume of its own, so that
+# no container can read or change another's. Make the credentials first, on the host:
 #
 #     specrepair credentials        # or any `specrepair up`; prints the directory
 #
@@ -25,8 +27,6 @@ x-service: &service
   depends_on:
     - router
   restart: unless-stopped
-  volumes:
-    - specrepair-data:/data
 
 services:
   router:
@@ -44,30 +44,40 @@ services:
     command: ["python", "-m", "services.grounder"]
     secrets:
       - {source: specrepair-grounder, target: grounder.json}
+    volumes:
+      - grounder-data:/data
 
   synth:
     <<: *service
     command: ["python", "-m", "services.synth"]
     secrets:
       - {source: specrepair-synth, target: synth.json}
+    volumes:
+      - synth-data:/data
 
   dialog:
     <<: *service
     command: ["python", "-m", "services.dialog"]
     secrets:
       - {source: specrepair-dialog, target: dialog.json}
+    volumes:
+      - dialog-data:/data
 
   perception:
     <<: *service
     command: ["python", "-m", "services.perception"]
     secrets:
       - {source: specrepair-perception, target: perception.json}
+    volumes:
+      - perception-data:/data
 
   robot:
     <<: *service
     command: ["python", "-m", "services.robot"]
     secrets:
       - {source: specrepair-robot, target: robot.json}
+    volumes:
+      - robot-data:/data
 
 secrets:
   specrepair-router:
@@ -86,4 +96,8 @@ secrets:
     file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/robot.json
 
 volumes:
-  specrepair-data:
+  grounder-data:
+  synth-data:
+  dialog-data:
+  perception-data:
+  robot-data:

@@ -1,6 +1,7 @@
 """compose.yaml is valid and keeps to the design: one container per service, one image, the
 official Zenoh router, and only the router's port published, on 127.0.0.1; every container gets
-its own credential as a Docker secret, and the router the config `specrepair credentials` made."""
+its own credential as a Docker secret and its own volume, none another's, and the router the
+config `specrepair credentials` made."""
 
 from __future__ import annotations
 
@@ -55,6 +56,15 @@ def test_compose_config_is_valid_and_as_designed(tmp_path):
         assert secrets[secret["source"]] == auth / f"{name}.json"
         assert service["build"]["dockerfile"] == "Dockerfile"
         assert not service.get("ports")
+    # No credential and no volume is mounted in two containers (the router alone holds the
+    # users file it authenticates everyone with).
+    mounts = [(name, s["source"]) for name, service in services.items()
+              for s in service.get("secrets", [])]
+    assert len({source for _, source in mounts}) == len(mounts), mounts
+    volumes = [(name, v["source"]) for name, service in services.items()
+               for v in service.get("volumes", [])]
+    assert len({source for _, source in volumes}) == len(volumes), volumes
+    assert all(v["target"] == "/data" for name in SERVICES for v in services[name]["volumes"])
     ports = services["router"]["ports"]
     assert [(p["host_ip"], p["target"]) for p in ports] == [("127.0.0.1", 7447)]
 
