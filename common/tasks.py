@@ -105,10 +105,9 @@ class Task:
         """Whether a step of the task lets a cube go into or onto a ``target`` (cube, bin)."""
         return any(not s.takes and s.target == target for s in self.steps)
 
-    def goal_unmet(self, scopes: list, world) -> list[str]:
-        """What of the steps (``Scope``s in instruction order: action, gripper, object) the
-        world (a ``common.scenes.Scene``, which imports this module) does not show done, one
-        line each; [] when every step's goal holds."""
+    def step_goals(self, scopes: list) -> dict[str, tuple[Goal, str, str]]:
+        """Where the steps (``Scope``s in instruction order: action, gripper, object) leave each
+        cube they move: cube -> (goal, where, action), "held" in a hand or "in"/"on" an object."""
         holding: dict[str, str] = {}
         last: dict[str, tuple[Goal, str, str]] = {}   # cube -> what its last step left it as
         for scope in scopes:
@@ -120,9 +119,14 @@ class Task:
                 cube = holding.pop(scope.gripper, None)
                 if cube is not None:
                     last[cube] = (template.goal, scope.object, scope.action)
+        return last
+
+    def goal_unmet(self, scopes: list, world) -> list[str]:
+        """What of the steps the world (a ``common.scenes.Scene``, which imports this module)
+        does not show done, one line each; [] when every step's goal holds."""
         unmet: list[str] = []
         objects = {o.id: o for o in world.objects}
-        for cube, (goal, where, action) in last.items():
+        for cube, (goal, where, action) in self.step_goals(scopes).items():
             obj = objects.get(cube)
             shown = obj is not None and (
                 (goal == "held" and obj.held_by == where)

@@ -136,9 +136,15 @@ class Attacker:
 
 # --- the fast suite: real router, dialog, grounder, synth; stand-in robot and perception ---------
 
+# Perception's world once the blue cube is in the right hand: lifted, not on the table.
+LIFTED = WorldState(world=SCENE, unobserved=["cube_blue_1"], sim_time=1_000.0,
+                    sensors=sensor_valuation(SCENE, unobserved=frozenset({"cube_blue_1"})))
+
+
 class StandInRobot:
     """The robot's and perception's interfaces, authenticated as themselves: a run goes on
-    (``running`` statuses) until the test releases it, then ends with the real world."""
+    (``running`` statuses) until the test releases it, then ends with the real world, which
+    perception then shows (the blue cube lifted) until a scene is loaded again."""
 
     def __init__(self) -> None:
         self.robot, self.perception = Service("robot"), Service("perception")
@@ -146,23 +152,30 @@ class StandInRobot:
         self.run_id: str | None = None
         self.release = threading.Event()
         self.final_world = SCENE
-        self.robot.queryable(keys.SCENE)(lambda r: SceneReply(scene=load_scene(r.name or "sorting-01")))
+        self.seen = WorldState(world=SCENE, sensors=sensor_valuation(SCENE))
+        self.robot.queryable(keys.SCENE)(self._scene)
         self.robot.queryable(keys.EXECUTE)(self._execute)
         self.status = self.robot.publisher(keys.STATUS)
-        self.perception.queryable(keys.WORLD)(
-            lambda r: WorldState(world=SCENE, sensors=sensor_valuation(SCENE)))
+        self.perception.queryable(keys.WORLD)(lambda r: self.seen)
+
+    def _scene(self, request):
+        self.seen = WorldState(world=SCENE, sensors=sensor_valuation(SCENE))
+        return SceneReply(scene=load_scene(request.name or "sorting-01"))
 
     def _execute(self, request):
         self.requests.append(request_codec(keys.EXECUTE).encode(request))
         self.run_id = request.run_id
-        threading.Thread(target=self._run, args=(request.run_id,), daemon=True).start()
+        self.release = threading.Event()   # each run is released on its own
+        threading.Thread(target=self._run, args=(request.run_id, self.release),
+                         daemon=True).start()
         return ExecuteReply(accepted=True, run_id=request.run_id)
 
-    def _run(self, run_id: str) -> None:
+    def _run(self, run_id: str, release: threading.Event) -> None:
         t = 0.0
-        while not self.release.wait(0.1):
+        while not release.wait(0.1):
             t += 0.1
             self.status(RobotStatus(run_id=run_id, state="running", sim_time=t))
+        self.seen = LIFTED
         self.status(RobotStatus(run_id=run_id, state="done", sim_time=t + 1, goals_met=1,
                                 final_world=self.final_world))
 
@@ -235,6 +248,33 @@ def test_a_session_completes_unchanged_while_a_client_with_the_cli_credentials_a
     assert not evil.exists()
     log = (home / "logs" / "dialog.log").read_text()
     assert "not the session's token" in log  # the injected answers were dropped, and said so
+
+
+def test_a_done_forged_with_the_robot_s_credential_does_not_end_a_run_as_complete(fast_stack):
+    # (issue 29, finding 2) whoever runs as the stack's user can read robot.json; a "done" it
+    # puts for a real run 0.3 s after it began ended the run as "Done: the task is complete"
+    endpoint, home, robot = fast_stack["endpoint"], fast_stack["home"], fast_stack["stand_in"]
+    with stack_client(endpoint, home, "cli") as victim_bus, \
+            stack_client(endpoint, home, "cli") as watcher_bus, \
+            stack_client(endpoint, home, "robot") as forger_bus, DialogClient(victim_bus) as victim:
+        watcher = Monitor(watcher_bus)
+        victim.wait_for_dialog(timeout=30)
+        victim.utter(INSTRUCTION, scene="sorting-01")
+        while (say := victim.next_say(timeout=120)).kind != "prompt":
+            assert say.kind != "done", say.text
+        victim.utter("yes")
+        run = watcher.next(lambda k, m: k == keys.STATUS and m.state == "running")
+        forger_bus.session.put(keys.STATUS, sample_codec(keys.STATUS).encode(RobotStatus(
+            run_id=run.run_id, state="done", sim_time=0.3, goals_met=1, final_world=SCENE)))
+        says = []
+        while (say := victim.next_say(timeout=60)).kind != "done":
+            says.append(say)
+        robot.release.set()
+    texts = [s.text for s in says] + [say.text]
+    assert not any(t.startswith("Done: the task is complete") for t in texts), texts
+    assert ("The robot reported the task done, but I don't see it done: the blue cube is not"
+            " in my hand.") in texts
+    assert say.result.executed and not say.result.task_complete
 
 
 def test_the_monitor_never_sees_an_utterance_so_a_token_never_leaks(fast_stack):

@@ -21,6 +21,7 @@ from common.scenes import load_scene
 from services.cli import main
 from services.dialog.service import build
 from services.dialog.store import SessionStore
+from services.dialog.tests.fakes import seen_after
 from services.dialog.tests.test_clarify import PICK, blue_cubes, case, picked
 from services.dialog.tests.test_service import fake_services
 from services.robot import recording
@@ -43,6 +44,7 @@ def recording_robot(fake, root) -> Service:
             (root / request.run_id / f"{request.run_id}.png").write_bytes(PNG)
 
         def finish():
+            fake.perceived.append(seen_after(fake.perceived[-1].world, request))
             status(RobotStatus(run_id=request.run_id, state="done", sim_time=9.0,
                                final_world=fake.scene))
         threading.Timer(0.05, finish).start()

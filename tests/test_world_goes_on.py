@@ -73,9 +73,10 @@ class Table:
         @grounder.queryable(keys.GROUND)
         def ground(request: GroundRequest):
             self.grounded_in.append(request.world)
-            return grounding("sorting", paper_spec("sort_pickup_blue"),
-                             {"cube_blue_1": "the blue block"},
-                             [scope("pickup", "right", "cube_blue_1", "pickup_right")])
+            cube, bin_id = self.moves[0]   # what the next run will do
+            return grounding("sorting", paper_spec("sort_pickup_blue"), {cube: "the cube"},
+                             [scope("pickup", "right", cube, "pickup_right"),
+                              scope("drop", "right", bin_id, "drop_right")])
 
         synth.queryable(keys.SYNTHESIZE)(FakeSynth(ranked=[], repairs=[set()]))
         return [robot, perception, grounder, synth]

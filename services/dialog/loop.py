@@ -27,9 +27,10 @@ The loop, for an instruction (and a scene, on the first utterance):
    is left to propose: then say that the task cannot be guaranteed, and why;
 5. execute: ExecuteRequest with the controller, the bindings of the grounding's action symbols
    and the accepted assumptions as promises; follow RobotStatus to its end; say what happened;
-   end with a ``done`` Speak carrying the SessionResult. When the world changed before the run
-   started (``stale_plan``), the instruction is grounded again in the world perceived now, with
-   the same choices, and planned for again with the accepted assumptions.
+   end with a ``done`` Speak carrying the SessionResult (a run is done only when perception's
+   world shows it: ``done_check``). When the world changed before the run started
+   (``stale_plan``), the instruction is grounded again in the world perceived now, with the
+   same choices, and planned for again with the accepted assumptions.
 
 A service that does not answer is retried with a growing delay, after saying once "I can't reach
 the planner, trying again"; when it answers the session goes on where it was.
@@ -58,12 +59,11 @@ from common.messages import (Choice, Clarification, ClarificationRecord, ErrorRe
                              ExecuteReply, ExecuteRequest, GroundReply, GroundRequest,
                              PromptRecord, RobotStatus, SceneReply, SceneRequest, SessionResult,
                              SynthReply, SynthRequest, TranscriptLine, WorldQuery, WorldState)
-from common.propositions import initial_state_formula
 from common.scenes import Scene
 from common.slugs_format import write_structuredslugs
-from common.spec import Assumption, Conjunct, Spec
+from common.spec import Assumption
 from common.strategy import excerpt
-from services.dialog import answers, hypotheses, prompts
+from services.dialog import answers, done_check, hypotheses, prompts
 from services.dialog.actions import (Action, Call, Limits, Outage, Record, SayKind, ServiceName,
                                      Speak, Watch)
 from services.dialog.captions import caption_lines
@@ -73,9 +73,8 @@ from services.dialog.state import Execution, Options, Plan, Questions, Seen, Sta
 log = logging.getLogger(__name__)
 
 State = Literal["new", "loading_scene", "perceiving", "grounding", "confirming", "clarifying",
-                "synthesizing", "asking", "starting_execution", "executing", "done"]
+                "synthesizing", "asking", "starting_execution", "executing", "checking", "done"]
 
-INIT_STATE_SOURCE = "perceived initial state"
 MAX_HYPOTHESES = 10  # of a spoken instruction, grounded in turn
 TERMINAL = ("done", "failed", "violated", "timeout", "stale_plan")
 
@@ -288,6 +287,8 @@ class Session:
         return self._call("perception", keys.WORLD, WorldQuery(), self.limits.world_s, delay)
 
     def _on_world(self, reply: WorldState) -> list[Action]:
+        if self.state == "checking":
+            return self._on_done_world(reply)
         loaded = self.seen.loaded_scene
         if loaded is not None and not shows(reply, loaded, self.seen.scene_epoch) \
                 and self.seen.polls < self.limits.world_polls:
@@ -557,14 +558,23 @@ class Session:
     def _on_run_end(self, status: RobotStatus) -> list[Action]:
         if status.final_world is not None:
             self.execution.final_world = status.final_world
-        if status.state == "done":
-            self.execution.task_complete = True
-            return self._finish(prompts.finished(self.execution.final_world))
+        if status.state == "done":  # complete only if perception's world shows it (done_check)
+            self.execution.claimed_at, self.seen.polls = status.sim_time, 0
+            return self._set_state("checking") + self._world_call()
         if status.state == "stale_plan" and self.execution.runs <= self.limits.max_replans:
             self.plan.replanning = True  # ground again (same choices) in the world seen now
             return (self._info(prompts.replanning())
                     + self._set_state("perceiving") + self._world_call())
         return self._finish(prompts.failed(status.state, status.message), kind="error")
+
+    def _on_done_world(self, reply: WorldState) -> list[Action]:
+        if reply.sim_time < self.execution.claimed_at and self.seen.polls < self.limits.world_polls:
+            self.seen.polls += 1
+            return self._world_call(self.limits.world_poll_s)
+        missing = done_check.unseen(bindings(self.plan.grounded, self.plan.controller), reply)
+        self.execution.task_complete = not missing
+        return (self._finish(done_check.not_seen(missing), kind="error") if missing
+                else self._finish(prompts.finished(self.execution.final_world)))
 
     def _not_understood(self, problems: list[str]) -> list[Action]:
         if not self.options.ask_again:  # one instruction only: the session ends, saying why
@@ -662,18 +672,8 @@ class Session:
             "reason": self.questions.asked[index][1], "candidates": list(record.candidates),
             "answer": record.answer, "chosen": record.chosen})
 
-    def final_spec(self) -> Spec | None:
-        """The spec as it stands, with the perceived initial state once it has been used."""
-        if self.plan.spec is None:
-            return None
-        if self.plan.init_state and self.plan.stage != "plain":
-            return self.plan.spec.with_conjuncts([Conjunct(
-                section="env_init", formula=initial_state_formula(self.plan.init_state),
-                source=INIT_STATE_SOURCE)])
-        return self.plan.spec
-
     def final_spec_text(self) -> str:
-        spec = self.final_spec()
+        spec = self.plan.final_spec()
         return write_structuredslugs(spec) if spec is not None else ""
 
 
@@ -684,7 +684,7 @@ def replace_prompt(prompt: PromptRecord, answer: str) -> PromptRecord:
 # What a service's reply does, by the key of the call (the one pending: stale ones are dropped).
 ON_REPLY: dict[str, Callable[[Session, Any], list[Action]]] = {
     keys.SCENE: Session._on_scene,          # loading_scene -> perceiving
-    keys.WORLD: Session._on_world,          # perceiving -> grounding (or new, after a look)
+    keys.WORLD: Session._on_world,          # perceiving -> grounding (or new); checking -> done
     keys.GROUND: Session._on_ground,        # grounding -> clarifying | confirming | synthesizing
     keys.SYNTHESIZE: Session._on_synth,     # synthesizing -> asking | starting_execution | done
     keys.EXECUTE: Session._on_execute,      # starting_execution -> executing

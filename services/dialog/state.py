@@ -10,10 +10,12 @@ from typing import Literal
 
 from common.messages import (Choice, Clarification, ClarificationRecord, GroundReply,
                              PromptRecord, RobotStatus, SceneRequest, WorldState)
+from common.propositions import initial_state_formula
 from common.scenes import Scene
 from common.spec import Assumption, Conjunct, Spec
 from common.strategy import Controller, StrategyExcerpt
 
+INIT_STATE_SOURCE = "perceived initial state"
 Stage = Literal["plain", "init", "repair"]
 Span = tuple[int, int]  # a phrase's tokens: start, end
 
@@ -69,6 +71,16 @@ class Plan:
         self.instruction = instruction
         self.accepted, self.refused, self.candidates = [], [], []
         self.replanning = False
+
+    def final_spec(self) -> Spec | None:
+        """The spec as it stands, with the perceived initial state once it has been used."""
+        if self.spec is None:
+            return None
+        if self.init_state and self.stage != "plain":
+            return self.spec.with_conjuncts([Conjunct(
+                section="env_init", formula=initial_state_formula(self.init_state),
+                source=INIT_STATE_SOURCE)])
+        return self.spec
 
     def implies_refused(self, candidate: Assumption) -> bool:
         """Whether ``candidate`` asks for more than one the user refused: []<>(a & b) implies
@@ -133,6 +145,7 @@ class Execution:
     executed: bool = False
     task_complete: bool = False
     final_world: Scene | None = None
+    claimed_at: float = 0.0  # the sim time the robot said the run was done at
 
     def next_run(self, session_id: str) -> str:
         self.runs += 1

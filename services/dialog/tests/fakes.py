@@ -8,7 +8,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from common import keys
+import msgspec
+
+from common import keys, tasks
 from common.grounding import ActionSymbol, GroundingSet, ObjectSymbol, Scope, ScopeSymbol, Span
 from common.messages import (Candidate, Clarification, ErrorReply, ExecuteReply, GroundReply,
                              GroundRequest, RobotStatus, SceneReply, SynthReply, SynthRequest,
@@ -139,6 +141,11 @@ class FakeStack:
     down: set[str] = field(default_factory=set)
     calls: list[Call] = field(default_factory=list)
     executed: list = field(default_factory=list)
+    # Whether perception sees a run that ended "done" as its steps leave the table (False: the
+    # table as it was, as after a "done" the robot did not earn).
+    run_shows: bool = True
+    # What a fake perception on the bus answers, the last first (``test_service.fake_services``).
+    perceived: list[WorldState] = field(default_factory=list)
 
     def answer(self, session: Session, call: Call) -> list[Action]:
         self.calls.append(call)
@@ -148,6 +155,8 @@ class FakeStack:
         if call.key == keys.SCENE:
             return session.on_reply(call.id, SceneReply(scene=load_scene(request.name)))
         if call.key == keys.WORLD:
+            if session.state == "checking" and self.run_shows:   # the run's end, as seen
+                return session.on_reply(call.id, seen_after(self.scene, self.executed[-1]))
             return session.on_reply(call.id, WorldState(
                 world=self.scene, sensors=sensor_valuation(self.scene)))
         if call.key == keys.GROUND:
@@ -181,6 +190,26 @@ class FakeStack:
                     message=_END_MESSAGES.get(end, "the lid stayed closed"),
                     final_world=self.scene)))
         return out
+
+
+def seen_after(scene: Scene, request) -> WorldState:
+    """Perception's world once the run of ``request`` (an ExecuteRequest) did its steps: each
+    cube in or on its target, or lifted (unobserved) when only picked up."""
+    scopes = [Scope(action=b.primitive, gripper=b.gripper, object=b.object)
+              for b in request.bindings]
+    goals = tasks.get(scene.task).step_goals(scopes)
+    objects, lifted = [], []
+    for obj in scene.objects:
+        goal, where, _ = goals.get(obj.id, (None, "", ""))
+        if goal in ("in", "on"):
+            obj = msgspec.structs.replace(obj, position=None, on=where if goal == "on" else None,
+                                          in_=where if goal == "in" else None)
+        elif goal == "held":
+            lifted.append(obj.id)
+        objects.append(obj)
+    world = msgspec.structs.replace(scene, objects=objects)
+    return WorldState(world=world, sensors=sensor_valuation(world), sim_time=12.0,
+                      unobserved=lifted)
 
 
 _END_MESSAGES = {"done": "",

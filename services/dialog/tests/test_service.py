@@ -23,7 +23,7 @@ from common.scenes import load_scene
 from services.dialog.actions import Limits
 from services.dialog.service import build
 from services.dialog.store import SessionStore
-from services.dialog.tests.fakes import FakeGrounder
+from services.dialog.tests.fakes import FakeGrounder, seen_after
 from services.dialog.tests.test_clarify import PICK, WHICH_BLUE, blue_cubes, case, picked
 from services.dialog.tests.test_loop import sorting_case
 from common.stack import free_endpoint
@@ -53,20 +53,22 @@ def without(services: dict[str, Service], name: str) -> list[Service]:
 
 
 def fake_services(stack) -> dict[str, Service]:
-    """Grounder, synth, perception and robot answering from the loop test's fakes."""
+    """Grounder, synth, perception and robot answering from the loop test's fakes; perception
+    sees the table as the last run that ended "done" left it."""
     grounder, synth = Service("grounder"), Service("synth")
     perception, robot = Service("perception"), Service("robot")
     grounder.queryable(keys.GROUND)(lambda request: stack.ground(request) if isinstance(
         stack.ground, FakeGrounder) else stack.ground)
     synth.queryable(keys.SYNTHESIZE)(stack.synth)
-    perception.queryable(keys.WORLD)(lambda request: WorldState(
-        world=stack.scene, sensors=sensor_valuation(stack.scene)))
+    stack.perceived[:] = [WorldState(world=stack.scene, sensors=sensor_valuation(stack.scene))]
+    perception.queryable(keys.WORLD)(lambda request: stack.perceived[-1])
     robot.queryable(keys.SCENE)(lambda request: SceneReply(scene=load_scene(request.name)))
     status = robot.publisher(keys.STATUS)
 
     def execute(request):
         def finish():
             status(RobotStatus(run_id=request.run_id, state="running", sim_time=0.5))
+            stack.perceived.append(seen_after(stack.perceived[-1].world, request))
             status(RobotStatus(run_id=request.run_id, state="done", sim_time=9.0,
                                final_world=stack.scene))
         threading.Timer(0.05, finish).start()
