@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import time
 from pathlib import Path
@@ -168,13 +169,24 @@ def test_a_resident_that_does_not_answer_is_passed_over_for_good(built, env):
     [pid] = residents(Path(env["XDG_RUNTIME_DIR"]))
     os.kill(pid, signal.SIGSTOP)
     try:
-        began = time.monotonic()
         done = run(built["fake_quick"], env, "synth", SPEC)
-        waited = time.monotonic() - began
     finally:
         os.kill(pid, signal.SIGCONT)
     assert handed_to_python(env, done)[0] == "RESIDENT=0"    # Python must not ask it again
-    assert waited >= 0.9    # it gave the resident its answer time (1 s) before passing it over
+    # (issue 29, finding 5) it waited out the answer time (5 s for every synth) before: now it
+    # sees the resident is stopped and says so, without waiting
+    assert done.stderr.startswith(f"specrepair synth: the resident solver (pid {pid}) is stopped;")
+
+
+def test_a_resident_that_takes_no_request_in_time_is_passed_over_and_said_so(built, env):
+    path = socket_of(env)
+    path.parent.mkdir(mode=0o700, exist_ok=True)
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as silent:   # listens, never answers
+        silent.bind(str(path))
+        silent.listen()
+        done = run(built["fake_quick"], env, "synth", SPEC)
+    assert handed_to_python(env, done)[0] == "RESIDENT=0"
+    assert done.stderr.startswith("specrepair synth: the resident solver did not answer within 1 s")
 
 
 def test_an_out_of_date_resident_leaves_it_to_python_which_starts_another(built, env, tmp_path):

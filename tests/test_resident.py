@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from services.cli import resident, resident_server
-from tests.residents import (ASK, ROOT, SLOW, SPEC, ask, environment,
+from tests.residents import (ASK, ROOT, SLOW, SPEC, ask, environment, socket_of,
                             kill_the_command_midway, residents,
                             serve_with_packages, synth, upgrade,
                             verdict_without_time, wait_for_resident)
@@ -147,8 +147,22 @@ def test_a_resident_that_does_not_answer_is_passed_over(env):
     finally:
         os.kill(pid, signal.SIGCONT)
     assert done.stderr.strip().endswith("ALONE")
+    # (issue 29, finding 5) it waited out the answer time before: now it sees the resident is
+    # stopped and says so, without waiting
+    assert done.stderr.startswith(f"specrepair synth: the resident solver (pid {pid}) is stopped;")
     assert done.stdout.startswith("unrealizable")
     assert ask(env, SPEC).stderr.strip().endswith("SERVED 0")
+
+
+def test_a_resident_that_takes_no_request_in_time_is_passed_over_and_said_so(env):
+    path = socket_of(env)
+    path.parent.mkdir(mode=0o700, exist_ok=True)
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as silent:   # listens, never answers
+        silent.bind(str(path))
+        silent.listen()
+        done = ask(env, SPEC, answer_s=0.5)
+    assert done.stderr.startswith("specrepair synth: the resident solver did not answer within"
+                                  " 0.5 s;") and done.stderr.strip().endswith("ALONE")
 
 
 def test_a_command_whose_child_dies_says_so(env):

@@ -218,6 +218,30 @@ static void set_timeout(int fd, int seconds)
     setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &limit, sizeof limit);
 }
 
+/* The pid of the resident at the other end when it is stopped (SIGSTOP, a debugger), else 0:
+ * a stopped process's socket still takes connections but answers none (resident.stopped_peer). */
+static long stopped_peer(int fd)
+{
+    struct ucred peer;
+    socklen_t size = sizeof peer;
+    if (getsockopt(fd, SOL_SOCKET, SO_PEERCRED, &peer, &size) != 0 || peer.pid <= 0)
+        return 0;
+    char name[64], stat[512];
+    snprintf(name, sizeof name, "/proc/%ld/stat", (long)peer.pid);
+    int file = open(name, O_RDONLY | O_CLOEXEC);
+    if (file < 0)
+        return 0;
+    ssize_t n = read(file, stat, sizeof stat - 1);
+    close(file);
+    if (n <= 0)
+        return 0;
+    stat[n] = '\0';
+    char *end = strrchr(stat, ')');
+    if (end == NULL || end[1] != ' ')
+        return 0;
+    return end[2] == 'T' || end[2] == 't' ? (long)peer.pid : 0;
+}
+
 static void pass_on(int signum)
 {
     if (command_pid > 0)
@@ -286,17 +310,28 @@ int main(int argc, char **argv)
     memcpy(address.sun_path, path, strlen(path) + 1);
     if (fd < 0 || connect(fd, (struct sockaddr *)&address, sizeof address) != 0)
         run_in_python(argc, argv, 0); /* no resident: Python starts one */
+    long stopped = stopped_peer(fd);
+    if (stopped) { /* it would take nothing until continued: not worth its answer time */
+        close(fd);
+        fprintf(stderr, "specrepair synth: the resident solver (pid %ld) is stopped; running the "
+                        "command without it\n", stopped);
+        run_in_python(argc, argv, 1);
+    }
     struct buffer b = {0};
     if (!request(&b, argc, argv))
         run_in_python(argc, argv, 1);
     set_timeout(fd, SPECREPAIR_ANSWER_S);
     unsigned char started[9];
+    errno = 0;
     size_t got = send_all(fd, b.data, b.used) ? read_up_to(fd, started, sizeof started) : 0;
     if (got == 1 && started[0] == 'X') {
         close(fd);
         run_in_python(argc, argv, 0); /* out of date: it left, Python starts a new one */
     }
     if (got != sizeof started || started[0] != 'P') {
+        if (got == 0 && (errno == EAGAIN || errno == EWOULDBLOCK))
+            fprintf(stderr, "specrepair synth: the resident solver did not answer within %d s; "
+                            "running the command without it\n", SPECREPAIR_ANSWER_S);
         close(fd);
         run_in_python(argc, argv, 1);
     }

@@ -17,7 +17,8 @@ for its exit status, and passes Ctrl-C (SIGINT) and SIGTERM on to it.
 - The resident answers its own user only (the peer's credentials, ``SO_PEERCRED``), and leaves
   after ``IDLE_S`` seconds without a request.
 - ``SPECREPAIR_RESIDENT=0`` (or ``off``) turns it off: every command then runs by itself. A
-  resident that does not take a request within ``ANSWER_S`` is passed over the same way.
+  resident that does not take a request within ``ANSWER_S`` is passed over the same way, and one
+  that is stopped (SIGSTOP) at once, without waiting; either is said in one line on stderr.
 
 This module is the caller's side and the protocol's constants; the resident itself, which runs
 the command line, is ``resident_server.py`` (started as ``python -m services.cli.resident_server
@@ -151,6 +152,12 @@ def run(argv: list[str]) -> int | None:
         connection.close()
         start(path)
         return None
+    stopped = stopped_peer(connection)
+    if stopped:   # it would take nothing until continued: not worth its answer time
+        connection.close()
+        print(f"specrepair {argv[0]}: the resident solver (pid {stopped}) is stopped; running"
+              " the command without it", file=sys.stderr)
+        return None
     try:
         status = _ask(connection, argv)
     except KeyboardInterrupt:   # before the command started: nothing of it runs
@@ -181,7 +188,11 @@ def _ask(connection, argv: list[str]) -> int | bytes | None:
     try:
         connection.sendall(len(payload).to_bytes(HEADER, "big") + payload)
         started = read_exactly(connection, 1 + 8)
-    except OSError:  # no answer in time, or it went away: the caller runs the command
+    except TimeoutError:
+        print(f"specrepair {argv[0]}: the resident solver did not answer within {ANSWER_S:g} s;"
+              " running the command without it", file=sys.stderr)
+        return None
+    except OSError:  # it went away: the caller runs the command
         return None
     if started[:1] != STARTED:
         return STALE if started == STALE else None
@@ -210,6 +221,19 @@ def _ask(connection, argv: list[str]) -> int | bytes | None:
               file=sys.stderr)
         return 1
     return int.from_bytes(answer[1:], "big", signed=True)
+
+
+def stopped_peer(connection) -> int:
+    """The pid of the resident at the other end when it is stopped (SIGSTOP, a debugger), else
+    0: a stopped process still has its socket take connections, but answers none of them."""
+    try:
+        credentials = connection.getsockopt(_socket.SOL_SOCKET, _socket.SO_PEERCRED, 12)
+        pid = int.from_bytes(credentials[:4], sys.byteorder)
+        with open(f"/proc/{pid}/stat", "rb") as stat:
+            state = stat.read().rsplit(b")", 1)[1].split()[0]
+    except (OSError, AttributeError, IndexError):
+        return 0
+    return pid if state in (b"T", b"t") else 0
 
 
 def read_exactly(connection, size: int) -> bytes:
