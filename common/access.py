@@ -18,8 +18,10 @@ router receives from that identity's session, *egress* what it sends to it.
 Decisions: the command line may put utterances, hear what the robot says, watch status, the
 world and the camera (``specrepair monitor``), fetch recordings, and see who is alive — never
 receive an utterance (so a session's token goes only to the dialog), never answer a query.
-The web page's server may only put utterances and hear what the robot says (and see who is
-alive): what a conversation needs (``common.conversation``), no more.
+The web page's server may only put utterances, hear what the robot says, watch a recorded run's
+frames as it runs (``robot/v1/view``) and fetch recordings (and see who is alive): what a
+conversation and its live view need, no more. A recording is still served only with the token
+of the session it was made for.
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ PUBLISHERS: dict[str, tuple[str, ...]] = {
     keys.WORLD: ("perception",),
     keys.RGBD: ("robot",),
     keys.STATUS: ("robot",),
+    keys.VIEW: ("robot",),
 }
 SUBSCRIBERS: dict[str, tuple[str, ...]] = {
     keys.UTTERANCE: ("dialog",),
@@ -46,6 +49,7 @@ SUBSCRIBERS: dict[str, tuple[str, ...]] = {
     keys.WORLD: ("robot", "cli"),
     keys.RGBD: ("perception", "cli"),
     keys.STATUS: ("dialog", "cli"),
+    keys.VIEW: ("cli", "web"),
 }
 ASKERS: dict[str, tuple[str, ...]] = {
     keys.GROUND: ("dialog",),
@@ -53,7 +57,7 @@ ASKERS: dict[str, tuple[str, ...]] = {
     keys.WORLD: ("dialog",),
     keys.EXECUTE: ("dialog",),
     keys.SCENE: ("dialog", "perception"),
-    keys.RECORDING: ("cli",),
+    keys.RECORDING: ("cli", "web"),
 }
 # ``specrepair monitor [KEYEXPR]`` declares one subscriber on a key expression under this; what
 # it receives is still only what ``SUBSCRIBERS`` lets the command line receive.

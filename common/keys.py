@@ -49,6 +49,7 @@ EXECUTE = key("robot", "execute")
 STATUS = key("robot", "status")
 SCENE = key("robot", "scene")
 RECORDING = key("robot", "recording")
+VIEW = key("robot", "view")
 
 
 class Contract(msgspec.Struct, frozen=True, kw_only=True):
@@ -91,6 +92,9 @@ CONTRACTS: dict[str, Contract] = {c.key: c for c in (
     # The files of a recorded run, listed or read in chunks; msgpack, for the bytes.
     Contract(key=RECORDING, kind="query", owner="robot", request=m.RecordingRequest,
              reply=m.RecordingReply, encoding="msgpack"),
+    # A recorded run's frames as JPEGs while it runs, published only while somebody listens.
+    Contract(key=VIEW, kind="pubsub", owner="robot", publish=m.ViewFrame, encoding="msgpack",
+             lossy=True),
 )}
 
 

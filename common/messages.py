@@ -370,6 +370,26 @@ class RobotStatus(msgspec.Struct, frozen=True, kw_only=True):
     final_world: Scene | None = None
 
 
+MAX_VIEW_JPEG_BYTES = 1_000_000
+
+
+class ViewFrame(msgspec.Struct, frozen=True, kw_only=True):
+    """One picture of a recorded run as it happens, for a live view: the recording's frame
+    (the viewer, the overhead inset, the captions) as a JPEG, with what the robot does now."""
+
+    run_id: RunId
+    seq: Annotated[int, Meta(ge=0)]
+    # Simulated seconds since the run started.
+    elapsed_s: Seconds
+    jpeg: Annotated[bytes, Meta(min_length=1, max_length=MAX_VIEW_JPEG_BYTES)]
+    # What the robot is doing ("Now: picking up the red cube"), as the video's caption says it.
+    action: ShortText = ""
+    # Controller steps taken so far, and goals met of the controller's goals.
+    step: Annotated[int, Meta(ge=0)] = 0
+    goals_met: Annotated[int, Meta(ge=0)] = 0
+    goals: Annotated[int, Meta(ge=0)] = 0
+
+
 class RecordingRequest(msgspec.Struct, frozen=True, kw_only=True):
     """Ask for the files of a recorded run: without ``name`` the list of them, with it up to
     ``RECORDING_CHUNK_BYTES`` of that file from ``offset``."""

@@ -125,6 +125,8 @@ EXAMPLES: dict[type, object] = {
     m.SceneRequest: m.SceneRequest(op="load", name="sorting-02"),
     m.SceneReply: m.SceneReply(scene=WORLD),
     m.RecordingRequest: m.RecordingRequest(run_id="run-1", name="run-1.png", offset=0),
+    m.ViewFrame: m.ViewFrame(run_id="web-abc-1", seq=3, elapsed_s=1.5, jpeg=b"\xff\xd8\xff\xd9",
+                             action="Now: picking up the red cube", step=4, goals_met=1, goals=2),
     m.RecordingReply: m.RecordingReply(run_id="run-1", name="run-1.png", size=8,
                                        data=b"\x89PNG\r\n\x1a\n"),
 }

@@ -343,10 +343,10 @@ def test_the_whole_stack_under_attack_completes_a_recorded_session_unchanged(tmp
     assert [p["answer"] for p in result["prompts"]] == ["yes"]
     assert [t["text"] for t in result["transcript"] if t["speaker"] == "user"] == [
         INSTRUCTION, "yes"]
-    media = sorted(p.suffix for p in out.iterdir() if p.suffix in (".mp4", ".png"))
-    assert media == [".mp4", ".png"]
+    media = sorted(p.suffix for p in out.iterdir() if p.suffix in (".webm", ".png"))
+    assert media == [".png", ".webm"]
     assert done.result.executed and done.result.run_id
     assert not evil.exists()
     recorded = home / "recordings" / done.result.run_id
-    assert sorted(p.suffix for p in recorded.iterdir() if p.name != ".owner") == [".mp4", ".png"]
+    assert sorted(p.suffix for p in recorded.iterdir() if p.name != ".owner") == [".png", ".webm"]
     assert (recorded / ".owner").is_file()  # the session's token's hash: only it fetches these

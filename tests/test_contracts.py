@@ -129,12 +129,12 @@ def test_a_choice_needs_candidates_to_ground_the_answer_against():
                                                                 choices=[bad])))
 
 
-def test_only_camera_frames_may_be_dropped_on_a_congested_link():
+def test_only_camera_and_live_view_frames_may_be_dropped_on_a_congested_link():
     import zenoh
 
     from common.codec import publisher_options
-    from common.keys import CONTRACTS, RGBD
+    from common.keys import CONTRACTS, RGBD, VIEW
     published = [key for key, c in CONTRACTS.items() if c.publish is not None]
     dropped = [k for k in published
                if publisher_options(k)["congestion_control"] == zenoh.CongestionControl.DROP]
-    assert dropped == [RGBD]
+    assert sorted(dropped) == sorted([RGBD, VIEW])

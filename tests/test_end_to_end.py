@@ -265,7 +265,7 @@ def test_sorting_two_cubes_is_carried_out_in_simulation(stack, tmp_path):
                  "report.html"):
         assert (tmp_path / name).stat().st_size > 0
     page = (tmp_path / "report.html").read_text()
-    media = [p.name for p in tmp_path.iterdir() if p.suffix in (".mp4", ".png")]
+    media = [p.name for p in tmp_path.iterdir() if p.suffix in (".webm", ".png")]
     assert media and all(f'src="{name}"' in page for name in media)
     assert "Put the blue cube in the right bin" in page
 

@@ -25,7 +25,7 @@ from common.graphviz import NotDrawn, render_svg
 from common.report import (MAX_DRAWN_STATES, build_page, controller_file, dot_string,
                                  final_spec, phrases_of, session_graphs, session_page,
                                  strategy_dot)
-from services.cli.session_cmd import write_outputs
+from common.session_files import write_outputs
 from common import keys
 from common.messages import SceneReply, WorldState
 from common.propositions import sensor_valuation

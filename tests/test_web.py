@@ -28,8 +28,9 @@ INJECTIONS = ["<script>alert(1)</script>", '"><img src=x onerror=alert(1)>',
 
 
 @pytest.fixture
-def web(router: str):
-    app = create_app(WebSettings(), bus=lambda: BusClient(client_config([router])))
+def web(router: str, tmp_path):
+    app = create_app(WebSettings(environ={"SPECREPAIR_HOME": str(tmp_path)}),
+                     bus=lambda: BusClient(client_config([router])))
     with TestClient(app) as client:
         yield client
 
@@ -64,7 +65,7 @@ def test_the_page_binds_each_load_to_the_browsers_cookie_and_reflects_nothing(we
     cookie = response.headers["set-cookie"]
     assert cookie.startswith(f"{COOKIE}=") and "HttpOnly" in cookie
     assert "samesite=strict" in cookie.lower()
-    assert "onerror" not in response.text and "<img" not in response.text
+    assert "onerror" not in response.text and "<img src=x" not in response.text
     assert tab_of(response.text) != open_tab(web), "each load its own tab"
 
 
@@ -149,9 +150,74 @@ def test_specrepair_web_refuses_a_non_loopback_address_in_one_line():
     assert len(run.stderr.strip().splitlines()) == 1 and "loopback" in run.stderr
 
 
-def test_the_web_identity_may_only_talk_and_hear():
-    assert access.grants("web") == {"publish": [keys.UTTERANCE], "subscribe": [keys.SAY],
-                                    "answer": [], "ask": []}
+def test_the_web_identity_may_only_talk_hear_watch_and_fetch_its_recordings():
+    assert access.grants("web") == {"publish": [keys.UTTERANCE],
+                                    "subscribe": sorted([keys.SAY, keys.VIEW]),
+                                    "answer": [], "ask": [keys.RECORDING]}
     assert ("ingress", "liveliness_token") not in access.permissions("web")
     assert ("ingress", "declare_subscriber") not in {
         k for k, v in access.permissions("web").items() if access.MONITOR_KEYEXPR in v}
+
+
+def _frame(run_id: str, seq: int = 0):
+    from common.messages import ViewFrame
+    return ViewFrame(run_id=run_id, seq=seq, elapsed_s=0.1 * seq, jpeg=b"\xff\xd8\xff\xd9",
+                     action="Now: watching the table", step=seq)
+
+
+def test_a_live_frame_goes_only_to_the_tab_whose_session_ran_it_and_the_oldest_is_dropped():
+    import asyncio
+
+    from services.web.live import QUEUED_FRAMES, Viewers, frame_message
+
+    async def scenario():
+        viewers = Viewers(asyncio.get_running_loop())
+        mine, other = viewers.watch("web-mine"), viewers.watch("web-mine-2")
+        for frame in [_frame("web-mine-1"), _frame("web-mine-2-1", 7), _frame("web-mine-x"),
+                      _frame("web-stranger-1"), _frame("web-mine")]:
+            viewers.on_frame(frame)  # as a Zenoh thread would
+        await asyncio.sleep(0.05)
+        assert [f.run_id for f in [mine.get_nowait()]] == ["web-mine-1"] and mine.empty()
+        assert other.get_nowait().seq == 7 and other.empty()
+        for seq in range(QUEUED_FRAMES + 3):  # a tab that falls behind keeps the latest
+            viewers.on_frame(_frame("web-mine-1", seq))
+        await asyncio.sleep(0.05)
+        kept = [mine.get_nowait().seq for _ in range(mine.qsize())]
+        assert kept == list(range(3, QUEUED_FRAMES + 3)) and viewers.dropped == 3
+        viewers.forget("web-mine")
+        viewers.on_frame(_frame("web-mine-1"))
+        await asyncio.sleep(0.05)
+        assert mine.empty()
+    asyncio.run(scenario())
+    head, _, jpeg = frame_message(_frame("web-a-1", 2)).partition(b"\n")
+    assert json.loads(head)["step"] == 2 and jpeg == b"\xff\xd8\xff\xd9"
+
+
+def test_a_sessions_files_are_served_only_to_the_browser_that_ran_it(web):
+    from common.messages import SessionResult, TranscriptLine
+    from services.web.app import REPORT_CSP
+
+    result = SessionResult(session_id="web-x", transcript=[
+        TranscriptLine(speaker="user", text=INJECTIONS[1])], verdict="unsatisfiable")
+    listing = web.app.state.runs.keep("browser-1", "web-x", None, result, None, "sorting-02")
+    assert listing["report"] == "/runs/web-x/report.html" and listing["video"] is None
+    assert listing["scene"] == "sorting-02" and listing["verdict"] == "unsatisfiable"
+    assert {"report.html", "transcript.json"} <= {f["name"] for f in listing["files"]}
+    web.cookies.set(COOKIE, "browser-1")
+    page = web.get("/runs/web-x/report.html")
+    assert page.status_code == 200 and "&lt;img src=x onerror" in page.text
+    assert page.headers["content-security-policy"] == REPORT_CSP  # sandboxed, only its own
+    for cookie, path in [("browser-2", "/runs/web-x/report.html"),
+                         ("browser-1", "/runs/web-x/.owner"), ("browser-1", "/runs/web-y/x"),
+                         ("browser-1", "/runs/web-x/..%2f..%2fetc%2fpasswd")]:
+        web.cookies.set(COOKIE, cookie)
+        assert web.get(path).status_code == 404, (cookie, path)
+    web.cookies.clear()
+    assert web.get("/runs/web-x/report.html").status_code == 404
+    assert web.get("/api/sessions").json() == {"sessions": []}
+    web.cookies.set(COOKIE, "browser-2")
+    assert web.get("/api/sessions").json() == {"sessions": []}
+    web.cookies.set(COOKIE, "browser-1")  # one's own past sessions, from disk
+    assert [s["key"] for s in web.get("/api/sessions").json()["sessions"]] == ["web-x"]
+    stored = list((web.app.state.runs.root).iterdir())
+    assert len(stored) == 1 and "browser-1" not in stored[0].name  # the cookie is not kept

@@ -71,12 +71,14 @@ def browser():
 def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
     from playwright.sync_api import expect
 
-    page = browser.new_page(viewport=PHONE)
+    context = browser.new_context(viewport=PHONE)
+    page = context.new_page()
     problems: list[str] = []
     page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: problems.append(str(e)))
     page.goto(served)
     page.get_by_role("radio", name="sorting-02").check()  # by keyboard: focus, Space
+    page.get_by_label("run it on the robot").check()
     words = page.get_by_label("Your words")
     words.fill("put the red cube in the left bin")
     words.press("Enter")
@@ -86,8 +88,48 @@ def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
     expect(yes).to_be_visible(timeout=30_000)
     expect(log.locator("li.robot").first).to_contain_text("?")
     yes.click()
-    expect(log.locator("li.done")).to_contain_text("Done.", timeout=30_000)
+    # The arm works in the live view: frames at >= 5 a second, measured in the page, with the
+    # step it is doing and its progress.
+    expect(page.locator("#live")).to_be_visible(timeout=60_000)
+    expect(page.locator("#progress")).to_contain_text("step", timeout=10_000)
+    expect(log.locator("li.done")).to_contain_text("Done.", timeout=120_000)
     assert page.locator("#choices button").count() == 0, "the answer buttons are gone"
+    seen = page.evaluate("window.specrepairLive")
+    seconds = (seen["last"] - seen["first"]) / 1000
+    rate, sim_speed = seen["frames"] / seconds, (seen["simLast"] - seen["simFirst"]) / seconds
+    assert seen["frames"] >= 20 and seen["frames"] >= 0.8 * (seen["seq"] + 1), seen  # few lost
+    # The robot makes 10 frames a simulated second: >= 5 a second whenever the simulation runs
+    # at half real time or faster (under a heavy load it runs slower; bench web measures).
+    assert rate >= 5 or sim_speed < 0.5, (rate, sim_speed, seen)
+    assert "goals met" in page.locator("#progress").text_content()
+    # After the run: the video plays, the report shows the specification, the files download.
+    after = page.locator("#after")
+    expect(after).to_be_visible(timeout=60_000)
+    state = plays(page, page.locator("#video"))
+    assert state["error"] is None and state["ready"] >= 3 and state["duration"] > 3, state
+    report = page.frame_locator("#report")
+    expect(report.locator("h2#spec")).to_be_visible(timeout=10_000)
+    expect(report.locator("body")).to_contain_text("left bin")
+    names = page.locator("#downloads a").all_text_contents()
+    assert {"report.html", "transcript.json", "spec.structuredslugs"} <= set(names), names
+    assert any(n.endswith(".webm") for n in names) and any(n.endswith(".png") for n in names)
+    # ... and it is one of this browser's past sessions, in this tab and in a new one.
+    expect(page.locator("#past li")).to_have_count(1)
+    expect(page.locator("#past li")).to_contain_text("put the red cube in the left bin")
+    again = context.new_page()
+    again.goto(served + "?scene=sorting-03")  # a study's fixed table: only that one
+    expect(again.locator("#past li")).to_have_count(1)
+    expect(again.get_by_role("radio")).to_have_count(1)
+    expect(again.get_by_role("radio", name="sorting-03")).to_be_checked()
+    again.close()
+    stranger = browser.new_context().new_page()  # another browser has no past of ours
+    stranger.goto(served)
+    expect(stranger.get_by_role("radio")).to_have_count(len(builtin_scene_names()))
+    assert stranger.locator("#past li").count() == 0
+    href = page.locator("#downloads a").first.get_attribute("href")
+    assert page.request.get(served + href).status == 200
+    assert stranger.request.get(served + href).status == 404
+    stranger.close()
     # Every picture of the catalogue arrives when scrolled to (they load lazily), and the page
     # fits a phone's width.
     pictures = page.locator(".scene img")
@@ -113,3 +155,38 @@ def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
     assert page.evaluate("window.pwned") is None
     assert log.locator("img, script").count() == 0
     assert problems == []
+
+
+def plays(page, video) -> dict:
+    """Start ``video`` (a locator) muted and say how it went: its readyState, duration and
+    currentTime a moment later, and any error."""
+    video.evaluate("v => { v.muted = true; return v.play(); }")
+    deadline = time.monotonic() + 20
+    while True:
+        state = video.evaluate("v => ({ready: v.readyState, duration: v.duration, "
+                               "time: v.currentTime, error: v.error && v.error.message})")
+        if state["error"] or state["time"] > 0.5 or time.monotonic() > deadline:
+            return state
+        time.sleep(0.1)
+
+
+def test_the_robots_recording_plays_in_chromium(browser, tmp_path):
+    """What the recorder writes (the codec every run's video has) plays: Chromium reads its
+    duration, has data to play and its clock advances."""
+    import numpy as np
+
+    from services.robot.recording import Recorder
+    from services.robot.video import VIDEO_HEIGHT, VIDEO_WIDTH
+
+    recorder = Recorder(tmp_path, "run", VIDEO_WIDTH, VIDEO_HEIGHT)
+    for i in range(30):  # 3 s at 10 frames a second, a bar moving across
+        frame = np.full((VIDEO_HEIGHT, VIDEO_WIDTH, 3), 40, dtype=np.uint8)
+        frame[:, i * 30:i * 30 + 40] = (250, 200, 40)
+        recorder.add(frame)
+    recorder.close()
+    page = browser.new_page()
+    page.goto(recorder.video_path.as_uri())  # Chromium's own player page for the file
+    state = plays(page, page.locator("video"))
+    assert state["error"] is None and state["ready"] >= 3, state
+    assert 2.5 <= state["duration"] <= 3.5 and state["time"] > 0.5, state
+    page.close()

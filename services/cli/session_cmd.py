@@ -11,13 +11,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import sys
 import time
 from pathlib import Path
 from typing import Iterator
-
-import msgspec
 
 from common.client import BusClient, Unreachable
 from common.config import BusConfigError
@@ -26,6 +23,7 @@ from common.conversation import (Conversation, DialogLost, DialogUnavailable, No
 from common.messages import MAX_TEXT_CHARS, SessionResult
 from services.cli.errors import CommandError
 from common.recordings import RecordingUnavailable, fetch_recording
+from common.session_files import OUT_FILES, write_outputs
 from services.cli.output import (add_bus_arguments, print_json, read_line, scene_argument,
                                  terminal_text)
 
@@ -190,8 +188,6 @@ def _ask(question: Question) -> str:
             return line.strip() or "unclear"
 
 
-OUT_FILES = ("transcript.json", "spec.structuredslugs", "controller.json", "controller.dot",
-             "report.html")
 
 
 def _out_dir(path: str) -> Path:
@@ -258,31 +254,3 @@ def copy_recording(client: BusClient, run_id: str, out, show, *,
         fetch_recording(client, run_id, out, token=token)
     except RecordingUnavailable as exc:
         show(f"note: no recording copied: {exc}")
-
-
-def write_outputs(result: SessionResult, out, show) -> list[Path]:
-    """transcript.json, spec.structuredslugs, controller.json and controller.dot (the whole
-    controller), and report.html (``common.report``), beside the recording's video and
-    final PNG (copied from the robot by ``copy_recording``), into ``out``: a directory's path
-    or an ``OutputDirectory`` (``common.files``: nothing in the way is opened or followed)."""
-    from common.files import OutputDirectory
-    from common.report import controller_file, session_page
-
-    if not isinstance(out, OutputDirectory):
-        with OutputDirectory(out) as directory:
-            return write_outputs(result, directory, show)
-    written = [out.write("transcript.json", json.dumps(result_document(result), indent=1)
-                         + "\n"),
-               out.write("spec.structuredslugs", result.spec)]
-    if result.controller is not None:
-        written.append(out.write("controller.json", msgspec.json.format(
-            msgspec.json.encode(result.controller)) + b"\n"))
-        written.append(out.write("controller.dot", controller_file(result)))
-    media = sorted(name for name in out.names()
-                   if Path(name).suffix in (".mp4", ".png", ".gif") and not name.startswith("."))
-    if result.executed and not media:
-        show(f"note: the robot wrote no video or PNG into {out.path}")
-    written.append(out.write("report.html", session_page(result, media=media)))
-    show(f"wrote {', '.join(p.name for p in written + [out.path / m for m in media])} "
-         f"in {out.path}")
-    return written

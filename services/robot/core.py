@@ -24,12 +24,13 @@ from pathlib import Path
 import msgspec
 
 from common.messages import ExecuteReply, ExecuteRequest, RecordingReply, RecordingRequest, \
-    RgbdFrame, RobotStatus, SceneReply, SceneRequest, WorldState
+    RgbdFrame, RobotStatus, SceneReply, SceneRequest, ViewFrame, WorldState
 from common.scenes import Scene, SceneError, check_layout, load_scene
 from services.robot import recording
 from services.robot.camera_hook import CameraHook
 from services.robot.events import Environment
 from services.robot.executor import ExecutionRefused, Executor, SensorsUnavailable
+from services.robot.live_view import LiveView
 from services.robot.recording import RecordingError
 from services.robot.simulation import Simulation, SimulationStopped
 from services.robot.video import VIDEO_HEIGHT, VIDEO_WIDTH, RunVideo
@@ -56,6 +57,8 @@ class RobotCore:
                  sensor_timeout: float = DEFAULT_SENSOR_TIMEOUT,
                  publish_frame: Callable[[RgbdFrame], None] = lambda f: None,
                  publish_status: Callable[[RobotStatus], None] = lambda s: None,
+                 publish_view: Callable[[ViewFrame], None] | None = None,
+                 view_wanted: Callable[[], bool] = lambda: True,
                  pace: bool = True, recordings: Path | None = None) -> None:
         """``recordings`` is the robot's own directory of recorded runs (default
         ``<state dir>/recordings``); nothing is ever written anywhere else."""
@@ -66,6 +69,8 @@ class RobotCore:
         self.sensor_timeout = sensor_timeout
         self.publish_frame = publish_frame
         self.publish_status = publish_status
+        # A recorded run's frames as it runs (``live_view``), while ``view_wanted()``.
+        self.publish_view, self.view_wanted = publish_view, view_wanted
         self.pace = pace
         self.recordings = recording.default_root() if recordings is None else Path(recordings)
         self._commands: queue.Queue = queue.Queue()
@@ -234,9 +239,15 @@ class RobotCore:
             except RecordingError as exc:
                 return ExecuteReply(accepted=False, run_id=request.run_id, reason=str(exc))
             try:
-                self._video = RunVideo(self.sim, self.camera, recorder, request, self.scene)
+                live = None if self.publish_view is None else LiveView(
+                    request.run_id, request.controller.goals, self.publish_view,
+                    self.view_wanted)
+                self._video = RunVideo(self.sim, self.camera, recorder, request, self.scene,
+                                       live)
             except RuntimeError as exc:   # no GL context for the viewer
                 recorder.close()
+                if live is not None:
+                    live.close()
                 return ExecuteReply(accepted=False, run_id=request.run_id,
                                     reason=f"cannot record run {request.run_id!r}: {exc}")
         self.env.set_promises(list(request.promises), robot_picks={

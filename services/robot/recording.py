@@ -1,4 +1,4 @@
-"""Recording an execution: an MP4 video (OpenCV's ``mp4v``) and a PNG of the last frame, always
+"""Recording an execution: a WebM video (VP8, through OpenCV) and a PNG of the last frame, always
 under the robot's own directory, ``<state dir>/recordings/<run id>/``, and serving those files
 back in chunks (``specrepair/robot/v1/recording``), so that a client fills its ``--out`` itself.
 
@@ -30,6 +30,13 @@ from common.paths import state_dir
 log = logging.getLogger(__name__)
 
 VIDEO_FPS = 10.0
+# VP8 in WebM: what every browser plays (Chromium and Firefox, without the system's codecs), and
+# OpenCV writes it with no dependency more. Measured by ``bench sim`` with recording (sorting-02,
+# 301 frames of 960x720): VP8 24.8 ms a frame, 1.6 MB, 15 s of CPU for the run; H.264 through
+# PyAV (``av``, a 30 MB wheel) 13.4 ms a frame, 0.3 MB, 11.6 s; both meet the 2x real-time goal.
+# OpenCV's ``mp4v`` (MPEG-4 part 2, 5.8 ms) is played by no browser.
+VIDEO_SUFFIX = ".webm"
+VIDEO_FOURCC = "VP80"
 KEEP_RECORDINGS = 50
 MAX_FILES = 64
 _PLAIN_NAME = re.compile(r"^[A-Za-z0-9_-][A-Za-z0-9_.-]{0,127}$")
@@ -132,7 +139,7 @@ def answer(root: Path, request: RecordingRequest) -> RecordingReply:
 
 
 class Recorder:
-    """Writes RGB frames to ``<out_dir>/<name>.mp4``; ``close()`` writes ``<name>.png`` too.
+    """Writes RGB frames to ``<out_dir>/<name>.webm``; ``close()`` writes ``<name>.png`` too.
 
     Frames are converted and encoded on a thread of the recorder's own (OpenCV lets go of the
     interpreter while it encodes), so that the simulation runs on meanwhile; at most
@@ -145,14 +152,14 @@ class Recorder:
                  fps: float = VIDEO_FPS) -> None:
         self.out_dir = Path(out_dir)
         self.out_dir.mkdir(parents=True, exist_ok=True)
-        self.video_path = self.out_dir / f"{name}.mp4"
+        self.video_path = self.out_dir / f"{name}{VIDEO_SUFFIX}"
         self.png_path = self.out_dir / f"{name}.png"
         self.fps = fps
         self.size = (width, height)
-        self._writer = cv2.VideoWriter(str(self.video_path), cv2.VideoWriter_fourcc(*"mp4v"),
-                                       fps, (width, height))
+        self._writer = cv2.VideoWriter(str(self.video_path),
+                                       cv2.VideoWriter_fourcc(*VIDEO_FOURCC), fps, (width, height))
         if not self._writer.isOpened():
-            raise OSError(f"OpenCV cannot write an mp4v video to {self.video_path}")
+            raise OSError(f"OpenCV cannot write a {VIDEO_FOURCC} video to {self.video_path}")
         self._last: np.ndarray | None = None
         self._error: BaseException | None = None
         self._queue: queue.Queue[np.ndarray | None] = queue.Queue(self.QUEUED_FRAMES)

@@ -13,6 +13,8 @@ Interface
   publishes  specrepair/robot/v1/rgbd      RgbdFrame at the camera rate (of simulated time),
                                            stamped with the scene epoch
   publishes  specrepair/robot/v1/status    RobotStatus at every controller step and at the end
+  publishes  specrepair/robot/v1/view      ViewFrame: a recorded run's frames as JPEGs as it
+                                           runs, only while somebody subscribes
   watches    specrepair/alive/perception   perception gone mid-run fails the run at once, for
                                            want of sensors (never as a failed move)
 Settings (environment variables)
@@ -31,7 +33,7 @@ from collections.abc import Callable
 from common import keys
 from common.messages import ExecuteReply, ExecuteRequest, RecordingReply, RecordingRequest, \
     SceneReply, SceneRequest, WorldState
-from common.runner import Service, ServiceError, service_main
+from common.runner import Publisher, Service, ServiceError, service_main
 from services.robot.core import DEFAULT_CAMERA_HZ, DEFAULT_SCENE, DEFAULT_SENSOR_TIMEOUT, \
     Refused, RobotCore
 
@@ -41,8 +43,10 @@ class Robot:
     """The RobotCore behind the handlers, made on first use (the simulation starts in the
     service's background loop, not when the Service is built)."""
 
-    def __init__(self, publish_frame: Callable, publish_status: Callable):
+    def __init__(self, publish_frame: Callable, publish_status: Callable,
+                 publish_view: Publisher):
         self.publish_frame, self.publish_status = publish_frame, publish_status
+        self.publish_view = publish_view
         self.made: RobotCore | None = None
 
     def core(self) -> RobotCore:
@@ -52,7 +56,9 @@ class Robot:
                 camera_hz=float(os.environ.get("SPECREPAIR_ROBOT_CAMERA_HZ", DEFAULT_CAMERA_HZ)),
                 sensor_timeout=float(os.environ.get("SPECREPAIR_ROBOT_SENSOR_TIMEOUT",
                                                     DEFAULT_SENSOR_TIMEOUT)),
-                publish_frame=self.publish_frame, publish_status=self.publish_status)
+                publish_frame=self.publish_frame, publish_status=self.publish_status,
+                publish_view=self.publish_view,
+                view_wanted=lambda: self.publish_view.has_subscribers)
         return self.made
 
     def ready(self) -> RobotCore:
@@ -66,7 +72,8 @@ def build() -> Service:
     """The robot's Service, a ``Robot`` its ``core``."""
     service = Service("robot", description="specrepair robot: MuJoCo Baxter, primitives, "
                                            "execution")
-    robot = Robot(service.publisher(keys.RGBD), service.publisher(keys.STATUS))
+    robot = Robot(service.publisher(keys.RGBD), service.publisher(keys.STATUS),
+                  service.publisher(keys.VIEW))
     service.core = robot
 
     @service.queryable(keys.SCENE)

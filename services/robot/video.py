@@ -22,6 +22,7 @@ from common.messages import CaptionLine, ExecuteRequest, RobotStatus
 from common.propositions import action_words, object_words
 from common.scenes import Scene
 from services.robot.camera_hook import CameraHook, rgb_of
+from services.robot.live_view import LiveView
 from services.robot.recording import Recorder
 from services.robot.simulation import Hook, Simulation
 from services.robot.viewer import HEIGHT as VIEW_HEIGHT
@@ -180,11 +181,14 @@ class ActionCaption:
 
 class RunVideo:
     """Records one run: a simulation hook at the recorder's frame rate renders the viewer and
-    composes it with the camera hook's latest overhead frame and the captions."""
+    composes it with the camera hook's latest overhead frame and the captions; each frame also
+    goes to ``live`` (the live view), when there is one."""
 
     def __init__(self, sim: Simulation, camera: CameraHook, recorder: Recorder,
-                 request: ExecuteRequest, scene: Scene) -> None:
-        self.sim, self.camera, self.recorder = sim, camera, recorder
+                 request: ExecuteRequest, scene: Scene, live: LiveView | None = None) -> None:
+        self.sim, self.camera, self.recorder, self.live = sim, camera, recorder, live
+        self.steps = 0
+        self.goals_met = 0
         self.request, self.scene = request, scene
         self.captions = Captions(dialog=list(request.captions), sim_time=0.0)
         self._action = ActionCaption(request, scene)
@@ -196,8 +200,16 @@ class RunVideo:
         self._hook: Hook | None = sim.add_hook("video", 1.0 / recorder.fps, self._tick)
 
     def on_status(self, status: RobotStatus) -> None:
-        """Take the action caption from a status of the run."""
+        """Take the action caption and the progress from a status of the run."""
         self.captions.action = self._action(status)
+        self.steps += status.state == "running"
+        self.goals_met = status.goals_met
+
+    def _add(self, frame: np.ndarray) -> None:
+        self.recorder.add(frame)
+        if self.live is not None:
+            self.live.add(frame, self.captions.sim_time, self.captions.action, self.steps,
+                          self.goals_met)
 
     def _frame(self, world: World) -> np.ndarray:
         self.captions.sim_time = world.time - self._started
@@ -209,7 +221,7 @@ class RunVideo:
 
     def _tick(self, world: World) -> None:
         try:
-            self.recorder.add(self._frame(world))
+            self._add(self._frame(world))
         except OSError as exc:
             # A video that cannot be written (a full disk) ends the recording, not the run.
             log.error("recording stopped: %s", exc)
@@ -225,11 +237,13 @@ class RunVideo:
         self._hook = None
         try:
             if not self._broken:
-                self.recorder.add(self._frame(self.sim.world))
+                self._add(self._frame(self.sim.world))
         except OSError as exc:
             log.error("recording stopped: %s", exc)
         finally:
             self._renderer.close()
+            if self.live is not None:
+                self.live.close()
             try:
                 self.recorder.close()
             except OSError as exc:

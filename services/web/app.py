@@ -21,31 +21,42 @@ from urllib.parse import urlsplit
 
 from starlette.applications import Starlette
 from starlette.requests import Request
-from starlette.responses import HTMLResponse, JSONResponse, Response
+from starlette.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from starlette.routing import Mount, Route, WebSocketRoute
 from starlette.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
+from common import keys
 from common.client import BusClient
 from common.config import client_config
 from common.conversation import (Conversation, DialogUnavailable, Finished, NoAnswer, Question,
                                  Session)
 from common.credentials import WEB
+from common.paths import state_dir
 from common.scene_words import summary
 from common.scenes import builtin_scene_names, load_scene
 from services.web import protocol
+from services.web.live import Viewers, frame_message
 from services.web.pictures import Pictures
+from services.web.runs import Runs
 from services.web.settings import WebSettings
 
 STATIC = Path(__file__).with_name("static")
 COOKIE = "specrepair_browser"
 MAX_TABS = 256  # the oldest tab is forgotten past this many
+COOKIE_DAYS = 365  # the browser's cookie is what makes its past sessions its own
 SESSION_WAIT_S = 900.0
-CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self'; "
-       "connect-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
+CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' blob:; "
+       "media-src 'self'; frame-src 'self'; connect-src 'self'; base-uri 'none'; "
+       "form-action 'none'; frame-ancestors 'none'")
+# A session's report (``common.report``: its own styles and drawings inline, no script) is
+# shown in a frame of the page, sandboxed: it runs nothing and reaches nothing but its files.
+REPORT_CSP = ("sandbox; default-src 'none'; style-src 'unsafe-inline'; img-src 'self'; "
+              "media-src 'self'; base-uri 'none'; form-action 'none'; frame-ancestors 'self'")
 HEADERS = [(b"content-security-policy", CSP.encode()), (b"x-content-type-options", b"nosniff"),
            (b"referrer-policy", b"no-referrer")]
+CSP_HEADER = b"content-security-policy"
 WS_POLICY_VIOLATION = 1008
 
 BusOpener = Callable[[], AbstractContextManager[BusClient]]
@@ -64,7 +75,10 @@ class SecurityHeaders:
 
         async def with_headers(message: Message) -> None:
             if message["type"] == "http.response.start":
-                message["headers"] = [*message.get("headers", []), *HEADERS]
+                headers = list(message.get("headers", []))
+                own = any(name.lower() == CSP_HEADER for name, _ in headers)  # a report's
+                message["headers"] = headers + [h for h in HEADERS
+                                                if not (own and h[0] == CSP_HEADER)]
             await send(message)
         await self.app(scope, receive, with_headers)
 
@@ -104,10 +118,15 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
     @contextlib.asynccontextmanager
     async def lifespan(app: Starlette) -> AsyncIterator[None]:
         opened = opener()
-        app.state.client = await asyncio.to_thread(opened.__enter__)
+        app.state.client = client = await asyncio.to_thread(opened.__enter__)
+        app.state.viewers = viewers = Viewers(asyncio.get_running_loop())
+        app.state.runs = Runs(state_dir(settings.environ) / "web" / "sessions")
+        frames = client.subscribe(keys.VIEW, viewers.on_frame)
         try:
             yield
         finally:
+            with contextlib.suppress(Exception):
+                frames.undeclare()
             await asyncio.to_thread(opened.__exit__, None, None, None)
 
     async def index(request: Request) -> Response:
@@ -118,7 +137,8 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
             tabs.popitem(last=False)
         response = HTMLResponse(page.replace("__TAB__", tab_id))
         response.headers["cache-control"] = "no-store"
-        response.set_cookie(COOKIE, browser, httponly=True, samesite="strict", path="/")
+        response.set_cookie(COOKIE, browser, max_age=COOKIE_DAYS * 86400, httponly=True,
+                            samesite="strict", path="/")
         return response
 
     async def scene_list(request: Request) -> Response:
@@ -134,6 +154,23 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
             return JSONResponse({"error": f"cannot render the scene: {exc}"}, status_code=503)
         return Response(png, media_type="image/png",
                         headers={"cache-control": "public, max-age=3600"})
+
+    async def past_sessions(request: Request) -> Response:
+        browser = request.cookies.get(COOKIE)
+        found = [] if not browser else await asyncio.to_thread(request.app.state.runs.sessions,
+                                                               browser)
+        return JSONResponse({"sessions": found}, headers={"cache-control": "no-store"})
+
+    async def run_file(request: Request) -> Response:
+        browser = request.cookies.get(COOKIE) or ""
+        path = request.app.state.runs.path(browser, request.path_params["key"],
+                                           request.path_params["name"])
+        if path is None:  # another browser's, or none: the same answer
+            return JSONResponse({"error": "no such file"}, status_code=404)
+        headers = {"cache-control": "private, no-store"}
+        if path.name == "report.html":
+            headers["content-security-policy"] = REPORT_CSP
+        return FileResponse(path, headers=headers)
 
     def owner_tab(websocket: WebSocket) -> Tab | None:
         """The tab this WebSocket is for, when its browser's cookie and origin are right."""
@@ -152,12 +189,15 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
             await websocket.close(code=WS_POLICY_VIOLATION)
             return
         await websocket.accept()
-        await Talk(websocket, tab, websocket.app.state.client, set(scenes)).serve()
+        state = websocket.app.state
+        await Talk(websocket, tab, state.client, set(scenes), state.viewers, state.runs).serve()
 
     app = Starlette(routes=[
         Route("/", index),
         Route("/api/scenes", scene_list),
         Route("/scenes/{name}.png", scene_picture),
+        Route("/runs/{key}/{name}", run_file),
+        Route("/api/sessions", past_sessions),
         WebSocketRoute("/ws", talk),
         Mount("/static", StaticFiles(directory=STATIC), name="static"),
     ], lifespan=lifespan)
@@ -168,11 +208,15 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
 class Talk:
     """One WebSocket's conversation: messages from the page in, the session's events out."""
 
-    def __init__(self, websocket: WebSocket, tab: Tab, client: BusClient, scenes: set[str]):
+    def __init__(self, websocket: WebSocket, tab: Tab, client: BusClient, scenes: set[str],
+                 viewers: Viewers, runs: Runs):
         self.websocket, self.tab, self.client, self.scenes = websocket, tab, client, scenes
+        self.viewers, self.runs = viewers, runs
         self.sending = asyncio.Lock()
         self.session: Session | None = None
         self.pump: asyncio.Task | None = None
+        self.view: asyncio.Task | None = None
+        self.scene_name = ""
         self.awaiting = False
 
     async def send(self, message: dict) -> None:
@@ -205,34 +249,64 @@ class Talk:
         if self.session is not None:
             raise protocol.BadMessage("the robot is still busy with the last instruction")
         key = (message.scene, message.execute)
+        self.scene_name = message.scene
         talk = self.tab.conversations.get(key)
         if talk is None:
             talk = Conversation(self.client, scene=message.scene, execute=message.execute,
-                                prefix="web")
+                                record=message.execute, prefix="web")
             self.tab.conversations = {key: talk}  # a new scene or mode: a new conversation
         try:
             self.session = await asyncio.to_thread(talk.instruct, message.text)
         except DialogUnavailable as exc:
             raise protocol.BadMessage(str(exc)) from None
+        frames = self.viewers.watch(self.session.id)
+        self.view = asyncio.create_task(self.frames(frames))
         self.pump = asyncio.create_task(self.events(self.session, message.execute))
+
+    async def frames(self, frames: asyncio.Queue) -> None:
+        """Send the live view's frames of this tab's session as they come (the latest ones:
+        ``Viewers`` drops the oldest when this falls behind)."""
+        with contextlib.suppress(WebSocketDisconnect, RuntimeError):
+            while True:
+                frame = await frames.get()
+                async with self.sending:
+                    await self.websocket.send_bytes(frame_message(frame))
 
     async def events(self, session: Session, execute: bool) -> None:
         try:
             async for event in session.aevents(within=SESSION_WAIT_S):
                 self.awaiting = isinstance(event, Question) or (
                     not isinstance(event, Finished) and event.awaiting_reply)
+                if isinstance(event, Finished):
+                    self.stop_view(session)
                 await self.send(protocol.event_message(event, execute=execute))
+                if isinstance(event, Finished):
+                    kept = await asyncio.to_thread(self.runs.keep, self.tab.browser, session.id,
+                                                   self.client, event.result, session.link.token,
+                                                   self.scene_name)
+                    await self.send(kept)
         except (NoAnswer, DialogUnavailable) as exc:
             await self.send(protocol.error(str(exc)))
         except (WebSocketDisconnect, RuntimeError):
             pass  # the page went away
+        except OSError as exc:
+            await self.send(protocol.error(f"the session's files could not be kept: {exc}"))
         finally:
             self.awaiting = False
+            self.stop_view(session)
             if self.session is session:
                 self.session = None
             session.close()
 
+    def stop_view(self, session: Session) -> None:
+        self.viewers.forget(session.id)
+        if self.view is not None:
+            self.view.cancel()
+            self.view = None
+
     async def end(self) -> None:
+        if self.view is not None:
+            self.view.cancel()
         if self.pump is not None:
             self.pump.cancel()
             with contextlib.suppress(asyncio.CancelledError, Exception):

@@ -10,7 +10,9 @@ From the page:
 
 To the page: ``said`` (``text``, ``kind``), ``question`` (``text``, ``which``, ``candidates``:
 ``label`` and the ``answer`` a tap sends), ``finished`` (``text``, ``status``, ``reason``,
-``verdict``), ``error`` (``text``: one line; ``idle``: no session is under way).
+``verdict``), ``files`` (the session's files: ``services.web.runs``), ``error`` (``text``: one
+line; ``idle``: no session is under way); and the live view's frames as binary messages
+(``services.web.live.frame_message``).
 """
 
 from __future__ import annotations

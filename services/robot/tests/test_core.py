@@ -26,7 +26,7 @@ def _wait(condition, timeout=600.0):  # a bound on a hang, not a timing
 
 
 def _started_core(sensor_timeout: float, recordings=None, sees=lambda frame: True,
-                  on_frame=lambda core, frame: None):
+                  on_frame=lambda core, frame: None, publish_view=None):
     """A RobotCore on its own thread, with a stand-in for the perception service that answers
     each published frame that it ``sees`` with a WorldState (computed from the simulator, as
     perception would from the image), and calls ``on_frame`` (in the simulation thread) with
@@ -44,7 +44,7 @@ def _started_core(sensor_timeout: float, recordings=None, sees=lambda frame: Tru
 
     c = RobotCore(scene="sorting-01", publish_frame=fake_perception,
                   publish_status=statuses.append, sensor_timeout=sensor_timeout,
-                  recordings=recordings)
+                  recordings=recordings, publish_view=publish_view)
     holder["core"] = c
     stop = threading.Event()
     thread = threading.Thread(target=c.loop, args=(stop,), daemon=True)
@@ -54,9 +54,15 @@ def _started_core(sensor_timeout: float, recordings=None, sees=lambda frame: Tru
 
 
 @pytest.fixture
-def core(tmp_path):
+def views():
+    return []
+
+
+@pytest.fixture
+def core(tmp_path, views):
     c, statuses, frames, stop, thread = _started_core(sensor_timeout=2.0,
-                                                      recordings=tmp_path / "recordings")
+                                                      recordings=tmp_path / "recordings",
+                                                      publish_view=views.append)
     yield c, statuses, frames
     stop.set()
     thread.join(10)
@@ -67,7 +73,7 @@ def test_frames_are_published_while_idle(core):
     assert _wait(lambda: len(frames) >= 3)
 
 
-def test_a_run_on_perceived_sensors_completes(core, tmp_path):
+def test_a_run_on_perceived_sensors_completes(core, tmp_path, views):
     c, statuses, _ = core
     reply = c.request_execute(ExecuteRequest(run_id="r1", controller=one_cube_sort(),
                                              bindings=BINDINGS, record=True, captions=DIALOG))
@@ -76,12 +82,23 @@ def test_a_run_on_perceived_sensors_completes(core, tmp_path):
     assert statuses[-1].state == "done", statuses[-1].message
     assert statuses[-1].final_world.get("cube_blue_1").in_ == "bin_right"
     run_dir = tmp_path / "recordings" / "r1"
-    assert (run_dir / "r1.mp4").stat().st_size > 0 and (run_dir / "r1.png").exists()
+    assert (run_dir / "r1.webm").stat().st_size > 0 and (run_dir / "r1.png").exists()
     listing = c.request_recording(RecordingRequest(run_id="r1"))
-    assert sorted(f.name for f in listing.files) == ["r1.mp4", "r1.png"]
+    assert sorted(f.name for f in listing.files) == ["r1.png", "r1.webm"]
     png = c.request_recording(RecordingRequest(run_id="r1", name="r1.png"))
     assert png.data == (run_dir / "r1.png").read_bytes() and png.size == len(png.data)
-    check_recorded_video(run_dir / "r1.mp4", run_dir / "r1.png", c.scene)
+    check_recorded_video(run_dir / "r1.webm", run_dir / "r1.png", c.scene)
+    # The live view saw the run as it went: its frames in order, JPEGs of the video's picture,
+    # the progress growing to the goal met.
+    import cv2
+    import numpy as np
+    assert len(views) >= 10 and {v.run_id for v in views} == {"r1"}
+    assert [v.seq for v in views] == sorted({v.seq for v in views})
+    assert views[-1].goals == 2 and views[-1].goals_met == 2 and views[-1].step > 1
+    assert views[-1].elapsed_s > views[0].elapsed_s
+    assert any(v.action.startswith("Now: picking up") for v in views)
+    picture = cv2.imdecode(np.frombuffer(views[-1].jpeg, np.uint8), cv2.IMREAD_COLOR)
+    assert picture.shape == (480, 640, 3)
 
 
 def test_bad_requests_are_refused_and_the_core_stays_up(core):
@@ -130,7 +147,7 @@ def test_a_recorded_run_never_waits_for_frames_perception_does_not_get(tmp_path)
         assert reply.accepted, reply.reason
         assert _wait(lambda: statuses and statuses[-1].state != "running")
         assert statuses[-1].state == "done", statuses[-1].message
-        assert (tmp_path / "r-fast" / "r-fast.mp4").stat().st_size > 0
+        assert (tmp_path / "r-fast" / "r-fast.webm").stat().st_size > 0
         assert c.sensor_timeouts == 0
     finally:
         stop.set()

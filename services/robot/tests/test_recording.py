@@ -29,7 +29,7 @@ def test_a_recording_is_made_under_the_root_and_served_in_chunks(tmp_path):
     recorder.close()
     assert (root / "cli-abc-1").stat().st_mode & 0o777 == 0o700
     listing = recording.answer(root, RecordingRequest(run_id="cli-abc-1"))
-    assert [f.name for f in listing.files] == ["cli-abc-1.mp4", "cli-abc-1.png"]
+    assert [f.name for f in listing.files] == ["cli-abc-1.png", "cli-abc-1.webm"]
     png = root / "cli-abc-1" / "cli-abc-1.png"
     whole = recording.answer(root, RecordingRequest(run_id="cli-abc-1", name=png.name))
     assert whole.data == png.read_bytes() and whole.size == png.stat().st_size

@@ -127,7 +127,7 @@ def _inset(frame):
                  x0:x0 + video.INSET_WIDTH].astype(int)
 
 
-def check_recorded_video(mp4, png, scene) -> None:
+def check_recorded_video(path, png, scene) -> None:
     """The video of a run of ``scene`` with DIALOG as its captions shows the whole robot from
     the viewer, the overhead camera as the inset, captions that follow the run, and its PNG
     is the viewer's last frame."""
@@ -137,7 +137,7 @@ def check_recorded_video(mp4, png, scene) -> None:
     from services.robot.world_model import scene_frame
     from services.robot.viewer import project
 
-    frames = _read_video(mp4)
+    frames = _read_video(path)
     assert len(frames) >= 10
     assert all(f.shape == (video.VIDEO_HEIGHT, video.VIDEO_WIDTH, 3) for f in frames)
     torso = np.array(project((0.0, 0.0, 0.3)))

@@ -7,6 +7,14 @@ const form = document.getElementById("say");
 const words = document.getElementById("words");
 const execute = document.getElementById("execute");
 const status = document.getElementById("status");
+const live = document.getElementById("live");
+const view = document.getElementById("view");
+const progress = document.getElementById("progress");
+const after = document.getElementById("after");
+// What the live view received, for whoever measures it (a test, bench web).
+// first/last: the page's clock (ms) at the first and last frame; simFirst/simLast: the run's
+// simulated seconds then; seq: the robot's number of the last frame (gaps: frames lost).
+window.specrepairLive = { frames: 0, first: null, last: null, simFirst: null, simLast: null, seq: -1 };
 let scene = new URLSearchParams(location.search).get("scene");
 let asked = false;   // the robot waits for the user's words
 let busy = false;    // a session is under way
@@ -25,8 +33,18 @@ function line(who, text) {
 
 async function showScenes() {
   const box = document.getElementById("scenes");
-  const { scenes } = await (await fetch("/api/scenes")).json();
-  if (!scenes.some((s) => s.name === scene)) scene = scenes[0]?.name;
+  const { scenes: all } = await (await fetch("/api/scenes")).json();
+  // ?scene=NAME: a fixed table (a study's task for its participant): only that one is shown.
+  const fixed = all.filter((s) => s.name === scene);
+  if (scene !== null && !fixed.length) {
+    status.textContent = `There is no table called “${scene}”: pick one.`;
+  }
+  const scenes = fixed.length ? fixed : all;
+  if (fixed.length) {
+    box.before(element("p", "fixed", "Your table for this session:"));
+  } else {
+    scene = scenes[0]?.name;
+  }
   for (const s of scenes) {
     const label = element("label", "scene");
     const input = element("input");
@@ -60,8 +78,74 @@ function setBusy(value, text) {
   status.textContent = text;
 }
 
+function showFrame(data) {
+  // A frame: a line of JSON (what the robot does, its progress), a newline, the JPEG.
+  const bytes = new Uint8Array(data);
+  const end = bytes.indexOf(10);
+  if (end < 0) return;
+  const head = JSON.parse(new TextDecoder().decode(bytes.subarray(0, end)));
+  const url = URL.createObjectURL(new Blob([bytes.subarray(end + 1)], { type: "image/jpeg" }));
+  const old = view.src;
+  view.src = url;
+  if (old.startsWith("blob:")) URL.revokeObjectURL(old);
+  live.hidden = false;
+  const goals = head.goals ? ` · ${head.goals_met} of ${head.goals} goals met` : "";
+  progress.textContent = `${head.action} · step ${head.step}${goals} · ${head.elapsed.toFixed(1)} s`;
+  const now = performance.now();
+  const seen = window.specrepairLive;
+  seen.frames += 1;
+  seen.first ??= now;
+  seen.simFirst ??= head.elapsed;
+  seen.last = now;
+  seen.simLast = head.elapsed;
+  seen.seq = head.seq;
+}
+
+function outcomeWords(s) {
+  if (s.task_complete) return "done";
+  if (s.executed) return "run, not finished";
+  return s.verdict ?? "not understood";
+}
+
+async function showPast() {
+  const { sessions } = await (await fetch("/api/sessions")).json();
+  const list = document.getElementById("past");
+  list.replaceChildren();
+  document.getElementById("past-area").hidden = !sessions.length;
+  for (const s of sessions) {
+    const button = element("button", "", `${s.scene} · ${s.instruction} · ${outcomeWords(s)}`);
+    button.type = "button";
+    button.append(element("span", "when", new Date(s.at * 1000).toLocaleString()));
+    button.addEventListener("click", () => { showFiles(s); after.scrollIntoView(); });
+    const item = element("li");
+    item.append(button);
+    list.append(item);
+  }
+}
+
+function showFiles(message) {
+  after.hidden = false;
+  const video = document.getElementById("video");
+  video.hidden = !message.video;
+  if (message.video) video.src = message.video;
+  const report = document.getElementById("report");
+  report.hidden = !message.report;
+  if (message.report) report.src = message.report;
+  const list = document.getElementById("downloads");
+  list.replaceChildren();
+  for (const file of message.files) {
+    const link = element("a", "", file.name);
+    Object.assign(link, { href: file.url, download: file.name });
+    const item = element("li");
+    item.append(link, ` (${Math.max(1, Math.round(file.size / 1024))} kB)`);
+    list.append(item);
+  }
+}
+
 const socket = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws?tab=${encodeURIComponent(page.dataset.tab)}`);
+socket.binaryType = "arraybuffer";
 socket.addEventListener("message", (e) => {
+  if (e.data instanceof ArrayBuffer) return showFrame(e.data);
   const message = JSON.parse(e.data);
   if (message.type === "said") {
     line(message.kind === "error" ? "robot error" : "robot", message.text);
@@ -75,6 +159,9 @@ socket.addEventListener("message", (e) => {
          message.status === 0 ? `Done. ${message.text}` : `${message.text} ${message.reason}`);
     asked = false;
     setBusy(false, "");
+  } else if (message.type === "files") {
+    showFiles(message);
+    showPast();
   } else if (message.type === "error") {
     line("error", message.text);
     if (message.idle) setBusy(false, "");
@@ -100,8 +187,11 @@ form.addEventListener("submit", (e) => {
   if (asked) return reply(text);
   if (busy) { status.textContent = "Wait: the robot is still busy with the last instruction."; return; }
   line("user", text);
+  live.hidden = true;
+  after.hidden = true;
   setBusy(true, "The robot is thinking…");
   socket.send(JSON.stringify({ type: "instruct", scene, text, execute: execute.checked }));
 });
 
 showScenes();
+showPast();
