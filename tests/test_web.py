@@ -112,7 +112,7 @@ def test_a_bad_message_is_answered_with_one_line_and_the_connection_kept(web, me
         assert reply["type"] == "error" and reason in reply["text"], reply
         assert "\n" not in reply["text"] and reply["idle"] is True
         ws.send_bytes(b"\x00binary")
-        assert "JSON text frames" in ws.receive_json()["text"], "still open"
+        assert "a recording starts with" in ws.receive_json()["text"], "still open"
 
 
 def test_the_catalogue_lists_every_built_in_scene_with_its_line_and_picture(web):
@@ -221,3 +221,60 @@ def test_a_sessions_files_are_served_only_to_the_browser_that_ran_it(web):
     assert [s["key"] for s in web.get("/api/sessions").json()["sessions"]] == ["web-x"]
     stored = list((web.app.state.runs.root).iterdir())
     assert len(stored) == 1 and "browser-1" not in stored[0].name  # the cookie is not kept
+
+
+def _wav(seconds: float, rate: int = 16_000, channels: int = 1) -> bytes:
+    import io
+    import wave
+    out = io.BytesIO()
+    with wave.open(out, "wb") as w:
+        w.setnchannels(channels)
+        w.setsampwidth(2)
+        w.setframerate(rate)
+        w.writeframes(b"\0\0" * channels * int(seconds * rate))
+    return out.getvalue()
+
+
+def _speak(wav: bytes, **head) -> bytes:
+    return json.dumps({"type": "speak", "scene": "sorting-02", **head}).encode() + b"\n" + wav
+
+
+@pytest.mark.parametrize("data,reason", [
+    (_speak(_wav(1.0, rate=44_100)), "must be 16000 Hz mono 16-bit, not 44100 Hz"),
+    (_speak(_wav(1.0, channels=2)), "2 channels"),
+    (_speak(_wav(30.5)), "longer than 30 s"),
+    (_speak(b"RIFF\x00\x00junk"), "not a WAV"),
+    (_speak(_wav(1.0), scene=INJECTIONS[0]), "'scene' must name"),
+    (_speak(_wav(1.0), type="instruct"), "'type' must be 'speak'"),
+    (_wav(1.0), "starts with a line of JSON"),
+])
+def test_a_bad_recording_is_answered_with_one_line_and_the_connection_kept(web, data, reason):
+    with web.websocket_connect(f"/ws?tab={open_tab(web)}") as ws:
+        ws.send_bytes(data)
+        reply = ws.receive_json()
+        assert reply["type"] == "error" and reason in reply["text"], reply
+        ws.send_text("{}")
+        assert "'type' must be" in ws.receive_json()["text"], "still open"
+
+
+def test_one_tab_that_talks_too_fast_is_told_to_wait_in_one_line(web):
+    from services.web.limits import BURST
+    with web.websocket_connect(f"/ws?tab={open_tab(web)}") as ws:
+        replies = []
+        for _ in range(BURST + 2):
+            ws.send_text(json.dumps({"type": "answer", "text": "yes"}))
+            replies.append(ws.receive_json()["text"])
+    assert all("asks nothing now" in r for r in replies[:BURST]), replies
+    assert all(r.startswith("too fast: say it again in") for r in replies[BURST:]), replies
+
+
+def test_the_bucket_lets_a_burst_through_then_one_every_two_seconds():
+    from services.web.limits import Bucket
+    now = [100.0]
+    bucket = Bucket(burst=3, per_second=0.5, clock=lambda: now[0])
+    assert [bucket.take() for _ in range(3)] == [0, 0, 0]
+    assert bucket.take() == pytest.approx(2.0)
+    now[0] += 1.0
+    assert bucket.take() == pytest.approx(1.0)
+    now[0] += 1.0
+    assert bucket.take() == 0

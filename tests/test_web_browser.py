@@ -6,8 +6,6 @@ that looks like HTML is shown as text and runs nothing."""
 from __future__ import annotations
 
 import os
-import socket
-import threading
 import time
 from pathlib import Path
 
@@ -23,47 +21,59 @@ REQUIRED = bool(os.environ.get("SPECREPAIR_REQUIRE_BROWSER"))
 SCREENSHOT = os.environ.get("SPECREPAIR_WEB_SCREENSHOT")  # where to keep the page's picture
 PHONE = {"width": 390, "height": 844}
 INJECTION = '"><img src=x onerror="window.pwned=1"><script>window.pwned=2</script>'
+RTL = "put the \u202ered cube\u202c in the left bin \u2067\u05d0\u2069"
+ANSI = "put the red cube \x1b[2J\x1b[31min the left bin\x1b[0m"
 
 pytestmark = pytest.mark.skipif(not HAVE_CHROMIUM and not REQUIRED,
                                 reason="chromium is not installed (CI installs it)")
 
 
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
+SPOKEN = "put the red cube in the left bin"
+
+
+def spoken_wav(path: Path) -> Path:
+    """SPOKEN said by espeak-ng, 1 s of silence before it and 3 s after (Chromium's fake
+    microphone plays the file over and over from when the page opens it)."""
+    import subprocess
+    import wave
+
+    said = path.with_suffix(".said.wav")
+    subprocess.run(["espeak-ng", "-v", "en-us", "-w", str(said), SPOKEN], check=True,
+                   capture_output=True, timeout=60)
+    with wave.open(str(said)) as w:
+        params, frames = w.getparams(), w.readframes(w.getnframes())
+    silence = b"\0" * params.sampwidth * params.nchannels * params.framerate
+    with wave.open(str(path), "wb") as w:
+        w.setparams(params)
+        w.writeframes(silence + frames + 3 * silence)
+    return path
 
 
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
-    """``specrepair web --local`` as the command runs it (uvicorn over the app), in a thread."""
-    import uvicorn
+    """``specrepair web --local`` as the command runs it (uvicorn over the app), in a thread;
+    the dialog speaks and hears (its say WAVs go to the page, a recording is transcribed)."""
+    from services.web.serve import free_port, serving
 
     home = tmp_path_factory.mktemp("home")
     settings = WebSettings(port=free_port(), local=True,
-                           environ=dict(os.environ, SPECREPAIR_HOME=str(home),
-                                        SPECREPAIR_DIALOG_SPEECH="0"))
-    server = uvicorn.Server(uvicorn.Config(create_app(settings), host=settings.host,
-                                           port=settings.port, log_level="warning",
-                                           ws="websockets-sansio"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 120
-    while not server.started:
-        assert thread.is_alive() and time.monotonic() < deadline, "the server did not start"
-        time.sleep(0.1)
-    yield settings.url
-    server.should_exit = True
-    thread.join(timeout=60)
+                           environ=dict(os.environ, SPECREPAIR_HOME=str(home)))
+    with serving(settings) as url:
+        yield url
 
 
 @pytest.fixture(scope="module")
-def browser():
+def browser(tmp_path_factory):
+    """Chromium with a fake microphone that says SPOKEN."""
     assert HAVE_CHROMIUM, f"{CHROMIUM} is required here (SPECREPAIR_REQUIRE_BROWSER)"
     from playwright.sync_api import sync_playwright
 
+    wav = spoken_wav(tmp_path_factory.mktemp("mic") / "spoken.wav")
     with sync_playwright() as playwright:
-        chromium = playwright.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
+        chromium = playwright.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--use-fake-ui-for-media-stream", "--use-fake-device-for-media-stream",
+            f"--use-file-for-fake-audio-capture={wav}", "--autoplay-policy=no-user-gesture-required"])
+        chromium.spoken_seconds = os.path.getsize(wav) / (2 * 22_050)
         yield chromium
         chromium.close()
 
@@ -147,13 +157,20 @@ def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
         page.screenshot(path=SCREENSHOT)
         page.set_viewport_size(PHONE)
 
-    # What the person types is text, whatever it looks like.
-    words.fill(INJECTION)
-    words.press("Enter")
-    expect(log.locator("li.user").last).to_have_text(INJECTION)
-    expect(log.locator("li").last).not_to_have_class("user", timeout=30_000)  # the robot's turn
+    # What the person types is text, whatever it looks like: markup, a right-to-left override
+    # (shown in its own direction, the line's layout kept), an ANSI escape (refused in one
+    # line: control characters are not words).
+    for typed in (INJECTION, RTL, ANSI):
+        words.fill(typed)
+        words.press("Enter")
+        expect(log.locator("li.user").last).to_have_text(typed)
+        expect(log.locator("li").last).not_to_have_class("user", timeout=30_000)  # its turn
+    expect(log.locator("li.error").last).to_contain_text("control characters")
     assert page.evaluate("window.pwned") is None
     assert log.locator("img, script").count() == 0
+    assert page.evaluate("document.documentElement.scrollWidth") <= PHONE["width"]
+    assert all(b.bounding_box()["width"] <= PHONE["width"]
+               for b in log.locator("li").all()), "a line wider than the phone"
     assert problems == []
 
 
@@ -190,3 +207,33 @@ def test_the_robots_recording_plays_in_chromium(browser, tmp_path):
     assert state["error"] is None and state["ready"] >= 3, state
     assert 2.5 <= state["duration"] <= 3.5 and state["time"] > 0.5, state
     page.close()
+
+
+def test_a_spoken_instruction_is_understood_and_the_robot_is_heard(served, browser):
+    """Hold to talk with Chromium's fake microphone saying SPOKEN (espeak-ng): the page records
+    it at 16 kHz and the dialog understands it (it asks its question about the red cube and
+    the left bin); the robot's lines come with their WAVs, which the page plays."""
+    from playwright.sync_api import expect
+
+    context = browser.new_context(viewport=PHONE, permissions=["microphone"])
+    page = context.new_page()
+    problems: list[str] = []
+    page.on("pageerror", lambda e: problems.append(str(e)))
+    page.goto(served + "?scene=sorting-02")
+    talk = page.get_by_role("button", name="Hold to talk")
+    talk.focus()
+    page.keyboard.down(" ")  # held by keyboard, as a person without a mouse would
+    expect(talk).to_have_class("talk on")
+    time.sleep(browser.spoken_seconds)
+    page.keyboard.up(" ")
+    log = page.locator("#log")
+    expect(log.locator("li.user")).to_have_text(["(spoken)"])
+    expect(page.get_by_role("button", name="Yes")).to_be_visible(timeout=60_000)
+    question = log.locator("li.robot").last.text_content()
+    assert "red cube" in question and "left bin" in question, question
+    deadline = time.monotonic() + 10
+    while not page.evaluate("window.specrepairVoice ?? 0"):  # its voice arrived and played
+        assert time.monotonic() < deadline, "no say WAV reached the page"
+        time.sleep(0.1)
+    assert problems == []
+    context.close()

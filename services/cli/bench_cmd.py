@@ -23,6 +23,8 @@ BENCHMARKS = {
                                           "flood of 500 instructions, against it alone"),
     "speech": ("services.cli.bench_speech", "speech in over synthetic voices: decoder settings "
                                             "tuned, then accuracy, grounding and decode time"),
+    "web": ("services.cli.bench_web", "the web page in Chromium: page load, and the first live "
+                                      "frame after 'Yes'"),
 }
 
 

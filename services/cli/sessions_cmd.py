@@ -18,6 +18,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("id", nargs="?", metavar="ID", help="show this session in full")
     parser.add_argument("--store", metavar="FILE", help="another session store file")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--export", metavar="FILE", help="write every session as a row into "
+                        "FILE.csv or FILE.jsonl (for a study: scene, instruction, questions, "
+                        "answers, outcome, times, run id)")
     parser.set_defaults(func=run)
 
 
@@ -25,6 +28,8 @@ def run(args: argparse.Namespace) -> int:
     path = args.store or default_path()
     if args.store and not args.store.endswith((".sqlite", ".db")):
         raise CommandError(f"--store {args.store} is not a .sqlite file")
+    if args.export is not None:
+        return _export(Path(path), args.export, args.json)
     if not Path(path).exists():
         if args.id:
             raise CommandError(f"no session {args.id!r}: there is no session store {path}")
@@ -72,3 +77,33 @@ def _show(session: dict, as_json: bool) -> None:
         answer = f"answered {asked['answer']!r}" if asked["answer"] else "not answered"
         chosen = f", chose {asked['chosen']}" if asked["chosen"] else ""
         show(f"  which {asked['phrase']!r} ({', '.join(asked['candidates'])}): {answer}{chosen}")
+
+
+def _export(path: Path, target: str, as_json: bool) -> int:
+    """``--export FILE``: one row per session (``common.session_rows``), written whole or not
+    at all."""
+    from common.files import OutputFileError, write_file
+    from common.session_rows import FORMATS, row_of, write_rows
+
+    suffix = Path(target).suffix.lower()
+    if suffix not in FORMATS:
+        raise CommandError(f"--export {target}: the file must end in .csv or .jsonl")
+    rows = []
+    if path.exists():
+        try:
+            with SessionStore(path) as store:
+                for listed in reversed(store.sessions(limit=1_000_000)):  # oldest first
+                    found = store.session(listed["id"])
+                    if found is not None:
+                        rows.append(row_of(found))
+        except StoreError as exc:
+            raise CommandError(str(exc), status=1) from None
+    try:
+        write_file(Path(target), write_rows(rows, suffix))
+    except OutputFileError as exc:
+        raise CommandError(f"--export {target}: {exc}", status=1) from None
+    if as_json:
+        print_json({"store": str(path), "export": target, "sessions": len(rows)})
+    else:
+        print(terminal_text(f"wrote {len(rows)} sessions to {target}", one_line=True))
+    return 0

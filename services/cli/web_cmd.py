@@ -46,6 +46,7 @@ def run(args: argparse.Namespace) -> int:
     from common.config import BusConfigError
     from common.stack import StackError
     from services.web.app import create_app, default_bus
+    from services.web.serve import UVICORN_OPTIONS
     from services.web.settings import WebSettings, parse_listen
 
     try:
@@ -69,6 +70,5 @@ def run(args: argparse.Namespace) -> int:
             raise CommandError(f"cannot start a local stack: {exc}", status=1) from None
         app = create_app(settings, bus=lambda: contextlib.nullcontext(client))
         print(f"the page is at {settings.url} (Ctrl-C stops)", flush=True)
-        uvicorn.run(app, host=host, port=port, log_level="warning", ws="websockets-sansio",
-                    ws_max_size=65_536)
+        uvicorn.run(app, host=host, port=port, **UVICORN_OPTIONS)
     return 0

@@ -37,6 +37,7 @@ from common.paths import state_dir
 from common.scene_words import summary
 from common.scenes import builtin_scene_names, load_scene
 from services.web import protocol
+from services.web.limits import Bucket
 from services.web.live import Viewers, frame_message
 from services.web.pictures import Pictures
 from services.web.runs import Runs
@@ -48,7 +49,7 @@ MAX_TABS = 256  # the oldest tab is forgotten past this many
 COOKIE_DAYS = 365  # the browser's cookie is what makes its past sessions its own
 SESSION_WAIT_S = 900.0
 CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' blob:; "
-       "media-src 'self'; frame-src 'self'; connect-src 'self'; base-uri 'none'; "
+       "media-src 'self' blob:; frame-src 'self'; connect-src 'self'; base-uri 'none'; "
        "form-action 'none'; frame-ancestors 'none'")
 # A session's report (``common.report``: its own styles and drawings inline, no script) is
 # shown in a frame of the page, sandboxed: it runs nothing and reaches nothing but its files.
@@ -89,6 +90,7 @@ class Tab:
 
     browser: str
     conversations: dict[tuple[str, bool], Conversation] = field(default_factory=dict)
+    talking: Bucket = field(default_factory=Bucket)  # how fast it may say things
 
 
 def default_bus(settings: WebSettings) -> BusOpener:
@@ -230,7 +232,13 @@ class Talk:
                 if data["type"] == "websocket.disconnect":
                     return
                 try:
-                    message = protocol.parse(data.get("text"), self.scenes)
+                    if data.get("bytes") is not None:
+                        message = protocol.parse_audio(data["bytes"], self.scenes)
+                    else:
+                        message = protocol.parse(data.get("text"), self.scenes)
+                    wait = self.tab.talking.take()
+                    if wait:
+                        raise protocol.BadMessage(f"too fast: say it again in {wait:.0f} s")
                     await self.handle(message)
                 except protocol.BadMessage as exc:
                     await self.send(protocol.error(str(exc), idle=self.session is None))
@@ -239,12 +247,16 @@ class Talk:
         finally:
             await self.end()
 
-    async def handle(self, message: protocol.Instruct | protocol.Answer) -> None:
-        if isinstance(message, protocol.Answer):
+    async def handle(self, message: protocol.Instruct | protocol.Answer | protocol.Speak) -> None:
+        spoken = isinstance(message, protocol.Speak)
+        if isinstance(message, protocol.Answer) or (spoken and self.awaiting):
             if self.session is None or not self.awaiting:
                 raise protocol.BadMessage("the robot asks nothing now: give an instruction")
             self.awaiting = False
-            self.session.answer(message.text)
+            if spoken:
+                self.session.answer(audio_wav=message.wav)
+            else:
+                self.session.answer(message.text)
             return
         if self.session is not None:
             raise protocol.BadMessage("the robot is still busy with the last instruction")
@@ -256,7 +268,9 @@ class Talk:
                                 record=message.execute, prefix="web")
             self.tab.conversations = {key: talk}  # a new scene or mode: a new conversation
         try:
-            self.session = await asyncio.to_thread(talk.instruct, message.text)
+            self.session = await asyncio.to_thread(
+                talk.instruct, None if spoken else message.text,
+                audio_wav=message.wav if spoken else None)
         except DialogUnavailable as exc:
             raise protocol.BadMessage(str(exc)) from None
         frames = self.viewers.watch(self.session.id)
@@ -280,6 +294,9 @@ class Talk:
                 if isinstance(event, Finished):
                     self.stop_view(session)
                 await self.send(protocol.event_message(event, execute=execute))
+                if event.wav:  # the robot's voice, to play
+                    async with self.sending:
+                        await self.websocket.send_bytes(b'{"type": "voice"}\n' + event.wav)
                 if isinstance(event, Finished):
                     kept = await asyncio.to_thread(self.runs.keep, self.tab.browser, session.id,
                                                    self.client, event.result, session.link.token,

@@ -17,7 +17,9 @@ line; ``idle``: no session is under way); and the live view's frames as binary m
 
 from __future__ import annotations
 
+import io
 import json
+import wave
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,6 +27,9 @@ from common.conversation import Event, Finished, Question, outcome
 
 MAX_MESSAGE_BYTES = 4_096
 MAX_TEXT_CHARS = 500
+AUDIO_RATE = 16_000          # what the robot's recognizer hears at
+MAX_AUDIO_S = 30.0
+MAX_AUDIO_BYTES = MAX_MESSAGE_BYTES + 44 + int(MAX_AUDIO_S * AUDIO_RATE) * 2
 
 
 class BadMessage(ValueError):
@@ -80,6 +85,59 @@ def parse(data: str | bytes | None, scenes: set[str]) -> Instruct | Answer:
     if not isinstance(execute, bool):
         raise BadMessage("'execute' must be true or false")
     return Instruct(scene, _text(message.get("text")), execute)
+
+
+@dataclass(frozen=True)
+class Speak:
+    """Spoken words (a 16 kHz mono 16-bit WAV of at most 30 s): an instruction on ``scene``
+    when no session is under way, else the answer the robot waits for."""
+
+    scene: str
+    wav: bytes
+    execute: bool = True
+
+
+def check_wav(data: bytes) -> float:
+    """The WAV's length in seconds; BadMessage unless it is 16 kHz mono 16-bit PCM of at
+    most MAX_AUDIO_S seconds."""
+    try:
+        with wave.open(io.BytesIO(data)) as recording:
+            shape = (recording.getframerate(), recording.getnchannels(), recording.getsampwidth())
+            frames = recording.getnframes()
+    except (wave.Error, EOFError, ValueError):
+        raise BadMessage("the recording is not a WAV file") from None
+    if shape != (AUDIO_RATE, 1, 2):
+        raise BadMessage(f"the recording must be {AUDIO_RATE} Hz mono 16-bit, not "
+                         f"{shape[0]} Hz, {shape[1]} channels, {8 * shape[2]}-bit")
+    if frames / AUDIO_RATE > MAX_AUDIO_S:
+        raise BadMessage(f"the recording is longer than {MAX_AUDIO_S:g} s")
+    return frames / AUDIO_RATE
+
+
+def parse_audio(data: bytes | None, scenes: set[str]) -> Speak:
+    """A binary message from the page: a line of JSON (``{"type": "speak", "scene": NAME,
+    "execute": true}``), a newline, the WAV; BadMessage with the reason when it is not one."""
+    if not isinstance(data, bytes):
+        raise BadMessage("a recording comes as a binary frame")
+    if len(data) > MAX_AUDIO_BYTES:
+        raise BadMessage(f"the recording is longer than {MAX_AUDIO_S:g} s")
+    head, newline, wav = data.partition(b"\n")
+    if not newline or len(head) > MAX_MESSAGE_BYTES:
+        raise BadMessage("a recording starts with a line of JSON")
+    try:
+        message = json.loads(head)
+    except ValueError:
+        raise BadMessage("a recording starts with a line of JSON") from None
+    if not isinstance(message, dict) or message.get("type") != "speak":
+        raise BadMessage("a recording's 'type' must be 'speak'")
+    scene = message.get("scene")
+    if not isinstance(scene, str) or scene not in scenes:
+        raise BadMessage("'scene' must name a built-in scene")
+    execute = message.get("execute", True)
+    if not isinstance(execute, bool):
+        raise BadMessage("'execute' must be true or false")
+    check_wav(wav)
+    return Speak(scene, wav, execute)
 
 
 def error(text: str, *, idle: bool = True) -> dict:

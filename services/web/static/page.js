@@ -1,3 +1,5 @@
+import { record } from "./mic.js";
+
 // The page: the scene catalogue and the conversation over one WebSocket. Every text that comes
 // from a user, a scene or the robot is set with textContent, never parsed as HTML.
 const page = document.getElementById("page");
@@ -78,13 +80,32 @@ function setBusy(value, text) {
   status.textContent = text;
 }
 
-function showFrame(data) {
-  // A frame: a line of JSON (what the robot does, its progress), a newline, the JPEG.
+function binary(data) {
+  // A line of JSON, a newline, then bytes: a live frame's JPEG, or the robot's voice.
   const bytes = new Uint8Array(data);
   const end = bytes.indexOf(10);
   if (end < 0) return;
   const head = JSON.parse(new TextDecoder().decode(bytes.subarray(0, end)));
-  const url = URL.createObjectURL(new Blob([bytes.subarray(end + 1)], { type: "image/jpeg" }));
+  if (head.type === "frame") showFrame(head, bytes.subarray(end + 1));
+  else if (head.type === "voice") speak(bytes.subarray(end + 1));
+}
+
+let voice = null;
+function speak(wav) {
+  // The robot's line spoken: its say WAV, played after the one before it.
+  const url = URL.createObjectURL(new Blob([wav], { type: "audio/wav" }));
+  const audio = new Audio(url);
+  audio.addEventListener("ended", () => URL.revokeObjectURL(url));
+  const before = voice;
+  voice = audio;
+  const play = () => audio.play().catch(() => {});  // no sound allowed yet: the text stays
+  if (before && !before.ended && !before.paused) before.addEventListener("ended", play);
+  else play();
+  window.specrepairVoice = (window.specrepairVoice ?? 0) + 1;
+}
+
+function showFrame(head, jpeg) {
+  const url = URL.createObjectURL(new Blob([jpeg], { type: "image/jpeg" }));
   const old = view.src;
   view.src = url;
   if (old.startsWith("blob:")) URL.revokeObjectURL(old);
@@ -145,7 +166,7 @@ function showFiles(message) {
 const socket = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws?tab=${encodeURIComponent(page.dataset.tab)}`);
 socket.binaryType = "arraybuffer";
 socket.addEventListener("message", (e) => {
-  if (e.data instanceof ArrayBuffer) return showFrame(e.data);
+  if (e.data instanceof ArrayBuffer) return binary(e.data);
   const message = JSON.parse(e.data);
   if (message.type === "said") {
     line(message.kind === "error" ? "robot error" : "robot", message.text);
@@ -174,10 +195,67 @@ function reply(text, shown) {
   choices.replaceChildren();
   line("user", shown ?? text);
   asked = false;
+  window.specrepairLive.answered = performance.now();
   socket.send(JSON.stringify({ type: "answer", text }));
   status.textContent = "The robot is thinking…";
   words.focus();
 }
+
+function startSession() {
+  live.hidden = true;
+  after.hidden = true;
+  Object.assign(window.specrepairLive, { frames: 0, first: null, last: null, simFirst: null,
+                                         simLast: null, seq: -1, answered: null });
+}
+
+// Hold to talk: pressed (pointer, or Space/Enter on the button) records; let go sends.
+const talk = document.getElementById("talk");
+let recording = null;
+async function startTalking() {
+  if (recording || (busy && !asked)) return;
+  talk.classList.add("on");
+  talk.setAttribute("aria-pressed", "true");
+  status.textContent = "Listening… let go to send.";
+  try {
+    recording = record(stopTalking);
+    await recording;
+  } catch (error) {
+    recording = null;
+    talk.classList.remove("on");
+    talk.setAttribute("aria-pressed", "false");
+    status.textContent = `The microphone cannot be used: ${error.message}`;
+  }
+}
+async function stopTalking() {
+  if (!recording) return;
+  const started = recording;
+  recording = null;
+  talk.classList.remove("on");
+  talk.setAttribute("aria-pressed", "false");
+  const wav = await (await started).stop();
+  const head = JSON.stringify({ type: "speak", scene, execute: execute.checked });
+  const message = new Blob([head, "\n", wav]);
+  line("user", "(spoken)");
+  if (asked) {
+    choices.replaceChildren();
+    asked = false;
+    window.specrepairLive.answered = performance.now();
+  } else {
+    startSession();
+    setBusy(true, "The robot is listening…");
+  }
+  socket.send(await message.arrayBuffer());
+}
+talk.addEventListener("pointerdown", (e) => { e.preventDefault(); startTalking(); });
+for (const end of ["pointerup", "pointerleave", "pointercancel"]) {
+  talk.addEventListener(end, () => stopTalking());
+}
+talk.addEventListener("keydown", (e) => {
+  if ((e.key === " " || e.key === "Enter") && !e.repeat) { e.preventDefault(); startTalking(); }
+});
+talk.addEventListener("keyup", (e) => {
+  if (e.key === " " || e.key === "Enter") { e.preventDefault(); stopTalking(); }
+});
 
 form.addEventListener("submit", (e) => {
   e.preventDefault();
@@ -187,8 +265,7 @@ form.addEventListener("submit", (e) => {
   if (asked) return reply(text);
   if (busy) { status.textContent = "Wait: the robot is still busy with the last instruction."; return; }
   line("user", text);
-  live.hidden = true;
-  after.hidden = true;
+  startSession();
   setBusy(true, "The robot is thinking…");
   socket.send(JSON.stringify({ type: "instruct", scene, text, execute: execute.checked }));
 });
