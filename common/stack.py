@@ -202,7 +202,8 @@ class Stack:
 
     def __init__(self, listen: str | Sequence[str] = DEFAULT_ENDPOINT,
                  services: Sequence[str] = SERVICES, *, tls: Tls | None = None,
-                 recorded: bool = True, environ: Mapping[str, str] | None = None):
+                 recorded: bool = True, environ: Mapping[str, str] | None = None,
+                 web: tuple[str, int] | None = None):
         unknown = sorted(set(services) - set(SERVICES))
         if unknown:
             raise StackError(f"unknown service(s) {', '.join(unknown)}; known: {', '.join(SERVICES)}")
@@ -216,6 +217,9 @@ class Stack:
         except BusConfigError as exc:
             raise StackError(str(exc)) from None
         self.endpoint, self.services, self.tls = local_endpoint(self.listen), list(services), tls
+        # Where ``specrepair web`` serves the page once the services are alive (None: not at
+        # all); a process of the stack's like the services.
+        self.web = web
         # ``recorded``: the stack of ``up`` (one per state directory, in the record that
         # ``down`` reads); otherwise one command's own, with logs of its own.
         self.recorded = recorded
@@ -264,11 +268,26 @@ class Stack:
                 self._spawn(name, [sys.executable, "-m", f"services.{name}"])
             self._save()
             self._wait_alive(timeout_s, progress)
+            if self.web is not None:
+                self._start_web(timeout_s, progress)
             self.ready = True
             self._save()
         except BaseException:
             self.stop()
             raise
+
+    def _start_web(self, timeout_s: float, progress: Callable[[str], None]) -> None:
+        """The web page, when its address is free (another program or stack may have it:
+        then the stack goes on without it, saying so)."""
+        host, port = self.web
+        shown = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+        if port_open(f"tcp/{shown}"):
+            progress(f"the web page is not started: {shown} is in use (up --web HOST:PORT)")
+            return
+        self._spawn("web", [sys.executable, "-m", "services.cli", "web", "--listen", shown])
+        wait_until(lambda: port_open(f"tcp/{shown}"), timeout_s, f"the web page on {shown}",
+                   self._check_children)
+        progress(f"the web page is at http://{shown}")
 
     def _spawn(self, name: str, argv: list[str]) -> None:
         log_path = self.logs / f"{name}.log"

@@ -32,15 +32,17 @@ class DetachedStack:
 
 @contextmanager
 def detached_stack(home: str | Path, *, services: Sequence[str] | None = None,
-                   timeout_s: float = 120, speech: bool = False) -> Iterator[DetachedStack]:
+                   timeout_s: float = 120, speech: bool = False,
+                   web: str | None = None) -> Iterator[DetachedStack]:
     """``up --detach`` of ``services`` (default all) under ``SPECREPAIR_HOME=home``, the dialog
-    silent unless ``speech``; ``down`` on leaving."""
+    silent unless ``speech``, the web page at ``web`` only (HOST:PORT); ``down`` on leaving."""
     endpoint = free_endpoint()
     env = dict(os.environ, SPECREPAIR_HOME=str(home))
     if not speech:
         env["SPECREPAIR_DIALOG_SPEECH"] = "0"
     env.pop(CONNECT_ENV, None)
     argv = ["up", "--detach", "--listen", endpoint, "--timeout", f"{timeout_s:g}"]
+    argv += ["--web", web] if web else ["--no-web"]
     if services is not None:
         argv += ["--services", ",".join(services)]
     up = specrepair(*argv, env=env, timeout=timeout_s + 80)

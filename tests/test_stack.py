@@ -15,7 +15,7 @@ from common import access, credentials
 from common.client import BusClient, RemoteError, Unreachable
 from common.config import client_config
 from common.keys import CONTRACTS, SERVICES
-from common.stack import ProcessRecord, StackRecord, is_running
+from common.stack import ProcessRecord, StackRecord, free_port, is_running
 from tests.conftest import stack_client
 from tests.stacks import detached_stack, specrepair
 from tests.message_examples import EXAMPLES
@@ -26,10 +26,13 @@ import msgspec
 JUNK = [b"", b"\x00", b"null", b"[1,2]", b"{\"x\": 1", b"\xff" * 64, "€".encode(), b"{}" * 10]
 
 
+WEB = f"127.0.0.1:{free_port()}"
+
+
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
     home = tmp_path_factory.mktemp("specrepair-home")
-    with detached_stack(home, timeout_s=90, speech=True) as up:
+    with detached_stack(home, timeout_s=90, speech=True, web=WEB) as up:
         record = msgspec.json.decode((home / "run" / "stack.json").read_bytes(), type=StackRecord)
         yield up.endpoint, up.env, record, up.up
 
@@ -37,11 +40,21 @@ def stack(tmp_path_factory):
 def test_up_brings_all_five_alive_and_says_where_logs_are(stack):
     endpoint, env, record, up = stack
     assert f"logs in {env['SPECREPAIR_HOME']}/logs" in up.stderr
-    assert sorted(p.name for p in record.processes) == sorted([*SERVICES, "router"])
+    assert sorted(p.name for p in record.processes) == sorted([*SERVICES, "router", "web"])
     status = specrepair("status", "--json", "--connect", endpoint, env=env)
     assert status.returncode == 0
     assert json.loads(status.stdout) == {"alive": sorted(SERVICES)}
     assert all(Path(p.log).is_file() for p in record.processes)
+
+
+def test_up_serves_the_web_page_on_the_stack(stack):
+    import urllib.request
+    endpoint, env, record, up = stack
+    assert f"the web page is at http://{WEB}" in up.stderr
+    with urllib.request.urlopen(f"http://{WEB}/", timeout=30) as page:
+        assert page.status == 200 and b"Talk to the robot" in page.read()
+    with urllib.request.urlopen(f"http://{WEB}/api/scenes", timeout=30) as scenes:
+        assert len(json.loads(scenes.read())["scenes"]) == 16
 
 
 def test_up_made_the_credentials_private_and_the_router_wants_them(stack):
@@ -128,7 +141,7 @@ def test_down_stops_every_process_it_started_and_no_stack_of_one_command(stack):
         down = specrepair("down", "--json", env=env)
         assert all(is_running(r) for r, _ in own.processes)  # not the detached stack's
     assert down.returncode == 0
-    assert sorted(json.loads(down.stdout)["stopped"]) == sorted([*SERVICES, "router"])
+    assert sorted(json.loads(down.stdout)["stopped"]) == sorted([*SERVICES, "router", "web"])
     wait_for(lambda: not any(is_running(p) for p in record.processes), what="every process to exit")
     assert not (Path(env["SPECREPAIR_HOME"]) / "run" / "stack.json").exists()
     status = specrepair("status", "--json", "--connect", endpoint, env=env)

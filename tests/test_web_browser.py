@@ -18,7 +18,22 @@ from services.web.settings import WebSettings
 CHROMIUM = "/usr/lib/chromium/chromium"
 HAVE_CHROMIUM = Path(CHROMIUM).exists()
 REQUIRED = bool(os.environ.get("SPECREPAIR_REQUIRE_BROWSER"))
-SCREENSHOT = os.environ.get("SPECREPAIR_WEB_SCREENSHOT")  # where to keep the page's picture
+SCREENSHOTS = os.environ.get("SPECREPAIR_WEB_SCREENSHOTS")  # a folder for the page's pictures
+LAPTOP = {"width": 1100, "height": 760}
+
+
+def shot(page, name: str, *, laptop: bool = True, focus: str | None = None) -> None:
+    """With SPECREPAIR_WEB_SCREENSHOTS, the page as it is now as ``<name>.png`` there: at a
+    laptop's size (the catalogue beside the conversation) or at the phone's, scrolled to
+    ``focus`` (a selector)."""
+    if not SCREENSHOTS:
+        return
+    if laptop:
+        page.set_viewport_size(LAPTOP)
+    if focus:
+        page.locator(focus).evaluate("e => e.scrollIntoView({block: 'start'})")
+    page.screenshot(path=str(Path(SCREENSHOTS) / f"{name}.png"))
+    page.set_viewport_size(PHONE)
 PHONE = {"width": 390, "height": 844}
 INJECTION = '"><img src=x onerror="window.pwned=1"><script>window.pwned=2</script>'
 RTL = "put the \u202ered cube\u202c in the left bin \u2067\u05d0\u2069"
@@ -88,6 +103,7 @@ def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
     page.on("pageerror", lambda e: problems.append(str(e)))
     page.goto(served)
     page.get_by_role("radio", name="sorting-02").check()  # by keyboard: focus, Space
+    shot(page, "catalogue")
     page.get_by_label("run it on the robot").check()
     words = page.get_by_label("Your words")
     words.fill("put the red cube in the left bin")
@@ -97,12 +113,14 @@ def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
     yes = page.get_by_role("button", name="Yes")
     expect(yes).to_be_visible(timeout=30_000)
     expect(log.locator("li.robot").first).to_contain_text("?")
+    shot(page, "question")
     yes.click()
     # The arm works in the live view: frames at >= 5 a second, measured in the page, with the
     # step it is doing and its progress.
     expect(page.locator("#live")).to_be_visible(timeout=60_000)
     expect(page.locator("#progress")).to_contain_text("step", timeout=10_000)
-    expect(log.locator("li.done")).to_contain_text("Done.", timeout=120_000)
+    shot(page, "live-view", focus="#log")
+    expect(log.locator("li.done")).to_contain_text("Done", timeout=120_000)
     assert page.locator("#choices button").count() == 0, "the answer buttons are gone"
     seen = page.evaluate("window.specrepairLive")
     seconds = (seen["last"] - seen["first"]) / 1000
@@ -120,6 +138,7 @@ def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
     report = page.frame_locator("#report")
     expect(report.locator("h2#spec")).to_be_visible(timeout=10_000)
     expect(report.locator("body")).to_contain_text("left bin")
+    shot(page, "after-the-run", focus="#after")
     names = page.locator("#downloads a").all_text_contents()
     assert {"report.html", "transcript.json", "spec.structuredslugs"} <= set(names), names
     assert any(n.endswith(".webm") for n in names) and any(n.endswith(".png") for n in names)
@@ -151,11 +170,7 @@ def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
             assert time.monotonic() < deadline, f"picture {i} did not arrive"
             time.sleep(0.1)
     assert page.evaluate("document.documentElement.scrollWidth") <= PHONE["width"]
-    if SCREENSHOT:  # at a laptop's size, the catalogue beside the conversation
-        page.set_viewport_size({"width": 1100, "height": 640})
-        page.locator("#scenes-area").evaluate("area => area.scrollTo(0, 0)")
-        page.screenshot(path=SCREENSHOT)
-        page.set_viewport_size(PHONE)
+    shot(page, "phone-after-the-run", laptop=False, focus="#log")
 
     # What the person types is text, whatever it looks like: markup, a right-to-left override
     # (shown in its own direction, the line's layout kept), an ANSI escape (refused in one

@@ -40,6 +40,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     _add_tls_arguments(up)
     up.add_argument("--services", default=",".join(SERVICES),
                     help="comma-separated services to start (default: all five)")
+    up.add_argument("--web", default=DEFAULT_WEB, metavar="HOST:PORT",
+                    help=f"where the web page is served (default {DEFAULT_WEB}; loopback only; "
+                         f"not started when the address is in use)")
+    up.add_argument("--no-web", action="store_true", help="do not start the web page")
     up.add_argument("--timeout", type=float, default=60.0,
                     help="seconds to wait for everything to come alive (default 60)")
     up.add_argument("--background", action="store_true", help=argparse.SUPPRESS)  # --detach's
@@ -127,20 +131,32 @@ def run_router(args: argparse.Namespace) -> int:
     return stop.status
 
 
-UP_LINE = "stack up on"   # how the line that says the stack is up begins
+UP_LINE = "stack up on"
+DEFAULT_WEB = "127.0.0.1:8080"   # how the line that says the stack is up begins
 
 
 def _progress(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
 
 
+def _web_address(args: argparse.Namespace) -> tuple[str, int] | None:
+    from services.web.settings import parse_listen
+    if args.no_web:
+        return None
+    try:
+        return parse_listen(args.web)
+    except ValueError as exc:
+        raise CommandError(str(exc).replace("--listen", "--web", 1)) from None
+
+
 def run_up(args: argparse.Namespace) -> int:
     services = [s.strip() for s in args.services.split(",") if s.strip()]
     listen, tls = _listening(args)
+    web = _web_address(args)
     if args.detach:
         return _up_detached(args)
     try:
-        local = stack.Stack(listen, services, tls=tls)
+        local = stack.Stack(listen, services, tls=tls, web=web)
         stop = _stop_on_signals()
         local.start(timeout_s=args.timeout, progress=_progress)
     except stack.StackError as exc:
@@ -166,6 +182,7 @@ def _up_detached(args: argparse.Namespace) -> int:
         raise CommandError(existing, status=1)
     argv = [sys.executable, "-m", "services.cli", "up", "--background", "--services", args.services,
             "--timeout", f"{args.timeout:g}"]
+    argv += ["--no-web"] if args.no_web else ["--web", args.web]
     for endpoint in args.listen or []:
         argv += ["--listen", endpoint]
     for flag, value in (("--tls-cert", args.tls_cert), ("--tls-key", args.tls_key)):

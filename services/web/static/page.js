@@ -109,6 +109,7 @@ function showFrame(head, jpeg) {
   const old = view.src;
   view.src = url;
   if (old.startsWith("blob:")) URL.revokeObjectURL(old);
+  if (live.hidden) status.textContent = "The robot is carrying it out: watch it below.";
   live.hidden = false;
   const goals = head.goals ? ` · ${head.goals_met} of ${head.goals} goals met` : "";
   progress.textContent = `${head.action} · step ${head.step}${goals} · ${head.elapsed.toFixed(1)} s`;
@@ -176,8 +177,9 @@ socket.addEventListener("message", (e) => {
     asked = true;
     ask(message);
   } else if (message.type === "finished") {
+    const done = /^done\b/i.test(message.text) ? message.text : `Done. ${message.text}`;
     line(message.status === 0 ? "robot done" : "robot error",
-         message.status === 0 ? `Done. ${message.text}` : `${message.text} ${message.reason}`);
+         message.status === 0 ? done : `${message.text} ${message.reason}`);
     asked = false;
     setBusy(false, "");
   } else if (message.type === "files") {
