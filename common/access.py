@@ -37,7 +37,7 @@ Grant = Literal["publish", "subscribe", "answer", "ask"]
 # key -> identities, per grant. ``answer`` follows each key's contract owner.
 PUBLISHERS: dict[str, tuple[str, ...]] = {
     keys.UTTERANCE: ("cli", "web"),
-    keys.SAY: ("dialog",),
+    keys.SESSION_SAY: ("dialog",),
     keys.WORLD: ("perception",),
     keys.RGBD: ("robot",),
     keys.STATUS: ("robot",),
@@ -45,7 +45,9 @@ PUBLISHERS: dict[str, tuple[str, ...]] = {
 }
 SUBSCRIBERS: dict[str, tuple[str, ...]] = {
     keys.UTTERANCE: ("dialog",),
-    keys.SAY: ("cli", "web"),
+    # every session's say, since a front end's sessions are many and their ids its own (the
+    # conversation API subscribes each session's key alone)
+    keys.SESSION_SAY: ("cli", "web"),
     keys.WORLD: ("robot", "cli"),
     keys.RGBD: ("perception", "cli"),
     keys.STATUS: ("dialog", "cli"),
@@ -54,6 +56,8 @@ SUBSCRIBERS: dict[str, tuple[str, ...]] = {
 ASKERS: dict[str, tuple[str, ...]] = {
     keys.GROUND: ("dialog",),
     keys.SYNTHESIZE: ("dialog",),
+    keys.WORKER_GROUND: ("dialog",),       # each worker's own key (the dialog spreads its
+    keys.WORKER_SYNTHESIZE: ("dialog",),   # queries over the live ones)
     keys.WORLD: ("dialog",),
     keys.EXECUTE: ("dialog",),
     keys.SCENE: ("dialog", "perception"),
@@ -100,6 +104,8 @@ def permissions(identity: str) -> dict[tuple[str, str], set[str]]:
                 allow["egress", message].add(key)
     if identity in SERVICES:  # (the front ends declare none)
         allow["ingress", "liveliness_token"].add(alive_key(identity))
+        if identity in keys.WORKERS:  # a worker's own: specrepair/alive/<service>/<worker>
+            allow["ingress", "liveliness_token"].add(alive_key(identity, keys.ANY))
     if identity == "cli":
         allow["ingress", "declare_subscriber"].add(MONITOR_KEYEXPR)
     for message in ANNOUNCED:

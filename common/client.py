@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import threading
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -16,7 +17,7 @@ import zenoh
 from common import config as bus_config
 from common.codec import (ERROR_CODEC, DecodeError, publisher_options, reply_codec,
                           request_codec, sample_codec)
-from common.keys import ALIVE_ALL, alive_service
+from common.keys import ALIVE_ALL, alive_instance, alive_service
 from common.messages import ErrorReply
 
 
@@ -105,6 +106,16 @@ class BusClient:
                  if reply.ok is not None}
         return sorted(names - {None})
 
+    def workers(self, *, timeout: float = 2.0) -> dict[str, list[str]]:
+        """The instance ids alive now, per service that has any (workers, cells), sorted."""
+        found: dict[str, set[str]] = {}
+        for reply in self.session.liveliness().get(ALIVE_ALL, timeout=timeout):
+            if reply.ok is not None:
+                named = alive_instance(reply.ok.key_expr)
+                if named is not None and named[1] is not None:
+                    found.setdefault(named[0], set()).add(named[1])
+        return {service: sorted(ids) for service, ids in sorted(found.items())}
+
     def watch_presence(self, callback: Callable[[str, bool], None]) -> zenoh.Subscriber:
         """Call ``callback(service, alive)`` for every service's token now declared and each
         time one appears or goes away; the caller owns the returned subscriber."""
@@ -119,11 +130,31 @@ def watch_presence(session: zenoh.Session,
                    callback: Callable[[str, bool], None]) -> zenoh.Subscriber:
     """``callback(service, alive)`` for the services' liveliness tokens, those declared now
     first: a token goes away at once when its process dies or the router does (the
-    connection closes), and within Zenoh's lease when a machine stops answering."""
+    connection closes), and within Zenoh's lease when a machine stops answering. A service
+    that runs as several instances (workers) is alive while any one of them is: ``alive``
+    False only when the last goes."""
+    live: dict[str, set[str | None]] = {}
+    lock = threading.Lock()
+
+    def on_instance(service: str, instance: str | None, alive: bool) -> None:
+        with lock:
+            instances = live.setdefault(service, set())
+            before = bool(instances)
+            (instances.add if alive else instances.discard)(instance)
+            now = bool(instances)
+        if alive or before != now:
+            callback(service, now)
+    return watch_instances(session, on_instance)
+
+
+def watch_instances(session: zenoh.Session,
+                    callback: Callable[[str, str | None, bool], None]) -> zenoh.Subscriber:
+    """``callback(service, instance, alive)`` for every liveliness token, one instance's
+    (a worker's id) or a service's own (``instance`` None), those declared now first."""
     def on_sample(sample: zenoh.Sample) -> None:
-        service = alive_service(sample.key_expr)
-        if service is not None:
-            callback(service, sample.kind == zenoh.SampleKind.PUT)
+        found = alive_instance(sample.key_expr)
+        if found is not None:
+            callback(found[0], found[1], sample.kind == zenoh.SampleKind.PUT)
     return session.liveliness().declare_subscriber(ALIVE_ALL, on_sample, history=True)
 
 

@@ -19,7 +19,7 @@ import msgspec
 import msgspec.inspect as inspect
 import zenoh
 
-from common.keys import contract
+from common.keys import contract, template
 from common.messages import ErrorReply
 
 
@@ -153,22 +153,25 @@ def publisher_options(key: str) -> dict:
             else zenoh.CongestionControl.BLOCK}
 
 
-@functools.cache
 def sample_codec(key: str) -> Codec:
     """The codec of the samples published on ``key``."""
-    return _codec(key, "publish")
+    return _cached(template(key), "publish")
 
 
-@functools.cache
 def request_codec(key: str) -> Codec:
     """The codec of the query payloads sent to ``key``."""
-    return _codec(key, "request")
+    return _cached(template(key), "request")
+
+
+def reply_codec(key: str) -> Codec:
+    """The codec of a queryable's successful replies on ``key``."""
+    return _cached(template(key), "reply")
 
 
 @functools.cache
-def reply_codec(key: str) -> Codec:
-    """The codec of a queryable's successful replies on ``key``."""
-    return _codec(key, "reply")
+def _cached(key: str, role: Literal["publish", "request", "reply"]) -> Codec:
+    # one codec per key shape, however many sessions and workers there are
+    return _codec(key, role)
 
 
 ERROR_CODEC = Codec(ErrorReply, "json", "reply_err")

@@ -12,7 +12,8 @@ the table": the dialog knows the words).
 
 Below the front ends too: the exit status a session ends with and its reason (``outcome``),
 and its JSON document (``result_document``). This module imports only ``common``: it meets the
-dialog on the bus (``specrepair/dialog/v1/utterance`` and ``.../say``), never in code.
+dialog on the bus (``specrepair/dialog/v1/utterance`` out, and the session's own
+``specrepair/dialog/v2/session/<id>/say`` in), never in code.
 
 Threads: Zenoh calls back on its own threads; those callbacks only hand each Say to the
 session's inbox, a queue read by ``events``, or, once ``aevents`` runs, handed to the event
@@ -173,7 +174,8 @@ class DialogClient:
         self.session_id = session_id or new_session_id()
         self.token = new_session_token()
         self.inbox = _Inbox()
-        self._subscriber = client.subscribe(keys.SAY, self._on_say)
+        # only this session's: what others hear (their WAVs too) never comes here
+        self._subscriber = client.subscribe(keys.session_say(self.session_id), self._on_say)
         self._probe = client.session.declare_publisher(keys.UTTERANCE)  # whether one listens
         self._send = client.publisher(keys.UTTERANCE)
         self._last: Utterance | None = None   # sent again when the dialog was too busy for it

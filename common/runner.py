@@ -31,10 +31,11 @@ from typing import Any
 import zenoh
 
 from common import config as bus_config
-from common.client import watch_presence
+from common.client import watch_instances, watch_presence
 from common.codec import (ERROR_CODEC, Codec, ContractBroken, DecodeError, publisher_options,
                           reply_codec, request_codec, sample_codec)
-from common.keys import alive_key, contract
+from common.keys import (ANY, WORKERS, alive_key, check_instance, contract, instance_key,
+                         key as v1_key, worker_key)
 from common.messages import ErrorReply
 
 log = logging.getLogger(__name__)
@@ -70,12 +71,14 @@ class BadInputCounter:
 
 
 class Publisher:
-    """Publishes typed messages on one key once the service is running."""
+    """Publishes typed messages on one key once the service is running; with ``route``, on
+    the key ``route(message)`` of the shape ``key`` (a session's own say)."""
 
-    def __init__(self, key: str):
-        self.key = key
+    def __init__(self, key: str, route: Callable[[Any], str] | None = None):
+        self.key, self.route = key, route
         self.codec: Codec = sample_codec(key)
-        self._publisher: zenoh.Publisher | None = None
+        self._publisher: zenoh.Publisher | zenoh.Session | None = None
+        self._options = publisher_options(key)
         self._closed = False
 
     def __call__(self, message: Any) -> None:
@@ -91,11 +94,15 @@ class Publisher:
         except ContractBroken as exc:  # never sent for every subscriber to fail on
             log.error("not published: %s", exc)
             return
-        publisher.put(data, encoding=self.codec.encoding)
+        if self.route is None:
+            publisher.put(data, encoding=self.codec.encoding)
+        else:  # the session's put, on the message's own key
+            publisher.put(self.route(message), data, **self._options)
 
     @property
     def has_subscribers(self) -> bool:
-        return self._publisher is not None and self._publisher.matching_status.matching
+        return self._publisher is not None and self.route is None \
+            and self._publisher.matching_status.matching
 
 
 class _Queryable:
@@ -109,8 +116,9 @@ class _Queryable:
         self.answered = 0
         self.rejected = 0
 
-    def declare(self, session: zenoh.Session) -> zenoh.Queryable:
-        return session.declare_queryable(self.key, zenoh.handlers.FifoChannel(self.capacity))
+    def declare(self, session: zenoh.Session, key: str | None = None) -> zenoh.Queryable:
+        return session.declare_queryable(key or self.key,
+                                         zenoh.handlers.FifoChannel(self.capacity))
 
     def serve(self, channel: zenoh.handlers.Handler) -> None:
         for query in _until_closed(channel):
@@ -204,9 +212,13 @@ class _Subscription:
 class Service:
     """One service's interface and its run loop."""
 
-    def __init__(self, name: str, *, description: str = "", core: Any = None):
+    def __init__(self, name: str, *, description: str = "", core: Any = None,
+                 instance: str | None = None):
         alive_key(name)  # validates the name
         self.name, self.description = name, description
+        # A worker's id (grounder, synth): it answers on its own instance keys too, and its
+        # liveliness token is ``specrepair/alive/<service>/<instance>``; None: the one and only.
+        self.instance = None if instance is None else check_instance(instance)
         self.core = core  # the object behind the handlers (a service's logic), if any
         self._queryables: list[_Queryable] = []
         self._subscriptions: list[_Subscription] = []
@@ -214,6 +226,7 @@ class Service:
         self._background: list[Callable[[threading.Event], None]] = []
         self._on_start: list[Callable[[zenoh.Session], None]] = []
         self._presence: list[Callable[[str, bool], None]] = []
+        self._instances: list[Callable[[str, str | None, bool], None]] = []
         self.session: zenoh.Session | None = None
         self.stopping = threading.Event()
         self.ready = threading.Event()
@@ -247,9 +260,10 @@ class Service:
             return handler
         return register
 
-    def publisher(self, key: str) -> Publisher:
-        """A callable that publishes messages of ``key``'s type once the service runs."""
-        publisher = Publisher(key)
+    def publisher(self, key: str, route: Callable[[Any], str] | None = None) -> Publisher:
+        """A callable that publishes messages of ``key``'s type once the service runs; with
+        ``route``, each on the key ``route(message)`` (of the shape ``key``)."""
+        publisher = Publisher(key, route)
         self._publishers.append(publisher)
         return publisher
 
@@ -269,10 +283,27 @@ class Service:
         self._presence.append(handler)
         return handler
 
+    def _worker_queryables(self) -> list[_Queryable]:
+        """The queryables a worker with an id answers on its own key too."""
+        if self.instance is None or self.name not in WORKERS:
+            return []
+        shared = v1_key(self.name, WORKERS[self.name])
+        return [q for q in self._queryables if q.key == shared]
+
+    def instance_presence(self, handler: Callable[[str, str | None, bool], None]) -> Callable:
+        """Call the decorated ``handler(service, instance, alive)`` for every liveliness token
+        (a worker's or a cell's, ``instance`` None for a service's own); keep it short."""
+        self._instances.append(handler)
+        return handler
+
     def declared_keys(self) -> dict[str, list[str]]:
         """The keys this service answers, subscribes to and publishes on, as it declared them
         (what its access grants must cover)."""
-        return {"answer": [q.key for q in self._queryables],
+        # a worker's own key, whatever its id (the grant covers every worker's)
+        shared = v1_key(self.name, WORKERS[self.name]) if self.name in WORKERS else None
+        own = [instance_key(self.name, ANY, WORKERS[self.name])
+               for q in self._queryables if q.key == shared]
+        return {"answer": [q.key for q in self._queryables] + own,
                 "subscribe": [s.key for s in self._subscriptions],
                 "publish": [p.key for p in self._publishers]}
 
@@ -293,8 +324,18 @@ class Service:
                                  f", or ${bus_config.CONNECT_ENV}, or ${bus_config.CONFIG_ENV})")
         parser.add_argument("--log-level", default="INFO",
                             choices=["DEBUG", "INFO", "WARNING", "ERROR"])
+        if self.name in WORKERS:
+            parser.add_argument("--worker", metavar="ID",
+                                help="this worker's id ([a-z0-9][a-z0-9-]{0,31}): it answers "
+                                     "on specrepair/%s/ID/v2/... too and is alive as "
+                                     "specrepair/alive/%s/ID" % (self.name, self.name))
         args = parser.parse_args(argv)
         configure_logging(args.log_level)
+        if getattr(args, "worker", None):
+            try:
+                self.instance = check_instance(args.worker)
+            except ValueError as exc:
+                parser.exit(2, f"{parser.prog}: --worker: {exc}\n")
         try:
             # The service's own credential (``common.credentials``) when the stack has made one.
             zconfig = bus_config.client_config(args.connect, identity=self.name)
@@ -320,7 +361,7 @@ class Service:
             # undeclared (closing their channels, which ends their workers) and the workers
             # joined, and only then are the publishers, which all of them may use, undeclared.
             for p in self._publishers:
-                p._publisher = stack.enter_context(
+                p._publisher = session if p.route is not None else stack.enter_context(
                     session.declare_publisher(p.key, **publisher_options(p.key)))
             stack.callback(self._forget_publishers)
             workers = stack.enter_context(_Threads(self.stopping))
@@ -329,14 +370,25 @@ class Service:
                 for k in range(getattr(entity, "workers", 1)):
                     workers.start(lambda e=entity, d=declared: e.serve(d.handler),
                                   f"{self.name}:{entity.key}" + (f"#{k}" if k else ""))
+            for entity in self._worker_queryables():
+                # the same handler on this worker's own key (the dialog's queries come there);
+                # the v1 key stays answered for tools (one worker of all answers it)
+                own = worker_key(self.name, self.instance)
+                declared = stack.enter_context(entity.declare(session, own))
+                for k in range(entity.workers):
+                    workers.start(lambda e=entity, d=declared: e.serve(d.handler),
+                                  f"{self.name}:{own}" + (f"#{k}" if k else ""))
             for handler in self._presence:
                 stack.enter_context(watch_presence(session, _guarded(handler)))
+            for handler in self._instances:
+                stack.enter_context(watch_instances(session, _guarded(handler)))
             for hook in self._on_start:
                 hook(session)
             loops = stack.enter_context(_Threads(self.stopping))
             for loop in self._background:
                 loops.start(lambda loop=loop: loop(self.stopping), f"{self.name}:{loop.__name__}")
-            stack.enter_context(session.liveliness().declare_token(alive_key(self.name)))
+            stack.enter_context(session.liveliness().declare_token(
+                alive_key(self.name, self.instance)))
             log.info("%s is up: %d queryable(s), %d subscription(s), %d publisher(s)", self.name,
                      len(self._queryables), len(self._subscriptions), len(self._publishers))
             self.ready.set()
@@ -352,10 +404,10 @@ class Service:
             p._publisher, p._closed = None, True
 
 
-def _guarded(handler: Callable[[str, bool], None]) -> Callable[[str, bool], None]:
-    def call(service: str, alive: bool) -> None:
+def _guarded(handler: Callable[..., None]) -> Callable[..., None]:
+    def call(*args: Any) -> None:
         try:
-            handler(service, alive)
+            handler(*args)
         except Exception:
             log.exception("presence handler %s failed", getattr(handler, "__name__", handler))
     return call

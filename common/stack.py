@@ -45,7 +45,7 @@ from common.config import (CONNECT_ENV, DEFAULT_ENDPOINT, TLS_CA_ENV, TLS_PROTOC
                            BusConfigError, Tls, check_listen, client_config, is_loopback,
                            protocol, router_document)
 from common.credentials import CredentialError
-from common.keys import SERVICES
+from common.keys import SERVICES, WORKERS, check_instance
 from common.paths import state_dir
 
 log = logging.getLogger(__name__)
@@ -197,16 +197,51 @@ def _tail(path: str, lines: int = 8) -> str:
     return ""
 
 
+def parse_workers(text: str) -> dict[str, int]:
+    """``synth=2,grounder=2`` as {service: count}; StackError naming what is wrong."""
+    counts: dict[str, int] = {}
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        name, _, count = item.partition("=")
+        name = name.strip()
+        if name not in WORKERS:
+            raise StackError(f"--workers: {name!r} does not run as workers (only "
+                             f"{' and '.join(WORKERS)} do)")
+        if not count.strip().isdigit() or not 1 <= int(count) <= 16:
+            raise StackError(f"--workers: {item!r}: give SERVICE=N with N from 1 to 16")
+        counts[name] = int(count)
+    return counts
+
+
+def worker_ids(count: int, prefix: str = "w") -> list[str]:
+    """The ids of ``count`` workers: ``w1``, ``w2``, ... (a joined machine's: ``b-w1``, ...)."""
+    ids = [f"{prefix}{n}" if prefix == "w" else f"{prefix}-w{n}" for n in range(1, count + 1)]
+    for worker in ids:
+        try:
+            check_instance(worker)
+        except ValueError as exc:
+            raise StackError(f"worker id: {exc}") from None
+    return ids
+
+
 class Stack:
     """Starts the router and the services as processes and stops them again."""
 
     def __init__(self, listen: str | Sequence[str] = DEFAULT_ENDPOINT,
                  services: Sequence[str] = SERVICES, *, tls: Tls | None = None,
                  recorded: bool = True, environ: Mapping[str, str] | None = None,
-                 web: tuple[str, int] | None = None):
+                 web: tuple[str, int] | None = None,
+                 workers: Mapping[str, int] | None = None, worker_prefix: str = "w"):
         unknown = sorted(set(services) - set(SERVICES))
         if unknown:
             raise StackError(f"unknown service(s) {', '.join(unknown)}; known: {', '.join(SERVICES)}")
+        # The grounder and synth run as workers with ids of their own (1 each unless told).
+        workers = dict(workers or {})
+        idle = sorted(set(workers) - set(services))
+        if idle:
+            raise StackError(f"--workers names {', '.join(idle)}, which this stack does not "
+                             f"start (--services)")
+        self.workers = {name: worker_ids(workers.get(name, 1), worker_prefix)
+                        for name in services if name in WORKERS}
         self.listen = [listen] if isinstance(listen, str) else list(listen)
         if not self.listen:
             raise StackError("the router needs an endpoint to listen on")
@@ -264,8 +299,8 @@ class Stack:
             wait_until(lambda: port_open(self.endpoint), timeout_s,
                        f"the router on {self.endpoint}", self._check_children)
             progress(f"router listening on {', '.join(self.listen)}")
-            for name in self.services:
-                self._spawn(name, [sys.executable, "-m", f"services.{name}"])
+            for name, argv in self.commands():
+                self._spawn(name, argv)
             self._save()
             self._wait_alive(timeout_s, progress)
             if self.web is not None:
@@ -288,6 +323,18 @@ class Stack:
         wait_until(lambda: port_open(f"tcp/{shown}"), timeout_s, f"the web page on {shown}",
                    self._check_children)
         progress(f"the web page is at http://{shown}")
+
+    def commands(self) -> list[tuple[str, list[str]]]:
+        """Each service process's name and command line: one per service, one per worker
+        (``synth-w2``: ``python -m services.synth --worker w2``)."""
+        commands = []
+        for name in self.services:
+            argv = [sys.executable, "-m", f"services.{name}"]
+            if name not in self.workers:
+                commands.append((name, argv))
+            for worker in self.workers.get(name, []):
+                commands.append((f"{name}-{worker}", [*argv, "--worker", worker]))
+        return commands
 
     def _spawn(self, name: str, argv: list[str]) -> None:
         log_path = self.logs / f"{name}.log"
@@ -321,10 +368,12 @@ class Stack:
     def _wait_alive(self, timeout_s: float, progress: Callable[[str], None]) -> None:
         with BusClient(client_config([self.endpoint], self._environ(),
                                      identity=credentials.CLI)) as client:
-            missing = set(self.services)
+            missing = {name for name, _ in self.commands()}
 
             def all_alive() -> bool:
-                alive = set(client.alive(timeout=0.5))
+                alive = set(client.alive(timeout=0.5)) - set(self.workers)
+                alive |= {f"{service}-{worker}" for service, ids in
+                          client.workers(timeout=0.5).items() for worker in ids}
                 for name in sorted(missing & alive):
                     progress(f"{name} is alive")
                 missing.difference_update(alive)
@@ -468,13 +517,14 @@ def free_endpoint() -> str:
 def local_stack(services: Sequence[str] = SERVICES, *,
                 environ: Mapping[str, str] | None = None,
                 progress: Callable[[str], None] = lambda line: None,
-                timeout_s: float = 60.0) -> Iterator[Stack]:
+                timeout_s: float = 60.0,
+                workers: Mapping[str, int] | None = None) -> Iterator[Stack]:
     """A stack of its own for the duration: the router on a free loopback port and
     ``services`` as processes, every one alive before this yields, all stopped on leaving.
     Not recorded, so ``down`` leaves it alone. ``environ`` (default this process's) is what its
     processes start from: ``SPECREPAIR_HOME`` says where its credentials, logs and sessions
     go. StackError if it cannot start."""
-    stack = Stack(free_endpoint(), services, recorded=False, environ=environ)
+    stack = Stack(free_endpoint(), services, recorded=False, environ=environ, workers=workers)
     stack.start(progress=progress, timeout_s=timeout_s)  # stops what it started if it fails
     try:
         yield stack

@@ -33,7 +33,8 @@ class DetachedStack:
 @contextmanager
 def detached_stack(home: str | Path, *, services: Sequence[str] | None = None,
                    timeout_s: float = 120, speech: bool = False,
-                   web: str | None = None) -> Iterator[DetachedStack]:
+                   web: str | None = None,
+                   extra: Sequence[str] = ()) -> Iterator[DetachedStack]:
     """``up --detach`` of ``services`` (default all) under ``SPECREPAIR_HOME=home``, the dialog
     silent unless ``speech``, the web page at ``web`` only (HOST:PORT); ``down`` on leaving."""
     endpoint = free_endpoint()
@@ -45,6 +46,7 @@ def detached_stack(home: str | Path, *, services: Sequence[str] | None = None,
     argv += ["--web", web] if web else ["--no-web"]
     if services is not None:
         argv += ["--services", ",".join(services)]
+    argv += list(extra)  # more of up's options (--workers ...)
     up = specrepair(*argv, env=env, timeout=timeout_s + 80)
     assert up.returncode == 0, up.stderr
     try:

@@ -105,7 +105,7 @@ class Attacker:
         forged = SessionResult(session_id=session_id, verdict="realizable", executed=True,
                                task_complete=True, final_world=FORGED_WORLD)
         for seq in range(3):
-            self.put(keys.SAY, sample_codec(keys.SAY).encode(Say(
+            self.put(keys.session_say(session_id), sample_codec(keys.SESSION_SAY).encode(Say(
                 session_id=session_id, kind="done", text=EVIL_TEXT, seq=seq, result=forged)))
 
     def forge_world(self, world: WorldState) -> None:
@@ -130,7 +130,7 @@ class Attacker:
         session_id = new_session_id("barrier")  # "yes" in a new session: no question yet
         self.put(keys.UTTERANCE, _raw_utterance(session_id=session_id, text="yes",
                                                 token=self.token))
-        self.monitor.next(lambda k, m: k == keys.SAY and m.session_id == session_id
+        self.monitor.next(lambda k, m: keys.template(k) == keys.SESSION_SAY and m.session_id == session_id
                           and m.text.startswith("There is no question"))
 
 
@@ -286,7 +286,7 @@ def test_the_monitor_never_sees_an_utterance_so_a_token_never_leaks(fast_stack):
         user.utter("yes")  # a session with no question: the dialog answers at once
         # The router sent the utterance on (to the dialog, and to the watcher if it could)
         # before the dialog's answer to it: once the answer is here, so would the utterance be.
-        watcher.monitor.next(lambda k, m: k == keys.SAY and m.session_id == user.session_id)
+        watcher.monitor.next(lambda k, m: keys.template(k) == keys.SESSION_SAY and m.session_id == user.session_id)
         assert keys.UTTERANCE not in watcher.monitor.keys_seen
 
 
@@ -309,7 +309,7 @@ def test_the_whole_stack_under_attack_completes_a_recorded_session_unchanged(tmp
                  "--instruction", INSTRUCTION, "--answer", "yes", "--out", str(out), "--json",
                  "--connect", endpoint, "--timeout", "600"],
                 env=env, text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-            prompt = attacker.monitor.next(lambda k, m: k == keys.SAY and m.kind == "prompt",
+            prompt = attacker.monitor.next(lambda k, m: keys.template(k) == keys.SESSION_SAY and m.kind == "prompt",
                                            timeout=300)
             attacker.answer_for(prompt.session_id, "no")
             attacker.forge_say(prompt.session_id)
@@ -331,11 +331,11 @@ def test_the_whole_stack_under_attack_completes_a_recorded_session_unchanged(tmp
             attacker.put(keys.UTTERANCE, _raw_utterance(
                 session_id=own, text=INSTRUCTION, scene="sorting-01", record=True,
                 out_dir=str(evil), token=attacker.token))
-            attacker.monitor.next(lambda k, m: k == keys.SAY and m.session_id == own
+            attacker.monitor.next(lambda k, m: keys.template(k) == keys.SESSION_SAY and m.session_id == own
                                   and m.kind == "prompt", timeout=300)
             attacker.put(keys.UTTERANCE, _raw_utterance(session_id=own, text="yes",
                                                         token=attacker.token))
-            done = attacker.monitor.next(lambda k, m: k == keys.SAY and m.session_id == own
+            done = attacker.monitor.next(lambda k, m: keys.template(k) == keys.SESSION_SAY and m.session_id == own
                                          and m.kind == "done", timeout=600)
     assert result["task_complete"] and result["executed"]
     assert msgspec.convert(result["final_world"], type=Scene) == real.final_world

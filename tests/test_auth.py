@@ -244,19 +244,20 @@ def test_the_command_line_sees_say_status_and_world_but_never_an_utterance(secur
             secure.client("cli") as observer, secure.client("perception") as perception:
         def echo(sample: zenoh.Sample) -> None:
             said = sample_codec(keys.UTTERANCE).decode(sample.payload.to_bytes())
-            dialog.session.put(keys.SAY, _encode(keys.SAY, Say(session_id=said.session_id,
-                                                               kind="info", text=said.text)))
+            dialog.session.put(keys.session_say(said.session_id), _encode(keys.SESSION_SAY, Say(
+                session_id=said.session_id, kind="info", text=said.text)))
         echoing = dialog.session.declare_subscriber(keys.UTTERANCE, echo)
         inbox = Inbox(observer, access.MONITOR_KEYEXPR)   # as `specrepair monitor` does
         _wait_matched(attacker, keys.UTTERANCE)
-        _wait_matched(dialog, keys.SAY)
-        attacker.session.put(keys.SAY, _encode(keys.SAY, FAKE_SAY))
+        _wait_matched(dialog, keys.session_say("s-2"))
+        attacker.session.put(keys.session_say(FAKE_SAY.session_id), _encode(keys.SESSION_SAY,
+                                                                            FAKE_SAY))
         attacker.session.put(keys.WORLD, _encode(keys.WORLD, FAKE_WORLD))
         attacker.session.put(keys.RGBD, b"\x00" * 64)
         attacker.session.put(keys.UTTERANCE, _encode(keys.UTTERANCE, Utterance(
             session_id="s-2", text="echo me", token="t" * 43)))
-        echoed = _encode(keys.SAY, Say(session_id="s-2", kind="info", text="echo me"))
-        assert inbox.until(keys.SAY, echoed) == []  # no fake, and no utterance (no token)
+        echoed = _encode(keys.SESSION_SAY, Say(session_id="s-2", kind="info", text="echo me"))
+        assert inbox.until(keys.session_say("s-2"), echoed) == []  # no fake, and no utterance (no token)
         world = _encode(keys.WORLD, msgspec.structs.replace(FAKE_WORLD, frame_seq=3))
         perception.session.put(keys.WORLD, world)
         assert inbox.until(keys.WORLD, world) == []

@@ -11,6 +11,7 @@ import pytest
 
 from common import messages
 from common.codec import Codec, DecodeError, reply_codec, request_codec, sample_codec
+from common import keys
 from common.keys import CONTRACTS, SERVICES, alive_key, contract, key
 from tests.message_examples import EXAMPLES
 
@@ -27,12 +28,22 @@ GARBAGE = [b"", b"\x00\xff\xfe", b"null", b"[]", b"{}", b'{"session_id": 5}', b"
 
 def test_every_key_has_the_design_shape():
     for k, c in CONTRACTS.items():
-        prefix, service, version, noun = k.split("/")
+        parts = k.split("/")
+        if parts[1:3] == ["dialog", "v2"]:  # a session's own say
+            assert k == keys.session_say("*") and c.owner == "dialog"
+            continue
+        if len(parts) == 5:  # one instance's: specrepair/<service>/*/v2/<noun>
+            prefix, service, instance, version, noun = parts
+            assert (prefix, instance, version) == ("specrepair", "*", "v2")
+            assert keys.instance_key(service, "*", noun) == k and c.owner == service
+            continue
+        prefix, service, version, noun = parts
         assert (prefix, version) == ("specrepair", "v1")
         assert service in SERVICES and c.owner == service
         assert key(service, noun) == k
     assert alive_key("synth") == "specrepair/alive/synth"
-    with pytest.raises(KeyError, match="not a specrepair v1 key"):
+    assert alive_key("synth", "w2") == "specrepair/alive/synth/w2"
+    with pytest.raises(KeyError, match="not a specrepair key"):
         contract("specrepair/synth/v1/nope")
     with pytest.raises(ValueError, match="unknown service"):
         key("planner", "plan")
@@ -110,7 +121,7 @@ def test_schema_snapshot():
 @pytest.mark.parametrize("name,key_name,role", [
     ("reply", "specrepair/grounder/v1/ground", "reply"),
     ("request", "specrepair/grounder/v1/ground", "request"),
-    ("say", "specrepair/dialog/v1/say", "publish"),
+    ("say", "specrepair/dialog/v2/session/cli-1/say", "publish"),
 ])
 def test_clarification_messages_round_trip(name, key_name, role):
     """A grounding that asks which object, the answer sent back, and the robot's question."""
@@ -138,3 +149,22 @@ def test_only_camera_and_live_view_frames_may_be_dropped_on_a_congested_link():
     dropped = [k for k in published
                if publisher_options(k)["congestion_control"] == zenoh.CongestionControl.DROP]
     assert sorted(dropped) == sorted([RGBD, VIEW])
+
+
+def test_instance_and_session_keys_find_their_contracts():
+    assert keys.instance_key("synth", "w2", "synthesize") == "specrepair/synth/w2/v2/synthesize"
+    assert contract("specrepair/synth/w2/v2/synthesize").request is messages.SynthRequest
+    assert contract("specrepair/dialog/v2/session/cli-abc_9/say").publish is messages.Say
+    assert keys.template("specrepair/grounder/b-1/v2/ground") == keys.WORKER_GROUND
+    assert keys.instance_of("specrepair/synth/w2/v2/synthesize") == "w2"
+    assert keys.alive_instance("specrepair/alive/synth/w2") == ("synth", "w2")
+    assert keys.alive_instance("specrepair/alive/dialog") == ("dialog", None)
+    assert keys.alive_service("specrepair/alive/grounder/w1") == "grounder"
+    assert keys.worker_key("synth", None) == keys.SYNTHESIZE
+    for bad in ("W1", "-w", "a" * 33, "w/1", "*", ""):
+        with pytest.raises(ValueError, match="bad instance id"):
+            keys.check_instance(bad)
+    with pytest.raises(ValueError, match="bad session id"):
+        keys.session_say("a/b")
+    with pytest.raises(KeyError):
+        contract("specrepair/synth/W2/v2/synthesize")

@@ -45,7 +45,7 @@ def test_a_flood_from_one_client_is_turned_away_and_the_next_person_goes_through
     says: queue.SimpleQueue = queue.SimpleQueue()
     flooded: set[str] = set()
     with BusClient(client_config([endpoint])) as flooder:
-        subscriber = flooder.subscribe(keys.SAY, lambda say: says.put(say)
+        subscriber = flooder.subscribe(keys.SESSION_SAY, lambda say: says.put(say)
                                        if say.session_id in flooded else None)
         publish = flooder.publisher(keys.UTTERANCE)
         for _ in range(FLOOD):

@@ -23,6 +23,8 @@ from tests.waiting import wait_for
 
 import msgspec
 
+# what up starts: the grounder and synth as one worker each, with ids of their own; the page
+PROCESSES = ["dialog", "grounder-w1", "perception", "robot", "router", "synth-w1", "web"]
 JUNK = [b"", b"\x00", b"null", b"[1,2]", b"{\"x\": 1", b"\xff" * 64, "€".encode(), b"{}" * 10]
 
 
@@ -40,10 +42,12 @@ def stack(tmp_path_factory):
 def test_up_brings_all_five_alive_and_says_where_logs_are(stack):
     endpoint, env, record, up = stack
     assert f"logs in {env['SPECREPAIR_HOME']}/logs" in up.stderr
-    assert sorted(p.name for p in record.processes) == sorted([*SERVICES, "router", "web"])
+    # the grounder and synth as one worker each, with ids of their own
+    assert sorted(p.name for p in record.processes) == PROCESSES
     status = specrepair("status", "--json", "--connect", endpoint, env=env)
     assert status.returncode == 0
-    assert json.loads(status.stdout) == {"alive": sorted(SERVICES)}
+    assert json.loads(status.stdout) == {"alive": sorted(SERVICES),
+                                         "workers": {"grounder": ["w1"], "synth": ["w1"]}}
     assert all(Path(p.log).is_file() for p in record.processes)
 
 
@@ -69,7 +73,8 @@ def test_up_made_the_credentials_private_and_the_router_wants_them(stack):
         BusClient(client_config([endpoint], {})).__enter__()
     elsewhere = dict(env, SPECREPAIR_HOME=str(home / "not-the-stack"))
     status = specrepair("status", "--json", "--connect", endpoint, env=elsewhere)
-    assert json.loads(status.stdout) == {"alive": []} and "not reachable" in status.stderr
+    assert json.loads(status.stdout) == {"alive": [], "workers": {}}
+    assert "not reachable" in status.stderr
     assert status.returncode == 1
 
 
@@ -112,7 +117,7 @@ def _record(env: dict) -> StackRecord:
                                type=StackRecord)
 
 
-@pytest.mark.parametrize("victim", ["grounder", "router"])
+@pytest.mark.parametrize("victim", ["grounder-w1", "router"])
 def test_a_process_killed_hard_is_restarted_and_everything_comes_alive_again(stack, victim):
     endpoint, env, _, _ = stack
     (before,) = [p for p in _record(env).processes if p.name == victim]
@@ -141,11 +146,11 @@ def test_down_stops_every_process_it_started_and_no_stack_of_one_command(stack):
         down = specrepair("down", "--json", env=env)
         assert all(is_running(r) for r, _ in own.processes)  # not the detached stack's
     assert down.returncode == 0
-    assert sorted(json.loads(down.stdout)["stopped"]) == sorted([*SERVICES, "router", "web"])
+    assert sorted(json.loads(down.stdout)["stopped"]) == PROCESSES
     wait_for(lambda: not any(is_running(p) for p in record.processes), what="every process to exit")
     assert not (Path(env["SPECREPAIR_HOME"]) / "run" / "stack.json").exists()
     status = specrepair("status", "--json", "--connect", endpoint, env=env)
-    assert json.loads(status.stdout) == {"alive": []} and status.returncode == 1
+    assert json.loads(status.stdout) == {"alive": [], "workers": {}} and status.returncode == 1
     assert json.loads(specrepair("down", "--json", env=env).stdout) == {"stopped": []}
 
 

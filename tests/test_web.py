@@ -152,7 +152,7 @@ def test_specrepair_web_refuses_a_non_loopback_address_in_one_line():
 
 def test_the_web_identity_may_only_talk_hear_watch_and_fetch_its_recordings():
     assert access.grants("web") == {"publish": [keys.UTTERANCE],
-                                    "subscribe": sorted([keys.SAY, keys.VIEW]),
+                                    "subscribe": sorted([keys.SESSION_SAY, keys.VIEW]),
                                     "answer": [], "ask": [keys.RECORDING]}
     assert ("ingress", "liveliness_token") not in access.permissions("web")
     assert ("ingress", "declare_subscriber") not in {

@@ -36,7 +36,7 @@ def run_bench(out: Callable[[str], None] = print, *, endpoint: str | None = None
             _session(talk, timeout=120.0)
             says: queue.SimpleQueue = queue.SimpleQueue()
             flooded_ids: set[str] = set()
-            subscriber = flooder.subscribe(keys.SAY, lambda say: says.put(say)
+            subscriber = flooder.subscribe(keys.SESSION_SAY, lambda say: says.put(say)
                                            if say.session_id in flooded_ids else None)
             with DialogClient(flooder, new_session_id("bench")) as probe:
                 probe.wait_for_dialog(timeout=30.0)

@@ -23,7 +23,7 @@ from common.client import BusClient, Unreachable
 from common.codec import DecodeError, sample_codec
 from common.config import BusConfigError, client_config
 from common.credentials import CLI
-from common.keys import ALIVE_ALL, CONTRACTS, PREFIX
+from common.keys import ALIVE_ALL, CONTRACTS, PREFIX, template
 from services.cli.errors import CommandError
 from services.cli.output import add_bus_arguments
 
@@ -78,13 +78,13 @@ def format_sample(key: str, payload: bytes, kind: str = "put") -> str:
     now = datetime.datetime.now().strftime("%H:%M:%S.%f")[:-3]
     if key.startswith(f"{PREFIX}/alive/"):
         body = "gone" if kind == "delete" else "alive"
-    elif key in CONTRACTS and CONTRACTS[key].publish is not None:
+    elif template(key) in CONTRACTS and CONTRACTS[template(key)].publish is not None:
         try:
             body = summarize(sample_codec(key).decode(payload))
         except DecodeError as exc:
             body = f"UNDECODABLE: {exc.reason}"
     else:
-        body = f"<{len(payload)} bytes, not a specrepair v1 key>"
+        body = f"<{len(payload)} bytes, not a specrepair key>"
     line = f"{now} {key} {body}"
     return line if len(line) <= MAX_LINE else line[: MAX_LINE - 3] + "..."
 

@@ -17,7 +17,7 @@ from common import credentials
 from common.client import BusClient, Unreachable
 from common.config import (DEFAULT_ENDPOINT, TLS_CERT_ENV, TLS_KEY_ENV, BusConfigError,
                            check_listen, client_config, router_config, tls_settings)
-from common.keys import SERVICES
+from common.keys import SERVICES, WORKERS
 from common import stack
 from services.cli.errors import CommandError
 from services.cli.output import add_bus_arguments, print_json
@@ -44,6 +44,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     help=f"where the web page is served (default {DEFAULT_WEB}; loopback only; "
                          f"not started when the address is in use)")
     up.add_argument("--no-web", action="store_true", help="do not start the web page")
+    up.add_argument("--workers", default="", metavar="SERVICE=N,...",
+                    help="how many workers of the grounder and synth to start, e.g. "
+                         "synth=2,grounder=2 (default 1 each; the dialog spreads its queries "
+                         "over the live ones)")
     up.add_argument("--timeout", type=float, default=60.0,
                     help="seconds to wait for everything to come alive (default 60)")
     up.add_argument("--background", action="store_true", help=argparse.SUPPRESS)  # --detach's
@@ -153,10 +157,14 @@ def run_up(args: argparse.Namespace) -> int:
     services = [s.strip() for s in args.services.split(",") if s.strip()]
     listen, tls = _listening(args)
     web = _web_address(args)
+    try:
+        workers = stack.parse_workers(args.workers)
+    except stack.StackError as exc:
+        raise CommandError(str(exc)) from None
     if args.detach:
         return _up_detached(args)
     try:
-        local = stack.Stack(listen, services, tls=tls, web=web)
+        local = stack.Stack(listen, services, tls=tls, web=web, workers=workers)
         stop = _stop_on_signals()
         local.start(timeout_s=args.timeout, progress=_progress)
     except stack.StackError as exc:
@@ -181,7 +189,7 @@ def _up_detached(args: argparse.Namespace) -> int:
     if existing:
         raise CommandError(existing, status=1)
     argv = [sys.executable, "-m", "services.cli", "up", "--background", "--services", args.services,
-            "--timeout", f"{args.timeout:g}"]
+            "--workers", args.workers, "--timeout", f"{args.timeout:g}"]
     argv += ["--no-web"] if args.no_web else ["--web", args.web]
     for endpoint in args.listen or []:
         argv += ["--listen", endpoint]
@@ -248,17 +256,20 @@ def run_status(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     try:
         with BusClient(zconfig) as client:
-            alive = client.alive()
+            alive, workers = client.alive(), client.workers()
     except Unreachable as exc:
         _progress(f"specrepair status: the router is not reachable ({exc}); nothing is alive")
-        alive, reachable = [], False
+        alive, workers, reachable = [], {}, False
     else:
         reachable = True
+    workers = {name: ids for name, ids in workers.items() if name in WORKERS}
     if args.json:
-        print_json({"alive": alive})
+        print_json({"alive": alive, "workers": workers})
     else:
         for name in SERVICES:
-            print(f"{name:<11} {'alive' if name in alive else 'down'}")
+            ids = workers.get(name)
+            print(f"{name:<11} {'alive' if name in alive else 'down'}"
+                  + (f" (workers {', '.join(ids)})" if ids else ""))
     # 0 only when the whole stack is up: a script can wait on it.
     down = [s for s in SERVICES if s not in alive]
     if reachable and down:

@@ -4,7 +4,7 @@ Interface (docs/keys.md):
 
 - subscribes ``specrepair/dialog/v1/utterance`` (Utterance) and ``specrepair/robot/v1/status``
   (RobotStatus, routed to the session whose run it is);
-- publishes ``specrepair/dialog/v1/say`` (Say: text, the WAV of it, and at the end the
+- publishes each session's ``specrepair/dialog/v2/session/<id>/say`` (Say: text, the WAV of it, and at the end the
   SessionResult; a ``prompt`` carries its ``clarification`` when it asks which object a phrase
   means, its ``assumption`` when it is a yes/no question);
 - requests ``specrepair/robot/v1/scene``, ``specrepair/perception/v1/world``,
@@ -64,6 +64,7 @@ from services.dialog.admission import Admission, AdmissionLimits
 from services.dialog.loop import Session
 from services.dialog.ownership import may_speak, token_digest
 from services.dialog.store import SessionStore, StoreError
+from services.dialog.workers import NOBODY, Workers
 
 log = logging.getLogger(__name__)
 
@@ -112,6 +113,7 @@ class Dialog:
         self._scheduled: dict[str, Call] = {}  # session id -> its call waiting for a retry
         self._not_saved: dict[str, str] = {}   # session id -> why a record could not be stored
         self.admission = Admission(admission)
+        self.workers = Workers()  # the grounder's and synth's live workers, queries in flight
         self._last_busy: dict[str, float] = {}  # sender -> when it was last told "busy"
         self._later(self._sweep_every(), ev.Sweep())
 
@@ -136,6 +138,11 @@ class Dialog:
     def presence(self, service: str, alive: bool) -> None:
         """A service's liveliness token appeared (``alive``) or went away."""
         self._events.put(ev.Presence(service, alive))
+
+    def worker_presence(self, service: str, worker: str | None, alive: bool) -> None:
+        """One worker's token (of a service that runs as several) appeared or went away."""
+        if service in keys.WORKERS:
+            self.workers.seen(service, worker, alive)
 
     # --- the worker ---------------------------------------------------------------------
 
@@ -443,7 +450,10 @@ class Dialog:
                 raise NoReply("the dialog is not connected to the bus yet")
             if call.service in self.lost:
                 raise NoReply(f"the {call.service} is not on the bus")
-            reply = self.request(call.key, call.request, call.timeout_s)
+            if call.service in keys.WORKERS and self.workers.known(call.service):
+                reply = self._spread(session_id, call)
+            else:
+                reply = self.request(call.key, call.request, call.timeout_s)
         except NoReply:
             self._events.put(ev.NoReply(session_id, call.id))
         except RemoteError as exc:
@@ -455,6 +465,33 @@ class Dialog:
                 service=call.service)))
         else:
             self._events.put(ev.Replied(session_id, call.id, reply))
+
+    def _spread(self, session_id: str, call: Call) -> Any:
+        """The call on one live worker of its service, least in flight first; once more on
+        another when that one is lost mid-query (no reply, back before the time limit: its
+        process or machine went away), saying so in the log."""
+        tried: list[str | None] = []
+        while True:
+            worker = self.workers.pick(call.service, avoid=tried)
+            if worker is NOBODY:
+                raise NoReply(f"no {call.service} worker is on the bus")
+            started = time.monotonic()
+            self.workers.begin(call.service, worker)
+            try:
+                return self.request(keys.worker_key(call.service, worker), call.request,
+                                    call.timeout_s)
+            except NoReply:
+                early = time.monotonic() - started < 0.9 * call.timeout_s
+                if tried or not (early or not self.workers.alive(call.service, worker)):
+                    raise
+                tried.append(worker)
+                others = [w for w in self.workers.live(call.service) if w not in tried]
+                log.warning("the %s worker %s was lost mid-query of session %s; %s",
+                            call.service, worker or "(without an id)", session_id,
+                            f"asking {_named(others[0])} instead" if others
+                            else "no other worker to ask")
+            finally:
+                self.workers.end(call.service, worker)
 
     def _record(self, session_id: str, record: Record) -> None:
         if self.store is None:
@@ -498,6 +535,10 @@ class Dialog:
                 self.publish(say if wav is None else _with_wav(say, wav))
             except Exception:
                 log.exception("could not publish a say of %s", say.session_id)
+
+
+def _named(worker: str | None) -> str:
+    return worker or "the one without an id"
 
 
 def _with_wav(say: Say, wav: bytes) -> Say:
@@ -550,7 +591,8 @@ def build(*, speech: bool | None = None, store: SessionStore | None = None,
     start."""
     service = Service("dialog", description="specrepair dialog: the interaction loop, prompts, "
                                             "speech in and out")
-    publish_say = service.publisher(keys.SAY)
+    publish_say = service.publisher(keys.SESSION_SAY,
+                                    route=lambda say: keys.session_say(say.session_id))
     speaking = _speech_enabled() if speech is None else speech
     dialog = Dialog(None, publish_say, store=store, speak=_speak if speaking else None,
                     transcribe=_transcribe, limits=limits, admission=admission)
@@ -567,6 +609,10 @@ def build(*, speech: bool | None = None, store: SessionStore | None = None,
     @service.presence
     def on_presence(name: str, alive: bool) -> None:
         dialog.presence(name, alive)
+
+    @service.instance_presence
+    def on_worker(name: str, worker: str | None, alive: bool) -> None:
+        dialog.worker_presence(name, worker, alive)
 
     @service.on_start
     def started(session: zenoh.Session) -> None:

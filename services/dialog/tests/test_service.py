@@ -83,7 +83,7 @@ class Listener:
     def __init__(self, client: BusClient, session_id: str):
         self.session_id = session_id
         self.says: queue.Queue[Say] = queue.Queue()
-        self.subscriber = client.subscribe(keys.SAY, self._on_say)
+        self.subscriber = client.subscribe(keys.session_say(session_id), self._on_say)
         self.send = client.publisher(keys.UTTERANCE)
 
     def _on_say(self, say: Say) -> None:
