@@ -9,7 +9,8 @@ A file is written into a new file of its own (``O_CREAT | O_EXCL | O_NOFOLLOW``,
 the umask allows) in the same directory and then renamed over the name, so nothing already
 there is ever opened: a symlink planted in a shared directory is not followed, a FIFO does not
 block, a hard link to someone's file is not written through. A symlink, FIFO, device or
-directory in the way is refused in one line rather than replaced.
+directory in the way is refused in one line rather than replaced, and so is a path through a
+symlink that another user planted in a shared sticky directory (``refuse_planted_links``).
 """
 
 from __future__ import annotations
@@ -84,6 +85,7 @@ class OutputDirectory:
 
     def __init__(self, path: str | Path, *, create: bool = True):
         self.path = Path(path)
+        refuse_planted_links(self.path)
         if create:
             try:
                 self.path.mkdir(parents=True, exist_ok=True)
@@ -192,6 +194,28 @@ class _NewFile:
             os.unlink(self.temporary, dir_fd=self.directory.fd)
         except OSError:
             pass
+
+
+def refuse_planted_links(path: Path) -> None:
+    """Refuse a path through a symlink that another user put in a shared sticky directory (such
+    as /tmp), as the kernel's ``protected_symlinks`` does where it is on (it is off on some
+    systems): a planted ``/tmp/out -> ~victim/docs`` would have the files written among the
+    victim's. A symlink of one's own, or of the directory's owner, is followed."""
+    for prefix in [*reversed(path.parents), path]:
+        if str(prefix) in (".", "/", ""):
+            continue
+        try:
+            link = os.lstat(prefix)
+            if not stat.S_ISLNK(link.st_mode):
+                continue
+            parent = os.stat(prefix.parent)
+        except OSError:
+            return   # (what is missing is made, or refused, by the caller)
+        shared = parent.st_mode & stat.S_ISVTX and parent.st_mode & stat.S_IWOTH
+        if shared and link.st_uid not in (os.geteuid(), parent.st_uid):
+            raise InTheWay(f"cannot write into {_shown(path)}: {_shown(prefix)} is a"
+                                  f" symbolic link another user put in the shared directory"
+                                  f" {_shown(prefix.parent)}")
 
 
 def write_file(path: str | Path, data: bytes | str, *, mode: int = 0o666) -> Path:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import cv2
 import numpy as np
@@ -41,3 +42,17 @@ def test_scenes_refuses_a_png_without_a_scene_and_an_unknown_scene_in_one_line(c
     assert main(["scenes", "no-such-scene"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(line.startswith("specrepair scenes: ") for line in err)
+
+
+def test_scenes_png_is_never_written_through_a_symlink_or_into_a_fifo(tmp_path, capsys):
+    # found as a stranger: `scenes --png` wrote with a plain open, through a symlink planted
+    # in the way (overwriting its target) and into a FIFO (blocking until someone read it)
+    victim = tmp_path / "victim.txt"
+    victim.write_text("the victim's own words\n")
+    (tmp_path / "link.png").symlink_to(victim)
+    os.mkfifo(tmp_path / "fifo.png")
+    for name in ("link.png", "fifo.png"):
+        assert main(["scenes", "sorting-01", "--png", str(tmp_path / name)]) == 2
+        err = capsys.readouterr().err
+        assert err.strip().count("\n") == 0 and "is in the way" in err, err
+    assert victim.read_text() == "the victim's own words\n"

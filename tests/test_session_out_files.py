@@ -138,3 +138,31 @@ def test_synth_strategy_out_is_not_written_through_a_symlink(tmp_path, capsys):
     (tmp_path / "strategy.json").unlink()
     assert main(["synth", str(spec), "--strategy", str(tmp_path / "strategy.json")]) == 0
     assert json.loads((tmp_path / "strategy.json").read_text())["states"]
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="needs root to give a symlink another owner")
+def test_a_directory_symlink_another_user_planted_in_a_shared_directory_is_not_followed(
+        stack, tmp_path, capsys):  # noqa: F811
+    """Found as a stranger: ``--out /tmp/out`` where another user had made ``/tmp/out`` a
+    symlink to the victim's folder wrote the report among the victim's files, replacing theirs
+    (where the kernel's protected_symlinks is off, as here)."""
+    shared = shared_directory(tmp_path)
+    victims = tmp_path / "victims-folder"
+    victims.mkdir()
+    (victims / "report.html").write_text("the victim's own report\n")
+    planted = shared / "out"
+    planted.symlink_to(victims)
+    os.lchown(planted, 65534, 65534)   # another user's
+    status = main(session_out(stack, planted))
+    err = capsys.readouterr().err
+    assert status == 2 and err.strip().count("\n") == 0, err
+    assert "is a symbolic link another user put in the shared directory" in err
+    spec = tmp_path / "tiny.structuredslugs"
+    spec.write_text("[INPUT]\nx\n[OUTPUT]\ny\n[SYS_TRANS]\ny' <-> x'\n")
+    assert main(["synth", str(spec), "--strategy", str(planted / "report.html")]) == 2
+    assert "another user put in the shared directory" in capsys.readouterr().err
+    assert os.listdir(victims) == ["report.html"]
+    assert (victims / "report.html").read_text() == "the victim's own report\n"
+    os.lchown(planted, os.geteuid(), os.getegid())   # one's own symlink is followed
+    assert main(["synth", str(spec), "--strategy", str(planted / "controller.json")]) == 0
+    assert (victims / "controller.json").is_file()

@@ -55,7 +55,10 @@ def render_png(scene: Scene, path: Path) -> None:
         picture = scene_png(scene)
     except RuntimeError as exc:  # no GL here
         raise CommandError(f"cannot render scene {scene.name!r}: {exc}", status=1) from None
-    try:
-        path.write_bytes(picture)
-    except OSError as exc:
+    from common.files import InTheWay, OutputFileError, write_file
+    try:   # never through a symlink or into a FIFO planted in the way (common.files)
+        write_file(path, picture)
+    except InTheWay as exc:
+        raise CommandError(f"--png: {exc}") from None
+    except (OutputFileError, OSError) as exc:
         raise CommandError(f"cannot write --png {path}: {exc}", status=1) from None

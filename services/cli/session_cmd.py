@@ -193,9 +193,10 @@ def _ask(question: Question) -> str:
 def _out_dir(path: str) -> Path:
     """``--out DIR``, made if missing and checked before the session starts: nothing but a
     regular file in the way of the files it will hold (status 2, one line)."""
-    from common.files import InTheWay, OutputDirectory, OutputFileError
-    out = Path(path).resolve()
+    from common.files import InTheWay, OutputDirectory, OutputFileError, refuse_planted_links
     try:
+        refuse_planted_links(Path(path))   # (before resolving: a planted link is not followed)
+        out = Path(path).resolve()
         with OutputDirectory(out) as directory:
             directory.check_in_the_way(*OUT_FILES)
     except InTheWay as exc:
