@@ -59,6 +59,19 @@ def residents(run: Path) -> list[int]:
     return [pid for pid in found if _parent(pid) not in found]
 
 
+def stop(pid: int, timeout: float = 30.0) -> None:
+    """SIGSTOP ``pid`` and wait until the kernel shows it stopped (delivery is asynchronous: a
+    busy machine may not have stopped it yet when kill returns)."""
+    os.kill(pid, signal.SIGSTOP)
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        if state in ("T", "t"):
+            return
+        time.sleep(0.01)
+    raise AssertionError(f"process {pid} did not stop")
+
+
 def _parent(pid: int) -> int:
     try:
         return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])

@@ -15,7 +15,7 @@ import pytest
 from services.cli import launcher
 from services.cli import resident
 from tests.residents import (SLOW, SPEC, environment, kill_the_command_midway,
-                            residents, serve_with_packages, socket_of, synth,
+                            residents, serve_with_packages, socket_of, stop, synth,
                             upgrade, verdict_without_time, wait_for_resident)
 
 # (CI installs a compiler and sets SPECREPAIR_REQUIRE_COMPILER: there these tests must run)
@@ -167,7 +167,7 @@ def test_no_resident_off_or_an_unsafe_directory_leave_it_to_python(built, env):
 def test_a_resident_that_does_not_answer_is_passed_over_for_good(built, env):
     started_resident(env)
     [pid] = residents(Path(env["XDG_RUNTIME_DIR"]))
-    os.kill(pid, signal.SIGSTOP)
+    stop(pid)
     try:
         done = run(built["fake_quick"], env, "synth", SPEC)
     finally:

@@ -16,7 +16,7 @@ import pytest
 from services.cli import resident, resident_server
 from tests.residents import (ASK, ROOT, SLOW, SPEC, ask, environment, socket_of,
                             kill_the_command_midway, residents,
-                            serve_with_packages, synth, upgrade,
+                            serve_with_packages, stop, synth, upgrade,
                             verdict_without_time, wait_for_resident)
 
 
@@ -141,7 +141,7 @@ def test_a_resident_that_does_not_answer_is_passed_over(env):
     synth(env, SPEC)
     wait_for_resident(env)
     [pid] = residents(Path(env["XDG_RUNTIME_DIR"]))
-    os.kill(pid, signal.SIGSTOP)
+    stop(pid)
     try:
         done = ask(env, SPEC, answer_s=0.5)
     finally:
