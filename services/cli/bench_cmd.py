@@ -64,6 +64,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="speech: N instructions per voice (default 40)")
     speech.add_argument("--no-listen", action="store_true",
                         help="speech: do not time `specrepair listen`")
+    speech.add_argument("--noise", default="", metavar="N1,N2",
+                        help="speech: measure in noise instead of tuning: pink, babble "
+                             "(comma-separated), with --snr; the quiet case first in the same run")
+    speech.add_argument("--snr", default="", metavar="DB1,DB2",
+                        help="speech --noise: the signal-to-noise ratios in dB (default 20,10,5)")
     parser.set_defaults(func=run)
 
 
@@ -89,6 +94,21 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError("--limit must be a positive number of instructions")
     if args.thresholds and args.no_tune:
         raise CommandError("--thresholds tunes the thresholds: not with --no-tune")
+    noise = None
+    if args.noise or args.snr:
+        from services.cli import speech_noise
+        if not args.noise:
+            raise CommandError("--snr is an option of --noise")
+        if args.save_settings or args.thresholds:
+            raise CommandError("--noise measures the packaged settings: not with "
+                               "--save-settings or --thresholds")
+        try:
+            noise = (speech_noise.parse_noises(args.noise),
+                     speech_noise.parse_snrs(args.snr or "20,10,5"))
+        except ValueError as exc:
+            raise CommandError(str(exc)) from None
+        if names != ["speech"]:
+            raise CommandError("--noise is an option of 'speech' alone")
     results: dict[str, object] = {}
     for name in names:
         module_name, what = BENCHMARKS[name]
@@ -101,6 +121,16 @@ def run(args: argparse.Namespace) -> int:
             _progress(f"{name}: not available yet ({module_name} does not exist)")
             continue
         _progress(f"== bench {name}: {what}")
+        if name == "speech" and noise is not None:
+            from services.cli.bench_speech_noise import run_noise_bench
+            try:
+                results[name] = run_noise_bench(
+                    _progress, noise[0], noise[1],
+                    voices=[v for v in args.voices.split(",") if v] or None,
+                    limit=args.limit or None)
+            except ValueError as exc:
+                raise CommandError(str(exc)) from None
+            continue
         if name == "speech":
             options = {"save_settings": args.save_settings, "tune_settings": not args.no_tune,
                        "thresholds": args.thresholds,

@@ -1,0 +1,102 @@
+"""The noise of ``bench speech --noise``: pink noise shaped as 1/f, babble of other voices, mixed
+under speech at the signal-to-noise ratio asked for; bad options refused in one line."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from common.vad import wav_bytes
+from services.cli import speech_noise
+from services.dialog.audio import SAMPLE_RATE, pcm16k
+
+
+def _tone_speech(seconds: float = 1.5) -> bytes:
+    """A 'voice': a tone that comes and goes (syllables), with pauses."""
+    t = np.arange(int(seconds * SAMPLE_RATE)) / SAMPLE_RATE
+    envelope = (np.sin(2 * np.pi * 3 * t) > 0).astype(float)
+    x = 6000 * envelope * np.sin(2 * np.pi * 220 * t)
+    return wav_bytes(x.astype(np.int16).tobytes())
+
+
+def _floats(wav: bytes) -> np.ndarray:
+    return np.frombuffer(pcm16k(wav), dtype=np.int16).astype(np.float64)
+
+
+def test_pink_noise_falls_as_one_over_f_and_is_the_same_for_the_same_key():
+    x = speech_noise.pink(SAMPLE_RATE * 4, seed=7)
+    power = np.abs(np.fft.rfft(x)) ** 2
+    freqs = np.fft.rfftfreq(len(x), 1 / SAMPLE_RATE)
+
+    def band(lo, hi):
+        return power[(freqs >= lo) & (freqs < hi)].mean()
+
+    # an octave up, half the power: 3 dB per octave
+    for lo in (200, 800, 3200):
+        ratio_db = 10 * np.log10(band(lo, 1.2 * lo) / band(2 * lo, 2.4 * lo))
+        assert 2.0 < ratio_db < 4.0
+    assert np.sqrt(np.mean(x ** 2)) == pytest.approx(1.0)
+    assert np.array_equal(x, speech_noise.pink(SAMPLE_RATE * 4, seed=7))
+    assert not np.array_equal(x, speech_noise.pink(SAMPLE_RATE * 4, seed=8))
+
+
+@pytest.mark.parametrize("snr", [20.0, 10.0, 5.0])
+def test_noise_goes_under_the_speech_at_the_snr_asked_for(snr):
+    speech = _tone_speech()
+    mixed = _floats(speech_noise.mix(speech, "pink", snr, "k"))
+    clean = _floats(speech)
+    lead = int(speech_noise.LEAD_S * SAMPLE_RATE)
+    assert len(mixed) == len(clean) + 2 * lead      # the noise before and after the speech
+    noise = mixed - np.concatenate([np.zeros(lead), clean, np.zeros(lead)])
+    measured = 20 * np.log10(speech_noise._active_rms(clean) / np.sqrt(np.mean(noise ** 2)))
+    assert measured == pytest.approx(snr, abs=0.3)
+    assert speech_noise.mix(speech, "pink", snr, "k") == speech_noise.mix(speech, "pink", snr, "k")
+
+
+def test_babble_is_the_other_voices_talking_at_once():
+    talked = []
+
+    def talk(k, sentence):
+        talked.append((k, sentence))
+        return _tone_speech(1.0 + 0.1 * k)
+
+    x = speech_noise.babble(SAMPLE_RATE * 3, seed=1, talk=talk)
+    assert {k for k, _ in talked} == set(range(speech_noise.BABBLE_TALKERS))
+    assert {s for _, s in talked} <= set(speech_noise.BABBLE_SENTENCES)
+    assert np.sqrt(np.mean(x ** 2)) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="babble needs voices"):
+        speech_noise.mix(_tone_speech(), "babble", 10, "k")
+    assert speech_noise.babble_talkers(["a", "b", "c"], "b") == ["a", "c"]
+
+
+def test_the_babble_says_nothing_for_the_robot():
+    from services.dialog.hypotheses import grounds
+    from services.grounder.core import ground
+    from services.grounder.corpus import corpus_scene
+    scene = corpus_scene("sorting-01")
+    for sentence in speech_noise.BABBLE_SENTENCES:
+        assert not grounds(ground(sentence, scene)), sentence
+
+
+def test_noises_and_snrs_are_read_or_refused():
+    assert speech_noise.parse_noises("pink, babble") == ["pink", "babble"]
+    assert speech_noise.parse_snrs("20,10,5") == [20.0, 10.0, 5.0]
+    for bad in ("", "fan", "pink,fan"):
+        with pytest.raises(ValueError, match="--noise"):
+            speech_noise.parse_noises(bad)
+    for bad in ("", "loud", "100"):
+        with pytest.raises(ValueError, match="--snr"):
+            speech_noise.parse_snrs(bad)
+
+
+@pytest.mark.parametrize("args, says", [(["--noise", "fan"], "--noise"),
+                                        (["--snr", "10"], "--snr"),
+                                        (["--noise", "pink", "--snr", "x"], "--snr")])
+def test_the_bench_refuses_bad_noise_options_in_one_line(args, says):
+    run = subprocess.run([sys.executable, "-m", "services.cli", "bench", "speech", *args],
+                         capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2
+    assert run.stderr.strip().count("\n") == 0 and says in run.stderr
