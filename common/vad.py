@@ -4,9 +4,15 @@
 it did) in any block size and says when the utterance is over: after ``end_silence_s`` of
 silence that follows speech, after ``max_s`` in all, or, when nobody spoke, after
 ``no_speech_s``. A frame (30 ms) is speech when pocketsphinx's voice activity detector (WebRTC's)
-says so *and* it is louder than the noise floor heard so far (an energy gate, so that steady
-hum or digital near-silence never counts). The utterance kept starts ``preroll_s`` before the
-first speech, so the first consonant is not cut. Pure: no devices, no threads.
+says so *and* it stands out of the noise floor: ``start_db`` above it to start an utterance,
+``keep_db`` above it to go on. WebRTC's detector alone calls a fan's hum or other people
+talking speech; the floor is what makes it work in steady noise. The floor is the median level
+of the frames before the utterance that were not speech (the last three seconds of them), but
+never more than ``floor_spread_db`` above the quietest fifth of all of them (someone who speaks
+at once, before any noise was heard); it holds while the utterance goes on. The first ``calibrate_s`` only listen to the noise. An utterance
+ends when no more than ``end_blips`` frames of the last ``end_silence_s`` (and that many frames
+more) were speech (a word from the people behind does not keep it open). The utterance kept starts ``preroll_s`` before
+the first speech, so the first consonant is not cut. Pure: no devices, no threads.
 
 In ``common`` because both sides use it: the dialog to hear a recording, a front end to end a
 microphone recording (``specrepair chat --mic``); ``wav_bytes`` makes the WAV either sends.
@@ -37,7 +43,11 @@ class VadSettings:
     max_s: float = 15.0
     no_speech_s: float = 8.0
     min_rms: float = 120.0         # never speech below this (of 32768)
-    floor_factor: float = 2.5      # speech is this much louder than the noise floor
+    start_db: float = 9.0          # a frame this far above the noise floor can start speech
+    keep_db: float = 6.0           # and this far above it, goes on being speech
+    floor_spread_db: float = 6.0
+    calibrate_s: float = 0.15
+    end_blips: int = 2
     aggressiveness: int = 1        # WebRTC's mode, 0 (loose) to 3 (strict)
 
 
@@ -45,10 +55,13 @@ class UtteranceDetector:
     """Feed audio with ``feed``; ``done`` turns true when the utterance is over, and
     ``utterance()`` is its PCM (b"" when nobody spoke)."""
 
-    def __init__(self, settings: VadSettings = VadSettings()):
+    def __init__(self, settings: VadSettings = VadSettings(), floor_db: float | None = None):
+        """``floor_db``: the noise floor when it is known beforehand (a whole recording's:
+        ``recording_floor_db``); then nothing is spent listening to the noise first."""
         import pocketsphinx
 
         self.settings = settings
+        self._floor_db = floor_db
         self._vad = pocketsphinx.Vad(settings.aggressiveness, SAMPLE_RATE, FRAME_S)
         if self._vad.frame_bytes != FRAME_BYTES:
             raise RuntimeError(f"unexpected VAD frame size {self._vad.frame_bytes}")
@@ -58,7 +71,10 @@ class UtteranceDetector:
         self._window: collections.deque[bool] = collections.deque(
             maxlen=max(1, round(settings.start_window_s / FRAME_S)))
         self._kept: list[bytes] = []
-        self._levels: list[float] = []
+        self._levels: collections.deque[float] = collections.deque(maxlen=100)   # dB, all
+        self._noise: collections.deque[float] = collections.deque(maxlen=100)    # dB, not speech
+        self._recent: collections.deque[bool] = collections.deque(
+            maxlen=max(1, round(settings.end_silence_s / FRAME_S) + settings.end_blips))
         self._frames = 0
         self._silent_run = 0
         self.started = False
@@ -104,8 +120,9 @@ class UtteranceDetector:
                 self.done, self.reason = True, "nobody spoke"
             return
         self._kept.append(frame)
+        self._recent.append(speech)
         self._silent_run = 0 if speech else self._silent_run + 1
-        if self._silent_run * FRAME_S >= s.end_silence_s:
+        if len(self._recent) == self._recent.maxlen and sum(self._recent) <= s.end_blips:
             # Keep a little of the pause; the rest is silence the decoder does not need.
             drop = max(0, self._silent_run - round(0.3 / FRAME_S))
             if drop:
@@ -115,18 +132,31 @@ class UtteranceDetector:
             self.done, self.reason = True, f"{s.max_s:g} s limit"
 
     def _is_speech(self, frame: bytes) -> bool:
+        s = self.settings
         rms = _rms(frame)
-        floor = self._noise_floor()
-        self._levels.append(rms)
-        if rms < max(self.settings.min_rms, self.settings.floor_factor * floor):
+        level = 20 * math.log10(max(rms, 1.0))
+        floor = self.noise_floor_db()
+        if not self.started:
+            self._levels.append(level)
+        if self._floor_db is None and self._frames * FRAME_S <= s.calibrate_s:
+            self._noise.append(level)
             return False
-        return bool(self._vad.is_speech(frame))
+        margin = s.keep_db if self.started else s.start_db
+        loud = rms >= s.min_rms and level >= floor + margin
+        speech = loud and bool(self._vad.is_speech(frame))
+        if not speech and not self.started:   # the floor is the one heard before the speech
+            self._noise.append(level)
+        return speech
 
-    def _noise_floor(self) -> float:
-        """The level of the quietest tenth of the frames heard so far (0 before any)."""
-        if len(self._levels) < 5:
+    def noise_floor_db(self) -> float:
+        """The noise floor in dB (of 16-bit units; 0 before any frame)."""
+        if self._floor_db is not None:
+            return self._floor_db
+        if not self._noise:
             return 0.0
-        return _percentile(self._levels[-500:], 10)
+        noise = _percentile(list(self._noise), 50)
+        quietest = _percentile(list(self._levels), 20) if self._levels else noise
+        return min(noise, quietest + self.settings.floor_spread_db)
 
 
 # numpy is not imported here (nor for a 16 kHz WAV in audio.py): its import alone is a good part
@@ -140,6 +170,18 @@ def _rms(frame: bytes) -> float:
     if not samples:
         return 0.0
     return math.sqrt(math.fsum(x * x for x in samples) / len(samples))
+
+
+def frame_powers(pcm: bytes) -> list[float]:
+    """The mean square of each whole 30 ms frame of 16-bit PCM."""
+    return [_rms(pcm[i:i + FRAME_BYTES]) ** 2
+            for i in range(0, len(pcm) - FRAME_BYTES + 1, FRAME_BYTES)]
+
+
+def recording_floor_db(pcm: bytes) -> float:
+    """The noise floor of a whole recording: the level (dB) of its quietest fifth of frames."""
+    levels = [10 * math.log10(max(p, 1.0)) for p in frame_powers(pcm)]
+    return _percentile(levels, 20) if levels else 0.0
 
 
 def _percentile(values: list[float], q: float) -> float:

@@ -73,8 +73,12 @@ def pcm16k(wav_bytes: bytes) -> bytes:
 
 
 def has_speech(pcm: bytes) -> bool:
-    """Whether voice activity detection finds any speech (a tenth of a second) in the audio."""
-    from common.vad import FRAME_BYTES, VadSettings, UtteranceDetector
-    detector = UtteranceDetector(VadSettings(no_speech_s=1e9, max_s=1e9))
+    """Whether voice activity detection finds any speech (a tenth of a second) in the audio,
+    standing out of the recording's own noise floor."""
+    from common.vad import FRAME_BYTES, UtteranceDetector, VadSettings, recording_floor_db
+    # the whole recording is there: its floor is known before the first frame
+    detector = UtteranceDetector(VadSettings(no_speech_s=1e9, max_s=1e9),
+                                 floor_db=recording_floor_db(pcm))
     detector.feed(pcm)
     return detector.started or len(pcm) < FRAME_BYTES
+

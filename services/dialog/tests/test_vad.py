@@ -62,3 +62,53 @@ def test_nobody_speaking_gives_nothing_after_the_no_speech_limit():
 def test_speech_that_never_stops_is_cut_at_the_limit(spoken):
     audio, reason = capture(blocks(mixed(spoken * 4)), VadSettings(max_s=2.0))
     assert reason == "2 s limit" and 1.9 <= len(audio) / 2 / SAMPLE_RATE <= 2.2
+
+
+def _under_noise(speech: bytes, kind: str, snr_db: float, before_s: float = 2.0,
+                 after_s: float = 3.0) -> tuple[bytes, float, float]:
+    """``speech`` with ``before_s`` of noise before it and ``after_s`` after, the noise under
+    all of it at ``snr_db``: the stream, and where the speech starts and ends (s)."""
+    from services.cli import speech_noise
+    from services.cli.speech_testset import Voice, say
+    clean = np.frombuffer(speech, dtype=np.int16).astype(np.float64)
+    x = np.concatenate([np.zeros(int(before_s * SAMPLE_RATE)), clean,
+                        np.zeros(int(after_s * SAMPLE_RATE))])
+    if kind == "pink":
+        sound = speech_noise.pink(len(x), seed=11)
+    else:
+        talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+m1")]
+        sound = speech_noise.babble(len(x), 11, lambda k, s: say(talkers[k % 3], s))
+    x = x + sound * speech_noise._active_rms(clean) / 10 ** (snr_db / 20)
+    stream = np.clip(x, -32768, 32767).astype(np.int16).tobytes()
+    return stream, before_s, before_s + len(clean) / SAMPLE_RATE
+
+
+@pytest.mark.parametrize("kind", ["pink", "babble"])
+def test_in_steady_noise_the_utterance_is_found_against_the_noise_floor(spoken, kind):
+    stream, start, end = _under_noise(spoken, kind, 10.0)
+    fed = 0
+    from common.vad import UtteranceDetector
+    detector = UtteranceDetector()
+    for block in blocks(stream):
+        fed += len(block)
+        if detector.feed(block):
+            break
+    audio = detector.finish()
+    assert detector.reason == "silence after speech"
+    ended = fed / 2 / SAMPLE_RATE
+    # not at the noise's first frames, nor kept open by it: ended after the speech's end, within
+    # the pause that ends it
+    assert end - 0.4 <= ended <= end + 0.8 + 0.3, (ended, end)
+    kept = len(audio) / 2 / SAMPLE_RATE
+    assert (end - start) - 0.6 <= kept <= (end - start) + 0.3 + 0.3 + 0.1, (kept, end - start)
+
+
+def test_noise_alone_is_no_speech_and_noisy_speech_is():
+    from services.cli import speech_noise
+    from services.dialog.audio import has_speech
+    fan = (speech_noise.pink(SAMPLE_RATE * 3, seed=5) * 1500).astype(np.int16).tobytes()
+    assert not has_speech(fan)
+    audio, reason = capture(blocks(fan), VadSettings(no_speech_s=2.5))
+    assert audio == b"" and reason == "nobody spoke"
+    speech = pcm16k(synthesize("put the red cube in the left bin", voice="en-us"))
+    assert has_speech(_under_noise(speech, "pink", 10.0, 0.5, 0.5)[0])
