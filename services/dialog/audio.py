@@ -8,6 +8,7 @@ is, and the command line's start does not pay for numpy's import.
 from __future__ import annotations
 
 import io
+import math
 import wave
 from typing import TYPE_CHECKING
 
@@ -82,3 +83,18 @@ def has_speech(pcm: bytes) -> bool:
     detector.feed(pcm)
     return detector.started or len(pcm) < FRAME_BYTES
 
+
+def estimate_snr_db(pcm: bytes) -> float:
+    """About how far a recording's speech is above its noise, in dB: the mean power of its
+    loudest tenth of 30 ms frames against that of its quietest fifth (digital silence: 99).
+    A recording from a microphone or the web page has its noise in the pauses and before and
+    after the speech. No numpy: a quiet recording is told apart without importing it."""
+    from common.vad import frame_powers
+    powers = sorted(frame_powers(pcm))
+    if len(powers) < 10:
+        return 99.0
+    quiet = sum(powers[:max(1, len(powers) // 5)]) / max(1, len(powers) // 5)
+    loud = sum(powers[-max(1, len(powers) // 10):]) / max(1, len(powers) // 10)
+    if quiet <= 1.0:       # digital silence, or nearly (below one unit of 16 bits)
+        return 99.0
+    return min(99.0, 10 * math.log10(max(loud, 1.0) / quiet))

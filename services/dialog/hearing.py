@@ -51,6 +51,15 @@ class DecoderSettings:
     # log of the ratio of the scores pocketsphinx gives its N-best entries); the others are
     # dropped from ``Hearing.nbest``.
     nbest_margin: float = 99.0
+    # Noise (``denoise``): a recording whose estimated signal-to-noise ratio is below
+    # ``noisy_db`` goes through the noise front end before pocketsphinx, and pocketsphinx's
+    # hypothesis is taken only when accepted with a mean word posterior of at least
+    # ``sure_posterior`` (above 1: never); otherwise Whisper, when installed, hears it too.
+    noisy_db: float = 25.0
+    sure_posterior: float = 1.01
+    # Whisper's N best are ordered by their mean token log probability plus this much of
+    # the trigram model's log10 probability per word.
+    whisper_lm_weight: float = 2.0
 
     @classmethod
     def load(cls, path: Path = SETTINGS_FILE) -> "DecoderSettings":
@@ -88,6 +97,8 @@ class Hearing:
     audio_s: float = 0.0
     decode_s: float = 0.0
     engine: str = "pocketsphinx"
+    snr_db: float | None = None    # the recording's estimated signal-to-noise ratio
+    denoised: bool = False         # pocketsphinx heard it through the noise front end
 
     def to_json(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -296,10 +296,7 @@ def test_whisper_words_are_matched_to_the_vocabulary():
     assert match_vocabulary("pick up the cube".split(), vocabulary) == "pick up the cube".split()
 
 
-@pytest.mark.skipif(not speech_in.whisper_available(),
-                    reason="faster-whisper and the tiny.en weights (the whisper extra) are not "
-                           "installed")
-def test_whisper_when_installed_hears_what_pocketsphinx_does_not():
+def test_whisper_alone_hears_an_instruction_and_rejects_speech_not_for_the_robot():
     whisper = Recognizer(recognizer="whisper")
     assert whisper.transcribe(say("pick up the blue cube and drop it in the right bin")) == \
         "pick up the blue cube and drop it in the right bin"
