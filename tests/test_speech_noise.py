@@ -100,3 +100,28 @@ def test_the_bench_refuses_bad_noise_options_in_one_line(args, says):
                          capture_output=True, text=True, timeout=60)
     assert run.returncode == 2
     assert run.stderr.strip().count("\n") == 0 and says in run.stderr
+
+
+# Not for the robot, said in a noisy room: never steps, whoever hears them.
+OFF_DOMAIN_IN_NOISE = ("turn off the radio in the kitchen", "what did you have for lunch",
+                       "put the kettle on please", "pick up the kids from school at three")
+
+
+@pytest.mark.parametrize("kind", ["pink", "babble"])
+def test_speech_not_for_the_robot_never_grounds_to_steps_in_noise(kind):
+    from services.dialog.hypotheses import choose
+    from services.grounder.core import ground
+    from services.grounder.corpus import corpus_scene
+    scene = corpus_scene("sorting-01")
+    from services.cli.speech_testset import Voice, say
+    from services.dialog.speech_in import Recognizer
+    talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+klatt2")]
+    voice = Voice("en-us", "test", "espeak-ng")
+    recognizer = Recognizer(vosk_model="")
+    for text in OFF_DOMAIN_IN_NOISE:
+        wav = speech_noise.mix(say(voice, text), kind, 10, text,
+                               lambda k, s: say(talkers[k % 3], s))
+        hearing = recognizer.recognize(wav)
+        step, _ = choose(list(hearing.nbest) if hearing.text else [],
+                         lambda t: ground(t, scene))
+        assert step.step != "take", (text, hearing)

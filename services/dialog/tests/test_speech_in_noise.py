@@ -60,7 +60,7 @@ class FakeWhisper:
         monkeypatch.setattr(whisper, "available", lambda: True)
         monkeypatch.setattr(whisper, "transcripts", self)
 
-    def __call__(self, pcm, **kwargs):
+    def __call__(self, pcm, **_options):
         self.calls += 1
         return [whisper.Transcript(t, -0.2 - 0.1 * k) for k, t in enumerate(self.texts)], \
             self.no_speech
@@ -106,23 +106,3 @@ def test_whisper_hears_an_instruction_through_pink_noise():
     heard = Recognizer(vosk_model="").recognize(pink_under(say(SAID), 10))
     assert heard.text == SAID and heard.engine == "whisper"
 
-
-# Not for the robot, said in a noisy room: never steps, whoever hears them.
-OFF_DOMAIN_IN_NOISE = ("turn off the radio in the kitchen", "what did you have for lunch",
-                       "put the kettle on please", "pick up the kids from school at three")
-
-
-@pytest.mark.parametrize("kind", ["pink", "babble"])
-def test_speech_not_for_the_robot_never_grounds_to_steps_in_noise(kind):
-    from services.dialog.hypotheses import choose
-    from services.grounder.core import ground
-    from services.grounder.corpus import corpus_scene
-    scene = corpus_scene("sorting-01")
-    talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+klatt2")]
-    recognizer = Recognizer(vosk_model="")
-    for text in OFF_DOMAIN_IN_NOISE:
-        wav = speech_noise.mix(say(text), kind, 10, text, lambda k, s: spoken(talkers[k % 3], s))
-        hearing = recognizer.recognize(wav)
-        step, _ = choose(list(hearing.nbest) if hearing.text else [],
-                         lambda t: ground(t, scene))
-        assert step.step != "take", (text, hearing)
