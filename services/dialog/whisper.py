@@ -20,6 +20,10 @@ PROMPT = ("Pick up the red cube and put it in the left bin. Put the blue block i
 NBEST = 5
 BEAM = 5
 MAX_NEW_TOKENS = 96
+# At most this many tokens per second of audio (and 8 more): people say about four. On a short
+# utterance without its 30 s window Whisper may repeat itself ("Yes. Yes. Yes. ..."), and
+# every token of that is decode time.
+TOKENS_PER_S = 6.0
 # The encoder hears the utterance and this much silence after it, not the 30 s window Whisper
 # was trained on (``None``: the whole window).
 TAIL_S: float | None = 1.0
@@ -77,12 +81,24 @@ def transcripts(pcm: bytes, prompt: str = PROMPT, nbest: int = NBEST,
     encoded = whisper.encode(features)
     result = whisper.model.generate(
         encoded, [tokens], beam_size=BEAM, num_hypotheses=max(1, nbest), return_scores=True,
-        return_no_speech_prob=True, max_length=len(tokens) + MAX_NEW_TOKENS,
+        return_no_speech_prob=True,
+        max_length=len(tokens) + min(MAX_NEW_TOKENS, 8 + int(TOKENS_PER_S * len(pcm) / 32000)),
         suppress_blank=True, suppress_tokens=[-1])[0]
     seen: dict[str, Transcript] = {}
     for ids, score in zip(result.sequences_ids, result.scores):
-        text = tokenizer.decode(ids).strip()
+        text = once(tokenizer.decode(ids).strip())
         # ctranslate2's score is the sum of log probabilities over the length (penalty 1)
         if text and text not in seen:
             seen[text] = Transcript(text, float(score))
     return list(seen.values()), float(result.no_speech_prob)
+
+
+def once(text: str) -> str:
+    """``text`` said once when it is one phrase said over and over ("Yes. Yes. Yes." -> "Yes.";
+    "No it won't. No it won't. No it" -> "No it won't."): Whisper's way of running on."""
+    words = text.split()
+    norm = [w.strip(".,!?;:").lower() for w in words]
+    for period in range(1, len(words) // 2 + 1):
+        if all(norm[i] == norm[i % period] for i in range(len(norm))):
+            return " ".join(words[:period])
+    return text

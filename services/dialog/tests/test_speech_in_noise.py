@@ -106,3 +106,11 @@ def test_whisper_hears_an_instruction_through_pink_noise():
     heard = Recognizer(vosk_model="").recognize(pink_under(say(SAID), 10))
     assert heard.text == SAID and heard.engine == "whisper"
 
+
+
+def test_whisper_running_on_is_said_once():
+    assert whisper.once("Yes. Yes. Yes. Yes.") == "Yes."
+    assert whisper.once("No it won't. No it won't. No it") == "No it won't."
+    assert whisper.once("put it in the left bin and put it in the right bin") == \
+        "put it in the left bin and put it in the right bin"
+    assert whisper.once("Pick up the red cube.") == "Pick up the red cube."
