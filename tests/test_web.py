@@ -22,6 +22,7 @@ from common.scenes import builtin_scene_names
 from services.web.app import COOKIE, STATIC, create_app
 from services.web.protocol import MAX_TEXT_CHARS
 from services.web.settings import WebSettings, parse_listen
+from tests.test_auth import certificate  # noqa: F401 - a fixture
 
 INJECTIONS = ["<script>alert(1)</script>", '"><img src=x onerror=alert(1)>',
               "\u202eevil\u202c", "' onmouseover='alert(1)"]
@@ -132,8 +133,8 @@ def test_a_loopback_listen_address_is_taken(text, host):
     assert parse_listen(text)[0] == host
 
 
-@pytest.mark.parametrize("text, reason", [("0.0.0.0:8080", "TLS and a login"),
-                                          ("192.168.1.4:80", "TLS and a login"),
+@pytest.mark.parametrize("text, reason", [("0.0.0.0:8080", "only a loopback"),
+                                          ("192.168.1.4:80", "only a loopback"),
                                           ("127.0.0.1", "HOST:PORT"),
                                           ("127.0.0.1:0", "1-65535"),
                                           ("example.com:80", "IP address")])
@@ -278,3 +279,133 @@ def test_the_bucket_lets_a_burst_through_then_one_every_two_seconds():
     assert bucket.take() == pytest.approx(1.0)
     now[0] += 1.0
     assert bucket.take() == 0
+
+
+@pytest.fixture
+def guarded(router: str, tmp_path):
+    """The page with a login required (as beyond loopback), one user and one link."""
+    from services.web.login import Logins, logins_path
+    logins = Logins.load(logins_path(tmp_path))
+    logins.add_user("ada", "correct horse")
+    link = logins.add_link("p07")
+    logins.save()
+    app = create_app(WebSettings(login=True, environ={"SPECREPAIR_HOME": str(tmp_path)}),
+                     bus=lambda: BusClient(client_config([router])))
+    with TestClient(app) as client:
+        yield client, link
+
+
+def test_with_a_login_required_nothing_answers_before_one(guarded):
+    from services.web.app import LOGIN_CSP
+    web, _ = guarded
+    first = web.get("/", follow_redirects=False)
+    assert first.status_code == 303 and first.headers["location"] == "/login"
+    for path in ("/api/scenes", "/static/page.js", "/scenes/sorting-02.png", "/api/sessions",
+                 "/runs/web-x/report.html"):
+        assert web.get(path).status_code == 401, path
+    with pytest.raises(WebSocketDisconnect) as refused:
+        with web.websocket_connect("/ws?tab=x") as ws:
+            ws.receive_text()
+    assert refused.value.code == 1008
+    page = web.get("/login")
+    assert page.status_code == 200 and page.headers["content-security-policy"] == LOGIN_CSP
+    assert "<script" not in page.text
+
+
+def test_a_password_or_a_participants_link_logs_in_and_a_wrong_one_does_not(guarded):
+    from services.web.app import LOGIN_COOKIE
+    web, link = guarded
+    wrong = web.post("/login", data={"name": "ada", "password": "wrong horse!"})
+    assert wrong.status_code == 401 and "Wrong name or password" in wrong.text
+    assert web.post("/login", data={"name": INJECTIONS[1], "password": "x" * 9}).status_code == 401
+    assert web.get(f"/login?token={link}x").status_code == 401
+    right = web.post("/login", data={"name": "ada", "password": "correct horse"},
+                     follow_redirects=False)
+    assert right.status_code == 303 and LOGIN_COOKIE in right.headers["set-cookie"]
+    assert "httponly" in right.headers["set-cookie"].lower()
+    assert web.get("/").status_code == 200 and web.get("/api/scenes").status_code == 200
+    web.cookies.clear()
+    assert web.get("/api/scenes").status_code == 401
+    by_link = web.get(f"/login?token={link}", follow_redirects=False)
+    assert by_link.status_code == 303
+    assert web.get("/api/scenes").status_code == 200
+
+
+def test_guessing_passwords_is_slowed_down(guarded):
+    web, _ = guarded
+    codes = [web.post("/login", data={"name": "ada", "password": f"guess {i:04}"}).status_code
+             for i in range(7)]
+    assert codes[:5] == [401] * 5 and codes[5:] == [429, 429]
+
+
+def _web(*args, env=None, stdin=""):
+    return subprocess.run([sys.executable, "-m", "services.cli", "web", *args],
+                          capture_output=True, text=True, timeout=60, input=stdin, env=env,
+                          cwd=Path(__file__).resolve().parents[1])
+
+
+def test_beyond_loopback_the_page_needs_tls_and_a_login_and_keeps_only_hashes(tmp_path):
+    import os
+    env = dict(os.environ, SPECREPAIR_HOME=str(tmp_path))
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    cert.write_text("not checked here")
+    key.write_text("not checked here")
+    no_tls = _web("--listen", "0.0.0.0:8443", env=env)
+    assert no_tls.returncode == 2 and "only with TLS" in no_tls.stderr
+    no_login = _web("--listen", "0.0.0.0:8443", "--tls-cert", str(cert), "--tls-key", str(key),
+                    env=env)
+    assert no_login.returncode == 2 and "--add-user NAME" in no_login.stderr
+    assert len(no_login.stderr.strip().splitlines()) == 1
+    short = _web("--add-user", "ada", env=env, stdin="short\n")
+    assert short.returncode == 2 and "at least 8 characters" in short.stderr
+    added = _web("--add-user", "ada", env=env, stdin="correct horse battery\n")
+    assert added.returncode == 0, added.stderr
+    link = _web("--token-link", "p07", "--listen", "127.0.0.1:8080", env=env)
+    assert link.returncode == 0 and link.stdout.startswith("http://127.0.0.1:8080/login?token=")
+    stored = tmp_path / "web" / "logins.json"
+    assert stored.stat().st_mode & 0o777 == 0o600
+    text = stored.read_text()
+    assert "correct horse" not in text and link.stdout.split("token=")[1].strip() not in text
+
+
+def test_beyond_loopback_it_is_https_with_a_login_and_secure_cookies(router, tmp_path,
+                                                                     certificate):
+    import http.client
+    import ssl
+    from urllib.parse import urlencode
+
+    from services.web.login import Logins, logins_path
+    from services.web.serve import free_port, serving
+    logins = Logins.load(logins_path(tmp_path))
+    logins.add_user("ada", "correct horse")
+    logins.save()
+    cert, key = certificate
+    settings = WebSettings(port=free_port(), tls=(str(cert), str(key)), login=True,
+                           environ={"SPECREPAIR_HOME": str(tmp_path)})
+    trust = ssl.create_default_context(cafile=str(cert))
+
+    def ask(method, path, body=None, cookie=""):
+        connection = http.client.HTTPSConnection("127.0.0.1", settings.port, context=trust,
+                                                 timeout=30)
+        headers = {"cookie": cookie}
+        if body is not None:
+            headers["content-type"] = "application/x-www-form-urlencoded"
+        connection.request(method, path, body=body, headers=headers)
+        response = connection.getresponse()
+        response.read()
+        connection.close()
+        return response
+
+    with serving(settings, bus=lambda: BusClient(client_config([router]))) as url:
+        assert url.startswith("https://")
+        first = ask("GET", "/")
+        assert first.status == 303 and first.getheader("location") == "/login"
+        done = ask("POST", "/login", urlencode({"name": "ada", "password": "correct horse"}))
+        assert done.status == 303 and "secure" in done.getheader("set-cookie").lower()
+        login = done.getheader("set-cookie").split(";")[0]
+        page = ask("GET", "/", cookie=login)
+        assert page.status == 200 and "secure" in page.getheader("set-cookie").lower()
+        plain = http.client.HTTPConnection("127.0.0.1", settings.port, timeout=5)
+        with pytest.raises((http.client.HTTPException, OSError)):
+            plain.request("GET", "/")
+            plain.getresponse().read()

@@ -1,12 +1,18 @@
-"""``specrepair web [--listen 127.0.0.1:8080] [--local]``: the web page (``services.web``,
-docs/web.md), served until Ctrl-C, talking to the running stack or to one of its own."""
+"""``specrepair web [--listen 127.0.0.1:8080] [--local] [--tls-cert PEM --tls-key PEM]
+[--login]``: the web page (``services.web``, docs/web.md), served until Ctrl-C, talking to the
+running stack or to one of its own; ``--add-user NAME`` and ``--token-link [NOTE]`` make its
+logins."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import getpass
 import socket
 import sys
+from pathlib import Path
+
+from common.paths import state_dir
 
 from services.cli.errors import CommandError
 from services.cli.output import add_bus_arguments
@@ -17,11 +23,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
     parser = subparsers.add_parser(
         "web", help="serve the web page to talk to the robot",
-        description="Serve the web page: pick a scene, type an instruction, answer the robot's "
-                    "questions with a tap. Loopback only for now (no TLS nor login yet).")
+        description="Serve the web page: pick a scene, type or say an instruction, answer the "
+                    "robot's questions with a tap, watch it work. Beyond loopback only with "
+                    "TLS and a login.")
     parser.add_argument("--listen", default=DEFAULT_LISTEN, metavar="HOST:PORT",
-                        help=f"where the page is served (default {DEFAULT_LISTEN}; a loopback "
-                             f"address only)")
+                        help=f"where the page is served (default {DEFAULT_LISTEN}; beyond "
+                             f"loopback only with --tls-cert, --tls-key and a login)")
+    parser.add_argument("--tls-cert", metavar="PEM", help="serve HTTPS with this certificate")
+    parser.add_argument("--tls-key", metavar="PEM", help="... and this private key")
+    parser.add_argument("--login", action="store_true",
+                        help="ask for a login on loopback too (always beyond it)")
+    parser.add_argument("--add-user", metavar="NAME",
+                        help="add (or change) a login: the password is asked for (or read "
+                             "as one line from standard input), only its hash is kept")
+    parser.add_argument("--token-link", nargs="?", const="participant", metavar="NOTE",
+                        help="make a login link for a study participant and print it")
     parser.add_argument("--local", action="store_true",
                         help="start a local stack for the duration")
     add_bus_arguments(parser)
@@ -49,12 +65,29 @@ def run(args: argparse.Namespace) -> int:
     from services.web.serve import UVICORN_OPTIONS
     from services.web.settings import WebSettings, parse_listen
 
+    from services.web.login import LoginError, Logins, logins_path
+    from services.web.settings import check_beyond_loopback, is_loopback
+
     try:
-        host, port = parse_listen(args.listen)
-    except ValueError as exc:
+        host, port = parse_listen(args.listen, beyond=True)
+        logins = Logins.load(logins_path(state_dir()))
+        if args.add_user or args.token_link:
+            return _add_login(args, logins, host, port)
+        if bool(args.tls_cert) != bool(args.tls_key):
+            raise ValueError("--tls-cert and --tls-key go together")
+        tls = (args.tls_cert, args.tls_key) if args.tls_cert else None
+        for path in tls or ():
+            if not Path(path).is_file():
+                raise ValueError(f"no such file: {path}")
+        check_beyond_loopback(host, tls, logins.any)
+        login = args.login or not is_loopback(host)
+        if login and not logins.any:
+            raise ValueError("--login: there is no login yet: add one with "
+                             "'specrepair web --add-user NAME' or '--token-link'")
+    except (ValueError, LoginError) as exc:
         raise CommandError(str(exc)) from None
     _check_free(host, port)
-    settings = WebSettings(host=host, port=port, local=args.local,
+    settings = WebSettings(host=host, port=port, local=args.local, tls=tls, login=login,
                            connect=tuple(args.connect) if args.connect else None)
     with contextlib.ExitStack() as resources:
         try:
@@ -70,5 +103,28 @@ def run(args: argparse.Namespace) -> int:
             raise CommandError(f"cannot start a local stack: {exc}", status=1) from None
         app = create_app(settings, bus=lambda: contextlib.nullcontext(client))
         print(f"the page is at {settings.url} (Ctrl-C stops)", flush=True)
-        uvicorn.run(app, host=host, port=port, **UVICORN_OPTIONS)
+        uvicorn.run(app, host=host, port=port, **UVICORN_OPTIONS,
+                    **({"ssl_certfile": tls[0], "ssl_keyfile": tls[1]} if tls else {}))
+    return 0
+
+
+def _add_login(args: argparse.Namespace, logins, host: str, port: int) -> int:
+    """``--add-user NAME`` (the password asked for twice at a terminal, else one line of
+    standard input) or ``--token-link [NOTE]`` (the link printed once)."""
+    if args.add_user:
+        if sys.stdin.isatty():
+            password = getpass.getpass(f"password for {args.add_user}: ")
+            if getpass.getpass("again: ") != password:
+                raise CommandError("the two passwords differ")
+        else:
+            password = sys.stdin.readline().rstrip("\n")
+        logins.add_user(args.add_user, password)
+        logins.save()
+        print(f"added the login {args.add_user} to {logins.path}", file=sys.stderr)
+    if args.token_link:
+        token = logins.add_link(args.token_link)
+        logins.save()
+        shown = f"[{host}]" if ":" in host else host
+        scheme = "https" if args.tls_cert else "http"
+        print(f"{scheme}://{shown}:{port}/login?token={token}")
     return 0

@@ -17,11 +17,12 @@ from collections.abc import AsyncIterator, Callable
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from pathlib import Path
-from urllib.parse import urlsplit
+from urllib.parse import parse_qs, urlsplit
 
 from starlette.applications import Starlette
 from starlette.requests import Request
-from starlette.responses import FileResponse, HTMLResponse, JSONResponse, Response
+from starlette.responses import (FileResponse, HTMLResponse, JSONResponse, RedirectResponse,
+                                 Response)
 from starlette.routing import Mount, Route, WebSocketRoute
 from starlette.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -38,6 +39,7 @@ from common.scene_words import summary
 from common.scenes import builtin_scene_names, load_scene
 from services.web import protocol
 from services.web.limits import Bucket
+from services.web.login import Logins, logins_path
 from services.web.live import Viewers, frame_message
 from services.web.pictures import Pictures
 from services.web.runs import Runs
@@ -59,6 +61,35 @@ HEADERS = [(b"content-security-policy", CSP.encode()), (b"x-content-type-options
            (b"referrer-policy", b"no-referrer")]
 CSP_HEADER = b"content-security-policy"
 WS_POLICY_VIOLATION = 1008
+LOGIN_COOKIE = "specrepair_login"
+LOGIN_CSP = ("default-src 'none'; style-src 'self'; img-src 'self'; form-action 'self'; "
+             "base-uri 'none'; frame-ancestors 'none'")
+OPEN_PATHS = ("/login", "/static/page.css", "/static/favicon.svg")  # before a login
+MAX_FORM_BYTES = 4_096
+
+
+class RequireLogin:
+    """With a login required, nothing but the login page answers a browser without one: a
+    page is sent to /login, anything else gets 401, a WebSocket is closed (1008)."""
+
+    def __init__(self, app: ASGIApp, logins: Logins):
+        self.app, self.logins = app, logins
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] not in ("http", "websocket") or scope["path"] in OPEN_PATHS:
+            await self.app(scope, receive, send)
+            return
+        cookies = Request(scope).cookies if scope["type"] == "http" else \
+            WebSocket(scope, receive, send).cookies
+        if self.logins.who(cookies.get(LOGIN_COOKIE)) is not None:
+            await self.app(scope, receive, send)
+            return
+        if scope["type"] == "websocket":
+            await send({"type": "websocket.close", "code": WS_POLICY_VIOLATION})
+            return
+        response = (RedirectResponse("/login", status_code=303) if scope["path"] == "/"
+                    else JSONResponse({"error": "log in first"}, status_code=401))
+        await response(scope, receive, send)
 
 BusOpener = Callable[[], AbstractContextManager[BusClient]]
 
@@ -116,6 +147,45 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
     tabs: OrderedDict[str, Tab] = OrderedDict()
     pictures = Pictures()
     page = (STATIC / "index.html").read_text(encoding="utf-8")
+    login_page = (STATIC / "login.html").read_text(encoding="utf-8")
+    logins = Logins.load(logins_path(state_dir(settings.environ)))
+    login_tries: dict[str, Bucket] = {}
+    secure = settings.tls is not None
+
+    def login_form(problem: str = "", status: int = 200) -> Response:
+        return HTMLResponse(login_page.replace("__PROBLEM__", problem), status_code=status,
+                            headers={"content-security-policy": LOGIN_CSP,
+                                     "cache-control": "no-store"})
+
+    def logged_in(who: str) -> Response:
+        response = RedirectResponse("/", status_code=303)
+        response.set_cookie(LOGIN_COOKIE, logins.start(who), httponly=True, secure=secure,
+                            samesite="strict", path="/")
+        return response
+
+    async def login(request: Request) -> Response:
+        """The login page; a link's token logs in at once; a form's name and password."""
+        client = request.client.host if request.client else ""
+        if len(login_tries) > 10_000:
+            login_tries.clear()
+        tries = login_tries.setdefault(client, Bucket(burst=5, per_second=0.1))
+        if request.method == "GET":
+            token = request.query_params.get("token")
+            if token is None:
+                return login_form()
+            if tries.take() or (who := logins.check_link(token)) is None:
+                return login_form("That link is not (or no longer) one of this page's.", 401)
+            return logged_in(f"link:{who}")
+        body = await request.body()
+        if len(body) > MAX_FORM_BYTES:
+            return login_form("Too long.", 413)
+        if tries.take():
+            return login_form("Too many tries: wait a minute.", 429)
+        form = {k: v[0] for k, v in parse_qs(body.decode("utf-8", "replace")).items()}
+        name, password = form.get("name", ""), form.get("password", "")
+        if not await asyncio.to_thread(logins.check_password, name, password):
+            return login_form("Wrong name or password.", 401)
+        return logged_in(name)
 
     @contextlib.asynccontextmanager
     async def lifespan(app: Starlette) -> AsyncIterator[None]:
@@ -140,7 +210,7 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
         response = HTMLResponse(page.replace("__TAB__", tab_id))
         response.headers["cache-control"] = "no-store"
         response.set_cookie(COOKIE, browser, max_age=COOKIE_DAYS * 86400, httponly=True,
-                            samesite="strict", path="/")
+                            secure=secure, samesite="strict", path="/")
         return response
 
     async def scene_list(request: Request) -> Response:
@@ -200,9 +270,12 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
         Route("/scenes/{name}.png", scene_picture),
         Route("/runs/{key}/{name}", run_file),
         Route("/api/sessions", past_sessions),
+        Route("/login", login, methods=["GET", "POST"]),
         WebSocketRoute("/ws", talk),
         Mount("/static", StaticFiles(directory=STATIC), name="static"),
     ], lifespan=lifespan)
+    if settings.login:
+        app.add_middleware(RequireLogin, logins=logins)
     app.add_middleware(SecurityHeaders)
     return app
 

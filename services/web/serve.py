@@ -26,13 +26,16 @@ def free_port() -> int:
 
 
 @contextlib.contextmanager
-def serving(settings: WebSettings, start_s: float = 180.0) -> Iterator[str]:
-    """Serve the page for ``settings`` until the block ends; its URL. RuntimeError when it has
-    not started within ``start_s`` (a local stack takes some seconds)."""
+def serving(settings: WebSettings, start_s: float = 180.0, bus=None) -> Iterator[str]:
+    """Serve the page for ``settings`` (over ``bus``: ``create_app``'s) until the block ends;
+    its URL. RuntimeError when it has not started within ``start_s`` (a local stack takes
+    some seconds)."""
     import uvicorn
 
-    server = uvicorn.Server(uvicorn.Config(create_app(settings), host=settings.host,
-                                           port=settings.port, **UVICORN_OPTIONS))
+    tls = ({"ssl_certfile": settings.tls[0], "ssl_keyfile": settings.tls[1]}
+           if settings.tls else {})
+    server = uvicorn.Server(uvicorn.Config(create_app(settings, bus=bus), host=settings.host,
+                                           port=settings.port, **UVICORN_OPTIONS, **tls))
     thread = threading.Thread(target=server.run, name="web page", daemon=True)
     thread.start()
     deadline = time.monotonic() + start_s
