@@ -41,7 +41,8 @@ services:
 
   grounder:
     <<: *service
-    command: ["python", "-m", "services.grounder"]
+    # a worker whose id is its container's (so that --scale grounder=N gives N ids)
+    command: ["python", "-m", "services.grounder", "--worker", "auto"]
     secrets:
       - {source: specrepair-grounder, target: grounder.json}
     volumes:
@@ -49,7 +50,7 @@ services:
 
   synth:
     <<: *service
-    command: ["python", "-m", "services.synth"]
+    command: ["python", "-m", "services.synth", "--worker", "auto"]
     secrets:
       - {source: specrepair-synth, target: synth.json}
     volumes:

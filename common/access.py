@@ -93,9 +93,26 @@ def allowed(identity: str, grant: Grant, key: str) -> bool:
     return key in grants(identity)[grant]
 
 
+# What another machine's router may do on this one's, as the user it was issued
+# (``specrepair credentials --issue NAME``): what the services a joined machine runs may do —
+# workers and cells — and nothing of the dialog's or a front end's.
+MACHINE_SERVICES = ("grounder", "synth", "perception", "robot")
+# Every message Zenoh's rules name: what a joined machine's router lets its upstream do (the
+# upstream's own router already holds that machine to its grants).
+MESSAGES = ("put", "delete", "declare_subscriber", "query", "declare_queryable", "reply",
+            "liveliness_token", "liveliness_query", "declare_liveliness_subscriber")
+
+
 def permissions(identity: str) -> dict[tuple[str, str], set[str]]:
-    """(flow, message) -> key expressions that ``identity`` may use."""
-    allow: dict[tuple[str, str], set[str]] = defaultdict(set)
+    """(flow, message) -> key expressions that ``identity`` may use; a name that is no
+    identity of the stack is a machine's (``MACHINE_SERVICES``' grants together)."""
+    if identity not in (*SERVICES, "cli", "web"):
+        allow: dict[tuple[str, str], set[str]] = defaultdict(set)
+        for service in MACHINE_SERVICES:
+            for rule, key_exprs in permissions(service).items():
+                allow[rule] |= key_exprs
+        return allow
+    allow = defaultdict(set)
     for grant, granted in grants(identity).items():
         for key in granted:
             for message in INGRESS[grant]:
@@ -116,9 +133,16 @@ def permissions(identity: str) -> dict[tuple[str, str], set[str]]:
     return allow
 
 
-def access_control(identities: tuple[str, ...]) -> dict:
-    """Zenoh's ``access_control`` section: deny by default, allow each identity its grants."""
+def access_control(identities: tuple[str, ...], *, upstream: str | None = None) -> dict:
+    """Zenoh's ``access_control`` section: deny by default, allow each identity (and each
+    machine issued a credential) its grants; with ``upstream`` (a joined machine's router),
+    the router of that Zenoh id everything under ``specrepair/``."""
     rules, subjects, policies = [], [], []
+    if upstream is not None:
+        rules.append({"id": "upstream", "permission": "allow", "flows": ["ingress", "egress"],
+                      "messages": list(MESSAGES), "key_exprs": [f"{PREFIX}/**"]})
+        subjects.append({"id": "upstream", "zids": [upstream]})
+        policies.append({"id": "upstream", "rules": ["upstream"], "subjects": ["upstream"]})
     for identity in identities:
         ids = []
         for (flow, message), key_exprs in sorted(permissions(identity).items()):

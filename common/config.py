@@ -174,28 +174,68 @@ def client_config(cli: Sequence[str] | None = None,
     return config
 
 
+class Join(msgspec.Struct, frozen=True, kw_only=True):
+    """Where a joined machine's router connects (another stack's router, ``up --join``), as
+    whom, which router it expects there, and the certificate its TLS link must present."""
+
+    endpoint: str
+    credential: Credential
+    upstream: str          # the Zenoh id of that router
+    ca: str | None = None  # a PEM file
+
+
+def check_join(endpoint: str) -> str:
+    """A router to join: TLS beyond loopback (plain TCP only on this machine)."""
+    endpoint = _check_endpoint(endpoint, "--join")
+    if protocol(endpoint) not in TLS_PROTOCOLS and not is_loopback(endpoint):
+        raise BusConfigError(f"refusing to join {endpoint} without TLS: beyond loopback join "
+                             f"tls/HOST:PORT")
+    return endpoint
+
+
+JOIN_TIMEOUT_MS = 15_000  # a joining router that reaches nobody by then exits, saying so
+
+
 def router_document(listen: Sequence[str], *, users_file: str | None = None,
-                    tls: Tls | None = None) -> dict:
+                    tls: Tls | None = None, machines: Sequence[str] = (),
+                    zid: str | None = None, join: Join | None = None) -> dict:
     """The router's settings as a Zenoh config document: listening on ``listen``, scouting
     off, and with ``users_file`` user/password authentication and the stack's access-control
-    rules (``common.access``)."""
+    rules (``common.access``), ``machines`` (issued credentials) among the users; its Zenoh id
+    ``zid``; with ``join``, connected to another stack's router as a machine of it."""
     document: dict = {"mode": "router", "listen": {"endpoints": list(listen)},
                       "scouting": {"multicast": {"enabled": False}}}
+    if zid is not None:
+        document["id"] = zid
     if users_file is not None:
         document["transport"] = {"auth": {"usrpwd": {"dictionary_file": users_file}}}
-        document["access_control"] = access.access_control(credentials.IDENTITIES)
+        document["access_control"] = access.access_control(
+            (*credentials.IDENTITIES, *machines),
+            upstream=None if join is None else join.upstream)
     if tls is not None:
         link = {"tls": {"listen_certificate": tls.certificate,
                         "listen_private_key": tls.private_key}}
         document.setdefault("transport", {})["link"] = link
+    if join is not None:
+        document["connect"] = {"endpoints": [join.endpoint], "exit_on_failure": True,
+                               "timeout_ms": JOIN_TIMEOUT_MS}
+        auth = document.setdefault("transport", {}).setdefault("auth", {})
+        auth.setdefault("usrpwd", {}).update(user=join.credential.user,
+                                             password=join.credential.password)
+        if join.ca is not None:
+            document["transport"].setdefault("link", {}).setdefault("tls", {})[
+                "root_ca_certificate"] = join.ca
     return document
 
 
 def router_config(listen: Sequence[str] = (DEFAULT_ENDPOINT,),
                   environ: dict[str, str] | None = None, *,
-                  users_file: str | Path | None = None, tls: Tls | None = None) -> zenoh.Config:
+                  users_file: str | Path | None = None, tls: Tls | None = None,
+                  machines: Sequence[str] = (), zid: str | None = None,
+                  join: Join | None = None) -> zenoh.Config:
     """The config of a router: listen on ``listen``, scouting off; with ``users_file`` (the
-    stack's router) it authenticates every session and enforces the access-control rules."""
+    stack's router) it authenticates every session and enforces the access-control rules;
+    ``machines``, ``zid`` and ``join`` as ``router_document`` says."""
     environ = dict(os.environ if environ is None else environ)
     endpoints = [_check_endpoint(e, "--listen") for e in listen]
     config = _base_config(environ) if environ.get(CONFIG_ENV) else zenoh.Config()
@@ -203,11 +243,15 @@ def router_config(listen: Sequence[str] = (DEFAULT_ENDPOINT,),
     _insert(config, "listen/endpoints", endpoints)
     config.insert_json5("scouting/multicast/enabled", "false")
     document = router_document(endpoints, users_file=None if users_file is None
-                               else str(users_file), tls=tls)
-    if users_file is not None:
+                               else str(users_file), tls=tls, machines=machines, zid=zid,
+                               join=join)
+    for path in ("id", "connect"):
+        if path in document:
+            _insert(config, path, document[path])
+    if "auth" in document.get("transport", {}):
         _insert(config, "transport/auth/usrpwd", document["transport"]["auth"]["usrpwd"])
+    if users_file is not None:
         _insert(config, "access_control", document["access_control"])
-    if tls is not None:
-        _insert(config, "transport/link/tls/listen_certificate", tls.certificate)
-        _insert(config, "transport/link/tls/listen_private_key", tls.private_key)
+    for name, value in document.get("transport", {}).get("link", {}).get("tls", {}).items():
+        _insert(config, f"transport/link/tls/{name}", value)
     return config

@@ -8,7 +8,14 @@ They live in ``<state dir>/auth`` (``$SPECREPAIR_AUTH_DIR`` overrides it; compos
   (Zenoh's ``transport/auth/usrpwd``); the user name is the identity's name;
 - ``users.txt`` — the router's ``dictionary_file``: one ``user:password`` line per identity;
 - ``compose-router.json5`` — the whole config of the official ``eclipse/zenoh`` router container
-  in ``compose.yaml``: the same authentication and access-control rules as ``specrepair router``.
+  in ``compose.yaml``: the same authentication and access-control rules as ``specrepair router``;
+- ``router-id`` — the Zenoh id of this stack's router (so that a machine joining it knows it);
+- ``machines/<name>.json`` — the credential issued to another machine (``issue``): its router
+  joins this one's as the user ``<name>``, with the grants of the services a machine may run
+  there (``common.access.MACHINE_SERVICES``).
+
+``issue`` writes the one file to copy to that machine (``<name>.join.json``: the user and
+password, this router's id and, for TLS, the certificate to trust); ``read_join`` reads it there.
 
 ``ensure`` creates what is missing on first use (passwords from the ``secrets`` module) and never
 replaces a password that exists, so that two stacks started at once agree on them.
@@ -41,6 +48,11 @@ PASSWORD_BYTES = 32  # 256 bits, 43 URL-safe characters
 MAX_FILE_BYTES = 4_096
 
 _PASSWORD = re.compile(r"^[A-Za-z0-9_-]{32,128}$")
+MACHINES_DIR = "machines"
+ROUTER_ID_FILE = "router-id"
+_ROUTER_ID = re.compile(r"^[1-9a-f][0-9a-f]{31}$")
+_MACHINE = re.compile(r"^[a-z0-9][a-z0-9-]{0,23}$")
+MAX_CA_BYTES = 64 * 1024
 
 
 class CredentialError(RuntimeError):
@@ -75,13 +87,29 @@ def encode_credential(credential: Credential) -> bytes:
     return json.dumps({"user": credential.user, "password": credential.password}).encode() + b"\n"
 
 
-def decode_credential(data: bytes, origin: str) -> Credential:
-    """Parse an ``<identity>.json`` file; CredentialError naming ``origin`` if it is not one."""
+def check_machine(name: str) -> str:
+    """``name`` if it can name a machine that joins (1-24 of a-z, 0-9, '-'; not an identity's)."""
+    if not isinstance(name, str) or not _MACHINE.match(name):
+        raise ValueError(f"bad machine name {name!r}: 1-24 of a-z, 0-9 and '-', not starting "
+                         f"with '-'")
+    if name in IDENTITIES:
+        raise ValueError(f"{name!r} is the name of an identity of the stack; pick another")
+    return name
+
+
+def decode_credential(data: bytes, origin: str, *, machine: bool = False) -> Credential:
+    """Parse an ``<identity>.json`` file (with ``machine``: a ``machines/<name>.json``);
+    CredentialError naming ``origin`` if it is not one."""
     try:
         credential = msgspec.json.decode(data, type=Credential)
     except (msgspec.DecodeError, msgspec.ValidationError) as exc:
         raise CredentialError(f"{origin} is not a credential file: {exc}") from None
-    if credential.user not in IDENTITIES:
+    if machine:
+        try:
+            check_machine(credential.user)
+        except ValueError as exc:
+            raise CredentialError(f"{origin}: {exc}") from None
+    elif credential.user not in IDENTITIES:
         raise CredentialError(f"{origin}: unknown user {credential.user!r}")
     if not _PASSWORD.match(credential.password):
         raise CredentialError(f"{origin}: the password is not one specrepair made "
@@ -90,9 +118,11 @@ def decode_credential(data: bytes, origin: str) -> Credential:
 
 
 def dictionary_text(credentials: Mapping[str, Credential]) -> str:
-    """The router's ``dictionary_file``: ``user:password`` per line, in identity order."""
-    return "".join(f"{credentials[i].user}:{credentials[i].password}\n"
-                   for i in IDENTITIES if i in credentials)
+    """The router's ``dictionary_file``: ``user:password`` per line, in identity order, then
+    the machines' in name order."""
+    names = [*(i for i in IDENTITIES if i in credentials),
+             *sorted(n for n in credentials if n not in IDENTITIES)]
+    return "".join(f"{credentials[n].user}:{credentials[n].password}\n" for n in names)
 
 
 # --- files -------------------------------------------------------------------------------------
@@ -220,8 +250,109 @@ def share_cli(group: str, directory: Path, target: Path) -> Path:
     return path
 
 
+def machines(directory: Path) -> dict[str, Credential]:
+    """The credentials issued to other machines (``issue``), by name."""
+    folder = directory / MACHINES_DIR
+    found: dict[str, Credential] = {}
+    if not folder.is_dir():
+        return found
+    for path in sorted(folder.glob("*.json")):
+        credential = decode_credential(_read_private(path), str(path), machine=True)
+        if f"{credential.user}.json" != path.name:
+            raise CredentialError(f"{path} holds the credential of {credential.user!r}")
+        found[credential.user] = credential
+    return found
+
+
+def router_id(directory: Path) -> str:
+    """This stack's router's Zenoh id (made on first use, kept): what a joining machine's
+    router trusts as its upstream."""
+    path = directory / ROUTER_ID_FILE
+    if not path.exists():
+        while True:
+            made = secrets.token_hex(16)
+            if _ROUTER_ID.match(made):  # no leading zero: Zenoh would print it shorter
+                break
+        write_private(path, made.encode() + b"\n", replace=False)
+    text = _read_private(path).decode(errors="replace").strip()
+    if not _ROUTER_ID.match(text):
+        raise CredentialError(f"{path} is not a router id (32 hex digits)")
+    return text
+
+
+class JoinFile(msgspec.Struct, frozen=True, kw_only=True):
+    """What ``credentials --issue NAME`` writes for another machine to join this stack."""
+
+    specrepair_join: int = 1
+    name: str
+    user: str
+    password: str
+    router_id: str       # the Zenoh id of the router it joins
+    ca: str | None = None  # PEM of the certificate its TLS link must present (or its CA)
+
+    def __repr__(self) -> str:
+        return f"JoinFile(name={self.name!r}, password=<hidden>)"
+
+    @property
+    def credential(self) -> Credential:
+        return Credential(user=self.user, password=self.password)
+
+
+def issue(name: str, directory: Path, *, ca_pem: str | None = None) -> JoinFile:
+    """A credential for machine ``name`` (made once, kept in ``machines/``; the router knows it
+    from its next start), and the join file that carries it there."""
+    try:
+        check_machine(name)
+    except ValueError as exc:
+        raise CredentialError(str(exc)) from None
+    private_dir(directory)
+    folder = directory / MACHINES_DIR
+    private_dir(folder)
+    path = folder / f"{name}.json"
+    if not path.exists():
+        write_private(path, encode_credential(Credential(
+            user=name, password=secrets.token_urlsafe(PASSWORD_BYTES))), replace=False)
+    credential = decode_credential(_read_private(path), str(path), machine=True)
+    ensure(directory)  # users.txt with it
+    return JoinFile(name=name, user=credential.user, password=credential.password,
+                    router_id=router_id(directory), ca=ca_pem)
+
+
+def encode_join(join: JoinFile) -> bytes:
+    return msgspec.json.encode(join) + b"\n"
+
+
+def read_join(path: Path) -> JoinFile:
+    """A join file as ``issue`` wrote it; CredentialError naming the file otherwise."""
+    fd = None
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW)
+        with os.fdopen(fd, "rb") as file:
+            fd = None
+            if not stat.S_ISREG(os.fstat(file.fileno()).st_mode):
+                raise CredentialError(f"{path} is not a regular file")
+            data = file.read(MAX_CA_BYTES + MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise CredentialError(f"cannot read {path}: {exc.strerror}") from None
+    if len(data) > MAX_CA_BYTES + MAX_FILE_BYTES:
+        raise CredentialError(f"{path} is too large for a join file")
+    try:
+        join = msgspec.json.decode(data, type=JoinFile)
+        check_machine(join.name)
+    except (msgspec.DecodeError, msgspec.ValidationError, ValueError) as exc:
+        raise CredentialError(f"{path} is not a join file from 'specrepair credentials "
+                              f"--issue': {exc}") from None
+    if join.user != join.name or not _PASSWORD.match(join.password) \
+            or not _ROUTER_ID.match(join.router_id):
+        raise CredentialError(f"{path} is not a join file from 'specrepair credentials --issue'")
+    if join.ca is not None and "-----BEGIN CERTIFICATE-----" not in join.ca:
+        raise CredentialError(f"{path}: its certificate is not PEM")
+    return join
+
+
 def ensure(directory: Path | None = None) -> dict[str, Credential]:
-    """Every identity's credential, creating the missing ones, and ``users.txt`` to match."""
+    """Every identity's credential, creating the missing ones, and ``users.txt`` to match
+    (with the machines issued a credential)."""
     directory = auth_dir() if directory is None else directory
     private_dir(directory)
     credentials: dict[str, Credential] = {}
@@ -232,7 +363,7 @@ def ensure(directory: Path | None = None) -> dict[str, Credential]:
         credentials[identity] = load(identity, directory)
         if stat.S_IMODE(path.stat().st_mode) != 0o600:
             os.chmod(path, 0o600)
-    dictionary = dictionary_text(credentials).encode()
+    dictionary = dictionary_text({**credentials, **machines(directory)}).encode()
     users = users_path(directory)
     if not users.exists() or _read_private(users) != dictionary:
         write_private(users, dictionary)

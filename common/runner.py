@@ -326,14 +326,16 @@ class Service:
                             choices=["DEBUG", "INFO", "WARNING", "ERROR"])
         if self.name in WORKERS:
             parser.add_argument("--worker", metavar="ID",
-                                help="this worker's id ([a-z0-9][a-z0-9-]{0,31}): it answers "
-                                     "on specrepair/%s/ID/v2/... too and is alive as "
+                                help="this worker's id ([a-z0-9][a-z0-9-]{0,31}; 'auto': this "
+                                     "host's name, a container's id): it answers on "
+                                     "specrepair/%s/ID/v2/... too and is alive as "
                                      "specrepair/alive/%s/ID" % (self.name, self.name))
         args = parser.parse_args(argv)
         configure_logging(args.log_level)
         if getattr(args, "worker", None):
             try:
-                self.instance = check_instance(args.worker)
+                self.instance = check_instance(host_worker_id() if args.worker == "auto"
+                                               else args.worker)
             except ValueError as exc:
                 parser.exit(2, f"{parser.prog}: --worker: {exc}\n")
         try:
@@ -402,6 +404,15 @@ class Service:
     def _forget_publishers(self) -> None:
         for p in self._publishers:
             p._publisher, p._closed = None, True
+
+
+def host_worker_id() -> str:
+    """A worker id from this host's name (a container's host name is its short id, so that
+    every replica of a scaled service gets one of its own)."""
+    import re
+    import socket
+    name = re.sub(r"[^a-z0-9-]+", "-", socket.gethostname().lower()).strip("-")[:32]
+    return name or "w1"
 
 
 def _guarded(handler: Callable[..., None]) -> Callable[..., None]:

@@ -42,8 +42,8 @@ import msgspec
 from common import credentials
 from common.client import BusClient
 from common.config import (CONNECT_ENV, DEFAULT_ENDPOINT, TLS_CA_ENV, TLS_PROTOCOLS,
-                           BusConfigError, Tls, check_listen, client_config, is_loopback,
-                           protocol, router_document)
+                           BusConfigError, Join, Tls, check_join, check_listen, client_config,
+                           is_loopback, protocol, router_document)
 from common.credentials import CredentialError
 from common.keys import SERVICES, WORKERS, check_instance
 from common.paths import state_dir
@@ -139,7 +139,9 @@ def prepare_credentials(environ: Mapping[str, str] | None = None) -> Path:
         credentials.private_dir(state_dir(environ))
         credentials.ensure(directory)
         # compose.yaml mounts this as the official router's config, the users file as a secret.
-        document = router_document([COMPOSE_LISTEN], users_file=COMPOSE_USERS_FILE)
+        document = router_document([COMPOSE_LISTEN], users_file=COMPOSE_USERS_FILE,
+                                   machines=list(credentials.machines(directory)),
+                                   zid=credentials.router_id(directory))
         path = directory / credentials.COMPOSE_ROUTER_FILE
         data = (json.dumps(document, indent=1) + "\n").encode()
         if not path.exists() or path.read_bytes() != data:
@@ -147,6 +149,53 @@ def prepare_credentials(environ: Mapping[str, str] | None = None) -> Path:
     except (CredentialError, OSError) as exc:
         raise StackError(f"cannot prepare the stack's credentials in {directory}: {exc}") from None
     return credentials.users_path(directory)
+
+
+JOIN_CA_FILE = "join-ca.pem"  # the certificate a join file brought, beside the credentials
+JOINABLE = ("grounder", "synth", "perception", "robot")  # what a joined machine may run
+
+
+def join_settings(endpoint: str, join_file: str | Path,
+                  environ: Mapping[str, str] | None = None) -> tuple[Join, str]:
+    """How this machine's router joins the stack at ``endpoint`` with the file ``credentials
+    --issue NAME`` wrote there, and NAME; StackError in one line for a bad endpoint or file."""
+    environ = os.environ if environ is None else environ
+    try:
+        endpoint = check_join(endpoint)
+        join = credentials.read_join(Path(join_file))
+    except (BusConfigError, CredentialError) as exc:
+        raise StackError(str(exc)) from None
+    ca = None
+    if protocol(endpoint) in TLS_PROTOCOLS:
+        if join.ca is not None:
+            directory = credentials.auth_dir(environ)
+            try:
+                credentials.private_dir(directory)
+                path = directory / JOIN_CA_FILE
+                if not path.exists() or path.read_text() != join.ca:
+                    credentials.write_private(path, join.ca.encode())
+            except (CredentialError, OSError) as exc:
+                raise StackError(f"cannot keep the join file's certificate in {directory}: "
+                                 f"{exc}") from None
+            ca = str(path)
+        else:
+            ca = environ.get(TLS_CA_ENV, "").strip() or None
+            if ca is None:
+                raise StackError(f"{join_file} brings no certificate to trust {endpoint} by: "
+                                 f"issue it with --tls-ca PEM, or set ${TLS_CA_ENV}")
+    return Join(endpoint=endpoint, credential=join.credential, upstream=join.router_id,
+                ca=ca), join.name
+
+
+def router_settings(environ: Mapping[str, str] | None = None) -> dict:
+    """What the stack's router is started with besides its endpoints: its users file, the
+    machines issued credentials, and its Zenoh id. StackError if they cannot be made or read."""
+    users = prepare_credentials(environ)
+    try:
+        return {"users_file": users, "machines": list(credentials.machines(users.parent)),
+                "zid": credentials.router_id(users.parent)}
+    except CredentialError as exc:
+        raise StackError(str(exc)) from None
 
 
 def endpoint_port(endpoint: str) -> tuple[str, int]:
@@ -230,10 +279,20 @@ class Stack:
                  services: Sequence[str] = SERVICES, *, tls: Tls | None = None,
                  recorded: bool = True, environ: Mapping[str, str] | None = None,
                  web: tuple[str, int] | None = None,
-                 workers: Mapping[str, int] | None = None, worker_prefix: str = "w"):
+                 workers: Mapping[str, int] | None = None, worker_prefix: str = "w",
+                 join: tuple[str, str] | None = None):
         unknown = sorted(set(services) - set(SERVICES))
         if unknown:
             raise StackError(f"unknown service(s) {', '.join(unknown)}; known: {', '.join(SERVICES)}")
+        # ``join``: (endpoint, join file): this machine's router joins another stack's, whose
+        # dialog then uses these workers (ids prefixed with the machine's name) and cells.
+        self.join = None if join is None else (join[0], str(Path(join[1]).resolve()))
+        if join is not None:
+            _, worker_prefix = join_settings(*join, environ)
+            others = sorted(set(services) - set(JOINABLE))
+            if others:
+                raise StackError(f"a machine that joins runs only {', '.join(JOINABLE)}, not "
+                                 f"{', '.join(others)}")
         # The grounder and synth run as workers with ids of their own (1 each unless told).
         workers = dict(workers or {})
         idle = sorted(set(workers) - set(services))
@@ -294,6 +353,8 @@ class Stack:
             router += ["--listen", endpoint]
         if self.tls is not None:
             router += ["--tls-cert", self.tls.certificate, "--tls-key", self.tls.private_key]
+        if self.join is not None:
+            router += ["--join", self.join[0], "--credential", str(self.join[1])]
         try:
             self._spawn("router", router)
             wait_until(lambda: port_open(self.endpoint), timeout_s,

@@ -12,7 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from common.keys import SERVICES
+from common.keys import SERVICES, WORKERS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -48,7 +48,8 @@ def test_compose_config_is_valid_and_as_designed(tmp_path):
     assert len(images) == 1
     for name in SERVICES:
         service = services[name]
-        assert service["command"] == ["python", "-m", f"services.{name}"]
+        worker = ["--worker", "auto"] if name in WORKERS else []  # ids of their own: --scale
+        assert service["command"] == ["python", "-m", f"services.{name}", *worker]
         assert service["environment"]["SPECREPAIR_ZENOH_CONNECT"] == "tcp/router:7447"
         assert service["environment"]["SPECREPAIR_AUTH_DIR"] == "/run/secrets"
         (secret,) = service["secrets"]  # its own credential, and nobody else's

@@ -67,7 +67,8 @@ def test_up_made_the_credentials_private_and_the_router_wants_them(stack):
     assert stat.S_IMODE(home.stat().st_mode) == 0o700
     assert stat.S_IMODE((home / "auth").stat().st_mode) == 0o700
     assert sorted(p.name for p in (home / "auth").iterdir()) == sorted(
-        [f"{i}.json" for i in credentials.IDENTITIES] + ["users.txt", "compose-router.json5"])
+        [f"{i}.json" for i in credentials.IDENTITIES]
+        + ["users.txt", "compose-router.json5", "router-id"])
     assert all(stat.S_IMODE(p.stat().st_mode) == 0o600 for p in (home / "auth").iterdir())
     with pytest.raises(Unreachable):
         BusClient(client_config([endpoint], {})).__enter__()

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import subprocess
 import sys
@@ -30,6 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     router.add_argument("--listen", action="append", metavar="ENDPOINT",
                         help=f"endpoint to listen on (default {DEFAULT_ENDPOINT}; repeatable)")
     _add_tls_arguments(router)
+    _add_join_arguments(router)
     router.set_defaults(func=run_router)
 
     up = subparsers.add_parser("up", help="start the router and every service as processes")
@@ -38,8 +40,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     help=f"the router's endpoint (default {DEFAULT_ENDPOINT}; repeatable: the "
                          f"services use the first loopback one)")
     _add_tls_arguments(up)
-    up.add_argument("--services", default=",".join(SERVICES),
-                    help="comma-separated services to start (default: all five)")
+    _add_join_arguments(up)
+    up.add_argument("--services", default=None,
+                    help="comma-separated services to start (default: all five; with --join: "
+                         "grounder,synth)")
     up.add_argument("--web", default=DEFAULT_WEB, metavar="HOST:PORT",
                     help=f"where the web page is served (default {DEFAULT_WEB}; loopback only; "
                          f"not started when the address is in use)")
@@ -72,9 +76,34 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                             f"(0750/0640; --to, default beside the state directory: "
                             f"{credentials.SHARED_CLI_DIR}), so that its members drive the "
                             "robot without any service's credential")
-    creds.add_argument("--to", metavar="DIR", help="the folder for --share-cli")
+    creds.add_argument("--to", metavar="PATH",
+                       help="the folder for --share-cli; the file for --issue (default "
+                            "NAME.join.json here)")
+    creds.add_argument("--issue", metavar="NAME",
+                       help="issue a credential for another machine to join this stack "
+                            "('up --join'): writes one file to copy there; the router knows "
+                            "NAME from its next start")
+    creds.add_argument("--tls-ca", metavar="PEM",
+                       help="with --issue: the certificate (or its CA) the other machine is "
+                            f"to trust this router's TLS by (default ${TLS_CERT_ENV})")
     creds.add_argument("--json", action="store_true")
     creds.set_defaults(func=run_credentials)
+
+
+def _add_join_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--join", metavar="ENDPOINT",
+                        help="connect this router to the stack's router at ENDPOINT (tls/HOST:"
+                             "PORT beyond loopback), as the machine --credential names")
+    parser.add_argument("--credential", metavar="FILE",
+                        help="with --join: the file 'specrepair credentials --issue NAME' "
+                             "wrote on the machine joined")
+
+
+def _joining(args: argparse.Namespace) -> tuple[str, str] | None:
+    if bool(args.join) != bool(args.credential):
+        raise CommandError("--join and --credential go together: the router to join and the "
+                           "file its machine issued")
+    return (args.join, args.credential) if args.join else None
 
 
 def _add_tls_arguments(parser: argparse.ArgumentParser) -> None:
@@ -116,22 +145,31 @@ def _listening(args: argparse.Namespace):
 
 def run_router(args: argparse.Namespace) -> int:
     listen, tls = _listening(args)
+    joining = _joining(args)
+    join = None
+    if joining is not None:
+        try:
+            join, _ = stack.join_settings(*joining)
+        except stack.StackError as exc:
+            raise CommandError(str(exc)) from None
     try:
-        users = stack.prepare_credentials()
+        settings = stack.router_settings()
     except stack.StackError as exc:
         raise CommandError(str(exc), status=1) from None
+    users = settings["users_file"]
     try:
-        zconfig = router_config(listen, users_file=users, tls=tls)
+        zconfig = router_config(listen, tls=tls, join=join, **settings)
     except BusConfigError as exc:
         raise CommandError(str(exc)) from None
     stop = _stop_on_signals()
     try:
         with zenoh.open(zconfig) as session:
-            print(f"router {session.zid()} listening on {', '.join(listen)}; users in {users}",
-                  file=sys.stderr, flush=True)
+            print(f"router {session.zid()} listening on {', '.join(listen)}; users in {users}"
+                  + (f"; joined {join.endpoint}" if join else ""), file=sys.stderr, flush=True)
             stop.wait()
     except zenoh.ZError as exc:
-        raise CommandError(f"cannot start the router: {exc}", status=1) from None
+        reason = str(exc).split(" at /", 1)[0].strip()  # (without Zenoh's source location)
+        raise CommandError(f"cannot start the router: {reason}", status=1) from None
     return stop.status
 
 
@@ -154,17 +192,23 @@ def _web_address(args: argparse.Namespace) -> tuple[str, int] | None:
 
 
 def run_up(args: argparse.Namespace) -> int:
+    joining = _joining(args)
+    if args.services is None:
+        args.services = "grounder,synth" if joining else ",".join(SERVICES)
     services = [s.strip() for s in args.services.split(",") if s.strip()]
     listen, tls = _listening(args)
-    web = _web_address(args)
+    web = None if joining else _web_address(args)  # (a joined machine talks to nobody)
     try:
         workers = stack.parse_workers(args.workers)
+        if joining is not None:
+            stack.join_settings(*joining)  # a bad file or endpoint: one line, status 2
     except stack.StackError as exc:
         raise CommandError(str(exc)) from None
     if args.detach:
         return _up_detached(args)
     try:
-        local = stack.Stack(listen, services, tls=tls, web=web, workers=workers)
+        local = stack.Stack(listen, services, tls=tls, web=web, workers=workers,
+                            join=joining)
         stop = _stop_on_signals()
         local.start(timeout_s=args.timeout, progress=_progress)
     except stack.StackError as exc:
@@ -193,7 +237,9 @@ def _up_detached(args: argparse.Namespace) -> int:
     argv += ["--no-web"] if args.no_web else ["--web", args.web]
     for endpoint in args.listen or []:
         argv += ["--listen", endpoint]
-    for flag, value in (("--tls-cert", args.tls_cert), ("--tls-key", args.tls_key)):
+    for flag, value in (("--tls-cert", args.tls_cert), ("--tls-key", args.tls_key),
+                        ("--join", args.join),
+                        ("--credential", args.credential and os.path.abspath(args.credential))):
         if value:
             argv += [flag, value]
     logs = stack.log_dir()
@@ -283,6 +329,8 @@ def run_credentials(args: argparse.Namespace) -> int:
     except stack.StackError as exc:
         raise CommandError(str(exc), status=1) from None
     directory = users.parent
+    if args.issue:
+        return _issue(args, directory)
     files = sorted(p.name for p in directory.iterdir() if not p.name.startswith("."))
     shared = None
     if args.share_cli:
@@ -300,4 +348,42 @@ def run_credentials(args: argparse.Namespace) -> int:
     if shared:
         print(f"the cli credential alone in {shared} (group {args.share_cli}, 0640): its "
               f"members run the command line with SPECREPAIR_AUTH_DIR={shared.parent}")
+    return 0
+
+
+def _issue(args: argparse.Namespace, directory) -> int:
+    """``credentials --issue NAME``: the one file another machine joins this stack with."""
+    from pathlib import Path
+    ca_path = args.tls_ca or os.environ.get(TLS_CERT_ENV, "").strip() or None
+    ca_pem = None
+    if ca_path:
+        try:
+            ca_pem = Path(ca_path).read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise CommandError(f"--tls-ca: cannot read {ca_path}: {exc}") from None
+        if "-----BEGIN CERTIFICATE-----" not in ca_pem:
+            raise CommandError(f"--tls-ca: {ca_path} is not a PEM certificate")
+    try:
+        join = credentials.issue(args.issue, directory, ca_pem=ca_pem)
+    except credentials.CredentialError as exc:
+        raise CommandError(str(exc)) from None
+    try:
+        stack.prepare_credentials()  # the compose router's config with it too
+    except stack.StackError as exc:
+        raise CommandError(str(exc), status=1) from None
+    target = Path(args.to) if args.to else Path(f"{join.name}.join.json")
+    try:
+        if not credentials.write_private(target, credentials.encode_join(join), replace=False):
+            raise CommandError(f"{target} exists already; remove it or give --to FILE")
+    except OSError as exc:
+        raise CommandError(f"cannot write {target}: {exc.strerror}", status=1) from None
+    if args.json:
+        print_json({"directory": str(directory), "issued": join.name, "file": str(target),
+                    "tls_ca": bool(ca_pem)})
+        return 0
+    print(f"issued {join.name}: copy {target} (0600) to that machine and run there "
+          f"'specrepair up --join tls/THIS-HOST:PORT --credential {target.name}'"
+          + ("" if ca_pem else " (no certificate in it: that machine needs $SPECREPAIR_TLS_CA "
+                               "to join over TLS)")
+          + "; this stack's router accepts it from its next start")
     return 0
