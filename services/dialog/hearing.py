@@ -56,6 +56,10 @@ class DecoderSettings:
     # hypothesis is taken only when accepted with a mean word posterior of at least
     # ``sure_posterior`` (above 1: never); otherwise Whisper, when installed, hears it too.
     noisy_db: float = 25.0
+    # An answer is noisy below this: the answers' grammar turns other people talking into
+    # answers (babble at 20 dB, estimated at 28-34 dB, was heard as the other answer half the
+    # time), and a quiet answer has its pauses (a recording's or the detector's) around it.
+    noisy_answer_db: float = 35.0
     sure_posterior: float = 1.01
     # Whisper's N best are ordered by their mean token log probability plus this much of
     # the trigram model's log10 probability per word.

@@ -327,7 +327,7 @@ class Recognizer:
         things makes it ask "Did you say ...?"); what both reject is rejected."""
         s = self.settings
         snr = estimate_snr_db(audio)
-        noisy = snr < s.noisy_db
+        noisy = snr < (s.noisy_db if expect == "instruction" else s.noisy_answer_db)
         if noisy:
             from services.dialog.denoise import clean_pcm
             heard = clean_pcm(audio)

@@ -114,3 +114,14 @@ def test_whisper_running_on_is_said_once():
     assert whisper.once("put it in the left bin and put it in the right bin") == \
         "put it in the left bin and put it in the right bin"
     assert whisper.once("Pick up the red cube.") == "Pick up the red cube."
+
+
+def test_an_answer_over_people_talking_is_heard_by_whisper_and_a_quiet_one_is_not(
+        recognizer, monkeypatch):
+    talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+klatt2")]
+    fake = FakeWhisper(monkeypatch, ["No."])
+    assert recognizer.recognize(say("no"), "answer").engine == "pocketsphinx"
+    assert fake.calls == 0
+    over = speech_noise.mix(say("no"), "babble", 20, "no", lambda k, s: spoken(talkers[k % 3], s))
+    hearing = recognizer.recognize(over, "answer")
+    assert fake.calls == 1 and hearing.engine == "whisper" and hearing.text == "no"
