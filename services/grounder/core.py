@@ -29,6 +29,7 @@ from services.grounder import exclusions, meaning, understood
 from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, WORD_CLASS
 from services.grounder.model import DCGModel, Walker, default_model
 from services.grounder.parsing import maximal, parse_text
+from services.grounder.feasibility import impossible_steps
 from services.grounder.plan import (Clause, Step, build_steps, clause_hand, clause_scopes,
                                     releases_any)
 from services.grounder.references import describe, referring_expressions
@@ -365,55 +366,6 @@ def _fronted_hand(clause: Node, parents: dict[int, Node], grounded) -> str | Non
     return None
 
 
-def impossible_steps(steps: list[Step], world: World) -> list[str]:
-    """What the instruction asks that cannot be done whatever the world does, in the user's
-    terms: a cube that is in a bin (it stays there), one cube put into two bins, a cube picked
-    up from under the cube the instruction itself put on it, a second cube picked up by a hand
-    that still holds one, a cube put on itself or on a cube in a hand."""
-    problems: list[str] = []
-    dropped: dict[str, str] = {}
-    covered_by: dict[str, str] = {}
-    holding: dict[str, str] = {}   # hand -> the cube in it
-    for step in steps:
-        if step.action == "pickup":
-            cube = world.objects.get(step.object)
-            name = _name(world, step.object)
-            if step.arm in holding and holding[step.arm] != step.object:
-                problems.append(f"I can't pick up {name} with my {step.arm} hand while it holds "
-                                f"{_name(world, holding[step.arm])}: tell me where to put "
-                                f"{_name(world, holding[step.arm])} first")
-            holding[step.arm] = step.object
-            if cube is not None and cube.in_ is not None:
-                problems.append(f"{name[0].upper()}{name[1:]} is already in "
-                                f"{_name(world, cube.in_)}: I can't take it out again")
-            elif step.object in dropped:
-                problems.append(f"I can't put {name} in {_name(world, dropped[step.object])} and "
-                                f"then move it again: a cube in a bin stays there")
-            elif step.object in covered_by:
-                problems.append(f"I can't pick up {name} after putting "
-                                f"{_name(world, covered_by[step.object])} on it")
-            for target, top in list(covered_by.items()):
-                if top == step.object:
-                    del covered_by[target]
-        elif step.action == "stack" and holding.get(step.arm) == step.object:
-            problems.append(f"I can't put {_name(world, step.object)} on itself: tell me which "
-                            f"cube it goes on")
-        elif step.action == "stack" and step.object in holding.values():
-            problems.append(f"I can't put a cube on {_name(world, step.object)} while I hold "
-                            f"it: tell me where {_name(world, step.object)} goes first")
-        elif step.action == "drop" and step.carried is not None:
-            dropped[step.carried] = step.object
-        elif step.action == "stack" and step.carried is not None:
-            covered_by[step.object] = step.carried
-        if step.action in ("drop", "stack"):
-            holding.pop(step.arm, None)
-    return list(dict.fromkeys(problems))
-
-
-def _name(world: World, object_id: str) -> str:
-    return describe(world, object_id)
-
-
 def _copula(tree: Node) -> tuple[Node, Node] | None:
     """The subject and the predicate of a sentence "it is the blue one", or None."""
     node = tree
@@ -499,7 +451,7 @@ def _put_nowhere(clause: Node, verbs: list[str], scopes: list[tuple[str, str]], 
     cubes = [o for a, o in scopes if a == "pickup"]
     if len(cubes) > 1:
         return None   # the plan says what several cubes in two hands lack ("stack all three")
-    what = _name(world, cubes[0]) if cubes else "it"
+    what = describe(world, cubes[0]) if cubes else "it"
     where = tasks.get(world.task).where
     return f"I don't know where to put {what}: tell me {where}"
 

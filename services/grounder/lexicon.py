@@ -19,7 +19,8 @@ _ENTRIES = """
 VB: pick take grab lift get grasp fetch collect hold seize retrieve raise remove choose select
     snatch clutch wait sort go start begin use let try make keep do finish stop open close
     opens=open want need like wants=want needs=need removing=remove have has=have mind be
-    repeat=do
+    repeat=do see sees=see spot spots=spot notice notices=notice observe observes=observe detect
+    detects=detect appear appears=appear arrive arrives=arrive show shows=show find finds=find
 VB-PUT: put place drop set move stack deposit throw toss insert transfer release lay position
     bring carry dump pile load rest stick plop slide shift return sit leave add
 VB: picking=pick taking=take grabbing=grab lifting=lift picked=pick took=take grabbed=grab
@@ -91,11 +92,11 @@ LEXICON, CANONICAL = _parse(_ENTRIES)
 # the model from the corpus, exactly like a word's own weights. A word may be in no class.
 _CLASSES = """
 PICK: pick take grab lift get grasp fetch collect hold seize retrieve raise remove choose select
-    snatch clutch
+    snatch clutch find
 PUT: put place drop set move stack deposit throw toss insert transfer release lay position bring
     carry dump pile load rest stick plop slide shift return sit leave add
 WANT: want need like
-WAIT: wait let stop keep open close
+WAIT: wait let stop keep open close see spot notice observe detect appear arrive show
 CUBE: cube block brick square piece
 BIN: bin basket container bucket tray crate
 THING: box object thing one

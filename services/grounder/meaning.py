@@ -20,6 +20,9 @@ classes (a colour, a side, a noun of a cube or a bin), never over whole sentence
   "stack them up with red on the bottom, then blue, then green"): the stacks, bottom-up.
 - **sorting rules** ("blue belongs on the left", "left bin gets the blue cubes", "anything blue
   into the right bin, whatever is left over into the left bin"): every cube of the colour.
+- **waiting to see** ("wait until you see the red cube, then put it in the left bin", "once
+  the blue cube shows up, ..."): the condition adds nothing to steps that already wait for what
+  they need; its noun phrase goes to the rest's "it" (``sightings``).
 - **stacks as things** ("the stack / the pile", "whatever is sitting on the red cube", "the
   lone cube", "add the blue cube to the pile").
 
@@ -34,6 +37,7 @@ from services.grounder.arrangements import (after_done, partitives, sorting_rule
                                             stack_things, towers)
 from services.grounder.corrections import corrections
 from services.grounder.prohibitions import prohibitions, selections
+from services.grounder.sightings import sightings
 from services.grounder.reading import CLAUSE_BREAKS, FILLERS, KEEP, ObjectsOf, Reading
 from services.grounder.symbols import World
 from services.grounder.tagger import tokenize
@@ -46,6 +50,7 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     words = said
     reading = Reading(text="")
     words = corrections(words, reading)
+    words = sightings(words, reading)
     words = stack_things(words, world, objects_of, reading)
     words = partitives(words)
     words = selections(words, world, objects_of, reading)

@@ -9,7 +9,9 @@ left container": pick, pick, drop, drop); more than that, those the next clause 
 picked as it puts them ("pick up the three red cubes and put them in the left bin": pick, drop,
 pick, drop, ...). A pickup of a cube the
 robot already holds is not repeated ("take the red cube ... put the red cube on the green cube").
-A drop with no cube of its own ("then drop it") carries the cube picked last.
+A drop with no cube of its own ("then drop it") carries the cube picked last, or the cube a hand
+already holds in the world as it is (a conversation's world goes on: "pick up the red cube", then
+"put it in the left bin").
 
 The arm (docs/cli.md, ``ground``): a hand the clause names ("with your left hand") is used. Otherwise a drop
 uses the arm on the bin's side, and a pickup uses the arm of the drop or stack that follows it for
@@ -55,10 +57,16 @@ def releases_any(scopes: list[tuple[str, str]]) -> bool:
     return any(a in ("drop", "stack") for a, _ in scopes)
 
 
+def held_in(world: World) -> dict[str, str]:
+    """The cubes the robot's hands hold in the world as it is: hand -> cube."""
+    return {o.held_by: o.id for o in world.objects.values()
+            if o.type == "cube" and o.held_by is not None}
+
+
 def build_steps(clauses: list[Clause], world: World) -> list[Step]:
     """The instruction's steps in order, with arms assigned (see the module docstring)."""
     steps: list[Step] = []
-    held: list[str] = []
+    held: list[str] = list(held_in(world).values())
     hand_of: dict[str, str | None] = {}   # cubes picked later, and the hand said for them
     for k, clause in enumerate(clauses):
         picks = [o for a, o in clause.scopes if a == "pickup"]
@@ -113,8 +121,8 @@ def _release_preference(step: Step, world: World) -> str:
 
 def assign_arms(steps: list[Step], world: World) -> None:
     """Give every step its arm, in place, following the rule of the module docstring."""
-    holding: dict[str, str] = {}   # arm -> cube
-    arm_of: dict[str, str] = {}    # cube -> arm
+    holding: dict[str, str] = held_in(world)            # arm -> cube
+    arm_of: dict[str, str] = {c: a for a, c in holding.items()}   # cube -> arm
     for i, step in enumerate(steps):
         if step.action == "pickup":
             if step.hand is not None:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from services.grounder.lexicon import BIN_NOUNS, CUBE_NOUNS
 from services.grounder.reading import FILLERS, Reading
+from services.grounder.sightings import PERCEPTION_WORDS
 from services.grounder.placements import unsupported_place
 from services.grounder.plan import build_steps
 from services.grounder.references import describe
@@ -29,7 +30,7 @@ from services.grounder.telling import plan_sentence
 # Words that change what is done when the robot cannot place them.
 _CHANGES_MEANING = frozenset({"not", "never", "no", "except", "without", "instead", "mean",
                               "meant", "actually", "rather", "apart", "besides", "neither",
-                              "nor", "unless", "ignore", "scratch", "sorry"})
+                              "nor", "unless", "ignore", "scratch", "sorry"}) | PERCEPTION_WORDS
 # Words after which an unknown word stands where a verb would ("please zorp the red cube").
 _BEFORE_A_VERB = frozenset({",", ".", "and", "then", "please", "now", "so", "to", "can", "could",
                             "would", "will", "should", "must", "you", "just", "also", "ok",
@@ -49,7 +50,7 @@ _FORBIDS = frozenset({"not", "never", "no", "except", "without", "unless", "igno
 
 def apply(result, reading: Reading, world: World, refusals) -> None:
     """Change ``result`` (a ``core.Analysis``) to what the robot may do: see the module.
-    ``refusals(steps, world)`` says what of some steps cannot be done (``core.impossible_steps``)."""
+    ``refusals(steps, world)`` says what of some steps cannot be done (``feasibility.impossible_steps``)."""
     result.exclusions = list(reading.exclusions)
     if reading.nothing:
         result.nothing = True

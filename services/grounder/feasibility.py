@@ -1,0 +1,63 @@
+"""What an instruction asks that cannot be done whatever the world does (the grounder refuses
+it in the user's terms instead of planning it)."""
+
+from __future__ import annotations
+
+from services.grounder.plan import Step, held_in
+from services.grounder.references import describe
+from services.grounder.symbols import World
+
+
+def impossible_steps(steps: list[Step], world: World) -> list[str]:
+    """What the instruction asks that cannot be done whatever the world does, in the user's
+    terms: a cube that is in a bin (it stays there), one cube put into two bins, a cube picked
+    up from under the cube the instruction itself put on it, a second cube picked up by a hand
+    that still holds one, a cube put on itself or on a cube in a hand, a cube put somewhere
+    when nothing said which ("put it in the left bin" with nothing picked up)."""
+    problems: list[str] = []
+    dropped: dict[str, str] = {}
+    covered_by: dict[str, str] = {}
+    holding: dict[str, str] = held_in(world)   # hand -> the cube in it
+    for step in steps:
+        if step.action == "pickup":
+            cube = world.objects.get(step.object)
+            name = _name(world, step.object)
+            if step.arm in holding and holding[step.arm] != step.object:
+                problems.append(f"I can't pick up {name} with my {step.arm} hand while it holds "
+                                f"{_name(world, holding[step.arm])}: tell me where to put "
+                                f"{_name(world, holding[step.arm])} first")
+            holding[step.arm] = step.object
+            if cube is not None and cube.in_ is not None:
+                problems.append(f"{name[0].upper()}{name[1:]} is already in "
+                                f"{_name(world, cube.in_)}: I can't take it out again")
+            elif step.object in dropped:
+                problems.append(f"I can't put {name} in {_name(world, dropped[step.object])} and "
+                                f"then move it again: a cube in a bin stays there")
+            elif step.object in covered_by:
+                problems.append(f"I can't pick up {name} after putting "
+                                f"{_name(world, covered_by[step.object])} on it")
+            for target, top in list(covered_by.items()):
+                if top == step.object:
+                    del covered_by[target]
+        elif step.action == "stack" and holding.get(step.arm) == step.object:
+            problems.append(f"I can't put {_name(world, step.object)} on itself: tell me which "
+                            f"cube it goes on")
+        elif step.action == "stack" and step.object in holding.values():
+            problems.append(f"I can't put a cube on {_name(world, step.object)} while I hold "
+                            f"it: tell me where {_name(world, step.object)} goes first")
+        elif step.action in ("drop", "stack") and step.carried is None \
+                and step.arm not in holding:
+            into = "in" if step.action == "drop" else "on"
+            problems.append(f"I don't know what to put {into} {_name(world, step.object)}: "
+                            f"tell me which cube")
+        elif step.action == "drop" and step.carried is not None:
+            dropped[step.carried] = step.object
+        elif step.action == "stack" and step.carried is not None:
+            covered_by[step.object] = step.carried
+        if step.action in ("drop", "stack"):
+            holding.pop(step.arm, None)
+    return list(dict.fromkeys(problems))
+
+
+def _name(world: World, object_id: str) -> str:
+    return describe(world, object_id)
