@@ -23,6 +23,8 @@ classes (a colour, a side, a noun of a cube or a bin), never over whole sentence
 - **waiting to see** ("wait until you see the red cube, then put it in the left bin", "once
   the blue cube shows up, ..."): the condition adds nothing to steps that already wait for what
   they need; its noun phrase goes to the rest's "it" (``sightings``).
+- **steps said out of order** ("A after you put X in Y", "before putting X in Y, A", "A, but
+  first B", "A once X is in Y"): put in the order meant (``ordering``).
 - **stacks as things** ("the stack / the pile", "whatever is sitting on the red cube", "the
   lone cube", "add the blue cube to the pile").
 
@@ -37,6 +39,7 @@ from services.grounder.arrangements import (after_done, partitives, sorting_rule
                                             stack_things, towers)
 from services.grounder.corrections import corrections
 from services.grounder.prohibitions import prohibitions, selections
+from services.grounder.ordering import ordering
 from services.grounder.sightings import sightings
 from services.grounder.reading import CLAUSE_BREAKS, FILLERS, KEEP, ObjectsOf, Reading
 from services.grounder.symbols import World
@@ -51,6 +54,7 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     reading = Reading(text="")
     words = corrections(words, reading)
     words = sightings(words, reading)
+    words = ordering(words, reading)
     words = stack_things(words, world, objects_of, reading)
     words = partitives(words)
     words = selections(words, world, objects_of, reading)

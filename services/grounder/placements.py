@@ -18,13 +18,21 @@ _RELATIONS = (("in", "front", "of"), ("next", "to"), ("close", "to"), ("left", "
 _PLACING = frozenset({"put", "place", "set", "move", "stack", "drop", "lay", "carry", "bring",
                       "shift", "position", "leave", "dump", "toss", "throw", "slide"})
 _DESTINATIONS = frozenset({"on", "onto", "in", "into", "to", "atop", "upon", "inside"})
+# Places that are neither a cube nor a bin ("put the blue cube on the table").
+_SURFACES = frozenset({"table", "floor", "ground", "desk"})
 _CLAUSE_ENDS = frozenset({".", "!", "?", ";", "then", "and"})
 
 
 def unsupported_place(words: list[str]) -> str | None:
-    """The relation (as said) of a put's destination the robot cannot carry out, or None."""
+    """Where (as said: "under something", "on the table") a put's destination is that the robot
+    cannot carry out, or None."""
     for clause in _putting_clauses(words):
         relations, destination, i = [], False, 0
+        for k, word in enumerate(clause[:-1]):
+            if word in _DESTINATIONS and clause[k + 1] in ("the", "a", "your") and \
+                    clause[k + 2:k + 3] and clause[k + 2] in _SURFACES and \
+                    not any(w in _DESTINATIONS for w in clause[k + 3:]):
+                return f"{word} the {clause[k + 2]}"
         while i < len(clause):
             relation = next((r for r in _RELATIONS if tuple(clause[i:i + len(r)]) == r), None)
             if relation is not None:
@@ -34,7 +42,7 @@ def unsupported_place(words: list[str]) -> str | None:
             destination = destination or clause[i] in _DESTINATIONS
             i += 1
         if relations and not destination:
-            return relations[0]
+            return f"{relations[0]} something"
     return None
 
 

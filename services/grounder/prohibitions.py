@@ -220,8 +220,10 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
             tail = words[np:]
             for still in (["alone"], ["where", "it", "is"], ["where", "they", "are"],
                           ["as", "it", "is"], ["as", "they", "are"], ["in", "place"],
-                          ["be"], ["untouched"], ["there"]):
-                if tail[:len(still)] == still:
+                          ["be"], ["untouched"], ["there"], ["on", "the", "table"], []):
+                # (a bare "leave the blue one", the clause ending there: leave it alone)
+                if tail[:len(still)] == still and (still or not tail or tail[0] in (
+                        ".", ",", ";", "!", "and", "but", "then")):
                     cubes, bins = split_kinds(objects_of(words[1:np]), world)
                     return Exclusion(phrase=phrase, cubes=cubes, bins=bins), words[1:np], \
                         tail[len(still):]

@@ -37,6 +37,9 @@ _BEFORE_A_VERB = frozenset({",", ".", "and", "then", "please", "now", "so", "to"
                             "okay", "first", "next", "finally", "i", "we"})
 _STARTS_A_PHRASE = frozenset({"the", "a", "an", "it", "them", "this", "that", "these", "those",
                               "all", "both", "each", "every", "your", "my", "one"})
+# What follows a word said last in its clause, as "twice" in "put it in the left bin twice": there it
+# may say how often, or how, the whole is done.
+_ENDS_A_CLAUSE = frozenset({".", "!", "?", ";", ",", "and", "then"})
 # Nouns of the objects: an unknown word right before one may be what tells them apart ("the
 # zorp cube" with a red and a blue cube on the table).
 _NOUNS = CUBE_NOUNS | BIN_NOUNS
@@ -62,9 +65,10 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
         result.steps, result.clarifications = [], []
         return
     relation = unsupported_place(tokenize(reading.text))
-    if relation is not None and (result.steps or result.clarifications):
-        result.problems.insert(0, f"I can only put a cube on another cube or into a bin, not "
-                                  f"{relation} something: tell me where it should go")
+    if relation is not None:
+        # (what else it found wrong follows from reading that place as a cube or a bin)
+        result.problems = [f"I can only put a cube on another cube or into a bin, not "
+                           f"{relation}: tell me where it should go"]
         result.steps, result.clarifications = [], []
         return
     hands = [e for e in reading.exclusions if e.hand]
@@ -138,8 +142,9 @@ def _guessed(token) -> bool:
 def _unread_words(result) -> list[str]:
     """Words of the instruction the robot could not read and that may change what it does: a
     "not", an "except", a correction marker, or an unknown word where a verb would be (first in
-    its clause, or before a noun phrase: "zorp the red cube"), or one right before an object's noun
-    ("the zorp cube": it may be what picks the object out). An unknown word elsewhere
+    its clause, or before a noun phrase: "zorp the red cube"), one right before an object's noun
+    ("the zorp cube": it may be what picks the object out), or one last in its clause ("...
+    twice"). An unknown word elsewhere
     ("the second red block counting from your left") is said, but does not stop the robot."""
     out = []
     for tree in result.trees:
@@ -155,6 +160,7 @@ def _unread_words(result) -> list[str]:
             before = leaves[k - 1].canonical if k else "."
             after = leaves[k + 1].canonical if k + 1 < len(leaves) else "."
             if before in _BEFORE_A_VERB or after in _STARTS_A_PHRASE or after in _NOUNS or \
+                    after in _ENDS_A_CLAUSE or \
                     token.text.endswith("n't"):
                 out.append(token.text)
     return list(dict.fromkeys(out))

@@ -1,0 +1,113 @@
+"""Steps said out of order: "put the blue cube in the left bin after you put the red cube in the
+right bin", "before putting the red cube away, put the blue one in the left bin", "..., but
+first put the red cube in the right bin", "... once the red cube is in the right bin".
+
+The grounder carries steps out in the order their words come, so each of these is rewritten in
+the order meant, joined by "then". The part that comes first may be said as an action ("you put
+X in Y", "putting X in Y") or as the state it leaves ("the red cube is in the right bin", "X goes
+on Y"): a state becomes the put that makes it. When the words of the earlier part cannot be read
+as either, the robot says it is not sure of the order and does nothing (doing both in the order
+said would be another task).
+"""
+
+from __future__ import annotations
+
+from services.grounder.lexicon import CANONICAL
+from services.grounder.reading import (PREPOSITIONS, SENTENCE_ENDS, Reading, is_verb, np_end,
+                                       sentences)
+
+_UNSURE = ("I'm not sure in which order you want it done: tell me the steps one after another, "
+           "with 'then'")
+_STATE_VERBS = (("is", "put"), ("has", "been", "put"), ("has", "gone"), ("ends", "up"),
+                ("is",), ("goes",), ("gets",), ("sits",), ("lands",), ("was", "put"))
+_THAT = frozenset({"that", "this", "it", "which"})
+_JOIN = [",", "then"]
+
+
+def ordering(words: list[str], reading: Reading) -> list[str]:
+    """The words with every step said out of order put in order (the module docstring)."""
+    out: list[str] = []
+    for sentence in sentences(words):
+        out += _sentence(sentence, reading)
+    return out
+
+
+def _sentence(words: list[str], reading: Reading) -> list[str]:
+    end = words[-1:] if words[-1:] and words[-1] in SENTENCE_ENDS else []
+    body = words[:len(words) - len(end)]
+    for _ in range(4):
+        rewritten = _once(body)
+        if rewritten is None:
+            return body + end
+        if rewritten is _UNSURE:
+            reading.problems.append(_UNSURE)
+            return body + end
+        body = rewritten
+    return body + end
+
+
+def _once(words: list[str]) -> list[str] | str | None:
+    """One step of rewriting: the words in order, ``_UNSURE``, or None when none is out of
+    order."""
+    if words[:1] in (["before"], ["after"]) and words[1:2] and words[1] not in _THAT:
+        # "before putting X in Y, A" / "after the red cube is in Y, A"
+        cut = words.index(",") if "," in words else None
+        if cut is None:
+            return _UNSURE
+        earlier = _action(words[1:cut])
+        if earlier is None:
+            return _UNSURE
+        rest = _trim(words[cut + 1:])
+        return rest + _JOIN + earlier if words[0] == "before" else earlier + _JOIN + rest
+    for i in range(1, len(words)):
+        w, prev = words[i], words[i - 1]
+        if w == "first" and prev in (",", "but", "and") and i + 1 < len(words):
+            # "A, but first B" (B is done first)
+            return _trim(words[i + 1:]) + _JOIN + _trim(words[:i])
+        if w == "before" and prev in (",", "but", "and") and words[i + 1:i + 2] and \
+                words[i + 1] in ("that", "this") and i + 2 < len(words):
+            # "A, but before that, B"
+            return _trim(words[i + 2:]) + _JOIN + _trim(words[:i])
+        if w in ("after", "before", "once") and words[i + 1:i + 2] and \
+                words[i + 1] not in _THAT and prev not in ("right", "just", "soon", "shortly",
+                                                           "and", "then"):
+            # "A (but only) after B", "A before B", "A once X is in Y"
+            later_part = _action(words[i + 1:])
+            if later_part is None:
+                return None if w == "once" else _UNSURE
+            first = _trim(words[:i])
+            return first + _JOIN + later_part if w == "before" else later_part + _JOIN + first
+    return None
+
+
+def _action(words: list[str]) -> list[str] | None:
+    """The words of an earlier step as an action ("put X in Y"), or None."""
+    words = _trim(words)
+    while words[:1] and words[0] in ("you", "you've", "'ve", "have", "will", "are", "do"):
+        words = words[1:]
+    if not words:
+        return None
+    head = words[0]
+    if head.endswith("ing") and head in CANONICAL and is_verb(CANONICAL[head]):
+        return [CANONICAL[head]] + words[1:]      # "putting the red cube in the right bin"
+    if is_verb(head) and head not in ("is", "are", "was"):
+        return [CANONICAL.get(head, head)] + words[1:]   # "you dropped the red cube in ..."
+    np = np_end(words, 0)
+    if np is None:
+        return None
+    tail = words[np:]
+    if tail[:1] and tail[0] in PREPOSITIONS:   # (the tokenizer drops an idle "goes")
+        return ["put"] + words
+    for verb in _STATE_VERBS:
+        if tuple(tail[:len(verb)]) == verb and tail[len(verb):len(verb) + 1] and \
+                tail[len(verb)] in PREPOSITIONS:
+            return ["put"] + words[:np] + tail[len(verb):]   # "the red cube is in the bin"
+    return None
+
+
+def _trim(words: list[str]) -> list[str]:
+    while words and words[0] in (",", "but", "and", "only", "then"):
+        words = words[1:]
+    while words and words[-1] in (",", "but", "and", "only"):
+        words = words[:-1]
+    return words
