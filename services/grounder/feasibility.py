@@ -12,8 +12,9 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
     """What the instruction asks that cannot be done whatever the world does, in the user's
     terms: a cube that is in a bin (it stays there), one cube put into two bins, a cube picked
     up from under the cube the instruction itself put on it, a second cube picked up by a hand
-    that still holds one, a cube put on itself or on a cube in a hand, a cube put somewhere
-    when nothing said which ("put it in the left bin" with nothing picked up)."""
+    that still holds one, a cube put on itself or on a cube in a hand. (A drop with nothing
+    picked up is not refused here: its specification is unsatisfiable, and the robot explains
+    it from the minimal core, as in the paper.)"""
     problems: list[str] = []
     dropped: dict[str, str] = {}
     covered_by: dict[str, str] = {}
@@ -45,11 +46,6 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
         elif step.action == "stack" and step.object in holding.values():
             problems.append(f"I can't put a cube on {_name(world, step.object)} while I hold "
                             f"it: tell me where {_name(world, step.object)} goes first")
-        elif step.action in ("drop", "stack") and step.carried is None \
-                and step.arm not in holding:
-            into = "in" if step.action == "drop" else "on"
-            problems.append(f"I don't know what to put {into} {_name(world, step.object)}: "
-                            f"tell me which cube")
         elif step.action == "drop" and step.carried is not None:
             dropped[step.carried] = step.object
         elif step.action == "stack" and step.carried is not None:

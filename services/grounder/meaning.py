@@ -25,6 +25,10 @@ classes (a colour, a side, a noun of a cube or a bin), never over whole sentence
   they need; its noun phrase goes to the rest's "it" (``sightings``).
 - **steps said out of order** ("A after you put X in Y", "before putting X in Y, A", "A, but
   first B", "A once X is in Y"): put in the order meant (``ordering``).
+- **a bare "on top"** ("..., then put the blue cube on top"): on the cube the last put left on
+  top (``on_top``).
+- **how many** ("three cubes" with four on the table, "... but keep one"): a count that does not
+  fit what it sees makes it ask which (``quantities``).
 - **stacks as things** ("the stack / the pile", "whatever is sitting on the red cube", "the
   lone cube", "add the blue cube to the pile").
 
@@ -39,7 +43,9 @@ from services.grounder.arrangements import (after_done, partitives, sorting_rule
                                             stack_things, towers)
 from services.grounder.corrections import corrections
 from services.grounder.prohibitions import prohibitions, selections
+from services.grounder.on_top import on_top
 from services.grounder.ordering import ordering
+from services.grounder.quantities import counts, spared_some
 from services.grounder.sightings import sightings
 from services.grounder.reading import CLAUSE_BREAKS, FILLERS, KEEP, ObjectsOf, Reading
 from services.grounder.symbols import World
@@ -55,6 +61,7 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     words = corrections(words, reading)
     words = sightings(words, reading)
     words = ordering(words, reading)
+    words = spared_some(words, reading)
     words = stack_things(words, world, objects_of, reading)
     words = partitives(words)
     words = selections(words, world, objects_of, reading)
@@ -62,9 +69,11 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     task = tasks.get(world.task)
     if task.releases_onto("cube"):
         words = towers(words, world, reading)
+        words = on_top(words)
     if task.releases_onto("bin"):
         words = sorting_rules(words, world, reading)
     words = after_done(words)
+    words = counts(words, world, reading)
     # what no rule changed is grounded as it was typed (a "." added changes nothing said)
     unchanged = [w for w in words if w != "."] == [w for w in said if w != "."]
     reading.text = text if unchanged and not reading.exclusions else " ".join(words)

@@ -18,6 +18,8 @@ from services.grounder.reading import (PREPOSITIONS, SENTENCE_ENDS, Reading, is_
 
 _UNSURE = ("I'm not sure in which order you want it done: tell me the steps one after another, "
            "with 'then'")
+_CONDITIONAL = ("I can't make what I do depend on how things are: tell me just what to do, and I "
+                "will ask you about what I need to know")
 _STATE_VERBS = (("is", "put"), ("has", "been", "put"), ("has", "gone"), ("ends", "up"),
                 ("is",), ("goes",), ("gets",), ("sits",), ("lands",), ("was", "put"))
 _THAT = frozenset({"that", "this", "it", "which"})
@@ -39,8 +41,8 @@ def _sentence(words: list[str], reading: Reading) -> list[str]:
         rewritten = _once(body)
         if rewritten is None:
             return body + end
-        if rewritten is _UNSURE:
-            reading.problems.append(_UNSURE)
+        if rewritten in (_UNSURE, _CONDITIONAL):
+            reading.problems.append(rewritten)
             return body + end
         body = rewritten
     return body + end
@@ -59,6 +61,9 @@ def _once(words: list[str]) -> list[str] | str | None:
             return _UNSURE
         rest = _trim(words[cut + 1:])
         return rest + _JOIN + earlier if words[0] == "before" else earlier + _JOIN + rest
+    for i, w in enumerate(words):
+        if w in ("if", "unless", "whether") and _is_state(words[i + 1:]):
+            return _CONDITIONAL   # "... if the blue cube is in the right bin"
     for i in range(1, len(words)):
         w, prev = words[i], words[i - 1]
         if w == "first" and prev in (",", "but", "and") and i + 1 < len(words):
@@ -111,3 +116,13 @@ def _trim(words: list[str]) -> list[str]:
     while words and words[-1] in (",", "but", "and", "only"):
         words = words[:-1]
     return words
+
+
+def _is_state(words: list[str]) -> bool:
+    """Whether ``words`` start with how something is ("the blue cube is in the right bin",
+    "there is a cube on the red one"), not with a courtesy ("if you can", "if possible")."""
+    if words[:2] in (["there", "is"], ["there", "are"]):
+        return True
+    np = np_end(words, 0)
+    return np is not None and words[np:np + 1] in (["is"], ["are"], ["isn't"], ["aren't"],
+                                                   ["has"], ["was"])

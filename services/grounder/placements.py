@@ -10,13 +10,18 @@ destination in the words of an instruction: a relation after a verb of putting w
 
 from __future__ import annotations
 
+from services.grounder.reading import is_verb
+
 # Relations the robot cannot place a cube by, as word sequences.
 _RELATIONS = (("in", "front", "of"), ("next", "to"), ("close", "to"), ("left", "of"),
               ("right", "of"), ("under",), ("underneath",), ("beneath",), ("below",),
               ("beside",), ("besides",), ("near",), ("nearby",), ("behind",), ("around",),
               ("between",), ("by",), ("against",), ("alongside",))
 _PLACING = frozenset({"put", "place", "set", "move", "stack", "drop", "lay", "carry", "bring",
-                      "shift", "position", "leave", "dump", "toss", "throw", "slide"})
+                      "shift", "position", "leave", "dump", "toss", "throw", "slide", "give",
+                      "hand", "pass", "show", "offer"})
+# Whom a cube would be handed to ("give it to me", "hand me the red cube", "bring us one").
+_PEOPLE = frozenset({"me", "us", "him", "her"})
 _DESTINATIONS = frozenset({"on", "onto", "in", "into", "to", "atop", "upon", "inside"})
 # Places that are neither a cube nor a bin ("put the blue cube on the table").
 _SURFACES = frozenset({"table", "floor", "ground", "desk"})
@@ -24,10 +29,13 @@ _CLAUSE_ENDS = frozenset({".", "!", "?", ";", "then", "and"})
 
 
 def unsupported_place(words: list[str]) -> str | None:
-    """Where (as said: "under something", "on the table") a put's destination is that the robot
-    cannot carry out, or None."""
+    """Where (as said: "under something", "on the table", "hand it to you") a put's destination
+    is that the robot cannot carry out, or None."""
     for clause in _putting_clauses(words):
         relations, destination, i = [], False, 0
+        if any(w in _PEOPLE and (k == 0 or clause[k - 1] != "for")   # ("... for me": please)
+               for k, w in enumerate(clause)):
+            return "hand it to you"
         for k, word in enumerate(clause[:-1]):
             if word in _DESTINATIONS and clause[k + 1] in ("the", "a", "your") and \
                     clause[k + 2:k + 3] and clause[k + 2] in _SURFACES and \
@@ -47,13 +55,16 @@ def unsupported_place(words: list[str]) -> str | None:
 
 
 def _putting_clauses(words: list[str]) -> list[list[str]]:
-    """The words after each verb of putting, to the end of its clause."""
+    """The words after each verb of putting, to the end of its clause; a clause with no verb of
+    its own after "and" puts too ("stack the red cube on the green cube and the blue cube next
+    to it")."""
     clauses, current = [], None
-    for word in words:
+    for k, word in enumerate(words):
         if word in _CLAUSE_ENDS:
             if current is not None:
                 clauses.append(current)
-            current = None
+            current = [] if current is not None and word == "and" and not is_verb(
+                words[k + 1] if k + 1 < len(words) else "") else None
         elif word in _PLACING:
             if current is not None:
                 clauses.append(current)

@@ -10,13 +10,17 @@ them:
 - a word it does not know, or a "not" / "except" / correction it could not read, makes it ask
   "I don't know what 'mean' means here. Should I put the red cube in the left bin?" instead of
   going by the rest;
-- a correction it could not place, or a stack it cannot tell, is said the same way.
+- a correction it could not place, or a stack it cannot tell, is said the same way;
+- a cube the instruction names that no step touches ("... and the blue cube too") makes it ask
+  "I'm not sure what to do with the blue cube. Should I put the red cube in the left bin?"
+  (``coverage``).
 
 Words that carry nothing ("um", "please", "okay so") were dropped before and never stop it.
 """
 
 from __future__ import annotations
 
+from services.grounder.coverage import left_out
 from services.grounder.lexicon import BIN_NOUNS, CUBE_NOUNS
 from services.grounder.reading import FILLERS, Reading
 from services.grounder.sightings import PERCEPTION_WORDS
@@ -92,6 +96,15 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
         result.problems = [p for p in result.problems if not p.startswith("I don't know the "
                                                                           "word")]
         result.problems.insert(0, question)
+        result.steps, result.clarifications = [], []
+    accounted = {c for e in reading.exclusions for c in e.cubes} | set(reading.hidden)
+    missed = (left_out(reading.text, result.steps, world, accounted)
+              if result.steps and not result.problems else [])
+    if missed:
+        names = " and ".join(describe(world, c) for c in missed[:3])
+        result.proposal = plan_sentence(result.steps, world)
+        result.problems.insert(0, f"I'm not sure what to do with {names}. Should I "
+                                  f"{result.proposal}?")
         result.steps, result.clarifications = [], []
     if not result.steps and not result.clarifications and not result.problems:
         result.problems.append("I could not find anything to pick up, drop or stack in the "

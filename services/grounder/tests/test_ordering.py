@@ -88,3 +88,16 @@ def test_on_the_table_is_not_a_place_it_can_put_a_cube(scenes, model):
     assert got == []
     assert result.problems == ["I can only put a cube on another cube or into a bin, not on "
                                "the table: tell me where it should go"]
+
+
+def test_a_condition_on_how_things_are_is_not_dropped(scenes, model):
+    """("... if the blue cube is in the right bin" put the blue cube there too)"""
+    got, result = steps_of("Put the red cube in the left bin if the blue cube is in the right "
+                           "bin.", scenes("sorting-02"), model)
+    assert got == [] and "I can't make what I do depend on how things are" in result.problems[0]
+
+
+def test_if_you_can_is_only_polite(scenes, model):
+    got, _ = steps_of("If you can, put the red cube in the left bin.", scenes("sorting-02"),
+                      model)
+    assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_left"]])

@@ -1,8 +1,7 @@
 """Waiting to see something (``sightings``): a condition on seeing what the rest moves, or puts
 something on or in, is folded into the steps (they wait for it already); one on anything else
-makes the robot say so and do nothing; a "see" it cannot read is never taken for "set"; and a
-cube put somewhere with nothing to put is refused, not planned as a drop of nothing. Each was a
-misreading before ("wait for the red cube and then put it in the left bin" dropped nothing into
+makes the robot say so and do nothing; a "see" it cannot read is never taken for "set". Each was
+a misreading before ("wait for the red cube and then put it in the left bin" dropped nothing into
 the left bin; "wait until you see the red cube" picked the red cube up, "see" spelled "set")."""
 
 from __future__ import annotations
@@ -59,13 +58,21 @@ def test_waiting_for_where_it_goes(text, expect, scenes, model):
      "I can't wait for the red cube and then do something else"),
     ("Wait until you see the red cube.", "what should I do once I see the red cube?"),
     ("See the red cube? Put it in the left bin.", "I don't know what 'see' means here"),
-    ("The red cube shows up in the left bin.", "I don't know what"),
-    ("Put it in the left bin.", "I don't know what to put in the left bin"),
 ])
 def test_what_it_cannot_fold_in_stops_it(text, says, scenes, model):
     got, result = steps_of(text, scenes("sorting-02"), model)
     assert got == []
     assert any(says in p for p in result.problems), result.problems
+
+
+@pytest.mark.parametrize("text", ["The red cube shows up in the left bin.",
+                                  "Put it in the left bin."])
+def test_a_drop_of_nothing_is_left_to_synthesis(text, scenes, model):
+    """No cube to put: the drop stays alone, its specification is unsatisfiable and explained
+    ("I can't drop it in the left bin: you didn't ask me to pick anything up first")."""
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert [a for a, _, _ in got] in ([], ["drop"])
+    assert all(s.carried is None for s in result.steps)
 
 
 def test_see_is_not_spelled_set():

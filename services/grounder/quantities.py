@@ -1,0 +1,58 @@
+"""How many: "put three cubes in the left bin" with four on the table, "put two red cubes away"
+with one, "put the red cubes in the left bin but keep one". A number the robot cannot match to
+the cubes it sees is never rounded to all of them or to some it picks: it asks which ones, or
+says how many it sees."""
+
+from __future__ import annotations
+
+from services.grounder.lexicon import COLOR_WORDS
+from services.grounder.reading import Reading, kind_of, noun_phrases
+from services.grounder.symbols import World
+
+_COUNTS = {"two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "2": 2, "3": 3, "4": 4, "5": 5,
+           "6": 6}
+_SPARED = (("but", "keep"), ("but", "leave"), ("all", "but"), ("except", "for"), ("except",),
+           ("but",), ("keep",), ("leave",), ("save",))
+_ONE_OF_THEM = ("one", "two", "three", "1", "2", "3")
+_AFTER_ONE = frozenset({".", ",", "of", "!", "and", "cube", "block", "cubes", "blocks", "in",
+                        "into", "on", "onto", "out", "behind", "back", "aside"})
+
+
+def spared_some(words: list[str], reading: Reading) -> list[str]:
+    """``words`` unchanged; "... but keep one", "all but two", "except one" (which is not said)
+    is a problem of ``reading``. Read before the selections, which would pick one."""
+    for i in range(len(words)):
+        for spared in _SPARED:
+            n = len(spared)
+            if tuple(words[i:i + n]) == spared and words[i + n:i + n + 1] and \
+                    words[i + n] in _ONE_OF_THEM and (
+                        i + n + 1 >= len(words) or words[i + n + 1] in _AFTER_ONE):
+                reading.problems.append(
+                    f"Which {'one' if words[i + n] in ('one', '1') else 'ones'} should I "
+                    f"leave? Tell me by colour or where it is")
+                return words
+    return words
+
+
+def counts(words: list[str], world: World, reading: Reading) -> list[str]:
+    """``words`` unchanged; a count that does not fit the table is a problem of ``reading``."""
+    for a, b in noun_phrases(words):
+        phrase = words[a:b]
+        count = next((_COUNTS[w] for w in phrase if w in _COUNTS), None)
+        if words[a - 1:a] == ["of"] and a >= 2 and words[a - 2] in _COUNTS:
+            count = _COUNTS[words[a - 2]]   # "two of the blue cubes"
+        if count is None or kind_of(phrase) != "cube":
+            continue
+        colours = {w for w in phrase if w in COLOR_WORDS}
+        cubes = [c for c in world.cubes if c not in reading.hidden
+                 and (not colours or world.color_of(c) in colours)]
+        kind = " or ".join(sorted(colours)) + " " if colours else ""
+        if count > len(cubes):
+            seen = len(cubes)
+            reading.problems.append(
+                f"I see only {seen} {kind}cube{'s' if seen != 1 else ''}, not {count}")
+        elif count < len(cubes):
+            reading.problems.append(
+                f"I see {len(cubes)} {kind}cubes: which {count} do you mean? Tell me by colour "
+                f"or where they are")
+    return words

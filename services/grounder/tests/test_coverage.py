@@ -1,0 +1,72 @@
+"""Doing less or other than asked (each was done before its fix, found as a stranger): a cube
+named that no step touches ("... and the blue cube too", "a tower of all three cubes"), a count
+that does not fit the table ("three cubes" of four, "... but keep one"), and a place given to a
+second cube with no verb of its own ("... and the blue cube next to it")."""
+
+from __future__ import annotations
+
+import pytest
+
+from services.grounder.core import analyze
+from services.grounder.evaluation import scopes_match
+
+R, G, B = "cube_red_1", "cube_green_1", "cube_blue_1"
+
+
+def steps_of(text, world, model):
+    result = analyze(text, world, model)
+    return [[s.action, s.arm, s.object] for s in result.steps], result
+
+
+@pytest.mark.parametrize("scene, text, says", [
+    ("sorting-02", "Put the red cube in the left bin and the blue cube too.",
+     "I'm not sure what to do with the blue cube. Should I put the red cube in the left bin?"),
+    ("sorting-02", "Put the red cube in the left bin, the blue cube as well.",
+     "I'm not sure what to do with the blue cube."),
+    ("stacking-02", "Make a tower of all three cubes.",
+     "I'm not sure what to do with the green cube and the blue cube."),
+    ("sorting-04", "Put three cubes in the left bin.", "I see 4 cubes: which 3 do you mean?"),
+    ("sorting-02", "Put two red cubes in the left bin.", "I see only 1 red cube, not 2"),
+    ("sorting-04", "Put the red cubes in the left bin but keep one.", "Which one should I leave?"),
+    ("sorting-04", "Put every cube except one in the left bin.", "Which one should I leave?"),
+    ("sorting-04", "Put all the cubes but one in the right bin.", "Which one should I leave?"),
+    ("stacking-02", "Stack the red cube on the green cube and the blue cube next to it.",
+     "not next to something"),
+])
+def test_it_asks_instead_of_doing_less_or_other(scene, text, says, scenes, model):
+    got, result = steps_of(text, scenes(scene), model)
+    assert got == [] and any(says in p for p in result.problems), result.problems
+
+
+@pytest.mark.parametrize("scene, text, expect", [
+    # a landmark, a place taken off, a count that fits, an exception said by colour
+    ("sorting-04", "Pick up the red cube closest to the blue cube on the right and drop it in "
+                   "the left bin.", [["pickup", "*a", "cube_red_2"], ["drop", "*a", "bin_left"]]),
+    ("stacking-03", "Take the blue cube off the red cube and put it on the green cube.",
+     [["pickup", "*a", B], ["stack", "*a", G]]),
+    ("sorting-04", "Put two of the blue cubes in the right bin.",
+     [["pickup", "*a", "cube_blue_1"], ["drop", "*a", "bin_right"],
+      ["pickup", "*b", "cube_blue_2"], ["drop", "*b", "bin_right"]]),
+    ("sorting-04", "Put every cube except the blue ones in the right bin.",
+     [["pickup", "*a", "cube_red_1"], ["drop", "*a", "bin_right"],
+      ["pickup", "*b", "cube_red_2"], ["drop", "*b", "bin_right"]]),
+    ("stacking-02", "Put the red cube on the green cube and the blue cube on the red cube.",
+     [["pickup", "*a", R], ["stack", "*a", G], ["pickup", "*b", B], ["stack", "*b", R]]),
+])
+def test_what_is_all_done_is_still_done(scene, text, expect, scenes, model):
+    got, result = steps_of(text, scenes(scene), model)
+    assert scopes_match(got, expect), (got, result.problems)
+
+
+@pytest.mark.parametrize("text", ["Take the red cube and give it to me.", "Hand me the red cube",
+                                  "bring me the blue cube please"])
+def test_it_cannot_hand_a_cube_to_a_person(text, scenes, model):
+    """("give" was spelled "five" and the pickup done alone)"""
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert got == [] and "not hand it to you" in result.problems[0]
+
+
+def test_for_me_is_only_polite(scenes, model):
+    got, _ = steps_of("Can you put the red cube in the left bin for me?", scenes("sorting-02"),
+                      model)
+    assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_left"]])
