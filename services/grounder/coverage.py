@@ -21,7 +21,7 @@ from services.grounder.tagger import tokenize
 
 _RELATIONS = frozenset({"on", "onto", "in", "into", "to", "atop", "upon", "inside", "over",
                         "of", "off", "from", "near", "beside", "by", "than", "under", "below",
-                        "above", "behind", "between", "with", "next", "closest", "nearest",
+                        "above", "behind", "between", "next", "closest", "nearest",
                         "besides", "except", "but", "without", "like", "as"})
 _PLURAL_NOUNS = frozenset({"cubes", "blocks", "pieces", "bricks", "squares", "ones", "boxes"})
 _NUMBERS = frozenset({"two", "three", "four", "five", "2", "3", "4", "5"})

@@ -12,9 +12,9 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
     """What the instruction asks that cannot be done whatever the world does, in the user's
     terms: a cube that is in a bin (it stays there), one cube put into two bins, a cube picked
     up from under the cube the instruction itself put on it, a second cube picked up by a hand
-    that still holds one, a cube put on itself or on a cube in a hand. (A drop with nothing
-    picked up is not refused here: its specification is unsatisfiable, and the robot explains
-    it from the minimal core, as in the paper.)"""
+    that still holds one, a cube put on itself, on a cube in a hand, or on a cube another was
+    put on. (A drop with nothing picked up is not refused here: its specification is
+    unsatisfiable, and the robot explains it from the minimal core, as in the paper.)"""
     problems: list[str] = []
     dropped: dict[str, str] = {}
     covered_by: dict[str, str] = {}
@@ -46,6 +46,11 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
         elif step.action == "stack" and step.object in holding.values():
             problems.append(f"I can't put a cube on {_name(world, step.object)} while I hold "
                             f"it: tell me where {_name(world, step.object)} goes first")
+        elif step.action == "stack" and step.object in covered_by and \
+                covered_by[step.object] != step.carried:
+            problems.append(f"I can't put a second cube on {_name(world, step.object)} after "
+                            f"putting {_name(world, covered_by[step.object])} on it: tell me "
+                            f"where the second one goes")
         elif step.action == "drop" and step.carried is not None:
             dropped[step.carried] = step.object
         elif step.action == "stack" and step.carried is not None:

@@ -25,6 +25,8 @@ classes (a colour, a side, a noun of a cube or a bin), never over whole sentence
   they need; its noun phrase goes to the rest's "it" (``sightings``).
 - **steps said out of order** ("A after you put X in Y", "before putting X in Y, A", "A, but
   first B", "A once X is in Y"): put in the order meant (``ordering``).
+- **a cube with no verb of its own** after a put ("... and the blue cube too"): the same put with
+  it (``ellipsis``).
 - **a bare "on top"** ("..., then put the blue cube on top"): on the cube the last put left on
   top (``on_top``).
 - **how many** ("three cubes" with four on the table, "... but keep one"): a count that does not
@@ -43,6 +45,7 @@ from services.grounder.arrangements import (after_done, partitives, sorting_rule
                                             stack_things, towers)
 from services.grounder.corrections import corrections
 from services.grounder.prohibitions import prohibitions, selections
+from services.grounder.ellipsis import ellipsis
 from services.grounder.on_top import on_top
 from services.grounder.ordering import ordering
 from services.grounder.quantities import counts, spared_some
@@ -62,6 +65,7 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     words = sightings(words, reading)
     words = ordering(words, reading)
     words = spared_some(words, reading)
+    words = ellipsis(words)
     words = stack_things(words, world, objects_of, reading)
     words = partitives(words)
     words = selections(words, world, objects_of, reading)

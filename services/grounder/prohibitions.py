@@ -110,6 +110,10 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
                 kept += (lead if kept else []) + body
                 continue
             exclusion, subject, remainder = found
+            if any(w in ("else", "other", "others", "rest") for w in body):
+                # "... and don't touch anything else": all but what the instruction names
+                named = _named_elsewhere(words, body, objects_of)
+                exclusion.cubes = [c for c in exclusion.cubes if c not in named]
             reading.exclusions.append(exclusion)
             if subject:
                 pending_pronoun = subject
@@ -119,6 +123,13 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
         if kept:
             out_sentences.append(kept + ([] if kept[-1] in SENTENCE_ENDS else ["."]))
     return joined(out_sentences)
+
+
+def _named_elsewhere(words: list[str], body: list[str], objects_of: ObjectsOf) -> set[str]:
+    """The objects the noun phrases of ``words`` outside the clause ``body`` name."""
+    at = next((i for i in range(len(words)) if words[i:i + len(body)] == body), None)
+    others = words[:at] + ["."] + words[at + len(body):] if at is not None else words
+    return {o for a, b in noun_phrases(others) for o in objects_of(others[a:b])}
 
 
 def _tidy_clause(words: list[str]) -> list[str]:
@@ -157,13 +168,22 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
         start += 1
     words = words[start:]
     neg = None
+    if words[:2] == ["do", "nothing"]:
+        return Exclusion(phrase=phrase, cubes=list(world.cubes)), None, words[2:]
+    if words[:1] and words[0] in MOVE_VERBS and words[1:2] == ["nothing"]:
+        # "put nothing in the left bin": no bin said, no cube moved
+        place = next((k + 1 for k, w in enumerate(words) if w in PREPOSITIONS), None)
+        end = np_end(words, place) if place is not None else None
+        _, bins = split_kinds(objects_of(words[place:end]), world) if end else ([], [])
+        return (Exclusion(phrase=phrase, bins=bins) if bins else
+                Exclusion(phrase=phrase, cubes=list(world.cubes))), None, []
     if words[:2] in (["do", "not"], ["does", "not"]) or words[:1] == ["never"]:
         neg = 2 if words[0] in ("do", "does") else 1
         rest = words[neg:]
         while rest and rest[0] in ("ever", "even", "please"):
             rest = rest[1:]
         if rest[:1] == ["move"] and rest[1:3] in (["any", "of"], ["anything"]) or \
-                rest[:2] in (["touch", "anything"], ["move", "anything"]):
+                rest[:2] in (["touch", "anything"], ["move", "anything"], ["do", "anything"]):
             return Exclusion(phrase=phrase, cubes=list(world.cubes)), None, []
         if rest and rest[0] in MOVE_VERBS or rest[:2] == ["pick", "up"]:
             verb_end = 1

@@ -99,12 +99,12 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
         result.steps, result.clarifications = [], []
     accounted = {c for e in reading.exclusions for c in e.cubes} | set(reading.hidden)
     missed = (left_out(reading.text, result.steps, world, accounted)
-              if result.steps and not result.problems else [])
+              if result.steps else [])
     if missed:
         names = " and ".join(describe(world, c) for c in missed[:3])
         result.proposal = plan_sentence(result.steps, world)
-        result.problems.insert(0, f"I'm not sure what to do with {names}. Should I "
-                                  f"{result.proposal}?")
+        result.problems = [f"I'm not sure what to do with {names}. Should I "
+                           f"{result.proposal}?"]
         result.steps, result.clarifications = [], []
     if not result.steps and not result.clarifications and not result.problems:
         result.problems.append("I could not find anything to pick up, drop or stack in the "

@@ -19,9 +19,9 @@ def steps_of(text, world, model):
 
 
 @pytest.mark.parametrize("scene, text, says", [
-    ("sorting-02", "Put the red cube in the left bin and the blue cube too.",
+    ("sorting-02", "Put the red cube in the left bin, the blue cube somewhere safe.",
      "I'm not sure what to do with the blue cube. Should I put the red cube in the left bin?"),
-    ("sorting-02", "Put the red cube in the left bin, the blue cube as well.",
+    ("sorting-02", "Put the red cube in the left bin with the blue cube.",
      "I'm not sure what to do with the blue cube."),
     ("stacking-02", "Make a tower of all three cubes.",
      "I'm not sure what to do with the green cube and the blue cube."),
@@ -70,3 +70,53 @@ def test_for_me_is_only_polite(scenes, model):
     got, _ = steps_of("Can you put the red cube in the left bin for me?", scenes("sorting-02"),
                       model)
     assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_left"]])
+
+
+@pytest.mark.parametrize("text, bin_", [
+    ("Put the red cube in the left bin and the blue cube too.", "bin_left"),
+    ("Put the red cube in the right bin, the blue cube as well.", "bin_right"),
+    ("Put the red cube in the left bin. Then the blue cube.", "bin_left"),
+])
+def test_a_cube_with_no_verb_of_its_own_is_put_the_same_way(text, bin_, scenes, model):
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", bin_],
+                              ["pickup", "*b", B], ["drop", "*b", bin_]]), (got, result.problems)
+
+
+def test_not_on_a_cube_another_was_put_on(scenes, model):
+    got, result = steps_of("Put the red cube on the green cube and the blue cube too.",
+                           scenes("stacking-02"), model)
+    assert got == [] and result.problems == [
+        "I can't put a second cube on the green cube after putting the red cube on it: tell me "
+        "where the second one goes"]
+
+
+@pytest.mark.parametrize("text", [
+    "Grab the blue cube on your right and put it on the closest cube. Repeat that for the other "
+    "blue cube.",
+    "Grab the blue cube on your right and put it on the closest cube. Do this with the other "
+    "blue cube too.",
+    "Grab the blue cube on your right and put it on the closest cube. Do the same with the other "
+    "blue cube and then put it on the green cube"])
+def test_repeating_a_stack_onto_the_same_cube_is_asked_about(text, model):
+    """(planned before, the second stack blocked for good by the first: the robot would have
+    waited for someone to clear the cube it had just covered)"""
+    from services.grounder.corpus import corpus_scene
+    got, result = steps_of(text, corpus_scene("tower-stack-02"), model)
+    assert got == [] and "I can't put a second cube on" in result.problems[0]
+
+
+def test_anything_else_is_everything_the_instruction_does_not_name(scenes, model):
+    """("... and don't touch anything else" had forbidden the red cube too, and refused)"""
+    got, result = steps_of("Put the red cube in the left bin and don't touch anything else.",
+                           scenes("sorting-02"), model)
+    assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_left"]])
+    assert [e.cubes for e in result.exclusions] == [[B]]
+
+
+@pytest.mark.parametrize("text", ["Don't do anything.", "Do nothing", "Put nothing in the left "
+                                                                      "bin."])
+def test_nothing_to_do(text, scenes, model):
+    """("put nothing in the left bin" asked which cube 'nothing' was)"""
+    result = analyze(text, scenes("sorting-02"), model)
+    assert result.nothing and not result.steps and not result.clarifications

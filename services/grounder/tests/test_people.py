@@ -135,11 +135,10 @@ def test_real_phrasing_of_whole_instructions(model, scenes, scene, text, expecte
 RED_LEFT = [("pickup", "left", "cube_red_1"), ("drop", "left", "bin_left")]
 BLUE_RIGHT = [("pickup", "right", "cube_blue_1"), ("drop", "right", "bin_right")]
 # tower-stack-02: the blue cube on the right onto the closest cube, then the other blue cube
-# onto the green cube (TOWER_OTHER) or onto the same closest cube (TOWER_SAME)
+# onto the green cube (TOWER_OTHER; onto the same closest cube is refused: test_coverage.py)
 _TOWER_FIRST = [("pickup", "right", "cube_blue_2"), ("stack", "right", "cube_red_2")]
 TOWER_OTHER = _TOWER_FIRST + [("pickup", "right", "cube_blue_1"),
                               ("stack", "right", "cube_green_1")]
-TOWER_SAME = _TOWER_FIRST + [("pickup", "right", "cube_blue_1"), ("stack", "right", "cube_red_2")]
 
 
 @pytest.mark.parametrize("scene,text,expected", [
@@ -199,14 +198,6 @@ TOWER_SAME = _TOWER_FIRST + [("pickup", "right", "cube_blue_1"), ("stack", "righ
                        "same with the other blue cube put it on the green cube", TOWER_OTHER),
     ("tower-stack-02", "Grab the blue cube on your right. Put it on the closest cube. Then do "
                        "that with the other blue cube: put it on the green cube.", TOWER_OTHER),
-    ("tower-stack-02", "Grab the blue cube on your right and put it on the closest cube. Repeat "
-                       "that for the other blue cube.", TOWER_SAME),
-    ("tower-stack-02", "Grab the blue cube on your right and put it on the closest cube. Do "
-                       "this with the other blue cube too.", TOWER_SAME),
-    # "then" makes it a step of its own: the cube goes where the first clause said, then moves
-    ("tower-stack-02", "Grab the blue cube on your right and put it on the closest cube. Do the "
-                       "same with the other blue cube and then put it on the green cube",
-     TOWER_SAME + [("pickup", "right", "cube_blue_1"), ("stack", "right", "cube_green_1")]),
     # waiting for a bin to open: said many ways, and "drop it in" into the bin just named
     ("lid-sort-01", "Take the red cube. As soon as the left bin opens, drop it in.", RED_LEFT),
     ("lid-sort-01", "grab the red cube, hold it until the left bin opens and then drop it in "
