@@ -145,7 +145,9 @@ def test_the_grounder_answers_the_longest_instruction_within_its_contract(router
         reply = client.request(keys.GROUND, GroundRequest(
             text=HOSTILE_INSTRUCTION, world=load_scene("sorting-01")), timeout=60)
     assert reply.problems and all(len(p) <= 2_000 for p in reply.problems)
-    assert reply.problems[0].startswith("I don't know the word 'xxxx")
+    # (the word is last in its clause, so the robot asks what it means; either way it names it)
+    assert reply.problems[0].startswith(("I don't know the word 'xxxx",
+                                         "I don't know what 'xxxx"))
 
 
 def test_session_with_the_longest_instruction_is_not_understood_status_2(capsys, tmp_path):
