@@ -9,13 +9,9 @@ import pytest
 
 from services.grounder.core import analyze
 from services.grounder.evaluation import scopes_match
+from services.grounder.tests.steps import steps_of
 
 R, G, B = "cube_red_1", "cube_green_1", "cube_blue_1"
-
-
-def steps_of(text, world, model):
-    result = analyze(text, world, model)
-    return [[s.action, s.arm, s.object] for s in result.steps], result
 
 
 @pytest.mark.parametrize("scene, text, says", [

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from services.grounder.core import analyze
 from services.grounder.evaluation import scopes_match
+from services.grounder.tests.steps import steps_of
 
 R, G, B = "cube_red_1", "cube_green_1", "cube_blue_1"
 TOWER = [["pickup", "*a", R], ["stack", "*a", G], ["pickup", "*b", B], ["stack", "*b", R]]
@@ -20,6 +20,5 @@ TOWER = [["pickup", "*a", R], ["stack", "*a", G], ["pickup", "*b", B], ["stack",
     "Put the red cube on the green cube, then put the blue cube on top of the red cube.",
 ])
 def test_on_top_of_the_last_put(text, scenes, model):
-    result = analyze(text, scenes("stacking-02"), model)
-    got = [[s.action, s.arm, s.object] for s in result.steps]
+    got, result = steps_of(text, scenes("stacking-02"), model)
     assert scopes_match(got, TOWER), (got, result.problems)

@@ -9,18 +9,13 @@ from __future__ import annotations
 
 import pytest
 
-from services.grounder.core import analyze
 from services.grounder.evaluation import scopes_match
+from services.grounder.tests.steps import steps_of
 
 R, G, B = "cube_red_1", "cube_green_1", "cube_blue_1"
 RED_RIGHT_THEN_BLUE_LEFT = [["pickup", "*a", R], ["drop", "*a", "bin_right"],
                             ["pickup", "*b", B], ["drop", "*b", "bin_left"]]
 BLUE_LEFT_THEN_RED_RIGHT = RED_RIGHT_THEN_BLUE_LEFT[2:] + RED_RIGHT_THEN_BLUE_LEFT[:2]
-
-
-def steps_of(text, world, model):
-    result = analyze(text, world, model)
-    return [[s.action, s.arm, s.object] for s in result.steps], result
 
 
 @pytest.mark.parametrize("text, expect", [

@@ -9,16 +9,11 @@ from __future__ import annotations
 import msgspec
 import pytest
 
-from services.grounder.core import analyze
 from services.grounder.evaluation import scopes_match
+from services.grounder.tests.steps import steps_of
 
 R, G, B = "cube_red_1", "cube_green_1", "cube_blue_1"
 PUT_RED_LEFT = [["pickup", "*a", R], ["drop", "*a", "bin_left"]]
-
-
-def steps_of(text, world, model):
-    result = analyze(text, world, model)
-    return [[s.action, s.arm, s.object] for s in result.steps], result
 
 
 @pytest.mark.parametrize("text", [
