@@ -409,3 +409,30 @@ def test_beyond_loopback_it_is_https_with_a_login_and_secure_cookies(router, tmp
         with pytest.raises((http.client.HTTPException, OSError)):
             plain.request("GET", "/")
             plain.getresponse().read()
+
+
+def _scene_file(name: str) -> bytes:
+    from common.scenes import encode_scene, load_scene
+    scene = json.loads(encode_scene(load_scene("sorting-02")))
+    return json.dumps(dict(scene, name=name)).encode()
+
+
+def test_a_scene_file_is_taken_for_its_tab_only_and_a_bad_one_is_told_in_one_line(web):
+    tab = open_tab(web)
+    hostile = INJECTIONS[1]
+    taken = web.post(f"/api/upload?tab={tab}", content=_scene_file(hostile))
+    assert taken.status_code == 200, taken.text
+    assert taken.json()["name"] == "upload-1" and taken.json()["title"] == hostile
+    assert "red cube" in taken.json()["description"]
+    for body, code, reason in [
+            (b"{not json", 400, "not valid scene JSON"),
+            (json.dumps({"name": "x", "task": "sorting", "objects": []}).encode(), 400, "scene"),
+            (_scene_file("a\x1b[2Jb"), 400, "one line of printable text"),
+            (b" " * 1_000_001, 413, "larger than 1,000,000 bytes")]:
+        refused = web.post(f"/api/upload?tab={tab}", content=body)
+        assert refused.status_code == code and reason in refused.json()["error"], refused.text
+        assert "\n" not in refused.json()["error"]
+    assert web.post("/api/upload?tab=nobody", content=_scene_file("x")).status_code == 403
+    web.cookies.clear()
+    web.cookies.set(COOKIE, "another-browser")
+    assert web.post(f"/api/upload?tab={tab}", content=_scene_file("x")).status_code == 403

@@ -186,6 +186,23 @@ def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
     assert page.evaluate("document.documentElement.scrollWidth") <= PHONE["width"]
     assert all(b.bounding_box()["width"] <= PHONE["width"]
                for b in log.locator("li").all()), "a line wider than the phone"
+    # A scene file of one's own, its name hostile: offered and chosen, its name shown as text.
+    import json as json_module
+
+    from common.scenes import encode_scene, load_scene
+    hostile = INJECTION
+    scene = dict(json_module.loads(encode_scene(load_scene("sorting-02"))), name=hostile)
+    page.locator("#upload").set_input_files(files=[{
+        "name": "mine.json", "mimeType": "application/json",
+        "buffer": json_module.dumps(scene).encode()}])
+    own = page.locator(".scene").first
+    expect(own.locator(".name")).to_have_text(hostile)
+    expect(own.locator("input")).to_be_checked()
+    page.locator("#upload").set_input_files(files=[{
+        "name": "bad.json", "mimeType": "application/json", "buffer": b"{not json"}])
+    expect(page.locator("#status")).to_contain_text("not valid scene JSON")
+    problems[:] = [p for p in problems if "status of 400" not in p]  # that refusal's
+    assert page.evaluate("window.pwned") is None and log.locator("img, script").count() == 0
     assert problems == []
 
 

@@ -36,7 +36,8 @@ from common.conversation import (Conversation, DialogUnavailable, Finished, NoAn
 from common.credentials import WEB
 from common.paths import state_dir
 from common.scene_words import summary
-from common.scenes import builtin_scene_names, load_scene
+from common.scenes import (MAX_SCENE_FILE_BYTES, Scene, SceneError, builtin_scene_names,
+                           decode_scene, load_scene)
 from services.web import protocol
 from services.web.limits import Bucket
 from services.web.login import Logins, logins_path
@@ -122,6 +123,8 @@ class Tab:
     browser: str
     conversations: dict[tuple[str, bool], Conversation] = field(default_factory=dict)
     talking: Bucket = field(default_factory=Bucket)  # how fast it may say things
+    uploads: dict[str, Scene] = field(default_factory=dict)  # "upload-N" -> a scene file's
+MAX_UPLOADS = 16  # a tab's uploaded scenes; the oldest is forgotten past this many
 
 
 def default_bus(settings: WebSettings) -> BusOpener:
@@ -244,8 +247,32 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
             headers["content-security-policy"] = REPORT_CSP
         return FileResponse(path, headers=headers)
 
-    def owner_tab(websocket: WebSocket) -> Tab | None:
-        """The tab this WebSocket is for, when its browser's cookie and origin are right."""
+    async def upload(request: Request) -> Response:
+        """A scene file for this tab (at most 1 MB, checked as any scene file to set up)."""
+        tab = owner_tab(request)
+        if tab is None:
+            return JSONResponse({"error": "not this browser's tab: reload the page"},
+                                status_code=403)
+        data = bytearray()
+        async for chunk in request.stream():
+            data += chunk
+            if len(data) > MAX_SCENE_FILE_BYTES:
+                return JSONResponse({"error": f"the scene file is larger than "
+                                              f"{MAX_SCENE_FILE_BYTES:,} bytes"}, status_code=413)
+        try:
+            scene = decode_scene(bytes(data), origin="the scene file")
+        except SceneError as exc:
+            return JSONResponse({"error": " ".join(str(exc).split())[:500]}, status_code=400)
+        key = f"upload-{len(tab.uploads) + 1}"
+        tab.uploads[key] = scene
+        while len(tab.uploads) > MAX_UPLOADS:
+            tab.uploads.pop(next(iter(tab.uploads)))
+        return JSONResponse({"name": key, "title": scene.name, "task": scene.task,
+                             "description": summary(scene)})
+
+    def owner_tab(websocket: WebSocket | Request) -> Tab | None:
+        """The tab a WebSocket or request is for, when its browser's cookie and origin are
+        right."""
         tab = tabs.get(websocket.query_params.get("tab", ""))
         browser = websocket.cookies.get(COOKIE)
         origin = websocket.headers.get("origin")
@@ -270,6 +297,7 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
         Route("/scenes/{name}.png", scene_picture),
         Route("/runs/{key}/{name}", run_file),
         Route("/api/sessions", past_sessions),
+        Route("/api/upload", upload, methods=["POST"]),
         Route("/login", login, methods=["GET", "POST"]),
         WebSocketRoute("/ws", talk),
         Mount("/static", StaticFiles(directory=STATIC), name="static"),
@@ -294,6 +322,10 @@ class Talk:
         self.scene_name = ""
         self.awaiting = False
 
+    def known(self) -> set[str]:
+        """The scenes this tab may name: the built-ins and its own uploads."""
+        return self.scenes | set(self.tab.uploads)
+
     async def send(self, message: dict) -> None:
         async with self.sending:
             await self.websocket.send_json(message)
@@ -306,9 +338,9 @@ class Talk:
                     return
                 try:
                     if data.get("bytes") is not None:
-                        message = protocol.parse_audio(data["bytes"], self.scenes)
+                        message = protocol.parse_audio(data["bytes"], self.known())
                     else:
-                        message = protocol.parse(data.get("text"), self.scenes)
+                        message = protocol.parse(data.get("text"), self.known())
                     wait = self.tab.talking.take()
                     if wait:
                         raise protocol.BadMessage(f"too fast: say it again in {wait:.0f} s")
@@ -334,10 +366,12 @@ class Talk:
         if self.session is not None:
             raise protocol.BadMessage("the robot is still busy with the last instruction")
         key = (message.scene, message.execute)
-        self.scene_name = message.scene
+        upload = self.tab.uploads.get(message.scene)
+        self.scene_name = message.scene if upload is None else upload.name
         talk = self.tab.conversations.get(key)
         if talk is None:
-            talk = Conversation(self.client, scene=message.scene, execute=message.execute,
+            talk = Conversation(self.client, execute=message.execute,
+                                scene=self.tab.uploads.get(message.scene, message.scene),
                                 record=message.execute, prefix="web")
             self.tab.conversations = {key: talk}  # a new scene or mode: a new conversation
         try:

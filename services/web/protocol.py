@@ -61,6 +61,17 @@ def _text(value: Any) -> str:
     return text
 
 
+def _scene_and_mode(message: dict, scenes: set[str]) -> tuple[str, bool]:
+    """A new session's scene (a built-in's name) and whether to run it on the robot."""
+    scene = message.get("scene")
+    if not isinstance(scene, str) or scene not in scenes:
+        raise BadMessage("'scene' must name a built-in scene or one uploaded")
+    execute = message.get("execute", True)
+    if not isinstance(execute, bool):
+        raise BadMessage("'execute' must be true or false")
+    return scene, execute
+
+
 def parse(data: str | bytes | None, scenes: set[str]) -> Instruct | Answer:
     """One message from the page; BadMessage with the reason when it is not one."""
     if not isinstance(data, str):
@@ -78,12 +89,7 @@ def parse(data: str | bytes | None, scenes: set[str]) -> Instruct | Answer:
         return Answer(_text(message.get("text")))
     if kind != "instruct":
         raise BadMessage("'type' must be 'instruct' or 'answer'")
-    scene = message.get("scene")
-    if not isinstance(scene, str) or scene not in scenes:
-        raise BadMessage("'scene' must name a built-in scene")
-    execute = message.get("execute", True)
-    if not isinstance(execute, bool):
-        raise BadMessage("'execute' must be true or false")
+    scene, execute = _scene_and_mode(message, scenes)
     return Instruct(scene, _text(message.get("text")), execute)
 
 
@@ -130,12 +136,7 @@ def parse_audio(data: bytes | None, scenes: set[str]) -> Speak:
         raise BadMessage("a recording starts with a line of JSON") from None
     if not isinstance(message, dict) or message.get("type") != "speak":
         raise BadMessage("a recording's 'type' must be 'speak'")
-    scene = message.get("scene")
-    if not isinstance(scene, str) or scene not in scenes:
-        raise BadMessage("'scene' must name a built-in scene")
-    execute = message.get("execute", True)
-    if not isinstance(execute, bool):
-        raise BadMessage("'execute' must be true or false")
+    scene, execute = _scene_and_mode(message, scenes)
     check_wav(wav)
     return Speak(scene, wav, execute)
 

@@ -47,19 +47,41 @@ async function showScenes() {
   } else {
     scene = scenes[0]?.name;
   }
-  for (const s of scenes) {
+  for (const s of scenes) box.append(sceneChoice(s));
+}
+
+function sceneChoice(s) {
+  {
     const label = element("label", "scene");
     const input = element("input");
     Object.assign(input, { type: "radio", name: "scene", value: s.name,
                            checked: s.name === scene });
     input.addEventListener("change", () => { scene = s.name; });
     const img = element("img");
-    Object.assign(img, { src: `/scenes/${encodeURIComponent(s.name)}.png`, alt: "",
-                         loading: "lazy", width: 320, height: 180 });
-    label.append(img, input, element("span", "name", s.name), element("span", "what", s.description));
-    box.append(label);
+    if (!s.own) {
+      Object.assign(img, { src: `/scenes/${encodeURIComponent(s.name)}.png`, alt: "",
+                           loading: "lazy", width: 320, height: 180 });
+    }
+    label.append(img, input, element("span", "name", s.title ?? s.name),
+                 element("span", "what", s.description));
+    return label;
   }
 }
+
+document.getElementById("upload").addEventListener("change", async (e) => {
+  const file = e.target.files[0];
+  if (!file) return;
+  const reply = await fetch(`/api/upload?tab=${encodeURIComponent(page.dataset.tab)}`,
+                            { method: "POST", body: file });
+  const answer = await reply.json();
+  if (!reply.ok) { status.textContent = answer.error; return; }
+  const box = document.getElementById("scenes");
+  const choice = sceneChoice({ ...answer, own: true });
+  box.prepend(choice);
+  choice.querySelector("input").checked = true;
+  scene = answer.name;
+  status.textContent = `Your scene “${answer.title}” is ready: tell the robot what to do.`;
+});
 
 function ask(message) {
   choices.replaceChildren();
