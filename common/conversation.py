@@ -43,7 +43,8 @@ from common.messages import Clarification, Say, SessionResult, Utterance
 from common.scenes import Scene, builtin_scene_names, load_scene
 from common.spec import Assumption
 
-__all__ = ["Conversation", "Session", "Said", "Question", "Finished", "Event", "SessionResult",
+__all__ = ["Conversation", "Session", "Said", "Waiting", "Question", "Finished", "Event",
+           "SessionResult",
            "DialogUnavailable", "DialogLost", "NoAnswer", "Outcome", "outcome",
            "result_document", "DialogClient", "new_session_id", "new_session_token"]
 
@@ -103,6 +104,15 @@ class Finished:
     awaiting_reply: bool = False
 
 
+@dataclass(frozen=True)
+class Waiting(Said):
+    """The robot is another's now: this session waits in line, ``place`` 2 being second (the
+    one served now is first); told again when it changes, and the session goes on by itself
+    when its turn comes (a ``Said``: a front end that knows no better shows its text)."""
+
+    place: int = 2
+
+
 Event = Said | Question | Finished
 
 
@@ -114,6 +124,8 @@ def event_of(say: Say) -> Event:
         return Finished(say.text, say.result, say.wav)
     if say.kind == "prompt":
         return Question(say.text, say.assumption, say.clarification, say.wav)
+    if say.place is not None:
+        return Waiting(say.text, "info", False, say.wav, place=say.place)
     return Said(say.text, say.kind, say.awaiting_reply, say.wav)
 
 
@@ -363,6 +375,9 @@ class Conversation:
         self._scene = _scene_fields(scene)  # SceneError (a ValueError) for a bad one
         self.execute, self.record, self.ask_again, self.prefix = execute, record, ask_again, prefix
         self.sessions = 0
+        # The robot is this conversation's from its first session until ``end`` (or it does
+        # nothing for the dialog's idle time): the id says which sessions are one conversation.
+        self.id = new_session_id("conv")
 
     @classmethod
     @contextlib.contextmanager
@@ -371,7 +386,11 @@ class Conversation:
         """A conversation with the running stack (at ``endpoints``, else where the settings
         say: ``common.config``), as ``identity``. Unreachable when no router answers."""
         with BusClient(client_config(endpoints, identity=identity)) as client:
-            yield cls(client, **options)
+            talk = cls(client, **options)
+            try:
+                yield talk
+            finally:
+                talk.end()
 
     @classmethod
     @contextlib.contextmanager
@@ -383,7 +402,27 @@ class Conversation:
         from common.stack import local_stack
 
         with local_stack(environ=environ, progress=progress) as stack, stack.client() as client:
-            yield cls(client, **options)
+            talk = cls(client, **options)
+            try:
+                yield talk
+            finally:
+                talk.end()
+
+    def __enter__(self) -> "Conversation":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.end()
+
+    def end(self) -> None:
+        """The conversation is over: the robot goes to the next one in line (also while this
+        one still waits for it). Sending it again, or with nothing begun, does no harm."""
+        if self.sessions == 0:
+            return
+        with contextlib.suppress(Exception):  # the bus gone: the idle time frees it
+            self.client.publisher(keys.UTTERANCE)(Utterance(
+                session_id=new_session_id(self.prefix), conversation=self.id, ends=True,
+                token=new_session_token()))
 
     def _new(self, session_id: str | None, wait_s: float) -> Session:
         link = DialogClient(self.client, session_id or new_session_id(self.prefix))
@@ -398,7 +437,8 @@ class Conversation:
         """The first utterance's options: the first session loads the scene; a later one
         goes on in the world as it is (``continues``), the scene kept for starting over."""
         options = dict(self._scene, execute=self.execute, record=self.record,
-                       ask_again=self.ask_again, continues=self.sessions > 0)
+                       ask_again=self.ask_again, continues=self.sessions > 0,
+                       conversation=self.id)
         self.sessions += 1
         return options
 

@@ -75,6 +75,12 @@ class Utterance(msgspec.Struct, frozen=True, kw_only=True):
     # The session's secret, chosen by the client that starts it and sent with every utterance:
     # once a session started with one, the dialog takes utterances for it only with the same.
     token: SessionToken | None = None
+    # The conversation this session is one of (an unguessable id its client chose, sent only
+    # to the dialog): the robot stays the conversation's between its sessions (its lease,
+    # ``services/dialog/lease.py``) until it ends or is idle. None: the session is one alone.
+    conversation: SessionId | None = None
+    # Without text: the conversation is over; the robot goes to the next one in line.
+    ends: bool = False
 
 
 class PromptRecord(msgspec.Struct, frozen=True, kw_only=True):
@@ -129,6 +135,9 @@ class SessionResult(msgspec.Struct, frozen=True, kw_only=True):
     # Why the session could not be kept in the dialog's store (a full disk), when it could not:
     # the command then says "not saved: ..." and exits 1.
     not_saved: ShortText | None = None
+    # The scene the session asked for, which it ran in (the robot held for its conversation
+    # from the load on); None when it asked for none and took the world the robot had.
+    scene: Annotated[str, Meta(max_length=256)] | None = None
 
 
 class Say(msgspec.Struct, frozen=True, kw_only=True):
@@ -153,6 +162,9 @@ class Say(msgspec.Struct, frozen=True, kw_only=True):
     # Set on an ``error`` that turned a new session away because the dialog is busy (a flood):
     # nothing was started, and the client may send the same words again after this long.
     retry_after_s: Annotated[float, Meta(ge=0, le=60)] | None = None
+    # Set on an ``info`` while the session waits for the robot, held by another: its place in
+    # line, 2 for second (the one served now is first); said again when it changes.
+    place: Annotated[int, Meta(ge=2)] | None = None
 
 
 # --- grounder --------------------------------------------------------------------------------

@@ -274,11 +274,13 @@ def test_a_conversation_goes_on_in_the_world_the_last_run_left(stack):
     """Two instructions through the Python API, in simulation: the second run starts with the
     red cube where the first one put it."""
     with stack_client(stack["endpoint"], stack["home"], "cli") as client:
-        talk = Conversation(client, scene="sorting-02")
-        first = talk.instruct("Put the red cube in the left bin").run(lambda q: "yes", within=600)
-        second = talk.instruct("Put the blue cube in the right bin").run(lambda q: "yes",
-                                                                       within=600)
+        with Conversation(client, scene="sorting-02") as talk:
+            first = talk.instruct("Put the red cube in the left bin").run(lambda q: "yes",
+                                                                          within=600)
+            second = talk.instruct("Put the blue cube in the right bin").run(lambda q: "yes",
+                                                                           within=600)
     assert first.task_complete and second.task_complete, second.transcript
+    assert first.scene == second.scene == "sorting-02"
     assert first.final_world.get("cube_red_1").in_ == "bin_left"
     final = second.final_world
     assert final.get("cube_red_1").in_ == "bin_left" and final.get("cube_blue_1").in_ == "bin_right"

@@ -40,13 +40,13 @@ def run_bench(out: Callable[[str], None] = print, *, endpoint: str | None = None
         with _bus(endpoint) as client:
             # One conversation: its first session loads the scene and warms every cache; the
             # others go on in the world as it is.
-            talk = Conversation(client, scene=SCENE, execute=False, prefix="bench")
-            _session(talk, timeout=120.0)
-            first, after = [], []
-            for _ in range(rounds):
-                ask_ms, next_ms = _session(talk, timeout=60.0)
-                first.append(ask_ms)
-                after.append(next_ms)
+            with Conversation(client, scene=SCENE, execute=False, prefix="bench") as talk:
+                _session(talk, timeout=120.0)
+                first, after = [], []
+                for _ in range(rounds):
+                    ask_ms, next_ms = _session(talk, timeout=60.0)
+                    first.append(ask_ms)
+                    after.append(next_ms)
     except BenchUnavailable as exc:
         out(f"session: not available ({exc})")
         return {"available": False, "reason": str(exc)}

@@ -86,5 +86,10 @@ class Sweep:
     """Time to let go of the sessions that have heard nothing for long (``admission``)."""
 
 
+@dataclass(frozen=True)
+class LeaseDue:
+    """Time to look at the robot's lease: an idle holder warned or let go (``lease.py``)."""
+
+
 Event = (UtteranceIn | Heard | TooLong | StatusIn | Presence | RetryDue | Replied | Failed
-         | NoReply | WatchExpired | Sweep)
+         | NoReply | WatchExpired | Sweep | LeaseDue)

@@ -596,7 +596,7 @@ class Session:
             verdict=self.plan.verdict, spec=self.final_spec_text(), executed=self.execution.executed,
             task_complete=self.execution.task_complete, final_world=self.execution.final_world,
             controller=self.plan.controller, problems=list(self.plan.problems), run_id=self.execution.run_id,
-            clarifications=list(self.questions.clarifications[:64]), cancelled=cancelled)
+            clarifications=list(self.questions.clarifications[:64]), cancelled=cancelled, scene=self.options.scene_name)
         self.pending = None
         return (actions + self._set_state("done") + [Record("result", {"result": self.result})]
                 + [Speak("done", text, result=self.result)])

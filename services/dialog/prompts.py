@@ -620,3 +620,29 @@ def _join(items: Sequence[str], word: str = "and") -> str:
 
 def _unique(items: Sequence[str]) -> list[str]:
     return list(dict.fromkeys(items))
+
+
+# --- the robot's lease and its line (``lease.py``) ---------------------------------------------
+
+def in_line(place: int) -> str:
+    from services.dialog.lease import place_words
+    return f"All robots are busy; you are {place_words(place)}."
+
+
+YOUR_TURN = "The robot is free now; it's your turn."
+
+
+def idle_warning(left_s: float) -> str:
+    return (f"Are you still there? I'll let the robot go in {_duration(left_s)} unless "
+            f"you say something.")
+
+
+def let_go(idle_s: float) -> str:
+    return (f"I've let the robot go: nothing happened for {_duration(idle_s)}. Say an "
+            f"instruction to wait for it again.")
+
+
+def _duration(seconds: float) -> str:
+    if seconds >= 120 and seconds % 60 < 1:
+        return f"{seconds / 60:.0f} minutes"
+    return f"{max(1, round(seconds))} seconds" if round(seconds) != 1 else "1 second"

@@ -61,6 +61,8 @@ from common.runner import BadInputCounter, Service, service_main
 from services.dialog import events as ev, prompts
 from services.dialog.actions import Action, Call, Limits, Record, Speak, Watch
 from services.dialog.admission import Admission, AdmissionLimits
+from services.dialog.lease import Lease, LeaseLimits
+from services.dialog.robot_line import RobotLine, lease_limits, utter
 from services.dialog.loop import Session
 from services.dialog.ownership import may_speak, token_digest
 from services.dialog.store import SessionStore, StoreError
@@ -78,7 +80,7 @@ CALLED = ("grounder", "synth", "perception", "robot")  # the services a session 
 Request = Callable[[str, Any, float], Any]
 
 
-class Dialog:
+class Dialog(RobotLine):
     """Every session of the service and the machinery that drives them; no Zenoh inside
     (``request`` and ``publish`` are given), so tests and the bench can run it directly."""
 
@@ -87,7 +89,8 @@ class Dialog:
                  speak: Callable[[str], bytes] | None = None,
                  transcribe: Callable[[bytes, str], Any] | None = None,
                  limits: Limits = Limits(), clock: Callable[[], float] = time.monotonic,
-                 admission: AdmissionLimits = AdmissionLimits()):
+                 admission: AdmissionLimits = AdmissionLimits(),
+                 lease: LeaseLimits = LeaseLimits()):
         self.request, self.publish, self.store = request, publish, store
         self.speak, self.transcribe = speak, transcribe
         self.limits, self.clock = limits, clock
@@ -116,6 +119,14 @@ class Dialog:
         self.workers = Workers()  # the grounder's and synth's live workers, queries in flight
         self._last_busy: dict[str, float] = {}  # sender -> when it was last told "busy"
         self._later(self._sweep_every(), ev.Sweep())
+        # The one robot's lease (``lease.py``): its holder is a conversation (or a session
+        # alone); a new session starts only once its holder has the robot, else its first
+        # utterance is parked here and it is told its place in line.
+        self.lease = Lease(lease)
+        self._parked: dict[str, tuple[Utterance, str, tuple[str, ...]]] = {}  # holder -> first
+        self._holder_of: dict[str, str] = {}     # session id -> its holder
+        self._told_at: dict[str, str] = {}       # holder -> its latest session (told there)
+        self._later(self._lease_tick_s(), ev.LeaseDue())
 
     # --- events in (any thread) -------------------------------------------------------
 
@@ -206,6 +217,9 @@ class Dialog:
                 case ev.WatchExpired(session_id, run_id):
                     self._to_session(session_id,
                                      lambda session: session.on_watch_timeout(run_id))
+                case ev.LeaseDue():
+                    self._notify(self.lease.tick(self.clock()))
+                    self._later(self._lease_tick_s(), ev.LeaseDue())
         except Exception:  # one session's bug must not stop the others
             log.exception("dialog event %s failed", type(event).__name__)
 
@@ -274,6 +288,9 @@ class Dialog:
             return True, ""  # unknown: admit nobody rather than anybody
 
     def _on_utterance(self, message: Utterance, sender: str | None = None) -> None:
+        if message.ends:
+            self._end_conversation(message)
+            return
         now = self.clock()
         session = self.sessions.get(message.session_id)
         if session is None or session.done:
@@ -325,11 +342,14 @@ class Dialog:
                     f"restarted; start a new session"))
                 self.admission.forget(message.session_id)
                 return
-            session = self._new_session(message.session_id)
-        self._apply(session, session.on_utterance(
-            text, scene=message.world or message.scene, execute=message.execute,
-            record=message.record, ask_again=message.ask_again, continues=message.continues,
-            look=message.look, alternatives=alternatives))
+        if session is None or (not session.done and not self._holds_robot(session.id)):
+            if self._needs_robot(session, message, text, alternatives):
+                self._start_when_free(message, text, alternatives)
+                return
+            # words that start nothing ("yes" before any instruction): answered at once
+            session = session or self._new_session(message.session_id)
+            self._holder_of.setdefault(session.id, self._holder(message))
+        self._apply(session, utter(session, message, text, alternatives))
 
     def _take_on(self, message: Utterance, sender: str | None, now: float) -> bool:
         """Whether a new session is taken on now (``admission``); if not, its sender is told
@@ -388,6 +408,7 @@ class Dialog:
             if oldest is None:
                 break
             del self.sessions[oldest]
+            self._holder_of.pop(oldest, None)
             self._owners.pop(oldest, None)  # the store still knows it
             self._not_saved.pop(oldest, None)
         return session
@@ -397,6 +418,8 @@ class Dialog:
     def _apply(self, session: Session, actions: list[Action]) -> None:
         # The last thing said before the session waits for the user says so.
         last_speak = max((i for i, a in enumerate(actions) if isinstance(a, Speak)), default=-1)
+        holder = self._holder_of.get(session.id, session.id)
+        self.lease.touch(holder, self.clock())
         for action in actions:  # stored first, so that "done" can tell whether it all was
             if isinstance(action, Record):
                 self._record(session.id, action)
@@ -411,6 +434,10 @@ class Dialog:
                 self._say(session.id, action, awaiting_reply=index == last_speak
                           and action.kind != "done" and session.awaiting_reply)
             elif isinstance(action, Call):
+                if action.service == "robot" and not self._holds_robot(session.id):
+                    log.error("session %s asked the robot without holding it: not sent",
+                              session.id)  # (never: a session starts only once it holds it)
+                    continue
                 if isinstance(action.request, ExecuteRequest):
                     self._runs[action.request.run_id] = session.id
                     self.admission.waiting(session.id)  # (it runs: started)
@@ -426,6 +453,10 @@ class Dialog:
             elif isinstance(action, Watch):
                 self._runs[action.run_id] = session.id
                 self._later(action.timeout_s, ev.WatchExpired(session.id, action.run_id))
+        if holder == session.id and (session.done or not session.options.configured):
+            # a session alone that ended, or has not begun ("yes" before any instruction):
+            # the robot is free now
+            self._notify(self.lease.release(holder, self.clock()))
 
     def _later(self, delay: float, event: ev.Event) -> None:
         heapq.heappush(self._timers, (self.clock() + delay, next(self._timer_ids), event))
@@ -503,7 +534,8 @@ class Dialog:
             self._not_saved.setdefault(session_id, " ".join(
                 f"the session store {self.store.path} failed: {exc}".split())[:500])
 
-    def _say(self, session_id: str, speak: Speak, *, awaiting_reply: bool = False) -> None:
+    def _say(self, session_id: str, speak: Speak, *, awaiting_reply: bool = False,
+             place: int | None = None) -> None:
         seq = next(self._seq.setdefault(session_id, itertools.count()))
         if self._speaker is None or not self._speaker.is_alive():
             self._speaker = threading.Thread(target=self._speak_loop, name="dialog-speaker",
@@ -514,7 +546,8 @@ class Dialog:
             result = msgspec.structs.replace(result, not_saved=self._not_saved.pop(session_id))
         self._says.put(Say(session_id=session_id, kind=speak.kind, text=speak.text, seq=seq,
                            assumption=speak.assumption, result=result,
-                           clarification=speak.clarification, awaiting_reply=awaiting_reply))
+                           clarification=speak.clarification, awaiting_reply=awaiting_reply,
+                           place=place))
 
     def _reply(self, session_id: str, kind: str, text: str) -> None:
         """Answer outside the session's loop (bad input): the user may speak again."""
@@ -585,8 +618,8 @@ def _transcribe(wav: bytes, expect: str = "instruction"):
 
 
 def build(*, speech: bool | None = None, store: SessionStore | None = None,
-          limits: Limits = Limits(), admission: AdmissionLimits = AdmissionLimits()
-          ) -> Service:
+          limits: Limits = Limits(), admission: AdmissionLimits = AdmissionLimits(),
+          lease: LeaseLimits | None = None) -> Service:
     """The dialog Service, its Dialog the ``core``; ``store`` None opens the default store at
     start."""
     service = Service("dialog", description="specrepair dialog: the interaction loop, prompts, "
@@ -595,7 +628,8 @@ def build(*, speech: bool | None = None, store: SessionStore | None = None,
                                     route=lambda say: keys.session_say(say.session_id))
     speaking = _speech_enabled() if speech is None else speech
     dialog = Dialog(None, publish_say, store=store, speak=_speak if speaking else None,
-                    transcribe=_transcribe, limits=limits, admission=admission)
+                    transcribe=_transcribe, limits=limits, admission=admission,
+                    lease=lease if lease is not None else lease_limits())
 
     @service.subscriber(keys.UTTERANCE, on_bad=lambda payload, _: dialog.bad_utterance(payload),
                         with_sender=True)

@@ -1,0 +1,142 @@
+"""The dialog's adapter for the robot's lease (``lease.py``, pure): a session starts only once
+its holder (its conversation, or itself) has the robot, else its utterance is parked and it is
+told its place in line; what the lease says (served, places, an idle holder warned or let go)
+carried out. ``RobotLine`` is a part of ``service.Dialog``, apart for its size: it uses the
+Dialog's sessions, its ``_say``, ``_apply``, ``_record`` and its clock, on the one worker
+thread."""
+
+from __future__ import annotations
+
+import copy
+import logging
+import os
+
+from common.messages import Utterance
+from services.dialog import prompts
+from services.dialog.actions import Action, Call, Record, Speak
+from services.dialog.lease import Expired, Granted, InLine, LeaseLimits, Notice, Warned
+from services.dialog.loop import Session
+
+log = logging.getLogger("services.dialog.service")
+
+IDLE_ENV = "SPECREPAIR_DIALOG_IDLE_S"
+MAX_WAITING = 256  # conversations in line for the robot
+
+
+class RobotLine:
+    """The lease's part of ``service.Dialog``."""
+
+    def _needs_robot(self, session: Session | None, message: Utterance, text: str,
+                     alternatives: tuple[str, ...]) -> bool:
+        """Whether the words would have the session ask the robot or its camera (the loop
+        is pure: tried on a copy of the session, or a new one, and the copy dropped)."""
+        trial = copy.deepcopy(session) if session is not None else Session(
+            message.session_id, limits=self.limits, clock=self.clock)
+        return any(isinstance(a, Call) and a.service in ("robot", "perception")
+                   for a in utter(trial, message, text, alternatives))
+
+    def _start_when_free(self, message: Utterance, text: str,
+                         alternatives: tuple[str, ...]) -> None:
+        """A session not holding the robot: it goes on once its holder has it, else it waits
+        in line (its utterance parked)."""
+        holder = self._holder(message)
+        parked = self._parked.get(holder)
+        if parked is not None and parked[0].session_id != message.session_id:
+            self._reply(message.session_id, "error", prompts.sentence(
+                "This conversation is already waiting for the robot in another session"))
+            return
+        if parked is None and len(self._parked) >= MAX_WAITING:
+            self._reply(message.session_id, "error", prompts.sentence(
+                f"The line for the robot is full ({MAX_WAITING} waiting); try again later"))
+            return
+        notices = self.lease.ask(holder, self.clock())
+        if isinstance(notices[0], InLine) and parked is None:
+            self._parked[holder] = (message, text, alternatives)
+            self._told_at[holder] = message.session_id
+        self._notify(notices)
+        if isinstance(notices[0], Granted):
+            self._start(message, text, alternatives, fresh=notices[0].fresh)
+
+    def _start(self, message: Utterance, text: str, alternatives: tuple[str, ...], *,
+               fresh: bool) -> None:
+        """The session begins, its holder having the robot; ``fresh``: the robot's world is
+        not the conversation's own (another had the robot since), so its scene is loaded."""
+        holder = self._holder(message)
+        session = self.sessions.get(message.session_id) or self._new_session(message.session_id)
+        self._holder_of.setdefault(session.id, holder)
+        self._told_at[holder] = session.id
+        self._apply(session, utter(session, message, text, alternatives, fresh=fresh))
+
+    def _notify(self, notices: list[Notice]) -> None:
+        """Carry out what the lease says: a session served, places told, an idle holder
+        warned or let go."""
+        for notice in notices:
+            told = self._told_at.get(notice.holder)
+            match notice:
+                case Granted(holder, fresh):
+                    parked = self._parked.pop(holder, None)
+                    if parked is not None:
+                        self._say(parked[0].session_id, Speak("info", prompts.YOUR_TURN))
+                        self._start(*parked, fresh=fresh)
+                case InLine(holder, place) if told is not None:
+                    self._say(told, Speak("info", prompts.in_line(place)), place=place)
+                case Warned(holder, left_s) if told is not None:
+                    self._say(told, Speak("info", prompts.idle_warning(left_s)))
+                case Expired(holder, idle_s):
+                    log.info("let the robot go from %s: nothing happened for %g s", holder,
+                             idle_s)
+                    self._let_go(holder, prompts.let_go(idle_s))
+
+    def _let_go(self, holder: str, why: str) -> None:
+        """The holder does not have the robot any more: its open session is abandoned."""
+        session_id = self._told_at.get(holder)
+        session = self.sessions.get(session_id or "")
+        if session_id is not None:
+            self._say(session_id, Speak("error", why))
+        if session is not None and not session.done:
+            del self.sessions[session.id]
+            self._record(session.id, Record("state", {"state": "abandoned"}))
+            self._scheduled.pop(session.id, None)
+
+    def _end_conversation(self, message: Utterance) -> None:
+        """The conversation is over (or called off while it waits): the robot is free."""
+        holder = message.conversation or message.session_id
+        if not self._may_reply(message.session_id, message.token):
+            return
+        self._parked.pop(holder, None)
+        self._notify(self.lease.release(holder, self.clock()))
+        self._told_at.pop(holder, None)
+
+    def _holder(self, message: Utterance) -> str:
+        """Who holds the robot for the utterance's session: its conversation, or itself."""
+        return self._holder_of.get(message.session_id) or message.conversation \
+            or message.session_id
+
+    def _lease_tick_s(self) -> float:
+        return min(1.0, self.lease.limits.idle_s / 8)
+
+    def _holds_robot(self, session_id: str) -> bool:
+        return self.lease.holds(self._holder_of.get(session_id, session_id))
+
+
+def utter(session: Session, message: Utterance, text: str, alternatives: tuple[str, ...], *,
+           fresh: bool = False) -> list[Action]:
+    """The session's actions for the words; ``fresh``: the robot's world is not its
+    conversation's any more, so the scene is loaded even by a session that continues."""
+    return session.on_utterance(
+        text, scene=message.world or message.scene, execute=message.execute,
+        record=message.record, ask_again=message.ask_again,
+        continues=message.continues and not fresh, look=message.look, alternatives=alternatives)
+
+
+def lease_limits() -> LeaseLimits:
+    """``SPECREPAIR_DIALOG_IDLE_S``: how long a conversation that does nothing keeps the
+    robot (default 300 s; it is warned 30 s before, or a tenth of a shorter time)."""
+    raw = os.environ.get(IDLE_ENV, "").strip()
+    if not raw:
+        return LeaseLimits()
+    try:
+        idle = float(raw)
+        return LeaseLimits(idle_s=idle, warn_s=min(30.0, idle / 10))
+    except ValueError:
+        raise ValueError(f"{IDLE_ENV}={raw!r}: expected seconds above 0") from None

@@ -1,0 +1,134 @@
+"""Two and three conversations at once on one stack with one robot (a real Zenoh router, the
+real dialog, stand-in services whose robot keeps the scene loaded last and whose perception
+sees it): neither crosses — the second is told it is second in line, the third third and then
+second, each is served in turn when the one before ends, and each result names the scene it
+asked for, which it ran in. A conversation that does nothing is warned and let go."""
+
+from __future__ import annotations
+
+import threading
+
+from common import keys
+from common.conversation import Conversation, Finished, Question, Waiting
+from common.messages import RobotStatus, SceneReply
+from common.scenes import load_scene
+from services.dialog.lease import LeaseLimits
+from services.dialog.service import build
+from services.dialog.tests.test_loop import sorting_case
+from services.dialog.tests.test_service import Listener, endpoint, fake_services, on_the_bus, \
+    wait_subscribed
+
+__all__ = ["endpoint"]
+
+PICK = "Pick up the blue block with your right hand"
+
+
+def one_robot(stack):
+    """The stand-ins, the robot loading the scene asked for (what perception then sees) and
+    remembering every load; a run ends in the world it has."""
+    services = fake_services(stack)
+    robot = services["robot"] = type(services["robot"])("robot")
+    loads: list[str] = []
+
+    def scene(request):
+        loads.append(request.name)
+        stack.scene = load_scene(request.name)
+        return SceneReply(scene=stack.scene)
+    robot.queryable(keys.SCENE)(scene)
+    status = robot.publisher(keys.STATUS)
+
+    def execute(request):
+        world = stack.scene
+
+        def finish():
+            status(RobotStatus(run_id=request.run_id, state="done", sim_time=9.0,
+                               final_world=world))
+        threading.Timer(0.05, finish).start()
+        from common.messages import ExecuteReply
+        return ExecuteReply(accepted=True, run_id=request.run_id)
+    robot.queryable(keys.EXECUTE)(execute)
+    return services, loads
+
+
+def first_event(session, within=20.0):
+    return next(iter(session.events(within)))
+
+
+def finish(session) -> Finished:
+    for event in session.events(30.0):
+        if isinstance(event, Question):
+            session.answer("yes")
+    return event
+
+
+def test_the_second_waits_its_turn_and_each_runs_in_the_scene_it_asked_for(endpoint):
+    _, stack = sorting_case()
+    services, loads = one_robot(stack)
+    with on_the_bus(endpoint, build(speech=False), *services.values()) as client:
+        wait_subscribed(client)
+        first = Conversation(client, scene="sorting-01")
+        second = Conversation(client, scene="sorting-02")
+        third = Conversation(client, scene="sorting-01")
+        a = first.instruct(PICK)
+        asked = first_event(a)
+        assert isinstance(asked, Question)  # the first holds the robot, asking
+        b = second.instruct(PICK)
+        told = first_event(b)
+        assert isinstance(told, Waiting) and told.place == 2
+        assert told.text == "All robots are busy; you are second in line."
+        c = third.instruct(PICK)
+        assert first_event(c).text == "All robots are busy; you are third in line."
+        # words that need no robot are answered at once, not put in line
+        idle = Listener(client, "no-instruction")
+        idle.utter("yes")
+        assert idle.next(timeout=20).text.startswith("There is no question to answer yet")
+        a.answer("yes")
+        done_a = finish(a)
+        assert done_a.result.task_complete and done_a.result.scene == "sorting-01"
+        assert done_a.result.final_world.name == "sorting-01"
+        # between its sessions the robot stays the first conversation's: it goes on in it
+        again = first.instruct(PICK)
+        done_again = finish(again)
+        assert done_again.result.scene == "sorting-01"
+        assert done_again.result.final_world.name == "sorting-01"
+        assert loads == ["sorting-01"]
+        first.end()
+        served = first_event(b)
+        assert served.text == "The robot is free now; it's your turn."
+        moved = first_event(c)
+        assert isinstance(moved, Waiting) and moved.place == 2
+        done_b = finish(b)
+        assert done_b.result.task_complete and done_b.result.scene == "sorting-02"
+        assert done_b.result.final_world.name == "sorting-02"
+        second.end()
+        done_c = finish(c)
+        assert done_c.result.scene == "sorting-01" and done_c.result.final_world.name == "sorting-01"
+        third.end()
+    assert loads == ["sorting-01", "sorting-02", "sorting-01"]
+
+
+def test_a_conversation_that_does_nothing_is_warned_and_let_go_for_the_next(endpoint):
+    _, stack = sorting_case()
+    services, loads = one_robot(stack)
+    dialog = build(speech=False, lease=LeaseLimits(idle_s=1.5, warn_s=0.5))
+    with on_the_bus(endpoint, dialog, *services.values()) as client:
+        wait_subscribed(client)
+        idle = Conversation(client, scene="sorting-01")
+        later = Conversation(client, scene="sorting-02")
+        a = idle.instruct(PICK)
+        assert isinstance(first_event(a), Question)
+        b = later.instruct(PICK)
+        assert isinstance(first_event(b), Waiting)
+        said = [first_event(a).text, first_event(a).text]  # nobody answers
+        assert said[0].startswith("Are you still there? I'll let the robot go in")
+        assert said[1].startswith("I've let the robot go: nothing happened for 2 seconds")
+        assert first_event(b).text == "The robot is free now; it's your turn."
+        done_b = finish(b)
+        assert done_b.result.scene == "sorting-02" and done_b.result.final_world.name == "sorting-02"
+        # the one let go asks again: it waits for nobody now, and its scene is loaded again
+        back = idle.instruct(PICK)
+        later.end()
+        done = finish(back)
+        assert done.result.scene == "sorting-01" and done.result.final_world.name == "sorting-01"
+        idle.end()
+    assert loads == ["sorting-01", "sorting-02", "sorting-01"]
