@@ -53,6 +53,8 @@ class RobotLine:
         if isinstance(notices[0], InLine) and parked is None:
             self._parked[holder] = (message, text, alternatives)
             self._told_at[holder] = message.session_id
+        if isinstance(notices[0], InLine):  # waiting in line is not starting (admission)
+            self.admission.waiting(message.session_id)
         self._notify(notices)
         if isinstance(notices[0], Granted):
             self._start(message, text, alternatives, fresh=notices[0].fresh)
