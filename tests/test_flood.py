@@ -1,6 +1,7 @@
 """What one client can cost everyone else (issue 29, finding 1): a flood of instructions with
 fresh session ids from one client is taken on only a few at a time and the rest turned away as
-busy (nothing started or stored for them), so that the next person's session goes through; an
+busy, or because that client has a robot or a place in line already (nothing started or stored
+for them), so that the next person is told where they stand and served in turn; an
 abandoned session is let go; a session speaking faster than its rate is not heard past it.
 Over a real router with the real dialog service and the dialog tests' fake services (the time
 it costs is measured by ``specrepair bench flood``; here: what happened)."""
@@ -20,6 +21,7 @@ from common.conversation import DialogClient, new_session_id, new_session_token
 from common.messages import Say, Utterance
 from services.cli import main
 from services.dialog.admission import Admission, AdmissionLimits, TokenBucket
+from services.dialog.lease import LeaseLimits
 from services.dialog.service import build
 from services.dialog.store import SessionStore
 from services.dialog.tests.test_clarify import PICK, blue_cubes, case, picked
@@ -34,13 +36,18 @@ FLOOD = 60
 def stack(tmp_path):
     _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
     store = SessionStore(tmp_path / "sessions.sqlite")
-    dialog_service = build(speech=False, store=store)
+    # a conversation that does nothing lets the robot go after 3 s (5 min in use)
+    dialog_service = build(speech=False, store=store, lease=LeaseLimits(idle_s=3.0, warn_s=1.0))
     with dialog_on_fake_stack(dialog_service, fake_services(fake)) as endpoint:
         yield endpoint, dialog_service.core, store
 
 
-def test_a_flood_from_one_client_is_turned_away_and_the_next_person_goes_through(
+def test_a_flood_from_one_client_holds_one_robot_and_the_next_person_is_told_their_place(
         stack, capsys):
+    """One robot: the flood's first conversation has it (first come, first served), every
+    other one of that client is turned away (one robot and one place in line per sender); the
+    next person is told at once that they are second in line, and is served when the
+    flooder's conversation lets the robot go (here: it idles out)."""
     endpoint, dialog, store = stack
     says: queue.SimpleQueue = queue.SimpleQueue()
     flooded: set[str] = set()
@@ -53,32 +60,38 @@ def test_a_flood_from_one_client_is_turned_away_and_the_next_person_goes_through
             flooded.add(session_id)
             publish(Utterance(session_id=session_id, text=PICK, scene="sorting-03",
                               execute=False, token=new_session_token()))
+        wait_for(lambda: dialog.admission.turned_away + dialog.lease_refused + len(
+            [s for s in flooded if s in dialog.sessions]) >= FLOOD, timeout=30,
+            what="every flooded instruction handled")
         status = main(["session", "--scene", "sorting-03", "--instruction", PICK,
                        "--no-execute", "--answer", "the one on your left", "--answer", "yes",
                        "--json", "--connect", endpoint])
         out, err = capsys.readouterr()
         assert status == 0, err
         honest = json.loads(out)["session_id"]
-        wait_for(lambda: dialog.admission.turned_away + len(
-            [s for s in flooded if s in dialog.sessions]) >= FLOOD, timeout=30,
-            what="every flooded instruction handled")
         subscriber.undeclare()
+    # told its place at once, served once the flooder's one conversation let the robot go
+    assert "All robots are busy; you are second in line." in err
     first: dict[str, Say] = {}
     while not says.empty():
         say = says.get()
         first.setdefault(say.session_id, say)
-    busy = [s for s in first.values() if s.retry_after_s is not None]
-    taken = [sid for sid in flooded if sid in dialog.sessions]
+    taken = [sid for sid, say in first.items() if say.kind == "prompt"]
+    assert len(taken) == 1  # one robot, one conversation of the flooder's
+    assert store.session(taken[0])["state"] == "abandoned"  # idled out: the next one served
+    assert dialog.admission.turned_away + dialog.lease_refused == FLOOD - 1
+    assert dialog.lease_refused >= 1
+    told = [s for s in first.values() if s.session_id not in taken]
+    # told so up to a burst, not all of a flood: each answer costs the router and every
+    # listener as much as the question did
     limits = dialog.admission.limits
-    assert dialog.admission.turned_away >= FLOOD - limits.starting_per_sender * 3
-    # told "busy" up to a burst (a client that started one too many tries again), not all of
-    # a flood: each answer costs the router and every listener as much as the question did
-    assert 1 <= len(busy) <= limits.busy_answers_burst + 2
-    assert all(say.kind == "error" and "busy" in say.text for say in busy)
+    assert 1 <= len(told) <= limits.busy_answers_burst + 2
+    assert all(say.kind == "error" for say in told)
+    assert any("already have a conversation with the robot" in say.text for say in told)
     stored = {s["id"] for s in store.sessions()}
     assert honest in stored
-    assert not {s.session_id for s in busy} & stored  # nothing kept of what was turned away
-    assert len(stored & flooded) == len(taken)
+    assert not {s.session_id for s in told} & stored  # nothing kept of what was turned away
+    assert stored & flooded == set(taken)
 
 
 def test_a_client_turned_away_as_busy_sends_its_words_again_and_is_answered(stack, capsys):

@@ -19,8 +19,9 @@ BENCHMARKS = {
     "sim": ("services.robot.bench", "simulated time over wall time while executing"),
     "perceive": ("services.cli.bench_perceive", "milliseconds per 640x480 frame"),
     "session": ("services.cli.bench_session", "instruction to first question, answer to next step"),
-    "flood": ("services.cli.bench_flood", "the next person's first question after one client's "
-                                          "flood of 500 instructions, against it alone"),
+    "flood": ("services.cli.bench_flood", "the next person told their place (or asked) after "
+                                          "one client's flood of 500 instructions, against "
+                                          "the first question alone"),
     "speech": ("services.cli.bench_speech", "speech in over synthetic voices: decoder settings "
                                             "tuned, then accuracy, grounding and decode time"),
     "web": ("services.cli.bench_web", "the web page in Chromium: page load, and the first live "

@@ -631,6 +631,10 @@ def in_line(place: int) -> str:
 
 YOUR_TURN = "The robot is free now; it's your turn."
 
+# A new conversation from a client that holds a robot or waits for one already.
+ALREADY_HAVE = ("You already have a conversation with the robot; finish that one before you "
+                "start another.")
+
 
 def idle_warning(left_s: float) -> str:
     return (f"Are you still there? I'll let the robot go in {_duration(left_s)} unless "

@@ -41,6 +41,16 @@ class RobotLine:
         in line (its utterance parked)."""
         holder = self._holder(message)
         parked = self._parked.get(holder)
+        sender = self._sender_of_session.pop(message.session_id, None)
+        if sender is not None and self.lease.place(holder) == 0 and self._has_robot_or_place(
+                sender):
+            # one cell held and one place in line per sender: a flood of new conversations
+            # from one client waits behind nobody but its own first one
+            self.lease_refused += 1
+            self.admission.forget(message.session_id)
+            if self.admission.may_answer_busy(sender, self.clock()):
+                self._say(message.session_id, Speak("error", prompts.ALREADY_HAVE))
+            return
         if parked is not None and parked[0].session_id != message.session_id:
             self._reply(message.session_id, "error", prompts.sentence(
                 "This conversation is already waiting for the robot in another session"))
@@ -50,6 +60,8 @@ class RobotLine:
                 f"The line for the robot is full ({MAX_WAITING} waiting); try again later"))
             return
         notices = self.lease.ask(holder, self.clock())
+        if sender is not None:
+            self._sender_of[holder] = sender
         if isinstance(notices[0], InLine) and parked is None:
             self._parked[holder] = (message, text, alternatives)
             self._told_at[holder] = message.session_id
@@ -72,6 +84,9 @@ class RobotLine:
     def _notify(self, notices: list[Notice]) -> None:
         """Carry out what the lease says: a session served, places told, an idle holder
         warned or let go."""
+        if len(self._sender_of) > 2 * MAX_WAITING:  # keep those that hold or wait
+            self._sender_of = {h: s for h, s in self._sender_of.items()
+                               if self.lease.place(h) > 0}
         for notice in notices:
             told = self._told_at.get(notice.holder)
             match notice:
@@ -108,6 +123,11 @@ class RobotLine:
         self._parked.pop(holder, None)
         self._notify(self.lease.release(holder, self.clock()))
         self._told_at.pop(holder, None)
+
+    def _has_robot_or_place(self, sender: str) -> bool:
+        """Whether one of ``sender``'s holders has the robot or waits for it."""
+        return any(who == sender and self.lease.place(holder) > 0
+                   for holder, who in self._sender_of.items())
 
     def _holder(self, message: Utterance) -> str:
         """Who holds the robot for the utterance's session: its conversation, or itself."""

@@ -126,6 +126,9 @@ class Dialog(RobotLine):
         self._parked: dict[str, tuple[Utterance, str, tuple[str, ...]]] = {}  # holder -> first
         self._holder_of: dict[str, str] = {}     # session id -> its holder
         self._told_at: dict[str, str] = {}       # holder -> its latest session (told there)
+        self._sender_of: dict[str, str] = {}     # holder -> the sender it came from
+        self._sender_of_session: dict[str, str] = {}  # new session id -> its sender
+        self.lease_refused = 0  # new conversations of a sender that holds or waits already
         self._later(self._lease_tick_s(), ev.LeaseDue())
 
     # --- events in (any thread) -------------------------------------------------------
@@ -297,6 +300,10 @@ class Dialog(RobotLine):
             if not self._take_on(message, sender, now):
                 return
             self.admission.started(message.session_id, sender, now)
+            if sender is not None:
+                if len(self._sender_of_session) > MAX_SESSIONS:
+                    self._sender_of_session.clear()
+                self._sender_of_session[message.session_id] = sender
         elif not self.admission.may_speak(message.session_id, now):
             self._refusals.add(f"an utterance for session {message.session_id} over its rate")
             return

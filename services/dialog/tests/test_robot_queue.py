@@ -6,9 +6,12 @@ asked for, which it ran in. A conversation that does nothing is warned and let g
 
 from __future__ import annotations
 
+import contextlib
 import threading
+from collections.abc import Iterator
 
 from common import keys
+from common.client import BusClient
 from common.conversation import Conversation, Finished, Question, Waiting
 from common.messages import RobotStatus, SceneReply
 from common.scenes import load_scene
@@ -50,6 +53,14 @@ def one_robot(stack):
     return services, loads
 
 
+@contextlib.contextmanager
+def people(client: BusClient, n: int) -> Iterator[list[BusClient]]:
+    """``n`` people, each with a client of their own (a sender holds one robot, or one place in
+    line, at a time)."""
+    with contextlib.ExitStack() as own:
+        yield [own.enter_context(BusClient(client._config)) for _ in range(n)]
+
+
 def first_event(session, within=20.0):
     return next(iter(session.events(within)))
 
@@ -64,11 +75,12 @@ def finish(session) -> Finished:
 def test_the_second_waits_its_turn_and_each_runs_in_the_scene_it_asked_for(endpoint):
     _, stack = sorting_case()
     services, loads = one_robot(stack)
-    with on_the_bus(endpoint, build(speech=False), *services.values()) as client:
+    with on_the_bus(endpoint, build(speech=False), *services.values()) as client, \
+            people(client, 3) as (one, two, three):
         wait_subscribed(client)
-        first = Conversation(client, scene="sorting-01")
-        second = Conversation(client, scene="sorting-02")
-        third = Conversation(client, scene="sorting-01")
+        first = Conversation(one, scene="sorting-01")
+        second = Conversation(two, scene="sorting-02")
+        third = Conversation(three, scene="sorting-01")
         a = first.instruct(PICK)
         asked = first_event(a)
         assert isinstance(asked, Question)  # the first holds the robot, asking
@@ -111,10 +123,11 @@ def test_a_conversation_that_does_nothing_is_warned_and_let_go_for_the_next(endp
     _, stack = sorting_case()
     services, loads = one_robot(stack)
     dialog = build(speech=False, lease=LeaseLimits(idle_s=1.5, warn_s=0.5))
-    with on_the_bus(endpoint, dialog, *services.values()) as client:
+    with on_the_bus(endpoint, dialog, *services.values()) as client, \
+            people(client, 2) as (one, two):
         wait_subscribed(client)
-        idle = Conversation(client, scene="sorting-01")
-        later = Conversation(client, scene="sorting-02")
+        idle = Conversation(one, scene="sorting-01")
+        later = Conversation(two, scene="sorting-02")
         a = idle.instruct(PICK)
         assert isinstance(first_event(a), Question)
         b = later.instruct(PICK)
@@ -132,3 +145,28 @@ def test_a_conversation_that_does_nothing_is_warned_and_let_go_for_the_next(endp
         assert done.result.scene == "sorting-01" and done.result.final_world.name == "sorting-01"
         idle.end()
     assert loads == ["sorting-01", "sorting-02", "sorting-01"]
+
+
+def test_one_sender_holds_one_robot_or_one_place_in_line_at_a_time(endpoint):
+    """A second conversation from the client that holds the robot is turned away in one line,
+    and so is one from a client waiting in line; once its conversation ends it may start
+    another."""
+    _, stack = sorting_case()
+    services, _ = one_robot(stack)
+    with on_the_bus(endpoint, build(speech=False), *services.values()) as client, \
+            people(client, 1) as (other,):
+        wait_subscribed(client)
+        holding = Conversation(client, scene="sorting-01")
+        assert isinstance(first_event(holding.instruct(PICK)), Question)
+        again = first_event(Conversation(client, scene="sorting-02").instruct(PICK))
+        assert again.kind == "error" and again.text.startswith(
+            "You already have a conversation with the robot")
+        waiting = Conversation(other, scene="sorting-02")
+        assert isinstance(first_event(waiting.instruct(PICK)), Waiting)
+        refused = first_event(Conversation(other, scene="sorting-01").instruct(PICK))
+        assert refused.text.startswith("You already have a conversation with the robot")
+        holding.end()
+        waiting.end()
+        later = Conversation(client, scene="sorting-02")
+        assert isinstance(first_event(later.instruct(PICK)), Question)
+        later.end()
