@@ -73,8 +73,9 @@ def heard(monkeypatch):
 
 def _converse(client: BusClient, results: queue.Queue) -> None:
     try:
-        talk = Conversation(client, scene="sorting-01", execute=False)
-        with talk.instruct(INSTRUCTION) as session:
+        # (ended on leaving: the one robot goes to the other person, who waits in line)
+        with Conversation(client, scene="sorting-01", execute=False) as talk, \
+                talk.instruct(INSTRUCTION) as session:
             for event in session.events(within=120):
                 if isinstance(event, Question):
                     session.answer("yes")

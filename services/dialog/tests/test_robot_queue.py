@@ -13,10 +13,12 @@ from collections.abc import Iterator
 from common import keys
 from common.client import BusClient
 from common.conversation import Conversation, Finished, Question, Waiting
-from common.messages import RobotStatus, SceneReply
+from common.messages import RobotStatus, SceneReply, WorldState
+from common.propositions import sensor_valuation
 from common.scenes import load_scene
 from services.dialog.lease import LeaseLimits
 from services.dialog.service import build
+from services.dialog.tests.fakes import seen_after
 from services.dialog.tests.test_loop import sorting_case
 from services.dialog.tests.test_service import Listener, endpoint, fake_services, on_the_bus, \
     wait_subscribed
@@ -36,6 +38,8 @@ def one_robot(stack):
     def scene(request):
         loads.append(request.name)
         stack.scene = load_scene(request.name)
+        stack.perceived.append(WorldState(world=stack.scene,
+                                          sensors=sensor_valuation(stack.scene)))
         return SceneReply(scene=stack.scene)
     robot.queryable(keys.SCENE)(scene)
     status = robot.publisher(keys.STATUS)
@@ -43,7 +47,8 @@ def one_robot(stack):
     def execute(request):
         world = stack.scene
 
-        def finish():
+        def finish():  # perception sees what the run did
+            stack.perceived.append(seen_after(stack.perceived[-1].world, request))
             status(RobotStatus(run_id=request.run_id, state="done", sim_time=9.0,
                                final_world=world))
         threading.Timer(0.05, finish).start()
