@@ -19,7 +19,7 @@ Decisions: the command line may put utterances, hear what the robot says, watch 
 world and the camera (``specrepair monitor``), fetch recordings, and see who is alive — never
 receive an utterance (so a session's token goes only to the dialog), never answer a query.
 The web page's server may only put utterances, hear what the robot says, watch a recorded run's
-frames as it runs (``robot/v1/view``) and fetch recordings (and see who is alive): what a
+frames as it runs (``robot/<cell>/v2/view``) and fetch recordings (and see who is alive): what a
 conversation and its live view need, no more. A recording is still served only with the token
 of the session it was made for.
 """
@@ -30,6 +30,7 @@ from collections import defaultdict
 from typing import Literal
 
 from common import keys
+from common.credentials import identity_cell
 from common.keys import ALIVE_ALL, PREFIX, SERVICES, alive_key
 
 Grant = Literal["publish", "subscribe", "answer", "ask"]
@@ -62,6 +63,7 @@ ASKERS: dict[str, tuple[str, ...]] = {
     keys.EXECUTE: ("dialog",),
     keys.SCENE: ("dialog", "perception"),
     keys.RECORDING: ("cli", "web"),
+    keys.CELLS: ("cli",),
 }
 # ``specrepair monitor [KEYEXPR]`` declares one subscriber on a key expression under this; what
 # it receives is still only what ``SUBSCRIBERS`` lets the command line receive.
@@ -82,10 +84,14 @@ def answerers() -> dict[str, tuple[str, ...]]:
 
 
 def grants(identity: str) -> dict[Grant, list[str]]:
-    """The keys ``identity`` may use, per grant."""
+    """The keys ``identity`` may use, per grant: a cell's robot and perception (``robot``,
+    ``robot-c2``, ...) their own cell's keys only (the ``*`` of each cell key made theirs);
+    everyone else a cell key for every cell."""
     tables: dict[Grant, dict[str, tuple[str, ...]]] = {
         "publish": PUBLISHERS, "subscribe": SUBSCRIBERS, "answer": answerers(), "ask": ASKERS}
-    return {grant: sorted(k for k, who in table.items() if identity in who)
+    service, cell = identity_cell(identity)
+    return {grant: sorted(k if cell is None else keys.at(k, cell)
+                          for k, who in table.items() if service in who)
             for grant, table in tables.items()}
 
 
@@ -119,10 +125,11 @@ def permissions(identity: str) -> dict[tuple[str, str], set[str]]:
                 allow["ingress", message].add(key)
             for message in EGRESS[grant]:
                 allow["egress", message].add(key)
-    if identity in SERVICES:  # (the front ends declare none)
-        allow["ingress", "liveliness_token"].add(alive_key(identity))
-        if identity in keys.WORKERS:  # a worker's own: specrepair/alive/<service>/<worker>
-            allow["ingress", "liveliness_token"].add(alive_key(identity, keys.ANY))
+    service, cell = identity_cell(identity)
+    if service in SERVICES:  # (the front ends declare none)
+        allow["ingress", "liveliness_token"].add(alive_key(service, cell))
+        if service in keys.WORKERS:  # a worker's own: specrepair/alive/<service>/<worker>
+            allow["ingress", "liveliness_token"].add(alive_key(service, keys.ANY))
     if identity == "cli":
         allow["ingress", "declare_subscriber"].add(MONITOR_KEYEXPR)
     for message in ANNOUNCED:

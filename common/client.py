@@ -17,7 +17,7 @@ import zenoh
 from common import config as bus_config
 from common.codec import (ERROR_CODEC, DecodeError, publisher_options, reply_codec,
                           request_codec, sample_codec)
-from common.keys import ALIVE_ALL, alive_instance, alive_service
+from common.keys import ALIVE_ALL, alive_instance, alive_name, alive_service
 from common.messages import ErrorReply
 
 
@@ -116,8 +116,15 @@ class BusClient:
                     found.setdefault(named[0], set()).add(named[1])
         return {service: sorted(ids) for service, ids in sorted(found.items())}
 
+    def alive_names(self, *, timeout: float = 2.0) -> list[str]:
+        """What is up, by token: services, and instances as ``robot/c2``, sorted."""
+        names = {alive_name(reply.ok.key_expr)
+                 for reply in self.session.liveliness().get(ALIVE_ALL, timeout=timeout)
+                 if reply.ok is not None}
+        return sorted(names - {None})
+
     def watch_presence(self, callback: Callable[[str, bool], None]) -> zenoh.Subscriber:
-        """Call ``callback(service, alive)`` for every service's token now declared and each
+        """Call ``callback(name, alive)`` (``dialog``, or ``robot/c2`` for an instance) for every token now declared and each
         time one appears or goes away; the caller owns the returned subscriber."""
         return watch_presence(self.session, callback)
 

@@ -35,12 +35,34 @@ from pathlib import Path
 
 import msgspec
 
-from common.keys import SERVICES
+from common.keys import CELL_SERVICES, DEFAULT_CELL, SERVICES
 from common.paths import state_dir
 
 CLI = "cli"
 WEB = "web"  # the web page's server: a front end, like the command line
-IDENTITIES = (*SERVICES, CLI, WEB)
+# A stack's cells are c1 ... c8: cell c1's robot and perception are the users ``robot`` and
+# ``perception``, another cell's ``robot-c2``, ``perception-c2``, ... (each may use only its
+# own cell's keys: ``common.access``).
+MAX_CELLS = 8
+CELLS = tuple(f"c{k}" for k in range(1, MAX_CELLS + 1))
+
+
+def cell_identity(service: str, cell: str) -> str:
+    """The Zenoh user of ``cell``'s robot or perception."""
+    return service if cell == DEFAULT_CELL else f"{service}-{cell}"
+
+
+def identity_cell(identity: str) -> tuple[str, str | None]:
+    """The service and cell of an identity (``robot-c2``: robot, c2; ``robot``: robot, c1;
+    ``dialog``: dialog, None)."""
+    service, _, cell = identity.partition("-")
+    if service in CELL_SERVICES:
+        return service, cell or DEFAULT_CELL
+    return identity, None
+
+
+IDENTITIES = (*SERVICES, CLI, WEB, *(cell_identity(s, c) for c in CELLS[1:]
+                                    for s in CELL_SERVICES))
 AUTH_DIR_ENV = "SPECREPAIR_AUTH_DIR"
 USERS_FILE = "users.txt"
 COMPOSE_ROUTER_FILE = "compose-router.json5"

@@ -16,6 +16,7 @@ under the key with ``*`` in that place (``template`` finds it for a concrete key
 
 from __future__ import annotations
 
+import os
 import re
 from typing import Literal
 
@@ -25,6 +26,12 @@ from common import messages as m
 
 PREFIX = "specrepair"
 SERVICES = ("grounder", "synth", "dialog", "perception", "robot")
+# A cell is one robot with its perception; both serve the cell's id as their instance.
+CELL_SERVICES = ("robot", "perception")
+DEFAULT_CELL = "c1"  # a one-cell stack's cell
+CELL_ENV = "SPECREPAIR_CELL"
+INSTANCE = re.compile(r"[a-z0-9][a-z0-9-]{0,31}")
+ANY = "*"  # the instance segment of an instance key's contract
 
 
 def key(service: str, noun: str, version: int = 1) -> str:
@@ -58,6 +65,16 @@ def instance_key(service: str, instance: str, noun: str, version: int = 2) -> st
     if not noun or "/" in noun or "*" in noun:
         raise ValueError(f"bad key noun {noun!r}")
     return f"{PREFIX}/{service}/{instance}/v{version}/{noun}"
+
+
+def at(key_expr: str, instance: str) -> str:
+    """The key shape ``key_expr`` (a contract's, with ``*`` for the instance) for one
+    ``instance``; any other key as it is."""
+    parts = key_expr.split("/")
+    if len(parts) == 5 and parts[2] == ANY:
+        parts[2] = check_instance(instance)
+        return "/".join(parts)
+    return key_expr
 
 
 def alive_key(service: str, instance: str | None = None) -> str:
@@ -95,6 +112,30 @@ def alive_service(key_expr: str) -> str | None:
     return found[0] if found else None
 
 
+def alive_name(key_expr: str) -> str | None:
+    """What a liveliness token says is up: ``dialog``, or ``robot/c2`` for an instance; None
+    for anything else."""
+    found = alive_instance(key_expr)
+    if found is None:
+        return None
+    return found[0] if found[1] is None else f"{found[0]}/{found[1]}"
+
+
+# A cell is one robot with its perception; both serve the cell's id as their instance.
+CELL_SERVICES = ("robot", "perception")
+DEFAULT_CELL = "c1"  # a one-cell stack's cell
+CELL_ENV = "SPECREPAIR_CELL"
+
+
+def cell_from_env(environ=None) -> str:
+    """The cell a robot or perception process serves: ``SPECREPAIR_CELL`` (default c1)."""
+    raw = (os.environ if environ is None else environ).get(CELL_ENV, "").strip()
+    try:
+        return check_instance(raw or DEFAULT_CELL)
+    except ValueError as exc:
+        raise ValueError(f"{CELL_ENV}: {exc}") from None
+
+
 _SESSION_CHUNK = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")  # common.messages.SessionId
 
 
@@ -105,6 +146,7 @@ def session_say(session_id: str) -> str:
     return f"{PREFIX}/dialog/v2/session/{session_id}/say"
 
 UTTERANCE = key("dialog", "utterance")
+CELLS = key("dialog", "cells", 2)
 SESSION_SAY = session_say(ANY)  # every session's say; a client subscribes its own only
 GROUND = key("grounder", "ground")
 SYNTHESIZE = key("synth", "synthesize")
@@ -112,13 +154,15 @@ SYNTHESIZE = key("synth", "synthesize")
 WORKER_GROUND = instance_key("grounder", ANY, "ground")
 WORKER_SYNTHESIZE = instance_key("synth", ANY, "synthesize")
 WORKERS = {"grounder": "ground", "synth": "synthesize"}  # the services that run as workers
-WORLD = key("perception", "world")
-RGBD = key("robot", "rgbd")
-EXECUTE = key("robot", "execute")
-STATUS = key("robot", "status")
-SCENE = key("robot", "scene")
-RECORDING = key("robot", "recording")
-VIEW = key("robot", "view")
+# A cell's keys (version 2; the v1 robot and perception keys are retired: a one-cell stack is
+# cell c1), each with ``*`` for the cell: ``at(key, cell)`` is one cell's.
+WORLD = instance_key("perception", ANY, "world")
+RGBD = instance_key("robot", ANY, "rgbd")
+EXECUTE = instance_key("robot", ANY, "execute")
+STATUS = instance_key("robot", ANY, "status")
+SCENE = instance_key("robot", ANY, "scene")
+RECORDING = instance_key("robot", ANY, "recording")
+VIEW = instance_key("robot", ANY, "view")
 
 
 class Contract(msgspec.Struct, frozen=True, kw_only=True):
@@ -146,6 +190,8 @@ CONTRACTS: dict[str, Contract] = {c.key: c for c in (
              encoding="msgpack"),
     Contract(key=SESSION_SAY, kind="pubsub", owner="dialog", publish=m.Say,
              encoding="msgpack"),
+    Contract(key=CELLS, kind="query", owner="dialog", request=m.CellsRequest,
+             reply=m.CellsReply),
     Contract(key=GROUND, kind="query", owner="grounder", request=m.GroundRequest,
              reply=m.GroundReply),
     Contract(key=WORKER_GROUND, kind="query", owner="grounder", request=m.GroundRequest,

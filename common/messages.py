@@ -58,7 +58,7 @@ class Utterance(msgspec.Struct, frozen=True, kw_only=True):
     scene: Annotated[str, Meta(max_length=256)] | None = None
     execute: bool = True
     # Only read with the first utterance: ask the robot to record the execution (video and final
-    # PNG) under its own directory; the client fetches the files (``robot/v1/recording``).
+    # PNG) under its own directory; the client fetches the files (``robot/<cell>/v2/recording``).
     # (``out_dir``, a directory the robot was told to write into, is gone: it is ignored.)
     record: bool = False
     # A scene given inline (a scene file's content) instead of by name; first utterance only.
@@ -127,7 +127,7 @@ class SessionResult(msgspec.Struct, frozen=True, kw_only=True):
     problems: Annotated[list[ShortText], Meta(max_length=50)] = []
     # The questions asked to tell objects apart, before any yes/no question.
     clarifications: Annotated[list[ClarificationRecord], Meta(max_length=64)] = []
-    # The robot's run of the controller (the last one), whose recording ``robot/v1/recording``
+    # The robot's run of the controller (the last one), whose recording ``robot/<cell>/v2/recording``
     # serves; None when nothing ran.
     run_id: RunId | None = None
     # The user called the session off ("never mind") when asked; nothing was done.
@@ -138,6 +138,8 @@ class SessionResult(msgspec.Struct, frozen=True, kw_only=True):
     # The scene the session asked for, which it ran in (the robot held for its conversation
     # from the load on); None when it asked for none and took the world the robot had.
     scene: Annotated[str, Meta(max_length=256)] | None = None
+    # The cell (robot and perception) the session ran in; None when it used none.
+    cell: Annotated[str, Meta(pattern=r"^[a-z0-9][a-z0-9-]{0,31}$")] | None = None
 
 
 class Say(msgspec.Struct, frozen=True, kw_only=True):
@@ -165,6 +167,24 @@ class Say(msgspec.Struct, frozen=True, kw_only=True):
     # Set on an ``info`` while the session waits for the robot, held by another: its place in
     # line, 2 for second (the one served now is first); said again when it changes.
     place: Annotated[int, Meta(ge=2)] | None = None
+
+
+class CellsRequest(msgspec.Struct, frozen=True, kw_only=True):
+    """Which cells the dialog knows, and what each is doing (``specrepair status``)."""
+
+
+class CellState(msgspec.Struct, frozen=True, kw_only=True):
+    cell: Annotated[str, Meta(pattern=r"^[a-z0-9][a-z0-9-]{0,31}$")]
+    # free; in use by a conversation (``session`` its latest session); lost: its robot's
+    # token went away, and it is not leased until it is back
+    state: Literal["free", "in_use", "lost"]
+    session: SessionId | None = None
+    scene: Annotated[str, Meta(max_length=256)] | None = None  # loaded now (as last seen)
+
+
+class CellsReply(msgspec.Struct, frozen=True, kw_only=True):
+    cells: Annotated[list[CellState], Meta(max_length=4_096)]
+    waiting: Annotated[int, Meta(ge=0)] = 0  # conversations in line for a cell
 
 
 # --- grounder --------------------------------------------------------------------------------

@@ -34,8 +34,8 @@ from common import config as bus_config
 from common.client import watch_instances, watch_presence
 from common.codec import (ERROR_CODEC, Codec, ContractBroken, DecodeError, publisher_options,
                           reply_codec, request_codec, sample_codec)
-from common.keys import (ANY, WORKERS, alive_key, check_instance, contract, instance_key,
-                         key as v1_key, worker_key)
+from common.keys import (ANY, CELL_SERVICES, WORKERS, alive_key, at, cell_from_env,
+                         check_instance, contract, instance_key, key as v1_key, worker_key)
 from common.messages import ErrorReply
 
 log = logging.getLogger(__name__)
@@ -214,6 +214,11 @@ class Service:
 
     def __init__(self, name: str, *, description: str = "", core: Any = None,
                  instance: str | None = None):
+        # A cell's robot and perception always serve a cell: ``instance``, else
+        # ``SPECREPAIR_CELL``, else c1; their keys are declared with the instance for the ``*``
+        # of each cell key (``keys.at``).
+        if instance is None and name in CELL_SERVICES:
+            instance = cell_from_env()
         alive_key(name)  # validates the name
         self.name, self.description = name, description
         # A worker's id (grounder, synth): it answers on its own instance keys too, and its
@@ -238,6 +243,7 @@ class Service:
         """Answer queries on ``key`` with the decorated ``handler(request) -> reply``, in
         arrival order by ``workers`` threads (one: one at a time), up to ``capacity`` waiting
         (Zenoh holds back the rest). With several workers the handler must be thread-safe."""
+        key = self.key(key)
         if contract(key).request is None:
             raise ValueError(f"{key} is not a query key")
         if workers < 1:
@@ -254,6 +260,8 @@ class Service:
         """Call the decorated ``handler(message)`` for every sample (or only the latest);
         ``on_bad(payload, error)`` for one that does not decode (after it is counted). With
         ``with_sender``, ``handler(message, sender)``: ``sender_of`` the sample."""
+        key = self.key(key)
+
         def register(handler: Handler) -> Handler:
             self._subscriptions.append(_Subscription(key, handler, latest_only, on_bad,
                                                      with_sender))
@@ -263,9 +271,21 @@ class Service:
     def publisher(self, key: str, route: Callable[[Any], str] | None = None) -> Publisher:
         """A callable that publishes messages of ``key``'s type once the service runs; with
         ``route``, each on the key ``route(message)`` (of the shape ``key``)."""
-        publisher = Publisher(key, route)
+        publisher = Publisher(self.key(key), route)
         self._publishers.append(publisher)
         return publisher
+
+    def key(self, key_expr: str) -> str:
+        """``key_expr`` as this service uses it: an instance key for its own instance."""
+        return key_expr if self.instance is None else at(key_expr, self.instance)
+
+    @property
+    def identity(self) -> str:
+        """The Zenoh user it runs as (``common.credentials``: ``robot-c2`` for cell c2's)."""
+        from common.credentials import cell_identity
+        if self.instance is not None and self.name in CELL_SERVICES:
+            return cell_identity(self.name, self.instance)
+        return self.name
 
     def background(self, loop: Callable[[threading.Event], None]) -> Callable:
         """Run ``loop(stop_event)`` in its own thread while the service runs."""
@@ -278,7 +298,8 @@ class Service:
         return hook
 
     def presence(self, handler: Callable[[str, bool], None]) -> Callable:
-        """Call the decorated ``handler(service, alive)`` for every service's liveliness token
+        """Call the decorated ``handler(name, alive)`` for every liveliness token (``name`` a
+        service's, or ``service/instance``: ``robot/c2``)
         (those up at start first, then each one that appears or goes away); keep it short."""
         self._presence.append(handler)
         return handler
@@ -340,7 +361,7 @@ class Service:
                 parser.exit(2, f"{parser.prog}: --worker: {exc}\n")
         try:
             # The service's own credential (``common.credentials``) when the stack has made one.
-            zconfig = bus_config.client_config(args.connect, identity=self.name)
+            zconfig = bus_config.client_config(args.connect, identity=self.identity)
         except bus_config.BusConfigError as exc:
             parser.exit(2, f"{parser.prog}: {exc}\n")
         for signum in (signal.SIGTERM, signal.SIGINT):

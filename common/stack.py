@@ -45,7 +45,7 @@ from common.config import (CONNECT_ENV, DEFAULT_ENDPOINT, TLS_CA_ENV, TLS_PROTOC
                            BusConfigError, Join, Tls, check_join, check_listen, client_config,
                            is_loopback, protocol, router_document)
 from common.credentials import CredentialError
-from common.keys import SERVICES, WORKERS, check_instance
+from common.keys import CELL_ENV, CELL_SERVICES, SERVICES, WORKERS, check_instance
 from common.paths import state_dir
 
 log = logging.getLogger(__name__)
@@ -60,6 +60,7 @@ class ProcessRecord(msgspec.Struct, frozen=True, kw_only=True):
     argv: list[str]
     start_ticks: int
     log: str
+    cell: str | None = None  # a cell's robot or perception: its cell
 
 
 class StackRecord(msgspec.Struct, frozen=True, kw_only=True):
@@ -280,7 +281,7 @@ class Stack:
                  recorded: bool = True, environ: Mapping[str, str] | None = None,
                  web: tuple[str, int] | None = None,
                  workers: Mapping[str, int] | None = None, worker_prefix: str = "w",
-                 join: tuple[str, str] | None = None):
+                 join: tuple[str, str] | None = None, cells: int = 1):
         unknown = sorted(set(services) - set(SERVICES))
         if unknown:
             raise StackError(f"unknown service(s) {', '.join(unknown)}; known: {', '.join(SERVICES)}")
@@ -301,6 +302,10 @@ class Stack:
                              f"start (--services)")
         self.workers = {name: worker_ids(workers.get(name, 1), worker_prefix)
                         for name in services if name in WORKERS}
+        if not 1 <= cells <= credentials.MAX_CELLS:
+            raise StackError(f"a stack has 1 to {credentials.MAX_CELLS} cells, not {cells}")
+        # cells c1 ... cN: a robot and a perception process each (c1's named plainly)
+        self.cells = list(credentials.CELLS[:cells])
         self.listen = [listen] if isinstance(listen, str) else list(listen)
         if not self.listen:
             raise StackError("the router needs an endpoint to listen on")
@@ -360,8 +365,8 @@ class Stack:
             wait_until(lambda: port_open(self.endpoint), timeout_s,
                        f"the router on {self.endpoint}", self._check_children)
             progress(f"router listening on {', '.join(self.listen)}")
-            for name, argv in self.commands():
-                self._spawn(name, argv)
+            for name, argv, cell in self.commands():
+                self._spawn(name, argv, cell)
             self._save()
             self._wait_alive(timeout_s, progress)
             if self.web is not None:
@@ -385,21 +390,27 @@ class Stack:
                    self._check_children)
         progress(f"the web page is at http://{shown}")
 
-    def commands(self) -> list[tuple[str, list[str]]]:
-        """Each service process's name and command line: one per service, one per worker
-        (``synth-w2``: ``python -m services.synth --worker w2``)."""
+    def commands(self) -> list[tuple[str, list[str], str | None]]:
+        """Each service process's name, command line and cell: one per service, one per worker
+        (``synth-w2``: ``python -m services.synth --worker w2``), one robot and one perception
+        per cell (``robot``, ``perception`` for c1; ``robot-c2``, ... with SPECREPAIR_CELL)."""
         commands = []
         for name in self.services:
             argv = [sys.executable, "-m", f"services.{name}"]
-            if name not in self.workers:
-                commands.append((name, argv))
+            if name in CELL_SERVICES:
+                commands += [(credentials.cell_identity(name, cell), argv, cell)
+                             for cell in self.cells]
+            elif name not in self.workers:
+                commands.append((name, argv, None))
             for worker in self.workers.get(name, []):
-                commands.append((f"{name}-{worker}", [*argv, "--worker", worker]))
+                commands.append((f"{name}-{worker}", [*argv, "--worker", worker], None))
         return commands
 
-    def _spawn(self, name: str, argv: list[str]) -> None:
+    def _spawn(self, name: str, argv: list[str], cell: str | None = None) -> None:
         log_path = self.logs / f"{name}.log"
         env = self._environ()
+        if cell is not None:
+            env[CELL_ENV] = cell
         with open(log_path, "ab") as log_file:
             # A session of its own, so that Ctrl-C at the terminal reaches only `up`, which then
             # stops the services before the router.
@@ -407,7 +418,7 @@ class Stack:
                                     stderr=subprocess.STDOUT, env=env, start_new_session=True)
         ticks = _start_ticks(proc.pid) or 0
         record = ProcessRecord(name=name, pid=proc.pid, argv=argv, start_ticks=ticks,
-                               log=str(log_path))
+                               log=str(log_path), cell=cell)
         self.processes = [(r, p) for r, p in self.processes if r.name != name]
         self.processes.append((record, proc))
         self._save()
@@ -429,12 +440,16 @@ class Stack:
     def _wait_alive(self, timeout_s: float, progress: Callable[[str], None]) -> None:
         with BusClient(client_config([self.endpoint], self._environ(),
                                      identity=credentials.CLI)) as client:
-            missing = {name for name, _ in self.commands()}
+            missing = {name for name, _, _ in self.commands()}
 
             def all_alive() -> bool:
-                alive = set(client.alive(timeout=0.5)) - set(self.workers)
+                names = client.alive_names(timeout=0.5)
+                alive = {n for n in names if "/" not in n} - set(self.workers)
                 alive |= {f"{service}-{worker}" for service, ids in
-                          client.workers(timeout=0.5).items() for worker in ids}
+                          client.workers(timeout=0.5).items() if service in self.workers
+                          for worker in ids}
+                alive |= {credentials.cell_identity(*n.split("/")) for n in names
+                          if n.partition("/")[0] in CELL_SERVICES}
                 for name in sorted(missing & alive):
                     progress(f"{name} is alive")
                 missing.difference_update(alive)
@@ -469,7 +484,7 @@ class Stack:
                              + (f" in {delay:g} s" if delay else ""))
                 if now >= due and not stop_requested():
                     self._restarts[record.name] = (quick, 0.0)
-                    self._spawn(record.name, record.argv)
+                    self._spawn(record.name, record.argv, record.cell)
             time.sleep(poll_s)
 
     def _started_at(self, record: ProcessRecord) -> float:
@@ -579,13 +594,14 @@ def local_stack(services: Sequence[str] = SERVICES, *,
                 environ: Mapping[str, str] | None = None,
                 progress: Callable[[str], None] = lambda line: None,
                 timeout_s: float = 60.0,
-                workers: Mapping[str, int] | None = None) -> Iterator[Stack]:
+                workers: Mapping[str, int] | None = None, cells: int = 1) -> Iterator[Stack]:
     """A stack of its own for the duration: the router on a free loopback port and
     ``services`` as processes, every one alive before this yields, all stopped on leaving.
     Not recorded, so ``down`` leaves it alone. ``environ`` (default this process's) is what its
     processes start from: ``SPECREPAIR_HOME`` says where its credentials, logs and sessions
     go. StackError if it cannot start."""
-    stack = Stack(free_endpoint(), services, recorded=False, environ=environ, workers=workers)
+    stack = Stack(free_endpoint(), services, recorded=False, environ=environ, workers=workers,
+                  cells=cells)
     stack.start(progress=progress, timeout_s=timeout_s)  # stops what it started if it fails
     try:
         yield stack

@@ -53,9 +53,11 @@ class RunningService:
         wait_for(self.service.ready.is_set, what=f"{self.service.name} to be ready")
         # Ready here once the router has its token (declared after everything else, on the
         # same link): a request sent now finds its queryables.
+        name = self.service.name if self.service.instance is None \
+            else f"{self.service.name}/{self.service.instance}"
         with BusClient(self.zconfig) as probe:
-            wait_for(lambda: self.service.name in probe.alive(timeout=1.0),
-                     what=f"the router to know {self.service.name}")
+            wait_for(lambda: name in probe.alive_names(timeout=1.0),
+                     what=f"the router to know {name}")
         return self.service
 
     def __exit__(self, *exc: object) -> None:

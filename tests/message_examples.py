@@ -123,6 +123,11 @@ EXAMPLES: dict[type, object] = {
     m.RobotStatus: m.RobotStatus(run_id="run-1", state="running", sim_time=2.0, controller_state=1,
                                  actions_on=["pickup_right"]),
     m.SceneRequest: m.SceneRequest(op="load", name="sorting-02"),
+    m.CellsRequest: m.CellsRequest(),
+    m.CellsReply: m.CellsReply(cells=[
+        m.CellState(cell="c1", state="in_use", session="s-1", scene="sorting-02"),
+        m.CellState(cell="c2", state="lost", scene="sorting-01")], waiting=1),
+    m.CellState: m.CellState(cell="c2", state="free"),
     m.SceneReply: m.SceneReply(scene=WORLD),
     m.RecordingRequest: m.RecordingRequest(run_id="run-1", name="run-1.png", offset=0),
     m.ViewFrame: m.ViewFrame(run_id="web-abc-1", seq=3, elapsed_s=1.5, jpeg=b"\xff\xd8\xff\xd9",

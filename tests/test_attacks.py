@@ -98,7 +98,7 @@ class Attacker:
         self.client.session.put(key, payload)
 
     def forge_status(self, run_id: str) -> None:
-        self.put(keys.STATUS, sample_codec(keys.STATUS).encode(RobotStatus(
+        self.put(keys.at(keys.STATUS, "c1"), sample_codec(keys.STATUS).encode(RobotStatus(
             run_id=run_id, state="done", sim_time=99.0, goals_met=1, final_world=FORGED_WORLD)))
 
     def forge_say(self, session_id: str) -> None:
@@ -111,7 +111,7 @@ class Attacker:
     def forge_world(self, world: WorldState) -> None:
         forged = msgspec.structs.replace(world, world=FORGED_WORLD, sensors={},
                                          frame_seq=world.frame_seq + 1_000_000)
-        self.put(keys.WORLD, sample_codec(keys.WORLD).encode(forged))
+        self.put(keys.at(keys.WORLD, "c1"), sample_codec(keys.WORLD).encode(forged))
 
     def answer_for(self, session_id: str, text: str = "no") -> None:
         self.put(keys.UTTERANCE, _raw_utterance(session_id=session_id, text=text))
@@ -218,7 +218,7 @@ def test_a_session_completes_unchanged_while_a_client_with_the_cli_credentials_a
         says.append(starting)
         assert starting.text == "Okay, I'll pick up the blue cube with my right hand.", [
             s.text for s in says]
-        run = attacker.monitor.next(lambda k, m: k == keys.STATUS and m.state == "running")
+        run = attacker.monitor.next(lambda k, m: k == keys.at(keys.STATUS, "c1") and m.state == "running")
         attacker.forge_status(run.run_id)
         attacker.forge_world(WorldState(world=SCENE, sensors=sensor_valuation(SCENE)))
         attacker.answer_for(victim.session_id, "stop")
@@ -228,7 +228,7 @@ def test_a_session_completes_unchanged_while_a_client_with_the_cli_credentials_a
             session_id=new_session_id("mallory"), text=INSTRUCTION, scene="sorting-01",
             record=True, out_dir=str(evil), token=new_session_token()))
         with pytest.raises(NoReply):  # nor may it ask the robot itself
-            attacker_bus.request(keys.EXECUTE, msgspec.structs.replace(
+            attacker_bus.request(keys.at(keys.EXECUTE, "c1"), msgspec.structs.replace(
                 request_codec(keys.EXECUTE).decode(robot.requests[0]), run_id="mallory-1",
                 record=True), timeout=2)
         attacker.barrier()
@@ -313,17 +313,17 @@ def test_the_whole_stack_under_attack_completes_a_recorded_session_unchanged(tmp
                                            timeout=300)
             attacker.answer_for(prompt.session_id, "no")
             attacker.forge_say(prompt.session_id)
-            run = attacker.monitor.next(lambda k, m: k == keys.STATUS and m.state == "running",
+            run = attacker.monitor.next(lambda k, m: k == keys.at(keys.STATUS, "c1") and m.state == "running",
                                         timeout=300)
             attacker.forge_status(run.run_id)
-            world = attacker.monitor.next(lambda k, m: k == keys.WORLD, timeout=60)
+            world = attacker.monitor.next(lambda k, m: k == keys.at(keys.WORLD, "c1"), timeout=60)
             for _ in range(20):
                 attacker.forge_world(world)
             attacker.answer_for(prompt.session_id, "stop")
             stdout, stderr = victim.communicate(timeout=900)
             assert victim.returncode == 0, stderr
             result = json.loads(stdout)
-            real = observer.next(lambda k, m: k == keys.STATUS and m.run_id == run.run_id
+            real = observer.next(lambda k, m: k == keys.at(keys.STATUS, "c1") and m.run_id == run.run_id
                                  and m.state == "done", timeout=10)
             impostor.undeclare()
             # The attacker's own recorded session, told to write into a directory of its own.

@@ -217,6 +217,9 @@ def _wait_matched(client: BusClient, key: str) -> None:
     probe.undeclare()
 
 
+# cell c1's keys, the users ``robot`` and ``perception``'s own (a cell key has * for the cell)
+C1_STATUS, C1_WORLD, C1_RGBD = (keys.at(k, "c1") for k in (keys.STATUS, keys.WORLD, keys.RGBD))
+
 FAKE_STATUS = RobotStatus(run_id="run-1", state="done", sim_time=1.0, final_world=SCENE)
 FAKE_SAY = Say(session_id="s-victim", kind="done", text="Done: the task is complete.")
 FAKE_WORLD = WorldState(world=SCENE, sensors={}, scene_epoch=1)
@@ -229,13 +232,13 @@ def test_only_the_robot_puts_status_and_nobody_else_what_is_not_theirs(secure):
         _wait_matched(cli, keys.UTTERANCE)
         fake = _encode(keys.STATUS, FAKE_STATUS)
         for sender in (cli, perception):
-            sender.session.put(keys.STATUS, fake)
+            sender.session.put(C1_STATUS, fake)
         barrier = _encode(keys.UTTERANCE, Utterance(session_id="s-1", text="barrier"))
         cli.session.put(keys.UTTERANCE, barrier)
         assert inbox.until(keys.UTTERANCE, barrier) == []
         real = _encode(keys.STATUS, msgspec.structs.replace(FAKE_STATUS, state="running"))
-        robot.session.put(keys.STATUS, real)
-        assert inbox.until(keys.STATUS, real) == []  # the robot's own does arrive
+        robot.session.put(C1_STATUS, real)
+        assert inbox.until(C1_STATUS, real) == []  # the robot's own does arrive
 
 
 def test_the_command_line_sees_say_status_and_world_but_never_an_utterance(secure):
@@ -252,15 +255,15 @@ def test_the_command_line_sees_say_status_and_world_but_never_an_utterance(secur
         _wait_matched(dialog, keys.session_say("s-2"))
         attacker.session.put(keys.session_say(FAKE_SAY.session_id), _encode(keys.SESSION_SAY,
                                                                             FAKE_SAY))
-        attacker.session.put(keys.WORLD, _encode(keys.WORLD, FAKE_WORLD))
-        attacker.session.put(keys.RGBD, b"\x00" * 64)
+        attacker.session.put(C1_WORLD, _encode(keys.WORLD, FAKE_WORLD))
+        attacker.session.put(C1_RGBD, b"\x00" * 64)
         attacker.session.put(keys.UTTERANCE, _encode(keys.UTTERANCE, Utterance(
             session_id="s-2", text="echo me", token="t" * 43)))
         echoed = _encode(keys.SESSION_SAY, Say(session_id="s-2", kind="info", text="echo me"))
         assert inbox.until(keys.session_say("s-2"), echoed) == []  # no fake, and no utterance (no token)
         world = _encode(keys.WORLD, msgspec.structs.replace(FAKE_WORLD, frame_seq=3))
-        perception.session.put(keys.WORLD, world)
-        assert inbox.until(keys.WORLD, world) == []
+        perception.session.put(C1_WORLD, world)
+        assert inbox.until(C1_WORLD, world) == []
         echoing.undeclare()
 
 
@@ -360,10 +363,10 @@ def test_the_compose_router_config_is_the_same_router(tmp_path):
         with BusClient(client_config([endpoint], {}, credential=made["robot"])) as robot, \
                 BusClient(client_config([endpoint], {}, credential=made["dialog"])) as dialog:
             inbox = Inbox(dialog, keys.STATUS)
-            _wait_matched(robot, keys.STATUS)
+            _wait_matched(robot, C1_STATUS)
             real = _encode(keys.STATUS, FAKE_STATUS)
-            robot.session.put(keys.STATUS, real)
-            assert inbox.until(keys.STATUS, real) == []
+            robot.session.put(C1_STATUS, real)
+            assert inbox.until(C1_STATUS, real) == []
 
 
 # --- TLS ------------------------------------------------------------------------------------------
@@ -438,3 +441,22 @@ def test_the_stack_s_own_processes_connect_on_loopback():
 
 EXAMPLE_GROUND = msgspec.convert({"text": "pick up the blue cube", "world": msgspec.to_builtins(
     SCENE)}, type=request_codec(keys.GROUND).type)
+
+
+def test_a_cell_may_publish_only_its_own_keys(secure):
+    """Cell c2's robot is a user of its own: its status on c2's key arrives, on c1's not."""
+    c2_status = keys.at(keys.STATUS, "c2")
+    with secure.client("dialog") as dialog, secure.client("robot-c2") as robot2, \
+            secure.client("cli") as cli:
+        inbox = Inbox(dialog, keys.STATUS, keys.UTTERANCE)
+        _wait_matched(cli, keys.UTTERANCE)
+        robot2.session.put(C1_STATUS, _encode(keys.STATUS, FAKE_STATUS))
+        barrier = _encode(keys.UTTERANCE, Utterance(session_id="s-3", text="barrier"))
+        cli.session.put(keys.UTTERANCE, barrier)
+        assert inbox.until(keys.UTTERANCE, barrier) == []  # c1's status from c2: dropped
+        own = _encode(keys.STATUS, msgspec.structs.replace(FAKE_STATUS, state="running"))
+        robot2.session.put(c2_status, own)
+        assert inbox.until(c2_status, own) == []
+    assert access.allowed("robot-c2", "answer", keys.at(keys.EXECUTE, "c2"))
+    assert not access.allowed("robot-c2", "answer", keys.at(keys.EXECUTE, "c1"))
+    assert not access.allowed("robot", "publish", c2_status)

@@ -12,7 +12,8 @@ import pytest
 from common import messages
 from common.codec import Codec, DecodeError, reply_codec, request_codec, sample_codec
 from common import keys
-from common.keys import CONTRACTS, SERVICES, alive_key, contract, key
+from common.keys import CELL_SERVICES, CONTRACTS, SERVICES, alive_key, alive_name, at, \
+    contract, instance_key, key
 from tests.message_examples import EXAMPLES
 
 SNAPSHOT = Path(__file__).parent / "snapshots" / "message_schemas.json"
@@ -36,13 +37,19 @@ def test_every_key_has_the_design_shape():
             prefix, service, instance, version, noun = parts
             assert (prefix, instance, version) == ("specrepair", "*", "v2")
             assert keys.instance_key(service, "*", noun) == k and c.owner == service
+            assert at(k, "c2") == f"specrepair/{service}/c2/v2/{noun}"
+            assert contract(at(k, "c2")) is c
             continue
         prefix, service, version, noun = parts
-        assert (prefix, version) == ("specrepair", "v1")
+        assert prefix == "specrepair" and version in ("v1", "v2")
         assert service in SERVICES and c.owner == service
-        assert key(service, noun) == k
+        assert key(service, noun, int(version[1:])) == k
     assert alive_key("synth") == "specrepair/alive/synth"
     assert alive_key("synth", "w2") == "specrepair/alive/synth/w2"
+    assert alive_key("robot", "c2") == "specrepair/alive/robot/c2"
+    assert alive_name("specrepair/alive/robot/c2") == "robot/c2"
+    assert alive_name("specrepair/alive/robot/C2") is None
+    assert {s for s in CELL_SERVICES} == {"robot", "perception"}
     with pytest.raises(KeyError, match="not a specrepair key"):
         contract("specrepair/synth/v1/nope")
     with pytest.raises(ValueError, match="unknown service"):
@@ -75,8 +82,9 @@ def test_garbage_is_a_one_line_decode_error(key_name, role, message_type):
     codec = CODEC_OF[role](key_name)
     valid = codec.encode(EXAMPLES[message_type])
     for payload in [*GARBAGE, valid[: len(valid) // 2], valid + b"\x00"]:
-        if message_type is messages.WorldQuery and payload in (b"{}", b'{"session_id": 5}'):
-            continue  # any JSON object is a valid WorldQuery: unknown fields are ignored
+        if message_type in (messages.WorldQuery, messages.CellsRequest) and payload in (
+                b"{}", b'{"session_id": 5}'):
+            continue  # any JSON object is a valid one of these: unknown fields are ignored
         with pytest.raises(DecodeError) as error:
             codec.decode(payload)
         reason = str(error.value)
@@ -100,7 +108,7 @@ def test_constraints_are_enforced_at_the_boundary():
     fields = msgspec.structs.asdict(frame)
     short = msgspec.msgpack.encode({**fields, "rgb": b"\x00" * 3})
     with pytest.raises(DecodeError, match="rgb has 3 bytes"):
-        sample_codec("specrepair/robot/v1/rgbd").decode(short)
+        sample_codec("specrepair/robot/c1/v2/rgbd").decode(short)
 
 
 def _schemas() -> dict:

@@ -54,6 +54,10 @@ def _monitor(endpoint: str, env: dict, *args: str) -> subprocess.Popen:
     return monitor
 
 
+# cell c1's (the robot user's own cell); the monitor is given the keys with * for the cell
+RGBD, STATUS = keys.at(keys.RGBD, "c1"), keys.at(keys.STATUS, "c1")
+
+
 def _publish_until_done(endpoint: str, auth: Path, monitor: subprocess.Popen) -> str:
     """As the robot: camera bytes and a status, again and again, until the monitor stops."""
     robot = credentials.load("robot", auth)
@@ -63,8 +67,8 @@ def _publish_until_done(endpoint: str, auth: Path, monitor: subprocess.Popen) ->
         deadline = time.monotonic() + 60
         while monitor.poll() is None and time.monotonic() < deadline:
             for _ in range(3):
-                session.put(keys.RGBD, b"not a frame")
-            session.put(keys.STATUS, status)
+                session.put(RGBD, b"not a frame")
+            session.put(STATUS, status)
             time.sleep(0.1)
     out, _ = monitor.communicate(timeout=30)
     return out
@@ -75,12 +79,12 @@ def test_exclude_leaves_out_the_camera_and_keeps_the_status(router):
     everything = _monitor(endpoint, env, "--count", "4")
     lines = _publish_until_done(endpoint, auth, everything).splitlines()
     assert everything.returncode == 0
-    assert any(keys.RGBD in line for line in lines), lines
+    assert any(RGBD in line for line in lines), lines
     quiet = _monitor(endpoint, env, "--count", "3", "--exclude", keys.RGBD,
                      "--exclude", "specrepair/alive/**")
     lines = _publish_until_done(endpoint, auth, quiet).splitlines()
     assert quiet.returncode == 0
-    assert len(lines) == 3 and all(keys.STATUS in line for line in lines), lines
+    assert len(lines) == 3 and all(STATUS in line for line in lines), lines
 
 
 def test_ctrl_c_ends_the_monitor_with_130(router):

@@ -116,7 +116,7 @@ def test_the_stack_lines_run_in_their_order(home):
             assert done.returncode == 0, f"{line}\n{done.stdout[-1500:]}\n{done.stderr[-1500:]}"
             if argv[0] == "monitor":
                 assert len(done.stdout.splitlines()) == 5
-                assert "robot/v1/rgbd" not in done.stdout
+                assert "/v2/rgbd" not in done.stdout
     finally:
         _run(["down"], env, work, timeout=120)
 

@@ -1,5 +1,5 @@
 """``session --out`` copies the recording itself: the robot serves its files over
-``robot/v1/recording`` and the command line writes them into ``--out``, chunk by chunk."""
+``robot/<cell>/v2/recording`` and the command line writes them into ``--out``, chunk by chunk."""
 
 from __future__ import annotations
 

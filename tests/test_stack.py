@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from common import access, credentials
+from common import access, credentials, keys
 from common.client import BusClient, RemoteError, Unreachable
 from common.config import client_config
 from common.keys import CONTRACTS, SERVICES
@@ -47,8 +47,12 @@ def test_up_brings_all_five_alive_and_says_where_logs_are(stack):
     status = specrepair("status", "--json", "--connect", endpoint, env=env)
     assert status.returncode == 0
     assert json.loads(status.stdout) == {"alive": sorted(SERVICES),
-                                         "workers": {"grounder": ["w1"], "synth": ["w1"]}}
+                                         "workers": {"grounder": ["w1"], "synth": ["w1"]},
+                                         "cells": [{"cell": "c1", "state": "free",
+                                                    "session": None, "scene": "sorting-01"}]}
     assert all(Path(p.log).is_file() for p in record.processes)
+    shown = specrepair("status", "--connect", endpoint, env=env)
+    assert "cell c1     free, scene sorting-01" in shown.stdout, shown.stdout
 
 
 def test_up_serves_the_web_page_on_the_stack(stack):
@@ -74,7 +78,7 @@ def test_up_made_the_credentials_private_and_the_router_wants_them(stack):
         BusClient(client_config([endpoint], {})).__enter__()
     elsewhere = dict(env, SPECREPAIR_HOME=str(home / "not-the-stack"))
     status = specrepair("status", "--json", "--connect", endpoint, env=elsewhere)
-    assert json.loads(status.stdout) == {"alive": [], "workers": {}}
+    assert json.loads(status.stdout) == {"alive": [], "workers": {}, "cells": []}
     assert "not reachable" in status.stderr
     assert status.returncode == 1
 
@@ -89,28 +93,31 @@ def test_junk_on_every_key_leaves_every_service_answering(stack):
     # Junk from the identities that may send on each key (the router lets nobody else).
     endpoint, env, *_ = stack
     home = env["SPECREPAIR_HOME"]
+    # a cell's keys as cell c1's (the key with * for the cell reaches no cell's own rules)
     queries = [c.key for c in CONTRACTS.values() if c.request is not None]
     streams = [c.key for c in CONTRACTS.values() if c.publish is not None]
-    for key in queries:
-        with stack_client(endpoint, home, access.ASKERS[key][0]) as client:
+    for contract_key in queries:
+        key = keys.at(contract_key, "c1")
+        with stack_client(endpoint, home, access.ASKERS[contract_key][0]) as client:
             for i in range(40):
                 payload = JUNK[i % len(JUNK)] + bytes([i])
                 replies = list(client.session.get(key, payload=payload, timeout=10))
                 assert len(replies) == 1 and replies[0].err is not None, key
-                assert b"bad_request" in replies[0].err.payload.to_bytes()
-    for key in streams:
-        with stack_client(endpoint, home, access.PUBLISHERS[key][0]) as client:
+                assert b"bad_request" in replies[0].err.payload.to_bytes(), key
+    for contract_key in streams:
+        key = keys.at(contract_key, "c1")
+        with stack_client(endpoint, home, access.PUBLISHERS[contract_key][0]) as client:
             for i in range(200):
                 client.session.put(key, JUNK[i % len(JUNK)] + bytes([i % 256]))
     with stack_client(endpoint, home, "cli") as client:
         assert client.alive() == sorted(SERVICES)
-    for key in queries:
-        with stack_client(endpoint, home, access.ASKERS[key][0]) as client:
-            request = EXAMPLES[CONTRACTS[key].request]
+    for contract_key in queries:
+        with stack_client(endpoint, home, access.ASKERS[contract_key][0]) as client:
+            request = EXAMPLES[CONTRACTS[contract_key].request]
             try:
-                client.request(key, request, timeout=30)
+                client.request(keys.at(contract_key, "c1"), request, timeout=30)
             except RemoteError as exc:  # a typed answer, e.g. "refused" or "not implemented yet"
-                assert exc.error.code != "bad_request", (key, exc)
+                assert exc.error.code != "bad_request", (contract_key, exc)
 
 
 def _record(env: dict) -> StackRecord:
@@ -151,7 +158,8 @@ def test_down_stops_every_process_it_started_and_no_stack_of_one_command(stack):
     wait_for(lambda: not any(is_running(p) for p in record.processes), what="every process to exit")
     assert not (Path(env["SPECREPAIR_HOME"]) / "run" / "stack.json").exists()
     status = specrepair("status", "--json", "--connect", endpoint, env=env)
-    assert json.loads(status.stdout) == {"alive": [], "workers": {}} and status.returncode == 1
+    assert json.loads(status.stdout) == {"alive": [], "workers": {}, "cells": []} \
+        and status.returncode == 1
     assert json.loads(specrepair("down", "--json", env=env).stdout) == {"stopped": []}
 
 

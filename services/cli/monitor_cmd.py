@@ -38,7 +38,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="stop after this many lines (default: run until Ctrl-C)")
     parser.add_argument("--exclude", metavar="KEY", action="append", default=[],
                         help="leave out samples on keys this key expression matches (e.g. "
-                             f"{PREFIX}/robot/v1/rgbd, the camera's frames); repeatable")
+                             f"{PREFIX}/robot/*/v2/rgbd, the camera's frames); repeatable")
     add_bus_arguments(parser)
     parser.set_defaults(func=run)
 

@@ -239,7 +239,8 @@ def save_outputs(client: BusClient, result: SessionResult, out: Path, show, *,
         with OutputDirectory(out) as directory:
             directory.check_in_the_way(*OUT_FILES)
             if result.executed and result.run_id:
-                copy_recording(client, result.run_id, directory, show, token=token)
+                copy_recording(client, result.run_id, directory, show, token=token,
+                               cell=result.cell)
             write_outputs(result, directory, show)
     except InTheWay as exc:
         raise CommandError(f"--out: {exc}") from None
@@ -248,10 +249,10 @@ def save_outputs(client: BusClient, result: SessionResult, out: Path, show, *,
 
 
 def copy_recording(client: BusClient, run_id: str, out, show, *,
-                   token: str | None = None) -> None:
+                   token: str | None = None, cell: str | None = None) -> None:
     """The run's video and final PNG, from the robot's own directory into ``out`` (an
     ``OutputDirectory``)."""
     try:
-        fetch_recording(client, run_id, out, token=token)
+        fetch_recording(client, run_id, out, token=token, cell=cell)
     except RecordingUnavailable as exc:
         show(f"note: no recording copied: {exc}")

@@ -18,7 +18,10 @@ from common import credentials
 from common.client import BusClient, Unreachable
 from common.config import (DEFAULT_ENDPOINT, TLS_CERT_ENV, TLS_KEY_ENV, BusConfigError,
                            check_listen, client_config, router_config, tls_settings)
+from common import keys
+from common.client import NoReply, RemoteError
 from common.keys import SERVICES, WORKERS
+from common.messages import CellsRequest
 from common import stack
 from services.cli.errors import CommandError
 from services.cli.output import add_bus_arguments, print_json
@@ -52,6 +55,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     help="how many workers of the grounder and synth to start, e.g. "
                          "synth=2,grounder=2 (default 1 each; the dialog spreads its queries "
                          "over the live ones)")
+    up.add_argument("--cells", type=_cells, default=1, metavar="N",
+                    help=f"simulated cells (a robot with its perception each) to start: 1 to "
+                         f"{credentials.MAX_CELLS} (default 1)")
     up.add_argument("--timeout", type=float, default=60.0,
                     help="seconds to wait for everything to come alive (default 60)")
     up.add_argument("--background", action="store_true", help=argparse.SUPPRESS)  # --detach's
@@ -104,6 +110,13 @@ def _joining(args: argparse.Namespace) -> tuple[str, str] | None:
         raise CommandError("--join and --credential go together: the router to join and the "
                            "file its machine issued")
     return (args.join, args.credential) if args.join else None
+
+
+def _cells(text: str) -> int:
+    if not text.isdigit() or not 1 <= int(text) <= credentials.MAX_CELLS:
+        raise argparse.ArgumentTypeError(f"expected 1 to {credentials.MAX_CELLS} cells, not "
+                                         f"{text!r}")
+    return int(text)
 
 
 def _add_tls_arguments(parser: argparse.ArgumentParser) -> None:
@@ -208,7 +221,7 @@ def run_up(args: argparse.Namespace) -> int:
         return _up_detached(args)
     try:
         local = stack.Stack(listen, services, tls=tls, web=web, workers=workers,
-                            join=joining)
+                            join=joining, cells=args.cells)
         stop = _stop_on_signals()
         local.start(timeout_s=args.timeout, progress=_progress)
     except stack.StackError as exc:
@@ -233,7 +246,7 @@ def _up_detached(args: argparse.Namespace) -> int:
     if existing:
         raise CommandError(existing, status=1)
     argv = [sys.executable, "-m", "services.cli", "up", "--background", "--services", args.services,
-            "--workers", args.workers, "--timeout", f"{args.timeout:g}"]
+            "--workers", args.workers, "--timeout", f"{args.timeout:g}", "--cells", str(args.cells)]
     argv += ["--no-web"] if args.no_web else ["--web", args.web]
     for endpoint in args.listen or []:
         argv += ["--listen", endpoint]
@@ -300,9 +313,16 @@ def run_status(args: argparse.Namespace) -> int:
         zconfig = client_config(args.connect, identity=credentials.CLI)
     except BusConfigError as exc:
         raise CommandError(str(exc)) from None
+    cells: list[dict] = []
     try:
         with BusClient(zconfig) as client:
-            alive, workers = client.alive(), client.workers()
+            names = client.alive_names()
+            alive = sorted({name.partition("/")[0] for name in names})
+            workers = {service: ids for service, ids in client.workers().items()
+                       if service in WORKERS}
+            cells = _cell_states(client, names) if "dialog" in alive else [
+                {"cell": name.partition("/")[2], "state": "up", "session": None, "scene": None}
+                for name in names if name.startswith("robot/")]
     except Unreachable as exc:
         _progress(f"specrepair status: the router is not reachable ({exc}); nothing is alive")
         alive, workers, reachable = [], {}, False
@@ -310,17 +330,35 @@ def run_status(args: argparse.Namespace) -> int:
         reachable = True
     workers = {name: ids for name, ids in workers.items() if name in WORKERS}
     if args.json:
-        print_json({"alive": alive, "workers": workers})
+        print_json({"alive": alive, "workers": workers, "cells": cells})
     else:
         for name in SERVICES:
             ids = workers.get(name)
             print(f"{name:<11} {'alive' if name in alive else 'down'}"
                   + (f" (workers {', '.join(ids)})" if ids else ""))
+        for cell in cells:
+            what = {"free": "free", "lost": "lost", "up": "up"}.get(
+                cell["state"], f"in use by session {cell['session']}")
+            print(f"cell {cell['cell']:<6} {what}"
+                  + (f", scene {cell['scene']}" if cell["scene"] else ""))
     # 0 only when the whole stack is up: a script can wait on it.
     down = [s for s in SERVICES if s not in alive]
     if reachable and down:
         _progress(f"specrepair status: not alive: {', '.join(down)}")
     return 0 if reachable and not down else 1
+
+
+def _cell_states(client: BusClient, names: list[str]) -> list[dict]:
+    """The cells as the dialog leases them (free, in use by a session, lost), with their
+    scenes; the robots' tokens alone when the dialog does not answer."""
+    try:
+        reply = client.request(keys.CELLS, CellsRequest(), timeout=5.0)
+    except (NoReply, RemoteError) as exc:
+        _progress(f"specrepair status: the dialog did not say how its cells are: {exc}")
+        return [{"cell": n.partition("/")[2], "state": "up", "session": None, "scene": None}
+                for n in names if n.startswith("robot/")]
+    return [{"cell": c.cell, "state": c.state, "session": c.session, "scene": c.scene}
+            for c in reply.cells]
 
 
 def run_credentials(args: argparse.Namespace) -> int:

@@ -1,17 +1,23 @@
-"""Who has the robot, and who waits for it: the lease and its fair queue, pure (no bus, no
-threads, no clock of its own), carried out by the dialog's adapter (``service.py``).
+"""Who has which robot, and who waits for one: the leases of the cells and their fair queue,
+pure (no bus, no threads, no clock of its own), carried out by the dialog's adapter
+(``robot_line.py``).
 
-The stack has one robot. A holder — a conversation (the id its client chose), or a session
-outside any — asks for it before its first session loads a scene or perceives; it gets it when
-nobody holds it, else it waits in line, first come, first served, and is told its place
-("you are second in line": the holder served now is first) and told again when it changes.
-The holder keeps the robot for its whole conversation: between its sessions too, until it
-ends, or nothing happened in it (no utterance, nothing the robot did for it) for ``idle_s``;
-``warn_s`` before that the robot says so. Then the next in line gets it.
+A cell is one robot with its perception, known by its id (``c1``, ``c2``, ...) while its robot's
+liveliness token is up. A holder — a conversation (the id its client chose), or a session
+outside any — asks for a robot before its first session loads a scene or perceives; it gets a
+free cell (the one whose world is its own, if that is free; else the first free one), or it
+waits in line, first come, first served, and is told its place ("you are second in line": the
+ones served now are first) and told again when it changes. The holder keeps its cell for its
+whole conversation: between its sessions too, until it ends, or nothing happened in it (no
+utterance, nothing the robot did for it) for ``idle_s``; ``warn_s`` before that it is told so.
+Then the next in line gets the cell.
 
-``fresh`` on a grant says the robot's world is not the holder's own any more (another holder
-had the robot since, or it never had it): a session that would go on in the world as the last
-run left it must load its scene again.
+A cell whose robot is lost (its token gone) is not leased again until it is back; its holder
+is told (``Lost``) and lets it go, and nobody else is touched.
+
+``fresh`` on a grant says the cell's world is not the holder's own (another holder had it
+since, or it never had it): a session that would go on in the world as the last run left it
+must load its scene again.
 """
 
 from __future__ import annotations
@@ -22,7 +28,7 @@ from dataclasses import dataclass, field
 
 @dataclass(frozen=True)
 class LeaseLimits:
-    idle_s: float = 300.0   # a holder that did nothing this long lets the robot go
+    idle_s: float = 300.0   # a holder that did nothing this long lets its cell go
     warn_s: float = 30.0    # it is told this long before
 
     def __post_init__(self) -> None:
@@ -33,15 +39,16 @@ class LeaseLimits:
 
 @dataclass(frozen=True)
 class Granted:
-    """``holder`` has the robot now; ``fresh``: its world is not the holder's own."""
+    """``holder`` has ``cell`` now; ``fresh``: its world is not the holder's own."""
 
     holder: str
     fresh: bool
+    cell: str = ""
 
 
 @dataclass(frozen=True)
 class InLine:
-    """``holder`` waits; ``place`` 2 is second in line (the one served now is first)."""
+    """``holder`` waits; ``place`` 2 is second in line (the ones served now are first)."""
 
     holder: str
     place: int
@@ -49,7 +56,7 @@ class InLine:
 
 @dataclass(frozen=True)
 class Warned:
-    """``holder`` did nothing for ``idle_s - warn_s``: it lets the robot go in ``warn_s``."""
+    """``holder`` did nothing for ``idle_s - warn_s``: it lets its cell go in ``warn_s``."""
 
     holder: str
     left_s: float
@@ -57,39 +64,81 @@ class Warned:
 
 @dataclass(frozen=True)
 class Expired:
-    """``holder`` did nothing for ``idle_s``: it does not have the robot any more."""
+    """``holder`` did nothing for ``idle_s``: it does not have its cell any more."""
 
     holder: str
     idle_s: float
 
 
-Notice = Granted | InLine | Warned | Expired
+@dataclass(frozen=True)
+class Lost:
+    """``cell``'s robot went away while ``holder`` had it: it has no cell any more."""
+
+    holder: str
+    cell: str
+
+
+Notice = Granted | InLine | Warned | Expired | Lost
 
 
 @dataclass
 class Lease:
     limits: LeaseLimits = LeaseLimits()
-    holder: str | None = None
+    # cell -> its holder (None: free), for every cell known and up; lost ones apart
+    cells: dict[str, str | None] = field(default_factory=dict)
+    lost: set[str] = field(default_factory=set)
     line: deque[str] = field(default_factory=deque)
-    last_holder: str | None = None  # whose world the robot has
-    _active: float = 0.0            # when the holder last did something
-    _warned: bool = False
+    world_of: dict[str, str] = field(default_factory=dict)  # cell -> whose world it has
+    _active: dict[str, float] = field(default_factory=dict)  # holder -> last did something
+    _warned: set[str] = field(default_factory=set)
+
+    # --- the cells -----------------------------------------------------------------------
+
+    def add_cell(self, cell: str, now: float) -> list[Notice]:
+        """``cell`` is up (new, or back after it was lost): free, and the line is served."""
+        self.lost.discard(cell)
+        self.cells.setdefault(cell, None)
+        return self._serve(now)
+
+    def lose_cell(self, cell: str, now: float) -> list[Notice]:
+        """``cell``'s robot is gone: not leased until it is back; its holder is told."""
+        if cell not in self.cells:
+            return []
+        holder = self.cells.pop(cell)
+        self.lost.add(cell)
+        self.world_of.pop(cell, None)
+        if holder is None:
+            return []
+        self._active.pop(holder, None)
+        self._warned.discard(holder)
+        return [Lost(holder, cell)]
+
+    def cell_of(self, holder: str) -> str | None:
+        return next((c for c, h in self.cells.items() if h == holder), None)
+
+    def holder_of(self, cell: str) -> str | None:
+        return self.cells.get(cell)
+
+    # --- the holders ---------------------------------------------------------------------
 
     def ask(self, holder: str, now: float) -> list[Notice]:
-        """``holder`` wants the robot: granted at once when it is free (or already its), else
-        its place in line (asked again: its place, unchanged)."""
-        if self.holder == holder:
+        """``holder`` wants a robot: granted at once when one is free (or it has one), else its
+        place in line (asked again: its place, unchanged)."""
+        cell = self.cell_of(holder)
+        if cell is not None:
             self.touch(holder, now)
-            return [Granted(holder, fresh=False)]
-        if self.holder is None:
-            return [self._grant(holder, now)]
+            return [Granted(holder, False, cell)]
         if holder not in self.line:
+            free = self._free_for(holder)
+            if free is not None and not self.line:
+                return [self._grant(holder, free, now)]
             self.line.append(holder)
         return [InLine(holder, self.place(holder))]
 
     def place(self, holder: str) -> int:
-        """1 for the holder, 2 for the first one waiting, ...; 0 for one not in line."""
-        if holder == self.holder:
+        """1 for a holder with a cell, 2 for the first one waiting, ...; 0 for one not in
+        line."""
+        if self.cell_of(holder) is not None:
             return 1
         try:
             return self.line.index(holder) + 2
@@ -97,19 +146,23 @@ class Lease:
             return 0
 
     def holds(self, holder: str) -> bool:
-        return self.holder == holder
+        return self.cell_of(holder) is not None
 
     def touch(self, holder: str, now: float) -> None:
         """Something happened in ``holder``'s conversation: its idle time starts again."""
-        if self.holder == holder:
-            self._active, self._warned = now, False
+        if self.holds(holder):
+            self._active[holder] = now
+            self._warned.discard(holder)
 
     def release(self, holder: str, now: float) -> list[Notice]:
         """``holder`` is done (or called off while waiting): the next one is served, and every
         one whose place changed is told."""
-        if self.holder == holder:
-            self.holder = None
-            return self._next(now)
+        cell = self.cell_of(holder)
+        if cell is not None:
+            self.cells[cell] = None
+            self._active.pop(holder, None)
+            self._warned.discard(holder)
+            return self._serve(now)
         if holder in self.line:
             behind = list(self.line)[self.line.index(holder) + 1:]
             self.line.remove(holder)
@@ -119,28 +172,51 @@ class Lease:
     def tick(self, now: float) -> list[Notice]:
         """What the time brought: a warning to an idle holder, or its lease expired (and the
         next one served)."""
-        if self.holder is None:
-            return self._next(now)
-        idle = now - self._active
-        if idle >= self.limits.idle_s:
-            holder, self.holder = self.holder, None
-            return [Expired(holder, self.limits.idle_s)] + self._next(now)
-        if not self._warned and idle >= self.limits.idle_s - self.limits.warn_s:
-            self._warned = True
-            return [Warned(self.holder, self.limits.idle_s - idle)]
-        return []
+        notices: list[Notice] = []
+        for cell, holder in list(self.cells.items()):
+            if holder is None:
+                continue
+            idle = now - self._active.get(holder, now)
+            if idle >= self.limits.idle_s:
+                self.cells[cell] = None
+                self._active.pop(holder, None)
+                self._warned.discard(holder)
+                notices.append(Expired(holder, self.limits.idle_s))
+            elif holder not in self._warned and idle >= self.limits.idle_s - self.limits.warn_s:
+                self._warned.add(holder)
+                notices.append(Warned(holder, self.limits.idle_s - idle))
+        return notices + self._serve(now)
 
-    def _next(self, now: float) -> list[Notice]:
-        if not self.line:
+    # --- inside ----------------------------------------------------------------------------
+
+    def _free_for(self, holder: str) -> str | None:
+        free = [c for c, h in self.cells.items() if h is None]
+        own = [c for c in free if self.world_of.get(c) == holder]
+        return (own or sorted(free, key=cell_order) or [None])[0]
+
+    def _serve(self, now: float) -> list[Notice]:
+        served: list[Notice] = []
+        while self.line:
+            cell = self._free_for(self.line[0])
+            if cell is None:
+                break
+            served.append(self._grant(self.line.popleft(), cell, now))
+        if not served:
             return []
-        granted = self._grant(self.line.popleft(), now)
-        return [granted] + [InLine(h, self.place(h)) for h in self.line]
+        return served + [InLine(h, self.place(h)) for h in self.line]
 
-    def _grant(self, holder: str, now: float) -> Granted:
-        fresh = self.last_holder != holder
-        self.holder = self.last_holder = holder
-        self._active, self._warned = now, False
-        return Granted(holder, fresh)
+    def _grant(self, holder: str, cell: str, now: float) -> Granted:
+        fresh = self.world_of.get(cell) != holder
+        self.cells[cell] = self.world_of[cell] = holder
+        self._active[holder] = now
+        self._warned.discard(holder)
+        return Granted(holder, fresh, cell)
+
+
+def cell_order(cell: str) -> tuple:
+    """c2 before c10."""
+    digits = "".join(ch for ch in cell if ch.isdigit())
+    return (cell.rstrip("0123456789"), int(digits) if digits else -1, cell)
 
 
 _ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth",

@@ -204,16 +204,16 @@ class Session:
             return []
         return self._on_run_end(status)
 
-    def on_lost(self, service: ServiceName) -> list[Action]:
+    def on_lost(self, service: ServiceName, own: bool = False) -> list[Action]:
         """``service``'s liveliness token went away (its process died, or the bus did). The
         session ends when it was waiting for that service — a call to it, or the robot and
-        the camera during a run — for what it had asked is lost with it."""
+        the camera during a run, or ``own``: its cell's — for what it had asked is lost."""
         if self.done:
             return []
         waiting = self.pending is not None and self.pending.service == service
         running = (self.state in ("starting_execution", "executing")
                    and service in ("robot", "perception"))
-        if not (waiting or running):
+        if not (waiting or running or own):
             return []
         return self._finish(prompts.lost(service), kind="error")
 

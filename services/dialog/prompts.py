@@ -624,8 +624,11 @@ def _unique(items: Sequence[str]) -> list[str]:
 
 # --- the robot's lease and its line (``lease.py``) ---------------------------------------------
 
-def in_line(place: int) -> str:
+def in_line(place: int, robots: int = 1) -> str:
+    """A conversation waiting for a cell (``robots`` of them up now)."""
     from services.dialog.lease import place_words
+    if robots == 0:
+        return f"No robot is up right now; you are {place_words(place)} for one."
     return f"All robots are busy; you are {place_words(place)}."
 
 

@@ -10,11 +10,14 @@ from __future__ import annotations
 import copy
 import logging
 import os
+import time
 
-from common.messages import Utterance
+from common import keys
+from common.messages import CellState, CellsReply, SceneRequest, Utterance
 from services.dialog import prompts
 from services.dialog.actions import Action, Call, Record, Speak
-from services.dialog.lease import Expired, Granted, InLine, LeaseLimits, Notice, Warned
+from services.dialog.lease import cell_order
+from services.dialog.lease import Expired, Granted, InLine, LeaseLimits, Lost, Notice, Warned
 from services.dialog.loop import Session
 
 log = logging.getLogger("services.dialog.service")
@@ -96,13 +99,22 @@ class RobotLine:
                         self._say(parked[0].session_id, Speak("info", prompts.YOUR_TURN))
                         self._start(*parked, fresh=fresh)
                 case InLine(holder, place) if told is not None:
-                    self._say(told, Speak("info", prompts.in_line(place)), place=place)
+                    self._say(told, Speak("info", prompts.in_line(
+                        place, robots=len(self.lease.cells))), place=place)
                 case Warned(holder, left_s) if told is not None:
                     self._say(told, Speak("info", prompts.idle_warning(left_s)))
                 case Expired(holder, idle_s):
                     log.info("let the robot go from %s: nothing happened for %g s", holder,
                              idle_s)
                     self._let_go(holder, prompts.let_go(idle_s))
+                case Lost(holder, cell):
+                    # its session ends with one line; the holder waits for nothing (its next
+                    # session asks again, for whichever cell is free then)
+                    log.warning("lost the robot of cell %s, held by %s", cell, holder)
+                    session = self.sessions.get(told or "")
+                    if session is not None and not session.done:
+                        self._apply(session, session.on_lost("robot", own=True))
+                    self._told_at.pop(holder, None)
 
     def _let_go(self, holder: str, why: str) -> None:
         """The holder does not have the robot any more: its open session is abandoned."""
@@ -139,6 +151,61 @@ class RobotLine:
 
     def _holds_robot(self, session_id: str) -> bool:
         return self.lease.holds(self._holder_of.get(session_id, session_id))
+
+    def cell_of_session(self, session_id: str) -> str | None:
+        """The cell the session's holder has now (None: none)."""
+        return self.lease.cell_of(self._holder_of.get(session_id, session_id))
+
+    def _on_cell(self, service: str, cell: str, alive: bool) -> None:
+        """A cell's robot or perception token came or went: the lease learns of its robot,
+        and the session that holds the cell (only it) of either."""
+        name = f"{service}/{cell}"
+        if alive:
+            self.lost.discard(name)
+            if service == "robot":
+                self._notify(self.lease.add_cell(cell, self.clock()))
+                if cell not in self.cell_scene:
+                    self._pool.submit(self._ask_scene, cell)
+            for session_id, call in list(self._scheduled.items()):
+                if call.service == service and self.cell_of_session(session_id) == cell:
+                    self._send_scheduled(session_id, call.id)
+            return
+        self.lost.add(name)
+        log.warning("the %s of cell %s went away", service, cell)
+        if service == "robot":
+            self._notify(self.lease.lose_cell(cell, self.clock()))
+            return
+        holder = self.lease.holder_of(cell)
+        session = self.sessions.get(self._told_at.get(holder or "", ""))
+        if session is not None and not session.done:
+            self._apply(session, session.on_lost(service))
+
+    def _ask_scene(self, cell: str) -> None:
+        """The scene a new cell has loaded, for ``cells`` (on the request pool; a robot still
+        starting its simulation is asked again, for 30 s at most)."""
+        for wait in (1, 2, 4, 8, 15):
+            try:
+                reply = self.request(keys.at(keys.SCENE, cell), SceneRequest(op="get"), 10.0)
+            except Exception as exc:
+                log.info("could not ask cell %s for its scene yet: %s", cell, exc)
+                time.sleep(wait)
+                continue
+            self.cell_scene.setdefault(cell, reply.scene.name)
+            return
+
+    def cells(self) -> CellsReply:
+        """Every cell the dialog knows: free, in use by a session, or lost; and its scene.
+        (Read from any thread: copies of the worker's tables.)"""
+        held = dict(self.lease.cells)
+        told = dict(self._told_at)
+        states = [CellState(cell=cell, state="free" if holder is None else "in_use",
+                            session=None if holder is None else told.get(holder),
+                            scene=self.cell_scene.get(cell))
+                  for cell, holder in held.items()]
+        states += [CellState(cell=cell, state="lost", scene=self.cell_scene.get(cell))
+                   for cell in list(self.lease.lost)]
+        return CellsReply(cells=sorted(states, key=lambda c: cell_order(c.cell)),
+                          waiting=len(self.lease.line))
 
 
 def utter(session: Session, message: Utterance, text: str, alternatives: tuple[str, ...], *,

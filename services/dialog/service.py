@@ -2,14 +2,14 @@
 
 Interface (docs/keys.md):
 
-- subscribes ``specrepair/dialog/v1/utterance`` (Utterance) and ``specrepair/robot/v1/status``
+- subscribes ``specrepair/dialog/v1/utterance`` (Utterance) and ``specrepair/robot/<cell>/v2/status``
   (RobotStatus, routed to the session whose run it is);
 - publishes each session's ``specrepair/dialog/v2/session/<id>/say`` (Say: text, the WAV of it, and at the end the
   SessionResult; a ``prompt`` carries its ``clarification`` when it asks which object a phrase
   means, its ``assumption`` when it is a yes/no question);
-- requests ``specrepair/robot/v1/scene``, ``specrepair/perception/v1/world``,
+- requests ``specrepair/robot/<cell>/v2/scene``, ``specrepair/perception/<cell>/v2/world``,
   ``specrepair/grounder/v1/ground``, ``specrepair/synth/v1/synthesize`` and
-  ``specrepair/robot/v1/execute``, each with a time limit, on the service's own Zenoh session;
+  ``specrepair/robot/<cell>/v2/execute``, each with a time limit, on the service's own Zenoh session;
 - watches the services' liveliness tokens ``specrepair/alive/*``: a session waiting for a
   service that goes away (a call to it, or the robot and the camera during a run) is told at
   once ("I lost the robot: it stopped responding.") and ends; a call to a service that is away
@@ -55,8 +55,8 @@ import zenoh
 
 from common import keys
 from common.client import NoReply, RemoteError, request_on
-from common.messages import MAX_TEXT_CHARS, ErrorReply, ExecuteRequest, RobotStatus, Say, \
-    SessionId, Utterance
+from common.messages import MAX_TEXT_CHARS, CellsReply, CellsRequest, ErrorReply, \
+    ExecuteRequest, RobotStatus, Say, SceneReply, SessionId, Utterance
 from common.runner import BadInputCounter, Service, service_main
 from services.dialog import events as ev, prompts
 from services.dialog.actions import Action, Call, Limits, Record, Speak, Watch
@@ -129,6 +129,7 @@ class Dialog(RobotLine):
         self._sender_of: dict[str, str] = {}     # holder -> the sender it came from
         self._sender_of_session: dict[str, str] = {}  # new session id -> its sender
         self.lease_refused = 0  # new conversations of a sender that holds or waits already
+        self.cell_scene: dict[str, str] = {}     # cell -> the scene it has loaded (last seen)
         self._later(self._lease_tick_s(), ev.LeaseDue())
 
     # --- events in (any thread) -------------------------------------------------------
@@ -234,7 +235,12 @@ class Dialog(RobotLine):
             self._apply(session, event(session))
 
     def _on_presence(self, service: str, alive: bool) -> None:
-        """Tell every open session that ``service`` went away or came back."""
+        """Tell every open session that ``service`` went away or came back (a cell's robot or
+        perception: the lease, and the session holding that cell)."""
+        kind, _, instance = service.partition("/")
+        if instance and kind in keys.CELL_SERVICES:
+            self._on_cell(kind, instance, alive)
+            return
         if service not in CALLED:
             return
         if alive:  # what waits to be retried on it goes now
@@ -480,18 +486,30 @@ class Dialog(RobotLine):
             self._send(session_id, call)
 
     def _send(self, session_id: str, call: Call) -> None:
-        self._pool.submit(self._do_call, session_id, call)
+        """The call goes out on the pool; a cell's robot or perception is asked on the keys
+        of the cell the session's conversation holds."""
+        key, name = call.key, call.service
+        if call.service in keys.CELL_SERVICES:
+            cell = self.cell_of_session(session_id)
+            if cell is None:
+                log.error("session %s holds no cell: its %s call is not sent", session_id,
+                          call.service)
+                return
+            key, name = keys.at(call.key, cell), f"{call.service}/{cell}"
+        self._pool.submit(self._do_call, session_id, call, key, name)
 
-    def _do_call(self, session_id: str, call: Call) -> None:
+    def _do_call(self, session_id: str, call: Call, key: str, name: str) -> None:
         try:
             if self.request is None:
                 raise NoReply("the dialog is not connected to the bus yet")
-            if call.service in self.lost:
+            if name in self.lost:
                 raise NoReply(f"the {call.service} is not on the bus")
             if call.service in keys.WORKERS and self.workers.known(call.service):
                 reply = self._spread(session_id, call)
             else:
-                reply = self.request(call.key, call.request, call.timeout_s)
+                reply = self.request(key, call.request, call.timeout_s)
+            if isinstance(reply, SceneReply) and keys.instance_of(key):
+                self.cell_scene[keys.instance_of(key)] = reply.scene.name
         except NoReply:
             self._events.put(ev.NoReply(session_id, call.id))
         except RemoteError as exc:
@@ -551,6 +569,8 @@ class Dialog(RobotLine):
         result = speak.result
         if result is not None and session_id in self._not_saved:
             result = msgspec.structs.replace(result, not_saved=self._not_saved.pop(session_id))
+        if result is not None and result.cell is None:
+            result = msgspec.structs.replace(result, cell=self.cell_of_session(session_id))
         self._says.put(Say(session_id=session_id, kind=speak.kind, text=speak.text, seq=seq,
                            assumption=speak.assumption, result=result,
                            clarification=speak.clarification, awaiting_reply=awaiting_reply,
@@ -643,9 +663,13 @@ def build(*, speech: bool | None = None, store: SessionStore | None = None,
     def on_utterance(message: Utterance, sender: str | None) -> None:
         dialog.utterance(message, sender)
 
-    @service.subscriber(keys.STATUS)
+    @service.subscriber(keys.STATUS)  # every cell's
     def on_status(message: RobotStatus) -> None:
         dialog.status(message)
+
+    @service.queryable(keys.CELLS)
+    def on_cells(request: CellsRequest) -> CellsReply:
+        return dialog.cells()
 
     @service.presence
     def on_presence(name: str, alive: bool) -> None:

@@ -2,14 +2,14 @@
 
 Interface (docs/keys.md):
 
-- subscribes ``specrepair/robot/v1/rgbd`` (``RgbdFrame``), newest frame only;
-- publishes ``specrepair/perception/v1/world`` (``WorldState``) when the world changed (its
+- subscribes ``specrepair/robot/<cell>/v2/rgbd`` (``RgbdFrame``), newest frame only;
+- publishes ``specrepair/perception/<cell>/v2/world`` (``WorldState``) when the world changed (its
   objects, sensors, scene epoch or count of rejected frames), for every frame the robot marks
   ``awaited`` (during a run it waits for the world of the last frame it published), and again
   every ``KEEPALIVE_S`` seconds while nothing was published;
-- answers ``specrepair/perception/v1/world`` queries (``WorldQuery``) with the latest
+- answers ``specrepair/perception/<cell>/v2/world`` queries (``WorldQuery``) with the latest
   ``WorldState``, or ``unavailable`` before the first usable frame;
-- asks ``specrepair/robot/v1/scene`` (``SceneRequest`` op ``get``, ``SCENE_TIMEOUT_S``) for the
+- asks ``specrepair/robot/<cell>/v2/scene`` (``SceneRequest`` op ``get``, ``SCENE_TIMEOUT_S``) for the
   robot's scene whenever a frame shows a scene epoch it has not seen, and starts over with that
   scene as its prior (names and bin places only; the frames still decide), so that its ids are
   the robot's. Every WorldState carries the epoch of its frame. If the robot does not answer,
@@ -161,7 +161,7 @@ def build(perceiver: Perceiver | None = None) -> Service:
     def robot_scene() -> SceneReply:
         if service.session is None:
             raise RuntimeError("the service is not running")
-        return request_on(service.session, keys.SCENE, SceneRequest(op="get"),
+        return request_on(service.session, service.key(keys.SCENE), SceneRequest(op="get"),
                           timeout=SCENE_TIMEOUT_S)
 
     feed = WorldFeed(perceiver or Perceiver(_prior_from_settings()), publish_world,

@@ -1,4 +1,4 @@
-"""A recorded run's frames as they are made, for a live view (``specrepair/robot/v1/view``).
+"""A recorded run's frames as they are made, for a live view (``specrepair/robot/*/v2/view``).
 
 The video's frames (``video.RunVideo``) are handed here on the simulation's thread; a thread of
 the view's own shrinks each one, encodes it as a JPEG and publishes it as a ``ViewFrame`` with

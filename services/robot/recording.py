@@ -1,6 +1,6 @@
 """Recording an execution: a WebM video (VP8, through OpenCV) and a PNG of the last frame, always
 under the robot's own directory, ``<state dir>/recordings/<run id>/``, and serving those files
-back in chunks (``specrepair/robot/v1/recording``), so that a client fills its ``--out`` itself.
+back in chunks (``specrepair/robot/<cell>/v2/recording``), so that a client fills its ``--out`` itself.
 
 Nothing from the bus names a path: a run id that is not a plain directory name is refused, and
 only regular files directly in a run's directory are listed or read (no links followed).
@@ -130,7 +130,7 @@ def check_token(root: Path, run_id: str, token: str | None) -> None:
 
 
 def answer(root: Path, request: RecordingRequest) -> RecordingReply:
-    """What ``specrepair/robot/v1/recording`` answers: the listing, or one chunk (only with
+    """What ``specrepair/robot/<cell>/v2/recording`` answers: the listing, or one chunk (only with
     the token of the session the run was recorded for, ``check_token``)."""
     check_token(root, request.run_id, request.token)
     if request.name is None:

@@ -1,23 +1,25 @@
 """The robot service on the bus: a thin adapter over ``RobotCore``.
 
 Interface
-  queryable  specrepair/robot/v1/scene     SceneRequest -> SceneReply (load or reset a scene, or
+  queryable  specrepair/robot/<cell>/v2/scene     SceneRequest -> SceneReply (load or reset a scene, or
                                            get the one loaded now; with its epoch)
-  queryable  specrepair/robot/v1/execute   ExecuteRequest -> ExecuteReply (accepted or refused
+  queryable  specrepair/robot/<cell>/v2/execute   ExecuteRequest -> ExecuteReply (accepted or refused
                                            with the reason; the run goes on in the background;
                                            ``record`` writes <state dir>/recordings/<run id>/)
-  queryable  specrepair/robot/v1/recording RecordingRequest -> RecordingReply (a recorded run's
+  queryable  specrepair/robot/<cell>/v2/recording RecordingRequest -> RecordingReply (a recorded run's
                                            files, listed or read in chunks of 4 MiB)
-  subscribes specrepair/perception/v1/world  WorldState (latest only): the controller's sensors
+  subscribes specrepair/perception/<cell>/v2/world  WorldState (latest only): the controller's sensors
                                            and the primitives' targets (current epoch only)
-  publishes  specrepair/robot/v1/rgbd      RgbdFrame at the camera rate (of simulated time),
+  publishes  specrepair/robot/<cell>/v2/rgbd      RgbdFrame at the camera rate (of simulated time),
                                            stamped with the scene epoch
-  publishes  specrepair/robot/v1/status    RobotStatus at every controller step and at the end
-  publishes  specrepair/robot/v1/view      ViewFrame: a recorded run's frames as JPEGs as it
+  publishes  specrepair/robot/<cell>/v2/status    RobotStatus at every controller step and at the end
+  publishes  specrepair/robot/<cell>/v2/view      ViewFrame: a recorded run's frames as JPEGs as it
                                            runs, only while somebody subscribes
-  watches    specrepair/alive/perception   perception gone mid-run fails the run at once, for
+  watches    specrepair/alive/perception/<cell>  its cell's perception gone mid-run fails the run at once, for
                                            want of sensors (never as a failed move)
 Settings (environment variables)
+  SPECREPAIR_CELL                  the cell it serves (default c1): its keys and its token
+                                   specrepair/alive/robot/<cell>
   SPECREPAIR_ROBOT_SCENE           scene at start (default sorting-01)
   SPECREPAIR_ROBOT_CAMERA_HZ       camera frames per simulated second (default 5)
   SPECREPAIR_ROBOT_SENSOR_TIMEOUT  wall seconds to wait for perception per step (default 10)
@@ -100,7 +102,8 @@ def build() -> Service:
 
     @service.presence
     def on_presence(name: str, alive: bool) -> None:
-        if name == "perception" and robot.made is not None:  # none yet: no run to end
+        # its own cell's perception (none made yet: no run to end)
+        if name == f"perception/{service.instance}" and robot.made is not None:
             robot.made.on_perception(alive)
 
     @service.background

@@ -1,5 +1,5 @@
 """The live view's frames, from the robot to each tab: one subscriber on
-``specrepair/robot/v1/view`` for the whole server, and a bounded queue per watching tab.
+``specrepair/robot/*/v2/view`` for the whole server, and a bounded queue per watching tab.
 
 Zenoh calls back on its own threads; the callback only hands the frame to the event loop
 (``loop.call_soon_threadsafe``). There each frame goes to the tab whose session's run it is

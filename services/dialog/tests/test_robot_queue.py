@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from common import keys
 from common.client import BusClient
 from common.conversation import Conversation, Finished, Question, Waiting
-from common.messages import RobotStatus, SceneReply, WorldState
+from common.messages import CellsRequest, RobotStatus, SceneReply, WorldState
 from common.propositions import sensor_valuation
 from common.scenes import load_scene
 from services.dialog.lease import LeaseLimits
@@ -22,6 +22,8 @@ from services.dialog.tests.fakes import seen_after
 from services.dialog.tests.test_loop import sorting_case
 from services.dialog.tests.test_service import Listener, endpoint, fake_services, on_the_bus, \
     wait_subscribed
+
+from tests.waiting import wait_for
 
 __all__ = ["endpoint"]
 
@@ -36,6 +38,8 @@ def one_robot(stack):
     loads: list[str] = []
 
     def scene(request):
+        if request.op == "get":  # (the dialog asks once what a new cell has)
+            return SceneReply(scene=stack.scene)
         loads.append(request.name)
         stack.scene = load_scene(request.name)
         stack.perceived.append(WorldState(world=stack.scene,
@@ -172,6 +176,8 @@ def test_one_sender_holds_one_robot_or_one_place_in_line_at_a_time(endpoint):
         assert refused.text.startswith("You already have a conversation with the robot")
         holding.end()
         waiting.end()
+        wait_for(lambda: [c.state for c in client.request(keys.CELLS, CellsRequest()).cells]
+                 == ["free"], what="the robot free again")
         later = Conversation(client, scene="sorting-02")
         assert isinstance(first_event(later.instruct(PICK)), Question)
         later.end()

@@ -62,7 +62,8 @@ def fake_services(stack) -> dict[str, Service]:
     synth.queryable(keys.SYNTHESIZE)(stack.synth)
     stack.perceived[:] = [WorldState(world=stack.scene, sensors=sensor_valuation(stack.scene))]
     perception.queryable(keys.WORLD)(lambda request: stack.perceived[-1])
-    robot.queryable(keys.SCENE)(lambda request: SceneReply(scene=load_scene(request.name)))
+    robot.queryable(keys.SCENE)(lambda request: SceneReply(
+        scene=stack.scene if request.op == "get" else load_scene(request.name)))
     status = robot.publisher(keys.STATUS)
 
     def execute(request):

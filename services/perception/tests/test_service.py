@@ -46,7 +46,7 @@ class FakeRobot:
     def __call__(self) -> SceneReply:
         self.asked += 1
         if self.silent:
-            raise NoReply("no reply on specrepair/robot/v1/scene within 5 s")
+            raise NoReply("no reply on specrepair/robot/c1/v2/scene within 5 s")
         return SceneReply(scene=self.scene, epoch=self.epoch)
 
 
