@@ -22,6 +22,9 @@ BENCHMARKS = {
     "flood": ("services.cli.bench_flood", "the next person told their place (or asked) after "
                                           "one client's flood of 500 instructions, against "
                                           "the first question alone"),
+    "load": ("services.cli.bench_load", "N scripted people on M cells: completed, crossed, "
+                                        "first question and wait in line p50/p95, sessions "
+                                        "per minute"),
     "speech": ("services.cli.bench_speech", "speech in over synthetic voices: decoder settings "
                                             "tuned, then accuracy, grounding and decode time"),
     "web": ("services.cli.bench_web", "the web page in Chromium: page load, and the first live "
@@ -70,6 +73,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                              "(comma-separated), with --snr; the quiet case first in the same run")
     speech.add_argument("--snr", default="", metavar="DB1,DB2",
                         help="speech --noise: the signal-to-noise ratios in dB (default 20,10,5)")
+    load = parser.add_argument_group("load")
+    load.add_argument("--users", type=int, default=12, metavar="N",
+                      help="load: scripted people (default 12)")
+    load.add_argument("--cells", type=int, default=2, metavar="M",
+                      help="load: cells of the local stack (default 2; 1 to 8)")
+    load.add_argument("--sweep", action="store_true",
+                      help="load: for 1, 2 and 3 cells, and how throughput grows")
+    load.add_argument("--no-execute", action="store_true",
+                      help="load: plan only (each person's session ends with its plan)")
     parser.set_defaults(func=run)
 
 
@@ -93,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError("--jobs is 1 or 2, and times 'specrepair synth' beside --slugs")
     if args.limit < 0:
         raise CommandError("--limit must be a positive number of instructions")
+    if (args.users < 1 or not 1 <= args.cells <= 8) and "load" in names:
+        raise CommandError("--users must be at least 1 and --cells 1 to 8")
     if args.thresholds and args.no_tune:
         raise CommandError("--thresholds tunes the thresholds: not with --no-tune")
     noise = None
@@ -137,6 +151,9 @@ def run(args: argparse.Namespace) -> int:
                        "thresholds": args.thresholds,
                        "voices": [v for v in args.voices.split(",") if v] or None,
                        "limit": args.limit or None, "listen": not args.no_listen}
+        elif name == "load":
+            options = {"users": args.users, "cells": args.cells, "sweep": args.sweep,
+                       "execute": not args.no_execute}
         else:
             options = synth_options if name == "synth" else {}
         try:
