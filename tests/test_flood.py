@@ -26,7 +26,7 @@ from services.dialog.service import build
 from services.dialog.store import SessionStore
 from services.dialog.tests.test_clarify import PICK, blue_cubes, case, picked
 from services.dialog.tests.test_service import fake_services
-from tests.conftest import dialog_on_fake_stack
+from tests.conftest import RunningService, dialog_on_fake_stack
 from tests.waiting import wait_for
 
 FLOOD = 60
@@ -156,3 +156,34 @@ def test_an_abandoned_session_is_let_go_and_stored_as_abandoned(tmp_path):
                  what="the abandoned session let go")
     assert store.session("abandoned-1")["state"] == "abandoned"
     assert not dialog.admission.last_heard and not dialog.admission.starting
+
+
+def test_with_two_cells_a_flood_has_one_and_the_next_person_is_asked_at_once(tmp_path, capsys):
+    """Two cells: the flood's first conversation has one, nothing more of that client's is
+    taken on, and the next person gets the other cell and their first question without waiting
+    in line."""
+    from services.dialog.tests.test_cells import Cell
+    _, fake, _ = case([blue_cubes(2, 5)], picked((2, 5)))
+    store = SessionStore(tmp_path / "sessions.sqlite")
+    dialog_service = build(speech=False, store=store)
+    c2 = Cell("c2")
+    c2.scene = fake.scene
+    with dialog_on_fake_stack(dialog_service, fake_services(fake)) as endpoint, \
+            RunningService(c2.robot, endpoint), RunningService(c2.perception, endpoint), \
+            BusClient(client_config([endpoint])) as flooder:
+        dialog = dialog_service.core
+        wait_for(lambda: len(dialog.lease.cells) == 2, what="both cells known")
+        publish = flooder.publisher(keys.UTTERANCE)
+        for _ in range(FLOOD):
+            publish(Utterance(session_id=new_session_id("flood"), text=PICK, scene="sorting-03",
+                              execute=False, token=new_session_token()))
+        wait_for(lambda: dialog.admission.turned_away + dialog.lease_refused >= FLOOD - 1,
+                 timeout=30, what="every flooded instruction handled")
+        status = main(["session", "--scene", "sorting-03", "--instruction", PICK,
+                       "--no-execute", "--answer", "the one on your left", "--answer", "yes",
+                       "--json", "--connect", endpoint])
+        out, err = capsys.readouterr()
+    assert status == 0, err
+    assert "in line" not in err  # asked at once, on the other cell
+    assert json.loads(out)["verdict"] == "realizable"
+    assert sum(1 for holder in dialog.lease.cells.values() if holder) <= 1
