@@ -18,7 +18,8 @@ from common import keys
 from common.client import BusClient
 from common.config import client_config
 from common.conversation import DialogClient, new_session_id, new_session_token
-from common.messages import Say, Utterance
+from common.messages import Say, Utterance, WorldState
+from common.propositions import sensor_valuation
 from services.cli import main
 from services.dialog.admission import Admission, AdmissionLimits, TokenBucket
 from services.dialog.lease import LeaseLimits
@@ -168,6 +169,7 @@ def test_with_two_cells_a_flood_has_one_and_the_next_person_is_asked_at_once(tmp
     dialog_service = build(speech=False, store=store)
     c2 = Cell("c2")
     c2.scene = fake.scene
+    c2.seen = WorldState(world=fake.scene, sensors=sensor_valuation(fake.scene))
     with dialog_on_fake_stack(dialog_service, fake_services(fake)) as endpoint, \
             RunningService(c2.robot, endpoint), RunningService(c2.perception, endpoint), \
             BusClient(client_config([endpoint])) as flooder:

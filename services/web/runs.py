@@ -75,7 +75,8 @@ class Runs:
         directory.mkdir(mode=0o700)
         if client is not None and result.executed and result.run_id:
             try:
-                fetch_recording(client, result.run_id, directory, token=token)
+                fetch_recording(client, result.run_id, directory, token=token,
+                                cell=result.cell)
             except RecordingUnavailable as exc:
                 log.warning("no recording of %s: %s", result.run_id, exc)
         write_outputs(result, directory, log.info)

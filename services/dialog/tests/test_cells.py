@@ -16,6 +16,7 @@ from common.propositions import sensor_valuation
 from common.runner import Service
 from common.scenes import load_scene
 from services.dialog.service import build
+from services.dialog.tests.fakes import seen_after
 from services.dialog.tests.test_loop import sorting_case
 from services.dialog.tests.test_robot_queue import PICK, finish, first_event, people
 from services.dialog.tests.test_service import endpoint, fake_services, on_the_bus, \
@@ -33,6 +34,7 @@ class Cell:
     def __init__(self, cell: str, *, hold: bool = False):
         self.cell, self.hold = cell, hold
         self.scene = load_scene("sorting-01")
+        self.seen = WorldState(world=self.scene, sensors=sensor_valuation(self.scene))
         self.loads: list[str] = []
         self.runs: list[str] = []
         self.robot = Service("robot", instance=cell)
@@ -40,21 +42,24 @@ class Cell:
         self.robot.queryable(keys.SCENE)(self._load)
         self.robot.queryable(keys.EXECUTE)(self._execute)
         self.status = self.robot.publisher(keys.STATUS)
-        self.perception.queryable(keys.WORLD)(lambda request: WorldState(
-            world=self.scene, sensors=sensor_valuation(self.scene)))
+        self.perception.queryable(keys.WORLD)(lambda request: self.seen)
 
     def _load(self, request):
         if request.op != "get":
             self.loads.append(request.name)
             self.scene = load_scene(request.name)
+            self.seen = WorldState(world=self.scene, sensors=sensor_valuation(self.scene))
         return SceneReply(scene=self.scene)
 
     def _execute(self, request):
         self.runs.append(request.run_id)
         world = self.scene
         if not self.hold:
-            threading.Timer(0.05, lambda: self.status(RobotStatus(
-                run_id=request.run_id, state="done", sim_time=9.0, final_world=world))).start()
+            def finish():  # perception sees what the run did
+                self.seen = seen_after(self.seen.world, request)
+                self.status(RobotStatus(run_id=request.run_id, state="done", sim_time=9.0,
+                                        final_world=world))
+            threading.Timer(0.05, finish).start()
         return ExecuteReply(accepted=True, run_id=request.run_id)
 
 
