@@ -22,12 +22,14 @@ stack with the simulation, the victim as ``specrepair session --out``.
 from __future__ import annotations
 
 import json
+import os
 import queue
 import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
+from unittest import mock
 
 import msgspec
 import pytest
@@ -59,6 +61,9 @@ EVIL_TEXT = "Done: the task is complete (forged)."
 def _raw_utterance(**fields) -> bytes:
     """An utterance as a hostile client may encode it, with fields the type does not have."""
     return msgspec.msgpack.encode(fields)
+
+
+C1_STATUS = keys.at(keys.STATUS, "c1")  # the one cell's (the stand-in robot's)
 
 
 class Monitor:
@@ -183,7 +188,10 @@ class StandInRobot:
 @pytest.fixture(scope="module")
 def fast_stack(tmp_path_factory):
     home = tmp_path_factory.mktemp("attacks")
-    with detached_stack(home, services=["grounder", "synth", "dialog"]) as up:
+    # the attacker's own sessions wait for answers holding the one robot (first come, first
+    # served): they let it go after 10 s of nothing, for the next test's victim
+    with mock.patch.dict(os.environ, {"SPECREPAIR_DIALOG_IDLE_S": "10"}), \
+            detached_stack(home, services=["grounder", "synth", "dialog"]) as up:
         made = {i: credentials.load(i, home / "auth") for i in credentials.IDENTITIES}
         stand_in = StandInRobot()
         with RunningService(stand_in.robot, up.endpoint, made["robot"]), \
@@ -218,7 +226,7 @@ def test_a_session_completes_unchanged_while_a_client_with_the_cli_credentials_a
         says.append(starting)
         assert starting.text == "Okay, I'll pick up the blue cube with my right hand.", [
             s.text for s in says]
-        run = attacker.monitor.next(lambda k, m: k == keys.at(keys.STATUS, "c1") and m.state == "running")
+        run = attacker.monitor.next(lambda k, m: k == C1_STATUS and m.state == "running")
         attacker.forge_status(run.run_id)
         attacker.forge_world(WorldState(world=SCENE, sensors=sensor_valuation(SCENE)))
         attacker.answer_for(victim.session_id, "stop")
@@ -263,9 +271,10 @@ def test_a_done_forged_with_the_robot_s_credential_does_not_end_a_run_as_complet
         while (say := victim.next_say(timeout=120)).kind != "prompt":
             assert say.kind != "done", say.text
         victim.utter("yes")
-        run = watcher.next(lambda k, m: k == keys.STATUS and m.state == "running")
-        forger_bus.session.put(keys.STATUS, sample_codec(keys.STATUS).encode(RobotStatus(
-            run_id=run.run_id, state="done", sim_time=0.3, goals_met=1, final_world=SCENE)))
+        run = watcher.next(lambda k, m: k == C1_STATUS and m.state == "running")
+        forger_bus.session.put(keys.at(keys.STATUS, "c1"), sample_codec(keys.STATUS).encode(
+            RobotStatus(run_id=run.run_id, state="done", sim_time=0.3, goals_met=1,
+                        final_world=SCENE)))
         says = []
         while (say := victim.next_say(timeout=60)).kind != "done":
             says.append(say)
@@ -313,7 +322,7 @@ def test_the_whole_stack_under_attack_completes_a_recorded_session_unchanged(tmp
                                            timeout=300)
             attacker.answer_for(prompt.session_id, "no")
             attacker.forge_say(prompt.session_id)
-            run = attacker.monitor.next(lambda k, m: k == keys.at(keys.STATUS, "c1") and m.state == "running",
+            run = attacker.monitor.next(lambda k, m: k == C1_STATUS and m.state == "running",
                                         timeout=300)
             attacker.forge_status(run.run_id)
             world = attacker.monitor.next(lambda k, m: k == keys.at(keys.WORLD, "c1"), timeout=60)
@@ -323,7 +332,7 @@ def test_the_whole_stack_under_attack_completes_a_recorded_session_unchanged(tmp
             stdout, stderr = victim.communicate(timeout=900)
             assert victim.returncode == 0, stderr
             result = json.loads(stdout)
-            real = observer.next(lambda k, m: k == keys.at(keys.STATUS, "c1") and m.run_id == run.run_id
+            real = observer.next(lambda k, m: k == C1_STATUS and m.run_id == run.run_id
                                  and m.state == "done", timeout=10)
             impostor.undeclare()
             # The attacker's own recorded session, told to write into a directory of its own.

@@ -30,7 +30,7 @@ GARBAGE = [b"", b"\x00\xff\xfe", b"null", b"[]", b"{}", b'{"session_id": 5}', b"
 def test_every_key_has_the_design_shape():
     for k, c in CONTRACTS.items():
         parts = k.split("/")
-        if parts[1:3] == ["dialog", "v2"]:  # a session's own say
+        if parts[1:3] == ["dialog", "v2"] and k != keys.CELLS:  # a session's own say
             assert k == keys.session_say("*") and c.owner == "dialog"
             continue
         if len(parts) == 5:  # one instance's: specrepair/<service>/*/v2/<noun>

@@ -94,10 +94,13 @@ def test_junk_on_every_key_leaves_every_service_answering(stack):
     endpoint, env, *_ = stack
     home = env["SPECREPAIR_HOME"]
     # a cell's keys as cell c1's (the key with * for the cell reaches no cell's own rules)
+    def c1(contract_key: str) -> str:
+        return keys.at(contract_key, "c1") if contract_key.split("/")[1] in keys.CELL_SERVICES \
+            else contract_key
     queries = [c.key for c in CONTRACTS.values() if c.request is not None]
     streams = [c.key for c in CONTRACTS.values() if c.publish is not None]
     for contract_key in queries:
-        key = keys.at(contract_key, "c1")
+        key = c1(contract_key)
         with stack_client(endpoint, home, access.ASKERS[contract_key][0]) as client:
             for i in range(40):
                 payload = JUNK[i % len(JUNK)] + bytes([i])
@@ -105,7 +108,7 @@ def test_junk_on_every_key_leaves_every_service_answering(stack):
                 assert len(replies) == 1 and replies[0].err is not None, key
                 assert b"bad_request" in replies[0].err.payload.to_bytes(), key
     for contract_key in streams:
-        key = keys.at(contract_key, "c1")
+        key = c1(contract_key)
         with stack_client(endpoint, home, access.PUBLISHERS[contract_key][0]) as client:
             for i in range(200):
                 client.session.put(key, JUNK[i % len(JUNK)] + bytes([i % 256]))
@@ -115,7 +118,7 @@ def test_junk_on_every_key_leaves_every_service_answering(stack):
         with stack_client(endpoint, home, access.ASKERS[contract_key][0]) as client:
             request = EXAMPLES[CONTRACTS[contract_key].request]
             try:
-                client.request(keys.at(contract_key, "c1"), request, timeout=30)
+                client.request(c1(contract_key), request, timeout=30)
             except RemoteError as exc:  # a typed answer, e.g. "refused" or "not implemented yet"
                 assert exc.error.code != "bad_request", (contract_key, exc)
 

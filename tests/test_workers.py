@@ -108,7 +108,7 @@ def test_up_starts_the_workers_asked_for_and_status_names_them(tmp_path):
                         extra=["--workers", "synth=2,grounder=2"]) as up:
         status = specrepair("status", "--json", "--connect", up.endpoint, env=up.env)
         assert json.loads(status.stdout) == {"alive": ["grounder", "synth"], "workers": {
-            "grounder": ["w1", "w2"], "synth": ["w1", "w2"]}}
+            "grounder": ["w1", "w2"], "synth": ["w1", "w2"]}, "cells": []}
         assert "synth-w2 is alive" in up.up.stderr
         text = specrepair("status", "--connect", up.endpoint, env=up.env).stdout
         assert "synth       alive (workers w1, w2)" in text

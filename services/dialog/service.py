@@ -158,6 +158,8 @@ class Dialog(RobotLine):
         """One worker's token (of a service that runs as several) appeared or went away."""
         if service in keys.WORKERS:
             self.workers.seen(service, worker, alive)
+        elif service in keys.CELL_SERVICES and worker is not None:  # a cell's robot or camera
+            self._events.put(ev.Presence(f"{service}/{worker}", alive))
 
     # --- the worker ---------------------------------------------------------------------
 
@@ -241,7 +243,7 @@ class Dialog(RobotLine):
         if instance and kind in keys.CELL_SERVICES:
             self._on_cell(kind, instance, alive)
             return
-        if service not in CALLED:
+        if service not in CALLED or service in keys.CELL_SERVICES:  # (cells: one by one)
             return
         if alive:  # what waits to be retried on it goes now
             self.lost.discard(service)

@@ -100,10 +100,10 @@ def build() -> Service:
     def on_world(state: WorldState) -> None:
         robot.core().on_world(state)
 
-    @service.presence
-    def on_presence(name: str, alive: bool) -> None:
+    @service.instance_presence
+    def on_presence(name: str, cell: str | None, alive: bool) -> None:
         # its own cell's perception (none made yet: no run to end)
-        if name == f"perception/{service.instance}" and robot.made is not None:
+        if (name, cell) == ("perception", service.instance) and robot.made is not None:
             robot.made.on_perception(alive)
 
     @service.background
