@@ -30,7 +30,7 @@ from collections import defaultdict
 from typing import Literal
 
 from common import keys
-from common.credentials import identity_cell
+from common.credentials import IDENTITIES, identity_cell
 from common.keys import ALIVE_ALL, PREFIX, SERVICES, alive_key
 
 Grant = Literal["publish", "subscribe", "answer", "ask"]
@@ -100,9 +100,10 @@ def allowed(identity: str, grant: Grant, key: str) -> bool:
 
 
 # What another machine's router may do on this one's, as the user it was issued
-# (``specrepair credentials --issue NAME``): what the services a joined machine runs may do —
-# workers and cells — and nothing of the dialog's or a front end's.
-MACHINE_SERVICES = ("grounder", "synth", "perception", "robot")
+# (``specrepair credentials --issue NAME``): what the workers a joined machine runs may do, and
+# nothing of the dialog's, a front end's or a cell's (a joined machine's robot would be cell c1,
+# the first machine's own: cells of a joined machine need ids and grants of their own first).
+MACHINE_SERVICES = ("grounder", "synth")
 # Every message Zenoh's rules name: what a joined machine's router lets its upstream do (the
 # upstream's own router already holds that machine to its grants).
 MESSAGES = ("put", "delete", "declare_subscriber", "query", "declare_queryable", "reply",
@@ -112,7 +113,7 @@ MESSAGES = ("put", "delete", "declare_subscriber", "query", "declare_queryable",
 def permissions(identity: str) -> dict[tuple[str, str], set[str]]:
     """(flow, message) -> key expressions that ``identity`` may use; a name that is no
     identity of the stack is a machine's (``MACHINE_SERVICES``' grants together)."""
-    if identity not in (*SERVICES, "cli", "web"):
+    if identity not in IDENTITIES:  # (services, cli, web, every cell's robot and perception)
         allow: dict[tuple[str, str], set[str]] = defaultdict(set)
         for service in MACHINE_SERVICES:
             for rule, key_exprs in permissions(service).items():

@@ -39,7 +39,7 @@ from pathlib import Path
 
 import msgspec
 
-from common import credentials
+from common import access, credentials
 from common.client import BusClient
 from common.config import (CONNECT_ENV, DEFAULT_ENDPOINT, TLS_CA_ENV, TLS_PROTOCOLS,
                            BusConfigError, Join, Tls, check_join, check_listen, client_config,
@@ -153,7 +153,7 @@ def prepare_credentials(environ: Mapping[str, str] | None = None) -> Path:
 
 
 JOIN_CA_FILE = "join-ca.pem"  # the certificate a join file brought, beside the credentials
-JOINABLE = ("grounder", "synth", "perception", "robot")  # what a joined machine may run
+JOINABLE = access.MACHINE_SERVICES  # what a joined machine may run: workers (not cells yet)
 
 
 def join_settings(endpoint: str, join_file: str | Path,

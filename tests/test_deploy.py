@@ -133,6 +133,11 @@ def test_joining_is_refused_in_one_line_for_a_bad_file_an_endpoint_in_plain_text
     dialog = specrepair("up", "--join", "tcp/127.0.0.1:7447", "--credential",
                         str(tmp_path / "good.json"), "--services", "dialog", env=env)
     assert dialog.returncode == 1 and "a machine that joins runs only" in dialog.stderr
+    # its robot would be cell c1, the joined machine's own: not until cells there have ids
+    robot = specrepair("up", "--join", "tcp/127.0.0.1:7447", "--credential",
+                       str(tmp_path / "good.json"), "--services", "synth,robot", env=env)
+    assert robot.returncode == 1 and robot.stderr.strip().endswith(
+        "a machine that joins runs only grounder, synth, not robot"), robot.stderr
     for name in ("cli", "B", "-x"):
         bad = specrepair("credentials", f"--issue={name}", "--to", str(tmp_path / "x.json"),
                          env=env)
