@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import re
 import threading
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -19,6 +20,10 @@ from common.codec import (ERROR_CODEC, DecodeError, publisher_options, reply_cod
                           request_codec, sample_codec)
 from common.keys import ALIVE_ALL, alive_instance, alive_name, alive_service
 from common.messages import ErrorReply
+
+# A name a front end gives one of those it speaks for (the web page: a hash of a tab's id),
+# sent as the sample's attachment beside its session's id (``common.runner.sender_of``).
+SENDER = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 
 
 class BusError(Exception):
@@ -85,8 +90,13 @@ class BusClient:
             callback(message)
         return self.session.declare_subscriber(key, on_sample)
 
-    def publisher(self, key: str) -> Callable[[Any], None]:
-        """A function that publishes typed messages on ``key``, declared in this session."""
+    def publisher(self, key: str, *, sender: str | None = None) -> Callable[[Any], None]:
+        """A function that publishes typed messages on ``key``, declared in this session;
+        ``sender``: a name the front end gives whom it speaks for (one of its tabs), written
+        beside the session's id (``common.runner.sender_of``)."""
+        if sender is not None and not SENDER.match(sender):
+            raise ValueError(f"bad sender {sender!r}: 1-64 of a-z, A-Z, 0-9, '-' and '_'")
+        attachment = None if sender is None else sender.encode()
         codec = sample_codec(key)
         publisher = self._stack.enter_context(
             self.session.declare_publisher(key, **publisher_options(key)))
@@ -96,7 +106,8 @@ class BusClient:
             # the sample says which session sent it, so that a service can share its work out
             # fairly between senders (common.runner.sender_of)
             publisher.put(codec.encode(message), encoding=codec.encoding,
-                          source_info=zenoh.SourceInfo(publisher.id, next(numbers)))
+                          source_info=zenoh.SourceInfo(publisher.id, next(numbers)),
+                          attachment=attachment)
         return put
 
     def alive(self, *, timeout: float = 2.0) -> list[str]:

@@ -36,7 +36,7 @@ from typing import Any, Literal
 import msgspec
 
 from common import keys
-from common.client import BusClient
+from common.client import SENDER, BusClient
 from common.config import client_config
 from common.credentials import CLI
 from common.messages import Clarification, Say, SessionResult, Utterance
@@ -181,7 +181,8 @@ class DialogClient:
     dialog takes no utterance for this session from anybody without it. (``Session`` is the
     typed face of it.)"""
 
-    def __init__(self, client: BusClient, session_id: str | None = None):
+    def __init__(self, client: BusClient, session_id: str | None = None, *,
+                 sender: str | None = None):
         self.client = client
         self.session_id = session_id or new_session_id()
         self.token = new_session_token()
@@ -189,7 +190,9 @@ class DialogClient:
         # only this session's: what others hear (their WAVs too) never comes here
         self._subscriber = client.subscribe(keys.session_say(self.session_id), self._on_say)
         self._probe = client.session.declare_publisher(keys.UTTERANCE)  # whether one listens
-        self._send = client.publisher(keys.UTTERANCE)
+        # ``sender``: whom a front end speaks for (common.client.SENDER), for the dialog's
+        # shares per sender: one robot or place in line each
+        self._send = client.publisher(keys.UTTERANCE, sender=sender)
         self._last: Utterance | None = None   # sent again when the dialog was too busy for it
         self.busy_retries = 0
         # The dialog's token goes at once when its process dies or the router does.
@@ -370,9 +373,14 @@ class Conversation:
 
     def __init__(self, client: BusClient, *, scene: SceneArgument = None,
                  execute: bool = True, record: bool = False, ask_again: bool = True,
-                 prefix: str = "cli"):
+                 prefix: str = "cli", sender: str | None = None):
         self.client = client
         self._scene = _scene_fields(scene)  # SceneError (a ValueError) for a bad one
+        # ``sender``: whom a front end over one client speaks for (a web page's tab: one robot
+        # or place in line each); None: the client itself
+        if sender is not None and not SENDER.match(sender):
+            raise ValueError(f"bad sender {sender!r}: 1-64 of a-z, A-Z, 0-9, '-' and '_'")
+        self.sender = sender
         self.execute, self.record, self.ask_again, self.prefix = execute, record, ask_again, prefix
         self.sessions = 0
         # The robot is this conversation's from its first session until ``end`` (or it does
@@ -420,12 +428,13 @@ class Conversation:
         if self.sessions == 0:
             return
         with contextlib.suppress(Exception):  # the bus gone: the idle time frees it
-            self.client.publisher(keys.UTTERANCE)(Utterance(
+            self.client.publisher(keys.UTTERANCE, sender=self.sender)(Utterance(
                 session_id=new_session_id(self.prefix), conversation=self.id, ends=True,
                 token=new_session_token()))
 
     def _new(self, session_id: str | None, wait_s: float) -> Session:
-        link = DialogClient(self.client, session_id or new_session_id(self.prefix))
+        link = DialogClient(self.client, session_id or new_session_id(self.prefix),
+                            sender=self.sender)
         try:
             link.wait_for_dialog(timeout=wait_s)
         except DialogUnavailable:

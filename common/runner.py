@@ -31,7 +31,7 @@ from typing import Any
 import zenoh
 
 from common import config as bus_config
-from common.client import watch_instances, watch_presence
+from common.client import SENDER, watch_instances, watch_presence
 from common.codec import (ERROR_CODEC, Codec, ContractBroken, DecodeError, publisher_options,
                           reply_codec, request_codec, sample_codec)
 from common.keys import (ANY, CELL_SERVICES, WORKERS, alive_key, at, cell_from_env,
@@ -162,12 +162,22 @@ def _until_closed(channel: zenoh.handlers.Handler):
 
 def sender_of(sample: zenoh.Sample) -> str | None:
     """The Zenoh session a sample says it came from (its source info, which the project's
-    clients set on every sample and which a sender could set to anything): for sharing out
-    work fairly between senders, never for deciding who may do what."""
+    clients set on every sample and which a sender could set to anything), and the one it
+    speaks for when a front end names them in the attachment (``zid/name``: a web page's tab,
+    ``BusClient.publisher(sender=...)``): for sharing out work fairly between senders, never
+    for deciding who may do what."""
     info = sample.source_info
     if info is None:
         return None
-    return str(info.source_id.zid)
+    zid = str(info.source_id.zid)
+    attachment = sample.attachment
+    if attachment is None:
+        return zid
+    try:
+        name = attachment.to_bytes().decode("ascii")
+    except (UnicodeDecodeError, ValueError):
+        return zid
+    return f"{zid}/{name}" if SENDER.match(name) else zid
 
 
 class _Subscription:

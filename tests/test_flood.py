@@ -15,9 +15,9 @@ import time
 import pytest
 
 from common import keys
-from common.client import BusClient
+from common.client import SENDER, BusClient
 from common.config import client_config
-from common.conversation import DialogClient, new_session_id, new_session_token
+from common.conversation import Conversation, DialogClient, new_session_id, new_session_token
 from common.messages import Say, Utterance, WorldState
 from common.propositions import sensor_valuation
 from services.cli import main
@@ -25,6 +25,7 @@ from services.dialog.admission import Admission, AdmissionLimits, TokenBucket
 from services.dialog.lease import LeaseLimits
 from services.dialog.service import build
 from services.dialog.store import SessionStore
+from services.web.app import tab_sender
 from services.dialog.tests.test_clarify import PICK, blue_cubes, case, picked
 from services.dialog.tests.test_service import fake_services
 from tests.conftest import RunningService, dialog_on_fake_stack
@@ -93,6 +94,46 @@ def test_a_flood_from_one_client_holds_one_robot_and_the_next_person_is_told_the
     assert honest in stored
     assert not {s.session_id for s in told} & stored  # nothing kept of what was turned away
     assert stored & flooded == set(taken)
+
+
+def _first_say(session, within: float = 20.0) -> Say:
+    return session.link.next_say(timeout=within)
+
+
+def test_two_tabs_over_one_client_each_have_a_conversation_and_one_tab_not_two(stack):
+    """A web server is one client for every tab: each tab names itself as the sender
+    (Conversation(sender=...), the page's hash of its tab id), so two tabs are two people
+    to the dialog's shares: one has the robot, the other waits in line (not turned away);
+    the first tab starting a second conversation while its first holds the robot is."""
+    endpoint, dialog, _ = stack
+    with BusClient(client_config([endpoint], identity="web")) as web:
+        first = Conversation(web, scene="sorting-03", execute=False, prefix="web",
+                             sender=tab_sender("tab-one"))
+        second = Conversation(web, scene="sorting-03", execute=False, prefix="web",
+                              sender=tab_sender("tab-two"))
+        holding = first.instruct(PICK)
+        assert _first_say(holding).kind == "prompt"  # tab one has the robot and is asked
+        waiting = second.instruct(PICK)
+        told = _first_say(waiting)
+        assert told.text == "All robots are busy; you are second in line.", told
+        again = Conversation(web, scene="sorting-03", execute=False, prefix="web",
+                             sender=tab_sender("tab-one"))
+        refused = _first_say(again.instruct(PICK))
+        assert refused.kind == "error"
+        assert "already have a conversation with the robot" in refused.text
+        assert dialog.lease_refused == 1
+        first.end()  # tab one's conversation over: tab two is served
+        says = [_first_say(waiting), _first_say(waiting)]
+        assert [say.kind for say in says][-1] == "prompt", says
+        second.end()
+    with pytest.raises(ValueError, match="bad sender"):
+        Conversation(web, sender="a/b")
+
+
+def test_a_tab_is_named_by_a_hash_of_its_id_never_the_cookie():
+    sender = tab_sender("some-tab-id")
+    assert SENDER.match(sender) and sender != tab_sender("other-tab-id")
+    assert "some-tab-id" not in sender and len(sender) == 32
 
 
 def test_a_client_turned_away_as_busy_sends_its_words_again_and_is_answered(stack, capsys):

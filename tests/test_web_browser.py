@@ -204,6 +204,7 @@ def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
     problems[:] = [p for p in problems if "status of 400" not in p]  # that refusal's
     assert page.evaluate("window.pwned") is None and log.locator("img, script").count() == 0
     assert problems == []
+    context.close()  # the person leaves: their tab's conversation lets the robot go
 
 
 def plays(page, video) -> dict:

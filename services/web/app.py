@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import hashlib
 import secrets
 from collections import OrderedDict
 from collections.abc import AsyncIterator, Callable
@@ -116,11 +117,19 @@ class SecurityHeaders:
         await self.app(scope, receive, with_headers)
 
 
+def tab_sender(tab_id: str) -> str:
+    """The sender a tab's utterances carry: a hash of its id, 32 hex digits."""
+    return hashlib.sha256(f"specrepair web tab {tab_id}".encode()).hexdigest()[:32]
+
+
 @dataclass
 class Tab:
     """One page load: whose browser it is, and its conversations (one per scene and mode)."""
 
     browser: str
+    # whom the dialog shares the robot out to (one robot or place in line each): this tab, by
+    # a hash of its id (the page holds the id; the browser's cookie is never sent on)
+    sender: str = ""
     conversations: dict[tuple[str, bool], Conversation] = field(default_factory=dict)
     talking: Bucket = field(default_factory=Bucket)  # how fast it may say things
     uploads: dict[str, Scene] = field(default_factory=dict)  # "upload-N" -> a scene file's
@@ -207,7 +216,7 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
     async def index(request: Request) -> Response:
         browser = request.cookies.get(COOKIE) or secrets.token_urlsafe(32)
         tab_id = secrets.token_urlsafe(16)
-        tabs[tab_id] = Tab(browser)
+        tabs[tab_id] = Tab(browser, tab_sender(tab_id))
         while len(tabs) > MAX_TABS:
             tabs.popitem(last=False)
         response = HTMLResponse(page.replace("__TAB__", tab_id))
@@ -370,9 +379,11 @@ class Talk:
         self.scene_name = message.scene if upload is None else upload.name
         talk = self.tab.conversations.get(key)
         if talk is None:
+            for old in self.tab.conversations.values():  # (the robot goes on to the next)
+                await asyncio.to_thread(old.end)
             talk = Conversation(self.client, execute=message.execute,
                                 scene=self.tab.uploads.get(message.scene, message.scene),
-                                record=message.execute, prefix="web")
+                                record=message.execute, prefix="web", sender=self.tab.sender)
             self.tab.conversations = {key: talk}  # a new scene or mode: a new conversation
         try:
             self.session = await asyncio.to_thread(
@@ -435,3 +446,7 @@ class Talk:
             self.pump.cancel()
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await self.pump
+        # the page is gone (it does not connect again): its robot goes on to the next in line
+        conversations, self.tab.conversations = list(self.tab.conversations.values()), {}
+        for talk in conversations:
+            await asyncio.to_thread(talk.end)
