@@ -149,7 +149,7 @@ def test_joining_is_refused_in_one_line_for_a_bad_file_an_endpoint_in_plain_text
     assert users.splitlines()[-1].startswith("b:")  # the router knows b from its next start
 
 
-def test_a_machine_may_do_what_its_workers_and_cells_may_and_its_router_trusts_one_upstream(
+def test_a_machine_may_do_what_its_workers_may_and_its_router_trusts_one_upstream(
         tmp_path):
     from common import access, credentials, keys
     from common.config import Join, router_document
@@ -159,6 +159,9 @@ def test_a_machine_may_do_what_its_workers_and_cells_may_and_its_router_trusts_o
     assert keys.SESSION_SAY not in machine.get(("ingress", "put"), set())
     assert keys.UTTERANCE not in machine.get(("ingress", "put"), set())
     assert keys.SESSION_SAY not in machine.get(("egress", "put"), set())  # hears nobody
+    # no cell's: it could not speak as the first machine's robot c1 (nor its perception)
+    assert not [key for rule in machine.values() for key in rule
+                if "/robot/" in key or "/perception/" in key]
     join_file = credentials.issue("b", tmp_path / "a")
     assert credentials.machines(tmp_path / "a")["b"].password == join_file.password
     assert credentials.issue("b", tmp_path / "a").password == join_file.password  # kept

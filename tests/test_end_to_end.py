@@ -40,8 +40,9 @@ PROBES = {
     "synth": (keys.SYNTHESIZE, lambda: SynthRequest(spec=Spec(
         inputs=[Variable(name="x", role="sensor")], outputs=[Variable(name="y", role="action")],
         conjuncts=[Conjunct(section="sys_liveness", formula="y")]))),
-    "perception": (keys.WORLD, WorldQuery),
-    "robot": (keys.SCENE, lambda: SceneRequest(op="get")),
+    # cell c1's keys: a query on the cell key's "*" reaches no cell (each answers its own only)
+    "perception": (keys.at(keys.WORLD, "c1"), WorldQuery),
+    "robot": (keys.at(keys.SCENE, "c1"), lambda: SceneRequest(op="get")),
 }
 
 

@@ -52,6 +52,10 @@ class Table:
 
         @robot.queryable(keys.SCENE)
         def load(request):
+            if request.op == "get":  # the dialog asks a cell it has just found what it has
+                if self.world is None:
+                    raise RuntimeError("no scene loaded yet")
+                return SceneReply(scene=self.world)
             self.loads.append(request.name)
             self.world = load_scene(request.name)
             return SceneReply(scene=self.world)
