@@ -20,7 +20,7 @@ import pytest
 
 from common import keys
 from common.client import NoReply, RemoteError
-from common.messages import GroundRequest, SceneRequest, SynthRequest, WorldQuery
+from common.messages import GroundRequest, SceneRequest, SynthRequest, Utterance, WorldQuery
 from common.scenes import load_scene
 from common.spec import Conjunct, Spec, Variable
 from common.stack import StackRecord, is_running
@@ -144,6 +144,10 @@ def test_garbage_and_an_unknown_session_get_clear_replies(stack):
                                                       "again what to do.")
         dialog.utter("yes")
         assert dialog.next_say(timeout=30).text.startswith("There is no question")
+        # it waits for another instruction, holding the one robot: let it go for the next test
+        # (as Conversation.end does; else it idles out after 5 minutes)
+        client.publisher(keys.UTTERANCE)(Utterance(session_id=dialog.session_id, ends=True,
+                                                   token=dialog.token))
 
 
 def test_a_spoken_instruction_and_spoken_answers_run_a_whole_session(stack):
