@@ -55,8 +55,9 @@ def residents(run: Path) -> list[int]:
                 continue
             if b"services.cli.resident_server" in cmdline and str(run).encode() in cmdline:
                 found.append(int(entry.name))
-    # (a resident's children, one per connection, carry its command line too: not residents)
-    return [pid for pid in found if _parent(pid) not in found]
+    # (a resident's children, one per connection, carry its command line too: not residents;
+    # nor is one that has ended meanwhile, its parent no longer readable)
+    return [pid for pid in found if _parent(pid) not in (0, *found)]
 
 
 def stop(pid: int, timeout: float = 30.0) -> None:

@@ -22,14 +22,11 @@ from services.cli.resident import (ANSWER_S, COMMANDS, ENV, GO, HEADER, IDLE_S, 
 DECLINE = b"D"   # the caller's context differs: it runs the command itself
 
 
-class _Leave(Exception):
-    """SIGTERM, or a child found the code out of date: the resident leaves."""
-
-
 def serve(path: str, idle_s: float = IDLE_S) -> int:
     """Answer requests on ``path`` until ``idle_s`` pass without one, or until the code it runs
     has changed; 0 when another resident has it already."""
     import fcntl
+    import select
     import socket
 
     lock = open(path + ".lock", "w")
@@ -45,32 +42,52 @@ def serve(path: str, idle_s: float = IDLE_S) -> int:
         pass
     import signal
 
+    children: set[int] = set()
+    resident = os.getpid()
+
+    leaving: list[int] = []
+
+    def leave(signum: int, frame: object) -> None:
+        # Marked, not raised: a handler may run inside fork's at-fork hooks, whose exceptions
+        # Python only prints (a SIGTERM there was lost, and the resident stayed on).
+        if os.getpid() == resident:  # (a child that has not set its own handlers yet: not it)
+            leaving.append(signum)
+    signal.signal(signal.SIGTERM, leave)
+    signal.signal(signal.SIGUSR1, leave)   # a child found the code out of date
+    # children are reaped as they end, not at the next request (no zombie lingers as one)
+    signal.signal(signal.SIGCHLD, lambda signum, frame: _reap(children))
+    # A signal that lands after Python last looked for one and before the wait begins would be
+    # seen only when the wait ends (900 s later): the wake-up pipe ends the wait at once.
+    wake_read, wake_write = os.pipe()
+    for end in (wake_read, wake_write):
+        os.set_blocking(end, False)
+    signal.set_wakeup_fd(wake_write)
+    # (the handlers are in place before the socket answers: a SIGTERM at once is not lost)
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(path)
     os.chmod(path, 0o600)
     ours = os.stat(path).st_ino
     listener.listen(32)
-    children: set[int] = set()
-    resident = os.getpid()
-
-    def leave(signum: int, frame: object) -> None:
-        if os.getpid() == resident:  # (a child that has not set its own handlers yet: not it)
-            raise _Leave()
-    signal.signal(signal.SIGTERM, leave)
-    signal.signal(signal.SIGUSR1, leave)   # a child found the code out of date
-    # children are reaped as they end, not at the next request (no zombie lingers as one)
-    signal.signal(signal.SIGCHLD, lambda signum, frame: _reap(children))
+    listener.setblocking(False)
     own = _context(os.getpid())
     try:
-        while True:
-            listener.settimeout(idle_s)
-            try:
-                connection, _ = listener.accept()
-            except TimeoutError:
+        while not leaving:
+            ready, _, _ = select.select([listener, wake_read], [], [], idle_s)
+            if leaving:
+                break
+            if not ready:
                 _reap(children)
                 if not children:
                     return 0
                 continue
+            if wake_read in ready:
+                _drain(wake_read)   # a signal came (its handler has run as select returned)
+                continue
+            try:
+                connection, _ = listener.accept()
+            except (BlockingIOError, InterruptedError):
+                continue
+            connection.setblocking(True)
             _reap(children)
             with connection:
                 uid, pid = _peer(connection)
@@ -79,11 +96,13 @@ def serve(path: str, idle_s: float = IDLE_S) -> int:
                 if _context(pid) != own:
                     _say(connection, DECLINE)
                     continue
-                children.add(_take(connection, loaded, listener, lock))
-    except _Leave:
+                children.add(_take(connection, loaded, listener, lock, (wake_read, wake_write)))
         return 0
     finally:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.set_wakeup_fd(-1)
+        os.close(wake_read)
+        os.close(wake_write)
         listener.close()
         lock.close()
         try:  # (a new resident's socket, if one has taken the path meanwhile, is not this one's)
@@ -182,7 +201,15 @@ def _receive(connection, deadline: float) -> Request | None:
         return None
 
 
-def _take(connection, loaded: str, listener, lock) -> int:
+def _drain(fd: int) -> None:
+    try:
+        while os.read(fd, 512):
+            pass
+    except BlockingIOError:
+        pass
+
+
+def _take(connection, loaded: str, listener, lock, wake: tuple[int, int]) -> int:
     """Fork the child that reads the request on ``connection`` and runs it; its pid."""
     import time
     deadline = time.monotonic() + ANSWER_S
@@ -193,6 +220,9 @@ def _take(connection, loaded: str, listener, lock) -> int:
             import signal
             for signum in (signal.SIGTERM, signal.SIGUSR1, signal.SIGCHLD):
                 signal.signal(signum, signal.SIG_DFL)
+            signal.set_wakeup_fd(-1)
+            for end in wake:
+                os.close(end)
             listener.close()
             lock.close()
             request = _receive(connection, deadline)
