@@ -8,8 +8,8 @@ from __future__ import annotations
 from services.grounder.lexicon import COLOR_WORDS
 from services.grounder.reading import (CLAUSE_BREAKS, HANDS, MOVE_VERBS, NOUNS, PREPOSITIONS,
                                        SENTENCE_ENDS, SIDES, Exclusion, ObjectsOf, Reading, clauses,
-                                       is_verb, joined, name_of, noun_phrases, np_end, sentences,
-                                       split_kinds)
+                                       is_verb, joined, kind_of, name_of, noun_phrases, np_end,
+                                       np_with_place_end, sentences, split_kinds)
 from services.grounder.symbols import World
 
 
@@ -27,10 +27,17 @@ def selections(words: list[str], world: World, objects_of: ObjectsOf,
                                                                 "excluding", "but") else 0
         if lead and (w != "but" or (out and out[-1] in ("cubes", "all", "everything"))):
             j = i + lead
-            np = np_end(words, j)
+            np = np_with_place_end(words, j)
             if np is not None:
                 phrase = " ".join(words[i:np])
-                excluded = objects_of(words[j:np])
+                excluded = _excepted(words[j:np], world, objects_of)
+                if excluded is None:
+                    # "except the one" with four cubes: which one is not known, so none is
+                    # taken out, and the robot asks rather than leaving them all alone
+                    reading.problems.append(f"I'm not sure which cube you mean by "
+                                            f"'{' '.join(words[j:np])}': say which one to leave")
+                    i = np
+                    continue
                 if excluded:
                     reading.exclusions.append(Exclusion(phrase=phrase, cubes=excluded))
                     reading.hidden += excluded
@@ -70,6 +77,26 @@ def selections(words: list[str], world: World, objects_of: ObjectsOf,
         out.append(w)
         i += 1
     return out
+
+
+_MANY = {"all", "both", "every", "each", "two", "three", "four", "cubes", "blocks", "ones",
+         "and", "or", "nor", "pieces", "bricks"}
+
+
+def _excepted(phrase: list[str], world: World, objects_of: ObjectsOf) -> list[str] | None:
+    """The cubes an "except ..." phrase takes out of the pool; None when it names one cube
+    but fits several ("the one", "the blue one" with two blue cubes)."""
+    head = phrase[:next((k for k, w in enumerate(phrase) if k and w in PREPOSITIONS | {
+        "nearest", "closest", "next", "near", "by", "beside", "at"}), len(phrase))]
+    if kind_of(head) == "bin":
+        return []   # (a bin is not one of the cubes the pool holds)
+    # "the one on the far right" among cubes is a cube, not the bin farther right
+    said = [("cubes" if w == "ones" else "cube") if w in ("one", "ones") and k < len(head)
+            else w for k, w in enumerate(phrase)]
+    cubes, _ = split_kinds(objects_of(said), world)
+    if len(cubes) > 1 and not _MANY & set(phrase):
+        return None
+    return cubes
 
 
 def _negated_colors(words: list[str], j: int) -> tuple[list[str], int]:

@@ -137,6 +137,38 @@ def np_end(words: list[str], j: int) -> int | None:
     return None
 
 
+_PLACES = {"left", "right", "middle", "center", "centre", "end", "edge"}
+
+
+def np_with_place_end(words: list[str], j: int) -> int | None:
+    """Where the noun phrase at ``j`` ends with what says where it is: "the one on the far
+    right", "the cube in the middle", "the block nearest the left bin", "the cube closest to
+    you"; None when no noun phrase starts there."""
+    end = np_end(words, j)
+    if end is None:
+        return None
+    k = end
+    if k < len(words) and words[k] in ("on", "in", "at", "to", "towards", "toward"):
+        m = k + 1
+        m += words[m:m + 1] in (["the"], ["your"], ["my"])
+        m += words[m:m + 1] in (["far"], ["very"])
+        if m < len(words) and words[m] in _PLACES and (m + 1 == len(words) or (
+                words[m + 1] not in NOUNS and words[m + 1] not in HANDS)):  # (not "the left bin")
+            m += 1
+            m += words[m:m + 1] == ["side"]
+            if words[m:m + 3] == ["of", "the", "table"]:
+                m += 3
+            return m
+    if k < len(words) and words[k] in ("nearest", "closest", "next", "near", "by", "beside"):
+        m = k + 1 + (words[k + 1:k + 2] == ["to"])
+        if words[m:m + 1] in (["you"], ["me"]):
+            return m + 1
+        landmark = np_end(words, m)
+        if landmark is not None:
+            return landmark
+    return end
+
+
 def clauses(sentence: list[str]) -> list[tuple[int, int]]:
     """Spans of the clauses of a sentence, cut at commas, semicolons, "without" ("put X on Y
     without touching Z") and "and"/"but"/"then" before a verb or a prohibition."""
