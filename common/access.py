@@ -30,7 +30,7 @@ from collections import defaultdict
 from typing import Literal
 
 from common import keys
-from common.credentials import IDENTITIES, identity_cell
+from common.credentials import identity_cell, is_identity, machine_identities
 from common.keys import ALIVE_ALL, PREFIX, SERVICES, alive_key
 
 Grant = Literal["publish", "subscribe", "answer", "ask"]
@@ -101,8 +101,8 @@ def allowed(identity: str, grant: Grant, key: str) -> bool:
 
 # What another machine's router may do on this one's, as the user it was issued
 # (``specrepair credentials --issue NAME``): what the workers a joined machine runs may do, and
-# nothing of the dialog's, a front end's or a cell's (a joined machine's robot would be cell c1,
-# the first machine's own: cells of a joined machine need ids and grants of their own first).
+# what its own cells' robots and perceptions may (cells ``NAME-c1`` ... ``NAME-c8``: never a
+# cell of this machine's or of another's), and nothing of the dialog's or a front end's.
 MACHINE_SERVICES = ("grounder", "synth")
 # Every message Zenoh's rules name: what a joined machine's router lets its upstream do (the
 # upstream's own router already holds that machine to its grants).
@@ -112,11 +112,12 @@ MESSAGES = ("put", "delete", "declare_subscriber", "query", "declare_queryable",
 
 def permissions(identity: str) -> dict[tuple[str, str], set[str]]:
     """(flow, message) -> key expressions that ``identity`` may use; a name that is no
-    identity of the stack is a machine's (``MACHINE_SERVICES``' grants together)."""
-    if identity not in IDENTITIES:  # (services, cli, web, every cell's robot and perception)
+    identity of the stack is a machine's (``MACHINE_SERVICES``' grants and its own cells'
+    together)."""
+    if not is_identity(identity):  # (services, cli, web, every cell's robot and perception)
         allow: dict[tuple[str, str], set[str]] = defaultdict(set)
-        for service in MACHINE_SERVICES:
-            for rule, key_exprs in permissions(service).items():
+        for part in (*MACHINE_SERVICES, *machine_identities(identity)):
+            for rule, key_exprs in permissions(part).items():
                 allow[rule] |= key_exprs
         return allow
     allow = defaultdict(set)

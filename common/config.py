@@ -209,8 +209,10 @@ def router_document(listen: Sequence[str], *, users_file: str | None = None,
         document["id"] = zid
     if users_file is not None:
         document["transport"] = {"auth": {"usrpwd": {"dictionary_file": users_file}}}
+        # a joined machine's router knows its own cells' robots and perceptions too
+        own_cells = () if join is None else credentials.machine_identities(join.credential.user)
         document["access_control"] = access.access_control(
-            (*credentials.IDENTITIES, *machines),
+            (*credentials.IDENTITIES, *own_cells, *machines),
             upstream=None if join is None else join.upstream)
     if tls is not None:
         link = {"tls": {"listen_certificate": tls.certificate,

@@ -527,6 +527,8 @@ def result_document(result: SessionResult) -> dict:
         "executed": result.executed,
         "task_complete": result.task_complete,
         "final_world": msgspec.to_builtins(result.final_world) if result.final_world else None,
+        "cell": result.cell,
+        "scene": result.scene,
         "problems": list(result.problems),
         "clarifications": msgspec.to_builtins(result.clarifications),
         "not_saved": result.not_saved,

@@ -17,6 +17,10 @@ They live in ``<state dir>/auth`` (``$SPECREPAIR_AUTH_DIR`` overrides it; compos
 ``issue`` writes the one file to copy to that machine (``<name>.join.json``: the user and
 password, this router's id and, for TLS, the certificate to trust); ``read_join`` reads it there.
 
+On a machine that joined another stack as ``<name>`` (``up --join``), its cells are
+``<name>-c1`` ... and their robots and perceptions the users ``robot-<name>-c1``, ... of that
+machine's own router (``machine_identities``), made there by ``ensure(directory, name)``.
+
 ``ensure`` creates what is missing on first use (passwords from the ``secrets`` module) and never
 replaces a password that exists, so that two stacks started at once agree on them.
 """
@@ -50,6 +54,34 @@ CELLS = tuple(f"c{k}" for k in range(1, MAX_CELLS + 1))
 def cell_identity(service: str, cell: str) -> str:
     """The Zenoh user of ``cell``'s robot or perception."""
     return service if cell == DEFAULT_CELL else f"{service}-{cell}"
+
+
+def cell_ids(count: int, machine: str | None = None) -> list[str]:
+    """The ids of a stack's ``count`` cells: ``c1`` ... on the first machine, ``<machine>-c1``
+    ... on a machine that joined it as ``machine`` (so that no two machines' cells collide)."""
+    if not 1 <= count <= MAX_CELLS:
+        raise ValueError(f"a stack has 1 to {MAX_CELLS} cells, not {count}")
+    return [cell if machine is None else f"{machine}-{cell}" for cell in CELLS[:count]]
+
+
+def machine_identities(machine: str) -> tuple[str, ...]:
+    """The users of the robots and perceptions a joined machine ``machine`` may run (its cells
+    ``<machine>-c1`` ... ``<machine>-c8``), on that machine's own router."""
+    return tuple(cell_identity(s, c) for c in cell_ids(MAX_CELLS, machine)
+                 for s in CELL_SERVICES)
+
+
+_MACHINE_CELL_IDENTITY = re.compile(r"^(robot|perception)-([a-z0-9][a-z0-9-]{0,23})-c[1-8]$")
+
+
+def is_identity(name: str) -> bool:
+    """Whether ``name`` is a user of a stack's own: a service, a front end, a cell's robot or
+    perception (a joined machine's cells' among them: ``robot-b-c1``)."""
+    if name in IDENTITIES:
+        return True
+    found = _MACHINE_CELL_IDENTITY.match(name) if isinstance(name, str) else None
+    return found is not None and _MACHINE.match(found.group(2)) is not None \
+        and found.group(2) not in IDENTITIES
 
 
 def identity_cell(identity: str) -> tuple[str, str | None]:
@@ -94,7 +126,7 @@ class Credential(msgspec.Struct, frozen=True, kw_only=True):
 # --- pure --------------------------------------------------------------------------------------
 
 def check_identity(identity: str) -> str:
-    if identity not in IDENTITIES:
+    if not is_identity(identity):
         raise ValueError(f"unknown identity {identity!r} (known: {', '.join(IDENTITIES)})")
     return identity
 
@@ -131,7 +163,7 @@ def decode_credential(data: bytes, origin: str, *, machine: bool = False) -> Cre
             check_machine(credential.user)
         except ValueError as exc:
             raise CredentialError(f"{origin}: {exc}") from None
-    elif credential.user not in IDENTITIES:
+    elif not is_identity(credential.user):
         raise CredentialError(f"{origin}: unknown user {credential.user!r}")
     if not _PASSWORD.match(credential.password):
         raise CredentialError(f"{origin}: the password is not one specrepair made "
@@ -372,13 +404,14 @@ def read_join(path: Path) -> JoinFile:
     return join
 
 
-def ensure(directory: Path | None = None) -> dict[str, Credential]:
+def ensure(directory: Path | None = None, machine: str | None = None) -> dict[str, Credential]:
     """Every identity's credential, creating the missing ones, and ``users.txt`` to match
-    (with the machines issued a credential)."""
+    (with the machines issued a credential); on a machine that joined a stack as ``machine``,
+    its cells' robots and perceptions too (``machine_identities``)."""
     directory = auth_dir() if directory is None else directory
     private_dir(directory)
     credentials: dict[str, Credential] = {}
-    for identity in IDENTITIES:
+    for identity in (*IDENTITIES, *(machine_identities(machine) if machine else ())):
         path = credential_path(identity, directory)
         if not path.exists():
             write_private(path, encode_credential(new_credential(identity)), replace=False)

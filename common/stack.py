@@ -131,14 +131,16 @@ COMPOSE_USERS_FILE = "/run/secrets/specrepair-users"
 COMPOSE_LISTEN = "tcp/0.0.0.0:7447"
 
 
-def prepare_credentials(environ: Mapping[str, str] | None = None) -> Path:
-    """Make the stack's credentials where they are missing, and the compose router's config to
-    match; the router's users file. StackError if they cannot be made or read."""
+def prepare_credentials(environ: Mapping[str, str] | None = None,
+                        machine: str | None = None) -> Path:
+    """Make the stack's credentials where they are missing (on a machine that joined another
+    stack as ``machine``, its cells' too), and the compose router's config to match; the
+    router's users file. StackError if they cannot be made or read."""
     directory = credentials.auth_dir(environ)
     try:
         # The state directory holds the sessions and recordings too: only its owner reads it.
         credentials.private_dir(state_dir(environ))
-        credentials.ensure(directory)
+        credentials.ensure(directory, machine)
         # compose.yaml mounts this as the official router's config, the users file as a secret.
         document = router_document([COMPOSE_LISTEN], users_file=COMPOSE_USERS_FILE,
                                    machines=list(credentials.machines(directory)),
@@ -153,7 +155,8 @@ def prepare_credentials(environ: Mapping[str, str] | None = None) -> Path:
 
 
 JOIN_CA_FILE = "join-ca.pem"  # the certificate a join file brought, beside the credentials
-JOINABLE = access.MACHINE_SERVICES  # what a joined machine may run: workers (not cells yet)
+# what a joined machine may run: workers, and cells named by its credential (``b-c1``, ...)
+JOINABLE = (*access.MACHINE_SERVICES, *CELL_SERVICES)
 
 
 def join_settings(endpoint: str, join_file: str | Path,
@@ -188,10 +191,12 @@ def join_settings(endpoint: str, join_file: str | Path,
                 ca=ca), join.name
 
 
-def router_settings(environ: Mapping[str, str] | None = None) -> dict:
+def router_settings(environ: Mapping[str, str] | None = None,
+                    machine: str | None = None) -> dict:
     """What the stack's router is started with besides its endpoints: its users file, the
-    machines issued credentials, and its Zenoh id. StackError if they cannot be made or read."""
-    users = prepare_credentials(environ)
+    machines issued credentials, and its Zenoh id (``machine``: this one joined a stack as
+    that machine). StackError if they cannot be made or read."""
+    users = prepare_credentials(environ, machine)
     try:
         return {"users_file": users, "machines": list(credentials.machines(users.parent)),
                 "zid": credentials.router_id(users.parent)}
@@ -288,8 +293,10 @@ class Stack:
         # ``join``: (endpoint, join file): this machine's router joins another stack's, whose
         # dialog then uses these workers (ids prefixed with the machine's name) and cells.
         self.join = None if join is None else (join[0], str(Path(join[1]).resolve()))
+        self.machine: str | None = None  # the name this machine joined another stack as
         if join is not None:
-            _, worker_prefix = join_settings(*join, environ)
+            _, self.machine = join_settings(*join, environ)
+            worker_prefix = self.machine
             others = sorted(set(services) - set(JOINABLE))
             if others:
                 raise StackError(f"a machine that joins runs only {', '.join(JOINABLE)}, not "
@@ -302,10 +309,12 @@ class Stack:
                              f"start (--services)")
         self.workers = {name: worker_ids(workers.get(name, 1), worker_prefix)
                         for name in services if name in WORKERS}
-        if not 1 <= cells <= credentials.MAX_CELLS:
-            raise StackError(f"a stack has 1 to {credentials.MAX_CELLS} cells, not {cells}")
-        # cells c1 ... cN: a robot and a perception process each (c1's named plainly)
-        self.cells = list(credentials.CELLS[:cells])
+        # cells c1 ... cN (a joined machine's b-c1 ... b-cN): a robot and a perception process
+        # each (c1's named plainly)
+        try:
+            self.cells = credentials.cell_ids(cells, self.machine)
+        except ValueError as exc:
+            raise StackError(str(exc)) from None
         self.listen = [listen] if isinstance(listen, str) else list(listen)
         if not self.listen:
             raise StackError("the router needs an endpoint to listen on")
@@ -351,7 +360,7 @@ class Stack:
         for endpoint in self.listen:
             if port_open(endpoint):
                 raise StackError(f"{endpoint} is already in use by another program")
-        prepare_credentials(self.environ)
+        prepare_credentials(self.environ, self.machine)
         self.logs.mkdir(parents=True, exist_ok=True)
         router = [sys.executable, "-m", "services.cli", "router"]
         for endpoint in self.listen:

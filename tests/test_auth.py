@@ -460,3 +460,25 @@ def test_a_cell_may_publish_only_its_own_keys(secure):
     assert access.allowed("robot-c2", "answer", keys.at(keys.EXECUTE, "c2"))
     assert not access.allowed("robot-c2", "answer", keys.at(keys.EXECUTE, "c1"))
     assert not access.allowed("robot", "publish", c2_status)
+
+
+def test_a_joined_machine_publishes_its_own_cells_keys_and_no_other_cells(tmp_path):
+    """On the first machine's router the user a machine was issued (``b``) may publish its own
+    cells' status (``b-c1``) and not the first machine's cell c1's, nor another machine's."""
+    directory = tmp_path / "auth"
+    issued = credentials.issue("b", directory)
+    made = credentials.ensure(directory)
+    endpoint = free_endpoint()
+    config = router_config([endpoint], {}, users_file=credentials.users_path(directory),
+                           machines=["b"])
+    own = keys.at(keys.STATUS, "b-c1")
+    with zenoh.open(config), \
+            BusClient(client_config([endpoint], {}, credential=made["dialog"])) as dialog, \
+            BusClient(client_config([endpoint], {}, credential=issued.credential)) as machine:
+        inbox = Inbox(dialog, keys.STATUS)
+        _wait_matched(machine, own)
+        for other in ("c1", "c2", "bb-c1", "a-c1"):
+            machine.session.put(keys.at(keys.STATUS, other), _encode(keys.STATUS, FAKE_STATUS))
+        mine = _encode(keys.STATUS, msgspec.structs.replace(FAKE_STATUS, state="running"))
+        machine.session.put(own, mine)
+        assert inbox.until(own, mine) == []  # the others' dropped, on the same link before it

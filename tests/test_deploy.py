@@ -1,8 +1,9 @@
-"""docs/deploy.md's two machines, on loopback: machine A's stack (the dialog, grounder,
-perception and robot) and machine B's (a synth worker) in homes of their own, B's router joined
-to A's over TLS with the file A issued, each command as the page gives it (its host and ports
-made this machine's). The person's session on A is planned by B's synth, the only one there is,
-and completes. Then what the page promises for files and endpoints that are wrong."""
+"""docs/deploy.md's two machines, on loopback: machine A's stack (the dialog and grounder) and
+machine B's (a synth worker and a cell: a robot with its perception) in homes of their own, B's
+router joined to A's over TLS with the file A issued, each command as the page gives it (its host
+and ports made this machine's). The person's client talks to A; its session leases B's cell, the
+only one there is, is planned by B's synth, the only one there is, and completes. Then what the
+page promises for files and endpoints that are wrong, and what A's router lets B do."""
 
 from __future__ import annotations
 
@@ -87,23 +88,30 @@ def test_the_two_machine_steps_of_deploy_md_on_loopback(tmp_path):
         joined = _run(line, cwd=b_dir, env=env_b, ports=ports)
         assert joined.returncode == 0, joined.stderr
         assert "synth-b-w1 is alive" in joined.stderr
+        assert "robot-b-c1 is alive" in joined.stderr  # B's cell, named by its credential
         status_line, session_line = back_on_a
         env_a[CONNECT_ENV] = f"tcp/127.0.0.1:{ports['a']}"
         status = _run(status_line, cwd=a_dir, env=env_a, ports=ports)
         assert status.returncode == 0, status.stderr
-        # B's synth is the only one A's dialog has: whatever plans this session runs on B
-        assert json.loads(status.stdout)["workers"] == {"grounder": ["b-w1", "w1"],
-                                                        "synth": ["b-w1"]}
+        # B's synth and B's cell are the only ones A's dialog has: whatever plans this
+        # session runs on B, and it runs on B's robot
+        seen = json.loads(status.stdout)
+        assert seen["workers"] == {"grounder": ["w1"], "synth": ["b-w1"]}
+        assert [(c["cell"], c["state"]) for c in seen["cells"]] == [("b-c1", "free")]
         session = _run(session_line, cwd=a_dir, env=env_a, ports=ports)
         assert session.returncode == 0, session.stderr
         result = json.loads(session.stdout)
         assert result["verdict"] == "realizable" and result["task_complete"] is True
+        assert result["cell"] == "b-c1" and result["scene"] == "sorting-01"
         assert result["prompts"]  # it asked, was answered, and planned again on B
-        # B going away takes its worker off A's list at once
+        # B going away takes its worker off A's list at once, and its cell is lost
         assert specrepair("down", env=env_b).returncode == 0
-        wait_for(lambda: json.loads(_run(status_line, cwd=a_dir, env=env_a, ports=ports)
-                                    .stdout)["workers"].get("synth") is None,
-                 timeout=30, what="B's worker to leave A's status")
+
+        def b_gone() -> bool:
+            seen = json.loads(_run(status_line, cwd=a_dir, env=env_a, ports=ports).stdout)
+            return seen["workers"].get("synth") is None and \
+                [(c["cell"], c["state"]) for c in seen["cells"]] == [("b-c1", "lost")]
+        wait_for(b_gone, timeout=30, what="B's worker to leave A's status, its cell lost")
     finally:
         specrepair("down", env=env_b)
         specrepair("down", env=env_a)
@@ -133,11 +141,8 @@ def test_joining_is_refused_in_one_line_for_a_bad_file_an_endpoint_in_plain_text
     dialog = specrepair("up", "--join", "tcp/127.0.0.1:7447", "--credential",
                         str(tmp_path / "good.json"), "--services", "dialog", env=env)
     assert dialog.returncode == 1 and "a machine that joins runs only" in dialog.stderr
-    # its robot would be cell c1, the joined machine's own: not until cells there have ids
-    robot = specrepair("up", "--join", "tcp/127.0.0.1:7447", "--credential",
-                       str(tmp_path / "good.json"), "--services", "synth,robot", env=env)
-    assert robot.returncode == 1 and robot.stderr.strip().endswith(
-        "a machine that joins runs only grounder, synth, not robot"), robot.stderr
+    assert dialog.stderr.strip().endswith(
+        "a machine that joins runs only grounder, synth, robot, perception, not dialog")
     for name in ("cli", "B", "-x"):
         bad = specrepair("credentials", f"--issue={name}", "--to", str(tmp_path / "x.json"),
                          env=env)
@@ -149,7 +154,7 @@ def test_joining_is_refused_in_one_line_for_a_bad_file_an_endpoint_in_plain_text
     assert users.splitlines()[-1].startswith("b:")  # the router knows b from its next start
 
 
-def test_a_machine_may_do_what_its_workers_may_and_its_router_trusts_one_upstream(
+def test_a_machine_may_do_what_its_workers_and_its_own_cells_may_and_trusts_one_upstream(
         tmp_path):
     from common import access, credentials, keys
     from common.config import Join, router_document
@@ -159,9 +164,16 @@ def test_a_machine_may_do_what_its_workers_may_and_its_router_trusts_one_upstrea
     assert keys.SESSION_SAY not in machine.get(("ingress", "put"), set())
     assert keys.UTTERANCE not in machine.get(("ingress", "put"), set())
     assert keys.SESSION_SAY not in machine.get(("egress", "put"), set())  # hears nobody
-    # no cell's: it could not speak as the first machine's robot c1 (nor its perception)
-    assert not [key for rule in machine.values() for key in rule
-                if "/robot/" in key or "/perception/" in key]
+    # its own cells' (b-c1 ... b-c8) and no other's: it could not speak as the first machine's
+    # robot c1 (nor its perception), nor as another machine's cells
+    cells = {keys.instance_of(key) for rule in machine.values() for key in rule
+             if key.split("/")[1] in ("robot", "perception")}
+    cells |= {key.rsplit("/", 1)[1] for key in machine["ingress", "liveliness_token"]
+              if "/robot/" in key or "/perception/" in key}
+    assert cells == {f"b-c{n}" for n in range(1, 9)}
+    assert keys.at(keys.STATUS, "b-c2") in machine["ingress", "put"]
+    assert keys.at(keys.EXECUTE, "b-c1") in machine["ingress", "declare_queryable"]
+    assert keys.at(keys.STATUS, "c1") not in machine["ingress", "put"]
     join_file = credentials.issue("b", tmp_path / "a")
     assert credentials.machines(tmp_path / "a")["b"].password == join_file.password
     assert credentials.issue("b", tmp_path / "a").password == join_file.password  # kept

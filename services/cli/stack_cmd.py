@@ -46,7 +46,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     _add_join_arguments(up)
     up.add_argument("--services", default=None,
                     help="comma-separated services to start (default: all five; with --join: "
-                         "grounder,synth)")
+                         "grounder,synth, and robot,perception for cells of this machine's)")
     up.add_argument("--web", default=DEFAULT_WEB, metavar="HOST:PORT",
                     help=f"where the web page is served (default {DEFAULT_WEB}; loopback only; "
                          f"not started when the address is in use)")
@@ -57,7 +57,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                          "over the live ones)")
     up.add_argument("--cells", type=_cells, default=1, metavar="N",
                     help=f"simulated cells (a robot with its perception each) to start: 1 to "
-                         f"{credentials.MAX_CELLS} (default 1)")
+                         f"{credentials.MAX_CELLS} (default 1): c1 ..., or with --join NAME-c1 "
+                         f"... (NAME the machine's credential's)")
     up.add_argument("--timeout", type=float, default=60.0,
                     help="seconds to wait for everything to come alive (default 60)")
     up.add_argument("--background", action="store_true", help=argparse.SUPPRESS)  # --detach's
@@ -159,14 +160,14 @@ def _listening(args: argparse.Namespace):
 def run_router(args: argparse.Namespace) -> int:
     listen, tls = _listening(args)
     joining = _joining(args)
-    join = None
+    join = machine = None
     if joining is not None:
         try:
-            join, _ = stack.join_settings(*joining)
+            join, machine = stack.join_settings(*joining)
         except stack.StackError as exc:
             raise CommandError(str(exc)) from None
     try:
-        settings = stack.router_settings()
+        settings = stack.router_settings(machine=machine)
     except stack.StackError as exc:
         raise CommandError(str(exc), status=1) from None
     users = settings["users_file"]

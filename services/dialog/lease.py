@@ -22,6 +22,7 @@ must load its scene again.
 
 from __future__ import annotations
 
+import re
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -213,10 +214,17 @@ class Lease:
         return Granted(holder, fresh, cell)
 
 
+_CELL_ID = re.compile(r"^(?:(.+)-)?c([0-9]+)$")
+
+
 def cell_order(cell: str) -> tuple:
-    """c2 before c10."""
-    digits = "".join(ch for ch in cell if ch.isdigit())
-    return (cell.rstrip("0123456789"), int(digits) if digits else -1, cell)
+    """The first machine's cells first, c2 before c10, then a joined machine's (``b-c1``),
+    machine by machine; any other id last."""
+    found = _CELL_ID.match(cell)
+    if found is None:
+        return (2, cell, 0, cell)
+    machine = found.group(1) or ""
+    return (1 if machine else 0, machine, int(found.group(2)), cell)
 
 
 _ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth",

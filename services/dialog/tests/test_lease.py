@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from services.dialog.lease import (Expired, Granted, InLine, Lease, LeaseLimits, Lost, Warned,
+from services.dialog.lease import (cell_order, Expired, Granted, InLine, Lease, LeaseLimits, Lost, Warned,
                                    place_words)
 from services.dialog.prompts import in_line, let_go
 
@@ -128,3 +128,14 @@ def test_a_lost_cell_tells_its_holder_only_and_is_not_leased_until_it_is_back():
     assert lease.lose_cell("c2", 2.5) == []
     assert lease.add_cell("c2", 3.0) == [Granted("b", True, "c2")]
     assert "c2" not in lease.lost
+
+
+def test_the_first_machine_s_cells_are_leased_first_then_a_joined_machine_s():
+    """c2 before c10; a joined machine's cells (named by its credential: b-c1, b2-c1) after
+    the first machine's, machine by machine (b2-c1's digits are not read as cell 21)."""
+    lease = Lease()
+    for cell in ("b2-c1", "b-c2", "c10", "b-c1", "c2"):
+        lease.add_cell(cell, 0.0)
+    assert [lease.ask(f"h{n}", 0.0)[0].cell for n in range(5)] == [
+        "c2", "c10", "b-c1", "b-c2", "b2-c1"]
+    assert sorted(["x", "b-c1", "c1"], key=cell_order) == ["c1", "b-c1", "x"]
