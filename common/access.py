@@ -61,6 +61,7 @@ ASKERS: dict[str, tuple[str, ...]] = {
     keys.WORKER_SYNTHESIZE: ("dialog",),   # queries over the live ones)
     keys.WORLD: ("dialog",),
     keys.EXECUTE: ("dialog",),
+    keys.STOP: ("dialog",),     # only the dialog stops a run, for the session whose run it is
     keys.SCENE: ("dialog", "perception"),
     keys.RECORDING: ("cli", "web"),
     keys.CELLS: ("cli",),

@@ -237,6 +237,11 @@ class DialogClient:
                     "or pass --local)")
             time.sleep(0.02)
 
+    def stop(self) -> None:
+        """Ask the dialog to stop this session's run in progress (``Utterance.stop``; not kept
+        to be sent again as the last words are)."""
+        self._send(Utterance(session_id=self.session_id, token=self.token, stop=True))
+
     def utter(self, text: str | None = None, *, audio_wav: bytes | None = None,
               **options: Any) -> None:
         self._last = Utterance(session_id=self.session_id, text=text, audio_wav=audio_wav,
@@ -272,10 +277,19 @@ class Session:
         # that starts the session (its first instruction: a "yes" before it does not).
         self.options = dict(options or {})
         self.result: SessionResult | None = None
+        # The cell (robot and camera) the session holds, as the dialog last said (None: none
+        # yet): its live view is ``robot/<cell>/v2/view``.
+        self.cell: str | None = None
 
     @property
     def id(self) -> str:
         return self.link.session_id
+
+    def stop(self) -> None:
+        """Stop the session's run while the arm moves: the robot leaves it where it is and the
+        session ends ``Finished`` with ``result.stopped`` ("Stopped. ..."); with no run going
+        the robot says "Nothing is running." and the session goes on as it was."""
+        self.link.stop()
 
     def answer(self, text: str | None = None, *, audio_wav: bytes | None = None) -> None:
         """The user's words: the answer to a question, or (when the robot waits for one) an
@@ -289,7 +303,7 @@ class Session:
             say = self.link.next_say(timeout=max(0.0, timeout))
         except queue.Empty:
             raise NoAnswer(f"the robot said nothing for {timeout:g} s") from None
-        return self._seen(event_of(say))
+        return self._seen(say)
 
     def events(self, within: float = DEFAULT_WAIT_S) -> Iterator[Event]:
         """Every event until ``Finished`` (the last one yielded); NoAnswer when the session
@@ -320,7 +334,7 @@ class Session:
                     raise NoAnswer(f"the session did not end within {within:g} s") from None
                 if say is _LOST:
                     raise await loop.run_in_executor(None, self.link.lost)
-                event = self._seen(event_of(say))
+                event = self._seen(say)
                 yield event
                 if isinstance(event, Finished):
                     return
@@ -336,7 +350,9 @@ class Session:
                 self.answer(answer(event))
         return self.result
 
-    def _seen(self, event: Event) -> Event:
+    def _seen(self, say: Say) -> Event:
+        event = event_of(say)
+        self.cell = say.cell or self.cell
         if isinstance(event, Finished):
             self.result = event.result
         return event
@@ -383,6 +399,7 @@ class Conversation:
         self.sender = sender
         self.execute, self.record, self.ask_again, self.prefix = execute, record, ask_again, prefix
         self.sessions = 0
+        self.latest: Session | None = None  # the session opened last (``stop``)
         # The robot is this conversation's from its first session until ``end`` (or it does
         # nothing for the dialog's idle time): the id says which sessions are one conversation.
         self.id = new_session_id("conv")
@@ -440,7 +457,15 @@ class Conversation:
         except DialogUnavailable:
             link.close()
             raise
-        return Session(link, self._options())
+        self.latest = Session(link, self._options())
+        return self.latest
+
+    def stop(self) -> None:
+        """Stop the run of the conversation's latest session while the arm moves
+        (``Session.stop``); the next instruction goes on from the world as the run left it.
+        Nothing begun: nothing sent."""
+        if self.latest is not None:
+            self.latest.stop()
 
     def _options(self) -> dict[str, Any]:
         """The first utterance's options: the first session loads the scene; a later one
@@ -485,7 +510,7 @@ class Outcome:
 def outcome(result: SessionResult, *, execute: bool = True) -> Outcome:
     """0 when the task was done (without execution: when a plan was found); 2 when the robot
     could not understand or accept the instruction (not understood, called off, impossible as
-    stated); 1 when the system failed (a service lost or out of time, a run that did not
+    stated) or the person stopped the run; 1 when the system failed (a service lost or out of time, a run that did not
     finish the task, a session the dialog could not store: "not saved: ...")."""
     ended = _outcome(result, execute=execute)
     if result.not_saved:
@@ -506,6 +531,8 @@ def _outcome(result: SessionResult, *, execute: bool) -> Outcome:
                           f"({asked.answer!r}); nothing was done")
     if result.verdict is None:
         return Outcome(1, f"the session failed: {last}")
+    if result.stopped:
+        return Outcome(2, "stopped by the person during the run; the task was not completed")
     if result.verdict != "realizable":
         return Outcome(2, f"the instruction cannot be carried out as it stands "
                           f"({result.verdict}): {last}")
@@ -532,4 +559,5 @@ def result_document(result: SessionResult) -> dict:
         "problems": list(result.problems),
         "clarifications": msgspec.to_builtins(result.clarifications),
         "not_saved": result.not_saved,
+        "stopped": result.stopped,
     }

@@ -163,6 +163,7 @@ STATUS = instance_key("robot", ANY, "status")
 SCENE = instance_key("robot", ANY, "scene")
 RECORDING = instance_key("robot", ANY, "recording")
 VIEW = instance_key("robot", ANY, "view")
+STOP = instance_key("robot", ANY, "stop")
 
 
 class Contract(msgspec.Struct, frozen=True, kw_only=True):
@@ -212,6 +213,7 @@ CONTRACTS: dict[str, Contract] = {c.key: c for c in (
     # The files of a recorded run, listed or read in chunks; msgpack, for the bytes.
     Contract(key=RECORDING, kind="query", owner="robot", request=m.RecordingRequest,
              reply=m.RecordingReply, encoding="msgpack"),
+    Contract(key=STOP, kind="query", owner="robot", request=m.StopRequest, reply=m.StopReply),
     # A recorded run's frames as JPEGs while it runs, published only while somebody listens.
     Contract(key=VIEW, kind="pubsub", owner="robot", publish=m.ViewFrame, encoding="msgpack",
              lossy=True),

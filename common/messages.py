@@ -81,6 +81,10 @@ class Utterance(msgspec.Struct, frozen=True, kw_only=True):
     conversation: SessionId | None = None
     # Without text: the conversation is over; the robot goes to the next one in line.
     ends: bool = False
+    # Without text: stop this session's run in progress (the arm stays where it is); the
+    # session ends as stopped and the conversation goes on from the world as the run left it.
+    # With no run going the robot says "Nothing is running." and nothing changes.
+    stop: bool = False
 
 
 class PromptRecord(msgspec.Struct, frozen=True, kw_only=True):
@@ -140,6 +144,8 @@ class SessionResult(msgspec.Struct, frozen=True, kw_only=True):
     scene: Annotated[str, Meta(max_length=256)] | None = None
     # The cell (robot and perception) the session ran in; None when it used none.
     cell: Annotated[str, Meta(pattern=r"^[a-z0-9][a-z0-9-]{0,31}$")] | None = None
+    # The person stopped the run (``Utterance.stop``): executed, the task not complete.
+    stopped: bool = False
 
 
 class Say(msgspec.Struct, frozen=True, kw_only=True):
@@ -167,6 +173,9 @@ class Say(msgspec.Struct, frozen=True, kw_only=True):
     # Set on an ``info`` while the session waits for the robot, held by another: its place in
     # line, 2 for second (the one served now is first); said again when it changes.
     place: Annotated[int, Meta(ge=2)] | None = None
+    # The cell the session holds when this was said (None: none yet, or none needed): a front
+    # end watches only that cell's live view (``robot/<cell>/v2/view``).
+    cell: Annotated[str, Meta(pattern=r"^[a-z0-9][a-z0-9-]{0,31}$")] | None = None
 
 
 class CellsRequest(msgspec.Struct, frozen=True, kw_only=True):
@@ -393,13 +402,30 @@ class RobotStatus(msgspec.Struct, frozen=True, kw_only=True):
 
     run_id: RunId
     # ``stale_plan``: the run did not start, the world is not the one its plan starts from.
-    state: Literal["running", "done", "failed", "violated", "timeout", "stale_plan"]
+    # ``stopped``: the person stopped it (``StopRequest``); the arm was left where it was.
+    state: Literal["running", "done", "failed", "violated", "timeout", "stale_plan", "stopped"]
     sim_time: Seconds
     controller_state: Annotated[int, Meta(ge=-1)] = -1
     actions_on: list[Name] = []
     goals_met: Annotated[int, Meta(ge=0)] = 0
     message: ShortText = ""
     final_world: Scene | None = None
+
+
+class StopRequest(msgspec.Struct, frozen=True, kw_only=True):
+    """End run ``run_id`` at the simulation's next tick, the arm left where it is (only the
+    dialog asks, for the session whose run it is)."""
+
+    run_id: RunId
+
+
+class StopReply(msgspec.Struct, frozen=True, kw_only=True):
+    """Whether the run will stop (its last RobotStatus is then ``stopped``); if not, why
+    (no run going, or another run than the one named: a stale stop)."""
+
+    accepted: bool
+    run_id: RunId
+    reason: ShortText = ""
 
 
 MAX_VIEW_JPEG_BYTES = 1_000_000

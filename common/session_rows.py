@@ -4,7 +4,7 @@
 A row: ``session_id``, ``scene``, ``instruction``, ``questions`` and ``answers`` (every question
 the robot asked, which-questions first, in order, and the answer each got), ``n_questions``,
 ``verdict``, ``executed``, ``task_complete``, ``outcome`` (``done``, ``not understood``,
-``called off``, ``impossible``, ``failed``, ``in progress``), ``status`` (the exit status the
+``called off``, ``stopped``, ``impossible``, ``failed``, ``in progress``), ``status`` (the exit status the
 session ended with, as every command gives it; empty while it has not ended), ``started_at``
 and ``ended_at`` (UTC, ISO 8601), ``seconds``, ``run_id``. In CSV the lists are JSON arrays,
 and a text cell that a spreadsheet would take for a formula (``=``, ``+``, ``-``, ``@`` first)
@@ -48,6 +48,8 @@ def _outcome(result: SessionResult | None) -> tuple[str, int | None]:
         word = "not understood"
     elif result.cancelled:
         word = "called off"
+    elif result.stopped:
+        word = "stopped"
     elif ended.status == 0:
         word = "done"
     elif ended.status == 2:

@@ -120,6 +120,8 @@ EXAMPLES: dict[type, object] = {
                   m.CaptionLine(speaker="robot", text="Will the blue cube remain within reach?"),
                   m.CaptionLine(speaker="user", text="yes")]),
     m.ExecuteReply: m.ExecuteReply(accepted=True, run_id="run-1"),
+    m.StopRequest: m.StopRequest(run_id="run-1"),
+    m.StopReply: m.StopReply(accepted=False, run_id="run-1", reason="run 'run-1' is over"),
     m.RobotStatus: m.RobotStatus(run_id="run-1", state="running", sim_time=2.0, controller_state=1,
                                  actions_on=["pickup_right"]),
     m.SceneRequest: m.SceneRequest(op="load", name="sorting-02"),

@@ -344,3 +344,71 @@ def test_every_scene_carries_out_an_instruction_after_yes(stack, case, attempt):
     assert len(questions) == len(set(questions))
     assert not any("remain within reach and remain within reach" in q for q in questions)
 
+
+
+def _until_the_arm_picks(session, picking, within: float = 600) -> None:
+    """Answer yes until the robot starts the run, then wait for its first pickup to begin."""
+    from common.conversation import Question, Said
+
+    for event in session.events(within):
+        if isinstance(event, Question):
+            session.answer("yes")
+        elif isinstance(event, Said) and event.text.startswith("Okay, I'll"):
+            break
+    else:
+        pytest.fail(f"the session ended before its run: {session.result.transcript}")
+    assert picking.wait(300), "the robot never began its pickup"
+    picking.clear()
+
+
+def test_the_person_stops_a_run_and_the_conversation_goes_on_from_the_world_it_left(stack):
+    """``Conversation.stop()`` while the arm moves: the robot ends that run at its next tick
+    ("stopped"), the session ends "Stopped." (never "Done") as stopped; another stop, with no
+    run going, is answered "Nothing is running."; a stop with another token and one straight to
+    the robot with the command line's credential stop nothing; the next instruction runs from
+    the world as the stop left it (the scene not loaded again) and is done."""
+    import threading
+
+    from common.conversation import Said, outcome, new_session_token
+    from common.messages import StopRequest
+
+    statuses, epochs, picking = [], [], threading.Event()
+
+    def on_status(status) -> None:
+        statuses.append(status)
+        if status.state == "running" and status.message.startswith("pickup"):
+            picking.set()
+
+    with stack_client(stack["endpoint"], stack["home"], "cli") as client, \
+            client.subscribe(keys.STATUS, on_status), \
+            client.subscribe(keys.WORLD, lambda world: epochs.append(world.scene_epoch)), \
+            Conversation(client, scene="sorting-02") as talk:
+        first = talk.instruct("Put the red cube in the left bin")
+        _until_the_arm_picks(first, picking)
+        talk.stop()
+        events = list(first.events(300))
+        stopped = first.result
+        assert events[-1].text.startswith("Stopped.") and "Done" not in events[-1].text
+        assert stopped.stopped and stopped.executed and not stopped.task_complete
+        assert outcome(stopped).status == 2
+        assert stopped.final_world.get("cube_red_1").in_ is None   # it never got there
+        ended = [s for s in statuses if s.run_id == stopped.run_id and s.state != "running"]
+        assert [(s.state, s.message) for s in ended] == [("stopped", "stopped by the person")]
+        talk.stop()   # nothing runs now
+        said = first.next_event(60)
+        assert isinstance(said, Said) and said.text == "Nothing is running."
+        left_in = epochs[-1]
+        seen_from = len(epochs)
+
+        second = talk.instruct("Put the red cube in the left bin")
+        _until_the_arm_picks(second, picking)
+        stranger = client.publisher(keys.UTTERANCE)
+        stranger(Utterance(session_id=second.id, token=new_session_token(), stop=True))
+        with pytest.raises(NoReply):  # only the dialog may ask a robot to stop (the ACL)
+            client.request(keys.at(keys.STOP, stopped.cell), StopRequest(
+                run_id=f"{second.id}-1"), timeout=3)
+        done = second.run(lambda q: "yes", within=600)
+    assert done.task_complete and not done.stopped, done.transcript
+    assert done.final_world.get("cube_red_1").in_ == "bin_left"
+    assert set(epochs[seen_from:]) == {left_in}, "the scene was loaded again"
+    assert not any(s.state == "stopped" for s in statuses if s.run_id == done.run_id)

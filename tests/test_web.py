@@ -104,6 +104,8 @@ def test_a_websocket_without_the_cookie_or_with_another_browsers_is_refused(web,
     (json.dumps({"type": "instruct", "scene": "sorting-02", "text": "go", "execute": "yes"}),
      "'execute'"),
     (json.dumps({"type": "answer", "text": INJECTIONS[0]}), "asks nothing now"),
+    (json.dumps({"type": "stop"}), "Nothing is running."),
+    (json.dumps({"type": "stop", "run": "web-x-1"}), "nothing but its 'type'"),
     ("x" * 5000, "larger than"),
 ])
 def test_a_bad_message_is_answered_with_one_line_and_the_connection_kept(web, message, reason):
@@ -166,14 +168,40 @@ def _frame(run_id: str, seq: int = 0):
                      action="Now: watching the table", step=seq)
 
 
+class _Subscriptions:
+    """A stand-in for ``BusClient.subscribe``: which keys are subscribed now."""
+
+    def __init__(self):
+        self.declared: list[str] = []
+        self.now: dict[str, object] = {}
+
+    def __call__(self, key, callback):
+        subscriptions = self
+
+        class Subscriber:
+            def undeclare(self):
+                subscriptions.now.pop(key)
+        self.declared.append(key)
+        self.now[key] = callback
+        return Subscriber()
+
+
 def test_a_live_frame_goes_only_to_the_tab_whose_session_ran_it_and_the_oldest_is_dropped():
     import asyncio
 
     from services.web.live import QUEUED_FRAMES, Viewers, frame_message
 
     async def scenario():
-        viewers = Viewers(asyncio.get_running_loop())
+        bus = _Subscriptions()
+        viewers = Viewers(asyncio.get_running_loop(), bus)
         mine, other = viewers.watch("web-mine"), viewers.watch("web-mine-2")
+        assert bus.now == {}   # nothing is subscribed before the session holds a cell
+        viewers.follow("web-mine", "c2")
+        viewers.follow("web-mine", "c2")   # (once)
+        viewers.follow("web-mine-2", "c1")
+        viewers.follow("web-stranger", "c1")  # not watched: nothing
+        assert bus.declared == [keys.at(keys.VIEW, "c2"), keys.at(keys.VIEW, "c1")]
+        assert viewers.cell_of("web-mine") == "c2" and viewers.cell_of("web-stranger") is None
         for frame in [_frame("web-mine-1"), _frame("web-mine-2-1", 7), _frame("web-mine-x"),
                       _frame("web-stranger-1"), _frame("web-mine")]:
             viewers.on_frame(frame)  # as a Zenoh thread would
@@ -185,7 +213,11 @@ def test_a_live_frame_goes_only_to_the_tab_whose_session_ran_it_and_the_oldest_i
         await asyncio.sleep(0.05)
         kept = [mine.get_nowait().seq for _ in range(mine.qsize())]
         assert kept == list(range(3, QUEUED_FRAMES + 3)) and viewers.dropped == 3
+        viewers.follow("web-mine-2", "c3")   # its conversation holds another cell now
+        assert set(bus.now) == {keys.at(keys.VIEW, "c2"), keys.at(keys.VIEW, "c3")}
         viewers.forget("web-mine")
+        viewers.forget("web-mine-2")
+        assert bus.now == {}   # no cell's view is subscribed once nobody watches
         viewers.on_frame(_frame("web-mine-1"))
         await asyncio.sleep(0.05)
         assert mine.empty()

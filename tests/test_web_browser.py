@@ -186,6 +186,22 @@ def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
     assert page.evaluate("document.documentElement.scrollWidth") <= PHONE["width"]
     assert all(b.bounding_box()["width"] <= PHONE["width"]
                for b in log.locator("li").all()), "a line wider than the phone"
+    # Stop while the arm moves, by keyboard (Esc; the button says so): the robot stops, the
+    # page says "Stopped." and never "Done", and the Stop button goes.
+    words.fill("put the blue cube in the right bin")
+    words.press("Enter")
+    stop = page.get_by_role("button", name="Stop the robot")
+    deadline = time.monotonic() + 120
+    while not stop.is_visible():  # yes to each question, until the arm moves
+        assert time.monotonic() < deadline, log.all_text_contents()
+        if yes.is_visible():
+            yes.press("Enter")
+        time.sleep(0.1)
+    done_lines = log.locator("li.done").count()
+    page.keyboard.press("Escape")
+    expect(log.locator("li.stopped")).to_contain_text("Stopped.", timeout=60_000)
+    expect(stop).to_be_hidden()
+    assert log.locator("li.done").count() == done_lines, "a stopped run said Done"
     # A scene file of one's own, its name hostile: offered and chosen, its name shown as text.
     import json as json_module
 

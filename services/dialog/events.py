@@ -1,7 +1,8 @@
 """What the dialog's adapter (``service.py``) handles on its one worker thread, as types: what
 came from the bus (an utterance, what the recognizer heard in one, a robot status, a service's
 token coming or going, an utterance too long to take) and what its own requests and timers
-brought back (a reply, an error reply, no reply, a retry due, a run's watch expired)."""
+brought back (a reply, an error reply, no reply, a retry due, a run's watch expired, a stop
+the robot refused)."""
 
 from __future__ import annotations
 
@@ -82,6 +83,15 @@ class WatchExpired:
 
 
 @dataclass(frozen=True)
+class StopRefused:
+    """The robot did not stop the session's run (``stopping.py``): why."""
+
+    session_id: str
+    run_id: str
+    why: str
+
+
+@dataclass(frozen=True)
 class Sweep:
     """Time to let go of the sessions that have heard nothing for long (``admission``)."""
 
@@ -92,4 +102,4 @@ class LeaseDue:
 
 
 Event = (UtteranceIn | Heard | TooLong | StatusIn | Presence | RetryDue | Replied | Failed
-         | NoReply | WatchExpired | Sweep | LeaseDue)
+         | NoReply | WatchExpired | StopRefused | Sweep | LeaseDue)

@@ -76,7 +76,7 @@ State = Literal["new", "loading_scene", "perceiving", "grounding", "confirming",
                 "synthesizing", "asking", "starting_execution", "executing", "checking", "done"]
 
 MAX_HYPOTHESES = 10  # of a spoken instruction, grounded in turn
-TERMINAL = ("done", "failed", "violated", "timeout", "stale_plan")
+TERMINAL = ("done", "failed", "violated", "timeout", "stale_plan", "stopped")
 
 
 # --- the session -----------------------------------------------------------------------------
@@ -512,7 +512,7 @@ class Session:
             actions += self._info(prompts.TAKEN_AS_NO)
             answer = "no"
         self.questions.question = None
-        self.questions.prompts[-1] = replace_prompt(self.questions.prompts[-1], answer)
+        self.questions.prompts[-1] = msgspec.structs.replace(self.questions.prompts[-1], answer=answer)
         actions.append(self._assumption_record(candidate, asked, answer))
         if answer == "yes":
             self.plan.accepted.append(candidate)
@@ -561,6 +561,8 @@ class Session:
         if status.state == "done":  # complete only if perception's world shows it (done_check)
             self.execution.claimed_at, self.seen.polls = status.sim_time, 0
             return self._set_state("checking") + self._world_call()
+        if status.state == "stopped":  # by the person (``stopping.py``): the world as it is
+            return self._finish(prompts.stopped(self.execution.final_world), stopped=True)
         if status.state == "stale_plan" and self.execution.runs <= self.limits.max_replans:
             self.plan.replanning = True  # ground again (same choices) in the world seen now
             return (self._info(prompts.replanning())
@@ -583,9 +585,9 @@ class Session:
         self.plan.instruction = ""
         return self._set_state("new") + self._info(prompts.not_understood(problems))
 
-    def _finish(self, text: str, *, kind: SayKind = "done",
-                cancelled: bool = False) -> list[Action]:
-        """End the session: the last sentence, then ``done`` with the whole result."""
+    def _finish(self, text: str, *, kind: SayKind = "done", **ended: bool) -> list[Action]:
+        """End the session: the last sentence, then ``done`` with the whole result (``ended``:
+        ``cancelled`` or ``stopped`` True, how it ended)."""
         actions: list[Action] = []
         if kind != "done":
             actions += self._say(kind, text)
@@ -596,7 +598,7 @@ class Session:
             verdict=self.plan.verdict, spec=self.final_spec_text(), executed=self.execution.executed,
             task_complete=self.execution.task_complete, final_world=self.execution.final_world,
             controller=self.plan.controller, problems=list(self.plan.problems), run_id=self.execution.run_id,
-            clarifications=list(self.questions.clarifications[:64]), cancelled=cancelled, scene=self.options.scene_name)
+            clarifications=list(self.questions.clarifications[:64]), scene=self.options.scene_name, **ended)
         self.pending = None
         return (actions + self._set_state("done") + [Record("result", {"result": self.result})]
                 + [Speak("done", text, result=self.result)])
@@ -676,9 +678,6 @@ class Session:
         spec = self.plan.final_spec()
         return write_structuredslugs(spec) if spec is not None else ""
 
-
-def replace_prompt(prompt: PromptRecord, answer: str) -> PromptRecord:
-    return msgspec.structs.replace(prompt, answer=answer)
 
 
 # What a service's reply does, by the key of the call (the one pending: stale ones are dropped).

@@ -485,6 +485,17 @@ def finished(world: Scene | None) -> str:
     return f"{FINISHED} {where}" if where else FINISHED
 
 
+STOPPED = "Stopped. I left the arm where it was."
+NOTHING_RUNNING = "Nothing is running."
+
+
+def stopped(world: Scene | None) -> str:
+    """What the robot says when the person stopped its run (never "Done"): "Stopped. I left
+    the arm where it was. The red cube is in the left bin."."""
+    where = where_things_are(world) if world is not None else ""
+    return f"{STOPPED} {where}" if where else STOPPED
+
+
 def where_things_are(world: Scene) -> str:
     """Where the cubes that are not simply on the table ended: "The blue cube is on the green
     cube and the red cube is in the left bin."; "" when every cube is on the table."""

@@ -9,7 +9,8 @@ Interface (docs/keys.md):
   means, its ``assumption`` when it is a yes/no question);
 - requests ``specrepair/robot/<cell>/v2/scene``, ``specrepair/perception/<cell>/v2/world``,
   ``specrepair/grounder/v1/ground``, ``specrepair/synth/v1/synthesize`` and
-  ``specrepair/robot/<cell>/v2/execute``, each with a time limit, on the service's own Zenoh session;
+  ``specrepair/robot/<cell>/v2/execute`` (and ``.../stop`` when the person stops a run:
+  ``stopping.py``), each with a time limit, on the service's own Zenoh session;
 - watches the services' liveliness tokens ``specrepair/alive/*``: a session waiting for a
   service that goes away (a call to it, or the robot and the camera during a run) is told at
   once ("I lost the robot: it stopped responding.") and ends; a call to a service that is away
@@ -63,6 +64,7 @@ from services.dialog.actions import Action, Call, Limits, Record, Speak, Watch
 from services.dialog.admission import Admission, AdmissionLimits
 from services.dialog.lease import Lease, LeaseLimits
 from services.dialog.robot_line import RobotLine, lease_limits, utter
+from services.dialog.stopping import Stopping
 from services.dialog.loop import Session
 from services.dialog.ownership import may_speak, token_digest
 from services.dialog.store import SessionStore, StoreError
@@ -80,7 +82,7 @@ CALLED = ("grounder", "synth", "perception", "robot")  # the services a session 
 Request = Callable[[str, Any, float], Any]
 
 
-class Dialog(RobotLine):
+class Dialog(RobotLine, Stopping):
     """Every session of the service and the machinery that drives them; no Zenoh inside
     (``request`` and ``publish`` are given), so tests and the bench can run it directly."""
 
@@ -223,6 +225,8 @@ class Dialog(RobotLine):
                 case ev.WatchExpired(session_id, run_id):
                     self._to_session(session_id,
                                      lambda session: session.on_watch_timeout(run_id))
+                case ev.StopRefused(session_id, run_id, why):
+                    self._stop_refused(session_id, run_id, why)
                 case ev.LeaseDue():
                     self._notify(self.lease.tick(self.clock()))
                     self._later(self._lease_tick_s(), ev.LeaseDue())
@@ -299,8 +303,8 @@ class Dialog(RobotLine):
             return True, ""  # unknown: admit nobody rather than anybody
 
     def _on_utterance(self, message: Utterance, sender: str | None = None) -> None:
-        if message.ends:
-            self._end_conversation(message)
+        if message.ends or message.stop:  # (a stop: ``stopping.py``)
+            (self._stop_run if message.stop else self._end_conversation)(message)
             return
         now = self.clock()
         session = self.sessions.get(message.session_id)
@@ -546,7 +550,7 @@ class Dialog(RobotLine):
                 others = [w for w in self.workers.live(call.service) if w not in tried]
                 log.warning("the %s worker %s was lost mid-query of session %s; %s",
                             call.service, worker or "(without an id)", session_id,
-                            f"asking {_named(others[0])} instead" if others
+                            f"asking {others[0] or 'the one without an id'} instead" if others
                             else "no other worker to ask")
             finally:
                 self.workers.end(call.service, worker)
@@ -576,7 +580,7 @@ class Dialog(RobotLine):
         self._says.put(Say(session_id=session_id, kind=speak.kind, text=speak.text, seq=seq,
                            assumption=speak.assumption, result=result,
                            clarification=speak.clarification, awaiting_reply=awaiting_reply,
-                           place=place))
+                           place=place, cell=self.cell_of_session(session_id)))
 
     def _reply(self, session_id: str, kind: str, text: str) -> None:
         """Answer outside the session's loop (bad input): the user may speak again."""
@@ -597,10 +601,6 @@ class Dialog(RobotLine):
                 self.publish(say if wav is None else _with_wav(say, wav))
             except Exception:
                 log.exception("could not publish a say of %s", say.session_id)
-
-
-def _named(worker: str | None) -> str:
-    return worker or "the one without an id"
 
 
 def _with_wav(say: Say, wav: bytes) -> Say:

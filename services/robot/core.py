@@ -24,7 +24,8 @@ from pathlib import Path
 import msgspec
 
 from common.messages import ExecuteReply, ExecuteRequest, RecordingReply, RecordingRequest, \
-    RgbdFrame, RobotStatus, SceneReply, SceneRequest, ViewFrame, WorldState
+    RgbdFrame, RobotStatus, SceneReply, SceneRequest, StopReply, StopRequest, ViewFrame, \
+    WorldState
 from common.scenes import Scene, SceneError, check_layout, load_scene
 from services.robot import recording
 from services.robot.camera_hook import CameraHook
@@ -32,7 +33,7 @@ from services.robot.events import Environment
 from services.robot.executor import ExecutionRefused, Executor, SensorsUnavailable
 from services.robot.live_view import LiveView
 from services.robot.recording import RecordingError
-from services.robot.simulation import Simulation, SimulationStopped
+from services.robot.simulation import RunInterrupted, Simulation, SimulationStopped
 from services.robot.video import VIDEO_HEIGHT, VIDEO_WIDTH, RunVideo
 from services.robot.world_model import World, settle
 
@@ -117,6 +118,19 @@ class RobotCore:
 
     def request_execute(self, request: ExecuteRequest) -> ExecuteReply:
         return self._submit("execute", request)
+
+    def request_stop(self, request: StopRequest) -> StopReply:
+        """Stop the run in progress if it is ``request.run_id`` (answered here, not by the
+        simulation thread, which is inside the run): it ends at its next control tick."""
+        executor = self.executor
+        going = executor is not None and not executor.finished
+        if not going or executor.request.run_id != request.run_id:
+            now = f"run {executor.request.run_id!r} is" if going else "no run is"
+            return StopReply(accepted=False, run_id=request.run_id,
+                             reason=f"run {request.run_id!r} is not running ({now} going)")
+        executor.stop()
+        log.info("run %s: stop asked", request.run_id)
+        return StopReply(accepted=True, run_id=request.run_id)
 
     def request_recording(self, request: RecordingRequest) -> RecordingReply:
         """The files of a recorded run (answered here: it only reads finished files)."""
@@ -309,6 +323,8 @@ class RobotCore:
                 self._world_lock.wait(min(remaining, STOP_POLL))
                 if self._stop.is_set():
                     raise SimulationStopped("stopped while waiting for perception")
+                if self.executor is not None and self.executor.stop_requested.is_set():
+                    raise RunInterrupted("stopped while waiting for perception")
             state = self._latest_world
         if current(state) and state.frame_seq < needed:
             self.sensor_timeouts += 1

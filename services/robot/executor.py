@@ -24,6 +24,7 @@ initial state is entered by no move and meets nothing).
 from __future__ import annotations
 
 import logging
+import threading
 from collections.abc import Callable
 
 from common import tasks
@@ -34,7 +35,7 @@ from common.scenes import Scene, SceneError
 from common.strategy import Controller, StrategyState
 from services.robot import primitives
 from services.robot.primitives import Target, cube_centre
-from services.robot.simulation import Simulation
+from services.robot.simulation import RunInterrupted, Simulation
 from services.robot.world_model import TABLE_TOP_Z
 
 log = logging.getLogger(__name__)
@@ -47,6 +48,7 @@ START_SETTLE_S = 3.0
 # for its cube to be seen where it was put.
 TARGET_SETTLE_S = 2.0
 CONFIRM_SETTLE_S = 1.5
+STOPPED = "stopped by the person"
 
 
 class ExecutionRefused(ValueError):
@@ -227,6 +229,13 @@ class Executor:
         self.finished = False
         self.outcome: RobotStatus | None = None
         self.history: list[RobotStatus] = []
+        # Set from any thread (``stop``): the run ends at the simulation's next tick.
+        self.stop_requested = threading.Event()
+        sim.interrupted = self.stop_requested.is_set
+
+    def stop(self) -> None:
+        """End the run at the next control tick, the arm left where it is (any thread)."""
+        self.stop_requested.set()
 
     # --- helpers --------------------------------------------------------------------------
 
@@ -301,6 +310,7 @@ class Executor:
 
     def _finish(self, state: str, message: str) -> RobotStatus:
         self.finished = True
+        self.sim.interrupted = None
         self.outcome = self._status(state, message, final=True)
         return self.outcome
 
@@ -316,8 +326,13 @@ class Executor:
             return self._finish(stop.state, stop.message)
         except SensorsUnavailable as exc:
             return self._finish("failed", str(exc))
+        except RunInterrupted:
+            self.sim.halt()
+            return self._finish("stopped", STOPPED)
 
     def _step(self) -> RobotStatus:
+        if self.stop_requested.is_set():
+            raise RunInterrupted("stopped between steps")
         if self.sim.time - self.started >= self.request.time_limit_s:
             raise _Stop("timeout", f"time limit of {self.request.time_limit_s:g} s reached with "
                                    f"{len(self.goals_met)} of {self.controller.goals} goals met")

@@ -6,6 +6,8 @@ Interface
   queryable  specrepair/robot/<cell>/v2/execute   ExecuteRequest -> ExecuteReply (accepted or refused
                                            with the reason; the run goes on in the background;
                                            ``record`` writes <state dir>/recordings/<run id>/)
+  queryable  specrepair/robot/<cell>/v2/stop      StopRequest -> StopReply (the run named, if it is
+                                           the one going, ends at its next tick: "stopped")
   queryable  specrepair/robot/<cell>/v2/recording RecordingRequest -> RecordingReply (a recorded run's
                                            files, listed or read in chunks of 4 MiB)
   subscribes specrepair/perception/<cell>/v2/world  WorldState (latest only): the controller's sensors
@@ -34,7 +36,7 @@ from collections.abc import Callable
 
 from common import keys
 from common.messages import ExecuteReply, ExecuteRequest, RecordingReply, RecordingRequest, \
-    SceneReply, SceneRequest, WorldState
+    SceneReply, SceneRequest, StopReply, StopRequest, WorldState
 from common.runner import Publisher, Service, ServiceError, service_main
 from services.robot.core import DEFAULT_CAMERA_HZ, DEFAULT_SCENE, DEFAULT_SENSOR_TIMEOUT, \
     Refused, RobotCore
@@ -88,6 +90,10 @@ def build() -> Service:
     @service.queryable(keys.EXECUTE)
     def on_execute(request: ExecuteRequest) -> ExecuteReply:
         return robot.ready().request_execute(request)
+
+    @service.queryable(keys.STOP)
+    def on_stop(request: StopRequest) -> StopReply:
+        return robot.ready().request_stop(request)
 
     @service.queryable(keys.RECORDING)
     def on_recording(request: RecordingRequest) -> RecordingReply:

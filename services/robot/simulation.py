@@ -7,7 +7,9 @@ time has come. Hooks see the world; they never advance time themselves.
 
 ``stop``, when set, is checked at every tick: once it is set, advancing raises
 ``SimulationStopped``, so that a primitive or a trajectory many seconds long ends at once when
-the service is stopped.
+the service is stopped. ``interrupted`` (set by a run: ``Executor``) is checked at every tick
+too: once it says so, advancing raises ``RunInterrupted``, and only that run ends (the person
+stopped it); ``halt`` then holds the arms and fingers where they are.
 """
 
 from __future__ import annotations
@@ -31,6 +33,10 @@ CONTROL_PERIOD = 0.01   # s: servo set-points are updated at 100 Hz
 
 class SimulationStopped(RuntimeError):
     """Time was asked to advance after the simulation's ``stop`` event was set."""
+
+
+class RunInterrupted(RuntimeError):
+    """Time was asked to advance after the run in progress was asked to stop."""
 
 
 @dataclass
@@ -69,6 +75,8 @@ class Simulation:
         self._arm_motion: dict[str, _ArmMotion] = {}
         self._gripper: dict[str, _GripperRamp] = {}
         self._held: dict[str, np.ndarray] = {}
+        # Whether the run in progress is to stop now (its Executor's; None: no run).
+        self.interrupted: Callable[[], bool] | None = None
         model = self.world.model
         # Velocity feed-forward for the position servos: ctrl = q + (kv / kp) qdot_desired, so
         # that a servo force kp (ctrl - q) - kv qdot tracks a moving set-point without lag.
@@ -103,6 +111,13 @@ class Simulation:
         self._arm_motion.pop(side, None)
         self._held[side] = self.world.arm_qpos(side)
         self.world.command_arm(side, self._held[side])
+
+    def halt(self) -> None:
+        """Abandon every trajectory and finger ramp: both arms and their fingers held where
+        they are now (a cube in a closed hand stays in it)."""
+        for side in baxter.SIDES:
+            self.stop_arm(side)
+        self._gripper.clear()
 
     def arm_busy(self, side: str) -> bool:
         return side in self._arm_motion
@@ -144,6 +159,8 @@ class Simulation:
     def _check_stop(self) -> None:
         if self.stop is not None and self.stop.is_set():
             raise SimulationStopped(f"the simulation was stopped at {self.world.time:.2f} s")
+        if self.interrupted is not None and self.interrupted():
+            raise RunInterrupted(f"the run was stopped at {self.world.time:.2f} s")
 
     def _tick(self) -> None:
         now = self.world.time

@@ -29,7 +29,6 @@ from starlette.staticfiles import StaticFiles
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
-from common import keys
 from common.client import BusClient
 from common.config import client_config
 from common.conversation import (Conversation, DialogUnavailable, Finished, NoAnswer, Question,
@@ -203,14 +202,11 @@ def create_app(settings: WebSettings, *, bus: BusOpener | None = None) -> Starle
     async def lifespan(app: Starlette) -> AsyncIterator[None]:
         opened = opener()
         app.state.client = client = await asyncio.to_thread(opened.__enter__)
-        app.state.viewers = viewers = Viewers(asyncio.get_running_loop())
+        app.state.viewers = Viewers(asyncio.get_running_loop(), client.subscribe)
         app.state.runs = Runs(state_dir(settings.environ) / "web" / "sessions")
-        frames = client.subscribe(keys.VIEW, viewers.on_frame)
         try:
             yield
         finally:
-            with contextlib.suppress(Exception):
-                frames.undeclare()
             await asyncio.to_thread(opened.__exit__, None, None, None)
 
     async def index(request: Request) -> Response:
@@ -355,13 +351,20 @@ class Talk:
                         raise protocol.BadMessage(f"too fast: say it again in {wait:.0f} s")
                     await self.handle(message)
                 except protocol.BadMessage as exc:
-                    await self.send(protocol.error(str(exc), idle=self.session is None))
+                    await self.send(protocol.error(str(exc), idle=self.session is None,
+                                                   awaiting=self.awaiting))
         except WebSocketDisconnect:
             return
         finally:
             await self.end()
 
-    async def handle(self, message: protocol.Instruct | protocol.Answer | protocol.Speak) -> None:
+    async def handle(self, message: protocol.Instruct | protocol.Answer | protocol.Speak
+                     | protocol.Stop) -> None:
+        if isinstance(message, protocol.Stop):  # the dialog says what came of it
+            if self.session is None:
+                raise protocol.BadMessage("Nothing is running.")
+            await asyncio.to_thread(self.session.stop)
+            return
         spoken = isinstance(message, protocol.Speak)
         if isinstance(message, protocol.Answer) or (spoken and self.awaiting):
             if self.session is None or not self.awaiting:
@@ -407,6 +410,8 @@ class Talk:
     async def events(self, session: Session, execute: bool) -> None:
         try:
             async for event in session.aevents(within=SESSION_WAIT_S):
+                if session.cell is not None and not isinstance(event, Finished):
+                    self.viewers.follow(session.id, session.cell)  # its own cell's view only
                 self.awaiting = isinstance(event, Question) or (
                     not isinstance(event, Finished) and event.awaiting_reply)
                 if isinstance(event, Finished):

@@ -6,12 +6,14 @@ From the page:
 - ``{"type": "instruct", "scene": NAME, "text": "...", "execute": true}`` starts a session on a
   built-in scene (a new scene starts a new conversation; the same one goes on in its world);
 - ``{"type": "answer", "text": "yes"}``: the answer to the robot's question, or the words it
-  waits for.
+  waits for;
+- ``{"type": "stop"}``: stop the run while the arm moves (the robot leaves it where it is).
 
 To the page: ``said`` (``text``, ``kind``), ``question`` (``text``, ``which``, ``candidates``:
 ``label`` and the ``answer`` a tap sends), ``finished`` (``text``, ``status``, ``reason``,
-``verdict``), ``files`` (the session's files: ``services.web.runs``), ``error`` (``text``: one
-line; ``idle``: no session is under way); and the live view's frames as binary messages
+``verdict``, ``stopped``), ``files`` (the session's files: ``services.web.runs``), ``error``
+(``text``: one line; ``idle``: no session is under way; ``awaiting_reply``: the robot still
+waits for the words it asked for); and the live view's frames as binary messages
 (``services.web.live.frame_message``).
 """
 
@@ -48,6 +50,11 @@ class Answer:
     text: str
 
 
+@dataclass(frozen=True)
+class Stop:
+    """Stop the session's run in progress."""
+
+
 def _text(value: Any) -> str:
     if not isinstance(value, str):
         raise BadMessage("'text' must be a string")
@@ -72,7 +79,7 @@ def _scene_and_mode(message: dict, scenes: set[str]) -> tuple[str, bool]:
     return scene, execute
 
 
-def parse(data: str | bytes | None, scenes: set[str]) -> Instruct | Answer:
+def parse(data: str | bytes | None, scenes: set[str]) -> Instruct | Answer | Stop:
     """One message from the page; BadMessage with the reason when it is not one."""
     if not isinstance(data, str):
         raise BadMessage("messages are JSON text frames")
@@ -87,8 +94,12 @@ def parse(data: str | bytes | None, scenes: set[str]) -> Instruct | Answer:
     kind = message.get("type")
     if kind == "answer":
         return Answer(_text(message.get("text")))
+    if kind == "stop":
+        if set(message) != {"type"}:
+            raise BadMessage("a 'stop' has nothing but its 'type'")
+        return Stop()
     if kind != "instruct":
-        raise BadMessage("'type' must be 'instruct' or 'answer'")
+        raise BadMessage("'type' must be 'instruct', 'answer' or 'stop'")
     scene, execute = _scene_and_mode(message, scenes)
     return Instruct(scene, _text(message.get("text")), execute)
 
@@ -141,9 +152,12 @@ def parse_audio(data: bytes | None, scenes: set[str]) -> Speak:
     return Speak(scene, wav, execute)
 
 
-def error(text: str, *, idle: bool = True) -> dict:
-    """A one-line error; ``idle``: no session is under way (the page may instruct again)."""
-    return {"type": "error", "text": " ".join(str(text).split())[:MAX_TEXT_CHARS], "idle": idle}
+def error(text: str, *, idle: bool = True, awaiting: bool = False) -> dict:
+    """A one-line error; ``idle``: no session is under way (the page may instruct again);
+    ``awaiting``: the robot still waits for the words it asked for (what was refused never
+    reached it)."""
+    return {"type": "error", "text": " ".join(str(text).split())[:MAX_TEXT_CHARS], "idle": idle,
+            "awaiting_reply": awaiting}
 
 
 def event_message(event: Event, *, execute: bool) -> dict:
@@ -151,7 +165,8 @@ def event_message(event: Event, *, execute: bool) -> dict:
     if isinstance(event, Finished):
         ended = outcome(event.result, execute=execute)
         return {"type": "finished", "text": event.text, "status": ended.status,
-                "reason": ended.reason, "verdict": event.result.verdict}
+                "reason": ended.reason, "verdict": event.result.verdict,
+                "stopped": event.result.stopped}
     if isinstance(event, Question):
         candidates = [] if event.clarification is None else [
             {"label": c.description,

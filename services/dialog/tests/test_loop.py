@@ -572,3 +572,22 @@ def test_should_i_of_a_word_it_did_not_know_is_asked_and_a_yes_grounds_the_propo
     assert says(out) == ["Sorry. Then I didn't understand what you want. Please tell me again "
                          "what to do."]
     assert session.state == "new"
+
+
+def test_a_run_the_person_stopped_ends_the_session_as_stopped_never_done():
+    from services.dialog.stopping import run_to_stop
+
+    session, stack = sorting_case(realizable_with_init=True)
+    assert run_to_stop(session) is None and run_to_stop(None) is None
+    stack.run_end = "stopped"
+    seen = []
+    real_on_status = session.on_status
+    session.on_status = lambda status: seen.append(run_to_stop(session)) or real_on_status(status)
+    out = stack.run(session, session.on_utterance("Pick up the blue block with your right hand"))
+    assert seen == ["s1-1"]   # while it ran, its run was the one to stop
+    done = [a for a in out if isinstance(a, Speak) and a.kind == "done"]
+    assert len(done) == 1 and done[0].text.startswith("Stopped. I left the arm where it was.")
+    assert not any("Done" in text for text in says(out))
+    result = session.result
+    assert result.stopped and result.executed and not result.task_complete
+    assert result.run_id == "s1-1" and run_to_stop(session) is None

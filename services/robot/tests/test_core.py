@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from common.messages import ExecuteRequest, RecordingRequest, SceneRequest
+from common.messages import ExecuteRequest, RecordingRequest, SceneRequest, StopRequest
 from common.scenes import Scene, SceneObject
 from services.robot.core import Refused, RobotCore
 from services.robot.executor import true_world_state
@@ -219,6 +219,51 @@ def test_perception_gone_mid_run_fails_the_run_for_want_of_sensors_not_as_a_fail
         assert "perception stopped responding" in last.message, last.message
         assert "drop" not in last.message
         assert c.sensor_timeouts == 0  # it never waited the (long) sensor timeout out
+    finally:
+        stop.set()
+        thread.join(10)
+
+
+def test_a_person_stops_a_run_inside_a_primitive_and_the_robot_goes_on(tmp_path):
+    # The dialog's StopRequest (from a bus thread) half a simulated second into the pickup:
+    # that run ends "stopped" at the next control tick, the arm held where it was; the robot
+    # itself goes on (frames, a stale stop refused, the next run accepted and done).
+    asked = []
+
+    def stop_in_the_pickup(core, frame):
+        running = core.executor is not None and core.executor.history
+        if running and not asked and core.executor.history[-1].message.startswith(
+                "pickup") and core.sim.time > core.executor.history[-1].sim_time + 0.5:
+            asked.append((core.sim.time, core.request_stop(StopRequest(run_id="r-1"))))
+
+    c, statuses, frames, stop, thread = _started_core(sensor_timeout=5.0,
+                                                      on_frame=stop_in_the_pickup)
+    try:
+        refused = c.request_stop(StopRequest(run_id="r-1"))
+        assert not refused.accepted and "no run is going" in refused.reason
+        reply = c.request_execute(ExecuteRequest(run_id="r-1", controller=one_cube_sort(),
+                                                 bindings=BINDINGS))
+        assert reply.accepted, reply.reason
+        assert _wait(lambda: statuses and statuses[-1].state != "running")
+        (asked_at, answer), = asked
+        assert answer.accepted, answer.reason
+        final = statuses[-1]
+        assert final.state == "stopped" and final.message == "stopped by the person"
+        assert final.sim_time - asked_at <= CONTROL_PERIOD + 1e-9
+        assert "pickup_right" not in c.executor.actions_run   # the pickup never finished
+        assert final.final_world.get("cube_blue_1").position is not None  # on the table
+        held = {side: c.sim.world.arm_qpos(side).copy() for side in ("left", "right")}
+        count = len(frames)
+        assert _wait(lambda: len(frames) > count + 3) and thread.is_alive()
+        for side, q in held.items():  # no trajectory goes on after the stop
+            assert abs(c.sim.world.arm_qpos(side) - q).max() < 0.02, side
+        stale = c.request_stop(StopRequest(run_id="r-1"))
+        assert not stale.accepted and "not running" in stale.reason
+        reply = c.request_execute(ExecuteRequest(run_id="r-2", controller=one_cube_sort(),
+                                                 bindings=BINDINGS))
+        assert reply.accepted, reply.reason
+        assert _wait(lambda: statuses[-1].run_id == "r-2" and statuses[-1].state != "running")
+        assert statuses[-1].state == "done", statuses[-1].message
     finally:
         stop.set()
         thread.join(10)

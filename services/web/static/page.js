@@ -13,6 +13,8 @@ const live = document.getElementById("live");
 const view = document.getElementById("view");
 const progress = document.getElementById("progress");
 const after = document.getElementById("after");
+const stop = document.getElementById("stop");
+const stopping = document.getElementById("stopping");
 // What the live view received, for whoever measures it (a test, bench web).
 // first/last: the page's clock (ms) at the first and last frame; simFirst/simLast: the run's
 // simulated seconds then; seq: the robot's number of the last frame (gaps: frames lost).
@@ -131,7 +133,11 @@ function showFrame(head, jpeg) {
   const old = view.src;
   view.src = url;
   if (old.startsWith("blob:")) URL.revokeObjectURL(old);
-  if (live.hidden) status.textContent = "The robot is carrying it out: watch it below.";
+  if (live.hidden) {
+    status.textContent = "The robot is carrying it out: watch it below (Esc stops it).";
+    stopping.hidden = false;
+    stop.disabled = false;
+  }
   live.hidden = false;
   const goals = head.goals ? ` · ${head.goals_met} of ${head.goals} goals met` : "";
   progress.textContent = `${head.action} · step ${head.step}${goals} · ${head.elapsed.toFixed(1)} s`;
@@ -194,14 +200,17 @@ socket.addEventListener("message", (e) => {
   if (message.type === "said") {
     line(message.kind === "error" ? "robot error" : "robot", message.text);
     asked = message.awaiting_reply;
+    stop.disabled = false;  // (a stop the robot could not carry out may be asked again)
   } else if (message.type === "question") {
     line("robot", message.text);
     asked = true;
     ask(message);
   } else if (message.type === "finished") {
     const done = /^done\b/i.test(message.text) ? message.text : `Done. ${message.text}`;
-    line(message.status === 0 ? "robot done" : "robot error",
-         message.status === 0 ? done : `${message.text} ${message.reason}`);
+    if (message.stopped) line("robot stopped", message.text);
+    else line(message.status === 0 ? "robot done" : "robot error",
+              message.status === 0 ? done : `${message.text} ${message.reason}`);
+    stopping.hidden = true;
     asked = false;
     setBusy(false, "");
   } else if (message.type === "files") {
@@ -210,6 +219,7 @@ socket.addEventListener("message", (e) => {
   } else if (message.type === "error") {
     line("error", message.text);
     if (message.idle) setBusy(false, "");
+    asked = message.awaiting_reply;  // what was refused never reached the robot
   }
   if (asked) status.textContent = "The robot waits for your answer.";
 });
@@ -224,6 +234,21 @@ function reply(text, shown) {
   status.textContent = "The robot is thinking…";
   words.focus();
 }
+
+// Stop: the button over the live view, or Esc anywhere while the arm moves.
+function stopRun() {
+  if (stopping.hidden || stop.disabled) return;
+  stop.disabled = true;
+  socket.send(JSON.stringify({ type: "stop" }));
+  status.textContent = "Stopping the robot…";
+}
+stop.addEventListener("click", stopRun);
+document.addEventListener("keydown", (e) => {
+  if (e.key === "Escape" && !stopping.hidden && !stop.disabled) {
+    e.preventDefault();
+    stopRun();
+  }
+});
 
 function startSession() {
   live.hidden = true;
