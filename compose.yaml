@@ -1,5 +1,6 @@
 # The specrepair stack as containers: one per service, all from one image, meeting at the
-# official Zenoh router. Only the router's port is published, and only on 127.0.0.1.
+# official Zenoh router. Only the router's and the web page's ports are published, and only on
+# 127.0.0.1.
 #
 # Trust: every container authenticates with its own Zenoh user and password, mounted as a Docker
 # secret from the stack's credentials directory (no container mounts another's), and the router
@@ -80,6 +81,25 @@ services:
     volumes:
       - robot-data:/data
 
+  # The web page (`specrepair web`, docs/web.md). A container listens beyond its own loopback,
+  # so the page serves only HTTPS with a login: put a certificate and its key beside the
+  # credentials as web-cert.pem and web-key.pem (or in $SPECREPAIR_WEB_TLS_DIR), add a login
+  # into its volume once with
+  #     docker compose run --rm web python -m services.cli web --add-user NAME
+  # and open https://127.0.0.1:8443 (until there is a login it says so and stops).
+  web:
+    <<: *service
+    command: ["python", "-m", "services.cli", "web", "--listen", "0.0.0.0:8080",
+              "--tls-cert", "/run/secrets/web-cert.pem", "--tls-key", "/run/secrets/web-key.pem"]
+    secrets:
+      - {source: specrepair-web, target: web.json}
+      - {source: specrepair-web-cert, target: web-cert.pem}
+      - {source: specrepair-web-key, target: web-key.pem}
+    volumes:
+      - web-data:/data
+    ports:
+      - "127.0.0.1:8443:8080"
+
 secrets:
   specrepair-router:
     file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/compose-router.json5
@@ -95,6 +115,12 @@ secrets:
     file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/perception.json
   specrepair-robot:
     file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/robot.json
+  specrepair-web:
+    file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/web.json
+  specrepair-web-cert:
+    file: ${SPECREPAIR_WEB_TLS_DIR:-${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}}/web-cert.pem
+  specrepair-web-key:
+    file: ${SPECREPAIR_WEB_TLS_DIR:-${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}}/web-key.pem
 
 volumes:
   grounder-data:
@@ -102,3 +128,4 @@ volumes:
   dialog-data:
   perception-data:
   robot-data:
+  web-data:

@@ -1,5 +1,5 @@
 """compose.yaml is valid and keeps to the design: one container per service, one image, the
-official Zenoh router, and only the router's port published, on 127.0.0.1; every container gets
+official Zenoh router, and only the router's and the web page's ports published, on 127.0.0.1; every container gets
 its own credential as a Docker secret and its own volume, none another's, and the router the
 config `specrepair credentials` made."""
 
@@ -35,14 +35,18 @@ def test_compose_config_is_valid_and_as_designed(tmp_path):
     config = json.loads(result.stdout)
     auth = tmp_path / "auth"
     secrets = {name: Path(secret["file"]) for name, secret in config["secrets"].items()}
-    assert all(path.parent == auth and path.is_file() for path in secrets.values()), secrets
+    # the web page's certificate and key are the user's own, beside the credentials
+    tls = {"specrepair-web-cert": "web-cert.pem", "specrepair-web-key": "web-key.pem"}
+    assert {name: secrets[name].name for name in tls} == tls
+    assert all(path.parent == auth and (name in tls or path.is_file())
+               for name, path in secrets.items()), secrets
     router = config["services"]["router"]
     mounted = {s["source"]: s["target"] for s in router["secrets"]}
     assert secrets["specrepair-router"].name == "compose-router.json5"
     assert router["command"] == ["--config", f"/run/secrets/{mounted['specrepair-router']}"]
     assert mounted["specrepair-users"].endswith("/specrepair-users")  # the users file it names
     services = config["services"]
-    assert set(services) == {*SERVICES, "router"}
+    assert set(services) == {*SERVICES, "router", "web"}
     assert services["router"]["image"].startswith("eclipse/zenoh:")
     images = {services[name]["image"] for name in SERVICES}
     assert len(images) == 1
@@ -68,6 +72,20 @@ def test_compose_config_is_valid_and_as_designed(tmp_path):
     assert all(v["target"] == "/data" for name in SERVICES for v in services[name]["volumes"])
     ports = services["router"]["ports"]
     assert [(p["host_ip"], p["target"]) for p in ports] == [("127.0.0.1", 7447)]
+    # The web page: the image's CLI as the web identity, beyond the container's loopback only
+    # with HTTPS (and a login: ``specrepair web`` refuses to start without one), published on
+    # 127.0.0.1 only.
+    web = services["web"]
+    assert web["image"] in images and web["command"][:6] == [
+        "python", "-m", "services.cli", "web", "--listen", "0.0.0.0:8080"]
+    mounted = {s["source"]: s["target"] for s in web["secrets"]}
+    assert mounted == {"specrepair-web": "web.json", **tls}
+    assert secrets["specrepair-web"] == auth / "web.json"
+    assert web["command"][6:] == ["--tls-cert", "/run/secrets/web-cert.pem",
+                                  "--tls-key", "/run/secrets/web-key.pem"]
+    assert web["environment"]["SPECREPAIR_AUTH_DIR"] == "/run/secrets"
+    assert [v["target"] for v in web["volumes"]] == ["/data"]
+    assert [(p["host_ip"], p["target"]) for p in web["ports"]] == [("127.0.0.1", 8080)]
 
 
 def test_dockerfile_installs_what_ci_installs():

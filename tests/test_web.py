@@ -153,6 +153,17 @@ def test_specrepair_web_refuses_a_non_loopback_address_in_one_line():
     assert len(run.stderr.strip().splitlines()) == 1 and "loopback" in run.stderr
 
 
+@pytest.mark.parametrize("argv, reason", [(["--cells", "2"], "--cells goes with --local"),
+                                          (["--local", "--cells", "9"], "expected 1-8"),
+                                          (["--local", "--cells", "0"], "expected 1-8")])
+def test_specrepair_web_cells_only_for_its_own_stack_and_1_to_8(argv, reason):
+    run = subprocess.run([sys.executable, "-m", "services.cli", "web", *argv],
+                         capture_output=True, text=True, timeout=60,
+                         cwd=Path(__file__).resolve().parents[1])
+    assert run.returncode == 2 and len(run.stderr.strip().splitlines()) == 1, run.stderr
+    assert reason in run.stderr
+
+
 def test_the_web_identity_may_only_talk_hear_watch_and_fetch_its_recordings():
     assert access.grants("web") == {"publish": [keys.UTTERANCE],
                                     "subscribe": sorted([keys.SESSION_SAY, keys.VIEW]),

@@ -286,3 +286,95 @@ def test_a_spoken_instruction_is_understood_and_the_robot_is_heard(served, brows
         time.sleep(0.1)
     assert problems == []
     context.close()
+
+
+def test_with_one_robot_the_second_tab_sees_its_place_in_line_and_is_then_served(served,
+                                                                                 browser):
+    """Two people at once on a stack of one robot: the second is told their place in line at
+    once and served when the first leaves (plans only: the line is the point, not the arm)."""
+    from playwright.sync_api import expect
+
+    people = [browser.new_context(viewport=PHONE) for _ in range(2)]
+    first, second = (person.new_page() for person in people)
+    for page in (first, second):
+        page.goto(served + "?scene=sorting-02")
+    for page in (first, second):
+        words = page.get_by_label("Your words")
+        words.fill("put the red cube in the left bin")
+        words.press("Enter")
+        if page is first:
+            expect(page.get_by_role("button", name="Yes")).to_be_visible(timeout=60_000)
+    expect(second.locator("#log li.robot").last).to_contain_text("you are second in line",
+                                                                 timeout=30_000)
+    shot(second, "second-in-line", focus="#log")
+    first.get_by_role("button", name="Yes").press("Enter")   # (by keyboard)
+    expect(first.locator("#log li.done")).to_contain_text("I have a plan", timeout=60_000)
+    assert second.get_by_role("button", name="Yes").count() == 0   # still in line
+    people[0].close()   # the first person leaves: the robot is the next one's
+    expect(second.locator("#log")).to_contain_text("it's your turn", timeout=60_000)
+    yes = second.get_by_role("button", name="Yes")
+    expect(yes).to_be_visible(timeout=60_000)
+    yes.click()
+    expect(second.locator("#log li.done")).to_contain_text("I have a plan", timeout=60_000)
+    people[1].close()
+
+
+def test_by_keyboard_alone_a_table_words_a_candidate_and_yes_and_a_candidate_tapped(served,
+                                                                                     browser):
+    """Tab, the arrow keys, Enter and Space alone: the table picked in the catalogue, the
+    instruction typed, the which-question's candidate and the yes/no question answered, each
+    focused in turn; the robot's lines in an ARIA live region. Then the same on a phone's touch
+    screen: the candidate tapped."""
+    from playwright.sync_api import expect
+
+    context = browser.new_context(viewport=PHONE, has_touch=True)
+    page = context.new_page()
+    page.goto(served)
+    expect(page.get_by_role("radio")).to_have_count(len(builtin_scene_names()))
+    log = page.locator("#log")
+    expect(log).to_have_attribute("aria-live", "polite")
+    focused = "document.activeElement.id || document.activeElement.value || " \
+              "document.activeElement.textContent"
+    page.keyboard.press("Tab")   # into the catalogue, at the table chosen
+    assert page.evaluate(focused) == "sorting-01"
+    page.keyboard.press("ArrowRight")
+    page.keyboard.press("ArrowRight")
+    expect(page.get_by_role("radio", name="sorting-03")).to_be_checked()
+    page.keyboard.press("Tab")   # the upload's file button
+    page.keyboard.press("Tab")
+    assert page.evaluate(focused) == "words"
+    page.keyboard.type("pick up the blue cube")
+    page.keyboard.press("Enter")
+    right = page.get_by_role("button", name="the blue cube on your right")
+    expect(right).to_be_visible(timeout=60_000)
+    assert page.evaluate(focused) == "the blue cube in the middle"   # the first, focused
+    page.keyboard.press("Tab")
+    assert page.evaluate(focused) == "the blue cube on your right"
+    page.keyboard.press(" ")
+    expect(log.locator("li.user").last).to_have_text("the blue cube on your right")
+    answered_by_keyboard(page, log)
+    shot(page, "keyboard", focus="#log")
+    # On a touch screen: the same question, a candidate tapped.
+    page.get_by_label("Your words").fill("pick up the blue cube")
+    page.get_by_label("Your words").press("Enter")
+    middle = page.get_by_role("button", name="the blue cube in the middle")
+    expect(middle).to_be_visible(timeout=60_000)
+    middle.tap()
+    expect(log.locator("li.user").last).to_have_text("the blue cube in the middle")
+    answered_by_keyboard(page, log, done=1)
+    context.close()
+
+
+def answered_by_keyboard(page, log, done: int = 0) -> None:
+    """Enter on each yes/no question's Yes (focused when it is asked) until the session is
+    done (``done`` sessions were before)."""
+    from playwright.sync_api import expect
+
+    deadline = time.monotonic() + 120
+    while log.locator("li.done").count() == done:
+        assert time.monotonic() < deadline, log.all_text_contents()
+        if page.get_by_role("button", name="Yes").is_visible():
+            assert page.evaluate("document.activeElement.textContent") == "Yes"
+            page.keyboard.press("Enter")
+        time.sleep(0.1)
+    expect(log.locator("li.done").last).to_contain_text("I have a plan")

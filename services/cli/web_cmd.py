@@ -1,4 +1,4 @@
-"""``specrepair web [--listen 127.0.0.1:8080] [--local] [--tls-cert PEM --tls-key PEM]
+"""``specrepair web [--listen 127.0.0.1:8080] [--local [--cells N]] [--tls-cert PEM --tls-key PEM]
 [--login]``: the web page (``services.web``, docs/web.md), served until Ctrl-C, talking to the
 running stack or to one of its own; ``--add-user NAME`` and ``--token-link [NOTE]`` make its
 logins."""
@@ -40,6 +40,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="make a login link for a study participant and print it")
     parser.add_argument("--local", action="store_true",
                         help="start a local stack for the duration")
+    parser.add_argument("--cells", type=int, metavar="N",
+                        help="with --local: its robots (cells), 1-8 (default 1): N people "
+                             "at once")
     add_bus_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -73,6 +76,11 @@ def run(args: argparse.Namespace) -> int:
         logins = Logins.load(logins_path(state_dir()))
         if args.add_user or args.token_link:
             return _add_login(args, logins, host, port)
+        if args.cells is not None and not args.local:
+            raise ValueError("--cells goes with --local (a running stack has its own cells: "
+                             "'specrepair up --cells N')")
+        if args.cells is not None and not 1 <= args.cells <= 8:
+            raise ValueError(f"--cells {args.cells}: expected 1-8")
         if bool(args.tls_cert) != bool(args.tls_key):
             raise ValueError("--tls-cert and --tls-key go together")
         tls = (args.tls_cert, args.tls_key) if args.tls_cert else None
@@ -88,7 +96,8 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     _check_free(host, port)
     settings = WebSettings(host=host, port=port, local=args.local, tls=tls, login=login,
-                           connect=tuple(args.connect) if args.connect else None)
+                           connect=tuple(args.connect) if args.connect else None,
+                           cells=args.cells or 1)
     with contextlib.ExitStack() as resources:
         try:
             if args.local:

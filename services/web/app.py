@@ -142,7 +142,7 @@ def default_bus(settings: WebSettings) -> BusOpener:
         def local() -> AsyncIterator[BusClient]:
             from common.stack import local_stack
 
-            with local_stack(environ=settings.environ) as stack, \
+            with local_stack(environ=settings.environ, cells=settings.cells) as stack, \
                     stack.client(identity=WEB) as client:
                 yield client
         return local

@@ -16,7 +16,8 @@ class WebSettings:
     ``login``: ``check_beyond_loopback``); ``tls``: the certificate and key files (PEM) to serve
     HTTPS with; ``login``: nothing answers without a login (``services.web.login``);
     ``local``: a stack of its own for the duration (else the running one, at ``connect`` or
-    where the settings say); ``environ``: what a local stack's processes start from."""
+    where the settings say), of ``cells`` robots; ``environ``: what a local stack's processes
+    start from."""
 
     host: str = "127.0.0.1"
     port: int = 8080
@@ -25,6 +26,7 @@ class WebSettings:
     environ: Mapping[str, str] | None = field(default=None, repr=False)
     tls: tuple[str, str] | None = None
     login: bool = False
+    cells: int = 1
 
     @property
     def url(self) -> str:

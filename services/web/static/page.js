@@ -17,8 +17,10 @@ const stop = document.getElementById("stop");
 const stopping = document.getElementById("stopping");
 // What the live view received, for whoever measures it (a test, bench web).
 // first/last: the page's clock (ms) at the first and last frame; simFirst/simLast: the run's
-// simulated seconds then; seq: the robot's number of the last frame (gaps: frames lost).
-window.specrepairLive = { frames: 0, first: null, last: null, simFirst: null, simLast: null, seq: -1 };
+// simulated seconds then; seq: the robot's number of the last frame (gaps: frames lost);
+// backwards: frames numbered below the one before (another run's frames: never).
+window.specrepairLive = { frames: 0, first: null, last: null, simFirst: null, simLast: null,
+                          seq: -1, backwards: 0 };
 let scene = new URLSearchParams(location.search).get("scene");
 let asked = false;   // the robot waits for the user's words
 let busy = false;    // a session is under way
@@ -148,6 +150,7 @@ function showFrame(head, jpeg) {
   seen.simFirst ??= head.elapsed;
   seen.last = now;
   seen.simLast = head.elapsed;
+  if (head.seq <= seen.seq) seen.backwards += 1;
   seen.seq = head.seq;
 }
 
@@ -254,7 +257,7 @@ function startSession() {
   live.hidden = true;
   after.hidden = true;
   Object.assign(window.specrepairLive, { frames: 0, first: null, last: null, simFirst: null,
-                                         simLast: null, seq: -1, answered: null });
+                                         simLast: null, seq: -1, backwards: 0, answered: null });
 }
 
 // Hold to talk: pressed (pointer, or Space/Enter on the button) records; let go sends.
