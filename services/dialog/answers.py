@@ -39,6 +39,10 @@ YES_PHRASES = (
     "go ahead", "sounds good", "thats right", "true", "indeed", "fine", "it should", "it can",
     "i can", "please do", "why not", "i think so", "i believe so", "i hope so",
 )
+# Yes said with a negation in it: read as yes before the negations are looked for ("why not"
+# is no "not", "no problem" no "no").
+AFFIRMING = ("why not", "i dont see why not", "dont see why not", "no problem",
+             "not a problem", "no doubt", "no worries", "no question")
 # Words that may come with an answer without changing it ("yes, it will, thanks").
 FILLERS = frozenset(
     "a and er erm hmm i im it ill its please robot sir so the thanks thank then think um uh "
@@ -57,6 +61,7 @@ def _pattern(phrases: tuple[str, ...]) -> re.Pattern[str]:
     return re.compile(r"\b(?:" + "|".join(re.escape(p) for p in ordered) + r")\b")
 
 
+_AFFIRMING = _pattern(AFFIRMING)
 _HEDGE = _pattern(HEDGES)
 _NO = _pattern(NO_PHRASES)
 _YES = _pattern(YES_PHRASES)
@@ -67,6 +72,7 @@ def classify(text: str) -> Answer:
     words = normalize(text)
     if not words or len(words.split()) > MAX_ANSWER_WORDS or _HEDGE.search(words):
         return "unclear"
+    words = _AFFIRMING.sub("yes", words)
     said_no = bool(_NO.search(words))
     rest = _NO.sub(" ", words)
     said_yes = bool(_YES.search(rest))

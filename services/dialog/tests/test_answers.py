@@ -6,7 +6,9 @@ from services.dialog.answers import cancels, classify
 
 YES = ["yes", "Yes.", "yeah", "Yeah!", "yep", "sure", "Sure thing", "it will", "It will.",
        "of course", "Of course!", "yes it will", "yes, please", "ok", "okay", "absolutely",
-       "uh, yes", "I think so", "correct", "yes it will stay there"]
+       "uh, yes", "I think so", "correct", "yes it will stay there",
+       # a negation inside a yes
+       "why not", "Sure, why not.", "no problem", "not a problem", "I don't see why not"]
 NO = ["no", "No.", "nope", "nah", "it won't", "It will not.", "I will not", "I won't",
       "of course not", "no way", "never", "no, it will not", "definitely not", "not really"]
 UNCLEAR = ["", "   ", "maybe", "I don't know", "not sure", "yes and no", "hmm",
