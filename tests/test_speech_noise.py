@@ -125,3 +125,33 @@ def test_speech_not_for_the_robot_never_grounds_to_steps_in_noise(kind):
         step, _ = choose(list(hearing.nbest) if hearing.text else [],
                          lambda t: ground(t, scene))
         assert step.step != "take", (text, hearing)
+
+
+def test_the_bench_asks_again_for_an_answer_it_was_not_sure_of():
+    """An answer rejected is said again under another stretch of the noise, at most
+    ANSWER_ATTEMPTS times in all, and what is taken in the end is counted: here a recognizer
+    that takes every other recording and hears "yes" in each."""
+    from services.cli import bench_speech_noise
+    from services.cli.speech_testset import NO_ANSWERS, OFF_DOMAIN, YES_ANSWERS, Voice
+    from services.dialog.hearing import Hearing
+
+    heard: list[bytes] = []
+
+    class EveryOther:
+        def recognize(self, wav, expect):
+            heard.append(wav)
+            text = "yes" if expect == "answer" and len(heard) % 2 == 0 else ""
+            return Hearing(text=text, expect=expect, nbest=(text,) if text else ())
+
+    voice = Voice("en-us", "test", "espeak-ng")
+    row = bench_speech_noise._measure(lambda scene: EveryOther(), None, None, [], [voice],
+                                      [voice, Voice("en-us+m3", "test", "espeak-ng")],
+                                      ("pink", 10.0))
+    answers = len(YES_ANSWERS + NO_ANSWERS)
+    assert row["answers"] == answers and row["answers_right"] == 0
+    assert row["answers_asked_again"] == answers
+    assert row["answers_right_within_3"] == len(YES_ANSWERS)
+    assert row["answers_opposite_within_3"] == len(NO_ANSWERS)
+    assert row["acted_wrongly"] == len(NO_ANSWERS)
+    assert len(heard) == 2 * answers + len(OFF_DOMAIN)
+    assert heard[0] != heard[1]          # said again: the same words, other noise

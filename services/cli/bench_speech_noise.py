@@ -14,7 +14,10 @@ as in the quiet bench). Reported for each noise and SNR, the quiet case first, i
   "Did you say ...?"), rejected (nothing heard, asked again), acted on wrongly (taken as
   something else, without a question);
 - yes/no answers right (classified as the said answer is), and those heard as the other
-  answer (acted on wrongly: an assumption accepted or refused against what was said);
+  answer (acted on wrongly: an assumption accepted or refused against what was said); an
+  answer the recognizer was not sure of is asked for again, as the dialog does, and said
+  again under another stretch of the noise (at most ``ANSWER_ATTEMPTS`` times in all): the
+  answers right in the end, and any heard as the other answer on the way (acted on wrongly);
 - off-domain speech (``OFF_DOMAIN``) rejected, and any of it that grounds to steps (acted on
   wrongly too);
 - decode wall time: median and p95 over the instructions of 3 to 5 s (the noise included:
@@ -37,6 +40,8 @@ from services.dialog import hypotheses
 from services.dialog.hearing import DecoderSettings
 
 NOISE_INSTRUCTIONS = 20   # per voice; --limit changes it
+# An answer the recognizer was not sure of is asked for again: at most this many times in all.
+ANSWER_ATTEMPTS = 3
 QUIET = ("quiet", None)
 
 
@@ -49,6 +54,8 @@ class _Row:
     def __init__(self):
         self.instructions = self.same = self.reached = self.rejected = self.wrong = 0
         self.answers = self.answers_right = self.answers_opposite = 0
+        # the same answers when the robot asks again after hearing nothing it could take
+        self.answers_asked_again = self.answers_right_asked = self.answers_opposite_asked = 0
         self.off = self.off_rejected = self.off_steps = 0
         self.times_4s: list[float] = []
         self.decode_s = self.audio_s = 0.0
@@ -60,10 +67,14 @@ class _Row:
             "instructions": self.instructions, "grounds_same": round(self.same / n, 4),
             "grounds_same_count": self.same, "reached": round(self.reached / n, 4),
             "rejected": self.rejected,
-            "acted_wrongly": self.wrong + self.off_steps + self.answers_opposite,
+            # an answer heard as the other one, first or when said again
+            "acted_wrongly": self.wrong + self.off_steps + self.answers_opposite_asked,
             "instructions_acted_wrongly": self.wrong,
             "answers": self.answers, "answers_right": self.answers_right,
             "answers_opposite": self.answers_opposite,
+            "answers_asked_again": self.answers_asked_again,
+            f"answers_right_within_{ANSWER_ATTEMPTS}": self.answers_right_asked,
+            f"answers_opposite_within_{ANSWER_ATTEMPTS}": self.answers_opposite_asked,
             "off_domain": self.off, "off_domain_rejected": self.off_rejected,
             "off_domain_steps": self.off_steps,
             "decode_4s_median_s": round(statistics.median(self.times_4s), 3)
@@ -76,7 +87,9 @@ class _Row:
 
 
 def _noisy(voice: Voice, text: str, condition: tuple[str, float | None],
-           talkers: Sequence[Voice]) -> bytes:
+           talkers: Sequence[Voice], attempt: int = 0) -> bytes:
+    """``text`` in ``voice`` under the condition's noise; said again (``attempt`` 1, 2, ...),
+    under another stretch of the noise."""
     wav = speech_testset.say(voice, text)
     noise, snr = condition
     if snr is None:
@@ -85,7 +98,8 @@ def _noisy(voice: Voice, text: str, condition: tuple[str, float | None],
     def talk(k: int, sentence: str) -> bytes:
         return speech_testset.say(talkers[k % len(talkers)], sentence)
 
-    return speech_noise.mix(wav, noise, snr, f"{voice.name}|{text}", talk)
+    key = f"{voice.name}|{text}" + (f"|again {attempt}" if attempt else "")
+    return speech_noise.mix(wav, noise, snr, key, talk)
 
 
 def _measure(recognizer_for, corpus: Corpus, grounding: Grounding, indices: Sequence[int],
@@ -96,8 +110,9 @@ def _measure(recognizer_for, corpus: Corpus, grounding: Grounding, indices: Sequ
     for i in indices:
         by_scene.setdefault(corpus.scenes[i], []).append(i)
 
-    def hear(recognizer, voice, text, expect):
-        wav = _noisy(voice, text, condition, speech_noise.babble_talkers(all_voices, voice))
+    def hear(recognizer, voice, text, expect, attempt=0):
+        wav = _noisy(voice, text, condition, speech_noise.babble_talkers(all_voices, voice),
+                     attempt)
         started = time.perf_counter()
         hearing = recognizer.recognize(wav, expect)
         seconds = time.perf_counter() - started
@@ -136,6 +151,15 @@ def _measure(recognizer_for, corpus: Corpus, grounding: Grounding, indices: Sequ
             row.answers_right += right
             # the other answer: an assumption taken or refused against what was said
             row.answers_opposite += {heard, said} == {"yes", "no"}
+            # nothing taken: the robot asks again, and the person says it again
+            attempt = 0
+            while not hearing.text and attempt < ANSWER_ATTEMPTS - 1:
+                attempt += 1
+                row.answers_asked_again += 1
+                hearing, _ = hear(recognizer, voice, text, "answer", attempt)
+            final = answer_classes.classify(hearing.text)
+            row.answers_right_asked += final == said
+            row.answers_opposite_asked += {final, said} == {"yes", "no"}
             if not right:
                 row.misheard.append({"voice": voice.name, "said": text, "heard": hearing.heard,
                                      "text": hearing.text, "engine": hearing.engine,
@@ -195,7 +219,11 @@ def run_noise_bench(out, noises: Sequence[str], snrs: Sequence[float],
         row["decode_vs_quiet"] = round(ratio, 3) if ratio else None
         _emit(out, f"  {_label(condition):16s} grounds as said {row['grounds_same']:.2f} "
                    f"({row['grounds_same_count']}/{row['instructions']})  reached "
-                   f"{row['reached']:.2f}  yes/no {row['answers_right']}/{row['answers']}  "
+                   f"{row['reached']:.2f}  yes/no {row['answers_right']}/{row['answers']} "
+                   f"(asked again {row['answers_asked_again']}: "
+                   f"{row[f'answers_right_within_{ANSWER_ATTEMPTS}']}/{row['answers']} within "
+                   f"{ANSWER_ATTEMPTS}, {row[f'answers_opposite_within_{ANSWER_ATTEMPTS}']} "
+                   f"the other answer)  "
                    f"rejected {row['rejected']}  acted on wrongly {row['acted_wrongly']}  "
                    f"off-domain rejected {row['off_domain_rejected']}/{row['off_domain']}  "
                    f"decode 4 s: median {median or 0:.2f} s, p95 "
