@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Literal
@@ -64,6 +66,16 @@ class DecoderSettings:
     # Whisper's N best are ordered by their mean token log probability plus this much of
     # the trigram model's log10 probability per word.
     whisper_lm_weight: float = 2.0
+    # Whisper's other transcripts of an instruction that score within this of its best (and
+    # pass ``min_lm_per_word``) go to the dialog with it, which asks "Did you say ...?" when
+    # they mean something else (Whisper leaves out a word it is unsure of: "the red cube" for
+    # "the nearest red cube"). Chosen on the tuning voices (SPEECH.md).
+    whisper_nbest_margin: float = 0.5
+    # A yes/no answer is chosen among answer phrases by Whisper's log probability of each
+    # (``whisper.scores``): taken when the best "yes" phrase and the best "no" phrase are at
+    # least this far apart (natural log) and the answers' grammar did not hear the other
+    # answer; otherwise the robot asks again. Chosen on the tuning voices (SPEECH.md).
+    answer_margin: float = 0.5
 
     @classmethod
     def load(cls, path: Path = SETTINGS_FILE) -> "DecoderSettings":
@@ -184,6 +196,30 @@ def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
     if is_answer or len(instruction.text.split()) >= 3:
         return heard  # an answer in other words, or an instruction instead of an answer
     return _answer_hearing(expect, answer)
+
+
+def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: str,
+                  phrases: Iterable[str], settings: DecoderSettings) -> tuple[str, str]:
+    """The answer taken among ``texts`` scored by Whisper (``scores``, log probabilities), and
+    why none was ("" when one was): only texts that are answer ``phrases`` count; the best
+    "yes" phrase must beat the best "no" phrase by ``settings.answer_margin`` or the other
+    way round, and the grammar's best (``grammar_best``) must not be the other answer."""
+    known = {answers.normalize(p) for p in phrases}
+    best: dict[str, tuple[float, str]] = {}
+    for text, score in zip(texts, scores):
+        kind = answers.classify(text)
+        if kind != "unclear" and answers.normalize(text) in known and \
+                score > best.get(kind, (-math.inf, ""))[0]:
+            best[kind] = (score, text)
+    if not best:
+        return "", "no answer phrase fits"
+    yes, no = best.get("yes", (-math.inf, "")), best.get("no", (-math.inf, ""))
+    kind, (score, text) = ("yes", yes) if yes[0] > no[0] else ("no", no)
+    if abs(yes[0] - no[0]) < settings.answer_margin:
+        return "", f"unsure between {yes[1]!r} ({yes[0]:.2f}) and {no[1]!r} ({no[0]:.2f})"
+    if {kind, answers.classify(grammar_best)} == {"yes", "no"}:
+        return "", f"whisper heard {text!r}, the answers' grammar {grammar_best!r}"
+    return text, ""
 
 
 def which_accepted(which: Decoded, settings: DecoderSettings) -> bool:

@@ -21,7 +21,7 @@ Settings (environment): ``SPECREPAIR_DIALOG_SPEECH`` (default 1; 0 sends text wi
 ``SPECREPAIR_DIALOG_VOICE`` (``auto``: Piper when installed, else espeak-ng's ``en-us``; or
 ``piper`` or an espeak-ng voice name), ``VOSK_MODEL`` (speech in with Vosk instead of
 pocketsphinx), ``SPECREPAIR_RECOGNIZER`` (``pocketsphinx``, the default, or ``whisper``). A
-recording is heard as an answer (the answers' grammar first) while the session
+recording is heard as an answer (chosen among the answer phrases) while the session
 waits for a yes/no answer, as the answer to a which-question (that grammar first) while it asks
 which object was meant, and as an instruction otherwise; speech the recognizer rejects reaches the
 session as nothing heard ("Sorry, I didn't catch that").
@@ -326,8 +326,8 @@ class Dialog(RobotLine, Stopping):
                 self._reply(message.session_id, "error",
                             "I can't listen here: speech recognition is not available.")
                 return
-            # An answer to a yes/no question is heard with the answers' grammar first, the
-            # answer to a which-question with the grammar of such answers first, anything else
+            # An answer to a yes/no question is chosen among the answer phrases, the answer
+            # to a which-question heard with the grammar of such answers first, anything else
             # as an instruction.
             session = self.sessions.get(message.session_id)
             state = session.state if session is not None else ""

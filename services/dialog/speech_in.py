@@ -49,11 +49,12 @@ import time
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from services.dialog import answers, speech_lm, whisper
+from services.dialog import answers, speech_lm, speech_model, whisper
 from services.dialog.audio import (SAMPLE_RATE, RecognitionError, estimate_snr_db, has_speech,
                                    pcm16k)
 from services.dialog.hearing import (EXPECTS, DecoderSettings, Decoded, Expect, Hearing,
-                                     answer_accepted, decide, decide_which, which_accepted)
+                                     answer_accepted, choose_answer, decide, decide_which,
+                                     which_accepted)
 from services.dialog.speech_grammar import answer_grammar, jsgf_grammar
 from services.dialog.speech_model import (MODEL_DIR, SpeechModel, acoustic_model,
                                           feature_params, load_model)
@@ -152,6 +153,7 @@ class Recognizer:
         self._search = ""
         self.cmn_start = ""   # live CMN's estimate each utterance starts from (once built)
         self.which_grammar = ""
+        self._homophones: dict[str, tuple[str, ...]] | None = None
 
     def transcribe(self, wav: bytes, expect: Expect = "instruction") -> str:
         """The words heard ("" when nothing was recognized or it was not for the robot)."""
@@ -301,6 +303,22 @@ class Recognizer:
         arpa = self._model.arpa
         return arpa.log10(words, unknown=arpa.rarest - 1.0) / (len(words) + 1)
 
+    def homophones_chosen(self, words: Sequence[str]) -> list[str]:
+        """``words`` with each word that sounds like other words of the model (the same
+        pronunciation in its dictionary: "for" and "four", "to", "too" and "two") replaced by
+        the one the trigram model finds likeliest there: Whisper writes what it hears, and
+        "put the for red cubes in the left bin" was heard right but read wrong."""
+        if self._homophones is None:
+            self._model = self._model or load_model(self.model_dir)
+            self._homophones = homophones(self._model.dictionary.read_text())
+        chosen = list(words)
+        arpa = self._model.arpa
+        for i, word in enumerate(words):
+            if word in self._homophones:
+                chosen[i] = max(self._homophones[word], key=lambda w: arpa.log10(
+                    chosen[:i] + [w] + chosen[i + 1:], unknown=arpa.rarest - 1.0))
+        return chosen
+
     def _pocketsphinx(self, audio: bytes, expect: Expect) -> Hearing:
         if expect == "which":
             which = self.decode(audio, "which")
@@ -333,6 +351,9 @@ class Recognizer:
             heard = clean_pcm(audio)
         else:
             heard = audio
+        if expect == "answer" and whisper.available():
+            return dataclasses.replace(self._answer(audio, heard, noisy),
+                                       snr_db=round(min(snr, 99.0), 1), denoised=noisy)
         first = dataclasses.replace(self._pocketsphinx(heard, expect),
                                     snr_db=round(min(snr, 99.0), 1), denoised=noisy)
         sure = bool(first.text) and (not noisy or (
@@ -353,21 +374,60 @@ class Recognizer:
         return dataclasses.replace(second, nbest=second.nbest + others, snr_db=first.snr_db,
                                    denoised=noisy)
 
-    def _whisper_hearing(self, audio: bytes, expect: Expect) -> Hearing:
-        """Whisper's N best, matched to the model's words and ordered by their own score and
-        the trigram model's; the best is rejected as the trigram model's hypotheses are (an
-        answer when it is no answer, an instruction that is word salad to the model)."""
+    def _answer(self, audio: bytes, heard: bytes, noisy: bool) -> Hearing:
+        """A yes/no answer (quiet or not): an instruction said instead when pocketsphinx's
+        trigram model (quiet) or Whisper (in noise) hears one; otherwise the answer phrase
+        Whisper scores best among the grammar's hypotheses and its own transcripts, taken
+        only when it is clearly "yes" or clearly "no" (``hearing.choose_answer``) and asked
+        again otherwise: a wrong answer accepts or refuses an assumption."""
+        grammar = self.decode(heard, "answer")
+        instruction = self.decode(heard, "instruction")
+        first = decide("answer", grammar, instruction, self.lm_per_word(instruction.text),
+                       self.settings)
+        instead = first.search == "instruction" and answers.classify(first.text) == "unclear"
+        if instead and first.text and not noisy:
+            return first
+        transcribed, no_speech = self._whisper_texts(audio)
+        free = self._whisper_hearing(audio, "answer", (transcribed, no_speech))
+        if noisy and free.text and answers.classify(free.text) == "unclear":
+            return free   # an instruction of three words or more, said instead of an answer
+        texts = list(dict.fromkeys([*grammar.nbest, *(t for t, _, _ in transcribed),
+                                    "yes", "no"]))
+        if no_speech > 0.6:   # a cough, or people talking behind: the grammar hears "fine"
+            text, why = "", f"whisper's no-speech probability {no_speech:.2f}"
+        else:
+            text, why = choose_answer(texts, whisper.scores(audio, texts), grammar.text,
+                                      speech_model.answer_phrases(), self.settings)
+        return Hearing(text=text, expect="answer", nbest=(text,) if text else (),
+                       heard=text or grammar.text, rejected=not text,
+                       reason=f"not sure of the answer: {why}" if why else "",
+                       search="answer", engine="whisper")
+
+    def _whisper_texts(self, audio: bytes) -> tuple[list[tuple[str, float, float]], float]:
+        """Whisper's N best matched to the model's words, each with its score (Whisper's own
+        plus the trigram model's) and its trigram log10 probability per word, best first; and
+        Whisper's probability that there was no speech."""
         self._model = self._model or load_model(self.model_dir)
         vocabulary = self._model.arpa.vocabulary - {"<s>", "</s>"}
         found, no_speech = whisper.transcripts(audio)
         scored = []
         for transcript in found:
-            text = " ".join(match_vocabulary(speech_lm.words_of(transcript.text), vocabulary))
+            text = " ".join(self.homophones_chosen(
+                match_vocabulary(speech_lm.words_of(transcript.text), vocabulary)))
             if text and text not in (t for t, _, _ in scored):
                 lm = self.lm_per_word(text)
                 scored.append((text, transcript.log_prob + self.settings.whisper_lm_weight * lm,
                                lm))
         scored.sort(key=lambda x: -x[1])
+        return scored, no_speech
+
+    def _whisper_hearing(self, audio: bytes, expect: Expect,
+                         transcribed: tuple[list, float] | None = None) -> Hearing:
+        """Whisper's N best, matched to the model's words and ordered by their own score and
+        the trigram model's (``transcribed``, when already made); the best is rejected as the
+        trigram model's hypotheses are (an answer when it is no answer, an instruction that
+        is word salad to the model)."""
+        scored, no_speech = transcribed or self._whisper_texts(audio)
         text, _, lm = scored[0] if scored else ("", 0.0, -99.0)
         reasons = []
         if no_speech > 0.6:
@@ -381,7 +441,14 @@ class Recognizer:
         if text and expect == "answer" and answers.classify(text) == "unclear" and \
                 len(text.split()) < 3:
             reasons.append("no answer")
-        return Hearing(text="" if reasons else text, expect=expect, nbest=(text,) if text else (),
+        nbest = (text,) if text else ()
+        if expect == "instruction" and text:
+            # the others Whisper found nearly as likely, for the dialog to weigh: when they mean
+            # something else it asks "Did you say ...?" rather than act on the best
+            margin, floor = self.settings.whisper_nbest_margin, self.settings.min_lm_per_word
+            nbest += tuple(t for t, score, lm_other in scored[1:]
+                           if scored[0][1] - score <= margin and lm_other >= floor)
+        return Hearing(text="" if reasons else text, expect=expect, nbest=nbest,
                        heard=text, rejected=bool(reasons) and bool(text),
                        reason="not for the robot: " + "; ".join(reasons) if reasons else "",
                        lm_per_word=round(lm, 4),
@@ -409,6 +476,23 @@ class Recognizer:
 def whisper_available() -> bool:
     """Whether faster-whisper and the tiny.en weights are installed."""
     return whisper.available()
+
+
+def homophones(dictionary: str) -> dict[str, tuple[str, ...]]:
+    """word -> the words that share one of its pronunciations (itself first), for the words
+    of a CMU-format dictionary that have any."""
+    words_of_sound: dict[str, list[str]] = {}
+    for word, sounds in speech_lm.parse_cmudict(dictionary).items():
+        for sound in sounds:
+            if word not in words_of_sound.setdefault(sound, []):
+                words_of_sound[sound].append(word)
+    alike: dict[str, list[str]] = {}
+    for group in words_of_sound.values():
+        for word in group:
+            for other in group:
+                if other != word and other not in alike.setdefault(word, [word]):
+                    alike[word].append(other)
+    return {w: tuple(group) for w, group in alike.items() if len(group) > 1}
 
 
 def match_vocabulary(words: Sequence[str], vocabulary: Iterable[str]) -> list[str]:

@@ -6,12 +6,19 @@ faster-whisper's ``transcribe`` retries an unsure decode at higher temperatures 
 different answer each time, and up to six decodes); here the model is asked once, with beam
 search, for ``NBEST`` hypotheses with their scores, and the caller chooses among them with the
 robot's own language model. The model is loaded once per process and shared.
+
+``scores`` is the closed-vocabulary side: Whisper's log probability of each of a few given
+texts (forced decoding), so that an answer is chosen among the answer phrases by how well
+each fits the sound rather than by what Whisper would write freely ("Man in a fleet." for an
+espeak voice's "definitely" in noise).
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 PROMPT = ("Pick up the red cube and put it in the left bin. Put the blue block in the right "
@@ -28,8 +35,12 @@ TOKENS_PER_S = 6.0
 # was trained on (``None``: the whole window).
 TAIL_S: float | None = 1.0
 
+# What the forced decoding of an answer is conditioned on: a question as the robot asks them.
+ANSWER_PROMPT = "Will the blue cube remain within reach?"
+
 _lock = threading.Lock()
 _model = None
+_encoded: tuple[str, object, int] | None = None   # the last recording's encoder output
 
 
 @dataclass(frozen=True)
@@ -57,14 +68,17 @@ def model():
         return _model
 
 
-def transcripts(pcm: bytes, prompt: str = PROMPT, nbest: int = NBEST,
-                tail_s: float | None = TAIL_S) -> tuple[list[Transcript], float]:
-    """Up to ``nbest`` distinct transcripts of 16 kHz 16-bit PCM, best first, and Whisper's
-    probability that there is no speech in it."""
+def encode(pcm: bytes, tail_s: float | None = TAIL_S):
+    """The encoder's output for 16 kHz 16-bit PCM and its number of frames (the last
+    recording's is kept: an answer is transcribed and then scored on the same one)."""
+    global _encoded
     import numpy as np
     from faster_whisper.audio import pad_or_trim
-    from faster_whisper.tokenizer import Tokenizer
 
+    key = hashlib.sha1(pcm).hexdigest() + f"|{tail_s}"
+    cached = _encoded
+    if cached is not None and cached[0] == key:
+        return cached[1], cached[2]
     whisper = model()
     samples = np.frombuffer(pcm, dtype=np.int16).astype(np.float32) / 32768.0
     if tail_s is None:
@@ -74,11 +88,31 @@ def transcripts(pcm: bytes, prompt: str = PROMPT, nbest: int = NBEST,
         features = whisper.feature_extractor(samples)[..., :-1]
         # an even number of frames (the encoder's convolution halves them), at most the window
         features = features[..., :min(3000, features.shape[-1] - features.shape[-1] % 2)]
-    tokenizer = Tokenizer(whisper.hf_tokenizer, whisper.model.is_multilingual, task="transcribe",
-                          language="en")
-    tokens = [tokenizer.sot_prev] + tokenizer.encode(" " + prompt.strip())
-    tokens += list(tokenizer.sot_sequence) + [tokenizer.no_timestamps]
     encoded = whisper.encode(features)
+    _encoded = (key, encoded, features.shape[-1] // 2)
+    return encoded, features.shape[-1] // 2
+
+
+def _tokenizer():
+    from faster_whisper.tokenizer import Tokenizer
+    whisper = model()
+    return Tokenizer(whisper.hf_tokenizer, whisper.model.is_multilingual, task="transcribe",
+                     language="en")
+
+
+def _start(tokenizer, prompt: str) -> list[int]:
+    return ([tokenizer.sot_prev] + tokenizer.encode(" " + prompt.strip())
+            + list(tokenizer.sot_sequence) + [tokenizer.no_timestamps])
+
+
+def transcripts(pcm: bytes, prompt: str = PROMPT, nbest: int = NBEST,
+                tail_s: float | None = TAIL_S) -> tuple[list[Transcript], float]:
+    """Up to ``nbest`` distinct transcripts of 16 kHz 16-bit PCM, best first, and Whisper's
+    probability that there is no speech in it."""
+    whisper = model()
+    encoded, _ = encode(pcm, tail_s)
+    tokenizer = _tokenizer()
+    tokens = _start(tokenizer, prompt)
     result = whisper.model.generate(
         encoded, [tokens], beam_size=BEAM, num_hypotheses=max(1, nbest), return_scores=True,
         return_no_speech_prob=True,
@@ -91,6 +125,26 @@ def transcripts(pcm: bytes, prompt: str = PROMPT, nbest: int = NBEST,
         if text and text not in seen:
             seen[text] = Transcript(text, float(score))
     return list(seen.values()), float(result.no_speech_prob)
+
+
+def scores(pcm: bytes, texts: Sequence[str], prompt: str = ANSWER_PROMPT,
+           tail_s: float | None = TAIL_S) -> list[float]:
+    """Whisper's log probability (natural, summed over the tokens) of each text as the
+    transcript of 16 kHz 16-bit PCM, each written as a sentence ("of course" as " Of course.",
+    so that the full stop tells "of course" from "of course not")."""
+    if not texts:
+        return []
+    import ctranslate2
+    import numpy as np
+
+    whisper = model()
+    encoded, frames = encode(pcm, tail_s)
+    tokenizer = _tokenizer()
+    tokens = [tokenizer.encode(" " + t[:1].upper() + t[1:].rstrip(".") + ".") for t in texts]
+    batch = ctranslate2.StorageView.from_array(np.repeat(np.array(encoded), len(tokens), axis=0))
+    aligned = whisper.model.align(batch, _start(tokenizer, prompt), tokens, frames)
+    return [float(np.sum(np.log(np.maximum(np.array(a.text_token_probs, dtype=np.float64),
+                                           1e-30)))) for a in aligned]
 
 
 def once(text: str) -> str:

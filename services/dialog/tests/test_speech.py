@@ -296,6 +296,19 @@ def test_whisper_words_are_matched_to_the_vocabulary():
     assert match_vocabulary("pick up the cube".split(), vocabulary) == "pick up the cube".split()
 
 
+def test_a_word_heard_right_but_written_as_its_homophone_is_read_as_the_model_s():
+    from services.dialog.speech_in import homophones
+    assert homophones("for F AO R\nfor(2) F ER\nfour F AO R\nred R EH D\n") == \
+        {"for": ("for", "four"), "four": ("four", "for")}
+    recognizer = Recognizer(vosk_model="")
+    for written, meant in [("put the for red cubes in the left bin",
+                            "put the four red cubes in the left bin"),
+                           ("pick up the red cube for me", "pick up the red cube for me"),
+                           ("put it to the left", "put it to the left"),
+                           ("no it won't", "no it won't")]:
+        assert " ".join(recognizer.homophones_chosen(written.split())) == meant
+
+
 def test_whisper_alone_hears_an_instruction_and_rejects_speech_not_for_the_robot():
     whisper = Recognizer(recognizer="whisper")
     assert whisper.transcribe(say("pick up the blue cube and drop it in the right bin")) == \

@@ -54,16 +54,27 @@ def test_the_front_end_suppresses_steady_noise_and_keeps_the_speech():
 
 
 class FakeWhisper:
+    """Whisper that writes ``texts`` and scores a text by how far it is from the first of
+    them (0 for the same words, 4 lower for each word more or less or changed)."""
+
     def __init__(self, monkeypatch, texts, no_speech=0.0):
         self.calls = 0
         self.texts, self.no_speech = texts, no_speech
+        self.scored: list[str] = []
         monkeypatch.setattr(whisper, "available", lambda: True)
         monkeypatch.setattr(whisper, "transcripts", self)
+        monkeypatch.setattr(whisper, "scores", self.scores)
 
     def __call__(self, pcm, **_options):
         self.calls += 1
         return [whisper.Transcript(t, -0.2 - 0.1 * k) for k, t in enumerate(self.texts)], \
             self.no_speech
+
+    def scores(self, pcm, texts, **_options):
+        from services.dialog.answers import normalize
+        said = normalize(self.texts[0]).split() if self.texts else []
+        self.scored = list(texts)
+        return [-4.0 * (len(set(said) ^ set(normalize(t).split()))) for t in texts]
 
 
 @pytest.fixture(scope="module")
@@ -116,12 +127,71 @@ def test_whisper_running_on_is_said_once():
     assert whisper.once("Pick up the red cube.") == "Pick up the red cube."
 
 
-def test_an_answer_over_people_talking_is_heard_by_whisper_and_a_quiet_one_is_not(
+def test_an_answer_quiet_or_over_people_talking_is_chosen_by_whisper_s_scores(
         recognizer, monkeypatch):
     talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+klatt2")]
     fake = FakeWhisper(monkeypatch, ["No."])
-    assert recognizer.recognize(say("no"), "answer").engine == "pocketsphinx"
-    assert fake.calls == 0
+    quiet = recognizer.recognize(say("no"), "answer")
+    assert (quiet.text, quiet.engine) == ("no", "whisper") and fake.calls == 1
+    # the grammar's hypotheses and Whisper's own are scored, and the two plain answers
+    assert {"no", "yes"} <= set(fake.scored)
     over = speech_noise.mix(say("no"), "babble", 20, "no", lambda k, s: spoken(talkers[k % 3], s))
     hearing = recognizer.recognize(over, "answer")
-    assert fake.calls == 1 and hearing.engine == "whisper" and hearing.text == "no"
+    assert fake.calls == 2 and hearing.engine == "whisper" and hearing.text == "no"
+
+
+def test_an_answer_whisper_is_unsure_of_is_asked_again_never_guessed(recognizer, monkeypatch):
+    FakeWhisper(monkeypatch, ["Man in a fleet."])     # "yes" and "no" both 12 below it
+    hearing = recognizer.recognize(pink_under(say("definitely"), 10), "answer")
+    assert hearing.text == "" and hearing.rejected and "unsure between" in hearing.reason
+    FakeWhisper(monkeypatch, ["Yes."], no_speech=0.8)  # a cough: the grammar hears "fine"
+    hearing = recognizer.recognize(pink_under(say("no"), 10), "answer")
+    assert hearing.text == "" and "no-speech" in hearing.reason
+
+
+def test_an_instruction_said_instead_of_an_answer_in_noise_is_whisper_s():
+    said = "pick up the red cube"
+    hearing = Recognizer(vosk_model="").recognize(pink_under(say(said), 10), "answer")
+    assert hearing.text == said and hearing.engine == "whisper"
+
+
+@pytest.mark.parametrize("said, meaning", [("of course", "yes"), ("no it won't", "no"),
+                                           ("definitely not", "no")])
+def test_whisper_chooses_the_answer_said_through_pink_noise(said, meaning):
+    from services.dialog.answers import classify
+    hearing = Recognizer(vosk_model="").recognize(pink_under(say(said), 10), "answer")
+    assert classify(hearing.text) == meaning, hearing
+
+
+def test_the_answer_chosen_is_an_answer_phrase_clearly_yes_or_clearly_no():
+    from services.dialog.hearing import choose_answer
+    settings = DecoderSettings(answer_margin=0.5)
+    phrases = ["yes", "no", "of course", "of course not", "nah", "definitely"]
+    texts = ["of course", "of course not", "yes", "no"]
+    assert choose_answer(texts, [-1.0, -4.0, -3.0, -5.0], "of course", phrases,
+                         settings) == ("of course", "")
+    assert choose_answer(texts, [-4.0, -1.0, -3.0, -5.0], "", phrases,
+                         settings)[0] == "of course not"
+    # too close to call: asked again
+    text, why = choose_answer(texts, [-1.0, -1.2, -3.0, -5.0], "", phrases, settings)
+    assert text == "" and "unsure between 'of course' (-1.00) and 'of course not' (-1.20)" in why
+    # the grammar heard the other answer: asked again
+    assert choose_answer(texts, [-1.0, -4.0, -3.0, -5.0], "nah", phrases, settings)[0] == ""
+    # what is no answer phrase counts for neither ("definitely art" reads as yes)
+    assert choose_answer(["definitely art", "no"], [-1.0, -6.0], "", phrases,
+                         settings) == ("no", "")
+    assert choose_answer(["man in a fleet"], [-1.0], "", phrases, settings)[0] == ""
+
+
+def test_whisper_s_near_alternatives_of_an_instruction_go_to_the_dialog(monkeypatch):
+    from dataclasses import replace
+    best, near = "put the red cube in the left bin", "put the blue cube in the left bin"
+    FakeWhisper(monkeypatch, [best, near, "what time is it"])
+    noisy = pink_under(say(best), 5)
+    hearing = Recognizer(vosk_model="", recognizer="pocketsphinx").recognize(noisy)
+    # the two mean different things: the dialog will ask "Did you say ...?"
+    assert hearing.text == best and hearing.nbest[:2] == (best, near)
+    assert "what time is it" not in hearing.nbest          # word salad to the model
+    alone = Recognizer(vosk_model="", recognizer="pocketsphinx",
+                       settings=replace(DecoderSettings.load(), whisper_nbest_margin=0.0))
+    assert near not in alone.recognize(noisy).nbest
