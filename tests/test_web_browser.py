@@ -34,7 +34,7 @@ def shot(page, name: str, *, laptop: bool = True, focus: str | None = None) -> N
         page.locator(focus).evaluate("e => e.scrollIntoView({block: 'start'})")
     page.screenshot(path=str(Path(SCREENSHOTS) / f"{name}.png"))
     page.set_viewport_size(PHONE)
-PHONE = {"width": 390, "height": 844}
+PHONE = {"width": 375, "height": 812}
 INJECTION = '"><img src=x onerror="window.pwned=1"><script>window.pwned=2</script>'
 RTL = "put the \u202ered cube\u202c in the left bin \u2067\u05d0\u2069"
 ANSI = "put the red cube \x1b[2J\x1b[31min the left bin\x1b[0m"
@@ -306,12 +306,14 @@ def test_with_one_robot_the_second_tab_sees_its_place_in_line_and_is_then_served
             expect(page.get_by_role("button", name="Yes")).to_be_visible(timeout=60_000)
     expect(second.locator("#log li.robot").last).to_contain_text("you are second in line",
                                                                  timeout=30_000)
+    expect(second.locator("#status")).to_have_text("Waiting for a robot: you are in line.")
     shot(second, "second-in-line", focus="#log")
     first.get_by_role("button", name="Yes").press("Enter")   # (by keyboard)
     expect(first.locator("#log li.done")).to_contain_text("I have a plan", timeout=60_000)
     assert second.get_by_role("button", name="Yes").count() == 0   # still in line
     people[0].close()   # the first person leaves: the robot is the next one's
     expect(second.locator("#log")).to_contain_text("it's your turn", timeout=60_000)
+    expect(second.locator("#status")).not_to_contain_text("in line")
     yes = second.get_by_role("button", name="Yes")
     expect(yes).to_be_visible(timeout=60_000)
     yes.click()
@@ -353,6 +355,8 @@ def test_by_keyboard_alone_a_table_words_a_candidate_and_yes_and_a_candidate_tap
     page.keyboard.press(" ")
     expect(log.locator("li.user").last).to_have_text("the blue cube on your right")
     answered_by_keyboard(page, log)
+    expect(page.locator("#after")).to_be_visible(timeout=30_000)   # its files
+    expect(page.locator("#video")).to_be_hidden()   # a plan only: no video, no empty box
     shot(page, "keyboard", focus="#log")
     # On a touch screen: the same question, a candidate tapped.
     page.get_by_label("Your words").fill("pick up the blue cube")

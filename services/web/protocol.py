@@ -9,7 +9,8 @@ From the page:
   waits for;
 - ``{"type": "stop"}``: stop the run while the arm moves (the robot leaves it where it is).
 
-To the page: ``said`` (``text``, ``kind``), ``question`` (``text``, ``which``, ``candidates``:
+To the page: ``said`` (``text``, ``kind``, ``awaiting_reply``; ``place`` while in line for
+a robot), ``question`` (``text``, ``which``, ``candidates``:
 ``label`` and the ``answer`` a tap sends), ``finished`` (``text``, ``status``, ``reason``,
 ``verdict``, ``stopped``), ``files`` (the session's files: ``services.web.runs``), ``error``
 (``text``: one line; ``idle``: no session is under way; ``awaiting_reply``: the robot still
@@ -25,7 +26,7 @@ import wave
 from dataclasses import dataclass
 from typing import Any
 
-from common.conversation import Event, Finished, Question, outcome
+from common.conversation import Event, Finished, Question, Waiting, outcome
 
 MAX_MESSAGE_BYTES = 4_096
 MAX_TEXT_CHARS = 500
@@ -174,5 +175,8 @@ def event_message(event: Event, *, execute: bool) -> dict:
             for c in event.clarification.candidates]
         return {"type": "question", "text": event.text, "which": event.which,
                 "candidates": candidates}
-    return {"type": "said", "text": event.text, "kind": event.kind,
+    said = {"type": "said", "text": event.text, "kind": event.kind,
             "awaiting_reply": event.awaiting_reply}
+    if isinstance(event, Waiting):  # in line for a robot: its place, 2 for second
+        said["place"] = event.place
+    return said

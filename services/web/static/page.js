@@ -203,6 +203,10 @@ socket.addEventListener("message", (e) => {
   if (message.type === "said") {
     line(message.kind === "error" ? "robot error" : "robot", message.text);
     asked = message.awaiting_reply;
+    if (message.place) status.textContent = "Waiting for a robot: you are in line.";
+    else if (busy && !asked && /in line/.test(status.textContent)) {
+      status.textContent = "The robot is thinking…";
+    }
     stop.disabled = false;  // (a stop the robot could not carry out may be asked again)
   } else if (message.type === "question") {
     line("robot", message.text);
