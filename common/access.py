@@ -63,6 +63,7 @@ ASKERS: dict[str, tuple[str, ...]] = {
     keys.EXECUTE: ("dialog",),
     keys.STOP: ("dialog",),     # only the dialog stops a run, for the session whose run it is
     keys.SCENE: ("dialog", "perception"),
+    keys.LEASE: ("dialog",),
     keys.RECORDING: ("cli", "web"),
     keys.CELLS: ("cli",),
 }

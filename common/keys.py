@@ -164,6 +164,7 @@ SCENE = instance_key("robot", ANY, "scene")
 RECORDING = instance_key("robot", ANY, "recording")
 VIEW = instance_key("robot", ANY, "view")
 STOP = instance_key("robot", ANY, "stop")
+LEASE = instance_key("robot", ANY, "lease")
 
 
 class Contract(msgspec.Struct, frozen=True, kw_only=True):
@@ -210,6 +211,10 @@ CONTRACTS: dict[str, Contract] = {c.key: c for c in (
              reply=m.ExecuteReply),
     Contract(key=STATUS, kind="pubsub", owner="robot", publish=m.RobotStatus),
     Contract(key=SCENE, kind="query", owner="robot", request=m.SceneRequest, reply=m.SceneReply),
+    # Which conversation holds the cell now (the dialog says): the robot takes a load, reset
+    # or run only with that lease.
+    Contract(key=LEASE, kind="query", owner="robot", request=m.LeaseRequest,
+             reply=m.LeaseReply),
     # The files of a recorded run, listed or read in chunks; msgpack, for the bytes.
     Contract(key=RECORDING, kind="query", owner="robot", request=m.RecordingRequest,
              reply=m.RecordingReply, encoding="msgpack"),

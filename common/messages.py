@@ -21,6 +21,8 @@ SessionId = Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0
 RunId = Annotated[str, Meta(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.-]+$")]
 SessionToken = Annotated[str, Meta(min_length=22, max_length=128, pattern=r"^[A-Za-z0-9_-]+$")]
 TokenHash = Annotated[str, Meta(pattern=r"^[0-9a-f]{64}$")]
+# A robot's lease: which conversation the dialog granted the cell to (a fresh id per grant).
+LeaseId = Annotated[str, Meta(pattern=r"^[A-Za-z0-9_-]{8,64}$")]
 # A file of a recording: a plain name (no path, no leading dot).
 FileName = Annotated[str, Meta(min_length=1, max_length=128,
                                pattern=r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$")]
@@ -389,6 +391,9 @@ class ExecuteRequest(msgspec.Struct, frozen=True, kw_only=True):
     # The SHA-256 (hex) of the session's token, when the session has one: the robot keeps it
     # with the recording and serves the recording only to a request with that token.
     token_hash: TokenHash | None = None
+    # The lease of the conversation the run is for (``LeaseRequest``): the robot refuses a run
+    # for a conversation that does not hold its cell.
+    lease: LeaseId | None = None
 
 
 class ExecuteReply(msgspec.Struct, frozen=True, kw_only=True):
@@ -417,6 +422,9 @@ class StopRequest(msgspec.Struct, frozen=True, kw_only=True):
     dialog asks, for the session whose run it is)."""
 
     run_id: RunId
+    # The lease of the conversation the run is for (``LeaseRequest``): the robot refuses a stop
+    # for a conversation that does not hold its cell.
+    lease: LeaseId | None = None
 
 
 class StopReply(msgspec.Struct, frozen=True, kw_only=True):
@@ -484,6 +492,21 @@ class SceneRequest(msgspec.Struct, frozen=True, kw_only=True):
     op: Literal["load", "reset", "get"]
     name: Annotated[str, Meta(max_length=256)] | None = None
     scene: Scene | None = None
+    # A load or reset is for the conversation holding this lease (``LeaseRequest``); the robot
+    # refuses one for a conversation that does not hold its cell. A ``get`` needs none.
+    lease: LeaseId | None = None
+
+
+class LeaseRequest(msgspec.Struct, frozen=True, kw_only=True):
+    """The dialog tells a cell's robot which conversation holds the cell now: ``lease``, a fresh
+    id per grant, or None when nobody does. From then on the robot takes a load, reset or run
+    only with that lease. (Required, None included: an empty request is no revocation.)"""
+
+    lease: LeaseId | None
+
+
+class LeaseReply(msgspec.Struct, frozen=True, kw_only=True):
+    lease: LeaseId | None  # the lease the robot holds now (None: nobody's)
 
 
 class SceneReply(msgspec.Struct, frozen=True, kw_only=True):

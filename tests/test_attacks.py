@@ -45,6 +45,7 @@ from common.propositions import sensor_valuation
 from common.runner import Service
 from common.scenes import Scene, SceneObject, load_scene
 from common.conversation import DialogClient, new_session_id, new_session_token
+from tests.stand_in_robot import answer_leases
 from tests.stacks import detached_stack
 from tests.conftest import RunningService, stack_client
 from tests.waiting import wait_for
@@ -158,6 +159,7 @@ class StandInRobot:
         self.release = threading.Event()
         self.final_world = SCENE
         self.seen = WorldState(world=SCENE, sensors=sensor_valuation(SCENE))
+        answer_leases(self.robot)
         self.robot.queryable(keys.SCENE)(self._scene)
         self.robot.queryable(keys.EXECUTE)(self._execute)
         self.status = self.robot.publisher(keys.STATUS)

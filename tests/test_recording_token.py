@@ -26,6 +26,7 @@ from services.dialog.tests.test_clarify import PICK, blue_cubes, case, picked
 from services.dialog.tests.test_service import fake_services
 from services.robot import recording
 from tests.conftest import dialog_on_fake_stack
+from tests.stand_in_robot import answer_leases
 
 PNG = b"\x89PNG the final picture"
 
@@ -33,6 +34,7 @@ PNG = b"\x89PNG the final picture"
 def recording_robot(fake, root) -> Service:
     """The fake robot, recording each run with the robot's own recording module."""
     robot = Service("robot")
+    answer_leases(robot)
     robot.queryable(keys.SCENE)(lambda request: SceneReply(scene=load_scene(request.name)))
     status = robot.publisher(keys.STATUS)
 

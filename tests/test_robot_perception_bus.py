@@ -1,5 +1,7 @@
 """Robot and perception as the system runs them: two processes on a real Zenoh router.
 
+The cell takes a load or a run only with the lease the dialog last told it (none: nobody's;
+another conversation's, or none named: refused in one line), and reading its scene needs none.
 Load a scene, see perception publish a WorldState of the new scene epoch whose ids are the
 scene's, execute a one-cube sort whose sensors and targets come from that perception, and see
 the run end "done" with the cube in the bin (the simulator's final_world).
@@ -16,9 +18,9 @@ import time
 import pytest
 
 from common import keys
-from common.client import BusClient, NoReply
+from common.client import BusClient, NoReply, RemoteError
 from common.config import client_config
-from common.messages import ExecuteRequest, RobotStatus, SceneRequest, WorldState
+from common.messages import ExecuteRequest, LeaseRequest, RobotStatus, SceneRequest, WorldState
 from common.scenes import load_scene
 from services.robot.tests.test_executor import BINDINGS, single_goal_sort
 from tests.conftest import router  # noqa: F401  (fixture)
@@ -67,6 +69,14 @@ def _request(client, key, message, *, timeout: float, patience: float = 120.0):
     return answer["reply"]
 
 
+def _refusal(client, request) -> str:
+    """The one-line reason the robot refuses a scene request with."""
+    with pytest.raises(RemoteError) as refused:
+        client.request(keys.SCENE, request, timeout=60)
+    assert refused.value.error.code == "refused"
+    return refused.value.error.message
+
+
 def test_a_one_cube_sort_on_perceived_sensors_over_the_bus(robot_and_perception):
     endpoint = robot_and_perception
     worlds: list[WorldState] = []
@@ -85,7 +95,26 @@ def test_a_one_cube_sort_on_perceived_sensors_over_the_bus(robot_and_perception)
         wait_for(lambda: {"robot", "perception"} <= set(client.alive()), timeout=120,
                  what="robot and perception to be alive")
         scene = load_scene("sorting-01")
-        loaded = _request(client, keys.SCENE, SceneRequest(op="load", name="sorting-01"),
+        # the cell takes a load or a run only for the conversation the dialog leased it to
+        lease_key = keys.at(keys.LEASE, "c1")
+        assert _request(client, lease_key, LeaseRequest(lease=None), timeout=30).lease is None
+        load = SceneRequest(op="load", name="sorting-01", lease="conversation-a-1")
+        assert _refusal(client, load) == ("cell c1 is not leased to any conversation, so it "
+                                          "takes no load: the dialog leases it first")
+        assert client.request(lease_key, LeaseRequest(lease="conversation-b-2"),
+                              timeout=30).lease == "conversation-b-2"
+        assert _refusal(client, load) == ("cell c1 is leased to another conversation, not to "
+                                          "the one this load is for")
+        assert _refusal(client, SceneRequest(op="reset")) == (
+            "this reset names no lease, and cell c1 is leased to a conversation")
+        stray = client.request(keys.EXECUTE, ExecuteRequest(
+            run_id="stray", controller=single_goal_sort(), bindings=BINDINGS,
+            lease="conversation-a-1"), timeout=60)
+        assert not stray.accepted and stray.reason == (
+            "cell c1 is leased to another conversation, not to the one this run is for")
+        assert client.request(keys.SCENE, SceneRequest(op="get"), timeout=30).epoch == 1
+        loaded = _request(client, keys.SCENE, SceneRequest(op="load", name="sorting-01",
+                                                           lease="conversation-b-2"),
                           timeout=60)
         assert loaded.scene == scene and loaded.epoch >= 2   # the start-up load was the first
         got = _request(client, keys.SCENE, SceneRequest(op="get"), timeout=30)
@@ -103,7 +132,7 @@ def test_a_one_cube_sort_on_perceived_sensors_over_the_bus(robot_and_perception)
 
         reply = _request(client, keys.EXECUTE, ExecuteRequest(
             run_id="bus-sort", controller=single_goal_sort(), bindings=BINDINGS,
-            time_limit_s=120.0), timeout=60)
+            time_limit_s=120.0, lease="conversation-b-2"), timeout=60)
         assert reply.accepted, reply.reason
 
         def ended():

@@ -25,6 +25,7 @@ from services.dialog.service import build
 from services.dialog.store import SessionStore
 from services.dialog.tests.fakes import FakeSynth, grounding, paper_spec, scope
 from tests.conftest import RunningService
+from tests.stand_in_robot import answer_leases
 
 SEEN = "I see a red cube on my left, two blue cubes, and two open bins."
 
@@ -49,6 +50,8 @@ class Table:
         robot, perception = Service("robot"), Service("perception")
         grounder, synth = Service("grounder"), Service("synth")
         status = robot.publisher(keys.STATUS)
+
+        answer_leases(robot)
 
         @robot.queryable(keys.SCENE)
         def load(request):

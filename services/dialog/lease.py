@@ -15,6 +15,9 @@ Then the next in line gets the cell.
 A cell whose robot is lost (its token gone) is not leased again until it is back; its holder
 is told (``Lost``) and lets it go, and nobody else is touched.
 
+Every grant has a number of its own (``grant_of``): the cell's robot is told it, and refuses a
+request of anyone else's (``services/robot/cell_lease.py``).
+
 ``fresh`` on a grant says the cell's world is not the holder's own (another holder had it
 since, or it never had it): a session that would go on in the world as the last run left it
 must load its scene again.
@@ -90,6 +93,10 @@ class Lease:
     lost: set[str] = field(default_factory=set)
     line: deque[str] = field(default_factory=deque)
     world_of: dict[str, str] = field(default_factory=dict)  # cell -> whose world it has
+    # cell -> the number of the grant it is under (one count for all grants): the robot is
+    # told it, and takes requests only of that grant's holder
+    grants: dict[str, int] = field(default_factory=dict)
+    _granted: int = 0
     _active: dict[str, float] = field(default_factory=dict)  # holder -> last did something
     _warned: set[str] = field(default_factory=set)
 
@@ -108,6 +115,7 @@ class Lease:
         holder = self.cells.pop(cell)
         self.lost.add(cell)
         self.world_of.pop(cell, None)
+        self.grants.pop(cell, None)
         if holder is None:
             return []
         self._active.pop(holder, None)
@@ -119,6 +127,10 @@ class Lease:
 
     def holder_of(self, cell: str) -> str | None:
         return self.cells.get(cell)
+
+    def grant_of(self, cell: str) -> int | None:
+        """The number of the grant ``cell`` is under now (None: nobody holds it)."""
+        return self.grants.get(cell)
 
     # --- the holders ---------------------------------------------------------------------
 
@@ -161,6 +173,7 @@ class Lease:
         cell = self.cell_of(holder)
         if cell is not None:
             self.cells[cell] = None
+            self.grants.pop(cell, None)
             self._active.pop(holder, None)
             self._warned.discard(holder)
             return self._serve(now)
@@ -180,6 +193,7 @@ class Lease:
             idle = now - self._active.get(holder, now)
             if idle >= self.limits.idle_s:
                 self.cells[cell] = None
+                self.grants.pop(cell, None)
                 self._active.pop(holder, None)
                 self._warned.discard(holder)
                 notices.append(Expired(holder, self.limits.idle_s))
@@ -209,6 +223,8 @@ class Lease:
     def _grant(self, holder: str, cell: str, now: float) -> Granted:
         fresh = self.world_of.get(cell) != holder
         self.cells[cell] = self.world_of[cell] = holder
+        self._granted += 1
+        self.grants[cell] = self._granted
         self._active[holder] = now
         self._warned.discard(holder)
         return Granted(holder, fresh, cell)

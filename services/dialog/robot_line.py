@@ -8,16 +8,24 @@ thread."""
 from __future__ import annotations
 
 import copy
+import dataclasses
 import logging
 import os
+import secrets
+import threading
 import time
 
+import msgspec
+
 from common import keys
-from common.messages import CellState, CellsReply, SceneRequest, Utterance
+from common.messages import CellState, CellsReply, ExecuteRequest, LeaseRequest, SceneRequest, \
+    Utterance
 from services.dialog import prompts
 from services.dialog.actions import Action, Call, Record, Speak
 from services.dialog.lease import cell_order
-from services.dialog.lease import Expired, Granted, InLine, LeaseLimits, Lost, Notice, Warned
+from services.dialog.lease import Expired, Granted, InLine, Lease, LeaseLimits, Lost, Notice, \
+    Warned
+from services.dialog import events as ev
 from services.dialog.loop import Session
 
 log = logging.getLogger("services.dialog.service")
@@ -28,6 +36,25 @@ MAX_WAITING = 256  # conversations in line for the robot
 
 class RobotLine:
     """The lease's part of ``service.Dialog``."""
+
+    def _init_line(self, limits: LeaseLimits) -> None:
+        # The robots' leases (``lease.py``): a holder is a conversation (or a session alone);
+        # a new session starts only once its holder has a robot, else its first utterance is
+        # parked here and it is told its place in line.
+        self.lease = Lease(limits)
+        self._parked: dict[str, tuple[Utterance, str, tuple[str, ...]]] = {}  # holder -> first
+        self._holder_of: dict[str, str] = {}     # session id -> its holder
+        self._told_at: dict[str, str] = {}       # holder -> its latest session (told there)
+        self._sender_of: dict[str, str] = {}     # holder -> the sender it came from
+        self._sender_of_session: dict[str, str] = {}  # new session id -> its sender
+        self.lease_refused = 0  # new conversations of a sender that holds or waits already
+        self.cell_scene: dict[str, str] = {}     # cell -> the scene it has loaded (last seen)
+        # What each cell's robot was told of its lease (``robot/<cell>/v2/lease``), kept in
+        # step with the lease by one call at a time per cell; lease ids are this dialog's own.
+        self._robot_lease: dict[str, str | None] = {}
+        self._robot_lease_locks: dict[str, threading.Lock] = {}
+        self._lease_prefix = secrets.token_hex(6)
+        self._later(self._lease_tick_s(), ev.LeaseDue())
 
     def _needs_robot(self, session: Session | None, message: Utterance, text: str,
                      alternatives: tuple[str, ...]) -> bool:
@@ -115,6 +142,7 @@ class RobotLine:
                     if session is not None and not session.done:
                         self._apply(session, session.on_lost("robot", own=True))
                     self._told_at.pop(holder, None)
+        self._revoke_leases()
 
     def _let_go(self, holder: str, why: str) -> None:
         """The holder does not have the robot any more: its open session is abandoned."""
@@ -163,6 +191,7 @@ class RobotLine:
         if alive:
             self.lost.discard(name)
             if service == "robot":
+                self._robot_lease.pop(cell, None)  # a robot (re)started is under no lease
                 self._notify(self.lease.add_cell(cell, self.clock()))
                 if cell not in self.cell_scene:
                     self._pool.submit(self._ask_scene, cell)
@@ -179,6 +208,44 @@ class RobotLine:
         session = self.sessions.get(self._told_at.get(holder or "", ""))
         if session is not None and not session.done:
             self._apply(session, session.on_lost(service))
+
+    def _lease_name(self, cell: str) -> str | None:
+        """The lease id of the grant ``cell`` is under now (None: nobody holds it)."""
+        grant = self.lease.grant_of(cell)
+        return None if grant is None else f"{self._lease_prefix}-{grant}"
+
+    def _with_lease(self, call: Call, cell: str) -> Call:
+        """A robot call that changes the cell (a load, a reset, a run) names the lease its
+        session's holder has the cell under."""
+        request = call.request
+        if isinstance(request, ExecuteRequest) or (isinstance(request, SceneRequest)
+                                                   and request.op != "get"):
+            request = msgspec.structs.replace(request, lease=self._lease_name(cell))
+            return dataclasses.replace(call, request=request)
+        return call
+
+    def _tell_lease(self, cell: str) -> None:
+        """Tell ``cell``'s robot the lease it is under now, unless it knows it already (on the
+        request pool, one at a time per cell); NoReply or RemoteError as any call's."""
+        with self._robot_lease_locks.setdefault(cell, threading.Lock()):
+            lease = self._lease_name(cell)
+            if self._robot_lease.get(cell) == lease:
+                return
+            self.request(keys.at(keys.LEASE, cell), LeaseRequest(lease=lease), 10.0)
+            self._robot_lease[cell] = lease
+
+    def _revoke_leases(self) -> None:
+        """A robot whose cell nobody holds any more (or another holder does) is told so at
+        once: a request of its former holder's is refused from then on."""
+        for cell, told in list(self._robot_lease.items()):
+            if told is not None and told != self._lease_name(cell) and cell in self.lease.cells:
+                self._pool.submit(self._revoke_lease, cell)
+
+    def _revoke_lease(self, cell: str) -> None:
+        try:
+            self._tell_lease(cell)
+        except Exception as exc:  # (its next holder's first call tells it again)
+            log.warning("could not tell cell %s's robot of its lease: %s", cell, exc)
 
     def _ask_scene(self, cell: str) -> None:
         """The scene a new cell has loaded, for ``cells`` (on the request pool; a robot still

@@ -10,7 +10,8 @@ Interface (docs/keys.md):
 - requests ``specrepair/robot/<cell>/v2/scene``, ``specrepair/perception/<cell>/v2/world``,
   ``specrepair/grounder/v1/ground``, ``specrepair/synth/v1/synthesize`` and
   ``specrepair/robot/<cell>/v2/execute`` (and ``.../stop`` when the person stops a run:
-  ``stopping.py``), each with a time limit, on the service's own Zenoh session;
+  ``stopping.py``), each with a time limit, on the service's own Zenoh session, and tells a
+  cell's robot on ``specrepair/robot/<cell>/v2/lease`` which conversation holds it;
 - watches the services' liveliness tokens ``specrepair/alive/*``: a session waiting for a
   service that goes away (a call to it, or the robot and the camera during a run) is told at
   once ("I lost the robot: it stopped responding.") and ends; a call to a service that is away
@@ -62,7 +63,7 @@ from common.runner import BadInputCounter, Service, service_main
 from services.dialog import events as ev, prompts
 from services.dialog.actions import Action, Call, Limits, Record, Speak, Watch
 from services.dialog.admission import Admission, AdmissionLimits
-from services.dialog.lease import Lease, LeaseLimits
+from services.dialog.lease import LeaseLimits
 from services.dialog.robot_line import RobotLine, lease_limits, utter
 from services.dialog.stopping import Stopping
 from services.dialog.loop import Session
@@ -121,18 +122,7 @@ class Dialog(RobotLine, Stopping):
         self.workers = Workers()  # the grounder's and synth's live workers, queries in flight
         self._last_busy: dict[str, float] = {}  # sender -> when it was last told "busy"
         self._later(self._sweep_every(), ev.Sweep())
-        # The one robot's lease (``lease.py``): its holder is a conversation (or a session
-        # alone); a new session starts only once its holder has the robot, else its first
-        # utterance is parked here and it is told its place in line.
-        self.lease = Lease(lease)
-        self._parked: dict[str, tuple[Utterance, str, tuple[str, ...]]] = {}  # holder -> first
-        self._holder_of: dict[str, str] = {}     # session id -> its holder
-        self._told_at: dict[str, str] = {}       # holder -> its latest session (told there)
-        self._sender_of: dict[str, str] = {}     # holder -> the sender it came from
-        self._sender_of_session: dict[str, str] = {}  # new session id -> its sender
-        self.lease_refused = 0  # new conversations of a sender that holds or waits already
-        self.cell_scene: dict[str, str] = {}     # cell -> the scene it has loaded (last seen)
-        self._later(self._lease_tick_s(), ev.LeaseDue())
+        self._init_line(lease)  # the robots' leases and their line (``robot_line.py``)
 
     # --- events in (any thread) -------------------------------------------------------
 
@@ -502,6 +492,7 @@ class Dialog(RobotLine, Stopping):
                           call.service)
                 return
             key, name = keys.at(call.key, cell), f"{call.service}/{cell}"
+            call = self._with_lease(call, cell) if call.service == "robot" else call
         self._pool.submit(self._do_call, session_id, call, key, name)
 
     def _do_call(self, session_id: str, call: Call, key: str, name: str) -> None:
@@ -513,6 +504,8 @@ class Dialog(RobotLine, Stopping):
             if call.service in keys.WORKERS and self.workers.known(call.service):
                 reply = self._spread(session_id, call)
             else:
+                if call.service == "robot":  # (its lease first, unless it knows it already)
+                    self._tell_lease(keys.instance_of(key))
                 reply = self.request(key, call.request, call.timeout_s)
             if isinstance(reply, SceneReply) and keys.instance_of(key):
                 self.cell_scene[keys.instance_of(key)] = reply.scene.name

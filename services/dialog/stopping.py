@@ -2,7 +2,8 @@
 
 A stop comes from the session's own client (its token, as any utterance). With a run going
 (the session starting or following it, on the cell its conversation holds) the dialog asks that
-cell's robot ``StopRequest(run_id)`` on ``specrepair/robot/<cell>/v2/stop``; the robot ends that
+cell's robot ``StopRequest(run_id, lease)`` on ``specrepair/robot/<cell>/v2/stop`` (the lease the
+cell is under for the conversation: ``robot_line.py``); the robot ends that
 run at its next tick and its last RobotStatus, ``stopped``, ends the session in the loop
 (``Session._on_run_end``: "Stopped. ...", ``SessionResult.stopped``). The conversation keeps the
 robot and goes on from the world as the run left it. With no run going the person hears
@@ -62,8 +63,8 @@ class Stopping:
         try:
             if self.request is None:
                 raise NoReply("the dialog is not connected to the bus yet")
-            reply = self.request(keys.at(keys.STOP, cell), StopRequest(run_id=run_id),
-                                 STOP_TIMEOUT_S)
+            reply = self.request(keys.at(keys.STOP, cell), StopRequest(
+                run_id=run_id, lease=self._lease_name(cell)), STOP_TIMEOUT_S)
             why = None if reply.accepted else reply.reason
         except NoReply:
             why = "the robot did not answer"

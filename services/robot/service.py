@@ -10,6 +10,9 @@ Interface
                                            the one going, ends at its next tick: "stopped")
   queryable  specrepair/robot/<cell>/v2/recording RecordingRequest -> RecordingReply (a recorded run's
                                            files, listed or read in chunks of 4 MiB)
+  queryable  specrepair/robot/<cell>/v2/lease     LeaseRequest -> LeaseReply (the dialog says which
+                                           conversation holds the cell: a load, reset or run is
+                                           taken only with that lease, ``cell_lease.py``)
   subscribes specrepair/perception/<cell>/v2/world  WorldState (latest only): the controller's sensors
                                            and the primitives' targets (current epoch only)
   publishes  specrepair/robot/<cell>/v2/rgbd      RgbdFrame at the camera rate (of simulated time),
@@ -35,9 +38,11 @@ import os
 from collections.abc import Callable
 
 from common import keys
-from common.messages import ExecuteReply, ExecuteRequest, RecordingReply, RecordingRequest, \
-    SceneReply, SceneRequest, StopReply, StopRequest, WorldState
+from common.messages import ExecuteReply, ExecuteRequest, LeaseReply, LeaseRequest, \
+    RecordingReply, RecordingRequest, SceneReply, SceneRequest, StopReply, StopRequest, \
+    WorldState
 from common.runner import Publisher, Service, ServiceError, service_main
+from services.robot.cell_lease import CellLease
 from services.robot.core import DEFAULT_CAMERA_HZ, DEFAULT_SCENE, DEFAULT_SENSOR_TIMEOUT, \
     Refused, RobotCore
 
@@ -52,6 +57,7 @@ class Robot:
         self.publish_frame, self.publish_status = publish_frame, publish_status
         self.publish_view = publish_view
         self.made: RobotCore | None = None
+        self.lease: CellLease | None = None  # which conversation holds the cell
 
     def core(self) -> RobotCore:
         if self.made is None:
@@ -79,9 +85,17 @@ def build() -> Service:
     robot = Robot(service.publisher(keys.RGBD), service.publisher(keys.STATUS),
                   service.publisher(keys.VIEW))
     service.core = robot
+    lease = robot.lease = CellLease(service.instance)
+
+    @service.queryable(keys.LEASE)
+    def on_lease(request: LeaseRequest) -> LeaseReply:
+        return LeaseReply(lease=lease.grant(request.lease))
 
     @service.queryable(keys.SCENE)
     def on_scene(request: SceneRequest) -> SceneReply:
+        why = None if request.op == "get" else lease.refusal(request.lease, request.op)
+        if why is not None:
+            raise ServiceError("refused", why)
         try:
             return robot.ready().request_scene(request)
         except Refused as exc:
@@ -89,10 +103,16 @@ def build() -> Service:
 
     @service.queryable(keys.EXECUTE)
     def on_execute(request: ExecuteRequest) -> ExecuteReply:
+        why = lease.refusal(request.lease, "run")
+        if why is not None:
+            return ExecuteReply(accepted=False, run_id=request.run_id, reason=why)
         return robot.ready().request_execute(request)
 
     @service.queryable(keys.STOP)
     def on_stop(request: StopRequest) -> StopReply:
+        why = lease.refusal(request.lease, "stop")
+        if why is not None:
+            return StopReply(accepted=False, run_id=request.run_id, reason=why)
         return robot.ready().request_stop(request)
 
     @service.queryable(keys.RECORDING)

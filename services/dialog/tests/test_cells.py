@@ -13,7 +13,7 @@ from common import keys
 from common.conversation import Conversation, Question, Waiting
 from common.messages import CellsRequest, ExecuteReply, RobotStatus, SceneReply, WorldState
 from common.propositions import sensor_valuation
-from common.runner import Service
+from common.runner import Service, ServiceError
 from common.scenes import load_scene
 from services.dialog.service import build
 from services.dialog.tests.fakes import seen_after
@@ -22,6 +22,7 @@ from services.dialog.tests.test_robot_queue import PICK, finish, first_event, pe
 from services.dialog.tests.test_service import endpoint, fake_services, on_the_bus, \
     wait_subscribed
 from tests.conftest import RunningService
+from tests.stand_in_robot import answer_leases
 from tests.waiting import wait_for
 
 __all__ = ["endpoint"]
@@ -39,6 +40,8 @@ class Cell:
         self.runs: list[str] = []
         self.robot = Service("robot", instance=cell)
         self.perception = Service("perception", instance=cell)
+        # checked as the robot checks: every load and run must name the cell's lease
+        self.lease = answer_leases(self.robot)
         self.robot.queryable(keys.SCENE)(self._load)
         self.robot.queryable(keys.EXECUTE)(self._execute)
         self.status = self.robot.publisher(keys.STATUS)
@@ -46,12 +49,18 @@ class Cell:
 
     def _load(self, request):
         if request.op != "get":
+            why = self.lease.refusal(request.lease, request.op)
+            if why is not None:
+                raise ServiceError("refused", why)
             self.loads.append(request.name)
             self.scene = load_scene(request.name)
             self.seen = WorldState(world=self.scene, sensors=sensor_valuation(self.scene))
         return SceneReply(scene=self.scene)
 
     def _execute(self, request):
+        why = self.lease.refusal(request.lease, "run")
+        if why is not None:
+            return ExecuteReply(accepted=False, run_id=request.run_id, reason=why)
         self.runs.append(request.run_id)
         world = self.scene
         if not self.hold:
@@ -106,6 +115,11 @@ def test_two_conversations_each_lease_a_cell_and_a_third_waits_its_turn(endpoint
         assert done_c.result.scene == "sorting-03"
         first.end()
         third.end()
+        # every load and run named the lease its cell was under (checked as the robot does),
+        # and once nobody holds them the robots are told so: a late request would be refused
+        assert c1.lease.refused == c2.lease.refused == 0
+        wait_for(lambda: c1.lease.lease is None and c2.lease.lease is None,
+                 what="both robots told that nobody holds them")
 
 
 def test_a_cell_lost_mid_run_ends_its_session_at_once_and_touches_nobody_else(endpoint):

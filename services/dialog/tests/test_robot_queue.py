@@ -23,6 +23,7 @@ from services.dialog.tests.test_loop import sorting_case
 from services.dialog.tests.test_service import Listener, endpoint, fake_services, on_the_bus, \
     wait_subscribed
 
+from tests.stand_in_robot import answer_leases
 from tests.waiting import wait_for
 
 __all__ = ["endpoint"]
@@ -45,6 +46,7 @@ def one_robot(stack):
         stack.perceived.append(WorldState(world=stack.scene,
                                           sensors=sensor_valuation(stack.scene)))
         return SceneReply(scene=stack.scene)
+    answer_leases(robot)
     robot.queryable(keys.SCENE)(scene)
     status = robot.publisher(keys.STATUS)
 

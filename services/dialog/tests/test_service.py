@@ -28,6 +28,7 @@ from services.dialog.tests.test_clarify import PICK, WHICH_BLUE, blue_cubes, cas
 from services.dialog.tests.test_loop import sorting_case
 from common.stack import free_endpoint
 from tests.conftest import RunningService
+from tests.stand_in_robot import answer_leases
 from tests.waiting import wait_for
 
 
@@ -62,6 +63,7 @@ def fake_services(stack) -> dict[str, Service]:
     synth.queryable(keys.SYNTHESIZE)(stack.synth)
     stack.perceived[:] = [WorldState(world=stack.scene, sensors=sensor_valuation(stack.scene))]
     perception.queryable(keys.WORLD)(lambda request: stack.perceived[-1])
+    answer_leases(robot)
     robot.queryable(keys.SCENE)(lambda request: SceneReply(
         scene=stack.scene if request.op == "get" else load_scene(request.name)))
     status = robot.publisher(keys.STATUS)
