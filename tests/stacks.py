@@ -12,8 +12,10 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import msgspec
+
 from common.config import CONNECT_ENV
-from common.stack import free_endpoint
+from common.stack import ProcessRecord, StackRecord, free_endpoint, stop_processes
 
 
 def specrepair(*args: str, env: dict, timeout: float = 300) -> subprocess.CompletedProcess:
@@ -47,9 +49,33 @@ def detached_stack(home: str | Path, *, services: Sequence[str] | None = None,
     if services is not None:
         argv += ["--services", ",".join(services)]
     argv += list(extra)  # more of up's options (--workers ...)
-    up = specrepair(*argv, env=env, timeout=timeout_s + 80)
-    assert up.returncode == 0, up.stderr
+    # should this process be killed (the test run stopped from outside), the watcher stops
+    # the stack
+    watcher = subprocess.Popen([sys.executable, "-m", "tests.stack_watch", str(os.getpid())],
+                               env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, start_new_session=True,
+                               cwd=Path(__file__).resolve().parents[1])
     try:
+        up = specrepair(*argv, env=env, timeout=timeout_s + 80)
+        assert up.returncode == 0, up.stderr
         yield DetachedStack(endpoint, env, Path(home), up)
     finally:
-        specrepair("down", env=env)
+        # ``down``, and then whatever of the stack still runs by the pids it recorded: a test
+        # stopped midway (a timeout, an interrupt, ``down`` failing) leaves nothing running
+        started = _recorded(Path(home))
+        try:
+            specrepair("down", env=env, timeout=120)
+        finally:
+            stop_processes([*started, *_recorded(Path(home))], grace_s=5.0)
+            watcher.kill()
+            watcher.wait()
+
+
+def _recorded(home: Path) -> list[ProcessRecord]:
+    """The processes (and the supervisor) of the stack recorded under ``home``, if any."""
+    path = home / "run" / "stack.json"
+    try:
+        record = msgspec.json.decode(path.read_bytes(), type=StackRecord)
+    except (OSError, msgspec.DecodeError, msgspec.ValidationError):
+        return []
+    return [*record.processes, *([record.supervisor] if record.supervisor else [])]

@@ -1,8 +1,9 @@
 """End to end over the whole stack (`specrepair up --detach` on a free port): the paper's two
 cases with their questions, an unsatisfiable instruction explained, "no" to everything, bad
 input, the robot killed mid-run and restarted, a conversation of two runs in simulation, the
-second from the world the first left; and, behind ``slow``, sortings and stackings
-carried out in simulation, one or two instructions on every built-in scene.
+second from the world the first left, two people at ``chat`` on the one robot; and, behind
+``slow``, sortings and stackings carried out in simulation, one or two instructions on every
+built-in scene.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from common.scenes import load_scene
 from common.spec import Conjunct, Spec, Variable
 from common.stack import StackRecord, is_running
 from common.conversation import Conversation, DialogClient
+from tests.chats import chats
 from tests.conftest import stack_client
 from tests.stacks import detached_stack, specrepair
 from tests.waiting import wait_for
@@ -183,6 +185,29 @@ def test_chat_with_a_spoken_instruction_runs_a_whole_session(stack, tmp_path):
     assert run.returncode == 0, run.stderr
     assert "robot: Will the blue cube remain within reach?" in run.stdout
     assert "robot: Done: the task is complete." in run.stdout, run.stdout
+
+
+def test_two_chats_on_one_cell_the_second_is_told_its_place_and_served_once_the_first_ends(
+        stack):
+    """Two people at ``chat`` (real processes, stdin scripted) on the stack's one robot: the one
+    who came first has it; the second is told "second in line", and is served, in its own
+    scene, once the first's chat ended. (Two cells: ``test_two_chats``.)"""
+    with chats(stack["endpoint"], stack["env"]) as start:
+        first = start("sorting-01")
+        assert "red" not in first.until("I see ")  # it holds the robot now, waiting for words
+        second = start("sorting-02")
+        assert second.until("All robots are busy") == \
+            "All robots are busy; you are second in line."
+        first.say(PAPER_SORTING, "yes", "")
+        first.until("Done: the task is complete.")
+        assert first.finish()[0] == 0
+        second.until("The robot is free now; it's your turn.")
+        assert "red cube" in second.until("I see ")  # its own scene loaded for it
+        second.say(PAPER_SORTING, "yes", "")
+        second.until("Done: the task is complete.")
+        status, err = second.finish()
+        assert status == 0, err
+        assert not [line for line in first.lines if "in line" in line]
 
 
 def test_a_robot_killed_mid_run_is_said_at_once_exit_1_and_up_restarts_it(own_stack):
