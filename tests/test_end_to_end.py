@@ -437,3 +437,50 @@ def test_the_person_stops_a_run_and_the_conversation_goes_on_from_the_world_it_l
     assert done.final_world.get("cube_red_1").in_ == "bin_left"
     assert set(epochs[seen_from:]) == {left_in}, "the scene was loaded again"
     assert not any(s.state == "stopped" for s in statuses if s.run_id == done.run_id)
+
+
+def test_ctrl_c_in_chat_while_the_arm_moves_stops_the_run_and_chat_goes_on(stack):
+    """Ctrl-C (SIGINT) while the robot works stops its run, chat says so and goes on with the
+    next instruction; its input ending then, chat exits 2 (its last session stopped)."""
+    import queue as queue_module
+    import threading
+
+    statuses, picking = [], threading.Event()
+
+    def on_status(status) -> None:
+        statuses.append(status)
+        if status.state == "running" and status.message.startswith("pickup"):
+            picking.set()
+
+    with stack_client(stack["endpoint"], stack["home"], "cli") as client, \
+            client.subscribe(keys.STATUS, on_status):
+        chat = subprocess.Popen([sys.executable, "-m", "services.cli", "chat", "--scene",
+                                 "sorting-02", "--quiet", "--connect", stack["endpoint"]],
+                                env=stack["env"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        lines: queue_module.Queue = queue_module.Queue()
+        threading.Thread(target=lambda: [lines.put(line) for line in chat.stdout],
+                         daemon=True).start()
+
+        def until(text: str) -> list[str]:
+            seen = []
+            while not (seen and text in seen[-1]):
+                seen.append(lines.get(timeout=300))
+            return seen
+
+        try:
+            chat.stdin.write("put the red cube in the left bin\nyes\n")
+            chat.stdin.flush()
+            until("robot: Okay, I'll put the red cube in the left bin.")
+            assert picking.wait(300), "the robot never began its pickup"
+            chat.send_signal(signal.SIGINT)
+            said = until("robot: Stopped.")
+            assert not any("Done" in line for line in said), said
+            chat.stdin.close()   # no next instruction: chat ends
+            assert chat.wait(60) == 2
+        finally:
+            if chat.poll() is None:
+                chat.kill()
+                chat.wait(10)
+        assert "stopping the robot (Ctrl-C again ends chat)" in chat.stderr.read()
+    assert [s.state for s in statuses if s.state != "running"][-1:] == ["stopped"]

@@ -109,11 +109,23 @@ class Chat:
                   instructed: bool) -> SessionResult | None:
         """Until the session is finished: its result, or None if the user stopped first. A
         line is read whenever the robot waits for one (a question, "tell me again", "tell me
-        what to do first"), and only then; ``audio``, a first instruction already recorded."""
+        what to do first"), and only then; ``audio``, a first instruction already recorded.
+        Ctrl-C while the robot works stops its run (``Session.stop``); a second one ends."""
         self._instructed = instructed
+        stopping = False
         while True:
             try:
                 event = session.next_event(timeout=SILENCE_S)
+            except KeyboardInterrupt:
+                # Ctrl-C while the robot works stops its run (the arm left where it is); with
+                # none going the robot says "Nothing is running."; once more ends chat
+                if stopping:
+                    raise
+                stopping = True
+                session.stop()
+                print("specrepair chat: stopping the robot (Ctrl-C again ends chat)",
+                      file=sys.stderr, flush=True)
+                continue
             except NoAnswer:
                 raise CommandError(f"the robot has been silent for {SILENCE_S / 60:g} minutes; "
                                    f"stopping", status=1) from None
