@@ -173,15 +173,20 @@ def test_a_step_goes_on_with_the_latest_world_when_perception_misses_a_frame(tmp
         thread.join(10)
 
 
+def _inside_the_pickup(core) -> bool:
+    """Half a simulated second into the run's pickup (its status said it began)."""
+    history = core.executor.history if core.executor is not None else []
+    return bool(history) and history[-1].message.startswith("pickup") \
+        and core.sim.time > history[-1].sim_time + 0.5
+
+
 def test_stopping_ends_a_run_inside_a_primitive_at_once(tmp_path):
     # Stop is set from the simulation thread half a simulated second into the pickup; not a
     # single control tick of simulated time may pass after it.
     stopped_at = []
 
     def stop_in_the_pickup(core, frame):
-        running = core.executor is not None and core.executor.history
-        if running and not stopped_at and core.executor.history[-1].message.startswith(
-                "pickup") and core.sim.time > core.executor.history[-1].sim_time + 0.5:
+        if not stopped_at and _inside_the_pickup(core):
             stopped_at.append(core.sim.time)
             stop.set()   # the event the simulation loop was started with
 
@@ -231,9 +236,7 @@ def test_a_person_stops_a_run_inside_a_primitive_and_the_robot_goes_on(tmp_path)
     asked = []
 
     def stop_in_the_pickup(core, frame):
-        running = core.executor is not None and core.executor.history
-        if running and not asked and core.executor.history[-1].message.startswith(
-                "pickup") and core.sim.time > core.executor.history[-1].sim_time + 0.5:
+        if not asked and _inside_the_pickup(core):
             asked.append((core.sim.time, core.request_stop(StopRequest(run_id="r-1"))))
 
     c, statuses, frames, stop, thread = _started_core(sensor_timeout=5.0,
