@@ -7,8 +7,9 @@ cell is under for the conversation: ``robot_line.py``); the robot ends that
 run at its next tick and its last RobotStatus, ``stopped``, ends the session in the loop
 (``Session._on_run_end``: "Stopped. ...", ``SessionResult.stopped``). The conversation keeps the
 robot and goes on from the world as the run left it. With no run going the person hears
-"Nothing is running." and nothing changes; a stop the robot refuses (a run that ended
-meanwhile) is told with its reason. ``Stopping`` is a part of ``service.Dialog`` (its
+"Nothing is running." and nothing changes (a stop counts against the session's rate of
+utterances; one for a session the dialog does not have is dropped); a stop the robot refuses
+(a run that ended meanwhile) is told with its reason. ``Stopping`` is a part of ``service.Dialog`` (its
 sessions, ``_owner``, ``_say``, its request pool and its events), on the one worker thread.
 """
 
@@ -48,11 +49,17 @@ class Stopping:
             self._refusals.add(f"a stop for session {session_id} without its token")
             return
         session = self.sessions.get(session_id)
+        if session is None:  # nothing of it here (never begun, or long gone): nothing to say
+            log.info("a stop for session %s, which the dialog does not have", session_id)
+            return
+        if not self.admission.may_speak(session_id, self.clock()):
+            self._refusals.add(f"a stop for session {session_id} over its rate")
+            return
         run_id = run_to_stop(session)
         cell = self.cell_of_session(session_id) if run_id is not None else None
         if run_id is None or cell is None:
-            waits = session is None or session.awaiting_reply  # as it did before the stop
-            self._say(session_id, Speak("info", prompts.NOTHING_RUNNING), awaiting_reply=waits)
+            self._say(session_id, Speak("info", prompts.NOTHING_RUNNING),
+                      awaiting_reply=session.awaiting_reply)  # as it did before the stop
             return
         log.info("session %s: stopping run %s on cell %s", session_id, run_id, cell)
         self._pool.submit(self._ask_stop, session_id, run_id, cell)
