@@ -16,6 +16,7 @@ sessions, ``_owner``, ``_say``, its request pool and its events), on the one wor
 from __future__ import annotations
 
 import logging
+import time
 
 from common import keys
 from common.client import NoReply, RemoteError
@@ -28,6 +29,9 @@ from services.dialog.ownership import may_speak
 log = logging.getLogger("services.dialog.service")
 
 STOP_TIMEOUT_S = 10.0
+# A stop while the run is being started may reach the robot before its ExecuteRequest (another
+# request thread sends that): asked again this often, this long, until the run is there.
+START_RETRY_S, START_WAIT_S = 0.1, 3.0
 RUNNING = ("starting_execution", "executing")
 
 
@@ -62,16 +66,24 @@ class Stopping:
                       awaiting_reply=session.awaiting_reply)  # as it did before the stop
             return
         log.info("session %s: stopping run %s on cell %s", session_id, run_id, cell)
-        self._pool.submit(self._ask_stop, session_id, run_id, cell)
+        self._pool.submit(self._ask_stop, session_id, run_id, cell,
+                          starting=session.state == "starting_execution")
 
-    def _ask_stop(self, session_id: str, run_id: str, cell: str) -> None:
+    def _ask_stop(self, session_id: str, run_id: str, cell: str, *,
+                  starting: bool = False) -> None:
         """The StopRequest to the cell's robot (on the request pool); a refusal, or no
-        answer, goes back to the worker as an event."""
+        answer, goes back to the worker as an event. ``starting``: the run was being started
+        (its ExecuteRequest maybe not at the robot yet): a refusal is asked again for a moment."""
+        given_up = time.monotonic() + START_WAIT_S
         try:
             if self.request is None:
                 raise NoReply("the dialog is not connected to the bus yet")
-            reply = self.request(keys.at(keys.STOP, cell), StopRequest(
-                run_id=run_id, lease=self._lease_name(cell)), STOP_TIMEOUT_S)
+            while True:
+                reply = self.request(keys.at(keys.STOP, cell), StopRequest(
+                    run_id=run_id, lease=self._lease_name(cell)), STOP_TIMEOUT_S)
+                if reply.accepted or not starting or time.monotonic() > given_up:
+                    break
+                time.sleep(START_RETRY_S)
             why = None if reply.accepted else reply.reason
         except NoReply:
             why = "the robot did not answer"

@@ -43,3 +43,25 @@ def test_a_flood_of_stops_is_held_to_the_sessions_rate():
     wait_for(lambda: harness.dialog.refused >= 20, what="the stops over the rate refused")
     answered = harness.texts("s-2").count("Nothing is running.")
     assert answered < burst + 5, answered   # (the bucket refills a little meanwhile)
+
+
+def test_a_stop_sent_while_the_run_starts_is_asked_again_until_the_robot_has_the_run():
+    from common.messages import StopReply
+
+    harness = Harness(None)
+    asked = []
+
+    def robot(key, request, timeout):  # the run reaches the robot with the third stop
+        asked.append((key, request.run_id))
+        return StopReply(accepted=len(asked) >= 3, run_id=request.run_id,
+                         reason="run 's-3-1' is not running (no run is going)")
+    harness.dialog.request = robot
+    harness.dialog._lease_name = lambda cell: None
+    harness.dialog._ask_stop("s-3", "s-3-1", "c1", starting=True)
+    assert asked == [("specrepair/robot/c1/v2/stop", "s-3-1")] * 3
+    assert harness.dialog._events.empty()   # accepted: nothing to tell
+    asked.clear()
+    harness.dialog._ask_stop("s-3", "s-3-1", "c1")   # a run going: one refusal is its answer
+    assert len(asked) == 1
+    refused = harness.dialog._events.get_nowait()
+    assert "no run is going" in refused.why
