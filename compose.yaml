@@ -16,14 +16,16 @@
 # The router reads compose-router.json5, the router config generated beside the credentials.
 name: specrepair
 
+x-environment: &environment
+  SPECREPAIR_ZENOH_CONNECT: tcp/router:7447
+  SPECREPAIR_AUTH_DIR: /run/secrets
+
 x-service: &service
   build:
     context: .
     dockerfile: Dockerfile
   image: specrepair:0.1.0
-  environment:
-    SPECREPAIR_ZENOH_CONNECT: tcp/router:7447
-    SPECREPAIR_AUTH_DIR: /run/secrets
+  environment: *environment
   user: "${SPECREPAIR_UID:-1000}:${SPECREPAIR_GID:-1000}"
   depends_on:
     - router
@@ -65,21 +67,45 @@ services:
     volumes:
       - dialog-data:/data
 
-  perception:
-    <<: *service
-    command: ["python", "-m", "services.perception"]
-    secrets:
-      - {source: specrepair-perception, target: perception.json}
-    volumes:
-      - perception-data:/data
-
-  robot:
+  # One cell per robot (docs/keys.md#cells): its robot and its perception, each a container
+  # with the cell's id (SPECREPAIR_CELL) and the cell's own Zenoh users (c1's are robot and
+  # perception, c2's robot-c2 and perception-c2, as `specrepair up --cells 2` starts them): the
+  # router lets each use its own cell's keys only. Another robot: copy a pair with c3.
+  robot-c1:
     <<: *service
     command: ["python", "-m", "services.robot"]
+    environment: {<<: *environment, SPECREPAIR_CELL: c1}
     secrets:
       - {source: specrepair-robot, target: robot.json}
     volumes:
-      - robot-data:/data
+      - robot-c1-data:/data
+
+  perception-c1:
+    <<: *service
+    command: ["python", "-m", "services.perception"]
+    environment: {<<: *environment, SPECREPAIR_CELL: c1}
+    secrets:
+      - {source: specrepair-perception, target: perception.json}
+    volumes:
+      - perception-c1-data:/data
+
+  robot-c2:
+    <<: *service
+    command: ["python", "-m", "services.robot"]
+    environment: {<<: *environment, SPECREPAIR_CELL: c2}
+    secrets:
+      - {source: specrepair-robot-c2, target: robot-c2.json}
+    volumes:
+      - robot-c2-data:/data
+
+  perception-c2:
+    <<: *service
+    command: ["python", "-m", "services.perception"]
+    environment: {<<: *environment, SPECREPAIR_CELL: c2}
+    secrets:
+      - {source: specrepair-perception-c2, target: perception-c2.json}
+    volumes:
+      - perception-c2-data:/data
 
   # The web page (`specrepair web`, docs/web.md). A container listens beyond its own loopback,
   # so the page serves only HTTPS with a login: put a certificate and its key beside the
@@ -115,6 +141,10 @@ secrets:
     file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/perception.json
   specrepair-robot:
     file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/robot.json
+  specrepair-perception-c2:
+    file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/perception-c2.json
+  specrepair-robot-c2:
+    file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/robot-c2.json
   specrepair-web:
     file: ${SPECREPAIR_AUTH_DIR:-${SPECREPAIR_HOME:-${HOME}/.local/state/specrepair}/auth}/web.json
   specrepair-web-cert:
@@ -126,6 +156,8 @@ volumes:
   grounder-data:
   synth-data:
   dialog-data:
-  perception-data:
-  robot-data:
+  perception-c1-data:
+  robot-c1-data:
+  perception-c2-data:
+  robot-c2-data:
   web-data:

@@ -1,5 +1,5 @@
-"""compose.yaml is valid and keeps to the design: one container per service, one image, the
-official Zenoh router, and only the router's and the web page's ports published, on 127.0.0.1; every container gets
+"""compose.yaml is valid and keeps to the design: one container per service (a robot and a
+perception per cell), one image, the official Zenoh router, and only the router's and the web page's ports published, on 127.0.0.1; every container gets
 its own credential as a Docker secret and its own volume, none another's, and the router the
 config `specrepair credentials` made."""
 
@@ -12,7 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from common.keys import SERVICES, WORKERS
+from common import credentials
+from common.keys import CELL_SERVICES, SERVICES, WORKERS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,19 +47,27 @@ def test_compose_config_is_valid_and_as_designed(tmp_path):
     assert router["command"] == ["--config", f"/run/secrets/{mounted['specrepair-router']}"]
     assert mounted["specrepair-users"].endswith("/specrepair-users")  # the users file it names
     services = config["services"]
-    assert set(services) == {*SERVICES, "router", "web"}
+    # one container per service, and one robot and one perception per cell (c1, c2), each
+    # with the cell's id and the cell's own Zenoh user, as ``up --cells 2`` starts them
+    cells = {f"{service}-{cell}": (service, cell) for cell in ("c1", "c2")
+             for service in CELL_SERVICES}
+    ours = [name for name in SERVICES if name not in CELL_SERVICES] + list(cells)
+    assert set(services) == {*ours, "router", "web"}
     assert services["router"]["image"].startswith("eclipse/zenoh:")
-    images = {services[name]["image"] for name in SERVICES}
+    images = {services[name]["image"] for name in ours}
     assert len(images) == 1
-    for name in SERVICES:
+    for name in ours:
         service = services[name]
+        program, cell = cells.get(name, (name, None))
+        identity = program if cell is None else credentials.cell_identity(program, cell)
         worker = ["--worker", "auto"] if name in WORKERS else []  # ids of their own: --scale
-        assert service["command"] == ["python", "-m", f"services.{name}", *worker]
+        assert service["command"] == ["python", "-m", f"services.{program}", *worker]
         assert service["environment"]["SPECREPAIR_ZENOH_CONNECT"] == "tcp/router:7447"
         assert service["environment"]["SPECREPAIR_AUTH_DIR"] == "/run/secrets"
+        assert service["environment"].get("SPECREPAIR_CELL") == cell
         (secret,) = service["secrets"]  # its own credential, and nobody else's
-        assert secret["target"] == f"{name}.json"
-        assert secrets[secret["source"]] == auth / f"{name}.json"
+        assert secret["target"] == f"{identity}.json"
+        assert secrets[secret["source"]] == auth / f"{identity}.json"
         assert service["build"]["dockerfile"] == "Dockerfile"
         assert not service.get("ports")
     # No credential and no volume is mounted in two containers (the router alone holds the
@@ -69,7 +78,7 @@ def test_compose_config_is_valid_and_as_designed(tmp_path):
     volumes = [(name, v["source"]) for name, service in services.items()
                for v in service.get("volumes", [])]
     assert len({source for _, source in volumes}) == len(volumes), volumes
-    assert all(v["target"] == "/data" for name in SERVICES for v in services[name]["volumes"])
+    assert all(v["target"] == "/data" for name in ours for v in services[name]["volumes"])
     ports = services["router"]["ports"]
     assert [(p["host_ip"], p["target"]) for p in ports] == [("127.0.0.1", 7447)]
     # The web page: the image's CLI as the web identity, beyond the container's loopback only
