@@ -225,7 +225,18 @@ class DialogClient:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        if self._last is not None:  # (it said something: the robot may be its)
+            with contextlib.suppress(Exception):
+                self.end()
         self.close()
+
+    def end(self) -> None:
+        """This session's client is done with it (``Utterance.ends``): the robot it holds — a
+        session outside a conversation holds the robot itself, until it is done — goes to the
+        next one in line, also while it still waits for it. Leaving the ``with`` block does
+        it; sending it again, or for a session that holds nothing, does no harm. (A
+        ``Conversation`` ends all of its sessions with ``Conversation.end``.)"""
+        self._send(Utterance(session_id=self.session_id, token=self.token, ends=True))
 
     def wait_for_dialog(self, timeout: float = 10.0) -> None:
         """Until the dialog service subscribes to utterances; DialogUnavailable past timeout."""

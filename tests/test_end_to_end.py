@@ -147,9 +147,8 @@ def test_garbage_and_an_unknown_session_get_clear_replies(stack):
         dialog.utter("yes")
         assert dialog.next_say(timeout=30).text.startswith("There is no question")
         # it waits for another instruction, holding the one robot: let it go for the next test
-        # (as Conversation.end does; else it idles out after 5 minutes)
-        client.publisher(keys.UTTERANCE)(Utterance(session_id=dialog.session_id, ends=True,
-                                                   token=dialog.token))
+        # (leaving the block would too; else it idles out after 5 minutes)
+        dialog.end()
 
 
 def test_a_spoken_instruction_and_spoken_answers_run_a_whole_session(stack):

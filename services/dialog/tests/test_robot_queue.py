@@ -183,3 +183,24 @@ def test_one_sender_holds_one_robot_or_one_place_in_line_at_a_time(endpoint):
         later = Conversation(client, scene="sorting-02")
         assert isinstance(first_event(later.instruct(PICK)), Question)
         later.end()
+
+
+def test_a_session_alone_ended_by_its_client_lets_the_robot_go_to_the_next(endpoint):
+    """A session outside any conversation (``DialogClient``) holds the one robot while it asks
+    its question; ``end()`` lets it go, and the one waiting is served at once."""
+    from common.conversation import DialogClient
+    _, stack = sorting_case()
+    services, _ = one_robot(stack)
+    with on_the_bus(endpoint, build(speech=False), *services.values()) as client, \
+            people(client, 2) as (one, two):
+        wait_subscribed(client)
+        alone = DialogClient(one, "alone-1")
+        alone.wait_for_dialog()
+        alone.utter(PICK, scene="sorting-01")
+        assert alone.next_say(timeout=20).kind == "prompt"  # it holds the robot, asking
+        waiting = Conversation(two, scene="sorting-02").instruct(PICK)
+        assert first_event(waiting).text == "All robots are busy; you are second in line."
+        alone.end()
+        assert first_event(waiting).text == "The robot is free now; it's your turn."
+        assert isinstance(first_event(waiting), Question)
+        alone.close()
