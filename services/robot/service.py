@@ -101,19 +101,17 @@ def build() -> Service:
         except Refused as exc:
             raise ServiceError("refused", str(exc)) from None
 
-    @service.queryable(keys.EXECUTE)
-    def on_execute(request: ExecuteRequest) -> ExecuteReply:
-        why = lease.refusal(request.lease, "run")
-        if why is not None:
-            return ExecuteReply(accepted=False, run_id=request.run_id, reason=why)
-        return robot.ready().request_execute(request)
+    def leased(what: str, refused: type[ExecuteReply] | type[StopReply], serve: Callable):
+        """A run's or a stop's handler: refused, with the reason, without the cell's lease."""
+        def handler(request: ExecuteRequest | StopRequest) -> ExecuteReply | StopReply:
+            why = lease.refusal(request.lease, what)
+            if why is not None:
+                return refused(accepted=False, run_id=request.run_id, reason=why)
+            return serve(robot.ready(), request)
+        return handler
 
-    @service.queryable(keys.STOP)
-    def on_stop(request: StopRequest) -> StopReply:
-        why = lease.refusal(request.lease, "stop")
-        if why is not None:
-            return StopReply(accepted=False, run_id=request.run_id, reason=why)
-        return robot.ready().request_stop(request)
+    service.queryable(keys.EXECUTE)(leased("run", ExecuteReply, RobotCore.request_execute))
+    service.queryable(keys.STOP)(leased("stop", StopReply, RobotCore.request_stop))
 
     @service.queryable(keys.RECORDING)
     def on_recording(request: RecordingRequest) -> RecordingReply:
