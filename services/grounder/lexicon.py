@@ -39,7 +39,7 @@ JJ: red blue green yellow orange purple black white pink gray grey=gray brown vi
     inner outer top bottom upper lower empty near far closer=close close single only lone
     small big large little new final third fourth fifth sixth seventh 1st=first 2nd=second
     3rd=third 4th=fourth 5th=fifth 6th=sixth 7th=seventh farther=far further=far nearer=near
-    front
+    front closed shut
 JJS: leftmost rightmost innermost outermost closest nearest furthest farthest topmost uppermost
     highest lowest bottommost centermost centremost=centermost middlemost
 NN: cube block box bin basket container bucket tray crate brick square piece object thing one
@@ -56,7 +56,7 @@ IN-WITH: with using
 CC: and or but plus if until till before
 RB: then please also now next finally first afterwards after again carefully gently too just
     simply kindly back lastly secondly thirdly later subsequently once immediately quickly
-    slowly there here together over away as well so ahead
+    slowly there here together over away as well so ahead when
 UH: please ok okay hey hi hello thanks thank yes sure great
 MD: can could would will should must may
 CD: one two three four five 1 2 3 4 5

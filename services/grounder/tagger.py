@@ -2,7 +2,8 @@
 
 Known words take their tags from the lexicon. An unknown word is tagged by a fallback, never
 dropped: first the closest lexicon word by spelling (Damerau-Levenshtein distance 1, or 2 for
-words of seven letters or more; "bleu" -> "blue", "cubr" -> "cube"), then its suffix ("-est" is a
+words of seven letters or more; "bleu" -> "blue", "cubr" -> "cube"; never a common English
+word, ``english.py``: "stuck" is not "stack"), then its suffix ("-est" is a
 superlative, "-ly" an adverb, "-s" a plural noun), and otherwise ``FW`` (foreign word) with the
 word kept and reported as not understood.
 """
@@ -13,6 +14,7 @@ import re
 import unicodedata
 from dataclasses import dataclass, field
 
+from services.grounder.english import is_common
 from services.grounder.lexicon import (CANONICAL, COLOR_WORDS, LEADING_WORDS, LEXICON,
                                        MIN_CORRECTABLE, PHRASE_REWRITES, PUNCTUATION,
                                        REWRITES)
@@ -179,7 +181,7 @@ def spelling_match(word: str) -> str | None:
         return _SPELLING_CACHE[word]
     match = None
     if word.isascii() and word.isalpha() and len(word) >= MIN_CORRECTABLE \
-            and word not in NEVER_CORRECTED:
+            and word not in NEVER_CORRECTED and not is_common(word):
         limit = 2 if len(word) >= 7 else 1
         best = limit + 1
         for candidate in _CORRECTABLE:

@@ -15,8 +15,9 @@ R, G, B = "cube_red_1", "cube_green_1", "cube_blue_1"
 
 
 @pytest.mark.parametrize("scene, text, says", [
+    # ("safe" is a word it does not know, no longer read as "same")
     ("sorting-02", "Put the red cube in the left bin, the blue cube somewhere safe.",
-     "I'm not sure what to do with the blue cube. Should I put the red cube in the left bin?"),
+     "I don't know what 'safe' means here. Should I put the red cube in the left bin?"),
     ("sorting-02", "Put the red cube in the left bin with the blue cube.",
      "I'm not sure what to do with the blue cube."),
     ("stacking-02", "Make a tower of all three cubes.",
