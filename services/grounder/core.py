@@ -24,8 +24,7 @@ from services.grounder.carrying import carry_to_destinations, onto_cubes
 from services.grounder.clarify import Resolver
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
-from services.grounder import exclusions, meaning, understood
-from services.grounder import exclusions, meaning, understood
+from services.grounder import exclusions, meaning, understood, whole_tower
 from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, WORD_CLASS
 from services.grounder.model import DCGModel, Walker, default_model
 from services.grounder.parsing import maximal, parse_text
@@ -72,7 +71,19 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None,
     reading = meaning.read(text, world, lambda words: _objects_of(words, scene, model))
     result = _grounded(reading.text, _without(scene, reading.hidden), model, list(choices))
     understood.apply(result, reading, world, impossible_steps)
+    if reading.proposed and not _grounds_as(reading.proposal, reading.proposed, scene, model):
+        # (a yes would ground the proposal: it must come out as the steps it says)
+        result.proposal = ""
+        result.problems = [whole_tower.UNSURE]
     return result
+
+
+def _grounds_as(text: str, stacks: list[tuple[str, str]], scene: Scene,
+                model: DCGModel) -> bool:
+    steps = analyze(text, scene, model).steps
+    picked = [s.object for s in steps if s.action == "pickup"]
+    onto = [s.object for s in steps if s.action == "stack"]
+    return len(steps) == 2 * len(stacks) and list(zip(picked, onto)) == stacks
 
 
 def _grounded(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) -> Analysis:

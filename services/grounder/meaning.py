@@ -53,6 +53,7 @@ from services.grounder.sightings import sightings
 from services.grounder.reading import CLAUSE_BREAKS, FILLERS, KEEP, ObjectsOf, Reading
 from services.grounder.symbols import World
 from services.grounder.tagger import tokenize
+from services.grounder.whole_tower import whole_tower
 
 
 def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
@@ -73,6 +74,7 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     task = tasks.get(world.task)
     if task.releases_onto("cube"):
         words = towers(words, world, reading)
+        words = whole_tower(words, world, reading)
         words = on_top(words)
     if task.releases_onto("bin"):
         words = sorting_rules(words, world, reading)

@@ -50,6 +50,9 @@ class Reading:
     problems: list[str] = field(default_factory=list)
     nothing: bool = False        # the whole instruction was what not to do
     corrected: bool = False      # a correction replaced some of it
+    proposal: str = ""           # what it would do, asked "Should I ...?" in ``problems``
+    proposed: list[tuple[str, str]] = field(default_factory=list)  # its stacks: (cube, onto)
+    whole: bool = False          # ``problems`` say all of it: what grounding found is not added
 
 
 ObjectsOf = Callable[[list[str]], list[str]]

@@ -66,6 +66,9 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
         return
     if reading.problems:
         result.problems = list(dict.fromkeys(reading.problems + result.problems))
+        if reading.whole:   # ("Should I ...?" of a whole tower: what else it found is moot)
+            result.problems = list(reading.problems)
+            result.proposal = reading.proposal
         result.steps, result.clarifications = [], []
         return
     relation = unsupported_place(tokenize(reading.text))

@@ -1,0 +1,123 @@
+"""A tower of all the cubes whose order nobody said ("stack all the cubes", "make a tower of
+the blocks", "put all the cubes on top of each other", "stack them all on the green one"): the
+robot proposes an order and asks "Should I ...?"; a yes grounds the proposal, so the plan is
+one the person heard first (``core`` grounds the proposal again and asks for the order instead
+when it would not come out as these steps). Before, such an instruction was read as every cube put on every
+other, and refused with a muddle ("I can't put the red cube on itself").
+
+The proposed tower keeps what already stands: it is built on the one stack there is (its cubes
+stay as they are), or on the cube the person named ("on the green one"), or otherwise on the
+cube nearest the middle of the table; the rest go on it from left to right. With two stacks, or
+a cube under another that is not in the base stack, it asks for the order instead.
+"""
+
+from __future__ import annotations
+
+from services.grounder.lexicon import COLOR_WORDS
+from services.grounder.reading import Reading, name_of, sentences
+from services.grounder.symbols import World
+
+_PILE_VERBS = ("stack", "pile")
+_MAKE_VERBS = ("make", "build", "form", "create")
+_TOWER_NOUNS = ("tower", "stack", "pile")
+_ALL_CUBES = (["all", "the", "cubes"], ["all", "cubes"], ["all", "the", "blocks"],
+              ["all", "blocks"], ["the", "cubes"], ["the", "blocks"], ["every", "cube"],
+              ["every", "block"], ["them", "all"], ["all", "of", "them"], ["everything"],
+              ["all", "three"], ["all", "three", "cubes"], ["the", "three", "cubes"])
+_EACH_OTHER = (["on", "top", "of", "each", "other"], ["on", "top", "of", "one", "another"],
+               ["on", "each", "other"], ["on", "one", "another"])
+
+
+def whole_tower(words: list[str], world: World, reading: Reading) -> list[str]:
+    """``words`` unchanged; for a sentence asking for a tower of every cube, in no order, a
+    proposal (``reading.proposal``) and the question that asks it (``reading.problems``)."""
+    for sentence in sentences(words):
+        colors = [w for w in sentence if w in COLOR_WORDS]
+        if len(set(colors)) > 1 or (colors and not _said_as_base(sentence, colors[0])):
+            continue   # (an order said by colours: arrangements.towers reads it)
+        if not _asks_for_whole_tower(sentence, bool(colors)) or len(world.cubes) < 2:
+            continue
+        base = None
+        if colors:
+            named = [c for c in world.cubes if world.color_of(c) == colors[0]]
+            if len(named) != 1:
+                return _said(reading, words, f"I see {len(named) or 'no'} {colors[0]} cubes: "
+                                                 f"tell me which one goes at the bottom")
+            base = named[0]
+        order = _order(world, base)
+        if order is None:
+            return _said(reading, words, UNSURE)
+        pairs = [(above, below) for below, above in zip(order, order[1:])
+                 if world.rests_on(above) != below]
+        if not pairs:
+            return _said(reading, words, "The cubes are all in one stack already.")
+        reading.proposal = ", then ".join(
+            f"put {' '.join(name_of(world, above))} on {' '.join(name_of(world, below))}"
+            for above, below in pairs)
+        reading.proposed = pairs
+        return _said(reading, words, f"I'm not sure in which order to stack them. Should I "
+                                     f"{reading.proposal}?")
+    return words
+
+
+UNSURE = "I'm not sure in which order to stack the cubes: tell me which goes on which, bottom first"
+
+
+def _said(reading: Reading, words: list[str], problem: str) -> list[str]:
+    """What the robot says to the whole instruction (what grounding finds in it is not added)."""
+    reading.problems.append(problem)
+    reading.whole = True
+    return words
+
+
+def _asks_for_whole_tower(sentence: list[str], base_said: bool) -> bool:
+    def has(seq: list[str], start: int = 0) -> bool:
+        return any(sentence[i:i + len(seq)] == seq for i in range(start, len(sentence)))
+    verb = next((i for i, w in enumerate(sentence) if w in _PILE_VERBS + _MAKE_VERBS + (
+        "put", "place", "set")), None)
+    if verb is None:
+        return False
+    all_cubes = any(has(seq, verb) for seq in _ALL_CUBES)
+    if sentence[verb] in _PILE_VERBS:
+        return all_cubes or sentence[verb + 1:verb + 3] in (["them", "up"], ["up", "the"]) \
+            or sentence[verb + 1:verb + 2] == ["them"] and "on" not in sentence[verb:]
+    if sentence[verb] in _MAKE_VERBS:
+        return any(w in _TOWER_NOUNS for w in sentence[verb:]) and (
+            all_cubes or base_said or has(["of", "them"], verb) or has(["with", "them"], verb))
+    return all_cubes and any(has(seq, verb) for seq in _EACH_OTHER)
+
+
+def _said_as_base(sentence: list[str], color: str) -> bool:
+    """"... on the green one", "... with the green cube at the bottom": the colour is the base."""
+    at = sentence.index(color)
+    before, after = sentence[max(0, at - 4):at], sentence[at + 1:at + 6]
+    return "on" in before[-3:] or "onto" in before[-3:] or any(
+        w in ("bottom", "base", "foundation") for w in after)
+
+
+def _order(world: World, base: str | None) -> list[str] | None:
+    """The cubes bottom first, as the module says; None when it cannot tell."""
+    stacks = [_stack_from(world, c) for c in world.cubes
+              if world.rests_on(c) is None and _above(world, c)]
+    if len(stacks) > 1:
+        return None
+    if stacks:
+        tower = stacks[0]
+        if base is not None and base != tower[0]:
+            return None   # (the named base is not the bottom of the stack that stands)
+    else:
+        tower = [base or min(world.cubes, key=lambda c: abs((world.position(c) or (0, 0))[1]))]
+    rest = sorted((c for c in world.cubes if c not in tower),
+                  key=lambda c: -(world.position(c) or (0, 0))[1])
+    return tower + rest
+
+
+def _above(world: World, cube: str) -> str | None:
+    return next((c for c in world.cubes if world.rests_on(c) == cube), None)
+
+
+def _stack_from(world: World, bottom: str) -> list[str]:
+    tower = [bottom]
+    while (above := _above(world, tower[-1])) is not None and above not in tower:
+        tower.append(above)
+    return tower
