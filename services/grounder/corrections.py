@@ -15,6 +15,10 @@ _MARKERS = (("wait", ","), ("scratch", "that"), ("i", "mean"), ("i", "meant"), (
             ("sorry", "no"), ("no",), ("actually",), ("rather",), ("sorry",),
             ("correction",), ("instead",), ("oops",), ("whoops",), ("my", "bad"),
             ("nope",))
+_RETRACTIONS = (["do", "not"], ["do", "not", "do", "that"], ["do", "not", "do", "it"],
+                ["do", "not", "do", "anything"], ["never", "mind"], ["forget", "it"],
+                ["forget", "that"], ["cancel", "that"], ["cancel"], ["do", "nothing"],
+                ["do", "not", "bother"], ["leave", "it"], ["not", "that"])
 _TRAILING = (("is", "better"), ("would", "be", "better"), ("is", "fine"), ("instead",),
              ("please",), ("is", "what", "i", "want"), ("better",))
 
@@ -58,6 +62,15 @@ def corrections(words: list[str], reading: Reading) -> list[str]:
         while s > 0 and before[s - 1] not in SENTENCE_ENDS:
             s -= 1
         corrected = before[s:]
+        if [w for w in fix if w not in (",", ".", "!")] in _RETRACTIONS:
+            # "..., actually no, don't": what it corrects is taken back, nothing in its place
+            reading.corrected = reading.retracted = True
+            # (what was said before the part taken back is asked about before it is done:
+            # "Put A. Put B. Actually, don't." may mean neither)
+            reading.kept_before_retraction |= any(w not in (",", ".", "!", ";")
+                                                  for w in words[:s])
+            words = words[:s] + words[end:]
+            continue
         if not fix:
             reading.problems.append("you started to correct something but did not say what "
                                     "instead: tell me the whole instruction again")

@@ -158,7 +158,8 @@ REWRITES = {"pickup": ["pick", "up"], "pick-up": ["pick", "up"], "cannot": ["can
             "don't": ["do", "not"], "it's": ["it", "is"], "its'": ["it", "is"],
             "that's": ["that", "is"], "i'd": ["i", "would"], "you'd": ["you", "would"],
             "i'm": ["i"], "let's": ["let", "us"], "i'll": ["i", "will"],
-            "thats": ["that"], "lefthand": ["left", "hand"],
+            "thats": ["that"], "lefthand": ["left", "hand"], "forget": ["forget"],
+            "nevermind": ["never", "mind"],
             "left-most": ["leftmost"], "right-most": ["rightmost"], "far-left": ["far", "left"],
             "far-right": ["far", "right"], "top-most": ["topmost"], "bottom-most": ["bottommost"],
             "centre-most": ["centermost"], "center-most": ["centermost"],
@@ -179,7 +180,8 @@ PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmos
                    ("in", "to"): ["into"], ("top", "most"): ["topmost"],
                    ("after", "that"): ["then"], ("after", "this"): ["then"],
                    ("and", "after", "that"): ["and", "then"],
-                   ("as", "soon", "as"): ["once"], ("hold", "on", "to"): ["hold"],
+                   ("as", "soon", "as"): ["once"], ("be", "so", "kind", "as", "to"): ["please"],
+                   ("be", "kind", "enough", "to"): ["please"], ("hold", "on", "to"): ["hold"],
                    ("hold", "onto"): ["hold"],
                    # how the robot works anyway: nothing to ground
                    ("one", "at", "a", "time"): [], ("one", "by", "one"): []}

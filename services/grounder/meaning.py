@@ -86,6 +86,6 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     content = [w for w in words if w not in CLAUSE_BREAKS and w not in ("please", "just",
                                                                            "ok", "okay", "so",
                                                                            "now", "also")]
-    if not content and reading.exclusions:
+    if not content and (reading.exclusions or reading.retracted):
         reading.nothing = True
     return reading

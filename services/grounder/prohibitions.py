@@ -128,8 +128,12 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
             while len(body) > 1 and body[0] in ("but", "only", "simply", "just") and (
                     body[0] == "but" or is_verb(body[1])):
                 body = body[1:]   # "..., but not the right one", "only put ..."
-            found = _prohibition(body, world, objects_of) or _not_that(body, kept, world,
-                                                                        objects_of)
+            found = _prohibition(body, world, objects_of)
+            if found is None:
+                found = _not_that(body, kept, world, objects_of)
+                if found is not None and found[0].cubes and _pool_said(kept):
+                    # "put the cubes in the left bin, but not the blue one": out of the pool
+                    reading.hidden += found[0].cubes
             if found is None:
                 if pending_pronoun is not None and any(w not in CLAUSE_BREAKS for w in body):
                     body = [w for v in body for w in (pending_pronoun if v == "it" else [v])]
@@ -242,6 +246,9 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
         rest = words[2:]
         if rest[:1] == ["up"]:
             rest = rest[1:]
+        hand = _hand_said(rest) if words[1] == "using" else None
+        if hand is not None:   # "without using your left hand"
+            return Exclusion(phrase=phrase, hand=hand[0]), None, rest[hand[1]:]
         np = np_end(rest, 0)
         if np is None:
             return None
@@ -251,6 +258,10 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
                 return Exclusion(phrase=phrase, hand=side), None, rest[np:]
         cubes, _ = split_kinds(objects_of(rest[:np]), world)
         return Exclusion(phrase=phrase, cubes=cubes), rest[:np], rest[np:]
+    if words[:1] == ["not"] and words[1:2] in (["with"], ["using"], ["by"]):
+        hand = _hand_said(words[2:])
+        if hand is not None:   # "..., not with your left hand"
+            return Exclusion(phrase=phrase, hand=hand[0]), None, words[2 + hand[1]:]
     if words[:2] == ["hands", "off"] or words[:1] in (["ignore"], ["avoid"]) or \
             words[:2] in (["stay", "away"], ["keep", "away"]):
         skip = 2 if words[0] in ("hands", "stay", "keep") else 1
@@ -303,11 +314,21 @@ def _not_that(body: list[str], before: list[str], world: World, objects_of: Obje
               ) -> tuple[Exclusion, None, list[str]] | None:
     """"..., not the left one" after "in the right bin": the left bin is excluded; the noun
     "one" is the noun of the last noun phrase before it."""
-    if body[:1] != ["not"] or np_end(body, 1) != len(body) - (body[-1:] == ["."]) or not before:
+    if body[:1] != ["not"] or not before:
         return None
     target = [w for w in body[1:] if w != "."]
+    side = next((w for w in target if w in SIDES), None)
+    if [w for w in before if w != ","][-1:] and [w for w in before if w != ","][-1] in HANDS \
+            and side is not None and target[-1] in ("one", "hand", "arm", side) \
+            and len(target) <= 3:
+        # "using your right hand, not the left one": the hand, not a bin on that side
+        return Exclusion(phrase=" ".join(body), hand=side), None, []
+    if np_with_place_end(body, 1) != len(body) - (body[-1:] == ["."]):
+        return None
     spans = noun_phrases(before)
-    if target[-1] in ("one", "ones") and spans:
+    if target[-1] in ("one", "ones") and any(w in COLOR_WORDS for w in target):
+        target = target[:-1] + ["cube" if target[-1] == "one" else "cubes"]  # a colour: a cube
+    elif target[-1] in ("one", "ones") and spans:
         noun = before[spans[-1][1] - 1]
         target = target[:-1] + [noun if noun in NOUNS else "one"]
     cubes, bins = split_kinds(objects_of(target), world)
@@ -317,6 +338,26 @@ def _not_that(body: list[str], before: list[str], world: World, objects_of: Obje
 
 
 _STILL = ("still", "free", "idle", "empty", "down", "behind", "away")
+_POOLS = (["the", "cubes"], ["all", "cubes"], ["all", "the", "cubes"], ["every", "cube"],
+          ["everything"], ["them", "all"], ["all", "of", "them"], ["the", "blocks"],
+          ["all", "the", "blocks"], ["all", "blocks"], ["each", "cube"])
+
+
+def _pool_said(words: list[str]) -> bool:
+    """Whether ``words`` speak of cubes as a pool ("the cubes", "everything") a "not the
+    blue one" after them takes a cube out of."""
+    return any(words[i:i + len(p)] == p for p in _POOLS for i in range(len(words)))
+
+
+def _hand_said(words: list[str]) -> tuple[str, int] | None:
+    """The side of "your left hand" / "the right arm" at the start of ``words``, and where
+    that ends; None when they do not start with a hand."""
+    k = 0
+    while k < len(words) and words[k] in ("your", "the", "my", "its"):
+        k += 1
+    if k + 1 < len(words) and words[k] in SIDES and words[k + 1] in HANDS:
+        return words[k], k + 2
+    return None
 
 
 def _hand_kept_still(words: list[str]) -> str | None:

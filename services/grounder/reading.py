@@ -50,6 +50,8 @@ class Reading:
     problems: list[str] = field(default_factory=list)
     nothing: bool = False        # the whole instruction was what not to do
     corrected: bool = False      # a correction replaced some of it
+    retracted: bool = False      # a correction took some of it back ("actually, don't")
+    kept_before_retraction: bool = False   # and something said before that part is left
     proposal: str = ""           # what it would do, asked "Should I ...?" in ``problems``
     proposed: list[tuple[str, str]] = field(default_factory=list)  # its stacks: (cube, onto)
     whole: bool = False          # ``problems`` say all of it: what grounding found is not added
@@ -180,6 +182,7 @@ def clauses(sentence: list[str]) -> list[tuple[int, int]]:
         if w in (",", ";", ":") or (w == "without" and i > 0) or (
                 w in ("and", "but", "then") and i + 1 < len(sentence)
                                     and (is_verb(sentence[i + 1])
+                                         or (w != "then" and sentence[i + 1] == "not")
                                          or sentence[i + 1] in ("do", "don't", "never",
                                                                 "just", "then", "ignore",
                                                                 "keep", "leave", "hands"))):

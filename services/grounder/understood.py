@@ -100,6 +100,10 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
                                                                           "word")]
         result.problems.insert(0, question)
         result.steps, result.clarifications = [], []
+    if reading.kept_before_retraction and result.steps:
+        result.proposal = plan_sentence(result.steps, world)
+        result.problems = [f"You took part of that back. Should I {result.proposal}?"]
+        result.steps, result.clarifications = [], []
     accounted = {c for e in reading.exclusions for c in e.cubes} | set(reading.hidden)
     missed = (left_out(reading.text, result.steps, world, accounted)
               if result.steps else [])
