@@ -20,8 +20,9 @@ R, G, B = "cube_red_1", "cube_green_1", "cube_blue_1"
      "I don't know what 'safe' means here. Should I put the red cube in the left bin?"),
     ("sorting-02", "Put the red cube in the left bin with the blue cube.",
      "I'm not sure what to do with the blue cube."),
-    ("stacking-02", "Make a tower of all three cubes.",
-     "I'm not sure what to do with the green cube and the blue cube."),
+    ("stacking-02", "Make a tower of all three cubes.",   # (whole_tower.py: an order proposed)
+     "I'm not sure in which order to stack them. Should I put the red cube on the green cube, "
+     "then put the blue cube on the red cube?"),
     ("sorting-04", "Put three cubes in the left bin.", "I see 4 cubes: which 3 do you mean?"),
     ("sorting-02", "Put two red cubes in the left bin.", "I see only 1 red cube, not 2"),
     ("sorting-04", "Put the red cubes in the left bin but keep one.", "Which one should I leave?"),

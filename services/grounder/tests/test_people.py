@@ -278,12 +278,16 @@ def test_a_put_that_says_nowhere_is_reported_not_half_done(model, scenes, scene,
 
 
 def test_a_hand_that_holds_a_cube_picks_up_no_other(model, scenes):
-    # "stack all three" says nothing of what goes on what: the right hand would pick up twice
+    # "stack all three" says nothing of what goes on what: read as puts, the right hand would
+    # pick up twice; an order is proposed instead, on the stack that stands (whole_tower.py)
     _, result = steps("stack all three", scenes("stacking-03"), model)
     assert not result.steps
-    # (since the corpus grew, the model reads "stack all three" as a put that says nowhere)
-    assert any(("while it holds" in p and "tell me where to put" in p)
-               or "I don't know where to put" in p for p in result.problems)
+    assert result.problems == ["I'm not sure in which order to stack them. Should I put the "
+                               "green cube on the blue cube?"]
+    _, result = steps("Put the red cube and the green cube on the blue cube.",
+                      scenes("stacking-02"), model)
+    assert not result.steps and any("second cube" in p or "while it holds" in p
+                                    for p in result.problems), result.problems
 
 
 def test_equally_near_cubes_are_asked_about(model, scenes):
