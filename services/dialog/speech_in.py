@@ -339,8 +339,9 @@ class Recognizer:
     def _first_and_second(self, audio: bytes, expect: Expect) -> Hearing:
         """pocketsphinx first, through the noise front end when the recording is noisy; then
         Whisper (when installed) if pocketsphinx rejected it, or heard it in noise without
-        being sure (``DecoderSettings.sure_posterior``; an answer's grammar is never sure in
-        noise: it turns a fan's hum into "fine"). What Whisper accepts is taken, with
+        being sure (``DecoderSettings.sure_posterior``), or an instruction estimated below
+        ``noisy_answer_db`` (babble at 20 dB looks as clean as a quiet recording); an answer
+        always (``_answer``). What Whisper accepts is taken, with
         pocketsphinx's hypothesis after it for the dialog to weigh (the two meaning different
         things makes it ask "Did you say ...?"); what both reject is rejected."""
         s = self.settings
@@ -356,7 +357,11 @@ class Recognizer:
                                        snr_db=round(min(snr, 99.0), 1), denoised=noisy)
         first = dataclasses.replace(self._pocketsphinx(heard, expect),
                                     snr_db=round(min(snr, 99.0), 1), denoised=noisy)
-        sure = bool(first.text) and (not noisy or (
+        # Babble at 20 dB is estimated at 26-30 dB, a quiet espeak voice at 25-34: below
+        # ``noisy_answer_db`` an instruction is heard by both passes (the front end only
+        # below ``noisy_db``), for pocketsphinx takes what the people behind said as words.
+        unsure_band = expect == "instruction" and snr < s.noisy_answer_db
+        sure = bool(first.text) and not unsure_band and (not noisy or (
             first.search == "instruction" and first.posterior >= s.sure_posterior))
         if sure or not whisper.available():
             return first

@@ -195,3 +195,18 @@ def test_whisper_s_near_alternatives_of_an_instruction_go_to_the_dialog(monkeypa
     alone = Recognizer(vosk_model="", recognizer="pocketsphinx",
                        settings=replace(DecoderSettings.load(), whisper_nbest_margin=0.0))
     assert near not in alone.recognize(noisy).nbest
+
+
+def test_an_instruction_over_people_talking_at_20_db_is_heard_by_whisper_too(recognizer,
+                                                                             monkeypatch):
+    """Babble at 20 dB is estimated as clean as a quiet espeak voice (its pauses are not
+    silent): pocketsphinx alone took the people behind as words; below noisy_answer_db
+    Whisper hears it too, and its transcript goes first."""
+    talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+klatt2")]
+    over = speech_noise.mix(say(SAID), "babble", 20, SAID, lambda k, s: spoken(talkers[k % 3], s))
+    fake = FakeWhisper(monkeypatch, ["Pick up the blue cube and drop it in the right bin."])
+    hearing = recognizer.recognize(over)
+    settings = DecoderSettings.load()
+    assert settings.noisy_db <= hearing.snr_db < settings.noisy_answer_db
+    assert fake.calls == 1 and not hearing.denoised
+    assert (hearing.text, hearing.engine) == (SAID, "whisper")
