@@ -370,6 +370,20 @@ def test_every_scene_carries_out_an_instruction_after_yes(stack, case, attempt):
 
 
 
+def _watch_for_pickups():
+    """The robot's statuses as they come, and an event set when a pickup begins: a list, the
+    event, and the subscriber's callback."""
+    import threading
+
+    statuses, picking = [], threading.Event()
+
+    def on_status(status) -> None:
+        statuses.append(status)
+        if status.state == "running" and status.message.startswith("pickup"):
+            picking.set()
+    return statuses, picking, on_status
+
+
 def _until_the_arm_picks(session, picking, within: float = 600) -> None:
     """Answer yes until the robot starts the run, then wait for its first pickup to begin."""
     from common.conversation import Question, Said
@@ -391,17 +405,10 @@ def test_the_person_stops_a_run_and_the_conversation_goes_on_from_the_world_it_l
     run going, is answered "Nothing is running."; a stop with another token and one straight to
     the robot with the command line's credential stop nothing; the next instruction runs from
     the world as the stop left it (the scene not loaded again) and is done."""
-    import threading
-
     from common.conversation import Said, outcome, new_session_token
     from common.messages import StopRequest
 
-    statuses, epochs, picking = [], [], threading.Event()
-
-    def on_status(status) -> None:
-        statuses.append(status)
-        if status.state == "running" and status.message.startswith("pickup"):
-            picking.set()
+    (statuses, picking, on_status), epochs = _watch_for_pickups(), []
 
     with stack_client(stack["endpoint"], stack["home"], "cli") as client, \
             client.subscribe(keys.STATUS, on_status), \
@@ -444,13 +451,7 @@ def test_ctrl_c_in_chat_while_the_arm_moves_stops_the_run_and_chat_goes_on(stack
     import queue as queue_module
     import threading
 
-    statuses, picking = [], threading.Event()
-
-    def on_status(status) -> None:
-        statuses.append(status)
-        if status.state == "running" and status.message.startswith("pickup"):
-            picking.set()
-
+    statuses, picking, on_status = _watch_for_pickups()
     with stack_client(stack["endpoint"], stack["home"], "cli") as client, \
             client.subscribe(keys.STATUS, on_status):
         chat = subprocess.Popen([sys.executable, "-m", "services.cli", "chat", "--scene",
