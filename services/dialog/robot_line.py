@@ -27,6 +27,7 @@ from services.dialog.lease import Expired, Granted, InLine, Lease, LeaseLimits, 
     Warned
 from services.dialog import events as ev
 from services.dialog.loop import Session
+from services.dialog.stopping import run_to_stop
 
 log = logging.getLogger("services.dialog.service")
 
@@ -45,6 +46,7 @@ class RobotLine:
         self._parked: dict[str, tuple[Utterance, str, tuple[str, ...]]] = {}  # holder -> first
         self._holder_of: dict[str, str] = {}     # session id -> its holder
         self._told_at: dict[str, str] = {}       # holder -> its latest session (told there)
+        self._ending: set[str] = set()           # holders that ended during a run
         self._sender_of: dict[str, str] = {}     # holder -> the sender it came from
         self._sender_of_session: dict[str, str] = {}  # new session id -> its sender
         self.lease_refused = 0  # new conversations of a sender that holds or waits already
@@ -156,13 +158,38 @@ class RobotLine:
             self._scheduled.pop(session.id, None)
 
     def _end_conversation(self, message: Utterance) -> None:
-        """The conversation is over (or called off while it waits): the robot is free."""
+        """The conversation is over (or called off while it waits): the robot is free. Its
+        session still open is abandoned (an answer after the end would plan for a robot it no
+        longer holds); one whose run is going has the run stopped first, and the robot goes
+        on to the next once that run has ended (``_release_when_ended``)."""
         holder = message.conversation or message.session_id
         if not self._may_reply(message.session_id, message.token):
             return
         self._parked.pop(holder, None)
+        for session in [s for sid, s in self.sessions.items()
+                        if not s.done and self._holder_of.get(sid, sid) == holder]:
+            run_id = run_to_stop(session)
+            cell = self.cell_of_session(session.id)
+            if run_id is not None and cell is not None:
+                log.info("conversation %s ended during run %s: stopping it first", holder,
+                         run_id)
+                self._ending.add(holder)
+                self._pool.submit(self._ask_stop, session.id, run_id, cell,
+                                  starting=session.state == "starting_execution")
+                return
+            del self.sessions[session.id]
+            self._record(session.id, Record("state", {"state": "abandoned"}))
+            self._scheduled.pop(session.id, None)
         self._notify(self.lease.release(holder, self.clock()))
         self._told_at.pop(holder, None)
+
+    def _release_when_ended(self, session: Session, holder: str) -> None:
+        """A conversation that ended during its session's run lets the robot go once the
+        session is over (the run stopped, or done)."""
+        if holder in self._ending and session.done:
+            self._ending.discard(holder)
+            self._notify(self.lease.release(holder, self.clock()))
+            self._told_at.pop(holder, None)
 
     def _has_robot_or_place(self, sender: str) -> bool:
         """Whether one of ``sender``'s holders has the robot or waits for it."""

@@ -466,6 +466,7 @@ class Dialog(RobotLine, Stopping):
             # a session alone that ended, or has not begun ("yes" before any instruction):
             # the robot is free now
             self._notify(self.lease.release(holder, self.clock()))
+        self._release_when_ended(session, holder)
 
     def _later(self, delay: float, event: ev.Event) -> None:
         heapq.heappush(self._timers, (self.clock() + delay, next(self._timer_ids), event))

@@ -204,3 +204,67 @@ def test_a_session_alone_ended_by_its_client_lets_the_robot_go_to_the_next(endpo
         assert first_event(waiting).text == "The robot is free now; it's your turn."
         assert isinstance(first_event(waiting), Question)
         alone.close()
+
+
+def test_an_answer_after_the_end_plans_nothing(endpoint):
+    """``end()`` while the session asks its question abandons it: an answer after the end
+    starts no planning for a robot it no longer holds (before: it planned, the robot gone)."""
+    from common.conversation import DialogClient
+    _, stack = sorting_case()
+    services, _ = one_robot(stack)
+    with on_the_bus(endpoint, build(speech=False), *services.values()) as client, \
+            people(client, 1) as (one,):
+        wait_subscribed(client)
+        alone = DialogClient(one, "alone-2")
+        alone.wait_for_dialog()
+        alone.utter(PICK, scene="sorting-01")
+        assert alone.next_say(timeout=20).kind == "prompt"
+        alone.end()
+        alone.utter("yes")
+        said = alone.next_say(timeout=20)
+        assert said.kind == "error" and "is over" in said.text, said
+        alone.close()
+
+
+def test_a_conversation_ended_during_its_run_stops_the_run_before_the_next_is_served(endpoint):
+    """``end()`` while the robot runs the conversation's controller: the run is stopped first,
+    and only once it has ended does the one waiting get the robot (before: the robot was given
+    to the next at once, whose scene load the busy robot refused)."""
+    from common.messages import ExecuteReply, StopReply
+    _, stack = sorting_case()
+    services, loads = one_robot(stack)
+    robot = services["robot"]
+    runs: list[str] = []
+    stopped: list[str] = []
+    status = robot.publisher(keys.STATUS)
+
+    def execute(request):   # a run that goes on until it is stopped
+        runs.append(request.run_id)
+        return ExecuteReply(accepted=True, run_id=request.run_id)
+
+    def stop(request):
+        stopped.append(request.run_id)
+        threading.Timer(0.3, lambda: status(RobotStatus(
+            run_id=request.run_id, state="stopped", sim_time=2.0,
+            final_world=stack.scene))).start()
+        return StopReply(accepted=True, run_id=request.run_id)
+    robot.queryable(keys.EXECUTE)(execute)
+    robot.queryable(keys.STOP)(stop)
+    with on_the_bus(endpoint, build(speech=False), *services.values()) as client, \
+            people(client, 2) as (one, two):
+        wait_subscribed(client)
+        first = Conversation(one, scene="sorting-01")
+        session = first.instruct(PICK)
+        for event in session.events(30.0):
+            if isinstance(event, Question):
+                session.answer("yes")
+            if runs:
+                break
+        assert wait_for(lambda: runs, timeout=20), "the run never started"
+        waiting = Conversation(two, scene="sorting-02").instruct(PICK)
+        assert first_event(waiting).text == "All robots are busy; you are second in line."
+        first.end()
+        assert wait_for(lambda: stopped == runs, timeout=20), (stopped, runs)
+        assert first_event(waiting).text == "The robot is free now; it's your turn."
+        assert isinstance(first_event(waiting), Question)
+        assert loads == ["sorting-01", "sorting-02"]   # loaded only once the run had ended
