@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import contextlib
 import threading
+import time
 from collections.abc import Iterator
 
 from common import keys
 from common.client import BusClient
-from common.conversation import Conversation, Finished, Question, Waiting
+from common.conversation import Conversation, Finished, NoAnswer, Question, Waiting
 from common.messages import CellsRequest, RobotStatus, SceneReply, WorldState
 from common.propositions import sensor_valuation
 from common.scenes import load_scene
@@ -31,9 +32,9 @@ __all__ = ["endpoint"]
 PICK = "Pick up the blue block with your right hand"
 
 
-def one_robot(stack):
+def one_robot(stack, execute=None):
     """The stand-ins, the robot loading the scene asked for (what perception then sees) and
-    remembering every load; a run ends in the world it has."""
+    remembering every load; a run ends in the world it has (or as ``execute`` says)."""
     services = fake_services(stack)
     robot = services["robot"] = type(services["robot"])("robot")
     loads: list[str] = []
@@ -50,7 +51,7 @@ def one_robot(stack):
     robot.queryable(keys.SCENE)(scene)
     status = robot.publisher(keys.STATUS)
 
-    def execute(request):
+    def run(request):
         world = stack.scene
 
         def finish():  # perception sees what the run did
@@ -60,7 +61,7 @@ def one_robot(stack):
         threading.Timer(0.05, finish).start()
         from common.messages import ExecuteReply
         return ExecuteReply(accepted=True, run_id=request.run_id)
-    robot.queryable(keys.EXECUTE)(execute)
+    robot.queryable(keys.EXECUTE)(run if execute is None else execute)
     return services, loads
 
 
@@ -232,15 +233,15 @@ def test_a_conversation_ended_during_its_run_stops_the_run_before_the_next_is_se
     to the next at once, whose scene load the busy robot refused)."""
     from common.messages import ExecuteReply, StopReply
     _, stack = sorting_case()
-    services, loads = one_robot(stack)
-    robot = services["robot"]
     runs: list[str] = []
     stopped: list[str] = []
-    status = robot.publisher(keys.STATUS)
 
     def execute(request):   # a run that goes on until it is stopped
         runs.append(request.run_id)
         return ExecuteReply(accepted=True, run_id=request.run_id)
+    services, loads = one_robot(stack, execute)
+    robot = services["robot"]
+    status = robot.publisher(keys.STATUS)
 
     def stop(request):
         stopped.append(request.run_id)
@@ -248,19 +249,20 @@ def test_a_conversation_ended_during_its_run_stops_the_run_before_the_next_is_se
             run_id=request.run_id, state="stopped", sim_time=2.0,
             final_world=stack.scene))).start()
         return StopReply(accepted=True, run_id=request.run_id)
-    robot.queryable(keys.EXECUTE)(execute)
     robot.queryable(keys.STOP)(stop)
     with on_the_bus(endpoint, build(speech=False), *services.values()) as client, \
             people(client, 2) as (one, two):
         wait_subscribed(client)
         first = Conversation(one, scene="sorting-01")
         session = first.instruct(PICK)
-        for event in session.events(30.0):
-            if isinstance(event, Question):
-                session.answer("yes")
-            if runs:
-                break
-        assert wait_for(lambda: runs, timeout=20), "the run never started"
+        deadline = time.monotonic() + 30
+        while not runs and time.monotonic() < deadline:   # yes to each question, to the run
+            try:
+                if isinstance(session.next_event(0.5), Question):
+                    session.answer("yes")
+            except NoAnswer:
+                pass
+        assert runs, "the run never started"
         waiting = Conversation(two, scene="sorting-02").instruct(PICK)
         assert first_event(waiting).text == "All robots are busy; you are second in line."
         first.end()
