@@ -479,3 +479,19 @@ def test_a_scene_file_is_taken_for_its_tab_only_and_a_bad_one_is_told_in_one_lin
     web.cookies.clear()
     web.cookies.set(COOKIE, "another-browser")
     assert web.post(f"/api/upload?tab={tab}", content=_scene_file("x")).status_code == 403
+
+
+def test_a_plan_not_run_is_not_finished_as_done():
+    """The page says "Done." only when the task was carried out: a plan it did not run, as
+    asked, ends without it (before: "Done. I have a plan ... I won't run it")."""
+    from common.conversation import Finished
+    from common.messages import SessionResult
+    from services.web.protocol import event_message
+    planned = event_message(Finished("I have a plan that guarantees the task. I won't run it, "
+                                     "as you asked.", SessionResult(session_id="s-1", verdict="realizable")),
+                            execute=False)
+    ran = event_message(Finished("The task is complete.", SessionResult(
+        session_id="s-2", verdict="realizable", executed=True, task_complete=True)),
+        execute=True)
+    assert planned["status"] == 0 and planned["complete"] is False
+    assert ran["complete"] is True

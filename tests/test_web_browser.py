@@ -357,6 +357,7 @@ def test_by_keyboard_alone_a_table_words_a_candidate_and_yes_and_a_candidate_tap
     answered_by_keyboard(page, log)
     expect(page.locator("#after")).to_be_visible(timeout=30_000)   # its files
     expect(page.locator("#video")).to_be_hidden()   # a plan only: no video, no empty box
+    expect(log.locator("li.done").last).not_to_contain_text("Done.")   # (nothing was done)
     shot(page, "keyboard", focus="#log")
     # On a touch screen: the same question, a candidate tapped.
     page.get_by_label("Your words").fill("pick up the blue cube")

@@ -167,7 +167,9 @@ def event_message(event: Event, *, execute: bool) -> dict:
         ended = outcome(event.result, execute=execute)
         return {"type": "finished", "text": event.text, "status": ended.status,
                 "reason": ended.reason, "verdict": event.result.verdict,
-                "stopped": event.result.stopped}
+                "stopped": event.result.stopped,
+                # done only when the task is: a plan not run, or nothing to do, is not "Done."
+                "complete": event.result.task_complete}
     if isinstance(event, Question):
         candidates = [] if event.clarification is None else [
             {"label": c.description,

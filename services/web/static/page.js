@@ -213,7 +213,9 @@ socket.addEventListener("message", (e) => {
     asked = true;
     ask(message);
   } else if (message.type === "finished") {
-    const done = /^done\b/i.test(message.text) ? message.text : `Done. ${message.text}`;
+    // "Done." only for a task carried out ("I have a plan ... I won't run it" is not done)
+    const done = !message.complete || /^done\b/i.test(message.text) ? message.text
+      : `Done. ${message.text}`;
     if (message.stopped) line("robot stopped", message.text);
     else line(message.status === 0 ? "robot done" : "robot error",
               message.status === 0 ? done : `${message.text} ${message.reason}`);
