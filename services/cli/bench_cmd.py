@@ -158,6 +158,10 @@ def run(args: argparse.Namespace) -> int:
             options = synth_options if name == "synth" else {}
         try:
             results[name] = module.run_bench(out=_progress, **options)
+        except RuntimeError as exc:  # web: no chromium, or no Playwright
+            if name != "web":
+                raise
+            raise CommandError(str(exc)) from None
         except ValueError as exc:  # speech: a voice it does not know
             if name != "speech":
                 raise

@@ -79,7 +79,11 @@ def _first_frame(browser, url: str) -> dict:
 
 
 def run_bench(out: Callable[[str], None] = print) -> dict:
-    from playwright.sync_api import sync_playwright
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        raise RuntimeError("bench web needs Playwright for Python (scripts/setup installs it "
+                           "with the dev extra)") from None
 
     from services.web.serve import free_port, serving
     from services.web.settings import WebSettings
