@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import faulthandler
 import logging
 import signal
 import threading
@@ -376,6 +377,8 @@ class Service:
             parser.exit(2, f"{parser.prog}: {exc}\n")
         for signum in (signal.SIGTERM, signal.SIGINT):
             signal.signal(signum, lambda *_: self.stopping.set())
+        # `kill -USR2 PID`: every thread's stack into the service's log, to see where it hangs
+        faulthandler.register(signal.SIGUSR2, all_threads=True)
         try:
             self.serve(zconfig)
         except zenoh.ZError as exc:

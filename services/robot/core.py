@@ -13,12 +13,13 @@ and the scene's events firing; during a run the executor drives it as fast as it
 
 from __future__ import annotations
 
+import faulthandler
 import logging
 import queue
 import threading
 import time
 from collections.abc import Callable
-from concurrent.futures import Future
+from concurrent.futures import Future, TimeoutError as FutureTimeout
 from pathlib import Path
 
 import msgspec
@@ -142,7 +143,17 @@ class RobotCore:
     def _submit(self, kind: str, payload):
         future: Future = Future()
         self._commands.put((kind, payload, future))
-        return future.result(timeout=REQUEST_TIMEOUT)
+        try:
+            return future.result(timeout=REQUEST_TIMEOUT)
+        except FutureTimeout:
+            if not future.cancel():   # (taken just now: its answer is on its way)
+                return future.result()
+            # (seen once: a cell's scene queries all timed out, its simulation thread stuck)
+            log.error("the simulation thread took no %s request in %.0f s; every thread's "
+                      "stack follows", kind, REQUEST_TIMEOUT)
+            faulthandler.dump_traceback(all_threads=True)   # (stderr: the service's log)
+            raise Refused(f"the robot's simulation is not responding (a {kind} request "
+                          f"waited {REQUEST_TIMEOUT:.0f} s)") from None
 
     # --- the simulation thread ------------------------------------------------------------
 
@@ -182,6 +193,8 @@ class RobotCore:
                 kind, payload, future = self._commands.get_nowait()
             except queue.Empty:
                 return
+            if not future.set_running_or_notify_cancel():
+                continue   # its requester gave up waiting: not carried out late
             try:
                 if kind == "scene":
                     future.set_result(self._on_scene(payload))

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import logging
 import os
+import threading
 from collections.abc import Callable
 
 from common import keys
@@ -58,8 +59,17 @@ class Robot:
         self.publish_view = publish_view
         self.made: RobotCore | None = None
         self.lease: CellLease | None = None  # which conversation holds the cell
+        # One core, however many threads ask first: the simulation thread and a query's (the
+        # cell's perception asks the scene at once) both made one, and the handlers then
+        # waited on the one whose simulation never ran (a cell that timed out every scene
+        # query, seen on `up --cells 2`).
+        self._making = threading.Lock()
 
     def core(self) -> RobotCore:
+        with self._making:
+            return self._core()
+
+    def _core(self) -> RobotCore:
         if self.made is None:
             self.made = RobotCore(
                 scene=os.environ.get("SPECREPAIR_ROBOT_SCENE", DEFAULT_SCENE),
