@@ -131,7 +131,8 @@ class Session:
             if look and self.state == "new":
                 self._configure()
                 return self._look()
-            return self._info(prompts.nothing_heard())
+            return self._info(prompts.nothing_heard(yes_or_no=self.state in ("asking",
+                                                                            "confirming")))
         return self._line("user", text) + ON_WORDS.get(self.state, Session._busy)(self, text)
 
     def _on_instruction(self, text: str) -> list[Action]:

@@ -592,7 +592,12 @@ def partly_understood(problems: Sequence[str]) -> str:
     return " ".join([*said, "I'll go by the rest of what you said."])
 
 
-def nothing_heard() -> str:
+def nothing_heard(*, yes_or_no: bool = False) -> str:
+    """``yes_or_no``: a yes/no question waits, so a plain answer is asked for (a person who
+    said "it won't" and was not heard would say "it won't" again, whose "n't" other voices
+    swallow)."""
+    if yes_or_no:
+        return "Sorry, I didn't catch that. Please answer yes or no."
     return "Sorry, I didn't catch that. Please say it again."
 
 

@@ -247,6 +247,16 @@ def test_stale_and_unknown_replies_are_ignored():
     assert session.on_status(RobotStatus(run_id="other", state="done", sim_time=1.0)) == []
 
 
+def test_what_is_not_heard_while_a_yes_no_question_waits_is_asked_as_yes_or_no():
+    session, stack = sorting_case()
+    stack.run(session, session.on_utterance("Pick up the blue block with your right hand",
+                                            scene="sorting-01"))
+    assert session.state == "asking"
+    assert says(session.on_utterance("  ")) == [
+        "Sorry, I didn't catch that. Please answer yes or no."]
+    assert session.state == "asking"
+
+
 def test_bad_input_gets_a_clear_reply_and_changes_nothing():
     session, stack = sorting_case()
     assert says(session.on_utterance("yes")) == [
