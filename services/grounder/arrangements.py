@@ -11,7 +11,7 @@ from services.grounder.reading import (PREPOSITIONS, SENTENCE_ENDS, SIDES, STACK
 from services.grounder.symbols import World
 
 
-def _stacks(world: World) -> list[list[str]]:
+def stacks_of(world: World) -> list[list[str]]:
     """Each stack of two or more cubes, bottom first."""
     out = []
     for cube in world.cubes:
@@ -33,7 +33,7 @@ def stack_things(words: list[str], world: World, objects_of: ObjectsOf, reading:
     lone cube", "add X to Y", "X should end up on Y"."""
     if not tasks.get(world.task).releases_onto("cube"):
         return words   # (no cube is put on another: there are no stacks to speak of)
-    stacks = _stacks(world)
+    stacks = stacks_of(world)
     out: list[str] = []
     i = 0
     while i < len(words):

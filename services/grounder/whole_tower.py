@@ -13,6 +13,7 @@ a cube under another that is not in the base stack, it asks for the order instea
 
 from __future__ import annotations
 
+from services.grounder.arrangements import stacks_of
 from services.grounder.lexicon import COLOR_WORDS
 from services.grounder.reading import Reading, name_of, sentences
 from services.grounder.symbols import World
@@ -97,8 +98,7 @@ def _said_as_base(sentence: list[str], color: str) -> bool:
 
 def _order(world: World, base: str | None) -> list[str] | None:
     """The cubes bottom first, as the module says; None when it cannot tell."""
-    stacks = [_stack_from(world, c) for c in world.cubes
-              if world.rests_on(c) is None and _above(world, c)]
+    stacks = stacks_of(world)
     if len(stacks) > 1:
         return None
     if stacks:
@@ -110,14 +110,3 @@ def _order(world: World, base: str | None) -> list[str] | None:
     rest = sorted((c for c in world.cubes if c not in tower),
                   key=lambda c: -(world.position(c) or (0, 0))[1])
     return tower + rest
-
-
-def _above(world: World, cube: str) -> str | None:
-    return next((c for c in world.cubes if world.rests_on(c) == cube), None)
-
-
-def _stack_from(world: World, bottom: str) -> list[str]:
-    tower = [bottom]
-    while (above := _above(world, tower[-1])) is not None and above not in tower:
-        tower.append(above)
-    return tower
