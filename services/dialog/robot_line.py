@@ -153,9 +153,13 @@ class RobotLine:
         if session_id is not None:
             self._say(session_id, Speak("error", why))
         if session is not None and not session.done:
-            del self.sessions[session.id]
-            self._record(session.id, Record("state", {"state": "abandoned"}))
-            self._scheduled.pop(session.id, None)
+            self._abandon(session)
+
+    def _abandon(self, session: Session) -> None:
+        """An open session given up: gone from the dialog, stored as abandoned."""
+        del self.sessions[session.id]
+        self._record(session.id, Record("state", {"state": "abandoned"}))
+        self._scheduled.pop(session.id, None)
 
     def _end_conversation(self, message: Utterance) -> None:
         """The conversation is over (or called off while it waits): the robot is free. Its
@@ -177,9 +181,7 @@ class RobotLine:
                 self._pool.submit(self._ask_stop, session.id, run_id, cell,
                                   starting=session.state == "starting_execution")
                 return
-            del self.sessions[session.id]
-            self._record(session.id, Record("state", {"state": "abandoned"}))
-            self._scheduled.pop(session.id, None)
+            self._abandon(session)
         self._notify(self.lease.release(holder, self.clock()))
         self._told_at.pop(holder, None)
 
