@@ -123,7 +123,7 @@ def test_speech_not_for_the_robot_never_grounds_to_steps_in_noise(kind):
                                lambda k, s: say(talkers[k % 3], s))
         hearing = recognizer.recognize(wav)
         step, _ = choose(list(hearing.nbest) if hearing.text else [],
-                         lambda t: ground(t, scene))
+                         lambda t: ground(t, scene), hearing.needs_agreement)
         assert step.step != "take", (text, hearing)
 
 

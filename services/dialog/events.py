@@ -11,6 +11,7 @@ from typing import Any
 
 from common.messages import ErrorReply, RobotStatus, Utterance
 from services.dialog.actions import Call
+from services.dialog.hypotheses import Spoken
 
 
 @dataclass(frozen=True)
@@ -21,11 +22,11 @@ class UtteranceIn:
 
 @dataclass(frozen=True)
 class Heard:
-    """The text a recording was heard as, and the recognizer's other hypotheses."""
+    """The text a recording was heard as, and what else the recognizer heard."""
 
     message: Utterance
     text: str
-    alternatives: tuple[str, ...] = ()
+    spoken: Spoken = Spoken()
 
 
 @dataclass(frozen=True)

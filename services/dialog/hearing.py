@@ -71,6 +71,10 @@ class DecoderSettings:
     # they mean something else (Whisper leaves out a word it is unsure of: "the red cube" for
     # "the nearest red cube"). Chosen on the tuning voices (SPEECH.md).
     whisper_nbest_margin: float = 0.5
+    # Whisper's transcript of an instruction is held to the model's words; it is not for the
+    # robot when Whisper's free transcript is likelier than that by more than this (mean
+    # natural log probability per token). Chosen on the tuning voices (SPEECH.md).
+    whisper_free_gap: float = 0.15
     # A yes/no answer is chosen among answer phrases by Whisper's log probability of each
     # (``whisper.scores``): taken when the best "yes" phrase and the best "no" phrase are at
     # least this far apart (natural log) and the answers' grammar did not hear the other
@@ -115,6 +119,10 @@ class Hearing:
     engine: str = "pocketsphinx"
     snr_db: float | None = None    # the recording's estimated signal-to-noise ratio
     denoised: bool = False         # pocketsphinx heard it through the noise front end
+    # Heard by Whisper through noise (or what pocketsphinx rejected): the dialog takes the
+    # best hypothesis only when the next (pocketsphinx's) means the same, else asks
+    # "Did you say ...?" (``hypotheses.weigh``).
+    needs_agreement: bool = False
 
     def to_json(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -10,6 +10,10 @@ each grounding ``weigh`` says what to do next:
 - the best does not ground: ground the next ones in turn; the first that grounds is confirmed
   ("Did you say: ...?");
 - none grounds: say what was heard and ask again.
+
+Heard through noise by a second recognizer (``Spoken.agree``), the best is taken only when the
+next best, the first recognizer's, means the same: when the next does not ground the best is
+confirmed too. A question is cheap; steps the person did not ask for are not.
 """
 
 from __future__ import annotations
@@ -21,6 +25,21 @@ from typing import Literal
 from common.messages import GroundReply
 
 Step = Literal["ground", "take", "confirm", "not_heard"]
+
+
+@dataclass(frozen=True)
+class Spoken:
+    """What a recognizer heard besides its best hypothesis: the others, best first, and
+    whether the best is taken only when the next best means the same (``agree``)."""
+    others: tuple[str, ...] = ()
+    agree: bool = False
+
+    def weighed(self, best: str, limit: int) -> list[str] | None:
+        """The hypotheses to weigh, ``best`` first, each once and at most ``limit``; None when
+        there is nothing to weigh (typed text, or one hypothesis that needs no agreement)."""
+        others = [h for h in dict.fromkeys(" ".join(a.split()) for a in self.others)
+                  if h and h != best]
+        return [best, *others[:limit - 1]] if others or self.agree else None
 
 
 @dataclass(frozen=True)
@@ -46,9 +65,10 @@ def reading(reply: GroundReply) -> tuple:
                   for c in reply.clarifications))
 
 
-def weigh(replies: Sequence[GroundReply], count: int) -> Weighing:
+def weigh(replies: Sequence[GroundReply], count: int, agree: bool = False) -> Weighing:
     """The next step, given the groundings of the first ``len(replies)`` of ``count``
-    hypotheses (best first; the groundings in the same order)."""
+    hypotheses (best first; the groundings in the same order); ``agree``: the best is taken
+    only when the next means the same."""
     if not 0 < len(replies) <= count:
         raise ValueError(f"{len(replies)} groundings of {count} hypotheses")
     clean = [i for i, reply in enumerate(replies) if grounds(reply)]
@@ -61,14 +81,15 @@ def weigh(replies: Sequence[GroundReply], count: int) -> Weighing:
         return Weighing("confirm", confirm=(clean[0],))
     if clean:  # the best grounds: does the next best mean the same?
         if len(replies) >= 2 or count == 1:
-            return Weighing("take", 0)
+            return Weighing("confirm", confirm=(0,)) if agree else Weighing("take", 0)
         return Weighing("ground", 1)
     if len(replies) < count:
         return Weighing("ground", len(replies))
     return Weighing("not_heard")
 
 
-def choose(texts: Sequence[str], ground) -> tuple[Weighing, list[GroundReply]]:
+def choose(texts: Sequence[str], ground, agree: bool = False
+           ) -> tuple[Weighing, list[GroundReply]]:
     """``weigh`` run to its end over ``texts`` (best first) with ``ground(text) ->
     GroundReply`` called as the dialog would call the grounder: the final step and the
     groundings made."""
@@ -76,7 +97,7 @@ def choose(texts: Sequence[str], ground) -> tuple[Weighing, list[GroundReply]]:
         return Weighing("not_heard"), []
     replies = [ground(texts[0])]
     while True:
-        step = weigh(replies, len(texts))
+        step = weigh(replies, len(texts), agree)
         if step.step != "ground":
             return step, replies
         replies.append(ground(texts[step.index]))

@@ -100,7 +100,7 @@ class Session:
         # The last utterance's options (``_configure`` takes them from the one that starts the
         # session) and what else a recognizer heard.
         self._offered: tuple = (None, True, False, True, False)
-        self._heard_also: Sequence[str] = ()
+        self._heard_also = hypotheses.Spoken()
 
     # --- events ------------------------------------------------------------------------
 
@@ -116,16 +116,16 @@ class Session:
     def on_utterance(self, text: str | None, *, scene: str | Scene | None = None,
                      execute: bool = True, record: bool = False, ask_again: bool = True,
                      continues: bool = False, look: bool = False,
-                     alternatives: Sequence[str] = ()) -> list[Action]:
+                     alternatives: Sequence[str] = (), agree: bool = False) -> list[Action]:
         """What the user said; what it does depends on the state (``ON_WORDS``). ``scene`` (a
         built-in name or a whole scene), the execution options, ``ask_again`` and ``continues``
         (go on in the world as it is; the scene only for "start over") count only when the
         utterance starts the session; ``look`` without text: say what the robot sees first.
         ``alternatives``: what else a recognizer heard, best first; an instruction is taken
         from the first of them all that grounds, confirmed when that is not the best one or
-        the best two mean different things."""
+        the best two mean different things (``agree``: or the next does not ground)."""
         self._offered = (scene, execute, record, ask_again, continues)
-        self._heard_also = alternatives
+        self._heard_also = hypotheses.Spoken(tuple(alternatives), agree)
         text = " ".join((text or "").split())
         if not text:
             if look and self.state == "new":
@@ -246,11 +246,9 @@ class Session:
             else SceneRequest(op="load", name=scene) if scene is not None else None)
         self.options.keep_world = continues
 
-    def _start(self, text: str, alternatives: Sequence[str] = ()) -> list[Action]:
-        others = [h for h in dict.fromkeys(" ".join(a.split()) for a in alternatives)
-                  if h and h != text]
+    def _start(self, text: str, spoken: hypotheses.Spoken) -> list[Action]:
         self.plan.start(text)
-        self.questions.start([text] + others[:MAX_HYPOTHESES - 1] if others else None)
+        self.questions.start(spoken.weighed(text, MAX_HYPOTHESES), spoken.agree)
         return [Record("started", {"instruction": text, "scene": self.options.scene_name})] \
             + self._load_or_perceive()
 
@@ -350,7 +348,7 @@ class Session:
         does not, or the best two when they differ; say what was heard when none grounds)."""
         spoken, replies = self.questions.hypotheses, self.questions.replies
         replies.append(reply)
-        step = hypotheses.weigh(replies, len(spoken))
+        step = hypotheses.weigh(replies, len(spoken), self.questions.agree)
         if step.step == "ground":
             self.plan.instruction = spoken[step.index]
             return self._ground()

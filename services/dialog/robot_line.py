@@ -22,6 +22,7 @@ from common.messages import CellState, CellsReply, ExecuteRequest, LeaseRequest,
     Utterance
 from services.dialog import prompts
 from services.dialog.actions import Action, Call, Record, Speak
+from services.dialog.hypotheses import Spoken
 from services.dialog.lease import cell_order
 from services.dialog.lease import Expired, Granted, InLine, Lease, LeaseLimits, Lost, Notice, \
     Warned
@@ -59,16 +60,16 @@ class RobotLine:
         self._later(self._lease_tick_s(), ev.LeaseDue())
 
     def _needs_robot(self, session: Session | None, message: Utterance, text: str,
-                     alternatives: tuple[str, ...]) -> bool:
+                     spoken: Spoken) -> bool:
         """Whether the words would have the session ask the robot or its camera (the loop
         is pure: tried on a copy of the session, or a new one, and the copy dropped)."""
         trial = copy.deepcopy(session) if session is not None else Session(
             message.session_id, limits=self.limits, clock=self.clock)
         return any(isinstance(a, Call) and a.service in ("robot", "perception")
-                   for a in utter(trial, message, text, alternatives))
+                   for a in utter(trial, message, text, spoken))
 
     def _start_when_free(self, message: Utterance, text: str,
-                         alternatives: tuple[str, ...]) -> None:
+                         spoken: Spoken) -> None:
         """A session not holding the robot: it goes on once its holder has it, else it waits
         in line (its utterance parked)."""
         holder = self._holder(message)
@@ -95,15 +96,15 @@ class RobotLine:
         if sender is not None:
             self._sender_of[holder] = sender
         if isinstance(notices[0], InLine) and parked is None:
-            self._parked[holder] = (message, text, alternatives)
+            self._parked[holder] = (message, text, spoken)
             self._told_at[holder] = message.session_id
         if isinstance(notices[0], InLine):  # waiting in line is not starting (admission)
             self.admission.waiting(message.session_id)
         self._notify(notices)
         if isinstance(notices[0], Granted):
-            self._start(message, text, alternatives, fresh=notices[0].fresh)
+            self._start(message, text, spoken, fresh=notices[0].fresh)
 
-    def _start(self, message: Utterance, text: str, alternatives: tuple[str, ...], *,
+    def _start(self, message: Utterance, text: str, spoken: Spoken, *,
                fresh: bool) -> None:
         """The session begins, its holder having the robot; ``fresh``: the robot's world is
         not the conversation's own (another had the robot since), so its scene is loaded."""
@@ -111,7 +112,7 @@ class RobotLine:
         session = self.sessions.get(message.session_id) or self._new_session(message.session_id)
         self._holder_of.setdefault(session.id, holder)
         self._told_at[holder] = session.id
-        self._apply(session, utter(session, message, text, alternatives, fresh=fresh))
+        self._apply(session, utter(session, message, text, spoken, fresh=fresh))
 
     def _notify(self, notices: list[Notice]) -> None:
         """Carry out what the lease says: a session served, places told, an idle holder
@@ -304,14 +305,15 @@ class RobotLine:
                           waiting=len(self.lease.line))
 
 
-def utter(session: Session, message: Utterance, text: str, alternatives: tuple[str, ...], *,
+def utter(session: Session, message: Utterance, text: str, spoken: Spoken, *,
            fresh: bool = False) -> list[Action]:
     """The session's actions for the words; ``fresh``: the robot's world is not its
     conversation's any more, so the scene is loaded even by a session that continues."""
     return session.on_utterance(
         text, scene=message.world or message.scene, execute=message.execute,
         record=message.record, ask_again=message.ask_again,
-        continues=message.continues and not fresh, look=message.look, alternatives=alternatives)
+        continues=message.continues and not fresh, look=message.look, alternatives=spoken.others,
+        agree=spoken.agree)
 
 
 def lease_limits() -> LeaseLimits:

@@ -62,6 +62,7 @@ from common.messages import MAX_TEXT_CHARS, CellsReply, CellsRequest, ErrorReply
 from common.runner import BadInputCounter, Service, service_main
 from services.dialog import events as ev, prompts
 from services.dialog.actions import Action, Call, Limits, Record, Speak, Watch
+from services.dialog.hypotheses import Spoken
 from services.dialog.admission import Admission, AdmissionLimits
 from services.dialog.lease import LeaseLimits
 from services.dialog.robot_line import RobotLine, lease_limits, utter
@@ -193,8 +194,8 @@ class Dialog(RobotLine, Stopping):
                 case ev.Sweep():
                     self._sweep()
                     self._later(self._sweep_every(), ev.Sweep())
-                case ev.Heard(message, text, alternatives):
-                    self._on_heard(message, text, alternatives)
+                case ev.Heard(message, text, spoken):
+                    self._on_heard(message, text, spoken)
                 case ev.StatusIn(status):
                     self._to_session(self._runs.get(status.run_id, ""),
                                      lambda session: session.on_status(status))
@@ -338,11 +339,11 @@ class Dialog(RobotLine, Stopping):
         # A recognizer gives its text, or a hearing with the other hypotheses too (only an
         # instruction is decided among them; an answer is heard with its grammar first).
         text = heard if isinstance(heard, str) else heard.text
-        others = () if isinstance(heard, str) or expect != "instruction" or not text \
-            else tuple(heard.nbest)
-        self._events.put(ev.Heard(message, text, others))
+        spoken = Spoken() if isinstance(heard, str) or expect != "instruction" or not text \
+            else Spoken(tuple(heard.nbest), bool(getattr(heard, "needs_agreement", False)))
+        self._events.put(ev.Heard(message, text, spoken))
 
-    def _on_heard(self, message: Utterance, text: str, alternatives: tuple[str, ...] = ()) -> None:
+    def _on_heard(self, message: Utterance, text: str, spoken: Spoken = Spoken()) -> None:
         session = self.sessions.get(message.session_id)
         if session is None:
             if self.store is not None and self._stored(message.session_id):
@@ -352,13 +353,13 @@ class Dialog(RobotLine, Stopping):
                 self.admission.forget(message.session_id)
                 return
         if session is None or (not session.done and not self._holds_robot(session.id)):
-            if self._needs_robot(session, message, text, alternatives):
-                self._start_when_free(message, text, alternatives)
+            if self._needs_robot(session, message, text, spoken):
+                self._start_when_free(message, text, spoken)
                 return
             # words that start nothing ("yes" before any instruction): answered at once
             session = session or self._new_session(message.session_id)
             self._holder_of.setdefault(session.id, self._holder(message))
-        self._apply(session, utter(session, message, text, alternatives))
+        self._apply(session, utter(session, message, text, spoken))
 
     def _take_on(self, message: Utterance, sender: str | None, now: float) -> bool:
         """Whether a new session is taken on now (``admission``); if not, its sender is told

@@ -48,6 +48,7 @@ import threading
 import time
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 from services.dialog import answers, speech_lm, speech_model, whisper
 from services.dialog.audio import (SAMPLE_RATE, RecognitionError, estimate_snr_db, has_speech,
@@ -154,6 +155,7 @@ class Recognizer:
         self.cmn_start = ""   # live CMN's estimate each utterance starts from (once built)
         self.which_grammar = ""
         self._homophones: dict[str, tuple[str, ...]] | None = None
+        self._suppressed: list[int] | None = None   # the tokens Whisper may not write
 
     def transcribe(self, wav: bytes, expect: Expect = "instruction") -> str:
         """The words heard ("" when nothing was recognized or it was not for the robot)."""
@@ -238,13 +240,22 @@ class Recognizer:
         decoder.end_utt()
         hypothesis = decoder.hyp()
         best = _clean(hypothesis.hypstr) if hypothesis is not None else ""
+        if search == "instruction":
+            # pocketsphinx picks one of words that sound alike by its first pass's scores:
+            # "put the for red cubes" (the grammars' words have no homophones that matter)
+            best = self._homophones_of(best)
         posterior = 1.0
         if self.settings.bestpath and best:
             posteriors = [min(max(seg.prob, 0.0), 1.0) for seg in decoder.seg()
                           if _clean(seg.word)]
             posterior = math.fsum(posteriors) / len(posteriors) if posteriors else 0.0
         nbest, margins = self._nbest(decoder, best)
+        if search == "instruction":
+            nbest, margins = _distinct([self._homophones_of(h) for h in nbest], margins)
         return Decoded(best, nbest, posterior, margins)
+
+    def _homophones_of(self, text: str) -> str:
+        return " ".join(self.homophones_chosen(text.split())) if text else text
 
     def cmn_pass(self, audio: bytes) -> None:
         """One pass of the front end over the utterance: it moves live CMN's estimate from
@@ -374,10 +385,17 @@ class Recognizer:
                                 if r)
             return dataclasses.replace(first, text="", rejected=True, reason=reasons,
                                        nbest=())
-        others = tuple(h for h in (first.heard,) if h and h not in second.nbest
-                       and first.search == second.search == "instruction")
-        return dataclasses.replace(second, nbest=second.nbest + others, snr_db=first.snr_db,
-                                   denoised=noisy)
+        if second.search != "instruction" or first.search != "instruction":
+            return dataclasses.replace(second, snr_db=first.snr_db, denoised=noisy)
+        # What Whisper heard is taken only when pocketsphinx's hypothesis, second in the list,
+        # means the same (the dialog grounds both); else the robot asks "Did you say ...?".
+        # Whisper's own alternatives agree with its best too often to count: its errors are
+        # its own (a word left out, "the right name" for "the right bin").
+        agreed = first.heard == second.text
+        ps = (first.heard,) if first.heard and first.heard not in second.nbest else ()
+        return dataclasses.replace(second, nbest=second.nbest[:1] + ps + second.nbest[1:],
+                                   snr_db=first.snr_db, denoised=noisy,
+                                   needs_agreement=not agreed)
 
     def _answer(self, audio: bytes, heard: bytes, noisy: bool) -> Hearing:
         """A yes/no answer (quiet or not): an instruction said instead when pocketsphinx's
@@ -392,12 +410,13 @@ class Recognizer:
         instead = first.search == "instruction" and answers.classify(first.text) == "unclear"
         if instead and first.text and not noisy:
             return first
-        transcribed, no_speech = self._whisper_texts(audio)
-        free = self._whisper_hearing(audio, "answer", (transcribed, no_speech))
+        transcribed = self._whisper_texts(audio)
+        no_speech = transcribed.no_speech
+        free = self._whisper_hearing(audio, "answer", transcribed)
         if noisy and free.text and answers.classify(free.text) == "unclear":
             return free   # an instruction of three words or more, said instead of an answer
-        texts = list(dict.fromkeys([*grammar.nbest, *(t for t, _, _ in transcribed),
-                                    "yes", "no"]))
+        texts = list(dict.fromkeys([*grammar.nbest, *(t for t, _, _ in transcribed.scored),
+                                    *(t for t in transcribed.free if t), "yes", "no"]))
         if no_speech > 0.6:   # a cough, or people talking behind: the grammar hears "fine"
             text, why = "", f"whisper's no-speech probability {no_speech:.2f}"
         else:
@@ -408,35 +427,51 @@ class Recognizer:
                        reason=f"not sure of the answer: {why}" if why else "",
                        search="answer", engine="whisper")
 
-    def _whisper_texts(self, audio: bytes) -> tuple[list[tuple[str, float, float]], float]:
-        """Whisper's N best matched to the model's words, each with its score (Whisper's own
-        plus the trigram model's) and its trigram log10 probability per word, best first; and
-        Whisper's probability that there was no speech."""
+    def _whisper_texts(self, audio: bytes) -> "Transcribed":
+        """Whisper's N best held to the model's words, matched to them, each with its score
+        (Whisper's own plus the trigram model's) and its trigram log10 probability per word,
+        best first; Whisper's free transcripts (matched too); its probability that there was
+        no speech; and how much likelier, per token, Whisper found its free best than its best
+        in the robot's words (speech not for the robot: "play some music please" is "place a"
+        in them, 0.5-1 less likely; an instruction at most 0.06, through noise too)."""
         self._model = self._model or load_model(self.model_dir)
         vocabulary = self._model.arpa.vocabulary - {"<s>", "</s>"}
-        found, no_speech = whisper.transcripts(audio)
+        if self._suppressed is None:
+            self._suppressed = whisper.suppressed(sorted(vocabulary))
+        held, no_speech = whisper.transcripts(audio, suppress=self._suppressed)
+        free, _ = whisper.transcripts(audio)
         scored = []
-        for transcript in found:
-            text = " ".join(self.homophones_chosen(
-                match_vocabulary(speech_lm.words_of(transcript.text), vocabulary)))
+        for transcript in held:
+            text = self._matched(transcript.text, vocabulary)
             if text and text not in (t for t, _, _ in scored):
                 lm = self.lm_per_word(text)
                 scored.append((text, transcript.log_prob + self.settings.whisper_lm_weight * lm,
                                lm))
         scored.sort(key=lambda x: -x[1])
-        return scored, no_speech
+        gap = free[0].log_prob - held[0].log_prob if free and held else 0.0
+        return Transcribed(scored, [self._matched(t.text, vocabulary) for t in free],
+                           no_speech, gap)
+
+    def _matched(self, text: str, vocabulary: set[str]) -> str:
+        return " ".join(self.homophones_chosen(match_vocabulary(speech_lm.words_of(text),
+                                                                vocabulary)))
 
     def _whisper_hearing(self, audio: bytes, expect: Expect,
-                         transcribed: tuple[list, float] | None = None) -> Hearing:
+                         transcribed: "Transcribed | None" = None) -> Hearing:
         """Whisper's N best, matched to the model's words and ordered by their own score and
         the trigram model's (``transcribed``, when already made); the best is rejected as the
         trigram model's hypotheses are (an answer when it is no answer, an instruction that
         is word salad to the model)."""
-        scored, no_speech = transcribed or self._whisper_texts(audio)
+        transcribed = transcribed or self._whisper_texts(audio)
+        scored, no_speech = transcribed.scored, transcribed.no_speech
         text, _, lm = scored[0] if scored else ("", 0.0, -99.0)
         reasons = []
         if no_speech > 0.6:
             reasons.append(f"no-speech probability {no_speech:.2f}")
+        if text and expect == "instruction" and \
+                transcribed.gap > self.settings.whisper_free_gap:
+            reasons.append(f"whisper heard other words than the robot's ({transcribed.gap:.2f} "
+                           f"likelier per token)")
         # the answer to a which-question is free text ("the one nearest you"): not judged by
         # the instructions' model
         if text and expect != "which" and lm < self.settings.min_lm_per_word \
@@ -476,6 +511,14 @@ class Recognizer:
         recognizer.AcceptWaveform(audio)
         text = json.loads(recognizer.FinalResult()).get("text", "")
         return " ".join(w for w in text.split() if w != "[unk]")
+
+
+class Transcribed(NamedTuple):
+    """What Whisper made of a recording (``Recognizer._whisper_texts``)."""
+    scored: list[tuple[str, float, float]]   # held to the model's words: (text, score, lm)
+    free: list[str]                          # its free transcripts, matched to the words
+    no_speech: float
+    gap: float      # its free best's mean token log probability over its held best's
 
 
 def whisper_available() -> bool:
@@ -533,6 +576,12 @@ def _edits(a: str, b: str) -> int:
             current.append(min(previous[j] + 1, current[j - 1] + 1, previous[j - 1] + (x != y)))
         previous = current
     return previous[-1]
+
+
+def _distinct(texts: list[str], margins: list[float]) -> tuple[list[str], list[float]]:
+    """The texts each once (the first time), with their margins when known."""
+    keep = [i for i, text in enumerate(texts) if text not in texts[:i]]
+    return [texts[i] for i in keep], [margins[i] for i in keep] if margins else []
 
 
 def _clean(hypothesis: str) -> str:

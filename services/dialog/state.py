@@ -122,14 +122,16 @@ class Questions:
     # (None once it is, and for typed text): the groundings of those tried so far (in the same
     # order) and the readings to confirm ("Did you say ...?", ``hypotheses.weigh`` decides).
     hypotheses: list[str] | None = None
+    agree: bool = False   # the best is taken only when the next means the same
     replies: list[GroundReply] = field(default_factory=list)
     to_confirm: list[tuple[str, GroundReply]] = field(default_factory=list)
     # "I don't know what 'zorp' means here. Should I put ...?": what a yes grounds instead.
     proposal: str = ""
 
-    def start(self, hypotheses: list[str] | None) -> None:
+    def start(self, hypotheses: list[str] | None, agree: bool = False) -> None:
         """A new instruction: no answers to which-questions yet, its own hypotheses."""
         self.hypotheses, self.replies, self.to_confirm = hypotheses, [], []
+        self.agree = agree
         self.choices, self.first_reason, self.misfits = [], {}, {}
         self.asked_from = len(self.clarifications)
 

@@ -7,7 +7,10 @@ different answer each time, and up to six decodes); here the model is asked once
 search, for ``NBEST`` hypotheses with their scores, and the caller chooses among them with the
 robot's own language model. The model is loaded once per process and shared.
 
-``scores`` is the closed-vocabulary side: Whisper's log probability of each of a few given
+``transcripts`` may be held to the robot's words (``suppressed``): every token that spells none
+of them is suppressed in the beam search, so that Whisper writes "the right bin" where, free,
+it wrote "the right name" through other people talking. ``scores`` is the closed-vocabulary
+side: Whisper's log probability of each of a few given
 texts (forced decoding), so that an answer is chosen among the answer phrases by how well
 each fits the sound rather than by what Whisper would write freely ("Man in a fleet." for an
 espeak voice's "definitely" in noise).
@@ -18,7 +21,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 PROMPT = ("Pick up the red cube and put it in the left bin. Put the blue block in the right "
@@ -37,6 +40,8 @@ TAIL_S: float | None = 1.0
 
 # What the forced decoding of an answer is conditioned on: a question as the robot asks them.
 ANSWER_PROMPT = "Will the blue cube remain within reach?"
+# What a transcript held to the robot's words may hold besides them.
+PUNCTUATION = (".", ",", "?", "!", "'", "-", " -", "'s")
 
 _lock = threading.Lock()
 _model = None
@@ -105,10 +110,27 @@ def _start(tokenizer, prompt: str) -> list[int]:
             + list(tokenizer.sot_sequence) + [tokenizer.no_timestamps])
 
 
+def suppressed(words: Iterable[str]) -> list[int]:
+    """The tokens Whisper may not write to hear only ``words``: all but the tokens that spell
+    them (with and without a leading space, lower case and capitalised) and punctuation. The
+    special tokens (end of text, timestamps) are Whisper's own to handle."""
+    tokenizer = _tokenizer()
+    allowed: set[int] = set()
+    for word in words:
+        for form in (word, word[:1].upper() + word[1:]):
+            allowed.update(tokenizer.encode(" " + form))
+            allowed.update(tokenizer.encode(form))
+    for mark in PUNCTUATION:
+        allowed.update(tokenizer.encode(mark))
+    return [t for t in range(tokenizer.eot) if t not in allowed]
+
+
 def transcripts(pcm: bytes, prompt: str = PROMPT, nbest: int = NBEST,
-                tail_s: float | None = TAIL_S) -> tuple[list[Transcript], float]:
+                tail_s: float | None = TAIL_S, suppress: Sequence[int] = ()
+                ) -> tuple[list[Transcript], float]:
     """Up to ``nbest`` distinct transcripts of 16 kHz 16-bit PCM, best first, and Whisper's
-    probability that there is no speech in it."""
+    probability that there is no speech in it; ``suppress``: tokens it may not write (from
+    ``suppressed``)."""
     whisper = model()
     encoded, _ = encode(pcm, tail_s)
     tokenizer = _tokenizer()
@@ -117,7 +139,7 @@ def transcripts(pcm: bytes, prompt: str = PROMPT, nbest: int = NBEST,
         encoded, [tokens], beam_size=BEAM, num_hypotheses=max(1, nbest), return_scores=True,
         return_no_speech_prob=True,
         max_length=len(tokens) + min(MAX_NEW_TOKENS, 8 + int(TOKENS_PER_S * len(pcm) / 32000)),
-        suppress_blank=True, suppress_tokens=[-1])[0]
+        suppress_blank=True, suppress_tokens=[-1, *suppress])[0]
     seen: dict[str, Transcript] = {}
     for ids, score in zip(result.sequences_ids, result.scores):
         text = once(tokenizer.decode(ids).strip())

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from common.messages import GroundReply
-from services.dialog.hypotheses import Weighing, choose, weigh
+from services.dialog.hypotheses import Spoken, Weighing, choose, weigh
 from services.dialog.tests.fakes import grounding, paper_spec, scope
 
 SPEC = paper_spec("sort_pickup_blue")
@@ -52,3 +52,19 @@ def test_choose_runs_the_rule_to_its_end_grounding_only_what_it_asks_for():
     assert choose(["right", "right", "left"], ground)[0] == Weighing("take", 0)
     assert asked == ["right", "right"]
     assert choose([], ground) == (Weighing("not_heard"), [])
+
+
+def test_heard_through_noise_the_best_is_taken_only_when_the_next_agrees():
+    assert weigh([picks("right"), picks("right")], 2, agree=True) == Weighing("take", 0)
+    # the other recognizer heard nothing that grounds, or there is none: asked about
+    assert weigh([picks("right"), NOT], 3, agree=True) == Weighing("confirm", confirm=(0,))
+    assert weigh([picks("right")], 1, agree=True) == Weighing("confirm", confirm=(0,))
+    assert weigh([picks("left"), picks("right")], 2, agree=True) == \
+        Weighing("confirm", confirm=(0, 1))
+
+
+def test_the_hypotheses_weighed_are_the_best_and_the_others_each_once():
+    assert Spoken(("a b", "a  b", "c", "")).weighed("a b", 10) == ["a b", "c"]
+    assert Spoken(("c", "d", "e")).weighed("a", 2) == ["a", "c"]
+    assert Spoken(()).weighed("a", 10) is None                  # typed: nothing to weigh
+    assert Spoken((), agree=True).weighed("a", 10) == ["a"]     # one, still to be agreed on

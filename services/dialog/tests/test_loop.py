@@ -500,6 +500,19 @@ def test_the_best_hypothesis_is_taken_when_the_next_best_means_the_same():
     assert says(out, "prompt") == ["Will the blue block remain within reach?"]
 
 
+def test_heard_through_noise_the_best_is_asked_about_unless_the_other_recognizer_agrees():
+    session, stack = spoken_case({SAID: "right"})
+    out = stack.run(session, session.on_utterance(SAID, alternatives=[
+        "pick up the blue lock with your right and"], agree=True))
+    assert says(out, "prompt") == [f"Did you say: {SAID}?"]
+    out = stack.run(session, session.on_utterance("yes"))
+    assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+    session, stack = spoken_case({SAID: "right", SAID.lower(): "right"})
+    out = stack.run(session, session.on_utterance(SAID, alternatives=[SAID.lower()],
+                                                  agree=True))
+    assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+
+
 def test_a_lower_hypothesis_that_grounds_is_confirmed_when_the_best_does_not():
     heard = "pick up the blue block with your right and"
     session, stack = spoken_case({SAID: "right"})

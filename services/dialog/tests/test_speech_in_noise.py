@@ -15,6 +15,7 @@ from services.dialog.hearing import DecoderSettings
 from services.dialog.speech_in import Recognizer
 
 VOICE = Voice("en-us", "test", "espeak-ng")
+HELD = 50000   # the fake's token suppressed when Whisper is held to the robot's words
 SAID = "pick up the blue cube and drop it in the right bin"
 
 
@@ -54,19 +55,25 @@ def test_the_front_end_suppresses_steady_noise_and_keeps_the_speech():
 
 
 class FakeWhisper:
-    """Whisper that writes ``texts`` and scores a text by how far it is from the first of
-    them (0 for the same words, 4 lower for each word more or less or changed)."""
+    """Whisper that writes ``texts`` (held to the robot's words or not; ``free`` when it writes
+    those freely, with ``free_log_prob``) and scores a text by how far it is from the first of
+    them (0 for the same words, 4 lower for each word more or less or changed). ``calls``:
+    the recordings it heard (each is transcribed twice, held and free)."""
 
-    def __init__(self, monkeypatch, texts, no_speech=0.0):
+    def __init__(self, monkeypatch, texts, no_speech=0.0, free=None, free_log_prob=-0.2):
         self.calls = 0
         self.texts, self.no_speech = texts, no_speech
+        self.free, self.free_log_prob = free, free_log_prob
         self.scored: list[str] = []
         monkeypatch.setattr(whisper, "available", lambda: True)
         monkeypatch.setattr(whisper, "transcripts", self)
         monkeypatch.setattr(whisper, "scores", self.scores)
+        monkeypatch.setattr(whisper, "suppressed", lambda words: [HELD])
 
-    def __call__(self, pcm, **_options):
-        self.calls += 1
+    def __call__(self, pcm, suppress=(), **_options):
+        self.calls += HELD in suppress
+        if self.free is not None and HELD not in suppress:
+            return [whisper.Transcript(self.free, self.free_log_prob)], self.no_speech
         return [whisper.Transcript(t, -0.2 - 0.1 * k) for k, t in enumerate(self.texts)], \
             self.no_speech
 
@@ -190,7 +197,7 @@ def test_whisper_s_near_alternatives_of_an_instruction_go_to_the_dialog(monkeypa
     noisy = pink_under(say(best), 5)
     hearing = Recognizer(vosk_model="", recognizer="pocketsphinx").recognize(noisy)
     # the two mean different things: the dialog will ask "Did you say ...?"
-    assert hearing.text == best and hearing.nbest[:2] == (best, near)
+    assert hearing.text == best and hearing.nbest[0] == best and near in hearing.nbest
     assert "what time is it" not in hearing.nbest          # word salad to the model
     alone = Recognizer(vosk_model="", recognizer="pocketsphinx",
                        settings=replace(DecoderSettings.load(), whisper_nbest_margin=0.0))
@@ -210,3 +217,43 @@ def test_an_instruction_over_people_talking_at_20_db_is_heard_by_whisper_too(rec
     assert settings.noisy_db <= hearing.snr_db < settings.noisy_answer_db
     assert fake.calls == 1 and not hearing.denoised
     assert (hearing.text, hearing.engine) == (SAID, "whisper")
+
+
+def test_whisper_is_held_to_the_robot_s_words():
+    if not whisper.available():
+        pytest.skip("Whisper is not installed")
+    from services.dialog.whisper import _tokenizer
+    suppressed = set(whisper.suppressed(["put", "the", "cube", "in", "right", "bin"]))
+    tokenizer = _tokenizer()
+    for kept in (" bin", " Put", " the", "."):
+        assert not suppressed & set(tokenizer.encode(kept)), kept
+    for gone in (" name", " music", " kitchen"):
+        assert set(tokenizer.encode(gone)) <= suppressed, gone
+    assert tokenizer.eot not in suppressed       # it can still end
+
+
+def test_what_whisper_heard_freely_much_likelier_than_in_the_robot_s_words_is_rejected(
+        recognizer, monkeypatch):
+    held = "put the red cube in the left bin"
+    noisy = pink_under(say(held), 5)
+    FakeWhisper(monkeypatch, [held], free="Play some music, please.", free_log_prob=0.1)
+    hearing = recognizer.recognize(noisy)
+    assert hearing.text == "" and "other words than the robot's" in hearing.reason
+    FakeWhisper(monkeypatch, [held], free="Put the red cube in the loft bin.",
+                free_log_prob=-0.15)
+    assert recognizer.recognize(noisy).text == held
+
+
+def test_whisper_s_instruction_in_noise_waits_for_pocketsphinx_to_agree(recognizer,
+                                                                          monkeypatch):
+    noisy = pink_under(say(SAID), 5)
+    FakeWhisper(monkeypatch, ["Pick up the red cube and drop it in the right bin."])
+    hearing = recognizer.recognize(noisy)
+    assert hearing.engine == "whisper" and hearing.needs_agreement
+    # what pocketsphinx heard comes second, for the dialog to ground against Whisper's
+    assert hearing.nbest[:2] == ("pick up the red cube and drop it in the right bin", SAID)
+    FakeWhisper(monkeypatch, ["Pick up the blue cube and drop it in the right bin."])
+    agreed = recognizer.recognize(noisy)   # the two heard the same words
+    assert agreed.text == SAID and not agreed.needs_agreement
+    quiet = recognizer.recognize(say(SAID))
+    assert quiet.engine == "pocketsphinx" and not quiet.needs_agreement
