@@ -207,11 +207,14 @@ def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
 
 
 def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: str,
-                  phrases: Iterable[str], settings: DecoderSettings) -> tuple[str, str]:
+                  phrases: Iterable[str], settings: DecoderSettings,
+                  whisper_best: str | None = None) -> tuple[str, str]:
     """The answer taken among ``texts`` scored by Whisper (``scores``, log probabilities), and
     why none was ("" when one was): only texts that are answer ``phrases`` count; the best
     "yes" phrase must beat the best "no" phrase by ``settings.answer_margin`` or the other
-    way round, and the grammar's best (``grammar_best``) must not be the other answer."""
+    way round; the answers' grammar's best (``grammar_best``, "" when it is not asked) must
+    not be the other answer; and Whisper's own free transcript (``whisper_best``, when given)
+    must be the same answer."""
     known = {answers.normalize(p) for p in phrases}
     best: dict[str, tuple[float, str]] = {}
     for text, score in zip(texts, scores):
@@ -227,6 +230,8 @@ def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: s
         return "", f"unsure between {yes[1]!r} ({yes[0]:.2f}) and {no[1]!r} ({no[0]:.2f})"
     if {kind, answers.classify(grammar_best)} == {"yes", "no"}:
         return "", f"whisper heard {text!r}, the answers' grammar {grammar_best!r}"
+    if whisper_best is not None and answers.classify(whisper_best) != kind:
+        return "", f"whisper's scores say {text!r}, its transcript {whisper_best!r}"
     return text, ""
 
 

@@ -401,8 +401,9 @@ class Recognizer:
         """A yes/no answer (quiet or not): an instruction said instead when pocketsphinx's
         trigram model (quiet) or Whisper (in noise) hears one; otherwise the answer phrase
         Whisper scores best among the grammar's hypotheses and its own transcripts, taken
-        only when it is clearly "yes" or clearly "no" (``hearing.choose_answer``) and asked
-        again otherwise: a wrong answer accepts or refuses an assumption."""
+        only when it is clearly "yes" or clearly "no", Whisper's free transcript is the same
+        answer and (quiet) the grammar did not hear the other (``hearing.choose_answer``);
+        asked again otherwise: a wrong answer accepts or refuses an assumption."""
         grammar = self.decode(heard, "answer")
         instruction = self.decode(heard, "instruction")
         first = decide("answer", grammar, instruction, self.lm_per_word(instruction.text),
@@ -420,8 +421,13 @@ class Recognizer:
         if no_speech > 0.6:   # a cough, or people talking behind: the grammar hears "fine"
             text, why = "", f"whisper's no-speech probability {no_speech:.2f}"
         else:
-            text, why = choose_answer(texts, whisper.scores(audio, texts), grammar.text,
-                                      speech_model.answer_phrases(), self.settings)
+            # Through noise the grammar turns the people behind into answers (through babble
+            # at 10 dB it was the other answer 18 times in 72): Whisper's transcript must
+            # agree with its scores instead; in quiet, both
+            text, why = choose_answer(
+                texts, whisper.scores(audio, texts), "" if noisy else grammar.text,
+                speech_model.answer_phrases(), self.settings,
+                whisper_best=_answer_written(transcribed))
         return Hearing(text=text, expect="answer", nbest=(text,) if text else (),
                        heard=text or grammar.text, rejected=not text,
                        reason=f"not sure of the answer: {why}" if why else "",
@@ -519,6 +525,16 @@ class Transcribed(NamedTuple):
     free: list[str]                          # its free transcripts, matched to the words
     no_speech: float
     gap: float      # its free best's mean token log probability over its held best's
+
+
+def _answer_written(transcribed: Transcribed) -> str:
+    """What Whisper wrote for an answer: its free best, or when that is no answer (espeak's
+    "definitely not" through pink noise: "that's in a clean heart") its best in the robot's
+    words."""
+    free = transcribed.free[0] if transcribed.free else ""
+    if answers.classify(free) != "unclear" or not transcribed.scored:
+        return free
+    return transcribed.scored[0][0]
 
 
 def whisper_available() -> bool:

@@ -188,6 +188,13 @@ def test_the_answer_chosen_is_an_answer_phrase_clearly_yes_or_clearly_no():
     assert choose_answer(["definitely art", "no"], [-1.0, -6.0], "", phrases,
                          settings) == ("no", "")
     assert choose_answer(["man in a fleet"], [-1.0], "", phrases, settings)[0] == ""
+    # Whisper's own transcript must be the same answer as its scores
+    assert choose_answer(texts, [-1.0, -4.0, -3.0, -5.0], "", phrases, settings,
+                         whisper_best="of course") == ("of course", "")
+    for other in ("of course not", "and then the blue one", ""):
+        text, why = choose_answer(texts, [-1.0, -4.0, -3.0, -5.0], "", phrases, settings,
+                                  whisper_best=other)
+        assert text == "" and "its transcript" in why
 
 
 def test_whisper_s_near_alternatives_of_an_instruction_go_to_the_dialog(monkeypatch):
