@@ -423,11 +423,12 @@ class Recognizer:
         else:
             # Through noise the grammar turns the people behind into answers (through babble
             # at 10 dB it was the other answer 18 times in 72): Whisper's transcript must
-            # agree with its scores instead; in quiet, both
+            # agree with its scores instead. In quiet the grammar is the better check (the
+            # transcript's agreement cost 4 answers of 120 there, and caught none).
             text, why = choose_answer(
                 texts, whisper.scores(audio, texts), "" if noisy else grammar.text,
                 speech_model.answer_phrases(), self.settings,
-                whisper_best=_answer_written(transcribed))
+                whisper_best=_answer_written(transcribed) if noisy else None)
         return Hearing(text=text, expect="answer", nbest=(text,) if text else (),
                        heard=text or grammar.text, rejected=not text,
                        reason=f"not sure of the answer: {why}" if why else "",
