@@ -80,6 +80,9 @@ class DecoderSettings:
     # least this far apart (natural log) and the answers' grammar did not hear the other
     # answer; otherwise the robot asks again. Chosen on the tuning voices (SPEECH.md).
     answer_margin: float = 0.5
+    # ... and a "yes" by at least this much: noise swallows a negation ("of course not" heard
+    # "of course", "it won't" "yes", "nah" "yeah") far more often than it makes one up.
+    answer_margin_yes: float = 2.0
 
     @classmethod
     def load(cls, path: Path = SETTINGS_FILE) -> "DecoderSettings":
@@ -211,8 +214,8 @@ def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: s
                   whisper_best: str | None = None) -> tuple[str, str]:
     """The answer taken among ``texts`` scored by Whisper (``scores``, log probabilities), and
     why none was ("" when one was): only texts that are answer ``phrases`` count; the best
-    "yes" phrase must beat the best "no" phrase by ``settings.answer_margin`` or the other
-    way round; the answers' grammar's best (``grammar_best``, "" when it is not asked) must
+    "yes" phrase must beat the best "no" phrase by ``settings.answer_margin_yes``, or the
+    best "no" the best "yes" by ``settings.answer_margin``; the answers' grammar's best (``grammar_best``, "" when it is not asked) must
     not be the other answer; and Whisper's own free transcript (``whisper_best``, when given)
     must be the same answer."""
     known = {answers.normalize(p) for p in phrases}
@@ -226,7 +229,8 @@ def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: s
         return "", "no answer phrase fits"
     yes, no = best.get("yes", (-math.inf, "")), best.get("no", (-math.inf, ""))
     kind, (score, text) = ("yes", yes) if yes[0] > no[0] else ("no", no)
-    if abs(yes[0] - no[0]) < settings.answer_margin:
+    margin = settings.answer_margin_yes if kind == "yes" else settings.answer_margin
+    if abs(yes[0] - no[0]) < margin:
         return "", f"unsure between {yes[1]!r} ({yes[0]:.2f}) and {no[1]!r} ({no[0]:.2f})"
     if {kind, answers.classify(grammar_best)} == {"yes", "no"}:
         return "", f"whisper heard {text!r}, the answers' grammar {grammar_best!r}"

@@ -172,7 +172,7 @@ def test_whisper_chooses_the_answer_said_through_pink_noise(said, meaning):
 
 def test_the_answer_chosen_is_an_answer_phrase_clearly_yes_or_clearly_no():
     from services.dialog.hearing import choose_answer
-    settings = DecoderSettings(answer_margin=0.5)
+    settings = DecoderSettings(answer_margin=0.5, answer_margin_yes=0.5)
     phrases = ["yes", "no", "of course", "of course not", "nah", "definitely"]
     texts = ["of course", "of course not", "yes", "no"]
     assert choose_answer(texts, [-1.0, -4.0, -3.0, -5.0], "of course", phrases,
@@ -188,6 +188,12 @@ def test_the_answer_chosen_is_an_answer_phrase_clearly_yes_or_clearly_no():
     assert choose_answer(["definitely art", "no"], [-1.0, -6.0], "", phrases,
                          settings) == ("no", "")
     assert choose_answer(["man in a fleet"], [-1.0], "", phrases, settings)[0] == ""
+    # a yes must be clearer than a no: noise swallows negations
+    wary = DecoderSettings(answer_margin=0.5, answer_margin_yes=2.0)
+    text, why = choose_answer(texts, [-1.0, -2.5, -3.0, -5.0], "", phrases, wary)
+    assert text == "" and "unsure between 'of course'" in why
+    assert choose_answer(texts, [-2.5, -1.0, -3.0, -5.0], "", phrases, wary)[0] == \
+        "of course not"
     # Whisper's own transcript must be the same answer as its scores
     assert choose_answer(texts, [-1.0, -4.0, -3.0, -5.0], "", phrases, settings,
                          whisper_best="of course") == ("of course", "")
