@@ -76,9 +76,9 @@ class DecoderSettings:
     # natural log probability per token). Chosen on the tuning voices (SPEECH.md).
     whisper_free_gap: float = 0.15
     # A yes/no answer is chosen among answer phrases by Whisper's log probability of each
-    # (``whisper.scores``): taken when the best "yes" phrase and the best "no" phrase are at
-    # least this far apart (natural log) and the answers' grammar did not hear the other
-    # answer; otherwise the robot asks again. Chosen on the tuning voices (SPEECH.md).
+    # (``whisper.scores``): a "no" when the best "no" phrase beats the best "yes" phrase by at
+    # least this much (natural log) and the other checks of ``choose_answer`` pass; otherwise
+    # the robot asks again. Chosen on the tuning voices (SPEECH.md).
     answer_margin: float = 0.5
     # ... and a "yes" by at least this much: noise swallows a negation ("of course not" heard
     # "of course", "it won't" "yes", "nah" "yeah") far more often than it makes one up.
@@ -215,9 +215,9 @@ def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: s
     """The answer taken among ``texts`` scored by Whisper (``scores``, log probabilities), and
     why none was ("" when one was): only texts that are answer ``phrases`` count; the best
     "yes" phrase must beat the best "no" phrase by ``settings.answer_margin_yes``, or the
-    best "no" the best "yes" by ``settings.answer_margin``; the answers' grammar's best (``grammar_best``, "" when it is not asked) must
-    not be the other answer; and Whisper's own free transcript (``whisper_best``, when given)
-    must be the same answer."""
+    best "no" the best "yes" by ``settings.answer_margin``; the answers' grammar's best
+    (``grammar_best``, "" when it is not asked) must not be the other answer; and what Whisper
+    wrote (``whisper_best``, when given) must be the same answer."""
     known = {answers.normalize(p) for p in phrases}
     best: dict[str, tuple[float, str]] = {}
     for text, score in zip(texts, scores):

@@ -240,18 +240,17 @@ class Recognizer:
         decoder.end_utt()
         hypothesis = decoder.hyp()
         best = _clean(hypothesis.hypstr) if hypothesis is not None else ""
-        if search == "instruction":
-            # pocketsphinx picks one of words that sound alike by its first pass's scores:
-            # "put the for red cubes" (the grammars' words have no homophones that matter)
-            best = self._homophones_of(best)
         posterior = 1.0
         if self.settings.bestpath and best:
             posteriors = [min(max(seg.prob, 0.0), 1.0) for seg in decoder.seg()
                           if _clean(seg.word)]
             posterior = math.fsum(posteriors) / len(posteriors) if posteriors else 0.0
         nbest, margins = self._nbest(decoder, best)
-        if search == "instruction":
+        if search == "instruction" and nbest:
+            # pocketsphinx picks one of words that sound alike by its first pass's scores:
+            # "put the for red cubes" (the grammars' words have no homophones that matter)
             nbest, margins = _distinct([self._homophones_of(h) for h in nbest], margins)
+            best = nbest[0]
         return Decoded(best, nbest, posterior, margins)
 
     def _homophones_of(self, text: str) -> str:
@@ -401,8 +400,8 @@ class Recognizer:
         """A yes/no answer (quiet or not): an instruction said instead when pocketsphinx's
         trigram model (quiet) or Whisper (in noise) hears one; otherwise the answer phrase
         Whisper scores best among the grammar's hypotheses and its own transcripts, taken
-        only when it is clearly "yes" or clearly "no", Whisper's free transcript is the same
-        answer and (quiet) the grammar did not hear the other (``hearing.choose_answer``);
+        only when it is clearly "yes" or clearly "no" and (noisy) Whisper's transcript is the
+        same answer or (quiet) the grammar did not hear the other (``hearing.choose_answer``);
         asked again otherwise: a wrong answer accepts or refuses an assumption."""
         grammar = self.decode(heard, "answer")
         instruction = self.decode(heard, "instruction")
@@ -460,8 +459,8 @@ class Recognizer:
                            no_speech, gap)
 
     def _matched(self, text: str, vocabulary: set[str]) -> str:
-        return " ".join(self.homophones_chosen(match_vocabulary(speech_lm.words_of(text),
-                                                                vocabulary)))
+        return self._homophones_of(" ".join(match_vocabulary(speech_lm.words_of(text),
+                                                             vocabulary)))
 
     def _whisper_hearing(self, audio: bytes, expect: Expect,
                          transcribed: "Transcribed | None" = None) -> Hearing:
