@@ -11,7 +11,7 @@ import zenoh
 
 from common import keys
 from common.config import router_config
-from common.runner import Service
+from common.runner import Service, ServiceError
 from services.cli import main
 from services.dialog.service import build
 from services.dialog.tests.test_loop import sorting_case
@@ -26,7 +26,12 @@ def _stuck_planner() -> tuple[Service, threading.Event, threading.Event]:
     def stuck(request):
         planning.set()
         release.wait(30)
-        raise RuntimeError("too late")
+        # Answered as a service's refusal, not a crash: a crash's traceback, logged on
+        # Zenoh's thread after the test, was most likely being formatted (Python 3.11 parses
+        # the source line for its carets) while the next test file parsed source in the same
+        # process, and 3.11's ast is not thread-safe: "AST constructor recursion depth
+        # mismatch" in tests/test_perception_robot_boundary.py on CI.
+        raise ServiceError("timeout", "too late")
     synth = Service("synth")
     synth.queryable(keys.SYNTHESIZE)(stuck)
     return synth, planning, release
