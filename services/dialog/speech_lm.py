@@ -29,7 +29,7 @@ from collections import Counter, defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-BUILDER_VERSION = 4
+BUILDER_VERSION = 5
 ORDER = 3
 # Words that fill the same slot of an instruction: the class model (``class_model``) makes what
 # was said with one of them as likely with the others ("put a blue block on ..." where the
@@ -48,8 +48,14 @@ SLOT_CLASSES: dict[str, tuple[str, ...]] = {
     "PICK": ("grab", "take", "get", "grasp"),
     "PUT": ("put", "place", "set", "drop"),
     "HAND": ("hand", "arm", "gripper"),
-    "ORDINAL": ("first", "second", "third", "fourth"),
+    "ORDINAL": ("first", "second", "third", "fourth", "fifth"),
+    "NUMBER": ("two", "three", "four", "five"),
 }
+# The classes whose every word is in the model even where no sentence says it: counts and
+# ordinals are a closed set that the grounder reads whole ("the four red cubes" is understood
+# in a scene whose sentences only ever said "two"), and a word missing from the model is a word
+# the recognizer can never hear (it heard "put the for red cubes").
+CLOSED_CLASSES = ("ORDINAL", "NUMBER")
 # The classes whose words are all alike in the class model: which color or side is meant is
 # the scene's business, and "a" is as good as "the" wherever one of them is said. In the
 # others a word's share goes as the square root of its count (with all alike, the rare
@@ -200,24 +206,29 @@ def kneser_ney_arpa(sentences: Sequence[Sequence[str]], order: int = ORDER,
 
 def class_model(sentences: Sequence[Sequence[str]], classes: Mapping[str, Sequence[str]],
                 order: int = ORDER, exponent: float = 0.5,
-                uniform: Iterable[str] = ()) -> BackoffModel:
+                uniform: Iterable[str] = (), closed: Iterable[str] = ()) -> BackoffModel:
     """A class n-gram model over the same words: each word of a class is its class in the
     n-grams (Brown et al., *Class-based n-gram models of natural language*, 1992), so that
     what was said with one color or one determiner is as likely with the others,
     P(w | h) = P(class(w) | classes(h)) P(w | class(w)). A word's share of its class goes as its
     count to ``exponent`` (0: all alike, 1: as often as seen), in the ``uniform`` classes all
-    alike. Only words the sentences have are in a class, and a class needs two of them."""
-    uniform = set(uniform)
+    alike. Only words the sentences have are in a class, and a class needs two of them; but a
+    ``closed`` class has all its words when the sentences say one of them, each counted once
+    more than it was seen."""
+    uniform, closed = set(uniform), set(closed)
     seen = Counter(w for s in sentences for w in s)
     token_of: dict[str, str] = {}
     members: dict[str, dict[str, float]] = {}
     for name, words in classes.items():
-        present = [w for w in dict.fromkeys(words) if seen[w] and w not in token_of]
+        said = [w for w in dict.fromkeys(words) if seen[w] and w not in token_of]
+        present = ([w for w in dict.fromkeys(words) if w not in token_of]
+                   if name in closed and said else said)
         if len(present) < 2:
             continue
         token = f"[{name}]"
         power = 0.0 if name in uniform else exponent
-        weights = {w: seen[w] ** power for w in present}
+        extra = 1 if name in closed else 0
+        weights = {w: (seen[w] + extra) ** power for w in present}
         total = sum(weights.values())
         members[token] = {w: x / total for w, x in weights.items()}
         token_of.update((w, token) for w in present)
@@ -421,7 +432,7 @@ def inputs_hash(instructions: Sequence[str], answers: Sequence[str],
     instruction text, answer phrase and request frame, in order."""
     blob = json.dumps({"version": BUILDER_VERSION, "order": ORDER, "classes": SLOT_CLASSES,
                        "class_weight": CLASS_WEIGHT, "class_exponent": CLASS_EXPONENT,
-                       "uniform_classes": UNIFORM_CLASSES,
+                       "uniform_classes": UNIFORM_CLASSES, "closed_classes": CLOSED_CLASSES,
                        "frame_uses": FRAME_USES, "frames": list(frames),
                        "instructions": list(instructions), "answers": list(answers)},
                       ensure_ascii=False, sort_keys=True)
@@ -466,20 +477,25 @@ def build(instructions: Sequence[str], answers: Sequence[str], cmudict: str,
     instruction_words += with_frames(instruction_words, [words_of(f) for f in frames])
     answer_words = [words_of(t) for t in answers]
     typed = Counter(w for s in instruction_words + answer_words for w in s)
-    dictionary = parse_cmudict(cmudict, wanted=_lookups(typed))
+    closed = [w for name in CLOSED_CLASSES for w in SLOT_CLASSES[name]]
+    dictionary = parse_cmudict(cmudict, wanted=_lookups([*typed, *closed]))
     answer_words = [[restore_apostrophe(w, dictionary) for w in s] for s in answer_words]
     sentences = [s for s in instruction_words + answer_words if s]
     typed = Counter(w for s in sentences for w in s)
     fixed = corrections(typed, dictionary)
     sentences = [[fixed.get(w, w) for w in s] for s in sentences]
-    vocabulary = sorted({w for s in sentences for w in s})
+    vocabulary = {w for s in sentences for w in s}
+    vocabulary = sorted(vocabulary | {w for name in CLOSED_CLASSES
+                                      if vocabulary & set(SLOT_CLASSES[name])
+                                      for w in SLOT_CLASSES[name]})
     prons = [pronounce(w, dictionary) for w in vocabulary]
     header = [f"specrepair speech language model, builder version {BUILDER_VERSION}",
               f"interpolated Kneser-Ney, order {ORDER}, {len(sentences)} utterances, "
               f"{len(vocabulary)} words", f"inputs sha256 {digest}"]
     model = kneser_ney(sentences, ORDER)
     if CLASS_WEIGHT > 0:
-        classes = class_model(sentences, SLOT_CLASSES, ORDER, CLASS_EXPONENT, UNIFORM_CLASSES)
+        classes = class_model(sentences, SLOT_CLASSES, ORDER, CLASS_EXPONENT, UNIFORM_CLASSES,
+                              CLOSED_CLASSES)
         model = mixture([model, classes], [1 - CLASS_WEIGHT, CLASS_WEIGHT])
         header.append(f"mixed with a class model of the same order ({CLASS_WEIGHT:g} of it)")
     arpa = arpa_text(model, header)

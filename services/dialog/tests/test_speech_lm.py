@@ -166,3 +166,27 @@ def test_a_way_of_asking_no_scene_used_is_in_the_packaged_model():
     said = "would you be so kind as to put the blue cube in the left bin".split()
     scrambled = "so would kind as you be to put the blue cube in the left bin".split()
     assert model.log10(said) > model.log10(scrambled) + 3
+
+
+def test_a_closed_class_brings_the_words_no_sentence_said():
+    sentences = SENTENCES + [s.split() for s in ("put the two red cubes in the left bin",
+                                                 "put the three blue cubes in the bin")]
+    classes = {"NUMBER": ("two", "three", "four", "five"), "COLOR": ("red", "blue", "green")}
+    model = class_model(sentences, classes, closed=["NUMBER"])
+    arpa = ArpaModel(arpa_text(mixture([kneser_ney(sentences), model], [0.7, 0.3])))
+    assert {"four", "five"} <= arpa.vocabulary      # closed: all its words
+    assert "green" not in arpa.vocabulary           # open: only the words said
+    _distributions_sum_to_one(arpa, [(), ("<s>", "put"), ("put", "the"), ("the", "four")])
+    said = "put the four red cubes in the left bin".split()
+    assert arpa.log10(said) > arpa.log10("put the four red cubes in the left four".split()) + 2
+    # seen words keep more of the class than the ones never said
+    assert arpa.score(("put", "the", "two")) > arpa.score(("put", "the", "four"))
+    # a closed class no sentence draws on stays out
+    plain = class_model(SENTENCES, classes, closed=["NUMBER"])
+    assert "four" not in ArpaModel(arpa_text(plain)).vocabulary
+
+
+def test_the_packaged_model_knows_every_count_and_ordinal_the_grounder_reads():
+    vocabulary = ArpaModel((speech_model.MODEL_DIR / speech_model.LM_NAME).read_text()).vocabulary
+    for name in speech_lm.CLOSED_CLASSES:
+        assert set(speech_lm.SLOT_CLASSES[name]) <= vocabulary, name
