@@ -64,8 +64,8 @@ class DecoderSettings:
     noisy_answer_db: float = 35.0
     sure_posterior: float = 1.01
     # Whisper's N best are ordered by their mean token log probability plus this much of
-    # the trigram model's log10 probability per word.
-    whisper_lm_weight: float = 2.0
+    # the trigram model's log10 probability per word (SPEECH.md: chosen on the tuning voices).
+    whisper_lm_weight: float = 0.5
     # Whisper's other transcripts of an instruction that score within this of its best (and
     # pass ``min_lm_per_word``) go to the dialog with it, which asks "Did you say ...?" when
     # they mean something else (Whisper leaves out a word it is unsure of: "the red cube" for

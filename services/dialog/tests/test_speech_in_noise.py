@@ -270,3 +270,19 @@ def test_whisper_s_instruction_in_noise_waits_for_pocketsphinx_to_agree(recogniz
     assert agreed.text == SAID and not agreed.needs_agreement
     quiet = recognizer.recognize(say(SAID))
     assert quiet.engine == "pocketsphinx" and not quiet.needs_agreement
+
+
+def test_whisper_s_longer_transcript_is_not_traded_for_a_shorter_one_the_corpus_says_more(
+        monkeypatch):
+    """Held to the robot's words, the trigram model only orders Whisper's N best: weighed
+    heavily, it likes the corpus's short way of saying a thing better than the words said."""
+    from dataclasses import replace
+    said = "pick up the blue cube that is on your far left and drop it in the left bin"
+    short = "pick up the blue cube and drop it in the left bin"
+    noisy = pink_under(say(said), 5)
+    FakeWhisper(monkeypatch, [said, short])
+    heard = Recognizer(vosk_model="", recognizer="pocketsphinx").recognize(noisy)
+    assert heard.text == said and heard.nbest[0] == said
+    heavy = Recognizer(vosk_model="", recognizer="pocketsphinx",
+                       settings=replace(DecoderSettings.load(), whisper_lm_weight=2.0))
+    assert heavy.recognize(noisy).text == short
