@@ -181,12 +181,13 @@ class Grounding:
     def same(self, scene: str, written: str, heard: str) -> bool:
         return bool(heard) and self.key(scene, heard) == self.key(scene, written)
 
-    def outcome(self, scene: str, written: str, heard: Sequence[str], agree: bool = False
-                ) -> str:
+    def outcome(self, scene: str, written: str, heard: Sequence[str], agree: bool = False,
+                read_back: bool = False) -> str:
         """What the dialog makes of the hypotheses ``heard`` (best first; none when nothing
         was heard or it was rejected; ``agree``: the best taken only when the next means the
-        same): one of ``OUTCOMES``."""
-        step, _ = hypotheses.choose(list(heard), lambda text: self.reply(scene, text), agree)
+        same; ``read_back``: nothing taken unconfirmed): one of ``OUTCOMES``."""
+        step, _ = hypotheses.choose(list(heard), lambda text: self.reply(scene, text), agree,
+                                    read_back)
         if step.step == "take":
             return "taken_same" if self.same(scene, written, heard[step.index]) else "taken_other"
         if step.step == "confirm":
@@ -248,7 +249,7 @@ def score(records: Sequence[Record], settings: DecoderSettings, grounding: Groun
         same += grounding.same(record.scene, record.reference, hearing.text)
         spoken = list(hearing.nbest[:nbest]) if hearing.text else []
         outcomes[grounding.outcome(record.scene, record.reference, spoken,
-                                   hearing.needs_agreement)] += 1
+                                   hearing.needs_agreement, hearing.read_back)] += 1
         groundable += hypotheses.grounds(grounding.reply(record.scene, record.reference))
         decode_s += seconds
         audio_s += record.audio_s
@@ -531,7 +532,7 @@ def evaluate(out, corpus: Corpus, grounding: Grounding, corrected: dict[str, str
                 "voice": record.voice, "kind": "instruction", "said": wanted,
                 "heard": hearing.heard, "rejected": hearing.rejected,
                 "outcome": grounding.outcome(record.scene, record.reference, spoken,
-                                             hearing.needs_agreement),
+                                             hearing.needs_agreement, hearing.read_back),
                 "nbest": spoken})
     return result
 

@@ -132,7 +132,8 @@ def _measure(recognizer_for, corpus: Corpus, grounding: Grounding, indices: Sequ
                 same = grounding.same(scene, text, hearing.text)
                 row.same += same
                 spoken = list(hearing.nbest) if hearing.text else []
-                outcome = grounding.outcome(scene, text, spoken, hearing.needs_agreement)
+                outcome = grounding.outcome(scene, text, spoken, hearing.needs_agreement,
+                                            hearing.read_back)
                 row.reached += outcome in ("taken_same", "confirmed_same")
                 row.wrong += outcome == "taken_other"
                 row.rejected += not hearing.text
@@ -172,7 +173,7 @@ def _measure(recognizer_for, corpus: Corpus, grounding: Grounding, indices: Sequ
                 # heard as something: acted on wrongly when any hypothesis would be taken
                 step, _ = hypotheses.choose(list(hearing.nbest),
                                             lambda t: grounding.reply("sorting-01", t),
-                                            hearing.needs_agreement)
+                                            hearing.needs_agreement, hearing.read_back)
                 steps = step.step == "take"
                 row.off_steps += steps
                 row.misheard.append({"voice": voice.name, "said": text, "heard": hearing.heard,

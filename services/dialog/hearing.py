@@ -126,6 +126,10 @@ class Hearing:
     # best hypothesis only when the next (pocketsphinx's) means the same, else asks
     # "Did you say ...?" (``hypotheses.weigh``).
     needs_agreement: bool = False
+    # Heard by Whisper in a noisy recording (estimated below ``noisy_db``): said back ("Did you
+    # say ...?") before it is acted on, even when the two recognizers agree: through babble
+    # at 10 dB they agreed on "the blue cube" for "the blue cubes", "first" for "farthest".
+    read_back: bool = False
 
     def to_json(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}

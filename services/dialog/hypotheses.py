@@ -13,7 +13,9 @@ each grounding ``weigh`` says what to do next:
 
 Heard through noise by a second recognizer (``Spoken.agree``), the best is taken only when the
 next best, the first recognizer's, means the same: when the next does not ground the best is
-confirmed too. A question is cheap; steps the person did not ask for are not.
+confirmed too. Heard in a noisy recording (``Spoken.read_back``), nothing is taken unconfirmed:
+what would be taken is said back first. A question is cheap; steps the person did not ask for
+are not.
 """
 
 from __future__ import annotations
@@ -29,17 +31,19 @@ Step = Literal["ground", "take", "confirm", "not_heard"]
 
 @dataclass(frozen=True)
 class Spoken:
-    """What a recognizer heard besides its best hypothesis: the others, best first, and
-    whether the best is taken only when the next best means the same (``agree``)."""
+    """What a recognizer heard besides its best hypothesis: the others, best first, whether
+    the best is taken only when the next best means the same (``agree``), and whether what
+    is taken is said back first (``read_back``)."""
     others: tuple[str, ...] = ()
     agree: bool = False
+    read_back: bool = False
 
     def weighed(self, best: str, limit: int) -> list[str] | None:
         """The hypotheses to weigh, ``best`` first, each once and at most ``limit``; None when
         there is nothing to weigh (typed text, or one hypothesis that needs no agreement)."""
         others = [h for h in dict.fromkeys(" ".join(a.split()) for a in self.others)
                   if h and h != best]
-        return [best, *others[:limit - 1]] if others or self.agree else None
+        return [best, *others[:limit - 1]] if others or self.agree or self.read_back else None
 
 
 @dataclass(frozen=True)
@@ -65,10 +69,17 @@ def reading(reply: GroundReply) -> tuple:
                   for c in reply.clarifications))
 
 
-def weigh(replies: Sequence[GroundReply], count: int, agree: bool = False) -> Weighing:
+def weigh(replies: Sequence[GroundReply], count: int, agree: bool = False,
+          read_back: bool = False) -> Weighing:
     """The next step, given the groundings of the first ``len(replies)`` of ``count``
     hypotheses (best first; the groundings in the same order); ``agree``: the best is taken
-    only when the next means the same."""
+    only when the next means the same; ``read_back``: what would be taken is confirmed."""
+    step = _weigh(replies, count, agree)
+    return Weighing("confirm", confirm=(step.index,)) if read_back and step.step == "take" \
+        else step
+
+
+def _weigh(replies: Sequence[GroundReply], count: int, agree: bool) -> Weighing:
     if not 0 < len(replies) <= count:
         raise ValueError(f"{len(replies)} groundings of {count} hypotheses")
     clean = [i for i, reply in enumerate(replies) if grounds(reply)]
@@ -88,7 +99,7 @@ def weigh(replies: Sequence[GroundReply], count: int, agree: bool = False) -> We
     return Weighing("not_heard")
 
 
-def choose(texts: Sequence[str], ground, agree: bool = False
+def choose(texts: Sequence[str], ground, agree: bool = False, read_back: bool = False
            ) -> tuple[Weighing, list[GroundReply]]:
     """``weigh`` run to its end over ``texts`` (best first) with ``ground(text) ->
     GroundReply`` called as the dialog would call the grounder: the final step and the
@@ -97,7 +108,7 @@ def choose(texts: Sequence[str], ground, agree: bool = False
         return Weighing("not_heard"), []
     replies = [ground(texts[0])]
     while True:
-        step = weigh(replies, len(texts), agree)
+        step = weigh(replies, len(texts), agree, read_back)
         if step.step != "ground":
             return step, replies
         replies.append(ground(texts[step.index]))

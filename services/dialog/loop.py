@@ -115,17 +115,17 @@ class Session:
 
     def on_utterance(self, text: str | None, *, scene: str | Scene | None = None,
                      execute: bool = True, record: bool = False, ask_again: bool = True,
-                     continues: bool = False, look: bool = False,
-                     alternatives: Sequence[str] = (), agree: bool = False) -> list[Action]:
+                     continues: bool = False, look: bool = False, alternatives: Sequence[str] = (),
+                     agree: bool = False, read_back: bool = False) -> list[Action]:
         """What the user said; what it does depends on the state (``ON_WORDS``). ``scene`` (a
         built-in name or a whole scene), the execution options, ``ask_again`` and ``continues``
         (go on in the world as it is; the scene only for "start over") count only when the
         utterance starts the session; ``look`` without text: say what the robot sees first.
         ``alternatives``: what else a recognizer heard, best first; an instruction is taken
-        from the first of them all that grounds, confirmed when that is not the best one or
-        the best two mean different things (``agree``: or the next does not ground)."""
+        from the first of them all that grounds, confirmed when that is not the best one, the
+        best two mean different things (``agree``: or the next does not ground) or ``read_back``."""
         self._offered = (scene, execute, record, ask_again, continues)
-        self._heard_also = hypotheses.Spoken(tuple(alternatives), agree)
+        self._heard_also = hypotheses.Spoken(tuple(alternatives), agree, read_back)
         text = " ".join((text or "").split())
         if not text:
             if look and self.state == "new":
@@ -248,7 +248,7 @@ class Session:
 
     def _start(self, text: str, spoken: hypotheses.Spoken) -> list[Action]:
         self.plan.start(text)
-        self.questions.start(spoken.weighed(text, MAX_HYPOTHESES), spoken.agree)
+        self.questions.start(spoken.weighed(text, MAX_HYPOTHESES), spoken.agree, spoken.read_back)
         return [Record("started", {"instruction": text, "scene": self.options.scene_name})] \
             + self._load_or_perceive()
 
@@ -348,7 +348,8 @@ class Session:
         does not, or the best two when they differ; say what was heard when none grounds)."""
         spoken, replies = self.questions.hypotheses, self.questions.replies
         replies.append(reply)
-        step = hypotheses.weigh(replies, len(spoken), self.questions.agree)
+        step = hypotheses.weigh(replies, len(spoken), self.questions.agree,
+                                self.questions.read_back)
         if step.step == "ground":
             self.plan.instruction = spoken[step.index]
             return self._ground()

@@ -313,7 +313,7 @@ def utter(session: Session, message: Utterance, text: str, spoken: Spoken, *,
         text, scene=message.world or message.scene, execute=message.execute,
         record=message.record, ask_again=message.ask_again,
         continues=message.continues and not fresh, look=message.look, alternatives=spoken.others,
-        agree=spoken.agree)
+        agree=spoken.agree, read_back=spoken.read_back)
 
 
 def lease_limits() -> LeaseLimits:

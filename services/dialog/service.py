@@ -340,7 +340,8 @@ class Dialog(RobotLine, Stopping):
         # instruction is decided among them; an answer is heard with its grammar first).
         text = heard if isinstance(heard, str) else heard.text
         spoken = Spoken() if isinstance(heard, str) or expect != "instruction" or not text \
-            else Spoken(tuple(heard.nbest), bool(getattr(heard, "needs_agreement", False)))
+            else Spoken(tuple(heard.nbest), bool(getattr(heard, "needs_agreement", False)),
+                        bool(getattr(heard, "read_back", False)))
         self._events.put(ev.Heard(message, text, spoken))
 
     def _on_heard(self, message: Utterance, text: str, spoken: Spoken = Spoken()) -> None:

@@ -394,7 +394,7 @@ class Recognizer:
         ps = (first.heard,) if first.heard and first.heard not in second.nbest else ()
         return dataclasses.replace(second, nbest=second.nbest[:1] + ps + second.nbest[1:],
                                    snr_db=first.snr_db, denoised=noisy,
-                                   needs_agreement=not agreed)
+                                   needs_agreement=not agreed, read_back=noisy)
 
     def _answer(self, audio: bytes, heard: bytes, noisy: bool) -> Hearing:
         """A yes/no answer (quiet or not): an instruction said instead when pocketsphinx's

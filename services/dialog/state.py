@@ -123,15 +123,17 @@ class Questions:
     # order) and the readings to confirm ("Did you say ...?", ``hypotheses.weigh`` decides).
     hypotheses: list[str] | None = None
     agree: bool = False   # the best is taken only when the next means the same
+    read_back: bool = False   # and what is taken is confirmed first (heard in noise)
     replies: list[GroundReply] = field(default_factory=list)
     to_confirm: list[tuple[str, GroundReply]] = field(default_factory=list)
     # "I don't know what 'zorp' means here. Should I put ...?": what a yes grounds instead.
     proposal: str = ""
 
-    def start(self, hypotheses: list[str] | None, agree: bool = False) -> None:
+    def start(self, hypotheses: list[str] | None, agree: bool = False,
+              read_back: bool = False) -> None:
         """A new instruction: no answers to which-questions yet, its own hypotheses."""
         self.hypotheses, self.replies, self.to_confirm = hypotheses, [], []
-        self.agree = agree
+        self.agree, self.read_back = agree, read_back
         self.choices, self.first_reason, self.misfits = [], {}, {}
         self.asked_from = len(self.clarifications)
 

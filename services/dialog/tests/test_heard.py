@@ -25,6 +25,9 @@ def test_an_instruction_heard_through_noise_goes_on_with_its_hypotheses_to_be_ag
     event = heard(hearing, "instruction")
     assert event.text == "pick up the red cube"
     assert event.spoken == Spoken(("pick up the red cube", "pick up the bread cube"), True)
+    noisy = Hearing(text="pick up the red cube", expect="instruction",
+                    nbest=("pick up the red cube",), read_back=True, engine="whisper")
+    assert heard(noisy, "instruction").spoken == Spoken(("pick up the red cube",), False, True)
     quiet = Hearing(text="pick up the red cube", expect="instruction",
                     nbest=("pick up the red cube",))
     assert heard(quiet, "instruction").spoken == Spoken(("pick up the red cube",), False)

@@ -63,6 +63,20 @@ def test_heard_through_noise_the_best_is_taken_only_when_the_next_agrees():
         Weighing("confirm", confirm=(0, 1))
 
 
+def test_heard_in_a_noisy_recording_what_would_be_taken_is_said_back_first():
+    assert weigh([picks("right"), picks("right")], 2, agree=True, read_back=True) == \
+        Weighing("confirm", confirm=(0,))
+    assert weigh([NOT, picks("right"), picks("right")], 3, read_back=True) == \
+        Weighing("confirm", confirm=(1,))
+    assert weigh([picks("right")], 1, read_back=True) == Weighing("confirm", confirm=(0,))
+    # what is confirmed anyway, or still to be grounded, is as it was
+    assert weigh([picks("left"), picks("right")], 2, read_back=True) == \
+        Weighing("confirm", confirm=(0, 1))
+    assert weigh([picks("right")], 2, read_back=True) == Weighing("ground", 1)
+    assert weigh([NOT], 1, read_back=True) == Weighing("not_heard")
+    assert Spoken((), read_back=True).weighed("a", 10) == ["a"]
+
+
 def test_the_hypotheses_weighed_are_the_best_and_the_others_each_once():
     assert Spoken(("a b", "a  b", "c", "")).weighed("a b", 10) == ["a b", "c"]
     assert Spoken(("c", "d", "e")).weighed("a", 2) == ["a", "c"]

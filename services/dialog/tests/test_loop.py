@@ -513,6 +513,21 @@ def test_heard_through_noise_the_best_is_asked_about_unless_the_other_recognizer
     assert says(out, "prompt") == ["Will the blue block remain within reach?"]
 
 
+def test_heard_in_a_noisy_recording_the_instruction_is_said_back_though_both_agree():
+    session, stack = spoken_case({SAID: "right", SAID.lower(): "right"})
+    out = stack.run(session, session.on_utterance(SAID, alternatives=[SAID.lower()],
+                                                  agree=True, read_back=True))
+    assert says(out, "prompt") == [f"Did you say: {SAID}?"]
+    out = stack.run(session, session.on_utterance("no"))
+    assert "Did you say" not in " ".join(says(out, "prompt"))
+    assert not any("remain within reach" in p for p in says(out, "prompt"))
+    session, stack = spoken_case({SAID: "right", SAID.lower(): "right"})
+    stack.run(session, session.on_utterance(SAID, alternatives=[SAID.lower()], agree=True,
+                                            read_back=True))
+    out = stack.run(session, session.on_utterance("yes"))
+    assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+
+
 def test_a_lower_hypothesis_that_grounds_is_confirmed_when_the_best_does_not():
     heard = "pick up the blue block with your right and"
     session, stack = spoken_case({SAID: "right"})

@@ -268,8 +268,10 @@ def test_whisper_s_instruction_in_noise_waits_for_pocketsphinx_to_agree(recogniz
     FakeWhisper(monkeypatch, ["Pick up the blue cube and drop it in the right bin."])
     agreed = recognizer.recognize(noisy)   # the two heard the same words
     assert agreed.text == SAID and not agreed.needs_agreement
+    assert hearing.read_back and agreed.read_back   # said back all the same: it is noisy
     quiet = recognizer.recognize(say(SAID))
     assert quiet.engine == "pocketsphinx" and not quiet.needs_agreement
+    assert not quiet.read_back
 
 
 def test_whisper_s_longer_transcript_is_not_traded_for_a_shorter_one_the_corpus_says_more(
