@@ -75,6 +75,11 @@ class DecoderSettings:
     # robot when Whisper's free transcript is likelier than that by more than this (mean
     # natural log probability per token). Chosen on the tuning voices (SPEECH.md).
     whisper_free_gap: float = 0.15
+    # ... and the trigram model's bar for Whisper's instructions, below ``min_lm_per_word``:
+    # held to the robot's words Whisper writes no word salad, and what is not for the robot
+    # is told by ``whisper_free_gap``; at -1.2 "take the lowest block", heard right, was
+    # rejected (-1.26 in the model of the other scenes). Chosen on the tuning voices.
+    whisper_min_lm_per_word: float = -1.3
     # A yes/no answer is chosen among answer phrases by Whisper's log probability of each
     # (``whisper.scores``): a "no" when the best "no" phrase beats the best "yes" phrase by at
     # least this much (natural log) and the other checks of ``choose_answer`` pass; otherwise

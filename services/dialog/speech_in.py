@@ -480,10 +480,9 @@ class Recognizer:
                            f"likelier per token)")
         # the answer to a which-question is free text ("the one nearest you"): not judged by
         # the instructions' model
-        if text and expect != "which" and lm < self.settings.min_lm_per_word \
-                and answers.classify(text) == "unclear":
-            reasons.append(f"language model log10 per word {lm:.2f} < "
-                           f"{self.settings.min_lm_per_word:g}")
+        floor = self.settings.whisper_min_lm_per_word
+        if text and expect != "which" and lm < floor and answers.classify(text) == "unclear":
+            reasons.append(f"language model log10 per word {lm:.2f} < {floor:g}")
         if text and expect == "answer" and answers.classify(text) == "unclear" and \
                 len(text.split()) < 3:
             reasons.append("no answer")
@@ -491,7 +490,7 @@ class Recognizer:
         if expect == "instruction" and text:
             # the others Whisper found nearly as likely, for the dialog to weigh: when they mean
             # something else it asks "Did you say ...?" rather than act on the best
-            margin, floor = self.settings.whisper_nbest_margin, self.settings.min_lm_per_word
+            margin = self.settings.whisper_nbest_margin
             nbest += tuple(t for t, score, lm_other in scored[1:]
                            if scored[0][1] - score <= margin and lm_other >= floor)
         return Hearing(text="" if reasons else text, expect=expect, nbest=nbest,

@@ -288,3 +288,21 @@ def test_whisper_s_longer_transcript_is_not_traded_for_a_shorter_one_the_corpus_
     heavy = Recognizer(vosk_model="", recognizer="pocketsphinx",
                        settings=replace(DecoderSettings.load(), whisper_lm_weight=2.0))
     assert heavy.recognize(noisy).text == short
+
+
+def test_whisper_s_instruction_has_a_lower_bar_in_the_trigram_model_than_pocketsphinx_s(
+        monkeypatch):
+    """Held to the robot's words Whisper writes no word salad (what is not for the robot is
+    told by its free transcript): a rare way of saying an instruction is not thrown away."""
+    from dataclasses import replace
+    said = "take the lowest piece"
+    noisy = pink_under(say(said), 5)
+    FakeWhisper(monkeypatch, [said])
+    recognizer = Recognizer(vosk_model="", recognizer="pocketsphinx")
+    lm = recognizer.lm_per_word(said)
+    settings = recognizer.settings
+    assert settings.whisper_min_lm_per_word <= lm < settings.min_lm_per_word
+    assert recognizer.recognize(noisy).text == said
+    strict = Recognizer(vosk_model="", recognizer="pocketsphinx",
+                        settings=replace(settings, whisper_min_lm_per_word=-1.2))
+    assert strict.recognize(noisy).text == ""
