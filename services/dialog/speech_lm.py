@@ -484,19 +484,18 @@ def build(instructions: Sequence[str], answers: Sequence[str], cmudict: str,
     typed = Counter(w for s in sentences for w in s)
     fixed = corrections(typed, dictionary)
     sentences = [[fixed.get(w, w) for w in s] for s in sentences]
-    vocabulary = {w for s in sentences for w in s}
-    vocabulary = sorted(vocabulary | {w for name in CLOSED_CLASSES
-                                      if vocabulary & set(SLOT_CLASSES[name])
-                                      for w in SLOT_CLASSES[name]})
-    prons = [pronounce(w, dictionary) for w in vocabulary]
-    header = [f"specrepair speech language model, builder version {BUILDER_VERSION}",
-              f"interpolated Kneser-Ney, order {ORDER}, {len(sentences)} utterances, "
-              f"{len(vocabulary)} words", f"inputs sha256 {digest}"]
     model = kneser_ney(sentences, ORDER)
     if CLASS_WEIGHT > 0:
         classes = class_model(sentences, SLOT_CLASSES, ORDER, CLASS_EXPONENT, UNIFORM_CLASSES,
                               CLOSED_CLASSES)
         model = mixture([model, classes], [1 - CLASS_WEIGHT, CLASS_WEIGHT])
+    # the model's words: the sentences' and those the closed classes brought
+    vocabulary = sorted(w for (w,) in model.probability[1] if w not in (START, END))
+    prons = [pronounce(w, dictionary) for w in vocabulary]
+    header = [f"specrepair speech language model, builder version {BUILDER_VERSION}",
+              f"interpolated Kneser-Ney, order {ORDER}, {len(sentences)} utterances, "
+              f"{len(vocabulary)} words", f"inputs sha256 {digest}"]
+    if CLASS_WEIGHT > 0:
         header.append(f"mixed with a class model of the same order ({CLASS_WEIGHT:g} of it)")
     arpa = arpa_text(model, header)
     dict_lines = []
