@@ -401,7 +401,9 @@ class Recognizer:
         trigram model (quiet) or Whisper (in noise) hears one; otherwise the answer phrase
         Whisper scores best among the grammar's hypotheses and its own transcripts, taken
         only when it is clearly "yes" or clearly "no" and (noisy) Whisper's transcript is the
-        same answer or (quiet) the grammar did not hear the other (``hearing.choose_answer``);
+        same answer, or else the grammar's best is on a phrase that fits the sound nearly as
+        well as the transcript, or (quiet) the grammar did not hear the other
+        (``hearing.choose_answer``);
         asked again otherwise: a wrong answer accepts or refuses an assumption."""
         grammar = self.decode(heard, "answer")
         instruction = self.decode(heard, "instruction")
@@ -422,12 +424,14 @@ class Recognizer:
         else:
             # Through noise the grammar turns the people behind into answers (through babble
             # at 10 dB it was the other answer 18 times in 72): Whisper's transcript must
-            # agree with its scores instead. In quiet the grammar is the better check (the
+            # agree with its scores instead, the grammar only standing in for a transcript
+            # that is no answer or the other. In quiet the grammar is the better check (the
             # transcript's agreement cost 4 answers of 120 there, and caught none).
             text, why = choose_answer(
                 texts, whisper.scores(audio, texts), "" if noisy else grammar.text,
                 speech_model.answer_phrases(), self.settings,
-                whisper_best=_answer_written(transcribed) if noisy else None)
+                whisper_best=_answer_written(transcribed) if noisy else None,
+                grammar_heard=grammar.text if noisy else "")
         return Hearing(text=text, expect="answer", nbest=(text,) if text else (),
                        heard=text or grammar.text, rejected=not text,
                        reason=f"not sure of the answer: {why}" if why else "",

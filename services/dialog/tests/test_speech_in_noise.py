@@ -203,6 +203,30 @@ def test_the_answer_chosen_is_an_answer_phrase_clearly_yes_or_clearly_no():
         assert text == "" and "its transcript" in why
 
 
+def test_the_grammar_stands_in_for_a_transcript_that_is_no_answer_when_the_phrase_fits():
+    from services.dialog.hearing import choose_answer
+    settings = DecoderSettings(answer_margin=0.5, answer_margin_yes=0.5, answer_grammar_fit=3.0)
+    phrases = ["yes", "no", "correct", "definitely not"]
+    # espeak's "correct" written "your left", which the grammar heard
+    texts = ["your left", "correct", "no"]
+    assert choose_answer(texts, [-2.0, -3.0, -8.0], "", phrases, settings,
+                         whisper_best="your left", grammar_heard="correct") == ("correct", "")
+    # ... not when the grammar heard the other answer, or nothing
+    for grammar in ("no", "", "the blue one"):
+        assert choose_answer(texts, [-2.0, -3.0, -8.0], "", phrases, settings,
+                             whisper_best="your left", grammar_heard=grammar)[0] == ""
+    # ... nor when the phrase fits the sound far worse than what Whisper wrote: "correct"
+    # through babble, written "command" (-3.3), the grammar's "it does not" and "no" at -10
+    texts = ["command", "no", "yes"]
+    text, why = choose_answer(texts, [-3.3, -10.0, -11.0], "", phrases, settings,
+                              whisper_best="command", grammar_heard="i do not")
+    assert text == "" and "its transcript 'command'" in why
+    # Whisper's transcript the other answer: the grammar does not overrule it
+    assert choose_answer(["definitely not", "yes"], [-1.0, -4.0], "", phrases,
+                         settings, whisper_best="yes",
+                         grammar_heard="definitely not")[0] == ""
+
+
 def test_whisper_s_near_alternatives_of_an_instruction_go_to_the_dialog(monkeypatch):
     from dataclasses import replace
     best, near = "put the red cube in the left bin", "put the blue cube in the left bin"
