@@ -15,12 +15,15 @@ Heard through noise by a second recognizer (``Spoken.agree``), the best is taken
 next best, the first recognizer's, means the same: when the next does not ground the best is
 confirmed too. Heard in a noisy recording (``Spoken.read_back``), nothing is taken unconfirmed:
 what would be taken is said back first. A question is cheap; steps the person did not ask for
-are not.
+are not. A reading the person said "no" to (``refused``: "Did you say ...?" "No.") counts as
+one that does not ground when they say the instruction again: the noise that made the robot
+mishear it once often makes it mishear it the same way, and asking the same question again
+would be asking the person to repeat themselves for nothing.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -70,19 +73,22 @@ def reading(reply: GroundReply) -> tuple:
 
 
 def weigh(replies: Sequence[GroundReply], count: int, agree: bool = False,
-          read_back: bool = False) -> Weighing:
+          read_back: bool = False, refused: Collection[tuple] = ()) -> Weighing:
     """The next step, given the groundings of the first ``len(replies)`` of ``count``
     hypotheses (best first; the groundings in the same order); ``agree``: the best is taken
-    only when the next means the same; ``read_back``: what would be taken is confirmed."""
-    step = _weigh(replies, count, agree)
+    only when the next means the same; ``read_back``: what would be taken is confirmed;
+    ``refused``: readings (``reading``) the person said were not what they said."""
+    step = _weigh(replies, count, agree, refused)
     return Weighing("confirm", confirm=(step.index,)) if read_back and step.step == "take" \
         else step
 
 
-def _weigh(replies: Sequence[GroundReply], count: int, agree: bool) -> Weighing:
+def _weigh(replies: Sequence[GroundReply], count: int, agree: bool,
+           refused: Collection[tuple]) -> Weighing:
     if not 0 < len(replies) <= count:
         raise ValueError(f"{len(replies)} groundings of {count} hypotheses")
-    clean = [i for i, reply in enumerate(replies) if grounds(reply)]
+    clean = [i for i, reply in enumerate(replies)
+             if grounds(reply) and reading(reply) not in refused]
     if len(clean) >= 2:  # the best and the next best both ground
         a, b = clean[:2]
         if reading(replies[a]) == reading(replies[b]):
@@ -99,8 +105,8 @@ def _weigh(replies: Sequence[GroundReply], count: int, agree: bool) -> Weighing:
     return Weighing("not_heard")
 
 
-def choose(texts: Sequence[str], ground, agree: bool = False, read_back: bool = False
-           ) -> tuple[Weighing, list[GroundReply]]:
+def choose(texts: Sequence[str], ground, agree: bool = False, read_back: bool = False,
+           refused: Collection[tuple] = ()) -> tuple[Weighing, list[GroundReply]]:
     """``weigh`` run to its end over ``texts`` (best first) with ``ground(text) ->
     GroundReply`` called as the dialog would call the grounder: the final step and the
     groundings made."""
@@ -108,7 +114,7 @@ def choose(texts: Sequence[str], ground, agree: bool = False, read_back: bool = 
         return Weighing("not_heard"), []
     replies = [ground(texts[0])]
     while True:
-        step = weigh(replies, len(texts), agree, read_back)
+        step = weigh(replies, len(texts), agree, read_back, refused)
         if step.step != "ground":
             return step, replies
         replies.append(ground(texts[step.index]))

@@ -349,7 +349,7 @@ class Session:
         spoken, replies = self.questions.hypotheses, self.questions.replies
         replies.append(reply)
         step = hypotheses.weigh(replies, len(spoken), self.questions.agree,
-                                self.questions.read_back)
+                                self.questions.read_back, self.questions.refused)
         if step.step == "ground":
             self.plan.instruction = spoken[step.index]
             return self._ground()
@@ -361,7 +361,7 @@ class Session:
         return self._not_heard()
 
     def _take_hypothesis(self, text: str, reply: GroundReply) -> list[Action]:
-        self.questions.hypotheses, self.questions.to_confirm = None, []
+        self.questions.hypotheses, self.questions.to_confirm, self.questions.refused = None, [], []
         self.plan.instruction = text
         return self._on_ground(reply)
 
@@ -388,7 +388,7 @@ class Session:
                 self.questions.to_confirm[0][0])))
         if answer == "yes":
             return self._take_hypothesis(*self.questions.to_confirm[0])
-        self.questions.to_confirm.pop(0)
+        self.questions.refused.append(hypotheses.reading(self.questions.to_confirm.pop(0)[1]))
         return self._confirm_next()
 
     def _not_heard(self) -> list[Action]:

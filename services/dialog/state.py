@@ -126,6 +126,9 @@ class Questions:
     read_back: bool = False   # and what is taken is confirmed first (heard in noise)
     replies: list[GroundReply] = field(default_factory=list)
     to_confirm: list[tuple[str, GroundReply]] = field(default_factory=list)
+    # The readings the person said were not what they said, kept while they say it again
+    # (until a reading is taken): not asked about again.
+    refused: list[tuple] = field(default_factory=list)
     # "I don't know what 'zorp' means here. Should I put ...?": what a yes grounds instead.
     proposal: str = ""
 

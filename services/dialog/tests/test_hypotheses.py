@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from common.messages import GroundReply
-from services.dialog.hypotheses import Spoken, Weighing, choose, weigh
+from services.dialog.hypotheses import Spoken, Weighing, choose, reading, weigh
 from services.dialog.tests.fakes import grounding, paper_spec, scope
 
 SPEC = paper_spec("sort_pickup_blue")
@@ -75,6 +75,24 @@ def test_heard_in_a_noisy_recording_what_would_be_taken_is_said_back_first():
     assert weigh([picks("right")], 2, read_back=True) == Weighing("ground", 1)
     assert weigh([NOT], 1, read_back=True) == Weighing("not_heard")
     assert Spoken((), read_back=True).weighed("a", 10) == ["a"]
+
+
+def test_a_reading_the_person_said_no_to_is_not_asked_about_again():
+    right = (reading(picks("right")),)
+    # heard the same way again: the other reading is asked about, not the one refused
+    assert weigh([picks("right"), picks("left")], 2, read_back=True, refused=right) == \
+        Weighing("confirm", confirm=(1,))
+    assert weigh([picks("right"), picks("left")], 2, refused=right) == \
+        Weighing("confirm", confirm=(1,))
+    # nothing else heard: said what was heard, and asked again
+    assert weigh([picks("right"), NOT], 2, read_back=True, refused=right) == \
+        Weighing("not_heard")
+    assert weigh([picks("right")], 1, agree=True, refused=right) == Weighing("not_heard")
+    # a reading not refused is as it was
+    assert weigh([picks("left")], 1, read_back=True, refused=right) == \
+        Weighing("confirm", confirm=(0,))
+    assert choose(["right", "left"], lambda t: picks(t), read_back=True, refused=right)[0] == \
+        Weighing("confirm", confirm=(1,))
 
 
 def test_the_hypotheses_weighed_are_the_best_and_the_others_each_once():

@@ -528,6 +528,23 @@ def test_heard_in_a_noisy_recording_the_instruction_is_said_back_though_both_agr
     assert says(out, "prompt") == ["Will the blue block remain within reach?"]
 
 
+def test_a_reading_refused_is_not_said_back_again_when_the_instruction_is_said_again():
+    session, stack = spoken_case({SAID: "right", LEFT: "left", LEFT.lower(): "left"})
+    noisy = dict(agree=True, read_back=True)
+    stack.run(session, session.on_utterance(LEFT, alternatives=[LEFT.lower()], **noisy))
+    out = stack.run(session, session.on_utterance("no"))
+    assert says(out, "info") == [f"I heard '{LEFT}' — could you say that again?"]
+    # misheard the same way again: not asked about again
+    out = stack.run(session, session.on_utterance(LEFT, alternatives=[LEFT.lower()], **noisy))
+    assert says(out, "prompt") == [] and session.state == "new"
+    # ... but what else was heard is
+    out = stack.run(session, session.on_utterance(LEFT, alternatives=[SAID], **noisy))
+    assert says(out, "prompt") == [f"Did you say: {SAID}?"]
+    out = stack.run(session, session.on_utterance("yes"))
+    assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+    assert session.questions.refused == []   # taken: the next instruction starts afresh
+
+
 def test_a_lower_hypothesis_that_grounds_is_confirmed_when_the_best_does_not():
     heard = "pick up the blue block with your right and"
     session, stack = spoken_case({SAID: "right"})
