@@ -155,3 +155,51 @@ def test_the_bench_asks_again_for_an_answer_it_was_not_sure_of():
     assert row["acted_wrongly"] == len(NO_ANSWERS)
     assert len(heard) == 2 * answers + len(OFF_DOMAIN)
     assert heard[0] != heard[1]          # said again: the same words, other noise
+
+
+def test_the_bench_has_an_instruction_not_reached_said_again_without_the_readings_refused():
+    """An instruction said back wrong is refused ("no") and said again under another stretch
+    of the noise, and the one said is reached on the second try; one never heard right is
+    tried three times. Heard the same way again, the refused reading is not asked about (so
+    not refused) again."""
+    from types import SimpleNamespace
+
+    from services.cli import bench_speech_noise
+    from services.cli.bench_speech import Grounding
+    from services.cli.speech_testset import Voice
+    from services.dialog.hearing import Hearing
+    from services.dialog.hypotheses import reading
+
+    said = "pick up the blue block with your right hand"
+    wrong = "pick up the blue block with your left hand"
+
+    class Mishears:
+        def __init__(self, second):
+            self.heard, self.second, self.answered = [], second, False
+
+        def recognize(self, wav, expect):
+            self.answered |= expect == "answer"   # the answers, then off-domain speech
+            if self.answered:
+                return Hearing(text="", expect=expect)
+            self.heard.append(wav)
+            nbest = (wrong,) if len(self.heard) == 1 else (wrong, *self.second)
+            return Hearing(text=wrong, expect=expect, nbest=nbest, needs_agreement=True,
+                           read_back=True)
+
+    voice = Voice("en-us", "test", "espeak-ng")
+    corpus = SimpleNamespace(scenes=["sorting-01"], texts=[said])
+    for second, reached in (((said,), 1), ((), 0)):
+        recognizer = Mishears(second)
+        row = bench_speech_noise._measure(lambda scene: recognizer, corpus, Grounding(), [0],
+                                          [voice], [voice, Voice("en-us+m3", "test",
+                                                                 "espeak-ng")], ("pink", 10.0))
+        assert row["reached"] == 0 and row["reached_within_3"] == reached
+        assert row["instructions_acted_wrongly"] == 0
+        assert len(recognizer.heard) == (2 if reached else 3)
+        assert len(set(recognizer.heard)) == len(recognizer.heard)   # other noise each time
+    grounding = Grounding()
+    no = grounding.refusals("sorting-01", said, [wrong], True, True)
+    assert no == (reading(grounding.reply("sorting-01", wrong)),)
+    assert grounding.refusals("sorting-01", said, [wrong, said], True, True) == no
+    assert grounding.refusals("sorting-01", said, [wrong, said], True, True, no) == ()
+    assert grounding.outcome("sorting-01", said, [wrong], True, True, no) == "not_heard"

@@ -182,12 +182,13 @@ class Grounding:
         return bool(heard) and self.key(scene, heard) == self.key(scene, written)
 
     def outcome(self, scene: str, written: str, heard: Sequence[str], agree: bool = False,
-                read_back: bool = False) -> str:
+                read_back: bool = False, refused: Sequence[tuple] = ()) -> str:
         """What the dialog makes of the hypotheses ``heard`` (best first; none when nothing
         was heard or it was rejected; ``agree``: the best taken only when the next means the
-        same; ``read_back``: nothing taken unconfirmed): one of ``OUTCOMES``."""
+        same; ``read_back``: nothing taken unconfirmed; ``refused``: readings the person said
+        no to before): one of ``OUTCOMES``."""
         step, _ = hypotheses.choose(list(heard), lambda text: self.reply(scene, text), agree,
-                                    read_back)
+                                    read_back, refused)
         if step.step == "take":
             return "taken_same" if self.same(scene, written, heard[step.index]) else "taken_other"
         if step.step == "confirm":
@@ -195,6 +196,20 @@ class Grounding:
                 return "confirmed_same"
             return "confirmed_none"
         return "not_heard"
+
+    def refusals(self, scene: str, written: str, heard: Sequence[str], agree: bool = False,
+                 read_back: bool = False, refused: Sequence[tuple] = ()) -> tuple:
+        """The readings (``hypotheses.reading``) the person says "no" to when the dialog asks
+        about ``heard`` ("Did you say ...?"): those asked about before the one that was said,
+        all of them when none was."""
+        step, _ = hypotheses.choose(list(heard), lambda text: self.reply(scene, text), agree,
+                                    read_back, refused)
+        said_no = []
+        for i in step.confirm if step.step == "confirm" else ():
+            if self.same(scene, written, heard[i]):
+                break
+            said_no.append(hypotheses.reading(self.reply(scene, heard[i])))
+        return tuple(said_no)
 
     def which_key(self, scene: str, instruction: str, answer: str) -> tuple | str:
         """What the answer to the instruction's first which-question chooses: "cancelled", or

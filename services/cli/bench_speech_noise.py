@@ -12,7 +12,11 @@ as in the quiet bench). Reported for each noise and SNR, the quiet case first, i
   formulas and problems as the written text);
 - what the dialog makes of them (``hypotheses.choose``): reached as said (with or without a
   "Did you say ...?"), rejected (nothing heard, asked again), acted on wrongly (taken as
-  something else, without a question);
+  something else, without a question); and when it was not reached (the person said "no" to
+  what was said back, or the robot heard nothing it could take), said again under another
+  stretch of the noise, the readings refused not asked about again (at most
+  ``INSTRUCTION_ATTEMPTS`` times in all): reached in the end, and any taken as other steps
+  on the way (acted on wrongly);
 - yes/no answers right (classified as the said answer is), and those heard as the other
   answer (acted on wrongly: an assumption accepted or refused against what was said); an
   answer the recognizer was not sure of is asked for again, as the dialog does, and said
@@ -42,6 +46,8 @@ from services.dialog.hearing import DecoderSettings
 NOISE_INSTRUCTIONS = 20   # per voice; --limit changes it
 # An answer the recognizer was not sure of is asked for again: at most this many times in all.
 ANSWER_ATTEMPTS = 3
+# An instruction not reached is said again: at most this many times in all.
+INSTRUCTION_ATTEMPTS = 3
 QUIET = ("quiet", None)
 
 
@@ -53,6 +59,8 @@ def _p95(values: Sequence[float]) -> float:
 class _Row:
     def __init__(self):
         self.instructions = self.same = self.reached = self.rejected = self.wrong = 0
+        # said again when not reached (the readings refused not asked about again)
+        self.reached_again = self.wrong_again = 0
         self.answers = self.answers_right = self.answers_opposite = 0
         # the same answers when the robot asks again after hearing nothing it could take
         self.answers_asked_again = self.answers_right_asked = self.answers_opposite_asked = 0
@@ -66,10 +74,13 @@ class _Row:
         return {
             "instructions": self.instructions, "grounds_same": round(self.same / n, 4),
             "grounds_same_count": self.same, "reached": round(self.reached / n, 4),
+            f"reached_within_{INSTRUCTION_ATTEMPTS}": round(self.reached_again / n, 4),
             "rejected": self.rejected,
-            # an answer heard as the other one, first or when said again
-            "acted_wrongly": self.wrong + self.off_steps + self.answers_opposite_asked,
-            "instructions_acted_wrongly": self.wrong,
+            # an instruction taken as other steps or an answer heard as the other one, first or
+            # when said again
+            "acted_wrongly": self.wrong + self.wrong_again + self.off_steps
+            + self.answers_opposite_asked,
+            "instructions_acted_wrongly": self.wrong + self.wrong_again,
             "answers": self.answers, "answers_right": self.answers_right,
             "answers_opposite": self.answers_opposite,
             "answers_asked_again": self.answers_asked_again,
@@ -137,6 +148,18 @@ def _measure(recognizer_for, corpus: Corpus, grounding: Grounding, indices: Sequ
                 row.reached += outcome in ("taken_same", "confirmed_same")
                 row.wrong += outcome == "taken_other"
                 row.rejected += not hearing.text
+                final, again, refused = outcome, hearing, ()
+                for attempt in range(1, INSTRUCTION_ATTEMPTS):
+                    if final not in ("confirmed_none", "not_heard"):
+                        break
+                    refused += grounding.refusals(scene, text, spoken, again.needs_agreement,
+                                                  again.read_back, refused)
+                    again, _ = hear(recognizer, voice, text, "instruction", attempt)
+                    spoken = list(again.nbest) if again.text else []
+                    final = grounding.outcome(scene, text, spoken, again.needs_agreement,
+                                              again.read_back, refused)
+                    row.wrong_again += final == "taken_other"
+                row.reached_again += final in ("taken_same", "confirmed_same")
                 if not same:
                     row.misheard.append({"voice": voice.name, "said": text,
                                          "heard": hearing.heard, "text": hearing.text,
@@ -221,7 +244,9 @@ def run_noise_bench(out, noises: Sequence[str], snrs: Sequence[float],
         row["decode_vs_quiet"] = round(ratio, 3) if ratio else None
         _emit(out, f"  {_label(condition):16s} grounds as said {row['grounds_same']:.2f} "
                    f"({row['grounds_same_count']}/{row['instructions']})  reached "
-                   f"{row['reached']:.2f}  yes/no {row['answers_right']}/{row['answers']} "
+                   f"{row['reached']:.2f} (within {INSTRUCTION_ATTEMPTS}: "
+                   f"{row[f'reached_within_{INSTRUCTION_ATTEMPTS}']:.2f})  "
+                   f"yes/no {row['answers_right']}/{row['answers']} "
                    f"(asked again {row['answers_asked_again']}: "
                    f"{row[f'answers_right_within_{ANSWER_ATTEMPTS}']}/{row['answers']} within "
                    f"{ANSWER_ATTEMPTS}, {row[f'answers_opposite_within_{ANSWER_ATTEMPTS}']} "
