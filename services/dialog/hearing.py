@@ -89,11 +89,13 @@ class DecoderSettings:
     # "of course", "it won't" "yes", "nah" "yeah") far more often than it makes one up.
     answer_margin_yes: float = 2.0
     # Through noise Whisper's transcript of an answer must be the same answer as its scores,
-    # or, when it is no answer at all, the answers' grammar's best must be, with the phrase
-    # scored within this much (natural log) of the likeliest text: espeak's "correct" was
-    # written "your left" and "sure" "so left", which the grammar heard right; the margin
-    # keeps out an answer that fits the sound far worse than what Whisper wrote ("no" at -10
-    # where "command" was -3). Chosen on the tuning voices (SPEECH.md).
+    # or, when it is no answer at all, the answers' grammar's best must be the very phrase
+    # its scores chose, scored within this much (natural log) of the likeliest text: espeak's
+    # "correct" was written "your left" and "sure" "so left", which the grammar heard right;
+    # the margin keeps out an answer that fits the sound far worse than what Whisper wrote
+    # ("no" at -10 where "command" was -3). The same answer in other words is not enough
+    # (the grammar's "why not" for Whisper's "yeah", said "nah"). Chosen on the tuning
+    # voices (SPEECH.md).
     answer_grammar_fit: float = 3.0
 
     @classmethod
@@ -235,8 +237,8 @@ def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: s
     best "no" the best "yes" by ``settings.answer_margin``; the answers' grammar's best
     (``grammar_best``, "" when it is not asked) must not be the other answer; and what Whisper
     wrote (``whisper_best``, when given) must be the same answer, or else, when what it wrote
-    is no answer at all, the grammar's best (``grammar_heard``) must be, with the phrase
-    scored within ``settings.answer_grammar_fit`` of the best of ``texts``."""
+    is no answer at all, the grammar's best (``grammar_heard``) must be the very phrase
+    chosen, scored within ``settings.answer_grammar_fit`` of the best of ``texts``."""
     known = {answers.normalize(p) for p in phrases}
     best: dict[str, tuple[float, str]] = {}
     for text, score in zip(texts, scores):
@@ -255,7 +257,7 @@ def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: s
         return "", f"whisper heard {text!r}, the answers' grammar {grammar_best!r}"
     if whisper_best is not None and answers.classify(whisper_best) != kind:
         stands_in = answers.classify(whisper_best) == "unclear" and \
-            answers.classify(grammar_heard) == kind and \
+            answers.normalize(grammar_heard) == answers.normalize(text) and \
             score >= max(scores) - settings.answer_grammar_fit
         if not stands_in:
             return "", f"whisper's scores say {text!r}, its transcript {whisper_best!r}"

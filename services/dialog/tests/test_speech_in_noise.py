@@ -211,16 +211,19 @@ def test_the_grammar_stands_in_for_a_transcript_that_is_no_answer_when_the_phras
     texts = ["your left", "correct", "no"]
     assert choose_answer(texts, [-2.0, -3.0, -8.0], "", phrases, settings,
                          whisper_best="your left", grammar_heard="correct") == ("correct", "")
-    # ... not when the grammar heard the other answer, or nothing
-    for grammar in ("no", "", "the blue one"):
+    # ... not when the grammar heard the other answer, nothing, or the same answer in other
+    # words (said "nah", the grammar's "why not" for Whisper's "yeah")
+    for grammar in ("no", "", "the blue one", "yes"):
         assert choose_answer(texts, [-2.0, -3.0, -8.0], "", phrases, settings,
                              whisper_best="your left", grammar_heard=grammar)[0] == ""
     # ... nor when the phrase fits the sound far worse than what Whisper wrote: "correct"
-    # through babble, written "command" (-3.3), the grammar's "it does not" and "no" at -10
+    # through babble, written "command" (-3.3), "no" at -10
     texts = ["command", "no", "yes"]
     text, why = choose_answer(texts, [-3.3, -10.0, -11.0], "", phrases, settings,
-                              whisper_best="command", grammar_heard="i do not")
+                              whisper_best="command", grammar_heard="no")
     assert text == "" and "its transcript 'command'" in why
+    assert choose_answer(texts, [-9.0, -10.0, -11.0], "", phrases, settings,
+                         whisper_best="command", grammar_heard="no") == ("no", "")
     # Whisper's transcript the other answer: the grammar does not overrule it
     assert choose_answer(["definitely not", "yes"], [-1.0, -4.0], "", phrases,
                          settings, whisper_best="yes",
