@@ -187,8 +187,7 @@ class Grounding:
         was heard or it was rejected; ``agree``: the best taken only when the next means the
         same; ``read_back``: nothing taken unconfirmed; ``refused``: readings the person said
         no to before): one of ``OUTCOMES``."""
-        step, _ = hypotheses.choose(list(heard), lambda text: self.reply(scene, text), agree,
-                                    read_back, refused)
+        step = self._chosen(scene, heard, agree, read_back, refused)
         if step.step == "take":
             return "taken_same" if self.same(scene, written, heard[step.index]) else "taken_other"
         if step.step == "confirm":
@@ -202,14 +201,19 @@ class Grounding:
         """The readings (``hypotheses.reading``) the person says "no" to when the dialog asks
         about ``heard`` ("Did you say ...?"): those asked about before the one that was said,
         all of them when none was."""
-        step, _ = hypotheses.choose(list(heard), lambda text: self.reply(scene, text), agree,
-                                    read_back, refused)
+        step = self._chosen(scene, heard, agree, read_back, refused)
         said_no = []
         for i in step.confirm if step.step == "confirm" else ():
             if self.same(scene, written, heard[i]):
                 break
             said_no.append(hypotheses.reading(self.reply(scene, heard[i])))
         return tuple(said_no)
+
+    def _chosen(self, scene: str, heard: Sequence[str], agree: bool, read_back: bool,
+                refused: Sequence[tuple]) -> hypotheses.Weighing:
+        step, _ = hypotheses.choose(list(heard), lambda text: self.reply(scene, text), agree,
+                                    read_back, refused)
+        return step
 
     def which_key(self, scene: str, instruction: str, answer: str) -> tuple | str:
         """What the answer to the instruction's first which-question chooses: "cancelled", or

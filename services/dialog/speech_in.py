@@ -401,9 +401,9 @@ class Recognizer:
         trigram model (quiet) or Whisper (in noise) hears one; otherwise the answer phrase
         Whisper scores best among the grammar's hypotheses and its own transcripts, taken
         only when it is clearly "yes" or clearly "no" and (noisy) Whisper's transcript is the
-        same answer, or else the grammar's best is on a phrase that fits the sound nearly as
-        well as the transcript, or (quiet) the grammar did not hear the other
-        (``hearing.choose_answer``);
+        same answer (or, when the transcript is no answer at all, the grammar heard the very
+        phrase chosen, and it fits the sound nearly as well) or (quiet) the grammar did not
+        hear the other (``hearing.choose_answer``);
         asked again otherwise: a wrong answer accepts or refuses an assumption."""
         grammar = self.decode(heard, "answer")
         instruction = self.decode(heard, "instruction")
@@ -425,7 +425,7 @@ class Recognizer:
             # Through noise the grammar turns the people behind into answers (through babble
             # at 10 dB it was the other answer 18 times in 72): Whisper's transcript must
             # agree with its scores instead, the grammar only standing in for a transcript
-            # that is no answer or the other. In quiet the grammar is the better check (the
+            # that is no answer at all. In quiet the grammar is the better check (the
             # transcript's agreement cost 4 answers of 120 there, and caught none).
             text, why = choose_answer(
                 texts, whisper.scores(audio, texts), "" if noisy else grammar.text,
