@@ -3,7 +3,8 @@
 ``classify`` reads one reply to a yes/no question and says ``yes``, ``no`` or ``unclear``. A
 negated phrase wins over the affirmative word inside it ("of course not", "I will not"); hedges
 ("maybe", "I don't know", "not sure") and replies that say both are unclear; so is anything that
-is not an answer at all (a new instruction, noise).
+is not an answer at all (a new instruction, noise). ``answer_words_only`` tells an unclear reply
+made of answer words ("no it will") from one that is something else said instead.
 
 ``cancels`` says whether a reply to a "which one do you mean?" question calls the task off
 ("never mind", "forget it", "neither of them") rather than pick one out; ``resets`` whether an
@@ -83,6 +84,19 @@ def classify(text: str) -> Answer:
     if len(leftover) > 2:
         return "unclear"
     return "no" if said_no else "yes"
+
+
+_ANSWER_WORDS = frozenset(
+    word for phrase in YES_PHRASES + NO_PHRASES + HEDGES + AFFIRMING for word in phrase.split()
+) | FILLERS
+
+
+def answer_words_only(text: str) -> bool:
+    """Whether every word of ``text`` is a word of some answer (or one that comes with an
+    answer): "no it will" and "yes it won't" say both or neither, and are still no instruction
+    said instead of an answer, as "put it in the left bin" is."""
+    words = normalize(text).split()
+    return bool(words) and all(word in _ANSWER_WORDS for word in words)
 
 
 # Replies to a which-question that call the task off. The whole reply must be one of them, give or

@@ -409,17 +409,21 @@ class Recognizer:
         instruction = self.decode(heard, "instruction")
         first = decide("answer", grammar, instruction, self.lm_per_word(instruction.text),
                        self.settings)
-        instead = first.search == "instruction" and answers.classify(first.text) == "unclear"
+        instead = first.search == "instruction" and _said_instead(first.text)
         if instead and first.text and not noisy:
             return first
         transcribed = self._whisper_texts(audio)
         no_speech = transcribed.no_speech
         free = self._whisper_hearing(audio, "answer", transcribed)
-        if noisy and free.text and answers.classify(free.text) == "unclear":
+        if noisy and free.text and _said_instead(free.text):
             return free   # an instruction of three words or more, said instead of an answer
         texts = list(dict.fromkeys([*grammar.nbest, *(t for t, _, _ in transcribed.scored),
                                     *(t for t in transcribed.free if t), "yes", "no"]))
-        if no_speech > 0.6:   # a cough, or people talking behind: the grammar hears "fine"
+        # A cough, or people talking behind: the grammar hears "fine". In quiet, not when
+        # Whisper wrote the very answer the grammar heard (mbrola's short "yeah": 0.65).
+        both_wrote = not noisy and bool(grammar.text) and bool(transcribed.free) and \
+            answers.normalize(transcribed.free[0]) == answers.normalize(grammar.text)
+        if no_speech > 0.6 and not both_wrote:
             text, why = "", f"whisper's no-speech probability {no_speech:.2f}"
         else:
             # Through noise the grammar turns the people behind into answers (through babble
@@ -528,6 +532,16 @@ class Transcribed(NamedTuple):
     free: list[str]                          # its free transcripts, matched to the words
     no_speech: float
     gap: float      # its free best's mean token log probability over its held best's
+
+
+def _said_instead(text: str) -> bool:
+    """Whether what was heard for an answer is something else said instead (an instruction):
+    no answer, and not made of answer words alone. Heard as "no it will" (the grammar's "no
+    it will not", espeak in quiet) or "yes it won't" (Whisper, "yes it will" through babble)
+    it is an answer misheard, to be weighed with the others and asked again when unsure, not
+    an instruction for the dialog to ground."""
+    return bool(text) and answers.classify(text) == "unclear" and \
+        not answers.answer_words_only(text)
 
 
 def _answer_written(transcribed: Transcribed) -> str:

@@ -2,7 +2,7 @@
 
 import pytest
 
-from services.dialog.answers import cancels, classify
+from services.dialog.answers import answer_words_only, cancels, classify
 
 YES = ["yes", "Yes.", "yeah", "Yeah!", "yep", "sure", "Sure thing", "it will", "It will.",
        "of course", "Of course!", "yes it will", "yes, please", "ok", "okay", "absolutely",
@@ -47,3 +47,15 @@ def test_calling_it_off(text):
 @pytest.mark.parametrize("text", CHOOSES)
 def test_an_answer_to_a_which_question_is_not_calling_it_off(text):
     assert not cancels(text)
+
+
+@pytest.mark.parametrize("text", ["no it will", "Yes, it won't.", "I don't know", "no yes",
+                                  "it will not", "sure not"])
+def test_an_unclear_reply_of_answer_words_is_told_from_something_said_instead(text):
+    assert answer_words_only(text)
+
+
+@pytest.mark.parametrize("text", ["pick up the red cube", "no, put it in the left bin",
+                                  "the right in the", "what time is it", "", "blue"])
+def test_something_said_instead_of_an_answer_is_not_made_of_answer_words(text):
+    assert not answer_words_only(text)

@@ -156,10 +156,56 @@ def test_an_answer_whisper_is_unsure_of_is_asked_again_never_guessed(recognizer,
     assert hearing.text == "" and "no-speech" in hearing.reason
 
 
+def test_in_quiet_whisper_s_no_speech_doubt_yields_to_two_recognizers_writing_one_answer(
+        recognizer, monkeypatch):
+    """A short quiet answer Whisper thinks may be no speech (mbrola's "yeah": 0.65) is taken
+    when Whisper wrote the very answer the grammar heard; what Whisper writes for a cough
+    ("Thank you.") is no answer, and the doubt stands."""
+    FakeWhisper(monkeypatch, ["Yes."], no_speech=0.65)
+    assert recognizer.recognize(say("yes"), "answer").text == "yes"
+    FakeWhisper(monkeypatch, ["Yes."], free=" Thank you.", no_speech=0.65)
+    hearing = recognizer.recognize(say("yes"), "answer")
+    assert hearing.text == "" and "no-speech" in hearing.reason
+
+
 def test_an_instruction_said_instead_of_an_answer_in_noise_is_whisper_s():
     said = "pick up the red cube"
     hearing = Recognizer(vosk_model="").recognize(pink_under(say(said), 10), "answer")
     assert hearing.text == said and hearing.engine == "whisper"
+
+
+def test_an_answer_misheard_as_both_is_weighed_as_an_answer_not_taken_for_an_instruction(
+        recognizer, monkeypatch):
+    """Whisper writes "Yes, it won't." for "yes it will" through babble: no answer, but no
+    instruction said instead either; it is weighed with the other answers (and asked again
+    when unsure), never handed to the dialog as an instruction to ground."""
+    from services.dialog.answers import classify
+    FakeWhisper(monkeypatch, ["Yes, it won't."])
+    hearing = recognizer.recognize(pink_under(say("yes it will"), 10), "answer")
+    assert hearing.search == "answer" and hearing.engine == "whisper"
+    assert hearing.text == "" or classify(hearing.text) != "unclear", hearing
+    FakeWhisper(monkeypatch, ["Put it in the left bin."])   # said instead: the dialog's
+    hearing = recognizer.recognize(pink_under(say("put it in the left bin"), 10), "answer")
+    assert hearing.text == "put it in the left bin"
+
+
+def test_a_quiet_answer_the_trigram_model_heard_in_part_is_no_instruction(monkeypatch):
+    """Quiet, espeak's "no it will not" was "no it will" to the trigram model, three words
+    and no answer: it was handed on as an instruction said instead. It is an answer misheard:
+    the grammar's hypotheses and Whisper's are weighed, and "no it will not" is taken."""
+    from services.dialog.hearing import Decoded
+    recognizer = Recognizer(vosk_model="", recognizer="pocketsphinx")
+    decode = recognizer.decode
+
+    def heard_in_part(audio, search):
+        if search == "instruction":
+            return Decoded("no it will", ["no it will"], 0.9)
+        return decode(audio, search)
+
+    monkeypatch.setattr(recognizer, "decode", heard_in_part)
+    FakeWhisper(monkeypatch, ["No, it will not."])
+    hearing = recognizer.recognize(say("no it will not"), "answer")
+    assert (hearing.text, hearing.search) == ("no it will not", "answer"), hearing
 
 
 @pytest.mark.parametrize("said, meaning", [("of course", "yes"), ("no it won't", "no"),
