@@ -388,7 +388,9 @@ class Session:
                 self.questions.to_confirm[0][0])))
         if answer == "yes":
             return self._take_hypothesis(*self.questions.to_confirm[0])
-        self.questions.refused.append(hypotheses.reading(self.questions.to_confirm.pop(0)[1]))
+        reading = hypotheses.reading(self.questions.to_confirm.pop(0)[1])
+        if answer == "no":   # unclear twice moves on, but only a no refuses the reading
+            self.questions.refused.append(reading)
         return self._confirm_next()
 
     def _not_heard(self) -> list[Action]:
@@ -677,7 +679,6 @@ class Session:
     def final_spec_text(self) -> str:
         spec = self.plan.final_spec()
         return write_structuredslugs(spec) if spec is not None else ""
-
 
 
 # What a service's reply does, by the key of the call (the one pending: stale ones are dropped).

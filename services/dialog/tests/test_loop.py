@@ -545,6 +545,21 @@ def test_a_reading_refused_is_not_said_back_again_when_the_instruction_is_said_a
     assert session.questions.refused == []   # taken: the next instruction starts afresh
 
 
+def test_a_reading_asked_about_is_refused_only_by_a_no_not_by_two_unclear_replies():
+    """ "Did you say ...?" "Hmm." "Er, what?": the robot moves on, as after a no, but the
+    reading was not refused: said again, it is asked about again."""
+    session, stack = spoken_case({SAID: "right", LEFT: "left", LEFT.lower(): "left"})
+    noisy = dict(agree=True, read_back=True)
+    stack.run(session, session.on_utterance(LEFT, alternatives=[LEFT.lower()], **noisy))
+    out = stack.run(session, session.on_utterance("hmm"))
+    assert says(out, "prompt") == [f"Sorry, I need a yes or a no. Did you say: {LEFT}?"]
+    out = stack.run(session, session.on_utterance("er, what do you mean"))
+    assert says(out, "info") == [f"I heard '{LEFT}' — could you say that again?"]
+    assert session.questions.refused == []
+    out = stack.run(session, session.on_utterance(LEFT, alternatives=[LEFT.lower()], **noisy))
+    assert says(out, "prompt") == [f"Did you say: {LEFT}?"]
+
+
 def test_a_lower_hypothesis_that_grounds_is_confirmed_when_the_best_does_not():
     heard = "pick up the blue block with your right and"
     session, stack = spoken_case({SAID: "right"})
