@@ -157,6 +157,28 @@ def test_the_bench_asks_again_for_an_answer_it_was_not_sure_of():
     assert heard[0] != heard[1]          # said again: the same words, other noise
 
 
+@pytest.mark.parametrize("heard, final, asked_again", [
+    (["yes"], "yes", 0),
+    (["", "", "no"], "no", 2),
+    (["", "", ""], "unclear", 2),
+    # a reply that is no answer is asked again once, and the second is taken as "no"
+    (["yes it won't", "yes"], "yes", 1),
+    (["yes it won't", "", "maybe"], "no", 2),
+    (["maybe", "maybe"], "no", 1),
+])
+def test_the_bench_takes_an_answer_as_the_dialog_does(heard, final, asked_again):
+    """What the bench counts as the answer taken in the end is what ``Session._on_answer``
+    would take: nothing heard is asked again; an unclear reply once, then taken as no."""
+    from services.cli import bench_speech_noise
+    from services.dialog.hearing import Hearing
+
+    said = iter(heard)
+    hear = lambda attempt=0: Hearing(text=next(said), expect="answer")  # noqa: E731
+    row = bench_speech_noise._Row()
+    taken, _ = bench_speech_noise._answered(hear(), lambda attempt: hear(attempt), row)
+    assert (taken, row.answers_asked_again) == (final, asked_again)
+
+
 def test_the_bench_has_an_instruction_not_reached_said_again_without_the_readings_refused():
     """An instruction said back wrong is refused ("no") and said again under another stretch
     of the noise, and the one said is reached on the second try; one never heard right is

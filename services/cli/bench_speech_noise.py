@@ -20,8 +20,10 @@ as in the quiet bench). Reported for each noise and SNR, the quiet case first, i
 - yes/no answers right (classified as the said answer is), and those heard as the other
   answer (acted on wrongly: an assumption accepted or refused against what was said); an
   answer the recognizer was not sure of is asked for again, as the dialog does, and said
-  again under another stretch of the noise (at most ``ANSWER_ATTEMPTS`` times in all): the
-  answers right in the end, and any heard as the other answer on the way (acted on wrongly);
+  again under another stretch of the noise (at most ``ANSWER_ATTEMPTS`` times in all), and a
+  reply heard that is no answer is asked again once and the second taken as "no", as the
+  dialog does: the answers right in the end, and any heard as the other answer on the way
+  (acted on wrongly);
 - off-domain speech (``OFF_DOMAIN``) rejected, and any of it that grounds to steps (acted on
   wrongly too);
 - decode wall time: median and p95 over the instructions of 3 to 5 s (the noise included:
@@ -175,13 +177,8 @@ def _measure(recognizer_for, corpus: Corpus, grounding: Grounding, indices: Sequ
             row.answers_right += right
             # the other answer: an assumption taken or refused against what was said
             row.answers_opposite += {heard, said} == {"yes", "no"}
-            # nothing taken: the robot asks again, and the person says it again
-            attempt = 0
-            while not hearing.text and attempt < ANSWER_ATTEMPTS - 1:
-                attempt += 1
-                row.answers_asked_again += 1
-                hearing, _ = hear(recognizer, voice, text, "answer", attempt)
-            final = answer_classes.classify(hearing.text)
+            final, hearing = _answered(hearing, lambda attempt: hear(
+                recognizer, voice, text, "answer", attempt)[0], row)
             row.answers_right_asked += final == said
             row.answers_opposite_asked += {final, said} == {"yes", "no"}
             if not right:
@@ -203,6 +200,27 @@ def _measure(recognizer_for, corpus: Corpus, grounding: Grounding, indices: Sequ
                                      "text": hearing.text, "engine": hearing.engine,
                                      "outcome": "off-domain taken" if steps else "off-domain"})
     return row.result()
+
+
+def _answered(hearing, again, row: _Row):
+    """What the dialog takes an answer for in the end (``loop.Session._on_answer``), and the
+    last hearing: nothing taken, the robot asks again and the person says it again (``again
+    (attempt)``, at most ``ANSWER_ATTEMPTS`` times in all); a reply heard that is no answer
+    is asked again once, and the second is taken as "no"."""
+    attempt = unclear = 0
+    while True:
+        kind = answer_classes.classify(hearing.text)
+        if hearing.text and kind != "unclear":
+            return kind, hearing
+        if hearing.text:
+            unclear += 1
+            if unclear == 2:
+                return "no", hearing
+        if attempt >= ANSWER_ATTEMPTS - 1:
+            return "unclear", hearing
+        attempt += 1
+        row.answers_asked_again += 1
+        hearing = again(attempt)
 
 
 def _label(condition: tuple[str, float | None]) -> str:
