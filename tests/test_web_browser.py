@@ -78,19 +78,30 @@ def served(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def browser(tmp_path_factory):
-    """Chromium with a fake microphone that says SPOKEN."""
+def playwright():
+    """Playwright for Python (one per module: its sync API runs one at a time)."""
     assert HAVE_CHROMIUM, f"{CHROMIUM} is required here (SPECREPAIR_REQUIRE_BROWSER)"
     from playwright.sync_api import sync_playwright
 
+    with sync_playwright() as running:
+        yield running
+
+
+def chromium_hearing(playwright, wav: Path):
+    """Chromium with a fake microphone that plays ``wav``."""
+    return playwright.chromium.launch(executable_path=CHROMIUM, args=[
+        "--no-sandbox", "--use-fake-ui-for-media-stream", "--use-fake-device-for-media-stream",
+        f"--use-file-for-fake-audio-capture={wav}", "--autoplay-policy=no-user-gesture-required"])
+
+
+@pytest.fixture(scope="module")
+def browser(playwright, tmp_path_factory):
+    """Chromium with a fake microphone that says SPOKEN."""
     wav = spoken_wav(tmp_path_factory.mktemp("mic") / "spoken.wav")
-    with sync_playwright() as playwright:
-        chromium = playwright.chromium.launch(executable_path=CHROMIUM, args=[
-            "--no-sandbox", "--use-fake-ui-for-media-stream", "--use-fake-device-for-media-stream",
-            f"--use-file-for-fake-audio-capture={wav}", "--autoplay-policy=no-user-gesture-required"])
-        chromium.spoken_seconds = os.path.getsize(wav) / (2 * 22_050)
-        yield chromium
-        chromium.close()
+    chromium = chromium_hearing(playwright, wav)
+    chromium.spoken_seconds = os.path.getsize(wav) / (2 * 22_050)
+    yield chromium
+    chromium.close()
 
 
 def test_a_person_picks_a_table_types_taps_yes_and_reads_done(served, browser):
@@ -286,6 +297,35 @@ def test_a_spoken_instruction_is_understood_and_the_robot_is_heard(served, brows
         time.sleep(0.1)
     assert problems == []
     context.close()
+
+
+def test_a_spoken_instruction_through_a_fan_is_said_back_before_it_is_acted_on(
+        served, playwright, tmp_path):
+    """SPOKEN through pink noise at 10 dB from before it starts to after it ends (a laptop's
+    fan), over Chromium's fake microphone: the page's recording reaches the dialog, which hears
+    it through the noise (Whisper) and, the recording being noisy, says back what it heard
+    and waits for a yes before doing anything."""
+    from playwright.sync_api import expect
+
+    from services.cli import speech_noise
+
+    fan = tmp_path / "fan.wav"
+    fan.write_bytes(speech_noise.mix(spoken_wav(tmp_path / "said.wav").read_bytes(), "pink",
+                                     10.0, "a laptop's fan"))
+    chromium = chromium_hearing(playwright, fan)
+    page = chromium.new_context(viewport=PHONE, permissions=["microphone"]).new_page()
+    page.goto(served + "?scene=sorting-02")
+    talk = page.get_by_role("button", name="Hold to talk")
+    talk.focus()
+    page.keyboard.down(" ")
+    time.sleep((os.path.getsize(fan) - 44) / (2 * 16_000))
+    page.keyboard.up(" ")
+    asked = page.locator("#log li.robot").last
+    expect(asked).to_contain_text("Did you say: ", timeout=60_000)
+    assert "left bin" in asked.text_content(), asked.text_content()
+    expect(page.get_by_role("button", name="Yes")).to_be_visible()
+    shot(page, "spoken-through-a-fan", focus="#log")
+    chromium.close()
 
 
 def test_with_one_robot_the_second_tab_sees_its_place_in_line_and_is_then_served(served,
