@@ -76,6 +76,7 @@ class Said:
     kind: Literal["info", "error"] = "info"
     awaiting_reply: bool = False
     wav: bytes | None = None
+    heard: str | None = None
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,7 @@ class Question:
     clarification: Clarification | None = None
     wav: bytes | None = None
     awaiting_reply: bool = True
+    heard: str | None = None
 
     @property
     def which(self) -> bool:
@@ -102,6 +104,7 @@ class Finished:
     result: SessionResult
     wav: bytes | None = None
     awaiting_reply: bool = False
+    heard: str | None = None
 
 
 @dataclass(frozen=True)
@@ -117,16 +120,18 @@ Event = Said | Question | Finished
 
 
 def event_of(say: Say) -> Event:
-    """The typed event of one Say; DialogLost for a ``done`` without a result."""
+    """The typed event of one Say; DialogLost for a ``done`` without a result. ``heard``, on
+    each kind: the words the robot heard in the recording this event is the first answer to
+    (a front end shows them where it showed "(spoken)")."""
     if say.kind == "done":
         if say.result is None:
             raise DialogLost("the dialog ended the session without a result")
-        return Finished(say.text, say.result, say.wav)
+        return Finished(say.text, say.result, say.wav, heard=say.heard)
     if say.kind == "prompt":
-        return Question(say.text, say.assumption, say.clarification, say.wav)
+        return Question(say.text, say.assumption, say.clarification, say.wav, heard=say.heard)
     if say.place is not None:
-        return Waiting(say.text, "info", False, say.wav, place=say.place)
-    return Said(say.text, say.kind, say.awaiting_reply, say.wav)
+        return Waiting(say.text, "info", False, say.wav, say.heard, place=say.place)
+    return Said(say.text, say.kind, say.awaiting_reply, say.wav, say.heard)
 
 
 # --- one session on the bus ------------------------------------------------------------------

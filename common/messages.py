@@ -169,6 +169,9 @@ class Say(msgspec.Struct, frozen=True, kw_only=True):
     # question, "tell me again", "tell me what to do first"), so that a client knows when to
     # read the next line. Not set on ``done``: the session is over.
     awaiting_reply: bool = False
+    # Set on the first Say that answers a recording: the words the robot heard in it ("" when
+    # it heard nothing it could take), for a client to show in place of "(spoken)".
+    heard: Text | None = None
     # Set on an ``error`` that turned a new session away because the dialog is busy (a flood):
     # nothing was started, and the client may send the same words again after this long.
     retry_after_s: Annotated[float, Meta(ge=0, le=60)] | None = None

@@ -287,8 +287,9 @@ def test_a_spoken_instruction_is_understood_and_the_robot_is_heard(served, brows
     time.sleep(browser.spoken_seconds)
     page.keyboard.up(" ")
     log = page.locator("#log")
-    expect(log.locator("li.user")).to_have_text(["(spoken)"])
     expect(page.get_by_role("button", name="Yes")).to_be_visible(timeout=60_000)
+    # what the robot heard, shown in place of "(spoken)" once it answered
+    expect(log.locator("li.user")).to_have_text(["(spoken) " + SPOKEN])
     question = log.locator("li.robot").last.text_content()
     assert "red cube" in question and "left bin" in question, question
     deadline = time.monotonic() + 10
@@ -323,6 +324,7 @@ def test_a_spoken_instruction_through_a_fan_is_said_back_before_it_is_acted_on(
     asked = page.locator("#log li.robot").last
     expect(asked).to_contain_text("Did you say: ", timeout=60_000)
     assert "left bin" in asked.text_content(), asked.text_content()
+    expect(page.locator("#log li.user")).to_contain_text(["(spoken) "])
     expect(page.get_by_role("button", name="Yes")).to_be_visible()
     shot(page, "spoken-through-a-fan", focus="#log")
     chromium.close()

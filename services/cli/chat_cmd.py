@@ -129,6 +129,9 @@ class Chat:
             except NoAnswer:
                 raise CommandError(f"the robot has been silent for {SILENCE_S / 60:g} minutes; "
                                    f"stopping", status=1) from None
+            if event.heard is not None:   # the first answer to a recording: what was heard
+                print(f"(heard: {terminal_text(event.heard, one_line=True) or 'nothing'})",
+                      flush=True)
             print(f"robot: {terminal_text(event.text, one_line=True)}", flush=True)
             if self.player is not None and event.wav:
                 self.player.play(event.wav)

@@ -106,6 +106,7 @@ class Dialog(RobotLine, Stopping):
         self._owners: dict[str, str | None] = {}  # session id -> hash of its token
         self._refusals = BadInputCounter(f"{keys.UTTERANCE} (not the session's token)")
         self._seq: dict[str, itertools.count] = {}
+        self._heard: dict[str, str] = {}   # a recording heard, for the next Say to tell
         self._pool = concurrent.futures.ThreadPoolExecutor(REQUEST_WORKERS,
                                                            thread_name_prefix="dialog-call")
         # Speech in has a thread of its own: calls waiting on a slow service never delay it,
@@ -345,6 +346,8 @@ class Dialog(RobotLine, Stopping):
         self._events.put(ev.Heard(message, text, spoken))
 
     def _on_heard(self, message: Utterance, text: str, spoken: Spoken = Spoken()) -> None:
+        if message.audio_wav:   # the next Say tells the person what was heard
+            self._heard[message.session_id] = text
         session = self.sessions.get(message.session_id)
         if session is None:
             if self.store is not None and self._stored(message.session_id):
@@ -576,7 +579,8 @@ class Dialog(RobotLine, Stopping):
         self._says.put(Say(session_id=session_id, kind=speak.kind, text=speak.text, seq=seq,
                            assumption=speak.assumption, result=result,
                            clarification=speak.clarification, awaiting_reply=awaiting_reply,
-                           place=place, cell=self.cell_of_session(session_id)))
+                           place=place, cell=self.cell_of_session(session_id),
+                           heard=self._heard.pop(session_id, None)))
 
     def _reply(self, session_id: str, kind: str, text: str) -> None:
         """Answer outside the session's loop (bad input): the user may speak again."""

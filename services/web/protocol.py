@@ -14,7 +14,9 @@ a robot), ``question`` (``text``, ``which``, ``candidates``:
 ``label`` and the ``answer`` a tap sends), ``finished`` (``text``, ``status``, ``reason``,
 ``verdict``, ``stopped``), ``files`` (the session's files: ``services.web.runs``), ``error``
 (``text``: one line; ``idle``: no session is under way; ``awaiting_reply``: the robot still
-waits for the words it asked for); and the live view's frames as binary messages
+waits for the words it asked for); any of the first three with ``heard`` when it is the
+first answer to a recording (the words the robot heard, "" for none: the page shows them in
+place of "(spoken)"); and the live view's frames as binary messages
 (``services.web.live.frame_message``).
 """
 
@@ -162,7 +164,15 @@ def error(text: str, *, idle: bool = True, awaiting: bool = False) -> dict:
 
 
 def event_message(event: Event, *, execute: bool) -> dict:
-    """The page's message for one event of a session."""
+    """The page's message for one event of a session; with ``heard`` when the event is the
+    first answer to a recording (the words the robot heard in it)."""
+    message = _event_message(event, execute=execute)
+    if event.heard is not None:
+        message["heard"] = event.heard
+    return message
+
+
+def _event_message(event: Event, *, execute: bool) -> dict:
     if isinstance(event, Finished):
         ended = outcome(event.result, execute=execute)
         return {"type": "finished", "text": event.text, "status": ended.status,

@@ -232,12 +232,19 @@ def test_a_spoken_session_hears_the_instruction_and_the_answer(endpoint, tmp_pat
         listener = Listener(client, "bus-5")
         listener.send(Utterance(session_id="bus-5", scene="sorting-01", audio_wav=synthesize(
             "pick up the blue block with your right hand", voice="en-us+f2")))
-        assert listener.next("prompt", timeout=240).text == \
-            "Will the blue block remain within reach?"
+        first = listener.next(timeout=240)
+        # the first reply to a recording tells what was heard in it, the others nothing
+        assert first.heard == "pick up the blue block with your right hand"
+        asked = first if first.kind == "prompt" else listener.next("prompt", timeout=240)
+        assert asked.text == "Will the blue block remain within reach?"
+        assert asked is first or asked.heard is None
         # While the robot asks, the recording is heard as an answer.
         listener.send(Utterance(session_id="bus-5",
                                 audio_wav=synthesize("yes it will", voice="en-us")))
+        assert listener.next(timeout=240).heard == "yes it will"
         done = listener.next("done", timeout=240)
+        listener.utter("yes")   # typed: nothing to tell
+        assert listener.next(timeout=60).heard is None
     said = [line.text for line in done.result.transcript if line.speaker == "user"]
     assert said == ["pick up the blue block with your right hand", "yes it will"]
     assert [p.answer for p in done.result.prompts] == ["yes"]

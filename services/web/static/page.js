@@ -37,6 +37,14 @@ function line(who, text) {
   log.lastElementChild.scrollIntoView({ block: "nearest" });
 }
 
+// What the robot heard in the last recording, in place of its "(spoken)" (as text, never markup).
+function heard(words) {
+  const spoken = [...log.querySelectorAll("li.user")].filter((li) => li.dataset.spoken === "waiting").pop();
+  if (!spoken) return;
+  spoken.textContent = words ? `(spoken) ${words}` : "(spoken: nothing heard)";
+  spoken.dataset.spoken = "heard";
+}
+
 async function showScenes() {
   const box = document.getElementById("scenes");
   const { scenes: all } = await (await fetch("/api/scenes")).json();
@@ -200,6 +208,7 @@ socket.binaryType = "arraybuffer";
 socket.addEventListener("message", (e) => {
   if (e.data instanceof ArrayBuffer) return binary(e.data);
   const message = JSON.parse(e.data);
+  if (typeof message.heard === "string") heard(message.heard);
   if (message.type === "said") {
     line(message.kind === "error" ? "robot error" : "robot", message.text);
     asked = message.awaiting_reply;
@@ -294,6 +303,7 @@ async function stopTalking() {
   const head = JSON.stringify({ type: "speak", scene, execute: execute.checked });
   const message = new Blob([head, "\n", wav]);
   line("user", "(spoken)");
+  log.lastElementChild.dataset.spoken = "waiting";
   if (asked) {
     choices.replaceChildren();
     asked = false;
