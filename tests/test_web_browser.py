@@ -330,6 +330,33 @@ def test_a_spoken_instruction_through_a_fan_is_said_back_before_it_is_acted_on(
     chromium.close()
 
 
+def test_a_recording_of_the_fan_alone_is_nothing_heard_and_the_page_says_so(served, playwright,
+                                                                           tmp_path):
+    """Hold to talk and say nothing over the fan: the robot asks again, and the page's
+    "(spoken)" says nothing was heard."""
+    import numpy as np
+    from playwright.sync_api import expect
+
+    from common.vad import wav_bytes
+    from services.cli import speech_noise
+
+    fan = tmp_path / "fan-alone.wav"
+    hum = speech_noise.pink(3 * 16_000, seed=7) * 300
+    fan.write_bytes(wav_bytes(np.round(hum).astype(np.int16).tobytes()))
+    chromium = chromium_hearing(playwright, fan)
+    page = chromium.new_context(viewport=PHONE, permissions=["microphone"]).new_page()
+    page.goto(served + "?scene=sorting-02")
+    talk = page.get_by_role("button", name="Hold to talk")
+    talk.focus()
+    page.keyboard.down(" ")
+    time.sleep(2.5)
+    page.keyboard.up(" ")
+    expect(page.locator("#log li.robot").last).to_contain_text("didn't catch that",
+                                                               timeout=60_000)
+    expect(page.locator("#log li.user")).to_have_text(["(spoken: nothing heard)"])
+    chromium.close()
+
+
 def test_with_one_robot_the_second_tab_sees_its_place_in_line_and_is_then_served(served,
                                                                                  browser):
     """Two people at once on a stack of one robot: the second is told their place in line at
