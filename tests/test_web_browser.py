@@ -300,6 +300,19 @@ def test_a_spoken_instruction_is_understood_and_the_robot_is_heard(served, brows
     context.close()
 
 
+def spoken_into_the_page(playwright, served: str, wav: Path, seconds: float):
+    """A Chromium whose microphone plays ``wav`` (closed by the caller) and its page on
+    sorting-02, "Hold to talk" held by Space for ``seconds``."""
+    chromium = chromium_hearing(playwright, wav)
+    page = chromium.new_context(viewport=PHONE, permissions=["microphone"]).new_page()
+    page.goto(served + "?scene=sorting-02")
+    page.get_by_role("button", name="Hold to talk").focus()
+    page.keyboard.down(" ")
+    time.sleep(seconds)
+    page.keyboard.up(" ")
+    return chromium, page
+
+
 def test_a_spoken_instruction_through_a_fan_is_said_back_before_it_is_acted_on(
         served, playwright, tmp_path):
     """SPOKEN through pink noise at 10 dB from before it starts to after it ends (a laptop's
@@ -313,14 +326,8 @@ def test_a_spoken_instruction_through_a_fan_is_said_back_before_it_is_acted_on(
     fan = tmp_path / "fan.wav"
     fan.write_bytes(speech_noise.mix(spoken_wav(tmp_path / "said.wav").read_bytes(), "pink",
                                      10.0, "a laptop's fan"))
-    chromium = chromium_hearing(playwright, fan)
-    page = chromium.new_context(viewport=PHONE, permissions=["microphone"]).new_page()
-    page.goto(served + "?scene=sorting-02")
-    talk = page.get_by_role("button", name="Hold to talk")
-    talk.focus()
-    page.keyboard.down(" ")
-    time.sleep((os.path.getsize(fan) - 44) / (2 * 16_000))
-    page.keyboard.up(" ")
+    chromium, page = spoken_into_the_page(playwright, served, fan,
+                                          (os.path.getsize(fan) - 44) / (2 * 16_000))
     asked = page.locator("#log li.robot").last
     expect(asked).to_contain_text("Did you say: ", timeout=60_000)
     assert "left bin" in asked.text_content(), asked.text_content()
@@ -343,14 +350,7 @@ def test_a_recording_of_the_fan_alone_is_nothing_heard_and_the_page_says_so(serv
     fan = tmp_path / "fan-alone.wav"
     hum = speech_noise.pink(3 * 16_000, seed=7) * 300
     fan.write_bytes(wav_bytes(np.round(hum).astype(np.int16).tobytes()))
-    chromium = chromium_hearing(playwright, fan)
-    page = chromium.new_context(viewport=PHONE, permissions=["microphone"]).new_page()
-    page.goto(served + "?scene=sorting-02")
-    talk = page.get_by_role("button", name="Hold to talk")
-    talk.focus()
-    page.keyboard.down(" ")
-    time.sleep(2.5)
-    page.keyboard.up(" ")
+    chromium, page = spoken_into_the_page(playwright, served, fan, 2.5)
     expect(page.locator("#log li.robot").last).to_contain_text("didn't catch that",
                                                                timeout=60_000)
     expect(page.locator("#log li.user")).to_have_text(["(spoken: nothing heard)"])

@@ -39,7 +39,8 @@ function line(who, text) {
 
 // What the robot heard in the last recording, in place of its "(spoken)" (as text, never markup).
 function heard(words) {
-  const spoken = [...log.querySelectorAll("li.user")].filter((li) => li.dataset.spoken === "waiting").pop();
+  const waiting = log.querySelectorAll('li.user[data-spoken="waiting"]');
+  const spoken = waiting[waiting.length - 1];
   if (!spoken) return;
   spoken.textContent = words ? `(spoken) ${words}` : "(spoken: nothing heard)";
   spoken.dataset.spoken = "heard";
