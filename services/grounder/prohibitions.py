@@ -149,6 +149,11 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
             if subject:
                 pending_pronoun = subject
             if remainder:
+                if subject and "it" in remainder:
+                    # "the blue cube stays where it is and it goes in the left bin": the "it"
+                    # of the rest is the blue cube
+                    remainder = [w for v in remainder for w in (subject if v == "it" else [v])]
+                    pending_pronoun = None
                 kept += (lead if kept else []) + remainder
         kept = _tidy_clause(kept)
         if kept:
@@ -294,9 +299,15 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
         verb = tail[modal:]
         if verb[:1] in (["stay"], ["stays"], ["remain"], ["remains"]) and (
                 verb[1:2] in (["put"], ["where"], ["still"], ["there"], ["in"], ["as"])
-                or len(verb) == 1):
+                or len(verb) == 1 or verb[1] in _STAY_ENDS):
             cubes, bins = split_kinds(objects_of(subject), world)
-            return Exclusion(phrase=phrase, cubes=cubes, bins=bins), None, []
+            # "the blue cubes stay put and the red cubes go in the left bin": the rest is done
+            rest = _after_staying(verb[1:])
+            said = words[:len(words) - len(rest)]
+            while rest and said and said[-1] in _STAY_ENDS:
+                said = said[:-1]
+            return Exclusion(phrase=" ".join(w for w in said if w not in (",", ".")),
+                             cubes=cubes, bins=bins), subject, rest
         if verb[:1] == ["not"] or (modal == 0 and verb[:2] in (["do", "not"], ["does", "not"])):
             rest = verb[1:] if verb[0] == "not" else verb[2:]
             if rest[:1] in (["go"], ["be"], ["end"]) and len(rest) > 1:
@@ -308,6 +319,27 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
                         if places:
                             return Exclusion(phrase=phrase, bins=places), subject, []
     return None
+
+
+# What may end "X stays ..." before the clause goes on: "... and", "..., then".
+_STAY_ENDS = ("and", ",", ";", "but", "then", "while")
+# How "X stays" is said to the end: "put", "where it is", "in place", "as they are", ...
+_STAYING = (["put"], ["still"], ["there"], ["in", "place"], ["where", "it", "is"],
+            ["where", "they", "are"], ["as", "it", "is"], ["as", "they", "are"],
+            ["where", "it", "stands"], ["where", "they", "stand"], [])
+
+
+def _after_staying(tail: list[str]) -> list[str]:
+    """What a clause "X stays put ..." says to do after it ("and the red cubes go in the left
+    bin"); nothing when it says nothing more, or goes on in words not known to end it."""
+    for staying in _STAYING:
+        if tail[:len(staying)] == staying:
+            rest = tail[len(staying):]
+            if rest[:1] and rest[0] in _STAY_ENDS:
+                while rest and rest[0] in _STAY_ENDS:
+                    rest = rest[1:]
+                return rest
+    return []
 
 
 def _not_that(body: list[str], before: list[str], world: World, objects_of: ObjectsOf

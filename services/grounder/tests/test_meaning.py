@@ -77,6 +77,13 @@ CASES = [
      [pick(B), drop(LEFT), pick(B2, "*b"), drop(LEFT, "*b")]),
     ("sorting-04", "The blue cubes stay put; the red cubes go into the left bin.",
      [pick(R), drop(LEFT), pick(R2, "*b"), drop(LEFT, "*b")]),
+    # "and" instead of ";": the rest was lost ("Okay, I won't move ..." and nothing done)
+    ("sorting-04", "The blue cubes stay where they are and the red cubes go in the left bin.",
+     [pick(R), drop(LEFT), pick(R2, "*b"), drop(LEFT, "*b")]),
+    ("sorting-04", "The red cubes remain where they are and the blue cubes go in the right bin.",
+     [pick(B), drop(RIGHT), pick(B2, "*b"), drop(RIGHT, "*b")]),
+    ("sorting-02", "The blue cube stays put and the red one goes in the left bin.",
+     [pick(R), drop(LEFT)]),
     ("stacking-02", "Don't move any of the cubes.", []),
     ("stacking-02", "Please don't touch anything.", []),
     # 2. corrections: the later words replace what they correct
@@ -199,6 +206,12 @@ def test_what_was_excluded_is_never_done_even_when_asked_for_too(model, scenes):
         steps, result = got(text, scenes("stacking-02"), model)
         assert steps == [] and result.problems, text
         assert "you said" in result.problems[0] or "hand" in result.problems[0], result.problems
+    # "it" after a cube that stays is that cube, in the next clause or the same one
+    for text in ("The red cube stays put and put it on the blue cube.",
+                 "The red cube stays where it is and it goes on the blue cube."):
+        steps, result = got(text, scenes("stacking-02"), model)
+        assert steps == [] and result.problems, text
+        assert result.problems[0].startswith("you said 'the red cube stays "), result.problems
 
 
 def test_the_robot_asks_before_acting_on_a_word_it_does_not_know(model, scenes):
