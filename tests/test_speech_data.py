@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -14,6 +15,7 @@ import pytest
 
 from services.cli.train_cmd import speech_corpus
 from services.dialog import speech_model
+from services.dialog.audio import RecognitionError
 from services.dialog.speech_grammar import answer_grammar
 from services.dialog.speech_lm import words_of
 
@@ -82,3 +84,57 @@ def test_the_grounder_reads_every_way_of_asking_as_the_bare_instruction(frame):
     asked = ground(f"{frame} put the blue cube in the left bin", scene)
     assert not asked.problems and not asked.clarifications
     assert [f.formula for f in asked.formulas] == [f.formula for f in bare.formulas]
+
+
+# --- what people say besides the corpus (data/phrasings.txt) ---------------------------------
+
+UNKNOWN = re.compile(r"don't know (?:the word|what) '([^']+)'")
+
+
+@pytest.mark.parametrize("scene,said", speech_model.phrasings())
+def test_the_grounder_knows_every_word_of_each_phrasing(scene, said):
+    from services.grounder.core import ground
+    from services.grounder.corpus import corpus_scene
+    result = ground(said, corpus_scene(scene))
+    assert not [p for p in result.problems if UNKNOWN.search(p)], result.problems
+    assert result.formulas or result.problems or result.nothing_to_do
+
+
+def test_no_phrasing_is_a_corpus_instruction():
+    # the speech bench holds a scene's instructions out of the model it hears them with
+    texts, _ = speech_corpus()
+    corpus = {tuple(words_of(t)) for t in texts}
+    assert not [s for _, s in speech_model.phrasings() if tuple(words_of(s)) in corpus]
+
+
+def test_a_phrasing_line_without_its_scene_is_a_one_line_error(tmp_path):
+    path = tmp_path / "phrasings.txt"
+    path.write_text("# fine\nsorting-02 | put the red cube in the left bin\nput it there\n")
+    with pytest.raises(RecognitionError, match=r"phrasings.txt:3: not 'scene \| what is said'"):
+        speech_model.phrasings(path)
+
+
+def _documented_examples() -> list[tuple[str, str]]:
+    """(scene, what you say) of every example table row in docs/what-you-can-say.md."""
+    doc = Path(__file__).resolve().parents[1] / "docs" / "what-you-can-say.md"
+    rows = re.findall(r"^\| (.+?) \| `([a-z]+-\d+)` \|", doc.read_text(encoding="utf-8"), re.M)
+    return [(scene, said) for said, scene in rows]
+
+
+def test_every_documented_example_can_be_said_aloud():
+    # every word of them the grounder knows is a word the speech model hears ("scratch that",
+    # "whichever", "see" were not); the words it is shown not to know ("frobnicate") are not
+    from services.grounder.core import ground
+    from services.grounder.corpus import corpus_scene
+    manifest = json.loads((speech_model.MODEL_DIR / speech_model.MANIFEST_NAME).read_text())
+    vocabulary = set(manifest["vocabulary"])
+    examples = _documented_examples()
+    assert len(examples) > 50
+    missing = {}
+    for scene, said in examples:
+        unknown = {w for p in ground(said, corpus_scene(scene)).problems
+                   for w in UNKNOWN.findall(p)}
+        words = {w for w in words_of(said.replace("…", " ")) if w not in unknown}
+        if words - vocabulary:
+            missing[said] = sorted(words - vocabulary)
+    assert not missing, REBUILD if missing else ""

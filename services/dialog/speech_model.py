@@ -1,8 +1,9 @@
 """The speech model: what it is built from, building it, and loading it.
 
 ``specrepair train speech`` builds it from the instructions of the grounder's corpus (their texts
-and parse trees, handed over by the command line: the dialog never reads the grounder's files)
-and the phrases below, into ``data/speech/``: a trigram model of what people say to the robot and
+and parse trees, handed over by the command line: the dialog never reads the grounder's files),
+what people say besides them (``data/phrasings.txt``: the constructs the grounder reads by
+rule, in words no corpus instruction has) and the phrases below, into ``data/speech/``: a trigram model of what people say to the robot and
 the pronunciations of exactly those words (``speech_lm``), and the words answers to a
 which-question are made of, with their Penn Treebank tags (``which_words.json``). A test checks
 that the packaged files are current with the corpus.
@@ -20,6 +21,8 @@ from services.dialog import answers, speech_lm
 from services.dialog.audio import RecognitionError
 
 MODEL_DIR = Path(__file__).parent / "data" / "speech"
+# What people say besides the corpus, "scene | words" a line (the file's header says why).
+PHRASINGS_FILE = Path(__file__).parent / "data" / "phrasings.txt"
 LM_NAME, DICT_NAME, MANIFEST_NAME = "instructions.lm", "words.dict", "model.json"
 # The words of answers to a which-question, with their tags (built from the corpus's parses).
 LEXICON_NAME = "which_words.json"
@@ -75,6 +78,24 @@ def spoken_phrases() -> list[str]:
     return phrases
 
 
+def phrasings(path: Path = PHRASINGS_FILE) -> list[tuple[str, str]]:
+    """``(scene, words)`` of each phrasing people say besides the corpus's instructions."""
+    out = []
+    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        scene, bar, words = line.partition("|")
+        if not bar or not scene.strip() or not words.strip():
+            raise RecognitionError(f"{path}:{number}: not 'scene | what is said': {line!r}")
+        out.append((scene.strip(), words.strip()))
+    return out
+
+
+def _utterances(instructions: Sequence[str]) -> list[str]:
+    """What the trigram model learns as instructions: the corpus's and the phrasings."""
+    return list(instructions) + [words for _, words in phrasings()]
+
+
 def tagged_lexicon(parses: Iterable[Sequence[str]],
                    min_instructions: int = MIN_INSTRUCTIONS) -> dict[str, list[str]]:
     """Word -> Penn Treebank tags as the parse trees of annotated instructions use them (their
@@ -98,10 +119,11 @@ def tagged_lexicon(parses: Iterable[Sequence[str]],
 
 def build_model(instructions: Sequence[str], parses: Iterable[Sequence[str]],
                 out_dir: Path = MODEL_DIR) -> dict:
-    """Build the speech model from ``instructions``, their parse trees ``parses`` and the
-    spoken phrases (answers, calling it off) and write it to ``out_dir``; the manifest is
-    returned."""
-    model = speech_lm.build(instructions, spoken_phrases(), cmudict_text(), REQUEST_FRAMES)
+    """Build the speech model from ``instructions``, their parse trees ``parses``, the
+    phrasings and the spoken phrases (answers, calling it off) and write it to ``out_dir``; the
+    manifest is returned (its "instructions" count the phrasings too)."""
+    model = speech_lm.build(_utterances(instructions), spoken_phrases(), cmudict_text(),
+                            REQUEST_FRAMES)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / LM_NAME).write_text(model.arpa)
     (out_dir / DICT_NAME).write_text(model.dictionary)
@@ -124,7 +146,7 @@ def model_is_current(instructions: Sequence[str], parses: Iterable[Sequence[str]
     except (OSError, ValueError):
         return False
     return manifest.get("inputs_sha256") == speech_lm.inputs_hash(
-        instructions, spoken_phrases(), REQUEST_FRAMES) and \
+        _utterances(instructions), spoken_phrases(), REQUEST_FRAMES) and \
         lexicon == _lexicon_text(tagged_lexicon(parses))
 
 
