@@ -32,7 +32,15 @@ def stack_things(words: list[str], world: World, objects_of: ObjectsOf, reading:
     """"the pile" as a place (its top cube) or as a thing (its cubes), "whatever is on X", "the
     lone cube", "add X to Y", "X should end up on Y"."""
     if not tasks.get(world.task).releases_onto("cube"):
-        return words   # (no cube is put on another: there are no stacks to speak of)
+        # no cube is put on another: there are no stacks to speak of, and "the tower" is none
+        # of the cubes ("where did you park the car", heard "would you pick the tower")
+        said = next((words[k - 1:k + 1] for k, w in enumerate(words[1:], 1)
+                     if w in STACK_NOUNS and words[k - 1] in ("the", "that", "this", "your", "a")),
+                    None)
+        if said is not None:
+            reading.problems.append(f"I see no {said[1]} on the table (you said "
+                                    f"'{' '.join(said)}')")
+        return words
     stacks = stacks_of(world)
     out: list[str] = []
     i = 0

@@ -415,3 +415,14 @@ def test_no_mix_of_the_rules_words_gives_a_traceback_or_silence(model, scenes):
                 start=asked.span.start, end=asked.span.end, answer=answer,
                 candidates=[c.object for c in asked.candidates])])
             assert again.scopes or again.clarifications or again.problems, (text, answer)
+
+
+def test_on_a_sorting_table_a_tower_is_none_of_the_cubes(model, scenes):
+    # "where did you park the car", heard "would you pick the tower": it picked the blue cube
+    for text in ("Would you pick the tower?", "Pick up the stack.", "Put the pile in the left bin."):
+        steps, result = got(text, scenes("sorting-01"), model)
+        assert steps == [] and result.problems, text
+        assert result.problems[0].startswith("I see no "), result.problems
+    steps, _ = got("Stack the blue cube in the left bin.", scenes("sorting-01"), model)
+    # "stack" the verb is not a stack
+    assert [(a, o) for a, _, o in steps] == [("pickup", B), ("drop", LEFT)]
