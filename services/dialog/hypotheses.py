@@ -11,6 +11,9 @@ each grounding ``weigh`` says what to do next:
   ("Did you say: ...?");
 - none grounds: say what was heard and ask again.
 
+A hypothesis that says what not to do, or takes something back, where the best does not
+(``heeded``: "avoid the red cube" heard "add the red cube") is weighed next after the best.
+
 Heard through noise by a second recognizer (``Spoken.agree``), the best is taken only when the
 next best, the first recognizer's, means the same: when the next does not ground the best is
 confirmed too. Heard in a noisy recording (``Spoken.read_back``), nothing is taken unconfirmed:
@@ -103,6 +106,32 @@ def _weigh(replies: Sequence[GroundReply], count: int, agree: bool,
     if len(replies) < count:
         return Weighing("ground", len(replies))
     return Weighing("not_heard")
+
+
+# Words that say what not to do, or take back what was said: misheard away ("avoid the red
+# cube" heard "add the red cube"), the rest would be done against what the person said.
+CAUTION_WORDS = frozenset({
+    "not", "don't", "doesn't", "isn't", "aren't", "shouldn't", "mustn't", "never", "no",
+    "neither", "nor", "without", "except", "excluding", "besides", "apart", "avoid", "ignore",
+    "leave", "untouched", "off", "stay", "stays", "remain", "remains", "keep", "still",
+    "scratch", "instead", "wait", "sorry", "actually", "mean", "meant", "oops", "whoops",
+    "rather", "correction", "but", "only"})
+
+
+def heeded(texts: Sequence[str]) -> list[str]:
+    """The hypotheses best first, with the first that has a word of ``CAUTION_WORDS`` the best
+    lacks moved up to second: the best and the next are grounded, and when they mean different
+    things the robot asks "Did you say ...?" rather than act on the best."""
+    texts = list(texts)
+    if len(texts) < 3:
+        return texts
+    best = set(texts[0].split())
+    cautious = [k for k, text in enumerate(texts[1:], 1)
+                if (set(text.split()) - best) & CAUTION_WORDS]
+    if not cautious or cautious[0] == 1:
+        return texts
+    k = cautious[0]
+    return [texts[0], texts[k]] + texts[1:k] + texts[k + 1:]
 
 
 def choose(texts: Sequence[str], ground, agree: bool = False, read_back: bool = False,

@@ -50,7 +50,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
-from services.dialog import answers, speech_lm, speech_model, whisper
+from services.dialog import answers, hypotheses, speech_lm, speech_model, whisper
 from services.dialog.audio import (SAMPLE_RATE, RecognitionError, estimate_snr_db, has_speech,
                                    pcm16k)
 from services.dialog.hearing import (EXPECTS, DecoderSettings, Decoded, Expect, Hearing,
@@ -182,6 +182,8 @@ class Recognizer:
                 hearing = self._whisper_hearing(audio, expect)
             else:
                 hearing = self._first_and_second(audio, expect)
+        if expect == "instruction" and len(hearing.nbest) > 2:
+            hearing = dataclasses.replace(hearing, nbest=tuple(hypotheses.heeded(hearing.nbest)))
         return _timed(hearing, len(audio) / 2 / SAMPLE_RATE, time.perf_counter() - start)
 
     # --- pocketsphinx -----------------------------------------------------------------
@@ -375,7 +377,10 @@ class Recognizer:
             first.search == "instruction" and first.posterior >= s.sure_posterior))
         if sure or not whisper.available():
             return first
-        second = self._whisper_hearing(audio, expect)
+        transcribed = None
+        if expect == "instruction" and first.search == "instruction" and first.heard:
+            transcribed = _went_on(self._whisper_texts(audio), first.heard)
+        second = self._whisper_hearing(audio, expect, transcribed)
         if not second.text:
             reasons = "; ".join(r for r in (first.reason or
                                             (f"pocketsphinx unsure in noise (posterior "
@@ -526,12 +531,36 @@ class Recognizer:
         return " ".join(w for w in text.split() if w != "[unk]")
 
 
+# Words pocketsphinx heard past the end of Whisper's best for its best to have stopped early.
+WENT_ON = 2
+
+
 class Transcribed(NamedTuple):
     """What Whisper made of a recording (``Recognizer._whisper_texts``)."""
     scored: list[tuple[str, float, float]]   # held to the model's words: (text, score, lm)
     free: list[str]                          # its free transcripts, matched to the words
     no_speech: float
     gap: float      # its free best's mean token log probability over its held best's
+
+
+def _went_on(transcribed: Transcribed, heard: str) -> Transcribed:
+    """Whisper's held N best with its best put after a longer one of them when its best stops
+    where the speech went on: pocketsphinx heard it (nearly) and ``WENT_ON`` words or more
+    after it, and a hypothesis of Whisper's goes on from it. Whisper ends a long instruction
+    early, its best by mean token probability ("put the green cube on the red cube" for "...,
+    scratch that, put it on the blue cube"); what it takes for the end is in its N best."""
+    scored = transcribed.scored
+    if not scored:
+        return transcribed
+    best, words = scored[0][0].split(), heard.split()
+    if len(words) < len(best) + WENT_ON or _edits(best, words[:len(best)]) > 1:
+        return transcribed
+    longer = [s for s in scored[1:] if len(s[0].split()) >= len(best) + WENT_ON
+              and s[0].split()[:len(best)] == best]
+    if not longer:
+        return transcribed
+    first = max(longer, key=lambda s: s[1])
+    return transcribed._replace(scored=[first] + [s for s in scored if s is not first])
 
 
 def _said_instead(text: str) -> bool:

@@ -100,3 +100,20 @@ def test_the_hypotheses_weighed_are_the_best_and_the_others_each_once():
     assert Spoken(("c", "d", "e")).weighed("a", 2) == ["a", "c"]
     assert Spoken(()).weighed("a", 10) is None                  # typed: nothing to weigh
     assert Spoken((), agree=True).weighed("a", 10) == ["a"]     # one, still to be agreed on
+
+
+def test_a_hypothesis_saying_what_not_to_do_is_weighed_against_the_best():
+    from services.dialog.hypotheses import heeded
+    # "avoid the red cube" heard "add the red cube": the two ground differently, so the robot
+    # asks rather than pick up the cube it was told to avoid
+    best, other = ("add the red cube and put the blue cube on the green cube",
+                   "i want the red cube and put the blue cube on the green cube")
+    avoid = "avoid the red cube and put the blue cube on the green cube"
+    assert heeded([best, other, avoid]) == [best, avoid, other]
+    assert heeded([best, other, "put the blue cube on the green cube", avoid]) == \
+        [best, avoid, other, "put the blue cube on the green cube"]
+    # the next already says it, or the best does too, or nobody does: as they were
+    assert heeded([best, avoid, other]) == [best, avoid, other]
+    assert heeded([avoid, best, "avoid the blue cube"]) == [avoid, best, "avoid the blue cube"]
+    plain = [best, other, "put the red cube on the green cube"]
+    assert heeded(plain) == plain and heeded([best, avoid]) == [best, avoid]

@@ -379,3 +379,31 @@ def test_whisper_s_instruction_has_a_lower_bar_in_the_trigram_model_than_pockets
     strict = Recognizer(vosk_model="", recognizer="pocketsphinx",
                         settings=replace(settings, whisper_min_lm_per_word=-1.2))
     assert strict.recognize(noisy).text == ""
+
+
+def test_whisper_s_best_that_stops_where_the_speech_went_on_gives_way_to_a_longer_one():
+    from services.dialog.speech_in import Transcribed, _went_on
+    short = "put the green cube on the red cube"
+    whole = short + " scratch that put it on the blue cube"
+    tr = Transcribed([(short, -0.4, -0.5), (whole, -0.6, -0.9), (short + " now", -0.7, -1.0)],
+                     [short], 0.01, 0.0)
+    # pocketsphinx heard it go on (its first word differing): Whisper's longer one goes first
+    went = _went_on(tr, "put a green cube on the red cube scratch that put the on the blue cube")
+    assert [t for t, _, _ in went.scored] == [whole, short, short + " now"]
+    # pocketsphinx heard no more, or one word more, or something else: as Whisper had it
+    for heard in (short, short + " please", "pick up the red cube and put it on the blue cube"):
+        assert _went_on(tr, heard) == tr
+    # no hypothesis of Whisper's goes on from its best: as it had it
+    alone = tr._replace(scored=tr.scored[:1])
+    assert _went_on(alone, whole) == alone
+
+
+def test_a_spoken_correction_is_heard_to_its_end():
+    """Espeak's "..., scratch that, put it on the blue cube" in quiet: Whisper's best ended
+    after "the red cube" and the robot would have asked about the steps taken back."""
+    if not whisper.available():
+        pytest.skip("Whisper is not installed")
+    said = "put the green cube on the red cube scratch that put it on the blue cube"
+    hearing = Recognizer(vosk_model="").recognize(spoken(Voice("en-us+m3", "test", "espeak-ng"),
+                                                         said))
+    assert hearing.text == said, hearing
