@@ -439,7 +439,8 @@ class Recognizer:
             text, why = choose_answer(
                 texts, whisper.scores(audio, texts), "" if noisy else grammar.text,
                 speech_model.answer_phrases(), self.settings,
-                whisper_best=_answer_written(transcribed) if noisy else None,
+                whisper_best=_answer_written(transcribed, self.settings.whisper_lm_weight)
+                if noisy else None,
                 grammar_heard=grammar.text if noisy else "")
         return Hearing(text=text, expect="answer", nbest=(text,) if text else (),
                        heard=text or grammar.text, rejected=not text,
@@ -531,6 +532,10 @@ class Recognizer:
         return " ".join(w for w in text.split() if w != "[unk]")
 
 
+# A "yes" Whisper wrote held to the robot's words, its free transcript no answer, stands in for
+# what it wrote only this likely (mean natural log probability per token) or likelier: on the
+# tuning voices every "yes" standing in was -1.34 or likelier (SPEECH.md).
+YES_HELD_LOG_PROB = -2.0
 # Words pocketsphinx heard past the end of Whisper's best for its best to have stopped early.
 WENT_ON = 2
 
@@ -573,14 +578,20 @@ def _said_instead(text: str) -> bool:
         not answers.answer_words_only(text)
 
 
-def _answer_written(transcribed: Transcribed) -> str:
+def _answer_written(transcribed: Transcribed, lm_weight: float) -> str:
     """What Whisper wrote for an answer: its free best, or when that is no answer (espeak's
     "definitely not" through pink noise: "that's in a clean heart") its best in the robot's
-    words."""
+    words, but not a "yes" less likely than ``YES_HELD_LOG_PROB`` per token: held to the
+    robot's words, Whisper makes an answer of the people behind (mbrola us1's "nah" through
+    babble, freely "i lone the guy", was "yeah" at -2.10), and a wrong "yes" accepts an
+    assumption."""
     free = transcribed.free[0] if transcribed.free else ""
     if answers.classify(free) != "unclear" or not transcribed.scored:
         return free
-    return transcribed.scored[0][0]
+    text, score, lm = transcribed.scored[0]
+    if answers.classify(text) == "yes" and score - lm_weight * lm < YES_HELD_LOG_PROB:
+        return free
+    return text
 
 
 def whisper_available() -> bool:

@@ -407,3 +407,18 @@ def test_a_spoken_correction_is_heard_to_its_end():
     hearing = Recognizer(vosk_model="").recognize(spoken(Voice("en-us+m3", "test", "espeak-ng"),
                                                          said))
     assert hearing.text == said, hearing
+
+
+def test_a_yes_whisper_made_of_the_people_behind_does_not_stand_in_for_its_transcript():
+    """Held to the robot's words, Whisper wrote "yeah" (at -2.10 a token) for mbrola us1's
+    "nah" through babble, freely "i lone the guy": a wrong yes accepts an assumption."""
+    from services.dialog.speech_in import YES_HELD_LOG_PROB, Transcribed, _answer_written
+
+    def written(text, log_prob, lm=-1.8, free="i lone the guy"):
+        score = log_prob + 0.5 * lm
+        return _answer_written(Transcribed([(text, score, lm)], [free], 0.1, 0.0), 0.5)
+
+    assert written("yeah", -2.10) == "i lone the guy"            # no answer written: asked
+    assert written("yeah", -1.30) == "yeah"
+    assert written("no", -2.56) == "no"                          # a no refuses, no harm
+    assert written("yeah", YES_HELD_LOG_PROB - 1, free="yes") == "yes"   # its free best
