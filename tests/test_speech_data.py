@@ -138,3 +138,15 @@ def test_every_documented_example_can_be_said_aloud():
         if words - vocabulary:
             missing[said] = sorted(words - vocabulary)
     assert not missing, REBUILD if missing else ""
+
+
+DEV_SETS = Path(__file__).resolve().parents[1] / ".." / "shared"
+
+
+@pytest.mark.skipif(not (DEV_SETS / "hard-dev").is_dir(), reason="no development sets here")
+def test_no_phrasing_is_a_development_set_sentence():
+    # measured on them, never learned from their sentences (the words of each, in order)
+    dev = {tuple(words_of(json.loads(line)["text"])) for name in ("hard-dev", "crowd-dev")
+           for f in (DEV_SETS / name).glob("*.jsonl") for line in f.read_text().splitlines()}
+    assert dev
+    assert not [s for _, s in speech_model.phrasings() if tuple(words_of(s)) in dev]

@@ -182,7 +182,7 @@ class Recognizer:
                 hearing = self._whisper_hearing(audio, expect)
             else:
                 hearing = self._first_and_second(audio, expect)
-        if expect == "instruction" and len(hearing.nbest) > 2:
+        if expect == "instruction":
             hearing = dataclasses.replace(hearing, nbest=tuple(hypotheses.heeded(hearing.nbest)))
         return _timed(hearing, len(audio) / 2 / SAMPLE_RATE, time.perf_counter() - start)
 

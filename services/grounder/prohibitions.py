@@ -136,7 +136,7 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
                     reading.hidden += found[0].cubes
             if found is None:
                 if pending_pronoun is not None and any(w not in CLAUSE_BREAKS for w in body):
-                    body = [w for v in body for w in (pending_pronoun if v == "it" else [v])]
+                    body = _it_is(body, pending_pronoun)
                     pending_pronoun = None
                 kept += (lead if kept else []) + body
                 continue
@@ -152,13 +152,18 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
                 if subject and "it" in remainder:
                     # "the blue cube stays where it is and it goes in the left bin": the "it"
                     # of the rest is the blue cube
-                    remainder = [w for v in remainder for w in (subject if v == "it" else [v])]
+                    remainder = _it_is(remainder, subject)
                     pending_pronoun = None
                 kept += (lead if kept else []) + remainder
         kept = _tidy_clause(kept)
         if kept:
             out_sentences.append(kept + ([] if kept[-1] in SENTENCE_ENDS else ["."]))
     return joined(out_sentences)
+
+
+def _it_is(words: list[str], subject: list[str]) -> list[str]:
+    """``words`` with each "it" said as ``subject`` (the cube the prohibition named)."""
+    return [w for v in words for w in (subject if v == "it" else [v])]
 
 
 def _named_elsewhere(words: list[str], body: list[str], objects_of: ObjectsOf) -> set[str]:
