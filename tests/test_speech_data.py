@@ -144,9 +144,18 @@ DEV_SETS = Path(__file__).resolve().parents[1] / ".." / "shared"
 
 
 @pytest.mark.skipif(not (DEV_SETS / "hard-dev").is_dir(), reason="no development sets here")
-def test_no_phrasing_is_a_development_set_sentence():
-    # measured on them, never learned from their sentences (the words of each, in order)
-    dev = {tuple(words_of(json.loads(line)["text"])) for name in ("hard-dev", "crowd-dev")
-           for f in (DEV_SETS / name).glob("*.jsonl") for line in f.read_text().splitlines()}
+def test_no_phrasing_is_near_a_development_set_sentence():
+    # measured on them, never learned from their sentences: by the grounder's near-duplicate
+    # rule (the bigrams shared over the bigrams of either)
+    from services.grounder.corpus import CorpusEntry
+    from services.grounder.evaluation import NEAR_DUPLICATE, _bigrams
+
+    def grams(text):
+        return _bigrams(CorpusEntry(id="", scene="", task="", text=text, parse=[], mentions=[],
+                                    scopes=[], nodes=[]))
+    dev = [grams(json.loads(line)["text"]) for name in ("hard-dev", "crowd-dev")
+           for f in (DEV_SETS / name).glob("*.jsonl") for line in f.read_text().splitlines()]
     assert dev
-    assert not [s for _, s in speech_model.phrasings() if tuple(words_of(s)) in dev]
+    near = [said for _, said in speech_model.phrasings()
+            if any(len(grams(said) & d) / len(grams(said) | d) >= NEAR_DUPLICATE for d in dev)]
+    assert not near
