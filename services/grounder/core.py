@@ -97,8 +97,11 @@ def _grounded(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) -
 
 
 def _objects_of(words: list[str], scene: Scene, model: DCGModel) -> list[str]:
-    """The objects a noun phrase may mean (all of them when it fits several)."""
+    """The objects a noun phrase may mean (all of them when it fits several; none when the
+    grounder finds no such thing: "the purple cube" is not the red one it fits best)."""
     result = _analyze("pick up " + " ".join(words), scene, model, [])
+    if any(p.startswith("I don't see ") for p in result.problems):
+        return []
     found = [o for o, _, _ in result.mentions]
     for clarification in result.clarifications:
         found += [c.object for c in clarification.candidates]

@@ -59,8 +59,15 @@ def nothing_sentence(exclusions: list[Exclusion], world: World) -> str:
     cubes = list(dict.fromkeys(c for e in exclusions for c in e.cubes))
     if cubes and set(cubes) == set(world.cubes):
         return "Okay, I won't move any of the cubes."
+    colors = {world.color_of(c) for c in cubes}
+    if len(cubes) > 1 and len(colors) == 1 and \
+            set(cubes) == {c for c in world.cubes if world.color_of(c) in colors}:
+        return f"Okay, I won't move any of the {colors.pop()} cubes."
     if cubes:
         names = [describe(world, c) for c in cubes]
         said = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
         return f"Okay, I won't move {said}."
+    bins = list(dict.fromkeys(b for e in exclusions for b in e.bins))
+    if bins:
+        return f"Okay, I won't put anything in {' or '.join(describe(world, b) for b in bins)}."
     return "Okay, I won't do anything."

@@ -79,6 +79,7 @@ def selections(words: list[str], world: World, objects_of: ObjectsOf,
     return out
 
 
+_PLACING = {"put", "place", "drop", "set", "lay", "stack"}
 _MANY = {"all", "both", "every", "each", "two", "three", "four", "cubes", "blocks", "ones",
          "and", "or", "nor", "pieces", "bricks"}
 
@@ -97,6 +98,14 @@ def _excepted(phrase: list[str], world: World, objects_of: ObjectsOf) -> list[st
     if len(cubes) > 1 and not _MANY & set(phrase):
         return None
     return cubes
+
+
+def _targets(phrase: list[str], world: World, objects_of: ObjectsOf
+             ) -> tuple[list[str], list[str]]:
+    """The cubes and bins a prohibition's noun phrase may mean: "don't touch any cube", "... a
+    red cube" are every cube it may be, not the one "a cube" would name."""
+    return split_kinds(objects_of(["every" if w in ("any", "a", "an") else w for w in phrase]),
+                       world)
 
 
 def _negated_colors(words: list[str], j: int) -> tuple[list[str], int]:
@@ -141,6 +150,10 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
                 kept += (lead if kept else []) + body
                 continue
             exclusion, subject, remainder = found
+            if subject and not (exclusion.cubes or exclusion.bins or exclusion.hand):
+                # "don't touch the yellow cube" with none here: asked, not taken as nothing
+                reading.problems.append(f"I don't see {' '.join(subject)} here "
+                                        f"(you said '{exclusion.phrase}')")
             if any(w in ("else", "other", "others", "rest") for w in body):
                 # "... and don't touch anything else": all but what the instruction names
                 named = _named_elsewhere(words, body, objects_of)
@@ -156,6 +169,11 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
                     pending_pronoun = None
                 kept += (lead if kept else []) + remainder
         kept = _tidy_clause(kept)
+        if kept and any(w in ("other", "others") for w in kept) and reading.exclusions:
+            # "don't touch the red cube in the middle and put the other red cubes in the left
+            # bin": the others are the ones left when the one not touched is out of the pool
+            reading.hidden += [c for e in reading.exclusions for c in e.cubes
+                               if c not in reading.hidden]
         if kept:
             out_sentences.append(kept + ([] if kept[-1] in SENTENCE_ENDS else ["."]))
     return joined(out_sentences)
@@ -237,8 +255,16 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
             np = np_end(rest, verb_end)
             if np is None:
                 return None
+            cubes, bins = _targets(rest[verb_end:np], world, objects_of)
+            whole = np_with_place_end(rest, verb_end)
+            if rest[0] not in _PLACING and whole != np:
+                # "don't touch the red cube in the middle": what says where it is is the
+                # cube's ("don't put the blue cubes on the left": where they would go), when
+                # it names a cube (else all the cube may be are left alone)
+                fewer, _ = _targets(rest[verb_end:whole], world, objects_of)
+                if fewer:
+                    cubes, bins, np = fewer, [], whole
             target = rest[verb_end:np]
-            cubes, bins = split_kinds(objects_of(target), world)
             after = rest[np:]
             if bins and not cubes:
                 return Exclusion(phrase=phrase, bins=bins), None, []

@@ -59,7 +59,7 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
     """Change ``result`` (a ``core.Analysis``) to what the robot may do: see the module.
     ``refusals(steps, world)`` says what of some steps cannot be done (``feasibility.impossible_steps``)."""
     result.exclusions = list(reading.exclusions)
-    if reading.nothing:
+    if reading.nothing and not reading.problems:
         result.nothing = True
         result.steps, result.clauses, result.clarifications = [], [], []
         result.problems = []

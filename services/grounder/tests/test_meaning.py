@@ -214,6 +214,48 @@ def test_what_was_excluded_is_never_done_even_when_asked_for_too(model, scenes):
         assert result.problems[0].startswith("you said 'the red cube stays "), result.problems
 
 
+def test_any_cube_in_a_prohibition_is_every_cube_it_may_be(model, scenes):
+    # "any cube", "a red cube" are all of them, not the one "a cube" would name
+    for text, said in (("Please don't lift any cube at all.", "any of the cubes"),
+                       ("Never pick up a cube.", "any of the cubes"),
+                       ("Do not touch any red cube.", "any of the red cubes")):
+        result = analyze(text, scenes("dup-sort-02"), model)
+        assert result.nothing and not result.steps, text
+        assert {c for e in result.exclusions for c in e.cubes} == (
+            {"cube_red_1", "cube_red_2", "cube_red_3"} if "red" in text else
+            {"cube_red_1", "cube_red_2", "cube_red_3", "cube_blue_1", "cube_blue_2"}), text
+        assert ground(text, scenes("dup-sort-02"), model).plan == f"Okay, I won't move {said}."
+    reply = ground("Don't put any cube in the left bin.", scenes("dup-sort-02"), model)
+    assert reply.plan == "Okay, I won't put anything in the left bin."
+
+
+def test_where_a_cube_not_to_touch_is_says_which_one(model, scenes):
+    world = scenes("dup-sort-02")   # three red cubes
+    result = analyze("Don't touch the red cube in the middle.", world, model)
+    assert [e.cubes for e in result.exclusions] == [["cube_red_3"]]
+    # the others are those left when that one is out of the pool
+    steps, _ = got("Don't touch the red cube in the middle and put the other red cubes in the "
+                   "left bin.", world, model)
+    assert scopes_match(steps, [pick(R), drop(LEFT), pick(R2, "*b"), drop(LEFT, "*b")]), steps
+    # a place the grounder cannot read as one cube leaves all it may be alone, and asks
+    steps, result = got("Don't lift the blue cube on the left and put the blue cubes in the "
+                        "left bin.", world, model)
+    assert steps == [] and result.problems[0].startswith("you said"), result.problems
+    # with a placing verb the place is where it would go, not which cube
+    result = analyze("Don't put the blue cubes on the left.", world, model)
+    assert {c for e in result.exclusions for c in e.cubes} == {"cube_blue_1", "cube_blue_2"}
+
+
+def test_a_cube_not_to_touch_that_is_not_here_is_asked_about(model, scenes):
+    # before, "the purple cube" was the red cube it fits best: the robot left the wrong one
+    # alone, and with "... and put the red cubes in the left bin" said it could not do both
+    for text in ("Don't touch the purple cube.",
+                 "Don't touch the yellow cube and put the red cubes in the left bin."):
+        steps, result = got(text, scenes("dup-sort-02"), model)
+        assert steps == [] and not result.exclusions[0].cubes, text
+        assert result.problems[0].startswith("I don't see the "), result.problems
+
+
 def test_the_robot_asks_before_acting_on_a_word_it_does_not_know(model, scenes):
     # item 6: never go by the rest when the unknown word could change what is done
     reply = ground("Zorp the red cube into the left bin.", scenes("sorting-02"), model)
