@@ -152,6 +152,17 @@ def towers(words: list[str], world: World, reading: Reading) -> list[str]:
         if order is None:
             out += sentence
             continue
+        missing = [c for c in dict.fromkeys(world.color_of(c) for c in world.cubes)
+                   if c not in order]
+        if missing and _all_said(sentence):
+            # "stack the cubes with the blue one at the base and the red one on top": all of
+            # them, so the one colour not said goes between; more than one, and which is not known
+            if len(missing) > 1 or len(order) != 2:
+                reading.problems.append(f"you said to stack all the cubes, but not where the "
+                                        f"{' and '.join(missing)} go: tell me the order")
+                reading.whole = True   # (what the grounding would make of the rest is moot)
+                return words
+            order = [order[0], *missing, order[1]]
         cubes = []
         for color in order:
             of_color = [c for c in world.cubes if world.color_of(c) == color]
@@ -169,11 +180,14 @@ def towers(words: list[str], world: World, reading: Reading) -> list[str]:
 
 def _tower_order(sentence: list[str]) -> list[str] | None:
     """The colours of a tower sentence bottom-up, or None when it is not one."""
+    # "stack the cubes with the blue one at the base and the red one on top"
+    all_in_order = "stack" in sentence and _all_said(sentence) and \
+        any(w in _BOTTOM[0] | _TOP[0] for w in sentence)
     said_tower = any(w in ("tower", "pile", "build") for w in sentence) or \
         any(sentence[i:i + 2] in (["stack", "them"], ["pile", "them"], ["a", "stack"])
-            for i in range(len(sentence)))
+            for i in range(len(sentence))) or all_in_order
     colors = [(i, w) for i, w in enumerate(sentence) if w in COLOR_WORDS]
-    if not said_tower or len({c for _, c in colors}) < 2:
+    if not said_tower or len({c for _, c in colors}) < (1 if all_in_order else 2):
         return None
     role: dict[str, int] = {}     # colour -> 0 bottom, 1 in between, 2 top; first said first
     for k, (i, color) in enumerate(colors):
@@ -193,7 +207,21 @@ def _tower_order(sentence: list[str]) -> list[str] | None:
         else:
             found = 1
         role[color] = found if role.get(color, 1) == 1 else role[color]
+    if len(role) == 1 and 0 in role.values():
+        return None   # "stack all the cubes, red at the bottom": whole_tower proposes the rest
     return sorted(role, key=lambda c: role[c])   # (stable: in the order first said)
+
+
+ALL_CUBES = (["all", "the", "cubes"], ["all", "cubes"], ["all", "the", "blocks"],
+             ["all", "blocks"], ["the", "cubes"], ["the", "blocks"], ["every", "cube"],
+             ["every", "block"], ["them", "all"], ["all", "of", "them"], ["everything"],
+             ["all", "three"], ["all", "three", "cubes"], ["the", "three", "cubes"],
+             ["the", "bricks"])
+
+
+def _all_said(sentence: list[str]) -> bool:
+    """Whether the sentence is about all the cubes ("stack the cubes", "all of them")."""
+    return any(sentence[i:i + len(p)] == p for p in ALL_CUBES for i in range(len(sentence)))
 
 
 # ---- sorting rules ---------------------------------------------------------------------------

@@ -100,6 +100,19 @@ def _excepted(phrase: list[str], world: World, objects_of: ObjectsOf) -> list[st
     return cubes
 
 
+def _np_ends(words: list[str], j: int, world: World, objects_of: ObjectsOf) -> list[int]:
+    """Where the noun phrase at ``j`` may end, longest first: with what says where the cube is
+    ("the red cube in the middle") when that names a cube, and without (when it names none,
+    "the blue cube on the left" with two there, everything the cube may be is meant)."""
+    np = np_end(words, j)
+    if np is None:
+        return []
+    whole = np_with_place_end(words, j)
+    if whole is not None and whole != np and _targets(words[j:whole], world, objects_of)[0]:
+        return [whole, np]
+    return [np]
+
+
 def _targets(phrase: list[str], world: World, objects_of: ObjectsOf
              ) -> tuple[list[str], list[str]]:
     """The cubes and bins a prohibition's noun phrase may mean: "don't touch any cube", "... a
@@ -252,19 +265,15 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
                 side = next((w for w in rest if w in SIDES), None)
                 if side is not None and any(w in HANDS for w in rest):
                     return Exclusion(phrase=phrase, hand=side), None, []
-            np = np_end(rest, verb_end)
-            if np is None:
+            # "don't touch the red cube in the middle": what says where it is is the cube's
+            # ("don't put the blue cubes on the left": where they would go)
+            ends = [np_end(rest, verb_end)] if rest[0] in _PLACING else \
+                _np_ends(rest, verb_end, world, objects_of)
+            if not ends or ends[0] is None:
                 return None
-            cubes, bins = _targets(rest[verb_end:np], world, objects_of)
-            whole = np_with_place_end(rest, verb_end)
-            if rest[0] not in _PLACING and whole != np:
-                # "don't touch the red cube in the middle": what says where it is is the
-                # cube's ("don't put the blue cubes on the left": where they would go), when
-                # it names a cube (else all the cube may be are left alone)
-                fewer, _ = _targets(rest[verb_end:whole], world, objects_of)
-                if fewer:
-                    cubes, bins, np = fewer, [], whole
+            np = ends[0]
             target = rest[verb_end:np]
+            cubes, bins = _targets(target, world, objects_of)
             after = rest[np:]
             if bins and not cubes:
                 return Exclusion(phrase=phrase, bins=bins), None, []
@@ -303,14 +312,14 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
         skip = 2 if words[0] in ("hands", "stay", "keep") else 1
         if words[skip:skip + 1] == ["from"]:
             skip += 1
-        np = np_end(words, skip)
-        if np is None:
+        ends = _np_ends(words, skip, world, objects_of)
+        if not ends:
             return None
+        np = ends[0]
         cubes, bins = split_kinds(objects_of(words[skip:np]), world)
         return Exclusion(phrase=phrase, cubes=cubes, bins=bins), words[skip:np], words[np:]
     if words[:1] == ["leave"]:
-        np = np_end(words, 1)
-        if np is not None:
+        for np in _np_ends(words, 1, world, objects_of):
             tail = words[np:]
             for still in (["alone"], ["where", "it", "is"], ["where", "they", "are"],
                           ["as", "it", "is"], ["as", "they", "are"], ["in", "place"],
@@ -323,8 +332,9 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
                         tail[len(still):]
         return None
     # "X stays put", "X should stay where it is", "X should not go in the right bin"
-    np = np_end(words, 0)
-    if np is not None and np < len(words):
+    for np in _np_ends(words, 0, world, objects_of):
+        if np >= len(words):
+            continue
         subject, tail = words[:np], words[np:]
         modal = 1 if tail[0] in ("should", "must", "will", "shall", "can") else 0
         verb = tail[modal:]

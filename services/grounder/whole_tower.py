@@ -13,7 +13,7 @@ a cube under another that is not in the base stack, it asks for the order instea
 
 from __future__ import annotations
 
-from services.grounder.arrangements import stacks_of
+from services.grounder.arrangements import ALL_CUBES, stacks_of
 from services.grounder.lexicon import COLOR_WORDS
 from services.grounder.reading import Reading, name_of, sentences
 from services.grounder.symbols import World
@@ -21,10 +21,6 @@ from services.grounder.symbols import World
 _PILE_VERBS = ("stack", "pile")
 _MAKE_VERBS = ("make", "build", "form", "create")
 _TOWER_NOUNS = ("tower", "stack", "pile")
-_ALL_CUBES = (["all", "the", "cubes"], ["all", "cubes"], ["all", "the", "blocks"],
-              ["all", "blocks"], ["the", "cubes"], ["the", "blocks"], ["every", "cube"],
-              ["every", "block"], ["them", "all"], ["all", "of", "them"], ["everything"],
-              ["all", "three"], ["all", "three", "cubes"], ["the", "three", "cubes"])
 _EACH_OTHER = (["on", "top", "of", "each", "other"], ["on", "top", "of", "one", "another"],
                ["on", "each", "other"], ["on", "one", "another"])
 
@@ -78,7 +74,7 @@ def _asks_for_whole_tower(sentence: list[str], base_said: bool) -> bool:
         "put", "place", "set")), None)
     if verb is None:
         return False
-    all_cubes = any(has(seq, verb) for seq in _ALL_CUBES)
+    all_cubes = any(has(seq, verb) for seq in ALL_CUBES)
     if sentence[verb] in _PILE_VERBS:
         return all_cubes or sentence[verb + 1:verb + 3] in (["them", "up"], ["up", "the"]) \
             or sentence[verb + 1:verb + 2] == ["them"] and "on" not in sentence[verb:]

@@ -116,6 +116,10 @@ CASES = [
                     "cube on the green cube.", [pick(G), stack(B), pick(R, "*b"), stack(G, "*b")]),
     ("stacking-02", "Put the blue cube on the red cube and when that is done put the green cube "
                     "on the blue cube.", [pick(B), stack(R), pick(G, "*b"), stack(B, "*b")]),
+    ("stacking-02", "Stack the cubes with the blue one at the base and the red one at the very "
+                    "top.", [pick(G), stack(B), pick(R, "*b"), stack(G, "*b")]),
+    ("stacking-02", "Stack all the cubes, the green one on the bottom and blue on top.",
+     [pick(R), stack(G), pick(B, "*b"), stack(R, "*b")]),
     # 4. sorting rules: every cube of the colour
     ("sorting-02", "Blue belongs on the left and red belongs on the right.",
      [pick(B), drop(LEFT), pick(R, "*b"), drop(RIGHT, "*b")]),
@@ -237,6 +241,17 @@ def test_where_a_cube_not_to_touch_is_says_which_one(model, scenes):
     steps, _ = got("Don't touch the red cube in the middle and put the other red cubes in the "
                    "left bin.", world, model)
     assert scopes_match(steps, [pick(R), drop(LEFT), pick(R2, "*b"), drop(LEFT, "*b")]), steps
+    for text in ("Leave the red cube in the middle where it is, and move the other red ones "
+                 "into the left bin.",
+                 "The red cube in the middle stays put and the other red cubes go in the left "
+                 "bin."):
+        steps, _ = got(text, world, model)
+        assert scopes_match(steps, [pick(R), drop(LEFT), pick(R2, "*b"), drop(LEFT, "*b")]), \
+            (text, steps)
+    steps, _ = got("Avoid the red cube closest to you and put the other red cubes in the right "
+                   "bin.", world, model)
+    assert scopes_match(steps, [pick(R2), drop(RIGHT), pick("cube_red_3", "*b"),
+                                drop(RIGHT, "*b")]), steps
     # a place the grounder cannot read as one cube leaves all it may be alone, and asks
     steps, result = got("Don't lift the blue cube on the left and put the blue cubes in the "
                         "left bin.", world, model)
@@ -254,6 +269,17 @@ def test_a_cube_not_to_touch_that_is_not_here_is_asked_about(model, scenes):
         steps, result = got(text, scenes("dup-sort-02"), model)
         assert steps == [] and not result.exclusions[0].cubes, text
         assert result.problems[0].startswith("I don't see the "), result.problems
+
+
+def test_all_the_cubes_stacked_with_one_colour_or_two_left_unsaid_is_asked(model, scenes):
+    # "all the cubes" with the blue one on top: where red and green go is not said
+    steps, result = got("Stack the cubes with blue on top.", scenes("stacking-02"), model)
+    assert steps == [] and result.problems == [
+        "you said to stack all the cubes, but not where the red and green go: tell me the "
+        "order"]
+    # the one at the bottom said: the robot proposes the rest and asks (whole_tower)
+    steps, result = got("Stack all the blocks, red at the bottom.", scenes("stacking-02"), model)
+    assert steps == [] and result.proposal.startswith("put the green cube on the red cube")
 
 
 def test_the_robot_asks_before_acting_on_a_word_it_does_not_know(model, scenes):
