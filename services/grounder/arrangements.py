@@ -7,7 +7,8 @@ from __future__ import annotations
 from common import tasks
 from services.grounder.lexicon import COLOR_WORDS, CUBE_NOUNS
 from services.grounder.reading import (PREPOSITIONS, SENTENCE_ENDS, SIDES, STACK_NOUNS, ObjectsOf,
-                                       Reading, clauses, name_of, np_end, sentences)
+                                       Reading, clauses, name_of, np_end, np_with_place_end,
+                                       sentences)
 from services.grounder.symbols import World
 
 
@@ -100,23 +101,24 @@ def stack_things(words: list[str], world: World, objects_of: ObjectsOf, reading:
             continue
         out.append(w)
         i += 1
-    # "add X to Y": put X on Y; "X should end up on Y": put X on Y
+    # "add X to Y": put X on Y ("X should end up on Y": _modal_go)
     result: list[str] = []
     for sentence in sentences(out):
         if sentence and sentence[0] == "add" and "on" in sentence:
             sentence = ["put"] + sentence[1:]
-        for modal in ("should", "must", "will", "can"):
-            if modal in sentence:
-                m = sentence.index(modal)
-                rest = sentence[m + 1:]
-                for verb in (["end", "up"], ["go"], ["be"], ["sit"], ["end"], ["wind", "up"]):
-                    if rest[:len(verb)] == verb and rest[len(verb):len(verb) + 1] and \
-                            rest[len(verb)] in PREPOSITIONS and m > 0:
-                        sentence = ["put"] + sentence[:m] + rest[len(verb):]
-                        break
         result += sentence
     return [w for k, w in enumerate(result) if not (w == "over" and k + 1 < len(result)
                                                     and result[k + 1] in ("onto", "on", "to"))]
+
+
+# "X should end up on Y", "X needs to go in Y", "X should be placed in Y", "X gets dropped
+# into Y": put X on Y
+_MODALS = (["should"], ["must"], ["will"], ["can"], ["could"], ["need", "to"], ["needs", "to"],
+           ["have", "to"], ["has", "to"], ["are", "to"], ["is", "to"], ["ought", "to"],
+           ["get"], ["gets"])
+_PLACED = ("placed", "put", "dropped", "moved", "set", "stacked", "taken", "carried", "laid")
+_BECOMING = (["end", "up"], ["go"], ["be"], ["sit"], ["end"], ["wind", "up"],
+             *(["be", p] for p in _PLACED), *([p] for p in _PLACED))
 
 
 # ---- partitives ------------------------------------------------------------------------------
@@ -337,7 +339,8 @@ def after_done(words: list[str]) -> list[str]:
 
 
 def _modal_go(words: list[str]) -> list[str]:
-    """"the blue cube can go in the right bin" (should, must, will): put it there."""
+    """"the blue cube can go in the right bin", "X should end up on Y", "X needs to be placed
+    in Y", "X gets dropped into Y": put it there."""
     out: list[str] = []
     for sentence in sentences(words):
         for a, b in reversed(clauses(sentence)):
@@ -345,12 +348,18 @@ def _modal_go(words: list[str]) -> list[str]:
             lead = 1 if clause and clause[0] in (",", ";", ":", "and", "but", "then") else 0
             while lead < len(clause) and clause[lead] == "then":
                 lead += 1
-            np = np_end(clause, lead)
-            if np is not None and clause[np:np + 1] in (["can"], ["should"], ["must"],
-                                                        ["will"], ["could"]) \
-                    and clause[np + 1:np + 2] == ["go"] and clause[np + 2:np + 3] and \
-                    clause[np + 2] in PREPOSITIONS:
-                clause = clause[:lead] + ["put"] + clause[lead:np] + clause[np + 2:]
+            # (the subject with where it is: "the red cube closest to you must be moved ...")
+            ends = [e for e in (np_with_place_end(clause, lead), np_end(clause, lead))
+                    if e is not None]
+            np, modal = next(((e, m) for e in ends for m in _MODALS
+                              if clause[e:e + len(m)] == m), (None, None))
+            if modal is None:
+                continue
+            rest = clause[np + len(modal):]
+            verb = next((v for v in _BECOMING if rest[:len(v)] == v
+                         and rest[len(v):len(v) + 1] and rest[len(v)] in PREPOSITIONS), None)
+            if verb is not None:
+                clause = clause[:lead] + ["put"] + clause[lead:np] + rest[len(verb):]
                 sentence = sentence[:a] + clause + sentence[b:]
         out += sentence
     return out

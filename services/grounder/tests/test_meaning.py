@@ -121,6 +121,12 @@ CASES = [
     ("stacking-02", "Stack all the cubes, the green one on the bottom and blue on top.",
      [pick(R), stack(G), pick(B, "*b"), stack(R, "*b")]),
     # 4. sorting rules: every cube of the colour
+    ("dup-sort-02", "The blue cubes get dropped into the right bin.",
+     [pick(B), drop(RIGHT), pick(B2, "*b"), drop(RIGHT, "*b")]),
+    ("dup-sort-02", "The blue cubes should be placed in the left bin.",
+     [pick(B), drop(LEFT), pick(B2, "*b"), drop(LEFT, "*b")]),
+    ("dup-sort-02", "The red cube closest to you needs to go in the left bin.",
+     [pick(R), drop(LEFT)]),
     ("sorting-02", "Blue belongs on the left and red belongs on the right.",
      [pick(B), drop(LEFT), pick(R, "*b"), drop(RIGHT, "*b")]),
     ("sorting-04", "Red belongs in the right bin and blue belongs in the left bin.",
