@@ -244,6 +244,8 @@ def sorting_rules(words: list[str], world: World, reading: Reading) -> list[str]
     said = [c for rules in rules_of if rules for c, _ in rules if c is not None]
     out = []
     for sentence, rules in zip(parts, rules_of):
+        if rules is None and not said and _by_colour(sentence):
+            return _proposed_by_colour(words, world, reading)
         if rules is None:
             out += sentence
             continue
@@ -253,6 +255,38 @@ def sorting_rules(words: list[str], world: World, reading: Reading) -> list[str]
                 if c in present:
                     out += ["put", "all", "the", c, "cubes", "in", "the", side, "bin", "."]
     return out
+
+
+def _by_colour(sentence: list[str]) -> bool:
+    """"sort the cubes by colour", "put each cube in the bin of its colour": no colour said."""
+    return any(w in ("color", "colors") for w in sentence) and \
+        not any(w in COLOR_WORDS for w in sentence) and (
+            "sort" in sentence or any(sentence[k:k + 2] in (["its", "color"], ["by", "color"],
+                                                             ["their", "color"])
+                                      for k in range(len(sentence))))
+
+
+def _proposed_by_colour(words: list[str], world: World, reading: Reading) -> list[str]:
+    """The bins have no colour: with two colours and two bins, each colour to the bin on its
+    side of the table (the one its cubes are nearer, on average), asked first; else asked."""
+    colors = list(dict.fromkeys(world.color_of(c) for c in world.cubes))
+    sides = {world.objects[b].side: b for b in world.bins}
+    reading.whole = True   # (what the grounding would make of the rest is moot)
+    if len(colors) != 2 or set(sides) != {"left", "right"}:
+        reading.problems.append("The bins have no colour of their own: tell me which colour "
+                                "goes in which bin (say, 'red cubes in the left bin')")
+        return words
+
+    def leftness(color: str) -> float:
+        ys = [world.position(c)[1] for c in world.cubes
+              if world.color_of(c) == color and world.position(c) is not None]
+        return sum(ys) / len(ys) if ys else 0.0
+    left, right = sorted(colors, key=leftness, reverse=True)   # (+y is the robot's left)
+    reading.proposal = (f"put all the {left} cubes in the left bin, then put all the {right} "
+                        f"cubes in the right bin")
+    reading.problems.append(f"The bins have no colour of their own. Should I "
+                            f"{reading.proposal}?")
+    return words
 
 
 def _rules_of(sentence: list[str]) -> list[tuple[str | None, str]] | None:

@@ -288,6 +288,26 @@ def test_all_the_cubes_stacked_with_one_colour_or_two_left_unsaid_is_asked(model
     assert steps == [] and result.proposal.startswith("put the green cube on the red cube")
 
 
+def test_sorting_by_colour_without_saying_which_bin_proposes_one_and_asks(model, scenes):
+    # the bins have no colour: before, "sort them by colour" was "Should I pick up the red cube
+    # in the middle?" and "... the bin of its color" every cube into the right bin
+    world = scenes("dup-sort-02")   # red cubes on the robot's left, blue on its right
+    for text in ("Sort them by colour.", "Put each cube in the bin of its color."):
+        reply = ground(text, world, model)
+        assert not reply.scopes, text
+        assert reply.proposal == ("put all the red cubes in the left bin, then put all the blue "
+                                  "cubes in the right bin"), text
+        assert reply.problems == [f"The bins have no colour of their own. Should I "
+                                  f"{reply.proposal}?"]
+    # a yes grounds the proposal: every cube to the bin on its side
+    steps, _ = got(reply.proposal, world, model)
+    assert sorted(s[2] for s in steps if s[0] == "drop") == [LEFT] * 3 + [RIGHT] * 2
+    # one colour: which bin is asked, nothing proposed
+    reply = ground("Sort the cubes by colour.", scenes("sorting-01"), model)
+    assert reply.proposal == "" and not reply.scopes
+    assert reply.problems[0].startswith("The bins have no colour of their own: tell me which")
+
+
 def test_the_robot_asks_before_acting_on_a_word_it_does_not_know(model, scenes):
     # item 6: never go by the rest when the unknown word could change what is done
     reply = ground("Zorp the red cube into the left bin.", scenes("sorting-02"), model)
