@@ -152,10 +152,13 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
                 body = body[1:]   # "..., but not the right one", "only put ..."
             found = _prohibition(body, world, objects_of)
             if found is None:
-                found = _not_that(body, kept, world, objects_of)
-                if found is not None and found[0].cubes and _pool_said(kept):
-                    # "put the cubes in the left bin, but not the blue one": out of the pool
+                found = _not_that(body, kept, world, objects_of, reading.problems)
+                if found is not None and found[0].cubes and (_pool_said(kept) or found[1]):
+                    # "put the cubes in the left bin, but not the blue one", "the blue cubes
+                    # ..., but not the one closest to you": out of the pool
                     reading.hidden += found[0].cubes
+                if found is not None:
+                    found = (found[0], None, found[2])
             if found is None:
                 if pending_pronoun is not None and any(w not in CLAUSE_BREAKS for w in body):
                     body = _it_is(body, pending_pronoun)
@@ -383,31 +386,57 @@ def _after_staying(tail: list[str]) -> list[str]:
     return []
 
 
-def _not_that(body: list[str], before: list[str], world: World, objects_of: ObjectsOf
-              ) -> tuple[Exclusion, None, list[str]] | None:
+def _not_that(body: list[str], before: list[str], world: World, objects_of: ObjectsOf,
+              problems: list[str]) -> tuple[Exclusion, list[str] | None, list[str]] | None:
     """"..., not the left one" after "in the right bin": the left bin is excluded; the noun
-    "one" is the noun of the last noun phrase before it."""
+    "one" is the noun of the last noun phrase before it, or of the cubes moved when it says no
+    side of a bin ("the blue cubes ..., but not the one closest to you"); with the cubes moved
+    when they are several (the pool the excluded one is taken out of)."""
     if body[:1] != ["not"] or not before:
         return None
     target = [w for w in body[1:] if w != "."]
+    said = " ".join(w for w in body if w != ".")
     side = next((w for w in target if w in SIDES), None)
     if [w for w in before if w != ","][-1:] and [w for w in before if w != ","][-1] in HANDS \
             and side is not None and target[-1] in ("one", "hand", "arm", side) \
             and len(target) <= 3:
         # "using your right hand, not the left one": the hand, not a bin on that side
-        return Exclusion(phrase=" ".join(body), hand=side), None, []
+        return Exclusion(phrase=said, hand=side), None, []
     if np_with_place_end(body, 1) != len(body) - (body[-1:] == ["."]):
         return None
     spans = noun_phrases(before)
-    if target[-1] in ("one", "ones") and any(w in COLOR_WORDS for w in target):
-        target = target[:-1] + ["cube" if target[-1] == "one" else "cubes"]  # a colour: a cube
-    elif target[-1] in ("one", "ones") and spans:
-        noun = before[spans[-1][1] - 1]
-        target = target[:-1] + [noun if noun in NOUNS else "one"]
+    pool = None
+    # the head: "the left one", "the one closest to you"
+    k = next((i for i, w in enumerate(target) if w in ("one", "ones")), None)
+    cube = None if k is None else "cube" if target[k] == "one" else "cubes"
+    if k is not None and any(w in COLOR_WORDS for w in target[:k]):
+        target = target[:k] + [cube] + target[k + 1:]   # a colour: a cube
+    elif k is not None and spans:
+        last = before[spans[-1][0]:spans[-1][1]]
+        moved = [before[a:b] for a, b in spans if kind_of(before[a:b]) == "cube"]
+        several = bool(moved) and any(w in _MANY for w in moved[0])
+        bin_said = side is not None and kind_of(last) == "bin"
+        if bin_said and several and target[k] == "one":
+            # "put the red cubes in the right bin, not the one on the left": the left bin, or
+            # the red cube on the left? (a wrong guess would move the cube)
+            problems.append(f"I'm not sure what you mean by '{said}': the "
+                            f"{side} bin, or one of {' '.join(moved[0])}? Tell me again in "
+                            f"other words")
+            return None
+        if moved and (not bin_said or (several and target[k] == "ones")):
+            # "put the blue cubes in the left bin but not the one closest to you": one of the
+            # blue cubes, not a bin ("..., not the left one" after a bin is that bin)
+            colors = [w for w in moved[0] if w in COLOR_WORDS]
+            target = target[:k] + colors + [cube] + target[k + 1:]
+            if several:
+                pool = moved[0]
+        else:
+            noun = before[spans[-1][1] - 1]
+            target = target[:k] + [noun if noun in NOUNS else "one"] + target[k + 1:]
     cubes, bins = split_kinds(objects_of(target), world)
     if not cubes and not bins:
         return None
-    return Exclusion(phrase=" ".join(body), cubes=cubes, bins=bins), None, []
+    return Exclusion(phrase=said, cubes=cubes, bins=bins), pool, []
 
 
 _STILL = ("still", "free", "idle", "empty", "down", "behind", "away")

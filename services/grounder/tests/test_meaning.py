@@ -267,6 +267,25 @@ def test_where_a_cube_not_to_touch_is_says_which_one(model, scenes):
     assert {c for e in result.exclusions for c in e.cubes} == {"cube_blue_1", "cube_blue_2"}
 
 
+def test_not_the_one_after_cubes_moved_is_one_of_those_cubes(model, scenes):
+    world = scenes("dup-sort-02")   # blue_1 is the blue cube closest to you
+    # before, "the one closest to you" was the red cube closest to you, and both blue cubes
+    # were put in the bin
+    for text in ("Put both blue cubes in the left bin but not the one closest to you.",
+                 "Put the blue cubes in the left bin, not the one closest to you."):
+        steps, result = got(text, world, model)
+        assert [e.cubes for e in result.exclusions] == [[B]], text
+        assert scopes_match(steps, [pick(B2), drop(LEFT)]), (text, steps)
+    steps, _ = got("Put the red cubes in the right bin but not the ones on the left.", world,
+                   model)
+    assert scopes_match(steps, [pick("cube_red_3"), drop(RIGHT)]), steps
+    # after a bin on the other side, "the one on the left" may be that bin or a cube: asked
+    steps, result = got("Put the red cubes in the right bin but not the one on the left.",
+                        world, model)
+    assert steps == [] and result.problems[0].startswith("I'm not sure what you mean by 'not "
+                                                         "the one on the left': the left bin")
+
+
 def test_a_cube_not_to_touch_that_is_not_here_is_asked_about(model, scenes):
     # before, "the purple cube" was the red cube it fits best: the robot left the wrong one
     # alone, and with "... and put the red cubes in the left bin" said it could not do both
