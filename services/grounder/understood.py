@@ -78,6 +78,13 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
                            f"{relation}: tell me where it should go"]
         result.steps, result.clarifications = [], []
         return
+    if result.steps and any(w in ("stack", "pile") for w in tokenize(reading.text)) and \
+            not any(s.action in ("stack", "drop") for s in result.steps):
+        # "stack the red cubes" read as two pickups: holding them is not stacking them
+        result.problems = ["You said to stack, but I can't tell what goes on what: tell me "
+                           "which cube goes on which"]
+        result.steps, result.clarifications = [], []
+        return
     hands = [e for e in reading.exclusions if e.hand]
     if hands and result.steps:
         _other_hand(result, hands[0], world, refusals)

@@ -30,6 +30,9 @@ def whole_tower(words: list[str], world: World, reading: Reading) -> list[str]:
     proposal (``reading.proposal``) and the question that asks it (``reading.problems``)."""
     for sentence in sentences(words):
         colors = [w for w in sentence if w in COLOR_WORDS]
+        subset = _of_one_colour(sentence, colors)
+        if subset is not None and _asks_for_tower_of(sentence):
+            return _tower_of_colour(words, world, reading, subset)
         if len(set(colors)) > 1 or (colors and not _said_as_base(sentence, colors[0])):
             continue   # (an order said by colours: arrangements.towers reads it)
         if not _asks_for_whole_tower(sentence, bool(colors)) or len(world.cubes) < 2:
@@ -58,6 +61,60 @@ def whole_tower(words: list[str], world: World, reading: Reading) -> list[str]:
 
 
 UNSURE = "I'm not sure in which order to stack the cubes: tell me which goes on which, bottom first"
+
+_PLURALS = ("cubes", "blocks", "bricks", "ones", "pieces")
+
+
+def _of_one_colour(sentence: list[str], colors: list[str]) -> str | None:
+    """The colour of "the two red cubes", "both green blocks", "the red ones": a tower of the
+    cubes of one colour; None when the sentence names no such set."""
+    if len(set(colors)) != 1:
+        return None
+    at = sentence.index(colors[0])
+    return colors[0] if sentence[at + 1:at + 2] and sentence[at + 1] in _PLURALS else None
+
+
+def _asks_for_tower_of(sentence: list[str]) -> bool:
+    """"stack the red cubes", "pile up the green blocks", "build a tower of the two red cubes",
+    "put the red cubes on top of each other": a tower, no cube said to go on another."""
+    def has(seq: list[str]) -> bool:
+        return any(sentence[i:i + len(seq)] == seq for i in range(len(sentence)))
+    each_other = any(has(seq) for seq in _EACH_OTHER)
+    verb = next((i for i, w in enumerate(sentence) if w in _PILE_VERBS + _MAKE_VERBS + (
+        "put", "place", "set")), None)
+    if verb is None:
+        return False
+    if sentence[verb] in _PILE_VERBS:
+        return each_other or not any(w in ("on", "onto", "atop", "in", "into")
+                                     for w in sentence[verb:])
+    if sentence[verb] in _MAKE_VERBS:
+        return any(w in _TOWER_NOUNS for w in sentence[verb:])
+    return each_other
+
+
+def _tower_of_colour(words: list[str], world: World, reading: Reading, color: str
+                     ) -> list[str]:
+    """A tower of the cubes of one colour, proposed and asked as for all the cubes: on the one
+    of them that already stands on a stack, else on the one nearest the middle of the table,
+    the others on it from left to right; asked for the order when one of them is covered."""
+    cubes = [c for c in world.cubes if world.color_of(c) == color]
+    if len(cubes) < 2:
+        return _said(reading, words, f"I see {len(cubes) or 'no'} {color} cube"
+                                     f"{'' if len(cubes) == 1 else 's'}: a tower needs two")
+    standing = [c for c in cubes if world.rests_on(c) is not None]
+    if any(world.has_on_top(c) for c in cubes) or len(standing) > 1:
+        return _said(reading, words, UNSURE)
+    base = standing[0] if standing else min(
+        cubes, key=lambda c: abs((world.position(c) or (0, 0))[1]))
+    rest = sorted((c for c in cubes if c != base), key=lambda c: -(world.position(c) or (0, 0))[1])
+    order = [base, *rest]
+    pairs = list(zip(order[1:], order))
+    reading.proposal = ", then ".join(
+        f"put {' '.join(name_of(world, above))} on {' '.join(name_of(world, below))}"
+        for above, below in pairs)
+    reading.proposed = pairs
+    return _said(reading, words, f"I'm not sure in which order to stack them. Should I "
+                                 f"{reading.proposal}?")
 
 
 def _said(reading: Reading, words: list[str], problem: str) -> list[str]:

@@ -73,3 +73,40 @@ def test_an_order_said_by_colours_is_not_asked_about(scenes, model):
                      model)
     assert not result.proposal and [(s.action, s.object) for s in result.steps] == [
         ("pickup", R), ("stack", B), ("pickup", G), ("stack", R)]
+
+
+@pytest.mark.parametrize("text", [
+    "stack the red cubes", "Build a tower of the two red cubes.",
+    "Put the two red cubes on top of each other.", "pile up the red ones",
+])
+def test_a_tower_of_the_cubes_of_one_colour_is_proposed_and_asked(text, scenes, model):
+    # tower-stack-01: red_1 tops the stack green_1, blue_1; red_2 is on the table. Before,
+    # "stack the red cubes" was two pickups done without a question (one cube in each hand),
+    # and "build a tower of the two red cubes" asked "Should I pick up the red cube on the right?"
+    world = scenes("tower-stack-01")
+    result = analyze(text, world, model)
+    assert result.steps == [] and result.problems == [
+        f"I'm not sure in which order to stack them. Should I {result.proposal}?"], text
+    # on the red cube that already stands on the stack
+    assert _stacks(result.proposal, world, model) == [("cube_red_2", "cube_red_1")]
+    # the green cubes: one is under the stack, so the order is asked for
+    result = analyze(text.replace("red", "green"), world, model)
+    assert result.steps == [] and not result.proposal and result.problems[0].startswith(
+        "I'm not sure in which order to stack the cubes")
+
+
+def test_stack_that_grounds_to_no_cube_put_on_another_is_asked_about(scenes, model):
+    # a reading of "stack" as pickups only would hold the cubes, not stack them: whatever
+    # reads it so, the robot asks (here the steps of "pick up ..." under the words "stack ...")
+    from services.grounder import understood
+    from services.grounder.feasibility import impossible_steps
+    from services.grounder.reading import Reading
+    from services.grounder.symbols import World
+    world = scenes("stacking-02")
+    result = analyze("Pick up the blue cube and the red cube.", world, model)
+    assert [s.action for s in result.steps] == ["pickup", "pickup"]
+    understood.apply(result, Reading(text="Stack the blue cube and the red cube."),
+                     World(world), impossible_steps)
+    assert result.steps == [] and result.problems == [
+        "You said to stack, but I can't tell what goes on what: tell me which cube goes on "
+        "which"]
