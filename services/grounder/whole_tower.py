@@ -51,12 +51,7 @@ def whole_tower(words: list[str], world: World, reading: Reading) -> list[str]:
                  if world.rests_on(above) != below]
         if not pairs:
             return _said(reading, words, "The cubes are all in one stack already.")
-        reading.proposal = ", then ".join(
-            f"put {' '.join(name_of(world, above))} on {' '.join(name_of(world, below))}"
-            for above, below in pairs)
-        reading.proposed = pairs
-        return _said(reading, words, f"I'm not sure in which order to stack them. Should I "
-                                     f"{reading.proposal}?")
+        return _proposed(words, world, reading, pairs)
     return words
 
 
@@ -108,7 +103,12 @@ def _tower_of_colour(words: list[str], world: World, reading: Reading, color: st
         cubes, key=lambda c: abs((world.position(c) or (0, 0))[1]))
     rest = sorted((c for c in cubes if c != base), key=lambda c: -(world.position(c) or (0, 0))[1])
     order = [base, *rest]
-    pairs = list(zip(order[1:], order))
+    return _proposed(words, world, reading, list(zip(order[1:], order)))
+
+
+def _proposed(words: list[str], world: World, reading: Reading,
+              pairs: list[tuple[str, str]]) -> list[str]:
+    """The stacks ``(above, below)`` proposed, and the question that asks them."""
     reading.proposal = ", then ".join(
         f"put {' '.join(name_of(world, above))} on {' '.join(name_of(world, below))}"
         for above, below in pairs)
