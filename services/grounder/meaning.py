@@ -53,6 +53,7 @@ from services.grounder.sightings import sightings
 from services.grounder.reading import CLAUSE_BREAKS, FILLERS, KEEP, ObjectsOf, Reading
 from services.grounder.symbols import World
 from services.grounder.tagger import tokenize
+from services.grounder.remainders import remainders
 from services.grounder.whole_tower import whole_tower
 
 
@@ -78,6 +79,7 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
         words = on_top(words)
     if task.releases_onto("bin"):
         words = sorting_rules(words, world, reading)
+    words = remainders(words, world, objects_of, reading)
     words = after_done(words)
     words = counts(words, world, reading)
     # what no rule changed is grounded as it was typed (a "." added changes nothing said)

@@ -286,6 +286,31 @@ def test_not_the_one_after_cubes_moved_is_one_of_those_cubes(model, scenes):
                                                          "the one on the left': the left bin")
 
 
+def test_the_rest_is_every_cube_not_named_otherwise(model, scenes):
+    # before, "the rest" was read as "it": the cube just put in the right bin was to be moved
+    # again, and nothing was asked
+    world = scenes("dup-sort-02")   # red_1 is the red cube closest to you
+    reds = ["cube_red_2", "cube_red_3"]
+    for text, right, left in (
+            ("Put the red cube closest to you in the right bin and the rest in the left bin.",
+             [R], reds + [B, B2]),
+            ("Put the blue cubes in the right bin and the others in the left bin.",
+             [B, B2], [R] + reds),
+            ("Put the blue cubes in the right bin. Put the rest in the left bin.",
+             [B, B2], [R] + reds),
+            ("Leave the red cube in the middle alone and put the others in the left bin.",
+             [], [R, "cube_red_2", B, B2])):
+        result = analyze(text, world, model)
+        steps = [(s.action, s.object, s.carried) for s in result.steps]
+        into = {b: sorted(c for a, o, c in steps if a == "drop" and o == b)
+                for b in (LEFT, RIGHT)}
+        assert into == {RIGHT: sorted(right), LEFT: sorted(left)}, (text, result.problems)
+    # which are left is not known until "the red cube" is: asked
+    steps, result = got("Put the red cube in the right bin and the rest in the left bin.",
+                        world, model)
+    assert steps == [] and result.problems[0].startswith("I'm not sure which cubes 'the rest'")
+
+
 def test_a_cube_not_to_touch_that_is_not_here_is_asked_about(model, scenes):
     # before, "the purple cube" was the red cube it fits best: the robot left the wrong one
     # alone, and with "... and put the red cubes in the left bin" said it could not do both
