@@ -444,10 +444,13 @@ def _thresholds(records, settings, grounding, corrected) -> tuple[DecoderSetting
         for lm in LM_GRID:
             for answer in ANSWER_GRID if settings.bestpath else (0.0,):
                 for margin in MARGIN_GRID:
-                    candidate = dataclasses.replace(settings, min_posterior=posterior,
-                                                    min_lm_per_word=lm,
-                                                    min_answer_posterior=answer,
-                                                    nbest_margin=margin)
+                    # (Whisper, held to the robot's words, keeps the lower bar: see
+                    # whisper_min_lm_per_word)
+                    candidate = dataclasses.replace(
+                        settings, min_posterior=posterior, min_lm_per_word=lm,
+                        min_answer_posterior=answer, nbest_margin=margin,
+                        whisper_min_lm_per_word=min(settings.whisper_min_lm_per_word,
+                                                    round(lm - 0.1, 2)))
                     measured = score(records, candidate, grounding, corrected)
                     value = objective(measured)
                     if best is None or value > best[0] + 1e-9:

@@ -368,7 +368,7 @@ def test_whisper_s_instruction_has_a_lower_bar_in_the_trigram_model_than_pockets
     """Held to the robot's words Whisper writes no word salad (what is not for the robot is
     told by its free transcript): a rare way of saying an instruction is not thrown away."""
     from dataclasses import replace
-    said = "take the lowest piece"
+    said = "lift the lowest piece"   # (a rare way to say it: between the two bars)
     noisy = pink_under(say(said), 5)
     FakeWhisper(monkeypatch, [said])
     recognizer = Recognizer(vosk_model="", recognizer="pocketsphinx")
@@ -377,7 +377,7 @@ def test_whisper_s_instruction_has_a_lower_bar_in_the_trigram_model_than_pockets
     assert settings.whisper_min_lm_per_word <= lm < settings.min_lm_per_word
     assert recognizer.recognize(noisy).text == said
     strict = Recognizer(vosk_model="", recognizer="pocketsphinx",
-                        settings=replace(settings, whisper_min_lm_per_word=-1.2))
+                        settings=replace(settings, whisper_min_lm_per_word=-1.4))
     assert strict.recognize(noisy).text == ""
 
 
