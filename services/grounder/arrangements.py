@@ -244,6 +244,12 @@ def sorting_rules(words: list[str], world: World, reading: Reading) -> list[str]
     said = [c for rules in rules_of if rules for c, _ in rules if c is not None]
     out = []
     for sentence, rules in zip(parts, rules_of):
+        if rules is None and _into_both_bins(sentence):
+            # "put the cubes in the bins": which goes in which is not said
+            reading.problems.append("Which bin should each cube go in? Say, for example, "
+                                    "'the red cubes in the left bin'")
+            reading.whole = True
+            return words
         if rules is None and not said and _by_colour(sentence):
             return _proposed_by_colour(words, world, reading)
         if rules is None:
@@ -255,6 +261,15 @@ def sorting_rules(words: list[str], world: World, reading: Reading) -> list[str]
                 if c in present:
                     out += ["put", "all", "the", c, "cubes", "in", "the", side, "bin", "."]
     return out
+
+
+def _into_both_bins(sentence: list[str]) -> bool:
+    """"... in the bins", "into both bins", "in the two containers": no one bin said."""
+    return any(sentence[k] in ("in", "into") and sentence[k + 1:k + 2] and
+               sentence[k + 1] in ("the", "both", "two") and
+               next((w for w in sentence[k + 1:k + 4] if w not in ("the", "both", "two")), "")
+               in ("bins", "baskets", "containers", "buckets", "trays", "crates")
+               for k in range(len(sentence)))
 
 
 def _by_colour(sentence: list[str]) -> bool:

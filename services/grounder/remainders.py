@@ -42,7 +42,8 @@ def remainders(words: list[str], world: World, objects_of: ObjectsOf,
             return words
         named |= set(cubes)
     left_out = named | {c for e in reading.exclusions for c in e.cubes} | set(reading.hidden)
-    rest = [c for c in world.cubes if c not in left_out]
+    # (a cube already in a bin stays there: not one of the rest)
+    rest = [c for c in world.cubes if c not in left_out and world.objects[c].in_ is None]
     if not rest:
         reading.problems.append(f"There are no cubes left for "
                                 f"'{' '.join(words[at:at + length])}'")

@@ -305,10 +305,26 @@ def test_the_rest_is_every_cube_not_named_otherwise(model, scenes):
         into = {b: sorted(c for a, o, c in steps if a == "drop" and o == b)
                 for b in (LEFT, RIGHT)}
         assert into == {RIGHT: sorted(right), LEFT: sorted(left)}, (text, result.problems)
+    # a cube already in a bin stays there: it is not one of the rest
+    import msgspec
+    binned = msgspec.structs.replace(world, objects=[
+        msgspec.structs.replace(o, in_=RIGHT, position=None) if o.id in (B, B2) else o
+        for o in world.objects])
+    result = analyze("Drop the rest in the left bin.", binned, model)
+    assert sorted(s.object for s in result.steps if s.action == "pickup") == [R] + reds
     # which are left is not known until "the red cube" is: asked
     steps, result = got("Put the red cube in the right bin and the rest in the left bin.",
                         world, model)
     assert steps == [] and result.problems[0].startswith("I'm not sure which cubes 'the rest'")
+
+
+def test_cubes_put_in_the_bins_without_saying_which_is_asked(model, scenes):
+    # before, "put the cubes in the bins" put every cube in the right bin without a question
+    for text in ("Put the cubes in the bins.", "Put all the cubes into both bins."):
+        steps, result = got(text, scenes("dup-sort-02"), model)
+        assert steps == [] and result.problems == [
+            "Which bin should each cube go in? Say, for example, 'the red cubes in the left "
+            "bin'"], text
 
 
 def test_a_cube_not_to_touch_that_is_not_here_is_asked_about(model, scenes):
