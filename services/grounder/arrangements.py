@@ -228,11 +228,12 @@ def _all_said(sentence: list[str]) -> bool:
 
 # ---- sorting rules ---------------------------------------------------------------------------
 
-_REMAINDER = (["whatever", "is", "left", "over"], ["whatever", "is", "left"],
-              ["whatever", "remains"], ["the", "rest"], ["everything", "else"],
-              ["all", "cubes", "else"], ["anything", "else"], ["the", "others"],
-              ["the", "other", "ones"], ["the", "remaining", "ones"], ["the", "remaining",
-                                                                       "cubes"])
+# "the rest": the phrases, longest first (remainders.py reads them outside a sorting rule)
+REMAINDER = (["whatever", "is", "left", "over"], ["whatever", "is", "left"],
+             ["whatever", "remains"], ["all", "the", "rest"], ["all", "the", "others"],
+             ["the", "rest"], ["everything", "else"], ["all", "cubes", "else"],
+             ["anything", "else"], ["the", "others"], ["the", "other", "ones"],
+             ["the", "remaining", "ones"], ["the", "remaining", "cubes"])
 
 
 def sorting_rules(words: list[str], world: World, reading: Reading) -> list[str]:
@@ -343,7 +344,7 @@ def _rule(part: list[str]) -> tuple[str | None, str] | None:
     side = next((w for w in part if w in SIDES), None)
     if side is None:
         return None
-    for rest in _REMAINDER:
+    for rest in REMAINDER:
         if any(part[k:k + len(rest)] == rest for k in range(len(part))):
             after = part[part.index(rest[-1]) + 1:]   # "whatever is left over into the left bin"
             side = next((w for w in after if w in SIDES), side)

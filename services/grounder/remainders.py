@@ -10,16 +10,14 @@ rest" ("blue to the left, the rest to the right") is the sorting rules' (they co
 
 from __future__ import annotations
 
+from services.grounder.arrangements import REMAINDER
 from services.grounder.reading import (ObjectsOf, Reading, name_of, noun_phrases,
                                        np_with_place_end, split_kinds)
 from services.grounder.symbols import World
 
-REMAINDERS = (["all", "the", "rest"], ["all", "the", "others"], ["the", "rest"],
-              ["the", "others"], ["the", "other", "ones"], ["the", "remaining", "ones"],
-              ["the", "remaining", "cubes"], ["everything", "else"], ["all", "cubes", "else"])
 _PLURAL = {"cubes", "blocks", "bricks", "ones", "pieces", "all", "both", "every", "each", "two",
            "three", "four", "and"}
-_VERBS = {"put", "place", "drop", "move", "set", "stack", "throw", "toss", "place", "lay"}
+_VERBS = {"put", "place", "drop", "move", "set", "stack", "throw", "toss", "lay"}
 
 
 def remainders(words: list[str], world: World, objects_of: ObjectsOf,
@@ -67,7 +65,7 @@ _BREAKS = {",", ";", "and", "then", ".", "!", "?"}
 def _find(words: list[str]) -> tuple[int, int] | None:
     """Where the first "the rest" is, and its length."""
     for i in range(len(words)):
-        for phrase in REMAINDERS:
+        for phrase in REMAINDER:
             if words[i:i + len(phrase)] == phrase:
                 return i, len(phrase)
     return None

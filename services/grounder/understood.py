@@ -71,14 +71,15 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
             result.proposal = reading.proposal
         result.steps, result.clarifications = [], []
         return
-    relation = unsupported_place(tokenize(reading.text))
+    said = tokenize(reading.text)
+    relation = unsupported_place(said)
     if relation is not None:
         # (what else it found wrong follows from reading that place as a cube or a bin)
         result.problems = [f"I can only put a cube on another cube or into a bin, not "
                            f"{relation}: tell me where it should go"]
         result.steps, result.clarifications = [], []
         return
-    if result.steps and any(w in ("stack", "pile") for w in tokenize(reading.text)) and \
+    if result.steps and any(w in ("stack", "pile") for w in said) and \
             not any(s.action in ("stack", "drop") for s in result.steps):
         # "stack the red cubes" read as two pickups: holding them is not stacking them
         result.problems = ["You said to stack, but I can't tell what goes on what: tell me "
