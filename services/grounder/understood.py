@@ -66,6 +66,8 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
         return
     if reading.problems:
         result.problems = list(dict.fromkeys(reading.problems + result.problems))
+        if reading.nothing:   # (only what not to do was said: no instruction is no problem)
+            result.problems = list(reading.problems)
         if reading.whole:   # ("Should I ...?" of a whole tower: what else it found is moot)
             result.problems = list(reading.problems)
             result.proposal = reading.proposal

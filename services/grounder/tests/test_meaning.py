@@ -335,6 +335,9 @@ def test_a_cube_not_to_touch_that_is_not_here_is_asked_about(model, scenes):
         steps, result = got(text, scenes("dup-sort-02"), model)
         assert steps == [] and not result.exclusions[0].cubes, text
         assert result.problems[0].startswith("I don't see the "), result.problems
+    # and only that: "Don't touch the purple cube." said nothing else to do
+    assert analyze("Don't touch the purple cube.", scenes("dup-sort-02"), model).problems == [
+        "I don't see the purple cube here (you said 'do not touch the purple cube')"]
 
 
 def test_all_the_cubes_stacked_with_one_colour_or_two_left_unsaid_is_asked(model, scenes):
