@@ -88,6 +88,12 @@ class DecoderSettings:
     # ... and a "yes" by at least this much: noise swallows a negation ("of course not" heard
     # "of course", "it won't" "yes", "nah" "yeah") far more often than it makes one up.
     answer_margin_yes: float = 2.0
+    # ... and by this much through noise when Whisper's free transcript is not itself a "yes"
+    # phrase (what it wrote held to the robot's words stands in, or "of yes"): every "yes"
+    # heard for a "no" on the eval voices through babble at 10 dB (2026-12-25: "nah" as "of
+    # yes" and "yeah", "no way" as "i will") won by 2.1-2.9 so, and on the tuning voices a
+    # wrong "yes" has won by as much as 3.9 (SPEECH.md).
+    answer_margin_yes_unwritten: float = 4.0
     # Through noise Whisper's transcript of an answer must be the same answer as its scores,
     # or, when it is no answer at all, the answers' grammar's best must be the very phrase
     # its scores chose, scored within this much (natural log) of the likeliest text: espeak's
@@ -229,8 +235,8 @@ def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
 
 def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: str,
                   phrases: Iterable[str], settings: DecoderSettings,
-                  whisper_best: str | None = None, grammar_heard: str = ""
-                  ) -> tuple[str, str]:
+                  whisper_best: str | None = None, grammar_heard: str = "",
+                  whisper_free: str | None = None) -> tuple[str, str]:
     """The answer taken among ``texts`` scored by Whisper (``scores``, log probabilities), and
     why none was ("" when one was): only texts that are answer ``phrases`` count; the best
     "yes" phrase must beat the best "no" phrase by ``settings.answer_margin_yes``, or the
@@ -238,7 +244,9 @@ def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: s
     (``grammar_best``, "" when it is not asked) must not be the other answer; and what Whisper
     wrote (``whisper_best``, when given) must be the same answer, or else, when what it wrote
     is no answer at all, the grammar's best (``grammar_heard``) must be the very phrase
-    chosen, scored within ``settings.answer_grammar_fit`` of the best of ``texts``."""
+    chosen, scored within ``settings.answer_grammar_fit`` of the best of ``texts``. A "yes"
+    that Whisper's free transcript (``whisper_free``, when given) does not write as a "yes"
+    phrase must win by ``settings.answer_margin_yes_unwritten``."""
     known = {answers.normalize(p) for p in phrases}
     best: dict[str, tuple[float, str]] = {}
     for text, score in zip(texts, scores):
@@ -251,6 +259,9 @@ def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: s
     yes, no = best.get("yes", (-math.inf, "")), best.get("no", (-math.inf, ""))
     kind, (score, text) = ("yes", yes) if yes[0] > no[0] else ("no", no)
     margin = settings.answer_margin_yes if kind == "yes" else settings.answer_margin
+    if kind == "yes" and whisper_free is not None and not (
+            answers.normalize(whisper_free) in known and answers.classify(whisper_free) == "yes"):
+        margin = max(margin, settings.answer_margin_yes_unwritten)
     if abs(yes[0] - no[0]) < margin:
         return "", f"unsure between {yes[1]!r} ({yes[0]:.2f}) and {no[1]!r} ({no[0]:.2f})"
     if {kind, answers.classify(grammar_best)} == {"yes", "no"}:

@@ -441,7 +441,8 @@ class Recognizer:
                 speech_model.answer_phrases(), self.settings,
                 whisper_best=_answer_written(transcribed, self.settings.whisper_lm_weight)
                 if noisy else None,
-                grammar_heard=grammar.text if noisy else "")
+                grammar_heard=grammar.text if noisy else "",
+                whisper_free=(transcribed.free[0] if transcribed.free else "") if noisy else None)
         return Hearing(text=text, expect="answer", nbest=(text,) if text else (),
                        heard=text or grammar.text, rejected=not text,
                        reason=f"not sure of the answer: {why}" if why else "",

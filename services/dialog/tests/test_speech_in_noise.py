@@ -249,6 +249,30 @@ def test_the_answer_chosen_is_an_answer_phrase_clearly_yes_or_clearly_no():
         assert text == "" and "its transcript" in why
 
 
+def test_through_noise_a_yes_whisper_did_not_write_freely_must_win_by_more():
+    from services.dialog.hearing import choose_answer
+    settings = DecoderSettings(answer_margin=0.5, answer_margin_yes=2.0,
+                               answer_margin_yes_unwritten=4.0)
+    phrases = ["yes", "yeah", "no", "nah", "i will"]
+    texts = ["yeah", "no"]
+    # mbrola us1's "nah" through babble: freely "i lone it", held to the robot's words "yeah"
+    text, why = choose_answer(texts, [-6.0, -8.8], "", phrases, settings,
+                              whisper_best="yeah", whisper_free="i lone it")
+    assert text == "" and "unsure between 'yeah'" in why
+    # ... and "of yes" is not a "yes" written
+    assert choose_answer(texts, [-6.0, -8.8], "", phrases, settings, whisper_best="of yes",
+                         whisper_free="of yes")[0] == ""
+    # a "yes" written freely needs the usual margin; a wide margin is taken either way
+    assert choose_answer(texts, [-6.0, -8.8], "", phrases, settings, whisper_best="yeah",
+                         whisper_free="yeah") == ("yeah", "")
+    assert choose_answer(texts, [-4.0, -8.8], "", phrases, settings, whisper_best="yeah",
+                         whisper_free="i lone it") == ("yeah", "")
+    # a "no" is not held to it, nor is an answer in quiet (no free transcript given)
+    assert choose_answer(texts, [-8.8, -6.0], "", phrases, settings, whisper_best="no",
+                         whisper_free="no one") == ("no", "")
+    assert choose_answer(texts, [-6.0, -8.8], "", phrases, settings) == ("yeah", "")
+
+
 def test_the_grammar_stands_in_for_a_transcript_that_is_no_answer_when_the_phrase_fits():
     from services.dialog.hearing import choose_answer
     settings = DecoderSettings(answer_margin=0.5, answer_margin_yes=0.5, answer_grammar_fit=3.0)
