@@ -80,6 +80,11 @@ class DecoderSettings:
     # is told by ``whisper_free_gap``; at -1.2 "take the lowest block", heard right, was
     # rejected (-1.26 in the model of the other scenes). Chosen on the tuning voices.
     whisper_min_lm_per_word: float = -1.3
+    # Pocketsphinx's hypothesis of a noisy instruction goes before Whisper's when Whisper's
+    # mean log probability per token of it, plus this much of the trigram model's log10
+    # probability per word, is the higher (``Recognizer._likelier``). Chosen on the tuning
+    # voices (SPEECH.md).
+    rescore_lm_weight: float = 1.0
     # A yes/no answer is chosen among answer phrases by Whisper's log probability of each
     # (``whisper.scores``): a "no" when the best "no" phrase beats the best "yes" phrase by at
     # least this much (natural log) and the other checks of ``choose_answer`` pass; otherwise

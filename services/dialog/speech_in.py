@@ -397,9 +397,26 @@ class Recognizer:
         # its own (a word left out, "the right name" for "the right bin").
         agreed = first.heard == second.text
         ps = (first.heard,) if first.heard and first.heard not in second.nbest else ()
-        return dataclasses.replace(second, nbest=second.nbest[:1] + ps + second.nbest[1:],
+        nbest = second.nbest[:1] + ps + second.nbest[1:]
+        if ps and self._likelier(audio, first.heard, second.text):
+            nbest = ps + second.nbest
+        return dataclasses.replace(second, text=nbest[0], heard=nbest[0], nbest=nbest,
                                    snr_db=first.snr_db, denoised=noisy,
                                    needs_agreement=not agreed, read_back=noisy)
+
+    def _likelier(self, audio: bytes, heard: str, best: str) -> bool:
+        """Whether pocketsphinx's hypothesis ``heard`` is likelier than Whisper's ``best``,
+        both judged the same way: Whisper's mean log probability per token of each as the
+        transcript plus ``rescore_lm_weight`` times the trigram model's log10 probability per
+        word; ``heard`` within the model's bar (``min_lm_per_word``). Through pink noise
+        Whisper wrote "drop the red cube ..." for "grab the red cube ...", which pocketsphinx
+        heard (SPEECH.md)."""
+        lm = self.lm_per_word(heard)
+        if lm < self.settings.min_lm_per_word:
+            return False
+        mine, theirs = whisper.token_means(audio, [heard, best])
+        w = self.settings.rescore_lm_weight
+        return mine + w * lm > theirs + w * self.lm_per_word(best)
 
     def _answer(self, audio: bytes, heard: bytes, noisy: bool) -> Hearing:
         """A yes/no answer (quiet or not): an instruction said instead when pocketsphinx's

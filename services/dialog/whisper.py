@@ -169,6 +169,15 @@ def scores(pcm: bytes, texts: Sequence[str], prompt: str = ANSWER_PROMPT,
                                            1e-30)))) for a in aligned]
 
 
+def token_means(pcm: bytes, texts: Sequence[str], prompt: str = PROMPT) -> list[float]:
+    """Whisper's mean log probability per token of each text as the transcript (``scores``
+    over the number of tokens of each, its full stop included): texts of different lengths
+    compared."""
+    tokenizer = _tokenizer()
+    counts = [len(tokenizer.encode(" " + t[:1].upper() + t[1:].rstrip(".") + ".")) for t in texts]
+    return [score / max(count, 1) for score, count in zip(scores(pcm, texts, prompt=prompt), counts)]
+
+
 def once(text: str) -> str:
     """``text`` said once when it is one phrase said over and over ("Yes. Yes. Yes." -> "Yes.";
     "No it won't. No it won't. No it" -> "No it won't."): Whisper's way of running on."""

@@ -446,3 +446,28 @@ def test_a_yes_whisper_made_of_the_people_behind_does_not_stand_in_for_its_trans
     assert written("yeah", -1.30) == "yeah"
     assert written("no", -2.56) == "no"                          # a no refuses, no harm
     assert written("yeah", YES_HELD_LOG_PROB - 1, free="yes") == "yes"   # its free best
+
+
+def test_pocketsphinx_s_hypothesis_goes_first_when_whisper_itself_finds_it_likelier(monkeypatch):
+    # Through pink noise Whisper wrote "drop the red cube ..." for "grab the red cube ...",
+    # which pocketsphinx heard; judged the same way, Whisper's scores of the two and the
+    # trigram model, pocketsphinx's is the likelier.
+    from dataclasses import replace
+    said, written = ("grab the red cube and put it in the left bin",
+                     "drop the red cube and put it in the left bin")
+
+    class Judging(FakeWhisper):
+        def scores(self, pcm, texts, **_options):   # the fit to what was said
+            return [-4.0 * len(set(said.split()) ^ set(t.split())) for t in texts]
+
+    Judging(monkeypatch, [written])
+    recognizer = Recognizer(vosk_model="", recognizer="pocketsphinx")
+    first = recognizer._pocketsphinx
+    monkeypatch.setattr(recognizer, "_pocketsphinx", lambda audio, expect: replace(
+        first(audio, expect), heard=said))
+    hearing = recognizer.recognize(pink_under(say(said), 5))
+    assert hearing.text == said and hearing.nbest[:2] == (said, written), hearing
+    assert hearing.needs_agreement and hearing.read_back   # still said back first
+    # ... and not when Whisper finds its own likelier, nor when pocketsphinx's is word salad
+    assert not recognizer._likelier(pink_under(say(said), 5), written, said)
+    assert not recognizer._likelier(pink_under(say(said), 5), "bin the left it the grab", said)
