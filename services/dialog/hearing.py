@@ -95,7 +95,7 @@ class DecoderSettings:
     answer_margin_yes: float = 2.0
     # ... and by this much through noise when Whisper's free transcript is not itself a "yes"
     # phrase (what it wrote held to the robot's words stands in, or "of yes"): every "yes"
-    # heard for a "no" on the eval voices through babble at 10 dB (2026-12-25: "nah" as "of
+    # heard for a "no" on the eval voices through babble at 10 dB (2026-12-24, night: "nah" as "of
     # yes" and "yeah", "no way" as "i will") won by 2.1-2.9 so, and on the tuning voices a
     # wrong "yes" has won by as much as 3.9 (SPEECH.md).
     answer_margin_yes_unwritten: float = 4.0
