@@ -268,6 +268,13 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
                 side = next((w for w in rest if w in SIDES), None)
                 if side is not None and any(w in HANDS for w in rest):
                     return Exclusion(phrase=phrase, hand=side), None, []
+            if rest[verb_end:verb_end + 2] in (["anything", "in"], ["anything", "into"]):
+                # "don't put anything in the right bin": that bin, for every cube
+                place_np = np_end(rest, verb_end + 2)
+                cubes, places = split_kinds(objects_of(rest[verb_end + 2:place_np]), world) \
+                    if place_np is not None else ([], [])
+                if places and not cubes:
+                    return Exclusion(phrase=phrase, bins=places), None, rest[place_np:]
             # "don't touch the red cube in the middle": what says where it is is the cube's
             # ("don't put the blue cubes on the left": where they would go)
             ends = [np_end(rest, verb_end)] if rest[0] in _PLACING else \

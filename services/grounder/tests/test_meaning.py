@@ -239,6 +239,21 @@ def test_any_cube_in_a_prohibition_is_every_cube_it_may_be(model, scenes):
     assert reply.plan == "Okay, I won't put anything in the left bin."
 
 
+def test_anything_put_in_a_bin_not_to_use_is_every_cube(model, scenes):
+    # "don't put anything in the right bin" was "I don't know what 'not' means here"
+    world = scenes("dup-sort-02")
+    reply = ground("Don't put anything in the right bin.", world, model)
+    assert reply.plan == "Okay, I won't put anything in the right bin." and not reply.problems
+    reply = ground("Don't put anything in the right bin; the blue cubes go in the left bin.",
+                   world, model)
+    assert not reply.problems and {s.object for s in reply.scopes if s.action == "drop"} == \
+        {"bin_left"}
+    assert any("drop_left_into_bin_right'" in f.formula and "anything" in f.source
+               for f in reply.formulas)
+    # on a cube it is not a bin: asked, not taken as "move nothing"
+    assert ground("Don't put anything on the red cube.", world, model).problems
+
+
 def test_where_a_cube_not_to_touch_is_says_which_one(model, scenes):
     world = scenes("dup-sort-02")   # three red cubes
     result = analyze("Don't touch the red cube in the middle.", world, model)

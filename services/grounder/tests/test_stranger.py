@@ -45,9 +45,11 @@ def test_a_word_taken_by_its_ending_alone_is_asked_about(scenes, model):
 
 
 def test_a_question_never_proposes_what_was_forbidden(scenes, model):
+    # the bin not to use is understood (it was not, and the robot asked), the rest done
     got, result = steps_of("Don't put anything in the left bin. The blue cube goes in the "
                            "right bin.", scenes("sorting-02"), model)
-    assert got == []
+    assert [s[::2] for s in got] == [["pickup", "cube_blue_1"], ["drop", "bin_right"]]
+    assert [e.bins for e in result.exclusions] == [["bin_left"]]
     assert result.proposal == ""
     assert not any("left bin" in p and "Should I" in p for p in result.problems), \
         result.problems
