@@ -99,6 +99,10 @@ class DecoderSettings:
     # yes" and "yeah", "no way" as "i will") won by 2.1-2.9 so, and on the tuning voices a
     # wrong "yes" has won by as much as 3.9 (SPEECH.md).
     answer_margin_yes_unwritten: float = 4.0
+    # ... and by this much through noise when the answers' grammar heard a "no": `en-us+m1`'s
+    # "nah" through pink noise at 20 dB was "yeah" freely, by 2.2, the grammar's "nah". On
+    # the tuning voices it cost no right answer at 10 or 20 dB (SPEECH.md).
+    answer_margin_yes_disputed: float = 3.0
     # Through noise Whisper's transcript of an answer must be the same answer as its scores,
     # or, when it is no answer at all, the answers' grammar's best must be the very phrase
     # its scores chose, scored within this much (natural log) of the likeliest text: espeak's
@@ -251,7 +255,8 @@ def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: s
     is no answer at all, the grammar's best (``grammar_heard``) must be the very phrase
     chosen, scored within ``settings.answer_grammar_fit`` of the best of ``texts``. A "yes"
     that Whisper's free transcript (``whisper_free``, when given) does not write as a "yes"
-    phrase must win by ``settings.answer_margin_yes_unwritten``."""
+    phrase must win by ``settings.answer_margin_yes_unwritten``, and one the grammar heard as
+    a "no" (``grammar_heard``) by ``settings.answer_margin_yes_disputed``."""
     known = {answers.normalize(p) for p in phrases}
     best: dict[str, tuple[float, str]] = {}
     for text, score in zip(texts, scores):
@@ -267,6 +272,8 @@ def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: s
     if kind == "yes" and whisper_free is not None and not (
             answers.normalize(whisper_free) in known and answers.classify(whisper_free) == "yes"):
         margin = max(margin, settings.answer_margin_yes_unwritten)
+    if kind == "yes" and answers.classify(grammar_heard) == "no":
+        margin = max(margin, settings.answer_margin_yes_disputed)
     if abs(yes[0] - no[0]) < margin:
         return "", f"unsure between {yes[1]!r} ({yes[0]:.2f}) and {no[1]!r} ({no[0]:.2f})"
     if {kind, answers.classify(grammar_best)} == {"yes", "no"}:

@@ -273,6 +273,25 @@ def test_through_noise_a_yes_whisper_did_not_write_freely_must_win_by_more():
     assert choose_answer(texts, [-6.0, -8.8], "", phrases, settings) == ("yeah", "")
 
 
+def test_through_noise_a_yes_the_grammar_heard_as_no_must_win_by_more():
+    from services.dialog.hearing import choose_answer
+    settings = DecoderSettings(answer_margin=0.5, answer_margin_yes=2.0,
+                               answer_margin_yes_unwritten=4.0, answer_margin_yes_disputed=3.0)
+    phrases = ["yes", "yeah", "no", "nah"]
+    texts = ["yeah", "no", "nah"]
+    # en-us+m1's "nah" through pink noise at 20 dB: "yeah" freely, by 2.2; the grammar "nah"
+    text, why = choose_answer(texts, [-7.3, -9.5, -10.6], "", phrases, settings,
+                              whisper_best="yeah", grammar_heard="nah", whisper_free="yeah")
+    assert text == "" and "unsure between 'yeah'" in why
+    # the grammar hearing a yes, or nothing, leaves the usual margin; a wide one is taken
+    for grammar in ("yeah", ""):
+        assert choose_answer(texts, [-7.3, -9.5, -10.6], "", phrases, settings,
+                             whisper_best="yeah", grammar_heard=grammar,
+                             whisper_free="yeah") == ("yeah", ""), grammar
+    assert choose_answer(texts, [-6.0, -9.5, -10.6], "", phrases, settings, whisper_best="yeah",
+                         grammar_heard="nah", whisper_free="yeah") == ("yeah", "")
+
+
 def test_the_grammar_stands_in_for_a_transcript_that_is_no_answer_when_the_phrase_fits():
     from services.dialog.hearing import choose_answer
     settings = DecoderSettings(answer_margin=0.5, answer_margin_yes=0.5, answer_grammar_fit=3.0)
