@@ -162,7 +162,7 @@ def scores(pcm: bytes, texts: Sequence[str], prompt: str = ANSWER_PROMPT,
     whisper = model()
     encoded, frames = encode(pcm, tail_s)
     tokenizer = _tokenizer()
-    tokens = [tokenizer.encode(" " + t[:1].upper() + t[1:].rstrip(".") + ".") for t in texts]
+    tokens = [tokenizer.encode(_sentence(t)) for t in texts]
     batch = ctranslate2.StorageView.from_array(np.repeat(np.array(encoded), len(tokens), axis=0))
     aligned = whisper.model.align(batch, _start(tokenizer, prompt), tokens, frames)
     return [float(np.sum(np.log(np.maximum(np.array(a.text_token_probs, dtype=np.float64),
@@ -174,8 +174,13 @@ def token_means(pcm: bytes, texts: Sequence[str], prompt: str = PROMPT) -> list[
     over the number of tokens of each, its full stop included): texts of different lengths
     compared."""
     tokenizer = _tokenizer()
-    counts = [len(tokenizer.encode(" " + t[:1].upper() + t[1:].rstrip(".") + ".")) for t in texts]
+    counts = [len(tokenizer.encode(_sentence(t))) for t in texts]
     return [score / max(count, 1) for score, count in zip(scores(pcm, texts, prompt=prompt), counts)]
+
+
+def _sentence(text: str) -> str:
+    """``text`` as Whisper writes a sentence: " Of course." for "of course"."""
+    return " " + text[:1].upper() + text[1:].rstrip(".") + "."
 
 
 def once(text: str) -> str:
