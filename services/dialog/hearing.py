@@ -10,7 +10,7 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Literal
+from typing import Literal, NamedTuple
 
 from services.dialog import answers
 from services.dialog.audio import RecognitionError
@@ -172,6 +172,19 @@ class Decoded:
     # per hypothesis of ``nbest``: how much lower its score is than the best's (see
     # ``DecoderSettings.nbest_margin``); empty when unknown
     margins: list[float] = field(default_factory=list)
+
+
+class Transcribed(NamedTuple):
+    """What Whisper made of a recording (``Recognizer.whisper_texts``)."""
+    scored: list[tuple[str, float, float]]   # held to the model's words: (text, score, lm)
+    free: list[str]                          # its free transcripts, matched to the words
+    no_speech: float
+    gap: float      # its free best's mean token log probability over its held best's
+
+    @property
+    def free_best(self) -> str:
+        """Whisper's free best, matched to the model's words ("" when it wrote nothing)."""
+        return self.free[0] if self.free else ""
 
 
 def close_hypotheses(decoded: Decoded, settings: DecoderSettings) -> tuple[str, ...]:

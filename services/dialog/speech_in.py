@@ -30,8 +30,8 @@ reused; ``Hearing.nbest`` carries the N best distinct hypotheses for the dialog.
 This module is the recognizer; the rest of speech in is split by job: ``audio`` (any WAV to
 16 kHz mono 16-bit PCM, is there speech at all), ``speech_model`` (what the model is built
 from, building and loading it), ``speech_grammar`` (the answers' grammars), ``hearing`` (the
-decoder's settings and results, and deciding what was heard) and ``common.vad`` (hearing an
-utterance's start and end in a live stream).
+decoder's settings and results, and deciding what was heard), ``speech_answer`` (hearing a
+yes/no answer) and ``common.vad`` (hearing an utterance's start and end in a live stream).
 """
 
 from __future__ import annotations
@@ -48,13 +48,13 @@ import threading
 import time
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import NamedTuple
 
-from services.dialog import answers, hypotheses, speech_lm, speech_model, whisper
+from services.dialog import (answers, hypotheses, speech_answer, speech_lm, speech_model,
+                             whisper)
 from services.dialog.audio import (SAMPLE_RATE, RecognitionError, estimate_snr_db, has_speech,
                                    pcm16k)
 from services.dialog.hearing import (EXPECTS, DecoderSettings, Decoded, Expect, Hearing,
-                                     answer_accepted, choose_answer, decide, decide_which,
+                                     Transcribed, answer_accepted, decide, decide_which,
                                      which_accepted)
 from services.dialog.speech_grammar import answer_grammar, jsgf_grammar
 from services.dialog.speech_model import (MODEL_DIR, SpeechModel, acoustic_model,
@@ -179,7 +179,7 @@ class Recognizer:
                 hearing = Hearing(text="", expect=expect, reason="no speech in the recording",
                                   engine=self.engine)
             elif self.engine == "whisper":
-                hearing = self._whisper_hearing(audio, expect)
+                hearing = self.whisper_hearing(audio, expect)
             else:
                 hearing = self._first_and_second(audio, expect)
         if expect == "instruction":
@@ -353,7 +353,7 @@ class Recognizer:
         Whisper (when installed) if pocketsphinx rejected it, or heard it in noise without
         being sure (``DecoderSettings.sure_posterior``), or an instruction estimated below
         ``noisy_answer_db`` (babble at 20 dB looks as clean as a quiet recording); an answer
-        always (``_answer``). What Whisper accepts is taken, with
+        always (``speech_answer.hear_answer``). What Whisper accepts is taken, with
         pocketsphinx's hypothesis after it for the dialog to weigh (the two meaning different
         things makes it ask "Did you say ...?"); what both reject is rejected."""
         s = self.settings
@@ -365,7 +365,7 @@ class Recognizer:
         else:
             heard = audio
         if expect == "answer" and whisper.available():
-            return dataclasses.replace(self._answer(audio, heard, noisy),
+            return dataclasses.replace(speech_answer.hear_answer(self, audio, heard, noisy),
                                        snr_db=round(min(snr, 99.0), 1), denoised=noisy)
         first = dataclasses.replace(self._pocketsphinx(heard, expect),
                                     snr_db=round(min(snr, 99.0), 1), denoised=noisy)
@@ -379,8 +379,8 @@ class Recognizer:
             return first
         transcribed = None
         if expect == "instruction" and first.search == "instruction" and first.heard:
-            transcribed = _went_on(self._whisper_texts(audio), first.heard)
-        second = self._whisper_hearing(audio, expect, transcribed)
+            transcribed = _went_on(self.whisper_texts(audio), first.heard)
+        second = self.whisper_hearing(audio, expect, transcribed)
         if not second.text:
             reasons = "; ".join(r for r in (first.reason or
                                             (f"pocketsphinx unsure in noise (posterior "
@@ -418,54 +418,7 @@ class Recognizer:
         w = self.settings.rescore_lm_weight
         return mine + w * lm > theirs + w * self.lm_per_word(best)
 
-    def _answer(self, audio: bytes, heard: bytes, noisy: bool) -> Hearing:
-        """A yes/no answer (quiet or not): an instruction said instead when pocketsphinx's
-        trigram model (quiet) or Whisper (in noise) hears one; otherwise the answer phrase
-        Whisper scores best among the grammar's hypotheses and its own transcripts, taken
-        only when it is clearly "yes" or clearly "no" and (noisy) Whisper's transcript is the
-        same answer (or, when the transcript is no answer at all, the grammar heard the very
-        phrase chosen, and it fits the sound nearly as well) or (quiet) the grammar did not
-        hear the other (``hearing.choose_answer``);
-        asked again otherwise: a wrong answer accepts or refuses an assumption."""
-        grammar = self.decode(heard, "answer")
-        instruction = self.decode(heard, "instruction")
-        first = decide("answer", grammar, instruction, self.lm_per_word(instruction.text),
-                       self.settings)
-        instead = first.search == "instruction" and _said_instead(first.text)
-        if instead and first.text and not noisy:
-            return first
-        transcribed = self._whisper_texts(audio)
-        no_speech = transcribed.no_speech
-        free = self._whisper_hearing(audio, "answer", transcribed)
-        if noisy and free.text and _said_instead(free.text):
-            return free   # an instruction of three words or more, said instead of an answer
-        texts = list(dict.fromkeys([*grammar.nbest, *(t for t, _, _ in transcribed.scored),
-                                    *(t for t in transcribed.free if t), "yes", "no"]))
-        # A cough, or people talking behind: the grammar hears "fine". In quiet, not when
-        # Whisper wrote the very answer the grammar heard (mbrola's short "yeah": 0.65).
-        both_wrote = not noisy and bool(grammar.text) and bool(transcribed.free) and \
-            answers.normalize(transcribed.free[0]) == answers.normalize(grammar.text)
-        if no_speech > 0.6 and not both_wrote:
-            text, why = "", f"whisper's no-speech probability {no_speech:.2f}"
-        else:
-            # Through noise the grammar turns the people behind into answers (through babble
-            # at 10 dB it was the other answer 18 times in 72): Whisper's transcript must
-            # agree with its scores instead, the grammar only standing in for a transcript
-            # that is no answer at all. In quiet the grammar is the better check (the
-            # transcript's agreement cost 4 answers of 120 there, and caught none).
-            text, why = choose_answer(
-                texts, whisper.scores(audio, texts), "" if noisy else grammar.text,
-                speech_model.answer_phrases(), self.settings,
-                whisper_best=_answer_written(transcribed, self.settings.whisper_lm_weight)
-                if noisy else None,
-                grammar_heard=grammar.text if noisy else "",
-                whisper_free=(transcribed.free[0] if transcribed.free else "") if noisy else None)
-        return Hearing(text=text, expect="answer", nbest=(text,) if text else (),
-                       heard=text or grammar.text, rejected=not text,
-                       reason=f"not sure of the answer: {why}" if why else "",
-                       search="answer", engine="whisper")
-
-    def _whisper_texts(self, audio: bytes) -> "Transcribed":
+    def whisper_texts(self, audio: bytes) -> Transcribed:
         """Whisper's N best held to the model's words, matched to them, each with its score
         (Whisper's own plus the trigram model's) and its trigram log10 probability per word,
         best first; Whisper's free transcripts (matched too); its probability that there was
@@ -494,13 +447,13 @@ class Recognizer:
         return self._homophones_of(" ".join(match_vocabulary(speech_lm.words_of(text),
                                                              vocabulary)))
 
-    def _whisper_hearing(self, audio: bytes, expect: Expect,
-                         transcribed: "Transcribed | None" = None) -> Hearing:
+    def whisper_hearing(self, audio: bytes, expect: Expect,
+                         transcribed: Transcribed | None = None) -> Hearing:
         """Whisper's N best, matched to the model's words and ordered by their own score and
         the trigram model's (``transcribed``, when already made); the best is rejected as the
         trigram model's hypotheses are (an answer when it is no answer, an instruction that
         is word salad to the model)."""
-        transcribed = transcribed or self._whisper_texts(audio)
+        transcribed = transcribed or self.whisper_texts(audio)
         scored, no_speech = transcribed.scored, transcribed.no_speech
         text, _, lm = scored[0] if scored else ("", 0.0, -99.0)
         reasons = []
@@ -550,20 +503,8 @@ class Recognizer:
         return " ".join(w for w in text.split() if w != "[unk]")
 
 
-# A "yes" Whisper wrote held to the robot's words, its free transcript no answer, stands in for
-# what it wrote only this likely (mean natural log probability per token) or likelier: on the
-# tuning voices every "yes" standing in was -1.34 or likelier (SPEECH.md).
-YES_HELD_LOG_PROB = -2.0
 # Words pocketsphinx heard past the end of Whisper's best for its best to have stopped early.
 WENT_ON = 2
-
-
-class Transcribed(NamedTuple):
-    """What Whisper made of a recording (``Recognizer._whisper_texts``)."""
-    scored: list[tuple[str, float, float]]   # held to the model's words: (text, score, lm)
-    free: list[str]                          # its free transcripts, matched to the words
-    no_speech: float
-    gap: float      # its free best's mean token log probability over its held best's
 
 
 def _went_on(transcribed: Transcribed, heard: str) -> Transcribed:
@@ -584,32 +525,6 @@ def _went_on(transcribed: Transcribed, heard: str) -> Transcribed:
         return transcribed
     first = max(longer, key=lambda s: s[1])
     return transcribed._replace(scored=[first] + [s for s in scored if s is not first])
-
-
-def _said_instead(text: str) -> bool:
-    """Whether what was heard for an answer is something else said instead (an instruction):
-    no answer, and not made of answer words alone. Heard as "no it will" (the grammar's "no
-    it will not", espeak in quiet) or "yes it won't" (Whisper, "yes it will" through babble)
-    it is an answer misheard, to be weighed with the others and asked again when unsure, not
-    an instruction for the dialog to ground."""
-    return bool(text) and answers.classify(text) == "unclear" and \
-        not answers.answer_words_only(text)
-
-
-def _answer_written(transcribed: Transcribed, lm_weight: float) -> str:
-    """What Whisper wrote for an answer: its free best, or when that is no answer (espeak's
-    "definitely not" through pink noise: "that's in a clean heart") its best in the robot's
-    words, but not a "yes" less likely than ``YES_HELD_LOG_PROB`` per token: held to the
-    robot's words, Whisper makes an answer of the people behind (mbrola us1's "nah" through
-    babble, freely "i lone the guy", was "yeah" at -2.10), and a wrong "yes" accepts an
-    assumption."""
-    free = transcribed.free[0] if transcribed.free else ""
-    if answers.classify(free) != "unclear" or not transcribed.scored:
-        return free
-    text, score, lm = transcribed.scored[0]
-    if answers.classify(text) == "yes" and score - lm_weight * lm < YES_HELD_LOG_PROB:
-        return free
-    return text
 
 
 def whisper_available() -> bool:

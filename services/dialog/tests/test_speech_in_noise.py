@@ -425,7 +425,8 @@ def test_whisper_s_instruction_has_a_lower_bar_in_the_trigram_model_than_pockets
 
 
 def test_whisper_s_best_that_stops_where_the_speech_went_on_gives_way_to_a_longer_one():
-    from services.dialog.speech_in import Transcribed, _went_on
+    from services.dialog.hearing import Transcribed
+    from services.dialog.speech_in import _went_on
     short = "put the green cube on the red cube"
     whole = short + " scratch that put it on the blue cube"
     tr = Transcribed([(short, -0.4, -0.5), (whole, -0.6, -0.9), (short + " now", -0.7, -1.0)],
@@ -455,11 +456,12 @@ def test_a_spoken_correction_is_heard_to_its_end():
 def test_a_yes_whisper_made_of_the_people_behind_does_not_stand_in_for_its_transcript():
     """Held to the robot's words, Whisper wrote "yeah" (at -2.10 a token) for mbrola us1's
     "nah" through babble, freely "i lone the guy": a wrong yes accepts an assumption."""
-    from services.dialog.speech_in import YES_HELD_LOG_PROB, Transcribed, _answer_written
+    from services.dialog.hearing import Transcribed
+    from services.dialog.speech_answer import YES_HELD_LOG_PROB, answer_written
 
     def written(text, log_prob, lm=-1.8, free="i lone the guy"):
         score = log_prob + 0.5 * lm
-        return _answer_written(Transcribed([(text, score, lm)], [free], 0.1, 0.0), 0.5)
+        return answer_written(Transcribed([(text, score, lm)], [free], 0.1, 0.0), 0.5)
 
     assert written("yeah", -2.10) == "i lone the guy"            # no answer written: asked
     assert written("yeah", -1.30) == "yeah"
