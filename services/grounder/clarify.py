@@ -51,6 +51,15 @@ def _pronoun(node: Node) -> bool:
     return all(leaf.tag == "PRP" and leaf.token.canonical != "one" for leaf in node.leaves())
 
 
+# Words that stand alone for cubes said before ("put them in the left bin").
+_PLURAL_PRONOUNS = frozenset({"them", "those", "these"})
+
+
+def _plural_pronoun(node: Node) -> bool:
+    leaves = node.leaves()
+    return len(leaves) == 1 and leaves[0].token.canonical in _PLURAL_PRONOUNS
+
+
 # Noun phrases that name no object on the table: the robot spoken to ("hey robot, ..."), a
 # demonstrative standing for what was just done ("after that, ..."), and "do the same".
 _NOT_AN_OBJECT = frozenset({"robot", "that", "this", "same"})
@@ -279,12 +288,24 @@ class Resolver:
     # Indefinites settled to one of several objects: the object -> the others it could be.
     alternatives: dict[str, list[str]] = field(default_factory=dict)
     focus_side: str | None = None
+    # Phrases that stand for cubes said before when none was: (span, problem).
+    unresolved: list[tuple[tuple[int, int], str]] = field(default_factory=list)
 
     def __call__(self, node: Node, beam: list[Solution], state: DiscourseState,
                  grounded=None) -> list[Solution]:
         if grounded is not None:
             self.child_solutions[id(node)] = [grounded.best(c) for c in node.children
                                               if not c.is_leaf]
+        if _plural_pronoun(node) and is_argument(node, self.parents) and \
+                not any(self.world.type_of(o) == "cube"
+                        for o in state.mentioned + state.picked + state.held):
+            # "put them in the right bin" with no cubes said before: the model would pick one
+            # cube for it, and the robot would do another task than the one meant
+            word = node.leaves()[0].token.text
+            self.unresolved.append(((node.start, node.end),
+                                    f"I can't tell which cubes you mean by {word!r}: say "
+                                    f"which"))
+            return beam
         best = beam[0]
         objects = [s[1] for s in best.symbols if s[0] == "obj"]
         if not is_argument(node, self.parents) or is_plural(node) or _pronoun(node) \

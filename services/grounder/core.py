@@ -245,6 +245,9 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                 for symbol in best.symbols:
                     if symbol[0] == "region":
                         result.regions.append((symbol[1], symbol[2], node))
+    for span, problem in resolver.unresolved:
+        result.problems.append(problem)
+        flagged.add(span)
     for index, problem, span in unplaced:
         if not any(releases_any(clause.scopes) for clause in result.clauses[index + 1:]):
             result.problems.append(problem)

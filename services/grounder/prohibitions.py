@@ -6,10 +6,11 @@ selection takes out of the pool a phrase is read in ("everything except the red 
 from __future__ import annotations
 
 from services.grounder.lexicon import COLOR_WORDS
-from services.grounder.reading import (CLAUSE_BREAKS, HANDS, MOVE_VERBS, NOUNS, PREPOSITIONS,
-                                       SENTENCE_ENDS, SIDES, Exclusion, ObjectsOf, Reading, clauses,
-                                       is_verb, joined, kind_of, name_of, noun_phrases, np_end,
-                                       np_with_place_end, sentences, split_kinds)
+from services.grounder.reading import (CLAUSE_BREAKS, DETERMINERS, HANDS, MOVE_VERBS, NOUNS,
+                                       PREPOSITIONS, SENTENCE_ENDS, SIDES, Exclusion, ObjectsOf,
+                                       Reading, clauses, is_verb, joined, kind_of, name_of,
+                                       noun_phrases, np_end, np_with_place_end, sentences,
+                                       split_kinds)
 from services.grounder.symbols import World
 
 
@@ -178,7 +179,7 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
             if subject:
                 pending_pronoun = subject
             if remainder:
-                if subject and "it" in remainder:
+                if subject and ("it" in remainder or "them" in remainder):
                     # "the blue cube stays where it is and it goes in the left bin": the "it"
                     # of the rest is the blue cube
                     remainder = _it_is(remainder, subject)
@@ -196,8 +197,12 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
 
 
 def _it_is(words: list[str], subject: list[str]) -> list[str]:
-    """``words`` with each "it" said as ``subject`` (the cube the prohibition named)."""
-    return [w for v in words for w in (subject if v == "it" else [v])]
+    """``words`` with each "it" said as ``subject`` (the cube the prohibition named), and each
+    "them" when it names several ("don't put the red cubes in the left bin, put them in the
+    right bin": the clause said not to do is gone, and "them" with it)."""
+    plural = bool(_MANY & set(subject)) or (subject[-1:] and subject[-1].endswith("s"))
+    said = {"it", "them"} if plural else {"it"}
+    return [w for v in words for w in (subject if v in said else [v])]
 
 
 def _named_elsewhere(words: list[str], body: list[str], objects_of: ObjectsOf) -> set[str]:
@@ -341,6 +346,9 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
                     return Exclusion(phrase=phrase, cubes=cubes, bins=bins), words[1:np], \
                         tail[len(still):]
         return None
+    kept_clear = _bin_kept_clear(words, phrase, world, objects_of)
+    if kept_clear is not None:
+        return kept_clear
     # "X stays put", "X should stay where it is", "X should not go in the right bin"
     for np in _np_ends(words, 0, world, objects_of):
         if np >= len(words):
@@ -369,6 +377,55 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
                         _, places = split_kinds(objects_of(rest[k + 1:place_np]), world)
                         if places:
                             return Exclusion(phrase=phrase, bins=places), subject, []
+    return None
+
+
+# What may stand between "nothing" / "no red cubes" and the bin: "nothing goes in the left bin".
+_GOING = (["goes"], ["go"], ["should", "go"], ["may", "go"], ["can", "go"], ["is", "to", "go"],
+          ["are", "to", "go"], ["must", "go"], [])
+# What says a bin is not to be used: "the left bin is off limits".
+_OFF_LIMITS = (["is", "off", "limits"], ["'s", "off", "limits"], ["is", "out", "of", "bounds"],
+               ["is", "off-limits"],
+               ["is", "not", "to", "be", "used"])
+
+
+def _bin_kept_clear(words: list[str], phrase: str, world: World, objects_of: ObjectsOf
+                    ) -> tuple[Exclusion, list[str] | None, list[str]] | None:
+    """A bin kept clear: "no red cubes in the left bin", "nothing goes into the right bin",
+    "keep the blue cubes out of the left bin", "the left bin is off limits". Every cube is kept
+    out of that bin (the exclusion is the bin's); the cubes said are the subject a "them" or
+    "it" after it means ("no red cubes in the left bin, put them in the right bin")."""
+    subject: list[str] | None = None
+    k = None
+    if words[:1] == ["nothing"]:
+        k = 1
+    elif words[:1] == ["no"] and len(words) > 2 and words[1] not in DETERMINERS | {
+            ",", "wait", "not", "no", "i", "you", "it", "that", "this"}:
+        np = np_end(words, 1)
+        if np is not None and kind_of(words[1:np]) == "cube":
+            subject, k = ["the"] + words[1:np], np
+    elif words[:1] == ["keep"]:
+        np = np_end(words, 1)
+        if np is not None and kind_of(words[1:np]) == "cube" and words[np:np + 2] == [
+                "out", "of"]:
+            subject, k = words[1:np], np + 1   # (the "of" read as "in" below)
+    if k is not None:
+        going = next((g for g in _GOING if words[k:k + len(g)] == g), [])
+        k += len(going)
+        if k < len(words) and words[k] in ("in", "into", "inside", "of"):
+            place_np = np_end(words, k + 1)
+            if place_np is not None:
+                cubes, places = split_kinds(objects_of(words[k + 1:place_np]), world)
+                if places and not cubes:
+                    return Exclusion(phrase=phrase, bins=places), subject, words[place_np:]
+        return None
+    np = np_end(words, 0)
+    if np is not None and kind_of(words[:np]) == "bin":
+        limits = next((o for o in _OFF_LIMITS if words[np:np + len(o)] == o), None)
+        if limits is not None:
+            cubes, places = split_kinds(objects_of(words[:np]), world)
+            if places and not cubes:
+                return Exclusion(phrase=phrase, bins=places), None, words[np + len(limits):]
     return None
 
 

@@ -254,6 +254,51 @@ def test_anything_put_in_a_bin_not_to_use_is_every_cube(model, scenes):
     assert ground("Don't put anything on the red cube.", world, model).problems
 
 
+def test_a_bin_kept_clear_is_never_dropped_into_and_the_cubes_said_are_them(model, scenes):
+    # "no red cubes in the left bin ..." and "the left bin is off limits" were "I don't know
+    # what 'no' means here" (safe, clumsy)
+    world = scenes("sorting-04")   # two red cubes, two blue cubes
+    reds = {"cube_red_1", "cube_red_2"}
+    for text, cubes in (("No red cubes in the left bin please, put them in the right bin.", reds),
+                        ("Keep the red cubes out of the left bin and put them in the right bin.",
+                         reds),
+                        ("The left bin is off limits; put the blue cubes in a bin.",
+                         {"cube_blue_1", "cube_blue_2"}),
+                        ("Nothing goes in the left bin. Put the blue cubes in a bin.",
+                         {"cube_blue_1", "cube_blue_2"})):
+        reply = ground(text, world, model)
+        assert not reply.problems, (text, reply.problems)
+        assert {s.object for s in reply.scopes if s.action == "pickup"} == cubes, text
+        assert {s.object for s in reply.scopes if s.action == "drop"} == {"bin_right"}, text
+        assert any("into_bin_left'" in f.formula for f in reply.formulas), text
+    # a "no" that is no prohibition is still asked about, never guessed
+    for text in ("No, put the red cubes in the left bin.", "No red cubes."):
+        assert ground(text, world, model).problems, text
+
+
+def test_them_after_cubes_not_to_put_somewhere_is_those_cubes(model, scenes):
+    # "them" lost its cubes with the clause said not to do, and one red cube was moved
+    world = scenes("sorting-04")
+    for text in ("Don't put the red cubes in the left bin, put them in the right bin.",
+                 "The red cubes should not go in the left bin. Put them in the right bin."):
+        reply = ground(text, world, model)
+        assert not reply.problems, (text, reply.problems)
+        assert {s.object for s in reply.scopes if s.action == "pickup"} == \
+            {"cube_red_1", "cube_red_2"}, text
+
+
+def test_them_with_no_cubes_said_before_is_asked_about(model, scenes):
+    # the model grounded a bare "them" to one cube: the robot did another task than meant
+    world = scenes("sorting-04")
+    for text in ("Put them in the right bin.", "Move those to the left bin."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and any("which cubes you mean" in p for p in reply.problems), \
+            (text, reply.problems)
+    reply = ground("Pick up the red cubes and put them in the right bin.", world, model)
+    assert not reply.problems and {s.object for s in reply.scopes if s.action == "pickup"} == \
+        {"cube_red_1", "cube_red_2"}
+
+
 def test_where_a_cube_not_to_touch_is_says_which_one(model, scenes):
     world = scenes("dup-sort-02")   # three red cubes
     result = analyze("Don't touch the red cube in the middle.", world, model)
