@@ -18,6 +18,7 @@ repeated (``Clarification.reason``), and the next answer is read, not the old on
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from common.grounding import Span
@@ -28,6 +29,7 @@ from services.grounder.features import rank_of
 from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, ORDINALS, WORD_CLASS
 from services.grounder.model import Solution, referent_leaves
 from services.grounder.symbols import World, extremes, holds
+from services.grounder.tagger import Token
 
 from services.grounder.which_answers import (_BACKWARD, _FAR_WORDS, _NEAR_WORDS, _RELATION_OF,
                                              _SAME_DISTANCE, _ABSOLUTE_RELATIONS, distinguish,
@@ -51,13 +53,30 @@ def _pronoun(node: Node) -> bool:
     return all(leaf.tag == "PRP" and leaf.token.canonical != "one" for leaf in node.leaves())
 
 
-# Words that stand alone for cubes said before ("put them in the left bin").
+# Words that stand for things said before ("put them in the left bin") ...
 _PLURAL_PRONOUNS = frozenset({"them", "those", "these"})
+# ... and the words that say them: with none of these before it, "them" stands for nothing.
+_ANTECEDENTS = CUBE_NOUNS | BIN_NOUNS | COLOR_WORDS | {"everything", "anything", "one", "ones",
+                                                         "cubes", "blocks", "bins"}
 
 
-def _plural_pronoun(node: Node) -> bool:
-    leaves = node.leaves()
-    return len(leaves) == 1 and leaves[0].token.canonical in _PLURAL_PRONOUNS
+def pronouns_of_nothing(tokens: Sequence[Token]) -> list[tuple[int, str]]:
+    """The plural pronouns with nothing said before them that they could stand for, each with
+    what to say: "put them in the right bin", "put all of them in the left bin". The model
+    would ground such a "them" to one cube or none, and the robot would do another task than
+    the one meant; it asks instead. "those" and "these" before a noun are no pronouns ("put
+    those cubes ...")."""
+    out = []
+    for k, token in enumerate(tokens):
+        if token.canonical not in _PLURAL_PRONOUNS:
+            continue
+        after = next((t for t in tokens[k + 1:] if t.how != "punctuation"), None)
+        if token.canonical != "them" and after is not None and after.canonical in _ANTECEDENTS:
+            continue
+        if not any(t.canonical in _ANTECEDENTS for t in tokens[:k]):
+            out.append((token.index, f"I can't tell which cubes you mean by {token.text!r}: "
+                                     f"say which"))
+    return out
 
 
 # Noun phrases that name no object on the table: the robot spoken to ("hey robot, ..."), a
@@ -288,24 +307,12 @@ class Resolver:
     # Indefinites settled to one of several objects: the object -> the others it could be.
     alternatives: dict[str, list[str]] = field(default_factory=dict)
     focus_side: str | None = None
-    # Phrases that stand for cubes said before when none was: (span, problem).
-    unresolved: list[tuple[tuple[int, int], str]] = field(default_factory=list)
 
     def __call__(self, node: Node, beam: list[Solution], state: DiscourseState,
                  grounded=None) -> list[Solution]:
         if grounded is not None:
             self.child_solutions[id(node)] = [grounded.best(c) for c in node.children
                                               if not c.is_leaf]
-        if _plural_pronoun(node) and is_argument(node, self.parents) and \
-                not any(self.world.type_of(o) == "cube"
-                        for o in state.mentioned + state.picked + state.held):
-            # "put them in the right bin" with no cubes said before: the model would pick one
-            # cube for it, and the robot would do another task than the one meant
-            word = node.leaves()[0].token.text
-            self.unresolved.append(((node.start, node.end),
-                                    f"I can't tell which cubes you mean by {word!r}: say "
-                                    f"which"))
-            return beam
         best = beam[0]
         objects = [s[1] for s in best.symbols if s[0] == "obj"]
         if not is_argument(node, self.parents) or is_plural(node) or _pronoun(node) \

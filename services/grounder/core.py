@@ -21,7 +21,7 @@ from common.messages import Choice, Clarification, GroundReply
 from common.propositions import bin_clear, object_token, observed, understack
 from common.scenes import Scene, SceneError
 from services.grounder.carrying import carry_to_destinations, onto_cubes
-from services.grounder.clarify import Resolver
+from services.grounder.clarify import Resolver, pronouns_of_nothing
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
 from services.grounder import exclusions, meaning, understood, whole_tower
@@ -156,6 +156,10 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
     walker = Walker(model, world)
     resolver = Resolver(world, choices)
     flagged: set[tuple[int, int]] = set()
+    for index, problem in pronouns_of_nothing(parsed.tokens):
+        if problem not in result.problems:
+            result.problems.append(problem)
+        flagged.add((index, index + 1))
     repeated: set[int] = set()   # the clauses that are "do the same with ...", by index
     said_hand: str | None = None  # "use your left hand, pick up ...": the hand for the rest
     unplaced: list[tuple[int, str, tuple[int, int]]] = []  # puts that said nowhere: clause index
@@ -245,9 +249,6 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                 for symbol in best.symbols:
                     if symbol[0] == "region":
                         result.regions.append((symbol[1], symbol[2], node))
-    for span, problem in resolver.unresolved:
-        result.problems.append(problem)
-        flagged.add(span)
     for index, problem, span in unplaced:
         if not any(releases_any(clause.scopes) for clause in result.clauses[index + 1:]):
             result.problems.append(problem)

@@ -290,13 +290,20 @@ def test_them_after_cubes_not_to_put_somewhere_is_those_cubes(model, scenes):
 def test_them_with_no_cubes_said_before_is_asked_about(model, scenes):
     # the model grounded a bare "them" to one cube: the robot did another task than meant
     world = scenes("sorting-04")
-    for text in ("Put them in the right bin.", "Move those to the left bin."):
+    for text in ("Put them in the right bin.", "Move those to the left bin.",
+                 "Put all of them in the left bin.", "Put both of them in the left bin.",
+                 "Put those two in the left bin."):
         reply = ground(text, world, model)
         assert not reply.scopes and any("which cubes you mean" in p for p in reply.problems), \
             (text, reply.problems)
-    reply = ground("Pick up the red cubes and put them in the right bin.", world, model)
-    assert not reply.problems and {s.object for s in reply.scopes if s.action == "pickup"} == \
-        {"cube_red_1", "cube_red_2"}
+    for text in ("Pick up the red cubes and put them in the right bin.",
+                 "Pick up the red cubes and put both of them in the right bin."):
+        reply = ground(text, world, model)
+        assert not reply.problems and {s.object for s in reply.scopes if s.action == "pickup"} \
+            == {"cube_red_1", "cube_red_2"}, text
+    # a demonstrative before a noun is no pronoun
+    reply = ground("Put those cubes in the left bin.", world, model)
+    assert not reply.problems and len([s for s in reply.scopes if s.action == "pickup"]) == 4
 
 
 def test_where_a_cube_not_to_touch_is_says_which_one(model, scenes):
