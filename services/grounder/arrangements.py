@@ -5,7 +5,7 @@ cubes, the one ...", and "once that's done" — each spelled out as the plain st
 from __future__ import annotations
 
 from common import tasks
-from services.grounder.lexicon import COLOR_WORDS, CUBE_NOUNS
+from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS
 from services.grounder.reading import (PREPOSITIONS, SENTENCE_ENDS, SIDES, STACK_NOUNS, ObjectsOf,
                                        Reading, clauses, name_of, np_end, np_with_place_end,
                                        sentences)
@@ -265,12 +265,18 @@ def sorting_rules(words: list[str], world: World, reading: Reading) -> list[str]
 
 
 def _into_both_bins(sentence: list[str]) -> bool:
-    """"... in the bins", "into both bins", "in the two containers": no one bin said."""
-    return any(sentence[k] in ("in", "into") and sentence[k + 1:k + 2] and
-               sentence[k + 1] in ("the", "both", "two") and
-               next((w for w in sentence[k + 1:k + 4] if w not in ("the", "both", "two")), "")
-               in ("bins", "baskets", "containers", "buckets", "trays", "crates")
-               for k in range(len(sentence)))
+    """"... in the bins", "into both bins", "in the two containers", "a red cube in each bin":
+    no one bin said."""
+    return any(sentence[k] in ("in", "into") and sentence[k + 1:k + 2] and (
+        sentence[k + 1] in ("the", "both", "two") and
+        next((w for w in sentence[k + 1:k + 4] if w not in ("the", "both", "two")), "")
+        in _BINS or
+        sentence[k + 1] in ("each", "every") and
+        next((w for w in sentence[k + 2:k + 5] if w not in ("one", "of", "the")), "")
+        in _BINS | BIN_NOUNS) for k in range(len(sentence)))
+
+
+_BINS = frozenset({"bins", "baskets", "containers", "buckets", "trays", "crates"})
 
 
 def _by_colour(sentence: list[str]) -> bool:

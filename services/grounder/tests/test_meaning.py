@@ -387,7 +387,9 @@ def test_the_rest_is_every_cube_not_named_otherwise(model, scenes):
 
 def test_cubes_put_in_the_bins_without_saying_which_is_asked(model, scenes):
     # before, "put the cubes in the bins" put every cube in the right bin without a question
-    for text in ("Put the cubes in the bins.", "Put all the cubes into both bins."):
+    # and "a red cube in each bin" put one red cube in the right bin, half the task
+    for text in ("Put the cubes in the bins.", "Put all the cubes into both bins.",
+                 "Put a red cube in each bin.", "Put one red cube in each of the bins."):
         steps, result = got(text, scenes("dup-sort-02"), model)
         assert steps == [] and result.problems == [
             "Which bin should each cube go in? Say, for example, 'the red cubes in the left "
