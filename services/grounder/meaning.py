@@ -45,7 +45,7 @@ from services.grounder.arrangements import (after_done, partitives, sorting_rule
                                             stack_things, towers)
 from services.grounder.corrections import corrections
 from services.grounder.prohibitions import prohibitions, selections
-from services.grounder.ellipsis import ellipsis
+from services.grounder.ellipsis import ellipsis, headless_other
 from services.grounder.on_top import on_top
 from services.grounder.ordering import ordering
 from services.grounder.quantities import counts, spared_some
@@ -67,7 +67,7 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     words = sightings(words, reading)
     words = ordering(words, reading)
     words = spared_some(words, reading)
-    words = ellipsis(words)
+    words = ellipsis(headless_other(words))
     words = stack_things(words, world, objects_of, reading)
     words = partitives(words)
     words = selections(words, world, objects_of, reading)

@@ -6,7 +6,7 @@ says how many it sees."""
 from __future__ import annotations
 
 from services.grounder.lexicon import COLOR_WORDS
-from services.grounder.reading import Reading, kind_of, noun_phrases
+from services.grounder.reading import Reading, kind_of, noun_phrases, np_end
 from services.grounder.symbols import World
 
 _COUNTS = {"two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "2": 2, "3": 3, "4": 4, "5": 5,
@@ -34,8 +34,36 @@ def spared_some(words: list[str], reading: Reading) -> list[str]:
     return words
 
 
+# How many, said vaguely: "half of the cubes", "some of the red ones", "a few cubes".
+_VAGUE = (("half", "of"), ("half", "the"), ("some", "of"), ("most", "of"), ("many", "of"),
+          ("few", "of"), ("a", "few"), ("several",), ("a", "couple"), ("a", "handful"))
+
+
+def _vague_count(words: list[str]) -> str | None:
+    """The words of the first cubes said with a vague number ("half of the cubes"), or None."""
+    for i in range(len(words)):
+        for vague in _VAGUE:
+            n = len(vague)
+            if tuple(words[i:i + n]) != vague:
+                continue
+            j = i + n
+            while j < len(words) and words[j] == "of":
+                j += 1
+            start = j - 1 if vague[-1] == "the" else j
+            end = np_end(words, start) if start < len(words) else None
+            if end is not None and kind_of(words[start:end]) == "cube":
+                return " ".join(words[i:end])
+    return None
+
+
 def counts(words: list[str], world: World, reading: Reading) -> list[str]:
-    """``words`` unchanged; a count that does not fit the table is a problem of ``reading``."""
+    """``words`` unchanged; a count that does not fit the table, or one said vaguely ("half of
+    the cubes": read as it was, all of them were moved), is a problem of ``reading``."""
+    vague = _vague_count(words)
+    if vague is not None:
+        reading.problems.append(f"I'm not sure how many cubes you mean by {vague!r}: tell me "
+                                f"which ones")
+        return words
     for a, b in noun_phrases(words):
         phrase = words[a:b]
         count = next((_COUNTS[w] for w in phrase if w in _COUNTS), None)

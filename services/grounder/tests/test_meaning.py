@@ -652,3 +652,25 @@ def test_on_a_sorting_table_a_tower_is_none_of_the_cubes(model, scenes):
     steps, _ = got("Stack the blue cube in the left bin.", scenes("sorting-01"), model)
     # "stack" the verb is not a stack
     assert [(a, o) for a, _, o in steps] == [("pickup", B), ("drop", LEFT)]
+
+
+def test_the_other_with_no_noun_after_it_is_the_other_one(model, scenes):
+    # read as it was it grounded to no cube: the robot would drop what it did not hold
+    world = scenes("sorting-04")
+    reply = ground("Put the red cube on the left in the left bin and the other in the right "
+                   "bin.", world, model)
+    assert not reply.problems
+    assert [(s.action, s.object) for s in reply.scopes] == [
+        ("pickup", "cube_red_1"), ("drop", "bin_left"), ("pickup", "cube_red_2"),
+        ("drop", "bin_right")]
+
+
+def test_a_vague_number_of_cubes_is_asked_about(model, scenes):
+    # "half of the cubes" moved all four, "some of the cubes" dropped what was not held
+    world = scenes("sorting-04")
+    for text in ("Put half of the cubes in the left bin.", "Put some of the cubes in the left "
+                 "bin.", "Put a few cubes in the left bin.", "Put most of the red ones in the "
+                 "right bin."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and any("how many cubes you mean" in p for p in reply.problems), \
+            (text, reply.problems)
