@@ -44,6 +44,8 @@ _STARTS_A_PHRASE = frozenset({"the", "a", "an", "it", "them", "this", "that", "t
 # What follows a word said last in its clause, as "twice" in "put it in the left bin twice": there it
 # may say how often, or how, the whole is done.
 _ENDS_A_CLAUSE = frozenset({".", "!", "?", ";", ",", "and", "then"})
+# Words before a "back" that is a place ("the cube at the back", "the one in back").
+_BEFORE_BACK = frozenset({"the", "at", "in", "to", "from", "toward", "towards"})
 # Nouns of the objects: an unknown word right before one may be what tells them apart ("the
 # zorp cube" with a red and a blue cube on the table).
 _NOUNS = CUBE_NOUNS | BIN_NOUNS
@@ -185,10 +187,15 @@ def _unread_words(result) -> list[str]:
             if token.canonical in _CHANGES_MEANING or token.text in _CHANGES_MEANING:
                 out.append(token.text)
                 continue
-            if token.how != "unknown" and not _guessed(token):
-                continue
             before = leaves[k - 1].canonical if k else "."
             after = leaves[k + 1].canonical if k + 1 < len(leaves) else "."
+            if token.canonical == "back" and before not in _BEFORE_BACK and \
+                    after in _ENDS_A_CLAUSE | {"again"}:
+                # "... and then back", "put it back": back where it was, which no step says
+                out.append(token.text)
+                continue
+            if token.how != "unknown" and not _guessed(token):
+                continue
             if before in _BEFORE_A_VERB or after in _STARTS_A_PHRASE or after in _NOUNS or \
                     after in _ENDS_A_CLAUSE or \
                     token.text.endswith("n't"):

@@ -674,3 +674,15 @@ def test_a_vague_number_of_cubes_is_asked_about(model, scenes):
         reply = ground(text, world, model)
         assert not reply.scopes and any("how many cubes you mean" in p for p in reply.problems), \
             (text, reply.problems)
+
+
+def test_back_where_it_was_is_asked_about(model, scenes):
+    # "... and then back" was left out: the robot did half of what was asked
+    world = scenes("stacking-02")
+    for text in ("Move the red cube onto the green cube and then back.",
+                 "Put the red cube on the green cube and back again."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and any("'back'" in p for p in reply.problems), text
+    # a place at the back is no return
+    reply = ground("Pick up the cube at the back.", world, model)
+    assert not reply.problems and reply.scopes
