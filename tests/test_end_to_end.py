@@ -384,6 +384,18 @@ def _watch_for_pickups():
     return statuses, picking, on_status
 
 
+def _ended(statuses, run_id: str, within: float = 30.0) -> list:
+    """The statuses of the run ``run_id`` that end it, once one has come (``within`` seconds)."""
+    import time
+
+    deadline = time.monotonic() + within
+    while True:
+        ended = [s for s in list(statuses) if s.run_id == run_id and s.state != "running"]
+        if ended or time.monotonic() > deadline:
+            return ended
+        time.sleep(0.05)
+
+
 def _until_the_arm_picks(session, picking, within: float = 600) -> None:
     """Answer yes until the robot starts the run, then wait for its first pickup to begin."""
     from common.conversation import Question, Said
@@ -423,7 +435,9 @@ def test_the_person_stops_a_run_and_the_conversation_goes_on_from_the_world_it_l
         assert stopped.stopped and stopped.executed and not stopped.task_complete
         assert outcome(stopped).status == 2
         assert stopped.final_world.get("cube_red_1").in_ is None   # it never got there
-        ended = [s for s in statuses if s.run_id == stopped.run_id and s.state != "running"]
+        # the robot's status and the dialog's "Stopped." are messages on two keys: under load
+        # the status may come after the session has ended
+        ended = _ended(statuses, stopped.run_id)
         assert [(s.state, s.message) for s in ended] == [("stopped", "stopped by the person")]
         talk.stop()   # nothing runs now
         said = first.next_event(60)
