@@ -343,6 +343,10 @@ class Resolver:
                 left = same or left
             if len(left) == 1 and not description.relations:
                 return [_only(best, left[0])] + beam[1:]
+            if len(left) > 1 and description.one and not description.relations:
+                # "the other one" after "the red cubes", with two blue cubes left: one of them,
+                # which is not said (the model took both)
+                self._ask(node, "no_referent", left)
             return beam
         if description.backward:
             if not pool:

@@ -663,6 +663,17 @@ def test_the_other_with_no_noun_after_it_is_the_other_one(model, scenes):
     assert [(s.action, s.object) for s in reply.scopes] == [
         ("pickup", "cube_red_1"), ("drop", "bin_left"), ("pickup", "cube_red_2"),
         ("drop", "bin_right")]
+    # after both red cubes, "the other one" is one of the two blue cubes: asked, not both moved
+    for text in ("Put the red cubes in the left bin and the other one in the right bin.",
+                 "Put the red cubes in the left bin and the other in the right bin."):
+        result = analyze(text, world, model)
+        assert [(c.reason, sorted(k.object for k in c.candidates))
+                for c in result.clarifications] == [
+            ("no_referent", ["cube_blue_1", "cube_blue_2"])], text
+    reply = ground("Put the red cubes in the left bin and the others in the right bin.", world,
+                   model)
+    assert {s.object for s in reply.scopes if s.action == "pickup"} == {
+        "cube_red_1", "cube_red_2", "cube_blue_1", "cube_blue_2"}
 
 
 def test_a_vague_number_of_cubes_is_asked_about(model, scenes):
