@@ -18,6 +18,7 @@ _MARKERS = (("wait", ","), ("scratch", "that"), ("i", "mean"), ("i", "meant"), (
 _RETRACTIONS = (["do", "not"], ["do", "not", "do", "that"], ["do", "not", "do", "it"],
                 ["do", "not", "do", "anything"], ["never", "mind"], ["forget", "it"],
                 ["forget", "that"], ["cancel", "that"], ["cancel"], ["do", "nothing"],
+                ["forget", "about", "it"],
                 ["do", "not", "bother"], ["leave", "it"], ["not", "that"])
 _TRAILING = (("is", "better"), ("would", "be", "better"), ("is", "fine"), ("instead",),
              ("please",), ("is", "what", "i", "want"), ("better",))
@@ -105,7 +106,20 @@ def _find_correction(words: list[str]) -> tuple[int, int] | None:
         content_before = [w for w in words[:start] if w not in (",", ".", "!", ";")]
         if content_before:
             return start, i + n
+    for i in range(1, len(words)):
+        # "Put the blue cube in the right bin. Never mind.": taken back with no marker before
+        if words[i - 1] in (",", ".", "!", ";") and any(
+                words[i:i + len(r)] == r and (i + len(r) == len(words) or words[i + len(r)] in
+                                              (",", ".", "!", ";"))
+                for r in _BARE_RETRACTIONS) and \
+                any(w not in (",", ".", "!", ";") for w in words[:i]):
+            return i, i
     return None
+
+
+# Said alone after an instruction, these take it back ("..., never mind").
+_BARE_RETRACTIONS = (["never", "mind"], ["forget", "it"], ["forget", "that"],
+                     ["cancel", "that"], ["forget", "about", "it"])
 
 
 def _strip_trailing(fix: list[str]) -> list[str]:

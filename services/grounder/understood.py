@@ -171,6 +171,18 @@ def _guessed(token) -> bool:
         token.text[:-1] and not token.text[:-1].startswith(token.canonical)
 
 
+def _alternatives(leaves, k: int) -> bool:
+    """Whether the "or" at ``leaves[k]`` offers things to do as alternatives: "put the red
+    cube in the left bin or the blue cube in the right bin", "the red or the blue cube" (one of
+    them, not both, as the grammar reads "or"); not "..., or the right bin", a bin either of
+    which will do."""
+    end = next((i for i in range(k + 1, len(leaves)) if leaves[i].canonical in _ENDS_A_CLAUSE
+                and leaves[i].canonical != "and"), len(leaves))
+    after = [t.canonical for t in leaves[k + 1:end]]
+    return not (after and any(w in BIN_NOUNS for w in after) and all(
+        w in BIN_NOUNS or w in ("the", "other", "left", "right", "one") for w in after))
+
+
 def _unread_words(result) -> list[str]:
     """Words of the instruction the robot could not read and that may change what it does: a
     "not", an "except", a correction marker, or an unknown word where a verb would be (first in
@@ -189,6 +201,9 @@ def _unread_words(result) -> list[str]:
                 continue
             before = leaves[k - 1].canonical if k else "."
             after = leaves[k + 1].canonical if k + 1 < len(leaves) else "."
+            if token.canonical == "or" and _alternatives(leaves, k):
+                out.append(token.text)
+                continue
             if token.canonical == "back" and before not in _BEFORE_BACK and \
                     after in _ENDS_A_CLAUSE | {"again"}:
                 # "... and then back", "put it back": back where it was, which no step says

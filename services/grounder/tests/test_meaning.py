@@ -697,3 +697,25 @@ def test_back_where_it_was_is_asked_about(model, scenes):
     # a place at the back is no return
     reply = ground("Pick up the cube at the back.", world, model)
     assert not reply.problems and reply.scopes
+
+
+def test_two_things_offered_with_or_are_asked_about(model, scenes):
+    # the grammar read "or" as "and": both cubes were moved where one was meant
+    world = scenes("sorting-02")
+    for text in ("Put the red cube in the left bin or the blue cube in the right bin.",
+                 "Put the red or the blue cube in the left bin."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and any("'or'" in p for p in reply.problems), text
+    # a bin either of which will do is no question
+    reply = ground("Put the red cube in the left bin, or the right bin.", world, model)
+    assert not reply.problems and reply.scopes
+
+
+def test_never_mind_after_an_instruction_takes_it_back(model, scenes):
+    # "... Never mind." was "I don't know what 'never' means here"
+    world = scenes("sorting-02")
+    for text in ("Put the blue cube in the right bin. Never mind.",
+                 "Put the blue cube in the right bin, forget it."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and not reply.problems and \
+            reply.plan == "Okay, I won't do anything.", (text, reply.plan, reply.problems)
