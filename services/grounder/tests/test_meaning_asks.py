@@ -1,0 +1,127 @@
+"""What strangers said that the grounder read as another task, and now reads as meant or asks
+about: a "them" with nothing before it, a bin kept clear, "the other" with no noun, a vague
+number of cubes, "... and then back", two things offered with "or", "never mind" at the end.
+Each was found trying the robot with phrasings of our own (none is a development set's)."""
+
+from __future__ import annotations
+
+from services.grounder.core import analyze, ground
+
+
+def test_a_bin_kept_clear_is_never_dropped_into_and_the_cubes_said_are_them(model, scenes):
+    # "no red cubes in the left bin ..." and "the left bin is off limits" were "I don't know
+    # what 'no' means here" (safe, clumsy)
+    world = scenes("sorting-04")   # two red cubes, two blue cubes
+    reds = {"cube_red_1", "cube_red_2"}
+    for text, cubes in (("No red cubes in the left bin please, put them in the right bin.", reds),
+                        ("Keep the red cubes out of the left bin and put them in the right bin.",
+                         reds),
+                        ("The left bin is off limits; put the blue cubes in a bin.",
+                         {"cube_blue_1", "cube_blue_2"}),
+                        ("Nothing goes in the left bin. Put the blue cubes in a bin.",
+                         {"cube_blue_1", "cube_blue_2"})):
+        reply = ground(text, world, model)
+        assert not reply.problems, (text, reply.problems)
+        assert {s.object for s in reply.scopes if s.action == "pickup"} == cubes, text
+        assert {s.object for s in reply.scopes if s.action == "drop"} == {"bin_right"}, text
+        assert any("into_bin_left'" in f.formula for f in reply.formulas), text
+    # a "no" that is no prohibition is still asked about, never guessed
+    for text in ("No, put the red cubes in the left bin.", "No red cubes."):
+        assert ground(text, world, model).problems, text
+
+
+def test_them_after_cubes_not_to_put_somewhere_is_those_cubes(model, scenes):
+    # "them" lost its cubes with the clause said not to do, and one red cube was moved
+    world = scenes("sorting-04")
+    for text in ("Don't put the red cubes in the left bin, put them in the right bin.",
+                 "The red cubes should not go in the left bin. Put them in the right bin."):
+        reply = ground(text, world, model)
+        assert not reply.problems, (text, reply.problems)
+        assert {s.object for s in reply.scopes if s.action == "pickup"} == \
+            {"cube_red_1", "cube_red_2"}, text
+
+
+def test_them_with_no_cubes_said_before_is_asked_about(model, scenes):
+    # the model grounded a bare "them" to one cube: the robot did another task than meant
+    world = scenes("sorting-04")
+    for text in ("Put them in the right bin.", "Move those to the left bin.",
+                 "Put all of them in the left bin.", "Put both of them in the left bin.",
+                 "Put those two in the left bin."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and any("which cubes you mean" in p for p in reply.problems), \
+            (text, reply.problems)
+    for text in ("Pick up the red cubes and put them in the right bin.",
+                 "Pick up the red cubes and put both of them in the right bin."):
+        reply = ground(text, world, model)
+        assert not reply.problems and {s.object for s in reply.scopes if s.action == "pickup"} \
+            == {"cube_red_1", "cube_red_2"}, text
+    # a demonstrative before a noun is no pronoun
+    reply = ground("Put those cubes in the left bin.", world, model)
+    assert not reply.problems and len([s for s in reply.scopes if s.action == "pickup"]) == 4
+
+
+def test_the_other_with_no_noun_after_it_is_the_other_one(model, scenes):
+    # read as it was it grounded to no cube: the robot would drop what it did not hold
+    world = scenes("sorting-04")
+    reply = ground("Put the red cube on the left in the left bin and the other in the right "
+                   "bin.", world, model)
+    assert not reply.problems
+    assert [(s.action, s.object) for s in reply.scopes] == [
+        ("pickup", "cube_red_1"), ("drop", "bin_left"), ("pickup", "cube_red_2"),
+        ("drop", "bin_right")]
+    # after both red cubes, "the other one" is one of the two blue cubes: asked, not both moved
+    for text in ("Put the red cubes in the left bin and the other one in the right bin.",
+                 "Put the red cubes in the left bin and the other in the right bin."):
+        result = analyze(text, world, model)
+        assert [(c.reason, sorted(k.object for k in c.candidates))
+                for c in result.clarifications] == [
+            ("no_referent", ["cube_blue_1", "cube_blue_2"])], text
+    reply = ground("Put the red cubes in the left bin and the others in the right bin.", world,
+                   model)
+    assert {s.object for s in reply.scopes if s.action == "pickup"} == {
+        "cube_red_1", "cube_red_2", "cube_blue_1", "cube_blue_2"}
+
+
+def test_a_vague_number_of_cubes_is_asked_about(model, scenes):
+    # "half of the cubes" moved all four, "some of the cubes" dropped what was not held
+    world = scenes("sorting-04")
+    for text in ("Put half of the cubes in the left bin.", "Put some of the cubes in the left "
+                 "bin.", "Put a few cubes in the left bin.", "Put most of the red ones in the "
+                 "right bin."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and any("how many cubes you mean" in p for p in reply.problems), \
+            (text, reply.problems)
+
+
+def test_back_where_it_was_is_asked_about(model, scenes):
+    # "... and then back" was left out: the robot did half of what was asked
+    world = scenes("stacking-02")
+    for text in ("Move the red cube onto the green cube and then back.",
+                 "Put the red cube on the green cube and back again."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and any("'back'" in p for p in reply.problems), text
+    # a place at the back is no return
+    reply = ground("Pick up the cube at the back.", world, model)
+    assert not reply.problems and reply.scopes
+
+
+def test_two_things_offered_with_or_are_asked_about(model, scenes):
+    # the grammar read "or" as "and": both cubes were moved where one was meant
+    world = scenes("sorting-02")
+    for text in ("Put the red cube in the left bin or the blue cube in the right bin.",
+                 "Put the red or the blue cube in the left bin."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and any("'or'" in p for p in reply.problems), text
+    # a bin either of which will do is no question
+    reply = ground("Put the red cube in the left bin, or the right bin.", world, model)
+    assert not reply.problems and reply.scopes
+
+
+def test_never_mind_after_an_instruction_takes_it_back(model, scenes):
+    # "... Never mind." was "I don't know what 'never' means here"
+    world = scenes("sorting-02")
+    for text in ("Put the blue cube in the right bin. Never mind.",
+                 "Put the blue cube in the right bin, forget it."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and not reply.problems and \
+            reply.plan == "Okay, I won't do anything.", (text, reply.plan, reply.problems)
