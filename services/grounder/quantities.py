@@ -34,9 +34,11 @@ def spared_some(words: list[str], reading: Reading) -> list[str]:
     return words
 
 
-# How many, said vaguely: "half of the cubes", "some of the red ones", "a few cubes".
+# How many, said vaguely: "half of the cubes", "some of the red ones", "a few cubes", "every
+# other cube".
 _VAGUE = (("half", "of"), ("half", "the"), ("some", "of"), ("most", "of"), ("many", "of"),
-          ("few", "of"), ("a", "few"), ("several",), ("a", "couple"), ("a", "handful"))
+          ("few", "of"), ("a", "few"), ("several",), ("a", "couple"), ("a", "handful"),
+          ("every", "other"))
 
 
 def _vague_count(words: list[str]) -> str | None:
@@ -61,7 +63,7 @@ def counts(words: list[str], world: World, reading: Reading) -> list[str]:
     the cubes": read as it was, all of them were moved), is a problem of ``reading``."""
     vague = _vague_count(words)
     if vague is not None:
-        reading.problems.append(f"I'm not sure how many cubes you mean by {vague!r}: tell me "
+        reading.problems.append(f"I'm not sure which cubes you mean by {vague!r}: tell me "
                                 f"which ones")
         return words
     for a, b in noun_phrases(words):

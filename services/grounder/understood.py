@@ -44,6 +44,8 @@ _STARTS_A_PHRASE = frozenset({"the", "a", "an", "it", "them", "this", "that", "t
 # What follows a word said last in its clause, as "twice" in "put it in the left bin twice": there it
 # may say how often, or how, the whole is done.
 _ENDS_A_CLAUSE = frozenset({".", "!", "?", ";", ",", "and", "then"})
+# What an order "from left to right" goes by.
+_SIDES_OF = frozenset({"left", "right", "front", "back", "top", "bottom", "near", "far"})
 # Words before a "back" that is a place ("the cube at the back", "the one in back").
 _BEFORE_BACK = frozenset({"the", "at", "in", "to", "from", "toward", "towards"})
 # Nouns of the objects: an unknown word right before one may be what tells them apart ("the
@@ -201,6 +203,12 @@ def _unread_words(result) -> list[str]:
                 continue
             before = leaves[k - 1].canonical if k else "."
             after = leaves[k + 1].canonical if k + 1 < len(leaves) else "."
+            if token.canonical == "from" and [t.canonical for t in leaves[k + 2:k + 3]] == \
+                    ["to"] and {leaves[k + 1].canonical, *(t.canonical for t in
+                                                           leaves[k + 3:k + 4])} <= _SIDES_OF:
+                # "put the cubes in the left bin from left to right": an order no step keeps
+                out.append(" ".join(t.text for t in leaves[k:k + 4]))
+                continue
             if token.canonical == "or" and _alternatives(leaves, k):
                 out.append(token.text)
                 continue

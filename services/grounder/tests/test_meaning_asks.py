@@ -87,9 +87,9 @@ def test_a_vague_number_of_cubes_is_asked_about(model, scenes):
     world = scenes("sorting-04")
     for text in ("Put half of the cubes in the left bin.", "Put some of the cubes in the left "
                  "bin.", "Put a few cubes in the left bin.", "Put most of the red ones in the "
-                 "right bin."):
+                 "right bin.", "Put every other cube in the left bin."):
         reply = ground(text, world, model)
-        assert not reply.scopes and any("how many cubes you mean" in p for p in reply.problems), \
+        assert not reply.scopes and any("which cubes you mean" in p for p in reply.problems), \
             (text, reply.problems)
 
 
@@ -125,3 +125,12 @@ def test_never_mind_after_an_instruction_takes_it_back(model, scenes):
         reply = ground(text, world, model)
         assert not reply.scopes and not reply.problems and \
             reply.plan == "Okay, I won't do anything.", (text, reply.plan, reply.problems)
+
+
+def test_an_order_from_side_to_side_is_asked_about(model, scenes):
+    # "from left to right" was left out, and the cubes put in another order
+    reply = ground("Put the cubes in the left bin from left to right.", scenes("sorting-04"),
+                   model)
+    assert not reply.scopes and any("'from left to right'" in p for p in reply.problems)
+    reply = ground("Pick up the red cube from the left.", scenes("sorting-04"), model)
+    assert not reply.problems and reply.scopes
