@@ -41,8 +41,9 @@ _VAGUE = (("half", "of"), ("half", "the"), ("some", "of"), ("most", "of"), ("man
           ("every", "other"))
 
 
-def _vague_count(words: list[str]) -> str | None:
-    """The words of the first cubes said with a vague number ("half of the cubes"), or None."""
+def _vague_count(words: list[str]) -> tuple[str, int, int] | None:
+    """The words of the first cubes said with a vague number ("half of the cubes"), and where
+    the vague words are (``words[a:b]``); None when there are none."""
     for i in range(len(words)):
         for vague in _VAGUE:
             n = len(vague)
@@ -54,7 +55,7 @@ def _vague_count(words: list[str]) -> str | None:
             start = j - 1 if vague[-1] == "the" else j
             end = np_end(words, start) if start < len(words) else None
             if end is not None and kind_of(words[start:end]) == "cube":
-                return " ".join(words[i:end])
+                return " ".join(words[i:end]), i, start
     return None
 
 
@@ -63,9 +64,10 @@ def counts(words: list[str], world: World, reading: Reading) -> list[str]:
     the cubes": read as it was, all of them were moved), is a problem of ``reading``."""
     vague = _vague_count(words)
     if vague is not None:
-        reading.problems.append(f"I'm not sure which cubes you mean by {vague!r}: tell me "
+        said, a, b = vague
+        reading.problems.append(f"I'm not sure which cubes you mean by {said!r}: tell me "
                                 f"which ones")
-        return words
+        return words[:a] + words[b:]   # ("half" is said here, not as a word not known)
     for a, b in noun_phrases(words):
         phrase = words[a:b]
         count = next((_COUNTS[w] for w in phrase if w in _COUNTS), None)

@@ -89,8 +89,8 @@ def test_a_vague_number_of_cubes_is_asked_about(model, scenes):
                  "bin.", "Put a few cubes in the left bin.", "Put most of the red ones in the "
                  "right bin.", "Put every other cube in the left bin."):
         reply = ground(text, world, model)
-        assert not reply.scopes and any("which cubes you mean" in p for p in reply.problems), \
-            (text, reply.problems)
+        assert not reply.scopes and len(reply.problems) == 1 and \
+            "which cubes you mean" in reply.problems[0], (text, reply.problems)   # one line
 
 
 def test_back_where_it_was_is_asked_about(model, scenes):
