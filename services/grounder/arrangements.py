@@ -150,6 +150,20 @@ def towers(words: list[str], world: World, reading: Reading) -> list[str]:
     """A tower said as its colours in order, bottom-up: the stacks that build it."""
     out = []
     for sentence in sentences(words):
+        on = _stacked_on(sentence)
+        if on is not None:
+            above, base = on
+            cubes = [[c for c in world.cubes if world.color_of(c) == color]
+                     for color in [base, *above]]
+            if all(len(of_color) == 1 for of_color in cubes):
+                order = [of_color[0] for of_color in cubes]
+                pairs = list(zip(order[1:], order))
+                if len(above) > 1:
+                    # which goes first on it is not said: asked, with the order said
+                    return propose_stacks(words, world, reading, pairs)
+                out += ["put"] + name_of(world, pairs[0][0]) + ["on"] + \
+                    name_of(world, pairs[0][1]) + ["."]
+                continue
         order = _tower_order(sentence)
         if order is None:
             out += sentence
@@ -178,6 +192,34 @@ def towers(words: list[str], world: World, reading: Reading) -> list[str]:
                 [",", "then"]
         out = out[:-2] + ["."]
     return out
+
+
+def _stacked_on(sentence: list[str]) -> tuple[list[str], str] | None:
+    """"pick up the red cube and the green cube and stack them on the blue cube": the colours
+    said before "them" and the colour of the cube they go on; None when the sentence is not
+    that. (Read as a tower of its colours in order, the blue cube went on top.)"""
+    at = next((i for i in range(len(sentence) - 1) if sentence[i] in ("stack", "pile", "put",
+                                                                       "place", "set")
+               and sentence[i + 1] == "them"), None)
+    if at is None:
+        return None
+    k = at + 2
+    if sentence[k:k + 1] in (["up"], ["all"]):
+        k += 1
+    if sentence[k:k + 3] == ["on", "top", "of"]:
+        k += 3
+    elif sentence[k:k + 1] in (["on"], ["onto"]):
+        k += 1
+    else:
+        return None
+    if sentence[k:k + 1] == ["the"]:
+        k += 1
+    if k >= len(sentence) or sentence[k] not in COLOR_WORDS:
+        return None
+    before = list(dict.fromkeys(w for w in sentence[:at] if w in COLOR_WORDS))
+    if not before or sentence[k] in before:
+        return None
+    return before, sentence[k]
 
 
 def _tower_order(sentence: list[str]) -> list[str] | None:
@@ -224,6 +266,24 @@ ALL_CUBES = (["all", "the", "cubes"], ["all", "cubes"], ["all", "the", "blocks"]
 def _all_said(sentence: list[str]) -> bool:
     """Whether the sentence is about all the cubes ("stack the cubes", "all of them")."""
     return any(sentence[i:i + len(p)] == p for p in ALL_CUBES for i in range(len(sentence)))
+
+
+def propose_stacks(words: list[str], world: World, reading: Reading,
+              pairs: list[tuple[str, str]]) -> list[str]:
+    """The stacks ``(above, below)`` proposed, and the question that asks them."""
+    reading.proposal = ", then ".join(
+        f"put {' '.join(name_of(world, above))} on {' '.join(name_of(world, below))}"
+        for above, below in pairs)
+    reading.proposed = pairs
+    return say_to_whole(reading, words, f"I'm not sure in which order to stack them. Should I "
+                                 f"{reading.proposal}?")
+
+
+def say_to_whole(reading: Reading, words: list[str], problem: str) -> list[str]:
+    """What the robot says to the whole instruction (what grounding finds in it is not added)."""
+    reading.problems.append(problem)
+    reading.whole = True
+    return words
 
 
 # ---- sorting rules ---------------------------------------------------------------------------

@@ -63,7 +63,7 @@ def corrections(words: list[str], reading: Reading) -> list[str]:
         while s > 0 and before[s - 1] not in SENTENCE_ENDS:
             s -= 1
         corrected = before[s:]
-        if [w for w in fix if w not in (",", ".", "!")] in _RETRACTIONS:
+        if _retracts([w for w in fix if w not in (",", ".", "!")]):
             # "..., actually no, don't": what it corrects is taken back, nothing in its place
             reading.corrected = reading.retracted = True
             # (what was said before the part taken back is asked about before it is done:
@@ -120,6 +120,20 @@ def _find_correction(words: list[str]) -> tuple[int, int] | None:
 # Said alone after an instruction, these take it back ("..., never mind").
 _BARE_RETRACTIONS = (["never", "mind"], ["forget", "it"], ["forget", "that"],
                      ["cancel", "that"], ["forget", "about", "it"])
+
+
+def _retracts(fix: list[str]) -> bool:
+    """Whether ``fix`` is one way of taking back, or several ("never mind, forget it"); an
+    empty one is not ("No wait.": what instead is not said)."""
+    if not fix:
+        return False
+    while fix:
+        taken = next((r for r in sorted(_RETRACTIONS, key=len, reverse=True)
+                      if fix[:len(r)] == r), None)
+        if taken is None:
+            return False
+        fix = fix[len(taken):]
+    return True
 
 
 def _strip_trailing(fix: list[str]) -> list[str]:

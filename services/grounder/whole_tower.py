@@ -13,7 +13,7 @@ a cube under another that is not in the base stack, it asks for the order instea
 
 from __future__ import annotations
 
-from services.grounder.arrangements import ALL_CUBES, stacks_of
+from services.grounder.arrangements import ALL_CUBES, propose_stacks, say_to_whole, stacks_of
 from services.grounder.lexicon import COLOR_WORDS
 from services.grounder.reading import Reading, name_of, sentences
 from services.grounder.symbols import World
@@ -41,17 +41,17 @@ def whole_tower(words: list[str], world: World, reading: Reading) -> list[str]:
         if colors:
             named = [c for c in world.cubes if world.color_of(c) == colors[0]]
             if len(named) != 1:
-                return _said(reading, words, f"I see {len(named) or 'no'} {colors[0]} cubes: "
+                return say_to_whole(reading, words, f"I see {len(named) or 'no'} {colors[0]} cubes: "
                                                  f"tell me which one goes at the bottom")
             base = named[0]
         order = _order(world, base)
         if order is None:
-            return _said(reading, words, UNSURE)
+            return say_to_whole(reading, words, UNSURE)
         pairs = [(above, below) for below, above in zip(order, order[1:])
                  if world.rests_on(above) != below]
         if not pairs:
-            return _said(reading, words, "The cubes are all in one stack already.")
-        return _proposed(words, world, reading, pairs)
+            return say_to_whole(reading, words, "The cubes are all in one stack already.")
+        return propose_stacks(words, world, reading, pairs)
     return words
 
 
@@ -94,34 +94,16 @@ def _tower_of_colour(words: list[str], world: World, reading: Reading, color: st
     the others on it from left to right; asked for the order when one of them is covered."""
     cubes = [c for c in world.cubes if world.color_of(c) == color]
     if len(cubes) < 2:
-        return _said(reading, words, f"I see {len(cubes) or 'no'} {color} cube"
+        return say_to_whole(reading, words, f"I see {len(cubes) or 'no'} {color} cube"
                                      f"{'' if len(cubes) == 1 else 's'}: a tower needs two")
     standing = [c for c in cubes if world.rests_on(c) is not None]
     if any(world.has_on_top(c) for c in cubes) or len(standing) > 1:
-        return _said(reading, words, UNSURE)
+        return say_to_whole(reading, words, UNSURE)
     base = standing[0] if standing else min(
         cubes, key=lambda c: abs((world.position(c) or (0, 0))[1]))
     rest = sorted((c for c in cubes if c != base), key=lambda c: -(world.position(c) or (0, 0))[1])
     order = [base, *rest]
-    return _proposed(words, world, reading, list(zip(order[1:], order)))
-
-
-def _proposed(words: list[str], world: World, reading: Reading,
-              pairs: list[tuple[str, str]]) -> list[str]:
-    """The stacks ``(above, below)`` proposed, and the question that asks them."""
-    reading.proposal = ", then ".join(
-        f"put {' '.join(name_of(world, above))} on {' '.join(name_of(world, below))}"
-        for above, below in pairs)
-    reading.proposed = pairs
-    return _said(reading, words, f"I'm not sure in which order to stack them. Should I "
-                                 f"{reading.proposal}?")
-
-
-def _said(reading: Reading, words: list[str], problem: str) -> list[str]:
-    """What the robot says to the whole instruction (what grounding finds in it is not added)."""
-    reading.problems.append(problem)
-    reading.whole = True
-    return words
+    return propose_stacks(words, world, reading, list(zip(order[1:], order)))
 
 
 def _asks_for_whole_tower(sentence: list[str], base_said: bool) -> bool:

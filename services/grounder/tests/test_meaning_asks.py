@@ -121,7 +121,8 @@ def test_never_mind_after_an_instruction_takes_it_back(model, scenes):
     # "... Never mind." was "I don't know what 'never' means here"
     world = scenes("sorting-02")
     for text in ("Put the blue cube in the right bin. Never mind.",
-                 "Put the blue cube in the right bin, forget it."):
+                 "Put the blue cube in the right bin, forget it.",
+                 "Put the blue cube in the right bin. Never mind, forget it."):
         reply = ground(text, world, model)
         assert not reply.scopes and not reply.problems and \
             reply.plan == "Okay, I won't do anything.", (text, reply.plan, reply.problems)
@@ -134,3 +135,16 @@ def test_an_order_from_side_to_side_is_asked_about(model, scenes):
     assert not reply.scopes and any("'from left to right'" in p for p in reply.problems)
     reply = ground("Pick up the red cube from the left.", scenes("sorting-04"), model)
     assert not reply.problems and reply.scopes
+
+
+def test_cubes_stacked_on_a_cube_said_last_are_asked_in_which_order(model, scenes):
+    # read as a tower of its colours in the order said, the blue cube went on top of the others
+    world = scenes("stacking-02")
+    for text in ("Pick up the red cube and the green cube and stack them on the blue cube.",
+                 "Pick up the red and green cubes and stack them on the blue cube."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and reply.proposal == (
+            "put the red cube on the blue cube, then put the green cube on the red cube"), text
+    reply = ground("Take the red cube and stack it on the blue cube.", world, model)
+    assert [(s.action, s.object) for s in reply.scopes] == [("pickup", "cube_red_1"),
+                                                           ("stack", "cube_blue_1")]
