@@ -8,6 +8,20 @@ from __future__ import annotations
 from services.grounder.core import analyze, ground
 
 
+def asks_about(world, model, said: str, *texts: str) -> None:
+    """Each of ``texts`` is asked about, ``said`` quoted in what the robot says, nothing done."""
+    for text in texts:
+        reply = ground(text, world, model)
+        assert not reply.scopes and any(said in p for p in reply.problems), \
+            (text, reply.problems)
+
+
+def does(world, model, text: str) -> None:
+    """``text`` is done without a question."""
+    reply = ground(text, world, model)
+    assert not reply.problems and reply.scopes, (text, reply.problems)
+
+
 def test_a_bin_kept_clear_is_never_dropped_into_and_the_cubes_said_are_them(model, scenes):
     # "no red cubes in the left bin ..." and "the left bin is off limits" were "I don't know
     # what 'no' means here" (safe, clumsy)
@@ -44,12 +58,9 @@ def test_them_after_cubes_not_to_put_somewhere_is_those_cubes(model, scenes):
 def test_them_with_no_cubes_said_before_is_asked_about(model, scenes):
     # the model grounded a bare "them" to one cube: the robot did another task than meant
     world = scenes("sorting-04")
-    for text in ("Put them in the right bin.", "Move those to the left bin.",
-                 "Put all of them in the left bin.", "Put both of them in the left bin.",
-                 "Put those two in the left bin."):
-        reply = ground(text, world, model)
-        assert not reply.scopes and any("which cubes you mean" in p for p in reply.problems), \
-            (text, reply.problems)
+    asks_about(world, model, "which cubes you mean", "Put them in the right bin.",
+               "Move those to the left bin.", "Put all of them in the left bin.",
+               "Put both of them in the left bin.", "Put those two in the left bin.")
     for text in ("Pick up the red cubes and put them in the right bin.",
                  "Pick up the red cubes and put both of them in the right bin."):
         reply = ground(text, world, model)
@@ -96,25 +107,19 @@ def test_a_vague_number_of_cubes_is_asked_about(model, scenes):
 def test_back_where_it_was_is_asked_about(model, scenes):
     # "... and then back" was left out: the robot did half of what was asked
     world = scenes("stacking-02")
-    for text in ("Move the red cube onto the green cube and then back.",
-                 "Put the red cube on the green cube and back again."):
-        reply = ground(text, world, model)
-        assert not reply.scopes and any("'back'" in p for p in reply.problems), text
-    # a place at the back is no return
-    reply = ground("Pick up the cube at the back.", world, model)
-    assert not reply.problems and reply.scopes
+    asks_about(world, model, "'back'", "Move the red cube onto the green cube and then back.",
+               "Put the red cube on the green cube and back again.")
+    does(world, model, "Pick up the cube at the back.")   # a place at the back is no return
 
 
 def test_two_things_offered_with_or_are_asked_about(model, scenes):
     # the grammar read "or" as "and": both cubes were moved where one was meant
     world = scenes("sorting-02")
-    for text in ("Put the red cube in the left bin or the blue cube in the right bin.",
-                 "Put the red or the blue cube in the left bin."):
-        reply = ground(text, world, model)
-        assert not reply.scopes and any("'or'" in p for p in reply.problems), text
+    asks_about(world, model, "'or'",
+               "Put the red cube in the left bin or the blue cube in the right bin.",
+               "Put the red or the blue cube in the left bin.")
     # a bin either of which will do is no question
-    reply = ground("Put the red cube in the left bin, or the right bin.", world, model)
-    assert not reply.problems and reply.scopes
+    does(world, model, "Put the red cube in the left bin, or the right bin.")
 
 
 def test_never_mind_after_an_instruction_takes_it_back(model, scenes):
@@ -130,11 +135,9 @@ def test_never_mind_after_an_instruction_takes_it_back(model, scenes):
 
 def test_an_order_from_side_to_side_is_asked_about(model, scenes):
     # "from left to right" was left out, and the cubes put in another order
-    reply = ground("Put the cubes in the left bin from left to right.", scenes("sorting-04"),
-                   model)
-    assert not reply.scopes and any("'from left to right'" in p for p in reply.problems)
-    reply = ground("Pick up the red cube from the left.", scenes("sorting-04"), model)
-    assert not reply.problems and reply.scopes
+    asks_about(scenes("sorting-04"), model, "'from left to right'",
+               "Put the cubes in the left bin from left to right.")
+    does(scenes("sorting-04"), model, "Pick up the red cube from the left.")
 
 
 def test_cubes_stacked_on_a_cube_said_last_are_asked_in_which_order(model, scenes):
