@@ -44,6 +44,8 @@ _STARTS_A_PHRASE = frozenset({"the", "a", "an", "it", "them", "this", "that", "t
 # What follows a word said last in its clause, as "twice" in "put it in the left bin twice": there it
 # may say how often, or how, the whole is done.
 _ENDS_A_CLAUSE = frozenset({".", "!", "?", ";", ",", "and", "then"})
+# What a lid does, said of the bin a cube goes in ("the bin that opens first").
+_LID_VERBS = frozenset({"open", "opens", "close", "closes", "opened", "closed"})
 # What an order "from left to right" goes by.
 _SIDES_OF = frozenset({"left", "right", "front", "back", "top", "bottom", "near", "far"})
 # Words before a "back" that is a place ("the cube at the back", "the one in back").
@@ -208,6 +210,13 @@ def _unread_words(result) -> list[str]:
                                                            leaves[k + 3:k + 4])} <= _SIDES_OF:
                 # "put the cubes in the left bin from left to right": an order no step keeps
                 out.append(" ".join(t.text for t in leaves[k:k + 4]))
+                continue
+            if token.canonical in _LID_VERBS and (before in ("that", "which") or
+                                                  after == "first"):
+                # "the first bin that opens", "whichever bin opens first": which bin that is
+                # depends on when the lids open, which no step says
+                out.append(" ".join(t.text for t in leaves[max(k - 1, 0):k + 2]
+                                    if t.canonical not in _ENDS_A_CLAUSE))
                 continue
             if token.canonical == "or" and _alternatives(leaves, k):
                 out.append(token.text)

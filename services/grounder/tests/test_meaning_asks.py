@@ -1,6 +1,6 @@
 """What strangers said that the grounder read as another task, and now reads as meant or asks
 about: a "them" with nothing before it, a bin kept clear, "the other" with no noun, a vague
-number of cubes, "... and then back", two things offered with "or", "never mind" at the end.
+number of cubes, "... and then back", two things offered with "or", "never mind" at the end, cubes stacked "on the blue cube", the bin that opens first.
 Each was found trying the robot with phrasings of our own (none is a development set's)."""
 
 from __future__ import annotations
@@ -151,3 +151,11 @@ def test_cubes_stacked_on_a_cube_said_last_are_asked_in_which_order(model, scene
     reply = ground("Take the red cube and stack it on the blue cube.", world, model)
     assert [(s.action, s.object) for s in reply.scopes] == [("pickup", "cube_red_1"),
                                                            ("stack", "cube_blue_1")]
+
+
+def test_the_bin_whose_lid_opens_first_is_asked_about(model, scenes):
+    # "the first bin that opens" was the leftmost bin, whenever its lid opens
+    world = scenes("sorting-06")   # the left lid opens at 4 s, the right at 8 s
+    asks_about(world, model, "opens", "Put the blue cube in the first bin that opens.",
+               "Put the blue cube in the bin that opens first.")
+    does(world, model, "Once the right bin opens, put the blue cube in it.")
