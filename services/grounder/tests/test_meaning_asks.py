@@ -1,7 +1,8 @@
 """What strangers said that the grounder read as another task, and now reads as meant or asks
 about: a "them" with nothing before it, a bin kept clear, "the other" with no noun, a vague
-number of cubes, "... and then back", two things offered with "or", "never mind" at the end, cubes stacked "on the blue cube", the bin that opens first.
-Each was found trying the robot with phrasings of our own (none is a development set's)."""
+number of cubes, "... and then back", two things offered with "or", "never mind" at the end,
+cubes stacked "on the blue cube", the bin that opens first. Each was found trying the robot
+with phrasings of our own (none is a development set's)."""
 
 from __future__ import annotations
 
