@@ -21,7 +21,7 @@ Words that carry nothing ("um", "please", "okay so") were dropped before and nev
 from __future__ import annotations
 
 from services.grounder.coverage import left_out
-from services.grounder.lexicon import BIN_NOUNS, CUBE_NOUNS
+from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS
 from services.grounder.reading import FILLERS, Reading
 from services.grounder.sightings import PERCEPTION_WORDS
 from services.grounder.placements import unsupported_place
@@ -106,7 +106,8 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
     unread = _unread_words(result)
     if unread and (result.steps or result.clarifications):
         words = ", ".join(repr(w) for w in unread[:3])
-        if result.steps and not any(w in _FORBIDS or w.endswith("n't") for w in unread):
+        if result.steps and not any(w in _FORBIDS or w.endswith("n't") for w in unread) and \
+                _proposable(result):
             result.proposal = plan_sentence(result.steps, world)
             question = f"I don't know what {words} means here. Should I {result.proposal}?"
         else:
@@ -173,6 +174,28 @@ def _guessed(token) -> bool:
     spelled its way to ("oops" read as "tops" of "top") is a word it does not know."""
     return token.how == "suffix" and token.tags == ["NNS"] and token.canonical != \
         token.text[:-1] and not token.text[:-1].startswith(token.canonical)
+
+
+def _proposable(result) -> bool:
+    """Whether the steps may be proposed as what was meant: every cube they pick up was named
+    by a noun phrase with a noun, a colour or a pronoun (in "put the blue cube in whichever bin
+    opens first" the "first" grounded to a cube, and "Should I ..., then pick up the red
+    cube?" proposed what nobody asked for), and no phrase naming one cube ("the red cube",
+    with an unknown verb before it) stands for several."""
+    picked = {s.object for s in result.steps if s.action == "pickup"}
+    named = {o for o, words, _ in result.mentions
+             if any(w in _NOUNS or w in COLOR_WORDS or w in _NAMING for w in words)}
+    by_phrase: dict[int, set[str]] = {}
+    for o, words, node in result.mentions:
+        if o in picked and any(w in CUBE_NOUNS for w in words) and \
+                not any(w in _NAMING or w.endswith("s") for w in words):
+            by_phrase.setdefault(id(node), set()).add(o)
+    return picked <= named and all(len(cubes) == 1 for cubes in by_phrase.values())
+
+
+# Words that name a cube without its noun: "it", "the blue one", "them".
+_NAMING = frozenset({"it", "them", "one", "ones", "cubes", "blocks", "everything", "all",
+                     "both", "each", "rest", "others", "remaining"})
 
 
 def _alternatives(leaves, k: int) -> bool:

@@ -160,3 +160,16 @@ def test_the_bin_whose_lid_opens_first_is_asked_about(model, scenes):
     asks_about(world, model, "opens", "Put the blue cube in the first bin that opens.",
                "Put the blue cube in the bin that opens first.")
     does(world, model, "Once the right bin opens, put the blue cube in it.")
+
+
+def test_a_guess_is_proposed_only_with_each_cube_named_once(model, scenes):
+    # "Should I ..., then pick up the red cube on the left?" for a "first" no one meant as a
+    # cube, and both red cubes for "the red cube" after a word not known
+    world = scenes("sorting-06")   # two red cubes
+    for text in ("Put the blue cube in whichever bin opens first.",
+                 "Zorp the red cube into the left bin."):
+        reply = ground(text, world, model)
+        assert not reply.scopes and not reply.proposal and "won't guess" in reply.problems[0], \
+            (text, reply.problems)
+    reply = ground("Zorp the red cube into the left bin.", scenes("sorting-02"), model)
+    assert reply.proposal == "put the red cube in the left bin"
