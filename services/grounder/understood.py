@@ -9,7 +9,8 @@ them:
   the robot says why;
 - a word it does not know, or a "not" / "except" / correction it could not read, makes it ask
   "I don't know what 'mean' means here. Should I put the red cube in the left bin?" instead of
-  going by the rest;
+  going by the rest (proposed only when each cube the steps pick up was named, once: else "...,
+  so I won't guess");
 - a correction it could not place, or a stack it cannot tell, is said the same way;
 - a cube the instruction names that no step touches ("... and the blue cube too") makes it ask
   "I'm not sure what to do with the blue cube. Should I put the red cube in the left bin?"
