@@ -313,6 +313,9 @@ def sorting_rules(words: list[str], world: World, reading: Reading) -> list[str]
             return words
         if rules is None and not said and _by_colour(sentence):
             return _proposed_by_colour(words, world, reading)
+        if rules is None and not said and _sort_unsaid(sentence):
+            # "sort the cubes": by colour, the one way the robot knows, asked first
+            return _proposed_by_colour(words, world, reading, "I'm not sure how to sort them.")
         if rules is None:
             out += sentence
             continue
@@ -339,6 +342,14 @@ def _into_both_bins(sentence: list[str]) -> bool:
 _BINS = frozenset({"bins", "baskets", "containers", "buckets", "trays", "crates"})
 
 
+def _sort_unsaid(sentence: list[str]) -> bool:
+    """"sort the cubes", "sort them": how is not said (no colour, no bin, no rule)."""
+    return "sort" in sentence and not any(
+        w in COLOR_WORDS or w in BIN_NOUNS or w in _BINS or w in ("color", "colors", "in",
+                                                                 "into", "by")
+        for w in sentence)
+
+
 def _by_colour(sentence: list[str]) -> bool:
     """"sort the cubes by colour", "put each cube in the bin of its colour": no colour said."""
     return any(w in ("color", "colors") for w in sentence) and \
@@ -348,7 +359,8 @@ def _by_colour(sentence: list[str]) -> bool:
                                       for k in range(len(sentence))))
 
 
-def _proposed_by_colour(words: list[str], world: World, reading: Reading) -> list[str]:
+def _proposed_by_colour(words: list[str], world: World, reading: Reading,
+                        lead: str = "The bins have no colour of their own.") -> list[str]:
     """The bins have no colour: with two colours and two bins, each colour to the bin on its
     side of the table (the one its cubes are nearer, on average), asked first; else asked."""
     colors = list(dict.fromkeys(world.color_of(c) for c in world.cubes))
@@ -366,8 +378,7 @@ def _proposed_by_colour(words: list[str], world: World, reading: Reading) -> lis
     left, right = sorted(colors, key=leftness, reverse=True)   # (+y is the robot's left)
     reading.proposal = (f"put all the {left} cubes in the left bin, then put all the {right} "
                         f"cubes in the right bin")
-    reading.problems.append(f"The bins have no colour of their own. Should I "
-                            f"{reading.proposal}?")
+    reading.problems.append(f"{lead} Should I {reading.proposal}?")
     return words
 
 

@@ -467,10 +467,14 @@ def _put_nowhere(clause: Node, verbs: list[str], scopes: list[tuple[str, str]], 
             or releases_any(scopes)):
         return None
     cubes = [o for a, o in scopes if a == "pickup"]
-    if len(cubes) > 1:
+    if len(cubes) > 2:
         return None   # the plan says what several cubes in two hands lack ("stack all three")
-    what = describe(world, cubes[0]) if cubes else "it"
     where = tasks.get(world.task).where
+    if len(cubes) == 2:
+        # "put away the blue cubes": held in both hands, and never put anywhere
+        what = " and ".join(describe(world, c) for c in cubes)
+        return f"I don't know where to put {what}: tell me {where.replace(' it goes', ' they go')}"
+    what = describe(world, cubes[0]) if cubes else "it"
     return f"I don't know where to put {what}: tell me {where}"
 
 

@@ -173,3 +173,17 @@ def test_a_guess_is_proposed_only_with_each_cube_named_once(model, scenes):
             (text, reply.problems)
     reply = ground("Zorp the red cube into the left bin.", scenes("sorting-02"), model)
     assert reply.proposal == "put the red cube in the left bin"
+
+
+def test_cubes_put_nowhere_and_sorting_unsaid_are_asked_about(model, scenes):
+    # "put away the blue cubes" held both blue cubes, "sort the red cubes into the left bin" too
+    # ("sort" moved nothing), and "sort the cubes" answered with a hand already full
+    world = scenes("sorting-04")
+    asks_about(world, model, "where to put", "Put away the blue cubes.", "Put the blue cubes.")
+    reply = ground("Sort the red cubes into the left bin.", world, model)
+    assert {(s.action, s.object) for s in reply.scopes} == {
+        ("pickup", "cube_red_1"), ("drop", "bin_left"), ("pickup", "cube_red_2")}
+    reply = ground("Sort the cubes.", world, model)
+    assert not reply.scopes and reply.proposal == (
+        "put all the red cubes in the left bin, then put all the blue cubes in the right bin")
+    does(world, model, "Pick up the blue cubes.")   # held, as said
