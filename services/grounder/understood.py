@@ -88,6 +88,13 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
                            f"{relation}: tell me where it should go"]
         result.steps, result.clarifications = [], []
         return
+    lid = _lid_handled(said)
+    if lid is not None:
+        # "... and close the lid": no step does that, and read as a put it moved a cube again
+        result.problems = [f"I can't {lid} a bin's lid: the lids open and close by "
+                           f"themselves, and I wait for them. Tell me just where the cubes go"]
+        result.steps, result.clarifications = [], []
+        return
     if result.steps and any(w in ("stack", "pile") for w in said) and \
             not any(s.action in ("stack", "drop") for s in result.steps):
         # "stack the red cubes" read as two pickups: holding them is not stacking them
@@ -175,6 +182,18 @@ def _guessed(token) -> bool:
     spelled its way to ("oops" read as "tops" of "top") is a word it does not know."""
     return token.how == "suffix" and token.tags == ["NNS"] and token.canonical != \
         token.text[:-1] and not token.text[:-1].startswith(token.canonical)
+
+
+def _lid_handled(said: list[str]) -> str | None:
+    """"open" or "close" as what the robot is told to do to a lid or a bin ("open the right
+    bin and ...", "... and close the lid"), or None ("wait for the right bin to open" is
+    waiting, read before)."""
+    for k, w in enumerate(said):
+        if w in ("open", "close", "shut") and (k == 0 or said[k - 1] in _BEFORE_A_VERB) and \
+                any(t in ("lid", "lids", "cover") or t in BIN_NOUNS or t == "bins"
+                    for t in said[k + 1:k + 5]):
+            return "close" if w == "shut" else w
+    return None
 
 
 def _proposable(result) -> bool:

@@ -187,3 +187,11 @@ def test_cubes_put_nowhere_and_sorting_unsaid_are_asked_about(model, scenes):
     assert not reply.scopes and reply.proposal == (
         "put all the red cubes in the left bin, then put all the blue cubes in the right bin")
     does(world, model, "Pick up the blue cubes.")   # held, as said
+
+
+def test_a_lid_to_open_or_close_is_said_to_be_no_step(model, scenes):
+    # "... and close the lid" was read as a put that moved the cube again
+    world = scenes("sorting-05")   # the right lid opens at 6 s
+    asks_about(world, model, "lid", "Put the red cube in the left bin and close the lid.",
+               "Open the right bin and put the blue cube in it.")
+    does(world, model, "Wait for the right bin to open, then put the blue cube in it.")
