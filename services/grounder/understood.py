@@ -81,18 +81,11 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
         result.steps, result.clarifications = [], []
         return
     said = tokenize(reading.text)
-    relation = unsupported_place(said)
-    if relation is not None:
-        # (what else it found wrong follows from reading that place as a cube or a bin)
-        result.problems = [f"I can only put a cube on another cube or into a bin, not "
-                           f"{relation}: tell me where it should go"]
-        result.steps, result.clarifications = [], []
-        return
-    lid = _lid_handled(said)
-    if lid is not None:
-        # "... and close the lid": no step does that, and read as a put it moved a cube again
-        result.problems = [f"I can't {lid} a bin's lid: the lids open and close by "
-                           f"themselves, and I wait for them. Tell me just where the cubes go"]
+    cannot = _cannot_do(said)
+    if cannot is not None:
+        # (what else it found wrong follows from reading that place, or that lid, as a cube or
+        # a bin: "... and close the lid" was a put that moved the cube again)
+        result.problems = [cannot]
         result.steps, result.clarifications = [], []
         return
     if result.steps and any(w in ("stack", "pile") for w in said) and \
@@ -182,6 +175,20 @@ def _guessed(token) -> bool:
     spelled its way to ("oops" read as "tops" of "top") is a word it does not know."""
     return token.how == "suffix" and token.tags == ["NNS"] and token.canonical != \
         token.text[:-1] and not token.text[:-1].startswith(token.canonical)
+
+
+def _cannot_do(said: list[str]) -> str | None:
+    """What the robot says of a thing asked that no step of its does: a place other than on a
+    cube or in a bin ("under the blue cube"), a lid to open or close; or None."""
+    relation = unsupported_place(said)
+    if relation is not None:
+        return (f"I can only put a cube on another cube or into a bin, not {relation}: tell me "
+                f"where it should go")
+    lid = _lid_handled(said)
+    if lid is not None:
+        return (f"I can't {lid} a bin's lid: the lids open and close by themselves, and I wait "
+                f"for them. Tell me just where the cubes go")
+    return None
 
 
 def _lid_handled(said: list[str]) -> str | None:
