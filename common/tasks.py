@@ -64,6 +64,8 @@ class Task:
     scene_family: str               # built-in scenes are "<scene_family>-NN"
     summary: str                    # what the task is, in a line: "drop cubes into bins"
     where: str                      # asking where a cube goes: "which bin it goes in"
+    # ... and where two go: "which bin they go in" ("" for ``where``)
+    where_many: str = ""
     # What the robot says when told to put a cube on a kind of thing it has no step for.
     refusals: dict[str, str] = field(default_factory=dict)
     # The paper's grounding score on its own data (correct, total), for `eval grounding`.
@@ -207,6 +209,7 @@ SORTING = define(Task(
     scene_family="sorting",
     summary="pick up red and blue cubes and drop them into the left or the right bin",
     where="which bin it goes in",
+    where_many="which bin they go in",
     refusals={"cube": "I can't stack cubes in the sorting task: there are only bins to drop "
                       "them in"},
     paper_grounding=(28, 39),
@@ -230,6 +233,7 @@ STACKING = define(Task(
     scene_family="stacking",
     summary="pick up red, green and blue cubes with nothing on them and stack them on clear cubes",
     where="which cube it goes on",
+    where_many="which cube they go on",
     refusals={"bin": "I can't drop cubes into bins in the stacking task: there are only cubes "
                      "to stack them on"},
     paper_grounding=(19, 21),

@@ -269,14 +269,14 @@ def _all_said(sentence: list[str]) -> bool:
 
 
 def propose_stacks(words: list[str], world: World, reading: Reading,
-              pairs: list[tuple[str, str]]) -> list[str]:
+                   pairs: list[tuple[str, str]]) -> list[str]:
     """The stacks ``(above, below)`` proposed, and the question that asks them."""
     reading.proposal = ", then ".join(
         f"put {' '.join(name_of(world, above))} on {' '.join(name_of(world, below))}"
         for above, below in pairs)
     reading.proposed = pairs
     return say_to_whole(reading, words, f"I'm not sure in which order to stack them. Should I "
-                                 f"{reading.proposal}?")
+                                        f"{reading.proposal}?")
 
 
 def say_to_whole(reading: Reading, words: list[str], problem: str) -> list[str]:

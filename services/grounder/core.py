@@ -469,13 +469,13 @@ def _put_nowhere(clause: Node, verbs: list[str], scopes: list[tuple[str, str]], 
     cubes = [o for a, o in scopes if a == "pickup"]
     if len(cubes) > 2:
         return None   # the plan says what several cubes in two hands lack ("stack all three")
-    where = tasks.get(world.task).where
+    task = tasks.get(world.task)
     if len(cubes) == 2:
         # "put away the blue cubes": held in both hands, and never put anywhere
         what = " and ".join(describe(world, c) for c in cubes)
-        return f"I don't know where to put {what}: tell me {where.replace(' it goes', ' they go')}"
+        return f"I don't know where to put {what}: tell me {task.where_many or task.where}"
     what = describe(world, cubes[0]) if cubes else "it"
-    return f"I don't know where to put {what}: tell me {where}"
+    return f"I don't know where to put {what}: tell me {task.where}"
 
 
 def _pick_of_nothing(clause: Node) -> str | None:

@@ -20,6 +20,7 @@ _RETRACTIONS = (["do", "not"], ["do", "not", "do", "that"], ["do", "not", "do", 
                 ["forget", "that"], ["cancel", "that"], ["cancel"], ["do", "nothing"],
                 ["forget", "about", "it"],
                 ["do", "not", "bother"], ["leave", "it"], ["not", "that"])
+_RETRACTIONS_LONGEST_FIRST = sorted(_RETRACTIONS, key=len, reverse=True)
 _TRAILING = (("is", "better"), ("would", "be", "better"), ("is", "fine"), ("instead",),
              ("please",), ("is", "what", "i", "want"), ("better",))
 
@@ -128,8 +129,7 @@ def _retracts(fix: list[str]) -> bool:
     if not fix:
         return False
     while fix:
-        taken = next((r for r in sorted(_RETRACTIONS, key=len, reverse=True)
-                      if fix[:len(r)] == r), None)
+        taken = next((r for r in _RETRACTIONS_LONGEST_FIRST if fix[:len(r)] == r), None)
         if taken is None:
             return False
         fix = fix[len(taken):]

@@ -13,7 +13,8 @@ a cube under another that is not in the base stack, it asks for the order instea
 
 from __future__ import annotations
 
-from services.grounder.arrangements import ALL_CUBES, propose_stacks, say_to_whole, stacks_of
+from services.grounder.arrangements import (ALL_CUBES, propose_stacks, say_to_whole,
+                                            stacks_of)
 from services.grounder.lexicon import COLOR_WORDS
 from services.grounder.reading import Reading, name_of, sentences
 from services.grounder.symbols import World
@@ -41,8 +42,9 @@ def whole_tower(words: list[str], world: World, reading: Reading) -> list[str]:
         if colors:
             named = [c for c in world.cubes if world.color_of(c) == colors[0]]
             if len(named) != 1:
-                return say_to_whole(reading, words, f"I see {len(named) or 'no'} {colors[0]} cubes: "
-                                                 f"tell me which one goes at the bottom")
+                return say_to_whole(reading, words,
+                                    f"I see {len(named) or 'no'} {colors[0]} cubes: tell me "
+                                    f"which one goes at the bottom")
             base = named[0]
         order = _order(world, base)
         if order is None:
@@ -95,7 +97,7 @@ def _tower_of_colour(words: list[str], world: World, reading: Reading, color: st
     cubes = [c for c in world.cubes if world.color_of(c) == color]
     if len(cubes) < 2:
         return say_to_whole(reading, words, f"I see {len(cubes) or 'no'} {color} cube"
-                                     f"{'' if len(cubes) == 1 else 's'}: a tower needs two")
+                                            f"{'' if len(cubes) == 1 else 's'}: a tower needs two")
     standing = [c for c in cubes if world.rests_on(c) is not None]
     if any(world.has_on_top(c) for c in cubes) or len(standing) > 1:
         return say_to_whole(reading, words, UNSURE)
