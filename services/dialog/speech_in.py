@@ -31,7 +31,8 @@ This module is the recognizer; the rest of speech in is split by job: ``audio`` 
 16 kHz mono 16-bit PCM, is there speech at all), ``speech_model`` (what the model is built
 from, building and loading it), ``speech_grammar`` (the answers' grammars), ``hearing`` (the
 decoder's settings and results, and deciding what was heard), ``speech_answer`` (hearing a
-yes/no answer) and ``common.vad`` (hearing an utterance's start and end in a live stream).
+yes/no answer), ``harmonics`` (the loudest voice kept, for an instruction in noise) and
+``common.vad`` (hearing an utterance's start and end in a live stream).
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ from services.dialog import (answers, hypotheses, speech_answer, speech_lm, spee
                              whisper)
 from services.dialog.audio import (SAMPLE_RATE, RecognitionError, estimate_snr_db, has_speech,
                                    pcm16k)
+from services.dialog.harmonics import loudest_voice_pcm
 from services.dialog.hearing import (EXPECTS, DecoderSettings, Decoded, Expect, Hearing,
                                      Transcribed, answer_accepted, decide, decide_which,
                                      which_accepted)
@@ -359,13 +361,21 @@ class Recognizer:
         s = self.settings
         snr = estimate_snr_db(audio)
         noisy = snr < (s.noisy_db if expect == "instruction" else s.noisy_answer_db)
+        # An instruction through noise is heard with the loudest voice kept (``harmonics``):
+        # by Whisper, and by pocketsphinx through the noise front end. Not an answer: so kept,
+        # none more was heard right on the tuning voices, and one more in 72 was heard as the
+        # other through pink noise at 20 dB.
+        kept = audio
+        if noisy and expect == "instruction" and s.harmonic_floor_db < 0:
+            kept = loudest_voice_pcm(audio, s.harmonic_floor_db)
         if noisy:
             from services.dialog.denoise import clean_pcm
-            heard = clean_pcm(audio)
+            heard = clean_pcm(kept if s.harmonic_pocketsphinx else audio)
         else:
             heard = audio
+        whispered = kept
         if expect == "answer" and whisper.available():
-            return dataclasses.replace(speech_answer.hear_answer(self, audio, heard, noisy),
+            return dataclasses.replace(speech_answer.hear_answer(self, whispered, heard, noisy),
                                        snr_db=round(min(snr, 99.0), 1), denoised=noisy)
         first = dataclasses.replace(self._pocketsphinx(heard, expect),
                                     snr_db=round(min(snr, 99.0), 1), denoised=noisy)
@@ -379,8 +389,8 @@ class Recognizer:
             return first
         transcribed = None
         if expect == "instruction" and first.search == "instruction" and first.heard:
-            transcribed = _went_on(self.whisper_texts(audio), first.heard)
-        second = self.whisper_hearing(audio, expect, transcribed)
+            transcribed = _went_on(self.whisper_texts(whispered), first.heard)
+        second = self.whisper_hearing(whispered, expect, transcribed)
         if not second.text:
             reasons = "; ".join(r for r in (first.reason or
                                             (f"pocketsphinx unsure in noise (posterior "
@@ -398,7 +408,7 @@ class Recognizer:
         agreed = first.heard == second.text
         ps = (first.heard,) if first.heard and first.heard not in second.nbest else ()
         nbest = second.nbest[:1] + ps + second.nbest[1:]
-        if ps and self._likelier(audio, first.heard, second.text):
+        if ps and self._likelier(whispered, first.heard, second.text):
             nbest = ps + second.nbest
         return dataclasses.replace(second, text=nbest[0], heard=nbest[0], nbest=nbest,
                                    snr_db=first.snr_db, denoised=noisy,

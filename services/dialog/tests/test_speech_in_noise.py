@@ -3,13 +3,15 @@ pass (pocketsphinx) handing what it is not sure of to Whisper."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from services.cli import speech_noise
 from services.cli.speech_testset import Voice
 from services.cli.speech_testset import say as spoken
-from services.dialog import denoise, whisper
+from services.dialog import denoise, harmonics, whisper
 from services.dialog.audio import SAMPLE_RATE, estimate_snr_db, pcm16k
 from services.dialog.hearing import DecoderSettings
 from services.dialog.speech_in import Recognizer
@@ -62,6 +64,7 @@ class FakeWhisper:
 
     def __init__(self, monkeypatch, texts, no_speech=0.0, free=None, free_log_prob=-0.2):
         self.calls = 0
+        self.heard: list[bytes] = []
         self.texts, self.no_speech = texts, no_speech
         self.free, self.free_log_prob = free, free_log_prob
         self.scored: list[str] = []
@@ -72,6 +75,7 @@ class FakeWhisper:
 
     def __call__(self, pcm, suppress=(), **_options):
         self.calls += HELD in suppress
+        self.heard.append(pcm)
         if self.free is not None and HELD not in suppress:
             return [whisper.Transcript(self.free, self.free_log_prob)], self.no_speech
         return [whisper.Transcript(t, -0.2 - 0.1 * k) for k, t in enumerate(self.texts)], \
@@ -102,6 +106,20 @@ def test_in_noise_whisper_hears_what_the_first_pass_is_not_sure_of(recognizer, m
     assert fake.calls == 1 and hearing.denoised and hearing.snr_db < 25
     assert hearing.text == SAID and hearing.engine == "whisper"
     assert hearing.nbest[0] == SAID
+
+
+def test_in_noise_whisper_hears_the_loudest_voice_kept(recognizer, monkeypatch):
+    wav = pink_under(say(SAID), 10)
+    fake = FakeWhisper(monkeypatch, ["Pick up the blue cube and drop it in the right bin."])
+    recognizer.recognize(wav)
+    kept = harmonics.loudest_voice_pcm(pcm16k(wav), recognizer.settings.harmonic_floor_db)
+    assert fake.heard and all(pcm == kept for pcm in fake.heard)
+    assert kept != pcm16k(wav)
+    as_it_came = Recognizer(vosk_model="", recognizer="pocketsphinx", settings=dataclasses.replace(
+        DecoderSettings.load(), harmonic_floor_db=0.0))
+    fake = FakeWhisper(monkeypatch, ["Pick up the blue cube and drop it in the right bin."])
+    as_it_came.recognize(wav)
+    assert fake.heard and all(pcm == pcm16k(wav) for pcm in fake.heard)
 
 
 def test_what_whisper_hears_that_is_not_for_the_robot_is_rejected(recognizer, monkeypatch):
