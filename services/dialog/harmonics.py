@@ -23,7 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-SAMPLE_RATE = 16000
+from services.dialog.audio import SAMPLE_RATE
+
 FRAME = 1024               # 64 ms: harmonics 70 Hz apart are told apart
 HOP = 160                  # 10 ms
 PITCH_HZ = (70.0, 400.0)

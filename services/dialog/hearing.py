@@ -113,11 +113,10 @@ class DecoderSettings:
     # voices (SPEECH.md).
     answer_grammar_fit: float = 3.0
     # An instruction estimated below ``noisy_db`` is heard with the sound between the loudest
-    # voice's harmonics turned down by this much (``harmonics``; 0: as it came): by Whisper,
-    # and by pocketsphinx (through the noise front end) when ``harmonic_pocketsphinx``.
-    # Chosen on the tuning voices (docs/benchmarks.md, the eleventh day).
+    # voice's harmonics turned down by this much (``harmonics``; 0: as it came), by Whisper
+    # and by pocketsphinx (through the noise front end). Chosen on the tuning voices
+    # (docs/benchmarks.md, the eleventh day).
     harmonic_floor_db: float = -6.0
-    harmonic_pocketsphinx: bool = True
 
     @classmethod
     def load(cls, path: Path = SETTINGS_FILE) -> "DecoderSettings":

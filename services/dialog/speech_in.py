@@ -370,12 +370,11 @@ class Recognizer:
             kept = loudest_voice_pcm(audio, s.harmonic_floor_db)
         if noisy:
             from services.dialog.denoise import clean_pcm
-            heard = clean_pcm(kept if s.harmonic_pocketsphinx else audio)
+            heard = clean_pcm(kept)
         else:
             heard = audio
-        whispered = kept
         if expect == "answer" and whisper.available():
-            return dataclasses.replace(speech_answer.hear_answer(self, whispered, heard, noisy),
+            return dataclasses.replace(speech_answer.hear_answer(self, audio, heard, noisy),
                                        snr_db=round(min(snr, 99.0), 1), denoised=noisy)
         first = dataclasses.replace(self._pocketsphinx(heard, expect),
                                     snr_db=round(min(snr, 99.0), 1), denoised=noisy)
@@ -389,8 +388,8 @@ class Recognizer:
             return first
         transcribed = None
         if expect == "instruction" and first.search == "instruction" and first.heard:
-            transcribed = _went_on(self.whisper_texts(whispered), first.heard)
-        second = self.whisper_hearing(whispered, expect, transcribed)
+            transcribed = _went_on(self.whisper_texts(kept), first.heard)
+        second = self.whisper_hearing(kept, expect, transcribed)
         if not second.text:
             reasons = "; ".join(r for r in (first.reason or
                                             (f"pocketsphinx unsure in noise (posterior "
@@ -408,7 +407,7 @@ class Recognizer:
         agreed = first.heard == second.text
         ps = (first.heard,) if first.heard and first.heard not in second.nbest else ()
         nbest = second.nbest[:1] + ps + second.nbest[1:]
-        if ps and self._likelier(whispered, first.heard, second.text):
+        if ps and self._likelier(kept, first.heard, second.text):
             nbest = ps + second.nbest
         return dataclasses.replace(second, text=nbest[0], heard=nbest[0], nbest=nbest,
                                    snr_db=first.snr_db, denoised=noisy,
