@@ -21,6 +21,8 @@ FRAME = 512          # 32 ms at 16 kHz
 HOP = 128            # 75 % overlap: a sqrt-Hann analysis and synthesis pair sums to one
 QUIET_SHARE = 0.2
 FLOOR = 0.12         # the least gain, -18 dB
+SPREAD_SHARE = 1 / 3   # the noise's spread over time (``noise_spread_db``): the quietest third
+SPREAD_BANDS = 12
 SMOOTH = 0.96        # the decision-directed estimate's weight on the last frame's clean power
 OVERSUBTRACT = 1.5   # the noise estimate is taken this much louder (the quietest frames are
                      # quieter than the noise's mean)
@@ -74,6 +76,35 @@ def suppress(samples: np.ndarray) -> np.ndarray:
         out[t * HOP:t * HOP + FRAME] += frame
     start = FRAME - HOP
     return out[start:start + n]
+
+
+def noise_spread_db(samples: np.ndarray) -> float:
+    """How much the noise around and between the words varies from frame to frame, in dB:
+    over the quietest ``SPREAD_SHARE`` of the frames, the standard deviation of the log power
+    in each of ``SPREAD_BANDS`` bands from 200 Hz to 4 kHz, averaged over the bands. A steady
+    noise (a fan, pink noise) spreads about 2 dB; other people talking, 5 dB or more (their
+    syllables and pauses); 0 when the recording is too short to tell."""
+    if len(samples) < FRAME * 4:
+        return 0.0
+    edge = FRAME // HOP - 1      # the frames padded with zeros at either end
+    power = (np.abs(_spectra(samples)) ** 2)[edge:-edge]
+    hz = np.fft.rfftfreq(FRAME, 1 / 16000)
+    edges = np.geomspace(200.0, 4000.0, SPREAD_BANDS + 1)
+    bands = np.stack([power[:, (hz >= low) & (hz < high)].sum(axis=1)
+                      for low, high in zip(edges[:-1], edges[1:])], axis=1) + 1e-9
+    quiet = np.argsort(bands.sum(axis=1))[:max(5, int(len(bands) * SPREAD_SHARE))]
+    return float(np.mean(np.std(10 * np.log10(bands[quiet]), axis=0)))
+
+
+def noise_spread_db_pcm(pcm: bytes) -> float:
+    """``noise_spread_db`` of 16 kHz 16-bit PCM."""
+    return noise_spread_db(np.frombuffer(pcm, dtype=np.int16).astype(np.float64))
+
+
+def steady_noise(pcm: bytes, below_db: float) -> bool:
+    """Whether the noise in ``pcm`` (16 kHz 16-bit) is steady, a fan and not people talking:
+    it spreads less than ``below_db`` (``noise_spread_db``)."""
+    return noise_spread_db_pcm(pcm) < below_db
 
 
 def clean_pcm(pcm: bytes) -> bytes:

@@ -117,6 +117,16 @@ class DecoderSettings:
     # and by pocketsphinx (through the noise front end). Chosen on the tuning voices
     # (docs/benchmarks.md, the eleventh day).
     harmonic_floor_db: float = -6.0
+    # Noise around and between the words that spreads less than this over time
+    # (``denoise.noise_spread_db``) is steady (a fan, pink noise: about 2 dB; other people
+    # talking: 5 dB or more), and there the answers' grammar may stand in for an answer
+    # Whisper's scores leave unsure (``choose_answer``). 0: never.
+    steady_spread_db: float = 3.5
+    # A noisy instruction Whisper rejects is still said back ("Did you say ...?") in
+    # pocketsphinx's words when pocketsphinx itself accepted it: nothing is done before the
+    # person says yes, and an instruction heard right is not lost (espeak's "can you pick up
+    # the top block" through pink noise at 10 dB, rejected by Whisper's trigram bar).
+    read_back_pocketsphinx: bool = True
 
     @classmethod
     def load(cls, path: Path = SETTINGS_FILE) -> "DecoderSettings":
@@ -263,9 +273,56 @@ def decide(expect: Expect, answer: Decoded | None, instruction: Decoded | None,
 def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: str,
                   phrases: Iterable[str], settings: DecoderSettings,
                   whisper_best: str | None = None, grammar_heard: str = "",
-                  whisper_free: str | None = None) -> tuple[str, str]:
+                  whisper_free: str | None = None, steady: bool = False) -> tuple[str, str]:
     """The answer taken among ``texts`` scored by Whisper (``scores``, log probabilities), and
-    why none was ("" when one was): only texts that are answer ``phrases`` count; the best
+    why none was ("" when one was): the answer Whisper's scores choose (``_scored_answer``);
+    or, when none is and the noise is ``steady`` (a fan, not people talking), the answers'
+    grammar's (``grammar_heard``) when it is an answer phrase, Whisper's free transcript
+    (``whisper_free``) is not an answer phrase of the other kind, and Whisper's scores lean
+    its way by ``settings.answer_margin_yes`` (a "yes") or ``settings.answer_margin`` (a
+    "no"). Through steady noise the grammar, through the noise front end, hears short answers
+    that Whisper does not write (espeak's "definitely" is "have you not see"); through babble
+    it hears the people behind as answers."""
+    known = {answers.normalize(p) for p in phrases}
+    best = _best_by_kind(texts, scores, known)
+    text, why = _scored_answer(scores, grammar_best, known, best, settings, whisper_best,
+                               grammar_heard, whisper_free)
+    if text or not steady:
+        return text, why
+    kind = answers.classify(grammar_heard)
+    if kind == "unclear" or answers.normalize(grammar_heard) not in known:
+        return text, why
+    if whisper_free is not None and answers.normalize(whisper_free) in known and \
+            answers.classify(whisper_free) not in ("unclear", kind):
+        return text, why
+    other = "no" if kind == "yes" else "yes"
+    lean = best.get(kind, (-math.inf, ""))[0] - best.get(other, (-math.inf, ""))[0]
+    if lean < (settings.answer_margin_yes if kind == "yes" else settings.answer_margin):
+        return text, why
+    return grammar_heard, ""
+
+
+def _best_by_kind(texts: Sequence[str], scores: Sequence[float],
+                  known: set[str]) -> dict[str, tuple[float, str]]:
+    """The best-scored answer phrase among ``texts`` of each kind ("yes", "no"): only texts
+    that are answer phrases count (Whisper's "definitely art" is no answer, though the
+    classifier reads it as yes)."""
+    best: dict[str, tuple[float, str]] = {}
+    for text, score in zip(texts, scores):
+        kind = answers.classify(text)
+        if kind != "unclear" and answers.normalize(text) in known and \
+                score > best.get(kind, (-math.inf, ""))[0]:
+            best[kind] = (score, text)
+    return best
+
+
+def _scored_answer(scores: Sequence[float], grammar_best: str, known: set[str],
+                   best: dict[str, tuple[float, str]], settings: DecoderSettings,
+                   whisper_best: str | None, grammar_heard: str,
+                   whisper_free: str | None) -> tuple[str, str]:
+    """The answer Whisper's scores choose (``scores``, log probabilities, of the candidate
+    texts), and why none was ("" when one was): ``best``, the best answer phrase of each kind
+    (``known``: the answer phrases, normalized); the best
     "yes" phrase must beat the best "no" phrase by ``settings.answer_margin_yes``, or the
     best "no" the best "yes" by ``settings.answer_margin``; the answers' grammar's best
     (``grammar_best``, "" when it is not asked) must not be the other answer; and what Whisper
@@ -275,13 +332,6 @@ def choose_answer(texts: Sequence[str], scores: Sequence[float], grammar_best: s
     that Whisper's free transcript (``whisper_free``, when given) does not write as a "yes"
     phrase must win by ``settings.answer_margin_yes_unwritten``, and one the grammar heard as
     a "no" (``grammar_heard``) by ``settings.answer_margin_yes_disputed``."""
-    known = {answers.normalize(p) for p in phrases}
-    best: dict[str, tuple[float, str]] = {}
-    for text, score in zip(texts, scores):
-        kind = answers.classify(text)
-        if kind != "unclear" and answers.normalize(text) in known and \
-                score > best.get(kind, (-math.inf, ""))[0]:
-            best[kind] = (score, text)
     if not best:
         return "", "no answer phrase fits"
     yes, no = best.get("yes", (-math.inf, "")), best.get("no", (-math.inf, ""))

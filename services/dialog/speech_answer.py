@@ -65,6 +65,7 @@ def hear_answer(recognizer: Decoders, audio: bytes, heard: bytes, noisy: bool) -
     if transcribed.no_speech > NO_SPEECH and not both_wrote:
         text, why = "", f"whisper's no-speech probability {transcribed.no_speech:.2f}"
     elif noisy:
+        from services.dialog.denoise import steady_noise
         # Through noise the grammar turns the people behind into answers (through babble at
         # 10 dB it was the other answer 18 times in 72): Whisper's transcript must agree with
         # its scores instead, the grammar only standing in for a transcript that is no answer
@@ -72,7 +73,8 @@ def hear_answer(recognizer: Decoders, audio: bytes, heard: bytes, noisy: bool) -
         text, why = choose_answer(
             texts, whisper.scores(audio, texts), "", speech_model.answer_phrases(), settings,
             whisper_best=answer_written(transcribed, settings.whisper_lm_weight),
-            grammar_heard=grammar.text, whisper_free=transcribed.free_best)
+            grammar_heard=grammar.text, whisper_free=transcribed.free_best,
+            steady=steady_noise(audio, settings.steady_spread_db))
     else:
         # In quiet the grammar is the better check (the transcript's agreement cost 4 answers
         # of 120 there, and caught none).

@@ -54,6 +54,7 @@ from services.dialog import (answers, hypotheses, speech_answer, speech_lm, spee
                              whisper)
 from services.dialog.audio import (SAMPLE_RATE, RecognitionError, estimate_snr_db, has_speech,
                                    pcm16k)
+from services.dialog.denoise import clean_pcm, steady_noise
 from services.dialog.harmonics import loudest_voice_pcm
 from services.dialog.hearing import (EXPECTS, DecoderSettings, Decoded, Expect, Hearing,
                                      Transcribed, answer_accepted, decide, decide_which,
@@ -68,6 +69,8 @@ VOSK_ENV = "VOSK_MODEL"
 RECOGNIZER_ENV = "SPECREPAIR_RECOGNIZER"
 RECOGNIZERS = ("pocketsphinx", "whisper")
 NBEST = 10
+# Whisper's probability that a recording holds no speech above which what it wrote is not taken
+NO_SPEECH = 0.6
 
 
 # --- cepstral mean normalisation ---------------------------------------------------------------
@@ -357,7 +360,9 @@ class Recognizer:
         ``noisy_answer_db`` (babble at 20 dB looks as clean as a quiet recording); an answer
         always (``speech_answer.hear_answer``). What Whisper accepts is taken, with
         pocketsphinx's hypothesis after it for the dialog to weigh (the two meaning different
-        things makes it ask "Did you say ...?"); what both reject is rejected."""
+        things makes it ask "Did you say ...?"); what Whisper rejects and pocketsphinx accepted
+        through steady noise is said back in pocketsphinx's words
+        (``DecoderSettings.read_back_pocketsphinx``); what both reject is rejected."""
         s = self.settings
         snr = estimate_snr_db(audio)
         noisy = snr < (s.noisy_db if expect == "instruction" else s.noisy_answer_db)
@@ -369,7 +374,6 @@ class Recognizer:
         if noisy and expect == "instruction" and s.harmonic_floor_db < 0:
             kept = loudest_voice_pcm(audio, s.harmonic_floor_db)
         if noisy:
-            from services.dialog.denoise import clean_pcm
             heard = clean_pcm(kept)
         else:
             heard = audio
@@ -386,10 +390,18 @@ class Recognizer:
             first.search == "instruction" and first.posterior >= s.sure_posterior))
         if sure or not whisper.available():
             return first
-        transcribed = None
+        transcribed = self.whisper_texts(kept)
         if expect == "instruction" and first.search == "instruction" and first.heard:
-            transcribed = _went_on(self.whisper_texts(kept), first.heard)
+            transcribed = _went_on(transcribed, first.heard)
         second = self.whisper_hearing(kept, expect, transcribed)
+        if not second.text and first.text and first.search == "instruction" and \
+                s.read_back_pocketsphinx and transcribed.no_speech <= NO_SPEECH and \
+                transcribed.gap <= s.whisper_free_gap and \
+                steady_noise(audio, s.steady_spread_db):
+            # Whisper heard speech in the robot's words, but not what the trigram model takes;
+            # through babble pocketsphinx's words are the people behind's
+            return dataclasses.replace(first, needs_agreement=True, read_back=True,
+                                       reason="whisper: " + (second.reason or "nothing heard"))
         if not second.text:
             reasons = "; ".join(r for r in (first.reason or
                                             (f"pocketsphinx unsure in noise (posterior "
@@ -466,7 +478,7 @@ class Recognizer:
         scored, no_speech = transcribed.scored, transcribed.no_speech
         text, _, lm = scored[0] if scored else ("", 0.0, -99.0)
         reasons = []
-        if no_speech > 0.6:
+        if no_speech > NO_SPEECH:
             reasons.append(f"no-speech probability {no_speech:.2f}")
         if text and expect == "instruction" and \
                 transcribed.gap > self.settings.whisper_free_gap:

@@ -130,7 +130,37 @@ def test_what_whisper_hears_that_is_not_for_the_robot_is_rejected(recognizer, mo
     assert recognizer.recognize(pink_under(say(SAID), 10)).text == ""
 
 
-def test_an_answer_in_noise_is_whisper_s_and_never_the_grammar_s_guess(recognizer, monkeypatch):
+def test_an_instruction_whisper_rejects_is_said_back_in_pocketsphinx_s_words(recognizer,
+                                                                             monkeypatch):
+    """Espeak's "can you pick up the top block" through pink noise: pocketsphinx heard it,
+    Whisper's held best failed the trigram model's bar. It is asked about, not lost."""
+    wav = pink_under(say(SAID), 10)
+    FakeWhisper(monkeypatch, ["The the cube cube bin left."])
+    hearing = recognizer.recognize(wav)
+    assert (hearing.text, hearing.engine) == (SAID, "pocketsphinx"), hearing
+    assert hearing.read_back and hearing.needs_agreement and "whisper" in hearing.reason
+    # not through people talking (pocketsphinx takes what they say for words), nor when
+    # Whisper heard no speech, or other words than the robot's, nor when switched off
+    talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+klatt2")]
+    people = speech_noise.mix(say(SAID), "babble", 25, "said back",
+                              lambda k, s: spoken(talkers[k % 3], s))
+    FakeWhisper(monkeypatch, ["The the cube cube bin left."])
+    assert recognizer.recognize(people).text == ""
+    anywhere = Recognizer(vosk_model="", recognizer="pocketsphinx", settings=dataclasses.replace(
+        DecoderSettings.load(), steady_spread_db=99.0))
+    assert anywhere.recognize(people).text    # pocketsphinx heard it, near enough
+    FakeWhisper(monkeypatch, ["The the cube cube bin left."], no_speech=0.9)
+    assert recognizer.recognize(wav).text == ""
+    FakeWhisper(monkeypatch, ["The the cube cube bin left."], free="What time is it?",
+                free_log_prob=-0.01)
+    assert recognizer.recognize(wav).text == ""
+    off = Recognizer(vosk_model="", recognizer="pocketsphinx", settings=dataclasses.replace(
+        DecoderSettings.load(), read_back_pocketsphinx=False))
+    FakeWhisper(monkeypatch, ["The the cube cube bin left."])
+    assert off.recognize(wav).text == ""
+
+
+def test_an_answer_in_noise_is_whisper_s_never_the_grammar_s_alone(recognizer, monkeypatch):
     FakeWhisper(monkeypatch, ["No, it won't."])
     hearing = recognizer.recognize(pink_under(say("no it won't"), 10), "answer")
     assert hearing.text == "no it won't" and hearing.engine == "whisper"
@@ -335,6 +365,67 @@ def test_the_grammar_stands_in_for_a_transcript_that_is_no_answer_when_the_phras
     assert choose_answer(["definitely not", "yes"], [-1.0, -4.0], "", phrases,
                          settings, whisper_best="yes",
                          grammar_heard="definitely not")[0] == ""
+
+
+def test_the_noise_s_spread_over_time_tells_a_fan_from_people_talking():
+    talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+klatt2")]
+    steady = DecoderSettings().steady_spread_db
+    for snr in (20, 10, 5):
+        fan = denoise.noise_spread_db_pcm(pcm16k(pink_under(say("definitely"), snr)))
+        people = denoise.noise_spread_db_pcm(pcm16k(speech_noise.mix(
+            say("definitely"), "babble", snr, "spread", lambda k, s: spoken(talkers[k % 3], s))))
+        assert 1.0 < fan < steady < people, (snr, fan, people)
+    assert denoise.noise_spread_db(np.ones(100)) == 0.0
+
+
+def test_through_steady_noise_the_grammar_stands_in_for_an_answer_whisper_leaves_unsure():
+    """Espeak's "definitely" through pink noise: Whisper writes "have you not see" and its
+    scores lean to "definitely" by less than a "yes" Whisper did not write needs; the answers'
+    grammar, through the front end, heard "definitely"."""
+    from services.dialog.hearing import choose_answer
+    settings = DecoderSettings(answer_margin=0.5, answer_margin_yes=2.0,
+                               answer_margin_yes_unwritten=4.0)
+    phrases = ["yes", "no", "definitely", "it won't", "it will"]
+    texts = ["definitely", "have you not see", "yes", "no"]
+    scores = [-7.0, -5.0, -8.0, -9.8]
+    heard = dict(whisper_best="have you not see", whisper_free="have you not see",
+                 grammar_heard="definitely")
+    text, why = choose_answer(texts, scores, "", phrases, settings, **heard)
+    assert text == "" and "unsure between" in why
+    assert choose_answer(texts, scores, "", phrases, settings, **heard,
+                         steady=True) == ("definitely", "")
+    # not when Whisper's scores lean its way by less than a "yes" needs at all ...
+    assert choose_answer(texts, [-7.0, -5.0, -8.0, -8.5], "", phrases, settings, **heard,
+                         steady=True)[0] == ""
+    # ... nor when Whisper wrote the other answer, nor when the grammar heard no answer phrase
+    assert choose_answer(texts, scores, "", phrases, settings, **{
+        **heard, "whisper_free": "it won't"}, steady=True)[0] == ""
+    assert choose_answer(texts, scores, "", phrases, settings, **{
+        **heard, "grammar_heard": "definitely art"}, steady=True)[0] == ""
+    # a "no" by the margin of a "no": mbrola's "it won't", written "it on"
+    texts = ["it won't", "it will", "it on", "yes", "no"]
+    heard = dict(whisper_best="it on", whisper_free="it on", grammar_heard="it won't")
+    scores = [-8.0, -8.9, -4.0, -9.0, -9.5]
+    assert choose_answer(texts, scores, "", phrases, settings, **heard)[0] == ""
+    assert choose_answer(texts, scores, "", phrases, settings, **heard,
+                         steady=True) == ("it won't", "")
+    assert choose_answer(texts, [-8.9, -8.6, -4.0, -9.0, -9.5], "", phrases, settings, **heard,
+                         steady=True)[0] == ""
+
+
+def test_the_recognizer_lets_the_grammar_stand_in_through_a_fan_not_through_people_talking(
+        recognizer, monkeypatch):
+    talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+klatt2")]
+    FakeWhisper(monkeypatch, ["Have you not see."])
+    leaning = {"definitely": -7.0, "yes": -8.0, "no": -9.8}
+    monkeypatch.setattr(whisper, "scores", lambda pcm, texts, **_: [
+        leaning.get(t, -5.0) for t in texts])
+    fan = recognizer.recognize(pink_under(say("definitely"), 10), "answer")
+    assert fan.text == "definitely", fan
+    people = speech_noise.mix(say("definitely"), "babble", 10, "definitely",
+                              lambda k, s: spoken(talkers[k % 3], s))
+    hearing = recognizer.recognize(people, "answer")
+    assert hearing.text == "" and "unsure between" in hearing.reason
 
 
 def test_whisper_s_near_alternatives_of_an_instruction_go_to_the_dialog(monkeypatch):
