@@ -113,8 +113,11 @@ class Chat:
         Ctrl-C while the robot works stops its run (``Session.stop``); a second one ends."""
         self._instructed = instructed
         stopping = False
+        held = HeldInterrupts()
         while True:
             try:
+                if held.take():   # a Ctrl-C came while the robot's words were shown
+                    raise KeyboardInterrupt
                 event = session.next_event(timeout=SILENCE_S)
             except KeyboardInterrupt:
                 # Ctrl-C while the robot works stops its run (the arm left where it is); with
@@ -129,12 +132,13 @@ class Chat:
             except NoAnswer:
                 raise CommandError(f"the robot has been silent for {SILENCE_S / 60:g} minutes; "
                                    f"stopping", status=1) from None
-            if event.heard is not None:   # the first answer to a recording: what was heard
-                print(f"(heard: {terminal_text(event.heard, one_line=True) or 'nothing'})",
-                      flush=True)
-            print(f"robot: {terminal_text(event.text, one_line=True)}", flush=True)
-            if self.player is not None and event.wav:
-                self.player.play(event.wav)
+            with held:   # what the robot said is shown whole, and its end is not lost
+                if event.heard is not None:   # the first answer to a recording: what was heard
+                    print(f"(heard: {terminal_text(event.heard, one_line=True) or 'nothing'})",
+                          flush=True)
+                print(f"robot: {terminal_text(event.text, one_line=True)}", flush=True)
+                if self.player is not None and event.wav:
+                    self.player.play(event.wav)
             if isinstance(event, Finished):
                 return event.result
             if not event.awaiting_reply:
@@ -162,6 +166,37 @@ class Chat:
         if not line or line.strip().lower() in ("", "quit", "exit", "bye"):
             return None
         return line.strip()
+
+
+class HeldInterrupts:
+    """Ctrl-C (SIGINT) held back while chat shows (and plays) what the robot said, and counted
+    (``take``), so that it lands where chat waits for the robot: a Ctrl-C in the middle of a
+    line the robot printed while its arm moved ended chat instead of stopping the run. Only
+    in the main thread (elsewhere no handler can be set, and Ctrl-C is not delivered)."""
+
+    def __init__(self):
+        self.count = 0
+        self._previous = None
+
+    def __enter__(self) -> "HeldInterrupts":
+        import signal
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._hold)
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        import signal
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+    def _hold(self, _signum: int, _frame: object) -> None:
+        self.count += 1
+
+    def take(self) -> bool:
+        """Whether a Ctrl-C came while held; forgotten once told."""
+        came, self.count = self.count > 0, 0
+        return came
 
 
 def _read_wav(path: str) -> bytes:
