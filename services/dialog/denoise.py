@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from services.dialog.audio import SAMPLE_RATE
+
 FRAME = 512          # 32 ms at 16 kHz
 HOP = 128            # 75 % overlap: a sqrt-Hann analysis and synthesis pair sums to one
 QUIET_SHARE = 0.2
@@ -88,7 +90,7 @@ def noise_spread_db(samples: np.ndarray) -> float:
         return 0.0
     edge = FRAME // HOP - 1      # the frames padded with zeros at either end
     power = (np.abs(_spectra(samples)) ** 2)[edge:-edge]
-    hz = np.fft.rfftfreq(FRAME, 1 / 16000)
+    hz = np.fft.rfftfreq(FRAME, 1 / SAMPLE_RATE)
     edges = np.geomspace(200.0, 4000.0, SPREAD_BANDS + 1)
     bands = np.stack([power[:, (hz >= low) & (hz < high)].sum(axis=1)
                       for low, high in zip(edges[:-1], edges[1:])], axis=1) + 1e-9

@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Protocol
 
 from services.dialog import answers, speech_model, whisper
+from services.dialog.denoise import steady_noise
 from services.dialog.hearing import (DecoderSettings, Decoded, Expect, Hearing, Transcribed,
                                      choose_answer, decide)
 
@@ -43,7 +44,8 @@ def hear_answer(recognizer: Decoders, audio: bytes, heard: bytes, noisy: bool) -
     among the grammar's hypotheses and its own transcripts, taken only when it is clearly
     "yes" or clearly "no" and (noisy) Whisper's transcript is the same answer (or, when the
     transcript is no answer at all, the grammar heard the very phrase chosen, and it fits the
-    sound nearly as well) or (quiet) the grammar did not hear the other; asked again
+    sound nearly as well; or, through steady noise, the grammar's answer when Whisper's scores
+    lean its way) or (quiet) the grammar did not hear the other; asked again
     otherwise: a wrong answer accepts or refuses an assumption."""
     settings = recognizer.settings
     grammar = recognizer.decode(heard, "answer")
@@ -65,7 +67,6 @@ def hear_answer(recognizer: Decoders, audio: bytes, heard: bytes, noisy: bool) -
     if transcribed.no_speech > NO_SPEECH and not both_wrote:
         text, why = "", f"whisper's no-speech probability {transcribed.no_speech:.2f}"
     elif noisy:
-        from services.dialog.denoise import steady_noise
         # Through noise the grammar turns the people behind into answers (through babble at
         # 10 dB it was the other answer 18 times in 72): Whisper's transcript must agree with
         # its scores instead, the grammar only standing in for a transcript that is no answer
