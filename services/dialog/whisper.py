@@ -183,23 +183,12 @@ def _sentence(text: str) -> str:
     return " " + text[:1].upper() + text[1:].rstrip(".") + "."
 
 
-RUN_ON = 4   # the fewest words said over again that ``once`` takes for running on
-
-
 def once(text: str) -> str:
     """``text`` said once when it is one phrase said over and over ("Yes. Yes. Yes." -> "Yes.";
-    "No it won't. No it won't. No it" -> "No it won't.", or a long one begun again for
-    ``RUN_ON`` words or more), or when it ends by saying its last phrase of ``RUN_ON`` words or
-    more twice ("... then put the red block on the green block then put the red block on the
-    green block"): Whisper's way of running on, through babble most."""
+    "No it won't. No it won't. No it" -> "No it won't."): Whisper's way of running on."""
     words = text.split()
     norm = [w.strip(".,!?;:").lower() for w in words]
-    for period in range(1, len(words)):
-        again = len(words) - period
-        if (period <= again or again >= RUN_ON) and \
-                all(norm[i] == norm[i % period] for i in range(len(norm))):
+    for period in range(1, len(words) // 2 + 1):
+        if all(norm[i] == norm[i % period] for i in range(len(norm))):
             return " ".join(words[:period])
-    for period in range(len(words) // 2, RUN_ON - 1, -1):
-        if norm[-period:] == norm[-2 * period:-period]:
-            return " ".join(words[:-period])
     return text

@@ -180,17 +180,6 @@ def test_whisper_running_on_is_said_once():
     assert whisper.once("put it in the left bin and put it in the right bin") == \
         "put it in the left bin and put it in the right bin"
     assert whisper.once("Pick up the red cube.") == "Pick up the red cube."
-    # a long one begun again (Piper's, through babble), and a last phrase said twice
-    said = "take the cube which is on top of the green one and put it on the red one"
-    assert whisper.once(f"{said} take the cube which is on top of the green one and") == said
-    assert whisper.once("put the green block on the blue block then put the red block on the "
-                        "green block then put the red block on the green block") == \
-        "put the green block on the blue block then put the red block on the green block"
-    # what only ends the way it went before is kept
-    for kept in ("put the red cube in the left bin then put the blue cube in the left bin",
-                 "pick up the top cube make up the top cube", "the the cube cube",
-                 "put the red cube put the red"):
-        assert whisper.once(kept) == kept
 
 
 def test_an_answer_quiet_or_over_people_talking_is_chosen_by_whisper_s_scores(
