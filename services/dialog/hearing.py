@@ -123,9 +123,11 @@ class DecoderSettings:
     # Whisper's scores leave unsure (``choose_answer``). 0: never.
     steady_spread_db: float = 3.5
     # A noisy instruction Whisper rejects is still said back ("Did you say ...?") in
-    # pocketsphinx's words when pocketsphinx itself accepted it: nothing is done before the
-    # person says yes, and an instruction heard right is not lost (espeak's "can you pick up
-    # the top block" through pink noise at 10 dB, rejected by Whisper's trigram bar).
+    # pocketsphinx's words when pocketsphinx itself accepted it and the noise is steady
+    # (``steady_spread_db``; through babble its words are the people behind's): nothing is
+    # done before the person says yes, and an instruction heard right is not lost (espeak's
+    # "can you pick up the top block" through pink noise at 10 dB, rejected by Whisper's
+    # trigram bar).
     read_back_pocketsphinx: bool = True
 
     @classmethod

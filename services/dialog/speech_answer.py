@@ -21,9 +21,6 @@ from services.dialog.hearing import (DecoderSettings, Decoded, Expect, Hearing, 
 # what it wrote only this likely (mean natural log probability per token) or likelier: on the
 # tuning voices every "yes" standing in was -1.34 or likelier (SPEECH.md).
 YES_HELD_LOG_PROB = -2.0
-# Whisper's probability that a recording holds no speech above which an answer is asked again
-# (a cough, people talking behind; no answer on the tuning voices came above 0.45).
-NO_SPEECH = 0.6
 
 
 class Decoders(Protocol):
@@ -64,7 +61,7 @@ def hear_answer(recognizer: Decoders, audio: bytes, heard: bytes, noisy: bool) -
     # Whisper wrote the very answer the grammar heard (mbrola's short "yeah": 0.65).
     both_wrote = not noisy and bool(grammar.text) and bool(transcribed.free_best) and \
         answers.normalize(transcribed.free_best) == answers.normalize(grammar.text)
-    if transcribed.no_speech > NO_SPEECH and not both_wrote:
+    if transcribed.no_speech > whisper.NO_SPEECH and not both_wrote:
         text, why = "", f"whisper's no-speech probability {transcribed.no_speech:.2f}"
     elif noisy:
         # Through noise the grammar turns the people behind into answers (through babble at

@@ -69,8 +69,6 @@ VOSK_ENV = "VOSK_MODEL"
 RECOGNIZER_ENV = "SPECREPAIR_RECOGNIZER"
 RECOGNIZERS = ("pocketsphinx", "whisper")
 NBEST = 10
-# Whisper's probability that a recording holds no speech above which what it wrote is not taken
-NO_SPEECH = 0.6
 
 
 # --- cepstral mean normalisation ---------------------------------------------------------------
@@ -395,7 +393,7 @@ class Recognizer:
             transcribed = _went_on(transcribed, first.heard)
         second = self.whisper_hearing(kept, expect, transcribed)
         if not second.text and first.text and first.search == "instruction" and \
-                s.read_back_pocketsphinx and transcribed.no_speech <= NO_SPEECH and \
+                s.read_back_pocketsphinx and transcribed.no_speech <= whisper.NO_SPEECH and \
                 transcribed.gap <= s.whisper_free_gap and \
                 steady_noise(audio, s.steady_spread_db):
             # Whisper heard speech in the robot's words, but not what the trigram model takes;
@@ -478,7 +476,7 @@ class Recognizer:
         scored, no_speech = transcribed.scored, transcribed.no_speech
         text, _, lm = scored[0] if scored else ("", 0.0, -99.0)
         reasons = []
-        if no_speech > NO_SPEECH:
+        if no_speech > whisper.NO_SPEECH:
             reasons.append(f"no-speech probability {no_speech:.2f}")
         if text and expect == "instruction" and \
                 transcribed.gap > self.settings.whisper_free_gap:

@@ -28,6 +28,9 @@ PROMPT = ("Pick up the red cube and put it in the left bin. Put the blue block i
           "basket. Stack the green brick on the yellow one. Drop it into the container on your "
           "right. Yes. No, it won't.")
 NBEST = 5
+# Whisper's probability that a recording holds no speech above which what it wrote is not taken
+# (a cough, people talking behind; no answer on the tuning voices came above 0.45)
+NO_SPEECH = 0.6
 BEAM = 5
 MAX_NEW_TOKENS = 96
 # At most this many tokens per second of audio (and 8 more): people say about four. On a short
