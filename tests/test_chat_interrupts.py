@@ -41,7 +41,7 @@ def test_ctrl_c_while_the_robot_s_words_are_shown_stops_the_run_and_loses_nothin
     assert "stopping the robot" in err
 
 
-def test_held_interrupts_are_counted_and_the_handler_put_back():
+def test_held_interrupts_are_noted_and_the_handler_put_back():
     before = signal.getsignal(signal.SIGINT)
     held = HeldInterrupts()
     with held:

@@ -169,13 +169,14 @@ class Chat:
 
 
 class HeldInterrupts:
-    """Ctrl-C (SIGINT) held back while chat shows (and plays) what the robot said, and counted
+    """Ctrl-C (SIGINT) held back while chat shows (and plays) what the robot said, and noted
     (``take``), so that it lands where chat waits for the robot: a Ctrl-C in the middle of a
-    line the robot printed while its arm moved ended chat instead of stopping the run. Only
-    in the main thread (elsewhere no handler can be set, and Ctrl-C is not delivered)."""
+    line the robot printed while its arm moved would escape the wait's handler and end chat
+    instead of stopping the run. Only in the main thread (elsewhere no handler can be set,
+    and Ctrl-C is not delivered)."""
 
     def __init__(self):
-        self.count = 0
+        self.came = False
         self._previous = None
 
     def __enter__(self) -> "HeldInterrupts":
@@ -191,11 +192,11 @@ class HeldInterrupts:
             self._previous = None
 
     def _hold(self, _signum: int, _frame: object) -> None:
-        self.count += 1
+        self.came = True
 
     def take(self) -> bool:
         """Whether a Ctrl-C came while held; forgotten once told."""
-        came, self.count = self.count > 0, 0
+        came, self.came = self.came, False
         return came
 
 
