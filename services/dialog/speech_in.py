@@ -458,6 +458,7 @@ class Recognizer:
                 scored.append((text, transcript.log_prob + self.settings.whisper_lm_weight * lm,
                                lm))
         scored.sort(key=lambda x: -x[1])
+        scored = _not_run_on(scored)
         gap = free[0].log_prob - held[0].log_prob if free and held else 0.0
         return Transcribed(scored, [self._matched(t.text, vocabulary) for t in free],
                            no_speech, gap)
@@ -544,6 +545,37 @@ def _went_on(transcribed: Transcribed, heard: str) -> Transcribed:
         return transcribed
     first = max(longer, key=lambda s: s[1])
     return transcribed._replace(scored=[first] + [s for s in scored if s is not first])
+
+
+# The fewest words said over again for a transcript to have run on.
+RUN_ON = 4
+
+
+def run_on_cut(text: str) -> str | None:
+    """``text`` without what it says over again at its end, None when it does not: begun again
+    for ``RUN_ON`` words or more after a phrase of as many ("pick up the blue cube and put it
+    in the left bin pick up the blue"), or ending with its last phrase of ``RUN_ON`` words or
+    more said twice ("... then put the red block on the green block then put the red block on
+    the green block"). Whisper runs on so through babble, a repeated phrase being likely per
+    token (``whisper.once`` takes the short ones said over and over)."""
+    words = text.split()
+    for period in range(RUN_ON, len(words) - RUN_ON + 1):
+        if all(words[i] == words[i % period] for i in range(period, len(words))):
+            return " ".join(words[:period])
+    for period in range(len(words) // 2, RUN_ON - 1, -1):
+        if words[-period:] == words[-2 * period:-period]:
+            return " ".join(words[:-period])
+    return None
+
+
+def _not_run_on(scored: list[tuple[str, float, float]]) -> list[tuple[str, float, float]]:
+    """Whisper's held N best without those that run on (``run_on_cut``) where the N best hold
+    them said once: through babble the run-on was its best by mean token probability (the
+    tuning voices at 10 dB: 3 of 180), the same words said once a little behind. A run-on
+    whose words said once Whisper did not write is kept: cut, it would keep a score it did not
+    earn, and outrank a right hypothesis (quiet Piper, docs/benchmarks.md)."""
+    texts = {text for text, _, _ in scored}
+    return [s for s in scored if run_on_cut(s[0]) not in texts]
 
 
 def whisper_available() -> bool:

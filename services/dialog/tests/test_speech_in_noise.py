@@ -182,6 +182,32 @@ def test_whisper_running_on_is_said_once():
     assert whisper.once("Pick up the red cube.") == "Pick up the red cube."
 
 
+def test_a_transcript_that_runs_on_is_cut_where_it_says_its_words_over_again():
+    from services.dialog.speech_in import run_on_cut
+    twice = "put the green block on the blue block then put the red block on the green block"
+    assert run_on_cut(twice + " then put the red block on the green block") == twice
+    begun = "pick up the blue cube and put it in the left bin"
+    assert run_on_cut(begun + " pick up the blue") == begun
+    assert run_on_cut(begun + " " + begun) == begun
+    # words said again that are not the same phrase twice, or fewer than four: as they are
+    for text in ("put it in the left bin and put it in the right bin",
+                 "put all the red cubes in the left bin put all the blue cubes in the right bin",
+                 "put the red cube on the red cube", "pick up the red cube"):
+        assert run_on_cut(text) is None
+
+
+def test_whisper_s_run_on_gives_way_to_its_words_said_once_only_when_it_wrote_them():
+    from services.dialog.speech_in import _not_run_on
+    once = "put the green block on the blue block then put the red block on the green block"
+    run_on = once + " then put the red block on the green block"
+    other = "put the green block on your block"
+    assert _not_run_on([(run_on, -0.48, -0.7), (other, -0.5, -1.2), (once, -0.49, -0.7)]) == \
+        [(other, -0.5, -1.2), (once, -0.49, -0.7)]
+    # Whisper never wrote it once: the run-on is kept (cut, it would keep a score not its own)
+    alone = [(run_on, -0.48, -0.7), (other, -0.5, -1.2)]
+    assert _not_run_on(alone) == alone
+
+
 def test_an_answer_quiet_or_over_people_talking_is_chosen_by_whisper_s_scores(
         recognizer, monkeypatch):
     talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+klatt2")]
