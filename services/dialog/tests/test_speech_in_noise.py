@@ -404,6 +404,36 @@ def test_the_noise_s_spread_over_time_tells_a_fan_from_people_talking():
     assert denoise.noise_spread_db(np.ones(100)) == 0.0
 
 
+def _fan(samples: int, seed: int) -> np.ndarray:
+    """A fan as a microphone hears it: pink noise, mains hum at 50 Hz with its harmonics, and
+    the blades' tone at 180 Hz, swelling and fading as they turn."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(samples) / SAMPLE_RATE
+    hum = sum(np.sin(2 * np.pi * 50.0 * k * t + rng.uniform(0, 2 * np.pi)) / k
+              for k in range(1, 6))
+    blades = np.sin(2 * np.pi * 180.0 * t) * (1 + 0.5 * np.sin(2 * np.pi * 180.0 / 7 * t))
+    noise = speech_noise.pink(samples, seed) + 0.7 * hum / np.std(hum) + \
+        0.5 * blades / np.std(blades)
+    return noise / np.std(noise)
+
+
+def test_a_fan_that_hums_is_steady_and_a_crowd_talking_is_not():
+    """The spread's bar holds beyond the bench's noises: a fan with hum and a blade tone
+    spreads as pink noise does, and a room of twelve people talking, whose babble is smoother
+    than four's, still spreads more than the bar (a wrong "steady" would let the answers'
+    grammar hear the people behind)."""
+    talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+klatt2")]
+    steady = DecoderSettings().steady_spread_db
+    speech = np.frombuffer(pcm16k(say("yes it will")), dtype=np.int16).astype(np.float64)
+    level = np.std(speech)
+    for snr in (20, 5):
+        fan = speech + _fan(len(speech), 1) * level / 10 ** (snr / 20)
+        crowd = speech + speech_noise.babble(
+            len(speech), 2, lambda k, s: spoken(talkers[k % 3], s), talkers=12) * \
+            level / 10 ** (snr / 20)
+        assert 1.0 < denoise.noise_spread_db(fan) < steady < denoise.noise_spread_db(crowd), snr
+
+
 def test_through_steady_noise_the_grammar_stands_in_for_an_answer_whisper_leaves_unsure():
     """Espeak's "definitely" through pink noise: Whisper writes "have you not see" and its
     scores lean to "definitely" by less than a "yes" Whisper did not write needs; the answers'
