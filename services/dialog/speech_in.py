@@ -389,6 +389,8 @@ class Recognizer:
         if sure or not whisper.available():
             return first
         transcribed = self.whisper_texts(kept)
+        if noisy and expect == "instruction":
+            transcribed = transcribed._replace(scored=_not_run_on(transcribed.scored))
         if expect == "instruction" and first.search == "instruction" and first.heard:
             transcribed = _went_on(transcribed, first.heard)
         second = self.whisper_hearing(kept, expect, transcribed)
@@ -458,7 +460,6 @@ class Recognizer:
                 scored.append((text, transcript.log_prob + self.settings.whisper_lm_weight * lm,
                                lm))
         scored.sort(key=lambda x: -x[1])
-        scored = _not_run_on(scored)
         gap = free[0].log_prob - held[0].log_prob if free and held else 0.0
         return Transcribed(scored, [self._matched(t.text, vocabulary) for t in free],
                            no_speech, gap)
@@ -573,7 +574,11 @@ def _not_run_on(scored: list[tuple[str, float, float]]) -> list[tuple[str, float
     them said once: through babble the run-on was its best by mean token probability (the
     tuning voices at 10 dB: 3 of 180), the same words said once a little behind. A run-on
     whose words said once Whisper did not write is kept: cut, it would keep a score it did not
-    earn, and outrank a right hypothesis (quiet Piper, docs/benchmarks.md)."""
+    earn, and outrank a right hypothesis (quiet Piper, docs/benchmarks.md). Through noise
+    only: in quiet Whisper hears an instruction pocketsphinx rejected, and there Whisper's
+    best running on is what let pocketsphinx's right hypothesis go first (Piper's "move the
+    blue block in front of you to the right container": Whisper's words said once, "... in
+    front of each of the right container", were likelier than pocketsphinx's)."""
     texts = {text for text, _, _ in scored}
     return [s for s in scored if run_on_cut(s[0]) not in texts]
 

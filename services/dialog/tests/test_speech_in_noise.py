@@ -208,6 +208,13 @@ def test_whisper_s_run_on_gives_way_to_its_words_said_once_only_when_it_wrote_th
     assert _not_run_on(alone) == alone
 
 
+def test_through_noise_whisper_s_best_that_runs_on_is_not_weighed(recognizer, monkeypatch):
+    run_on = SAID + " drop it in the right bin"
+    FakeWhisper(monkeypatch, [run_on, "pick up the blue cube and drop it in the left bin", SAID])
+    hearing = recognizer.recognize(pink_under(say(SAID), 5))
+    assert run_on not in hearing.nbest and SAID in hearing.nbest and hearing.read_back
+
+
 def test_an_answer_quiet_or_over_people_talking_is_chosen_by_whisper_s_scores(
         recognizer, monkeypatch):
     talkers = [Voice(v, "test", "espeak-ng") for v in ("en-us+m3", "en-us+f2", "en-us+klatt2")]
