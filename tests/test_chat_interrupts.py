@@ -7,7 +7,9 @@ import argparse
 import os
 import signal
 
-from common.conversation import Finished, Said
+import pytest
+
+from common.conversation import Finished, Question, Said
 from services.cli.chat_cmd import Chat, HeldInterrupts
 
 
@@ -49,3 +51,55 @@ def test_held_interrupts_are_noted_and_the_handler_put_back():
         os.kill(os.getpid(), signal.SIGINT)
     assert signal.getsignal(signal.SIGINT) is before
     assert held.take() and not held.take()
+
+
+class InterruptedWait(FakeSession):
+    """A session whose wait for the robot is where Ctrl-C comes, once, with an event just
+    arrived (the moment the old handler raised it with the event half taken)."""
+
+    def __init__(self, events):
+        super().__init__(events)
+        self.pressed = False
+
+    def next_event(self, timeout):
+        event = super().next_event(timeout)
+        if not self.pressed:
+            self.pressed = True
+            os.kill(os.getpid(), signal.SIGINT)
+        return event
+
+
+def test_ctrl_c_while_chat_waits_stops_the_run_and_the_event_that_came_is_shown(capsys):
+    result = object()
+    session = InterruptedWait([Said("I'm picking up the red cube."),
+                               Finished("Stopped.", result)])
+    chat = Chat(talk=None, player=None, args=argparse.Namespace(mic=False))
+    assert chat.converse(session, None, instructed=True) is result
+    assert session.stopped == 1
+    out, _ = capsys.readouterr()
+    assert "robot: I'm picking up the red cube." in out and "robot: Stopped." in out
+
+
+def test_ctrl_c_at_a_prompt_ends_chat(monkeypatch):
+    chat = Chat(talk=None, player=None, args=argparse.Namespace(mic=False))
+
+    def press_then_type(prompt):
+        os.kill(os.getpid(), signal.SIGINT)
+        return "yes"
+    monkeypatch.setattr(chat, "_input", press_then_type)
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        chat.converse(FakeSession([Question("Will the blue cube remain within reach?")]), None,
+                      instructed=True)
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_ctrl_c_while_the_robot_asks_ends_chat_at_the_prompt_and_sends_no_answer(monkeypatch):
+    session = FakeSession([Question("Will the blue cube remain within reach?", wav=b"RIFF")])
+    session.answer = lambda *a, **k: pytest.fail("an answer was sent")
+    chat = Chat(talk=None, player=InterruptingPlayer(), args=argparse.Namespace(mic=False))
+    monkeypatch.setattr(chat, "_input", lambda prompt: pytest.fail("the prompt was shown"))
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(KeyboardInterrupt):
+        chat.converse(session, None, instructed=True)
+    assert signal.getsignal(signal.SIGINT) is before

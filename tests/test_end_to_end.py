@@ -479,7 +479,13 @@ def test_ctrl_c_in_chat_while_the_arm_moves_stops_the_run_and_chat_goes_on(stack
         def until(text: str) -> list[str]:
             seen = []
             while not (seen and text in seen[-1]):
-                seen.append(lines.get(timeout=300))
+                try:
+                    seen.append(lines.get(timeout=300))
+                except queue_module.Empty:   # what chat said and wrote, to know why
+                    if chat.poll() is None:
+                        chat.kill()
+                    pytest.fail(f"no {text!r} from chat (exit {chat.wait(10)}); it said "
+                                f"{seen!r}; on stderr: {chat.stderr.read()[-2000:]!r}")
             return seen
 
         try:

@@ -15,6 +15,7 @@ instruction; an empty line, "quit" or end of input stops. Exit status: ``Chat.ru
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
 import queue
 import sys
@@ -33,6 +34,7 @@ from services.cli.session_cmd import conversation, exit_status, start, wait_s
 
 RECORD_RATE = 16_000
 SILENCE_S = 900.0  # the robot says something at least this often while a session is open
+WAIT_SLICE_S = 0.2  # a Ctrl-C noted while chat waits is acted on within this
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -110,15 +112,20 @@ class Chat:
         """Until the session is finished: its result, or None if the user stopped first. A
         line is read whenever the robot waits for one (a question, "tell me again", "tell me
         what to do first"), and only then; ``audio``, a first instruction already recorded.
-        Ctrl-C while the robot works stops its run (``Session.stop``); a second one ends."""
+        Ctrl-C while the robot works stops its run (``Session.stop``); a second one ends.
+        Ctrl-C is noted, never raised, while chat waits for the robot and shows what it said
+        (``HeldInterrupts``): it is acted on at the wait, wherever it came; at a prompt, or
+        while the microphone records, it ends chat as anywhere else."""
         self._instructed = instructed
+        with HeldInterrupts() as held:
+            return self._converse(session, audio, held)
+
+    def _converse(self, session: Session, audio: bytes | None,
+                  held: "HeldInterrupts") -> SessionResult | None:
         stopping = False
-        held = HeldInterrupts()
         while True:
             try:
-                if held.take():   # a Ctrl-C came while the robot's words were shown
-                    raise KeyboardInterrupt
-                event = session.next_event(timeout=SILENCE_S)
+                event = self._next_event(session, held)
             except KeyboardInterrupt:
                 # Ctrl-C while the robot works stops its run (the arm left where it is); with
                 # none going the robot says "Nothing is running."; once more ends chat
@@ -132,33 +139,48 @@ class Chat:
             except NoAnswer:
                 raise CommandError(f"the robot has been silent for {SILENCE_S / 60:g} minutes; "
                                    f"stopping", status=1) from None
-            with held:   # what the robot said is shown whole, and its end is not lost
-                if event.heard is not None:   # the first answer to a recording: what was heard
-                    print(f"(heard: {terminal_text(event.heard, one_line=True) or 'nothing'})",
-                          flush=True)
-                print(f"robot: {terminal_text(event.text, one_line=True)}", flush=True)
-                if self.player is not None and event.wav:
-                    self.player.play(event.wav)
+            if event.heard is not None:   # the first answer to a recording: what was heard
+                print(f"(heard: {terminal_text(event.heard, one_line=True) or 'nothing'})",
+                      flush=True)
+            print(f"robot: {terminal_text(event.text, one_line=True)}", flush=True)
+            if self.player is not None and event.wav:
+                self.player.play(event.wav)
             if isinstance(event, Finished):
                 return event.result
             if not event.awaiting_reply:
                 continue
-            if audio is not None:
-                session.answer(audio_wav=audio)
-                audio, self._instructed = None, True
-            elif not self._instructed and not isinstance(event, Question):
-                heard = self._instruction()  # the robot said what it sees: an instruction
-                if heard is None:
-                    return None
-                session.answer(heard[0], audio_wav=heard[1])
-                self._instructed = True
-            elif self.args.mic:
-                session.answer(audio_wav=record(self.args.seconds))
-            else:
-                text = self._input("you> ")
-                if text is None:
-                    return None
-                session.answer(text)
+            with held.released():   # Ctrl-C at a prompt, or while recording, ends chat
+                if audio is not None:
+                    session.answer(audio_wav=audio)
+                    audio, self._instructed = None, True
+                elif not self._instructed and not isinstance(event, Question):
+                    heard = self._instruction()  # the robot said what it sees: an instruction
+                    if heard is None:
+                        return None
+                    session.answer(heard[0], audio_wav=heard[1])
+                    self._instructed = True
+                elif self.args.mic:
+                    session.answer(audio_wav=record(self.args.seconds))
+                else:
+                    text = self._input("you> ")
+                    if text is None:
+                        return None
+                    session.answer(text)
+
+    @staticmethod
+    def _next_event(session: Session, held: "HeldInterrupts"):
+        """The session's next event, waited for in short slices so that a Ctrl-C noted by
+        ``held`` is acted on within one (KeyboardInterrupt); NoAnswer after ``SILENCE_S``."""
+        deadline = time.monotonic() + SILENCE_S
+        while True:
+            if held.take():
+                raise KeyboardInterrupt
+            left = deadline - time.monotonic()
+            try:
+                return session.next_event(timeout=min(WAIT_SLICE_S, max(0.0, left)))
+            except NoAnswer:
+                if left <= WAIT_SLICE_S:
+                    raise
 
     def _input(self, prompt: str) -> str | None:
         print(prompt, end="", flush=True)
@@ -169,11 +191,11 @@ class Chat:
 
 
 class HeldInterrupts:
-    """Ctrl-C (SIGINT) held back while chat shows (and plays) what the robot said, and noted
-    (``take``), so that it lands where chat waits for the robot: a Ctrl-C in the middle of a
-    line the robot printed while its arm moved would escape the wait's handler and end chat
-    instead of stopping the run. Only in the main thread (elsewhere no handler can be set,
-    and Ctrl-C is not delivered)."""
+    """Ctrl-C (SIGINT) noted and not raised while held (``take`` tells whether one came), so
+    that it lands where chat waits for the robot: raised anywhere else (in the middle of a line
+    the robot printed while its arm moved, or between two lines) it would end chat instead of
+    stopping the run. ``released`` gives Ctrl-C back for a while (at a prompt). Only in the
+    main thread (elsewhere no handler can be set, and Ctrl-C is not delivered)."""
 
     def __init__(self):
         self.came = False
@@ -190,6 +212,23 @@ class HeldInterrupts:
         if self._previous is not None:
             signal.signal(signal.SIGINT, self._previous)
             self._previous = None
+
+    @contextlib.contextmanager
+    def released(self) -> Iterator[None]:
+        """Ctrl-C as it was before (KeyboardInterrupt) for the duration; held again after. One
+        that came while held is raised at once: pressed while the robot asked, it is a Ctrl-C
+        at the prompt."""
+        import signal
+        if self.take():
+            raise KeyboardInterrupt
+        if self._previous is None:
+            yield
+            return
+        signal.signal(signal.SIGINT, self._previous)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, self._hold)
 
     def _hold(self, _signum: int, _frame: object) -> None:
         self.came = True
