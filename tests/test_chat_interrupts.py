@@ -4,13 +4,21 @@ showing what the robot said (``chat_cmd.HeldInterrupts``)."""
 from __future__ import annotations
 
 import argparse
-import os
 import signal
+import threading
+import time
 
 import pytest
 
 from common.conversation import Finished, Question, Said
 from services.cli.chat_cmd import Chat, HeldInterrupts
+
+
+def press_ctrl_c() -> None:
+    """SIGINT to the main thread itself, handled at once: sent to the process, it may land on
+    another thread (pytest-xdist's), and the main thread runs its handler only later."""
+    signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+    time.sleep(0.01)   # the handler runs when the sleep is interrupted, before anything else
 
 
 class FakeSession:
@@ -28,7 +36,7 @@ class InterruptingPlayer:
     """Plays what the robot says by pressing Ctrl-C in the middle of it."""
 
     def play(self, wav):
-        os.kill(os.getpid(), signal.SIGINT)
+        press_ctrl_c()
 
 
 def test_ctrl_c_while_the_robot_s_words_are_shown_stops_the_run_and_loses_nothing(capsys):
@@ -47,8 +55,8 @@ def test_held_interrupts_are_noted_and_the_handler_put_back():
     before = signal.getsignal(signal.SIGINT)
     held = HeldInterrupts()
     with held:
-        os.kill(os.getpid(), signal.SIGINT)
-        os.kill(os.getpid(), signal.SIGINT)
+        press_ctrl_c()
+        press_ctrl_c()
     assert signal.getsignal(signal.SIGINT) is before
     assert held.take() and not held.take()
 
@@ -65,7 +73,7 @@ class InterruptedWait(FakeSession):
         event = super().next_event(timeout)
         if not self.pressed:
             self.pressed = True
-            os.kill(os.getpid(), signal.SIGINT)
+            press_ctrl_c()
         return event
 
 
@@ -84,7 +92,7 @@ def test_ctrl_c_at_a_prompt_ends_chat(monkeypatch):
     chat = Chat(talk=None, player=None, args=argparse.Namespace(mic=False))
 
     def press_then_type(prompt):
-        os.kill(os.getpid(), signal.SIGINT)
+        press_ctrl_c()
         return "yes"
     monkeypatch.setattr(chat, "_input", press_then_type)
     before = signal.getsignal(signal.SIGINT)
