@@ -170,7 +170,10 @@ class Chat:
     @staticmethod
     def _next_event(session: Session, held: "HeldInterrupts"):
         """The session's next event, waited for in short slices so that a Ctrl-C noted by
-        ``held`` is acted on within one (KeyboardInterrupt); NoAnswer after ``SILENCE_S``."""
+        ``held`` is acted on within one (KeyboardInterrupt); NoAnswer after ``SILENCE_S``. A
+        SIGINT may be taken by any thread of the process (Zenoh's), and Python runs its
+        handler only when the main thread wakes: in one long wait that could be when the robot
+        next spoke, "Done: the task is complete.", after the run it was meant to stop."""
         deadline = time.monotonic() + SILENCE_S
         while True:
             if held.take():
