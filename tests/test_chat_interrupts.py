@@ -14,6 +14,15 @@ from common.conversation import Finished, Question, Said
 from services.cli.chat_cmd import Chat, HeldInterrupts
 
 
+@pytest.fixture(autouse=True)
+def ctrl_c_raises():
+    """Ctrl-C as a fresh process has it (KeyboardInterrupt): a test before in the same worker
+    may have left a handler of its own (the stack's and the monitor's stop on SIGINT)."""
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
 def press_ctrl_c() -> None:
     """SIGINT to the main thread itself, handled at once: sent to the process, it may land on
     another thread (pytest-xdist's), and the main thread runs its handler only later."""
