@@ -18,6 +18,7 @@ import argparse
 import contextlib
 import io
 import queue
+import signal
 import sys
 import threading
 import time
@@ -205,13 +206,11 @@ class HeldInterrupts:
         self._previous = None
 
     def __enter__(self) -> "HeldInterrupts":
-        import signal
         if threading.current_thread() is threading.main_thread():
             self._previous = signal.signal(signal.SIGINT, self._hold)
         return self
 
     def __exit__(self, *_exc) -> None:
-        import signal
         if self._previous is not None:
             signal.signal(signal.SIGINT, self._previous)
             self._previous = None
@@ -221,7 +220,6 @@ class HeldInterrupts:
         """Ctrl-C as it was before (KeyboardInterrupt) for the duration; held again after. One
         that came while held is raised at once: pressed while the robot asked, it is a Ctrl-C
         at the prompt."""
-        import signal
         if self.take():
             raise KeyboardInterrupt
         if self._previous is None:
