@@ -13,7 +13,9 @@ Interface (docs/keys.md):
   robot's scene whenever a frame shows a scene epoch it has not seen, and starts over with that
   scene as its prior (names and bin places only; the frames still decide), so that its ids are
   the robot's. Every WorldState carries the epoch of its frame. If the robot does not answer,
-  perception starts over with the prior it had, and says so once.
+  perception starts over with the prior it had, says so once, and asks again with a frame at
+  most every ``SCENE_RETRY_S`` until the robot says: a prior of another scene would have every
+  frame of this one rejected (a robot busy for 5 s while a scene loads must not leave it so).
 
 Settings: ``SPECREPAIR_PERCEPTION_SCENE`` (default unset) names a scene (built-in or a path)
 known beforehand: its bins' places and its cubes' ids (see ``services.perception.tracking``),
@@ -43,6 +45,7 @@ log = logging.getLogger(__name__)
 
 KEEPALIVE_S = 1.0
 SCENE_TIMEOUT_S = 5.0
+SCENE_RETRY_S = 1.0
 SCENE_ENV = "SPECREPAIR_PERCEPTION_SCENE"
 
 SceneSource = Callable[[], SceneReply]
@@ -67,11 +70,14 @@ class WorldFeed:
         self._published_at = float("-inf")
         self.epoch: int | None = None         # the scene epoch of the frames seen last
         self._robot_silent = False            # said once that the robot did not answer
+        # When the robot was last asked about this epoch in vain (None: it said, or no robot).
+        self._unsaid_at: float | None = None
 
     def on_frame(self, frame: RgbdFrame) -> None:
         """Perceive one frame and publish its world; a frame of a new scene epoch first
         starts perception over on the robot's scene."""
-        if frame.scene_epoch != self.epoch:
+        if frame.scene_epoch != self.epoch or (
+                self._unsaid_at is not None and self.clock() - self._unsaid_at >= SCENE_RETRY_S):
             self._new_epoch(frame.scene_epoch)
         with self._lock:
             try:
@@ -87,18 +93,24 @@ class WorldFeed:
                 self._publish(state)
 
     def _new_epoch(self, epoch: int) -> None:
-        """Start over with the robot's scene (or the prior so far) for frames of ``epoch``."""
+        """Start over with the robot's scene (or the prior so far) for frames of ``epoch``;
+        asked again about the epoch it has (the robot silent before), go on as before unless
+        the robot says now."""
         prior = self.perceiver.prior
         if self.scene_source is not None:
             try:
                 reply = self.scene_source()
             except Exception as exc:  # noqa: BLE001 - any failure to ask means: no answer
+                self._unsaid_at = self.clock()
                 if not self._robot_silent:
                     log.warning("the robot did not say which scene epoch %d is (%s); going on "
-                                "with the prior %s", epoch, exc,
+                                "with the prior %s and asking again", epoch, exc,
                                 prior.name if prior is not None else "none")
                     self._robot_silent = True
+                if epoch == self.epoch:
+                    return
             else:
+                self._unsaid_at = None
                 if self._robot_silent:
                     log.info("the robot answers again")
                     self._robot_silent = False

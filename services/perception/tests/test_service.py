@@ -16,7 +16,7 @@ from common.runner import Service
 from common.scenes import Scene, SceneObject, load_scene
 from services.perception.core import Perceiver
 from services.perception.frames import frame_arrays_checked
-from services.perception.service import KEEPALIVE_S, WorldFeed, build
+from services.perception.service import KEEPALIVE_S, SCENE_RETRY_S, WorldFeed, build
 from tests.conftest import client, router, serve  # noqa: F401  (bus fixtures)
 from tests.waiting import wait_for
 
@@ -150,6 +150,38 @@ def test_a_silent_robot_leaves_the_previous_prior_and_is_logged_once(synthetic, 
     assert robot.asked == 3
     assert published[-1].scene_epoch == 3
     assert _ids(published[-1]) == ["cube_blue_4", "cube_green_3", "cube_red_7"]
+
+
+def test_a_robot_silent_about_a_new_scene_is_asked_again_until_it_says(synthetic, caplog):
+    """The robot, busy loading a scene, does not answer in time: the prior of the scene before
+    rejects every frame of the new one, so perception asks again (at most every SCENE_RETRY_S)
+    and starts over on the scene the robot then names."""
+    robot, clock = FakeRobot(ROBOT_SCENE), Clock()
+    published: list[WorldState] = []
+    feed = WorldFeed(Perceiver(), published.append, clock, scene_source=robot)
+    feed.on_frame(msgspec.structs.replace(synthetic(ROBOT_SCENE), scene_epoch=1))
+    sorting = load_scene("sorting-02")
+    frame = msgspec.structs.replace(synthetic(sorting), scene_epoch=2)
+    robot.silent = True
+    with caplog.at_level(logging.WARNING, logger="services.perception.service"):
+        feed.on_frame(frame)
+        clock.now += SCENE_RETRY_S / 2
+        feed.on_frame(msgspec.structs.replace(frame, seq=1))
+        assert robot.asked == 2                        # not again within SCENE_RETRY_S
+        clock.now += SCENE_RETRY_S
+        feed.on_frame(msgspec.structs.replace(frame, seq=2))
+    assert robot.asked == 3
+    assert feed.latest().scene_epoch == 1 and feed.latest().frames_rejected == 3
+    assert len([r for r in caplog.records if "did not say" in r.getMessage()]) == 1
+    robot.silent, robot.scene, robot.epoch = False, sorting, 2
+    clock.now += SCENE_RETRY_S
+    feed.on_frame(msgspec.structs.replace(frame, seq=3))
+    assert robot.asked == 4
+    assert published[-1].scene_epoch == 2 and published[-1].frame_seq == 3
+    assert _ids(published[-1]) == sorted(o.id for o in sorting.objects if o.type == "cube")
+    clock.now += SCENE_RETRY_S
+    feed.on_frame(msgspec.structs.replace(frame, seq=4))
+    assert robot.asked == 4                            # said: not asked again
 
 
 def test_on_the_bus(serve, client, synthetic):  # noqa: F811
