@@ -15,9 +15,11 @@ import json
 import os
 import re
 import shlex
+import signal
 import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -63,9 +65,41 @@ def _port_free(endpoint: str) -> bool:
 
 def _run(argv: list[str], env: dict, cwd: Path, stdin: str | None = None,
          timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "services.cli", *argv], env=env, cwd=cwd,
-                          text=True, input=stdin if stdin is not None else "",
-                          capture_output=True, timeout=timeout)
+    command = [sys.executable, "-m", "services.cli", *argv]
+    with subprocess.Popen(command, env=env, cwd=cwd, text=True, stdin=subprocess.PIPE,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE) as proc:
+        try:
+            out, err = proc.communicate(stdin or "", timeout=timeout)
+        except subprocess.TimeoutExpired:
+            # where its services hang, into their logs, before they are stopped
+            _dump_stacks(Path(env["SPECREPAIR_HOME"]))
+            proc.kill()
+            out, err = proc.communicate()
+            pytest.fail(f"{shlex.join(argv)} did not end in {timeout:g} s\nstdout: {out[-1500:]}"
+                        f"\nstderr: {err[-1500:]}\n" + _service_logs(Path(env["SPECREPAIR_HOME"])),
+                        pytrace=False)
+    return subprocess.CompletedProcess(command, proc.returncode, out, err)
+
+
+def _dump_stacks(home: Path) -> None:
+    """SIGUSR2 to every service of a stack of ``home``: each writes its threads' stacks into
+    its log (common.runner)."""
+    mark = f"SPECREPAIR_HOME={home}".encode()
+    for proc in Path("/proc").glob("[0-9]*"):
+        try:
+            argv = (proc / "cmdline").read_bytes().split(b"\0")
+            if mark in (proc / "environ").read_bytes().split(b"\0") and any(
+                    a.startswith(b"services.") and a != b"services.cli" for a in argv):
+                os.kill(int(proc.name), signal.SIGUSR2)
+        except OSError:
+            continue
+    time.sleep(1.0)
+
+
+def _service_logs(home: Path, tail: int = 3000) -> str:
+    """The end of every service log a stack of ``home`` wrote (what a hang left behind)."""
+    return "\n".join(f"--- {log.relative_to(home)}\n{log.read_text(errors='replace')[-tail:]}"
+                     for log in sorted(home.glob("logs/*/*.log")))
 
 
 @pytest.fixture
