@@ -628,9 +628,10 @@ class Session:
         outage = self._outage
         if not outage.announced and (not answered or now - outage.since >= self.limits.not_ready_s):
             outage.announced = True
-            actions += self._say("error", prompts.cant_reach(call.service))
+            actions += self._say("error", prompts.cant_reach(call.service, answered=answered))
         if now - outage.since > self.limits.outage_s:
-            return actions + self._finish(prompts.gave_up(call.service), kind="error")
+            return actions + self._finish(prompts.gave_up(call.service, answered=answered),
+                                          kind="error")
         delay = min(self.limits.retry_first_s * 2 ** min(outage.attempts, 16), self.limits.retry_max_s)
         outage.attempts += 1
         self.pending = replace(call, id=next(self._ids), delay_s=delay)

@@ -531,8 +531,13 @@ def cannot_execute(reason: str) -> str:
     return sentence("The robot refused to run the plan" + (f": {tidy(reason)}" if reason else ""))
 
 
-def cant_reach(service: str) -> str:
-    return f"I can't reach the {SERVICE_NAMES.get(service, service)}, trying again."
+def cant_reach(service: str, *, answered: bool = False) -> str:
+    """A service that does not answer, or (``answered``) answers that it is not ready yet: a
+    camera whose every frame is rejected is reached, and not ready."""
+    name = SERVICE_NAMES.get(service, service)
+    if answered:
+        return f"The {name} isn't ready yet, trying again."
+    return f"I can't reach the {name}, trying again."
 
 
 def did_you_say(text: str) -> str:
@@ -564,9 +569,11 @@ def reached_again(service: str) -> str:
     return f"The {SERVICE_NAMES.get(service, service)} is back; continuing."
 
 
-def gave_up(service: str) -> str:
-    return (f"I still can't reach the {SERVICE_NAMES.get(service, service)}, so I'm stopping "
-            f"this session.")
+def gave_up(service: str, *, answered: bool = False) -> str:
+    name = SERVICE_NAMES.get(service, service)
+    if answered:
+        return f"The {name} still isn't ready, so I'm stopping this session."
+    return f"I still can't reach the {name}, so I'm stopping this session."
 
 
 def service_failed(service: str, message: str) -> str:

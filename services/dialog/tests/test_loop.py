@@ -216,9 +216,17 @@ def test_a_service_not_ready_for_a_moment_is_waited_for_without_a_word():
 
 def test_a_service_not_ready_for_longer_is_announced_and_its_return_too():
     out = _perception_not_ready_for(6.0)
-    assert says(out, "error") == ["I can't reach the camera, trying again."]
+    assert says(out, "error") == ["The camera isn't ready yet, trying again."]
     assert "The camera is back; continuing." in says(out, "info")
     assert says(out, "prompt") == ["Will the blue block remain within reach?"]
+
+
+def test_a_camera_never_ready_ends_the_session_saying_it_is_not_ready():
+    """Perception answers, but never has a usable frame (every frame rejected): not "can't
+    reach", which would send the person to look for a network fault."""
+    out = _perception_not_ready_for(float("inf"))
+    assert says(out, "error") == ["The camera isn't ready yet, trying again.",
+                                  "The camera still isn't ready, so I'm stopping this session."]
 
 
 def test_a_service_down_for_too_long_ends_the_session_with_a_reason():

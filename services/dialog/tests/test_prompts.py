@@ -100,6 +100,11 @@ def test_session_sentences():
     assert prompts.starting("") == "Okay, I'm starting."
     assert prompts.cant_reach("synth") == "I can't reach the planner, trying again."
     assert prompts.cant_reach("perception") == "I can't reach the camera, trying again."
+    # reached, and saying it is not ready (every frame rejected): not "can't reach"
+    assert prompts.cant_reach("perception", answered=True) == \
+        "The camera isn't ready yet, trying again."
+    assert prompts.gave_up("perception", answered=True) == \
+        "The camera still isn't ready, so I'm stopping this session."
     assert prompts.failed("failed", "the grasp slipped") == \
         "I couldn't finish the task: the grasp slipped."
     assert prompts.failed("timeout", "") == "I ran out of time before the task was done."
