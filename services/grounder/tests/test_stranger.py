@@ -102,3 +102,27 @@ def test_an_unknown_word_before_an_objects_noun_is_asked_about(scenes, model):
     # the red cube
     got, result = steps_of("Put the zorp cube in the left bin.", scenes("sorting-02"), model)
     assert got == [] and any("zorp" in p for p in result.problems), (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    "Pick up one of the blue cubes.", "Put one of the blue cubes in the left bin.",
+    "Pick up either of the blue cubes.", "Pick up one of the two blue blocks.",
+    "Pick up one of the blue ones.", "Pick up only one of the blue cubes.",
+])
+def test_one_of_the_blue_cubes_is_a_blue_cube(text, scenes, model):
+    # sorting-03: one red cube on the left, two blue ones. "one of the blue cubes" picked the
+    # red cube, and "only one of the blue cubes" asked among all three
+    world = scenes("sorting-03")
+    blue = {"cube_blue_1", "cube_blue_2"}
+    got, result = steps_of(text, world, model)
+    asked = [sorted(k.object for k in c.candidates) for c in result.clarifications]
+    assert (got and got[0][0] == "pickup" and got[0][2] in blue and not asked) or (
+        got == [] and asked == [sorted(blue)]), (got, asked, result.problems)
+    assert all(s[2] != "cube_red_1" for s in got)
+
+
+def test_one_of_the_cubes_said_with_the_other_puts_both(scenes, model):
+    got, result = steps_of("Put one of the blue cubes in the left bin and the other in the "
+                           "right bin.", scenes("sorting-03"), model)
+    assert [s[::2] for s in got][1::2] == [["drop", "bin_left"], ["drop", "bin_right"]]
+    assert {s[2] for s in got if s[0] == "pickup"} == {"cube_blue_1", "cube_blue_2"}
