@@ -73,7 +73,10 @@ def pronouns_of_nothing(tokens: Sequence[Token]) -> list[tuple[int, str]]:
         after = next((t for t in tokens[k + 1:] if t.how != "punctuation"), None)
         if token.canonical != "them" and after is not None and after.canonical in _ANTECEDENTS:
             continue
-        if not any(t.canonical in _ANTECEDENTS for t in tokens[:k]):
+        # ("one of them": its "one" is the pronoun's part, not a thing said before it)
+        if not any(t.canonical in _ANTECEDENTS and not (
+                t.canonical == "one" and j + 1 < k and tokens[j + 1].canonical == "of")
+                for j, t in enumerate(tokens[:k])):
             out.append((token.index, f"I can't tell which cubes you mean by {token.text!r}: "
                                      f"say which"))
     return out

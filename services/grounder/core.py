@@ -28,12 +28,12 @@ from services.grounder import exclusions, meaning, understood, whole_tower
 from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, WORD_CLASS
 from services.grounder.model import DCGModel, Walker, default_model
 from services.grounder.parsing import maximal, parse_text
-from services.grounder.feasibility import impossible_steps
+from services.grounder.feasibility import impossible_steps, one_cube_in_two_hands
 from services.grounder.plan import (Clause, Step, build_steps, clause_hand, clause_scopes,
                                     releases_any)
 from services.grounder.references import describe, referring_expressions
 from services.grounder.symbols import World
-from services.grounder.tagger import MAX_CHARS
+from services.grounder.tagger import MAX_CHARS, tokenize
 from services.grounder.telling import plan_sentence
 from services.grounder.templates import build_spec, foreign_propositions, write_spec
 
@@ -272,6 +272,8 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
     result.clarifications = []
     result.steps = build_steps(result.clauses, world)
     refusals = impossible_steps(result.steps, world)
+    two_hands = one_cube_in_two_hands(tokenize(text), result.steps, world)
+    refusals += [two_hands] if two_hands else []
     if refusals:
         result.problems += refusals
         result.steps = []

@@ -126,3 +126,28 @@ def test_one_of_the_cubes_said_with_the_other_puts_both(scenes, model):
                            "right bin.", scenes("sorting-03"), model)
     assert [s[::2] for s in got][1::2] == [["drop", "bin_left"], ["drop", "bin_right"]]
     assert {s[2] for s in got if s[0] == "pickup"} == {"cube_blue_1", "cube_blue_2"}
+
+
+@pytest.mark.parametrize("text", [
+    "Pick up the red cube with both hands.", "Pick up the red cube using both arms.",
+    "With two hands, put the red cube in the left bin.",
+])
+def test_one_cube_with_both_hands_asks_which_hand(text, scenes, model):
+    # it was picked up with the right hand, as though nothing had been said of hands
+    got, result = steps_of(text, scenes("sorting-03"), model)
+    assert got == [] and result.problems == [
+        "I hold a cube with one hand, not both: say which hand should pick up the red cube, "
+        "the left or the right"], (got, result.problems)
+
+
+def test_two_cubes_with_both_hands_is_one_in_each(scenes, model):
+    got, result = steps_of("Pick up the blue cubes with both hands.", scenes("sorting-03"), model)
+    assert sorted((s[1], s[2]) for s in got) == [("left", "cube_blue_2"), ("right", "cube_blue_1")]
+
+
+@pytest.mark.parametrize("text", ["Pick up one of them.", "Put one of those in the left bin."])
+def test_one_of_them_with_nothing_before_asks_which(text, scenes, model):
+    # its own "one" counted as the thing "them" stood for: the red cube was picked
+    got, result = steps_of(text, scenes("sorting-03"), model)
+    assert got == [] and len(result.problems) == 1 and \
+        result.problems[0].startswith("I can't tell which cubes you mean by"), result.problems
