@@ -359,18 +359,18 @@ def sorting_rules(words: list[str], world: World, reading: Reading) -> list[str]
 
 
 def _into_both_bins(sentence: list[str]) -> bool:
-    """"... in the bins", "into both bins", "in the two containers", "a red cube in each bin":
-    no one bin said."""
+    """"... in the bins", "into both bins", "in the two containers", "a red cube in each bin",
+    "in different bins": no one bin said."""
     return any(sentence[k] in ("in", "into") and sentence[k + 1:k + 2] and (
-        sentence[k + 1] in ("the", "both", "two") and
-        next((w for w in sentence[k + 1:k + 4] if w not in ("the", "both", "two")), "")
-        in _BINS or
+        sentence[k + 1] in _SEVERAL and
+        next((w for w in sentence[k + 1:k + 4] if w not in _SEVERAL), "") in _BINS or
         sentence[k + 1] in ("each", "every") and
         next((w for w in sentence[k + 2:k + 5] if w not in ("one", "of", "the")), "")
         in _BINS | BIN_NOUNS) for k in range(len(sentence)))
 
 
 _BINS = frozenset({"bins", "baskets", "containers", "buckets", "trays", "crates"})
+_SEVERAL = ("the", "both", "two", "different", "separate", "their", "own")
 
 
 def _sort_unsaid(sentence: list[str]) -> bool:

@@ -151,3 +151,12 @@ def test_one_of_them_with_nothing_before_asks_which(text, scenes, model):
     got, result = steps_of(text, scenes("sorting-03"), model)
     assert got == [] and len(result.problems) == 1 and \
         result.problems[0].startswith("I can't tell which cubes you mean by"), result.problems
+
+
+@pytest.mark.parametrize("text", ["Put the blue cubes in different bins.",
+                                  "Put the blue cubes in separate bins."])
+def test_different_bins_asks_which_goes_where(text, scenes, model):
+    # it proposed both blue cubes in the right bin: the one thing "different bins" is not
+    got, result = steps_of(text, scenes("sorting-03"), model)
+    assert got == [] and not result.proposal and result.problems == [
+        "Which bin should each cube go in? Say, for example, 'the red cubes in the left bin'"]
