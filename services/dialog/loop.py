@@ -630,8 +630,7 @@ class Session:
             outage.announced = True
             actions += self._say("error", prompts.cant_reach(call.service, answered=answered))
         if now - outage.since > self.limits.outage_s:
-            return actions + self._finish(prompts.gave_up(call.service, answered=answered),
-                                          kind="error")
+            return actions + self._finish(prompts.gave_up(call.service, answered=answered), kind="error")
         delay = min(self.limits.retry_first_s * 2 ** min(outage.attempts, 16), self.limits.retry_max_s)
         outage.attempts += 1
         self.pending = replace(call, id=next(self._ids), delay_s=delay)
