@@ -28,7 +28,8 @@ from services.grounder import exclusions, meaning, understood, whole_tower
 from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, WORD_CLASS
 from services.grounder.model import DCGModel, Walker, default_model
 from services.grounder.parsing import maximal, parse_text
-from services.grounder.feasibility import impossible_steps, one_cube_in_two_hands
+from services.grounder.feasibility import impossible_steps
+from services.grounder.hands import one_cube_in_two_hands
 from services.grounder.plan import (Clause, Step, build_steps, clause_hand, clause_scopes,
                                     releases_any)
 from services.grounder.references import describe, referring_expressions

@@ -7,9 +7,6 @@ from services.grounder.plan import Step, held_in
 from services.grounder.references import describe
 from services.grounder.symbols import World
 
-_HANDS = {"hands", "arms", "grippers", "claws"}
-_BOTH = {"both", "two", "2"}
-
 
 def impossible_steps(steps: list[Step], world: World) -> list[str]:
     """What the instruction asks that cannot be done whatever the world does, in the user's
@@ -61,19 +58,6 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
         if step.action in ("drop", "stack"):
             holding.pop(step.arm, None)
     return list(dict.fromkeys(problems))
-
-
-def one_cube_in_two_hands(words: list[str], steps: list[Step], world: World) -> str | None:
-    """"Pick up the red cube with both hands": a hand holds a cube, two hold two; one cube
-    lifted with both is not done with one of them as though it had been said (which hand is
-    asked). None when both hands are not said, or more than one cube is lifted."""
-    said = any(w in _BOTH and any(v in _HANDS for v in words[k + 1:k + 4])
-               for k, w in enumerate(words))
-    lifted = {s.object for s in steps if s.action == "pickup"}
-    if not said or len(lifted) != 1:
-        return None
-    return (f"I hold a cube with one hand, not both: say which hand should pick up "
-            f"{_name(world, next(iter(lifted)))}, the left or the right")
 
 
 def _name(world: World, object_id: str) -> str:

@@ -44,6 +44,7 @@ from common import tasks
 from services.grounder.arrangements import (after_done, partitives, sorting_rules,
                                             stack_things, towers)
 from services.grounder.corrections import corrections
+from services.grounder.hands import hands_said
 from services.grounder.prohibitions import prohibitions, selections
 from services.grounder.ellipsis import ellipsis, headless_other
 from services.grounder.on_top import on_top
@@ -64,6 +65,7 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     words = said
     reading = Reading(text="")
     words = corrections(words, reading)
+    words = hands_said(words)
     words = sightings(words, reading)
     words = ordering(words, reading)
     words = spared_some(words, reading)

@@ -160,3 +160,21 @@ def test_different_bins_asks_which_goes_where(text, scenes, model):
     got, result = steps_of(text, scenes("sorting-03"), model)
     assert got == [] and not result.proposal and result.problems == [
         "Which bin should each cube go in? Say, for example, 'the red cubes in the left bin'"]
+
+
+@pytest.mark.parametrize("text", ["Pick up the red cubes, one in each hand.",
+                                  "Hold the red cubes, one in each hand.",
+                                  "Pick up the red cubes, one per hand.",
+                                  "Pick up the red cubes in both hands."])
+def test_one_in_each_hand_holds_them_and_drops_nothing(text, scenes, model):
+    # "in each hand" was a place to drop them: both red cubes went into the bins
+    got, result = steps_of(text, scenes("sorting-04"), model)
+    assert sorted((s[0], s[1], s[2]) for s in got) == [
+        ("pickup", "left", "cube_red_2"), ("pickup", "right", "cube_red_1")], got
+
+
+def test_a_cube_in_each_hand_said_of_one_cube_asks(scenes, model):
+    got, result = steps_of("Pick up a red cube in each hand.", scenes("sorting-04"), model)
+    assert got == [] and result.problems == [
+        "I'd pick up only one cube, and you said each hand: say which cube each hand should "
+        "pick up"], (got, result.problems)

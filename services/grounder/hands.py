@@ -1,0 +1,56 @@
+"""How the hands are said: "one in each hand" is "with each hand" (read whole, "in each hand"
+was a place to drop the cubes in: "pick up the red cubes, one in each hand" put them in the
+bins), and one cube lifted "with both hands" or "with each hand" is asked about, not done with
+one hand as though nothing had been said of hands."""
+
+from __future__ import annotations
+
+from services.grounder.plan import Step
+from services.grounder.references import describe
+from services.grounder.symbols import World
+
+_HANDS = {"hands", "arms", "grippers", "claws"}
+_HAND = {"hand", "arm", "gripper", "claw"}
+_BOTH = {"both", "two", "2"}
+
+
+def hands_said(words: list[str]) -> list[str]:
+    """"(one) in each hand", "one per hand", "in both hands" as "with each hand" and "with
+    both hands"; the rest as it is."""
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        lead = 1 if words[i] == "one" and words[i + 1:i + 2] in (["in"], ["per"]) else 0
+        j = i + lead
+        if words[j:j + 2] == ["in", "each"] and words[j + 2:j + 3] and words[j + 2] in _HAND:
+            out += ["with", "each", words[j + 2]]
+            i = j + 3
+        elif lead and words[j] == "per" and words[j + 1:j + 2] and words[j + 1] in _HAND:
+            out += ["with", "each", words[j + 1]]
+            i = j + 2
+        elif words[j:j + 2] == ["in", "both"] and words[j + 2:j + 3] and words[j + 2] in _HANDS:
+            out += ["with", "both", words[j + 2]]
+            i = j + 3
+        else:
+            out.append(words[i])
+            i += 1
+    return out
+
+
+def one_cube_in_two_hands(words: list[str], steps: list[Step], world: World) -> str | None:
+    """"Pick up the red cube with both hands", "a red cube with each hand": a hand holds a
+    cube, two hold two; one cube lifted is not done with one hand as though nothing had been
+    said of hands (it asks). None when both hands are not said, or more than one cube is
+    lifted."""
+    both = any(w in _BOTH and any(v in _HANDS for v in words[k + 1:k + 4])
+               for k, w in enumerate(words))
+    each = any(w == "each" and words[k + 1:k + 2] and words[k + 1] in _HAND
+               for k, w in enumerate(words))
+    lifted = {s.object for s in steps if s.action == "pickup"}
+    if not (both or each) or len(lifted) != 1:
+        return None
+    if each:
+        return ("I'd pick up only one cube, and you said each hand: say which cube each hand "
+                "should pick up")
+    return (f"I hold a cube with one hand, not both: say which hand should pick up "
+            f"{describe(world, next(iter(lifted)))}, the left or the right")
