@@ -42,6 +42,8 @@ log = logging.getLogger(__name__)
 
 _PRONOUNS = {"it", "them", "that", "this", "one"}
 
+NO_WORDS = "I did not get any instruction: there are no words in it"
+
 
 class Analysis:
     """Everything ``ground`` worked out, for the reply and for evaluation."""
@@ -72,6 +74,9 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None,
     reading = meaning.read(text, world, lambda words: _objects_of(words, scene, model))
     result = _grounded(reading.text, _without(scene, reading.hidden), model, list(choices))
     understood.apply(result, reading, world, impossible_steps)
+    if reading.problems and NO_WORDS in result.problems:
+        # what the reading took out it has said why ("I'm not sure what ... corrects")
+        result.problems.remove(NO_WORDS)
     if reading.proposed and not _grounds_as(reading.proposal, reading.proposed, scene, model):
         # (a yes would ground the proposal: it must come out as the steps it says)
         result.proposal = ""
@@ -141,7 +146,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
     result.trees = parsed.trees
     content = [t for t in parsed.tokens if t.how != "punctuation"]
     if not content:
-        result.problems.append("I did not get any instruction: there are no words in it")
+        result.problems.append(NO_WORDS)
         return result
     unknown = list(dict.fromkeys(t.text for t in content if t.how == "unknown"))
     if len(unknown) == len(content):

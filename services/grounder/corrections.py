@@ -147,9 +147,16 @@ def _strip_trailing(fix: list[str]) -> list[str]:
     return [w for w in fix if w != ","] if len(fix) > 1 else fix
 
 
+_REVERSED = (["the", "other", "way", "round"], ["the", "other", "way", "around"],
+             ["other", "way", "round"], ["other", "way", "around"], ["vice", "versa"],
+             ["the", "reverse"], ["the", "opposite", "way"], ["the", "opposite", "way", "round"])
+
+
 def _apply_fix(corrected: list[str], fix: list[str]) -> list[str] | None:
     if not corrected:
         return None
+    if [w for w in fix if w not in (",", ".", "!")] in _REVERSED:
+        return _reversed(corrected)
     if is_verb(fix[0]) or fix[0] in ("pick",):
         # a whole clause again: its pronoun means what the corrected clause moved
         spans = noun_phrases(corrected)
@@ -178,3 +185,14 @@ def _apply_fix(corrected: list[str], fix: list[str]) -> list[str] | None:
     a, b = targets[-1]
     phrase = fix[spans[0][0]:spans[0][1]]
     return corrected[:a] + phrase + corrected[b:]
+
+
+def _reversed(corrected: list[str]) -> list[str] | None:
+    """"Stack the red cube on the green one, no, the other way round": the two cubes change
+    places ("stack the green one on the red cube"); None unless the clause puts one cube on or
+    in another place that is a cube (a cube and a bin cannot change places)."""
+    spans = [sp for sp in noun_phrases(corrected) if kind_of(corrected[sp[0]:sp[1]]) == "cube"]
+    if len(spans) != 2 or not any(w in PREPOSITIONS for w in corrected[spans[0][1]:spans[1][0]]):
+        return None
+    (a, b), (c, d) = spans
+    return corrected[:a] + corrected[c:d] + corrected[b:c] + corrected[a:b] + corrected[d:]

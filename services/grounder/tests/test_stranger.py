@@ -178,3 +178,24 @@ def test_a_cube_in_each_hand_said_of_one_cube_asks(scenes, model):
     assert got == [] and result.problems == [
         "I'd pick up only one cube, and you said each hand: say which cube each hand should "
         "pick up"], (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    "Stack the red cube on the green one, no wait, the other way round.",
+    "Put the green cube on the red cube. Actually, the other way around.",
+    "Stack the red cube on the green cube, I mean vice versa.",
+])
+def test_the_other_way_round_swaps_the_two_cubes(text, scenes, model):
+    # it asked what "the other way round" corrected, and said there were no words at all
+    got, result = steps_of(text, scenes("stacking-02"), model)
+    want = [["pickup", "*a", G], ["stack", "*a", R]]
+    if "green cube on the red" in text:
+        want = [["pickup", "*a", R], ["stack", "*a", G]]
+    assert scopes_match(got, want), (got, result.problems)
+
+
+def test_the_other_way_round_of_a_cube_and_a_bin_asks_once(scenes, model):
+    got, result = steps_of("Put the red cube in the left bin, no, the other way round.",
+                           scenes("sorting-02"), model)
+    assert got == [] and result.problems == [
+        "I'm not sure what 'the other way round' corrects: tell me the whole instruction again"]
