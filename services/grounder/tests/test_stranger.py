@@ -180,18 +180,16 @@ def test_a_cube_in_each_hand_said_of_one_cube_asks(scenes, model):
         "pick up"], (got, result.problems)
 
 
-@pytest.mark.parametrize("text", [
-    "Stack the red cube on the green one, no wait, the other way round.",
-    "Put the green cube on the red cube. Actually, the other way around.",
-    "Stack the red cube on the green cube, I mean vice versa.",
+@pytest.mark.parametrize("text, moved, onto", [
+    ("Stack the red cube on the green one, no wait, the other way round.", G, R),
+    ("Put the green cube on the red cube. Actually, the other way around.", R, G),
+    ("Stack the red cube on the green cube, I mean vice versa.", G, R),
 ])
-def test_the_other_way_round_swaps_the_two_cubes(text, scenes, model):
+def test_the_other_way_round_swaps_the_two_cubes(text, moved, onto, scenes, model):
     # it asked what "the other way round" corrected, and said there were no words at all
     got, result = steps_of(text, scenes("stacking-02"), model)
-    want = [["pickup", "*a", G], ["stack", "*a", R]]
-    if "green cube on the red" in text:
-        want = [["pickup", "*a", R], ["stack", "*a", G]]
-    assert scopes_match(got, want), (got, result.problems)
+    assert scopes_match(got, [["pickup", "*a", moved], ["stack", "*a", onto]]), \
+        (got, result.problems)
 
 
 def test_the_other_way_round_of_a_cube_and_a_bin_asks_once(scenes, model):
