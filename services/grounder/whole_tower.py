@@ -1,9 +1,10 @@
 """A tower of all the cubes whose order nobody said ("stack all the cubes", "make a tower of
-the blocks", "put all the cubes on top of each other", "stack them all on the green one"): the
-robot proposes an order and asks "Should I ...?"; a yes grounds the proposal, so the plan is
-one the person heard first (``core`` grounds the proposal again and asks for the order instead
-when it would not come out as these steps). Before, such an instruction was read as every cube put on every
-other, and refused with a muddle ("I can't put the red cube on itself").
+the blocks", "put all the cubes on top of each other", "stack them all on the green one", "put
+the other cubes on the red one"): the robot proposes an order and asks "Should I ...?"; a yes
+grounds the proposal, so the plan is one the person heard first (``core`` grounds the proposal
+again and asks for the order instead when it would not come out as these steps). Before, such an
+instruction was read as every cube put on every other, and refused with a muddle ("I can't put
+the red cube on itself").
 
 The proposed tower keeps what already stands: it is built on the one stack there is (its cubes
 stay as they are), or on the cube the person named ("on the green one"), or otherwise on the
@@ -24,6 +25,9 @@ _MAKE_VERBS = ("make", "build", "form", "create")
 _TOWER_NOUNS = ("tower", "stack", "pile")
 _EACH_OTHER = (["on", "top", "of", "each", "other"], ["on", "top", "of", "one", "another"],
                ["on", "each", "other"], ["on", "one", "another"])
+# All the cubes but the one they go on ("put the other cubes on the red one").
+_THE_OTHERS = (["the", "other", "cubes"], ["the", "other", "blocks"], ["the", "other", "ones"],
+               ["the", "others"], ["all", "the", "others"], ["every", "other", "cube"])
 
 
 def whole_tower(words: list[str], world: World, reading: Reading) -> list[str]:
@@ -122,7 +126,11 @@ def _asks_for_whole_tower(sentence: list[str], base_said: bool) -> bool:
     if sentence[verb] in _MAKE_VERBS:
         return any(w in _TOWER_NOUNS for w in sentence[verb:]) and (
             all_cubes or base_said or has(["of", "them"], verb) or has(["with", "them"], verb))
-    return all_cubes and any(has(seq, verb) for seq in _EACH_OTHER)
+    # "put all the cubes on the red one": one tower on it (each cube put on the red one would
+    # be refused with a muddle, "I can't put the red cube on itself")
+    onto = base_said and any(w in ("on", "onto") for w in sentence[verb:])
+    others = any(has(seq, verb) for seq in _THE_OTHERS)
+    return (all_cubes or others and onto) and (any(has(seq, verb) for seq in _EACH_OTHER) or onto)
 
 
 def _said_as_base(sentence: list[str], color: str) -> bool:

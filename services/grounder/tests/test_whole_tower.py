@@ -24,6 +24,9 @@ def _stacks(text, world, model):
     "Stack all the cubes.", "stack the cubes", "Make a tower of all the blocks.",
     "Put all the cubes on top of each other.", "pile up all the cubes",
     "Stack them all on the green one.",
+    # each cube put on the green one was refused three ways ("... on itself")
+    "Put all the cubes on the green one.", "Put the other cubes on the green cube.",
+    "Place every cube on the green one.",
 ])
 def test_it_proposes_an_order_and_asks(text, scenes, model):
     world = scenes("stacking-02")
