@@ -43,6 +43,7 @@ log = logging.getLogger(__name__)
 _PRONOUNS = {"it", "them", "that", "this", "one"}
 
 NO_WORDS = "I did not get any instruction: there are no words in it"
+NOTHING_TO_DO = "I could not find anything to pick up, drop or stack in the instruction"
 
 
 class Analysis:
@@ -146,7 +147,8 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
     result.trees = parsed.trees
     content = [t for t in parsed.tokens if t.how != "punctuation"]
     if not content:
-        result.problems.append(NO_WORDS)
+        # words that ask for nothing ("thank you very much", "one at a time") are words
+        result.problems.append(NOTHING_TO_DO if any(c.isalnum() for c in text) else NO_WORDS)
         return result
     unknown = list(dict.fromkeys(t.text for t in content if t.how == "unknown"))
     if len(unknown) == len(content):
@@ -285,8 +287,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
         result.steps = []
         return result
     if not result.steps and not flagged and not contradictions:
-        result.problems.append("I could not find anything to pick up, drop or stack in the "
-                               "instruction")
+        result.problems.append(NOTHING_TO_DO)
     return result
 
 

@@ -184,7 +184,13 @@ PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmos
                    ("be", "kind", "enough", "to"): ["please"], ("hold", "on", "to"): ["hold"],
                    ("hold", "onto"): ["hold"],
                    # how the robot works anyway: nothing to ground
-                   ("one", "at", "a", "time"): [], ("one", "by", "one"): []}
+                   ("one", "at", "a", "time"): [], ("one", "by", "one"): [],
+                   # thanks, said before it is done ("..., on the left, please and thank you"
+                   # was asked about as a bin)
+                   ("please", "and", "thank", "you"): ["please"],
+                   ("thank", "you", "very", "much"): [], ("thank", "you", "so", "much"): [],
+                   ("thanks", "a", "lot"): [], ("thanks", "so", "much"): [],
+                   ("many", "thanks"): []}
 # Words a run-together typo may start with ("thecenter", "theblue"): split off when the rest
 # is a known word.
 LEADING_WORDS = ("the", "a", "an", "on", "in", "to", "of", "and", "it", "your", "my", "then")

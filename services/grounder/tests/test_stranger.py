@@ -197,3 +197,21 @@ def test_the_other_way_round_of_a_cube_and_a_bin_asks_once(scenes, model):
                            scenes("sorting-02"), model)
     assert got == [] and result.problems == [
         "I'm not sure what 'the other way round' corrects: tell me the whole instruction again"]
+
+
+@pytest.mark.parametrize("text", [
+    "Put the blue cube in the bin on the left, please and thank you.",
+    "Put the blue cube in the left bin, thank you very much.",
+    "Put the blue cube in the left bin, thanks a lot.",
+])
+def test_thanks_said_before_it_is_done_are_only_thanks(text, scenes, model):
+    # "please and thank you" was asked about as one of the bins
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert [s[::2] for s in got] == [["pickup", "cube_blue_1"], ["drop", "bin_left"]], \
+        (got, result.problems, [c.phrase for c in result.clarifications])
+
+
+def test_thanks_alone_is_nothing_to_do_not_no_words(scenes, model):
+    _, result = steps_of("Thank you very much.", scenes("sorting-02"), model)
+    assert result.problems == [
+        "I could not find anything to pick up, drop or stack in the instruction"]
