@@ -123,15 +123,8 @@ _BECOMING = (["end", "up"], ["go"], ["be"], ["sit"], ["end"], ["wind", "up"],
 
 # ---- partitives ------------------------------------------------------------------------------
 
-# A plural cube noun said as one of them ("one of the blue cubes" is one blue cube).
-_ONE_OF = {"cubes": "cube", "blocks": "block", "bricks": "brick", "pieces": "piece",
-           "squares": "square", "ones": "cube"}
-
-
 def partitives(words: list[str]) -> list[str]:
-    """"Of the two red cubes, take the one nearer to you": the one of those red cubes; "one
-    (either) of the blue cubes": one blue cube, as "a blue cube" is (any of them will do)."""
-    words = _one_of(words)
+    """"Of the two red cubes, take the one nearer to you": the one of those red cubes."""
     out = []
     for sentence in sentences(words):
         if sentence[:2] == ["of", "the"] and "," in sentence:
@@ -145,30 +138,6 @@ def partitives(words: list[str]) -> list[str]:
                 sentence = rest
         out += sentence
     return out
-
-
-def _one_of(words: list[str]) -> list[str]:
-    """"one of the (two) blue cubes" and "either of the blue cubes" as "one blue cube": read
-    whole, "one" was an anaphor and "of the blue cubes" was lost (the red cube was picked)."""
-    out: list[str] = []
-    i = 0
-    while i < len(words):
-        if words[i] in ("one", "either") and words[i + 1:i + 3] == ["of", "the"]:
-            end = np_end(words, i + 2)
-            phrase = words[i + 2:end] if end is not None else []
-            nouns = [k for k, w in enumerate(phrase) if w in _ONE_OF]
-            if nouns and not any(w in BIN_NOUNS for w in phrase):
-                k = nouns[-1]
-                modifiers = [w for w in phrase[1:k] if w not in _COUNT_WORDS]
-                out += ["one", *modifiers, _ONE_OF[phrase[k]], *phrase[k + 1:]]
-                i = end
-                continue
-        out.append(words[i])
-        i += 1
-    return out
-
-
-_COUNT_WORDS = {"two", "three", "four", "five", "six", "2", "3", "4", "5", "6"}
 
 
 # ---- towers in order -------------------------------------------------------------------------

@@ -44,6 +44,7 @@ from common import tasks
 from services.grounder.arrangements import (after_done, partitives, sorting_rules,
                                             stack_things, towers)
 from services.grounder.corrections import corrections
+from services.grounder.descriptions import descriptions
 from services.grounder.hands import hands_said
 from services.grounder.prohibitions import prohibitions, selections
 from services.grounder.ellipsis import ellipsis, headless_other
@@ -71,7 +72,7 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     words = spared_some(words, reading)
     words = ellipsis(headless_other(words))
     words = stack_things(words, world, objects_of, reading)
-    words = partitives(words)
+    words = partitives(descriptions(words))
     words = selections(words, world, objects_of, reading)
     words = prohibitions(words, world, objects_of, reading)
     task = tasks.get(world.task)

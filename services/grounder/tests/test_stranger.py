@@ -215,3 +215,14 @@ def test_thanks_alone_is_nothing_to_do_not_no_words(scenes, model):
     _, result = steps_of("Thank you very much.", scenes("sorting-02"), model)
     assert result.problems == [
         "I could not find anything to pick up, drop or stack in the instruction"]
+
+
+@pytest.mark.parametrize("text, cube, bin_", [
+    ("Put the cube that is red in the left bin.", "cube_red_1", "bin_left"),
+    ("Put the block which is blue in the right bin.", "cube_blue_1", "bin_right"),
+    ("Put the one that's red in the left bin.", "cube_red_1", "bin_left"),
+])
+def test_a_cube_that_is_red_is_the_red_cube(text, cube, bin_, scenes, model):
+    # "that is red" restricted nothing: both cubes were put in the bin
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert [s[::2] for s in got] == [["pickup", cube], ["drop", bin_]], (got, result.problems)
