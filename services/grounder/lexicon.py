@@ -190,7 +190,11 @@ PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmos
                    ("please", "and", "thank", "you"): ["please"],
                    ("thank", "you", "very", "much"): [], ("thank", "you", "so", "much"): [],
                    ("thanks", "a", "lot"): [], ("thanks", "so", "much"): [],
-                   ("many", "thanks"): []}
+                   ("many", "thanks"): [],
+                   # one more thing to do the same with ("put the red cube as well as the blue
+                   # cube in the left bin" put only the blue one there, the red one held)
+                   ("and", "also"): ["and"], ("as", "well", "as"): ["and"],
+                   ("along", "with"): ["and"], ("together", "with"): ["and"]}
 # Words a run-together typo may start with ("thecenter", "theblue"): split off when the rest
 # is a known word.
 LEADING_WORDS = ("the", "a", "an", "on", "in", "to", "of", "and", "it", "your", "my", "then")

@@ -226,3 +226,15 @@ def test_a_cube_that_is_red_is_the_red_cube(text, cube, bin_, scenes, model):
     # "that is red" restricted nothing: both cubes were put in the bin
     got, result = steps_of(text, scenes("sorting-02"), model)
     assert [s[::2] for s in got] == [["pickup", cube], ["drop", bin_]], (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    "Put the red cube and also the blue cube in the left bin.",
+    "Put the red cube as well as the blue cube in the left bin.",
+    "Put the red cube along with the blue cube in the left bin.",
+])
+def test_one_more_cube_said_another_way_goes_there_too(text, scenes, model):
+    # the red cube was picked up and held, only the blue one put in the bin
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert [s[::2] for s in got] == [["pickup", "cube_red_1"], ["drop", "bin_left"],
+                                     ["pickup", "cube_blue_1"], ["drop", "bin_left"]], got
