@@ -29,14 +29,20 @@ def selections(words: list[str], world: World, objects_of: ObjectsOf,
         if lead and (w != "but" or (out and out[-1] in ("cubes", "all", "everything"))):
             j = i + lead
             np = np_with_place_end(words, j)
+            if np is not None and words[j] in ("one", "1") and words[j + 1:j + 2] and \
+                    words[j + 1] in COLOR_WORDS:
+                np = np_with_place_end(words, j + 1) or np   # "except one red cube"
             if np is not None:
                 phrase = " ".join(words[i:np])
                 excluded = _excepted(words[j:np], world, objects_of)
                 if excluded is None:
                     # "except the one" with four cubes: which one is not known, so none is
-                    # taken out, and the robot asks rather than leaving them all alone
-                    reading.problems.append(f"I'm not sure which cube you mean by "
-                                            f"'{' '.join(words[j:np])}': say which one to leave")
+                    # taken out, and the robot asks rather than leaving them all alone (once:
+                    # "except one red cube" was asked about already, as a count)
+                    if not reading.problems:
+                        reading.problems.append(f"I'm not sure which cube you mean by "
+                                                f"'{' '.join(words[j:np])}': say which one "
+                                                f"to leave")
                     i = np
                     continue
                 if excluded:

@@ -238,3 +238,17 @@ def test_one_more_cube_said_another_way_goes_there_too(text, scenes, model):
     got, result = steps_of(text, scenes("sorting-02"), model)
     assert [s[::2] for s in got] == [["pickup", "cube_red_1"], ["drop", "bin_left"],
                                      ["pickup", "cube_blue_1"], ["drop", "bin_left"]], got
+
+
+def test_all_but_one_red_cube_names_the_phrase_and_asks_once(scenes, model):
+    # it asked "which cube you mean by 'one'"; with one red cube it is that one
+    _, result = steps_of("Put all the cubes except one red cube in the left bin.",
+                         scenes("sorting-04"), model)
+    assert result.problems == ["I'm not sure which cube you mean by 'one red cube': say which "
+                               "one to leave"]
+    got, _ = steps_of("Put all the cubes except one red cube in the left bin.",
+                      scenes("sorting-02"), model)
+    assert [s[::2] for s in got] == [["pickup", "cube_blue_1"], ["drop", "bin_left"]]
+    _, result = steps_of("Put all the cubes except for one of the red ones in the left bin.",
+                         scenes("sorting-04"), model)
+    assert len(result.problems) == 1, result.problems
