@@ -34,7 +34,7 @@ from services.grounder.plan import (Clause, Step, build_steps, clause_hand, clau
                                     releases_any)
 from services.grounder.references import describe, referring_expressions
 from services.grounder.symbols import World
-from services.grounder.tagger import MAX_CHARS, tokenize
+from services.grounder.tagger import MAX_CHARS
 from services.grounder.telling import plan_sentence
 from services.grounder.templates import build_spec, foreign_propositions, write_spec
 
@@ -280,7 +280,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
     result.clarifications = []
     result.steps = build_steps(result.clauses, world)
     refusals = impossible_steps(result.steps, world)
-    two_hands = one_cube_in_two_hands(tokenize(text), result.steps, world)
+    two_hands = one_cube_in_two_hands([t.text for t in parsed.tokens], result.steps, world)
     refusals += [two_hands] if two_hands else []
     if refusals:
         result.problems += refusals

@@ -5,14 +5,16 @@ red cube was picked), and "that is red" restricted nothing (both cubes were put 
 
 from __future__ import annotations
 
-from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS
+from services.grounder.lexicon import BIN_NOUNS, CANONICAL, COLOR_WORDS, CUBE_NOUNS
+from services.grounder.quantities import COUNTS
 from services.grounder.reading import np_end
 
-# A plural cube noun said as one of them ("one of the blue cubes" is one blue cube).
-_ONE_OF = {"cubes": "cube", "blocks": "block", "bricks": "brick", "pieces": "piece",
-           "squares": "square", "ones": "cube"}
-_COUNT_WORDS = {"two", "three", "four", "five", "six", "2", "3", "4", "5", "6"}
-_CUBE_HEADS = CUBE_NOUNS | {"one", "ones", "cubes", "blocks", "pieces", "bricks"}
+# A plural cube noun said as one of them ("one of the blue cubes" is one blue cube): the
+# lexicon's plurals of the cube nouns, and "ones".
+_ONE_OF = {w: base for w, base in CANONICAL.items() if base in CUBE_NOUNS and w != base}
+_ONE_OF["ones"] = "cube"
+# The nouns a colour said after them ("the cube that is red") goes before.
+_CUBE_HEADS = {w for w, base in CANONICAL.items() if base in CUBE_NOUNS | {"one"}}
 
 
 def descriptions(words: list[str]) -> list[str]:
@@ -32,7 +34,7 @@ def _one_of(words: list[str]) -> list[str]:
             nouns = [k for k, w in enumerate(phrase) if w in _ONE_OF]
             if nouns and not any(w in BIN_NOUNS for w in phrase):
                 k = nouns[-1]
-                modifiers = [w for w in phrase[1:k] if w not in _COUNT_WORDS]
+                modifiers = [w for w in phrase[1:k] if w not in COUNTS]
                 out += ["one", *modifiers, _ONE_OF[phrase[k]], *phrase[k + 1:]]
                 i = end
                 continue

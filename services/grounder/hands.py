@@ -6,11 +6,11 @@ one hand as though nothing had been said of hands."""
 from __future__ import annotations
 
 from services.grounder.plan import Step
+from services.grounder.reading import HANDS as _HAND
 from services.grounder.references import describe
 from services.grounder.symbols import World
 
 _HANDS = {"hands", "arms", "grippers", "claws"}
-_HAND = {"hand", "arm", "gripper", "claw"}
 _BOTH = {"both", "two", "2"}
 
 

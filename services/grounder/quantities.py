@@ -9,7 +9,7 @@ from services.grounder.lexicon import COLOR_WORDS
 from services.grounder.reading import Reading, kind_of, noun_phrases, np_end
 from services.grounder.symbols import World
 
-_COUNTS = {"two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "2": 2, "3": 3, "4": 4, "5": 5,
+COUNTS = {"two": 2, "three": 3, "four": 4, "five": 5, "six": 6, "2": 2, "3": 3, "4": 4, "5": 5,
            "6": 6}
 _SPARED = (("but", "keep"), ("but", "leave"), ("all", "but"), ("except", "for"), ("except",),
            ("but",), ("keep",), ("leave",), ("save",))
@@ -70,9 +70,9 @@ def counts(words: list[str], world: World, reading: Reading) -> list[str]:
         return words[:a] + words[b:]   # ("half" is said here, not as a word not known)
     for a, b in noun_phrases(words):
         phrase = words[a:b]
-        count = next((_COUNTS[w] for w in phrase if w in _COUNTS), None)
-        if words[a - 1:a] == ["of"] and a >= 2 and words[a - 2] in _COUNTS:
-            count = _COUNTS[words[a - 2]]   # "two of the blue cubes"
+        count = next((COUNTS[w] for w in phrase if w in COUNTS), None)
+        if words[a - 1:a] == ["of"] and a >= 2 and words[a - 2] in COUNTS:
+            count = COUNTS[words[a - 2]]   # "two of the blue cubes"
         if count is None or kind_of(phrase) != "cube":
             continue
         colours = {w for w in phrase if w in COLOR_WORDS}
