@@ -11,6 +11,13 @@ motion ("to", "into", "onto", "over to"), or "in"/"inside" a bin when nothing is
 "the block in the right bin" cannot describe where a block is). "On the red cube" stays what it
 usually is, a description ("take the blue cube on the red cube").
 
+A destination after a source ("move the blue cube from the green cube onto the red cube", "take
+the red cube off the table into the left bin") is parsed as part of the source, for a noun phrase
+takes a prepositional phrase ("the green cube [onto the red cube]"): nothing is onto the green
+cube, and the robot would find nowhere to put the blue one, or pick it up and hold it.
+``destinations_after_sources`` moves such a destination out of the source to where the verb has
+it, before ``carry_to_destinations`` reads a picking verb's object.
+
 ``onto_cubes`` reads "in" a cube as "on" it where a verb of putting has it as its destination
 ("stack the leftmost block in the block in the center", as "on" is often heard): nothing goes
 inside a cube, and without it the robot knows nowhere to put the block.
@@ -26,6 +33,7 @@ from services.grounder.lexicon import BIN_NOUNS, CUBE_NOUNS, WORD_CLASS
 _TOWARDS = {"to", "into", "onto"}
 _INSIDE = {"in", "inside"}
 _ALSO = {"over", "up", "down", "back", "across"}   # "over to", "back into"
+_FROM = {"from", "off", "of", "out"}   # "from", "off", "off of", "out of"
 _CARRY_VERB = "move"   # how the features read the rewritten verb: a verb of moving
 
 
@@ -43,6 +51,47 @@ def carry_to_destinations(root: Node, bins_empty: bool) -> None:
             verb.label = "VB-PUT"
             verb.token = replace(verb.token, canonical=_CARRY_VERB, tags=["VB-PUT"])
             node.children = node.children[:-1] + [head, phrase]
+
+
+def destinations_after_sources(root: Node, bins_empty: bool) -> None:
+    """Move, in place, each destination the parser put inside a source phrase of ``root``
+    ("from the green cube [onto the red cube]") out of it: after the source in the verb phrase
+    when the source is the verb's ("move the blue cube [from ...] [onto ...]"), or after the
+    object it describes ("take [the red cube from the table] [into the left bin]")."""
+    for parent in list(root.walk()):
+        if parent.label not in ("VP", "NP"):
+            continue
+        for i, source in enumerate(parent.children):
+            destination = _destination_inside(source, bins_empty)
+            if destination is None:
+                continue
+            described = source.children[-1]
+            source.children[-1] = described.children[0]
+            source.end = described.children[0].end
+            if parent.label == "VP":
+                parent.children.insert(i + 1, destination)
+            else:
+                inner = Node("NP", parent.start, source.end, parent.children)
+                parent.children = [inner, destination]
+            break
+
+
+def _destination_inside(source: Node, bins_empty: bool) -> Node | None:
+    """The destination at the end of ``source`` when it is a source phrase whose noun phrase
+    ends in one ("from [[the table] [into the left bin]]"), else None."""
+    if source.label != "PP" or len(source.children) < 2 or source.children[-1].label != "NP":
+        return None
+    prepositions = [c.token.canonical for c in source.children[:-1] if c.is_leaf]
+    if not prepositions or any(p not in _FROM for p in prepositions) or \
+            len(prepositions) != len(source.children) - 1:
+        return None
+    described = source.children[-1]
+    if len(described.children) != 2:
+        return None
+    head, phrase = described.children
+    if head.label != "NP" or phrase.label != "PP" or not _is_destination(phrase, bins_empty):
+        return None
+    return phrase
 
 
 def _verb_phrases(root: Node, verb_label: str):

@@ -20,7 +20,8 @@ from common.grounding import (ActionSymbol, GroundingSet, ObjectSymbol, RegionSy
 from common.messages import Choice, Clarification, GroundReply
 from common.propositions import bin_clear, object_token, observed, understack
 from common.scenes import Scene, SceneError
-from services.grounder.carrying import carry_to_destinations, onto_cubes
+from services.grounder.carrying import (carry_to_destinations,
+                                        destinations_after_sources, onto_cubes)
 from services.grounder.clarify import Resolver, pronouns_of_nothing
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
@@ -141,6 +142,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
     parsed = parse_text(text)
     bins_empty = not any(o.in_ for o in scene.objects)
     for tree in parsed.trees:
+        destinations_after_sources(tree, bins_empty)
         carry_to_destinations(tree, bins_empty)
         if tasks.get(scene.task).releases_onto("cube"):
             onto_cubes(tree)

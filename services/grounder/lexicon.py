@@ -18,11 +18,13 @@ from __future__ import annotations
 _ENTRIES = """
 VB: pick take grab lift get grasp fetch collect hold seize retrieve raise remove choose select
     snatch clutch wait go start begin use let try make keep do finish stop open close
+    unstack=remove destack=remove unstacking=remove
     opens=open want need like wants=want needs=need removing=remove have has=have mind be
     repeat=do see sees=see spot spots=spot notice notices=notice observe observes=observe detect
     detects=detect appear appears=appear arrive arrives=arrive show shows=show find finds=find
 VB-PUT: put place drop set move stack deposit throw toss insert transfer release lay position
     bring carry dump pile load rest stick plop slide shift return sit leave add sort
+    restack=stack
 VB: picking=pick taking=take grabbing=grab lifting=lift picked=pick took=take grabbed=grab
 VB-PUT: putting=put placing=place dropping=drop moving=move stacking=stack placed=place
     dropped=drop moved=move adding=add positioning=position setting=set

@@ -171,6 +171,9 @@ def _distance(a: str, b: str, limit: int) -> int:
 # Words that turn a meaning around are never read as a word one letter away ("not" is not
 # "now", "nor" not "for"): the robot must see them, to ask when it cannot place them.
 NEVER_CORRECTED = frozenset({"not", "nor", "never", "no", "except", "without", "instead"})
+# Nor is a word read as the word it turns around by a prefix, or the other way: "unload" is
+# not "load", "unselect" not "select", "restack" not "unstack" (an unknown word is asked about).
+_REVERSING_PREFIXES = ("un", "de", "dis")
 _CORRECTABLE = sorted(w for w in LEXICON if len(w) >= MIN_CORRECTABLE and w.isalpha())
 _SPELLING_CACHE: dict[str, str | None] = {}
 
@@ -185,6 +188,8 @@ def spelling_match(word: str) -> str | None:
         limit = 2 if len(word) >= 7 else 1
         best = limit + 1
         for candidate in _CORRECTABLE:
+            if _turned_around(word, candidate):
+                continue
             d = _distance(word, candidate, limit)
             # Ties go to the longer candidate (more letters in common), then alphabetical.
             if d < best or (d == best and match is not None and len(candidate) > len(match)):
@@ -194,6 +199,18 @@ def spelling_match(word: str) -> str | None:
     if len(_SPELLING_CACHE) < 10_000:
         _SPELLING_CACHE[word] = match
     return match
+
+
+def _turned_around(word: str, candidate: str) -> bool:
+    """Whether ``word`` and ``candidate`` differ by a reversing prefix on one of them, the rest
+    alike ("unstacks" and "stack", "restack" and "destack")."""
+    for prefix in _REVERSING_PREFIXES:
+        if word.startswith(prefix) == candidate.startswith(prefix):
+            continue
+        rests = [w[len(prefix):] if w.startswith(prefix) else w for w in (word, candidate)]
+        if min(len(r) for r in rests) >= 3 and _distance(*rests, 2) <= 2:
+            return True
+    return False
 
 
 def _suffix_tags(word: str) -> list[str] | None:

@@ -252,3 +252,49 @@ def test_all_but_one_red_cube_names_the_phrase_and_asks_once(scenes, model):
     _, result = steps_of("Put all the cubes except for one of the red ones in the left bin.",
                          scenes("sorting-04"), model)
     assert len(result.problems) == 1, result.problems
+
+
+@pytest.mark.parametrize("scene, text, expect", [
+    # the destination was parsed inside the source ("the green cube onto the red cube"): the
+    # robot asked where, or picked the cube up and held it
+    ("stacking-04", "Move the blue cube from the green cube onto the red cube.",
+     [["pickup", "*a", B], ["stack", "*a", R]]),
+    ("stacking-04", "Lift the blue cube from the green cube onto the red cube.",
+     [["pickup", "*a", B], ["stack", "*a", R]]),
+    ("stacking-04", "Take the blue cube off the green cube onto the red cube.",
+     [["pickup", "*a", B], ["stack", "*a", R]]),
+    ("sorting-02", "Take the red cube from the table into the left bin.",
+     [["pickup", "*a", R], ["drop", "*a", "bin_left"]]),
+    ("sorting-02", "Move the red cube from the left into the right bin.",
+     [["pickup", "*a", R], ["drop", "*a", "bin_right"]]),
+])
+def test_a_destination_after_a_source_is_where_the_cube_goes(scene, text, expect, scenes,
+                                                            model):
+    got, result = steps_of(text, scenes(scene), model)
+    assert scopes_match(got, expect), (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    # read as "stack": the blue cube, on the green cube already, was picked up and put back
+    "Unstack the blue cube on the green cube.",
+    "Unstack the blue cube.",
+    "Destack the blue cube from the green cube.",
+])
+def test_unstacking_takes_the_cube_off(text, scenes, model):
+    got, result = steps_of(text, scenes("stacking-04"), model)
+    assert [s[::2] for s in got] == [["pickup", B]], (got, result.problems)
+
+
+@pytest.mark.parametrize("word, meant", [
+    ("unload", None), ("unselect", None), ("deselect", None), ("unstacks", "unstack"),
+    ("dstack", "stack"), ("stak", "stack"), ("lfet", "left"),
+])
+def test_a_word_is_never_read_as_the_word_it_turns_around(word, meant):
+    from services.grounder.tagger import spelling_match
+    assert spelling_match(word) == meant
+
+
+def test_restacking_is_stacking(scenes, model):
+    got, result = steps_of("Restack the blue cube on the red cube.", scenes("stacking-04"),
+                           model)
+    assert scopes_match(got, [["pickup", "*a", B], ["stack", "*a", R]]), result.problems
