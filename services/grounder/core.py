@@ -260,7 +260,8 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                     if symbol[0] == "region":
                         result.regions.append((symbol[1], symbol[2], node))
     for index, problem, span in unplaced:
-        if not any(releases_any(clause.scopes) for clause in result.clauses[index + 1:]):
+        if not any(_releases_what(clause.scopes, result.clauses[index].scopes)
+                   for clause in result.clauses[index + 1:]):
             result.problems.append(problem)
             flagged.add(span)
     contradictions = _contradicted_sides(result.mentions, world)
@@ -487,6 +488,17 @@ def _put_nowhere(clause: Node, verbs: list[str], scopes: list[tuple[str, str]], 
         return f"I don't know where to put {what}: tell me {task.where_many or task.where}"
     what = describe(world, cubes[0]) if cubes else "it"
     return f"I don't know where to put {what}: tell me {task.where}"
+
+
+def _releases_what(later: list[tuple[str, str]], unplaced: list[tuple[str, str]]) -> bool:
+    """Whether a later clause's scopes put down a cube an earlier clause picked and put nowhere:
+    its own pickup of it ("put the red piece and place it on the blue one") or no pickup, so
+    what is held ("... and drop it in the left bin"). Another cube put somewhere is not it
+    ("put the blue cube and then the red cube in the left bin" held the blue cube)."""
+    if not releases_any(later):
+        return False
+    picked = {o for a, o in later if a == "pickup"}
+    return not picked or bool(picked & {o for a, o in unplaced if a == "pickup"})
 
 
 def _pick_of_nothing(clause: Node) -> str | None:

@@ -2,12 +2,14 @@
 cube too", "..., then the blue one", "... . The blue cube as well." It means the same put with that
 cube: "then do the same with the blue cube" (which the grounder reads). And a noun left out
 after "the other": "put the red cube on the left in the left bin and the other in the right bin"
-is "the other one"."""
+is "the other one", and on a table with bins "... and the blue cube in the other one" is "in the
+other bin". A destination said once after two cubes put one after the other is where both go:
+"put the blue cube and then the red cube in the left bin"."""
 
 from __future__ import annotations
 
 from services.grounder.reading import (CLAUSE_BREAKS, PREPOSITIONS, SENTENCE_ENDS, is_verb,
-                                       kind_of, np_end)
+                                       kind_of, np_end, np_with_place_end)
 
 _LEADS = frozenset({",", "and", "then", "also", "now", "next", "after", "that", "."})
 _TAILS = (("as", "well"), ("too",), ("also",), ("next",), ("please",), ("after", "that"))
@@ -54,4 +56,52 @@ def headless_other(words: list[str]) -> list[str]:
         if w == "other" and i and words[i - 1] == "the" and (
                 i + 1 == len(words) or words[i + 1] in PREPOSITIONS | CLAUSE_BREAKS):
             out.append("one")
+    return out
+
+
+_INTO = frozenset({"in", "into", "inside", "to"})
+
+
+def other_bin(words: list[str]) -> list[str]:
+    """"in the other one" (a clause's end after it) as "in the other bin", on a table with bins:
+    nothing goes into a cube, and read as it was, "one" took the bin just named ("put the red
+    cube in the left bin and the blue cube in the other one" put both in the left bin)."""
+    out = list(words)
+    for i in range(1, len(out) - 2):
+        if out[i - 1] in _INTO and out[i:i + 3] == ["the", "other", "one"] and (
+                i + 3 == len(out) or out[i + 3] in CLAUSE_BREAKS):
+            out[i + 2] = "bin"
+    return out
+
+
+_THEN = frozenset({"then", "afterwards", "next"})
+
+
+def shared_destination(words: list[str]) -> list[str]:
+    """"put X, (and) then Y <destination>" as "put X <destination>, (and) then Y
+    <destination>": read as it was, X was picked up and held while Y was put there."""
+    out = list(words)
+    i = 0
+    while i < len(out):
+        if out[i] not in _PUTTING:
+            i += 1
+            continue
+        first = np_with_place_end(out, i + 1)
+        if first is None or kind_of(out[i + 1:first]) != "cube":
+            i += 1
+            continue
+        j = first
+        while j < len(out) and out[j] in _LEADS | _THEN:
+            j += 1
+        second = np_with_place_end(out, j) if j > first else None
+        if not any(w in _THEN for w in out[first:j]) or second is None or \
+                kind_of(out[j:second]) != "cube" or second >= len(out) or \
+                out[second] not in PREPOSITIONS:
+            i += 1
+            continue
+        end = second + 1
+        while end < len(out) and out[end] not in CLAUSE_BREAKS:
+            end += 1
+        out[first:first] = out[second:end]
+        i = end + (end - second)
     return out

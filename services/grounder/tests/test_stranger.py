@@ -298,3 +298,38 @@ def test_restacking_is_stacking(scenes, model):
     got, result = steps_of("Restack the blue cube on the red cube.", scenes("stacking-04"),
                            model)
     assert scopes_match(got, [["pickup", "*a", B], ["stack", "*a", R]]), result.problems
+
+
+@pytest.mark.parametrize("text", [
+    # "the other one" took the bin just named: both cubes went into the left bin
+    "Put the red cube in the left bin and the blue cube in the other one.",
+    "Throw the red cube into the bin on the left and the blue cube into the other one.",
+    "Put the red cube in the left bin. Put the blue cube in the other one.",
+    "Put the red cube in the left bin, and put the blue cube in the other.",
+])
+def test_the_other_one_after_a_bin_is_the_other_bin(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_left"],
+                              ["pickup", "*b", B], ["drop", "*b", "bin_right"]]), \
+        (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    # the blue cube was picked up and held, only the red one put in the bin
+    "Put the blue cube and then the red cube in the left bin.",
+    "Put the blue cube, then the red cube in the left bin.",
+    "Put the blue cube and afterwards the red cube in the left bin.",
+])
+def test_a_destination_said_once_after_two_cubes_is_where_both_go(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert scopes_match(got, [["pickup", "*a", B], ["drop", "*a", "bin_left"],
+                              ["pickup", "*b", R], ["drop", "*b", "bin_left"]]), \
+        (got, result.problems)
+
+
+def test_a_cube_put_nowhere_is_asked_about_though_another_is_put_somewhere(scenes, model):
+    # a later clause putting another cube somewhere does not place this one
+    got, result = steps_of("Put the blue cube first, and then the red cube in the left bin.",
+                           scenes("sorting-02"), model)
+    assert got == [] and any("where to put the blue cube" in p for p in result.problems), \
+        (got, result.problems)
