@@ -270,7 +270,15 @@ def _all_said(sentence: list[str]) -> bool:
 
 def propose_stacks(words: list[str], world: World, reading: Reading,
                    pairs: list[tuple[str, str]]) -> list[str]:
-    """The stacks ``(above, below)`` proposed, and the question that asks them."""
+    """The stacks ``(above, below)`` proposed, and the question that asks them; none when one
+    would put a cube where the user said not to ("don't put the blue cube on the red cube.
+    Stack them all.")."""
+    said_not = next((e.phrase for e in reading.exclusions
+                     for _, below in pairs if below in e.onto), None)
+    if said_not is not None:
+        return say_to_whole(reading, words, f"I'm not sure in which order to stack them, and "
+                                            f"you said {said_not!r}: tell me which cube goes "
+                                            f"on which")
     reading.proposal = ", then ".join(
         f"put {' '.join(name_of(world, above))} on {' '.join(name_of(world, below))}"
         for above, below in pairs)

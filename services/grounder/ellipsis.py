@@ -60,17 +60,28 @@ def headless_other(words: list[str]) -> list[str]:
 
 
 _INTO = frozenset({"in", "into", "inside", "to"})
+_NOT_INTO = frozenset({"next", "close", "closer", "closest", "near", "nearer", "nearest"})
+_WHICH_ONE = frozenset({"other", "left", "right", "leftmost", "rightmost", "same", "empty",
+                        "open", "closed", "near", "far", "nearest", "closest", "farthest",
+                        "furthest", "first", "second", "middle"})
 
 
 def other_bin(words: list[str]) -> list[str]:
-    """"in the other one" (a clause's end after it) as "in the other bin", on a table with bins:
-    nothing goes into a cube, and read as it was, "one" took the bin just named ("put the red
-    cube in the left bin and the blue cube in the other one" put both in the left bin)."""
+    """"in the other one", "into the right one" (a clause's end after it) as "... bin", on a
+    table with bins: nothing goes into a cube, and read as it was, "one" took the bin just
+    named ("put the red cube in the left bin and the blue cube in the other one" put both in
+    the left bin) or a cube ("put the red cube in the right one": "I can't stack cubes")."""
     out = list(words)
     for i in range(1, len(out) - 2):
-        if out[i - 1] in _INTO and out[i:i + 3] == ["the", "other", "one"] and (
-                i + 3 == len(out) or out[i + 3] in CLAUSE_BREAKS):
-            out[i + 2] = "bin"
+        if out[i - 1] not in _INTO or out[i] != "the" or (
+                out[i - 1] == "to" and i > 1 and out[i - 2] in _NOT_INTO):
+            continue
+        k = i + 1
+        while k < len(out) and k <= i + 2 and out[k] in _WHICH_ONE:
+            k += 1
+        if k > i + 1 and k < len(out) and out[k] == "one" and (
+                k + 1 == len(out) or out[k + 1] in CLAUSE_BREAKS):
+            out[k] = "bin"
     return out
 
 

@@ -1,8 +1,8 @@
 """What the user said not to do, as safety conjuncts of the specification.
 
 Each excluded cube gets its two pickups as actions that are always false
-(``[](!pickup_left_cube_red & !pickup_right_cube_red)``), an excluded bin the drops into it, an
-excluded hand every action of that hand — each conjunct with the user's phrase as its source, so
+(``[](!pickup_left_cube_red & !pickup_right_cube_red)``), an excluded bin the drops into it, a
+cube nothing may go on the stacks onto it, an excluded hand every action of that hand — each conjunct with the user's phrase as its source, so
 that the controller is proved not to touch it and the report shows why. The robot runs only the
 actions the grounding bound to a primitive, so these propositions are never run: they are there
 to be false.
@@ -28,6 +28,8 @@ def forbidden_actions(exclusion: Exclusion, scene: Scene) -> list[str]:
         names += [f"pickup_{arm}_{object_token(scene, cube)}" for arm in ARMS]
     for bin_id in exclusion.bins:
         names += [f"drop_{arm}_into_{bin_id}" for arm in ARMS]
+    for cube in exclusion.onto:
+        names += [f"stack_{arm}_onto_{object_token(scene, cube)}" for arm in ARMS]
     if exclusion.hand is not None:
         names += [f"{action}_{exclusion.hand}" for action in tasks.get(scene.task).actions]
     return names
@@ -70,4 +72,7 @@ def nothing_sentence(exclusions: list[Exclusion], world: World) -> str:
     bins = list(dict.fromkeys(b for e in exclusions for b in e.bins))
     if bins:
         return f"Okay, I won't put anything in {' or '.join(describe(world, b) for b in bins)}."
+    onto = list(dict.fromkeys(c for e in exclusions for c in e.onto))
+    if onto:
+        return f"Okay, I won't put anything on {' or '.join(describe(world, c) for c in onto)}."
     return "Okay, I won't do anything."

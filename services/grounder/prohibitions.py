@@ -5,6 +5,7 @@ selection takes out of the pool a phrase is read in ("everything except the red 
 
 from __future__ import annotations
 
+from common import tasks
 from services.grounder.lexicon import COLOR_WORDS
 from services.grounder.reading import (CLAUSE_BREAKS, DETERMINERS, HANDS, MOVE_VERBS, NOUNS,
                                        PREPOSITIONS, SENTENCE_ENDS, SIDES, Exclusion, ObjectsOf,
@@ -173,7 +174,8 @@ def prohibitions(words: list[str], world: World, objects_of: ObjectsOf,
                 kept += (lead if kept else []) + body
                 continue
             exclusion, subject, remainder = found
-            if subject and not (exclusion.cubes or exclusion.bins or exclusion.hand):
+            if subject and not (exclusion.cubes or exclusion.bins or exclusion.onto or
+                                exclusion.hand):
                 # "don't touch the yellow cube" with none here: asked, not taken as nothing
                 reading.problems.append(f"I don't see {' '.join(subject)} here "
                                         f"(you said '{exclusion.phrase}')")
@@ -279,13 +281,15 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
                 side = next((w for w in rest if w in SIDES), None)
                 if side is not None and any(w in HANDS for w in rest):
                     return Exclusion(phrase=phrase, hand=side), None, []
-            if rest[verb_end:verb_end + 2] in (["anything", "in"], ["anything", "into"]):
-                # "don't put anything in the right bin": that bin, for every cube
+            if rest[verb_end:verb_end + 2] in (["anything", "in"], ["anything", "into"],
+                                               ["anything", "on"], ["anything", "onto"]):
+                # "don't put anything in the right bin": that bin, for every cube ("... on
+                # the red cube": nothing on it)
                 place_np = np_end(rest, verb_end + 2)
-                cubes, places = split_kinds(objects_of(rest[verb_end + 2:place_np]), world) \
-                    if place_np is not None else ([], [])
-                if places and not cubes:
-                    return Exclusion(phrase=phrase, bins=places), None, rest[place_np:]
+                found = _place_excluded(rest[verb_end + 2:place_np], phrase, world,
+                                        objects_of) if place_np is not None else None
+                if found is not None:
+                    return found, None, rest[place_np:]
             # "don't touch the red cube in the middle": what says where it is is the cube's
             # ("don't put the blue cubes on the left": where they would go)
             ends = [np_end(rest, verb_end)] if rest[0] in _PLACING else \
@@ -299,12 +303,13 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
             if bins and not cubes:
                 return Exclusion(phrase=phrase, bins=bins), None, []
             if after and after[0] in ("in", "into", "on", "onto") and cubes:
-                # "don't put the red cube in the right bin": that bin, for every cube here
+                # "don't put the red cube in the right bin": that bin, for every cube here;
+                # "don't put the blue cube on the red cube": nothing on the red cube
                 place_np = np_end(after, 1)
                 if place_np is not None:
-                    _, places = split_kinds(objects_of(after[1:place_np]), world)
-                    if places:
-                        return Exclusion(phrase=phrase, bins=places), target, []
+                    found = _place_excluded(after[1:place_np], phrase, world, objects_of)
+                    if found is not None:
+                        return found, target, []
             return Exclusion(phrase=phrase, cubes=cubes), target, []
         return None
     if words[:1] == ["without"] and len(words) > 1 and words[1] in MOVE_VERBS | {
@@ -380,9 +385,23 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
                 if rest[k:k + 1] and rest[k] in PREPOSITIONS:
                     place_np = np_end(rest, k + 1)
                     if place_np is not None:
-                        _, places = split_kinds(objects_of(rest[k + 1:place_np]), world)
-                        if places:
-                            return Exclusion(phrase=phrase, bins=places), subject, []
+                        found = _place_excluded(rest[k + 1:place_np], phrase, world,
+                                                objects_of)
+                        if found is not None:
+                            return found, subject, []
+    return None
+
+
+def _place_excluded(place: list[str], phrase: str, world: World, objects_of: ObjectsOf
+                    ) -> Exclusion | None:
+    """The exclusion of a place a cube must not be put: the bins ``place`` names, or where
+    cubes are stacked the cubes it names (nothing is stacked on them); None if it names
+    neither, or both (on a sorting table "... on the red cube" is asked about)."""
+    cubes, bins = split_kinds(objects_of(place), world)
+    if bins and not cubes:
+        return Exclusion(phrase=phrase, bins=bins)
+    if cubes and not bins and tasks.get(world.task).releases_onto("cube"):
+        return Exclusion(phrase=phrase, onto=cubes)
     return None
 
 
@@ -418,12 +437,12 @@ def _bin_kept_clear(words: list[str], phrase: str, world: World, objects_of: Obj
     if k is not None:
         going = next((g for g in _GOING if words[k:k + len(g)] == g), [])
         k += len(going)
-        if k < len(words) and words[k] in ("in", "into", "inside", "of"):
+        if k < len(words) and words[k] in ("in", "into", "inside", "of", "on", "onto"):
             place_np = np_end(words, k + 1)
-            if place_np is not None:
-                cubes, places = split_kinds(objects_of(words[k + 1:place_np]), world)
-                if places and not cubes:
-                    return Exclusion(phrase=phrase, bins=places), subject, words[place_np:]
+            found = _place_excluded(words[k + 1:place_np], phrase, world, objects_of) \
+                if place_np is not None else None
+            if found is not None:   # ("nothing goes on the red cube": nothing on it)
+                return found, subject, words[place_np:]
         return None
     np = np_end(words, 0)
     if np is not None and kind_of(words[:np]) == "bin":

@@ -37,6 +37,7 @@ class Exclusion:
     phrase: str
     cubes: list[str] = field(default_factory=list)   # never picked up
     bins: list[str] = field(default_factory=list)    # never dropped into
+    onto: list[str] = field(default_factory=list)    # cubes nothing is stacked on
     hand: str | None = None                          # never used
 
 

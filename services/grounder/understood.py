@@ -165,6 +165,10 @@ def _conflicts(steps, reading: Reading, world: World) -> str | None:
                 return (f"you said {exclusion.phrase!r}, but to do the rest I would have to "
                         f"drop a cube in {describe(world, step.object)}: tell me again what to "
                         f"do")
+            if step.action == "stack" and step.object in exclusion.onto:
+                return (f"you said {exclusion.phrase!r}, but to do the rest I would have to "
+                        f"put a cube on {describe(world, step.object)}: tell me again what to "
+                        f"do")
             if exclusion.hand is not None and step.arm == exclusion.hand:
                 return f"you said {exclusion.phrase!r}, but I would need my {step.arm} hand"
     return None

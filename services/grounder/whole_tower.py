@@ -17,7 +17,7 @@ from __future__ import annotations
 from services.grounder.arrangements import (ALL_CUBES, propose_stacks, say_to_whole,
                                             stacks_of)
 from services.grounder.lexicon import COLOR_WORDS
-from services.grounder.reading import Reading, name_of, sentences
+from services.grounder.reading import Reading, kind_of, name_of, sentences
 from services.grounder.symbols import World
 
 _PILE_VERBS = ("stack", "pile")
@@ -124,8 +124,11 @@ def _asks_for_whole_tower(sentence: list[str], base_said: bool) -> bool:
         return all_cubes or sentence[verb + 1:verb + 3] in (["them", "up"], ["up", "the"]) \
             or sentence[verb + 1:verb + 2] == ["them"] and "on" not in sentence[verb:]
     if sentence[verb] in _MAKE_VERBS:
+        # ("build a tower", "make one tower": no cube said, so all of them; "make one tower"
+        # picked up the red cube)
         return any(w in _TOWER_NOUNS for w in sentence[verb:]) and (
-            all_cubes or base_said or has(["of", "them"], verb) or has(["with", "them"], verb))
+            all_cubes or base_said or has(["of", "them"], verb) or has(["with", "them"], verb)
+            or kind_of(sentence[verb + 1:]) is None)
     # "put all the cubes on the red one": one tower on it (each cube put on the red one would
     # be refused with a muddle, "I can't put the red cube on itself")
     onto = base_said and any(w in ("on", "onto") for w in sentence[verb:])

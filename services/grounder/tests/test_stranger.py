@@ -333,3 +333,69 @@ def test_a_cube_put_nowhere_is_asked_about_though_another_is_put_somewhere(scene
                            scenes("sorting-02"), model)
     assert got == [] and any("where to put the blue cube" in p for p in result.problems), \
         (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    # "one" took the cube on the right: "I can't stack cubes in the sorting task"
+    "Put the red cube in the right one.",
+    "The red cube shouldn't go in the left bin, put it in the right one.",
+    "Move the red cube to the right one.",
+])
+def test_into_the_right_one_is_the_right_bin(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_right"]]), \
+        (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    # read as "don't touch the blue cube": "... but to do the rest I would have to pick up
+    # the blue cube"
+    "Don't put the blue cube on the red cube, put it on the green cube.",
+    "Do not stack the blue cube on the red cube. Stack it on the green cube.",
+    "The blue cube should not go on the red cube. Put it on the green cube.",
+])
+def test_a_cube_not_to_be_put_on_another_is_put_elsewhere(text, scenes, model):
+    got, result = steps_of(text, scenes("stacking-02"), model)
+    assert scopes_match(got, [["pickup", "*a", B], ["stack", "*a", G]]), (got, result.problems)
+    assert [e.onto for e in result.exclusions] == [[R]]
+
+
+@pytest.mark.parametrize("text", [
+    "Don't put the blue cube on the red cube. Stack them all.",
+    "Don't put anything on the red cube. Stack them all.",
+    "Nothing goes on the red cube. Build a tower.",
+])
+def test_a_tower_is_never_proposed_on_a_cube_said_to_stay_clear(text, scenes, model):
+    got, result = steps_of(text, scenes("stacking-02"), model)
+    assert got == [] and result.proposal == "", result.proposal
+    assert any("tell me which cube goes on which" in p for p in result.problems), \
+        result.problems
+
+
+def test_a_cube_said_to_stay_clear_is_never_stacked_on(scenes, model):
+    got, result = steps_of("Don't put anything on the green cube, put the blue cube on the "
+                           "red cube.", scenes("stacking-02"), model)
+    assert scopes_match(got, [["pickup", "*a", B], ["stack", "*a", R]]), result.problems
+    got, result = steps_of("Don't put the blue cube on the red cube, put it on the red cube.",
+                           scenes("stacking-02"), model)
+    assert got == [] and any("put a cube on the red cube" in p for p in result.problems)
+
+
+def test_only_a_cube_to_stay_clear_is_what_the_robot_wont_do(scenes, model):
+    from services.grounder.exclusions import forbidden_actions, nothing_sentence
+    from services.grounder.symbols import World
+    _, result = steps_of("Don't put anything on the red cube.", scenes("stacking-02"), model)
+    assert result.nothing and [e.onto for e in result.exclusions] == [[R]]
+    world = World(scenes("stacking-02"))
+    assert nothing_sentence(result.exclusions, world) == \
+        "Okay, I won't put anything on the red cube."
+    assert forbidden_actions(result.exclusions[0], scenes("stacking-02")) == [
+        "stack_left_onto_cube_red", "stack_right_onto_cube_red"]
+
+
+@pytest.mark.parametrize("text", ["Build a tower.", "Make one tower.", "Can you build a tower?"])
+def test_a_tower_of_no_cubes_said_is_a_tower_of_them_all_proposed(text, scenes, model):
+    # "make one tower" picked up the red cube; "build a tower" was a word not known
+    got, result = steps_of(text, scenes("stacking-02"), model)
+    assert got == [] and result.proposal.startswith("put the red cube on the green cube"), \
+        (got, result.problems)
