@@ -479,9 +479,14 @@ def _put_nowhere(clause: Node, verbs: list[str], scopes: list[tuple[str, str]], 
             or releases_any(scopes)):
         return None
     cubes = [o for a, o in scopes if a == "pickup"]
-    if len(cubes) > 2:
-        return None   # the plan says what several cubes in two hands lack ("stack all three")
     task = tasks.get(world.task)
+    if len(cubes) > 2:
+        if verbs[0] in ("stack", "pile"):
+            return None   # the plan says what several cubes in two hands lack ("stack all three")
+        # ("put everything away": "I can't pick up the red cube on the left with my right hand
+        # while it holds ...", once for each cube)
+        return f"I don't know where to put the {len(cubes)} cubes: tell me " \
+               f"{task.where_many or task.where}"
     if len(cubes) == 2:
         # "put away the blue cubes": held in both hands, and never put anywhere
         what = " and ".join(describe(world, c) for c in cubes)

@@ -118,10 +118,11 @@ def _seen_at(words: list[str], j: int) -> tuple[int, list[str]] | None:
         return (end, words[k:end]) if end is not None else None
     if k != j:
         return None
-    end = _np(words, j)
+    lid = _lid(words, j)
+    end = lid[0] if lid is not None else _np(words, j)
     if end is None:
         return None
-    phrase = words[j:end]
+    phrase = lid[1] if lid is not None else words[j:end]
     k = end + (1 if words[end:end + 1] == ["to"] else 0)
     for tail in _APPEARS:
         if tuple(words[k:k + len(tail)]) == tail:
@@ -129,6 +130,23 @@ def _seen_at(words: list[str], j: int) -> tuple[int, list[str]] | None:
     if words[j - 1:j] == ["for"] and (end == len(words) or words[end] in _LEADS
                                       or words[end] in SENTENCE_ENDS):
         return end, phrase   # "wait for the red cube, then ..."
+    return None
+
+
+def _lid(words: list[str], j: int) -> tuple[int, list[str]] | None:
+    """A bin's lid at ``j`` as the bin waited for: "the lid", "its lid" (the bin the rest puts
+    into: "it"), "the left lid", "the lid of the right bin"; its end and the bin's phrase.
+    Read as a cube, "when the lid opens, ..." asked which cube the lid was."""
+    if words[j:j + 2] in (["the", "lid"], ["its", "lid"]):
+        if words[j + 2:j + 4] == ["of", "the"]:
+            end = np_end(words, j + 3)
+            if end is not None and kind_of(words[j + 3:end]) == "bin":
+                return end, words[j + 3:end]
+            return None
+        return j + 2, ["it"]
+    if words[j:j + 1] == ["the"] and words[j + 1:j + 2] in (["left"], ["right"]) and \
+            words[j + 2:j + 3] == ["lid"]:
+        return j + 3, ["the", words[j + 1], "bin"]
     return None
 
 

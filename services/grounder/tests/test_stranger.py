@@ -399,3 +399,30 @@ def test_a_tower_of_no_cubes_said_is_a_tower_of_them_all_proposed(text, scenes, 
     got, result = steps_of(text, scenes("stacking-02"), model)
     assert got == [] and result.proposal.startswith("put the red cube on the green cube"), \
         (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    # "the lid" was read as a cube: the robot asked which cube it was
+    "When the lid opens, put the blue cube in the right bin.",
+    "Once the right lid opens, drop the blue cube in the right bin.",
+    "As soon as the lid of the right bin is open, put the blue cube in it.",
+    "Wait for the lid to open, then put the blue cube in the right bin.",
+])
+def test_waiting_for_a_lid_is_waiting_for_its_bin(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-05"), model)
+    assert scopes_match(got, [["pickup", "*a", B], ["drop", "*a", "bin_right"]]), \
+        (got, result.problems)
+
+
+def test_waiting_for_another_bins_lid_is_not_taken_as_nothing(scenes, model):
+    got, result = steps_of("When the left lid opens, put the blue cube in the right bin.",
+                           scenes("sorting-05"), model)
+    assert got == [] and any("I can't wait for the left bin" in p for p in result.problems)
+
+
+@pytest.mark.parametrize("text", ["Put everything away.", "Move all the cubes."])
+def test_many_cubes_put_nowhere_ask_where_once(text, scenes, model):
+    # each cube was refused for the hand holding another
+    got, result = steps_of(text, scenes("sorting-04"), model)
+    assert got == [] and result.problems == [
+        "I don't know where to put the 4 cubes: tell me which bin they go in"]
