@@ -91,7 +91,9 @@ def test_latest_only_subscriber_keeps_up(serve, client):
 
     @service.subscriber(keys.RGBD, latest_only=True)
     def on_frame(frame: m.RgbdFrame) -> None:
-        release.wait(5)
+        # (held until every frame is published: on a loaded machine publishing took over the
+        # 5 s this waited once, and each frame was then handled as it came)
+        release.wait(60)
         seen.append(frame.seq)
 
     with serve(service):

@@ -14,7 +14,10 @@ _MARKERS = (("wait", ","), ("scratch", "that"), ("i", "mean"), ("i", "meant"), (
             ("or", "rather"), ("wait", "no"), ("no", "wait"), ("no", "sorry"),
             ("sorry", "no"), ("no",), ("actually",), ("rather",), ("sorry",),
             ("correction",), ("instead",), ("oops",), ("whoops",), ("my", "bad"),
-            ("nope",))
+            ("nope",),
+            # (not "hold on to the red cube": only with a pause after it)
+            ("hold", "on", ","), ("hold", "on", "."), ("hang", "on", ","), ("hang", "on", "."),
+            ("wait", "a", "second"), ("wait", "a", "moment"), ("wait", "a", "minute"))
 _RETRACTIONS = (["do", "not"], ["do", "not", "do", "that"], ["do", "not", "do", "it"],
                 ["do", "not", "do", "anything"], ["never", "mind"], ["forget", "it"],
                 ["forget", "that"], ["cancel", "that"], ["cancel"], ["do", "nothing"],

@@ -12,7 +12,8 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
     """What the instruction asks that cannot be done whatever the world does, in the user's
     terms: a cube that is in a bin (it stays there), one cube put into two bins, a cube picked
     up from under the cube the instruction itself put on it, a second cube picked up by a hand
-    that still holds one, a cube put on itself, on a cube in a hand, or on a cube another was
+    that still holds one (or by the other hand, when the instruction named this one), a cube
+    put on itself, on a cube in a hand, or on a cube another was
     put on. (A drop with nothing picked up is not refused here: its specification is
     unsatisfiable, and the robot explains it from the minimal core, as in the paper.)"""
     problems: list[str] = []
@@ -23,6 +24,12 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
         if step.action == "pickup":
             cube = world.objects.get(step.object)
             name = _name(world, step.object)
+            if step.hand is not None and step.arm != step.hand and step.hand in holding:
+                # ("pick up the red cube and the blue cube with your right hand": the blue one
+                # was picked up with the left hand, against what was said)
+                problems.append(f"I can hold only one cube in my {step.hand} hand, and it "
+                                f"would hold {_name(world, holding[step.hand])}: say which hand "
+                                f"should pick up {name}")
             if step.arm in holding and holding[step.arm] != step.object:
                 problems.append(f"I can't pick up {name} with my {step.arm} hand while it holds "
                                 f"{_name(world, holding[step.arm])}: tell me where to put "

@@ -42,6 +42,7 @@ S -> NP VBZ NP                                                   0.8
 S -> PP-MNR , S                                                  0.3
 S -> PP-MNR S                                                    0.4
 VP-GAP -> NP @PPD                                                0.5
+VP-GAP -> NP PP-MNR | NP @PPD PP-MNR                             0.5
 @CONJ -> CC | CC RB | , CC | , RB | , CC RB | CC , | CC RB , | , RB , 0
 @CONJ -> RB | RB ,                                               0.5
 INTJ -> UH | UH , | UH UH | UH UH , | UH PRP | UH PRP ,           0

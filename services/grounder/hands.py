@@ -1,6 +1,6 @@
 """How the hands are said: "one in each hand" is "with each hand" (read whole, "in each hand"
 was a place to drop the cubes in: "pick up the red cubes, one in each hand" put them in the
-bins), and one cube lifted "with both hands" or "with each hand" is asked about, not done with
+bins), "in your left hand" and "with your left one" are "with your left hand", and one cube lifted "with both hands" or "with each hand" is asked about, not done with
 one hand as though nothing had been said of hands."""
 
 from __future__ import annotations
@@ -15,8 +15,9 @@ _BOTH = {"both", "two", "2"}
 
 
 def hands_said(words: list[str]) -> list[str]:
-    """"(one) in each hand", "one per hand", "in both hands" as "with each hand" and "with
-    both hands"; the rest as it is."""
+    """"(one) in each hand", "one per hand", "in both hands", "in your left hand" as "with each
+    hand", "with both hands", "with your left hand", and "with your left one" as "with your
+    left hand"; the rest as it is."""
     out: list[str] = []
     i = 0
     while i < len(words):
@@ -31,6 +32,19 @@ def hands_said(words: list[str]) -> list[str]:
         elif words[j:j + 2] == ["in", "both"] and words[j + 2:j + 3] and words[j + 2] in _HANDS:
             out += ["with", "both", words[j + 2]]
             i = j + 3
+        elif words[j:j + 2] in (["in", "your"], ["in", "the"], ["in", "my"], ["into", "your"]) \
+                and words[j + 2:j + 3] in (["left"], ["right"]) and words[j + 3:j + 4] and \
+                words[j + 3] in _HAND:
+            # "take the red cube in your left hand": the hand, not a place to drop it ("in
+            # your left hand" was lost, and the hands were taken the other way round)
+            out += ["with", "your", words[j + 2], words[j + 3]]
+            i = j + 4
+        elif words[j:j + 2] in (["with", "your"], ["with", "my"], ["using", "your"]) and \
+                words[j + 2:j + 3] in (["left"], ["right"]) and words[j + 3:j + 4] == ["one"]:
+            # "... and the blue cube with your right one": a hand ("one" was the right bin,
+            # and the blue cube was dropped in it)
+            out += [words[j], "your", words[j + 2], "hand"]
+            i = j + 4
         else:
             out.append(words[i])
             i += 1

@@ -426,3 +426,47 @@ def test_many_cubes_put_nowhere_ask_where_once(text, scenes, model):
     got, result = steps_of(text, scenes("sorting-04"), model)
     assert got == [] and result.problems == [
         "I don't know where to put the 4 cubes: tell me which bin they go in"]
+
+
+@pytest.mark.parametrize("text, expect", [
+    # "the blue cube with your right hand" was coordinated with "your left hand": the robot
+    # proposed the red cube with its right hand
+    ("Pick up the red cube with your left hand and the blue cube with your right hand.",
+     [["pickup", "left", R], ["pickup", "right", B]]),
+    # "in your left hand" was lost: the hands were taken the other way round
+    ("Take the red cube in your left hand and the blue cube in your right hand.",
+     [["pickup", "left", R], ["pickup", "right", B]]),
+    # "your right one" was the right bin: the blue cube was dropped in it
+    ("Pick up the red cube with your left hand and the blue cube with your right one.",
+     [["pickup", "left", R], ["pickup", "right", B]]),
+    ("Put the red cube in the right bin with your left hand and the blue cube in the left bin "
+     "with your right hand.",
+     [["pickup", "left", R], ["drop", "left", "bin_right"], ["pickup", "right", B],
+      ["drop", "right", "bin_left"]]),
+])
+def test_a_hand_said_for_each_cube_is_the_hand_it_takes(text, expect, scenes, model):
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert got == expect, (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    # the blue cube was picked up with the left hand, against what was said
+    "Pick up the red cube and the blue cube with your right hand.",
+    "Pick up the red cube with your right hand. Then pick up the blue cube with your right hand.",
+])
+def test_two_cubes_for_one_hand_said_are_asked_about(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert got == [] and any("I can hold only one cube in my right hand" in p
+                             for p in result.problems), (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    "Put the red cube in the left bin... no, hold on, put it in the right bin.",
+    "Put the red cube in the left bin, hang on, the right bin.",
+    "Put the red cube in the left bin, wait a second, the right bin.",
+])
+def test_hold_on_corrects(text, scenes, model):
+    # "hold on, put it in the right bin" dropped into the right bin a cube never picked up
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_right"]]), \
+        (got, result.problems)
