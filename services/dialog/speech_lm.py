@@ -29,7 +29,7 @@ from collections import Counter, defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
-BUILDER_VERSION = 5
+BUILDER_VERSION = 6
 ORDER = 3
 # Words that fill the same slot of an instruction: the class model (``class_model``) makes what
 # was said with one of them as likely with the others ("put a blue block on ..." where the
@@ -349,12 +349,13 @@ def parse_cmudict(text: str, wanted: Iterable[str] | None = None) -> dict[str, l
 class Pronunciation:
     word: str
     phones: tuple[str, ...]      # one or more pronunciations
-    source: str                  # "cmudict", "compound a+b", "contraction x", "spelled"
+    source: str     # "cmudict", "prefix p+w", "compound a+b", "contraction x", "spelled"
 
 
 def pronounce(word: str, dictionary: Mapping[str, list[str]]) -> Pronunciation:
-    """The pronunciations of ``word``: the dictionary's, else a compound of two dictionary
-    words, a contraction missing its apostrophe, or the word spelled out."""
+    """The pronunciations of ``word``: the dictionary's, else a contraction missing its
+    apostrophe, a prefix before a dictionary word, a compound of two dictionary words, or the
+    word spelled out."""
     if word in dictionary:
         return Pronunciation(word, tuple(dictionary[word]), "cmudict")
     bare = word.replace("'", "")
@@ -362,6 +363,13 @@ def pronounce(word: str, dictionary: Mapping[str, list[str]]) -> Pronunciation:
         candidate = bare[:i] + "'" + bare[i:]
         if candidate in dictionary:
             return Pronunciation(word, tuple(dictionary[candidate]), f"contraction {candidate}")
+    # A prefix said before a dictionary word ("unstack" = un + stack, not spelled out as
+    # letters; "restack" = re + stack, not res + tack).
+    for prefix, said in _PREFIXES:
+        rest = bare[len(prefix):]
+        if bare.startswith(prefix) and len(rest) >= 3 and rest in dictionary:
+            return Pronunciation(word, tuple(f"{said} {p}" for p in dictionary[rest]),
+                                 f"prefix {prefix}+{rest}")
     # The longest first part wins ("leftmost" = left + most, not lef + tmost).
     for i in range(len(bare) - 2, 2, -1):
         head, tail = bare[:i], bare[i:]
@@ -378,6 +386,8 @@ def pronounce(word: str, dictionary: Mapping[str, list[str]]) -> Pronunciation:
         letters.append(name)
     return Pronunciation(word, (" ".join(letters),), "spelled")
 
+
+_PREFIXES = (("un", "AH N"), ("re", "R IY"), ("de", "D IY"))
 
 # The names of the letters (CMU phones), for words that can only be spelled out.
 _LETTER_NAMES = {

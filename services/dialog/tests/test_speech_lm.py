@@ -75,6 +75,10 @@ def test_words_the_dictionary_lacks_are_pronounced_never_dropped():
     assert pronounce("dont", cmudict).source == "contraction don't"
     spelled = pronounce("plz", cmudict)
     assert spelled.source == "spelled" and spelled.phones == ("P IY EH L Z IY",)
+    # a prefix before a dictionary word: "unstack" was spelled out letter by letter
+    cmudict["stack"] = ["S T AE K"]
+    assert pronounce("unstack", cmudict).phones == ("AH N S T AE K",)
+    assert pronounce("restack", cmudict).phones == ("R IY S T AE K",)
 
 
 def test_typos_are_corrected_and_contractions_restored_in_the_build():
