@@ -17,6 +17,9 @@ _RELATIONS = (("in", "front", "of"), ("next", "to"), ("close", "to"), ("left", "
               ("right", "of"), ("under",), ("underneath",), ("beneath",), ("below",),
               ("beside",), ("besides",), ("near",), ("nearby",), ("behind",), ("around",),
               ("between",), ("by",), ("against",), ("alongside",))
+# Under the others: a place only the table is ("put the red cube at the bottom").
+_BOTTOMS = (("at", "the", "bottom"), ("at", "the", "base"), ("to", "the", "bottom"),
+            ("at", "the", "very", "bottom"))
 _PLACING = frozenset({"put", "place", "set", "move", "stack", "drop", "lay", "carry", "bring",
                       "shift", "position", "leave", "dump", "toss", "throw", "slide", "give",
                       "hand", "pass", "show", "offer"})
@@ -41,6 +44,13 @@ def unsupported_place(words: list[str]) -> str | None:
                     clause[k + 2:k + 3] and clause[k + 2] in _SURFACES and \
                     not any(w in _DESTINATIONS for w in clause[k + 3:]):
                 return f"{word} the {clause[k + 2]}"
+        bottom = next((r for r in _BOTTOMS for k in range(len(clause))
+                       if tuple(clause[k:k + len(r)]) == r), None)
+        if bottom is not None and not any(w in _DESTINATIONS - {"to"} for w in clause) and \
+                not _on_it(words):
+            # ("put the red cube at the bottom": on the bottom cube; "put the green cube at
+            # the bottom and the red cube on top of it" is a tower, asked about as it was)
+            return " ".join(bottom)
         while i < len(clause):
             relation = next((r for r in _RELATIONS if tuple(clause[i:i + len(r)]) == r), None)
             if relation is not None:
@@ -52,6 +62,11 @@ def unsupported_place(words: list[str]) -> str | None:
         if relations and not destination:
             return f"{relations[0]} something"
     return None
+
+
+def _on_it(words: list[str]) -> bool:
+    return any(words[k:k + len(p)] == p for p in (["on", "top", "of", "it"], ["on", "it"],
+                                                 ["onto", "it"]) for k in range(len(words)))
 
 
 def _putting_clauses(words: list[str]) -> list[list[str]]:

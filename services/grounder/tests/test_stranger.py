@@ -470,3 +470,12 @@ def test_hold_on_corrects(text, scenes, model):
     got, result = steps_of(text, scenes("sorting-02"), model)
     assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_right"]]), \
         (got, result.problems)
+
+
+@pytest.mark.parametrize("text", ["Put the red cube at the bottom.",
+                                  "Move the red cube to the bottom."])
+def test_a_cube_put_at_the_bottom_is_not_put_on_the_bottom_cube(text, scenes, model):
+    # the red cube, at the top of the tower, was put on the green cube under the blue one
+    got, result = steps_of(text, scenes("stacking-05"), model)
+    assert got == [] and any("not at the bottom" in p or "not to the bottom" in p
+                             for p in result.problems), (got, result.problems)
