@@ -321,19 +321,22 @@ def _not_onto_itself(scopes: list[tuple[str, str]], resolver: Resolver,
 
 def _the_same_with(clause: Node, grounded, clauses: list[Clause], world: World
                    ) -> list[tuple[str, str]] | None:
-    """"Do the same with the blue cube": the clause before, with its cube replaced."""
+    """"Do the same with the blue cube": the clause before, with its cubes replaced by the
+    cubes of that phrase ("put the blue cubes in the right bin and the red cube too": the red
+    cube in their place, not in the place of one of them, the other moved twice)."""
     if not clauses:
         return None
-    new = next((s[1] for n in clause.walk() if not n.is_leaf and n.label == "NP"
-                for s in grounded.best(n).symbols
-                if s[0] == "obj" and world.type_of(s[1]) == "cube"
-                and not any(leaf.token.canonical == "same" for leaf in n.leaves())
-                and not _is_that(n)), None)
+    phrase = next((n for n in clause.walk() if not n.is_leaf and n.label == "NP"
+                   and any(s[0] == "obj" and world.type_of(s[1]) == "cube"
+                           for s in grounded.best(n).symbols)
+                   and not any(leaf.token.canonical == "same" for leaf in n.leaves())
+                   and not _is_that(n)), None)
     before = clauses[-1].scopes
-    old = next((o for a, o in before if a == "pickup"), None)
-    if new is None or old is None:
+    if phrase is None or not any(a == "pickup" for a, _ in before):
         return None
-    return [(a, new if o == old else o) for a, o in before]
+    new = sorted({s[1] for s in grounded.best(phrase).symbols
+                  if s[0] == "obj" and world.type_of(s[1]) == "cube"})
+    return [("pickup", cube) for cube in new] + [(a, o) for a, o in before if a != "pickup"]
 
 
 def _into_the_bin_said(verbs: list[str], scopes: list[tuple[str, str]], state: DiscourseState,

@@ -1,6 +1,6 @@
 """A cube described another way, said as the grammar reads it: "one (either) of the (two)
-blue cubes" is "one blue cube", as "a blue cube" is (any of them will do), and "the cube that is
-red" is "the red cube". Read whole, "one" was an anaphor and "of the blue cubes" was lost (the
+blue cubes" is "one blue cube", as "a blue cube" is (any of them will do), "each of the blue
+cubes" is "all the blue cubes", and "the cube that is red" is "the red cube". Read whole, "one" was an anaphor and "of the blue cubes" was lost (the
 red cube was picked), and "that is red" restricted nothing (both cubes were put away)."""
 
 from __future__ import annotations
@@ -28,6 +28,14 @@ def _one_of(words: list[str]) -> list[str]:
     out: list[str] = []
     i = 0
     while i < len(words):
+        if words[i] == "each" and words[i + 1:i + 3] == ["of", "the"]:
+            # "each of the blue cubes" is all of them ("each of the bins" is left as it is)
+            end = np_end(words, i + 2)
+            phrase = words[i + 2:end] if end is not None else []
+            if any(w in _ONE_OF for w in phrase) and not any(w in BIN_NOUNS for w in phrase):
+                out += ["all", *phrase]
+                i = end
+                continue
         if words[i] in ("one", "either") and words[i + 1:i + 3] == ["of", "the"]:
             end = np_end(words, i + 2)
             phrase = words[i + 2:end] if end is not None else []

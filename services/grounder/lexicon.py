@@ -196,7 +196,11 @@ PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmos
                    # one more thing to do the same with ("put the red cube as well as the blue
                    # cube in the left bin" put only the blue one there, the red one held)
                    ("and", "also"): ["and"], ("as", "well", "as"): ["and"],
-                   ("along", "with"): ["and"], ("together", "with"): ["and"]}
+                   ("along", "with"): ["and"], ("together", "with"): ["and"],
+                   # a partitive of all the cubes said ("move all of the blue cubes to the
+                   # right bin" proposed "put it in the right bin")
+                   ("all", "of", "the"): ["all", "the"], ("both", "of", "the"): ["both", "the"],
+                   ("every", "one", "of", "the"): ["all", "the"]}
 # Words a run-together typo may start with ("thecenter", "theblue"): split off when the rest
 # is a known word.
 LEADING_WORDS = ("the", "a", "an", "on", "in", "to", "of", "and", "it", "your", "my", "then")

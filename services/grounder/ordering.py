@@ -1,6 +1,7 @@
 """Steps said out of order: "put the blue cube in the left bin after you put the red cube in the
 right bin", "before putting the red cube away, put the blue one in the left bin", "..., but
-first put the red cube in the right bin", "... once the red cube is in the right bin".
+first put the red cube in the right bin", "... once the red cube is in the right bin", "put the
+red cubes in the left bin, starting with the one on the left".
 
 The grounder carries steps out in the order their words come, so each of these is rewritten in
 the order meant, joined by "then". The part that comes first may be said as an action ("you put
@@ -30,8 +31,46 @@ def ordering(words: list[str], reading: Reading) -> list[str]:
     """The words with every step said out of order put in order (the module docstring)."""
     out: list[str] = []
     for sentence in sentences(words):
-        out += _sentence(sentence, reading)
+        out += _sentence(_starting_with(sentence), reading)
     return out
+
+
+_STARTING = (("starting", "with"), ("beginning", "with"), ("start", "with"),
+             ("begin", "with"))
+_PLURAL = {"cubes": "cube", "blocks": "block", "bricks": "brick", "ones": "one"}
+
+
+def _starting_with(words: list[str]) -> list[str]:
+    """"put the red cubes in the left bin, starting with the one on the left" as "put the red
+    cube on the left in the left bin, then put the other red cubes in the left bin": read as it
+    was, "starting" was a word not known, and the question proposed a blue cube too."""
+    verb = next((i for i, w in enumerate(words) if is_verb(w)), None)
+    if verb is None:
+        return words
+    for k in range(verb + 1, len(words) - 2):
+        lead = next((len(p) for p in _STARTING if tuple(words[k + 1:k + 1 + len(p)]) == p), 0)
+        if words[k] != "," or not lead:
+            continue
+        said = words[k + 1 + lead:]
+        end = said[-1:] if said[-1:] and said[-1] in SENTENCE_ENDS else []
+        first = said[:len(said) - len(end)]
+        things = words[verb + 1:k]
+        place = next((j for j, w in enumerate(things) if w in PREPOSITIONS), None)
+        if place is None or not first:
+            return words
+        phrase, destination = things[:place], things[place:]
+        plural = [w for w in phrase if w in _PLURAL]
+        if len(plural) != 1 or phrase[-1] != plural[0]:
+            return words
+        kind = [w for w in phrase[:-1] if w not in ("the", "all", "both")] + \
+            [_PLURAL[plural[0]]]
+        if "one" in first:   # "the one on the left": a red cube
+            at = first.index("one")
+            first = first[:at] + kind + first[at + 1:]
+        others = ["the", "other"] + phrase[len(phrase) - len(kind):]
+        return words[:verb + 1] + first + destination + _JOIN + [words[verb]] + others + \
+            destination + end
+    return words
 
 
 def _sentence(words: list[str], reading: Reading) -> list[str]:

@@ -479,3 +479,39 @@ def test_a_cube_put_at_the_bottom_is_not_put_on_the_bottom_cube(text, scenes, mo
     got, result = steps_of(text, scenes("stacking-05"), model)
     assert got == [] and any("not at the bottom" in p or "not to the bottom" in p
                              for p in result.problems), (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    # "of the" was not read: the question proposed "put it in the right bin"
+    "Move all of the blue cubes to the right bin.",
+    "Put each of the blue cubes in the right bin.",
+])
+def test_all_of_the_cubes_are_all_the_cubes(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-04"), model)
+    assert scopes_match(got, [["pickup", "*a", "cube_blue_1"], ["drop", "*a", "bin_right"],
+                              ["pickup", "*b", "cube_blue_2"], ["drop", "*b", "bin_right"]]), \
+        (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    # the red cube was put in place of one blue cube, and the other moved twice
+    "Put the blue cubes in the right bin and the red cube too.",
+    "Put the blue cubes in the right bin, then do the same with the red cube.",
+])
+def test_the_same_with_another_cube_after_several(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-03"), model)
+    assert sorted(s[2] for s in got if s[0] == "pickup") == [
+        "cube_blue_1", "cube_blue_2", "cube_red_1"], (got, result.problems)
+    assert {s[2] for s in got if s[0] == "drop"} == {"bin_right"}
+
+
+@pytest.mark.parametrize("text, first", [
+    # "starting" was a word not known, and the question proposed a blue cube too
+    ("Put the red cubes in the left bin, starting with the one on the left.", "cube_red_1"),
+    ("Put the red cubes in the left bin, starting with the one on the right.", "cube_red_2"),
+])
+def test_starting_with_one_of_them_puts_it_first(text, first, scenes, model):
+    got, result = steps_of(text, scenes("sorting-04"), model)
+    assert [s[2] for s in got if s[0] == "pickup"][0] == first, (got, result.problems)
+    assert sorted(s[2] for s in got if s[0] == "pickup") == ["cube_red_1", "cube_red_2"]
+    assert {s[2] for s in got if s[0] == "drop"} == {"bin_left"}
