@@ -1,5 +1,6 @@
 """"On top" with nothing after it: "put the red cube on the green cube, then put the blue cube on
-top" means on top of what the last clause put there (the red cube), not on the cube being moved.
+top" means on top of what the last clause put there (the red cube), not on the cube being moved; so does "on top of everything" ("of the tower",
+"of them all").
 The bare "on top" is given the cube the last put left on top; with none before it, it is left as
 said (and asked about)."""
 
@@ -8,6 +9,11 @@ from __future__ import annotations
 from services.grounder.reading import np_end
 
 _PUTTING = frozenset({"put", "place", "stack", "set", "move", "lay", "pile", "add"})
+# What "on top of ..." may say of the cubes already stacked: the top of them.
+_THE_WHOLE = (["it", "all"], ["them", "all"], ["all", "of", "them"], ["the", "tower"],
+              ["the", "stack"], ["the", "pile"], ["the", "others"], ["the", "rest"],
+              ["both", "of", "them"], ["both"], ["them"], ["all", "cubes"],
+              ["all", "the", "cubes"])   # ("everything" is read as "all cubes")
 
 
 def on_top(words: list[str]) -> list[str]:
@@ -31,6 +37,11 @@ def on_top(words: list[str]) -> list[str]:
             if words[i + 3:i + 4] in (["that"], ["it"], ["this"]):
                 out += ["on"] + last_top      # "... on top of that"
                 i += 4
+                continue
+            whole = next((len(p) for p in _THE_WHOLE if words[i + 3:i + 3 + len(p)] == p), 0)
+            if whole:
+                out += ["on"] + last_top      # "... on top of the tower", "... of them all"
+                i += 3 + whole
                 continue
         if w in ("on", "onto") and carried and words[i + 1:i + 2] != ["it"]:
             last_top = carried   # "put the red cube on (top of) the green cube"

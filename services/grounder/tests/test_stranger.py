@@ -515,3 +515,15 @@ def test_starting_with_one_of_them_puts_it_first(text, first, scenes, model):
     assert [s[2] for s in got if s[0] == "pickup"][0] == first, (got, result.problems)
     assert sorted(s[2] for s in got if s[0] == "pickup") == ["cube_red_1", "cube_red_2"]
     assert {s[2] for s in got if s[0] == "drop"} == {"bin_left"}
+
+
+@pytest.mark.parametrize("text", [
+    # "on top of everything" was every cube: "I can't put the blue cube on itself"
+    "Put the red cube on top of the green cube, then the blue cube on top of everything.",
+    "Put the red cube on the green cube and the blue cube on top of them.",
+    "Put the red cube on the green cube and the blue cube on top of them all.",
+])
+def test_on_top_of_everything_is_on_the_top_cube(text, scenes, model):
+    got, result = steps_of(text, scenes("stacking-02"), model)
+    assert scopes_match(got, [["pickup", "*a", R], ["stack", "*a", G],
+                              ["pickup", "*b", B], ["stack", "*b", R]]), (got, result.problems)
