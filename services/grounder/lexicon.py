@@ -200,7 +200,15 @@ PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmos
                    # a partitive of all the cubes said ("move all of the blue cubes to the
                    # right bin" proposed "put it in the right bin")
                    ("all", "of", "the"): ["all", "the"], ("both", "of", "the"): ["both", "the"],
-                   ("every", "one", "of", "the"): ["all", "the"]}
+                   ("every", "one", "of", "the"): ["all", "the"],
+                   # asking to agree ("..., would you?" was asked about as a bin)
+                   (",", "would", "you", "?"): ["?"], (",", "will", "you", "?"): ["?"],
+                   (",", "could", "you", "?"): ["?"], (",", "can", "you", "?"): ["?"],
+                   (",", "won't", "you", "?"): ["?"], (",", "okay", "?"): ["?"],
+                   # when it suits ("... when you get a chance": "I can't put the red cube in
+                   # the left bin and then move it again")
+                   ("when", "you", "get", "a", "chance"): [], ("when", "you", "can"): [],
+                   ("when", "you", "have", "a", "moment"): [], ("if", "possible"): []}
 # Words a run-together typo may start with ("thecenter", "theblue"): split off when the rest
 # is a known word.
 LEADING_WORDS = ("the", "a", "an", "on", "in", "to", "of", "and", "it", "your", "my", "then")

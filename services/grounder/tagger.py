@@ -15,7 +15,7 @@ import unicodedata
 from dataclasses import dataclass, field
 
 from services.grounder.english import is_common
-from services.grounder.lexicon import (CANONICAL, COLOR_WORDS, LEADING_WORDS, LEXICON,
+from services.grounder.lexicon import (BIN_NOUNS, CANONICAL, COLOR_WORDS, LEADING_WORDS, LEXICON,
                                        MIN_CORRECTABLE, PHRASE_REWRITES, PUNCTUATION,
                                        REWRITES)
 
@@ -73,7 +73,11 @@ def tokenize(text: str, keep: frozenset = frozenset()) -> list[str]:
 # "right" before a place that is not a side only says "exactly" ("the cube right in front of
 # you", "right next to the bin"); after these words it is the side ("on your right in front").
 _PLACES_AFTER_INTENSIFIER = (("in", "front"), ("next", "to"), ("beside",), ("behind",),
-                             ("by",), ("on", "top"), ("above",), ("below",), ("under",))
+                             ("by",), ("on", "top"), ("above",), ("below",), ("under",),
+                             ("into",), ("onto",), ("inside",),
+                             # and of time: "... in the left bin right now" dropped the cube in
+                             # the right bin
+                             ("now",), ("away",), ("here",), ("there",), ("after",), ("then",))
 _SIDE_BEFORE = frozenset({"the", "your", "my", "to", "on", "at", "far", "his", "her", "its",
                           "from", "and", "or", "most"})
 
@@ -90,6 +94,16 @@ def _is_thing_word(word: str) -> bool:
         and word not in ("left", "right")
 
 
+def _bin_said(words: list[str]) -> bool:
+    """Whether the sentence at the end of ``words`` names a bin."""
+    for word in reversed(words):
+        if word in (".", "!", "?", ";"):
+            return False
+        if CANONICAL.get(word, word) in BIN_NOUNS:
+            return True
+    return False
+
+
 def _drop_idle_words(words: list[str]) -> list[str]:
     """Without the words that add nothing the grammar reads: an intensifying "right", and "go"
     between a thing and its place."""
@@ -98,9 +112,13 @@ def _drop_idle_words(words: list[str]) -> list[str]:
         if word in _GO and out and _is_thing_word(out[-1]) \
                 and i + 1 < len(words) and words[i + 1] in _PLACE_WORDS:
             continue
-        if word == "right" and (not out or out[-1] not in _SIDE_BEFORE) and any(
+        if word == "right" and (not out or out[-1] not in _SIDE_BEFORE) and (any(
                 tuple(words[i + 1:i + 1 + len(place)]) == place
-                for place in _PLACES_AFTER_INTENSIFIER):
+                for place in _PLACES_AFTER_INTENSIFIER)
+                or (out and (i + 1 == len(words) or words[i + 1] in ("?", ".", "!"))
+                    and (out[-1] == "," or _bin_said(out)))):
+            # (and a "right" asking to agree: "... in the left bin, right?" was the right bin;
+            # "move the blue cube right" is left as said)
             continue
         out.append(word)
     return out

@@ -527,3 +527,26 @@ def test_on_top_of_everything_is_on_the_top_cube(text, scenes, model):
     got, result = steps_of(text, scenes("stacking-02"), model)
     assert scopes_match(got, [["pickup", "*a", R], ["stack", "*a", G],
                               ["pickup", "*b", B], ["stack", "*b", R]]), (got, result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    # "right now" and "right?" were the right bin: the red cube was dropped in it
+    "Put the red cube in the left bin right now.",
+    "Put the red cube in the left bin right away.",
+    "Put the red cube in the left bin, right?",
+    "Put the red cube in the left bin right.",
+    # asked about "would you" as a bin
+    "Put the red cube in the left bin, would you?",
+    # "I can't put the red cube in the left bin and then move it again"
+    "Please put the red cube in the left bin when you get a chance.",
+])
+def test_words_around_an_instruction_are_not_a_place(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_left"]]), \
+        (got, result.problems)
+
+
+def test_the_bin_on_the_right_now_is_still_the_right_bin(scenes, model):
+    got, result = steps_of("Put the blue cube in the bin on the right now.", scenes("sorting-02"),
+                           model)
+    assert scopes_match(got, [["pickup", "*a", B], ["drop", "*a", "bin_right"]]), result.problems
