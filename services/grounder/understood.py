@@ -22,7 +22,7 @@ Words that carry nothing ("um", "please", "okay so") were dropped before and nev
 from __future__ import annotations
 
 from services.grounder.coverage import left_out
-from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS
+from services.grounder.lexicon import BIN_NOUNS, COLOR_WORDS, CUBE_NOUNS, ORDINALS
 from services.grounder.reading import FILLERS, Reading
 from services.grounder.sightings import PERCEPTION_WORDS
 from services.grounder.placements import unsupported_place
@@ -108,7 +108,7 @@ def apply(result, reading: Reading, world: World, refusals) -> None:
     if unread and (result.steps or result.clarifications):
         words = ", ".join(repr(w) for w in unread[:3])
         if result.steps and not any(w in _FORBIDS or w.endswith("n't") for w in unread) and \
-                _proposable(result):
+                _proposable(result) and not _unknown_describes(result):
             result.proposal = plan_sentence(result.steps, world)
             question = f"I don't know what {words} means here. Should I {result.proposal}?"
         else:
@@ -222,6 +222,31 @@ def _proposable(result) -> bool:
                 not any(w in _NAMING or w.endswith("s") for w in words):
             by_phrase.setdefault(id(node), set()).add(o)
     return picked <= named and all(len(cubes) == 1 for cubes in by_phrase.values())
+
+
+def _unknown_describes(result) -> bool:
+    """Whether a word not known stands before a noun that nothing else in its phrase describes
+    ("the navy cube": which cube it means is that word's; "Should I put the red cube in the
+    right bin?" proposed a guess). With a colour or a place beside it ("the crimson cube on the
+    left") the rest picks the cube out, and the robot may propose."""
+    for tree in result.trees:
+        leaves = [leaf.token for leaf in tree.leaves() if leaf.token is not None]
+        for k, token in enumerate(leaves[:-1]):
+            if token.how != "unknown" or leaves[k + 1].canonical not in _NOUNS:
+                continue
+            start = k
+            while start > 0 and leaves[start - 1].canonical not in _ENDS_A_CLAUSE | {
+                    "the", "a", "an", "this", "that"}:
+                start -= 1
+            end = k + 2
+            while end < len(leaves) and leaves[end].canonical not in _ENDS_A_CLAUSE | {
+                    "in", "into", "on", "onto", "to"}:
+                end += 1
+            said = [t.canonical for t in leaves[start:end] if t is not token]
+            if not any(w in COLOR_WORDS or w in _SIDES_OF or w in ORDINALS or w.endswith("est")
+                       or w.endswith("most") for w in said):
+                return True
+    return False
 
 
 # Words that name a cube without its noun: "it", "the blue one", "them".

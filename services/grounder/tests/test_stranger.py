@@ -550,3 +550,12 @@ def test_the_bin_on_the_right_now_is_still_the_right_bin(scenes, model):
     got, result = steps_of("Put the blue cube in the bin on the right now.", scenes("sorting-02"),
                            model)
     assert scopes_match(got, [["pickup", "*a", B], ["drop", "*a", "bin_right"]]), result.problems
+
+
+@pytest.mark.parametrize("text", ["Put the navy cube in the right bin.",
+                                  "Put the crimson cube in the left bin."])
+def test_a_cube_described_by_a_word_not_known_is_not_guessed(text, scenes, model):
+    # "Should I put the red cube in the right bin?" for "the navy cube"
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert got == [] and result.proposal == "" and "won't guess" in result.problems[0], \
+        result.problems
