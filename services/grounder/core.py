@@ -79,6 +79,10 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None,
     if reading.problems and NO_WORDS in result.problems:
         # what the reading took out it has said why ("I'm not sure what ... corrects")
         result.problems.remove(NO_WORDS)
+    elif NO_WORDS in result.problems and any(c.isalnum() for c in text):
+        # the reading took out all there was, words that ask for nothing ("there is a blue
+        # cube.")
+        result.problems[result.problems.index(NO_WORDS)] = NOTHING_TO_DO
     if reading.proposed and not _grounds_as(reading.proposal, reading.proposed, scene, model):
         # (a yes would ground the proposal: it must come out as the steps it says)
         result.proposal = ""

@@ -1,13 +1,15 @@
 """A cube described another way, said as the grammar reads it: "one (either) of the (two)
 blue cubes" is "one blue cube", as "a blue cube" is (any of them will do), "each of the blue
-cubes" is "all the blue cubes", and "the cube that is red" is "the red cube". Read whole, "one" was an anaphor and "of the blue cubes" was lost (the
+cubes" is "all the blue cubes", "the cube that is red" is "the red cube", and a cube said to be
+there before what to do with it ("there's a red cube on the left. Put it in the left bin.") is
+what the "it" after it means. Read whole, "one" was an anaphor and "of the blue cubes" was lost (the
 red cube was picked), and "that is red" restricted nothing (both cubes were put away)."""
 
 from __future__ import annotations
 
 from services.grounder.lexicon import BIN_NOUNS, CANONICAL, COLOR_WORDS, CUBE_NOUNS
 from services.grounder.quantities import COUNTS
-from services.grounder.reading import np_end
+from services.grounder.reading import is_verb, np_end
 
 # A plural cube noun said as one of them ("one of the blue cubes" is one blue cube): the
 # lexicon's plurals of the cube nouns, and "ones".
@@ -19,7 +21,61 @@ _CUBE_HEADS = {w for w, base in CANONICAL.items() if base in CUBE_NOUNS | {"one"
 
 def descriptions(words: list[str]) -> list[str]:
     """``words`` with the descriptions of the module docstring said as the grammar reads them."""
-    return _colour_clauses(_one_of(words))
+    return _colour_clauses(_one_of(_there_is(words)))
+
+
+_PRONOUNS = {"it": False, "them": True}
+
+
+def _there_is(words: list[str]) -> list[str]:
+    """"there's a red cube on the left. Put it in the left bin." as "put the red cube on the
+    left in the left bin.": read as it was, the first sentence was a verbless put of the red
+    cube on the left bin, and the second put it there again. A sentence that is only "there
+    is (are) NP" names what the next sentence's first "it" ("them") means; said with nothing
+    after it, it is left as it was."""
+    sentences_ = _sentences(words)
+    out: list[str] = []
+    k = 0
+    while k < len(sentences_):
+        sentence = sentences_[k]
+        body = [w for w in sentence if w not in (".", "!", "?", ";")]
+        # ("there's" is read as "there")
+        lead = 2 if body[1:2] in (["is"], ["are"], ["'s"]) else 1 if body[1:2] in (
+            ["a"], ["an"], ["one"], ["two"], ["three"], ["some"]) else 0
+        if body[:1] == ["there"] and lead and len(body) > lead and k + 1 < len(sentences_):
+            phrase = body[lead:]
+            if phrase[:1] in (["a"], ["an"], ["one"]):
+                phrase = ["the"] + phrase[1:]
+            plural = any(w.endswith("s") and w in _ONE_OF for w in phrase)
+            nxt = sentences_[k + 1]
+            at = next((i for i, w in enumerate(nxt) if _PRONOUNS.get(w) == plural), None)
+            if at is not None and any(w in _CUBE_HEADS or w in _ONE_OF for w in phrase):
+                out += nxt[:at] + phrase + nxt[at + 1:]
+                k += 2
+                continue
+        if body[:1] == ["there"] and lead and not any(is_verb(w) for w in body):
+            k += 1   # said of the table, nothing to do ("there's a red cube on the left." was
+            continue  # a put of it in the left bin)
+        out += sentence
+        k += 1
+    return out
+
+
+def _sentences(words: list[str]) -> list[list[str]]:
+    """The sentences of ``words``, and a clause after a comma that starts with a verb as one
+    too ("there's a red cube, put it in the left bin")."""
+    out, current = [], []
+    for i, w in enumerate(words):
+        if w == "," and current[:1] == ["there"] and i + 1 < len(words) and \
+                is_verb(words[i + 1]):
+            out.append(current + ["."])
+            current = []
+            continue
+        current.append(w)
+        if w in (".", "!", "?", ";"):
+            out.append(current)
+            current = []
+    return out + ([current] if current else [])
 
 
 def _one_of(words: list[str]) -> list[str]:

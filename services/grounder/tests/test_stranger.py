@@ -559,3 +559,23 @@ def test_a_cube_described_by_a_word_not_known_is_not_guessed(text, scenes, model
     got, result = steps_of(text, scenes("sorting-02"), model)
     assert got == [] and result.proposal == "" and "won't guess" in result.problems[0], \
         result.problems
+
+
+@pytest.mark.parametrize("text", [
+    # the first sentence was a verbless put of the red cube in the left bin, and the second
+    # put it there again: "I can't put the red cube in the left bin and then move it again"
+    "There's a red cube on the left. Put it in the left bin.",
+    "There's a red cube on the left, put it in the left bin.",
+])
+def test_a_cube_said_to_be_there_is_what_it_means_next(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_left"]]), \
+        (got, result.problems)
+
+
+@pytest.mark.parametrize("text", ["There's a red cube on the left.", "There is a blue cube."])
+def test_a_cube_said_to_be_there_is_nothing_to_do(text, scenes, model):
+    # "there's a red cube on the left." put it in the left bin
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert got == [] and result.problems == [
+        "I could not find anything to pick up, drop or stack in the instruction"]
