@@ -1,6 +1,7 @@
 """A cube described another way, said as the grammar reads it: "one (either) of the (two)
 blue cubes" is "one blue cube", as "a blue cube" is (any of them will do), "each of the blue
-cubes" is "all the blue cubes", "the cube that is red" is "the red cube", and a cube said to be
+cubes" is "all the blue cubes", "the outer cubes" are the leftmost and the rightmost, "the cube
+that is red" is "the red cube", and a cube said to be
 there before what to do with it ("there's a red cube on the left. Put it in the left bin.") is
 what the "it" after it means. Read whole, "one" was an anaphor and "of the blue cubes" was lost (the
 red cube was picked), and "that is red" restricted nothing (both cubes were put away)."""
@@ -21,7 +22,34 @@ _CUBE_HEADS = {w for w, base in CANONICAL.items() if base in CUBE_NOUNS | {"one"
 
 def descriptions(words: list[str]) -> list[str]:
     """``words`` with the descriptions of the module docstring said as the grammar reads them."""
-    return _colour_clauses(_one_of(_there_is(words)))
+    return _outer(_colour_clauses(_one_of(_there_is(words))))
+
+
+_OUTER = {"outer", "outermost", "outside"}
+
+
+def _outer(words: list[str]) -> list[str]:
+    """"the (two) outer (red) cubes" as "the leftmost (red) cube and the rightmost (red) cube":
+    the two ends of the row (read as it was, every cube was put away)."""
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        if words[i] == "the":
+            j = i + 1 + (words[i + 1:i + 2] in (["two"], ["2"]))
+            if words[j:j + 1] and words[j] in _OUTER:
+                k = j + 1
+                colour = words[k:k + 1] if words[k:k + 1] and words[k] in COLOR_WORDS else []
+                k += len(colour)
+                noun = words[k] if k < len(words) else ""
+                if noun in _ONE_OF:
+                    single = [_ONE_OF[noun]]
+                    out += ["the", "leftmost", *colour, *single, "and", "the", "rightmost",
+                            *colour, *single]
+                    i = k + 1
+                    continue
+        out.append(words[i])
+        i += 1
+    return out
 
 
 _PRONOUNS = {"it": False, "them": True}

@@ -59,6 +59,15 @@ def _vague_count(words: list[str]) -> tuple[str, int, int] | None:
     return None
 
 
+# Where a cube is in the row, said before a plural ("the middle cubes").
+_WHERE_IN_A_ROW = frozenset({"inner", "innermost", "middle", "central", "centermost", "nearest",
+                             "closest", "farthest", "furthest", "near", "far", "left", "right",
+                             "leftmost", "rightmost", "front", "back", "top", "bottom",
+                             "topmost", "lowest", "highest", "first", "last"})
+_PLURAL_CUBES = frozenset({"cubes", "blocks", "bricks", "squares", "pieces", "ones", "objects",
+                           "things", "boxes"})
+
+
 def counts(words: list[str], world: World, reading: Reading) -> list[str]:
     """``words`` unchanged; a count that does not fit the table, or one said vaguely ("half of
     the cubes": read as it was, all of them were moved), is a problem of ``reading``."""
@@ -70,6 +79,19 @@ def counts(words: list[str], world: World, reading: Reading) -> list[str]:
         return words[:a] + words[b:]   # ("half" is said here, not as a word not known)
     for a, b in noun_phrases(words):
         phrase = words[a:b]
+        start = a
+        while start > 0 and words[start - 1] in _WHERE_IN_A_ROW | {"the"} and (
+                words[start - 1] != "the" or start < a):
+            start -= 1   # ("the inner cubes": the phrase is "cubes" alone)
+        where = [w for w in words[start:b] if w in _WHERE_IN_A_ROW]
+        if where and phrase[-1] in _PLURAL_CUBES:
+            phrase = words[start:b]
+            # "the middle cubes", "the nearest cubes": which of them that is depends on a row
+            # nobody said ("Should I put it in the right bin?" was asked)
+            said = " ".join(phrase)
+            reading.problems.append(f"I'm not sure which cubes you mean by {said!r}: tell me "
+                                    f"which ones, by colour or where each one is")
+            return words
         count = next((COUNTS[w] for w in phrase if w in COUNTS), None)
         if words[a - 1:a] == ["of"] and a >= 2 and words[a - 2] in COUNTS:
             count = COUNTS[words[a - 2]]   # "two of the blue cubes"

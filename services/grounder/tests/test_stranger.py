@@ -579,3 +579,23 @@ def test_a_cube_said_to_be_there_is_nothing_to_do(text, scenes, model):
     got, result = steps_of(text, scenes("sorting-02"), model)
     assert got == [] and result.problems == [
         "I could not find anything to pick up, drop or stack in the instruction"]
+
+
+@pytest.mark.parametrize("text", ["Put the two outer cubes in the right bin.",
+                                  "Put the outermost cubes in the right bin."])
+def test_the_outer_cubes_are_the_two_ends(text, scenes, model):
+    # every cube was put away (or asked about with three of them)
+    got, result = steps_of(text, scenes("sorting-04"), model)
+    assert sorted(s[2] for s in got if s[0] == "pickup") == ["cube_blue_2", "cube_red_1"], \
+        (got, result.problems)
+
+
+@pytest.mark.parametrize("text", ["Put the inner cubes in the left bin.",
+                                  "Put the middle cubes in the left bin.",
+                                  "Put the nearest cubes in the right bin.",
+                                  "Put the left cubes in the left bin."])
+def test_cubes_said_by_a_place_in_a_row_are_asked_about(text, scenes, model):
+    # "Should I put it in the right bin?", or a proposal of one of them
+    got, result = steps_of(text, scenes("sorting-04"), model)
+    assert got == [] and result.proposal == "" and \
+        result.problems[0].startswith("I'm not sure which cubes you mean by"), result.problems
