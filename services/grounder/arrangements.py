@@ -30,8 +30,8 @@ def stacks_of(world: World) -> list[list[str]]:
 
 def stack_things(words: list[str], world: World, objects_of: ObjectsOf, reading: Reading
                   ) -> list[str]:
-    """"the pile" as a place (its top cube) or as a thing (its cubes), "whatever is on X", "the
-    lone cube", "add X to Y", "X should end up on Y"."""
+    """"the pile" as a place (its top cube) or as a thing (its cubes), "whatever is on X",
+    "everything off X", "the lone cube", "add X to Y", "X should end up on Y"."""
     if not tasks.get(world.task).releases_onto("cube"):
         # no cube is put on another: there are no stacks to speak of, and "the tower" is none
         # of the cubes ("where did you park the car", heard "would you pick the tower")
@@ -66,6 +66,27 @@ def stack_things(words: list[str], world: World, objects_of: ObjectsOf, reading:
                 if np is not None:
                     reading.problems.append(f"I see nothing on {' '.join(words[j + 1:np])}")
                     return words
+        lead = 3 if words[i:i + 3] == ["all", "the", "cubes"] else \
+            2 if words[i:i + 2] == ["all", "cubes"] else 0
+        if lead and words[i + lead:i + lead + 1] in (["off"], ["from"]):
+            # "take everything off the red cube" (read as "all cubes off ..."): the cubes on it,
+            # top first (the question proposed to pick up the red cube itself)
+            j = i + lead + 1 + (words[i + lead + 1:i + lead + 2] == ["of"])
+            np = np_end(words, j)
+            below = objects_of(words[j:np]) if np is not None else []
+            if len(below) == 1:
+                above, top = [], below[0]
+                while (top := next((c for c in world.cubes if world.rests_on(c) == top),
+                                   None)) is not None:
+                    above.insert(0, top)
+                if not above:
+                    reading.problems.append(f"I see nothing on {' '.join(words[j:np])}")
+                    return words
+                if len(above) <= 2:
+                    names = [w for c in above for w in ["and", *name_of(world, c)]][1:]
+                    out += names
+                    i = np
+                    continue
         if w in ("lone", "single", "lonely", "solitary", "loose") and out and out[-1] == "the" \
                 and i + 1 < len(words) and words[i + 1] in CUBE_NOUNS and stacks:
             alone = [c for c in world.cubes

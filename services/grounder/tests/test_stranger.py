@@ -599,3 +599,19 @@ def test_cubes_said_by_a_place_in_a_row_are_asked_about(text, scenes, model):
     got, result = steps_of(text, scenes("sorting-04"), model)
     assert got == [] and result.proposal == "" and \
         result.problems[0].startswith("I'm not sure which cubes you mean by"), result.problems
+
+
+@pytest.mark.parametrize("scene, text, picked", [
+    # "Should I pick up the red cube?", the cube the others were to come off
+    ("stacking-03", "Take everything off the red cube.", ["cube_blue_1"]),
+    ("stacking-03", "Remove everything from the red cube.", ["cube_blue_1"]),
+    ("stacking-05", "Take everything off the green cube.", ["cube_red_1", "cube_blue_1"]),
+])
+def test_everything_off_a_cube_is_the_cubes_on_it(scene, text, picked, scenes, model):
+    got, result = steps_of(text, scenes(scene), model)
+    assert [s[2] for s in got if s[0] == "pickup"] == picked, (got, result.problems)
+
+
+def test_everything_off_a_clear_cube_is_nothing_there(scenes, model):
+    got, result = steps_of("Take everything off the green cube.", scenes("stacking-03"), model)
+    assert got == [] and result.problems == ["I see nothing on the green cube"]
