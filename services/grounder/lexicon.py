@@ -208,7 +208,8 @@ PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmos
                    # when it suits ("... when you get a chance": "I can't put the red cube in
                    # the left bin and then move it again")
                    ("when", "you", "get", "a", "chance"): [], ("when", "you", "can"): [],
-                   ("when", "you", "have", "a", "moment"): [], ("if", "possible"): []}
+                   ("when", "you", "have", "a", "moment"): [], ("if", "possible"): [],
+                   ("if", "it", "is", "possible"): []}
 # Words a run-together typo may start with ("thecenter", "theblue"): split off when the rest
 # is a known word.
 LEADING_WORDS = ("the", "a", "an", "on", "in", "to", "of", "and", "it", "your", "my", "then")

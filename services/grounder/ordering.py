@@ -162,6 +162,12 @@ def _is_state(words: list[str]) -> bool:
     "there is a cube on the red one"), not with a courtesy ("if you can", "if possible")."""
     if words[:2] in (["there", "is"], ["there", "are"]):
         return True
+    if words[:1] in (["it"], ["they"], ["that"], ["this"]) and words[1:2] in (
+            ["is"], ["are"], ["isn't"], ["aren't"], ["was"]) and words[2:3] not in (
+            ["possible"], ["ok"], ["okay"], ["alright"], ["fine"], ["easy"], ["not"]):
+        return True   # "if it's closed, use the right bin" (was done as if not said)
+    if words[:2] in (["the", "lid"], ["its", "lid"]) and words[2:3] in (["is"], ["was"]):
+        return True   # ("the lid" is no noun phrase of a cube or a bin)
     np = np_end(words, 0)
     return np is not None and words[np:np + 1] in (["is"], ["are"], ["isn't"], ["aren't"],
                                                    ["has"], ["was"])

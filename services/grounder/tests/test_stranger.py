@@ -615,3 +615,22 @@ def test_everything_off_a_cube_is_the_cubes_on_it(scene, text, picked, scenes, m
 def test_everything_off_a_clear_cube_is_nothing_there(scenes, model):
     got, result = steps_of("Take everything off the green cube.", scenes("stacking-03"), model)
     assert got == [] and result.problems == ["I see nothing on the green cube"]
+
+
+@pytest.mark.parametrize("text", [
+    # done as if the second sentence were not said: the robot waited for the left bin
+    "Put the red cube in the left bin. If it's closed, use the right bin.",
+    "If it's closed, use the right bin.",
+])
+def test_what_to_do_if_a_bin_is_closed_is_said_to_be_beyond_the_robot(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-07"), model)
+    assert got == [] and result.problems[0].startswith("I can't make what I do depend on how "
+                                                       "things are"), result.problems
+
+
+@pytest.mark.parametrize("text", ["Put the red cube in the left bin if it is possible.",
+                                  "Put the red cube in the left bin if that's ok."])
+def test_if_it_is_possible_is_a_courtesy(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-07"), model)
+    assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_left"]]), \
+        result.problems
