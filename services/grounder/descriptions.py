@@ -120,6 +120,14 @@ def _one_of(words: list[str]) -> list[str]:
                 out += ["all", *phrase]
                 i = end
                 continue
+        if words[i] == "just" and out and is_verb(out[-1]) and \
+                words[i + 1:i + 2] in (["one"], ["a"], ["the"]):
+            # "put just one red cube in the left bin" was parsed as two clauses ("I don't know
+            # where to put it"); "just one of them" is "only one of them", asked about
+            if words[i + 2:i + 3] == ["of"]:
+                out.append("only")
+            i += 1
+            continue
         if words[i] in ("one", "either") and words[i + 1:i + 3] == ["of", "the"]:
             end = np_end(words, i + 2)
             phrase = words[i + 2:end] if end is not None else []

@@ -209,7 +209,10 @@ PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmos
                    # the left bin and then move it again")
                    ("when", "you", "get", "a", "chance"): [], ("when", "you", "can"): [],
                    ("when", "you", "have", "a", "moment"): [], ("if", "possible"): [],
-                   ("if", "it", "is", "possible"): []}
+                   ("if", "it", "is", "possible"): [],
+                   # the rest are left as they are anyway ("put only the red cubes in the left
+                   # bin" asked which cube "only" was)
+                   ("only", "the"): ["the"]}
 # Words a run-together typo may start with ("thecenter", "theblue"): split off when the rest
 # is a known word.
 LEADING_WORDS = ("the", "a", "an", "on", "in", "to", "of", "and", "it", "your", "my", "then")

@@ -63,7 +63,7 @@ def _vague_count(words: list[str]) -> tuple[str, int, int] | None:
 _WHERE_IN_A_ROW = frozenset({"inner", "innermost", "middle", "central", "centermost", "nearest",
                              "closest", "farthest", "furthest", "near", "far", "left", "right",
                              "leftmost", "rightmost", "front", "back", "top", "bottom",
-                             "topmost", "lowest", "highest", "first", "last"})
+                             "topmost", "lowest", "highest"})
 _PLURAL_CUBES = frozenset({"cubes", "blocks", "bricks", "squares", "pieces", "ones", "objects",
                            "things", "boxes"})
 
@@ -80,9 +80,12 @@ def counts(words: list[str], world: World, reading: Reading) -> list[str]:
     for a, b in noun_phrases(words):
         phrase = words[a:b]
         start = a
-        while start > 0 and words[start - 1] in _WHERE_IN_A_ROW | {"the"} and (
-                words[start - 1] != "the" or start < a):
+        while start > 0 and words[start - 1] in _WHERE_IN_A_ROW:
             start -= 1   # ("the inner cubes": the phrase is "cubes" alone)
+        if start < a and words[start - 1:start] == ["the"]:
+            start -= 1
+        else:
+            start = a    # ("first the red ones, then ...": an order, not a place)
         where = [w for w in words[start:b] if w in _WHERE_IN_A_ROW]
         if where and phrase[-1] in _PLURAL_CUBES:
             phrase = words[start:b]

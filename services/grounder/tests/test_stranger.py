@@ -634,3 +634,18 @@ def test_if_it_is_possible_is_a_courtesy(text, scenes, model):
     got, result = steps_of(text, scenes("sorting-07"), model)
     assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_left"]]), \
         result.problems
+
+
+@pytest.mark.parametrize("text, cubes", [
+    # asked which cube "only" was
+    ("Put only the red cubes in the left bin.", ["cube_red_1", "cube_red_2"]),
+    # parsed as two clauses: "I don't know where to put it"
+    ("Put just one red cube in the left bin.", 1),
+    # "first" was taken for a place in a row
+    ("First the red ones into the left bin, then the blue ones into the right bin.", 4),
+])
+def test_only_just_and_first_are_read(text, cubes, scenes, model):
+    got, result = steps_of(text, scenes("sorting-04"), model)
+    picked = sorted(s[2] for s in got if s[0] == "pickup")
+    assert (picked == cubes if isinstance(cubes, list) else len(picked) == cubes), \
+        (got, result.problems)
