@@ -2,10 +2,10 @@
 
 Each excluded cube gets its two pickups as actions that are always false
 (``[](!pickup_left_cube_red & !pickup_right_cube_red)``), an excluded bin the drops into it, a
-cube nothing may go on the stacks onto it, an excluded hand every action of that hand — each conjunct with the user's phrase as its source, so
-that the controller is proved not to touch it and the report shows why. The robot runs only the
-actions the grounding bound to a primitive, so these propositions are never run: they are there
-to be false.
+cube nothing may go on the stacks onto it, an excluded hand every action of that hand — each
+conjunct with the user's phrase as its source, so that the controller is proved not to touch it
+and the report shows why. The robot runs only the actions the grounding bound to a primitive, so
+these propositions are never run: they are there to be false.
 """
 
 from __future__ import annotations

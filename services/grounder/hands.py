@@ -1,7 +1,8 @@
 """How the hands are said: "one in each hand" is "with each hand" (read whole, "in each hand"
 was a place to drop the cubes in: "pick up the red cubes, one in each hand" put them in the
-bins), "in your left hand" and "with your left one" are "with your left hand", and one cube lifted "with both hands" or "with each hand" is asked about, not done with
-one hand as though nothing had been said of hands."""
+bins), "in your left hand" and "with your left one" are "with your left hand", and one cube
+lifted "with both hands" or "with each hand" is asked about, not done with one hand as though
+nothing had been said of hands."""
 
 from __future__ import annotations
 

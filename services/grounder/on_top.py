@@ -1,8 +1,7 @@
 """"On top" with nothing after it: "put the red cube on the green cube, then put the blue cube on
-top" means on top of what the last clause put there (the red cube), not on the cube being moved; so does "on top of everything" ("of the tower",
-"of them all").
-The bare "on top" is given the cube the last put left on top; with none before it, it is left as
-said (and asked about)."""
+top" means on top of what the last clause put there (the red cube), not on the cube being moved;
+so does "on top of everything" ("of the tower", "of them all"). The bare "on top" is given the
+cube the last put left on top; with none before it, it is left as said (and asked about)."""
 
 from __future__ import annotations
 
