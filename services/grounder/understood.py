@@ -33,9 +33,13 @@ from services.grounder.tagger import tokenize
 from services.grounder.telling import plan_sentence
 
 # Words that change what is done when the robot cannot place them.
+# Places said of nowhere in particular: "put the blue cube anywhere but on the red cube" put it on
+# the red cube, "anywhere" said to be a word not known and the rest done.
+_ANY_PLACE = frozenset({"anywhere", "nowhere", "elsewhere", "otherwise"})
 _CHANGES_MEANING = frozenset({"not", "never", "no", "except", "without", "instead", "mean",
                               "meant", "actually", "rather", "apart", "besides", "neither",
-                              "nor", "unless", "ignore", "scratch", "sorry"}) | PERCEPTION_WORDS
+                              "nor", "unless", "ignore", "scratch", "sorry"}) | PERCEPTION_WORDS \
+    | _ANY_PLACE
 # Words after which an unknown word stands where a verb would ("please zorp the red cube").
 _BEFORE_A_VERB = frozenset({",", ".", "and", "then", "please", "now", "so", "to", "can", "could",
                             "would", "will", "should", "must", "you", "just", "also", "ok",
@@ -59,7 +63,7 @@ _NOUNS = CUBE_NOUNS | BIN_NOUNS
 # just what the user forbade, so the robot proposes nothing ("Don't put anything in the left
 # bin" must not become "Should I put the red cube in the left bin?").
 _FORBIDS = frozenset({"not", "never", "no", "except", "without", "unless", "ignore", "neither",
-                      "nor", "apart", "besides"})
+                      "nor", "apart", "besides"}) | _ANY_PLACE
 
 
 def apply(result, reading: Reading, world: World, refusals) -> None:

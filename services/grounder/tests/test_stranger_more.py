@@ -408,3 +408,11 @@ def test_only_just_and_first_are_read(text, cubes, scenes, model):
     picked = sorted(s[2] for s in got if s[0] == "pickup")
     assert (picked == cubes if isinstance(cubes, list) else len(picked) == cubes), \
         (got, result.problems)
+
+
+@pytest.mark.parametrize("text", ["Put the blue cube anywhere but on the red cube.",
+                                  "Put the blue cube anywhere except on the red cube."])
+def test_anywhere_but_a_place_is_never_that_place(text, scenes, model):
+    # "I don't know the word 'anywhere'. I'll go by the rest": the blue cube on the red cube
+    got, result = steps_of(text, scenes("stacking-02"), model)
+    assert got == [] and result.proposal == "" and result.problems, got
