@@ -23,6 +23,8 @@ from common.scenes import Scene, SceneError
 from services.grounder.carrying import (carry_to_destinations,
                                         destinations_after_sources, onto_cubes)
 from services.grounder.clarify import Resolver, pronouns_of_nothing
+from services.grounder.clause_lacks import (action_the_task_lacks, pick_of_nothing, put_nowhere,
+                                            releases_what)
 from services.grounder.cyk import Node
 from services.grounder.discourse import DiscourseState
 from services.grounder import exclusions, meaning, understood, whole_tower
@@ -33,7 +35,7 @@ from services.grounder.feasibility import impossible_steps
 from services.grounder.hands import one_cube_in_two_hands
 from services.grounder.plan import (Clause, Step, build_steps, clause_hand, clause_scopes,
                                     releases_any)
-from services.grounder.references import describe, referring_expressions
+from services.grounder.references import referring_expressions
 from services.grounder.symbols import World
 from services.grounder.tagger import MAX_CHARS
 from services.grounder.telling import plan_sentence
@@ -224,17 +226,17 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                 # a verb phrase around another inherits its scopes ("you want to remove ...")
                 scopes = _inner_scopes(node, grounded)
             scopes = _not_onto_itself(scopes, resolver, swapped)
-            missing = _action_the_task_lacks(node, symbols_of, world)
+            missing = action_the_task_lacks(node, symbols_of, world)
             asked = any(node.start <= c.span.start and c.span.end <= node.end
                         for c in resolver.clarifications)
             if missing is None and not asked and not any(a == "pickup" for a, _ in scopes):
-                missing = _pick_of_nothing(node)
+                missing = pick_of_nothing(node)
             if missing is not None:
                 result.problems.append(missing)
                 flagged.add((node.start, node.end))
                 return
             scopes = scopes + _into_the_bin_said(verbs, scopes, state, world)
-            nowhere = _put_nowhere(node, verbs, scopes, world)
+            nowhere = put_nowhere(node, verbs, scopes, world)
             if nowhere is not None and not asked:
                 # unless a later clause puts it somewhere ("put the red piece and place it on
                 # the blue one", as "lift" may be heard)
@@ -264,7 +266,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
                     if symbol[0] == "region":
                         result.regions.append((symbol[1], symbol[2], node))
     for index, problem, span in unplaced:
-        if not any(_releases_what(clause.scopes, result.clauses[index].scopes)
+        if not any(releases_what(clause.scopes, result.clauses[index].scopes)
                    for clause in result.clauses[index + 1:]):
             result.problems.append(problem)
             flagged.add(span)
@@ -448,86 +450,6 @@ def _refinement_choices(result: Analysis, scene: Scene) -> list[Choice]:
             out.append(Choice(start=phrase.start, end=phrase.end, answer=words,
                               candidates=sorted(cubes)))
     return out
-
-
-_DESTINATION_REGIONS = ("into", "on", "at")
-
-
-def _action_the_task_lacks(clause: Node, symbols_of, world: World) -> str | None:
-    """The problem of a clause that puts a cube somewhere the task has no action for ("put the
-    red cube on the blue cube" in sorting), or None. The destinations are the grounded regions
-    of the clause's own prepositional phrases (not those inside its noun phrases); a clause
-    whose verb picks ("take the cube on the blue one") has none."""
-    verbs = [leaf.token.canonical for leaf in clause.verb_leaves()]
-    if verbs and WORD_CLASS.get(verbs[0]) in ("PICK", "WAIT"):
-        return None
-    agenda = [clause]
-    while agenda:
-        node = agenda.pop()
-        for child in node.children:
-            if child.label == "VP":
-                agenda.append(child)
-            elif child.label == "PP":
-                for symbol in symbols_of(child):
-                    if symbol[0] == "region" and symbol[1] in _DESTINATION_REGIONS:
-                        # what the task says when asked to put a cube somewhere it has no
-                        # step for (common.tasks: Task.refusals)
-                        problem = tasks.get(world.task).refusals.get(world.type_of(symbol[2]))
-                        if problem is not None:
-                            return problem
-    return None
-
-
-def _put_nowhere(clause: Node, verbs: list[str], scopes: list[tuple[str, str]], world: World
-                 ) -> str | None:
-    """The problem of a clause whose verb puts but that says nowhere to ("put the red cube"
-    with no bin talked about), or None: the robot would only pick the cube up and hold it."""
-    if (not verbs or WORD_CLASS.get(verbs[0]) != "PUT" or clause.antecedent is not None
-            or releases_any(scopes)):
-        return None
-    cubes = [o for a, o in scopes if a == "pickup"]
-    task = tasks.get(world.task)
-    if len(cubes) > 2:
-        if verbs[0] in ("stack", "pile"):
-            return None   # the plan says what several cubes in two hands lack ("stack all three")
-        # ("put everything away": "I can't pick up the red cube on the left with my right hand
-        # while it holds ...", once for each cube)
-        return f"I don't know where to put the {len(cubes)} cubes: tell me " \
-               f"{task.where_many or task.where}"
-    if len(cubes) == 2:
-        # "put away the blue cubes": held in both hands, and never put anywhere
-        what = " and ".join(describe(world, c) for c in cubes)
-        return f"I don't know where to put {what}: tell me {task.where_many or task.where}"
-    what = describe(world, cubes[0]) if cubes else "it"
-    return f"I don't know where to put {what}: tell me {task.where}"
-
-
-def _releases_what(later: list[tuple[str, str]], unplaced: list[tuple[str, str]]) -> bool:
-    """Whether a later clause's scopes put down a cube an earlier clause picked and put nowhere:
-    its own pickup of it ("put the red piece and place it on the blue one") or no pickup, so
-    what is held ("... and drop it in the left bin"). Another cube put somewhere is not it
-    ("put the blue cube and then the red cube in the left bin" held the blue cube)."""
-    if not releases_any(later):
-        return False
-    picked = {o for a, o in later if a == "pickup"}
-    return not picked or bool(picked & {o for a, o in unplaced if a == "pickup"})
-
-
-def _pick_of_nothing(clause: Node) -> str | None:
-    """The problem of a clause whose verb picks up but that grounds to no pickup: its cube is
-    none on the table ("take the top cube" with no cube on another), or None."""
-    verbs = [leaf.token.canonical for leaf in clause.verb_leaves()]
-    if not verbs or WORD_CLASS.get(verbs[0]) != "PICK" or clause.antecedent is not None:
-        return None
-    # the whole noun phrase the verb takes ("the nearest red cube on your right")
-    phrases = [n for n in clause.walk() if not n.is_leaf and n.label == "NP"]
-    phrase = next((n for n in phrases
-                   if not any(m is not n and m.start <= n.start and n.end <= m.end
-                              for m in phrases)), None)
-    if phrase is None:
-        return None
-    words = " ".join(leaf.token.word for leaf in phrase.leaves())
-    return f"I can't tell which cube you mean by {words!r}"
 
 
 def _absent_objects(tree: Node, world: World, problems: list[str]) -> set[tuple[int, int]]:
