@@ -20,7 +20,8 @@ it, before ``carry_to_destinations`` reads a picking verb's object.
 
 ``onto_cubes`` reads "in" a cube as "on" it where a verb of putting has it as its destination
 ("stack the leftmost block in the block in the center", as "on" is often heard): nothing goes
-inside a cube, and without it the robot knows nowhere to put the block.
+inside a cube, and without it the robot knows nowhere to put the block. "To" a cube is read as
+"on" it too, and asked about first ("move the blue cube to the green cube").
 """
 
 from __future__ import annotations
@@ -122,15 +123,21 @@ def _head_noun(phrase: Node) -> str | None:
     return next((leaf.token.canonical for leaf in phrase.leaves() if leaf.label == "NN"), None)
 
 
-def onto_cubes(root: Node) -> None:
+def onto_cubes(root: Node) -> list[str]:
     """Rewrite, in place, "in"/"into"/"inside" as "onto" in each destination of a verb of
-    putting whose noun names a cube."""
+    putting whose noun names a cube, and "to" too; the words of each "to" phrase so read
+    ("move the blue cube to the green cube" may mean next to it: ``core`` asks first)."""
+    guessed = []
     for node, _ in _verb_phrases(root, "VB-PUT"):
         for phrase in node.children[1:]:
             if phrase.label != "PP" or not phrase.children:
                 continue
             preposition, *rest = phrase.children
-            if (preposition.is_leaf and preposition.token.canonical in ("in", "into", "inside")
+            if (preposition.is_leaf
+                    and preposition.token.canonical in ("in", "into", "inside", "to")
                     and len(rest) == 1 and rest[0].label == "NP"
                     and _head_noun(rest[0]) in CUBE_NOUNS):
+                if preposition.token.canonical == "to":
+                    guessed.append(" ".join(phrase.words()))
                 preposition.token = replace(preposition.token, canonical="onto")
+    return guessed

@@ -63,6 +63,7 @@ class Analysis:
         self.exclusions: list = []      # meaning.Exclusion: what the user said not to do
         self.nothing = False            # the instruction said only what not to do
         self.proposal = ""              # what it would do, when it asks "Should I ...?" first
+        self.guessed: list[str] = []    # destinations read one way of two ("to the green cube")
 
 
 def analyze(text: str, scene: Scene, model: DCGModel | None = None,
@@ -78,6 +79,12 @@ def analyze(text: str, scene: Scene, model: DCGModel | None = None,
     reading = meaning.read(text, world, lambda words: _objects_of(words, scene, model))
     result = _grounded(reading.text, _without(scene, reading.hidden), model, list(choices))
     understood.apply(result, reading, world, impossible_steps)
+    if result.guessed and result.steps and not result.problems:
+        # ("move the blue cube to the green cube": on it, or next to it?)
+        result.proposal = plan_sentence(result.steps, world)
+        result.problems = [f"By '{result.guessed[0]}' do you mean on it? Should I "
+                           f"{result.proposal}?"]
+        result.steps, result.clauses = [], []
     if reading.problems and NO_WORDS in result.problems:
         # what the reading took out it has said why ("I'm not sure what ... corrects")
         result.problems.remove(NO_WORDS)
@@ -147,11 +154,12 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
         text = text[:MAX_CHARS]
     parsed = parse_text(text)
     bins_empty = not any(o.in_ for o in scene.objects)
+    guessed: list[str] = []   # "to the green cube" read as "onto": asked first
     for tree in parsed.trees:
         destinations_after_sources(tree, bins_empty)
         carry_to_destinations(tree, bins_empty)
         if tasks.get(scene.task).releases_onto("cube"):
-            onto_cubes(tree)
+            guessed += onto_cubes(tree)
     result.trees = parsed.trees
     content = [t for t in parsed.tokens if t.how != "punctuation"]
     if not content:
@@ -295,6 +303,7 @@ def _analyze(text: str, scene: Scene, model: DCGModel, choices: list[Choice]) ->
         result.problems += refusals
         result.steps = []
         return result
+    result.guessed = guessed
     if not result.steps and not flagged and not contradictions:
         result.problems.append(NOTHING_TO_DO)
     return result

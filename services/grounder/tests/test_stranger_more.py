@@ -416,3 +416,15 @@ def test_anywhere_but_a_place_is_never_that_place(text, scenes, model):
     # "I don't know the word 'anywhere'. I'll go by the rest": the blue cube on the red cube
     got, result = steps_of(text, scenes("stacking-02"), model)
     assert got == [] and result.proposal == "" and result.problems, got
+
+
+def test_to_a_cube_is_asked_about_as_on_it(scenes, model):
+    # asked "I don't know where to put the blue cube", though the green cube was said
+    got, result = steps_of("Move the blue cube to the green cube.", scenes("stacking-02"), model)
+    assert got == [] and result.proposal == "put the blue cube on the green cube"
+    assert result.problems == ["By 'to the green cube' do you mean on it? Should I put the "
+                               "blue cube on the green cube?"]
+    # and not proposed where the user said nothing goes
+    got, result = steps_of("Don't put anything on the green cube. Move the blue cube to the "
+                           "green cube.", scenes("stacking-02"), model)
+    assert got == [] and result.proposal == "" and result.problems
