@@ -358,8 +358,9 @@ def sorting_rules(words: list[str], world: World, reading: Reading) -> list[str]
 
 def _into_both_bins(sentence: list[str]) -> bool:
     """"... in the bins", "into both bins", "in the two containers", "a red cube in each bin",
-    "in different bins": no one bin said."""
-    return any(sentence[k] in ("in", "into") and sentence[k + 1:k + 2] and (
+    "in different bins", "the red cubes in the left bin and the right bin": no one bin said
+    for each cube."""
+    return _between_the_bins(sentence) or any(sentence[k] in ("in", "into") and sentence[k + 1:k + 2] and (
         sentence[k + 1] in _SEVERAL and
         next((w for w in sentence[k + 1:k + 4] if w not in _SEVERAL), "") in _BINS or
         sentence[k + 1] in ("each", "every") and
@@ -367,6 +368,29 @@ def _into_both_bins(sentence: list[str]) -> bool:
         in _BINS | BIN_NOUNS) for k in range(len(sentence)))
 
 
+def _between_the_bins(sentence: list[str]) -> bool:
+    """Cubes said as many ("the red cubes", "them") put "in the left bin and the right bin"
+    ("in the left and right bins"): which goes where is not said (one was put in each, the
+    order guessed). Two cubes said one by one ("the red cube and the blue cube in the left
+    and right bins") go in the order said."""
+    for k, w in enumerate(sentence):
+        if w not in ("in", "into"):
+            continue
+        place = [v for v in sentence[k + 1:k + 9] if v not in ("the", "both")]
+        sides = {"left", "right"}
+        if len(place) >= 4 and place[0] in sides and place[2] in sides and \
+                place[0] != place[2] and place[1] == "and" and place[3] in _BINS | BIN_NOUNS or \
+                len(place) >= 5 and place[0] in sides and place[3] in sides and \
+                place[0] != place[3] and place[1] in BIN_NOUNS and place[2] == "and" and \
+                place[4] in BIN_NOUNS:
+            before = sentence[:k]
+            many = [v for v in before if v in _MANY]
+            named = sum(1 for v in before if v in CUBE_NOUNS)
+            return bool(many) and named == 0
+    return False
+
+
+_MANY = frozenset({"cubes", "blocks", "ones", "them", "bricks", "pieces", "everything"})
 _BINS = frozenset({"bins", "baskets", "containers", "buckets", "trays", "crates"})
 _SEVERAL = ("the", "both", "two", "different", "separate", "their", "own")
 

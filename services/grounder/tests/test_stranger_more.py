@@ -428,3 +428,19 @@ def test_to_a_cube_is_asked_about_as_on_it(scenes, model):
     got, result = steps_of("Don't put anything on the green cube. Move the blue cube to the "
                            "green cube.", scenes("stacking-02"), model)
     assert got == [] and result.proposal == "" and result.problems
+
+
+@pytest.mark.parametrize("text", ["Put the red cubes in the left bin and the right bin.",
+                                  "Put the red cubes in the left and right bins.",
+                                  "Put all the cubes in the left bin and the right bin."])
+def test_cubes_said_as_many_split_between_the_bins_are_asked_about(text, scenes, model):
+    # one was put in each bin, which where guessed
+    got, result = steps_of(text, scenes("sorting-04"), model)
+    assert got == [] and result.problems[0].startswith("Which bin should each cube go in?")
+
+
+def test_two_cubes_said_one_by_one_go_in_the_bins_in_the_order_said(scenes, model):
+    got, result = steps_of("Put the red cube and the blue cube in the left and right bins.",
+                           scenes("sorting-02"), model)
+    assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_left"],
+                              ["pickup", "*b", B], ["drop", "*b", "bin_right"]]), result.problems
