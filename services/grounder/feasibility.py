@@ -13,13 +13,14 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
     terms: a cube that is in a bin (it stays there), one cube put into two bins, a cube picked
     up from under the cube the instruction itself put on it, a second cube picked up by a hand
     that still holds one (or by the other hand, when the instruction named this one), a cube
-    put on itself, on a cube in a hand, or on a cube another was
-    put on. (A drop with nothing picked up is not refused here: its specification is
-    unsatisfiable, and the robot explains it from the minimal core, as in the paper.)"""
+    put on itself, on a cube in a hand, or on a cube another was put on, and one cube a clause
+    puts in two places. (A drop with nothing picked up is not refused here: its specification
+    is unsatisfiable, and the robot explains it from the minimal core, as in the paper.)"""
     problems: list[str] = []
     dropped: dict[str, str] = {}
     covered_by: dict[str, str] = {}
     holding: dict[str, str] = held_in(world)   # hand -> the cube in it
+    released: dict[tuple[int, int], str] = {}  # a clause's words -> the cube it put down
     for step in steps:
         if step.action == "pickup":
             cube = world.objects.get(step.object)
@@ -58,12 +59,20 @@ def impossible_steps(steps: list[Step], world: World) -> list[str]:
             problems.append(f"I can't put a second cube on {_name(world, step.object)} after "
                             f"putting {_name(world, covered_by[step.object])} on it: tell me "
                             f"where the second one goes")
+        elif step.action in ("drop", "stack") and step.carried is None and \
+                step.span in released:
+            # ("put a blue cube on each of the other cubes": one cube, stacked three times)
+            where = "cube it goes on" if step.action == "stack" else "bin it goes in"
+            problems.append(f"A cube goes in one place only: tell me which {where}, "
+                            f"{_name(world, released[step.span])}")
         elif step.action == "drop" and step.carried is not None:
             dropped[step.carried] = step.object
         elif step.action == "stack" and step.carried is not None:
             covered_by[step.object] = step.carried
         if step.action in ("drop", "stack"):
             holding.pop(step.arm, None)
+            if step.carried is not None:
+                released[step.span] = step.carried
     return list(dict.fromkeys(problems))
 
 

@@ -444,3 +444,14 @@ def test_two_cubes_said_one_by_one_go_in_the_bins_in_the_order_said(scenes, mode
                            scenes("sorting-02"), model)
     assert scopes_match(got, [["pickup", "*a", R], ["drop", "*a", "bin_left"],
                               ["pickup", "*b", B], ["drop", "*b", "bin_right"]]), result.problems
+
+
+@pytest.mark.parametrize("scene, text", [
+    # one cube, stacked three times (after the first, with nothing in the hand)
+    ("stacking-06", "Put a blue cube on each of the other cubes."),
+    ("stacking-02", "Put the blue cube on the red cube and on the green cube."),
+])
+def test_one_cube_put_in_two_places_is_asked_about(scene, text, scenes, model):
+    got, result = steps_of(text, scenes(scene), model)
+    assert got == [] and any(p.startswith("A cube goes in one place only") for p in
+                             result.problems), (got, result.problems)
