@@ -4,7 +4,8 @@ cube: "then do the same with the blue cube" (which the grounder reads). And a no
 after "the other": "put the red cube on the left in the left bin and the other in the right bin"
 is "the other one", and on a table with bins "... and the blue cube in the other one" is "in the
 other bin". A destination said once after two cubes put one after the other is where both go:
-"put the blue cube and then the red cube in the left bin"."""
+"put the blue cube and then the red cube in the left bin". A second "one" after "one blue
+cube" is the other blue cube."""
 
 from __future__ import annotations
 
@@ -116,3 +117,34 @@ def shared_destination(words: list[str]) -> list[str]:
         out[first:first] = out[second:end]
         i = end + (end - second)
     return out
+
+
+def another_one(words: list[str]) -> list[str]:
+    """"put one blue cube on the red cube and one on the green cube" as "... and the other blue
+    cube on the green cube": read as it was, the second "one" took the red cube just named (and
+    the robot refused to pick it up from under the blue one)."""
+    out = list(words)
+    for i in range(len(out) - 2):
+        if out[i] not in ("one", "a", "an"):
+            continue
+        # ("one blue cube": from "blue", "one" being a noun phrase of its own)
+        end = np_end(out, i + 1) if out[i] == "one" else np_end(out, i)
+        phrase = out[i + 1:end] if end is not None else []
+        if out[i] == "one" and out[i + 1:i + 3] == ["of", "the"]:   # "one of the red cubes"
+            end = np_end(out, i + 2)
+            phrase = out[i + 3:end] if end is not None else []
+            phrase = phrase[:-1] + [_PLURALS.get(phrase[-1], "")] if phrase else []
+        if not phrase or kind_of(phrase) != "cube" or phrase[-1] not in _SINGULAR:
+            continue
+        for k in range(end, len(out) - 2):
+            if out[k] in SENTENCE_ENDS:
+                break
+            if out[k] in (",", "and") and out[k + 1] == "one" and out[k + 2] in PREPOSITIONS:
+                out[k + 1:k + 2] = ["the", "other", *phrase]
+                return out
+    return out
+
+
+_SINGULAR = frozenset({"cube", "block", "brick", "square", "piece", "box"})
+_PLURALS = {"cubes": "cube", "blocks": "block", "bricks": "brick", "squares": "square",
+            "pieces": "piece", "boxes": "box", "ones": "cube"}

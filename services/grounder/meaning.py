@@ -47,7 +47,8 @@ from services.grounder.corrections import corrections
 from services.grounder.descriptions import descriptions
 from services.grounder.hands import hands_said
 from services.grounder.prohibitions import prohibitions, selections
-from services.grounder.ellipsis import ellipsis, headless_other, other_bin, shared_destination
+from services.grounder.ellipsis import (another_one, ellipsis, headless_other, other_bin,
+                                         shared_destination)
 from services.grounder.on_top import on_top
 from services.grounder.ordering import ordering
 from services.grounder.quantities import counts, spared_some
@@ -70,7 +71,7 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     words = sightings(words, reading)
     words = ordering(words, reading)
     words = spared_some(words, reading)
-    words = ellipsis(shared_destination(headless_other(words)))
+    words = ellipsis(shared_destination(another_one(headless_other(words))))
     words = stack_things(words, world, objects_of, reading)
     words = partitives(descriptions(words))
     words = selections(words, world, objects_of, reading)

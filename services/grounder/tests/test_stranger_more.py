@@ -455,3 +455,20 @@ def test_one_cube_put_in_two_places_is_asked_about(scene, text, scenes, model):
     got, result = steps_of(text, scenes(scene), model)
     assert got == [] and any(p.startswith("A cube goes in one place only") for p in
                              result.problems), (got, result.problems)
+
+
+@pytest.mark.parametrize("scene, text, expect", [
+    # the second "one" took the cube just named: refused, or "a cube in a bin stays there"
+    ("stacking-06", "Put one blue cube on the red cube and one on the green cube.",
+     [["pickup", "*a", "cube_blue_2"], ["stack", "*a", R], ["pickup", "*b", "cube_blue_1"],
+      ["stack", "*b", G]]),
+    ("sorting-04", "Put one red cube in the left bin and one in the right bin.",
+     [["pickup", "*a", "cube_red_2"], ["drop", "*a", "bin_left"], ["pickup", "*b", R],
+      ["drop", "*b", "bin_right"]]),
+    ("sorting-04", "Put one of the red cubes in the left bin and one in the right bin.",
+     [["pickup", "*a", "cube_red_2"], ["drop", "*a", "bin_left"], ["pickup", "*b", R],
+      ["drop", "*b", "bin_right"]]),
+])
+def test_a_second_one_is_another_of_the_same(scene, text, expect, scenes, model):
+    got, result = steps_of(text, scenes(scene), model)
+    assert scopes_match(got, expect), (got, result.problems)
