@@ -5,6 +5,7 @@ said by their place in a row, and what "everything" and "there's" stand for."""
 
 from __future__ import annotations
 
+import msgspec
 import pytest
 
 from services.grounder.evaluation import scopes_match
@@ -472,3 +473,24 @@ def test_one_cube_put_in_two_places_is_asked_about(scene, text, scenes, model):
 def test_a_second_one_is_another_of_the_same(scene, text, expect, scenes, model):
     got, result = steps_of(text, scenes(scene), model)
     assert scopes_match(got, expect), (got, result.problems)
+
+
+@pytest.mark.parametrize("text, bin_", [
+    # nothing picked the bin out: the robot asked which bin, or found nowhere to put the cube
+    ("Put the blue cube in the empty bin.", "bin_right"),
+    ("Put the blue cube in the same bin as the red cube.", "bin_left"),
+    ("Put the blue cube in the bin with the red cube in it.", "bin_left"),
+    ("Put the blue cube in the bin the red cube is in.", "bin_left"),
+])
+def test_a_bin_said_by_what_is_in_it(text, bin_, scenes, model):
+    world = scenes("sorting-02")
+    binned = msgspec.structs.replace(world, objects=[
+        msgspec.structs.replace(o, in_="bin_left", position=None) if o.id == R else o
+        for o in world.objects])
+    got, result = steps_of(text, binned, model)
+    assert [s[::2] for s in got] == [["pickup", B], ["drop", bin_]], (got, result.problems)
+
+
+def test_an_empty_bin_with_both_empty_is_asked_about(scenes, model):
+    got, result = steps_of("Put the blue cube in the empty bin.", scenes("sorting-02"), model)
+    assert got == [] and (result.clarifications or result.problems)
