@@ -185,7 +185,7 @@ def towers(words: list[str], world: World, reading: Reading) -> list[str]:
                 out += ["put"] + name_of(world, pairs[0][0]) + ["on"] + \
                     name_of(world, pairs[0][1]) + ["."]
                 continue
-        order = _tower_order(sentence)
+        order = _chain(sentence) or _tower_order(sentence)
         if order is None:
             out += sentence
             continue
@@ -208,11 +208,43 @@ def towers(words: list[str], world: World, reading: Reading) -> list[str]:
                                         f"which one goes in the tower")
                 return words
             cubes.append(of_color[0])
-        for below, above in zip(cubes, cubes[1:]):
+        stacks = [(below, above) for below, above in zip(cubes, cubes[1:])
+                  if world.rests_on(above) != below]   # (what stands already stays)
+        if not stacks:
+            return say_to_whole(reading, words, "That tower stands already.")
+        for below, above in stacks:
             out += ["put"] + name_of(world, above) + ["on"] + name_of(world, below) + \
                 [",", "then"]
         out = out[:-2] + ["."]
     return out
+
+
+_ON = (["on", "top", "of"], ["onto"], ["on"], ["atop"])
+_CUBE_WORDS = CUBE_NOUNS | {"one", "the"}
+
+
+def _chain(sentence: list[str]) -> list[str] | None:
+    """"red on top of blue on top of green", "the red cube on the blue cube on the green one":
+    three or more colours each said on the next, as a tower bottom first; None when the sentence
+    has no such chain. (Read as it was, the cube in the middle was lost, or the order turned.)"""
+    for start, word in enumerate(sentence):
+        if word not in COLOR_WORDS:
+            continue
+        chain, k = [word], start + 1
+        while True:
+            while k < len(sentence) and sentence[k] in _CUBE_WORDS:
+                k += 1
+            on = next((len(p) for p in _ON if sentence[k:k + len(p)] == p), 0)
+            j = k + on
+            while on and j < len(sentence) and sentence[j] == "the":
+                j += 1
+            if not on or j >= len(sentence) or sentence[j] not in COLOR_WORDS:
+                break
+            chain.append(sentence[j])
+            k = j + 1
+        if len(chain) >= 3 and len(set(chain)) == len(chain):
+            return chain[::-1]
+    return None
 
 
 def _stacked_on(sentence: list[str]) -> tuple[list[str], str] | None:

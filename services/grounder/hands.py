@@ -1,6 +1,7 @@
 """How the hands are said: "one in each hand" is "with each hand" (read whole, "in each hand"
 was a place to drop the cubes in: "pick up the red cubes, one in each hand" put them in the
-bins), "in your left hand" and "with your left one" are "with your left hand", and one cube
+bins), "in your left hand" and "with your left one" are "with your left hand", a hand said in a
+sentence of its own after the instruction is read for it, and one cube
 lifted "with both hands" or "with each hand" is asked about, not done with one hand as though
 nothing had been said of hands."""
 
@@ -50,6 +51,44 @@ def hands_said(words: list[str]) -> list[str]:
             out.append(words[i])
             i += 1
     return out
+
+
+_ENDS = (".", "!", "?", ";")
+
+
+def hand_said_after(words: list[str]) -> list[str]:
+    """A sentence after the instruction that only says the hand ("... . Use your left hand
+    only.", "... . Do it with your right hand.") put before it, where a hand said first is read
+    for what follows: said after, it was not read at all, and the robot used the other hand."""
+    sentences, current = [], []
+    for w in words:
+        current.append(w)
+        if w in _ENDS:
+            sentences.append(current)
+            current = []
+    if current:
+        sentences.append(current)
+    for k, sentence in enumerate(sentences):
+        if k and _only_a_hand(sentence):
+            use = ["use", "your", next(w for w in sentence if w in ("left", "right")), "hand"]
+            if "only" in sentence:
+                use.insert(1, "only")
+            rest = [w for j, part in enumerate(sentences) if j != k for w in part]
+            return use + ["."] + rest
+    return words
+
+
+def _only_a_hand(sentence: list[str]) -> bool:
+    said = [w for w in sentence if w not in _ENDS and w not in (",", "please", "only", "just")]
+    if said[:2] == ["do", "it"] or said[:2] == ["do", "this"]:
+        said = said[2:]
+    if said[:1] in (["use"], ["with"], ["using"]):
+        said = said[1:]
+    else:
+        return False
+    if said[:1] in (["your"], ["the"], ["my"]):
+        said = said[1:]
+    return len(said) == 2 and said[0] in ("left", "right") and said[1] in _HAND
 
 
 def one_cube_in_two_hands(words: list[str], steps: list[Step], world: World) -> str | None:

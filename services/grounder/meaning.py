@@ -45,7 +45,7 @@ from services.grounder.arrangements import (after_done, partitives, sorting_rule
                                             stack_things, towers)
 from services.grounder.corrections import corrections
 from services.grounder.descriptions import descriptions
-from services.grounder.hands import hands_said
+from services.grounder.hands import hand_said_after, hands_said
 from services.grounder.prohibitions import prohibitions, selections
 from services.grounder.bin_contents import bins_by_contents
 from services.grounder.ellipsis import (another_one, ellipsis, headless_other, other_bin,
@@ -68,7 +68,7 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     words = said
     reading = Reading(text="")
     words = corrections(words, reading)
-    words = hands_said(words)
+    words = hand_said_after(hands_said(words))
     words = sightings(words, reading)
     words = ordering(words, reading)
     words = spared_some(words, reading)

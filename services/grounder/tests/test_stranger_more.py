@@ -494,3 +494,36 @@ def test_a_bin_said_by_what_is_in_it(text, bin_, scenes, model):
 def test_an_empty_bin_with_both_empty_is_asked_about(scenes, model):
     got, result = steps_of("Put the blue cube in the empty bin.", scenes("sorting-02"), model)
     assert got == [] and (result.clarifications or result.problems)
+
+
+@pytest.mark.parametrize("text", [
+    # said after the instruction, the hand was not read: the right hand was used
+    "Put the blue cube on the green cube. Use your left hand only.",
+    "Put the blue cube on the green cube. Do it with your left hand, please.",
+])
+def test_a_hand_said_after_the_instruction_is_its_hand(text, scenes, model):
+    got, result = steps_of(text, scenes("stacking-02"), model)
+    assert got == [["pickup", "left", B], ["stack", "left", G]], (got, result.problems)
+
+
+@pytest.mark.parametrize("scene, text, expect", [
+    # the cube in the middle was lost, or the order turned
+    ("stacking-02", "Stack red on top of blue on top of green.",
+     [["pickup", "*a", B], ["stack", "*a", G], ["pickup", "*b", R], ["stack", "*b", B]]),
+    ("stacking-02", "Build a tower with red on top of blue on top of green.",
+     [["pickup", "*a", B], ["stack", "*a", G], ["pickup", "*b", R], ["stack", "*b", B]]),
+    # what stands already stays: the blue cube was picked up and put back on the green one
+    ("stacking-04", "Put the red cube on the blue cube on the green cube.",
+     [["pickup", "*a", R], ["stack", "*a", B]]),
+    ("stacking-04", "Build a tower: green at the bottom, then blue, then red.",
+     [["pickup", "*a", R], ["stack", "*a", B]]),
+])
+def test_a_tower_said_as_a_chain_is_built_bottom_first(scene, text, expect, scenes, model):
+    got, result = steps_of(text, scenes(scene), model)
+    assert scopes_match(got, expect), (got, result.problems)
+
+
+def test_a_tower_that_stands_already_is_said_to(scenes, model):
+    got, result = steps_of("Build a tower with red on top of blue on top of green.",
+                           scenes("stacking-05"), model)
+    assert got == [] and result.problems == ["That tower stands already."]
