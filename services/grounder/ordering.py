@@ -13,7 +13,7 @@ said would be another task).
 
 from __future__ import annotations
 
-from services.grounder.lexicon import CANONICAL
+from services.grounder.lexicon import CANONICAL, COLOR_WORDS
 from services.grounder.reading import (PREPOSITIONS, SENTENCE_ENDS, Reading, is_verb, np_end,
                                        sentences)
 
@@ -31,8 +31,40 @@ def ordering(words: list[str], reading: Reading) -> list[str]:
     """The words with every step said out of order put in order (the module docstring)."""
     out: list[str] = []
     for sentence in sentences(words):
-        out += _sentence(_starting_with(sentence), reading)
+        out += _sentence(_starting_with(_colour_first(sentence, reading)), reading)
     return out
+
+
+_FIRST_LEADS = frozenset({",", "but", "do", "put", "with", "start", "the", "please", "and"})
+_CUBE_WORDS = frozenset({"cube", "cubes", "one", "ones", "block", "blocks"})
+
+
+def _colour_first(words: list[str], reading: Reading) -> list[str]:
+    """"..., but do the blue ones first", "..., blue first": the cubes of a colour first. When
+    the instruction does them first already the words are dropped; else the robot asks for the
+    order (read as it was, the red cube went first, or "a cube in a bin stays there")."""
+    for p, w in enumerate(words):
+        if w != "first" or p + 1 < len(words) and words[p + 1] not in (",", ":", ";", ".", "!",
+                                                                        "and", "then"):
+            continue
+        k = p - 1
+        while k >= 0 and words[k] in _CUBE_WORDS:
+            k -= 1
+        if k < 1 or words[k] not in COLOR_WORDS:
+            continue
+        colour, start = words[k], k
+        while start > 0 and words[start - 1] in _FIRST_LEADS:
+            start -= 1
+        if start == k or "," not in words[start:k] and words[start] != "but":
+            continue   # ("put the blue cube first": not said after the rest)
+        said = [v for v in words[:start] if v in COLOR_WORDS]
+        if not said:
+            continue
+        if said[0] == colour:
+            return words[:start] + words[p + 1:]
+        reading.problems.append(_UNSURE)
+        return words
+    return words
 
 
 _STARTING = (("starting", "with"), ("beginning", "with"), ("start", "with"),

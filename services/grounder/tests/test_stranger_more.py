@@ -527,3 +527,20 @@ def test_a_tower_that_stands_already_is_said_to(scenes, model):
     got, result = steps_of("Build a tower with red on top of blue on top of green.",
                            scenes("stacking-05"), model)
     assert got == [] and result.problems == ["That tower stands already."]
+
+
+@pytest.mark.parametrize("text", [
+    # done with the red cube first, against what was said
+    "Put the red cube in the left bin and the blue cube in the right bin, blue first.",
+    "Put the red cube in the left bin, but do the blue cube first: it goes in the right bin.",
+])
+def test_a_colour_said_first_after_the_rest_is_asked_about(text, scenes, model):
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert got == [] and result.problems[0].startswith("I'm not sure in which order"), \
+        (got, result.problems)
+
+
+def test_a_colour_said_first_that_is_first_already_is_done(scenes, model):
+    got, result = steps_of("Put the blue cube in the right bin and the red cube in the left "
+                           "bin, blue first.", scenes("sorting-02"), model)
+    assert [s[2] for s in got if s[0] == "pickup"] == [B, R], (got, result.problems)
