@@ -8,7 +8,7 @@ nothing had been said of hands."""
 from __future__ import annotations
 
 from services.grounder.plan import Step
-from services.grounder.reading import HANDS as _HAND
+from services.grounder.reading import HANDS as _HAND, SENTENCE_ENDS, sentences
 from services.grounder.references import describe
 from services.grounder.symbols import World
 
@@ -53,33 +53,24 @@ def hands_said(words: list[str]) -> list[str]:
     return out
 
 
-_ENDS = (".", "!", "?", ";")
-
-
 def hand_said_after(words: list[str]) -> list[str]:
     """A sentence after the instruction that only says the hand ("... . Use your left hand
     only.", "... . Do it with your right hand.") put before it, where a hand said first is read
     for what follows: said after, it was not read at all, and the robot used the other hand."""
-    sentences, current = [], []
-    for w in words:
-        current.append(w)
-        if w in _ENDS:
-            sentences.append(current)
-            current = []
-    if current:
-        sentences.append(current)
-    for k, sentence in enumerate(sentences):
+    parts = sentences(words)
+    for k, sentence in enumerate(parts):
         if k and _only_a_hand(sentence):
             use = ["use", "your", next(w for w in sentence if w in ("left", "right")), "hand"]
             if "only" in sentence:
                 use.insert(1, "only")
-            rest = [w for j, part in enumerate(sentences) if j != k for w in part]
+            rest = [w for j, part in enumerate(parts) if j != k for w in part]
             return use + ["."] + rest
     return words
 
 
 def _only_a_hand(sentence: list[str]) -> bool:
-    said = [w for w in sentence if w not in _ENDS and w not in (",", "please", "only", "just")]
+    said = [w for w in sentence
+            if w not in SENTENCE_ENDS and w not in (",", "please", "only", "just")]
     if said[:2] == ["do", "it"] or said[:2] == ["do", "this"]:
         said = said[2:]
     if said[:1] in (["use"], ["with"], ["using"]):
