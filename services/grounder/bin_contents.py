@@ -1,11 +1,13 @@
 """A bin said by what is in it: "the empty bin", "the bin with the red cube", "the same bin as
 the red cube", "the bin the red cube is in". Read as they were, nothing picked out the bin (the
 robot asked which bin, or found nowhere to put the cube). Each is said as the bin's own name
-when what the table holds decides it; otherwise the words stay, and the robot asks."""
+when what the table holds decides it; otherwise the words stay, and the robot asks. And "a
+bin" ("any bin", "either bin") when the user said not to use the other one is the bin left
+("don't use the right bin. Put the red cube in a bin." took the right bin, and was refused)."""
 
 from __future__ import annotations
 
-from services.grounder.reading import ObjectsOf, name_of, np_end
+from services.grounder.reading import ObjectsOf, Reading, name_of, np_end
 from services.grounder.symbols import World
 
 _BIN = {"bin", "box", "basket", "container", "bucket", "tray", "crate"}
@@ -63,3 +65,27 @@ def _holding(words: list[str], j: int, world: World, objects_of: ObjectsOf
     if len(cubes) != 1 or None in bins:
         return None
     return end, bins.pop()
+
+
+_ANY_BIN = (["a", "bin"], ["any", "bin"], ["either", "bin"], ["a", "box"], ["any", "box"],
+            ["a", "basket"], ["a", "container"], ["one", "of", "the", "bins"])
+
+
+def bin_left_to_use(words: list[str], world: World, reading: Reading) -> list[str]:
+    """``words`` with a bin said as any bin ("in a bin") named as the one bin no exclusion of
+    ``reading`` keeps clear, when there is one."""
+    barred = {b for e in reading.exclusions for b in e.bins}
+    left = [b for b in world.bins if b not in barred]
+    if not barred or len(left) != 1:
+        return words
+    out: list[str] = []
+    i = 0
+    while i < len(words):
+        said = next((p for p in _ANY_BIN if words[i:i + len(p)] == p), None)
+        if said is not None and out and out[-1] in ("in", "into", "inside", "to"):
+            out += name_of(world, left[0])
+            i += len(said)
+            continue
+        out.append(words[i])
+        i += 1
+    return out

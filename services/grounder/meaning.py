@@ -47,7 +47,7 @@ from services.grounder.corrections import corrections
 from services.grounder.descriptions import descriptions
 from services.grounder.hands import hand_said_after, hands_said
 from services.grounder.prohibitions import prohibitions, selections
-from services.grounder.bin_contents import bins_by_contents
+from services.grounder.bin_contents import bin_left_to_use, bins_by_contents
 from services.grounder.ellipsis import (another_one, ellipsis, headless_other, other_bin,
                                          shared_destination)
 from services.grounder.on_top import on_top
@@ -83,8 +83,8 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
         words = whole_tower(words, world, reading)
         words = on_top(words)
     if task.releases_onto("bin"):
-        words = sorting_rules(other_bin(bins_by_contents(words, world, objects_of)), world,
-                              reading)
+        words = bin_left_to_use(bins_by_contents(words, world, objects_of), world, reading)
+        words = sorting_rules(other_bin(words), world, reading)
     words = remainders(words, world, objects_of, reading)
     words = after_done(words)
     words = counts(words, world, reading)

@@ -544,3 +544,14 @@ def test_a_colour_said_first_that_is_first_already_is_done(scenes, model):
     got, result = steps_of("Put the blue cube in the right bin and the red cube in the left "
                            "bin, blue first.", scenes("sorting-02"), model)
     assert [s[2] for s in got if s[0] == "pickup"] == [B, R], (got, result.problems)
+
+
+@pytest.mark.parametrize("text, cube", [
+    # "a bin" took the right bin, and the robot refused: "you said 'do not use the right bin'"
+    ("Don't use the right bin. Put the red cube in a bin.", R),
+    ("Avoid the right bin. Put the blue cube in a bin.", B),
+])
+def test_any_bin_is_the_bin_left_to_use(text, cube, scenes, model):
+    got, result = steps_of(text, scenes("sorting-02"), model)
+    assert [s[::2] for s in got] == [["pickup", cube], ["drop", "bin_left"]], \
+        (got, result.problems)
