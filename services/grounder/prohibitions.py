@@ -262,9 +262,8 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
         # "put nothing in the left bin": no bin said, no cube moved
         place = next((k + 1 for k, w in enumerate(words) if w in PREPOSITIONS), None)
         end = np_end(words, place) if place is not None else None
-        _, bins = split_kinds(objects_of(words[place:end]), world) if end else ([], [])
-        return (Exclusion(phrase=phrase, bins=bins) if bins else
-                Exclusion(phrase=phrase, cubes=list(world.cubes))), None, []
+        found = _place_excluded(words[place:end], phrase, world, objects_of) if end else None
+        return (found or Exclusion(phrase=phrase, cubes=list(world.cubes))), None, []
     if words[:2] in (["do", "not"], ["does", "not"]) or words[:1] == ["never"]:
         neg = 2 if words[0] in ("do", "does") else 1
         rest = words[neg:]
@@ -344,6 +343,18 @@ def _prohibition(body: list[str], world: World, objects_of: ObjectsOf
         np = ends[0]
         cubes, bins = split_kinds(objects_of(words[skip:np]), world)
         return Exclusion(phrase=phrase, cubes=cubes, bins=bins), words[skip:np], words[np:]
+    if words[:1] == ["keep"]:
+        # "keep the red cube where it is and ...": as "leave" ("keep X out of the left bin" is
+        # a bin kept clear, below)
+        for np in _np_ends(words, 1, world, objects_of):
+            tail = words[np:]
+            for still in _KEPT:
+                if tail[:len(still)] == still:
+                    cubes, bins = split_kinds(objects_of(words[1:np]), world)
+                    rest = tail[len(still):]
+                    while rest and rest[0] in ("and", ",", "then"):
+                        rest = rest[1:]
+                    return Exclusion(phrase=phrase, cubes=cubes, bins=bins), words[1:np], rest
     if words[:1] == ["leave"]:
         for np in _np_ends(words, 1, world, objects_of):
             tail = words[np:]
@@ -404,6 +415,10 @@ def _place_excluded(place: list[str], phrase: str, world: World, objects_of: Obj
         return Exclusion(phrase=phrase, onto=cubes)
     return None
 
+
+# How "keep X ..." says X stays: "where it is", "in place", "still".
+_KEPT = (["where", "it", "is"], ["where", "they", "are"], ["in", "place"], ["still"],
+         ["as", "it", "is"], ["as", "they", "are"], ["there"])
 
 # What may stand between "nothing" / "no red cubes" and the bin: "nothing goes in the left bin".
 _GOING = (["goes"], ["go"], ["should", "go"], ["may", "go"], ["can", "go"], ["is", "to", "go"],

@@ -555,3 +555,16 @@ def test_any_bin_is_the_bin_left_to_use(text, cube, scenes, model):
     got, result = steps_of(text, scenes("sorting-02"), model)
     assert [s[::2] for s in got] == [["pickup", cube], ["drop", "bin_left"]], \
         (got, result.problems)
+
+
+def test_a_cube_kept_where_it_is_is_not_moved(scenes, model):
+    # "keep" was read as "hold": "I can't put a cube on the red cube while I hold it"
+    got, result = steps_of("Keep the red cube where it is and put the green cube on top of it.",
+                           scenes("stacking-02"), model)
+    assert scopes_match(got, [["pickup", "*a", G], ["stack", "*a", R]]), result.problems
+    assert [e.cubes for e in result.exclusions] == [[R]]
+
+
+def test_nothing_put_on_a_cube_is_that_cube_kept_clear(scenes, model):
+    _, result = steps_of("Put nothing on the blue cube.", scenes("stacking-02"), model)
+    assert result.nothing and [e.onto for e in result.exclusions] == [[B]]
