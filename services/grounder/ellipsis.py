@@ -9,6 +9,7 @@ cube" is the other blue cube."""
 
 from __future__ import annotations
 
+from services.grounder.lexicon import COLOR_WORDS
 from services.grounder.reading import (CLAUSE_BREAKS, PREPOSITIONS, SENTENCE_ENDS, is_verb,
                                        kind_of, np_end, np_with_place_end)
 
@@ -148,3 +149,23 @@ def another_one(words: list[str]) -> list[str]:
 _SINGULAR = frozenset({"cube", "block", "brick", "square", "piece", "box"})
 _PLURALS = {"cubes": "cube", "blocks": "block", "bricks": "brick", "squares": "square",
             "pieces": "piece", "boxes": "box", "ones": "cube"}
+
+
+def gapped_one(words: list[str], colours: dict[str, int]) -> list[str]:
+    """"put the blue cube in the middle in the left bin and the one on the right in the right
+    bin": the second "one" is a blue cube too when the table has several, else a cube (read as
+    it was, "the one on the right" was the right bin, and a cube never picked up was dropped in
+    it). ``colours``: how many cubes of each colour the table has."""
+    out = list(words)
+    last: list[str] | None = None   # the colour and noun of the cube phrase said last
+    for i, w in enumerate(out):
+        if w in SENTENCE_ENDS:
+            last = None
+        if w in COLOR_WORDS and i + 1 < len(out) and out[i + 1] in _SINGULAR:
+            last = [w, out[i + 1]]
+        if last and w == "one" and i >= 2 and out[i - 1] == "the" and \
+                out[i - 2] in ("and", ",", "then") and any(
+                v in ("in", "into") for v in out[i + 1:i + 8]):
+            out[i:i + 1] = last if colours.get(last[0], 0) > 1 else last[1:]
+            return out
+    return out

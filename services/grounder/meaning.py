@@ -40,6 +40,8 @@ ask instead of act (``core.analyze``).
 
 from __future__ import annotations
 
+from collections import Counter
+
 from common import tasks
 from services.grounder.arrangements import (after_done, partitives, sorting_rules,
                                             stack_things, towers)
@@ -48,8 +50,8 @@ from services.grounder.descriptions import descriptions
 from services.grounder.hands import hand_said_after, hands_said
 from services.grounder.prohibitions import prohibitions, selections
 from services.grounder.bin_contents import bin_left_to_use, bins_by_contents
-from services.grounder.ellipsis import (another_one, ellipsis, headless_other, other_bin,
-                                         shared_destination)
+from services.grounder.ellipsis import (another_one, ellipsis, gapped_one, headless_other,
+                                         other_bin, shared_destination)
 from services.grounder.on_top import on_top
 from services.grounder.ordering import ordering
 from services.grounder.quantities import counts, spared_some
@@ -72,7 +74,9 @@ def read(text: str, world: World, objects_of: ObjectsOf) -> Reading:
     words = sightings(words, reading)
     words = ordering(words, reading)
     words = spared_some(words, reading)
-    words = ellipsis(shared_destination(another_one(headless_other(words))))
+    colours = Counter(world.color_of(c) for c in world.cubes)
+    words = ellipsis(shared_destination(another_one(gapped_one(headless_other(words),
+                                                               colours))))
     words = stack_things(words, world, objects_of, reading)
     words = partitives(descriptions(words))
     words = selections(words, world, objects_of, reading)

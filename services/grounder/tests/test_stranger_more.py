@@ -568,3 +568,16 @@ def test_a_cube_kept_where_it_is_is_not_moved(scenes, model):
 def test_nothing_put_on_a_cube_is_that_cube_kept_clear(scenes, model):
     _, result = steps_of("Put nothing on the blue cube.", scenes("stacking-02"), model)
     assert result.nothing and [e.onto for e in result.exclusions] == [[B]]
+
+
+@pytest.mark.parametrize("scene, text, second", [
+    # "the one on the right" was the right bin: a cube never picked up was dropped in it
+    ("sorting-03", "Put the blue cube in the middle in the left bin and the one on the right "
+                   "in the right bin.", "cube_blue_2"),
+    ("sorting-02", "Put the red cube in the left bin and the one on the right in the right bin.",
+     B),
+])
+def test_the_one_in_a_second_put_is_a_cube(scene, text, second, scenes, model):
+    got, result = steps_of(text, scenes(scene), model)
+    assert [s[2] for s in got if s[0] == "pickup"][1:] == [second], (got, result.problems)
+    assert [s for s in got if s[0] == "drop"][-1][2] == "bin_right"
