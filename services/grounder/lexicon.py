@@ -212,7 +212,13 @@ PHRASE_REWRITES = {("get", "rid", "of"): ["remove"], ("left", "most"): ["leftmos
                    ("if", "it", "is", "possible"): [],
                    # the rest are left as they are anyway ("put only the red cubes in the left
                    # bin" asked which cube "only" was)
-                   ("only", "the"): ["the"]}
+                   ("only", "the"): ["the"],
+                   # where the put leaves it ("... and hold it there" picked the cube up again
+                   # from where it was put; "... and leave it there" asked where to put it)
+                   ("and", "leave", "it", "there"): [], ("and", "hold", "it", "there"): [],
+                   ("and", "keep", "it", "there"): [], ("and", "leave", "them", "there"): [],
+                   ("and", "leave", "it", "in", "place"): [],
+                   ("and", "hold", "it", "in", "place"): []}
 # Words a run-together typo may start with ("thecenter", "theblue"): split off when the rest
 # is a known word.
 LEADING_WORDS = ("the", "a", "an", "on", "in", "to", "of", "and", "it", "your", "my", "then")

@@ -581,3 +581,14 @@ def test_the_one_in_a_second_put_is_a_cube(scene, text, second, scenes, model):
     got, result = steps_of(text, scenes(scene), model)
     assert [s[2] for s in got if s[0] == "pickup"][1:] == [second], (got, result.problems)
     assert [s for s in got if s[0] == "drop"][-1][2] == "bin_right"
+
+
+@pytest.mark.parametrize("text", [
+    # picked the green cube up again from where it was put
+    "Put the green cube on the red cube and hold it there.",
+    # asked where to put the green cube
+    "Put the green cube on the red cube and leave it there.",
+])
+def test_a_cube_left_where_it_is_put_stays_there(text, scenes, model):
+    got, result = steps_of(text, scenes("stacking-02"), model)
+    assert scopes_match(got, [["pickup", "*a", G], ["stack", "*a", R]]), (got, result.problems)
