@@ -63,7 +63,9 @@ _NOUNS = CUBE_NOUNS | BIN_NOUNS
 # just what the user forbade, so the robot proposes nothing ("Don't put anything in the left
 # bin" must not become "Should I put the red cube in the left bin?").
 _FORBIDS = frozenset({"not", "never", "no", "except", "without", "unless", "ignore", "neither",
-                      "nor", "apart", "besides"}) | _ANY_PLACE
+                      "nor", "apart", "besides"}) | _ANY_PLACE | {"between"}
+# ("between": which cube it picks out is its own; "put the cube between the red cubes in the
+# right bin" proposed both red cubes)
 
 
 def apply(result, reading: Reading, world: World, refusals) -> None:

@@ -592,3 +592,10 @@ def test_the_one_in_a_second_put_is_a_cube(scene, text, second, scenes, model):
 def test_a_cube_left_where_it_is_put_stays_there(text, scenes, model):
     got, result = steps_of(text, scenes("stacking-02"), model)
     assert scopes_match(got, [["pickup", "*a", G], ["stack", "*a", R]]), (got, result.problems)
+
+
+def test_a_cube_said_to_be_between_others_is_not_guessed(scenes, model):
+    # the question proposed both red cubes
+    got, result = steps_of("Put the cube between the red cubes in the right bin.",
+                           scenes("sorting-04"), model)
+    assert got == [] and result.proposal == "" and result.problems, result.problems
