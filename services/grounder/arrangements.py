@@ -392,12 +392,13 @@ def _into_both_bins(sentence: list[str]) -> bool:
     """"... in the bins", "into both bins", "in the two containers", "a red cube in each bin",
     "in different bins", "the red cubes in the left bin and the right bin": no one bin said
     for each cube."""
-    return _between_the_bins(sentence) or any(sentence[k] in ("in", "into") and sentence[k + 1:k + 2] and (
-        sentence[k + 1] in _SEVERAL and
-        next((w for w in sentence[k + 1:k + 4] if w not in _SEVERAL), "") in _BINS or
-        sentence[k + 1] in ("each", "every") and
-        next((w for w in sentence[k + 2:k + 5] if w not in ("one", "of", "the")), "")
-        in _BINS | BIN_NOUNS) for k in range(len(sentence)))
+    return _between_the_bins(sentence) or any(
+        sentence[k] in ("in", "into") and sentence[k + 1:k + 2] and (
+            sentence[k + 1] in _SEVERAL and
+            next((w for w in sentence[k + 1:k + 4] if w not in _SEVERAL), "") in _BINS or
+            sentence[k + 1] in ("each", "every") and
+            next((w for w in sentence[k + 2:k + 5] if w not in ("one", "of", "the")), "")
+            in _BINS | BIN_NOUNS) for k in range(len(sentence)))
 
 
 def _between_the_bins(sentence: list[str]) -> bool:

@@ -1,21 +1,22 @@
 """A cube described another way, said as the grammar reads it: "one (either) of the (two)
 blue cubes" is "one blue cube", as "a blue cube" is (any of them will do), "each of the blue
 cubes" is "all the blue cubes", "the outer cubes" are the leftmost and the rightmost, "the cube
-that is red" is "the red cube", and a cube said to be
-there before what to do with it ("there's a red cube on the left. Put it in the left bin.") is
-what the "it" after it means. Read whole, "one" was an anaphor and "of the blue cubes" was lost (the
-red cube was picked), and "that is red" restricted nothing (both cubes were put away)."""
+that is red" is "the red cube", and a cube said to be there before what to do with it
+("there's a red cube on the left. Put it in the left bin.") is what the "it" after it means.
+Read whole, "one" was an anaphor and "of the blue cubes" was lost (the red cube was picked),
+and "that is red" restricted nothing (both cubes were put away)."""
 
 from __future__ import annotations
 
 from services.grounder.lexicon import BIN_NOUNS, CANONICAL, COLOR_WORDS, CUBE_NOUNS
 from services.grounder.quantities import COUNTS
-from services.grounder.reading import is_verb, np_end
+from services.grounder.reading import SENTENCE_ENDS, is_verb, np_end
 
 # A plural cube noun said as one of them ("one of the blue cubes" is one blue cube): the
 # lexicon's plurals of the cube nouns, and "ones".
-_ONE_OF = {w: base for w, base in CANONICAL.items() if base in CUBE_NOUNS and w != base}
-_ONE_OF["ones"] = "cube"
+SINGULAR_OF = {w: base for w, base in CANONICAL.items()
+               if base in CUBE_NOUNS and w != base}
+SINGULAR_OF["ones"] = "cube"
 # The nouns a colour said after them ("the cube that is red") goes before.
 _CUBE_HEADS = {w for w, base in CANONICAL.items() if base in CUBE_NOUNS | {"one"}}
 
@@ -41,8 +42,8 @@ def _outer(words: list[str]) -> list[str]:
                 colour = words[k:k + 1] if words[k:k + 1] and words[k] in COLOR_WORDS else []
                 k += len(colour)
                 noun = words[k] if k < len(words) else ""
-                if noun in _ONE_OF:
-                    single = [_ONE_OF[noun]]
+                if noun in SINGULAR_OF:
+                    single = [SINGULAR_OF[noun]]
                     out += ["the", "leftmost", *colour, *single, "and", "the", "rightmost",
                             *colour, *single]
                     i = k + 1
@@ -66,7 +67,7 @@ def _there_is(words: list[str]) -> list[str]:
     k = 0
     while k < len(sentences_):
         sentence = sentences_[k]
-        body = [w for w in sentence if w not in (".", "!", "?", ";")]
+        body = [w for w in sentence if w not in SENTENCE_ENDS]
         # ("there's" is read as "there")
         lead = 2 if body[1:2] in (["is"], ["are"], ["'s"]) else 1 if body[1:2] in (
             ["a"], ["an"], ["one"], ["two"], ["three"], ["some"]) else 0
@@ -74,10 +75,10 @@ def _there_is(words: list[str]) -> list[str]:
             phrase = body[lead:]
             if phrase[:1] in (["a"], ["an"], ["one"]):
                 phrase = ["the"] + phrase[1:]
-            plural = any(w.endswith("s") and w in _ONE_OF for w in phrase)
+            plural = any(w.endswith("s") and w in SINGULAR_OF for w in phrase)
             nxt = sentences_[k + 1]
             at = next((i for i, w in enumerate(nxt) if _PRONOUNS.get(w) == plural), None)
-            if at is not None and any(w in _CUBE_HEADS or w in _ONE_OF for w in phrase):
+            if at is not None and any(w in _CUBE_HEADS or w in SINGULAR_OF for w in phrase):
                 out += nxt[:at] + phrase + nxt[at + 1:]
                 k += 2
                 continue
@@ -100,7 +101,7 @@ def _sentences(words: list[str]) -> list[list[str]]:
             current = []
             continue
         current.append(w)
-        if w in (".", "!", "?", ";"):
+        if w in SENTENCE_ENDS:
             out.append(current)
             current = []
     return out + ([current] if current else [])
@@ -116,7 +117,7 @@ def _one_of(words: list[str]) -> list[str]:
             # "each of the blue cubes" is all of them ("each of the bins" is left as it is)
             end = np_end(words, i + 2)
             phrase = words[i + 2:end] if end is not None else []
-            if any(w in _ONE_OF for w in phrase) and not any(w in BIN_NOUNS for w in phrase):
+            if any(w in SINGULAR_OF for w in phrase) and not any(w in BIN_NOUNS for w in phrase):
                 out += ["all", *phrase]
                 i = end
                 continue
@@ -131,11 +132,11 @@ def _one_of(words: list[str]) -> list[str]:
         if words[i] in ("one", "either") and words[i + 1:i + 3] == ["of", "the"]:
             end = np_end(words, i + 2)
             phrase = words[i + 2:end] if end is not None else []
-            nouns = [k for k, w in enumerate(phrase) if w in _ONE_OF]
+            nouns = [k for k, w in enumerate(phrase) if w in SINGULAR_OF]
             if nouns and not any(w in BIN_NOUNS for w in phrase):
                 k = nouns[-1]
                 modifiers = [w for w in phrase[1:k] if w not in COUNTS]
-                out += ["one", *modifiers, _ONE_OF[phrase[k]], *phrase[k + 1:]]
+                out += ["one", *modifiers, SINGULAR_OF[phrase[k]], *phrase[k + 1:]]
                 i = end
                 continue
         out.append(words[i])

@@ -9,6 +9,7 @@ cube" is the other blue cube."""
 
 from __future__ import annotations
 
+from services.grounder.descriptions import SINGULAR_OF
 from services.grounder.lexicon import COLOR_WORDS
 from services.grounder.reading import (CLAUSE_BREAKS, PREPOSITIONS, SENTENCE_ENDS, is_verb,
                                        kind_of, np_end, np_with_place_end)
@@ -134,7 +135,7 @@ def another_one(words: list[str]) -> list[str]:
         if out[i] == "one" and out[i + 1:i + 3] == ["of", "the"]:   # "one of the red cubes"
             end = np_end(out, i + 2)
             phrase = out[i + 3:end] if end is not None else []
-            phrase = phrase[:-1] + [_PLURALS.get(phrase[-1], "")] if phrase else []
+            phrase = phrase[:-1] + [SINGULAR_OF.get(phrase[-1], "")] if phrase else []
         if not phrase or kind_of(phrase) != "cube" or phrase[-1] not in _SINGULAR:
             continue
         for k in range(end, len(out) - 2):
@@ -146,9 +147,7 @@ def another_one(words: list[str]) -> list[str]:
     return out
 
 
-_SINGULAR = frozenset({"cube", "block", "brick", "square", "piece", "box"})
-_PLURALS = {"cubes": "cube", "blocks": "block", "bricks": "brick", "squares": "square",
-            "pieces": "piece", "boxes": "box", "ones": "cube"}
+_SINGULAR = frozenset(SINGULAR_OF.values())
 
 
 def gapped_one(words: list[str], colours: dict[str, int]) -> list[str]:

@@ -13,6 +13,7 @@ said would be another task).
 
 from __future__ import annotations
 
+from services.grounder.descriptions import SINGULAR_OF
 from services.grounder.lexicon import CANONICAL, COLOR_WORDS
 from services.grounder.reading import (PREPOSITIONS, SENTENCE_ENDS, Reading, is_verb, np_end,
                                        sentences)
@@ -69,7 +70,6 @@ def _colour_first(words: list[str], reading: Reading) -> list[str]:
 
 _STARTING = (("starting", "with"), ("beginning", "with"), ("start", "with"),
              ("begin", "with"))
-_PLURAL = {"cubes": "cube", "blocks": "block", "bricks": "brick", "ones": "one"}
 
 
 def _starting_with(words: list[str]) -> list[str]:
@@ -91,11 +91,11 @@ def _starting_with(words: list[str]) -> list[str]:
         if place is None or not first:
             return words
         phrase, destination = things[:place], things[place:]
-        plural = [w for w in phrase if w in _PLURAL]
+        plural = [w for w in phrase if w in SINGULAR_OF]
         if len(plural) != 1 or phrase[-1] != plural[0]:
             return words
         kind = [w for w in phrase[:-1] if w not in ("the", "all", "both")] + \
-            [_PLURAL[plural[0]]]
+            [SINGULAR_OF[plural[0]]]
         if "one" in first:   # "the one on the left": a red cube
             at = first.index("one")
             first = first[:at] + kind + first[at + 1:]
